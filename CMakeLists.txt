@@ -1,0 +1,55 @@
+cmake_minimum_required(VERSION 3.20)
+project(ecompass_dds VERSION 0.1.0 LANGUAGES C CXX)
+
+# One build for the whole stack. Algorithm libraries (transport/, calibration/, fusion/) never
+# depend on DDS; the generated IDL types are their own target; components/ links everything.
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+option(ECOMPASS_SANITIZE "Debug build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(ECOMPASS_BUILD_TESTS "Build the test suite" ON)
+option(ECOMPASS_BUILD_BENCH "Build the benchmarks under tests/bench" ON)
+
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+
+# Warnings for our own code only (generated code and third-party headers are excluded by target).
+add_library(ecompass_warnings INTERFACE)
+target_compile_options(ecompass_warnings INTERFACE
+  $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wold-style-cast
+  -Wcast-align -Woverloaded-virtual -Wnull-dereference -Wdouble-promotion -Wformat=2 -Wimplicit-fallthrough>
+  $<$<COMPILE_LANGUAGE:C>:-Wall -Wextra>)
+
+if(ECOMPASS_SANITIZE)
+  set(CMAKE_BUILD_TYPE Debug CACHE STRING "Build type" FORCE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(fastcdr REQUIRED)
+find_package(fastrtps REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(fmt REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(Threads REQUIRED)
+
+add_subdirectory(idl)
+add_subdirectory(transport)
+add_subdirectory(calibration)
+add_subdirectory(fusion)
+add_subdirectory(components)
+
+if(ECOMPASS_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,24 @@
+# components/: the DDS processes and the `ecompass` CLI. Thin shells over the libraries.
+configure_file(version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/include/ecompass/version.hpp @ONLY)
+
+# Shared DDS set-up: participant, profiles, topic names, type registration.
+add_library(ecompass_dds STATIC
+  src/dds/participant.cpp)
+target_include_directories(ecompass_dds PUBLIC include ${CMAKE_CURRENT_BINARY_DIR}/include)
+target_link_libraries(ecompass_dds PUBLIC ecompass_idl fastrtps fastcdr spdlog::spdlog
+  PRIVATE ecompass_warnings)
+target_compile_definitions(ecompass_dds PRIVATE
+  ECOMPASS_DEFAULT_PROFILES="${PROJECT_SOURCE_DIR}/deploy/profiles/ecompass_profiles.xml")
+
+# Helpers shared by the offline tools (CSV in, SVG out).
+add_library(ecompass_cli_support STATIC
+  cli/atomic_file.cpp
+  cli/csv_table.cpp
+  cli/svg_plot.cpp)
+target_include_directories(ecompass_cli_support PUBLIC cli ${CMAKE_CURRENT_BINARY_DIR}/include)
+target_link_libraries(ecompass_cli_support PUBLIC CLI11::CLI11 fmt::fmt PRIVATE ecompass_warnings)
+
+# One object library per subcommand keeps each area buildable on its own.
+add_executable(ecompass
+  cli/main.cpp)
+target_link_libraries(ecompass PRIVATE ecompass_cli_support ecompass_dds ecompass_warnings)

@@ -1,0 +1,27 @@
+// One subcommand of the `ecompass` binary.
+//
+// Each subcommand lives in its own source file and exposes one `add_<name>_command()` function
+// (declared in commands.hpp). It adds a CLI11 subcommand whose options fill a config struct, and
+// sets `Command::run` to the function that executes it. Parsing never calls exit(): errors come
+// back to main() as exit codes.
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <functional>
+
+namespace ecompass::cli {
+
+// Exit codes shared by every subcommand.
+enum ExitCode : int {
+  kExitOk = 0,
+  kExitFailure = 1,      // fatal error: bad input, I/O error, rejected result
+  kExitUsage = 2,        // command line could not be parsed
+  kExitPoorQuality = 3,  // result written, but flagged poor (see the command's help)
+};
+
+struct Command {
+  // Set by the selected subcommand's callback; returns the process exit code.
+  std::function<int()> run;
+};
+
+}  // namespace ecompass::cli

@@ -1,0 +1,50 @@
+// A numeric CSV table read by column name: the input format of `ecompass calibrate` and
+// `ecompass fuse`, and the output of `ecompass decode` and `ecompass sim`.
+#pragma once
+
+#include <cstddef>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "atomic_file.hpp"
+
+namespace ecompass::cli {
+
+struct CsvTable {
+  std::vector<std::string> header;
+  // Column-major values. An empty cell, "nan" or "NaN" reads as NaN; callers decide whether
+  // NaN is allowed (CsvTable::first_nan helps report it).
+  std::vector<std::vector<double>> columns;
+  // 1-based file line of each row, for error messages.
+  std::vector<std::size_t> lines;
+
+  std::size_t rows() const { return lines.size(); }
+  // Index of the column called `name`, if present.
+  std::optional<std::size_t> find(std::string_view name) const;
+  // The column called `name`; throws std::out_of_range naming it when absent.
+  const std::vector<double>& column(std::string_view name) const;
+  // Comma-separated list of the names in `names` that are not columns (empty if all present).
+  std::string missing(const std::vector<std::string>& names) const;
+  // Row index of the first NaN in column `name`, if any.
+  std::optional<std::size_t> first_nan(std::string_view name) const;
+};
+
+struct CsvReadResult {
+  std::optional<CsvTable> table;
+  std::string error;  // "PATH:LINE: what is wrong" when table is empty
+};
+
+// Reads a comma-separated file with a header line. Errors name the file and line: missing file,
+// empty file, duplicate column names, a row with the wrong number of cells, a non-numeric cell.
+CsvReadResult read_csv(const std::string& path);
+
+// Writes rows as CSV with `header`, through a temporary file that is fsync'ed and renamed over
+// `path`, so a reader never sees a half-written file. Returns an error message or empty.
+// NaN values are written as empty cells.
+std::string write_csv_atomically(const std::string& path, const std::vector<std::string>& header,
+                                 const std::vector<std::vector<double>>& columns,
+                                 int precision = 9);
+
+}  // namespace ecompass::cli

@@ -1,0 +1,34 @@
+// `ecompass`: the single entry point of eCompass-DDS. Every tool and component is a subcommand.
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <exception>
+#include <string>
+
+#include "commands.hpp"
+#include "ecompass/version.hpp"
+
+int main(int argc, char** argv) {
+  using namespace ecompass::cli;
+  CLI::App app{"eCompass-DDS: a tilt-compensated electronic compass as DDS middleware"};
+  app.set_version_flag("--version", std::string("ecompass ") + ecompass::kVersion);
+  app.require_subcommand(0, 1);
+
+  Command command;
+  // Subcommands register here (see commands.hpp).
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? kExitOk : kExitUsage;
+  }
+  if (!command.run) {
+    std::fputs(app.help().c_str(), stdout);
+    return kExitOk;
+  }
+  try {
+    return command.run();
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "ecompass: %s\n", e.what());
+    return kExitFailure;
+  }
+}

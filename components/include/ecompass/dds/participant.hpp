@@ -1,0 +1,86 @@
+// Shared DDS set-up for every eCompass component and tool: participant creation (with XML
+// profiles and optional loopback confinement), type registration with the Cyclone interop fix,
+// topics, and RAII cleanup of everything the participant created.
+#pragma once
+
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+#include <map>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+
+namespace ecompass::dds {
+
+// Thrown when a DDS entity cannot be created; the message names the entity and the step.
+class DdsError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct ParticipantConfig {
+  int domain_id = 0;                 // DDS domain; env ECOMPASS_DOMAIN overrides the default
+  std::string name = "ecompass";     // participant name shown by discovery tools
+  // Keep all traffic on this host: shared memory plus UDP on 127.0.0.1 only, discovery by
+  // unicast to 127.0.0.1 (and multicast where loopback allows it). Env ECOMPASS_LOOPBACK=1
+  // forces it on.
+  bool loopback_only = false;
+  // Fast DDS XML profiles file; empty means env ECOMPASS_PROFILES, else the installed
+  // deploy/profiles/ecompass_profiles.xml when it exists.
+  std::string profiles_file;
+};
+
+// Applies environment overrides (ECOMPASS_DOMAIN, ECOMPASS_LOOPBACK, ECOMPASS_PROFILES).
+ParticipantConfig with_environment(ParticipantConfig config);
+
+// The profiles file a participant would load for `config` (empty if none is found).
+std::string resolve_profiles_file(const ParticipantConfig& config);
+
+class Participant {
+ public:
+  explicit Participant(ParticipantConfig config);
+  ~Participant();
+  Participant(const Participant&) = delete;
+  Participant& operator=(const Participant&) = delete;
+
+  eprosima::fastdds::dds::DomainParticipant& get() { return *participant_; }
+  const ParticipantConfig& config() const { return config_; }
+
+  // Registers T (a fastddsgen PubSubType) once, without TypeObject/TypeInformation, and returns
+  // the topic `name` of that type (created once, cached).
+  template <typename PubSubType>
+  eprosima::fastdds::dds::Topic& topic(const std::string& name) {
+    return topic_for(name, eprosima::fastdds::dds::TypeSupport(new PubSubType()));
+  }
+
+  // Writer/reader QoS from the named XML profile, or the default QoS when the profile is not
+  // defined in the loaded files (logged once).
+  eprosima::fastdds::dds::DataWriterQos writer_qos(const std::string& profile) const;
+  eprosima::fastdds::dds::DataReaderQos reader_qos(const std::string& profile) const;
+
+  eprosima::fastdds::dds::DataWriter& create_writer(
+      eprosima::fastdds::dds::Topic& topic, const eprosima::fastdds::dds::DataWriterQos& qos,
+      eprosima::fastdds::dds::DataWriterListener* listener = nullptr);
+  eprosima::fastdds::dds::DataReader& create_reader(
+      eprosima::fastdds::dds::Topic& topic, const eprosima::fastdds::dds::DataReaderQos& qos,
+      eprosima::fastdds::dds::DataReaderListener* listener = nullptr,
+      eprosima::fastdds::dds::StatusMask mask = eprosima::fastdds::dds::StatusMask::all());
+
+ private:
+  eprosima::fastdds::dds::Topic& topic_for(const std::string& name,
+                                           eprosima::fastdds::dds::TypeSupport type);
+
+  ParticipantConfig config_;
+  eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;
+  eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
+  eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
+  std::map<std::string, eprosima::fastdds::dds::Topic*> topics_;
+};
+
+}  // namespace ecompass::dds

@@ -1,0 +1,181 @@
+#include "ecompass/dds/participant.hpp"
+
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
+#include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
+#include <fastrtps/utils/IPLocator.h>
+#include <spdlog/spdlog.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <mutex>
+#include <set>
+
+#ifndef ECOMPASS_DEFAULT_PROFILES
+#define ECOMPASS_DEFAULT_PROFILES ""
+#endif
+
+namespace ecompass::dds {
+
+using eprosima::fastdds::dds::DataReaderQos;
+using eprosima::fastdds::dds::DataWriterQos;
+using eprosima::fastdds::dds::DomainParticipantFactory;
+using eprosima::fastdds::dds::DomainParticipantQos;
+using ReturnCode = eprosima::fastrtps::types::ReturnCode_t;
+
+namespace {
+
+bool env_flag(const char* name) {
+  const char* v = std::getenv(name);
+  return v != nullptr && *v != '\0' && std::string(v) != "0";
+}
+
+// Profiles are loaded once per process: the factory keeps them for every participant, and
+// loading the same file twice logs duplicate-profile errors.
+void load_profiles_once(const std::string& path) {
+  static std::mutex mutex;
+  static std::set<std::string> loaded;
+  std::lock_guard<std::mutex> lock(mutex);
+  if (path.empty() || loaded.count(path) != 0) return;
+  auto* factory = DomainParticipantFactory::get_instance();
+  if (factory->load_XML_profiles_file(path) != ReturnCode::RETCODE_OK) {
+    throw DdsError("cannot load Fast DDS XML profiles from " + path);
+  }
+  loaded.insert(path);
+}
+
+void confine_to_loopback(DomainParticipantQos& qos) {
+  using namespace eprosima::fastdds::rtps;
+  auto udp = std::make_shared<UDPv4TransportDescriptor>();
+  udp->interfaceWhiteList.emplace_back("127.0.0.1");
+  // Unicast discovery on 127.0.0.1 reaches this many participants per host.
+  udp->maxInitialPeersRange = 32;
+  auto shm = std::make_shared<SharedMemTransportDescriptor>();
+  qos.transport().use_builtin_transports = false;
+  qos.transport().user_transports.clear();
+  qos.transport().user_transports.push_back(shm);
+  qos.transport().user_transports.push_back(udp);
+  eprosima::fastrtps::rtps::Locator_t peer;
+  eprosima::fastrtps::rtps::IPLocator::setIPv4(peer, 127, 0, 0, 1);
+  qos.wire_protocol().builtin.initialPeersList.clear();
+  qos.wire_protocol().builtin.initialPeersList.push_back(peer);
+}
+
+}  // namespace
+
+ParticipantConfig with_environment(ParticipantConfig config) {
+  if (const char* domain = std::getenv("ECOMPASS_DOMAIN"); domain != nullptr && *domain) {
+    char* end = nullptr;
+    long v = std::strtol(domain, &end, 10);
+    if (*end != '\0' || v < 0 || v > 232) {
+      throw DdsError(std::string("ECOMPASS_DOMAIN must be a domain id 0..232, got '") + domain +
+                     "'");
+    }
+    config.domain_id = static_cast<int>(v);
+  }
+  if (env_flag("ECOMPASS_LOOPBACK")) config.loopback_only = true;
+  if (const char* p = std::getenv("ECOMPASS_PROFILES"); p != nullptr && *p && config.profiles_file.empty()) {
+    config.profiles_file = p;
+  }
+  return config;
+}
+
+std::string resolve_profiles_file(const ParticipantConfig& config) {
+  if (!config.profiles_file.empty()) return config.profiles_file;
+  std::error_code ec;
+  if (std::filesystem::exists(ECOMPASS_DEFAULT_PROFILES, ec)) return ECOMPASS_DEFAULT_PROFILES;
+  return {};
+}
+
+Participant::Participant(ParticipantConfig config) : config_(std::move(config)) {
+  auto* factory = DomainParticipantFactory::get_instance();
+  const std::string profiles = resolve_profiles_file(config_);
+  if (!profiles.empty()) {
+    if (!std::filesystem::exists(profiles)) {
+      throw DdsError("Fast DDS XML profiles file not found: " + profiles);
+    }
+    load_profiles_once(profiles);
+  }
+  DomainParticipantQos qos = factory->get_default_participant_qos();
+  qos.name(config_.name);
+  if (config_.loopback_only) confine_to_loopback(qos);
+
+  participant_ = factory->create_participant(config_.domain_id, qos);
+  if (participant_ == nullptr) {
+    throw DdsError("cannot create DDS participant '" + config_.name + "' on domain " +
+                   std::to_string(config_.domain_id));
+  }
+  publisher_ = participant_->create_publisher(eprosima::fastdds::dds::PUBLISHER_QOS_DEFAULT);
+  subscriber_ = participant_->create_subscriber(eprosima::fastdds::dds::SUBSCRIBER_QOS_DEFAULT);
+  if (publisher_ == nullptr || subscriber_ == nullptr) {
+    participant_->delete_contained_entities();
+    factory->delete_participant(participant_);
+    throw DdsError("cannot create publisher/subscriber for participant '" + config_.name + "'");
+  }
+}
+
+Participant::~Participant() {
+  if (participant_ == nullptr) return;
+  participant_->delete_contained_entities();
+  DomainParticipantFactory::get_instance()->delete_participant(participant_);
+}
+
+eprosima::fastdds::dds::Topic& Participant::topic_for(const std::string& name,
+                                                      eprosima::fastdds::dds::TypeSupport type) {
+  if (auto it = topics_.find(name); it != topics_.end()) return *it->second;
+  // Cyclone DDS 0.10 rejects the TYPE_INFORMATION parameter and silently receives nothing.
+  type->auto_fill_type_information(false);
+  type->auto_fill_type_object(false);
+  const std::string type_name = type.get_type_name();
+  if (participant_->find_type(type_name).empty() &&
+      type.register_type(participant_) != ReturnCode::RETCODE_OK) {
+    throw DdsError("cannot register DDS type " + type_name);
+  }
+  auto* topic = participant_->create_topic(name, type_name,
+                                           eprosima::fastdds::dds::TOPIC_QOS_DEFAULT);
+  if (topic == nullptr) {
+    throw DdsError("cannot create topic " + name + " of type " + type_name);
+  }
+  topics_.emplace(name, topic);
+  return *topic;
+}
+
+DataWriterQos Participant::writer_qos(const std::string& profile) const {
+  DataWriterQos qos = eprosima::fastdds::dds::DATAWRITER_QOS_DEFAULT;
+  if (publisher_->get_datawriter_qos_from_profile(profile, qos) != ReturnCode::RETCODE_OK) {
+    spdlog::warn("DataWriter QoS profile '{}' not found in {}; using defaults", profile,
+                 resolve_profiles_file(config_).empty() ? "(no profiles file)"
+                                                         : resolve_profiles_file(config_));
+    qos = eprosima::fastdds::dds::DATAWRITER_QOS_DEFAULT;
+  }
+  return qos;
+}
+
+DataReaderQos Participant::reader_qos(const std::string& profile) const {
+  DataReaderQos qos = eprosima::fastdds::dds::DATAREADER_QOS_DEFAULT;
+  if (subscriber_->get_datareader_qos_from_profile(profile, qos) != ReturnCode::RETCODE_OK) {
+    spdlog::warn("DataReader QoS profile '{}' not found in {}; using defaults", profile,
+                 resolve_profiles_file(config_).empty() ? "(no profiles file)"
+                                                         : resolve_profiles_file(config_));
+    qos = eprosima::fastdds::dds::DATAREADER_QOS_DEFAULT;
+  }
+  return qos;
+}
+
+eprosima::fastdds::dds::DataWriter& Participant::create_writer(
+    eprosima::fastdds::dds::Topic& topic, const DataWriterQos& qos,
+    eprosima::fastdds::dds::DataWriterListener* listener) {
+  auto* writer = publisher_->create_datawriter(&topic, qos, listener);
+  if (writer == nullptr) throw DdsError("cannot create DataWriter on " + topic.get_name());
+  return *writer;
+}
+
+eprosima::fastdds::dds::DataReader& Participant::create_reader(
+    eprosima::fastdds::dds::Topic& topic, const DataReaderQos& qos,
+    eprosima::fastdds::dds::DataReaderListener* listener, eprosima::fastdds::dds::StatusMask mask) {
+  auto* reader = subscriber_->create_datareader(&topic, qos, listener, mask);
+  if (reader == nullptr) throw DdsError("cannot create DataReader on " + topic.get_name());
+  return *reader;
+}
+
+}  // namespace ecompass::dds

@@ -1,0 +1,110 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!--
+  eCompass-DDS QoS profiles (Fast DDS 2.9 XML). Components look profiles up by these names; edit
+  them here (or point ECOMPASS_PROFILES / -\-profiles at your own copy) without rebuilding.
+  Intent per topic: DESIGN.md, "Topics".
+-->
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <profiles>
+    <!-- Raw and calibrated samples: no loss at full CAN bus load. KEEP_ALL: PLATFORM.md saw
+         KEEP_LAST 100 lose 11 of 10,000 samples under shared memory. -->
+    <data_writer profile_name="ecompass.sample.writer">
+      <qos>
+        <reliability><kind>RELIABLE_RELIABILITY_QOS</kind>
+          <max_blocking_time><sec>1</sec></max_blocking_time></reliability>
+        <durability><kind>VOLATILE_DURABILITY_QOS</kind></durability>
+        <deadline><period><sec>0</sec><nanosec>500000000</nanosec></period></deadline>
+        <liveliness><kind>AUTOMATIC_LIVELINESS_QOS</kind>
+          <lease_duration><sec>2</sec></lease_duration>
+          <announcement_period><sec>0</sec><nanosec>500000000</nanosec></announcement_period></liveliness>
+      </qos>
+      <topic><historyQos><kind>KEEP_ALL</kind></historyQos>
+        <resourceLimitsQos><max_samples>20000</max_samples><max_instances>16</max_instances>
+          <max_samples_per_instance>20000</max_samples_per_instance><allocated_samples>1000</allocated_samples></resourceLimitsQos></topic>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+    </data_writer>
+    <data_reader profile_name="ecompass.sample.reader">
+      <qos>
+        <reliability><kind>RELIABLE_RELIABILITY_QOS</kind></reliability>
+        <durability><kind>VOLATILE_DURABILITY_QOS</kind></durability>
+        <deadline><period><sec>0</sec><nanosec>500000000</nanosec></period></deadline>
+        <liveliness><kind>AUTOMATIC_LIVELINESS_QOS</kind>
+          <lease_duration><sec>2</sec></lease_duration></liveliness>
+      </qos>
+      <topic><historyQos><kind>KEEP_ALL</kind></historyQos>
+        <resourceLimitsQos><max_samples>20000</max_samples><max_instances>16</max_instances>
+          <max_samples_per_instance>20000</max_samples_per_instance><allocated_samples>1000</allocated_samples></resourceLimitsQos></topic>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+    </data_reader>
+
+    <!-- Calibration: a late or restarted subscriber gets the current calibration at once. -->
+    <data_writer profile_name="ecompass.calibration.writer">
+      <qos>
+        <reliability><kind>RELIABLE_RELIABILITY_QOS</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL_DURABILITY_QOS</kind></durability>
+      </qos>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+    </data_writer>
+    <data_reader profile_name="ecompass.calibration.reader">
+      <qos>
+        <reliability><kind>RELIABLE_RELIABILITY_QOS</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL_DURABILITY_QOS</kind></durability>
+      </qos>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+    </data_reader>
+
+    <!-- Heading: durable depth 1 for late joiners, deadline and liveliness so subscribers see a
+         dead producer, EXCLUSIVE ownership so a standby fusion takes over (its strength is set
+         per instance on the command line). -->
+    <data_writer profile_name="ecompass.heading.writer">
+      <qos>
+        <reliability><kind>RELIABLE_RELIABILITY_QOS</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL_DURABILITY_QOS</kind></durability>
+        <deadline><period><sec>0</sec><nanosec>500000000</nanosec></period></deadline>
+        <liveliness><kind>AUTOMATIC_LIVELINESS_QOS</kind>
+          <lease_duration><sec>2</sec></lease_duration>
+          <announcement_period><sec>0</sec><nanosec>500000000</nanosec></announcement_period></liveliness>
+        <ownership><kind>EXCLUSIVE_OWNERSHIP_QOS</kind></ownership>
+        <ownershipStrength><value>100</value></ownershipStrength>
+      </qos>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+    </data_writer>
+    <data_reader profile_name="ecompass.heading.reader">
+      <qos>
+        <reliability><kind>RELIABLE_RELIABILITY_QOS</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL_DURABILITY_QOS</kind></durability>
+        <deadline><period><sec>0</sec><nanosec>500000000</nanosec></period></deadline>
+        <liveliness><kind>AUTOMATIC_LIVELINESS_QOS</kind>
+          <lease_duration><sec>2</sec></lease_duration></liveliness>
+        <ownership><kind>EXCLUSIVE_OWNERSHIP_QOS</kind></ownership>
+      </qos>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>100</depth></historyQos></topic>
+    </data_reader>
+
+    <!-- Status: KEEP_LAST 1 per component, durable. -->
+    <data_writer profile_name="ecompass.status.writer">
+      <qos>
+        <reliability><kind>RELIABLE_RELIABILITY_QOS</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL_DURABILITY_QOS</kind></durability>
+      </qos>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+    </data_writer>
+    <data_reader profile_name="ecompass.status.reader">
+      <qos>
+        <reliability><kind>RELIABLE_RELIABILITY_QOS</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL_DURABILITY_QOS</kind></durability>
+      </qos>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+    </data_reader>
+
+    <!-- Commands: reliable, volatile (a command is not replayed to a restarted calibrator). -->
+    <data_writer profile_name="ecompass.command.writer">
+      <qos><reliability><kind>RELIABLE_RELIABILITY_QOS</kind></reliability></qos>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>10</depth></historyQos></topic>
+    </data_writer>
+    <data_reader profile_name="ecompass.command.reader">
+      <qos><reliability><kind>RELIABLE_RELIABILITY_QOS</kind></reliability></qos>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>10</depth></historyQos></topic>
+    </data_reader>
+  </profiles>
+</dds>

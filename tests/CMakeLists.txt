@@ -1,0 +1,40 @@
+# Test suite: unit (no DDS, no CAN), integration (multi-process DDS, confined), vm (real SocketCAN
+# in qemu), bench (figures, not pass/fail), fuzz.
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+set(ECOMPASS_TEST_DATA ${CMAKE_CURRENT_SOURCE_DIR}/data)
+set(ECOMPASS_NETNS_WRAPPER ${CMAKE_CURRENT_SOURCE_DIR}/support/in_private_netns.sh)
+
+# ecompass_add_test(NAME SOURCES ... [LIBS ...] [DDS] [LABELS ...] [TIMEOUT s])
+#   DDS: the test talks DDS. ctest runs it through support/in_private_netns.sh, which puts it in
+#   a fresh network namespace with only loopback (the network rule), and its participants are
+#   also confined to 127.0.0.1 by ECOMPASS_LOOPBACK=1.
+function(ecompass_add_test name)
+  cmake_parse_arguments(T "DDS" "TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main ecompass_warnings)
+  target_compile_definitions(${name} PRIVATE
+    ECOMPASS_TEST_DATA="${ECOMPASS_TEST_DATA}"
+    ECOMPASS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    ECOMPASS_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+  if(NOT T_TIMEOUT)
+    set(T_TIMEOUT 300)
+  endif()
+  if(T_DDS)
+    add_test(NAME ${name} COMMAND ${ECOMPASS_NETNS_WRAPPER} $<TARGET_FILE:${name}>)
+    set_tests_properties(${name} PROPERTIES ENVIRONMENT "ECOMPASS_LOOPBACK=1"
+      LABELS "dds;${T_LABELS}" TIMEOUT ${T_TIMEOUT})
+  else()
+    add_test(NAME ${name} COMMAND ${name})
+    set_tests_properties(${name} PROPERTIES LABELS "${T_LABELS}" TIMEOUT ${T_TIMEOUT})
+  endif()
+endfunction()
+
+add_subdirectory(support)
+add_subdirectory(unit)
+add_subdirectory(integration)
+if(ECOMPASS_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
+add_subdirectory(vm)

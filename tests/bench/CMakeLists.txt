@@ -1,0 +1,1 @@
+# Tests in tests/bench/ (see tests/CMakeLists.txt for ecompass_add_test).
