@@ -1,0 +1,48 @@
+// The magnetometer calibration file written by `ecompass calibrate` and read by `ecompass fuse
+// --calibration` (and any other tool): a small JSON object.
+//
+//   m_cal = soft_iron * (m_raw - hard_iron_uT),   |m_cal| = field_uT
+//
+// Keys: hard_iron_uT [3], soft_iron [3][3] (row-major), field_uT, dip_deg (null without
+// accelerometer data), fit_error_pct, coverage_pct, heading_uncertainty_deg, model
+// ("sphere"|"diag"|"full"), samples, quality ("good"|"poor"), hint, reason.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstddef>
+#include <limits>
+#include <optional>
+#include <string>
+
+namespace ecompass::cli {
+
+struct MagCalibrationFile {
+  Eigen::Vector3d hard_iron_uT = Eigen::Vector3d::Zero();  // subtracted from the raw reading
+  Eigen::Matrix3d soft_iron = Eigen::Matrix3d::Identity();  // applied after the offset
+  double field_uT = std::numeric_limits<double>::quiet_NaN();  // |m_cal|
+  double dip_deg = std::numeric_limits<double>::quiet_NaN();   // NaN when unknown
+  double fit_error_pct = std::numeric_limits<double>::quiet_NaN();
+  double coverage_pct = std::numeric_limits<double>::quiet_NaN();
+  double heading_uncertainty_deg = std::numeric_limits<double>::quiet_NaN();  // 1 sigma
+  std::string model;    // "sphere", "diag" or "full"
+  std::size_t samples = 0;
+  std::string quality;  // "good" or "poor"
+  std::string hint;     // which motion would improve the fit (may be empty)
+  std::string reason;   // why this model was chosen
+
+  // m_cal = soft_iron * (raw - hard_iron_uT).
+  Eigen::Vector3d apply(const Eigen::Vector3d& raw_uT) const { return soft_iron * (raw_uT - hard_iron_uT); }
+};
+
+// Serialises `cal` as the JSON text described above (pretty-printed, trailing newline).
+std::string calibration_to_json(const MagCalibrationFile& cal);
+
+// Parses JSON text. Requires hard_iron_uT, soft_iron (finite, invertible) and field_uT (> 0);
+// the other keys are optional. On failure returns nullopt and sets `error` (names the key).
+std::optional<MagCalibrationFile> parse_calibration_json(const std::string& text, std::string& error);
+
+// Reads and parses a calibration file. On failure returns nullopt and sets `error`, which
+// starts with the path ("PATH: missing key 'soft_iron'", "PATH: cannot open: ...").
+std::optional<MagCalibrationFile> load_calibration_json(const std::string& path, std::string& error);
+
+}  // namespace ecompass::cli
