@@ -10,11 +10,11 @@
          KEEP_LAST 100 lose 11 of 10,000 samples under shared memory. -->
     <data_writer profile_name="ecompass.sample.writer">
       <qos>
-        <reliability><kind>RELIABLE_RELIABILITY_QOS</kind>
+        <reliability><kind>RELIABLE</kind>
           <max_blocking_time><sec>1</sec></max_blocking_time></reliability>
-        <durability><kind>VOLATILE_DURABILITY_QOS</kind></durability>
+        <durability><kind>VOLATILE</kind></durability>
         <deadline><period><sec>0</sec><nanosec>500000000</nanosec></period></deadline>
-        <liveliness><kind>AUTOMATIC_LIVELINESS_QOS</kind>
+        <liveliness><kind>AUTOMATIC</kind>
           <lease_duration><sec>2</sec></lease_duration>
           <announcement_period><sec>0</sec><nanosec>500000000</nanosec></announcement_period></liveliness>
       </qos>
@@ -25,10 +25,10 @@
     </data_writer>
     <data_reader profile_name="ecompass.sample.reader">
       <qos>
-        <reliability><kind>RELIABLE_RELIABILITY_QOS</kind></reliability>
-        <durability><kind>VOLATILE_DURABILITY_QOS</kind></durability>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
         <deadline><period><sec>0</sec><nanosec>500000000</nanosec></period></deadline>
-        <liveliness><kind>AUTOMATIC_LIVELINESS_QOS</kind>
+        <liveliness><kind>AUTOMATIC</kind>
           <lease_duration><sec>2</sec></lease_duration></liveliness>
       </qos>
       <topic><historyQos><kind>KEEP_ALL</kind></historyQos>
@@ -40,15 +40,15 @@
     <!-- Calibration: a late or restarted subscriber gets the current calibration at once. -->
     <data_writer profile_name="ecompass.calibration.writer">
       <qos>
-        <reliability><kind>RELIABLE_RELIABILITY_QOS</kind></reliability>
-        <durability><kind>TRANSIENT_LOCAL_DURABILITY_QOS</kind></durability>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
       </qos>
       <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
     </data_writer>
     <data_reader profile_name="ecompass.calibration.reader">
       <qos>
-        <reliability><kind>RELIABLE_RELIABILITY_QOS</kind></reliability>
-        <durability><kind>TRANSIENT_LOCAL_DURABILITY_QOS</kind></durability>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
       </qos>
       <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
     </data_reader>
@@ -58,25 +58,24 @@
          per instance on the command line). -->
     <data_writer profile_name="ecompass.heading.writer">
       <qos>
-        <reliability><kind>RELIABLE_RELIABILITY_QOS</kind></reliability>
-        <durability><kind>TRANSIENT_LOCAL_DURABILITY_QOS</kind></durability>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <deadline><period><sec>0</sec><nanosec>500000000</nanosec></period></deadline>
-        <liveliness><kind>AUTOMATIC_LIVELINESS_QOS</kind>
+        <liveliness><kind>AUTOMATIC</kind>
           <lease_duration><sec>2</sec></lease_duration>
           <announcement_period><sec>0</sec><nanosec>500000000</nanosec></announcement_period></liveliness>
-        <ownership><kind>EXCLUSIVE_OWNERSHIP_QOS</kind></ownership>
-        <ownershipStrength><value>100</value></ownershipStrength>
+        <ownership><kind>EXCLUSIVE</kind></ownership>
       </qos>
       <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
     </data_writer>
     <data_reader profile_name="ecompass.heading.reader">
       <qos>
-        <reliability><kind>RELIABLE_RELIABILITY_QOS</kind></reliability>
-        <durability><kind>TRANSIENT_LOCAL_DURABILITY_QOS</kind></durability>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <deadline><period><sec>0</sec><nanosec>500000000</nanosec></period></deadline>
-        <liveliness><kind>AUTOMATIC_LIVELINESS_QOS</kind>
+        <liveliness><kind>AUTOMATIC</kind>
           <lease_duration><sec>2</sec></lease_duration></liveliness>
-        <ownership><kind>EXCLUSIVE_OWNERSHIP_QOS</kind></ownership>
+        <ownership><kind>EXCLUSIVE</kind></ownership>
       </qos>
       <topic><historyQos><kind>KEEP_LAST</kind><depth>100</depth></historyQos></topic>
     </data_reader>
@@ -84,26 +83,26 @@
     <!-- Status: KEEP_LAST 1 per component, durable. -->
     <data_writer profile_name="ecompass.status.writer">
       <qos>
-        <reliability><kind>RELIABLE_RELIABILITY_QOS</kind></reliability>
-        <durability><kind>TRANSIENT_LOCAL_DURABILITY_QOS</kind></durability>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
       </qos>
       <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
     </data_writer>
     <data_reader profile_name="ecompass.status.reader">
       <qos>
-        <reliability><kind>RELIABLE_RELIABILITY_QOS</kind></reliability>
-        <durability><kind>TRANSIENT_LOCAL_DURABILITY_QOS</kind></durability>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
       </qos>
       <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
     </data_reader>
 
     <!-- Commands: reliable, volatile (a command is not replayed to a restarted calibrator). -->
     <data_writer profile_name="ecompass.command.writer">
-      <qos><reliability><kind>RELIABLE_RELIABILITY_QOS</kind></reliability></qos>
+      <qos><reliability><kind>RELIABLE</kind></reliability></qos>
       <topic><historyQos><kind>KEEP_LAST</kind><depth>10</depth></historyQos></topic>
     </data_writer>
     <data_reader profile_name="ecompass.command.reader">
-      <qos><reliability><kind>RELIABLE_RELIABILITY_QOS</kind></reliability></qos>
+      <qos><reliability><kind>RELIABLE</kind></reliability></qos>
       <topic><historyQos><kind>KEEP_LAST</kind><depth>10</depth></historyQos></topic>
     </data_reader>
   </profiles>

@@ -1,1 +1,7 @@
-# Tests in tests/integration/ (see tests/CMakeLists.txt for ecompass_add_test).
+# Multi-process DDS tests. Every test is DDS-confined (see ecompass_add_test ... DDS).
+add_executable(heading_probe heading_probe.cpp)
+target_link_libraries(heading_probe PRIVATE ecompass_dds ecompass_warnings)
+
+ecompass_add_test(heading_pubsub_test DDS SOURCES heading_pubsub_test.cpp
+  LIBS ecompass_test_support TIMEOUT 180)
+add_dependencies(heading_pubsub_test heading_probe)

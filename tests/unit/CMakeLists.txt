@@ -1,1 +1,2 @@
-# Tests in tests/unit/ (see tests/CMakeLists.txt for ecompass_add_test).
+# Unit tests: no DDS traffic, no CAN hardware. One ecompass_add_test per area file.
+ecompass_add_test(idl_roundtrip_test SOURCES idl_roundtrip_test.cpp LIBS ecompass_idl ecompass_dds)
