@@ -199,10 +199,11 @@ can_modules=(drivers/net/can/dev/can-dev drivers/net/can/vcan net/can/can net/ca
 p9_modules=(drivers/virtio/virtio_ring drivers/virtio/virtio drivers/virtio/virtio_pci_modern_dev
             drivers/virtio/virtio_pci_legacy_dev drivers/virtio/virtio_pci net/9p/9pnet
             net/9p/9pnet_virtio fs/netfs/netfs fs/fscache/fscache fs/9p/9p)
-declare -a modules=("${can_modules[@]}")
-[[ ${#shares_ro[@]} -gt 0 || ${#shares_rw[@]} -gt 0 ]] && modules+=("${p9_modules[@]}")
 
 # ---- Initramfs ---------------------------------------------------------------------------------
+# Two cpio archives, concatenated (the kernel unpacks them in order): a base image cached per
+# kernel and host toolset (busybox, dash, iproute2's ip, can-utils, the modules), and a small
+# per-run one (init, the command, the files it names and their libraries).
 work=$(mktemp -d "${TMPDIR:-/tmp}/ecompass-vm.XXXXXX") || die "cannot create a work directory"
 qemu_pid=
 cleanup() {
@@ -211,19 +212,18 @@ cleanup() {
 }
 trap cleanup EXIT
 trap 'exit 130' INT TERM
-root=$work/root
-mkdir -p "$root"/{usr/bin,usr/sbin,usr/lib,usr/lib64,etc,proc,sys,dev,tmp,run,root,mnt}
-ln -s usr/bin "$root/bin"; ln -s usr/sbin "$root/sbin"; ln -s usr/lib "$root/lib"; ln -s usr/lib64 "$root/lib64"
-chmod 1777 "$root/tmp"
 
+base_root=
+root=
 # copy_to_guest HOSTPATH [GUESTPATH]: the file's content (symlinks followed) at GUESTPATH, whose
 # directory part is canonicalised so that it lands behind the guest's merged-/usr symlinks.
 copy_to_guest() {
-  local src=$1 dst=${2:-$1} dir
-  dir=$(readlink -f "$(dirname "$dst")")
+  local src=$1 dst=${2:-$1} dir name
+  dir=$(readlink -f "${dst%/*}/")
+  name=${dst##*/}
   case $dir in /bin|/bin/*|/sbin|/sbin/*|/lib|/lib/*|/lib64|/lib64/*) dir=/usr$dir ;; esac
-  [[ -e $root$dir/$(basename "$dst") ]] && return 0
-  mkdir -p "$root$dir" && cp -L "$src" "$root$dir/$(basename "$dst")" || die "cannot copy $src into the guest image" 125
+  [[ -e $root$dir/$name || ( -n $base_root && -e $base_root$dir/$name ) ]] && return 0
+  mkdir -p "$root$dir" && cp -L "$src" "$root$dir/$name" || die "cannot copy $src into the guest image" 125
 }
 # copy_program PATH: the program and its ldd closure (runtime-dlopen'ed libraries are not found).
 copy_program() {
@@ -239,26 +239,59 @@ copy_program() {
   done < <(awk '$2 == "=>" && $3 ~ /^\// { print $3 } $1 ~ /^\// { print $1 }' <<<"$report")
 }
 is_elf() { [[ $(head -c 4 "$1" 2>/dev/null | od -An -c | tr -d ' ') == '177ELF' ]]; }
+make_cpio() { # DIR OUTPUT
+  (cd "$1" && find . -mindepth 1 | LC_ALL=C sort | cpio -o -H newc --quiet >"$2") || die "cannot build the initramfs" 125
+}
 
-copy_to_guest "$busybox_bin" /usr/bin/busybox
-copy_program "$dash_bin"; ln -sf dash "$root/usr/bin/sh"
-copy_program "$ip_bin"
-for p in "${can_utils[@]}"; do copy_program "$p"; done
-# busybox applets for what is not a real program in the image (never `ip` or `sh`: busybox's
-# shell prefers its own applets, which is why /bin/sh is dash).
-for a in $("$busybox_bin" --list); do
-  case $a in sh|ash|hush|ip|linuxrc) continue ;; esac
-  [[ -e $root/usr/bin/$a || -e $root/usr/sbin/$a ]] || ln -s busybox "$root/usr/bin/$a"
-done
-mkdir -p "$root/lib/modules/$kernel_release"
-for m in "${modules[@]}"; do
-  if [[ -f $kdir/modules/kernel/$m.ko ]]; then
-    cp "$kdir/modules/kernel/$m.ko" "$root/lib/modules/$kernel_release/"
-    echo "$(basename "$m").ko" >>"$root/etc/vm-modules"
-  fi
-done
-printf 'root:x:0:0:root:/root:/bin/sh\n' >"$root/etc/passwd"
-printf 'root:x:0:\n' >"$root/etc/group"
+build_base() { # DIR
+  local out=$1
+  root=$out/root
+  mkdir -p "$root"/{usr/bin,usr/sbin,usr/lib,usr/lib64,etc,proc,sys,dev,tmp,run,root,mnt}
+  ln -s usr/bin "$root/bin"; ln -s usr/sbin "$root/sbin"; ln -s usr/lib "$root/lib"; ln -s usr/lib64 "$root/lib64"
+  chmod 1777 "$root/tmp"
+  copy_to_guest "$busybox_bin" /usr/bin/busybox
+  copy_program "$dash_bin"; ln -sf dash "$root/usr/bin/sh"
+  copy_program "$ip_bin"
+  for p in "${can_utils[@]}"; do copy_program "$p"; done
+  # busybox applets for what is not a real program in the image (never `ip` or `sh`: busybox's
+  # shell prefers its own applets, which is why /bin/sh is dash).
+  for a in $("$busybox_bin" --list); do
+    case $a in sh|ash|hush|ip|linuxrc) continue ;; esac
+    [[ -e $root/usr/bin/$a || -e $root/usr/sbin/$a ]] || ln -s busybox "$root/usr/bin/$a"
+  done
+  mkdir -p "$root/lib/modules/$kernel_release"
+  local list m
+  local -a mods
+  for list in can 9p; do
+    if [[ $list == can ]]; then mods=("${can_modules[@]}"); else mods=("${p9_modules[@]}"); fi
+    for m in "${mods[@]}"; do
+      if [[ -f $kdir/modules/kernel/$m.ko ]]; then
+        cp "$kdir/modules/kernel/$m.ko" "$root/lib/modules/$kernel_release/"
+        echo "${m##*/}.ko" >>"$root/etc/vm-modules-$list"
+      fi
+    done
+  done
+  [[ -s $root/etc/vm-modules-can ]] || die "the kernel package holds none of the CAN modules (${can_modules[*]})" 125
+  printf 'root:x:0:0:root:/root:/bin/sh\n' >"$root/etc/passwd"
+  printf 'root:x:0:\n' >"$root/etc/group"
+  make_cpio "$root" "$out/base.cpio"
+}
+
+# Cache key: this script, the kernel, and the host's installed packages (dpkg's status file).
+base_key=$( { cat "$0"; stat -c '%n %s %Y' "$kdir/vmlinuz" /var/lib/dpkg/status "$busybox_bin" "$dash_bin" \
+               "$ip_bin" "${can_utils[@]}" 2>/dev/null; } | md5sum | cut -c1-16)
+base=$cache/base-$base_key
+flock 9
+if [[ ! -s $base/base.cpio ]]; then
+  rm -rf "$cache"/base-*  # older toolsets
+  tmp=$(mktemp -d "$cache/.base.XXXXXX")
+  ( build_base "$tmp" ) || { rm -rf "$tmp"; exit 125; }
+  mv "$tmp" "$base"
+fi
+flock -u 9
+base_root=$base/root
+root=$work/root
+mkdir -p "$root/run" "$root/etc"
 
 # The command and the files it names.
 for f in "${extra_bins[@]}"; do
@@ -269,14 +302,14 @@ done
 cmd0=$1
 if [[ $cmd0 != */* ]]; then
   resolved=$(command -v "$cmd0" 2>/dev/null || true)
-  [[ -e $root/usr/bin/$cmd0 || -e $root/usr/sbin/$cmd0 || $resolved != /* ]] || cmd0=$resolved
+  [[ -e $base_root/usr/bin/$cmd0 || -e $base_root/usr/sbin/$cmd0 || $resolved != /* ]] || cmd0=$resolved
 fi
+[[ $cmd0 == */* && ! -e $cmd0 ]] && die "command '$cmd0' does not exist on the host"
 for a in "$cmd0" "${@:2}"; do
-  if [[ $a == /* && -f $a && ! -e $root$a ]]; then
+  if [[ $a == /* && -f $a ]]; then
     if is_elf "$a"; then copy_program "$a"; else copy_to_guest "$a"; fi
   fi
 done
-[[ $cmd0 == */* && ! -e $cmd0 ]] && die "command '$cmd0' does not exist on the host"
 for d in "${shares_ro[@]}" "${shares_rw[@]}"; do
   [[ -d $d && $d == /* ]] || die "--share/--out '$d' must be an existing absolute directory"
 done
@@ -302,7 +335,9 @@ exit_marker="@@ECOMPASS-VM-EXIT-$nonce="
   echo 'mkdir -p /dev/shm /dev/pts; mount -t tmpfs -o mode=1777 shm /dev/shm; mount -t devpts devpts /dev/pts'
   echo 'stop() { sync; poweroff -f; reboot -f; }'
   echo "fail() { echo; echo \"run_in_vm guest: \$*\"; echo '${exit_marker}125@@'; stop; }"
-  echo "for m in \$(cat /etc/vm-modules); do insmod /lib/modules/$kernel_release/\$m || fail \"insmod \$m failed\"; done"
+  mods='$(cat /etc/vm-modules-can)'
+  [[ ${#shares_ro[@]} -gt 0 || ${#shares_rw[@]} -gt 0 ]] && mods+=' $(cat /etc/vm-modules-9p)'
+  echo "for m in $mods; do insmod /lib/modules/$kernel_release/\$m || fail \"insmod \$m failed\"; done"
   echo 'ip link set lo up && ip link set lo multicast on || fail "cannot bring lo up"'
   for v in "${vcans[@]}"; do
     echo "ip link add dev ${v%%:*} type vcan && ip link set ${v%%:*} mtu ${v##*:} && ip link set ${v%%:*} up || fail 'cannot create ${v%%:*}'"
@@ -317,15 +352,15 @@ exit_marker="@@ECOMPASS-VM-EXIT-$nonce="
     i=$((i + 1))
   done
   echo 'read up _ </proc/uptime'
-  echo "echo; echo \"run_in_vm guest: kernel \$(uname -r), ready after \$up s of guest uptime\"; echo '$begin_marker'"
+  echo "echo; echo \"run_in_vm guest: ready after \$up s of guest uptime\"; echo '$begin_marker'"
   echo '/bin/sh /run/command.sh </dev/null; rc=$?'
   echo "echo; echo '${exit_marker}'\$rc'@@'"
   echo 'stop'
 } >"$root/init"
 chmod 755 "$root/init"
 
-(cd "$root" && find . -mindepth 1 | LC_ALL=C sort | cpio -o -H newc --quiet >"$work/initramfs.cpio") ||
-  die "cannot build the initramfs" 125
+make_cpio "$root" "$work/run.cpio"
+cat "$base/base.cpio" "$work/run.cpio" >"$work/initramfs.cpio" || die "cannot write $work/initramfs.cpio" 125
 t_image=$(now)
 say "kernel $kernel_release, initramfs $(( $(stat -c %s "$work/initramfs.cpio") / 1024 )) KiB; booting (limit ${timeout_s} s)"
 
@@ -354,6 +389,7 @@ state=boot
 t_ready=
 pending=
 blanks=0
+guest_up=?
 deadline=$(( EPOCHSECONDS + timeout_s ))
 while :; do
   line=
@@ -371,6 +407,7 @@ while :; do
   printf '%s\n' "$line" >>"$console"
   case $line in
     *"$begin_marker"*) state=run; t_ready=$(now) ;;
+    *'run_in_vm guest: ready after '*) guest_up=${line##*ready after }; guest_up=${guest_up%% *} ;;
     *"$exit_marker"*)
       rc=${line#*"$exit_marker"}; rc=${rc%%@@*}; state=done
       # The guest echoes one newline before the marker (for output without a final newline).
@@ -407,7 +444,7 @@ case $state in
   done)
     [[ $rc =~ ^[0-9]+$ ]] || { print_console; die "garbled result marker from the guest: '$rc'" 125; }
     boot_s=$(elapsed "$t_image" "${t_ready:-$t_end}")
-    say "exit status $rc; boot $boot_s s, command $(elapsed "${t_ready:-$t_end}" "$t_end") s, total $(elapsed "$t_start" "$t_end") s (kernel fetch $(elapsed "$t_start" "$t_kernel") s)"
+    say "exit status $rc; boot $boot_s s (guest kernel uptime $guest_up s), command $(elapsed "${t_ready:-$t_end}" "$t_end") s, total $(elapsed "$t_start" "$t_end") s (kernel fetch $(elapsed "$t_start" "$t_kernel") s)"
     exit "$rc" ;;
   timeout)
     print_console
