@@ -1,5 +1,14 @@
-# ecompass_transport: see DESIGN.md. No DDS dependency.
-add_library(ecompass_transport INTERFACE)
-target_include_directories(ecompass_transport INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(ecompass_transport INTERFACE Eigen3::Eigen)
+# ecompass_transport: CAN frames, SocketCAN, candump logs, DBC codec, mapping + E2E, sample
+# decoder. See DESIGN.md. No DDS dependency.
+add_library(ecompass_transport STATIC
+  src/can_frame.cpp
+  src/can_filter.cpp
+  src/dbc.cpp
+  src/e2e.cpp
+  src/mapping.cpp
+  src/sample_decoder.cpp)
+target_include_directories(ecompass_transport PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(ecompass_transport PUBLIC Eigen3::Eigen PRIVATE yaml-cpp ecompass_warnings)
+
+# The simulator of the reference module (issue 5), its own library: ecompass_sim.
 add_subdirectory(sim)

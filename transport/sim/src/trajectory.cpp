@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <numeric>
 #include <stdexcept>
 #include <string>
 
@@ -84,6 +85,17 @@ class TurntableTrajectory final : public Trajectory {
   double yaw0_, pitch_, roll_, rate_;
 };
 
+// A smooth triangle wave of period 2 pi and peak 1: the first three odd harmonics of the
+// triangle's Fourier series, sin x - sin 3x / 9 + sin 5x / 25 (peak 1 + 1/9 + 1/25), so the pitch
+// sweeps at a nearly constant rate instead of the sine's fast middle and slow ends.
+constexpr double kTrianglePeak = 1.0 + 1.0 / 9.0 + 1.0 / 25.0;
+double triangle(double x) {
+  return (std::sin(x) - std::sin(3.0 * x) / 9.0 + std::sin(5.0 * x) / 25.0) / kTrianglePeak;
+}
+double triangle_derivative(double x) {
+  return (std::cos(x) - std::cos(3.0 * x) / 3.0 + std::cos(5.0 * x) / 5.0) / kTrianglePeak;
+}
+
 // Hand tumble: roll turns whole revolutions, yaw whole revolutions (back to the start heading),
 // pitch sweeps +-amplitude in whole half-periods; all on a warped time that starts and ends at
 // rest, so the module starts and ends level, still, at the initial heading.
@@ -97,12 +109,18 @@ class TumbleTrajectory final : public Trajectory {
     const double tau_end = warp_.integral(duration);
     if (tau_end <= 0.0) return;
     const auto whole = [](double x) { return std::max(1.0, std::round(x)); };
-    const double roll_turns = whole(tau_end * p.tumble_roll_rate_deg_s / 360.0);
+    double roll_turns = whole(tau_end * p.tumble_roll_rate_deg_s / 360.0);
     const double yaw_turns = whole(tau_end * p.tumble_yaw_rate_deg_s / 360.0);
-    const double pitch_halves = whole(2.0 * tau_end / p.tumble_pitch_period_s);
+    double pitch_cycles = whole(tau_end / p.tumble_pitch_period_s);
+    // Commensurate counts make the path close on itself early and leave holes in the sphere:
+    // pitch cycles differ from yaw turns, roll turns are coprime with pitch cycles.
+    if (pitch_cycles == yaw_turns) pitch_cycles += 1.0;
+    while (std::gcd(static_cast<long>(roll_turns), static_cast<long>(pitch_cycles)) != 1) {
+      roll_turns += 1.0;
+    }
     roll_rate_ = kTwoPi * roll_turns / tau_end;
     yaw_rate_ = kTwoPi * yaw_turns / tau_end;
-    pitch_omega_ = kPi * pitch_halves / tau_end;
+    pitch_omega_ = kTwoPi * pitch_cycles / tau_end;
   }
 
   TrajectoryState state(double t) const override {
@@ -113,8 +131,8 @@ class TumbleTrajectory final : public Trajectory {
     m.roll_rate = roll_rate_ * w;
     m.yaw = yaw0_ + yaw_rate_ * tau;
     m.yaw_rate = yaw_rate_ * w;
-    m.pitch = pitch_amplitude_ * std::sin(pitch_omega_ * tau);
-    m.pitch_rate = pitch_amplitude_ * pitch_omega_ * std::cos(pitch_omega_ * tau) * w;
+    m.pitch = pitch_amplitude_ * triangle(pitch_omega_ * tau);
+    m.pitch_rate = pitch_amplitude_ * pitch_omega_ * triangle_derivative(pitch_omega_ * tau) * w;
     // The hand's linear acceleration: incommensurate sinusoids, faded with the motion.
     const Eigen::Vector3d a(std::sin(2.1 * tau), std::sin(1.7 * tau + 1.0),
                             0.7 * std::sin(2.9 * tau + 2.0));

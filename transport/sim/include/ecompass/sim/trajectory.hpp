@@ -51,11 +51,12 @@ struct TrajectoryParams {
   double turntable_rate_deg_s = 20.0;
 
   // tumble: nominal roll and yaw rates, deg/s (rounded so that whole revolutions fit, the
-  // motion ending level at the initial heading), pitch sweep amplitude, deg, and period, s.
-  double tumble_roll_rate_deg_s = 50.0;
-  double tumble_yaw_rate_deg_s = 20.0;
-  double tumble_pitch_amplitude_deg = 75.0;
-  double tumble_pitch_period_s = 9.0;
+  // motion ending level at the initial heading), amplitude, deg, and period, s, of the pitch
+  // sweep (a smoothed triangle wave). Defaults cover the sphere to within 20 deg in 30 s.
+  double tumble_roll_rate_deg_s = 120.0;
+  double tumble_yaw_rate_deg_s = 10.0;
+  double tumble_pitch_amplitude_deg = 80.0;
+  double tumble_pitch_period_s = 15.0;
   // Peak linear acceleration of the hand moving the module, m/s^2.
   double tumble_hand_accel_m_s2 = 0.3;
 

@@ -1,0 +1,303 @@
+#include "ecompass/transport/sample_decoder.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace ecompass::transport {
+
+const char* to_string(FrameVerdict v) {
+  switch (v) {
+    case FrameVerdict::kDecoded: return "decoded";
+    case FrameVerdict::kUnknownId: return "unknown id";
+    case FrameVerdict::kNonData: return "remote or error frame";
+    case FrameVerdict::kDlcTooShort: return "DLC too short";
+    case FrameVerdict::kCrcError: return "CRC error";
+    case FrameVerdict::kCounterRepeated: return "counter repeated";
+    case FrameVerdict::kCounterStale: return "counter stale";
+  }
+  return "?";
+}
+
+namespace detail {
+
+struct CompiledSensor {
+  SensorKind kind;
+  std::uint32_t sensor_id;
+  std::array<DbcSignal, 3> axes;
+  Eigen::Matrix3d to_body_si;  // mounting * scale_to_si
+  Eigen::Matrix3d mounting;
+  double scale_to_si;
+  std::uint32_t sequence = 0;
+};
+
+struct CompiledMessage {
+  std::string name;
+  std::uint32_t id = 0;
+  bool extended = false;
+  unsigned size = 0;
+  std::vector<CompiledSensor> sensors;
+  std::vector<DbcSignal> other_signals;  // unmapped signals (encoder writes them as 0 raw)
+  std::optional<DbcSignal> counter;
+  AliveCounterChecker checker;
+  std::optional<DbcSignal> crc;
+  unsigned crc_byte = 0;
+  std::uint16_t data_id = 0;
+  std::uint64_t next_counter = 0;  // encoder
+};
+
+}  // namespace detail
+
+namespace {
+
+std::uint32_t key_of(std::uint32_t id, bool extended) {
+  return id | (extended ? 0x80000000u : 0u);
+}
+
+// Compiles the mapping against the DBC; returns an error message or empty.
+std::string compile(const DbcDatabase& dbc, const Mapping& mapping,
+                    std::vector<detail::CompiledMessage>& out) {
+  for (std::size_t i = 0; i < mapping.messages.size(); ++i) {
+    const MessageMapping& mm = mapping.messages[i];
+    const std::string w = "mapping messages[" + std::to_string(i) + "] (" + mm.message + ")";
+    const DbcMessage* m = dbc.find_message(mm.message);
+    if (!m) return w + ": no message of that name in the DBC";
+    for (const auto& other : out)
+      if (other.id == m->id && other.extended == m->extended)
+        return w + ": message mapped twice";
+    detail::CompiledMessage cm;
+    cm.name = m->name;
+    cm.id = m->id;
+    cm.extended = m->extended;
+    cm.size = m->size;
+    auto signal = [&](const std::string& name, const std::string& role,
+                      std::string& error) -> const DbcSignal* {
+      const DbcSignal* s = m->find_signal(name);
+      if (!s) {
+        error = w + ": " + role + " signal '" + name + "' not in DBC message " + m->name;
+        return nullptr;
+      }
+      if (s->multiplex_value || s->is_multiplexor) {
+        error = w + ": " + role + " signal '" + name + "' is multiplexed (not supported here)";
+        return nullptr;
+      }
+      return s;
+    };
+    std::string error;
+    std::vector<std::string> used;
+    for (const auto& sm : mm.sensors) {
+      detail::CompiledSensor cs;
+      cs.kind = sm.kind;
+      cs.sensor_id = sm.sensor_id;
+      cs.scale_to_si = sm.scale_to_si;
+      cs.mounting = sm.mounting;
+      cs.to_body_si = sm.mounting * sm.scale_to_si;
+      for (std::size_t k = 0; k < 3; ++k) {
+        const DbcSignal* s = signal(sm.axes[k], std::string(to_string(sm.kind)) + " axis", error);
+        if (!s) return error;
+        cs.axes[k] = *s;
+        used.push_back(s->name);
+      }
+      cm.sensors.push_back(cs);
+    }
+    if (mm.counter) {
+      const DbcSignal* s = signal(mm.counter->signal, "counter", error);
+      if (!s) return error;
+      if (s->is_signed || s->value_type != SignalValueType::kInteger || s->length > 31)
+        return w + ": counter signal '" + s->name + "' must be an unsigned integer of <= 31 bits";
+      cm.counter = *s;
+      AliveCounterParams p;
+      p.modulus = 1u << s->length;
+      p.resync_after_rejects = mm.counter->resync_after_rejects;
+      p.resync_gap_ns = static_cast<std::int64_t>(mm.counter->resync_gap_s * 1e9);
+      cm.checker = AliveCounterChecker(p);
+      used.push_back(s->name);
+    }
+    if (mm.crc) {
+      const DbcSignal* s = signal(mm.crc->signal, "CRC", error);
+      if (!s) return error;
+      if (s->length != 8 || s->start_bit % 8 != (s->byte_order == ByteOrder::kIntel ? 0u : 7u))
+        return w + ": CRC signal '" + s->name + "' must be 8 bits, byte aligned";
+      cm.crc = *s;
+      cm.crc_byte = s->first_byte();
+      cm.data_id = mm.crc->data_id ? *mm.crc->data_id : static_cast<std::uint16_t>(m->id & 0xFFFFu);
+      used.push_back(s->name);
+    }
+    for (const auto& s : m->signals)
+      if (std::find(used.begin(), used.end(), s.name) == used.end()) cm.other_signals.push_back(s);
+    out.push_back(std::move(cm));
+  }
+  return {};
+}
+
+}  // namespace
+
+SampleDecoder::SampleDecoder(SampleDecoder&&) noexcept = default;
+SampleDecoder::SampleDecoder(const SampleDecoder&) = default;
+SampleDecoder& SampleDecoder::operator=(const SampleDecoder&) = default;
+SampleDecoder& SampleDecoder::operator=(SampleDecoder&&) noexcept = default;
+SampleDecoder::~SampleDecoder() = default;
+
+SampleDecoder::CreateResult SampleDecoder::create(const DbcDatabase& dbc, const Mapping& mapping) {
+  CreateResult r;
+  SampleDecoder d;
+  r.error = compile(dbc, mapping, d.messages_);
+  if (!r.error.empty()) return r;
+  for (std::uint32_t i = 0; i < d.messages_.size(); ++i)
+    d.index_.emplace_back(key_of(d.messages_[i].id, d.messages_[i].extended), i);
+  std::sort(d.index_.begin(), d.index_.end());
+  r.decoder = std::move(d);
+  return r;
+}
+
+void SampleDecoder::reset() {
+  counters_ = {};
+  for (auto& m : messages_) {
+    m.checker.reset();
+    for (auto& s : m.sensors) s.sequence = 0;
+  }
+}
+
+FrameVerdict SampleDecoder::decode(const CanFrame& frame, std::vector<SensorSample>& out) {
+  ++counters_.frames;
+  if (frame.remote || frame.error) {
+    ++counters_.non_data;
+    return FrameVerdict::kNonData;
+  }
+  const std::uint32_t key = key_of(frame.id, frame.extended);
+  auto it = std::lower_bound(index_.begin(), index_.end(), std::make_pair(key, std::uint32_t{0}));
+  if (it == index_.end() || it->first != key) {
+    ++counters_.unknown_id;
+    return FrameVerdict::kUnknownId;
+  }
+  detail::CompiledMessage& m = messages_[it->second];
+  if (frame.len < m.size) {
+    ++counters_.dlc_too_short;
+    return FrameVerdict::kDlcTooShort;
+  }
+  const std::uint8_t* data = frame.data.data();
+  if (m.crc) {
+    const auto expected = compute_e2e_crc(m.data_id, data, m.size, m.crc_byte);
+    if (data[m.crc_byte] != expected) {
+      ++counters_.crc_errors;
+      return FrameVerdict::kCrcError;
+    }
+  }
+  std::uint32_t common_flags = (m.crc || m.counter) ? 0u : kSampleUnchecked;
+  if (m.counter) {
+    const CounterCheck c = m.checker.check(extract_raw(*m.counter, data), frame.stamp_ns);
+    switch (c.verdict) {
+      case CounterVerdict::kRepeated:
+        ++counters_.counter_repeated;
+        return FrameVerdict::kCounterRepeated;
+      case CounterVerdict::kStale:
+        ++counters_.counter_stale;
+        return FrameVerdict::kCounterStale;
+      case CounterVerdict::kFramesLost:
+        counters_.frames_lost += c.lost;
+        common_flags |= kSampleFramesLost;
+        break;
+      case CounterVerdict::kInitial:
+        if (counters_.frames_decoded > 0) ++counters_.counter_resyncs;
+        common_flags |= kSampleResynced;
+        break;
+      case CounterVerdict::kOk:
+        break;
+    }
+  }
+  for (auto& s : m.sensors) {
+    Eigen::Vector3d v;
+    std::uint32_t flags = common_flags;
+    for (int k = 0; k < 3; ++k) {
+      const DbcSignal& sig = s.axes[static_cast<std::size_t>(k)];
+      const double p = raw_to_physical(sig, extract_raw(sig, data));
+      if (sig.has_range() && (p < sig.minimum || p > sig.maximum)) flags |= kSampleOutOfRange;
+      v[k] = p;
+    }
+    if (flags & kSampleOutOfRange) ++counters_.out_of_range;
+    SensorSample& out_sample = out.emplace_back();
+    out_sample.kind = s.kind;
+    out_sample.sensor_id = s.sensor_id;
+    out_sample.value = s.to_body_si * v;
+    out_sample.stamp_ns = frame.stamp_ns;
+    out_sample.flags = flags;
+    out_sample.frame_id = frame.id;
+    out_sample.sequence = s.sequence++;
+    ++counters_.samples;
+  }
+  ++counters_.frames_decoded;
+  return FrameVerdict::kDecoded;
+}
+
+// ---- encoder ------------------------------------------------------------------------------------
+struct SampleEncoder::State {
+  std::vector<detail::CompiledMessage> messages;
+  detail::CompiledMessage& find(std::string_view name) {
+    for (auto& m : messages)
+      if (m.name == name) return m;
+    throw std::invalid_argument("SampleEncoder: no mapped message " + std::string(name));
+  }
+};
+
+SampleEncoder::SampleEncoder(SampleEncoder&&) noexcept = default;
+SampleEncoder& SampleEncoder::operator=(SampleEncoder&&) noexcept = default;
+SampleEncoder::~SampleEncoder() = default;
+
+SampleEncoder::CreateResult SampleEncoder::create(const DbcDatabase& dbc, const Mapping& mapping) {
+  CreateResult r;
+  SampleEncoder e;
+  e.state_ = std::make_unique<State>();
+  r.error = compile(dbc, mapping, e.state_->messages);
+  if (r.error.empty()) r.encoder = std::move(e);
+  return r;
+}
+
+std::vector<std::string> SampleEncoder::message_names() const {
+  std::vector<std::string> names;
+  for (const auto& m : state_->messages) names.push_back(m.name);
+  return names;
+}
+
+std::vector<SensorKind> SampleEncoder::sensors_of(std::string_view message) const {
+  std::vector<SensorKind> kinds;
+  for (const auto& s : state_->find(message).sensors) kinds.push_back(s.kind);
+  return kinds;
+}
+
+void SampleEncoder::set_next_counter(std::string_view message, std::uint64_t counter) {
+  state_->find(message).next_counter = counter;
+}
+
+CanFrame SampleEncoder::encode(std::string_view message, const BodyValues& values,
+                               std::int64_t stamp_ns) {
+  detail::CompiledMessage& m = state_->find(message);
+  CanFrame f;
+  f.id = m.id;
+  f.extended = m.extended;
+  f.len = static_cast<std::uint8_t>(m.size);
+  f.fd = m.size > 8;
+  f.stamp_ns = stamp_ns;
+  std::uint8_t* data = f.data.data();
+  for (const auto& s : m.sensors) {
+    const std::optional<Eigen::Vector3d>* body = s.kind == SensorKind::kMag     ? &values.mag
+                                                 : s.kind == SensorKind::kAccel ? &values.accel
+                                                                                : &values.gyro;
+    for (std::size_t k = 0; k < 3; ++k) {
+      if (!body->has_value()) {
+        insert_raw(s.axes[k], 0, data);
+        continue;
+      }
+      const Eigen::Vector3d sensor = s.mounting.transpose() * (**body) / s.scale_to_si;
+      encode_signal(s.axes[k], sensor[static_cast<Eigen::Index>(k)], data);
+    }
+  }
+  if (m.counter) {
+    const std::uint64_t modulus = std::uint64_t{1} << m.counter->length;
+    insert_raw(*m.counter, m.next_counter % modulus, data);
+    m.next_counter = (m.next_counter + 1) % modulus;
+  }
+  if (m.crc) data[m.crc_byte] = compute_e2e_crc(m.data_id, data, m.size, m.crc_byte);
+  return f;
+}
+
+}  // namespace ecompass::transport
