@@ -2,11 +2,14 @@
 # decoder. See DESIGN.md. No DDS dependency.
 add_library(ecompass_transport STATIC
   src/can_frame.cpp
+  src/bus_state.cpp
   src/can_filter.cpp
+  src/candump.cpp
   src/dbc.cpp
   src/e2e.cpp
   src/mapping.cpp
-  src/sample_decoder.cpp)
+  src/sample_decoder.cpp
+  src/socketcan.cpp)
 target_include_directories(ecompass_transport PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(ecompass_transport PUBLIC Eigen3::Eigen PRIVATE yaml-cpp ecompass_warnings)
 
