@@ -384,6 +384,7 @@ ReceiveResult SocketCanReceiver::receive(std::vector<CanFrame>& frames,
         std::this_thread::sleep_for(std::min<std::chrono::nanoseconds>(d.options.reconnect_poll, deadline - now));
         continue;
       }
+      return finish(ReceiveStatus::kOk);  // the kInterfaceUp event, at once
     }
     const auto now = std::chrono::steady_clock::now();
     const auto left = deadline > now ? deadline - now : std::chrono::nanoseconds(0);
