@@ -38,6 +38,8 @@
 #                           with -unsigned appended)
 #   ECOMPASS_VM_KERNEL_DEB  path of an already downloaded kernel .deb (no apt access needed)
 #   ECOMPASS_VM_QEMU        qemu binary (default qemu-system-x86_64)
+#   ECOMPASS_VM_QEMU_ARGS   extra qemu flags (split on spaces)
+#   ECOMPASS_VM_PVH=0       boot the compressed bzImage instead of the unpacked ELF kernel (PVH)
 #   ECOMPASS_VM_KEEP=1      keep the per-run work directory (initramfs, console log)
 set -u -o pipefail
 
@@ -129,9 +131,18 @@ if [[ -z $kernel_pkg && -n ${ECOMPASS_VM_KERNEL_DEB:-} ]]; then
 fi
 if [[ -z $kernel_pkg ]]; then
   # The metapackage names the current ABI, e.g. linux-image-6.1.0-58-amd64; the -unsigned variant
-  # holds the same kernel and modules without the Secure Boot signatures (PLATFORM.md).
-  dep=$(apt-cache depends linux-image-amd64 2>/dev/null | awk '$1 == "Depends:" && $2 ~ /^linux-image-[0-9]/ { print $2; exit }')
-  [[ -n $dep ]] && kernel_pkg=${dep%-unsigned}-unsigned
+  # holds the same kernel and modules without the Secure Boot signatures (PLATFORM.md). The answer
+  # is remembered for 12 hours (apt-cache takes seconds on a busy host).
+  answer=$cache/kernel-package
+  if [[ -s $answer && -n $(find "$answer" -mmin -720 2>/dev/null) ]]; then
+    kernel_pkg=$(<"$answer")
+  else
+    dep=$(apt-cache depends linux-image-amd64 2>/dev/null | awk '$1 == "Depends:" && $2 ~ /^linux-image-[0-9]/ { print $2; exit }')
+    if [[ -n $dep ]]; then
+      kernel_pkg=${dep%-unsigned}-unsigned
+      printf '%s\n' "$kernel_pkg" >"$answer.$$" && mv "$answer.$$" "$answer"
+    fi
+  fi
 fi
 if [[ -z $kernel_pkg ]]; then
   # No apt metadata (offline, or not Debian): fall back to a kernel cached earlier.
@@ -186,9 +197,27 @@ fetch_kernel() {
   rm -rf "$tmp"
 }
 
+# The bzImage decompresses itself in the guest, which under TCG takes 5-13 s. Debian's kernel has a
+# PVH entry point (CONFIG_PVH), so qemu can boot the uncompressed ELF directly: unpack it once.
+unpack_vmlinux() {
+  local off
+  off=$(LC_ALL=C grep -obUaP '\xfd\x37\x7a\x58\x5a\x00' "$kdir/vmlinuz" 2>/dev/null | head -n1 | cut -d: -f1)
+  if [[ -n $off ]] && command -v xz >/dev/null && command -v readelf >/dev/null; then
+    # xz stops with an error at the data after the stream; the result is checked instead.
+    tail -c +$((off + 1)) "$kdir/vmlinuz" | xz -dc >"$kdir/vmlinux.tmp" 2>/dev/null
+    # XEN_ELFNOTE_PHYS32_ENTRY (18) is the PVH entry note.
+    if LC_ALL=C readelf -n "$kdir/vmlinux.tmp" 2>/dev/null | grep -q 'Unknown note type: (0x00000012)'; then
+      mv "$kdir/vmlinux.tmp" "$kdir/vmlinux"; return
+    fi
+  fi
+  rm -f "$kdir/vmlinux.tmp"; : >"$kdir/vmlinux.none"
+}
 flock 9
 [[ -s $kdir/vmlinuz && -s $kdir/release ]] || fetch_kernel
+[[ ${ECOMPASS_VM_PVH:-1} == 0 || -s $kdir/vmlinux || -e $kdir/vmlinux.none ]] || unpack_vmlinux
 flock -u 9
+boot_image=$kdir/vmlinuz
+[[ ${ECOMPASS_VM_PVH:-1} != 0 && -s $kdir/vmlinux ]] && boot_image=$kdir/vmlinux
 kernel_release=$(<"$kdir/release")
 t_kernel=$(now)
 [[ $prepare_only == 1 ]] && { say "kernel $kernel_release ready in $kdir"; exit 0; }
@@ -362,12 +391,14 @@ chmod 755 "$root/init"
 make_cpio "$root" "$work/run.cpio"
 cat "$base/base.cpio" "$work/run.cpio" >"$work/initramfs.cpio" || die "cannot write $work/initramfs.cpio" 125
 t_image=$(now)
-say "kernel $kernel_release, initramfs $(( $(stat -c %s "$work/initramfs.cpio") / 1024 )) KiB; booting (limit ${timeout_s} s)"
+say "kernel $kernel_release ($([[ $boot_image == */vmlinux ]] && echo "uncompressed, PVH entry" || echo bzImage)), initramfs $(( $(stat -c %s "$work/initramfs.cpio") / 1024 )) KiB; booting (limit ${timeout_s} s)"
 
 # ---- Boot ---------------------------------------------------------------------------------------
 declare -a qemu_args=(-nographic -no-reboot -m "$mem_mb" -smp "$smp" -cpu max -accel tcg,thread=multi
-  -nic none -kernel "$kdir/vmlinuz" -initrd "$work/initramfs.cpio"
+  -nic none -kernel "$boot_image" -initrd "$work/initramfs.cpio"
   -append 'console=ttyS0 quiet loglevel=3 panic=-1 oops=panic rdinit=/init')
+# shellcheck disable=SC2206 # deliberately word-split: extra qemu flags for experiments
+[[ -n ${ECOMPASS_VM_QEMU_ARGS:-} ]] && qemu_args+=($ECOMPASS_VM_QEMU_ARGS)
 i=0
 for d in "${shares_ro[@]}"; do
   qemu_args+=(-virtfs "local,path=$d,mount_tag=share$i,security_model=none,readonly=on"); i=$((i + 1))

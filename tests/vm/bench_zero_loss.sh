@@ -1,0 +1,58 @@
+#!/bin/bash
+# bench_zero_loss.sh: the issue-5 figure "zero frames lost while receiving at 100 % load of a
+# 1 Mbit/s bus (about 8,000 classic 8-byte frames/s) for 60 s", measured with the real socket
+# inside the VM harness. Boots the VM once and runs the transport's socketcan_load_bench inside;
+# the bench prints frames sent/received/lost and the rate; its exit status is non-zero on loss.
+#
+# Usage: bench_zero_loss.sh [--bench PATH] [--duration S] [--cangen] [-- extra bench args]
+#   --bench PATH   the socketcan_load_bench program (default: build/bin/socketcan_load_bench)
+#   --duration S   seconds of load (default 60)
+#   --cangen       also measure can-utils alone as an independent reference for what the guest
+#                  kernel sustains: cangen -> candump on vcan0, as fast as cangen can send
+#                  (cangen paces by sleeping per frame, which in TCG gives only ~830 frames/s at
+#                  a 0.125 ms gap, so it cannot produce a paced 8,000 frames/s)
+# Exit: the bench's exit status (77 when the VM cannot run on this host).
+set -u -o pipefail
+here=$(cd "$(dirname "$0")" && pwd)
+bench=$here/../../build/bin/socketcan_load_bench
+duration=60
+cangen=0
+while [[ $# -gt 0 ]]; do
+  case $1 in
+    --bench) bench=${2:?}; shift 2 ;;
+    --duration) duration=${2:?}; shift 2 ;;
+    --cangen) cangen=1; shift ;;
+    --) shift; break ;;
+    -h|--help) sed -n '2,/^set -u/p' "$0" | sed '$d; s/^# \{0,1\}//'; exit 0 ;;
+    *) break ;;  # extra args for the bench (./run bench passes its own)
+  esac
+done
+[[ $duration =~ ^[0-9]+$ && $duration -gt 0 ]] || { echo "bench_zero_loss: --duration must be a positive integer" >&2; exit 2; }
+[[ -x $bench ]] || { echo "bench_zero_loss: $bench not built (cmake --build BUILD --target socketcan_load_bench)" >&2; exit 2; }
+bench=$(readlink -f "$bench")
+limit=$((duration + 180))
+
+echo "== zero-loss receive at 100 % load of a 1 Mbit/s bus, ${duration} s, real SocketCAN (vcan0) in qemu =="
+"$here/run_in_vm.sh" --timeout "$limit" -- "$bench" --duration "$duration" "$@"
+rc=$?
+
+if [[ $cangen == 1 && $rc -ne 77 ]]; then
+  # Reference without project code: cangen unpaced (-g 0, -p 10: wait on ENOBUFS instead of
+  # failing) with 8-byte frames and an incrementing payload; candump -d reports socket drops.
+  n=$((duration * 8000))
+  echo "== reference: cangen -> candump, $n 8-byte frames, unpaced =="
+  "$here/run_in_vm.sh" --timeout "$limit" -- /bin/sh -c "
+    candump -d -r 4194304 vcan0 >/tmp/rx.txt 2>/tmp/rx.err & pid=\$!
+    until grep -q '^ *vcan0' /proc/net/can/rcvlist_all; do sleep 0.05; done
+    read t0 _ </proc/uptime
+    cangen vcan0 -g 1 -c 8 -I 123 -L 8 -D i -n $n -p 10 || echo 'cangen failed'
+    read t1 _ </proc/uptime
+    sleep 1; kill -INT \$pid; wait \$pid
+    got=\$(grep -c vcan0 /tmp/rx.txt)
+    drops=\$(grep -ci dropped /tmp/rx.txt /tmp/rx.err | awk -F: '{ s += \$NF } END { print s + 0 }')
+    awk -v n=$n -v got=\$got -v t0=\$t0 -v t1=\$t1 -v d=\$drops 'BEGIN {
+      printf \"cangen sent %d frames in %.1f s (%.0f frames/s); candump received %d, lost %d, drop reports %d\n\",
+             n, t1 - t0, n / (t1 - t0), got, n - got, d }'
+    [ \$got -eq $n ]"
+fi
+exit $rc
