@@ -4,7 +4,8 @@
 # inside the VM harness. Boots the VM once and runs the transport's socketcan_load_bench inside;
 # the bench prints frames sent/received/lost and the rate; its exit status is non-zero on loss.
 #
-# Usage: bench_zero_loss.sh [--bench PATH] [--duration S] [--cangen] [-- extra bench args]
+# Usage: bench_zero_loss.sh [--bench PATH] [--duration S] [--cangen] [bench options, e.g.
+#        --rcvbuf BYTES --rate N --batch N --interface IF]
 #   --bench PATH   the socketcan_load_bench program (default: build/bin/socketcan_load_bench)
 #   --duration S   seconds of load (default 60)
 #   --cangen       also measure can-utils alone as an independent reference for what the guest
@@ -17,14 +18,16 @@ here=$(cd "$(dirname "$0")" && pwd)
 bench=$here/../../build/bin/socketcan_load_bench
 duration=60
 cangen=0
+declare -a bench_args=()
 while [[ $# -gt 0 ]]; do
   case $1 in
     --bench) bench=${2:?}; shift 2 ;;
     --duration) duration=${2:?}; shift 2 ;;
     --cangen) cangen=1; shift ;;
-    --) shift; break ;;
+    --) shift; bench_args+=("$@"); break ;;
     -h|--help) sed -n '2,/^set -u/p' "$0" | sed '$d; s/^# \{0,1\}//'; exit 0 ;;
-    *) break ;;  # extra args for the bench (./run bench passes its own)
+    --rate|--batch|--rcvbuf|--interface) bench_args+=("$1" "${2:?$1 needs a value}"); shift 2 ;;
+    *) bench_args+=("$1"); shift ;;  # anything else goes to the bench as is
   esac
 done
 [[ $duration =~ ^[0-9]+$ && $duration -gt 0 ]] || { echo "bench_zero_loss: --duration must be a positive integer" >&2; exit 2; }
@@ -32,8 +35,8 @@ done
 bench=$(readlink -f "$bench")
 limit=$((duration + 180))
 
-echo "== zero-loss receive at 100 % load of a 1 Mbit/s bus, ${duration} s, real SocketCAN (vcan0) in qemu =="
-"$here/run_in_vm.sh" --timeout "$limit" -- "$bench" --duration "$duration" "$@"
+echo "== zero-loss receive at 100 % load of a 1 Mbit/s bus, ${duration} s, real SocketCAN (vcan) in qemu =="
+"$here/run_in_vm.sh" --timeout "$limit" -- "$bench" --duration "$duration" "${bench_args[@]}"
 rc=$?
 
 if [[ $cangen == 1 && $rc -ne 77 ]]; then
