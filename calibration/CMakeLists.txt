@@ -1,4 +1,11 @@
 # ecompass_calibration: see DESIGN.md. No DDS dependency.
-add_library(ecompass_calibration INTERFACE)
-target_include_directories(ecompass_calibration INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(ecompass_calibration INTERFACE Eigen3::Eigen)
+add_library(ecompass_calibration STATIC
+  src/calibration_types.cpp
+  src/coverage.cpp
+  src/algebraic_fit.cpp
+  src/geometric_refinement.cpp
+  src/heading_prediction.cpp
+  src/ellipsoid_fit.cpp)
+target_include_directories(ecompass_calibration PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(ecompass_calibration PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
+  PRIVATE fmt::fmt ecompass_warnings)
