@@ -8,10 +8,12 @@
 #        --rcvbuf BYTES --rate N --batch N --interface IF]
 #   --bench PATH   the socketcan_load_bench program (default: build/bin/socketcan_load_bench)
 #   --duration S   seconds of load (default 60)
-#   --cangen       also measure can-utils alone as an independent reference for what the guest
-#                  kernel sustains: cangen -> candump on vcan0, as fast as cangen can send
-#                  (cangen paces by sleeping per frame, which in TCG gives only ~830 frames/s at
-#                  a 0.125 ms gap, so it cannot produce a paced 8,000 frames/s)
+#   --cangen       also run can-utils alone as an independent reference: cangen -> candump on
+#                  vcan0, bursts of 8 frames with a 1 ms gap, duration x 8,000 frames. cangen
+#                  paces by sleeping after each burst, and a guest sleep under TCG overshoots
+#                  (a 0.125 ms gap per frame gave ~830 frames/s, 8 per 1 ms ~2,800 frames/s), so
+#                  this reference is slower than 8,000 frames/s; unpaced (-g 0) cangen sent
+#                  ~40,000 frames/s and candump (writing text) lost ~45 %.
 # Exit: the bench's exit status (77 when the VM cannot run on this host).
 set -u -o pipefail
 here=$(cd "$(dirname "$0")" && pwd)
@@ -40,10 +42,10 @@ echo "== zero-loss receive at 100 % load of a 1 Mbit/s bus, ${duration} s, real 
 rc=$?
 
 if [[ $cangen == 1 && $rc -ne 77 ]]; then
-  # Reference without project code: cangen unpaced (-g 0, -p 10: wait on ENOBUFS instead of
-  # failing) with 8-byte frames and an incrementing payload; candump -d reports socket drops.
+  # Reference without project code: cangen in bursts of 8 with a 1 ms gap (-p 10: wait on
+  # ENOBUFS instead of failing), 8-byte frames, incrementing payload; candump -d reports drops.
   n=$((duration * 8000))
-  echo "== reference: cangen -> candump, $n 8-byte frames, unpaced =="
+  echo "== reference: cangen -> candump, $n 8-byte frames in bursts of 8 every 1 ms =="
   "$here/run_in_vm.sh" --timeout "$limit" -- /bin/sh -c "
     candump -d -r 4194304 vcan0 >/tmp/rx.txt 2>/tmp/rx.err & pid=\$!
     until grep -q '^ *vcan0' /proc/net/can/rcvlist_all; do sleep 0.05; done

@@ -54,7 +54,7 @@ prepare_only=0
 declare -a extra_bins=() shares_ro=() shares_rw=() vcans=() envs=()
 
 say() { [[ $quiet == 1 ]] || printf '%s: %s\n' "$SELF" "$*" >&2; }
-die() { printf '%s: error: %s\n' "$SELF" "$*" >&2; exit "${2:-2}"; }
+die() { printf '%s: error: %s\n' "$SELF" "$1" >&2; exit "${2:-2}"; }
 skip() { printf '%s: SKIPPED: %s\n' "$SELF" "$*" >&2; exit "$SKIP"; }
 now() { printf '%s' "${EPOCHREALTIME/,/.}"; }
 elapsed() { awk -v a="$1" -v b="$2" 'BEGIN { printf "%.1f", b - a }'; }
