@@ -364,9 +364,9 @@ exit_marker="@@ECOMPASS-VM-EXIT-$nonce="
   echo 'mkdir -p /dev/shm /dev/pts; mount -t tmpfs -o mode=1777 shm /dev/shm; mount -t devpts devpts /dev/pts'
   echo 'stop() { sync; poweroff -f; reboot -f; }'
   echo "fail() { echo; echo \"run_in_vm guest: \$*\"; echo '${exit_marker}125@@'; stop; }"
-  mods='$(cat /etc/vm-modules-can)'
-  [[ ${#shares_ro[@]} -gt 0 || ${#shares_rw[@]} -gt 0 ]] && mods+=' $(cat /etc/vm-modules-9p)'
-  echo "for m in $mods; do insmod /lib/modules/$kernel_release/\$m || fail \"insmod \$m failed\"; done"
+  guest_mods='$(cat /etc/vm-modules-can)'
+  [[ ${#shares_ro[@]} -gt 0 || ${#shares_rw[@]} -gt 0 ]] && guest_mods+=' $(cat /etc/vm-modules-9p)'
+  echo "for m in $guest_mods; do insmod /lib/modules/$kernel_release/\$m || fail \"insmod \$m failed\"; done"
   echo 'ip link set lo up && ip link set lo multicast on || fail "cannot bring lo up"'
   for v in "${vcans[@]}"; do
     echo "ip link add dev ${v%%:*} type vcan && ip link set ${v%%:*} mtu ${v##*:} && ip link set ${v%%:*} up || fail 'cannot create ${v%%:*}'"
@@ -420,7 +420,7 @@ state=boot
 t_ready=
 pending=
 blanks=0
-guest_up=?
+guest_up='?'
 deadline=$(( EPOCHSECONDS + timeout_s ))
 while :; do
   line=
@@ -440,7 +440,7 @@ while :; do
     *"$begin_marker"*) state=run; t_ready=$(now) ;;
     *'run_in_vm guest: ready after '*) guest_up=${line##*ready after }; guest_up=${guest_up%% *} ;;
     *"$exit_marker"*)
-      rc=${line#*"$exit_marker"}; rc=${rc%%@@*}; state=done
+      rc=${line#*"$exit_marker"}; rc=${rc%%@@*}; state=finished
       # The guest echoes one newline before the marker (for output without a final newline).
       for (( ; blanks > 1; blanks-- )); do echo; done
       break ;;
@@ -456,7 +456,7 @@ while :; do
 done
 # Let the guest power off by itself (it syncs first; up to 5 s), keeping its last words, then make
 # sure qemu is gone.
-if [[ $state == done ]]; then
+if [[ $state == finished ]]; then
   while IFS= read -r -t 5 line <&3; do printf '%s\n' "${line%$'\r'}" >>"$console"; done
 fi
 exec 3<&-
@@ -472,7 +472,7 @@ print_console() {
   echo "$SELF: ---" >&2
 }
 case $state in
-  done)
+  finished)
     [[ $rc =~ ^[0-9]+$ ]] || { print_console; die "garbled result marker from the guest: '$rc'" 125; }
     boot_s=$(elapsed "$t_image" "${t_ready:-$t_end}")
     say "exit status $rc; boot $boot_s s (guest kernel uptime $guest_up s), command $(elapsed "${t_ready:-$t_end}" "$t_end") s, total $(elapsed "$t_start" "$t_end") s (kernel fetch $(elapsed "$t_start" "$t_kernel") s)"
