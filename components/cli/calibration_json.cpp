@@ -1,5 +1,6 @@
 #include "calibration_json.hpp"
 
+#include <Eigen/Dense>
 #include <cmath>
 #include <nlohmann/json.hpp>
 
