@@ -6,4 +6,5 @@
 namespace ecompass::cli {
 
 // Add new subcommands here and call them from main.cpp.
+void add_decode_command(CLI::App& app, Command& command);
 }  // namespace ecompass::cli

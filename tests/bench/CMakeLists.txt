@@ -1,1 +1,8 @@
 # Tests in tests/bench/ (see tests/CMakeLists.txt for ecompass_add_test).
+# transport (issue 5): decode throughput (target >= 1,000,000 frames/s on one core).
+if(NOT TARGET benchmark::benchmark)
+  find_package(benchmark REQUIRED)
+endif()
+add_executable(bench_transport bench_transport.cpp)
+target_link_libraries(bench_transport PRIVATE ecompass_transport benchmark::benchmark ecompass_warnings)
+target_compile_definitions(bench_transport PRIVATE ECOMPASS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

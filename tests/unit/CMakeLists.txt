@@ -2,3 +2,16 @@
 ecompass_add_test(idl_roundtrip_test SOURCES idl_roundtrip_test.cpp LIBS ecompass_idl ecompass_dds)
 ecompass_add_test(sim_model_test SOURCES sim_model_test.cpp LIBS ecompass_sim LABELS sim)
 ecompass_add_test(sim_frames_test SOURCES sim_frames_test.cpp LIBS ecompass_sim ecompass_transport LABELS sim)
+# transport (issue 5): no CAN needed; the real-socket tests are tests/vm/socketcan_vm_test.cpp.
+ecompass_add_test(transport_filter_test SOURCES transport_filter_test.cpp LIBS ecompass_transport LABELS transport)
+ecompass_add_test(transport_dbc_test SOURCES transport_dbc_test.cpp LIBS ecompass_transport LABELS transport)
+ecompass_add_test(transport_decoder_test SOURCES transport_decoder_test.cpp LIBS ecompass_transport LABELS transport)
+ecompass_add_test(transport_candump_test SOURCES transport_candump_test.cpp LIBS ecompass_transport LABELS transport)
+ecompass_add_test(transport_socketcan_host_test SOURCES transport_socketcan_host_test.cpp LIBS ecompass_transport LABELS transport)
+ecompass_add_test(transport_canmatrix_test SOURCES transport_canmatrix_test.cpp
+  LIBS ecompass_transport ecompass_test_support nlohmann_json::nlohmann_json LABELS transport)
+ecompass_add_test(transport_decode_cli_test SOURCES transport_decode_cli_test.cpp
+  LIBS ecompass_transport ecompass_test_support ecompass_cli_support LABELS transport)
+if(TARGET transport_decode_cli_test)
+  add_dependencies(transport_decode_cli_test ecompass)  # runs build/bin/ecompass decode
+endif()

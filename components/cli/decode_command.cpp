@@ -1,0 +1,186 @@
+// `ecompass decode`: a candump log -> the CSV that `ecompass calibrate` and `ecompass fuse` read.
+//
+//   ecompass decode --input FILE.log --output FILE.csv [--dbc F --mapping F] [--window-ms W]
+//                   [--interface can0] [--sensor-id N] [--absolute-time]
+//
+// Output columns: t_s,acc_x,acc_y,acc_z,gyr_x,gyr_y,gyr_z,mag_x,mag_y,mag_z in the body frame
+// (m/s^2 specific force, rad/s, uT). One row per time step: samples whose stamps lie within
+// --window-ms of the row's first sample share a row (one sample per sensor kind); a sensor with no
+// sample in that step leaves its cells empty. t_s is seconds since the first frame of the log
+// (printed on stderr), or since the epoch with --absolute-time.
+// Malformed log lines are reported with their line number and skipped; decoder counters (unknown
+// ids, short DLC, CRC/counter rejects, out-of-range) are printed. Exit 0 when rows were written,
+// 1 on a fatal error or when no sample could be decoded.
+#include <unistd.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "commands.hpp"
+#include "csv_table.hpp"
+#include "ecompass/transport/candump.hpp"
+#include "ecompass/transport/dbc.hpp"
+#include "ecompass/transport/mapping.hpp"
+#include "ecompass/transport/sample_decoder.hpp"
+
+namespace ecompass::cli {
+namespace {
+
+namespace tr = ecompass::transport;
+
+struct DecodeConfig {
+  std::string input;
+  std::string output;
+  std::string dbc;
+  std::string mapping;
+  double window_ms = 1.0;
+  std::string interface;
+  long long sensor_id = -1;
+  bool absolute_time = false;
+};
+
+bool file_exists(const std::string& p) { return ::access(p.c_str(), R_OK) == 0; }
+
+// deploy/can of the source tree: compile-time path first, then relative to the binary
+// (build/bin/ecompass -> ../../deploy/can).
+std::string reference_can_dir() {
+#ifdef ECOMPASS_SOURCE_DIR
+  const std::string compiled = std::string(ECOMPASS_SOURCE_DIR) + "/deploy/can";
+  if (file_exists(compiled + "/ecompass_module_classic.dbc")) return compiled;
+#endif
+  char buf[4096];
+  const ssize_t n = ::readlink("/proc/self/exe", buf, sizeof buf - 1);
+  if (n > 0) {
+    std::string exe(buf, static_cast<std::size_t>(n));
+    std::string dir = exe.substr(0, exe.find_last_of('/'));
+    for (const char* rel : {"/../../deploy/can", "/../deploy/can", "/../share/ecompass/can"}) {
+      if (file_exists(dir + rel + "/ecompass_module_classic.dbc")) return dir + rel;
+    }
+  }
+  return "deploy/can";
+}
+
+int run_decode(const DecodeConfig& cfg) {
+  auto fail = [](const std::string& msg) {
+    std::fprintf(stderr, "ecompass decode: %s\n", msg.c_str());
+    return static_cast<int>(kExitFailure);
+  };
+  const std::string can_dir = reference_can_dir();
+  const std::string dbc_path = cfg.dbc.empty() ? can_dir + "/ecompass_module_classic.dbc" : cfg.dbc;
+  const std::string map_path =
+      cfg.mapping.empty() ? can_dir + "/ecompass_module_classic.yaml" : cfg.mapping;
+  if (cfg.window_ms < 0 || !std::isfinite(cfg.window_ms)) return fail("--window-ms must be >= 0");
+
+  const auto dbc = tr::load_dbc(dbc_path);
+  if (!dbc.database) return fail(dbc.error);
+  const auto mapping = tr::load_mapping(map_path);
+  if (!mapping.mapping) return fail(mapping.error);
+  auto created = tr::SampleDecoder::create(*dbc.database, *mapping.mapping);
+  if (!created.decoder) return fail(map_path + ": " + created.error);
+  tr::SampleDecoder& decoder = *created.decoder;
+
+  tr::CandumpReader reader(cfg.input);
+  if (!reader.ok()) return fail(reader.open_error());
+
+  std::vector<tr::SensorSample> samples;
+  tr::CandumpRecord rec;
+  std::optional<std::int64_t> first_stamp;
+  std::size_t other_interface = 0;
+  while (reader.next(rec)) {
+    if (!first_stamp) first_stamp = rec.frame.stamp_ns;
+    if (!cfg.interface.empty() && rec.interface != cfg.interface) {
+      ++other_interface;
+      continue;
+    }
+    decoder.decode(rec.frame, samples);
+  }
+  for (const auto& e : reader.errors())
+    std::fprintf(stderr, "ecompass decode: skipped malformed line %s\n", reader.format_error(e).c_str());
+  if (reader.malformed() > reader.errors().size())
+    std::fprintf(stderr, "ecompass decode: ... %zu malformed lines in all\n", reader.malformed());
+
+  if (cfg.sensor_id >= 0) {
+    samples.erase(std::remove_if(samples.begin(), samples.end(),
+                                 [&](const tr::SensorSample& s) {
+                                   return s.sensor_id != static_cast<std::uint32_t>(cfg.sensor_id);
+                                 }),
+                  samples.end());
+  }
+  std::stable_sort(samples.begin(), samples.end(),
+                   [](const tr::SensorSample& a, const tr::SensorSample& b) { return a.stamp_ns < b.stamp_ns; });
+
+  // Group into rows: a row starts at its first sample; later samples within the window join it
+  // if their kind's slot is still empty.
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const auto window_ns = static_cast<std::int64_t>(cfg.window_ms * 1e6);
+  std::vector<std::vector<double>> columns(10);
+  std::int64_t row_start = 0;
+  std::array<bool, tr::kSensorKindCount> filled{};
+  bool open = false;
+  const std::int64_t t0 = cfg.absolute_time ? 0 : (first_stamp ? *first_stamp : 0);
+  auto start_row = [&](std::int64_t stamp) {
+    row_start = stamp;
+    filled = {};
+    open = true;
+    columns[0].push_back(static_cast<double>(stamp - t0) * 1e-9);
+    for (std::size_t c = 1; c < 10; ++c) columns[c].push_back(nan);
+  };
+  for (const auto& s : samples) {
+    const auto k = static_cast<std::size_t>(s.kind);
+    if (!open || s.stamp_ns - row_start > window_ns || filled[k]) start_row(s.stamp_ns);
+    filled[k] = true;
+    // Column blocks: acc 1-3, gyr 4-6, mag 7-9.
+    const std::size_t base = s.kind == tr::SensorKind::kAccel ? 1 : s.kind == tr::SensorKind::kGyro ? 4 : 7;
+    for (std::size_t a = 0; a < 3; ++a) columns[base + a].back() = s.value[static_cast<Eigen::Index>(a)];
+  }
+  const std::vector<std::string> header = {"t_s",   "acc_x", "acc_y", "acc_z", "gyr_x",
+                                           "gyr_y", "gyr_z", "mag_x", "mag_y", "mag_z"};
+  if (auto e = write_csv_atomically(cfg.output, header, columns, cfg.absolute_time ? 17 : 12); !e.empty())
+    return fail(e);
+
+  const tr::DecoderCounters c = decoder.counters();
+  std::fprintf(stderr,
+               "ecompass decode: %zu log records (%zu malformed lines skipped%s), %llu frames decoded, "
+               "%llu samples, %zu rows -> %s\n",
+               reader.records(), reader.malformed(),
+               other_interface ? (", " + std::to_string(other_interface) + " on other interfaces").c_str() : "",
+               static_cast<unsigned long long>(c.frames_decoded), static_cast<unsigned long long>(c.samples),
+               columns[0].size(), cfg.output.c_str());
+  std::fprintf(stderr,
+               "ecompass decode: counters: unknown_id %llu, non_data %llu, dlc_too_short %llu, crc_errors %llu, "
+               "counter_repeated %llu, counter_stale %llu, frames_lost %llu, out_of_range %llu\n",
+               static_cast<unsigned long long>(c.unknown_id), static_cast<unsigned long long>(c.non_data),
+               static_cast<unsigned long long>(c.dlc_too_short), static_cast<unsigned long long>(c.crc_errors),
+               static_cast<unsigned long long>(c.counter_repeated), static_cast<unsigned long long>(c.counter_stale),
+               static_cast<unsigned long long>(c.frames_lost), static_cast<unsigned long long>(c.out_of_range));
+  if (!cfg.absolute_time && first_stamp)
+    std::fprintf(stderr, "ecompass decode: t_s = seconds since %lld.%09lld (the first frame)\n",
+                 static_cast<long long>(*first_stamp / 1'000'000'000),
+                 static_cast<long long>(*first_stamp % 1'000'000'000));
+  if (c.samples == 0) return fail("no sensor sample decoded from " + cfg.input);
+  return kExitOk;
+}
+
+}  // namespace
+
+void add_decode_command(CLI::App& app, Command& command) {
+  auto cfg = std::make_shared<DecodeConfig>();
+  auto* sub = app.add_subcommand("decode", "Decode a candump log into the sensor CSV (body frame)");
+  sub->add_option("--input", cfg->input, "candump log (candump -l format)")->required();
+  sub->add_option("--output", cfg->output, "CSV: t_s,acc_*,gyr_*,mag_* (m/s^2, rad/s, uT)")->required();
+  sub->add_option("--dbc", cfg->dbc, "DBC file (default: deploy/can/ecompass_module_classic.dbc)");
+  sub->add_option("--mapping", cfg->mapping, "Mapping YAML (default: deploy/can/ecompass_module_classic.yaml)");
+  sub->add_option("--window-ms", cfg->window_ms, "Samples this close (ms) share a row (default 1)");
+  sub->add_option("--interface", cfg->interface, "Only frames logged on this interface");
+  sub->add_option("--sensor-id", cfg->sensor_id, "Only samples of this sensor_id");
+  sub->add_flag("--absolute-time", cfg->absolute_time, "t_s in seconds since the epoch");
+  sub->callback([cfg, &command] { command.run = [cfg] { return run_decode(*cfg); }; });
+}
+
+}  // namespace ecompass::cli

@@ -1,0 +1,186 @@
+// candump log format: parse, write, round trip, malformed lines, replay pacing.
+#include <gtest/gtest.h>
+
+#include <random>
+#include <sstream>
+
+#include "ecompass/transport/candump.hpp"
+
+using namespace ecompass::transport;
+
+TEST(Candump, ParsesEveryFrameKind) {
+  CandumpRecord r;
+  ASSERT_EQ(parse_candump_line("(1436509052.249713) can0 123#DEADBEEF", r), "");
+  EXPECT_EQ(r.interface, "can0");
+  EXPECT_EQ(r.frame.stamp_ns, 1436509052249713000LL);
+  EXPECT_EQ(r.frame.id, 0x123u);
+  EXPECT_FALSE(r.frame.extended);
+  EXPECT_EQ(r.frame.len, 4);
+  EXPECT_EQ(r.frame.data[0], 0xDE);
+  EXPECT_EQ(r.frame.data[3], 0xEF);
+
+  ASSERT_EQ(parse_candump_line("(1.000000001) vcan1 12345678#00.11.22", r), "");
+  EXPECT_TRUE(r.frame.extended);
+  EXPECT_EQ(r.frame.id, 0x12345678u);
+  EXPECT_EQ(r.frame.len, 3);
+  EXPECT_EQ(r.frame.stamp_ns, 1'000'000'001);
+
+  ASSERT_EQ(parse_candump_line("(0.5) can0 456#R", r), "");
+  EXPECT_TRUE(r.frame.remote);
+  EXPECT_EQ(r.frame.len, 0);
+  ASSERT_EQ(parse_candump_line("(0.5) can0 456#R3", r), "");
+  EXPECT_EQ(r.frame.len, 3);
+
+  ASSERT_EQ(parse_candump_line("(0.5) can0 1A0##3000102030405060708090A0B", r), "");
+  EXPECT_TRUE(r.frame.fd);
+  EXPECT_TRUE(r.frame.brs);
+  EXPECT_TRUE(r.frame.esi);
+  EXPECT_EQ(r.frame.len, 12);
+
+  ASSERT_EQ(parse_candump_line("(0.5) can0 20000080#0000000000000000", r), "");
+  EXPECT_TRUE(r.frame.error);
+  EXPECT_EQ(r.frame.id, 0x80u);
+
+  ASSERT_EQ(parse_candump_line("(0.5) can0 123#1122334455667788_F", r), "");
+  EXPECT_EQ(r.frame.len, 8);
+  // A trailing direction field (candump -x) is ignored.
+  ASSERT_EQ(parse_candump_line("(0.5) can0 123#11 R", r), "");
+  ASSERT_EQ(parse_candump_line("(0.5) can0 123#", r), "");
+  EXPECT_EQ(r.frame.len, 0);
+}
+
+TEST(Candump, MalformedLinesHaveReasons) {
+  CandumpRecord r;
+  for (const char* bad :
+       {"can0 123#00", "(abc.def) can0 123#00", "(1.5 can0 123#00", "(1.5) can0", "(1.5) can0 1234#00",
+        "(1.5) can0 800#00", "(1.5) can0 123#0", "(1.5) can0 123#001122334455667788",
+        "(1.5) can0 123##1001122334455667788", "(1.5) can0 123#R9", "(1.5) can0 123DEAD",
+        "(1.5) can0 12G#00", "(1.5) can0 C0000000#00", "(1.5) can0 123#00_F",
+        "(1.1234567890) can0 123#00"}) {
+    EXPECT_NE(parse_candump_line(bad, r), "") << bad;
+  }
+}
+
+TEST(Candump, WriteMatchesCandumpAndRoundTrips) {
+  CanFrame f;
+  f.id = 0x123;
+  f.len = 4;
+  f.data = {0xDE, 0xAD, 0xBE, 0xEF};
+  f.stamp_ns = 1436509052249713999LL;
+  EXPECT_EQ(format_candump_line(f, "can0"), "(1436509052.249713) can0 123#DEADBEEF");
+  f.fd = true;
+  f.brs = true;
+  EXPECT_EQ(format_candump_frame(f), "123##1DEADBEEF");
+  f = CanFrame{};
+  f.remote = true;
+  f.id = 0x7FF;
+  f.len = 2;
+  EXPECT_EQ(format_candump_frame(f), "7FF#R2");
+  f = CanFrame{};
+  f.error = true;
+  f.id = 0x40;
+  f.len = 8;
+  EXPECT_EQ(format_candump_frame(f), "20000040#0000000000000000");
+
+  // Random frames of every kind through writer and reader.
+  std::mt19937 rng(5);
+  std::vector<CanFrame> frames;
+  for (int i = 0; i < 500; ++i) {
+    CanFrame g;
+    const int kind = static_cast<int>(rng() % 5);
+    g.extended = kind == 1;
+    g.id = g.extended ? rng() & 0x1FFFFFFF : rng() & 0x7FF;
+    g.fd = kind == 2;
+    g.remote = kind == 3;
+    g.error = kind == 4;
+    if (g.error) g.id = rng() & 0x1FF;
+    static const int fd_lens[] = {0, 1, 8, 12, 16, 20, 24, 32, 48, 64};
+    g.len = static_cast<std::uint8_t>(g.fd ? fd_lens[rng() % 10] : rng() % 9);
+    g.brs = g.fd && (rng() & 1);
+    g.esi = g.fd && (rng() & 1);
+    if (!g.remote)
+      for (int k = 0; k < g.len; ++k) g.data[static_cast<std::size_t>(k)] = static_cast<std::uint8_t>(rng());
+    g.stamp_ns = 1'600'000'000'000'000'000 + static_cast<std::int64_t>(i) * 1'234'000;  // whole us
+    frames.push_back(g);
+  }
+  std::stringstream ss;
+  CandumpWriter w(ss);
+  for (const auto& g : frames) w.write(g, "vcan0");
+  CandumpReader reader(ss);
+  CandumpRecord rec;
+  std::size_t i = 0;
+  while (reader.next(rec)) {
+    ASSERT_LT(i, frames.size());
+    EXPECT_EQ(rec.frame, frames[i]) << format_candump_frame(frames[i]) << " vs " << format_candump_frame(rec.frame);
+    EXPECT_EQ(rec.interface, "vcan0");
+    ++i;
+  }
+  EXPECT_EQ(i, frames.size());
+  EXPECT_EQ(reader.malformed(), 0u);
+}
+
+TEST(Candump, ReaderSkipsAndReportsMalformedLinesByNumber) {
+  std::istringstream in(
+      "(1.000000) can0 110#0102\n"
+      "\n"
+      "# a comment\n"
+      "garbage here\n"
+      "(1.001000) can0 110#01020\n"
+      "(1.002000) can0 111#0304\r\n"
+      "(1.003000) can0 12X#00\n"
+      "(1.004000) can0 112#05\n");
+  CandumpReader reader(in, "test.log");
+  std::vector<CandumpRecord> recs;
+  CandumpRecord r;
+  while (reader.next(r)) recs.push_back(r);
+  ASSERT_EQ(recs.size(), 3u);
+  EXPECT_EQ(recs[1].frame.id, 0x111u);
+  EXPECT_EQ(recs[2].frame.id, 0x112u);
+  EXPECT_EQ(reader.malformed(), 3u);
+  ASSERT_EQ(reader.errors().size(), 3u);
+  EXPECT_EQ(reader.errors()[0].line, 4u);
+  EXPECT_EQ(reader.errors()[1].line, 5u);
+  EXPECT_EQ(reader.errors()[2].line, 7u);
+  EXPECT_EQ(reader.format_error(reader.errors()[2]).substr(0, 11), "test.log:7:");
+  EXPECT_EQ(reader.lines_read(), 8u);
+  CandumpReader missing("/nonexistent/file.log");
+  EXPECT_FALSE(missing.ok());
+  EXPECT_NE(missing.open_error().find("/nonexistent/file.log"), std::string::npos);
+  EXPECT_FALSE(missing.next(r));
+}
+
+TEST(Candump, ReplayFastAndPaced) {
+  std::string log;
+  for (int i = 0; i < 5; ++i) log += "(100." + std::to_string(100000 + i * 20000) + ") can0 123#0" + std::to_string(i) + "\n";
+  log += "broken\n";
+  {
+    std::istringstream in(log);
+    CandumpReader reader(in);
+    std::vector<int> seen;
+    const ReplayStats st = replay(reader, [&](const CandumpRecord& r) {
+      seen.push_back(r.frame.data[0]);
+      return true;
+    });
+    EXPECT_EQ(st.records, 5u);
+    EXPECT_EQ(st.malformed, 1u);
+    EXPECT_EQ(seen, (std::vector<int>{0, 1, 2, 3, 4}));
+  }
+  {
+    // Paced: the 80 ms of recorded time take at least 80 ms (only a lower bound is asserted).
+    std::istringstream in(log);
+    CandumpReader reader(in);
+    ReplayOptions o;
+    o.paced = true;
+    const ReplayStats st = replay(reader, [](const CandumpRecord&) { return true; }, o);
+    EXPECT_EQ(st.records, 5u);
+    EXPECT_GE(st.elapsed, std::chrono::milliseconds(80));
+  }
+  {
+    std::istringstream in(log);
+    CandumpReader reader(in);
+    int n = 0;
+    const ReplayStats st = replay(reader, [&](const CandumpRecord&) { return ++n < 2; });
+    EXPECT_TRUE(st.stopped);
+    EXPECT_EQ(st.records, 2u);
+  }
+}

@@ -1,0 +1,235 @@
+// DBC reader and signal codec: layouts computed by hand from the DBC bit-numbering rules.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "ecompass/transport/dbc.hpp"
+
+using namespace ecompass::transport;
+
+namespace {
+
+const std::string kTestDbc = std::string(ECOMPASS_TEST_DATA) + "/transport/codec_test.dbc";
+
+DbcDatabase load_test_db() {
+  auto r = load_dbc(kTestDbc);
+  if (!r.database) throw std::runtime_error(r.error);
+  return *r.database;
+}
+
+DbcSignal sig(unsigned start, unsigned len, ByteOrder order, bool is_signed) {
+  DbcSignal s;
+  s.start_bit = start;
+  s.length = len;
+  s.byte_order = order;
+  s.is_signed = is_signed;
+  return s;
+}
+
+std::string wrap(const std::string& body) {
+  return "VERSION \"\"\nNS_ :\n\tCM_\nBS_:\nBU_: A\n" + body;
+}
+
+}  // namespace
+
+TEST(Dbc, ParsesMessagesSignalsAndTolerates) {
+  const DbcDatabase db = load_test_db();
+  ASSERT_EQ(db.messages.size(), 5u);
+  const DbcMessage* m = db.find_message("INTEL_MIX");
+  ASSERT_NE(m, nullptr);
+  EXPECT_EQ(m->id, 100u);
+  EXPECT_FALSE(m->extended);
+  EXPECT_EQ(m->size, 8u);
+  EXPECT_EQ(m->transmitter, "IMU");
+  EXPECT_EQ(m->comment, "Intel signals of odd lengths and offsets.");
+  const DbcSignal* u12 = m->find_signal("U12");
+  ASSERT_NE(u12, nullptr);
+  EXPECT_EQ(u12->start_bit, 0u);
+  EXPECT_EQ(u12->length, 12u);
+  EXPECT_EQ(u12->byte_order, ByteOrder::kIntel);
+  EXPECT_FALSE(u12->is_signed);
+  EXPECT_DOUBLE_EQ(u12->factor, 0.5);
+  EXPECT_DOUBLE_EQ(u12->offset, -10);
+  EXPECT_DOUBLE_EQ(u12->minimum, -10);
+  EXPECT_DOUBLE_EQ(u12->maximum, 2037.5);
+  EXPECT_EQ(u12->unit, "unit_a");
+  ASSERT_EQ(u12->receivers.size(), 1u);
+  EXPECT_EQ(u12->receivers[0], "GW");
+  EXPECT_NE(db.comment.find("spans\nthree lines and has a \"quote\"."), std::string::npos) << db.comment;
+  EXPECT_EQ(db.find_message("MOTO_MIX")->find_signal("M16")->comment, "Motorola signed 16-bit.");
+  EXPECT_EQ(db.value_tables.at("Modes").at(2), "Fast");
+  EXPECT_EQ(db.find_message("MUXED")->find_signal("MUX")->value_descriptions.at(1), "PressureHumidity");
+}
+
+TEST(Dbc, ExtendedIdsUseBit31) {
+  const DbcDatabase db = load_test_db();
+  const DbcMessage* m = db.find_message("EXT_ID");
+  ASSERT_NE(m, nullptr);
+  EXPECT_TRUE(m->extended);
+  EXPECT_EQ(m->id, 2147484320u - 0x80000000u);
+  EXPECT_EQ(db.find_message(0x18FEC110u, true)->name, "EXT_BIG");
+  EXPECT_EQ(db.find_message(0x2A0u, false), nullptr);  // same number, not a standard id
+  EXPECT_EQ(m->find_signal("EXT_FLOAT")->value_type, SignalValueType::kFloat32);
+}
+
+TEST(Dbc, IntelLayoutByHand) {
+  // 12 bits from bit 4: low nibble of byte 0 is not part of it; bits 4..7 of byte 0 are the low
+  // nibble of the value, byte 1 the high byte.
+  std::array<std::uint8_t, 8> d{};
+  const DbcSignal s = sig(4, 12, ByteOrder::kIntel, false);
+  insert_raw(s, 0xABC, d.data());
+  EXPECT_EQ(d[0], 0xC0);
+  EXPECT_EQ(d[1], 0xAB);
+  EXPECT_EQ(extract_raw(s, d.data()), 0xABCu);
+  // Other bits untouched.
+  d[0] |= 0x0F;
+  insert_raw(s, 0x123, d.data());
+  EXPECT_EQ(d[0], 0x3F);
+  EXPECT_EQ(d[1], 0x12);
+}
+
+TEST(Dbc, MotorolaLayoutByHand) {
+  // Motorola 16-bit at start bit 7 (MSB of byte 0): byte 0 high, byte 1 low (big endian).
+  std::array<std::uint8_t, 8> d{};
+  const DbcSignal s = sig(7, 16, ByteOrder::kMotorola, false);
+  insert_raw(s, 0x1234, d.data());
+  EXPECT_EQ(d[0], 0x12);
+  EXPECT_EQ(d[1], 0x34);
+  // 12 bits at start bit 23 (MSB of byte 2): byte 2 all 8 high bits, then the high nibble of
+  // byte 3 for the 4 low bits.
+  std::array<std::uint8_t, 8> e{};
+  const DbcSignal t = sig(23, 12, ByteOrder::kMotorola, false);
+  insert_raw(t, 0xABC, e.data());
+  EXPECT_EQ(e[2], 0xAB);
+  EXPECT_EQ(e[3], 0xC0);
+  EXPECT_EQ(extract_raw(t, e.data()), 0xABCu);
+  // 4 bits at start bit 27 (bit 3 of byte 3): the low nibble of byte 3.
+  const DbcSignal u = sig(27, 4, ByteOrder::kMotorola, false);
+  insert_raw(u, 0x5, e.data());
+  EXPECT_EQ(e[3], 0xC5);
+  EXPECT_EQ(extract_raw(t, e.data()), 0xABCu);
+}
+
+TEST(Dbc, SignedValuesSignExtend) {
+  std::array<std::uint8_t, 8> d{};
+  DbcSignal s = sig(12, 12, ByteOrder::kIntel, true);
+  s.factor = 0.25;
+  encode_signal(s, -3.25, d.data());
+  EXPECT_EQ(static_cast<std::int64_t>(extract_raw(s, d.data())), -13);
+  EXPECT_DOUBLE_EQ(*decode_signal(s, d.data(), 8), -3.25);
+  DbcSignal m = sig(7, 16, ByteOrder::kMotorola, true);
+  m.factor = 0.01;
+  encode_signal(m, -204.31, d.data());
+  EXPECT_NEAR(*decode_signal(m, d.data(), 8), -204.31, 1e-9);
+  // Saturation at the raw range instead of wrapping.
+  encode_signal(m, 1e6, d.data());
+  EXPECT_NEAR(*decode_signal(m, d.data(), 8), 327.67, 1e-9);
+  encode_signal(m, -1e6, d.data());
+  EXPECT_NEAR(*decode_signal(m, d.data(), 8), -327.68, 1e-9);
+}
+
+TEST(Dbc, RandomRoundTripEverySignalOfTheTestDatabase) {
+  const DbcDatabase db = load_test_db();
+  std::mt19937_64 rng(42);
+  for (const auto& m : db.messages) {
+    for (int rep = 0; rep < 200; ++rep) {
+      std::map<std::string, double> values;
+      std::optional<std::uint64_t> mux;
+      if (const DbcSignal* ms = m.multiplexor()) {
+        mux = rng() % 2;
+        values[ms->name] = static_cast<double>(*mux);
+      }
+      for (const auto& s : m.signals) {
+        if (s.is_multiplexor || (s.multiplex_value && *s.multiplex_value != *mux)) continue;
+        if (s.value_type == SignalValueType::kFloat32) {
+          values[s.name] = static_cast<double>(static_cast<float>(std::uniform_real_distribution<>(-1e3, 1e3)(rng)));
+          continue;
+        }
+        const std::uint64_t mask = s.length >= 64 ? ~0ull : ((1ull << s.length) - 1);
+        std::uint64_t raw = rng() & mask;
+        if (s.is_signed && s.length < 64 && (raw >> (s.length - 1)) & 1) raw |= ~mask;
+        values[s.name] = raw_to_physical(s, raw);
+      }
+      const CanFrame f = encode_message(m, values);
+      const auto back = decode_message(m, f);
+      for (const auto& [name, v] : values) {
+        ASSERT_TRUE(back.count(name)) << m.name << "." << name;
+        EXPECT_NEAR(back.at(name), v, 1e-9 * std::max(1.0, std::abs(v))) << m.name << "." << name;
+      }
+      for (const auto& [name, v] : back) EXPECT_TRUE(values.count(name)) << "decoded extra " << name;
+    }
+  }
+}
+
+TEST(Dbc, MultiplexedSignalsDecodeOnlyForTheirValue) {
+  const DbcDatabase db = load_test_db();
+  const DbcMessage& m = *db.find_message("MUXED");
+  CanFrame f = encode_message(m, {{"MUX", 1}, {"PRESS", 1013.2}, {"HUMID", 45.5}, {"ALWAYS", 7}});
+  auto v = decode_message(m, f);
+  EXPECT_EQ(v.count("TEMP"), 0u);
+  EXPECT_NEAR(v.at("PRESS"), 1013.2, 1e-9);
+  EXPECT_NEAR(v.at("HUMID"), 45.5, 1e-9);
+  EXPECT_EQ(v.at("ALWAYS"), 7);
+  f = encode_message(m, {{"MUX", 0}, {"TEMP", -12.34}, {"PRESS", 99}});
+  v = decode_message(m, f);
+  EXPECT_NEAR(v.at("TEMP"), -12.34, 1e-9);
+  EXPECT_EQ(v.count("PRESS"), 0u);  // not selected: not written, not decoded
+  EXPECT_THROW(encode_message(m, {{"NOPE", 1}}), std::invalid_argument);
+}
+
+TEST(Dbc, ShortFrameLeavesSignalsOut) {
+  const DbcDatabase db = load_test_db();
+  const DbcMessage& m = *db.find_message("INTEL_MIX");
+  CanFrame f = encode_message(m, {{"U12", 100}, {"U19", 5}});
+  f.len = 3;
+  const auto v = decode_message(m, f);
+  EXPECT_EQ(v.count("U12"), 1u);
+  EXPECT_EQ(v.count("U19"), 0u);
+  EXPECT_FALSE(decode_signal(*m.find_signal("U19"), f.data.data(), f.len));
+}
+
+TEST(Dbc, MalformedFilesNameTheLine) {
+  struct Case {
+    std::string text;
+    int line;
+    std::string words;
+  };
+  const std::vector<Case> cases = {
+      {wrap("BO_ x NAME: 8 A\n"), 6, "message id"},
+      {wrap("BO_ 100 NAME: 8 A\n SG_ S : 0|8@2+ (1,0) [0|0] \"\" A\n"), 7, "byte order"},
+      {wrap("BO_ 100 NAME: 8 A\n SG_ S : 0|8@1+ (1,0) [0|0] \"\" A\n SG_ T : 60|8@1+ (1,0) [0|0] \"\" A\n"), 8,
+       "does not fit"},
+      {wrap(" SG_ S : 0|8@1+ (1,0) [0|0] \"\" A\n"), 6, "outside a BO_"},
+      {wrap("BO_ 100 NAME: 8 A\n SG_ S : 0|8@1+ (1,0 [0|0] \"\" A\n"), 7, "')'"},
+      {wrap("BO_ 100 NAME: 8 A\n SG_ S : 0|0@1+ (1,0) [0|0] \"\" A\n"), 7, "length"},
+      {wrap("BO_ 100 NAME: 8 A\n SG_ S m1 : 0|8@1+ (1,0) [0|0] \"\" A\n"), 7, "no multiplexor"},
+      {wrap("BO_ 100 NAME: 8 A\nBO_ 100 OTHER: 8 A\n"), 7, "duplicate message id"},
+      {wrap("BO_ 4000 NAME: 8 A\n"), 6, "exceeds 2047"},
+      {wrap("BO_ 100 NAME: 9 A\n"), 6, "not a CAN or CAN FD length"},
+      {wrap("CM_ \"never closed;\n"), 6, "not terminated"},
+      {wrap("this is not dbc\n"), 6, "unexpected text"},
+      {wrap("BO_ 100 NAME: 8 A\n SG_ S : 0|8@1+ (1,0) [0|0] \"\" A\nSIG_VALTYPE_ 100 S : 1;\n"), 8,
+       "32 (float)"},
+  };
+  for (const auto& c : cases) {
+    auto r = parse_dbc(c.text, "t.dbc");
+    ASSERT_FALSE(r.database) << c.text;
+    EXPECT_NE(r.error.find("t.dbc:" + std::to_string(c.line) + ":"), std::string::npos)
+        << "want line " << c.line << ", got: " << r.error;
+    EXPECT_NE(r.error.find(c.words), std::string::npos) << "want '" << c.words << "', got: " << r.error;
+  }
+  EXPECT_NE(load_dbc("/nonexistent/x.dbc").error.find("cannot open"), std::string::npos);
+}
+
+TEST(Dbc, ReferenceModuleDbcsParse) {
+  for (const char* f : {"ecompass_module_classic.dbc", "ecompass_module_fd.dbc"}) {
+    auto r = load_dbc(std::string(ECOMPASS_SOURCE_DIR) + "/deploy/can/" + f);
+    ASSERT_TRUE(r.database) << r.error;
+  }
+  auto fd = load_dbc(std::string(ECOMPASS_SOURCE_DIR) + "/deploy/can/ecompass_module_fd.dbc");
+  const DbcMessage& m = fd.database->messages.at(0);
+  EXPECT_EQ(m.size, 64u);
+  EXPECT_TRUE(m.extended);
+  EXPECT_EQ(m.id, 0x18FEC110u);
+}

@@ -1,0 +1,104 @@
+// `ecompass decode` as a child process: a log made by SampleEncoder (with malformed lines, an
+// unknown id, a corrupt frame) -> CSV rows in the body frame, empty cells for missing sensors.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+
+#include "csv_table.hpp"
+#include "ecompass/transport/candump.hpp"
+#include "ecompass/transport/dbc.hpp"
+#include "ecompass/transport/mapping.hpp"
+#include "ecompass/transport/sample_decoder.hpp"
+#include "process.hpp"
+
+using namespace ecompass::transport;
+
+namespace {
+const std::string kCanDir = std::string(ECOMPASS_SOURCE_DIR) + "/deploy/can/";
+}
+
+TEST(DecodeCli, LogToBodyFrameCsv) {
+  auto dbc = load_dbc(kCanDir + "ecompass_module_classic.dbc");
+  auto map = load_mapping(kCanDir + "ecompass_module_classic.yaml");
+  ASSERT_TRUE(dbc.database && map.mapping);
+  auto enc = SampleEncoder::create(*dbc.database, *map.mapping);
+  ASSERT_TRUE(enc.encoder) << enc.error;
+  const std::string dir = ecompass::test::make_temp_dir("decode_cli");
+  const std::string log = dir + "/in.log";
+  const std::string csv = dir + "/out.csv";
+  BodyValues v;
+  v.mag = Eigen::Vector3d(20.0, -3.0, 40.0);
+  v.accel = Eigen::Vector3d(0.0, 0.0, -9.80665);
+  v.gyro = Eigen::Vector3d(0.1, 0.0, -0.1);
+  const std::int64_t t0 = 1'700'000'000'000'000'000;
+  {
+    std::ofstream out(log);
+    CandumpWriter w(out);
+    // 10 steps of 5 ms: accel + gyro every step (100 us apart), mag every second step.
+    for (int i = 0; i < 10; ++i) {
+      const std::int64_t t = t0 + i * 5'000'000LL;
+      w.write(enc.encoder->encode("ECOMPASS_ACCEL", v, t), "can0");
+      w.write(enc.encoder->encode("ECOMPASS_GYRO", v, t + 100'000), "can0");
+      if (i % 2 == 0) w.write(enc.encoder->encode("ECOMPASS_MAG", v, t + 200'000), "can0");
+      if (i == 3) out << "this line is broken\n";
+      if (i == 4) out << "(1700000000.020300) can0 7FF#00\n";  // unknown id
+      if (i == 6) {
+        CanFrame bad = enc.encoder->encode("ECOMPASS_MAG", v, t + 300'000);
+        bad.data[0] ^= 1;  // CRC fails
+        w.write(bad, "can0");
+      }
+    }
+  }
+  ecompass::test::ChildProcess p({ecompass::test::bin("ecompass"), "decode", "--input", log, "--output", csv},
+                                 dir + "/stderr.txt");
+  auto rc = p.wait_for(std::chrono::seconds(30));
+  ASSERT_TRUE(rc);
+  const std::string out = p.output();
+  EXPECT_EQ(*rc, 0) << out;
+  EXPECT_NE(out.find("in.log:11:"), std::string::npos) << out;  // the broken line's number
+  EXPECT_NE(out.find("unknown_id 1"), std::string::npos) << out;
+  EXPECT_NE(out.find("crc_errors 1"), std::string::npos) << out;
+
+  auto table = ecompass::cli::read_csv(csv);
+  ASSERT_TRUE(table.table) << table.error;
+  const auto& t = *table.table;
+  EXPECT_EQ(t.header, (std::vector<std::string>{"t_s", "acc_x", "acc_y", "acc_z", "gyr_x", "gyr_y", "gyr_z",
+                                                "mag_x", "mag_y", "mag_z"}));
+  ASSERT_EQ(t.rows(), 10u);
+  for (std::size_t r = 0; r < 10; ++r) {
+    EXPECT_NEAR(t.column("t_s")[r], 0.005 * static_cast<double>(r), 1e-9) << r;
+    EXPECT_NEAR(t.column("acc_z")[r], -9.80665, 9.80665 / 4096) << r;
+    EXPECT_NEAR(t.column("gyr_x")[r], 0.1, 0.0006) << r;
+    if (r % 2 == 0) {
+      EXPECT_NEAR(t.column("mag_x")[r], 20.0, 0.026) << r;
+      EXPECT_NEAR(t.column("mag_z")[r], 40.0, 0.026) << r;
+    } else {
+      EXPECT_TRUE(std::isnan(t.column("mag_x")[r])) << "row " << r << " has no mag sample";
+    }
+  }
+}
+
+TEST(DecodeCli, BadArgumentsFail) {
+  const std::string dir = ecompass::test::make_temp_dir("decode_cli_bad");
+  {
+    ecompass::test::ChildProcess p({ecompass::test::bin("ecompass"), "decode", "--input", dir + "/missing.log",
+                                    "--output", dir + "/o.csv"},
+                                   dir + "/e1.txt");
+    auto rc = p.wait_for(std::chrono::seconds(30));
+    ASSERT_TRUE(rc);
+    EXPECT_EQ(*rc, 1);
+    EXPECT_NE(p.output().find("missing.log"), std::string::npos) << p.output();
+  }
+  {
+    std::ofstream(dir + "/bad.dbc") << "BO_ 1 X: 8 A\n SG_ broken\n";
+    std::ofstream(dir + "/in.log") << "(1.0) can0 110#00\n";
+    ecompass::test::ChildProcess p({ecompass::test::bin("ecompass"), "decode", "--input", dir + "/in.log",
+                                    "--output", dir + "/o.csv", "--dbc", dir + "/bad.dbc"},
+                                   dir + "/e2.txt");
+    auto rc = p.wait_for(std::chrono::seconds(30));
+    ASSERT_TRUE(rc);
+    EXPECT_EQ(*rc, 1);
+    EXPECT_NE(p.output().find("bad.dbc:2:"), std::string::npos) << p.output();
+  }
+}

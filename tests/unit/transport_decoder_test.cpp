@@ -1,0 +1,315 @@
+// Mapping YAML, E2E (CRC-8/SAE-J1850, alive counter), SampleDecoder/SampleEncoder, bus events.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "ecompass/transport/bus_state.hpp"
+#include "ecompass/transport/dbc.hpp"
+#include "ecompass/transport/e2e.hpp"
+#include "ecompass/transport/mapping.hpp"
+#include "ecompass/transport/sample_decoder.hpp"
+
+using namespace ecompass::transport;
+
+namespace {
+
+const std::string kCanDir = std::string(ECOMPASS_SOURCE_DIR) + "/deploy/can/";
+constexpr double kPi = 3.14159265358979323846;
+
+struct Module {
+  DbcDatabase dbc;
+  Mapping mapping;
+};
+
+Module load_module(const std::string& variant, const std::string& mapping_override = {}) {
+  auto d = load_dbc(kCanDir + "ecompass_module_" + variant + ".dbc");
+  if (!d.database) throw std::runtime_error(d.error);
+  auto m = mapping_override.empty() ? load_mapping(kCanDir + "ecompass_module_" + variant + ".yaml")
+                                    : parse_mapping(mapping_override);
+  if (!m.mapping) throw std::runtime_error(m.error);
+  return {*d.database, *m.mapping};
+}
+
+BodyValues typical() {
+  BodyValues v;
+  v.mag = Eigen::Vector3d(18.25, -2.5, 44.1);
+  v.accel = Eigen::Vector3d(0.3, -0.2, -9.78);
+  v.gyro = Eigen::Vector3d(0.05, -0.01, 0.2);
+  return v;
+}
+
+}  // namespace
+
+TEST(E2e, Crc8SaeJ1850CheckValues) {
+  const std::string check = "123456789";
+  // Catalogue check value of CRC-8/SAE-J1850.
+  EXPECT_EQ(crc8_sae_j1850(reinterpret_cast<const std::uint8_t*>(check.data()), check.size()), 0x4B);
+  // AUTOSAR SWS CRC Library examples for Crc_CalculateCRC8.
+  const std::uint8_t zeros[4] = {0, 0, 0, 0};
+  EXPECT_EQ(crc8_sae_j1850(zeros, 4), 0x59);
+  const std::uint8_t v2[3] = {0xF2, 0x01, 0x83};
+  EXPECT_EQ(crc8_sae_j1850(v2, 3), 0x37);
+  const std::uint8_t ff[4] = {0xFF, 0xFF, 0xFF, 0xFF};
+  EXPECT_EQ(crc8_sae_j1850(ff, 4), 0x74);
+  // The E2E form skips the CRC byte and prefixes the data id.
+  std::uint8_t payload[4] = {0xF2, 0x01, 0x83, 0xAA};
+  std::uint8_t with_id[5] = {0x34, 0x12, 0xF2, 0x01, 0x83};
+  EXPECT_EQ(compute_e2e_crc(0x1234, payload, 4, 3), crc8_sae_j1850(with_id, 5));
+}
+
+TEST(E2e, AliveCounterVerdicts) {
+  AliveCounterChecker c(AliveCounterParams{16, 3, 0});
+  EXPECT_EQ(c.check(5, 0).verdict, CounterVerdict::kInitial);
+  EXPECT_EQ(c.check(6, 0).verdict, CounterVerdict::kOk);
+  EXPECT_EQ(c.check(6, 0).verdict, CounterVerdict::kRepeated);
+  auto lost = c.check(9, 0);
+  EXPECT_EQ(lost.verdict, CounterVerdict::kFramesLost);
+  EXPECT_EQ(lost.lost, 2u);
+  EXPECT_EQ(c.check(15, 0).verdict, CounterVerdict::kFramesLost);  // +6
+  EXPECT_EQ(c.check(0, 0).verdict, CounterVerdict::kOk);           // wraps
+  EXPECT_EQ(c.check(14, 0).verdict, CounterVerdict::kStale);       // behind by 2
+  EXPECT_EQ(c.check(13, 0).verdict, CounterVerdict::kStale);
+  EXPECT_EQ(c.check(12, 0).verdict, CounterVerdict::kStale);
+  // Three rejects in a row: the next frame resynchronises (a restarted sender).
+  EXPECT_EQ(c.check(11, 0).verdict, CounterVerdict::kInitial);
+  EXPECT_EQ(c.check(12, 0).verdict, CounterVerdict::kOk);
+}
+
+TEST(E2e, AliveCounterResyncsAfterAGap) {
+  AliveCounterChecker c(AliveCounterParams{16, 0, 1'000'000});
+  EXPECT_EQ(c.check(3, 0).verdict, CounterVerdict::kInitial);
+  EXPECT_EQ(c.check(3, 500'000).verdict, CounterVerdict::kRepeated);
+  EXPECT_EQ(c.check(3, 2'000'000).verdict, CounterVerdict::kInitial);
+}
+
+TEST(Mapping, ReferenceMappingsLoad) {
+  for (const char* v : {"classic", "fd"}) {
+    auto m = load_mapping(kCanDir + "ecompass_module_" + std::string(v) + ".yaml");
+    ASSERT_TRUE(m.mapping) << m.error;
+    EXPECT_EQ(m.mapping->sensor_id, 1u);
+  }
+  auto m = load_mapping(kCanDir + "ecompass_module_classic.yaml");
+  ASSERT_EQ(m.mapping->messages.size(), 3u);
+  const auto& acc = m.mapping->messages[1];
+  EXPECT_EQ(acc.message, "ECOMPASS_ACCEL");
+  EXPECT_EQ(acc.counter->signal, "ACC_COUNTER");
+  EXPECT_EQ(*acc.crc->data_id, 0x0111);
+  EXPECT_EQ(acc.sensors[0].kind, SensorKind::kAccel);
+  EXPECT_DOUBLE_EQ(acc.sensors[0].scale_to_si, 9.80665);
+}
+
+TEST(Mapping, UnitConversions) {
+  EXPECT_DOUBLE_EQ(*unit_scale_to_si(SensorKind::kMag, "mG"), 0.1);
+  EXPECT_DOUBLE_EQ(*unit_scale_to_si(SensorKind::kMag, "G"), 100.0);
+  EXPECT_DOUBLE_EQ(*unit_scale_to_si(SensorKind::kMag, "nT"), 1e-3);
+  EXPECT_DOUBLE_EQ(*unit_scale_to_si(SensorKind::kAccel, "mg"), 9.80665e-3);
+  EXPECT_DOUBLE_EQ(*unit_scale_to_si(SensorKind::kAccel, "m/s^2"), 1.0);
+  EXPECT_DOUBLE_EQ(*unit_scale_to_si(SensorKind::kGyro, "deg/s"), kPi / 180);
+  EXPECT_DOUBLE_EQ(*unit_scale_to_si(SensorKind::kGyro, "mdps"), kPi / 180 * 1e-3);
+  EXPECT_FALSE(unit_scale_to_si(SensorKind::kGyro, "uT"));
+  EXPECT_FALSE(unit_scale_to_si(SensorKind::kMag, "furlong"));
+}
+
+TEST(Mapping, ErrorsNameThePlace) {
+  auto r = parse_mapping("messages:\n  - message: M\n    sensors:\n      - {kind: accel, unit: furlong, axes: [A, B, C]}\n", "m.yaml");
+  ASSERT_FALSE(r.mapping);
+  EXPECT_NE(r.error.find("m.yaml: messages[0].sensors[0].unit: unknown unit 'furlong'"), std::string::npos) << r.error;
+  r = parse_mapping("messages:\n  - message: M\n    sensors:\n      - {kind: compass, unit: uT, axes: [A, B, C]}\n");
+  EXPECT_NE(r.error.find("unknown kind 'compass'"), std::string::npos) << r.error;
+  r = parse_mapping("mounting: {matrix: [[1,0,0],[0,1,0],[0,0,2]]}\nmessages:\n  - message: M\n    sensors:\n      - {kind: mag, unit: uT, axes: [A, B, C]}\n");
+  EXPECT_NE(r.error.find("not a rotation"), std::string::npos) << r.error;
+  r = parse_mapping("messages:\n  - message: M\n    sensors:\n      - {kind: mag, unit: uT, axes: [A, B]}\n");
+  EXPECT_NE(r.error.find("axes"), std::string::npos) << r.error;
+  r = parse_mapping("messages: [\n");
+  EXPECT_NE(r.error.find("YAML"), std::string::npos) << r.error;
+  // Against a DBC: unknown signal or message.
+  Module mod = load_module("classic");
+  auto bad = parse_mapping("messages:\n  - message: ECOMPASS_MAG\n    sensors:\n      - {kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_W]}\n");
+  ASSERT_TRUE(bad.mapping) << bad.error;
+  auto d = SampleDecoder::create(mod.dbc, *bad.mapping);
+  ASSERT_FALSE(d.decoder);
+  EXPECT_NE(d.error.find("'MAG_W' not in DBC message ECOMPASS_MAG"), std::string::npos) << d.error;
+  auto bad_crc = parse_mapping("messages:\n  - message: ECOMPASS_MAG\n    crc: {signal: MAG_X}\n    sensors:\n      - {kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_Z]}\n");
+  ASSERT_TRUE(bad_crc.mapping);
+  EXPECT_NE(SampleDecoder::create(mod.dbc, *bad_crc.mapping).error.find("must be 8 bits"), std::string::npos);
+}
+
+TEST(SampleDecoder, EncodeDecodeRoundTripBothVariants) {
+  for (const char* variant : {"classic", "fd"}) {
+    Module mod = load_module(variant);
+    auto enc = SampleEncoder::create(mod.dbc, mod.mapping);
+    auto dec = SampleDecoder::create(mod.dbc, mod.mapping);
+    ASSERT_TRUE(enc.encoder) << enc.error;
+    ASSERT_TRUE(dec.decoder) << dec.error;
+    const BodyValues v = typical();
+    std::vector<SensorSample> out;
+    std::int64_t t = 1'700'000'000'000'000'000;
+    for (int i = 0; i < 40; ++i) {
+      for (const auto& name : enc.encoder->message_names()) {
+        const CanFrame f = enc.encoder->encode(name, v, t);
+        EXPECT_EQ(dec.decoder->decode(f, out), FrameVerdict::kDecoded) << variant << " " << name << " " << i;
+      }
+      t += 5'000'000;
+    }
+    ASSERT_EQ(out.size(), 120u) << variant;
+    for (const auto& s : out) {
+      const Eigen::Vector3d& want = s.kind == SensorKind::kMag ? *v.mag : s.kind == SensorKind::kAccel ? *v.accel : *v.gyro;
+      // Quantisation: half an LSB (0.025 uT, 0.0024 m/s^2, 0.00055 rad/s).
+      const double lsb = s.kind == SensorKind::kMag ? 0.05 : s.kind == SensorKind::kAccel ? 9.80665 / 2048 : kPi / 180 / 16;
+      EXPECT_LE((s.value - want).cwiseAbs().maxCoeff(), 0.5 * lsb + 1e-12) << variant << " " << to_string(s.kind);
+      EXPECT_EQ(s.sensor_id, 1u);
+      EXPECT_EQ(s.flags & ~static_cast<std::uint32_t>(kSampleResynced), 0u);
+    }
+    const auto c = dec.decoder->counters();
+    EXPECT_EQ(c.rejected(), 0u);
+    EXPECT_EQ(c.samples, 120u);
+  }
+}
+
+TEST(SampleDecoder, MountingRotationAppliesSensorToBody) {
+  // Sensor mounted upside down about x (roll 180 deg): sensor y = -body y, sensor z = -body z.
+  const std::string yaml =
+      "sensor_id: 7\nmounting: {rpy_deg: [180, 0, 0]}\nmessages:\n"
+      "  - message: ECOMPASS_MAG\n    counter: MAG_COUNTER\n    crc: {signal: MAG_CRC, data_id: 0x0110}\n"
+      "    sensors:\n      - {kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_Z]}\n";
+  Module rotated = load_module("classic", yaml);
+  Module plain = load_module("classic");
+  auto plain_enc = SampleEncoder::create(plain.dbc, plain.mapping);
+  auto dec = SampleDecoder::create(rotated.dbc, rotated.mapping);
+  ASSERT_TRUE(dec.decoder) << dec.error;
+  BodyValues v;
+  v.mag = Eigen::Vector3d(10, 20, 30);  // what the sensor measures on its own axes
+  std::vector<SensorSample> out;
+  ASSERT_EQ(dec.decoder->decode(plain_enc.encoder->encode("ECOMPASS_MAG", v, 1), out), FrameVerdict::kDecoded);
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_NEAR(out[0].value.x(), 10, 1e-9);
+  EXPECT_NEAR(out[0].value.y(), -20, 1e-9);
+  EXPECT_NEAR(out[0].value.z(), -30, 1e-9);
+  EXPECT_EQ(out[0].sensor_id, 7u);
+}
+
+TEST(SampleDecoder, BadInputIsCountedNeverFatal) {
+  Module mod = load_module("classic");
+  auto enc = SampleEncoder::create(mod.dbc, mod.mapping);
+  auto dec = SampleDecoder::create(mod.dbc, mod.mapping);
+  ASSERT_TRUE(enc.encoder && dec.decoder);
+  SampleDecoder& d = *dec.decoder;
+  std::vector<SensorSample> out;
+  const BodyValues v = typical();
+  std::int64_t t = 1'000'000'000;
+  auto next = [&](const char* msg) {
+    t += 10'000'000;
+    return enc.encoder->encode(msg, v, t);
+  };
+  EXPECT_EQ(d.decode(next("ECOMPASS_MAG"), out), FrameVerdict::kDecoded);
+
+  CanFrame unknown = next("ECOMPASS_MAG");
+  unknown.id = 0x555;
+  EXPECT_EQ(d.decode(unknown, out), FrameVerdict::kUnknownId);
+  CanFrame ext = next("ECOMPASS_MAG");
+  ext.extended = true;  // same number as a 29-bit id: a different frame
+  EXPECT_EQ(d.decode(ext, out), FrameVerdict::kUnknownId);
+
+  CanFrame shortf = next("ECOMPASS_MAG");
+  shortf.len = 6;
+  EXPECT_EQ(d.decode(shortf, out), FrameVerdict::kDlcTooShort);
+
+  CanFrame corrupt = next("ECOMPASS_MAG");
+  corrupt.data[2] ^= 0x10;
+  EXPECT_EQ(d.decode(corrupt, out), FrameVerdict::kCrcError);
+
+  // The rejected and foreign frames above consumed counter values 1..4 of the encoder; restart
+  // at 1 so that the next frame follows the last accepted one (counter 0) directly.
+  enc.encoder->set_next_counter("ECOMPASS_MAG", 1);
+  const CanFrame good = next("ECOMPASS_MAG");
+  EXPECT_EQ(d.decode(good, out), FrameVerdict::kDecoded);
+  EXPECT_EQ(d.decode(good, out), FrameVerdict::kCounterRepeated);  // replayed frame
+
+  // Counter jump: two frames never arrive.
+  next("ECOMPASS_MAG");
+  next("ECOMPASS_MAG");
+  const std::size_t before = out.size();
+  EXPECT_EQ(d.decode(next("ECOMPASS_MAG"), out), FrameVerdict::kDecoded);
+  EXPECT_TRUE(out[before].flags & kSampleFramesLost);
+
+  // A frame copied onto another id fails the CRC (data id differs).
+  CanFrame moved = next("ECOMPASS_ACCEL");
+  moved.id = 0x112;
+  EXPECT_EQ(d.decode(moved, out), FrameVerdict::kCrcError);
+
+  // Out of range: decoded but flagged. +1300 uT is the DBC max; the raw range goes to 1638 uT.
+  BodyValues big;
+  big.mag = Eigen::Vector3d(1500, 0, 0);
+  t += 10'000'000;
+  const std::size_t at = out.size();
+  EXPECT_EQ(d.decode(enc.encoder->encode("ECOMPASS_MAG", big, t), out), FrameVerdict::kDecoded);
+  EXPECT_TRUE(out[at].flags & kSampleOutOfRange);
+  EXPECT_NEAR(out[at].value.x(), 1500, 0.05);
+
+  CanFrame remote = good;
+  remote.remote = true;
+  EXPECT_EQ(d.decode(remote, out), FrameVerdict::kNonData);
+
+  const DecoderCounters c = d.counters();
+  EXPECT_EQ(c.unknown_id, 2u);
+  EXPECT_EQ(c.dlc_too_short, 1u);
+  EXPECT_EQ(c.crc_errors, 2u);
+  EXPECT_EQ(c.counter_repeated, 1u);
+  EXPECT_EQ(c.frames_lost, 2u);
+  EXPECT_EQ(c.out_of_range, 1u);
+  EXPECT_EQ(c.non_data, 1u);
+  EXPECT_EQ(c.frames_decoded, 4u);
+  EXPECT_EQ(c.rejected(), 4u);
+  d.reset();
+  EXPECT_EQ(d.counters().frames, 0u);
+}
+
+TEST(SampleDecoder, StaleCounterRejected) {
+  Module mod = load_module("classic");
+  auto enc = SampleEncoder::create(mod.dbc, mod.mapping);
+  auto dec = SampleDecoder::create(mod.dbc, mod.mapping);
+  std::vector<SensorSample> out;
+  const BodyValues v = typical();
+  enc.encoder->set_next_counter("ECOMPASS_GYRO", 10);
+  EXPECT_EQ(dec.decoder->decode(enc.encoder->encode("ECOMPASS_GYRO", v, 1'000'000), out), FrameVerdict::kDecoded);
+  enc.encoder->set_next_counter("ECOMPASS_GYRO", 8);
+  EXPECT_EQ(dec.decoder->decode(enc.encoder->encode("ECOMPASS_GYRO", v, 2'000'000), out), FrameVerdict::kCounterStale);
+  EXPECT_EQ(dec.decoder->counters().counter_stale, 1u);
+}
+
+TEST(BusState, ErrorFramesToEvents) {
+  CanFrame f;
+  f.error = true;
+  f.id = 0x004 | 0x200;  // CAN_ERR_CRTL | CAN_ERR_CNT
+  f.len = 8;
+  f.data = {};
+  f.data[1] = 0x20;  // CAN_ERR_CRTL_TX_PASSIVE
+  f.data[6] = 140;
+  f.data[7] = 3;
+  auto ev = decode_error_frame(f);
+  ASSERT_EQ(ev.size(), 1u);
+  EXPECT_EQ(ev[0].kind, BusEventKind::kErrorPassive);
+  EXPECT_EQ(ev[0].tx_errors, 140);
+  BusStateTracker t;
+  EXPECT_TRUE(t.apply(ev[0]));
+  EXPECT_EQ(t.state(), BusState::kErrorPassive);
+  f.id = 0x040;  // CAN_ERR_BUSOFF
+  ev = decode_error_frame(f);
+  ASSERT_EQ(ev.size(), 1u);
+  EXPECT_EQ(ev[0].kind, BusEventKind::kBusOff);
+  t.apply(ev[0]);
+  EXPECT_EQ(t.state(), BusState::kBusOff);
+  // While bus-off a warning does not change the state; a restart does.
+  f.id = 0x004;
+  f.data[1] = 0x08;  // TX_WARNING
+  t.apply(decode_error_frame(f).at(0));
+  EXPECT_EQ(t.state(), BusState::kBusOff);
+  f.id = 0x100;  // CAN_ERR_RESTARTED
+  t.apply(decode_error_frame(f).at(0));
+  EXPECT_EQ(t.state(), BusState::kErrorActive);
+  f.id = 0x008 | 0x020;  // PROT | ACK
+  ev = decode_error_frame(f);
+  ASSERT_EQ(ev.size(), 2u);
+  CanFrame data;
+  EXPECT_TRUE(decode_error_frame(data).empty());
+}
