@@ -28,7 +28,9 @@ target_link_libraries(ecompass_calibration_io PUBLIC ecompass_cli_support ecompa
 # One object library per subcommand keeps each area buildable on its own.
 add_executable(ecompass
   cli/main.cpp
+  cli/sim_command.cpp
   cli/decode_command.cpp)
 target_link_libraries(ecompass PRIVATE ecompass_cli_support ecompass_dds ecompass_warnings)
 target_link_libraries(ecompass PRIVATE ecompass_transport)  # ecompass decode
 target_compile_definitions(ecompass PRIVATE ECOMPASS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_link_libraries(ecompass PRIVATE ecompass_sim)

@@ -2,6 +2,9 @@
 ecompass_add_test(idl_roundtrip_test SOURCES idl_roundtrip_test.cpp LIBS ecompass_idl ecompass_dds)
 ecompass_add_test(sim_model_test SOURCES sim_model_test.cpp LIBS ecompass_sim LABELS sim)
 ecompass_add_test(sim_frames_test SOURCES sim_frames_test.cpp LIBS ecompass_sim ecompass_transport LABELS sim)
+ecompass_add_test(sim_cli_test SOURCES sim_cli_test.cpp
+  LIBS ecompass_transport ecompass_test_support ecompass_cli_support LABELS sim)
+add_dependencies(sim_cli_test ecompass)  # runs build/bin/ecompass sim (and decode when present)
 # transport (issue 5): no CAN needed; the real-socket tests are tests/vm/socketcan_vm_test.cpp.
 ecompass_add_test(transport_filter_test SOURCES transport_filter_test.cpp LIBS ecompass_transport LABELS transport)
 ecompass_add_test(transport_dbc_test SOURCES transport_dbc_test.cpp LIBS ecompass_transport LABELS transport)

@@ -1,0 +1,301 @@
+// `ecompass sim`: the simulated reference sensor module. Frames go to a candump log or, paced by
+// the wall clock, onto a SocketCAN interface; the ground truth goes to a CSV beside them.
+//
+//   ecompass sim --scenario tumble|turntable|drive|demo|static --duration S --seed N
+//                (--output FILE.log | --can IFACE) [--truth FILE.csv] [--fd]
+//                [--accel-rate HZ --gyro-rate HZ --mag-rate HZ] [--field-ut F --dip-deg I
+//                --declination-deg D] [--hard-iron X,Y,Z] [--soft-iron A,B,...,I] [--ideal] ...
+//
+// Truth CSV, one row per sample instant (the stamps of the frames, so it lines up with
+// `ecompass decode` output): t_s (s since the first frame, as `ecompass decode` counts),
+// t_epoch_s (the frames' stamp, s since the epoch, as `decode --absolute-time`: --start-time,
+// default 0 for a log, the wall clock for --can), qw,qx,qy,qz (body FRD -> NED), heading_deg (true),
+// mag_heading_deg, pitch_deg, roll_deg, field_n_ut,field_e_ut,field_d_ut (Earth field, NED),
+// true_acc_* (m/s^2), true_gyr_* (rad/s), true_mag_* (uT): error-free body-frame values.
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <memory>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "atomic_file.hpp"
+#include "commands.hpp"
+#include "csv_table.hpp"
+#include "ecompass/sim/frame_generator.hpp"
+#include "ecompass/sim/pacer.hpp"
+#include "ecompass/transport/candump.hpp"
+#include "ecompass/transport/socketcan.hpp"
+
+namespace ecompass::cli {
+namespace {
+
+struct SimConfig {
+  std::string scenario = "demo";
+  double duration_s = 60.0;
+  std::uint64_t seed = 1;
+  std::string output, can, truth;
+  bool fd = false;
+  std::string dbc, mapping;
+  std::string interface_name = "can0";
+  std::optional<double> accel_rate, gyro_rate, mag_rate;
+  double field_ut = 50.0, dip_deg = 60.0, declination_deg = 0.0;
+  double heading_deg = 0.0;
+  std::optional<double> pitch_deg, roll_deg;
+  std::optional<double> rate_deg_s;
+  double vibration = 1.0;
+  double demo_tumble_s = 35.0;
+  std::string hard_iron, soft_iron;
+  bool ideal = false;
+  std::optional<double> start_time_s;
+  double speed = 1.0;
+  bool quiet = false;
+};
+
+int fail(const std::string& message) {
+  std::fprintf(stderr, "ecompass sim: %s\n", message.c_str());
+  return kExitFailure;
+}
+
+// "a,b,c" -> exactly `n` finite numbers, or an error naming the option.
+std::optional<std::vector<double>> parse_numbers(const std::string& text, std::size_t n,
+                                                 const char* option, std::string& error) {
+  std::vector<double> out;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    try {
+      std::size_t used = 0;
+      const double v = std::stod(item, &used);
+      if (used != item.size() || !std::isfinite(v)) throw std::invalid_argument(item);
+      out.push_back(v);
+    } catch (const std::exception&) {
+      error = std::string(option) + ": '" + item + "' is not a number";
+      return std::nullopt;
+    }
+  }
+  if (out.size() != n) {
+    error = std::string(option) + ": expected " + std::to_string(n) +
+            " comma-separated numbers, got " + std::to_string(out.size());
+    return std::nullopt;
+  }
+  return out;
+}
+
+std::optional<sim::SimParams> make_params(const SimConfig& cfg, std::string& error) {
+  sim::SimParams p;
+  const auto scenario = sim::parse_scenario(cfg.scenario);
+  if (!scenario) {
+    std::string names;
+    for (const auto& n : sim::scenario_names()) names += (names.empty() ? "" : ", ") + n;
+    error = "--scenario: unknown scenario '" + cfg.scenario + "' (one of " + names + ")";
+    return std::nullopt;
+  }
+  p.trajectory.scenario = *scenario;
+  p.trajectory.duration_s = cfg.duration_s;
+  p.trajectory.initial_heading_deg = cfg.heading_deg;
+  if (cfg.pitch_deg) p.trajectory.static_pitch_deg = p.trajectory.turntable_pitch_deg = *cfg.pitch_deg;
+  if (cfg.roll_deg) p.trajectory.static_roll_deg = p.trajectory.turntable_roll_deg = *cfg.roll_deg;
+  if (cfg.rate_deg_s) p.trajectory.turntable_rate_deg_s = *cfg.rate_deg_s;
+  p.trajectory.vibration_scale = cfg.vibration;
+  p.trajectory.demo_tumble_s = cfg.demo_tumble_s;
+  p.field = {cfg.field_ut, cfg.dip_deg, cfg.declination_deg};
+  p.accel_rate_hz = cfg.accel_rate.value_or(200.0);
+  p.gyro_rate_hz = cfg.gyro_rate.value_or(p.accel_rate_hz);
+  // The FD frame carries all three sensors sampled together: one rate unless told otherwise.
+  p.mag_rate_hz = cfg.mag_rate.value_or(cfg.fd ? p.accel_rate_hz : 100.0);
+  if (!cfg.hard_iron.empty()) {
+    const auto v = parse_numbers(cfg.hard_iron, 3, "--hard-iron", error);
+    if (!v) return std::nullopt;
+    p.hard_iron_ut = Eigen::Vector3d((*v)[0], (*v)[1], (*v)[2]);
+  }
+  if (!cfg.soft_iron.empty()) {
+    const auto v = parse_numbers(cfg.soft_iron, 9, "--soft-iron", error);
+    if (!v) return std::nullopt;
+    for (int i = 0; i < 9; ++i) p.soft_iron(i / 3, i % 3) = (*v)[static_cast<std::size_t>(i)];
+  }
+  p.sensor_errors = !cfg.ideal;
+  p.seed = cfg.seed;
+  if (cfg.start_time_s) {
+    p.start_ns = static_cast<std::int64_t>(std::llround(*cfg.start_time_s * 1e9));
+  } else if (!cfg.can.empty()) {
+    p.start_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                     std::chrono::system_clock::now().time_since_epoch())
+                     .count();
+  }
+  return p;
+}
+
+// Truth table, one row per sample instant.
+class TruthTable {
+ public:
+  static const std::vector<std::string>& header() {
+    static const std::vector<std::string> h = {
+        "t_s",        "t_epoch_s",   "qw",           "qx",         "qy",         "qz",
+        "heading_deg", "mag_heading_deg", "pitch_deg", "roll_deg",
+        "field_n_ut", "field_e_ut",  "field_d_ut",
+        "true_acc_x", "true_acc_y",  "true_acc_z",   "true_gyr_x", "true_gyr_y", "true_gyr_z",
+        "true_mag_x", "true_mag_y",  "true_mag_z"};
+    return h;
+  }
+  TruthTable() : columns_(header().size()) {}
+
+  void add(const sim::TruthSample& t) {
+    const auto& q = t.motion.q_nb;
+    const double row[] = {t.t_s, static_cast<double>(t.stamp_ns) * 1e-9,
+                          q.w(), q.x(), q.y(), q.z(),
+                          t.heading_deg, t.magnetic_heading_deg, t.pitch_deg, t.roll_deg,
+                          t.field_ned.x(), t.field_ned.y(), t.field_ned.z(),
+                          t.specific_force_body.x(), t.specific_force_body.y(),
+                          t.specific_force_body.z(),
+                          t.motion.omega_b.x(), t.motion.omega_b.y(), t.motion.omega_b.z(),
+                          t.field_body.x(), t.field_body.y(), t.field_body.z()};
+    for (std::size_t i = 0; i < columns_.size(); ++i) columns_[i].push_back(row[i]);
+  }
+  std::size_t rows() const { return columns_[0].size(); }
+  std::string write(const std::string& path) const {
+    // 16 significant digits keep microseconds of an epoch-based t_s.
+    return write_csv_atomically(path, header(), columns_, 16);
+  }
+
+ private:
+  std::vector<std::vector<double>> columns_;
+};
+
+int run_sim(const SimConfig& cfg) {
+  if (cfg.output.empty() == cfg.can.empty()) {
+    return fail("give exactly one of --output FILE.log or --can IFACE");
+  }
+  if (!(cfg.speed > 0.0)) return fail("--speed must be > 0");
+  std::string error;
+  const auto params = make_params(cfg, error);
+  if (!params) return fail(error);
+  const std::string dbc = cfg.dbc.empty() ? sim::reference_dbc_path(cfg.fd) : cfg.dbc;
+  const std::string mapping = cfg.mapping.empty() ? sim::reference_mapping_path(cfg.fd) : cfg.mapping;
+
+  sim::FrameGenerator::CreateResult created;
+  try {
+    created = sim::FrameGenerator::create_from_files(*params, dbc, mapping);
+  } catch (const std::exception& e) {
+    return fail(e.what());
+  }
+  if (!created.generator) return fail(created.error);
+  sim::FrameGenerator& gen = *created.generator;
+
+  std::optional<transport::SocketCanSender> sender;
+  if (!cfg.can.empty()) {
+    transport::SenderOptions options;
+    options.interface = cfg.can;
+    options.fd_frames = cfg.fd;
+    std::string open_error;
+    sender = transport::SocketCanSender::open(options, &open_error);
+    if (!sender) return fail("--can " + cfg.can + ": " + open_error);
+  }
+
+  TruthTable truth;
+  std::ostringstream log;
+  transport::CandumpWriter writer(log);
+  sim::Pacer pacer(cfg.speed);
+  std::optional<std::int64_t> last_stamp;
+  std::uint64_t frames = 0, send_failures = 0;
+  std::int64_t worst_late_ns = 0;
+  while (auto f = gen.next_frame()) {
+    if (!last_stamp || f->frame.stamp_ns != *last_stamp) {
+      last_stamp = f->frame.stamp_ns;
+      if (!cfg.truth.empty()) truth.add(gen.truth(f->samples.front().t_s));
+    }
+    if (sender) {
+      worst_late_ns = std::max<std::int64_t>(worst_late_ns,
+                                             pacer.wait_until_due(f->frame.stamp_ns).count());
+      const auto sent = sender->send(f->frame);
+      if (sent.status != transport::SendStatus::kOk) {
+        if (++send_failures == 1) {
+          std::fprintf(stderr, "ecompass sim: send on %s failed: %s (%s)\n", cfg.can.c_str(),
+                       transport::to_string(sent.status), sent.error.c_str());
+        }
+      }
+    } else {
+      writer.write(f->frame, cfg.interface_name);
+    }
+    ++frames;
+  }
+
+  if (!cfg.output.empty()) {
+    if (!writer.ok()) return fail("cannot format the log");
+    error = write_file_atomically(cfg.output, log.str());
+    if (!error.empty()) return fail(error);
+  }
+  if (!cfg.truth.empty()) {
+    error = truth.write(cfg.truth);
+    if (!error.empty()) return fail(error);
+  }
+  if (!cfg.quiet) {
+    std::printf("ecompass sim: %s, %.3f s, seed %llu: %llu frames (%s) to %s", cfg.scenario.c_str(),
+                cfg.duration_s, static_cast<unsigned long long>(cfg.seed),
+                static_cast<unsigned long long>(frames), cfg.fd ? "CAN FD" : "classic CAN",
+                cfg.output.empty() ? cfg.can.c_str() : cfg.output.c_str());
+    if (!cfg.truth.empty()) std::printf(", %zu truth rows to %s", truth.rows(), cfg.truth.c_str());
+    if (sender) {
+      std::printf(", %llu send failures, worst lateness %.3f ms",
+                  static_cast<unsigned long long>(send_failures),
+                  static_cast<double>(worst_late_ns) * 1e-6);
+    }
+    std::printf("\n");
+  }
+  return send_failures == 0 ? kExitOk : kExitFailure;
+}
+
+}  // namespace
+
+void add_sim_command(CLI::App& app, Command& command) {
+  auto cfg = std::make_shared<SimConfig>();
+  CLI::App* sub = app.add_subcommand(
+      "sim", "Simulate the reference sensor module: CAN frames to a candump log or a SocketCAN "
+             "interface, ground truth to CSV");
+  std::string names;
+  for (const auto& n : sim::scenario_names()) names += (names.empty() ? "" : "|") + n;
+  sub->add_option("--scenario", cfg->scenario, "Trajectory: " + names +
+                  " (demo: calibration tumble, then a drive)")->capture_default_str();
+  sub->add_option("--duration", cfg->duration_s, "Length, s")->capture_default_str();
+  sub->add_option("--seed", cfg->seed, "Noise seed (same seed, same output)")->capture_default_str();
+  auto* out = sub->add_option("--output", cfg->output, "candump log to write (-l format)");
+  auto* can = sub->add_option("--can", cfg->can, "SocketCAN interface to send onto, paced live");
+  out->excludes(can);
+  sub->add_option("--truth", cfg->truth, "Ground-truth CSV to write");
+  sub->add_flag("--fd", cfg->fd, "CAN FD variant (one 64-byte frame with all three sensors)");
+  sub->add_option("--dbc", cfg->dbc, "DBC file (default: deploy/can reference module)");
+  sub->add_option("--mapping", cfg->mapping, "Mapping YAML (default: deploy/can reference module)");
+  sub->add_option("--interface-name", cfg->interface_name, "Interface name written in the log")
+      ->capture_default_str();
+  sub->add_option("--accel-rate", cfg->accel_rate, "Accelerometer rate, Hz (default 200)");
+  sub->add_option("--gyro-rate", cfg->gyro_rate, "Gyroscope rate, Hz (default: accel rate)");
+  sub->add_option("--mag-rate", cfg->mag_rate, "Magnetometer rate, Hz (default 100; FD: accel rate)");
+  sub->add_option("--field-ut", cfg->field_ut, "Earth field strength, uT")->capture_default_str();
+  sub->add_option("--dip-deg", cfg->dip_deg, "Inclination, deg (positive down)")->capture_default_str();
+  sub->add_option("--declination-deg", cfg->declination_deg, "Declination, deg (positive east)")
+      ->capture_default_str();
+  sub->add_option("--heading-deg", cfg->heading_deg, "True heading at the start, deg")
+      ->capture_default_str();
+  sub->add_option("--pitch-deg", cfg->pitch_deg, "Tilt of static/turntable: pitch, deg");
+  sub->add_option("--roll-deg", cfg->roll_deg, "Tilt of static/turntable: roll, deg");
+  sub->add_option("--rate-deg-s", cfg->rate_deg_s, "Turntable rate, deg/s (default 20)");
+  sub->add_option("--vibration", cfg->vibration, "Drive vibration scale (0: none)")->capture_default_str();
+  sub->add_option("--demo-tumble", cfg->demo_tumble_s, "Demo: tumble length before the drive, s")
+      ->capture_default_str();
+  sub->add_option("--hard-iron", cfg->hard_iron, "Hard iron X,Y,Z, uT (default 18,-9.5,31)");
+  sub->add_option("--soft-iron", cfg->soft_iron,
+                  "Soft-iron matrix, 9 values row-major (measured = S * field + hard iron)");
+  sub->add_flag("--ideal", cfg->ideal, "No sensor errors: no noise, bias, hard or soft iron");
+  sub->add_option("--start-time", cfg->start_time_s,
+                  "Stamp of t = 0, s since the epoch (default: 0 for --output, now for --can)");
+  sub->add_option("--speed", cfg->speed, "Live pacing: 2 = twice real time")->capture_default_str();
+  sub->add_flag("--quiet", cfg->quiet, "No summary line");
+  sub->callback([cfg, &command] { command.run = [cfg] { return run_sim(*cfg); }; });
+}
+
+}  // namespace ecompass::cli

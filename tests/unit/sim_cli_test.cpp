@@ -1,0 +1,187 @@
+// `ecompass sim` as a child process: the log and truth files it writes, their alignment,
+// determinism, errors, and (when `ecompass decode` exists) the decoded CSV.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "csv_table.hpp"
+#include "ecompass/transport/candump.hpp"
+#include "process.hpp"
+
+namespace {
+
+using ecompass::test::ChildProcess;
+
+struct ChildRun {
+  int status = -1;
+  std::string output;
+};
+
+ChildRun run_ecompass(const std::vector<std::string>& args, const std::string& dir) {
+  std::vector<std::string> argv{ecompass::test::bin("ecompass")};
+  argv.insert(argv.end(), args.begin(), args.end());
+  const std::string out = dir + "/child_output.txt";
+  ChildProcess child(argv, out);
+  ChildRun r;
+  r.status = child.wait_for(std::chrono::seconds(120)).value_or(-1);
+  r.output = child.output();
+  return r;
+}
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::vector<ecompass::transport::CandumpRecord> read_log(const std::string& path,
+                                                          std::size_t& malformed) {
+  ecompass::transport::CandumpReader reader(path);
+  EXPECT_TRUE(reader.ok()) << reader.open_error();
+  std::vector<ecompass::transport::CandumpRecord> out;
+  ecompass::transport::CandumpRecord r;
+  while (reader.next(r)) out.push_back(r);
+  malformed = reader.malformed();
+  return out;
+}
+
+class SimCli : public ::testing::Test {
+ protected:
+  void SetUp() override { dir_ = ecompass::test::make_temp_dir("sim_cli"); }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+  std::string path(const std::string& name) const { return dir_ + "/" + name; }
+  std::string dir_;
+};
+
+TEST_F(SimCli, WritesLogAndAlignedTruth) {
+  const ChildRun r = run_ecompass({"sim", "--scenario", "tumble", "--duration", "2", "--seed", "3",
+                              "--start-time", "1765000000.5", "--output", path("a.log"),
+                              "--truth", path("a.csv")},
+                             dir_);
+  ASSERT_EQ(r.status, 0) << r.output;
+  std::size_t malformed = 0;
+  const auto records = read_log(path("a.log"), malformed);
+  EXPECT_EQ(malformed, 0u);
+  // 2 s: mag 100 Hz + accel 200 Hz + gyro 200 Hz, one classic frame per sample.
+  ASSERT_EQ(records.size(), 1000u);
+  std::set<std::int64_t> stamps;
+  for (const auto& rec : records) {
+    EXPECT_FALSE(rec.frame.fd);
+    EXPECT_EQ(rec.frame.len, 8);
+    stamps.insert(rec.frame.stamp_ns);
+  }
+
+  const auto truth = ecompass::cli::read_csv(path("a.csv"));
+  ASSERT_TRUE(truth.table) << truth.error;
+  const auto& t = *truth.table;
+  EXPECT_EQ(t.missing({"t_s", "qw", "qx", "qy", "qz", "heading_deg", "pitch_deg", "roll_deg",
+                       "field_n_ut", "field_e_ut", "field_d_ut", "true_acc_x", "true_gyr_z",
+                       "true_mag_y"}),
+            "");
+  // One truth row per sample instant, at the frames' stamps (log stamps are microseconds).
+  ASSERT_EQ(t.rows(), stamps.size());
+  ASSERT_EQ(t.rows(), 400u);
+  std::size_t i = 0;
+  for (std::int64_t s : stamps) {
+    EXPECT_NEAR(t.column("t_epoch_s")[i], static_cast<double>(s) * 1e-9, 1e-6) << i;
+    EXPECT_NEAR(t.column("t_s")[i], static_cast<double>(s - *stamps.begin()) * 1e-9, 1e-6) << i;
+    const double qn = std::hypot(std::hypot(t.column("qw")[i], t.column("qx")[i]),
+                                 std::hypot(t.column("qy")[i], t.column("qz")[i]));
+    EXPECT_NEAR(qn, 1.0, 1e-9);
+    const double b = std::hypot(t.column("field_n_ut")[i],
+                                std::hypot(t.column("field_e_ut")[i], t.column("field_d_ut")[i]));
+    EXPECT_NEAR(b, 50.0, 1e-6);
+    const double dip = std::asin(t.column("field_d_ut")[i] / b) * 180.0 / M_PI;
+    EXPECT_NEAR(dip, 60.0, 1e-6);
+    ++i;
+  }
+}
+
+TEST_F(SimCli, SameSeedSameBytesOtherSeedDiffers) {
+  for (const auto& [name, seed] : std::vector<std::pair<std::string, std::string>>{
+           {"a", "5"}, {"b", "5"}, {"c", "6"}}) {
+    const ChildRun r = run_ecompass({"sim", "--scenario", "drive", "--duration", "1", "--seed", seed,
+                                "--output", path(name + ".log"), "--quiet"},
+                               dir_);
+    ASSERT_EQ(r.status, 0) << r.output;
+  }
+  const std::string a = slurp(path("a.log"));
+  EXPECT_FALSE(a.empty());
+  EXPECT_EQ(a, slurp(path("b.log")));
+  EXPECT_NE(a, slurp(path("c.log")));
+}
+
+TEST_F(SimCli, FdVariantSendsOneFrameWithAllSensors) {
+  const ChildRun r = run_ecompass({"sim", "--scenario", "turntable", "--duration", "1", "--fd",
+                              "--output", path("fd.log"), "--field-ut", "40", "--dip-deg", "-30",
+                              "--truth", path("fd.csv")},
+                             dir_);
+  ASSERT_EQ(r.status, 0) << r.output;
+  std::size_t malformed = 0;
+  const auto records = read_log(path("fd.log"), malformed);
+  ASSERT_EQ(records.size(), 200u);
+  for (const auto& rec : records) {
+    ASSERT_TRUE(rec.frame.fd);
+    ASSERT_TRUE(rec.frame.extended);
+    ASSERT_EQ(rec.frame.len, 64);
+  }
+  const auto truth = ecompass::cli::read_csv(path("fd.csv"));
+  ASSERT_TRUE(truth.table) << truth.error;
+  EXPECT_NEAR(truth.table->column("field_d_ut")[0], -20.0, 1e-9);  // 40 sin(-30 deg)
+}
+
+TEST_F(SimCli, BadArgumentsFailWithAMessage) {
+  ChildRun r = run_ecompass({"sim", "--scenario", "spin", "--output", path("x.log")}, dir_);
+  EXPECT_NE(r.status, 0);
+  EXPECT_NE(r.output.find("spin"), std::string::npos) << r.output;
+  r = run_ecompass({"sim", "--scenario", "tumble"}, dir_);  // neither --output nor --can
+  EXPECT_NE(r.status, 0);
+  EXPECT_NE(r.output.find("--output"), std::string::npos) << r.output;
+  r = run_ecompass({"sim", "--hard-iron", "1,2", "--output", path("x.log")}, dir_);
+  EXPECT_NE(r.status, 0);
+  EXPECT_NE(r.output.find("--hard-iron"), std::string::npos) << r.output;
+  r = run_ecompass({"sim", "--fd", "--mag-rate", "100", "--output", path("x.log")}, dir_);
+  EXPECT_NE(r.status, 0);
+  EXPECT_NE(r.output.find("rates must be equal"), std::string::npos) << r.output;
+  EXPECT_FALSE(std::filesystem::exists(path("x.log")));
+}
+
+TEST_F(SimCli, DecodeOfTheLogGivesOneRowPerInstant) {
+  if (run_ecompass({"decode", "--help"}, dir_).status != 0) {
+    GTEST_SKIP() << "`ecompass decode` is not built into this binary yet";
+  }
+  ChildRun r = run_ecompass({"sim", "--scenario", "demo", "--duration", "3", "--seed", "9", "--output",
+                        path("d.log"), "--truth", path("d_truth.csv")},
+                       dir_);
+  ASSERT_EQ(r.status, 0) << r.output;
+  r = run_ecompass({"decode", "--input", path("d.log"), "--output", path("d.csv")}, dir_);
+  ASSERT_EQ(r.status, 0) << r.output;
+  const auto decoded = ecompass::cli::read_csv(path("d.csv"));
+  ASSERT_TRUE(decoded.table) << decoded.error;
+  const auto truth = ecompass::cli::read_csv(path("d_truth.csv"));
+  ASSERT_TRUE(truth.table) << truth.error;
+  const auto& d = *decoded.table;
+  EXPECT_EQ(d.missing({"t_s", "acc_x", "acc_y", "acc_z", "gyr_x", "gyr_y", "gyr_z", "mag_x",
+                       "mag_y", "mag_z"}),
+            "");
+  ASSERT_EQ(d.rows(), truth.table->rows());
+  // Rows line up with the truth: both count t_s from the first frame.
+  std::size_t mag_rows = 0;
+  for (std::size_t i = 0; i < d.rows(); ++i) {
+    EXPECT_NEAR(d.column("t_s")[i], truth.table->column("t_s")[i], 1e-6) << i;
+    if (!std::isnan(d.column("mag_x")[i])) ++mag_rows;
+    // Level-ish, slow start: accelerometer close to the true specific force (noise, bias).
+    EXPECT_NEAR(d.column("acc_z")[i], truth.table->column("true_acc_z")[i], 0.5) << i;
+  }
+  EXPECT_EQ(mag_rows, d.rows() / 2);  // mag at 100 Hz, accel/gyro at 200 Hz
+}
+
+}  // namespace
