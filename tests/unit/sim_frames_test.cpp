@@ -2,6 +2,7 @@
 // transport decoder to the simulated values within the DBC quantisation, counters and CRCs valid.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 
@@ -128,6 +129,41 @@ TEST(SimFrames, QuantisationIsVisibleInDecodedValues) {
     }
   }
   EXPECT_GT(largest, 0.0);
+}
+
+TEST(SimFrames, MountingRotationIsUndoneByTheDecoder) {
+  // A module mounted rotated: the frames carry sensor-axis values (mounting^T * body), the
+  // decoder with the same mapping gives the body-frame values back.
+  Layout layout = load_reference(false);
+  const Eigen::Matrix3d mounting = tp::rotation_from_rpy_deg(180.0, 0.0, 90.0);
+  for (auto& m : layout.mapping.messages) {
+    for (auto& s : m.sensors) s.mounting = mounting;
+  }
+  const auto lsb = half_lsb(layout);
+  auto created = FrameGenerator::create(tumble(0.5, false), layout.dbc, layout.mapping);
+  ASSERT_TRUE(created.generator) << created.error;
+  auto decoder = tp::SampleDecoder::create(layout.dbc, layout.mapping);
+  ASSERT_TRUE(decoder.decoder) << decoder.error;
+  auto identity = tp::SampleDecoder::create(load_reference(false).dbc, load_reference(false).mapping);
+  ASSERT_TRUE(identity.decoder);
+  std::vector<tp::SensorSample> decoded, raw;
+  double largest_axis_change = 0.0;
+  while (auto f = created.generator->next_frame()) {
+    decoded.clear();
+    raw.clear();
+    ASSERT_EQ(decoder.decoder->decode(f->frame, decoded), tp::FrameVerdict::kDecoded);
+    ASSERT_EQ(identity.decoder->decode(f->frame, raw), tp::FrameVerdict::kDecoded);
+    const SensorSample& sent = f->samples.at(0);
+    for (int i = 0; i < 3; ++i) {
+      ASSERT_NEAR(decoded.at(0).value[i], sent.value[i], 2.0 * lsb.at(sent.kind))
+          << sensor_name(sent.kind) << " axis " << i << " sent " << sent.value.transpose()
+          << " decoded " << decoded.at(0).value.transpose() << " sensor axes "
+          << raw.at(0).value.transpose();
+    }
+    // In sensor axes the values are different (the rotation is not the identity).
+    largest_axis_change = std::max(largest_axis_change, (raw.at(0).value - sent.value).norm());
+  }
+  EXPECT_GT(largest_axis_change, 1.0);
 }
 
 TEST(SimFrames, SameSeedSameFramesAndCountersWrap) {

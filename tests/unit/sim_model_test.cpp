@@ -92,6 +92,25 @@ INSTANTIATE_TEST_SUITE_P(All, SimEveryScenario,
                                            Scenario::kDemo),
                          [](const auto& param_info) { return std::string(scenario_name(param_info.param)); });
 
+TEST(SimTrajectory, RatesStayPlausibleForAnyDuration) {
+  // Short scenarios leave motions out rather than speeding them up beyond the module's range
+  // (+-2000 deg/s) or a hand's ability.
+  for (Scenario scenario : {Scenario::kTumble, Scenario::kTurntable, Scenario::kDrive,
+                            Scenario::kDemo}) {
+    for (double duration : {0.3, 1.0, 2.0, 5.0, 12.0, 35.0, 80.0}) {
+      TrajectoryParams tp;
+      tp.scenario = scenario;
+      tp.duration_s = duration;
+      const auto traj = make_trajectory(tp);
+      double worst = 0.0;
+      for (double t = 0.0; t <= duration; t += 0.01) {
+        worst = std::max(worst, traj->state(t).omega_b.norm());
+      }
+      EXPECT_LT(worst / kDeg, 400.0) << scenario_name(scenario) << " " << duration << " s";
+    }
+  }
+}
+
 TEST(SimTrajectory, UnknownScenarioNameIsRejected) {
   EXPECT_FALSE(parse_scenario("spin").has_value());
   EXPECT_EQ(scenario_names().size(), 5u);

@@ -97,7 +97,7 @@ double triangle_derivative(double x) {
 }
 
 // Hand tumble: roll turns whole revolutions, yaw whole revolutions (back to the start heading),
-// pitch sweeps +-amplitude in whole half-periods; all on a warped time that starts and ends at
+// pitch sweeps +-amplitude in whole periods; all on a warped time that starts and ends at
 // rest, so the module starts and ends level, still, at the initial heading.
 class TumbleTrajectory final : public Trajectory {
  public:
@@ -108,14 +108,16 @@ class TumbleTrajectory final : public Trajectory {
         hand_accel_(p.tumble_hand_accel_m_s2) {
     const double tau_end = warp_.integral(duration);
     if (tau_end <= 0.0) return;
-    const auto whole = [](double x) { return std::max(1.0, std::round(x)); };
-    double roll_turns = whole(tau_end * p.tumble_roll_rate_deg_s / 360.0);
-    const double yaw_turns = whole(tau_end * p.tumble_yaw_rate_deg_s / 360.0);
-    double pitch_cycles = whole(tau_end / p.tumble_pitch_period_s);
+    // Whole turns and cycles nearest the nominal rates (at most twice them; a count rounds to 0,
+    // that motion left out, when the tumble is too short for it).
+    double roll_turns = std::round(tau_end * p.tumble_roll_rate_deg_s / 360.0);
+    const double yaw_turns = std::round(tau_end * p.tumble_yaw_rate_deg_s / 360.0);
+    double pitch_cycles = std::round(tau_end / p.tumble_pitch_period_s);
     // Commensurate counts make the path close on itself early and leave holes in the sphere:
     // pitch cycles differ from yaw turns, roll turns are coprime with pitch cycles.
-    if (pitch_cycles == yaw_turns) pitch_cycles += 1.0;
-    while (std::gcd(static_cast<long>(roll_turns), static_cast<long>(pitch_cycles)) != 1) {
+    if (pitch_cycles > 0.0 && pitch_cycles == yaw_turns) pitch_cycles += 1.0;
+    while (roll_turns > 0.0 && pitch_cycles > 0.0 &&
+           std::gcd(static_cast<long>(roll_turns), static_cast<long>(pitch_cycles)) != 1) {
       roll_turns += 1.0;
     }
     roll_rate_ = kTwoPi * roll_turns / tau_end;
@@ -242,9 +244,9 @@ class DriveTrajectory final : public Trajectory {
 class DemoTrajectory final : public Trajectory {
  public:
   explicit DemoTrajectory(const TrajectoryParams& p)
-      : tumble_end_(std::min(p.demo_tumble_s, p.duration_s)),
+      : tumble_end_(p.demo_tumble_s),
         tumble_(p, tumble_end_),
-        drive_(p, p.duration_s - tumble_end_) {}
+        drive_(p, std::max(0.0, p.duration_s - tumble_end_)) {}
 
   TrajectoryState state(double t) const override {
     return t < tumble_end_ ? tumble_.state(t) : drive_.state(t - tumble_end_);

@@ -65,7 +65,7 @@ struct TrajectoryParams {
   // drive: peak road grade, deg.
   double road_grade_deg = 1.5;
 
-  // demo: length of the calibration tumble before the drive, s.
+  // demo: length of the calibration tumble before the drive, s (a shorter demo ends within it).
   double demo_tumble_s = 35.0;
 };
 
