@@ -1,4 +1,22 @@
-# ecompass_fusion: see DESIGN.md. No DDS dependency.
-add_library(ecompass_fusion INTERFACE)
-target_include_directories(ecompass_fusion INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(ecompass_fusion INTERFACE Eigen3::Eigen)
+# ecompass_fusion: tilt compensation, KF / EKF / UKF, disturbance detection, World Magnetic Model
+# (see DESIGN.md). Eigen and GeographicLib; no DDS, no CAN.
+find_library(GEOGRAPHICLIB_LIBRARY NAMES GeographicLib REQUIRED)
+find_path(GEOGRAPHICLIB_INCLUDE_DIR GeographicLib/MagneticModel.hpp REQUIRED)
+
+add_library(ecompass_fusion STATIC
+  src/attitude_estimator.cpp
+  src/heading_kalman_filter.cpp
+  src/linear_acceleration_detector.cpp
+  src/magnetic_disturbance_detector.cpp
+  src/orientation_filter.cpp
+  src/quaternion_ekf.cpp
+  src/quaternion_ukf.cpp
+  src/rest_detector.cpp
+  src/rotation.cpp
+  src/tilt_compensator.cpp
+  src/world_magnetic_model.cpp)
+target_include_directories(ecompass_fusion PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_include_directories(ecompass_fusion SYSTEM PRIVATE ${GEOGRAPHICLIB_INCLUDE_DIR})
+target_link_libraries(ecompass_fusion PUBLIC Eigen3::Eigen PRIVATE ${GEOGRAPHICLIB_LIBRARY} ecompass_warnings)
+# Where the World Magnetic Model files are found unless $ECOMPASS_WMM_DIR says otherwise.
+target_compile_definitions(ecompass_fusion PRIVATE ECOMPASS_WMM_DIR="${PROJECT_SOURCE_DIR}/deploy/wmm")

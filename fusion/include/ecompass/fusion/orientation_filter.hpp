@@ -1,0 +1,75 @@
+// Shared pieces of the quaternion filters (QuaternionEkf, QuaternionUkf): process-noise
+// parameters and the filter state.
+//
+// Both filters estimate the orientation q (body FRD -> magnetic NED) and the gyroscope bias b
+// (rad/s, body). The covariance P (6x6) is that of the error state dx = (dtheta, db), where the
+// attitude error is a small rotation in the world frame: q_true = exp(dtheta) * q_est (the
+// multiplicative / error-state form). In that form dtheta_z is exactly the heading error, which
+// makes a heading-only magnetometer update simple: its gain is zeroed on dtheta_x, dtheta_y and
+// on the bias components that would tilt, so a magnetic disturbance never moves roll or pitch.
+//
+// Measurement variances are passed to each update by the caller (AttitudeEstimator derives them
+// from noise densities and the disturbance detectors), so the filters hold no policy.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+namespace ecompass::fusion {
+
+struct OrientationFilterParams {
+  // Gyroscope rate noise including unmodelled rate errors (scale factor, axis misalignment,
+  // sampling jitter), as a density: attitude random walk per sqrt(second). rad/s/sqrt(Hz).
+  // Default 0.005 (0.29 deg/s/sqrt(Hz)): well above a MEMS gyro's white noise (~0.01 deg/s/sqrt(Hz))
+  // because over a handheld or vehicle motion the scale/misalignment errors dominate.
+  double gyro_noise_density = 0.005;
+  // Relative rate error (scale factor, axis misalignment, g-sensitivity): adds
+  // (gyro_relative_error * |w|)^2 to the squared density while turning, so fast motion makes the
+  // filter rely more on the accelerometer and magnetometer. Treated as white over ~1 s. 1.
+  // Default 0: in hand-held motion the accelerometer's linear-acceleration error grows faster
+  // with the motion than the gyro's scale error, so trusting the accelerometer more while turning
+  // made tilt worse (BROAD trial 28: inclination 3.2 -> 10 deg at 0.01). Set it for slow platforms.
+  double gyro_relative_error = 0.0;
+  // Gyroscope bias random walk. rad/s per sqrt(s). Default 1e-4 (bias drifts ~0.3 deg/s an hour).
+  double gyro_bias_random_walk = 1e-4;
+  // 1-sigma of the initial bias. rad/s. Default 0.0087 (0.5 deg/s).
+  double initial_bias_sigma = 0.0087;
+  // 1-sigma of the initial roll/pitch and heading (from one accelerometer/magnetometer sample). rad.
+  double initial_tilt_sigma = 0.05;     // ~3 deg
+  double initial_heading_sigma = 0.2;   // ~11 deg
+  // Magnitude limit of the bias estimate. rad/s. Default 0.087 (5 deg/s).
+  double max_bias = 0.087;
+  // Attitude random walk used when propagating without a gyroscope. rad/s/sqrt(Hz). Default 1.
+  double no_gyro_rate_noise_density = 1.0;
+};
+
+using Matrix6d = Eigen::Matrix<double, 6, 6>;
+using Vector6d = Eigen::Matrix<double, 6, 1>;
+
+struct OrientationFilterState {
+  Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();  // body -> magnetic NED
+  Eigen::Vector3d gyro_bias = Eigen::Vector3d::Zero();              // rad/s, body
+  Matrix6d covariance = Matrix6d::Identity();                       // of (dtheta_world, dbias)
+  bool initialized = false;
+};
+
+// 1-sigma (rad) of heading, pitch and roll from the error covariance. Heading is the world-down
+// component; pitch and roll are the components about the horizontal right axis and the body
+// forward axis.
+struct AttitudeSigma {
+  double heading = 0.0;
+  double pitch = 0.0;
+  double roll = 0.0;
+};
+AttitudeSigma attitude_sigma(const OrientationFilterState& state);
+
+// Covariance after an update with an arbitrary (here: projected) gain K for a scalar measurement
+// with cross-covariance pxz = P H^T and innovation variance s: P - K pxz^T - pxz K^T + K s K^T.
+Matrix6d covariance_after_gain(const Matrix6d& p, const Vector6d& gain, const Vector6d& pxz, double s);
+
+// Restricts a heading-update gain to heading: zeroes the world tilt components and keeps only the
+// bias component along the body direction of world down (`down_body`), which rotates about the
+// vertical only.
+void project_gain_to_heading(Vector6d& gain, const Eigen::Vector3d& down_body);
+
+}  // namespace ecompass::fusion

@@ -1,0 +1,329 @@
+#include "ecompass/fusion/attitude_estimator.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "ecompass/fusion/rotation.hpp"
+#include "ecompass/fusion/world_magnetic_model.hpp"
+
+namespace ecompass::fusion {
+
+namespace {
+constexpr double kNsToS = 1e-9;
+constexpr double kMinCos2 = 1e-6;  // bound of 1/cos^2(pitch) scaling near the gimbal point
+}  // namespace
+
+std::string_view to_string(FilterKind kind) {
+  switch (kind) {
+    case FilterKind::kKf:
+      return "kf";
+    case FilterKind::kEkf:
+      return "ekf";
+    case FilterKind::kUkf:
+      return "ukf";
+  }
+  return "?";
+}
+
+std::optional<FilterKind> parse_filter_kind(std::string_view text) {
+  if (text == "kf") return FilterKind::kKf;
+  if (text == "ekf") return FilterKind::kEkf;
+  if (text == "ukf") return FilterKind::kUkf;
+  return std::nullopt;
+}
+
+AttitudeEstimator::AttitudeEstimator(AttitudeEstimatorParams params)
+    : params_(params),
+      tilt_(params.tilt),
+      ekf_(params.orientation),
+      ukf_(params.orientation),
+      kf_(params.kf),
+      mag_detector_(params.mag_disturbance),
+      rest_(params.rest),
+      declination_rad_(params.declination_deg * kDegToRad) {}
+
+void AttitudeEstimator::reset() {
+  AttitudeEstimator fresh(params_);
+  fresh.declination_rad_ = declination_rad_;
+  fresh.mag_calibrated_ = mag_calibrated_;
+  fresh.set_magnetic_reference(reference_field_, reference_dip_rad_ * kRadToDeg);
+  *this = fresh;
+}
+
+void AttitudeEstimator::set_declination_deg(double declination_deg) {
+  declination_rad_ = declination_deg * kDegToRad;
+}
+
+double AttitudeEstimator::set_position(const WorldMagneticModel& model, double latitude_deg,
+                                       double longitude_deg, double height_m, double decimal_year) {
+  const GeomagneticField f = model.field(decimal_year, latitude_deg, longitude_deg, height_m);
+  set_declination_deg(f.declination_deg);
+  set_magnetic_reference(reference_field_, f.inclination_deg);
+  return f.declination_deg;
+}
+
+void AttitudeEstimator::set_magnetic_reference(double field_uT, double dip_deg) {
+  reference_field_ = field_uT;
+  reference_dip_rad_ = dip_deg * kDegToRad;
+  mag_detector_.set_reference(reference_field_, reference_dip_rad_);
+}
+
+bool AttitudeEstimator::gyro_fresh(std::int64_t t_ns) const {
+  return have_gyro_ && static_cast<double>(t_ns - gyro_ns_) * kNsToS <= params_.gyro_timeout_s;
+}
+
+double AttitudeEstimator::interval(std::int64_t& last_ns, std::int64_t t_ns) const {
+  const MeasurementNoiseParams& n = params_.noise;
+  const double dt = last_ns == 0 ? n.min_update_interval_s : static_cast<double>(t_ns - last_ns) * kNsToS;
+  last_ns = t_ns;
+  return std::clamp(dt, n.min_update_interval_s, n.max_update_interval_s);
+}
+
+void AttitudeEstimator::propagate(double dt, const Eigen::Vector3d* rate) {
+  switch (params_.filter) {
+    case FilterKind::kEkf:
+      if (rate != nullptr) ekf_.predict(*rate, dt); else ekf_.predict_without_gyro(dt);
+      break;
+    case FilterKind::kUkf:
+      if (rate != nullptr) ukf_.predict(*rate, dt); else ukf_.predict_without_gyro(dt);
+      break;
+    case FilterKind::kKf:
+      kf_.predict(dt);
+      break;
+  }
+}
+
+void AttitudeEstimator::propagate_to(std::int64_t t_ns) {
+  if (!initialized_) {
+    if (!have_state_time_ || t_ns > state_ns_) state_ns_ = t_ns;
+    have_state_time_ = true;
+    return;
+  }
+  if (t_ns <= state_ns_) {
+    if (t_ns < state_ns_) ++out_of_order_;
+    return;
+  }
+  const double dt = static_cast<double>(t_ns - state_ns_) * kNsToS;
+  propagate(dt, gyro_fresh(t_ns) ? &gyro_ : nullptr);
+  state_ns_ = t_ns;
+}
+
+void AttitudeEstimator::skip(Sensor sensor, std::int64_t t_ns) {
+  ++skipped_;
+  skipped_mask_ |= sensor;
+  propagate_to(t_ns);  // predict only
+}
+
+void AttitudeEstimator::try_initialize(std::int64_t t_ns) {
+  if (initialized_ || !have_accel_ || !have_mag_) return;
+  const TiltSolution s = tilt_.solve(accel_, mag_);
+  if (!s.valid) return;
+  const Eigen::Quaterniond q = quaternion_from_euler(s.roll, s.pitch, s.heading);
+  ekf_.initialize(q);
+  ukf_.initialize(q);
+  kf_.initialize(s.heading, s.pitch, s.roll);
+  last_tilt_ = s;
+  initialized_ = true;
+  init_ns_ = t_ns;
+  state_ns_ = std::max(state_ns_, t_ns);
+  have_state_time_ = true;
+}
+
+Eigen::Quaterniond AttitudeEstimator::magnetic_orientation() const {
+  switch (params_.filter) {
+    case FilterKind::kEkf:
+      return ekf_.state().orientation;
+    case FilterKind::kUkf:
+      return ukf_.state().orientation;
+    case FilterKind::kKf:
+      break;
+  }
+  return kf_.orientation();
+}
+
+Eigen::Vector3d AttitudeEstimator::down_in_body() const {
+  return magnetic_orientation().conjugate() * Eigen::Vector3d::UnitZ();
+}
+
+void AttitudeEstimator::update_gyro(std::int64_t t_ns, const Eigen::Vector3d& rate_sensor) {
+  if (!rate_sensor.allFinite()) {
+    skip(kGyro, t_ns);
+    return;
+  }
+  skipped_mask_ &= ~static_cast<std::uint32_t>(kGyro);
+  const Eigen::Vector3d w = params_.sensor_to_body * rate_sensor;
+  const double dt_gyro = have_gyro_ ? static_cast<double>(t_ns - gyro_ns_) * kNsToS : 0.0;
+  if (initialized_ && t_ns > state_ns_) {
+    // Trapezoidal rate between two gyro samples, the new rate alone after a pause.
+    const Eigen::Vector3d rate = gyro_fresh(t_ns) ? Eigen::Vector3d(0.5 * (gyro_ + w)) : w;
+    propagate(static_cast<double>(t_ns - state_ns_) * kNsToS, &rate);
+    state_ns_ = t_ns;
+  } else {
+    propagate_to(t_ns);
+  }
+  if (dt_gyro >= 0.0) rest_.update_gyro(w, dt_gyro);
+  have_gyro_ = true;
+  gyro_ = w;
+  gyro_ns_ = std::max(gyro_ns_, t_ns);
+  if (initialized_ && uses_quaternion_filter() && rest_.at_rest()) {
+    const double dens = params_.noise.rest_bias_noise_density;
+    const double variance = dens * dens / interval(rest_update_ns_, t_ns);
+    if (params_.filter == FilterKind::kEkf) ekf_.update_rest(rest_.gyro_lowpass(), variance);
+    else ukf_.update_rest(rest_.gyro_lowpass(), variance);
+  }
+}
+
+void AttitudeEstimator::update_accel(std::int64_t t_ns, const Eigen::Vector3d& f_sensor) {
+  if (!f_sensor.allFinite() || f_sensor.squaredNorm() == 0.0) {
+    skip(kAccel, t_ns);
+    return;
+  }
+  skipped_mask_ &= ~static_cast<std::uint32_t>(kAccel);
+  const Eigen::Vector3d f = params_.sensor_to_body * f_sensor;
+  propagate_to(t_ns);
+  const double dt_accel = have_accel_ ? static_cast<double>(t_ns - accel_ns_) * kNsToS : 0.0;
+  if (dt_accel >= 0.0) rest_.update_accel(f, dt_accel);
+  have_accel_ = true;
+  accel_ = f;
+  accel_ns_ = std::max(accel_ns_, t_ns);
+  const LinearAccelerationResult lin = detect_linear_acceleration(f, params_.linear_acceleration);
+  accel_disturbed_ = lin.disturbed;
+  if (!initialized_) {
+    try_initialize(t_ns);
+    accel_update_ns_ = t_ns;
+    return;
+  }
+  const double dens = params_.filter == FilterKind::kKf ? params_.kf.tilt_noise_density
+                                                       : params_.noise.accel_direction_noise_density;
+  const double variance = dens * dens / interval(accel_update_ns_, t_ns) + lin.added_variance;
+  switch (params_.filter) {
+    case FilterKind::kEkf:
+      ekf_.update_accel(f, variance);
+      break;
+    case FilterKind::kUkf:
+      ukf_.update_accel(f, variance);
+      break;
+    case FilterKind::kKf: {
+      const TiltSolution s = tilt_.solve_tilt(f, kf_.roll());
+      if (!s.valid) break;
+      last_tilt_ = s;
+      kf_.update(HeadingKalmanFilter::kPitch, s.pitch, variance);
+      if (!s.gimbal) {
+        const double c = std::cos(s.pitch);
+        kf_.update(HeadingKalmanFilter::kRoll, s.roll, variance / std::max(c * c, kMinCos2));
+      }
+      break;
+    }
+  }
+}
+
+void AttitudeEstimator::update_mag(std::int64_t t_ns, const Eigen::Vector3d& m_sensor) {
+  if (!m_sensor.allFinite() || m_sensor.squaredNorm() == 0.0) {
+    skip(kMag, t_ns);
+    return;
+  }
+  skipped_mask_ &= ~static_cast<std::uint32_t>(kMag);
+  const Eigen::Vector3d m = params_.sensor_to_body * m_sensor;
+  propagate_to(t_ns);
+  const double dt_mag = have_mag_ ? std::max(0.0, static_cast<double>(t_ns - mag_ns_) * kNsToS) : 0.0;
+  have_mag_ = true;
+  mag_ = m;
+  mag_ns_ = std::max(mag_ns_, t_ns);
+  if (!initialized_) {
+    try_initialize(t_ns);
+    mag_update_ns_ = t_ns;
+    if (!initialized_) return;
+  }
+  double gyro_norm = std::numeric_limits<double>::quiet_NaN();
+  if (uses_quaternion_filter() && gyro_fresh(t_ns)) {
+    const Eigen::Vector3d& b =
+        params_.filter == FilterKind::kEkf ? ekf_.state().gyro_bias : ukf_.state().gyro_bias;
+    gyro_norm = (gyro_ - b).norm();
+  }
+  const MagneticDisturbanceResult md = mag_detector_.update(m, down_in_body(), dt_mag, gyro_norm);
+  mag_disturbed_ = md.disturbed;
+  if (md.reject) return;
+  const double dens = params_.filter == FilterKind::kKf ? params_.kf.heading_noise_density
+                                                       : params_.noise.mag_heading_noise_density;
+  const double variance = dens * dens / interval(mag_update_ns_, t_ns) * md.variance_scale;
+  switch (params_.filter) {
+    case FilterKind::kEkf:
+      ekf_.update_mag_heading(m, variance);
+      break;
+    case FilterKind::kUkf:
+      ukf_.update_mag_heading(m, variance);
+      break;
+    case FilterKind::kKf: {
+      // The method: heading from the magnetometer rotated into the horizontal plane with the
+      // accelerometer's roll and pitch (the newest tilt solution). (Using the filtered tilt
+      // instead was worse on BROAD trial 02: 10.1 vs 7.8 deg heading RMSE.)
+      const double heading = TiltCompensator::tilt_compensated_heading(m, last_tilt_.roll, last_tilt_.pitch);
+      const double c = std::cos(last_tilt_.pitch);
+      kf_.update(HeadingKalmanFilter::kHeading, heading, variance / std::max(c * c, kMinCos2));
+      break;
+    }
+  }
+}
+
+AttitudeEstimate AttitudeEstimator::estimate() const {
+  AttitudeEstimate e;
+  e.filter = params_.filter;
+  e.stamp_ns = state_ns_;
+  std::uint32_t flags = 0;
+  if (skipped_mask_ != 0) flags |= kFlagSampleSkipped;
+  if (!mag_calibrated_) flags |= kFlagUncalibrated;
+  if (!uses_quaternion_filter() || !gyro_fresh(state_ns_)) flags |= kFlagNoGyro;
+  if (!std::isfinite(declination_rad_)) flags |= kFlagTrueHeadingInvalid;
+  if (!initialized_) {
+    e.flags = flags | kFlagInitializing;
+    return e;
+  }
+  e.valid = true;
+  const Eigen::Quaterniond q = magnetic_orientation();
+  double heading = 0, pitch = 0, roll = 0, sh = 0, sp = 0, sr = 0;
+  if (uses_quaternion_filter()) {
+    const OrientationFilterState& st = params_.filter == FilterKind::kEkf ? ekf_.state() : ukf_.state();
+    const EulerAngles a = euler_from_quaternion(q);
+    heading = a.heading;
+    pitch = a.pitch;
+    roll = a.roll;
+    const AttitudeSigma s = attitude_sigma(st);
+    sh = s.heading;
+    sp = s.pitch;
+    sr = s.roll;
+    e.gyro_bias_radps = st.gyro_bias;
+    if (rest_.at_rest()) flags |= kFlagAtRest;
+  } else {
+    heading = kf_.heading();
+    pitch = kf_.pitch();
+    roll = kf_.roll();
+    sh = kf_.sigma(HeadingKalmanFilter::kHeading);
+    sp = kf_.sigma(HeadingKalmanFilter::kPitch);
+    sr = kf_.sigma(HeadingKalmanFilter::kRoll);
+    if (rest_.at_rest()) flags |= kFlagAtRest;
+  }
+  e.orientation_magnetic = q;
+  e.magnetic_heading_deg = heading * kRadToDeg;
+  e.pitch_deg = pitch * kRadToDeg;
+  e.roll_deg = roll * kRadToDeg;
+  e.heading_sigma_deg = sh * kRadToDeg;
+  e.pitch_sigma_deg = sp * kRadToDeg;
+  e.roll_sigma_deg = sr * kRadToDeg;
+  if (std::isfinite(declination_rad_)) {
+    e.declination_deg = declination_rad_ * kRadToDeg;
+    e.true_heading_deg = wrap_two_pi(heading + declination_rad_) * kRadToDeg;
+    e.orientation = quaternion_exp(Eigen::Vector3d(0.0, 0.0, declination_rad_)) * q;
+  } else {
+    e.orientation = q;
+  }
+  if (std::abs(e.pitch_deg) > params_.tilt.gimbal_threshold_deg) flags |= kFlagGimbal;
+  if (accel_disturbed_) flags |= kFlagAccelDisturbed;
+  if (mag_disturbed_) flags |= kFlagMagDisturbed;
+  const double since_init = static_cast<double>(state_ns_ - init_ns_) * kNsToS;
+  if (since_init < params_.initialization_time_s || e.heading_sigma_deg > params_.converged_heading_sigma_deg)
+    flags |= kFlagInitializing;
+  e.flags = flags;
+  return e;
+}
+
+}  // namespace ecompass::fusion

@@ -1,0 +1,128 @@
+#include "ecompass/fusion/magnetic_disturbance_detector.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "ecompass/fusion/rotation.hpp"
+
+namespace ecompass::fusion {
+
+namespace {
+double lowpass_gain(double dt, double tau) { return tau > 0.0 ? 1.0 - std::exp(-dt / tau) : 1.0; }
+}  // namespace
+
+MagneticDisturbanceDetector::MagneticDisturbanceDetector(Params params)
+    : params_(params),
+      dip_threshold_rad_(params.dip_threshold_deg * kDegToRad),
+      min_gyro_radps_(params.new_reference_min_gyro_dps * kDegToRad) {}
+
+void MagneticDisturbanceDetector::set_reference(double norm, double dip_rad) {
+  if (norm > 0.0 && std::isfinite(norm)) {
+    state_.reference_norm = norm;
+    state_.have_reference_norm = true;
+  }
+  if (std::isfinite(dip_rad)) {
+    state_.reference_dip = dip_rad;
+    state_.have_reference_dip = true;
+  }
+}
+
+bool MagneticDisturbanceDetector::deviates(double norm, double dip, double ref_norm, double ref_dip) const {
+  return std::abs(norm - ref_norm) > params_.norm_threshold * ref_norm ||
+         std::abs(dip - ref_dip) > dip_threshold_rad_;
+}
+
+MagneticDisturbanceResult MagneticDisturbanceDetector::update(const Eigen::Vector3d& mag,
+                                                              const Eigen::Vector3d& down_body,
+                                                              double dt, double gyro_norm) {
+  MagneticDisturbanceResult r;
+  const double norm = mag.norm();
+  if (!(norm > 0.0) || !std::isfinite(norm)) {
+    r.reject = true;
+    return r;
+  }
+  dt = std::max(0.0, dt);
+  const double down_norm = down_body.norm();
+  const double dip = down_norm > 0.0
+                         ? std::asin(std::clamp(mag.dot(down_body) / (norm * down_norm), -1.0, 1.0))
+                         : 0.0;
+  State& s = state_;
+  if (!s.have_current) {
+    s.current_norm = norm;
+    s.current_dip = dip;
+    s.have_current = true;
+  } else {
+    const double a = lowpass_gain(dt, params_.current_tau_s);
+    s.current_norm += a * (norm - s.current_norm);
+    s.current_dip += a * (dip - s.current_dip);
+  }
+  s.elapsed += dt;
+  r.norm = s.current_norm;
+  r.dip_rad = s.current_dip;
+  if (!params_.enabled) return r;
+  if (!s.have_reference_norm) {
+    s.reference_norm = s.current_norm;
+    s.have_reference_norm = true;
+  }
+  if (!s.have_reference_dip) {
+    s.reference_dip = s.current_dip;
+    s.have_reference_dip = true;
+  }
+
+  if (!deviates(s.current_norm, s.current_dip, s.reference_norm, s.reference_dip)) {
+    s.undisturbed_time += dt;
+    s.have_candidate = false;
+    if (!s.disturbed || s.undisturbed_time >= params_.min_undisturbed_time_s) {
+      s.disturbed = false;
+      const double a = lowpass_gain(dt, params_.reference_tau_s);
+      s.reference_norm += a * (s.current_norm - s.reference_norm);
+      s.reference_dip += a * (s.current_dip - s.reference_dip);
+      s.rejection_time = std::max(0.0, s.rejection_time - params_.rejection_factor * dt);
+    }
+  } else {
+    s.disturbed = true;
+    s.undisturbed_time = 0.0;
+    // Track a candidate for a new reference.
+    if (!s.have_candidate || deviates(s.current_norm, s.current_dip, s.candidate_norm, s.candidate_dip)) {
+      s.candidate_norm = s.current_norm;
+      s.candidate_dip = s.current_dip;
+      s.candidate_time = 0.0;
+      s.have_candidate = true;
+    } else {
+      const double a = lowpass_gain(dt, params_.current_tau_s * 10.0);
+      s.candidate_norm += a * (s.current_norm - s.candidate_norm);
+      s.candidate_dip += a * (s.current_dip - s.candidate_dip);
+      if (!std::isfinite(gyro_norm) || gyro_norm >= min_gyro_radps_) s.candidate_time += dt;
+    }
+    const double needed = s.elapsed < params_.new_reference_time_s ? params_.new_reference_first_time_s
+                                                                   : params_.new_reference_time_s;
+    if (s.candidate_time >= needed) {
+      s.reference_norm = s.candidate_norm;
+      s.reference_dip = s.candidate_dip;
+      s.have_candidate = false;
+      s.disturbed = false;
+      s.rejection_time = 0.0;
+      s.undisturbed_time = 0.0;
+    }
+  }
+  // A single sample far off is rejected too, before the low-passed values catch up: the onset
+  // of a disturbance must not reach the filter.
+  if (!s.disturbed && deviates(norm, dip, s.reference_norm, s.reference_dip) &&
+      s.rejection_time <= params_.max_rejection_time_s) {
+    r.disturbed = true;
+    r.reject = true;
+    return r;
+  }
+  if (s.disturbed) {
+    s.rejection_time += dt;
+    r.disturbed = true;
+    if (s.rejection_time <= params_.max_rejection_time_s) {
+      r.reject = true;
+    } else {
+      r.variance_scale = params_.rejection_factor * params_.rejection_factor;
+    }
+  }
+  return r;
+}
+
+}  // namespace ecompass::fusion

@@ -1,0 +1,119 @@
+#include "ecompass/fusion/quaternion_ekf.hpp"
+
+#include <cmath>
+
+#include "ecompass/fusion/rotation.hpp"
+
+namespace ecompass::fusion {
+
+namespace {
+Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
+  Eigen::Matrix3d m;
+  m << 0.0, -v.z(), v.y(), v.z(), 0.0, -v.x(), -v.y(), v.x(), 0.0;
+  return m;
+}
+}  // namespace
+
+QuaternionEkf::QuaternionEkf(Params params) : params_(params) {}
+
+void QuaternionEkf::initialize(const Eigen::Quaterniond& orientation, const Eigen::Vector3d& gyro_bias) {
+  state_.orientation = orientation.normalized();
+  state_.gyro_bias = gyro_bias;
+  state_.covariance.setZero();
+  const double st = params_.initial_tilt_sigma, sh = params_.initial_heading_sigma;
+  const double sb = params_.initial_bias_sigma;
+  state_.covariance.diagonal() << st * st, st * st, sh * sh, sb * sb, sb * sb, sb * sb;
+  state_.initialized = true;
+}
+
+void QuaternionEkf::predict(const Eigen::Vector3d& gyro, double dt) {
+  if (!state_.initialized || !(dt > 0.0)) return;
+  const Eigen::Vector3d rate = gyro - state_.gyro_bias;
+  state_.orientation = (state_.orientation * quaternion_exp(rate * dt)).normalized();
+  // F = [[I, -R dt], [0, I]]: written out blockwise (P = [[A, B], [B^T, C]]).
+  const Eigen::Matrix3d g = -state_.orientation.toRotationMatrix() * dt;
+  Matrix6d& p = state_.covariance;
+  const Eigen::Matrix3d a = p.topLeftCorner<3, 3>();
+  const Eigen::Matrix3d b = p.topRightCorner<3, 3>();
+  const Eigen::Matrix3d c = p.bottomRightCorner<3, 3>();
+  const Eigen::Matrix3d gc = g * c;
+  const Eigen::Matrix3d bg = b * g.transpose();
+  Eigen::Matrix3d a_new = a + bg + bg.transpose() + gc * g.transpose();
+  const Eigen::Matrix3d b_new = b + gc;
+  const double rate_error = params_.gyro_relative_error * gyro.norm();
+  const double qg = (params_.gyro_noise_density * params_.gyro_noise_density + rate_error * rate_error) * dt;
+  const double qb = params_.gyro_bias_random_walk * params_.gyro_bias_random_walk * dt;
+  a_new.diagonal().array() += qg;
+  p.topLeftCorner<3, 3>() = a_new;
+  p.topRightCorner<3, 3>() = b_new;
+  p.bottomLeftCorner<3, 3>() = b_new.transpose();
+  p.bottomRightCorner<3, 3>().diagonal().array() += qb;
+}
+
+void QuaternionEkf::predict_without_gyro(double dt) {
+  if (!state_.initialized || !(dt > 0.0)) return;
+  const double q = params_.no_gyro_rate_noise_density * params_.no_gyro_rate_noise_density * dt;
+  state_.covariance.topLeftCorner<3, 3>().diagonal().array() += q;
+}
+
+void QuaternionEkf::inject(const Vector6d& dx) {
+  state_.orientation = (quaternion_exp(dx.head<3>()) * state_.orientation).normalized();
+  state_.gyro_bias += dx.tail<3>();
+  const double n = state_.gyro_bias.norm();
+  if (n > params_.max_bias) state_.gyro_bias *= params_.max_bias / n;
+}
+
+void QuaternionEkf::update_accel(const Eigen::Vector3d& f, double variance) {
+  const double norm = f.norm();
+  if (!state_.initialized || !(norm > 0.0) || !(variance > 0.0) || !std::isfinite(norm)) return;
+  const Eigen::Vector3d z = f / norm;
+  const Eigen::Matrix3d rt = state_.orientation.toRotationMatrix().transpose();
+  const Eigen::Vector3d up_world(0.0, 0.0, -1.0);  // direction of specific force at rest
+  const Eigen::Vector3d h = rt * up_world;
+  Eigen::Matrix<double, 3, 6> hm = Eigen::Matrix<double, 3, 6>::Zero();
+  hm.leftCols<3>() = rt * skew(up_world);
+  const Matrix6d& p = state_.covariance;
+  const Eigen::Matrix<double, 6, 3> pht = p * hm.transpose();
+  Eigen::Matrix3d s = hm * pht;
+  s.diagonal().array() += variance;
+  const Eigen::Matrix<double, 6, 3> k = pht * s.inverse();
+  const Vector6d dx = k * (z - h);
+  Matrix6d p_new = p - k * pht.transpose();
+  state_.covariance = 0.5 * (p_new + p_new.transpose());
+  inject(dx);
+}
+
+double QuaternionEkf::update_mag_heading(const Eigen::Vector3d& mag, double variance) {
+  if (!state_.initialized || !(variance > 0.0) || !mag.allFinite()) return 0.0;
+  const Eigen::Vector3d m = state_.orientation * mag;
+  const double h2 = m.x() * m.x() + m.y() * m.y();
+  if (!(h2 > 1e-12 * m.squaredNorm())) return 0.0;  // field vertical: no heading information
+  Vector6d hm = Vector6d::Zero();
+  hm(0) = -m.x() * m.z() / h2;
+  hm(1) = -m.y() * m.z() / h2;
+  hm(2) = 1.0;
+  const double innovation = wrap_pi(-std::atan2(m.y(), m.x()));
+  const Matrix6d& p = state_.covariance;
+  const Vector6d pxz = p * hm;
+  const double s = hm.dot(pxz) + variance;
+  Vector6d k = pxz / s;
+  project_gain_to_heading(k, state_.orientation.conjugate() * Eigen::Vector3d::UnitZ());
+  state_.covariance = covariance_after_gain(p, k, pxz, s);
+  inject(k * innovation);
+  return innovation;
+}
+
+void QuaternionEkf::update_rest(const Eigen::Vector3d& gyro_lowpass, double variance) {
+  if (!state_.initialized || !(variance > 0.0) || !gyro_lowpass.allFinite()) return;
+  const Matrix6d& p = state_.covariance;
+  const Eigen::Matrix<double, 6, 3> pht = p.rightCols<3>();
+  Eigen::Matrix3d s = p.bottomRightCorner<3, 3>();
+  s.diagonal().array() += variance;
+  const Eigen::Matrix<double, 6, 3> k = pht * s.inverse();
+  const Vector6d dx = k * (gyro_lowpass - state_.gyro_bias);
+  Matrix6d p_new = p - k * pht.transpose();
+  state_.covariance = 0.5 * (p_new + p_new.transpose());
+  inject(dx);
+}
+
+}  // namespace ecompass::fusion

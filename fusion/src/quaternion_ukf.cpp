@@ -1,0 +1,154 @@
+#include "ecompass/fusion/quaternion_ukf.hpp"
+
+#include <Eigen/Cholesky>
+#include <cmath>
+
+#include "ecompass/fusion/rotation.hpp"
+
+namespace ecompass::fusion {
+
+namespace {
+constexpr double kWeight = 1.0 / 12.0;  // Wi of the 12 outer points; W0 = 0
+}
+
+QuaternionUkf::QuaternionUkf(Params params) : params_(params) {}
+
+void QuaternionUkf::initialize(const Eigen::Quaterniond& orientation, const Eigen::Vector3d& gyro_bias) {
+  state_.orientation = orientation.normalized();
+  state_.gyro_bias = gyro_bias;
+  state_.covariance.setZero();
+  const double st = params_.initial_tilt_sigma, sh = params_.initial_heading_sigma;
+  const double sb = params_.initial_bias_sigma;
+  state_.covariance.diagonal() << st * st, st * st, sh * sh, sb * sb, sb * sb, sb * sb;
+  state_.initialized = true;
+}
+
+bool QuaternionUkf::sigma_offsets(Eigen::Matrix<double, kN, kPoints>& offsets) const {
+  const Eigen::LLT<Matrix6d> llt(static_cast<double>(kN) * state_.covariance);
+  if (llt.info() != Eigen::Success) return false;
+  const Matrix6d l = llt.matrixL();
+  offsets.col(0).setZero();
+  offsets.middleCols<kN>(1) = l;
+  offsets.rightCols<kN>() = -l;
+  return true;
+}
+
+void QuaternionUkf::inject(const Vector6d& dx) {
+  state_.orientation = (quaternion_exp(dx.head<3>()) * state_.orientation).normalized();
+  state_.gyro_bias += dx.tail<3>();
+  const double n = state_.gyro_bias.norm();
+  if (n > params_.max_bias) state_.gyro_bias *= params_.max_bias / n;
+}
+
+void QuaternionUkf::predict(const Eigen::Vector3d& gyro, double dt) {
+  if (!state_.initialized || !(dt > 0.0)) return;
+  Eigen::Matrix<double, kN, kPoints> x;
+  if (!sigma_offsets(x)) return;
+  // Propagate every sigma point through the quaternion kinematics.
+  const Eigen::Quaterniond q_mean =
+      state_.orientation * quaternion_exp((gyro - state_.gyro_bias) * dt);
+  const Eigen::Quaterniond q_mean_inv = q_mean.conjugate();
+  Eigen::Matrix<double, 3, kPoints> e;
+  for (int i = 0; i < kPoints; ++i) {
+    const Eigen::Quaterniond qi = quaternion_exp(x.col(i).head<3>()) * state_.orientation;
+    const Eigen::Vector3d bi = state_.gyro_bias + x.col(i).tail<3>();
+    const Eigen::Quaterniond qi_new = qi * quaternion_exp((gyro - bi) * dt);
+    e.col(i) = quaternion_log(qi_new * q_mean_inv);
+  }
+  const Eigen::Vector3d mean_err = e.rightCols<kPoints - 1>().rowwise().sum() * kWeight;
+  state_.orientation = (quaternion_exp(mean_err) * q_mean).normalized();
+  Matrix6d p = Matrix6d::Zero();
+  for (int i = 1; i < kPoints; ++i) {
+    Vector6d d;
+    d.head<3>() = e.col(i) - mean_err;
+    d.tail<3>() = x.col(i).tail<3>();  // bias is a random walk: its offsets carry over
+    p.noalias() += kWeight * d * d.transpose();
+  }
+  const double rate_error = params_.gyro_relative_error * gyro.norm();
+  const double qg = (params_.gyro_noise_density * params_.gyro_noise_density + rate_error * rate_error) * dt;
+  const double qb = params_.gyro_bias_random_walk * params_.gyro_bias_random_walk * dt;
+  p.topLeftCorner<3, 3>().diagonal().array() += qg;
+  p.bottomRightCorner<3, 3>().diagonal().array() += qb;
+  state_.covariance = 0.5 * (p + p.transpose());
+}
+
+void QuaternionUkf::predict_without_gyro(double dt) {
+  if (!state_.initialized || !(dt > 0.0)) return;
+  const double q = params_.no_gyro_rate_noise_density * params_.no_gyro_rate_noise_density * dt;
+  state_.covariance.topLeftCorner<3, 3>().diagonal().array() += q;
+}
+
+void QuaternionUkf::update_accel(const Eigen::Vector3d& f, double variance) {
+  const double norm = f.norm();
+  if (!state_.initialized || !(norm > 0.0) || !(variance > 0.0) || !std::isfinite(norm)) return;
+  Eigen::Matrix<double, kN, kPoints> x;
+  if (!sigma_offsets(x)) return;
+  const Eigen::Vector3d z = f / norm;
+  const Eigen::Vector3d up_world(0.0, 0.0, -1.0);
+  Eigen::Matrix<double, 3, kPoints> h;
+  for (int i = 0; i < kPoints; ++i) {
+    const Eigen::Quaterniond qi = quaternion_exp(x.col(i).head<3>()) * state_.orientation;
+    h.col(i) = qi.conjugate() * up_world;
+  }
+  const Eigen::Vector3d h_mean = h.rightCols<kPoints - 1>().rowwise().sum() * kWeight;
+  Eigen::Matrix3d s = Eigen::Matrix3d::Zero();
+  Eigen::Matrix<double, 6, 3> pxz = Eigen::Matrix<double, 6, 3>::Zero();
+  for (int i = 1; i < kPoints; ++i) {
+    const Eigen::Vector3d dz = h.col(i) - h_mean;
+    s.noalias() += kWeight * dz * dz.transpose();
+    pxz.noalias() += kWeight * x.col(i) * dz.transpose();
+  }
+  s.diagonal().array() += variance;
+  const Eigen::Matrix<double, 6, 3> k = pxz * s.inverse();
+  const Vector6d dx = k * (z - h_mean);
+  Matrix6d p = state_.covariance - k * s * k.transpose();
+  state_.covariance = 0.5 * (p + p.transpose());
+  inject(dx);
+}
+
+double QuaternionUkf::update_mag_heading(const Eigen::Vector3d& mag, double variance) {
+  if (!state_.initialized || !(variance > 0.0) || !mag.allFinite()) return 0.0;
+  const Eigen::Vector3d m0 = state_.orientation * mag;
+  if (!(m0.x() * m0.x() + m0.y() * m0.y() > 1e-12 * m0.squaredNorm())) return 0.0;
+  Eigen::Matrix<double, kN, kPoints> x;
+  if (!sigma_offsets(x)) return 0.0;
+  // Predicted measurement: the angle of the horizontal field from north; wrapped about the
+  // centre point so the statistics do not see the +-pi seam.
+  const double h0 = std::atan2(m0.y(), m0.x());
+  Eigen::Matrix<double, 1, kPoints> h;
+  for (int i = 0; i < kPoints; ++i) {
+    const Eigen::Quaterniond qi = quaternion_exp(x.col(i).head<3>()) * state_.orientation;
+    h(i) = h0 + wrap_pi(horizontal_field_angle(qi, mag) - h0);
+  }
+  const double h_mean = h.tail<kPoints - 1>().sum() * kWeight;
+  double s = variance;
+  Vector6d pxz = Vector6d::Zero();
+  for (int i = 1; i < kPoints; ++i) {
+    const double dz = h(i) - h_mean;
+    s += kWeight * dz * dz;
+    pxz += kWeight * dz * x.col(i);
+  }
+  Vector6d k = pxz / s;
+  project_gain_to_heading(k, state_.orientation.conjugate() * Eigen::Vector3d::UnitZ());
+  const double innovation = wrap_pi(0.0 - h_mean);
+  state_.covariance = covariance_after_gain(state_.covariance, k, pxz, s);
+  inject(k * innovation);
+  return innovation;
+}
+
+void QuaternionUkf::update_rest(const Eigen::Vector3d& gyro_lowpass, double variance) {
+  // The rest measurement is linear in the state: the unscented transform gives the exact KF
+  // update, so it is written directly.
+  if (!state_.initialized || !(variance > 0.0) || !gyro_lowpass.allFinite()) return;
+  const Matrix6d& p = state_.covariance;
+  const Eigen::Matrix<double, 6, 3> pht = p.rightCols<3>();
+  Eigen::Matrix3d s = p.bottomRightCorner<3, 3>();
+  s.diagonal().array() += variance;
+  const Eigen::Matrix<double, 6, 3> k = pht * s.inverse();
+  const Vector6d dx = k * (gyro_lowpass - state_.gyro_bias);
+  Matrix6d p_new = p - k * pht.transpose();
+  state_.covariance = 0.5 * (p_new + p_new.transpose());
+  inject(dx);
+}
+
+}  // namespace ecompass::fusion

@@ -1,0 +1,373 @@
+// AttitudeEstimator with each filter (KF, EKF, UKF) on synthetic data: convergence, wrap-around
+// at north, magnetic disturbance rejection (roll/pitch never move, heading does not follow for
+// the bounded time), linear acceleration, rest detection with gyro-bias estimation, NaN samples,
+// mounting, interleaving, declination, gimbal, uncertainty.
+#include <gtest/gtest.h>
+
+#include <functional>
+#include <vector>
+
+#include "ecompass/fusion/attitude_estimator.hpp"
+#include "fusion_synthetic.hpp"
+
+using namespace ecompass::fusion;
+using namespace ecompass::fusion::test;
+
+namespace {
+
+constexpr std::int64_t kSecond = 1000000000;
+
+struct Sim {
+  explicit Sim(AttitudeEstimatorParams p, double rate_hz = 100.0) : est(p), dt(1.0 / rate_hz) {}
+  AttitudeEstimator est;
+  double dt;
+  double t = 0.0;
+  Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
+  Eigen::Vector3d body_rate = Eigen::Vector3d::Zero();  // rad/s
+  Eigen::Vector3d gyro_bias = Eigen::Vector3d::Zero();
+  Eigen::Vector3d linear_accel_ned = Eigen::Vector3d::Zero();
+  Eigen::Vector3d field_ned = earth_field();
+  Eigen::Vector3d extra_field_body = Eigen::Vector3d::Zero();  // a magnet riding with the body
+  double gyro_noise = 0.0, accel_noise = 0.0, mag_noise = 0.0;
+  bool gyro = true;
+  Noise noise{7};
+
+  std::int64_t t_ns() const { return static_cast<std::int64_t>(std::llround(t * 1e9)) + 1700000000LL * kSecond; }
+  // Advances dt and feeds one sample of each sensor; `each` is called with the estimate.
+  void run(double seconds, const std::function<void(const AttitudeEstimate&)>& each = {}) {
+    const int n = static_cast<int>(std::llround(seconds / dt));
+    for (int i = 0; i < n; ++i) {
+      q = (q * quaternion_exp(body_rate * dt)).normalized();
+      t += dt;
+      if (gyro) est.update_gyro(t_ns(), body_rate + gyro_bias + noise.vec(gyro_noise));
+      const Eigen::Vector3d f = q.conjugate() * (linear_accel_ned + Eigen::Vector3d(0, 0, -kG));
+      est.update_accel(t_ns(), f + noise.vec(accel_noise));
+      est.update_mag(t_ns(), q.conjugate() * field_ned + extra_field_body + noise.vec(mag_noise));
+      if (each) each(est.estimate());
+    }
+  }
+  EulerAngles truth() const { return euler_from_quaternion(q); }
+};
+
+AttitudeEstimatorParams params_for(FilterKind kind) {
+  AttitudeEstimatorParams p;
+  p.filter = kind;
+  return p;
+}
+
+class FusionFilters : public ::testing::TestWithParam<FilterKind> {
+ protected:
+  Sim make(double rate_hz = 100.0) {
+    Sim s(params_for(GetParam()), rate_hz);
+    s.gyro = GetParam() != FilterKind::kKf;
+    s.gyro_noise = 0.002;
+    s.accel_noise = 0.02;
+    s.mag_noise = 0.3;
+    return s;
+  }
+};
+
+std::string kind_name(const ::testing::TestParamInfo<FilterKind>& info) {
+  return std::string(to_string(info.param));
+}
+
+}  // namespace
+
+INSTANTIATE_TEST_SUITE_P(All, FusionFilters,
+                         ::testing::Values(FilterKind::kKf, FilterKind::kEkf, FilterKind::kUkf), kind_name);
+
+TEST_P(FusionFilters, ConvergesToAStaticAttitudeWithFiniteUncertainty) {
+  Sim s = make();
+  s.q = quaternion_from_euler(10 * kDegToRad, -20 * kDegToRad, 123 * kDegToRad);
+  EXPECT_FALSE(s.est.estimate().valid);
+  s.run(10.0);
+  const AttitudeEstimate e = s.est.estimate();
+  ASSERT_TRUE(e.valid);
+  EXPECT_NEAR(e.roll_deg, 10.0, 1.0);
+  EXPECT_NEAR(e.pitch_deg, -20.0, 1.0);
+  EXPECT_NEAR(heading_diff_deg(e.magnetic_heading_deg, 123.0), 0.0, 1.0);
+  EXPECT_LT(angle_between_deg(e.orientation, s.q), 1.5);
+  EXPECT_GT(e.heading_sigma_deg, 0.0);
+  // The KF's measurement densities assume hand-held linear acceleration, so its sigma is wide.
+  EXPECT_LT(e.heading_sigma_deg, GetParam() == FilterKind::kKf ? 25.0 : 5.0);
+  if (GetParam() != FilterKind::kKf) {
+    EXPECT_EQ(e.flags & kFlagInitializing, 0u);
+  }
+  EXPECT_NE(e.flags & kFlagTrueHeadingInvalid, 0u);
+  EXPECT_TRUE(std::isnan(e.true_heading_deg));
+  EXPECT_EQ((e.flags & kFlagNoGyro) != 0, GetParam() == FilterKind::kKf);
+  EXPECT_EQ(e.filter, GetParam());
+}
+
+TEST_P(FusionFilters, HeadingCrossesNorthWithoutAJump) {
+  Sim s = make();
+  s.q = quaternion_from_euler(0, 0, 330 * kDegToRad);
+  s.run(5.0);
+  s.body_rate = Eigen::Vector3d(0, 0, 10 * kDegToRad);  // turn right through north, 10 deg/s
+  double previous = s.est.estimate().magnetic_heading_deg;
+  double max_step = 0.0, max_error = 0.0;
+  bool crossed = false;
+  s.run(6.0, [&](const AttitudeEstimate& e) {
+    const double step = heading_diff_deg(e.magnetic_heading_deg, previous);
+    max_step = std::max(max_step, std::abs(step));
+    if (previous > 300.0 && e.magnetic_heading_deg < 60.0) crossed = true;
+    previous = e.magnetic_heading_deg;
+    max_error = std::max(max_error, std::abs(heading_diff_deg(e.magnetic_heading_deg, s.truth().heading * kRadToDeg)));
+    EXPECT_GE(e.magnetic_heading_deg, 0.0);
+    EXPECT_LT(e.magnetic_heading_deg, 360.0);
+  });
+  EXPECT_TRUE(crossed);
+  EXPECT_LT(max_step, 1.0);  // 0.1 deg per sample expected, never a 360 jump
+  EXPECT_LT(max_error, GetParam() == FilterKind::kKf ? 5.0 : 2.0);
+}
+
+TEST_P(FusionFilters, MagnetDisturbanceMovesNeitherTiltNorHeadingForTheBoundedTime) {
+  Sim s = make();
+  s.q = quaternion_from_euler(5 * kDegToRad, 8 * kDegToRad, 90 * kDegToRad);
+  s.run(15.0);
+  const AttitudeEstimate before = s.est.estimate();
+  ASSERT_EQ(before.flags & kFlagMagDisturbed, 0u);
+  // A magnet near the sensor: +35 uT mostly across and down; norm and dip change a lot.
+  s.extra_field_body = Eigen::Vector3d(10.0, 30.0, 15.0);
+  double max_tilt_change = 0.0, max_heading_error = 0.0;
+  int flagged = 0, samples = 0;
+  s.run(20.0, [&](const AttitudeEstimate& e) {
+    max_tilt_change = std::max({max_tilt_change, std::abs(e.roll_deg - before.roll_deg),
+                                std::abs(e.pitch_deg - before.pitch_deg)});
+    max_heading_error = std::max(max_heading_error, std::abs(heading_diff_deg(e.magnetic_heading_deg, 90.0)));
+    flagged += (e.flags & kFlagMagDisturbed) != 0;
+    ++samples;
+  });
+  EXPECT_LT(max_tilt_change, 0.5);
+  // The magnet would pull it by tens of degrees; the KF has only its own noise.
+  EXPECT_LT(max_heading_error, GetParam() == FilterKind::kKf ? 3.0 : 1.5);
+  EXPECT_GT(flagged, samples * 95 / 100);
+  const double sigma_during = s.est.estimate().heading_sigma_deg;
+  s.extra_field_body.setZero();
+  s.run(5.0);
+  const AttitudeEstimate after = s.est.estimate();
+  EXPECT_EQ(after.flags & kFlagMagDisturbed, 0u);
+  EXPECT_NEAR(heading_diff_deg(after.magnetic_heading_deg, 90.0), 0.0, 1.5);
+  if (GetParam() != FilterKind::kKf) {
+    // Without magnetometer updates the heading uncertainty grows with the gyro noise only.
+    EXPECT_GT(sigma_during, before.heading_sigma_deg);
+    EXPECT_LT(after.heading_sigma_deg, sigma_during);
+  }
+}
+
+TEST_P(FusionFilters, AMisleadingFieldNeverTiltsRollOrPitch) {
+  // Detection off: the magnetometer is used although its field is wrong in direction and dip.
+  AttitudeEstimatorParams p = params_for(GetParam());
+  p.mag_disturbance.enabled = false;
+  Sim s(p);
+  s.gyro = GetParam() != FilterKind::kKf;
+  s.q = quaternion_from_euler(-12 * kDegToRad, 25 * kDegToRad, 40 * kDegToRad);
+  s.run(10.0);
+  const AttitudeEstimate before = s.est.estimate();
+  // Field rotated about north by 40 deg (a dip change) and about down by 30 deg.
+  s.field_ned = Eigen::AngleAxisd(30 * kDegToRad, Eigen::Vector3d::UnitZ()) *
+                Eigen::AngleAxisd(40 * kDegToRad, Eigen::Vector3d::UnitY()) * earth_field();
+  s.run(20.0);
+  const AttitudeEstimate after = s.est.estimate();
+  EXPECT_NEAR(after.roll_deg, before.roll_deg, 0.05);
+  EXPECT_NEAR(after.pitch_deg, before.pitch_deg, 0.05);
+  EXPECT_GT(std::abs(heading_diff_deg(after.magnetic_heading_deg, before.magnetic_heading_deg)), 10.0);
+}
+
+TEST_P(FusionFilters, RejectionIsBoundedInTime) {
+  AttitudeEstimatorParams p = params_for(GetParam());
+  p.mag_disturbance.max_rejection_time_s = 5.0;
+  p.mag_disturbance.new_reference_time_s = 1000.0;  // isolate the time bound
+  p.mag_disturbance.new_reference_first_time_s = 1000.0;
+  Sim s(p);
+  s.gyro = GetParam() != FilterKind::kKf;
+  s.q = quaternion_from_euler(0, 0, 200 * kDegToRad);
+  s.run(10.0);
+  s.field_ned = 1.5 * (Eigen::AngleAxisd(25 * kDegToRad, Eigen::Vector3d::UnitZ()) * earth_field());
+  s.run(4.0);
+  EXPECT_NEAR(heading_diff_deg(s.est.estimate().magnetic_heading_deg, 200.0), 0.0, 0.5);
+  s.run(60.0);
+  const AttitudeEstimate e = s.est.estimate();
+  EXPECT_NE(e.flags & kFlagMagDisturbed, 0u);
+  // Past the bound the (de-weighted) magnetometer is followed: the field now points 25 deg east,
+  // so the magnetic heading moves toward 175 deg.
+  EXPECT_LT(heading_diff_deg(e.magnetic_heading_deg, 200.0), -8.0);
+  EXPECT_GT(heading_diff_deg(e.magnetic_heading_deg, 175.0), -1.0);
+}
+
+TEST_P(FusionFilters, LinearAccelerationIsDeWeightedAndFlagged) {
+  Sim s = make();
+  s.q = quaternion_from_euler(0, 0, 30 * kDegToRad);
+  s.run(10.0);
+  s.linear_accel_ned = Eigen::Vector3d(3.0, 0.0, 0.0);  // 0.3 g forward for 2 s
+  bool flagged = false;
+  double max_pitch = 0.0;
+  s.run(2.0, [&](const AttitudeEstimate& e) {
+    flagged |= (e.flags & kFlagAccelDisturbed) != 0;
+    max_pitch = std::max(max_pitch, std::abs(e.pitch_deg));
+  });
+  EXPECT_TRUE(flagged);
+  // The raw accelerometer tilt would be atan(3 / 9.8) = 17 deg; with the gyroscope the filter
+  // holds the tilt (the KF, without one, can only smooth).
+  if (GetParam() != FilterKind::kKf) {
+    EXPECT_LT(max_pitch, 6.0);
+  }
+  s.linear_accel_ned.setZero();
+  s.run(10.0);
+  EXPECT_EQ(s.est.estimate().flags & kFlagAccelDisturbed, 0u);
+  EXPECT_NEAR(s.est.estimate().pitch_deg, 0.0, 1.0);
+}
+
+TEST_P(FusionFilters, NanSamplesArePredictedOverAndFlagged) {
+  Sim s = make();
+  s.q = quaternion_from_euler(0, 0, 60 * kDegToRad);
+  s.run(5.0);
+  const std::int64_t t = s.t_ns() + 10000000;
+  if (s.gyro) s.est.update_gyro(t, Eigen::Vector3d(NAN, 0, 0));
+  s.est.update_accel(t, Eigen::Vector3d(NAN, NAN, NAN));
+  s.est.update_mag(t, Eigen::Vector3d(1.0, NAN, 0.0));
+  AttitudeEstimate e = s.est.estimate();
+  EXPECT_NE(e.flags & kFlagSampleSkipped, 0u);
+  EXPECT_TRUE(e.valid);
+  EXPECT_TRUE(e.orientation.coeffs().allFinite());
+  EXPECT_EQ(e.stamp_ns, t);
+  EXPECT_EQ(s.est.skipped_samples(), s.gyro ? 3u : 2u);
+  s.t += 0.01;
+  s.run(1.0);
+  e = s.est.estimate();
+  EXPECT_EQ(e.flags & kFlagSampleSkipped, 0u);
+  EXPECT_NEAR(heading_diff_deg(e.magnetic_heading_deg, 60.0), 0.0, 1.0);
+}
+
+TEST_P(FusionFilters, MountingRotationMapsSensorAxesToTheBody) {
+  // Sensor mounted turned 90 deg right about down and upside down (180 about forward).
+  const Eigen::Matrix3d body_to_sensor =
+      (Eigen::AngleAxisd(kPi, Eigen::Vector3d::UnitX()) * Eigen::AngleAxisd(0.5 * kPi, Eigen::Vector3d::UnitZ()))
+          .toRotationMatrix();
+  AttitudeEstimatorParams p = params_for(GetParam());
+  p.sensor_to_body = body_to_sensor.transpose();
+  AttitudeEstimator est(p);
+  const Eigen::Quaterniond q = quaternion_from_euler(15 * kDegToRad, -10 * kDegToRad, 250 * kDegToRad);
+  for (int i = 1; i <= 500; ++i) {
+    const std::int64_t t = i * 10000000LL;
+    if (GetParam() != FilterKind::kKf) est.update_gyro(t, Eigen::Vector3d::Zero());
+    est.update_accel(t, body_to_sensor * accel_at(q));
+    est.update_mag(t, body_to_sensor * mag_at(q));
+  }
+  const AttitudeEstimate e = est.estimate();
+  EXPECT_NEAR(e.roll_deg, 15.0, 0.2);
+  EXPECT_NEAR(e.pitch_deg, -10.0, 0.2);
+  EXPECT_NEAR(heading_diff_deg(e.magnetic_heading_deg, 250.0), 0.0, 0.2);
+}
+
+TEST_P(FusionFilters, DeclinationGivesTrueHeadingAndTrueNorthQuaternion) {
+  Sim s = make();
+  s.q = quaternion_from_euler(0, 0, 350 * kDegToRad);
+  s.est.set_declination_deg(15.0);
+  s.run(5.0);
+  const AttitudeEstimate e = s.est.estimate();
+  EXPECT_EQ(e.flags & kFlagTrueHeadingInvalid, 0u);
+  EXPECT_NEAR(heading_diff_deg(e.true_heading_deg, 5.0), 0.0, 1.0);
+  EXPECT_NEAR(heading_diff_deg(euler_from_quaternion(e.orientation).heading * kRadToDeg, 5.0), 0.0, 1.0);
+  EXPECT_NEAR(heading_diff_deg(euler_from_quaternion(e.orientation_magnetic).heading * kRadToDeg, 350.0), 0.0, 1.0);
+  EXPECT_DOUBLE_EQ(e.declination_deg, 15.0);
+}
+
+TEST_P(FusionFilters, NearVerticalIsFlaggedAndStaysFinite) {
+  Sim s = make();
+  s.q = quaternion_from_euler(0, 88 * kDegToRad, 100 * kDegToRad);
+  s.run(5.0);
+  const AttitudeEstimate e = s.est.estimate();
+  EXPECT_NE(e.flags & kFlagGimbal, 0u);
+  EXPECT_TRUE(e.orientation.coeffs().allFinite());
+  EXPECT_TRUE(std::isfinite(e.magnetic_heading_deg));
+  EXPECT_NEAR(e.pitch_deg, 88.0, 1.0);
+  // The orientation itself is well defined even where the Euler split is not.
+  EXPECT_LT(angle_between_deg(e.orientation, s.q), 3.0);
+}
+
+// ---- gyroscope-only behaviour (EKF and UKF) ----
+
+class FusionGyroFilters : public ::testing::TestWithParam<FilterKind> {};
+INSTANTIATE_TEST_SUITE_P(Quaternion, FusionGyroFilters, ::testing::Values(FilterKind::kEkf, FilterKind::kUkf),
+                         kind_name);
+
+TEST_P(FusionGyroFilters, RestDetectionEstimatesTheGyroBias) {
+  Sim s(params_for(GetParam()), 200.0);
+  s.gyro_bias = Eigen::Vector3d(0.010, -0.020, 0.015);  // rad/s, 0.6 .. 1.1 deg/s
+  s.gyro_noise = 0.003;
+  s.accel_noise = 0.03;
+  s.mag_noise = 0.3;
+  s.q = quaternion_from_euler(3 * kDegToRad, -4 * kDegToRad, 10 * kDegToRad);
+  bool rest_seen = false;
+  s.run(20.0, [&](const AttitudeEstimate& e) { rest_seen |= (e.flags & kFlagAtRest) != 0; });
+  EXPECT_TRUE(rest_seen);
+  AttitudeEstimate e = s.est.estimate();
+  EXPECT_NE(e.flags & kFlagAtRest, 0u);
+  EXPECT_LT((e.gyro_bias_radps - s.gyro_bias).norm(), 0.001) << e.gyro_bias_radps.transpose();
+  // Moving: no longer at rest.
+  s.body_rate = Eigen::Vector3d(0.2, 0.0, 0.5);
+  s.run(1.0);
+  EXPECT_EQ(s.est.estimate().flags & kFlagAtRest, 0u);
+}
+
+TEST_P(FusionGyroFilters, TracksRotationWithAnyInterleavingOfSensors) {
+  AttitudeEstimatorParams p = params_for(GetParam());
+  AttitudeEstimator est(p);
+  // Gyro at 200 Hz, accelerometer at 100 Hz offset by 3 ms, magnetometer at 50 Hz offset by 7 ms.
+  const Eigen::Vector3d rate(0.3, -0.2, 0.6);
+  auto attitude = [&](double t) {
+    const Eigen::Quaterniond q0 = quaternion_from_euler(0.1, 0.2, 1.0);
+    return (q0 * quaternion_exp(rate * std::max(0.0, t - 2.0))).normalized();
+  };
+  struct Ev {
+    std::int64_t t;
+    int sensor;
+  };
+  std::vector<Ev> events;
+  for (std::int64_t t = 0; t < 8 * kSecond; t += 5000000) events.push_back({t, 0});
+  for (std::int64_t t = 3000000; t < 8 * kSecond; t += 10000000) events.push_back({t, 1});
+  for (std::int64_t t = 7000000; t < 8 * kSecond; t += 20000000) events.push_back({t, 2});
+  std::stable_sort(events.begin(), events.end(), [](const Ev& a, const Ev& b) { return a.t < b.t; });
+  double max_error = 0.0;
+  for (const Ev& ev : events) {
+    const double t = static_cast<double>(ev.t) * 1e-9;
+    const Eigen::Quaterniond q = attitude(t);
+    if (ev.sensor == 0) est.update_gyro(ev.t, t >= 2.0 ? rate : Eigen::Vector3d::Zero());
+    if (ev.sensor == 1) est.update_accel(ev.t, accel_at(q));
+    if (ev.sensor == 2) est.update_mag(ev.t, mag_at(q));
+    if (t > 3.0) max_error = std::max(max_error, angle_between_deg(est.estimate().orientation, q));
+  }
+  EXPECT_LT(max_error, 1.0);
+  EXPECT_EQ(est.out_of_order_samples(), 0u);
+}
+
+TEST_P(FusionGyroFilters, WithoutGyroSamplesItIsFlagged) {
+  Sim s(params_for(GetParam()));
+  s.gyro = false;
+  s.q = quaternion_from_euler(0, 0, 45 * kDegToRad);
+  s.run(3.0);
+  const AttitudeEstimate e = s.est.estimate();
+  EXPECT_NE(e.flags & kFlagNoGyro, 0u);
+  EXPECT_NEAR(heading_diff_deg(e.magnetic_heading_deg, 45.0), 0.0, 1.0);
+}
+
+TEST(FusionEstimator, FilterNamesRoundTrip) {
+  for (FilterKind k : {FilterKind::kKf, FilterKind::kEkf, FilterKind::kUkf})
+    EXPECT_EQ(parse_filter_kind(to_string(k)), k);
+  EXPECT_FALSE(parse_filter_kind("madgwick").has_value());
+}
+
+TEST(FusionEstimator, FlagValuesMatchTheIdl) {
+  // idl/ecompass.idl HEADING_FLAG_*: the component passes flags through unchanged.
+  EXPECT_EQ(kFlagInitializing, 0x1u);
+  EXPECT_EQ(kFlagMagDisturbed, 0x2u);
+  EXPECT_EQ(kFlagAccelDisturbed, 0x4u);
+  EXPECT_EQ(kFlagAtRest, 0x8u);
+  EXPECT_EQ(kFlagUncalibrated, 0x10u);
+  EXPECT_EQ(kFlagStaleInput, 0x20u);
+  EXPECT_EQ(kFlagGimbal, 0x40u);
+  EXPECT_EQ(kFlagSampleSkipped, 0x80u);
+  EXPECT_EQ(kFlagNoGyro, 0x100u);
+  EXPECT_EQ(kFlagTrueHeadingInvalid, 0x200u);
+}
