@@ -1,0 +1,114 @@
+// Regression on real data: excerpts of two BROAD trials (tests/data/broad, CC BY 4.0, see the
+// README there), scored by the dataset's own protocol implemented here:
+//   q_err = q_est * q_gt^-1 (both IMU frame -> ENU); heading error 2 atan(|z/w|); inclination
+//   error 2 acos(sqrt(w^2 + z^2)); total 2 acos(|w|); RMSE (deg) over samples with movement = 1
+//   and finite truth. Filters start from the first sample.
+// Frames: BROAD's IMU frame I has z up; body FRD = R_x(180 deg) I, so y and z of every sensor
+// vector are negated; q_ENU<-I = q_ENU<-NED * q_est * q_FRD<-I with q_ENU<-NED = (0, 1/sqrt2,
+// 1/sqrt2, 0) and q_FRD<-I = (0, 1, 0, 0).
+// The estimator is driven as `ecompass fuse` drives it: per row gyro, accelerometer, magnetometer.
+// Pinned figures are the values measured on these excerpts with a margin; the full-trial figures
+// are in the report (Madgwick on the full trials: 1.26 / 7.46 deg heading).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+#include "csv_table.hpp"
+#include "ecompass/fusion/attitude_estimator.hpp"
+#include "ecompass/fusion/rotation.hpp"
+
+using namespace ecompass::fusion;
+
+namespace {
+
+struct Rmse {
+  double total = 0, heading = 0, inclination = 0;
+  std::size_t scored = 0, nonfinite_scored = 0;
+};
+
+Rmse score_trial(const std::string& file, FilterKind kind) {
+  const auto read = ecompass::cli::read_csv(std::string(ECOMPASS_TEST_DATA) + "/broad/" + file);
+  if (!read.table) throw std::runtime_error(read.error);
+  const auto& t = *read.table;
+  AttitudeEstimatorParams params;
+  params.filter = kind;
+  AttitudeEstimator est(params);
+  const Eigen::Quaterniond q_enu_ned(0.0, std::sqrt(0.5), std::sqrt(0.5), 0.0);
+  const Eigen::Quaterniond q_frd_i(0.0, 1.0, 0.0, 0.0);
+  auto frd = [&](const char* x, const char* y, const char* z, std::size_t i) {
+    return Eigen::Vector3d(t.column(x)[i], -t.column(y)[i], -t.column(z)[i]);
+  };
+  double se_total = 0, se_heading = 0, se_incl = 0;
+  Rmse r;
+  for (std::size_t i = 0; i < t.rows(); ++i) {
+    const std::int64_t t_ns = std::llround(t.column("t_s")[i] * 1e9);
+    if (kind != FilterKind::kKf) est.update_gyro(t_ns, frd("gyr_x", "gyr_y", "gyr_z", i));
+    est.update_accel(t_ns, frd("acc_x", "acc_y", "acc_z", i));
+    est.update_mag(t_ns, frd("mag_x", "mag_y", "mag_z", i));
+    const Eigen::Quaterniond gt(t.column("qw")[i], t.column("qx")[i], t.column("qy")[i], t.column("qz")[i]);
+    if (!(t.column("movement")[i] > 0.5) || !gt.coeffs().allFinite()) continue;
+    const AttitudeEstimate e = est.estimate();
+    ++r.scored;
+    if (!e.orientation.coeffs().allFinite()) {
+      ++r.nonfinite_scored;
+      continue;
+    }
+    const Eigen::Quaterniond q_est = q_enu_ned * e.orientation.normalized() * q_frd_i;
+    const Eigen::Quaterniond err = q_est * gt.conjugate();
+    const double w = std::abs(err.w()), z = err.z();
+    const double heading = 2.0 * std::atan(std::abs(z / std::max(w, 1e-12)));
+    const double incl = 2.0 * std::acos(std::clamp(std::sqrt(w * w + z * z), 0.0, 1.0));
+    const double total = 2.0 * std::acos(std::clamp(w, 0.0, 1.0));
+    se_heading += heading * heading;
+    se_incl += incl * incl;
+    se_total += total * total;
+  }
+  const double n = static_cast<double>(r.scored - r.nonfinite_scored);
+  r.heading = std::sqrt(se_heading / n) * kRadToDeg;
+  r.inclination = std::sqrt(se_incl / n) * kRadToDeg;
+  r.total = std::sqrt(se_total / n) * kRadToDeg;
+  return r;
+}
+
+void report(const char* name, const Rmse& r) {
+  std::printf("%s: total %.2f heading %.2f inclination %.2f deg (n=%zu)\n", name, r.total, r.heading,
+              r.inclination, r.scored);
+}
+
+}  // namespace
+
+TEST(FusionBroad, Trial02UndisturbedWithGyro) {
+  for (FilterKind kind : {FilterKind::kEkf, FilterKind::kUkf}) {
+    const Rmse r = score_trial("broad_02_excerpt.csv", kind);
+    report(kind == FilterKind::kEkf ? "02 ekf" : "02 ukf", r);
+    ASSERT_GT(r.scored, 4000u);
+    EXPECT_EQ(r.nonfinite_scored, 0u);
+    // Measured 0.59 / 0.50 deg on this excerpt (full trial: 1.12 / 0.54; Madgwick 1.26 / 0.80).
+    EXPECT_LT(r.heading, 0.75);
+    EXPECT_LT(r.inclination, 0.65);
+  }
+}
+
+TEST(FusionBroad, Trial02WithoutGyroKf) {
+  const Rmse r = score_trial("broad_02_excerpt.csv", FilterKind::kKf);
+  report("02 kf", r);
+  EXPECT_EQ(r.nonfinite_scored, 0u);
+  // Measured 3.21 deg heading on this excerpt; the target for the whole trial is 4 deg.
+  EXPECT_LT(r.heading, 4.0);
+  EXPECT_LT(r.inclination, 3.0);
+}
+
+TEST(FusionBroad, Trial28MagnetPassWithGyro) {
+  for (FilterKind kind : {FilterKind::kEkf, FilterKind::kUkf}) {
+    const Rmse r = score_trial("broad_28_excerpt.csv", kind);
+    report(kind == FilterKind::kEkf ? "28 ekf" : "28 ukf", r);
+    ASSERT_GT(r.scored, 2000u);
+    EXPECT_EQ(r.nonfinite_scored, 0u);
+    // Measured 0.85 / 0.96 deg on this excerpt (full trial: 2.44 / 3.78; Madgwick 7.46 / 3.70).
+    EXPECT_LT(r.heading, 1.1);
+    EXPECT_LT(r.inclination, 1.25);
+  }
+}
