@@ -21,7 +21,8 @@ target_link_libraries(ecompass_cli_support PUBLIC CLI11::CLI11 fmt::fmt PRIVATE 
 # Calibration files: the calibration JSON (read by `ecompass fuse --calibration`) and the online
 # calibrator's state file. Owned by the calibration area.
 add_library(ecompass_calibration_io STATIC
-  cli/calibration_json.cpp)
+  cli/calibration_json.cpp
+  cli/calibration_state_file.cpp)
 target_link_libraries(ecompass_calibration_io PUBLIC ecompass_cli_support ecompass_calibration
   Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE ecompass_warnings)
 
@@ -29,7 +30,9 @@ target_link_libraries(ecompass_calibration_io PUBLIC ecompass_cli_support ecompa
 add_executable(ecompass
   cli/main.cpp
   cli/sim_command.cpp
-  cli/decode_command.cpp)
+  cli/decode_command.cpp
+  cli/calibrate_command.cpp)
+target_link_libraries(ecompass PRIVATE ecompass_calibration_io)  # ecompass calibrate
 target_link_libraries(ecompass PRIVATE ecompass_cli_support ecompass_dds ecompass_warnings)
 target_link_libraries(ecompass PRIVATE ecompass_transport)  # ecompass decode
 target_compile_definitions(ecompass PRIVATE ECOMPASS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -340,36 +340,42 @@ FitResult EllipsoidFit::fit(const std::vector<Eigen::Vector3d>& mag_in,
   if (p.bootstrap_replicates > 0 && std::isfinite(sigma_heading)) {
     std::mt19937 rng(0x5eed5u);
     std::normal_distribution<double> nd;
-    const Eigen::Matrix3d w_inv = est.ellipsoid.w_unit.inverse();
-    const double field_est = 1.0 / std::cbrt(est.ellipsoid.w_unit.determinant());
-    const double sigma_raw = sigma_unit * field_est;
-    const double sd_dip = std::sin(est.dip_rad), cd_dip = std::cos(est.dip_rad);
-    const Eigen::VectorXd theta = pack_parameters(est, best.model, with_dip);
-    Eigen::VectorXd sum = Eigen::VectorXd::Zero(theta.size());
-    std::vector<GeometricEstimate> reps;
+    const GeometricEstimate fitted = est;
+    const Eigen::VectorXd theta = pack_parameters(fitted, best.model, with_dip);
     std::vector<Eigen::Vector3d> syn_mag(n), syn_down(n);
-    for (int k = 0; k < p.bootstrap_replicates; ++k) {
-      for (std::size_t i = 0; i < n; ++i) {
-        const Eigen::Vector3d u = est.ellipsoid.w_unit * (mag[i] - est.ellipsoid.center);
-        Eigen::Vector3d u_true = u.normalized();
-        syn_down[i] = down[i];
-        if (std::isfinite(down[i].x())) {
-          const Eigen::Vector3d hz = u - u.dot(down[i]) * down[i];
-          u_true = sd_dip * down[i] + cd_dip * hz.normalized();
-          syn_down[i] = (down[i] + prob.sigma_down_rad * Eigen::Vector3d(nd(rng), nd(rng), nd(rng))).normalized();
+    double spread = 0.0;
+    int reps_used = 0;
+    // Round 1 simulates from the fit, round 2 from the corrected estimate (an iterated bias
+    // correction: it solves E[fit(data(theta))] = fitted to second order).
+    for (int round = 0; round < p.bootstrap_rounds; ++round) {
+      const GeometricEstimate source = est;
+      const Eigen::Matrix3d w_inv = source.ellipsoid.w_unit.inverse();
+      const double sigma_raw = sigma_unit / std::cbrt(source.ellipsoid.w_unit.determinant());
+      const double sd_dip = std::sin(source.dip_rad), cd_dip = std::cos(source.dip_rad);
+      Eigen::VectorXd sum = Eigen::VectorXd::Zero(theta.size());
+      std::vector<GeometricEstimate> reps;
+      for (int k = 0; k < p.bootstrap_replicates; ++k) {
+        for (std::size_t i = 0; i < n; ++i) {
+          const Eigen::Vector3d u = source.ellipsoid.w_unit * (mag[i] - source.ellipsoid.center);
+          Eigen::Vector3d u_true = u.normalized();
+          syn_down[i] = down[i];
+          if (std::isfinite(down[i].x())) {
+            const Eigen::Vector3d hz = u - u.dot(down[i]) * down[i];
+            u_true = sd_dip * down[i] + cd_dip * hz.normalized();
+            syn_down[i] = (down[i] + prob.sigma_down_rad * Eigen::Vector3d(nd(rng), nd(rng), nd(rng))).normalized();
+          }
+          syn_mag[i] = w_inv * u_true + source.ellipsoid.center + sigma_raw * Eigen::Vector3d(nd(rng), nd(rng), nd(rng));
         }
-        syn_mag[i] = w_inv * u_true + est.ellipsoid.center + sigma_raw * Eigen::Vector3d(nd(rng), nd(rng), nd(rng));
+        GeometricProblem ps = prob;
+        ps.points = &syn_mag;
+        ps.down = &syn_down;
+        ps.model = best.model;
+        const RefinementResult r = refine_geometric(ps, source, ropt);
+        if (!r.positive_definite) continue;
+        reps.push_back(r.estimate);
+        sum += pack_parameters(r.estimate, best.model, with_dip);
       }
-      GeometricProblem ps = prob;
-      ps.points = &syn_mag;
-      ps.down = &syn_down;
-      ps.model = best.model;
-      const RefinementResult r = refine_geometric(ps, est, ropt);
-      if (!r.positive_definite) continue;
-      reps.push_back(r.estimate);
-      sum += pack_parameters(r.estimate, best.model, with_dip);
-    }
-    if (reps.size() >= 2) {
+      if (reps.size() < 2) break;
       const Eigen::VectorXd mean_rep = sum / static_cast<double>(reps.size());
       HeadingPrediction hm = hp;
       hm.estimate = unpack_parameters(mean_rep, best.model, with_dip);
@@ -378,12 +384,22 @@ FitResult EllipsoidFit::fit(const std::vector<Eigen::Vector3d>& mag_in,
         const double e = heading_rms_difference_deg(hm, r);
         ss += e * e;
       }
-      const double spread = std::sqrt(ss / static_cast<double>(reps.size() - 1));
-      const GeometricEstimate corrected = unpack_parameters(2.0 * theta - mean_rep, best.model, with_dip);
+      spread = std::sqrt(ss / static_cast<double>(reps.size() - 1));
+      reps_used = static_cast<int>(reps.size());
+      const Eigen::VectorXd bias = mean_rep - pack_parameters(source, best.model, with_dip);
+      const GeometricEstimate corrected = unpack_parameters(theta - bias, best.model, with_dip);
       Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(corrected.ellipsoid.w_unit);
-      if (es.eigenvalues().minCoeff() > 0.0) est = corrected;
-      const double kr = static_cast<double>(reps.size());
-      sigma_heading = std::sqrt(1.0 + 1.0 / kr) * std::max(sigma_heading, spread);
+      if (!(es.eigenvalues().minCoeff() > 0.0)) break;
+      est = corrected;
+    }
+    if (reps_used >= 2) {
+      // Uncertainty: the larger of linearised and replicate spread, inflated for the finite
+      // number of replicates, plus the size of the bias correction itself as an allowance for
+      // the bias that remains (it is largest exactly where the linearisation is least valid).
+      const double kr = static_cast<double>(reps_used);
+      const double base = std::sqrt(1.0 + 1.0 / kr) * std::max(sigma_heading, spread);
+      const double shift = heading_rms_difference_deg(hp, est);
+      sigma_heading = std::sqrt(base * base + shift * shift);
     }
   }
 

@@ -8,4 +8,5 @@ namespace ecompass::cli {
 // Add new subcommands here and call them from main.cpp.
 void add_sim_command(CLI::App& app, Command& command);
 void add_decode_command(CLI::App& app, Command& command);
+void add_calibrate_command(CLI::App& app, Command& command);
 }  // namespace ecompass::cli

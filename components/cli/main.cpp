@@ -15,6 +15,7 @@ int main(int argc, char** argv) {
 
   Command command;
   // Subcommands register here (see commands.hpp).
+  add_calibrate_command(app, command);
   add_sim_command(app, command);
   add_decode_command(app, command);
 

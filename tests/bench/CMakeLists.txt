@@ -6,3 +6,6 @@ endif()
 add_executable(bench_transport bench_transport.cpp)
 target_link_libraries(bench_transport PRIVATE ecompass_transport benchmark::benchmark ecompass_warnings)
 target_compile_definitions(bench_transport PRIVATE ECOMPASS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# calibration (issue 3): algebraic fit of 10,000 samples (< 1 ms) and with refinement (< 10 ms).
+add_executable(bench_calibration bench_calibration.cpp)
+target_link_libraries(bench_calibration PRIVATE ecompass_calibration benchmark::benchmark ecompass_warnings)

@@ -23,3 +23,9 @@ ecompass_add_test(fusion_tilt_test SOURCES fusion_tilt_test.cpp LIBS ecompass_fu
 ecompass_add_test(fusion_filters_test SOURCES fusion_filters_test.cpp LIBS ecompass_fusion LABELS fusion)
 ecompass_add_test(fusion_wmm_test SOURCES fusion_wmm_test.cpp LIBS ecompass_fusion LABELS fusion)
 ecompass_add_test(fusion_broad_test SOURCES fusion_broad_test.cpp LIBS ecompass_fusion ecompass_cli_support LABELS fusion)
+# calibration (issue 3)
+ecompass_add_test(calibration_fit_test SOURCES calibration_fit_test.cpp LIBS ecompass_calibration LABELS calibration)
+ecompass_add_test(calibration_online_test SOURCES calibration_online_test.cpp LIBS ecompass_calibration_io LABELS calibration)
+ecompass_add_test(calibration_broad_test SOURCES calibration_broad_test.cpp LIBS ecompass_calibration ecompass_cli_support LABELS calibration)
+ecompass_add_test(calibration_cli_test SOURCES calibration_cli_test.cpp LIBS ecompass_calibration_io LABELS calibration)
+add_dependencies(calibration_cli_test ecompass)  # runs build/bin/ecompass calibrate

@@ -68,6 +68,7 @@ class EllipsoidFit {
     // Parametric-bootstrap replicates for bias correction and the uncertainty (0: off; the
     // linearised covariance alone then underestimates band-limited, noisy cases).
     int bootstrap_replicates = 4;
+    int bootstrap_rounds = 2;          // iterations of the bias correction
   };
 
   EllipsoidFit() = default;

@@ -1,0 +1,180 @@
+// `ecompass calibrate`: offline magnetometer calibration of a CSV recording.
+//
+//   ecompass calibrate --input FILE.csv --output CALIB.json [--model auto|sphere|diag|full]
+//                      [--plot FILE.svg] [--uncertainty-limit-deg 1.0]
+//
+// Input: CSV with a header, columns by name: mag_x,mag_y,mag_z (uT) required; acc_x,acc_y,acc_z
+// (m/s^2, specific force) used when present (the dip constraint); other columns ignored.
+// Output: the calibration JSON (calibration_json.hpp), m_cal = soft_iron * (m_raw - hard_iron_uT).
+// Exit: 0 good; 3 poorly determined (JSON written, "quality": "poor", hint on stderr);
+// 1 rejected fit or bad input (one-line reason on stderr, nothing written); 2 usage.
+#include <CLI/CLI.hpp>
+#include <Eigen/Dense>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "calibration_json.hpp"
+#include "commands.hpp"
+#include "csv_table.hpp"
+#include "ecompass/calibration/ellipsoid_fit.hpp"
+#include "svg_plot.hpp"
+
+namespace ecompass::cli {
+
+namespace {
+
+struct CalibrateConfig {
+  std::string input, output, model = "auto", plot;
+  double uncertainty_limit_deg = 1.0;
+  double min_field_uT = 10.0, max_field_uT = 100.0;
+};
+
+int fail(const std::string& message) {
+  std::fprintf(stderr, "ecompass calibrate: %s\n", message.c_str());
+  return kExitFailure;
+}
+
+// Outline of the projection of the ellipsoid {x : |W (x - c)| = 1} onto axes (i, j).
+void ellipse_outline(const Eigen::Matrix3d& w_unit, const Eigen::Vector3d& c, int i, int j, std::vector<double>& xs,
+                     std::vector<double>& ys) {
+  const Eigen::Matrix3d shape = (w_unit.transpose() * w_unit).inverse();  // M^-1
+  Eigen::Matrix2d sub;
+  sub << shape(i, i), shape(i, j), shape(j, i), shape(j, j);
+  const Eigen::Matrix2d l = sub.llt().matrixL();
+  for (int k = 0; k <= 180; ++k) {
+    const double t = 2.0 * M_PI * k / 180.0;
+    const Eigen::Vector2d p = l * Eigen::Vector2d(std::cos(t), std::sin(t));
+    xs.push_back(c[i] + p.x());
+    ys.push_back(c[j] + p.y());
+  }
+}
+
+std::string write_plot(const std::string& path, const std::vector<Eigen::Vector3d>& raw,
+                       const calibration::FitResult& fit) {
+  const auto& cal = fit.calibration;
+  const Eigen::Matrix3d w_unit = cal.soft_iron / cal.field_uT;
+  SvgPlot plot(1260, 470, "Magnetometer calibration: raw (blue) and calibrated (red) readings, uT");
+  const char* names = "xyz";
+  const int pairs[3][2] = {{0, 1}, {0, 2}, {1, 2}};
+  for (int k = 0; k < 3; ++k) {
+    const int i = pairs[k][0], j = pairs[k][1];
+    std::vector<double> rx, ry, cx, cy, ex, ey, ox, oy;
+    for (const auto& m : raw) {
+      const Eigen::Vector3d c = cal.apply(m);
+      rx.push_back(m[i]);
+      ry.push_back(m[j]);
+      cx.push_back(c[i]);
+      cy.push_back(c[j]);
+    }
+    ellipse_outline(w_unit, cal.hard_iron_uT, i, j, ex, ey);
+    for (int t = 0; t <= 180; ++t) {
+      ox.push_back(cal.field_uT * std::cos(2.0 * M_PI * t / 180.0));
+      oy.push_back(cal.field_uT * std::sin(2.0 * M_PI * t / 180.0));
+    }
+    std::vector<double> all_x = rx, all_y = ry;
+    all_x.insert(all_x.end(), ex.begin(), ex.end());
+    all_x.insert(all_x.end(), ox.begin(), ox.end());
+    all_y.insert(all_y.end(), ey.begin(), ey.end());
+    all_y.insert(all_y.end(), oy.begin(), oy.end());
+    SvgPlot::Panel panel;
+    panel.x = 20 + 410.0 * k;
+    panel.y = 40;
+    panel.width = 390;
+    panel.height = 390;
+    SvgPlot::range(all_x, panel.x_min, panel.x_max);
+    SvgPlot::range(all_y, panel.y_min, panel.y_max);
+    panel.equal_aspect = true;
+    panel.title = std::string(1, names[i]) + "-" + names[j] + " projection";
+    panel.x_label = std::string("m_") + names[i] + " (uT)";
+    panel.y_label = std::string("m_") + names[j] + " (uT)";
+    const int p = plot.add_panel(panel);
+    const bool legend = k == 0;
+    plot.points(p, rx, ry, "#1f77b4", 1.2, legend ? "raw" : "");
+    plot.line(p, ex, ey, "#08306b", 1.5, legend ? "fitted ellipsoid" : "");
+    plot.points(p, cx, cy, "#d62728", 1.2, legend ? "calibrated" : "");
+    plot.line(p, ox, oy, "#2ca02c", 1.5, legend ? "circle |B| = field" : "");
+  }
+  return plot.save(path);
+}
+
+int run_calibrate(const CalibrateConfig& cfg) {
+  calibration::Model model = calibration::Model::kAuto;
+  if (!calibration::parse_model(cfg.model, model)) return fail("--model must be auto, sphere, diag or full");
+  auto read = read_csv(cfg.input);
+  if (!read.table) return fail(read.error);
+  const CsvTable& t = *read.table;
+  const std::string missing = t.missing({"mag_x", "mag_y", "mag_z"});
+  if (!missing.empty()) return fail(cfg.input + ": missing column(s) " + missing);
+  const bool with_accel = t.missing({"acc_x", "acc_y", "acc_z"}).empty();
+  std::vector<std::string> used = {"mag_x", "mag_y", "mag_z"};
+  if (with_accel) used.insert(used.end(), {"acc_x", "acc_y", "acc_z"});
+  for (const auto& name : used) {
+    if (auto row = t.first_nan(name)) {
+      return fail(cfg.input + ":" + std::to_string(t.lines[*row]) + ": column " + name + " is empty or NaN");
+    }
+  }
+  std::vector<Eigen::Vector3d> mag, acc;
+  const auto &mx = t.column("mag_x"), &my = t.column("mag_y"), &mz = t.column("mag_z");
+  for (std::size_t r = 0; r < t.rows(); ++r) {
+    mag.emplace_back(mx[r], my[r], mz[r]);
+    if (with_accel) acc.emplace_back(t.column("acc_x")[r], t.column("acc_y")[r], t.column("acc_z")[r]);
+  }
+
+  calibration::EllipsoidFit::Params params;
+  params.model = model;
+  params.heading_uncertainty_limit_deg = cfg.uncertainty_limit_deg;
+  params.min_field_uT = cfg.min_field_uT;
+  params.max_field_uT = cfg.max_field_uT;
+  const calibration::FitResult fit = calibration::EllipsoidFit(params).fit(mag, acc);
+  if (!fit.accepted()) return fail("rejected: " + fit.reason);
+
+  MagCalibrationFile out;
+  out.hard_iron_uT = fit.calibration.hard_iron_uT;
+  out.soft_iron = fit.calibration.soft_iron;
+  out.field_uT = fit.calibration.field_uT;
+  out.dip_deg = fit.metrics.dip_deg;
+  out.fit_error_pct = fit.metrics.fit_error_pct;
+  out.coverage_pct = fit.metrics.coverage_pct;
+  out.heading_uncertainty_deg = fit.metrics.heading_uncertainty_deg;
+  out.model = calibration::to_string(fit.model);
+  out.samples = fit.metrics.samples;
+  out.quality = calibration::to_string(fit.quality);
+  out.hint = fit.hint;
+  out.reason = fit.reason;
+  if (auto err = write_file_atomically(cfg.output, calibration_to_json(out)); !err.empty()) return fail(err);
+  if (!cfg.plot.empty()) {
+    if (auto err = write_plot(cfg.plot, mag, fit); !err.empty()) return fail(err);
+  }
+  std::printf("model %s, field %.2f uT, dip %.2f deg, fit error %.2f %%, coverage %.0f %%, heading uncertainty %.3f deg, %s\n",
+              out.model.c_str(), out.field_uT, out.dip_deg, out.fit_error_pct, out.coverage_pct,
+              out.heading_uncertainty_deg, out.quality.c_str());
+  if (fit.quality == calibration::Quality::kPoor) {
+    std::fprintf(stderr, "ecompass calibrate: poorly determined (heading uncertainty %.3g deg, fit error %.3g %%): %s\n",
+                 out.heading_uncertainty_deg, out.fit_error_pct, fit.hint.c_str());
+    return kExitPoorQuality;
+  }
+  return kExitOk;
+}
+
+}  // namespace
+
+void add_calibrate_command(CLI::App& app, Command& command) {
+  auto cfg = std::make_shared<CalibrateConfig>();
+  CLI::App* sub = app.add_subcommand(
+      "calibrate", "Fit hard and soft iron to a magnetometer recording (exit 3: poorly determined)");
+  sub->add_option("--input", cfg->input, "CSV with mag_x,mag_y,mag_z (uT) [, acc_x,acc_y,acc_z (m/s^2)]")->required();
+  sub->add_option("--output", cfg->output, "calibration JSON to write")->required();
+  sub->add_option("--model", cfg->model, "auto|sphere|diag|full")->capture_default_str();
+  sub->add_option("--plot", cfg->plot, "SVG of raw and calibrated readings in three projections");
+  sub->add_option("--uncertainty-limit-deg", cfg->uncertainty_limit_deg,
+                  "predicted 1-sigma heading error above which the fit is poor")
+      ->capture_default_str();
+  sub->add_option("--min-field-uT", cfg->min_field_uT, "smallest plausible field strength")->capture_default_str();
+  sub->add_option("--max-field-uT", cfg->max_field_uT, "largest plausible field strength")->capture_default_str();
+  sub->callback([cfg, &command] { command.run = [cfg] { return run_calibrate(*cfg); }; });
+}
+
+}  // namespace ecompass::cli

@@ -1,0 +1,152 @@
+// `ecompass calibrate` run as a child process on small CSV files.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "calibration_json.hpp"
+#include "calibration_sim.hpp"
+
+using namespace ecompass::calibration;
+using namespace ecompass::calibration::testing;
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct RunResult {
+  int exit_code = -1;
+  std::string output;  // stdout + stderr
+};
+
+RunResult run_cli(const std::string& args) {
+  const std::string cmd = std::string(ECOMPASS_BIN_DIR) + "/ecompass calibrate " + args + " 2>&1";
+  RunResult r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  while (fgets(buf, sizeof buf, p)) r.output += buf;
+  const int status = pclose(p);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+class CalibrateCli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("ecompass_calib_cli_" + std::to_string(::getpid()));
+    fs::create_directories(dir_);
+    if (!fs::exists(std::string(ECOMPASS_BIN_DIR) + "/ecompass")) GTEST_SKIP() << "ecompass binary not built";
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+
+  std::string write_csv(const std::string& name, const SimCase& c, bool accel = true) {
+    const SimData d = simulate(c);
+    std::ofstream out(path(name));
+    out << "t_s,mag_x,mag_y,mag_z" << (accel ? ",acc_x,acc_y,acc_z" : "") << ",other\n";
+    for (std::size_t i = 0; i < d.mag.size(); ++i) {
+      out << i * 0.01 << "," << d.mag[i].x() << "," << d.mag[i].y() << "," << d.mag[i].z();
+      if (accel) out << "," << d.accel[i].x() << "," << d.accel[i].y() << "," << d.accel[i].z();
+      out << ",7\n";
+    }
+    return path(name);
+  }
+  fs::path dir_;
+};
+
+}  // namespace
+
+TEST_F(CalibrateCli, GoodFitWritesJsonAndPlot) {
+  SimCase c = random_case(2, Coverage::kSphere);
+  c.samples = 600;
+  const std::string in = write_csv("good.csv", c);
+  const RunResult r = run_cli("--input " + in + " --output " + path("cal.json") + " --plot " + path("cal.svg"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::string error;
+  auto cal = ecompass::cli::load_calibration_json(path("cal.json"), error);
+  ASSERT_TRUE(cal.has_value()) << error;
+  EXPECT_EQ(cal->quality, "good");
+  EXPECT_EQ(cal->model, "full");
+  EXPECT_EQ(cal->samples, 600u);
+  EXPECT_LT((cal->hard_iron_uT - c.hard_iron_uT).norm() / c.field_uT, 0.015);
+  EXPECT_NEAR(cal->dip_deg, c.dip_deg, 1.0);
+  EXPECT_TRUE(std::isfinite(cal->heading_uncertainty_deg));
+  MagCalibration mc;
+  mc.hard_iron_uT = cal->hard_iron_uT;
+  mc.soft_iron = cal->soft_iron;
+  EXPECT_LE(heading_rms_error_deg(mc, c), 0.3);
+  std::ifstream svg(path("cal.svg"));
+  std::string text((std::istreambuf_iterator<char>(svg)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("<svg"), std::string::npos);
+  EXPECT_NE(text.find("calibrated"), std::string::npos);
+}
+
+TEST_F(CalibrateCli, PoorFitExits3AndStillWritesJson) {
+  SimCase c = random_case(3, Coverage::kTilt30);
+  c.samples = 200;
+  c.mag_noise_uT = 0.6;
+  const std::string in = write_csv("poor.csv", c);
+  const RunResult r = run_cli("--input " + in + " --output " + path("poor.json") + " --uncertainty-limit-deg 0.05");
+  ASSERT_EQ(r.exit_code, 3) << r.output;
+  std::string error;
+  auto cal = ecompass::cli::load_calibration_json(path("poor.json"), error);
+  ASSERT_TRUE(cal.has_value()) << error;
+  EXPECT_EQ(cal->quality, "poor");
+  EXPECT_FALSE(cal->hint.empty());
+}
+
+TEST_F(CalibrateCli, BadCellReportsItsLine) {
+  {
+    std::ofstream out(path("bad.csv"));
+    out << "mag_x,mag_y,mag_z\n1,2,3\n4,5,6\n7,abc,9\n";
+  }
+  const RunResult r = run_cli("--input " + path("bad.csv") + " --output " + path("x.json"));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find(":4"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(path("x.json")));
+}
+
+TEST_F(CalibrateCli, NanCellReportsItsLine) {
+  {
+    std::ofstream out(path("nan.csv"));
+    out << "mag_x,mag_y,mag_z\n1,2,3\n4,5,6\n7,8,9\n10,,12\n";
+  }
+  const RunResult r = run_cli("--input " + path("nan.csv") + " --output " + path("x.json"));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find(":5"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("mag_y"), std::string::npos) << r.output;
+}
+
+TEST_F(CalibrateCli, MissingColumnIsNamed) {
+  {
+    std::ofstream out(path("cols.csv"));
+    out << "mag_x,mag_y\n1,2\n";
+  }
+  const RunResult r = run_cli("--input " + path("cols.csv") + " --output " + path("x.json"));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find("mag_z"), std::string::npos) << r.output;
+}
+
+TEST_F(CalibrateCli, MissingFileAndTooFewSamplesFail) {
+  RunResult r = run_cli("--input " + path("nope.csv") + " --output " + path("x.json"));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find("nope.csv"), std::string::npos) << r.output;
+  SimCase c;
+  c.samples = 8;
+  r = run_cli("--input " + write_csv("few.csv", c) + " --output " + path("x.json"));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find("too few samples"), std::string::npos) << r.output;
+  // One line only.
+  EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
+}
+
+TEST_F(CalibrateCli, BadModelIsAnError) {
+  SimCase c;
+  c.samples = 100;
+  const RunResult r = run_cli("--input " + write_csv("m.csv", c) + " --output " + path("x.json") + " --model cubic");
+  EXPECT_NE(r.exit_code, 0);
+}
