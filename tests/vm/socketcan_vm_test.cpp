@@ -479,3 +479,45 @@ TEST(SocketCanVm, ReferenceModuleFramesDecodeAfterTheRealSocket) {
   }
   EXPECT_EQ(dec.decoder->counters().rejected(), 0u);
 }
+
+TEST(SocketCanVm, ReconnectsWhenTheInterfaceIsDeletedAndCreatedAgain) {
+  REQUIRE_SOCKETCAN();
+  // ENODEV path: the interface disappears (new ifindex when it is back), so the receiver must
+  // reopen by name, not merely wait for IFF_UP. Uses iproute2's ip to create a private vcan.
+  std::string ip;
+  for (const char* p : {"/usr/sbin/ip", "/sbin/ip", "/usr/bin/ip", "/bin/ip"})
+    if (access(p, X_OK) == 0) {
+      ip = p;
+      break;
+    }
+  if (ip.empty()) GTEST_SKIP() << "iproute2's ip not found";
+  const std::string name = "vcanrc";
+  run_tool({ip, "link", "del", "dev", name});  // left over from an earlier run: ignore the result
+  ASSERT_EQ(run_tool({ip, "link", "add", "dev", name, "type", "vcan"}), 0);
+  struct Remove {
+    std::string ip, name;
+    ~Remove() { run_tool({ip, "link", "del", "dev", name}); }
+  } remove{ip, name};
+  ASSERT_EQ(run_tool({ip, "link", "set", "dev", name, "up"}), 0);
+  ReceiverOptions o;
+  o.interface = name;
+  o.reconnect_poll = 20ms;
+  auto rx = open_receiver(o);
+  ASSERT_EQ(run_tool({ip, "link", "del", "dev", name}), 0);
+  std::vector<CanFrame> frames;
+  std::vector<BusEvent> events;
+  ReceiveResult r = rx.receive(frames, events, 2s);
+  EXPECT_EQ(r.status, ReceiveStatus::kInterfaceDown) << to_string(r.status) << " " << r.error;
+  EXPECT_FALSE(rx.connected());
+  ASSERT_EQ(run_tool({ip, "link", "add", "dev", name, "type", "vcan"}), 0);
+  ASSERT_EQ(run_tool({ip, "link", "set", "dev", name, "up"}), 0);
+  events.clear();
+  r = rx.receive(frames, events, 2s);
+  EXPECT_EQ(r.status, ReceiveStatus::kOk) << to_string(r.status) << " " << r.error;
+  ASSERT_FALSE(events.empty());
+  EXPECT_EQ(events.front().kind, BusEventKind::kInterfaceUp);
+  ASSERT_EQ(run_tool({kCanUtils + "/cansend", name, "1CD#AA"}), 0);
+  auto after = receive_frames(rx, 1);
+  ASSERT_EQ(after.size(), 1u);
+  EXPECT_EQ(format_candump_frame(after[0]), "1CD#AA");
+}
