@@ -2,7 +2,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
 #include <random>
+#include <sstream>
 
 #include "ecompass/transport/dbc.hpp"
 
@@ -232,4 +234,32 @@ TEST(Dbc, ReferenceModuleDbcsParse) {
   EXPECT_EQ(m.size, 64u);
   EXPECT_TRUE(m.extended);
   EXPECT_EQ(m.id, 0x18FEC110u);
+}
+
+TEST(Dbc, MutatedFilesGiveAResultOrALineNeverACrash) {
+  std::ifstream in(kTestDbc);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const std::string base = ss.str();
+  std::mt19937 rng(77);
+  const std::string alphabet = " \t\n:|@+-()[],;\"0123456789ABM_mx.";
+  int errors = 0;
+  for (int i = 0; i < 2000; ++i) {
+    std::string text = base;
+    const int edits = 1 + static_cast<int>(rng() % 4);
+    for (int e = 0; e < edits; ++e) {
+      const std::size_t pos = rng() % text.size();
+      switch (rng() % 3) {
+        case 0: text.erase(pos, 1 + rng() % 5); break;
+        case 1: text.insert(pos, 1, alphabet[rng() % alphabet.size()]); break;
+        default: text[pos] = alphabet[rng() % alphabet.size()];
+      }
+    }
+    const auto r = parse_dbc(text, "m.dbc");
+    if (!r.database) {
+      ++errors;
+      EXPECT_EQ(r.error.rfind("m.dbc:", 0), 0u) << r.error;
+    }
+  }
+  EXPECT_GT(errors, 100);  // the mutations do break files, and each break is reported
 }

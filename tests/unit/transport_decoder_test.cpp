@@ -2,6 +2,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <map>
+#include <random>
 
 #include "ecompass/transport/bus_state.hpp"
 #include "ecompass/transport/dbc.hpp"
@@ -312,4 +314,42 @@ TEST(BusState, ErrorFramesToEvents) {
   ASSERT_EQ(ev.size(), 2u);
   CanFrame data;
   EXPECT_TRUE(decode_error_frame(data).empty());
+}
+
+TEST(SampleDecoder, RandomFramesNeverCrashAndCountersAddUp) {
+  // Garbage on the bus (random ids near the mapped ones, random lengths and bytes, some FD,
+  // remote and error frames): every frame gets exactly one verdict and the counters add up.
+  Module mod = load_module("classic");
+  auto dec = SampleDecoder::create(mod.dbc, mod.mapping);
+  ASSERT_TRUE(dec.decoder);
+  std::mt19937_64 rng(2024);
+  std::vector<SensorSample> out;
+  std::map<FrameVerdict, std::uint64_t> verdicts;
+  constexpr int kFrames = 100000;
+  for (int i = 0; i < kFrames; ++i) {
+    CanFrame f;
+    f.id = 0x10E + static_cast<std::uint32_t>(rng() % 8);
+    f.extended = rng() % 10 == 0;
+    f.fd = rng() % 10 == 0;
+    f.remote = rng() % 50 == 0;
+    f.error = rng() % 50 == 0;
+    f.len = static_cast<std::uint8_t>(f.fd ? 64 : rng() % 9);
+    for (auto& b : f.data) b = static_cast<std::uint8_t>(rng());
+    f.stamp_ns = static_cast<std::int64_t>(i) * 1'000'000;
+    out.clear();
+    const FrameVerdict v = dec.decoder->decode(f, out);
+    ++verdicts[v];
+    EXPECT_EQ(out.empty(), v != FrameVerdict::kDecoded);
+    for (const auto& s : out) EXPECT_TRUE(s.value.allFinite());
+  }
+  const DecoderCounters c = dec.decoder->counters();
+  EXPECT_EQ(c.frames, static_cast<std::uint64_t>(kFrames));
+  EXPECT_EQ(c.frames_decoded + c.unknown_id + c.non_data + c.rejected(), c.frames);
+  EXPECT_EQ(c.frames_decoded, verdicts[FrameVerdict::kDecoded]);
+  EXPECT_EQ(c.crc_errors, verdicts[FrameVerdict::kCrcError]);
+  EXPECT_GT(c.crc_errors, 0u);
+  EXPECT_GT(c.dlc_too_short, 0u);
+  EXPECT_GT(c.unknown_id, 0u);
+  // A random byte passes CRC-8 about once in 256 tries.
+  EXPECT_LT(c.frames_decoded, c.crc_errors / 50 + 50);
 }
