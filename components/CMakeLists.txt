@@ -36,4 +36,4 @@ target_link_libraries(ecompass PRIVATE ecompass_calibration_io)  # ecompass cali
 target_link_libraries(ecompass PRIVATE ecompass_cli_support ecompass_dds ecompass_warnings)
 target_link_libraries(ecompass PRIVATE ecompass_transport)  # ecompass decode
 target_compile_definitions(ecompass PRIVATE ECOMPASS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-target_link_libraries(ecompass PRIVATE ecompass_sim)
+target_link_libraries(ecompass PRIVATE ecompass_sim ecompass_fusion)  # ecompass sim (WMM field)

@@ -4,7 +4,12 @@
 //   ecompass sim --scenario tumble|turntable|drive|demo|static --duration S --seed N
 //                (--output FILE.log | --can IFACE) [--truth FILE.csv] [--fd]
 //                [--accel-rate HZ --gyro-rate HZ --mag-rate HZ] [--field-ut F --dip-deg I
-//                --declination-deg D] [--hard-iron X,Y,Z] [--soft-iron A,B,...,I] [--ideal] ...
+//                --declination-deg D | --position LAT,LON[,H] [--year Y]] [--hard-iron X,Y,Z]
+//                [--soft-iron A,B,...,I] [--ideal] ...
+//
+// --position takes strength, dip and declination from the World Magnetic Model (fusion's
+// WorldMagneticModel, deploy/wmm/) at that place and --year (default: the year of --start-time,
+// or today).
 //
 // Truth CSV, one row per sample instant (the stamps of the frames, so it lines up with
 // `ecompass decode` output): t_s (s since the first frame, as `ecompass decode` counts),
@@ -27,6 +32,7 @@
 #include "atomic_file.hpp"
 #include "commands.hpp"
 #include "csv_table.hpp"
+#include "ecompass/fusion/world_magnetic_model.hpp"
 #include "ecompass/sim/frame_generator.hpp"
 #include "ecompass/sim/pacer.hpp"
 #include "ecompass/transport/candump.hpp"
@@ -44,7 +50,9 @@ struct SimConfig {
   std::string dbc, mapping;
   std::string interface_name = "can0";
   std::optional<double> accel_rate, gyro_rate, mag_rate;
-  double field_ut = 50.0, dip_deg = 60.0, declination_deg = 0.0;
+  std::optional<double> field_ut, dip_deg, declination_deg;
+  std::string position;
+  std::optional<double> year;
   double heading_deg = 0.0;
   std::optional<double> pitch_deg, roll_deg;
   std::optional<double> rate_deg_s;
@@ -104,7 +112,8 @@ std::optional<sim::SimParams> make_params(const SimConfig& cfg, std::string& err
   if (cfg.rate_deg_s) p.trajectory.turntable_rate_deg_s = *cfg.rate_deg_s;
   p.trajectory.vibration_scale = cfg.vibration;
   p.trajectory.demo_tumble_s = cfg.demo_tumble_s;
-  p.field = {cfg.field_ut, cfg.dip_deg, cfg.declination_deg};
+  p.field = {cfg.field_ut.value_or(50.0), cfg.dip_deg.value_or(60.0),
+             cfg.declination_deg.value_or(0.0)};
   p.accel_rate_hz = cfg.accel_rate.value_or(200.0);
   p.gyro_rate_hz = cfg.gyro_rate.value_or(p.accel_rate_hz);
   // The FD frame carries all three sensors sampled together: one rate unless told otherwise.
@@ -127,6 +136,40 @@ std::optional<sim::SimParams> make_params(const SimConfig& cfg, std::string& err
     p.start_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
                      std::chrono::system_clock::now().time_since_epoch())
                      .count();
+  }
+  if (!cfg.position.empty()) {
+    if (cfg.field_ut || cfg.dip_deg || cfg.declination_deg) {
+      error = "--position gives the field: do not combine it with --field-ut/--dip-deg/"
+              "--declination-deg";
+      return std::nullopt;
+    }
+    std::string parse_error;
+    auto v = parse_numbers(cfg.position, 3, "--position", parse_error);
+    if (!v) v = parse_numbers(cfg.position, 2, "--position", error);
+    if (!v) {
+      error = "--position: expected LAT,LON or LAT,LON,HEIGHT_M (deg, deg, m)";
+      return std::nullopt;
+    }
+    if (std::abs((*v)[0]) > 90.0 || std::abs((*v)[1]) > 360.0) {
+      error = "--position: latitude must be within -90..90 deg, longitude -360..360 deg";
+      return std::nullopt;
+    }
+    auto wmm = fusion::WorldMagneticModel::load(error);
+    if (!wmm) return std::nullopt;
+    const std::int64_t when_ns =
+        (cfg.start_time_s || !cfg.can.empty())
+            ? p.start_ns
+            : std::chrono::duration_cast<std::chrono::nanoseconds>(
+                  std::chrono::system_clock::now().time_since_epoch())
+                  .count();
+    const double year = cfg.year.value_or(fusion::decimal_year_from_unix_ns(when_ns));
+    if (!wmm->valid_for(year)) {
+      error = "--year " + std::to_string(year) + ": outside the validity of " + wmm->description();
+      return std::nullopt;
+    }
+    const fusion::GeomagneticField f =
+        wmm->field(year, (*v)[0], (*v)[1], v->size() > 2 ? (*v)[2] : 0.0);
+    p.field = {f.total_nT * 1e-3, f.inclination_deg, f.declination_deg};
   }
   return p;
 }
@@ -235,6 +278,8 @@ int run_sim(const SimConfig& cfg) {
     if (!error.empty()) return fail(error);
   }
   if (!cfg.quiet) {
+    std::printf("ecompass sim: field %.2f uT, dip %.2f deg, declination %.2f deg\n",
+                params->field.strength_ut, params->field.dip_deg, params->field.declination_deg);
     std::printf("ecompass sim: %s, %.3f s, seed %llu: %llu frames (%s) to %s", cfg.scenario.c_str(),
                 cfg.duration_s, static_cast<unsigned long long>(cfg.seed),
                 static_cast<unsigned long long>(frames), cfg.fd ? "CAN FD" : "classic CAN",
@@ -275,10 +320,13 @@ void add_sim_command(CLI::App& app, Command& command) {
   sub->add_option("--accel-rate", cfg->accel_rate, "Accelerometer rate, Hz (default 200)");
   sub->add_option("--gyro-rate", cfg->gyro_rate, "Gyroscope rate, Hz (default: accel rate)");
   sub->add_option("--mag-rate", cfg->mag_rate, "Magnetometer rate, Hz (default 100; FD: accel rate)");
-  sub->add_option("--field-ut", cfg->field_ut, "Earth field strength, uT")->capture_default_str();
-  sub->add_option("--dip-deg", cfg->dip_deg, "Inclination, deg (positive down)")->capture_default_str();
-  sub->add_option("--declination-deg", cfg->declination_deg, "Declination, deg (positive east)")
-      ->capture_default_str();
+  sub->add_option("--field-ut", cfg->field_ut, "Earth field strength, uT (default 50)");
+  sub->add_option("--dip-deg", cfg->dip_deg, "Inclination, deg, positive down (default 60)");
+  sub->add_option("--declination-deg", cfg->declination_deg,
+                  "Declination, deg, positive east (default 0)");
+  sub->add_option("--position", cfg->position,
+                  "LAT,LON[,HEIGHT_M]: field from the World Magnetic Model instead");
+  sub->add_option("--year", cfg->year, "Decimal year for --position (default: start time or now)");
   sub->add_option("--heading-deg", cfg->heading_deg, "True heading at the start, deg")
       ->capture_default_str();
   sub->add_option("--pitch-deg", cfg->pitch_deg, "Tilt of static/turntable: pitch, deg");

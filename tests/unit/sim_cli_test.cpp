@@ -138,6 +138,28 @@ TEST_F(SimCli, FdVariantSendsOneFrameWithAllSensors) {
   EXPECT_NEAR(truth.table->column("field_d_ut")[0], -20.0, 1e-9);  // 40 sin(-30 deg)
 }
 
+TEST_F(SimCli, PositionTakesTheFieldFromTheWorldMagneticModel) {
+  ChildRun r = run_ecompass({"sim", "--scenario", "static", "--duration", "0.5", "--position",
+                             "48.14,11.58,520", "--year", "2026.5", "--output", path("w.log"),
+                             "--truth", path("w.csv")},
+                            dir_);
+  ASSERT_EQ(r.status, 0) << r.output;
+  const auto truth = ecompass::cli::read_csv(path("w.csv"));
+  ASSERT_TRUE(truth.table) << truth.error;
+  const double n = truth.table->column("field_n_ut")[0], e = truth.table->column("field_e_ut")[0],
+               d = truth.table->column("field_d_ut")[0];
+  const double total = std::sqrt(n * n + e * e + d * d);
+  // Munich: about 48 uT, dip about 64 deg, declination a few deg east (WMM2025 maps).
+  EXPECT_GT(total, 45.0);
+  EXPECT_LT(total, 52.0);
+  EXPECT_NEAR(std::asin(d / total) * 180.0 / M_PI, 64.0, 3.0);
+  EXPECT_NEAR(std::atan2(e, n) * 180.0 / M_PI, 4.0, 3.0);
+  r = run_ecompass({"sim", "--position", "48,11", "--dip-deg", "60", "--output", path("x.log")},
+                   dir_);
+  EXPECT_NE(r.status, 0);
+  EXPECT_NE(r.output.find("--position"), std::string::npos) << r.output;
+}
+
 TEST_F(SimCli, BadArgumentsFailWithAMessage) {
   ChildRun r = run_ecompass({"sim", "--scenario", "spin", "--output", path("x.log")}, dir_);
   EXPECT_NE(r.status, 0);
