@@ -31,8 +31,10 @@ add_executable(ecompass
   cli/main.cpp
   cli/sim_command.cpp
   cli/decode_command.cpp
-  cli/calibrate_command.cpp)
+  cli/calibrate_command.cpp
+  cli/fuse_command.cpp)
 target_link_libraries(ecompass PRIVATE ecompass_calibration_io)  # ecompass calibrate
+target_link_libraries(ecompass PRIVATE ecompass_fusion)  # ecompass fuse
 target_link_libraries(ecompass PRIVATE ecompass_cli_support ecompass_dds ecompass_warnings)
 target_link_libraries(ecompass PRIVATE ecompass_transport)  # ecompass decode
 target_compile_definitions(ecompass PRIVATE ECOMPASS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

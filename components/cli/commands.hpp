@@ -9,4 +9,5 @@ namespace ecompass::cli {
 void add_sim_command(CLI::App& app, Command& command);
 void add_decode_command(CLI::App& app, Command& command);
 void add_calibrate_command(CLI::App& app, Command& command);
+void add_fuse_command(CLI::App& app, Command& command);
 }  // namespace ecompass::cli

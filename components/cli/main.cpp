@@ -18,6 +18,7 @@ int main(int argc, char** argv) {
   add_calibrate_command(app, command);
   add_sim_command(app, command);
   add_decode_command(app, command);
+  add_fuse_command(app, command);
 
   try {
     app.parse(argc, argv);

@@ -9,3 +9,7 @@ target_compile_definitions(bench_transport PRIVATE ECOMPASS_SOURCE_DIR="${PROJEC
 # calibration (issue 3): algebraic fit of 10,000 samples (< 1 ms) and with refinement (< 10 ms).
 add_executable(bench_calibration bench_calibration.cpp)
 target_link_libraries(bench_calibration PRIVATE ecompass_calibration benchmark::benchmark ecompass_warnings)
+# fusion (issue 4): EKF update (< 1 us), UKF update (< 10 us), 186 s trial at 286 Hz (< 0.3 s).
+add_executable(bench_fusion bench_fusion.cpp)
+target_link_libraries(bench_fusion PRIVATE ecompass_fusion ecompass_cli_support benchmark::benchmark ecompass_warnings)
+target_compile_definitions(bench_fusion PRIVATE ECOMPASS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

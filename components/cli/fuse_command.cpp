@@ -1,0 +1,247 @@
+// `ecompass fuse`: offline fusion of a CSV recording with the same AttitudeEstimator the DDS
+// fusion component runs, so offline and live give the same numbers for the same input.
+//
+//   ecompass fuse --input IN.csv --output OUT.csv [--calibration CALIB.json]
+//                 [--filter kf|ekf|ukf] [--declination-deg D] [--plot FILE.svg]
+//
+// Input (header, columns by name, body FRD): t_s (s), acc_x,acc_y,acc_z (m/s^2 specific force),
+// mag_x,mag_y,mag_z (uT), optional gyr_x,gyr_y,gyr_z (rad/s), optional truth qw,qx,qy,qz (plot).
+// Output: one row per input row, t_s,heading_deg,pitch_deg,roll_deg,qw,qx,qy,qz,
+// heading_sigma_deg,flags; q rotates body vectors into NED; heading and q are referenced to true
+// north when --declination-deg is given, else to magnetic north. flags = HEADING_FLAG_* bits.
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "calibration_json.hpp"
+#include "commands.hpp"
+#include "csv_table.hpp"
+#include "ecompass/fusion/attitude_estimator.hpp"
+#include "ecompass/fusion/rotation.hpp"
+#include "svg_plot.hpp"
+
+namespace ecompass::cli {
+
+namespace {
+
+struct FuseConfig {
+  std::string input, output, calibration, filter, plot;
+  std::optional<double> declination_deg;
+};
+
+// A gap is an interval this many times the median sample interval.
+constexpr double kGapFactor = 10.0;
+
+const std::vector<std::string> kAccel = {"acc_x", "acc_y", "acc_z"};
+const std::vector<std::string> kMag = {"mag_x", "mag_y", "mag_z"};
+const std::vector<std::string> kGyro = {"gyr_x", "gyr_y", "gyr_z"};
+const std::vector<std::string> kTruth = {"qw", "qx", "qy", "qz"};
+
+int fail(const std::string& message) {
+  std::fprintf(stderr, "ecompass fuse: %s\n", message.c_str());
+  return kExitFailure;
+}
+
+Eigen::Vector3d row_vector(const CsvTable& t, const std::vector<std::string>& names, std::size_t i) {
+  return Eigen::Vector3d(t.column(names[0])[i], t.column(names[1])[i], t.column(names[2])[i]);
+}
+
+std::string line_of(const CsvTable& t, std::size_t row) { return std::to_string(t.lines[row]); }
+
+std::string write_plot(const FuseConfig& cfg, const CsvTable& t, const std::vector<std::vector<double>>& out) {
+  SvgPlot plot(900, 780, "ecompass fuse: " + cfg.input);
+  const std::vector<double>& ts = out[0];
+  const bool truth = t.missing(kTruth).empty();
+  std::vector<double> th, tp, tr;
+  if (truth) {
+    for (std::size_t i = 0; i < t.rows(); ++i) {
+      const Eigen::Quaterniond q(t.column("qw")[i], t.column("qx")[i], t.column("qy")[i], t.column("qz")[i]);
+      if (!q.coeffs().allFinite() || q.norm() == 0.0) {
+        th.push_back(NAN), tp.push_back(NAN), tr.push_back(NAN);
+        continue;
+      }
+      const fusion::EulerAngles e = fusion::euler_from_quaternion(q.normalized());
+      th.push_back(e.heading * fusion::kRadToDeg);
+      tp.push_back(e.pitch * fusion::kRadToDeg);
+      tr.push_back(e.roll * fusion::kRadToDeg);
+    }
+  }
+  const char* names[3] = {"heading (deg)", "pitch (deg)", "roll (deg)"};
+  const std::vector<double>* truth_series[3] = {&th, &tp, &tr};
+  for (int k = 0; k < 3; ++k) {
+    SvgPlot::Panel p;
+    p.x = 60;
+    p.y = 40 + k * 245.0;
+    p.width = 800;
+    p.height = 200;
+    SvgPlot::range(ts, p.x_min, p.x_max, 0.0);
+    if (k == 0) {
+      p.y_min = 0, p.y_max = 360;
+    } else {
+      std::vector<double> all = out[k == 1 ? 2 : 3];
+      if (truth) all.insert(all.end(), truth_series[k]->begin(), truth_series[k]->end());
+      SvgPlot::range(all, p.y_min, p.y_max);
+    }
+    p.title = names[k];
+    p.x_label = "t (s)";
+    p.y_label = names[k];
+    const int id = plot.add_panel(p);
+    const std::vector<double>& est = out[k == 0 ? 1 : (k == 1 ? 2 : 3)];
+    if (truth) plot.points(id, ts, *truth_series[k], "#999999", 0.8, "truth");
+    // Heading wraps at 0/360: points, not a line, so the wrap does not draw a vertical stroke.
+    if (k == 0) plot.points(id, ts, est, "#1f77b4", 0.8, "estimate");
+    else plot.line(id, ts, est, "#1f77b4", 1.0, "estimate");
+  }
+  return plot.save(cfg.plot);
+}
+
+int run_fuse(const FuseConfig& cfg) {
+  CsvReadResult read = read_csv(cfg.input);
+  if (!read.table) return fail(read.error);
+  const CsvTable& t = *read.table;
+  std::vector<std::string> required = {"t_s"};
+  required.insert(required.end(), kAccel.begin(), kAccel.end());
+  required.insert(required.end(), kMag.begin(), kMag.end());
+  if (const std::string missing = t.missing(required); !missing.empty())
+    return fail(cfg.input + ": missing column(s): " + missing);
+  const std::string gyro_missing = t.missing(kGyro);
+  const bool have_gyro = gyro_missing.empty();
+  const auto gyro_present = std::count_if(kGyro.begin(), kGyro.end(), [&](const std::string& n) { return t.find(n).has_value(); });
+  if (gyro_present > 0 && !have_gyro)
+    return fail(cfg.input + ": incomplete gyroscope columns, missing: " + gyro_missing);
+  if (t.rows() == 0) return fail(cfg.input + ": no data rows");
+
+  fusion::AttitudeEstimatorParams params;
+  params.filter = have_gyro ? fusion::FilterKind::kEkf : fusion::FilterKind::kKf;
+  if (!cfg.filter.empty()) {
+    const auto kind = fusion::parse_filter_kind(cfg.filter);
+    if (!kind) return fail("--filter must be kf, ekf or ukf, not '" + cfg.filter + "'");
+    if (*kind != fusion::FilterKind::kKf && !have_gyro)
+      return fail("--filter " + cfg.filter + " needs gyroscope columns gyr_x,gyr_y,gyr_z, which " +
+                  cfg.input + " does not have (use --filter kf)");
+    params.filter = *kind;
+  }
+  if (cfg.declination_deg) {
+    if (!std::isfinite(*cfg.declination_deg) || std::abs(*cfg.declination_deg) > 180.0)
+      return fail("--declination-deg must be within [-180, 180]");
+    params.declination_deg = *cfg.declination_deg;
+  }
+
+  // Time: finite, strictly increasing, no gaps.
+  const std::vector<double>& ts = t.column("t_s");
+  for (std::size_t i = 0; i < t.rows(); ++i) {
+    if (!std::isfinite(ts[i])) return fail(cfg.input + ":" + line_of(t, i) + ": t_s is not a number");
+    if (i > 0 && !(ts[i] > ts[i - 1]))
+      return fail(cfg.input + ":" + line_of(t, i) + ": time is not increasing (t_s " + std::to_string(ts[i]) +
+                  " after " + std::to_string(ts[i - 1]) + ")");
+  }
+  if (t.rows() > 2) {
+    std::vector<double> dts(t.rows() - 1);
+    for (std::size_t i = 1; i < t.rows(); ++i) dts[i - 1] = ts[i] - ts[i - 1];
+    std::vector<double> sorted = dts;
+    std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(sorted.size() / 2), sorted.end());
+    const double median = sorted[sorted.size() / 2];
+    for (std::size_t i = 0; i < dts.size(); ++i) {
+      if (dts[i] > kGapFactor * median)
+        return fail(cfg.input + ":" + line_of(t, i + 1) + ": gap of " + std::to_string(dts[i]) +
+                    " s in t_s (median sample interval " + std::to_string(median) + " s)");
+    }
+  }
+
+  std::optional<MagCalibrationFile> calibration;
+  if (!cfg.calibration.empty()) {
+    std::string error;
+    calibration = load_calibration_json(cfg.calibration, error);
+    if (!calibration) return fail(error);
+  }
+
+  // Sensors whose every sample is NaN cannot be "skipped": the input is unusable.
+  std::vector<std::string> used = kAccel;
+  used.insert(used.end(), kMag.begin(), kMag.end());
+  if (have_gyro) used.insert(used.end(), kGyro.begin(), kGyro.end());
+  for (const std::string& name : used) {
+    const std::vector<double>& c = t.column(name);
+    if (std::none_of(c.begin(), c.end(), [](double v) { return std::isfinite(v); }))
+      return fail(cfg.input + ": column " + name + " has no numeric value");
+  }
+
+  fusion::AttitudeEstimator estimator(params);
+  if (calibration) estimator.set_magnetic_reference(calibration->field_uT, calibration->dip_deg);
+
+  std::vector<std::vector<double>> out(10, std::vector<double>(t.rows()));
+  std::size_t nan_rows = 0, first_nan_row = 0;
+  for (std::size_t i = 0; i < t.rows(); ++i) {
+    const std::int64_t t_ns = std::llround(ts[i] * 1e9);
+    bool row_nan = false;
+    if (have_gyro) {
+      const Eigen::Vector3d w = row_vector(t, kGyro, i);
+      row_nan |= !w.allFinite();
+      estimator.update_gyro(t_ns, w);
+    }
+    const Eigen::Vector3d f = row_vector(t, kAccel, i);
+    row_nan |= !f.allFinite();
+    estimator.update_accel(t_ns, f);
+    Eigen::Vector3d m = row_vector(t, kMag, i);
+    row_nan |= !m.allFinite();
+    if (calibration && m.allFinite()) m = calibration->apply(m);
+    estimator.update_mag(t_ns, m);
+    if (row_nan && nan_rows++ == 0) first_nan_row = i;
+
+    const fusion::AttitudeEstimate e = estimator.estimate();
+    const bool true_north = std::isfinite(e.true_heading_deg);
+    out[0][i] = ts[i];
+    out[1][i] = true_north ? e.true_heading_deg : e.magnetic_heading_deg;
+    out[2][i] = e.pitch_deg;
+    out[3][i] = e.roll_deg;
+    out[4][i] = e.orientation.w();
+    out[5][i] = e.orientation.x();
+    out[6][i] = e.orientation.y();
+    out[7][i] = e.orientation.z();
+    out[8][i] = e.heading_sigma_deg;
+    out[9][i] = static_cast<double>(e.flags);
+  }
+  if (nan_rows > 0)
+    std::fprintf(stderr,
+                 "ecompass fuse: %zu row(s) with NaN sensor values (first at %s:%s): skipped by the "
+                 "filter (predict only) and flagged\n",
+                 nan_rows, cfg.input.c_str(), line_of(t, first_nan_row).c_str());
+
+  const std::vector<std::string> header = {"t_s", "heading_deg", "pitch_deg", "roll_deg", "qw", "qx",
+                                           "qy", "qz", "heading_sigma_deg", "flags"};
+  if (const std::string err = write_csv_atomically(cfg.output, header, out, 10); !err.empty()) return fail(err);
+  if (!cfg.plot.empty()) {
+    if (const std::string err = write_plot(cfg, t, out); !err.empty()) return fail(err);
+  }
+  std::fprintf(stderr, "ecompass fuse: %zu rows, filter %s%s -> %s\n", t.rows(),
+               std::string(fusion::to_string(params.filter)).c_str(),
+               params.filter == fusion::FilterKind::kKf ? " (no gyroscope)" : "", cfg.output.c_str());
+  return kExitOk;
+}
+
+}  // namespace
+
+void add_fuse_command(CLI::App& app, Command& command) {
+  auto cfg = std::make_shared<FuseConfig>();
+  auto* sub = app.add_subcommand(
+      "fuse", "Offline fusion of a CSV recording: heading, pitch, roll, quaternion, uncertainty, flags");
+  sub->add_option("--input", cfg->input,
+                  "Input CSV: t_s, acc_x..z (m/s^2), mag_x..z (uT), optional gyr_x..z (rad/s), body FRD")
+      ->required();
+  sub->add_option("--output", cfg->output,
+                  "Output CSV: t_s,heading_deg,pitch_deg,roll_deg,qw,qx,qy,qz,heading_sigma_deg,flags")
+      ->required();
+  sub->add_option("--calibration", cfg->calibration, "Magnetometer calibration JSON of `ecompass calibrate`");
+  sub->add_option("--filter", cfg->filter, "kf, ekf or ukf (default: ekf with gyroscope columns, kf without)");
+  sub->add_option("--declination-deg", cfg->declination_deg,
+                  "Magnetic declination, east positive: output true heading (default: magnetic)");
+  sub->add_option("--plot", cfg->plot, "Write an SVG of heading, pitch and roll over time");
+  sub->callback([cfg, &command] { command.run = [cfg] { return run_fuse(*cfg); }; });
+}
+
+}  // namespace ecompass::cli

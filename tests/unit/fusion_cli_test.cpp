@@ -1,0 +1,189 @@
+// `ecompass fuse` as a child process: one output row per input row, default filter by columns,
+// NaN samples predicted over and flagged, declination, calibration, plot, and bad input errors.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "atomic_file.hpp"
+#include "csv_table.hpp"
+#include "ecompass/fusion/heading_flags.hpp"
+#include "ecompass/fusion/rotation.hpp"
+#include "fusion_synthetic.hpp"
+#include "process.hpp"
+
+using namespace ecompass::fusion;
+using namespace ecompass::fusion::test;
+using ecompass::test::ChildProcess;
+
+namespace {
+
+struct Result {
+  int status = -1;
+  std::string output;
+};
+
+class FuseCli : public ::testing::Test {
+ protected:
+  void SetUp() override { dir_ = ecompass::test::make_temp_dir("fusion_cli"); }
+  std::string path(const std::string& name) const { return dir_ + "/" + name; }
+
+  // Static attitude at 100 Hz; hard_iron is added to the magnetometer.
+  std::string write_input(const std::string& name, int rows, bool gyro,
+                          const Eigen::Vector3d& hard_iron = Eigen::Vector3d::Zero(),
+                          const std::function<void(std::ostringstream&, int, double)>& row_hook = {}) {
+    const Eigen::Quaterniond q = quaternion_from_euler(5 * kDegToRad, -10 * kDegToRad, 75 * kDegToRad);
+    const Eigen::Vector3d f = accel_at(q), m = mag_at(q) + hard_iron;
+    std::ostringstream s;
+    s << "t_s,acc_x,acc_y,acc_z,mag_x,mag_y,mag_z" << (gyro ? ",gyr_x,gyr_y,gyr_z" : "") << "\n";
+    for (int i = 0; i < rows; ++i) {
+      const double t = 0.01 * i;
+      if (row_hook) {
+        row_hook(s, i, t);
+        continue;
+      }
+      s << t << "," << f.x() << "," << f.y() << "," << f.z() << "," << m.x() << "," << m.y() << "," << m.z();
+      if (gyro) s << ",0,0,0";
+      s << "\n";
+    }
+    std::ofstream(path(name)) << s.str();
+    return path(name);
+  }
+
+  Result fuse(std::vector<std::string> args) {
+    std::vector<std::string> argv = {ecompass::test::bin("ecompass"), "fuse"};
+    argv.insert(argv.end(), args.begin(), args.end());
+    ChildProcess child(argv, path("log.txt"));
+    Result r;
+    const auto status = child.wait_for(std::chrono::seconds(60));
+    r.status = status.value_or(-1);
+    r.output = child.output();
+    return r;
+  }
+
+  ecompass::cli::CsvTable read_output(const std::string& name) {
+    auto read = ecompass::cli::read_csv(path(name));
+    if (!read.table) throw std::runtime_error(read.error);
+    return *read.table;
+  }
+
+  std::string dir_;
+};
+
+const std::vector<std::string> kHeader = {"t_s", "heading_deg", "pitch_deg", "roll_deg", "qw", "qx",
+                                          "qy", "qz", "heading_sigma_deg", "flags"};
+
+}  // namespace
+
+TEST_F(FuseCli, OneRowPerInputRowAndEkfByDefaultWithGyro) {
+  const std::string in = write_input("gyro.csv", 400, true);
+  const Result r = fuse({"--input", in, "--output", path("out.csv")});
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("filter ekf"), std::string::npos) << r.output;
+  const auto t = read_output("out.csv");
+  EXPECT_EQ(t.header, kHeader);
+  ASSERT_EQ(t.rows(), 400u);
+  for (std::size_t i = 0; i < t.rows(); ++i) {
+    EXPECT_NEAR(t.column("t_s")[i], 0.01 * static_cast<double>(i), 1e-9);
+    const auto flags = static_cast<std::uint32_t>(t.column("flags")[i]);
+    EXPECT_EQ(flags & kFlagNoGyro, 0u);
+    EXPECT_TRUE(std::isfinite(t.column("qw")[i])) << i;  // from the first sample on
+  }
+  EXPECT_NEAR(t.column("heading_deg").back(), 75.0, 0.5);
+  EXPECT_NEAR(t.column("pitch_deg").back(), -10.0, 0.5);
+  EXPECT_NEAR(t.column("roll_deg").back(), 5.0, 0.5);
+  EXPECT_GT(t.column("heading_sigma_deg").back(), 0.0);
+}
+
+TEST_F(FuseCli, KfWithoutGyroColumnsAndUkfOnRequest) {
+  const std::string in = write_input("nogyro.csv", 300, false);
+  Result r = fuse({"--input", in, "--output", path("out.csv")});
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("filter kf"), std::string::npos) << r.output;
+  auto t = read_output("out.csv");
+  ASSERT_EQ(t.rows(), 300u);
+  EXPECT_NE(static_cast<std::uint32_t>(t.column("flags").back()) & kFlagNoGyro, 0u);
+  EXPECT_NEAR(t.column("heading_deg").back(), 75.0, 1.0);
+
+  const std::string in_gyro = write_input("gyro.csv", 300, true);
+  r = fuse({"--input", in_gyro, "--output", path("out_ukf.csv"), "--filter", "ukf"});
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("filter ukf"), std::string::npos);
+  EXPECT_EQ(read_output("out_ukf.csv").rows(), 300u);
+}
+
+TEST_F(FuseCli, NanSamplesMidStreamArePredictedOverAndFlagged) {
+  const Eigen::Quaterniond q = quaternion_from_euler(5 * kDegToRad, -10 * kDegToRad, 75 * kDegToRad);
+  const Eigen::Vector3d f = accel_at(q), m = mag_at(q);
+  const std::string in = write_input("nan.csv", 300, true, Eigen::Vector3d::Zero(),
+                                     [&](std::ostringstream& s, int i, double t) {
+                                       s << t << ",";
+                                       if (i == 150) s << "nan,,nan,";
+                                       else s << f.x() << "," << f.y() << "," << f.z() << ",";
+                                       s << m.x() << "," << m.y() << "," << (i == 151 ? "NaN" : std::to_string(m.z()))
+                                         << ",0,0,0\n";
+                                     });
+  const Result r = fuse({"--input", in, "--output", path("out.csv")});
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("NaN"), std::string::npos) << r.output;  // warned, not fatal
+  const auto t = read_output("out.csv");
+  ASSERT_EQ(t.rows(), 300u);
+  EXPECT_NE(static_cast<std::uint32_t>(t.column("flags")[150]) & kFlagSampleSkipped, 0u);
+  EXPECT_NE(static_cast<std::uint32_t>(t.column("flags")[151]) & kFlagSampleSkipped, 0u);
+  EXPECT_EQ(static_cast<std::uint32_t>(t.column("flags")[160]) & kFlagSampleSkipped, 0u);
+  EXPECT_EQ(static_cast<std::uint32_t>(t.column("flags")[149]) & kFlagSampleSkipped, 0u);
+  EXPECT_TRUE(std::isfinite(t.column("heading_deg")[150]));
+  EXPECT_NEAR(t.column("heading_deg")[151], 75.0, 1.0);
+}
+
+TEST_F(FuseCli, DeclinationCalibrationAndPlot) {
+  const Eigen::Vector3d hard_iron(12.0, -7.0, 4.0);
+  const std::string in = write_input("raw.csv", 300, true, hard_iron);
+  const std::string calib = path("calib.json");
+  std::ofstream(calib) << R"({"hard_iron_uT": [12.0, -7.0, 4.0],
+    "soft_iron": [[1,0,0],[0,1,0],[0,0,1]], "field_uT": 50.0, "dip_deg": 60.0})";
+  const Result r = fuse({"--input", in, "--output", path("out.csv"), "--calibration", calib,
+                         "--declination-deg", "10", "--plot", path("plot.svg")});
+  ASSERT_EQ(r.status, 0) << r.output;
+  const auto t = read_output("out.csv");
+  EXPECT_NEAR(t.column("heading_deg").back(), 85.0, 0.5);  // true = magnetic 75 + 10
+  EXPECT_EQ(static_cast<std::uint32_t>(t.column("flags").back()) & kFlagTrueHeadingInvalid, 0u);
+  std::string text, error;
+  ASSERT_TRUE(ecompass::cli::read_file(path("plot.svg"), text, error)) << error;
+  EXPECT_NE(text.find("<svg"), std::string::npos);
+  EXPECT_NE(text.find("heading"), std::string::npos);
+
+  // Without the calibration the hard iron pulls the heading away.
+  const Result raw = fuse({"--input", in, "--output", path("raw_out.csv")});
+  ASSERT_EQ(raw.status, 0);
+  EXPECT_GT(std::abs(heading_diff_deg(read_output("raw_out.csv").column("heading_deg").back(), 75.0)), 3.0);
+}
+
+TEST_F(FuseCli, BadInputIsAClearError) {
+  auto expect_error = [&](const std::string& csv, const std::string& needle, std::vector<std::string> extra = {}) {
+    std::ofstream(path("bad.csv")) << csv;
+    std::vector<std::string> args = {"--input", path("bad.csv"), "--output", path("bad_out.csv")};
+    args.insert(args.end(), extra.begin(), extra.end());
+    const Result r = fuse(args);
+    EXPECT_EQ(r.status, 1) << csv;
+    EXPECT_NE(r.output.find(needle), std::string::npos) << "wanted '" << needle << "' in: " << r.output;
+  };
+  const std::string header = "t_s,acc_x,acc_y,acc_z,mag_x,mag_y,mag_z\n";
+  const std::string row = ",0,0,-9.8,20,0,40\n";
+  expect_error("t_s,acc_x,acc_y,acc_z,mag_x,mag_y\n0,0,0,-9.8,20,0\n", "mag_z");
+  expect_error(header + "0" + row + "0.02" + row + "0.01" + row, "not increasing");
+  expect_error(header + "0" + row + "0.01" + row + "0.02" + row + "0.03" + row + "5" + row, "gap");
+  expect_error(header + "0" + row + "nan" + row, "t_s");
+  expect_error(header + "0" + row + "0.01" + row, "gyr", {"--filter", "ekf"});
+  expect_error(header + "0" + row + "0.01" + row, "kf, ekf or ukf", {"--filter", "madgwick"});
+  expect_error(header + "0,nan,nan,nan,20,0,40\n0.01,nan,nan,nan,20,0,40\n", "acc_x");
+  expect_error("t_s,acc_x,acc_y,acc_z,mag_x,mag_y,mag_z,gyr_x\n0,0,0,-9.8,20,0,40,0\n", "gyr_y");
+  std::ofstream(path("ok.csv")) << header << "0" << row << "0.01" << row;
+  const Result r = fuse({"--input", path("ok.csv"), "--output", path("o.csv"), "--calibration", path("missing.json")});
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.output.find("missing.json"), std::string::npos) << r.output;
+}
