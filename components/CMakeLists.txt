@@ -3,9 +3,14 @@ configure_file(version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/include/ecompass/versi
 
 # Shared DDS set-up: participant, profiles, topic names, type registration.
 add_library(ecompass_dds STATIC
-  src/dds/participant.cpp)
+  src/dds/participant.cpp
+  src/component/common_options.cpp
+  src/component/shutdown.cpp
+  src/component/status_reporter.cpp
+  src/component/yaml_config.cpp)
 target_include_directories(ecompass_dds PUBLIC include ${CMAKE_CURRENT_BINARY_DIR}/include)
-target_link_libraries(ecompass_dds PUBLIC ecompass_idl fastrtps fastcdr spdlog::spdlog
+target_link_libraries(ecompass_dds PUBLIC ecompass_idl fastrtps fastcdr spdlog::spdlog CLI11::CLI11
+  Eigen3::Eigen yaml-cpp
   PRIVATE ecompass_warnings)
 target_compile_definitions(ecompass_dds PRIVATE
   ECOMPASS_DEFAULT_PROFILES="${PROJECT_SOURCE_DIR}/deploy/profiles/ecompass_profiles.xml")
@@ -30,12 +35,20 @@ target_link_libraries(ecompass_calibration_io PUBLIC ecompass_cli_support ecompa
 add_executable(ecompass
   cli/main.cpp
   cli/sim_command.cpp
+  tools/topic_format.cpp
+  tools/echo_command.cpp
+  tools/status_command.cpp
+  reader/frame_source.cpp
+  reader/reader_command.cpp
+  calibrator/calibrator_command.cpp
+  fusion/fusion_command.cpp
+  demo/demo_command.cpp
   cli/decode_command.cpp
-  cli/calibrate_command.cpp
-  cli/fuse_command.cpp)
-target_link_libraries(ecompass PRIVATE ecompass_calibration_io)  # ecompass calibrate
-target_link_libraries(ecompass PRIVATE ecompass_fusion)  # ecompass fuse
+  cli/fuse_command.cpp
+  cli/calibrate_command.cpp)
 target_link_libraries(ecompass PRIVATE ecompass_cli_support ecompass_dds ecompass_warnings)
-target_link_libraries(ecompass PRIVATE ecompass_transport)  # ecompass decode
-target_compile_definitions(ecompass PRIVATE ECOMPASS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_link_libraries(ecompass PRIVATE ecompass_fusion ecompass_calibration_io)
 target_link_libraries(ecompass PRIVATE ecompass_sim ecompass_fusion)  # ecompass sim (WMM field)
+target_link_libraries(ecompass PRIVATE ecompass_transport)  # ecompass decode
+target_link_libraries(ecompass PRIVATE ecompass_calibration_io)  # ecompass calibrate
+target_compile_definitions(ecompass PRIVATE ECOMPASS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -15,10 +15,16 @@ int main(int argc, char** argv) {
 
   Command command;
   // Subcommands register here (see commands.hpp).
-  add_calibrate_command(app, command);
   add_sim_command(app, command);
-  add_decode_command(app, command);
+  add_echo_command(app, command);
+  add_status_command(app, command);
+  add_reader_command(app, command);
+  add_calibrator_command(app, command);
+  add_fusion_command(app, command);
+  add_demo_command(app, command);
   add_fuse_command(app, command);
+  add_decode_command(app, command);
+  add_calibrate_command(app, command);
 
   try {
     app.parse(argc, argv);

@@ -19,8 +19,8 @@
           <announcement_period><sec>0</sec><nanosec>500000000</nanosec></announcement_period></liveliness>
       </qos>
       <topic><historyQos><kind>KEEP_ALL</kind></historyQos>
-        <resourceLimitsQos><max_samples>20000</max_samples><max_instances>16</max_instances>
-          <max_samples_per_instance>20000</max_samples_per_instance><allocated_samples>1000</allocated_samples></resourceLimitsQos></topic>
+        <resourceLimitsQos><max_samples>100000</max_samples><max_instances>4</max_instances>
+          <max_samples_per_instance>25000</max_samples_per_instance><allocated_samples>1000</allocated_samples></resourceLimitsQos></topic>
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_writer>
     <data_reader profile_name="ecompass.sample.reader">
@@ -32,8 +32,8 @@
           <lease_duration><sec>2</sec></lease_duration></liveliness>
       </qos>
       <topic><historyQos><kind>KEEP_ALL</kind></historyQos>
-        <resourceLimitsQos><max_samples>20000</max_samples><max_instances>16</max_instances>
-          <max_samples_per_instance>20000</max_samples_per_instance><allocated_samples>1000</allocated_samples></resourceLimitsQos></topic>
+        <resourceLimitsQos><max_samples>100000</max_samples><max_instances>4</max_instances>
+          <max_samples_per_instance>25000</max_samples_per_instance><allocated_samples>1000</allocated_samples></resourceLimitsQos></topic>
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_reader>
 

@@ -1,0 +1,283 @@
+// `ecompass demo`: the whole pipeline on one machine, each component its own process on
+// loopback: the simulator inside `ecompass reader --sim demo` (or a real bus with --can IFACE),
+// `ecompass calibrator`, `ecompass fusion`, and this process as a subscriber showing live in the
+// terminal: calibration progress, then heading, pitch and roll against the simulator's truth.
+// Ctrl-C stops all of it cleanly (every child gets SIGINT and flushes its state).
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <signal.h>
+#include <spawn.h>
+#include <spdlog/spdlog.h>
+#include <sys/wait.h>
+#include <unistd.h>
+#include <fcntl.h>
+#include <cstring>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <thread>
+
+#include "commands.hpp"
+#include "ecompass.h"
+#include "ecompassPubSubTypes.h"
+#include "ecompass/component/common_options.hpp"
+#include "ecompass/component/shutdown.hpp"
+#include "ecompass/dds/participant.hpp"
+#include "ecompass/dds/time.hpp"
+#include "ecompass/dds/topics.hpp"
+#include "ecompass/sim/sample_generator.hpp"
+#include "ecompass/sim/trajectory.hpp"
+#include "../tools/topic_format.hpp"
+
+extern char** environ;
+
+namespace ecompass::cli {
+
+namespace {
+
+struct DemoConfig {
+  component::CommonOptions common;
+  std::string can;
+  double sim_duration = 90.0;
+  std::uint64_t seed = 7;
+  std::string filter = "ekf";
+  bool plain = false;  // no terminal redraw: one line per second (logs, CI)
+};
+
+class Child {
+ public:
+  Child(const std::string& name, std::vector<std::string> args, const std::string& log)
+      : name_(name), log_(log) {
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    posix_spawn_file_actions_t fa;
+    posix_spawn_file_actions_init(&fa);
+    posix_spawn_file_actions_addopen(&fa, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    posix_spawn_file_actions_adddup2(&fa, 1, 2);
+    const int rc = posix_spawn(&pid_, argv[0], &fa, nullptr, argv.data(), environ);
+    posix_spawn_file_actions_destroy(&fa);
+    if (rc != 0) throw std::runtime_error("cannot start " + name + ": " + std::strerror(rc));
+  }
+  ~Child() { stop(); }
+  bool running() {
+    if (done_) return false;
+    int st = 0;
+    if (waitpid(pid_, &st, WNOHANG) == pid_) {
+      done_ = true;
+      status_ = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+    }
+    return !done_;
+  }
+  int stop() {
+    if (!running()) return status_;
+    kill(pid_, SIGINT);
+    for (int i = 0; i < 100 && running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    if (running()) {
+      kill(pid_, SIGKILL);
+      int st = 0;
+      waitpid(pid_, &st, 0);
+      done_ = true;
+      status_ = 137;
+    }
+    return status_;
+  }
+  const std::string& name() const { return name_; }
+  const std::string& log() const { return log_; }
+  int status() const { return status_; }
+
+ private:
+  std::string name_, log_;
+  pid_t pid_ = -1;
+  bool done_ = false;
+  int status_ = 0;
+};
+
+double wrap180(double d) {
+  d = std::fmod(d + 180.0, 360.0);
+  if (d < 0) d += 360.0;
+  return d - 180.0;
+}
+
+std::string self_exe() {
+  std::error_code ec;
+  auto p = std::filesystem::read_symlink("/proc/self/exe", ec);
+  return ec ? std::string("ecompass") : p.string();
+}
+
+int run_demo(DemoConfig& cfg) {
+  component::finalize(cfg.common, "demo");
+  // Everything stays on this host: loopback UDP and shared memory only.
+  cfg.common.domain = component::participant_config(cfg.common).domain_id;  // env applied
+  setenv("ECOMPASS_LOOPBACK", "1", 1);
+  setenv("ECOMPASS_DOMAIN", std::to_string(cfg.common.domain).c_str(), 1);
+  cfg.common.loopback = true;
+  const std::string exe = self_exe();
+  const std::string dir = (std::filesystem::temp_directory_path() /
+                           ("ecompass-demo-" + std::to_string(getpid()))).string();
+  std::filesystem::create_directories(dir);
+  const std::int64_t t0 = dds::wall_clock_ns() + 3'000'000'000LL;  // give discovery 3 s
+  const std::string& sensor = cfg.common.sensor_id;
+
+  // The simulator's truth, evaluated here from the same parameters as the reader's.
+  std::optional<sim::SampleGenerator> truth;
+  if (cfg.can.empty()) {
+    sim::SimParams sp;
+    sp.trajectory.scenario = sim::Scenario::kDemo;
+    sp.trajectory.duration_s = cfg.sim_duration;
+    sp.seed = cfg.seed;
+    sp.start_ns = t0;
+    truth.emplace(sp);
+  }
+
+  dds::Participant p(component::participant_config(cfg.common));
+  auto& heading_reader = p.create_reader(p.topic<HeadingPubSubType>(dds::topics::kHeading),
+                                         p.reader_qos("ecompass.heading.reader"));
+  auto& cal_reader = p.create_reader(p.topic<MagCalibrationPubSubType>(dds::topics::kCalibrationMag),
+                                     p.reader_qos("ecompass.calibration.reader"));
+  auto& status_reader = p.create_reader(p.topic<ComponentStatusPubSubType>(dds::topics::kStatus),
+                                        p.reader_qos("ecompass.status.reader"));
+
+  std::vector<std::unique_ptr<Child>> children;
+  const std::string common_args = "";
+  auto base = [&](const char* sub) {
+    return std::vector<std::string>{exe, sub, "--sensor-id", sensor, "--log-level", "info",
+                                    "--domain", std::to_string(cfg.common.domain), "--loopback"};
+  };
+  {
+    auto a = base("calibrator");
+    a.insert(a.end(), {"--state", dir + "/calibrator.json", "--reset"});
+    children.push_back(std::make_unique<Child>("calibrator", a, dir + "/calibrator.log"));
+    auto f = base("fusion");
+    f.insert(f.end(), {"--filter", cfg.filter});
+    children.push_back(std::make_unique<Child>("fusion", f, dir + "/fusion.log"));
+    auto r = base("reader");
+    if (cfg.can.empty()) {
+      r.insert(r.end(), {"--sim", "demo", "--sim-duration", std::to_string(cfg.sim_duration),
+                         "--seed", std::to_string(cfg.seed), "--sim-start",
+                         fmt::format("{:.9f}", t0 * 1e-9)});
+    } else {
+      r.insert(r.end(), {"--can", cfg.can});
+    }
+    children.push_back(std::make_unique<Child>("reader", r, dir + "/reader.log"));
+  }
+  std::printf("eCompass demo: %s -> calibrator -> fusion, separate processes on loopback "
+              "(domain %d). Logs in %s. Ctrl-C stops.\n",
+              cfg.can.empty() ? "simulated module (calibration tumble, then a drive)" : cfg.can.c_str(),
+              cfg.common.domain, dir.c_str());
+
+  MagCalibration cal{};
+  bool have_cal = false;
+  Heading h{};
+  bool have_heading = false;
+  std::map<std::string, ComponentStatus> statuses;
+  double err_sq = 0;
+  std::uint64_t err_n = 0, headings = 0;
+  component::RunBound bound(cfg.common);
+  auto last_draw = std::chrono::steady_clock::now();
+  bool reader_done = false;
+  int lines_drawn = 0;
+  while (!bound.done(0)) {
+    heading_reader.wait_for_unread_message(eprosima::fastrtps::Duration_t(0, 50000000));
+    eprosima::fastdds::dds::SampleInfo info;
+    Heading hs;
+    while (heading_reader.take_next_sample(&hs, &info) == ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data || hs.sensor_id().to_string() != sensor) continue;
+      h = hs;
+      have_heading = true;
+      ++headings;
+      if (truth && have_cal && !(h.status_flags() & (HEADING_FLAG_INITIALIZING | HEADING_FLAG_STALE_INPUT))) {
+        const auto t = truth->truth((dds::to_ns(h.stamp()) - t0) * 1e-9);
+        const double e = wrap180(h.magnetic_heading_deg() - t.magnetic_heading_deg);
+        err_sq += e * e;
+        ++err_n;
+      }
+    }
+    MagCalibration c;
+    while (cal_reader.take_next_sample(&c, &info) == ReturnCode_t::RETCODE_OK) {
+      if (info.valid_data && c.sensor_id().to_string() == sensor) cal = c, have_cal = true;
+    }
+    ComponentStatus s;
+    while (status_reader.take_next_sample(&s, &info) == ReturnCode_t::RETCODE_OK) {
+      if (info.valid_data) statuses[s.component_id().to_string()] = s;
+    }
+    for (auto& ch : children) {
+      if (!ch->running() && ch->name() == "reader") reader_done = true;
+      if (!ch->running() && ch->name() != "reader") {
+        std::fprintf(stderr, "\n%s exited with status %d; see %s\n", ch->name().c_str(), ch->status(),
+                     ch->log().c_str());
+        component::request_shutdown();
+      }
+    }
+    const auto now = std::chrono::steady_clock::now();
+    if (now - last_draw < std::chrono::milliseconds(cfg.plain ? 1000 : 200)) {
+      if (reader_done) break;
+      continue;
+    }
+    last_draw = now;
+    std::vector<std::string> lines;
+    double progress = std::nan("");
+    for (const auto& [id, st] : statuses) {
+      if (st.kind() == COMPONENT_CALIBRATOR) progress = st.progress_pct();
+    }
+    if (!have_cal) {
+      lines.push_back(fmt::format("calibration: collecting, coverage {:5.1f}%  (tumble the module)",
+                                  std::isnan(progress) ? 0.0 : progress));
+    } else {
+      lines.push_back(fmt::format("calibration #{}: {} fit, hard iron ({:.1f}, {:.1f}, {:.1f}) uT, "
+                                  "field {:.1f} uT, fit error {:.2f}%, heading sigma {:.2f} deg",
+                                  cal.seq(), tools::model_name(cal.model()), cal.hard_iron_uT().x(),
+                                  cal.hard_iron_uT().y(), cal.hard_iron_uT().z(), cal.field_uT(),
+                                  cal.fit_error_pct(), cal.heading_uncertainty_deg()));
+    }
+    if (have_heading) {
+      std::string vs;
+      if (truth) {
+        const auto t = truth->truth((dds::to_ns(h.stamp()) - t0) * 1e-9);
+        vs = fmt::format("  truth {:6.1f} / {:5.1f} / {:6.1f}  error {:+6.2f} deg  (RMS since calibrated {:.2f})",
+                         t.magnetic_heading_deg, t.pitch_deg, t.roll_deg,
+                         wrap180(h.magnetic_heading_deg() - t.magnetic_heading_deg),
+                         err_n ? std::sqrt(err_sq / static_cast<double>(err_n)) : std::nan(""));
+      }
+      lines.push_back(fmt::format("heading {:6.1f} deg +-{:4.2f}  pitch {:5.1f}  roll {:6.1f}  [{}] {}{}",
+                                  h.magnetic_heading_deg(), h.heading_sigma_deg(), h.pitch_deg(),
+                                  h.roll_deg(), tools::filter_name(h.filter()),
+                                  tools::heading_flags_text(h.status_flags()), vs));
+    } else {
+      lines.push_back("heading: waiting for the fusion component...");
+    }
+    for (const auto& [id, st] : statuses) {
+      lines.push_back(fmt::format("  {:<12} {:<8} {}", tools::health_name(st.health()),
+                                  id.substr(0, id.find('-')), st.detail().to_string()));
+    }
+    if (!cfg.plain && lines_drawn > 0) std::printf("\033[%dA", lines_drawn);  // redraw in place
+    for (const auto& l : lines) std::printf(cfg.plain ? "%s\n" : "\033[2K%s\n", l.c_str());
+    if (cfg.plain) std::printf("\n");
+    lines_drawn = static_cast<int>(lines.size());
+    std::fflush(stdout);
+    if (reader_done) break;
+  }
+  for (auto it = children.rbegin(); it != children.rend(); ++it) (*it)->stop();
+  std::printf("\ndemo finished: %llu headings received", static_cast<unsigned long long>(headings));
+  if (err_n) std::printf(", heading RMS error against the truth after calibration %.2f deg (%llu samples)",
+                         std::sqrt(err_sq / err_n), static_cast<unsigned long long>(err_n));
+  std::printf("\n");
+  return headings > 0 ? kExitOk : kExitFailure;
+}
+
+}  // namespace
+
+void add_demo_command(CLI::App& app, Command& command) {
+  auto cfg = std::make_shared<DemoConfig>();
+  auto* sub = app.add_subcommand("demo", "Run simulator, reader, calibrator and fusion on loopback and show the heading live");
+  component::add_common_options(*sub, cfg->common);
+  sub->add_option("--can", cfg->can, "Read this SocketCAN interface instead of the simulator");
+  sub->add_option("--sim-duration", cfg->sim_duration, "Length of the simulated motion, s")->capture_default_str();
+  sub->add_option("--seed", cfg->seed, "Simulator seed")->capture_default_str();
+  sub->add_option("--filter", cfg->filter, "kf | ekf | ukf")->capture_default_str();
+  sub->add_flag("--plain", cfg->plain, "No in-place redraw: a block of lines per second");
+  sub->callback([cfg, &command] { command.run = [cfg] { return run_demo(*cfg); }; });
+}
+
+}  // namespace ecompass::cli

@@ -1,0 +1,49 @@
+// Options every component shares (DDS domain, confinement, profiles, identity, logging, run
+// bounds), added once to each subcommand so they are spelled the same everywhere.
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <chrono>
+#include <cstdint>
+#include <string>
+
+#include "ecompass/dds/participant.hpp"
+
+namespace ecompass::component {
+
+struct CommonOptions {
+  std::string component_id;      // unique per process; default "<kind>-<host>-<pid>"
+  std::string sensor_id = "imu0";
+  int domain = 0;                // DDS domain id
+  bool loopback = false;         // keep DDS traffic on 127.0.0.1 (also env ECOMPASS_LOOPBACK=1)
+  std::string profiles;          // Fast DDS XML profiles file (default deploy/profiles/...)
+  std::string log_level = "info";
+  std::uint64_t samples = 0;     // stop after this many output samples (0: no bound)
+  double duration_s = 0.0;       // stop after this many seconds (0: no bound)
+};
+
+// Adds --id, --sensor-id (when with_sensor), --domain, --loopback, --profiles, --log-level,
+// --samples, --duration and --config (YAML) to `app`.
+void add_common_options(CLI::App& app, CommonOptions& options, bool with_sensor = true);
+
+// Fills defaults that depend on the environment (component id), applies the log level, and
+// validates (sensor id length). Throws std::invalid_argument with a message naming the option.
+void finalize(CommonOptions& options, const std::string& kind);
+
+dds::ParticipantConfig participant_config(const CommonOptions& options);
+
+// The --samples / --duration bound and the shutdown request, checked by run loops.
+class RunBound {
+ public:
+  explicit RunBound(const CommonOptions& options);
+  // True once the run should end: stop requested, duration elapsed, or `produced` reached
+  // --samples.
+  bool done(std::uint64_t produced = 0) const;
+
+ private:
+  std::uint64_t samples_;
+  std::chrono::steady_clock::time_point deadline_;
+  bool has_deadline_;
+};
+
+}  // namespace ecompass::component

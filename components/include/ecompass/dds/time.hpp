@@ -1,0 +1,55 @@
+// Conversions between the IDL's Stamp/Vector3/Quaternion and the libraries' types.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <chrono>
+#include <cstdint>
+
+#include "ecompass.h"
+
+namespace ecompass::dds {
+
+inline Stamp to_stamp(std::int64_t ns) {
+  Stamp s;
+  std::int64_t sec = ns / 1000000000;
+  std::int64_t rem = ns % 1000000000;
+  if (rem < 0) {
+    rem += 1000000000;
+    --sec;
+  }
+  s.sec(static_cast<int32_t>(sec));
+  s.nanosec(static_cast<uint32_t>(rem));
+  return s;
+}
+
+inline std::int64_t to_ns(const Stamp& s) {
+  return static_cast<std::int64_t>(s.sec()) * 1000000000 + s.nanosec();
+}
+
+inline std::int64_t wall_clock_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+inline Vector3 to_idl(const Eigen::Vector3d& v) {
+  Vector3 o;
+  o.x(v.x());
+  o.y(v.y());
+  o.z(v.z());
+  return o;
+}
+
+inline Eigen::Vector3d to_eigen(const Vector3& v) { return {v.x(), v.y(), v.z()}; }
+
+inline Quaternion to_idl(const Eigen::Quaterniond& q) {
+  Quaternion o;
+  o.w(q.w());
+  o.x(q.x());
+  o.y(q.y());
+  o.z(q.z());
+  return o;
+}
+
+}  // namespace ecompass::dds

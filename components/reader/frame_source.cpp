@@ -1,0 +1,141 @@
+#include "frame_source.hpp"
+
+#include <thread>
+
+#include "ecompass/sim/frame_generator.hpp"
+#include "ecompass/sim/pacer.hpp"
+#include "ecompass/transport/can_filter.hpp"
+#include "ecompass/transport/candump.hpp"
+#include "ecompass/transport/socketcan.hpp"
+
+namespace ecompass::reader {
+
+namespace {
+
+class CanSource : public FrameSource {
+ public:
+  CanSource(transport::SocketCanReceiver receiver, std::string iface)
+      : receiver_(std::move(receiver)), iface_(std::move(iface)) {}
+
+  SourceStatus next(std::vector<transport::CanFrame>& frames,
+                    std::vector<transport::BusEvent>& events, std::chrono::nanoseconds timeout,
+                    std::string& error) override {
+    auto r = receiver_.receive(frames, events, timeout);
+    switch (r.status) {
+      case transport::ReceiveStatus::kOk: return SourceStatus::kFrames;
+      case transport::ReceiveStatus::kTimeout: return SourceStatus::kIdle;
+      case transport::ReceiveStatus::kInterfaceDown: return SourceStatus::kInterfaceDown;
+      case transport::ReceiveStatus::kError: error = r.error; return SourceStatus::kError;
+    }
+    return SourceStatus::kError;
+  }
+  std::string describe() const override { return "SocketCAN " + iface_; }
+  void add_counters(component::Counters& c) const override {
+    const auto s = receiver_.stats();
+    c.emplace_back("can_frames", s.frames);
+    c.emplace_back("can_fd_frames", s.fd_frames);
+    c.emplace_back("can_error_frames", s.error_frames);
+    c.emplace_back("kernel_drops", s.kernel_drops);
+    c.emplace_back("reconnects", s.reconnects);
+  }
+
+ private:
+  transport::SocketCanReceiver receiver_;
+  std::string iface_;
+};
+
+class CandumpSource : public FrameSource {
+ public:
+  explicit CandumpSource(const CandumpSourceOptions& o) : options_(o), reader_(o.path), pacer_(o.speed) {}
+  bool ok(std::string& error) const {
+    if (!reader_.ok()) error = reader_.open_error();
+    return reader_.ok();
+  }
+  SourceStatus next(std::vector<transport::CanFrame>& frames, std::vector<transport::BusEvent>&,
+                    std::chrono::nanoseconds, std::string&) override {
+    transport::CandumpRecord rec;
+    // Batches of up to 64 frames keep the publishing loop cheap when not paced.
+    for (int i = 0; i < 64; ++i) {
+      if (!reader_.next(rec)) return frames.empty() ? SourceStatus::kEnd : SourceStatus::kFrames;
+      if (options_.paced) pacer_.wait_until_due(rec.frame.stamp_ns);
+      frames.push_back(rec.frame);
+      if (options_.paced) break;
+    }
+    return SourceStatus::kFrames;
+  }
+  std::string describe() const override {
+    return "candump " + options_.path + (options_.paced ? " (paced)" : "");
+  }
+  void add_counters(component::Counters& c) const override {
+    c.emplace_back("log_records", reader_.records());
+    c.emplace_back("log_malformed", reader_.malformed());
+  }
+
+ private:
+  CandumpSourceOptions options_;
+  transport::CandumpReader reader_;
+  sim::Pacer pacer_;
+};
+
+class SimSource : public FrameSource {
+ public:
+  SimSource(sim::FrameGenerator gen, double speed) : gen_(std::move(gen)), speed_(speed), pacer_(speed) {}
+  SourceStatus next(std::vector<transport::CanFrame>& frames, std::vector<transport::BusEvent>&,
+                    std::chrono::nanoseconds, std::string&) override {
+    auto f = gen_.next_frame();
+    if (!f) return SourceStatus::kEnd;
+    if (speed_ > 0) pacer_.wait_until_due(f->frame.stamp_ns);
+    frames.push_back(f->frame);
+    return SourceStatus::kFrames;
+  }
+  std::string describe() const override { return "simulator"; }
+  void add_counters(component::Counters& c) const override {
+    c.emplace_back("sim_frames", gen_.frames_generated());
+  }
+  bool simulated() const override { return true; }
+
+ private:
+  sim::FrameGenerator gen_;
+  double speed_;
+  sim::Pacer pacer_;
+};
+
+}  // namespace
+
+std::unique_ptr<FrameSource> open_can_source(const CanSourceOptions& o, std::string& error) {
+  transport::ReceiverOptions ro;
+  ro.interface = o.interface;
+  ro.fd_frames = o.fd;
+  ro.receive_buffer_bytes = 8 << 20;  // zero loss at full bus load (tests/vm figure)
+  auto parsed = transport::parse_can_filters(o.filters);
+  if (!parsed.filters) {
+    error = "--filter: " + parsed.error;
+    return nullptr;
+  }
+  ro.filters = *parsed.filters;
+  auto receiver = transport::SocketCanReceiver::open(ro, &error);
+  if (!receiver) return nullptr;
+  return std::make_unique<CanSource>(std::move(*receiver), o.interface);
+}
+
+std::unique_ptr<FrameSource> open_candump_source(const CandumpSourceOptions& o, std::string& error) {
+  auto src = std::make_unique<CandumpSource>(o);
+  if (!src->ok(error)) return nullptr;
+  return src;
+}
+
+std::unique_ptr<FrameSource> open_sim_source(const SimSourceOptions& o, std::string& error) {
+  try {
+    auto created = sim::FrameGenerator::create_reference(o.params, o.fd);
+    if (!created.generator) {
+      error = created.error;
+      return nullptr;
+    }
+    return std::make_unique<SimSource>(std::move(*created.generator), o.speed);
+  } catch (const std::exception& e) {
+    error = e.what();
+    return nullptr;
+  }
+}
+
+}  // namespace ecompass::reader

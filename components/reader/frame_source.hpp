@@ -1,0 +1,54 @@
+// Where the reader's CAN frames come from: a live SocketCAN interface, a candump log (as fast as
+// possible or paced), or the simulator in-process. One interface so the reader's publishing path
+// is the same for all three.
+#pragma once
+
+#include <chrono>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "ecompass/sim/sample_generator.hpp"
+#include "ecompass/transport/bus_state.hpp"
+#include "ecompass/transport/can_frame.hpp"
+#include "ecompass/component/status_reporter.hpp"
+
+namespace ecompass::reader {
+
+enum class SourceStatus { kFrames, kIdle, kInterfaceDown, kEnd, kError };
+
+class FrameSource {
+ public:
+  virtual ~FrameSource() = default;
+  // Appends frames and bus events; waits up to `timeout` when nothing is ready.
+  virtual SourceStatus next(std::vector<transport::CanFrame>& frames,
+                            std::vector<transport::BusEvent>& events,
+                            std::chrono::nanoseconds timeout, std::string& error) = 0;
+  virtual std::string describe() const = 0;
+  virtual void add_counters(component::Counters& counters) const = 0;
+  virtual bool simulated() const { return false; }
+};
+
+struct CanSourceOptions {
+  std::string interface;
+  std::string filters;  // candump filter syntax, empty: all frames
+  bool fd = true;
+};
+std::unique_ptr<FrameSource> open_can_source(const CanSourceOptions& options, std::string& error);
+
+struct CandumpSourceOptions {
+  std::string path;
+  bool paced = false;
+  double speed = 1.0;
+};
+std::unique_ptr<FrameSource> open_candump_source(const CandumpSourceOptions& options,
+                                                 std::string& error);
+
+struct SimSourceOptions {
+  sim::SimParams params;
+  bool fd = false;
+  double speed = 1.0;  // pacing relative to real time; 0: as fast as possible
+};
+std::unique_ptr<FrameSource> open_sim_source(const SimSourceOptions& options, std::string& error);
+
+}  // namespace ecompass::reader

@@ -1,0 +1,305 @@
+// `ecompass reader`: CAN frames (SocketCAN, a candump log, or the simulator) decoded by a DBC and
+// a mapping, published as raw magnetometer, accelerometer and gyroscope samples keyed by
+// sensor_id, with the frame's kernel receive timestamp and a sequence number per topic.
+//
+// Status counters (ecompass/status): frames, frames_decoded, samples, unknown_id, dlc_too_short,
+// crc_errors, counter_repeated, counter_stale, frames_lost, out_of_range, published_mag/accel/gyro,
+// write_failures, bus_events, and the source's own (can_*, log_*, sim_frames).
+#include <spdlog/spdlog.h>
+
+#include <array>
+#include <map>
+
+#include "commands.hpp"
+#include "ecompass.h"
+#include "ecompassPubSubTypes.h"
+#include "ecompass/component/common_options.hpp"
+#include "ecompass/component/status_reporter.hpp"
+#include "ecompass/dds/bounded.hpp"
+#include "ecompass/dds/participant.hpp"
+#include "ecompass/dds/time.hpp"
+#include "ecompass/dds/topics.hpp"
+#include "ecompass/sim/frame_generator.hpp"
+#include "ecompass/sim/trajectory.hpp"
+#include "ecompass/transport/dbc.hpp"
+#include "ecompass/transport/mapping.hpp"
+#include "ecompass/transport/sample_decoder.hpp"
+#include "frame_source.hpp"
+
+namespace ecompass::cli {
+
+namespace {
+
+struct ReaderConfig {
+  component::CommonOptions common;
+  std::string can;             // --can IFACE
+  std::string candump;         // --candump FILE
+  bool pace = false;
+  double speed = 1.0;
+  std::string sim;             // --sim SCENARIO
+  double sim_duration = 60.0;
+  std::uint64_t seed = 1;
+  double sim_start_s = 0.0;    // epoch seconds of t=0 (0: now)
+  double mag_rate = 100, accel_rate = 200, gyro_rate = 200;
+  bool fd = false;
+  std::string dbc, mapping, filter;
+};
+
+// Publishes decoded samples; one writer per sensor kind, one sequence per (kind, sensor).
+class RawPublisher {
+ public:
+  RawPublisher(dds::Participant& p, const std::string& sensor_prefix, bool simulated)
+      : sensor_prefix_(sensor_prefix), simulated_(simulated) {
+    const auto qos = p.writer_qos("ecompass.sample.writer");
+    mag_ = &p.create_writer(p.topic<MagSamplePubSubType>(dds::topics::kRawMag), qos);
+    accel_ = &p.create_writer(p.topic<AccelSamplePubSubType>(dds::topics::kRawAccel), qos);
+    gyro_ = &p.create_writer(p.topic<GyroSamplePubSubType>(dds::topics::kRawGyro), qos);
+  }
+
+  // The DDS key of a transport sensor number: the configured id for the module's first sensor
+  // number, "<id>-<n>" for any other, so several modules on one bus stay apart.
+  std::string key(std::uint32_t sensor_number) {
+    if (!first_number_) first_number_ = sensor_number;
+    return sensor_number == *first_number_ ? sensor_prefix_
+                                           : sensor_prefix_ + "-" + std::to_string(sensor_number);
+  }
+
+  void publish(const transport::SensorSample& s) {
+    std::uint32_t flags = simulated_ ? SAMPLE_FLAG_SIMULATED : 0u;
+    if (s.flags & transport::kSampleOutOfRange) flags |= SAMPLE_FLAG_OUT_OF_RANGE;
+    if (s.flags & transport::kSampleFramesLost) flags |= SAMPLE_FLAG_COUNTER_GAP;
+    const std::string id = key(s.sensor_id);
+    auto& seq = seqs_[{static_cast<int>(s.kind), id}];
+    bool ok = false;
+    switch (s.kind) {
+      case transport::SensorKind::kMag: {
+        MagSample m;
+        fill(m, id, s, seq, flags);
+        m.field_uT(dds::to_idl(s.value));
+        ok = mag_->write(&m);
+        ++published_[0];
+        break;
+      }
+      case transport::SensorKind::kAccel: {
+        AccelSample a;
+        fill(a, id, s, seq, flags);
+        a.specific_force_mps2(dds::to_idl(s.value));
+        ok = accel_->write(&a);
+        ++published_[1];
+        break;
+      }
+      case transport::SensorKind::kGyro: {
+        GyroSample g;
+        fill(g, id, s, seq, flags);
+        g.angular_rate_radps(dds::to_idl(s.value));
+        ok = gyro_->write(&g);
+        ++published_[2];
+        break;
+      }
+    }
+    ++seq;
+    if (!ok) ++write_failures_;
+  }
+
+  std::uint64_t total() const { return published_[0] + published_[1] + published_[2]; }
+  void add_counters(component::Counters& c) const {
+    c.emplace_back("published_mag", published_[0]);
+    c.emplace_back("published_accel", published_[1]);
+    c.emplace_back("published_gyro", published_[2]);
+    c.emplace_back("write_failures", write_failures_);
+  }
+  // Reliable delivery of what was written before the process exits.
+  void flush() {
+    const eprosima::fastrtps::Duration_t wait(5, 0);
+    mag_->wait_for_acknowledgments(wait);
+    accel_->wait_for_acknowledgments(wait);
+    gyro_->wait_for_acknowledgments(wait);
+  }
+
+ private:
+  template <typename T>
+  static void fill(T& out, const std::string& id, const transport::SensorSample& s,
+                   std::uint64_t seq, std::uint32_t flags) {
+    dds::assign_bounded(out.sensor_id(), id, "sensor_id");
+    out.stamp(dds::to_stamp(s.stamp_ns));
+    out.seq(seq);
+    out.flags(flags);
+  }
+
+  std::string sensor_prefix_;
+  bool simulated_;
+  std::optional<std::uint32_t> first_number_;
+  eprosima::fastdds::dds::DataWriter *mag_, *accel_, *gyro_;
+  std::map<std::pair<int, std::string>, std::uint64_t> seqs_;
+  std::array<std::uint64_t, 3> published_{};
+  std::uint64_t write_failures_ = 0;
+};
+
+void add_decoder_counters(const transport::DecoderCounters& d, component::Counters& c) {
+  c.emplace_back("frames", d.frames);
+  c.emplace_back("frames_decoded", d.frames_decoded);
+  c.emplace_back("samples", d.samples);
+  c.emplace_back("unknown_id", d.unknown_id);
+  c.emplace_back("non_data", d.non_data);
+  c.emplace_back("dlc_too_short", d.dlc_too_short);
+  c.emplace_back("crc_errors", d.crc_errors);
+  c.emplace_back("counter_repeated", d.counter_repeated);
+  c.emplace_back("counter_stale", d.counter_stale);
+  c.emplace_back("frames_lost", d.frames_lost);
+  c.emplace_back("out_of_range", d.out_of_range);
+}
+
+int run_reader(ReaderConfig& cfg) {
+  component::finalize(cfg.common, "reader");
+  const int sources = !cfg.can.empty() + !cfg.candump.empty() + !cfg.sim.empty();
+  if (sources != 1) {
+    spdlog::error("give exactly one source: --can IFACE, --candump FILE or --sim SCENARIO");
+    return kExitUsage;
+  }
+  if (cfg.dbc.empty()) cfg.dbc = sim::reference_dbc_path(cfg.fd);
+  if (cfg.mapping.empty()) cfg.mapping = sim::reference_mapping_path(cfg.fd);
+
+  auto dbc = transport::load_dbc(cfg.dbc);
+  if (!dbc.database) {
+    spdlog::error("{}", dbc.error);
+    return kExitFailure;
+  }
+  auto mapping = transport::load_mapping(cfg.mapping);
+  if (!mapping.mapping) {
+    spdlog::error("{}", mapping.error);
+    return kExitFailure;
+  }
+  auto created = transport::SampleDecoder::create(*dbc.database, *mapping.mapping);
+  if (!created.decoder) {
+    spdlog::error("{} with {}: {}", cfg.mapping, cfg.dbc, created.error);
+    return kExitFailure;
+  }
+  transport::SampleDecoder& decoder = *created.decoder;
+
+  std::string error;
+  std::unique_ptr<reader::FrameSource> source;
+  if (!cfg.can.empty()) {
+    source = reader::open_can_source({cfg.can, cfg.filter, true}, error);
+  } else if (!cfg.candump.empty()) {
+    source = reader::open_candump_source({cfg.candump, cfg.pace, cfg.speed}, error);
+  } else {
+    reader::SimSourceOptions so;
+    auto scenario = sim::parse_scenario(cfg.sim);
+    if (!scenario) {
+      std::string names;
+      for (const auto& n : sim::scenario_names()) names += " " + n;
+      spdlog::error("--sim: unknown scenario '{}'; known:{}", cfg.sim, names);
+      return kExitUsage;
+    }
+    so.params.trajectory.scenario = *scenario;
+    so.params.trajectory.duration_s = cfg.sim_duration;
+    so.params.seed = cfg.seed;
+    so.params.start_ns = cfg.sim_start_s > 0 ? static_cast<std::int64_t>(cfg.sim_start_s * 1e9)
+                                             : dds::wall_clock_ns();
+    so.params.mag_rate_hz = cfg.mag_rate;
+    so.params.accel_rate_hz = cfg.accel_rate;
+    so.params.gyro_rate_hz = cfg.gyro_rate;
+    so.fd = cfg.fd;
+    so.speed = cfg.speed;
+    source = reader::open_sim_source(so, error);
+  }
+  if (!source) {
+    spdlog::error("cannot open the frame source: {}", error);
+    return kExitFailure;
+  }
+
+  dds::Participant participant(component::participant_config(cfg.common));
+  RawPublisher publisher(participant, cfg.common.sensor_id, source->simulated());
+  component::StatusReporter status(participant, cfg.common.component_id, COMPONENT_READER,
+                                   cfg.common.sensor_id);
+  spdlog::info("reading {} with {} + {}; publishing sensor '{}' on domain {}", source->describe(),
+               cfg.dbc, cfg.mapping, cfg.common.sensor_id, participant.config().domain_id);
+
+  transport::BusStateTracker bus;
+  std::uint64_t bus_events = 0;
+  std::string state_detail = "running";
+  Health health = HEALTH_OK;
+  auto counters = [&] {
+    component::Counters c;
+    add_decoder_counters(decoder.counters(), c);
+    publisher.add_counters(c);
+    c.emplace_back("bus_events", bus_events);
+    source->add_counters(c);
+    return c;
+  };
+
+  component::RunBound bound(cfg.common);
+  std::vector<transport::CanFrame> frames;
+  std::vector<transport::BusEvent> events;
+  std::vector<transport::SensorSample> samples;
+  bool ended = false;
+  while (!bound.done(publisher.total())) {
+    frames.clear();
+    events.clear();
+    const auto st = source->next(frames, events, std::chrono::milliseconds(100), error);
+    for (const auto& e : events) {
+      ++bus_events;
+      if (bus.apply(e)) spdlog::warn("CAN bus: {} -> {}", transport::to_string(e.kind),
+                                     transport::to_string(bus.state()));
+    }
+    for (const auto& f : frames) {
+      samples.clear();
+      decoder.decode(f, samples);
+      for (const auto& s : samples) publisher.publish(s);
+    }
+    if (st == reader::SourceStatus::kEnd) {
+      ended = true;
+      break;
+    }
+    if (st == reader::SourceStatus::kError) spdlog::warn("source: {}", error);
+    const auto bs = bus.state();
+    if (st == reader::SourceStatus::kInterfaceDown || bs == transport::BusState::kBusOff ||
+        bs == transport::BusState::kInterfaceDown) {
+      health = HEALTH_ERROR;
+      state_detail = std::string("bus ") + transport::to_string(bs);
+    } else if (bs == transport::BusState::kErrorPassive || bs == transport::BusState::kErrorWarning ||
+               decoder.counters().rejected() > 0) {
+      health = HEALTH_WARNING;
+      state_detail = std::string("bus ") + transport::to_string(bs) + ", rejected frames " +
+                     std::to_string(decoder.counters().rejected());
+    } else {
+      health = HEALTH_OK;
+      state_detail = std::string("reading ") + source->describe();
+    }
+    status.report(health, state_detail, std::numeric_limits<double>::quiet_NaN(), counters());
+  }
+  publisher.flush();
+  const auto d = decoder.counters();
+  spdlog::info("{}: {} frames, {} samples published, {} rejected, {} unknown ids", ended ? "end of input" : "stopped",
+               d.frames, publisher.total(), d.rejected(), d.unknown_id);
+  status.report(HEALTH_STOPPED, ended ? "end of input" : "stopped", std::numeric_limits<double>::quiet_NaN(),
+                counters(), true);
+  return kExitOk;
+}
+
+}  // namespace
+
+void add_reader_command(CLI::App& app, Command& command) {
+  auto cfg = std::make_shared<ReaderConfig>();
+  auto* sub = app.add_subcommand("reader", "Publish CAN sensor frames as DDS raw samples");
+  component::add_common_options(*sub, cfg->common);
+  sub->add_option("--can", cfg->can, "SocketCAN interface to read (e.g. can0)");
+  sub->add_option("--filter", cfg->filter, "Kernel CAN filters, candump syntax (id:mask,id~mask)");
+  sub->add_option("--candump", cfg->candump, "Replay a candump log instead of a live bus");
+  sub->add_flag("--pace", cfg->pace, "Replay the log paced by its timestamps");
+  sub->add_option("--speed", cfg->speed, "Pace factor for --pace and --sim (0 with --sim: as fast as possible)")
+      ->capture_default_str();
+  sub->add_option("--sim", cfg->sim, "Run the simulator in-process with this scenario");
+  sub->add_option("--sim-duration", cfg->sim_duration, "Simulated motion length, s")->capture_default_str();
+  sub->add_option("--seed", cfg->seed, "Simulator seed")->capture_default_str();
+  sub->add_option("--sim-start", cfg->sim_start_s, "Simulator t=0 as epoch seconds (default: now)");
+  sub->add_option("--mag-rate", cfg->mag_rate, "Simulated magnetometer rate, Hz")->capture_default_str();
+  sub->add_option("--accel-rate", cfg->accel_rate, "Simulated accelerometer rate, Hz")->capture_default_str();
+  sub->add_option("--gyro-rate", cfg->gyro_rate, "Simulated gyroscope rate, Hz")->capture_default_str();
+  sub->add_flag("--fd", cfg->fd, "Use the CAN FD variant of the reference module");
+  sub->add_option("--dbc", cfg->dbc, "DBC file (default: the reference module in deploy/can/)");
+  sub->add_option("--mapping", cfg->mapping, "Signal mapping YAML (default: the reference module)");
+  sub->callback([cfg, &command] { command.run = [cfg] { return run_reader(*cfg); }; });
+}
+
+}  // namespace ecompass::cli

@@ -1,0 +1,74 @@
+#include "ecompass/component/common_options.hpp"
+
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+
+#include <stdexcept>
+
+#include "ecompass.h"
+#include "ecompass/component/shutdown.hpp"
+#include "ecompass/component/yaml_config.hpp"
+
+namespace ecompass::component {
+
+void add_common_options(CLI::App& app, CommonOptions& o, bool with_sensor) {
+  add_yaml_config_option(app);
+  app.add_option("--id", o.component_id, "Component id on the status topic (unique per process)");
+  if (with_sensor) {
+    app.add_option("--sensor-id", o.sensor_id, "Sensor module id (the DDS key)")
+        ->capture_default_str();
+  }
+  app.add_option("--domain", o.domain, "DDS domain id")->check(CLI::Range(0, 232))
+      ->capture_default_str();
+  app.add_flag("--loopback", o.loopback, "Keep all DDS traffic on 127.0.0.1 (shared memory + loopback UDP)");
+  app.add_option("--profiles", o.profiles, "Fast DDS XML QoS profiles file");
+  app.add_option("--log-level", o.log_level, "trace|debug|info|warn|error|off")
+      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}))
+      ->capture_default_str();
+  app.add_option("--samples", o.samples, "Stop after this many output samples (0: run until stopped)");
+  app.add_option("--duration", o.duration_s, "Stop after this many seconds (0: run until stopped)")
+      ->check(CLI::NonNegativeNumber);
+}
+
+void finalize(CommonOptions& o, const std::string& kind) {
+  spdlog::set_level(spdlog::level::from_str(o.log_level));
+  spdlog::set_pattern("[%H:%M:%S.%e] [" + kind + "] [%^%l%$] %v");
+  if (o.component_id.empty()) {
+    char host[64] = {};
+    gethostname(host, sizeof host - 1);
+    o.component_id = kind + "-" + host + "-" + std::to_string(getpid());
+  }
+  if (o.component_id.size() > COMPONENT_ID_MAX_LENGTH) {
+    throw std::invalid_argument("--id: at most " + std::to_string(COMPONENT_ID_MAX_LENGTH) +
+                                " characters");
+  }
+  if (o.sensor_id.empty() || o.sensor_id.size() > SENSOR_ID_MAX_LENGTH) {
+    throw std::invalid_argument("--sensor-id: 1 to " + std::to_string(SENSOR_ID_MAX_LENGTH) +
+                                " characters, got '" + o.sensor_id + "'");
+  }
+  install_shutdown_handlers();
+}
+
+dds::ParticipantConfig participant_config(const CommonOptions& o) {
+  dds::ParticipantConfig c;
+  c.domain_id = o.domain;
+  c.loopback_only = o.loopback;
+  c.profiles_file = o.profiles;
+  c.name = o.component_id;
+  return dds::with_environment(c);
+}
+
+RunBound::RunBound(const CommonOptions& o)
+    : samples_(o.samples),
+      deadline_(std::chrono::steady_clock::now() +
+                std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                    std::chrono::duration<double>(o.duration_s))),
+      has_deadline_(o.duration_s > 0) {}
+
+bool RunBound::done(std::uint64_t produced) const {
+  if (shutdown_requested()) return true;
+  if (samples_ > 0 && produced >= samples_) return true;
+  return has_deadline_ && std::chrono::steady_clock::now() >= deadline_;
+}
+
+}  // namespace ecompass::component

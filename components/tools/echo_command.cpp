@@ -1,0 +1,100 @@
+// `ecompass echo TOPIC`: print any ecompass topic as it arrives, as text or CSV.
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+
+#include <cstdio>
+#include <functional>
+#include <map>
+#include <spdlog/spdlog.h>
+
+#include "commands.hpp"
+#include "ecompass/component/common_options.hpp"
+#include "ecompass/dds/participant.hpp"
+#include "ecompass/dds/topics.hpp"
+#include "ecompassPubSubTypes.h"
+#include "topic_format.hpp"
+
+namespace ecompass::cli {
+
+namespace {
+
+struct EchoConfig {
+  component::CommonOptions common;
+  std::string topic;
+  bool csv = false;
+  std::string sensor_filter;  // only this sensor_id (empty: all)
+};
+
+template <typename T, typename PubSub>
+int echo(const EchoConfig& cfg, const std::string& reader_profile) {
+  dds::Participant participant(component::participant_config(cfg.common));
+  auto& topic = participant.topic<PubSub>(cfg.topic);
+  auto& reader = participant.create_reader(topic, participant.reader_qos(reader_profile));
+  component::RunBound bound(cfg.common);
+  if (cfg.csv) std::printf("%s\n", tools::TopicFormat<T>::header().c_str());
+  std::fflush(stdout);
+  std::uint64_t printed = 0;
+  while (!bound.done(printed)) {
+    if (!reader.wait_for_unread_message(eprosima::fastrtps::Duration_t(0, 100000000))) continue;
+    T sample;
+    eprosima::fastdds::dds::SampleInfo info;
+    while (reader.take_next_sample(&sample, &info) == ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data) continue;
+      if (!cfg.sensor_filter.empty() && sample.sensor_id().to_string() != cfg.sensor_filter) continue;
+      const std::string line =
+          cfg.csv ? tools::TopicFormat<T>::csv(sample) : tools::TopicFormat<T>::text(sample);
+      std::printf("%s\n", line.c_str());
+      ++printed;
+      if (bound.done(printed)) break;
+    }
+    std::fflush(stdout);
+  }
+  std::fflush(stdout);
+  return kExitOk;
+}
+
+int run_echo(EchoConfig& cfg) {
+  component::finalize(cfg.common, "echo");
+  using Fn = std::function<int(const EchoConfig&)>;
+  const std::map<std::string, Fn> kTopics = {
+      {dds::topics::kRawMag, [](auto& c) { return echo<MagSample, MagSamplePubSubType>(c, "ecompass.sample.reader"); }},
+      {dds::topics::kRawAccel, [](auto& c) { return echo<AccelSample, AccelSamplePubSubType>(c, "ecompass.sample.reader"); }},
+      {dds::topics::kRawGyro, [](auto& c) { return echo<GyroSample, GyroSamplePubSubType>(c, "ecompass.sample.reader"); }},
+      {dds::topics::kCalibratedMag, [](auto& c) { return echo<CalibratedMagSample, CalibratedMagSamplePubSubType>(c, "ecompass.sample.reader"); }},
+      {dds::topics::kCalibrationMag, [](auto& c) { return echo<MagCalibration, MagCalibrationPubSubType>(c, "ecompass.calibration.reader"); }},
+      {dds::topics::kCalibrationCommand, [](auto& c) { return echo<CalibrationCommand, CalibrationCommandPubSubType>(c, "ecompass.command.reader"); }},
+      {dds::topics::kHeading, [](auto& c) { return echo<Heading, HeadingPubSubType>(c, "ecompass.heading.reader"); }},
+      {dds::topics::kStatus, [](auto& c) { return echo<ComponentStatus, ComponentStatusPubSubType>(c, "ecompass.status.reader"); }},
+  };
+  std::string name = cfg.topic;
+  if (name.rfind("ecompass/", 0) != 0) name = "ecompass/" + name;  // `echo heading` works too
+  auto it = kTopics.find(name);
+  if (it == kTopics.end()) {
+    std::string known;
+    for (const auto& kv : kTopics) known += " " + kv.first;
+    std::fprintf(stderr, "ecompass echo: unknown topic '%s'; known:%s\n", cfg.topic.c_str(),
+                 known.c_str());
+    return kExitUsage;
+  }
+  cfg.topic = name;
+  return it->second(cfg);
+}
+
+}  // namespace
+
+void add_echo_command(CLI::App& app, Command& command) {
+  auto cfg = std::make_shared<EchoConfig>();
+  cfg->common.sensor_id = "";
+  auto* sub = app.add_subcommand("echo", "Print an ecompass topic as it arrives (text or CSV)");
+  sub->add_option("topic", cfg->topic, "Topic name, e.g. ecompass/heading or heading")->required();
+  sub->add_flag("--csv", cfg->csv, "CSV with a header line instead of text");
+  component::add_common_options(*sub, cfg->common, /*with_sensor=*/false);
+  sub->add_option("--sensor-id", cfg->sensor_filter, "Only samples of this sensor_id");
+  sub->callback([cfg, &command] {
+    command.run = [cfg] {
+      cfg->common.sensor_id = cfg->sensor_filter.empty() ? "any" : cfg->sensor_filter;
+      return run_echo(*cfg);
+    };
+  });
+}
+
+}  // namespace ecompass::cli
