@@ -4,7 +4,11 @@
 // mounting, interleaving, declination, gimbal, uncertainty.
 #include <gtest/gtest.h>
 
+#include <fstream>
 #include <functional>
+#include <map>
+#include <regex>
+#include <string>
 #include <vector>
 
 #include "ecompass/fusion/attitude_estimator.hpp"
@@ -359,15 +363,25 @@ TEST(FusionEstimator, FilterNamesRoundTrip) {
 }
 
 TEST(FusionEstimator, FlagValuesMatchTheIdl) {
-  // idl/ecompass.idl HEADING_FLAG_*: the component passes flags through unchanged.
-  EXPECT_EQ(kFlagInitializing, 0x1u);
-  EXPECT_EQ(kFlagMagDisturbed, 0x2u);
-  EXPECT_EQ(kFlagAccelDisturbed, 0x4u);
-  EXPECT_EQ(kFlagAtRest, 0x8u);
-  EXPECT_EQ(kFlagUncalibrated, 0x10u);
-  EXPECT_EQ(kFlagStaleInput, 0x20u);
-  EXPECT_EQ(kFlagGimbal, 0x40u);
-  EXPECT_EQ(kFlagSampleSkipped, 0x80u);
-  EXPECT_EQ(kFlagNoGyro, 0x100u);
-  EXPECT_EQ(kFlagTrueHeadingInvalid, 0x200u);
+  // idl/ecompass.idl HEADING_FLAG_*: the component passes the flags through unchanged.
+  std::ifstream idl(std::string(ECOMPASS_SOURCE_DIR) + "/idl/ecompass.idl");
+  ASSERT_TRUE(idl.good());
+  const std::map<std::string, std::uint32_t> ours = {
+      {"INITIALIZING", kFlagInitializing}, {"MAG_DISTURBED", kFlagMagDisturbed},
+      {"ACCEL_DISTURBED", kFlagAccelDisturbed}, {"AT_REST", kFlagAtRest},
+      {"UNCALIBRATED", kFlagUncalibrated}, {"STALE_INPUT", kFlagStaleInput},
+      {"GIMBAL", kFlagGimbal}, {"SAMPLE_SKIPPED", kFlagSampleSkipped},
+      {"NO_GYRO", kFlagNoGyro}, {"TRUE_HEADING_INVALID", kFlagTrueHeadingInvalid}};
+  const std::regex re(R"(const\s+unsigned\s+long\s+HEADING_FLAG_(\w+)\s*=\s*(0x[0-9A-Fa-f]+))");
+  std::string line;
+  std::size_t seen = 0;
+  while (std::getline(idl, line)) {
+    std::smatch m;
+    if (!std::regex_search(line, m, re)) continue;
+    ++seen;
+    const auto it = ours.find(m[1].str());
+    ASSERT_NE(it, ours.end()) << "IDL flag without a fusion constant: " << m[1].str();
+    EXPECT_EQ(it->second, static_cast<std::uint32_t>(std::stoul(m[2].str(), nullptr, 16))) << m[1].str();
+  }
+  EXPECT_EQ(seen, ours.size());
 }
