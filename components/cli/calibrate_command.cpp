@@ -11,6 +11,7 @@
 #include <CLI/CLI.hpp>
 #include <Eigen/Dense>
 #include <cmath>
+#include <limits>
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -111,16 +112,37 @@ int run_calibrate(const CalibrateConfig& cfg) {
   const bool with_accel = t.missing({"acc_x", "acc_y", "acc_z"}).empty();
   std::vector<std::string> used = {"mag_x", "mag_y", "mag_z"};
   if (with_accel) used.insert(used.end(), {"acc_x", "acc_y", "acc_z"});
-  for (const auto& name : used) {
-    if (auto row = t.first_nan(name)) {
-      return fail(cfg.input + ":" + std::to_string(t.lines[*row]) + ": column " + name + " is empty or NaN");
-    }
-  }
+  // A row whose three magnetometer cells are all empty is a time step without a magnetometer
+  // sample (as `ecompass decode` writes them) and is skipped; a partly empty or NaN vector is an
+  // error naming its line. The same for the accelerometer, whose absence on a row only means
+  // that row carries no gravity reference.
   std::vector<Eigen::Vector3d> mag, acc;
-  const auto &mx = t.column("mag_x"), &my = t.column("mag_y"), &mz = t.column("mag_z");
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  auto vec = [&](const char* x, const char* y, const char* z, std::size_t r, Eigen::Vector3d& v) {
+    v = {t.column(x)[r], t.column(y)[r], t.column(z)[r]};
+    const int n = std::isnan(v.x()) + std::isnan(v.y()) + std::isnan(v.z());
+    return n == 0 ? 1 : (n == 3 ? 0 : -1);  // 1 present, 0 absent, -1 malformed
+  };
+  std::size_t skipped = 0;
   for (std::size_t r = 0; r < t.rows(); ++r) {
-    mag.emplace_back(mx[r], my[r], mz[r]);
-    if (with_accel) acc.emplace_back(t.column("acc_x")[r], t.column("acc_y")[r], t.column("acc_z")[r]);
+    Eigen::Vector3d m, a(nan, nan, nan);
+    const int has_mag = vec("mag_x", "mag_y", "mag_z", r, m);
+    if (has_mag < 0) {
+      return fail(cfg.input + ":" + std::to_string(t.lines[r]) + ": mag_x,mag_y,mag_z partly empty or NaN");
+    }
+    if (has_mag == 0) {
+      ++skipped;
+      continue;
+    }
+    if (with_accel && vec("acc_x", "acc_y", "acc_z", r, a) < 0) {
+      return fail(cfg.input + ":" + std::to_string(t.lines[r]) + ": acc_x,acc_y,acc_z partly empty or NaN");
+    }
+    mag.push_back(m);
+    if (with_accel) acc.push_back(a);
+  }
+  (void)used;
+  if (skipped > 0) {
+    std::fprintf(stderr, "ecompass calibrate: %zu rows without a magnetometer sample skipped\n", skipped);
   }
 
   calibration::EllipsoidFit::Params params;
