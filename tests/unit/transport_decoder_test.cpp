@@ -165,6 +165,8 @@ TEST(SampleDecoder, EncodeDecodeRoundTripBothVariants) {
     const auto c = dec.decoder->counters();
     EXPECT_EQ(c.rejected(), 0u);
     EXPECT_EQ(c.samples, 120u);
+    EXPECT_EQ(c.counter_resyncs, 0u);  // the first frame of each message is not a resync
+    EXPECT_EQ(c.frames_lost, 0u);
   }
 }
 

@@ -43,6 +43,7 @@ struct CompiledMessage {
   std::optional<DbcSignal> crc;
   unsigned crc_byte = 0;
   std::uint16_t data_id = 0;
+  bool seen = false;               // decoder: a frame of this message was accepted before
   std::uint64_t next_counter = 0;  // encoder
 };
 
@@ -154,6 +155,7 @@ void SampleDecoder::reset() {
   counters_ = {};
   for (auto& m : messages_) {
     m.checker.reset();
+    m.seen = false;
     for (auto& s : m.sensors) s.sequence = 0;
   }
 }
@@ -198,7 +200,7 @@ FrameVerdict SampleDecoder::decode(const CanFrame& frame, std::vector<SensorSamp
         common_flags |= kSampleFramesLost;
         break;
       case CounterVerdict::kInitial:
-        if (counters_.frames_decoded > 0) ++counters_.counter_resyncs;
+        if (m.seen) ++counters_.counter_resyncs;
         common_flags |= kSampleResynced;
         break;
       case CounterVerdict::kOk:
@@ -225,6 +227,7 @@ FrameVerdict SampleDecoder::decode(const CanFrame& frame, std::vector<SensorSamp
     out_sample.sequence = s.sequence++;
     ++counters_.samples;
   }
+  m.seen = true;
   ++counters_.frames_decoded;
   return FrameVerdict::kDecoded;
 }
