@@ -17,6 +17,7 @@
 // default 0 for a log, the wall clock for --can), qw,qx,qy,qz (body FRD -> NED), heading_deg (true),
 // mag_heading_deg, pitch_deg, roll_deg, field_n_ut,field_e_ut,field_d_ut (Earth field, NED),
 // true_acc_* (m/s^2), true_gyr_* (rad/s), true_mag_* (uT): error-free body-frame values.
+// With --can, SIGINT/SIGTERM end the run early; the truth up to then is still written.
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
@@ -32,6 +33,7 @@
 #include "atomic_file.hpp"
 #include "commands.hpp"
 #include "csv_table.hpp"
+#include "ecompass/component/shutdown.hpp"
 #include "ecompass/fusion/world_magnetic_model.hpp"
 #include "ecompass/sim/frame_generator.hpp"
 #include "ecompass/sim/pacer.hpp"
@@ -238,6 +240,8 @@ int run_sim(const SimConfig& cfg) {
     std::string open_error;
     sender = transport::SocketCanSender::open(options, &open_error);
     if (!sender) return fail("--can " + cfg.can + ": " + open_error);
+    // Ctrl-C / SIGTERM end a live run early; the truth up to then is still written.
+    component::install_shutdown_handlers();
   }
 
   TruthTable truth;
@@ -247,7 +251,12 @@ int run_sim(const SimConfig& cfg) {
   std::optional<std::int64_t> last_stamp;
   std::uint64_t frames = 0, send_failures = 0;
   std::int64_t worst_late_ns = 0;
+  bool interrupted = false;
   while (auto f = gen.next_frame()) {
+    if (sender && component::shutdown_requested()) {
+      interrupted = true;
+      break;
+    }
     if (!last_stamp || f->frame.stamp_ns != *last_stamp) {
       last_stamp = f->frame.stamp_ns;
       if (!cfg.truth.empty()) truth.add(gen.truth(f->samples.front().t_s));
@@ -290,6 +299,7 @@ int run_sim(const SimConfig& cfg) {
                   static_cast<unsigned long long>(send_failures),
                   static_cast<double>(worst_late_ns) * 1e-6);
     }
+    if (interrupted) std::printf(" (interrupted)");
     std::printf("\n");
   }
   return send_failures == 0 ? kExitOk : kExitFailure;
