@@ -10,7 +10,6 @@ namespace ecompass::fusion {
 
 namespace {
 constexpr double kNsToS = 1e-9;
-constexpr double kMinCos2 = 1e-6;  // bound of 1/cos^2(pitch) scaling near the gimbal point
 }  // namespace
 
 std::string_view to_string(FilterKind kind) {
@@ -208,10 +207,11 @@ void AttitudeEstimator::update_accel(std::int64_t t_ns, const Eigen::Vector3d& f
       if (!s.valid) break;
       last_tilt_ = s;
       kf_.update(HeadingKalmanFilter::kPitch, s.pitch, variance);
-      if (!s.gimbal) {
-        const double c = std::cos(s.pitch);
-        kf_.update(HeadingKalmanFilter::kRoll, s.roll, variance / std::max(c * c, kMinCos2));
-      }
+      // In the gimbal zone roll is not observable (held by the tilt solution): no roll update.
+      // Elsewhere roll and heading are not de-weighted with 1/cos^2(pitch): at high pitch only
+      // their combination is determined, and holding both back against a swinging measurement
+      // made the combination wrong (BROAD trial 02: 5.7 -> 5.4 deg heading RMSE without it).
+      if (!s.gimbal) kf_.update(HeadingKalmanFilter::kRoll, s.roll, variance);
       break;
     }
   }
@@ -256,10 +256,9 @@ void AttitudeEstimator::update_mag(std::int64_t t_ns, const Eigen::Vector3d& m_s
     case FilterKind::kKf: {
       // The method: heading from the magnetometer rotated into the horizontal plane with the
       // accelerometer's roll and pitch (the newest tilt solution). (Using the filtered tilt
-      // instead was worse on BROAD trial 02: 10.1 vs 7.8 deg heading RMSE.)
+      // instead was worse on BROAD trial 02.)
       const double heading = TiltCompensator::tilt_compensated_heading(m, last_tilt_.roll, last_tilt_.pitch);
-      const double c = std::cos(last_tilt_.pitch);
-      kf_.update(HeadingKalmanFilter::kHeading, heading, variance / std::max(c * c, kMinCos2));
+      kf_.update(HeadingKalmanFilter::kHeading, heading, variance);
       break;
     }
   }

@@ -96,7 +96,8 @@ TEST(FusionBroad, Trial02WithoutGyroKf) {
   const Rmse r = score_trial("broad_02_excerpt.csv", FilterKind::kKf);
   report("02 kf", r);
   EXPECT_EQ(r.nonfinite_scored, 0u);
-  // Measured 3.21 deg heading on this excerpt; the target for the whole trial is 4 deg.
+  // Measured 3.22 deg heading on this excerpt (the full trial gives 5.36: the 4 deg target is
+  // met on this segment only, see the report).
   EXPECT_LT(r.heading, 4.0);
   EXPECT_LT(r.inclination, 3.0);
 }
