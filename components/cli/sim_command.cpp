@@ -16,7 +16,8 @@
 // t_epoch_s (the frames' stamp, s since the epoch, as `decode --absolute-time`: --start-time,
 // default 0 for a log, the wall clock for --can), qw,qx,qy,qz (body FRD -> NED), heading_deg (true),
 // mag_heading_deg, pitch_deg, roll_deg, field_n_ut,field_e_ut,field_d_ut (Earth field, NED),
-// true_acc_* (m/s^2), true_gyr_* (rad/s), true_mag_* (uT): error-free body-frame values.
+// true_acc_* (m/s^2), true_gyr_* (rad/s), true_mag_* (uT): error-free body-frame values
+// (true_mag includes any --disturbance), dist_n_ut,dist_e_ut,dist_d_ut (the disturbance, NED).
 // With --can, SIGINT/SIGTERM end the run early; the truth up to then is still written.
 #include <CLI/CLI.hpp>
 #include <algorithm>
@@ -61,6 +62,7 @@ struct SimConfig {
   double vibration = 1.0;
   double demo_tumble_s = 35.0;
   std::string hard_iron, soft_iron;
+  std::vector<std::string> disturbances;
   bool ideal = false;
   std::optional<double> start_time_s;
   double speed = 1.0;
@@ -130,6 +132,15 @@ std::optional<sim::SimParams> make_params(const SimConfig& cfg, std::string& err
     if (!v) return std::nullopt;
     for (int i = 0; i < 9; ++i) p.soft_iron(i / 3, i % 3) = (*v)[static_cast<std::size_t>(i)];
   }
+  for (const auto& text : cfg.disturbances) {
+    const auto v = parse_numbers(text, 5, "--disturbance", error);
+    if (!v) return std::nullopt;
+    if (!((*v)[1] > 0.0)) {
+      error = "--disturbance " + text + ": duration must be > 0 s";
+      return std::nullopt;
+    }
+    p.disturbances.push_back({(*v)[0], (*v)[1], Eigen::Vector3d((*v)[2], (*v)[3], (*v)[4])});
+  }
   p.sensor_errors = !cfg.ideal;
   p.seed = cfg.seed;
   if (cfg.start_time_s) {
@@ -185,7 +196,8 @@ class TruthTable {
         "heading_deg", "mag_heading_deg", "pitch_deg", "roll_deg",
         "field_n_ut", "field_e_ut",  "field_d_ut",
         "true_acc_x", "true_acc_y",  "true_acc_z",   "true_gyr_x", "true_gyr_y", "true_gyr_z",
-        "true_mag_x", "true_mag_y",  "true_mag_z"};
+        "true_mag_x", "true_mag_y",  "true_mag_z",
+        "dist_n_ut",  "dist_e_ut",   "dist_d_ut"};
     return h;
   }
   TruthTable() : columns_(header().size()) {}
@@ -199,7 +211,8 @@ class TruthTable {
                           t.specific_force_body.x(), t.specific_force_body.y(),
                           t.specific_force_body.z(),
                           t.motion.omega_b.x(), t.motion.omega_b.y(), t.motion.omega_b.z(),
-                          t.field_body.x(), t.field_body.y(), t.field_body.z()};
+                          t.field_body.x(), t.field_body.y(), t.field_body.z(),
+                          t.disturbance_ned.x(), t.disturbance_ned.y(), t.disturbance_ned.z()};
     for (std::size_t i = 0; i < columns_.size(); ++i) columns_[i].push_back(row[i]);
   }
   std::size_t rows() const { return columns_[0].size(); }
@@ -348,6 +361,10 @@ void add_sim_command(CLI::App& app, Command& command) {
   sub->add_option("--hard-iron", cfg->hard_iron, "Hard iron X,Y,Z, uT (default 18,-9.5,31)");
   sub->add_option("--soft-iron", cfg->soft_iron,
                   "Soft-iron matrix, 9 values row-major (measured = S * field + hard iron)");
+  sub->add_option("--disturbance", cfg->disturbances,
+                  "START_S,DURATION_S,N,E,D: transient field (uT, NED) added with a raised-cosine "
+                  "envelope; repeatable")
+      ->take_all();
   sub->add_flag("--ideal", cfg->ideal, "No sensor errors: no noise, bias, hard or soft iron");
   sub->add_option("--start-time", cfg->start_time_s,
                   "Stamp of t = 0, s since the epoch (default: 0 for --output, now for --can)");

@@ -2,6 +2,7 @@
 // determinism, errors, and (when `ecompass decode` exists) the decoded CSV.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -158,6 +159,28 @@ TEST_F(SimCli, PositionTakesTheFieldFromTheWorldMagneticModel) {
                    dir_);
   EXPECT_NE(r.status, 0);
   EXPECT_NE(r.output.find("--position"), std::string::npos) << r.output;
+}
+
+TEST_F(SimCli, DisturbanceShowsInTruthAndMeasurements) {
+  const ChildRun r = run_ecompass({"sim", "--scenario", "static", "--duration", "3", "--output",
+                                   path("m.log"), "--truth", path("m.csv"), "--disturbance",
+                                   "1,1,0,15,0", "--ideal"},
+                                  dir_);
+  ASSERT_EQ(r.status, 0) << r.output;
+  const auto truth = ecompass::cli::read_csv(path("m.csv"));
+  ASSERT_TRUE(truth.table) << truth.error;
+  const auto& t = *truth.table;
+  double peak = 0.0;
+  for (std::size_t i = 0; i < t.rows(); ++i) {
+    const double ts = t.column("t_s")[i], de = t.column("dist_e_ut")[i];
+    if (ts <= 1.0 || ts >= 2.0) {
+      EXPECT_NEAR(de, 0.0, 1e-9) << ts;
+    }
+    peak = std::max(peak, de);
+    // Level at heading 0: the body y axis is east, so the ideal magnetometer sees it.
+    EXPECT_NEAR(t.column("true_mag_y")[i], t.column("field_e_ut")[i] + de, 1e-9);
+  }
+  EXPECT_NEAR(peak, 15.0, 1e-6);
 }
 
 TEST_F(SimCli, BadArgumentsFailWithAMessage) {

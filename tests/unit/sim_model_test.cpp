@@ -171,6 +171,21 @@ TEST(SimField, StrengthAndDipAsConfiguredInTruth) {
   EXPECT_THROW(earth_field_ned({0.0, 60.0, 0.0}), std::invalid_argument);
 }
 
+TEST(SimField, DisturbanceAddsToTheFieldOnlyWhileActive) {
+  SimParams p = params_for(Scenario::kStatic, 4.0);
+  p.disturbances.push_back({1.0, 2.0, Eigen::Vector3d(0.0, 0.0, 20.0)});
+  const SampleGenerator gen(p);
+  const double earth = p.field.strength_ut;
+  EXPECT_NEAR(gen.truth(0.5).field_body.norm(), earth, 1e-9);
+  EXPECT_NEAR(gen.truth(3.5).field_body.norm(), earth, 1e-9);
+  const TruthSample mid = gen.truth(2.0);
+  EXPECT_NEAR((mid.disturbance_ned - Eigen::Vector3d(0, 0, 20)).norm(), 0.0, 1e-9);
+  EXPECT_NEAR((mid.field_body - (mid.field_ned + mid.disturbance_ned)).norm(), 0.0, 1e-9);  // level
+  EXPECT_NEAR(mid.field_ned.norm(), earth, 1e-9);  // the Earth field itself is unchanged
+  p.disturbances.front().duration_s = 0.0;
+  EXPECT_THROW(SampleGenerator{p}, std::invalid_argument);
+}
+
 std::vector<SensorSample> all_samples(const SimParams& p) {
   SampleGenerator gen(p);
   std::vector<SensorSample> out;

@@ -33,6 +33,13 @@ const SimParams& validated(const SimParams& p) {
     throw std::invalid_argument("simulator: soft-iron matrix must be finite and invertible");
   }
   if (!(p.gravity_m_s2 > 0.0)) throw std::invalid_argument("simulator: gravity must be > 0");
+  for (const auto& d : p.disturbances) {
+    if (!std::isfinite(d.start_s) || !(d.duration_s > 0.0) || !d.field_ned_ut.allFinite()) {
+      throw std::invalid_argument(
+          "simulator: a magnetic disturbance needs a finite start, a duration > 0 s and a finite "
+          "field");
+    }
+  }
   if (!(p.trajectory.duration_s > 0.0) || p.trajectory.duration_s > 1e7) {
     throw std::invalid_argument("simulator: duration must be within (0, 1e7] s");
   }
@@ -122,7 +129,13 @@ TruthSample SampleGenerator::truth(double t_s) const {
   out.motion = trajectory_->state(t_s);
   const Eigen::Matrix3d r_nb = out.motion.q_nb.toRotationMatrix();
   out.field_ned = field_ned_;
-  out.field_body = r_nb.transpose() * field_ned_;
+  for (const auto& d : params_.disturbances) {
+    const double u = (t_s - d.start_s) / d.duration_s;
+    if (u > 0.0 && u < 1.0) {
+      out.disturbance_ned += 0.5 * (1.0 - std::cos(2.0 * M_PI * u)) * d.field_ned_ut;
+    }
+  }
+  out.field_body = r_nb.transpose() * (field_ned_ + out.disturbance_ned);
   // Specific force: what an accelerometer measures, f = R^T (a - g), g = (0, 0, +g) in NED.
   out.specific_force_body =
       r_nb.transpose() * (out.motion.accel_n - Eigen::Vector3d(0.0, 0.0, params_.gravity_m_s2));

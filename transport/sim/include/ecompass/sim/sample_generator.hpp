@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <memory>
 #include <optional>
+#include <vector>
 
 #include "ecompass/sim/earth_field.hpp"
 #include "ecompass/sim/random.hpp"
@@ -17,11 +18,21 @@
 namespace ecompass::sim {
 
 enum class SensorKind { kAccel = 0, kGyro = 1, kMag = 2 };
+
+// A transient magnetic disturbance (a passing truck, a steel bridge): `field_ned_ut` added to the
+// Earth field with a raised-cosine envelope (0 at both ends, full at the middle) from `start_s`
+// for `duration_s`. For testing disturbance detection; the truth records it.
+struct MagneticDisturbance {
+  double start_s = 0.0;
+  double duration_s = 1.0;  // > 0
+  Eigen::Vector3d field_ned_ut = Eigen::Vector3d::Zero();
+};
 const char* sensor_name(SensorKind kind);  // "accel", "gyro", "mag"
 
 struct SimParams {
   TrajectoryParams trajectory;
   EarthFieldParams field;
+  std::vector<MagneticDisturbance> disturbances;  // none by default
 
   // Sample rates, Hz (> 0). The sample period is rounded to whole nanoseconds, so sensors
   // whose rates divide each other share sample instants exactly.
@@ -67,8 +78,9 @@ struct TruthSample {
   double t_s = 0.0;
   std::int64_t stamp_ns = 0;
   TrajectoryState motion;
-  Eigen::Vector3d field_ned = Eigen::Vector3d::Zero();        // uT
-  Eigen::Vector3d field_body = Eigen::Vector3d::Zero();       // uT
+  Eigen::Vector3d field_ned = Eigen::Vector3d::Zero();        // Earth field, uT
+  Eigen::Vector3d disturbance_ned = Eigen::Vector3d::Zero();  // disturbance on top of it, uT
+  Eigen::Vector3d field_body = Eigen::Vector3d::Zero();       // Earth field + disturbance, uT
   Eigen::Vector3d specific_force_body = Eigen::Vector3d::Zero();  // m/s^2, (0,0,-g) level, still
   double heading_deg = 0.0;           // true heading, [0, 360)
   double magnetic_heading_deg = 0.0;  // heading - declination, [0, 360)
