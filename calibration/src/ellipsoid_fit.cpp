@@ -443,8 +443,15 @@ FitResult EllipsoidFit::fit(const std::vector<Eigen::Vector3d>& mag_in,
   result.rejection = Rejection::kNone;
   const bool uncertain = !(mt.heading_uncertainty_deg <= p.heading_uncertainty_limit_deg);
   const bool misfit = mt.fit_error_pct > p.max_fit_error_pct;
-  result.quality = (uncertain || misfit) ? Quality::kPoor : Quality::kGood;
-  if (uncertain) {
+  // The chosen model leaves residuals well above the noise of the most flexible fit (a forced
+  // simpler model on soft-iron data): its covariance cannot account for that model error.
+  const bool model_error = birge > p.max_chi2_ratio;
+  result.quality = (uncertain || misfit || model_error) ? Quality::kPoor : Quality::kGood;
+  if (model_error && !misfit) {
+    result.hint = fmt::format(
+        "the {} model does not describe the readings (residual {} times the noise): use the full model",
+        to_string(best.model), fmt_num(std::sqrt(birge)));
+  } else if (uncertain) {
     result.hint = best_motion_hint(hp, best.fit.information, prob.sigma_unit, prob.sigma_down_rad, n);
   } else if (misfit) {
     result.hint = "readings scatter more than a sensor's noise: move away from magnetic disturbances "

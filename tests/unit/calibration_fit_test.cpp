@@ -191,6 +191,9 @@ TEST(CalibrationFit, ForcedModelIsUsedAndSaysSo) {
   EXPECT_NE(o.fit.reason.find("requested"), std::string::npos);
   // A sphere cannot absorb soft iron: the residual shows it.
   EXPECT_GT(o.fit.metrics.fit_error_pct, 2.0);
+  // ...and the result is not passed off as good: the model is wrong.
+  EXPECT_EQ(o.fit.quality, Quality::kPoor);
+  EXPECT_NE(o.fit.hint.find("full model"), std::string::npos) << o.fit.hint;
 }
 
 TEST(CalibrationFit, PoorFitGivesMotionHint) {

@@ -54,6 +54,9 @@ class EllipsoidFit {
     double heading_uncertainty_limit_deg = 1.0;  // predicted 1-sigma heading error above: poor
     double max_fit_error_pct = 5.0;    // fit error above: poor (disturbed or wrong model)
     double max_condition_number = 1e9; // auto model choice skips worse-conditioned models
+    // chi2 / dof of the chosen model (noise from the most flexible fit) above this: poor, the
+    // model itself is wrong (e.g. a forced sphere on soft-iron data).
+    double max_chi2_ratio = 4.0;
     bool use_accel = true;             // use accelerometer readings for the dip constraint
     // Accelerometer readings whose magnitude differs from the median by more than this are not
     // used (the sensor was accelerating), m/s^2.
