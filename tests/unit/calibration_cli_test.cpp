@@ -7,6 +7,7 @@
 #include <fstream>
 #include <string>
 
+#include "atomic_file.hpp"
 #include "calibration_json.hpp"
 #include "calibration_sim.hpp"
 
@@ -79,8 +80,8 @@ TEST_F(CalibrateCli, GoodFitWritesJsonAndPlot) {
   mc.hard_iron_uT = cal->hard_iron_uT;
   mc.soft_iron = cal->soft_iron;
   EXPECT_LE(heading_rms_error_deg(mc, c), 0.3);
-  std::ifstream svg(path("cal.svg"));
-  std::string text((std::istreambuf_iterator<char>(svg)), std::istreambuf_iterator<char>());
+  std::string text;
+  ASSERT_TRUE(ecompass::cli::read_file(path("cal.svg"), text, error)) << error;
   EXPECT_NE(text.find("<svg"), std::string::npos);
   EXPECT_NE(text.find("calibrated"), std::string::npos);
 }
