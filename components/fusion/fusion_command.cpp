@@ -38,7 +38,7 @@ struct FusionConfig {
   double declination_deg = std::numeric_limits<double>::quiet_NaN();
   std::vector<double> position;  // lat, lon, height_m
   int strength = 100;
-  double align_window_s = 0.03;
+  double align_window_s = 0.5;
   double stale_after_s = 0.5;
 };
 
@@ -94,7 +94,8 @@ int run_fusion(FusionConfig& cfg) {
   spdlog::info("fusing sensor '{}' with {} (ownership strength {}) on domain {}", sensor,
                fusion::to_string(*kind), cfg.strength, p.config().domain_id);
 
-  fusion_component::SampleAligner aligner(static_cast<std::int64_t>(cfg.align_window_s * 1e9));
+  fusion_component::SampleAligner aligner(std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+      std::chrono::duration<double>(cfg.align_window_s)));
   InputWatch watch[3] = {{"gyro"}, {"accel"}, {"mag"}};
   std::uint64_t headings = 0, deadline_missed = 0, liveliness_lost = 0, stale_events = 0;
   std::uint64_t heading_seq = 0;
@@ -260,7 +261,7 @@ void add_fusion_command(CLI::App& app, Command& command) {
       ->expected(3);
   sub->add_option("--strength", cfg->strength, "Ownership strength of ecompass/heading (highest live wins)")
       ->capture_default_str();
-  sub->add_option("--align-window", cfg->align_window_s, "Time-alignment window, s")->capture_default_str();
+  sub->add_option("--align-window", cfg->align_window_s, "An input silent this long (wall time) stops holding the others back in time alignment, s")->capture_default_str();
   sub->add_option("--stale-after", cfg->stale_after_s, "An input silent this long is stale, s")
       ->capture_default_str();
   sub->callback([cfg, &command] { command.run = [cfg] { return run_fusion(*cfg); }; });

@@ -9,11 +9,13 @@
 
 #include <array>
 #include <map>
+#include <thread>
 
 #include "commands.hpp"
 #include "ecompass.h"
 #include "ecompassPubSubTypes.h"
 #include "ecompass/component/common_options.hpp"
+#include "ecompass/component/shutdown.hpp"
 #include "ecompass/component/status_reporter.hpp"
 #include "ecompass/dds/bounded.hpp"
 #include "ecompass/dds/participant.hpp"
@@ -43,6 +45,7 @@ struct ReaderConfig {
   double mag_rate = 100, accel_rate = 200, gyro_rate = 200;
   bool fd = false;
   std::string dbc, mapping, filter;
+  double wait_subscribers_s = -1;  // <0: 5 s for a log or the simulator, 0 for a live bus
 };
 
 // Publishes decoded samples; one writer per sensor kind, one sequence per (kind, sensor).
@@ -108,6 +111,23 @@ class RawPublisher {
     c.emplace_back("published_gyro", published_[2]);
     c.emplace_back("write_failures", write_failures_);
   }
+  // Waits until every writer has a matched subscriber (or the timeout): samples written before
+  // a VOLATILE reader matched are never delivered to it, which matters for a log replayed as
+  // fast as possible. Returns whether all matched.
+  bool wait_for_subscribers(std::chrono::duration<double> timeout) {
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    eprosima::fastdds::dds::PublicationMatchedStatus st;
+    for (auto* w : {mag_, accel_, gyro_}) {
+      while (true) {
+        w->get_publication_matched_status(st);
+        if (st.current_count > 0) break;
+        if (std::chrono::steady_clock::now() >= deadline || component::shutdown_requested()) return false;
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      }
+    }
+    return true;
+  }
+
   // Reliable delivery of what was written before the process exits.
   void flush() {
     const eprosima::fastrtps::Duration_t wait(5, 0);
@@ -215,6 +235,11 @@ int run_reader(ReaderConfig& cfg) {
   spdlog::info("reading {} with {} + {}; publishing sensor '{}' on domain {}", source->describe(),
                cfg.dbc, cfg.mapping, cfg.common.sensor_id, participant.config().domain_id);
 
+  const double wait_s = cfg.wait_subscribers_s >= 0 ? cfg.wait_subscribers_s : (cfg.can.empty() ? 5.0 : 0.0);
+  if (wait_s > 0 && !publisher.wait_for_subscribers(std::chrono::duration<double>(wait_s))) {
+    spdlog::warn("not every raw topic has a subscriber after {:.1f} s; starting anyway", wait_s);
+  }
+
   transport::BusStateTracker bus;
   std::uint64_t bus_events = 0;
   std::string state_detail = "running";
@@ -296,6 +321,8 @@ void add_reader_command(CLI::App& app, Command& command) {
   sub->add_option("--mag-rate", cfg->mag_rate, "Simulated magnetometer rate, Hz")->capture_default_str();
   sub->add_option("--accel-rate", cfg->accel_rate, "Simulated accelerometer rate, Hz")->capture_default_str();
   sub->add_option("--gyro-rate", cfg->gyro_rate, "Simulated gyroscope rate, Hz")->capture_default_str();
+  sub->add_option("--wait-subscribers", cfg->wait_subscribers_s,
+                  "Seconds to wait for subscribers before replaying (default 5 for --candump/--sim, 0 for --can)");
   sub->add_flag("--fd", cfg->fd, "Use the CAN FD variant of the reference module");
   sub->add_option("--dbc", cfg->dbc, "DBC file (default: the reference module in deploy/can/)");
   sub->add_option("--mapping", cfg->mapping, "Signal mapping YAML (default: the reference module)");

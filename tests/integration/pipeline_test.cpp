@@ -1,0 +1,295 @@
+// The DDS pipeline, each component its own process (confined to a private network namespace
+// by ctest): the full chain from a candump log matches the offline tools, zero loss at 1 kHz,
+// late joiners, a restarted calibrator, stale input after the reader dies, two sensors kept
+// apart, and Cyclone DDS on both ends of the contract.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <csignal>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "process.hpp"
+
+namespace {
+using ecompass::test::bin;
+using ecompass::test::ChildProcess;
+using namespace std::chrono_literals;
+
+using Row = std::map<std::string, std::string>;
+
+// CSV rows from a child's output (lines after the header that starts with `first_column`).
+std::vector<Row> csv_rows(const std::string& text, const std::string& first_column) {
+  std::vector<Row> rows;
+  std::istringstream in(text);
+  std::string line;
+  std::vector<std::string> header;
+  auto split = [](const std::string& l) {
+    std::vector<std::string> out;
+    std::string cell;
+    std::istringstream s(l);
+    while (std::getline(s, cell, ',')) out.push_back(cell);
+    return out;
+  };
+  while (std::getline(in, line)) {
+    if (header.empty()) {
+      if (line.rfind(first_column + ",", 0) == 0) header = split(line);
+      continue;
+    }
+    auto cells = split(line);
+    if (cells.size() < header.size()) continue;  // a log line between rows
+    Row r;
+    for (std::size_t i = 0; i < header.size(); ++i) r[header[i]] = cells[i];
+    rows.push_back(std::move(r));
+  }
+  return rows;
+}
+
+std::string read_file(const std::string& path) {
+  std::ifstream in(path);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+int run(const std::vector<std::string>& argv, const std::string& log) {
+  ChildProcess p(argv, log);
+  return p.wait_for(120s).value_or(-1);
+}
+
+bool eventually(const std::function<bool()>& ok, std::chrono::seconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < deadline) {
+    if (ok()) return true;
+    std::this_thread::sleep_for(50ms);
+  }
+  return ok();
+}
+
+double wrap180(double d) {
+  d = std::fmod(d + 180.0, 360.0);
+  if (d < 0) d += 360.0;
+  return d - 180.0;
+}
+
+class Pipeline : public ecompass::test::DdsTest {
+ protected:
+  std::string dir_ = ecompass::test::make_temp_dir("pipeline_");
+  std::string path(const std::string& name) const { return dir_ + "/" + name; }
+  std::vector<std::string> cmd(std::initializer_list<std::string> args) const {
+    std::vector<std::string> v{bin("ecompass")};
+    v.insert(v.end(), args);
+    return v;
+  }
+};
+
+TEST_F(Pipeline, CandumpLogThroughTheChainMatchesOfflineFuse) {
+  ASSERT_EQ(run(cmd({"sim", "--scenario", "tumble", "--duration", "20", "--seed", "3", "--output",
+                     path("a.log"), "--truth", path("truth.csv")}), path("sim.txt")), 0)
+      << read_file(path("sim.txt"));
+  ASSERT_EQ(run(cmd({"decode", "--input", path("a.log"), "--output", path("in.csv")}), path("dec.txt")), 0);
+  ASSERT_EQ(run(cmd({"calibrate", "--input", path("in.csv"), "--output", path("cal.json")}), path("cal.txt")), 0)
+      << read_file(path("cal.txt"));
+  ASSERT_EQ(run(cmd({"fuse", "--input", path("in.csv"), "--calibration", path("cal.json"), "--output",
+                     path("off.csv")}), path("fuse.txt")), 0) << read_file(path("fuse.txt"));
+
+  ChildProcess echo(cmd({"echo", "ecompass/heading", "--csv", "--duration", "60", "--sensor-id", "imu0"}),
+                    path("echo.txt"));
+  ChildProcess calibrator(cmd({"calibrator", "--calibration", path("cal.json"), "--state", path("st.json")}),
+                          path("calibrator.txt"));
+  ChildProcess fusion(cmd({"fusion", "--filter", "ekf"}), path("fusion.txt"));
+  // Paced at twice real time: ecompass/heading is KEEP_LAST 1 (a current value, not a log), so
+  // a subscriber sees every heading only when they are not written in one burst.
+  ChildProcess reader(cmd({"reader", "--candump", path("a.log"), "--pace", "--speed", "2"}), path("reader.txt"));
+  ASSERT_EQ(reader.wait_for(120s).value_or(-1), 0) << reader.output();
+  const auto offline = csv_rows(read_file(path("off.csv")), "t_s");
+  ASSERT_EQ(offline.size(), 4000u);
+  ASSERT_TRUE(eventually([&] { return csv_rows(echo.output(), "sensor_id").size() >= 3900; }, 30s))
+      << csv_rows(echo.output(), "sensor_id").size() << " headings\n" << fusion.output();
+  fusion.stop();
+  echo.stop();
+  // The log's stamps start at 0, so the heading's stamp is the offline t_s.
+  std::map<long long, double> live;
+  for (const auto& r : csv_rows(echo.output(), "sensor_id")) {
+    live[std::llround(std::stod(r.at("stamp_s")) * 1e3)] = std::stod(r.at("magnetic_heading_deg"));
+  }
+  double worst = 0, sum_sq = 0;
+  int compared = 0;
+  for (const auto& r : offline) {
+    const long long ms = std::llround(std::stod(r.at("t_s")) * 1e3);
+    if (ms < 2000) continue;  // start-up
+    auto it = live.find(ms);
+    if (it == live.end()) continue;
+    const double d = wrap180(it->second - std::stod(r.at("heading_deg")));
+    worst = std::max(worst, std::abs(d));
+    sum_sq += d * d;
+    ++compared;
+  }
+  ASSERT_GT(compared, 2500) << "live and offline time steps do not line up";
+  // Same filter, same samples in the same order: the same numbers up to CSV rounding.
+  EXPECT_LT(std::sqrt(sum_sq / compared), 0.05) << "RMS live-offline difference";
+  EXPECT_LT(worst, 0.5);
+}
+
+TEST_F(Pipeline, ZeroSampleLossAt1kHzPerSensor) {
+  std::vector<std::unique_ptr<ChildProcess>> echos;
+  for (const char* topic : {"ecompass/raw/mag", "ecompass/raw/accel", "ecompass/raw/gyro"}) {
+    echos.push_back(std::make_unique<ChildProcess>(
+        cmd({"echo", topic, "--csv", "--duration", "40"}), path(std::string(topic).substr(13) + ".txt")));
+  }
+  std::this_thread::sleep_for(3s);
+  ChildProcess reader(cmd({"reader", "--sim", "static", "--sim-duration", "10", "--mag-rate", "1000",
+                           "--accel-rate", "1000", "--gyro-rate", "1000"}), path("reader.txt"));
+  ASSERT_EQ(reader.wait_for(60s).value_or(-1), 0) << reader.output();
+  for (auto& e : echos) {
+    ASSERT_TRUE(eventually([&] { return csv_rows(e->output(), "sensor_id").size() >= 10000; }, 20s))
+        << csv_rows(e->output(), "sensor_id").size();
+    e->stop();
+    const auto rows = csv_rows(e->output(), "sensor_id");
+    std::set<unsigned long long> seqs;
+    for (const auto& r : rows) seqs.insert(std::stoull(r.at("seq")));
+    EXPECT_GE(rows.size(), 10000u);
+    EXPECT_EQ(seqs.size(), rows.size()) << "duplicates";
+    ASSERT_FALSE(seqs.empty());
+    EXPECT_EQ(*seqs.begin(), 0u);
+    EXPECT_EQ(*seqs.rbegin(), seqs.size() - 1) << "a gap: samples were lost";
+  }
+}
+
+TEST_F(Pipeline, LateJoinersGetTheCalibrationAndHeadingAtOnceAndARestartedCalibratorResumes) {
+  ChildProcess calibrator(cmd({"calibrator", "--state", path("state.json"), "--reset"}), path("cal1.txt"));
+  ChildProcess fusion(cmd({"fusion"}), path("fusion.txt"));
+  std::this_thread::sleep_for(2s);
+  ChildProcess reader(cmd({"reader", "--sim", "tumble", "--sim-duration", "40", "--speed", "4"}),
+                      path("reader.txt"));
+  ASSERT_EQ(reader.wait_for(60s).value_or(-1), 0) << reader.output();
+  std::this_thread::sleep_for(1s);
+  // A subscriber that joins after everything was written gets the newest calibration and heading.
+  ChildProcess late_cal(cmd({"echo", "calibration/mag", "--csv", "--samples", "1", "--duration", "5"}),
+                        path("late_cal.txt"));
+  ChildProcess late_heading(cmd({"echo", "heading", "--csv", "--samples", "1", "--duration", "5"}),
+                            path("late_heading.txt"));
+  ASSERT_EQ(late_cal.wait_for(20s).value_or(-1), 0);
+  ASSERT_EQ(late_heading.wait_for(20s).value_or(-1), 0);
+  const auto cal_rows = csv_rows(late_cal.output(), "sensor_id");
+  ASSERT_EQ(cal_rows.size(), 1u) << late_cal.output() << calibrator.output();
+  EXPECT_EQ(csv_rows(late_heading.output(), "sensor_id").size(), 1u) << late_heading.output();
+  // The simulator's hard iron is (18, -9.5, 31) uT.
+  EXPECT_NEAR(std::stod(cal_rows[0].at("hard_x")), 18.0, 1.0);
+  EXPECT_NEAR(std::stod(cal_rows[0].at("hard_z")), 31.0, 1.0);
+
+  // Stop (state flushed), restart with no reader running: the same calibration is back at once.
+  EXPECT_EQ(calibrator.stop(), 0) << calibrator.output();
+  ChildProcess restarted(cmd({"calibrator", "--state", path("state.json")}), path("cal2.txt"));
+  ChildProcess again(cmd({"echo", "calibration/mag", "--csv", "--samples", "1", "--duration", "10"}),
+                     path("again.txt"));
+  ASSERT_EQ(again.wait_for(20s).value_or(-1), 0);
+  const auto resumed = csv_rows(again.output(), "sensor_id");
+  ASSERT_EQ(resumed.size(), 1u) << restarted.output();
+  EXPECT_EQ(resumed[0].at("hard_x"), cal_rows[0].at("hard_x"));
+  EXPECT_EQ(resumed[0].at("seq"), cal_rows[0].at("seq"));
+  EXPECT_NE(restarted.output().find("resumed calibration"), std::string::npos) << restarted.output();
+}
+
+TEST_F(Pipeline, KillingTheReaderMakesFusionReportStaleInputWithinTheDeadline) {
+  ChildProcess calibrator(cmd({"calibrator", "--state", path("s.json"), "--reset"}), path("cal.txt"));
+  ChildProcess fusion(cmd({"fusion", "--stale-after", "0.5"}), path("fusion.txt"));
+  ChildProcess echo(cmd({"echo", "heading", "--csv", "--duration", "40"}), path("echo.txt"));
+  std::this_thread::sleep_for(2s);
+  ChildProcess reader(cmd({"reader", "--sim", "drive", "--sim-duration", "60"}), path("reader.txt"));
+  ASSERT_TRUE(eventually([&] { return csv_rows(echo.output(), "sensor_id").size() > 200; }, 20s))
+      << fusion.output();
+  reader.signal(SIGKILL);
+  const auto killed = std::chrono::steady_clock::now();
+  auto stale_seen = [&] {
+    for (const auto& r : csv_rows(echo.output(), "sensor_id")) {
+      if (std::stoul(r.at("status_flags")) & 0x20u) return true;  // HEADING_FLAG_STALE_INPUT
+    }
+    return false;
+  };
+  ASSERT_TRUE(eventually(stale_seen, 10s)) << fusion.output();
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - killed).count();
+  // Deadline 0.5 s; polling and delivery add a little. Generous bound for a loaded 2-core host.
+  EXPECT_LT(seconds, 3.0);
+  EXPECT_NE(fusion.output().find("stale"), std::string::npos);
+}
+
+TEST_F(Pipeline, TwoReadersWithDifferentSensorIdsStaySeparateEndToEnd) {
+  std::vector<std::unique_ptr<ChildProcess>> procs;
+  for (const char* id : {"front", "rear"}) {
+    procs.push_back(std::make_unique<ChildProcess>(
+        cmd({"calibrator", "--sensor-id", id, "--state", path(std::string(id) + ".json"), "--reset"}),
+        path(std::string("cal_") + id + ".txt")));
+    procs.push_back(std::make_unique<ChildProcess>(cmd({"fusion", "--sensor-id", id}),
+                                                   path(std::string("fus_") + id + ".txt")));
+  }
+  ChildProcess echo_front(cmd({"echo", "heading", "--csv", "--duration", "40", "--sensor-id", "front"}),
+                          path("front.txt"));
+  ChildProcess echo_all(cmd({"echo", "heading", "--csv", "--duration", "40"}), path("all.txt"));
+  std::this_thread::sleep_for(2s);
+  // front sits still; rear turns on a turntable.
+  ChildProcess r1(cmd({"reader", "--sensor-id", "front", "--sim", "static", "--sim-duration", "8"}), path("r1.txt"));
+  ChildProcess r2(cmd({"reader", "--sensor-id", "rear", "--sim", "turntable", "--sim-duration", "8", "--seed", "9"}),
+                  path("r2.txt"));
+  ASSERT_EQ(r1.wait_for(60s).value_or(-1), 0) << r1.output();
+  ASSERT_EQ(r2.wait_for(60s).value_or(-1), 0) << r2.output();
+  std::this_thread::sleep_for(2s);
+  echo_front.stop();
+  echo_all.stop();
+  std::map<std::string, std::set<std::string>> producers;
+  std::map<std::string, std::vector<double>> heading;
+  for (const auto& r : csv_rows(echo_all.output(), "sensor_id")) {
+    producers[r.at("sensor_id")].insert(r.at("producer"));
+    heading[r.at("sensor_id")].push_back(std::stod(r.at("magnetic_heading_deg")));
+  }
+  ASSERT_EQ(producers.size(), 2u) << echo_all.output().substr(0, 2000);
+  ASSERT_EQ(producers["front"].size(), 1u);
+  ASSERT_EQ(producers["rear"].size(), 1u);
+  EXPECT_NE(*producers["front"].begin(), *producers["rear"].begin());
+  for (const auto& r : csv_rows(echo_front.output(), "sensor_id")) EXPECT_EQ(r.at("sensor_id"), "front");
+  auto spread = [](const std::vector<double>& v) {
+    double lo = 1e9, hi = -1e9;
+    for (std::size_t i = v.size() / 2; i < v.size(); ++i) lo = std::min(lo, v[i]), hi = std::max(hi, v[i]);
+    return hi - lo;
+  };
+  EXPECT_LT(spread(heading["front"]), 20.0) << "the still module's heading must not follow the turning one";
+  EXPECT_GT(spread(heading["rear"]), 45.0) << "the turntable module must turn";
+}
+
+TEST_F(Pipeline, CycloneDdsSubscribesToHeadingAndFeedsRawSamples) {
+  if (!std::getenv("ECOMPASS_NETNS")) {
+    GTEST_SKIP() << "Cyclone DDS discovery needs the private namespace with loopback multicast "
+                    "(run through tests/support/in_private_netns.sh)";
+  }
+  const std::string cyc_sub = bin("cyclone_heading_sub"), cyc_pub = bin("cyclone_raw_pub");
+  ChildProcess calibrator(cmd({"calibrator", "--sensor-id", "cyc", "--state", path("c.json"), "--reset"}),
+                          path("cal.txt"));
+  ChildProcess fusion(cmd({"fusion", "--sensor-id", "cyc"}), path("fusion.txt"));
+  ChildProcess cyclone_reader({cyc_sub, "cyc", "50", "40"}, path("cyc_sub.txt"));
+  std::this_thread::sleep_for(2s);
+  // A Cyclone writer holds a still, level module pointing at 120 deg.
+  ChildProcess cyclone_writer({cyc_pub, "cyc", "120", "100", "8"}, path("cyc_pub.txt"));
+  ASSERT_EQ(cyclone_reader.wait_for(60s).value_or(-1), 0)
+      << cyclone_reader.output() << "\n--- fusion:\n" << fusion.output();
+  EXPECT_EQ(cyclone_writer.wait_for(30s).value_or(-1), 0) << cyclone_writer.output();
+  // The Fast DDS fusion processed the Cyclone samples, and Cyclone read the result.
+  std::istringstream in(cyclone_reader.output());
+  std::string line;
+  int n = 0;
+  double last = NAN;
+  while (std::getline(in, line)) {
+    if (line.rfind("heading ", 0) != 0) continue;
+    ++n;
+    last = std::stod(line.substr(line.find("deg=") + 4));
+    EXPECT_NE(line.find("producer=fusion-"), std::string::npos) << line;
+  }
+  EXPECT_EQ(n, 50);
+  EXPECT_NEAR(wrap180(last - 120.0), 0.0, 3.0) << "heading of the Cyclone-fed module";
+}
+
+}  // namespace
