@@ -45,7 +45,9 @@ double OnlineCalibrator::separation_scale() const {
   mean /= static_cast<double>(buffer_.size());
   double ss = 0.0;
   for (const auto& s : buffer_) ss += (s.mag_uT - mean).squaredNorm();
-  return std::max(std::sqrt(ss / static_cast<double>(buffer_.size())), 1.0);
+  // Floor at the weakest field the fit accepts: a module at rest (a parked vehicle) spreads its
+  // readings only by noise, and without a floor every noisy repeat would be kept and refitted.
+  return std::max(std::sqrt(ss / static_cast<double>(buffer_.size())), params_.fit.min_field_uT);
 }
 
 bool OnlineCalibrator::near_duplicate(const Eigen::Vector3d& mag) const {

@@ -354,6 +354,7 @@ int run_calibrator(CalibratorConfig& cfg) {
       save();
       last_save = std::chrono::steady_clock::now();
     }
+    if (!status.due()) continue;  // progress() bins the whole buffer: only when reporting
     const auto pr = calibrator.progress();
     status.report(active.valid ? (active.sample.quality() == QUALITY_POOR ? HEALTH_WARNING : HEALTH_OK)
                                : HEALTH_WARNING,

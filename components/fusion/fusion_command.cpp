@@ -8,6 +8,7 @@
 //
 // Status counters: mag_in, accel_in, gyro_in, headings_out, late_samples, deadline_missed,
 // liveliness_lost, stale_events.
+#include <fastdds/dds/core/condition/WaitSet.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <spdlog/spdlog.h>
 
@@ -134,9 +135,12 @@ int run_fusion(FusionConfig& cfg) {
     }
     return 0u;
   };
-  // One heading per time step: after every sample of a stamp has gone into the filter.
+  // One heading per time step, written as soon as every sample of its stamp went into the
+  // filter: at the next stamp, or when the aligner's watermark says the step is complete.
+  bool current_written = true;
   auto feed = [&](const fusion_component::AlignedSample& s) {
-    if (s.stamp_ns != current_stamp && current_stamp != INT64_MIN) write_heading(stale_flags());
+    if (s.stamp_ns != current_stamp && !current_written) write_heading(stale_flags());
+    if (s.stamp_ns != current_stamp) current_written = false;
     current_stamp = s.stamp_ns;
     switch (s.input) {
       case Input::kGyro: estimator.update_gyro(s.stamp_ns, s.value); break;
@@ -158,8 +162,15 @@ int run_fusion(FusionConfig& cfg) {
   component::RunBound bound(cfg.common);
   const auto stale_after = std::chrono::duration<double>(cfg.stale_after_s);
   auto last_stale_publish = std::chrono::steady_clock::now();
+  // Wake on data from any input (not just one reader's): latency is one hop, not a poll period.
+  eprosima::fastdds::dds::WaitSet waitset;
+  for (auto* r : {&mag_reader, &accel_reader, &gyro_reader, &cal_reader}) {
+    r->get_statuscondition().set_enabled_statuses(eprosima::fastdds::dds::StatusMask::data_available());
+    waitset.attach_condition(r->get_statuscondition());
+  }
+  eprosima::fastdds::dds::ConditionSeq active;
   while (!bound.done(headings)) {
-    accel_reader.wait_for_unread_message(eprosima::fastrtps::Duration_t(0, 20000000));
+    waitset.wait(active, eprosima::fastrtps::Duration_t(0, 20000000));
     eprosima::fastdds::dds::SampleInfo info;
     MagCalibration cal;
     while (cal_reader.take_next_sample(&cal, &info) == ReturnCode_t::RETCODE_OK) {
@@ -191,7 +202,10 @@ int run_fusion(FusionConfig& cfg) {
       }
       aligner.push(dds::to_ns(m.stamp()), Input::kMag, dds::to_eigen(m.field_uT()));
     }
-    aligner.release(feed);
+    if (aligner.release(feed) >= current_stamp && !current_written) {
+      write_heading(stale_flags());
+      current_written = true;
+    }
 
     // Staleness: local arrival gaps, and what DDS itself reports.
     eprosima::fastdds::dds::RequestedDeadlineMissedStatus dm;
@@ -228,6 +242,7 @@ int run_fusion(FusionConfig& cfg) {
     for (const auto& w : watch) {
       if (w.stale) stale_names += std::string(stale_names.empty() ? "" : ",") + w.name;
     }
+    if (!status.due()) continue;
     const auto e = estimator.estimate();
     status.report(stale_names.empty() ? (e.valid ? HEALTH_OK : HEALTH_WARNING) : HEALTH_ERROR,
                   stale_names.empty()
@@ -241,7 +256,7 @@ int run_fusion(FusionConfig& cfg) {
                    {"stale_events", stale_events}});
   }
   aligner.release(feed, true);
-  write_heading(stale_flags());
+  if (!current_written) write_heading(stale_flags());
   heading_writer.wait_for_acknowledgments(eprosima::fastrtps::Duration_t(3, 0));
   status.report(HEALTH_STOPPED, "stopped", std::numeric_limits<double>::quiet_NaN(),
                 {{"headings_out", headings}}, true);

@@ -54,11 +54,12 @@ class SampleAligner {
   }
 
   // Releases, in order, the samples every live input has caught up with (all when `flush`).
+  // Returns the watermark: every time step up to it is complete (INT64_MIN: none yet).
   template <typename Fn>
-  void release(Fn&& fn, bool flush = false, Clock::time_point now = Clock::now()) {
+  std::int64_t release(Fn&& fn, bool flush = false, Clock::time_point now = Clock::now()) {
     // At start-up an input may simply not have spoken yet: wait for all three, or for 2 x hold.
     const bool all_seen = inputs_[0].seen && inputs_[1].seen && inputs_[2].seen;
-    if (!flush && !all_seen && (!started_ || now - first_arrival_ < 2 * hold_)) return;
+    if (!flush && !all_seen && (!started_ || now - first_arrival_ < 2 * hold_)) return INT64_MIN;
     std::int64_t limit = INT64_MAX;
     bool any_live = false;
     for (const auto& w : inputs_) {
@@ -76,6 +77,7 @@ class SampleAligner {
       released_any_ = true;
       fn(s);
     }
+    return flush ? INT64_MAX : limit;
   }
   std::uint64_t late() const { return late_; }
   std::size_t pending() const { return pending_.size(); }

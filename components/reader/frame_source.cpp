@@ -84,7 +84,15 @@ class SimSource : public FrameSource {
                     std::chrono::nanoseconds, std::string&) override {
     auto f = gen_.next_frame();
     if (!f) return SourceStatus::kEnd;
-    if (speed_ > 0) pacer_.wait_until_due(f->frame.stamp_ns);
+    if (speed_ == 1.0) {
+      // Real time: the frame is due at its stamp on the wall clock, so the stamp is the time it
+      // goes out, as a kernel receive timestamp would be (and latency figures mean something).
+      std::this_thread::sleep_until(std::chrono::system_clock::time_point(
+          std::chrono::duration_cast<std::chrono::system_clock::duration>(
+              std::chrono::nanoseconds(f->frame.stamp_ns))));
+    } else if (speed_ > 0) {
+      pacer_.wait_until_due(f->frame.stamp_ns);
+    }
     frames.push_back(f->frame);
     return SourceStatus::kFrames;
   }

@@ -291,7 +291,7 @@ int run_reader(ReaderConfig& cfg) {
       health = HEALTH_OK;
       state_detail = std::string("reading ") + source->describe();
     }
-    status.report(health, state_detail, std::numeric_limits<double>::quiet_NaN(), counters());
+    if (status.due()) status.report(health, state_detail, std::numeric_limits<double>::quiet_NaN(), counters());
   }
   publisher.flush();
   const auto d = decoder.counters();

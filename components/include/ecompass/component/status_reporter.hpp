@@ -21,6 +21,8 @@ class StatusReporter {
                  std::string sensor_id,
                  std::chrono::milliseconds period = std::chrono::milliseconds(1000));
 
+  // Whether report() would write now (lets callers skip building an expensive status).
+  bool due() const { return !written_ || std::chrono::steady_clock::now() - last_ >= period_; }
   // Writes when `force` or the period has elapsed since the last write. Returns true if written.
   bool report(Health health, const std::string& detail, double progress_pct,
               const Counters& counters, bool force = false);

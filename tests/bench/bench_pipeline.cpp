@@ -1,0 +1,222 @@
+// bench_pipeline: end-to-end latency of the DDS pipeline beside a bare Fast DDS relay of the same
+// shape, measured in the same run, plus CPU and resident memory per component.
+//   bench_pipeline [SECONDS_PER_RUN=15]
+// Pipeline: `ecompass reader --sim static` -> calibrator -> fusion -> this subscriber; latency =
+// arrival of ecompass/heading minus its stamp (the stamp of the newest sample used, which the
+// in-process simulator sets to the frame's due time; on a live bus it is the kernel receive
+// timestamp). Relay: a source writes MagSample stamped at write time -> relay -> relay -> this
+// subscriber, same QoS profiles, no computation. Both at 100 Hz and 1 kHz per sensor.
+// DDS stays on 127.0.0.1 (ECOMPASS_LOOPBACK=1 is forced).
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+#include <fcntl.h>
+#include <cmath>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "ecompass.h"
+#include "ecompassPubSubTypes.h"
+#include "ecompass/dds/participant.hpp"
+#include "ecompass/dds/time.hpp"
+#include "ecompass/dds/topics.hpp"
+
+extern char** environ;
+
+namespace {
+using Clock = std::chrono::steady_clock;
+using namespace ecompass;
+
+volatile sig_atomic_t g_stop = 0;
+void on_signal(int) { g_stop = 1; }
+
+ecompass::dds::ParticipantConfig cfg(const char* name) {
+  ecompass::dds::ParticipantConfig c;
+  c.name = name;
+  c.loopback_only = true;
+  return ecompass::dds::with_environment(c);
+}
+
+pid_t spawn(std::vector<std::string> args) {
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = -1;
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
+  posix_spawn_file_actions_addopen(&fa, 2, "/dev/null", O_WRONLY, 0);
+  if (posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ) != 0) {
+    std::fprintf(stderr, "cannot start %s\n", argv[0]);
+    std::exit(1);
+  }
+  posix_spawn_file_actions_destroy(&fa);
+  return pid;
+}
+
+void stop(pid_t pid) {
+  kill(pid, SIGTERM);
+  int st = 0;
+  for (int i = 0; i < 100; ++i) {
+    if (waitpid(pid, &st, WNOHANG) == pid) return;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  kill(pid, SIGKILL);
+  waitpid(pid, &st, 0);
+}
+
+struct ProcSample {
+  double cpu_s = 0;  // utime + stime
+  double rss_mb = 0;
+};
+ProcSample proc(pid_t pid) {
+  ProcSample s;
+  std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
+  std::string line;
+  std::getline(stat, line);
+  auto rp = line.rfind(')');
+  if (rp != std::string::npos) {
+    std::istringstream in(line.substr(rp + 2));
+    std::string f;
+    std::vector<std::string> fields;
+    while (in >> f) fields.push_back(f);
+    if (fields.size() > 13) {
+      s.cpu_s = (std::stod(fields[11]) + std::stod(fields[12])) / static_cast<double>(sysconf(_SC_CLK_TCK));
+    }
+  }
+  std::ifstream status("/proc/" + std::to_string(pid) + "/status");
+  while (std::getline(status, line)) {
+    if (line.rfind("VmRSS:", 0) == 0) s.rss_mb = std::stod(line.substr(6)) / 1024.0;
+  }
+  return s;
+}
+
+struct Stats {
+  double p50 = NAN, p99 = NAN;
+  std::size_t n = 0;
+};
+Stats stats(std::vector<double> v) {
+  Stats s;
+  s.n = v.size();
+  if (v.empty()) return s;
+  std::sort(v.begin(), v.end());
+  s.p50 = v[v.size() / 2];
+  s.p99 = v[std::min(v.size() - 1, v.size() * 99 / 100)];
+  return s;
+}
+
+template <typename T, typename PubSub>
+std::vector<double> collect(const char* topic, const char* profile, double seconds, double warmup_s) {
+  ecompass::dds::Participant p(cfg("bench_sink"));
+  auto& reader = p.create_reader(p.topic<PubSub>(topic), p.reader_qos(profile));
+  std::vector<double> lat_us;
+  const auto start = Clock::now();
+  const auto end = start + std::chrono::duration<double>(seconds);
+  while (Clock::now() < end && !g_stop) {
+    reader.wait_for_unread_message(eprosima::fastrtps::Duration_t(0, 50000000));
+    T s;
+    eprosima::fastdds::dds::SampleInfo info;
+    while (reader.take_next_sample(&s, &info) == ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data) continue;
+      const double l = static_cast<double>(ecompass::dds::wall_clock_ns() - ecompass::dds::to_ns(s.stamp())) * 1e-3;
+      if (Clock::now() - start > std::chrono::duration<double>(warmup_s)) lat_us.push_back(l);
+    }
+  }
+  return lat_us;
+}
+
+// --- bare relay processes ---
+int run_source(double rate, double seconds) {
+  ecompass::dds::Participant p(cfg("bench_source"));
+  auto& w = p.create_writer(p.topic<MagSamplePubSubType>("bench/source"), p.writer_qos("ecompass.sample.writer"));
+  const auto period = std::chrono::duration<double>(1.0 / rate);
+  auto next = Clock::now();
+  const auto end = next + std::chrono::duration<double>(seconds);
+  std::uint64_t seq = 0;
+  while (!g_stop && Clock::now() < end) {
+    MagSample m;
+    m.sensor_id("bench");
+    m.seq(seq++);
+    m.stamp(ecompass::dds::to_stamp(ecompass::dds::wall_clock_ns()));
+    w.write(&m);
+    next += std::chrono::duration_cast<Clock::duration>(period);
+    std::this_thread::sleep_until(next);
+  }
+  return 0;
+}
+
+int run_relay(const std::string& in, const std::string& out) {
+  ecompass::dds::Participant p(cfg("bench_relay"));
+  auto& r = p.create_reader(p.topic<MagSamplePubSubType>(in), p.reader_qos("ecompass.sample.reader"));
+  auto& w = p.create_writer(p.topic<MagSamplePubSubType>(out), p.writer_qos("ecompass.sample.writer"));
+  while (!g_stop) {
+    r.wait_for_unread_message(eprosima::fastrtps::Duration_t(0, 50000000));
+    MagSample m;
+    eprosima::fastdds::dds::SampleInfo info;
+    while (r.take_next_sample(&m, &info) == ReturnCode_t::RETCODE_OK) {
+      if (info.valid_data) w.write(&m);
+    }
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  signal(SIGINT, on_signal);
+  signal(SIGTERM, on_signal);
+  setenv("ECOMPASS_LOOPBACK", "1", 1);
+  const std::string self = argv[0];
+  if (argc >= 4 && std::string(argv[1]) == "source") return run_source(std::atof(argv[2]), std::atof(argv[3]));
+  if (argc >= 4 && std::string(argv[1]) == "relay") return run_relay(argv[2], argv[3]);
+  const double seconds = argc > 1 ? std::atof(argv[1]) : 15.0;
+  const std::string ecompass_bin = std::string(ECOMPASS_BIN_DIR) + "/ecompass";
+  if (!std::getenv("ECOMPASS_DOMAIN")) setenv("ECOMPASS_DOMAIN", "42", 1);
+
+  std::printf("%-10s %-8s %10s %10s %8s\n", "path", "rate", "p50_us", "p99_us", "samples");
+  for (int rate : {100, 1000}) {
+    const std::string r = std::to_string(rate);
+    // Bare relay: source -> relay -> relay -> sink.
+    pid_t relay2 = spawn({self, "relay", "bench/hop1", "bench/hop2"});
+    pid_t relay1 = spawn({self, "relay", "bench/source", "bench/hop1"});
+    std::this_thread::sleep_for(std::chrono::seconds(2));
+    pid_t source = spawn({self, "source", r, std::to_string(seconds + 4)});
+    auto relay = stats(collect<MagSample, MagSamplePubSubType>("bench/hop2", "ecompass.sample.reader", seconds + 2, 2));
+    stop(source), stop(relay1), stop(relay2);
+    std::printf("%-10s %-8s %10.0f %10.0f %8zu\n", "relay", (r + " Hz").c_str(), relay.p50, relay.p99, relay.n);
+
+    // Pipeline.
+    const std::string dir = "/tmp/bench_pipeline_" + std::to_string(getpid());
+    pid_t cal = spawn({ecompass_bin, "calibrator", "--state", dir + "-state.json", "--reset"});
+    pid_t fus = spawn({ecompass_bin, "fusion"});
+    pid_t rd = spawn({ecompass_bin, "reader", "--sim", "static", "--sim-duration", std::to_string(seconds + 6),
+                      "--mag-rate", r, "--accel-rate", r, "--gyro-rate", r});
+    std::this_thread::sleep_for(std::chrono::seconds(3));
+    const ProcSample c0[3] = {proc(rd), proc(cal), proc(fus)};
+    const auto t0 = Clock::now();
+    auto pipe = stats(collect<Heading, HeadingPubSubType>(ecompass::dds::topics::kHeading, "ecompass.heading.reader", seconds, 1));
+    const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
+    const ProcSample c1[3] = {proc(rd), proc(cal), proc(fus)};
+    stop(rd), stop(fus), stop(cal);
+    std::remove((dir + "-state.json").c_str());
+    std::printf("%-10s %-8s %10.0f %10.0f %8zu   p50 ratio %.2f x relay\n", "pipeline", (r + " Hz").c_str(),
+                pipe.p50, pipe.p99, pipe.n, pipe.p50 / relay.p50);
+    const char* names[3] = {"reader", "calibrator", "fusion"};
+    for (int i = 0; i < 3; ++i) {
+      std::printf("    %-11s CPU %5.2f %% of one core, RSS %6.1f MB\n", names[i],
+                  100.0 * (c1[i].cpu_s - c0[i].cpu_s) / wall, c1[i].rss_mb);
+    }
+    std::fflush(stdout);
+  }
+  return 0;
+}
