@@ -261,6 +261,31 @@ TEST_F(Pipeline, TwoReadersWithDifferentSensorIdsStaySeparateEndToEnd) {
   EXPECT_GT(spread(heading["rear"]), 45.0) << "the turntable module must turn";
 }
 
+TEST_F(Pipeline, AStandbyFusionTakesOverWhenTheOwnerDies) {
+  ChildProcess calibrator(cmd({"calibrator", "--state", path("s.json"), "--reset"}), path("cal.txt"));
+  ChildProcess primary(cmd({"fusion", "--id", "fusion-primary", "--strength", "200"}), path("primary.txt"));
+  ChildProcess standby(cmd({"fusion", "--id", "fusion-standby", "--strength", "100"}), path("standby.txt"));
+  ChildProcess echo(cmd({"echo", "heading", "--csv", "--duration", "40"}), path("echo.txt"));
+  std::this_thread::sleep_for(2s);
+  ChildProcess reader(cmd({"reader", "--sim", "static", "--sim-duration", "30"}), path("reader.txt"));
+  auto producers_since = [&](std::size_t from) {
+    std::map<std::string, int> n;
+    const auto rows = csv_rows(echo.output(), "sensor_id");
+    for (std::size_t i = from; i < rows.size(); ++i) ++n[rows[i].at("producer")];
+    return n;
+  };
+  ASSERT_TRUE(eventually([&] { return csv_rows(echo.output(), "sensor_id").size() > 300; }, 20s));
+  // EXCLUSIVE ownership: only the strongest writer's samples reach the subscriber.
+  auto before = producers_since(100);
+  EXPECT_GT(before["fusion-primary"], 150);
+  EXPECT_EQ(before.count("fusion-standby"), 0u);
+  primary.signal(SIGKILL);
+  const std::size_t at_kill = csv_rows(echo.output(), "sensor_id").size();
+  // Once the owner's liveliness lease (2 s) lapses, the standby owns the instance.
+  ASSERT_TRUE(eventually([&] { return producers_since(at_kill)["fusion-standby"] > 100; }, 15s))
+      << echo.output().substr(0, 500) << standby.output();
+}
+
 TEST_F(Pipeline, CycloneDdsSubscribesToHeadingAndFeedsRawSamples) {
   if (!std::getenv("ECOMPASS_NETNS")) {
     GTEST_SKIP() << "Cyclone DDS discovery needs the private namespace with loopback multicast "
