@@ -20,7 +20,7 @@ namespace {
 
 struct StatusConfig {
   component::CommonOptions common;
-  double wait_s = 2.0;
+  double wait_s = 3.0;
 };
 
 int run_status(StatusConfig& cfg) {
