@@ -102,7 +102,11 @@ TEST_F(Pipeline, CandumpLogThroughTheChainMatchesOfflineFuse) {
                     path("echo.txt"));
   ChildProcess calibrator(cmd({"calibrator", "--calibration", path("cal.json"), "--state", path("st.json")}),
                           path("calibrator.txt"));
-  ChildProcess fusion(cmd({"fusion", "--filter", "ekf"}), path("fusion.txt"));
+  // A long alignment hold: on a loaded CI host the calibrator's hop can stall for more than the
+  // default 0.5 s, and then fusion would (rightly, live) stop waiting for the magnetometer; this
+  // test is about equal numbers for equal input, so it waits.
+  ChildProcess fusion(cmd({"fusion", "--filter", "ekf", "--align-window", "10", "--stale-after", "10"}),
+                      path("fusion.txt"));
   // Paced at twice real time: ecompass/heading is KEEP_LAST 1 (a current value, not a log), so
   // a subscriber sees every heading only when they are not written in one burst.
   ChildProcess reader(cmd({"reader", "--candump", path("a.log"), "--pace", "--speed", "2"}), path("reader.txt"));
