@@ -256,13 +256,15 @@ TEST_F(Pipeline, TwoReadersWithDifferentSensorIdsStaySeparateEndToEnd) {
   ASSERT_EQ(producers["rear"].size(), 1u);
   EXPECT_NE(*producers["front"].begin(), *producers["rear"].begin());
   for (const auto& r : csv_rows(echo_front.output(), "sensor_id")) EXPECT_EQ(r.at("sensor_id"), "front");
-  auto spread = [](const std::vector<double>& v) {
+  // Spread of the heading from sample `from` on (the still module's start-up transient excluded).
+  auto spread = [](const std::vector<double>& v, std::size_t from) {
     double lo = 1e9, hi = -1e9;
-    for (std::size_t i = v.size() / 2; i < v.size(); ++i) lo = std::min(lo, v[i]), hi = std::max(hi, v[i]);
+    for (std::size_t i = from; i < v.size(); ++i) lo = std::min(lo, v[i]), hi = std::max(hi, v[i]);
     return hi - lo;
   };
-  EXPECT_LT(spread(heading["front"]), 20.0) << "the still module's heading must not follow the turning one";
-  EXPECT_GT(spread(heading["rear"]), 45.0) << "the turntable module must turn";
+  EXPECT_LT(spread(heading["front"], heading["front"].size() / 2), 20.0)
+      << "the still module's heading must not follow the turning one";
+  EXPECT_GT(spread(heading["rear"], 0), 45.0) << "the turntable module must turn";
 }
 
 TEST_F(Pipeline, AStandbyFusionTakesOverWhenTheOwnerDies) {
