@@ -47,6 +47,9 @@ int publish(int count, const std::string& sensor, bool wait_reader, int linger_m
       std::fprintf(stderr, "heading_probe: no reader matched within 20 s\n");
       return 1;
     }
+    // The writer has matched the reader; give the reader's side of discovery time to match the
+    // writer too, or the first samples arrive from a writer it does not know yet.
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
   }
   for (int i = 0; i < count && !g_stop; ++i) {
     Heading h;
