@@ -242,10 +242,21 @@ void AttitudeEstimator::update_mag(std::int64_t t_ns, const Eigen::Vector3d& m_s
   }
   const MagneticDisturbanceResult md = mag_detector_.update(m, down_in_body(), dt_mag, gyro_norm);
   mag_disturbed_ = md.disturbed;
-  if (md.reject) return;
+  // Without a gyroscope the magnetometer is the only heading source: a rejected update leaves the
+  // KF's heading at its constant-rate extrapolation, right at rest but wrong within a fraction of a
+  // second while the sensor turns. So the KF rejects a disturbed field only at rest (the
+  // accelerometer's rest test) and otherwise de-weights it (as past the rejection budget).
+  // BROAD no-gyro heading RMSE: trial 02 5.44 -> 4.94 deg (the dip check on the KF's noisier down
+  // estimate also flags undisturbed samples), trial 28 96.1 -> 74.15 deg.
+  double variance_scale = md.variance_scale;
+  if (md.reject) {
+    if (uses_quaternion_filter() || rest_.at_rest()) return;
+    const double f = params_.mag_disturbance.rejection_factor;
+    variance_scale = f * f;
+  }
   const double dens = params_.filter == FilterKind::kKf ? params_.kf.heading_noise_density
                                                        : params_.noise.mag_heading_noise_density;
-  const double variance = dens * dens / interval(mag_update_ns_, t_ns) * md.variance_scale;
+  const double variance = dens * dens / interval(mag_update_ns_, t_ns) * variance_scale;
   switch (params_.filter) {
     case FilterKind::kEkf:
       ekf_.update_mag_heading(m, variance);

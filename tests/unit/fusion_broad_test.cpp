@@ -96,10 +96,22 @@ TEST(FusionBroad, Trial02WithoutGyroKf) {
   const Rmse r = score_trial("broad_02_excerpt.csv", FilterKind::kKf);
   report("02 kf", r);
   EXPECT_EQ(r.nonfinite_scored, 0u);
-  // Measured 3.22 deg heading on this excerpt (the full trial gives 5.36: the 4 deg target is
-  // met on this segment only, see the report).
-  EXPECT_LT(r.heading, 4.0);
-  EXPECT_LT(r.inclination, 3.0);
+  // Measured 3.28 / 2.84 deg on this excerpt (the full trial gives 4.94 / 4.17: the 4 deg target
+  // is met on this segment only, see fusion/README.md for why).
+  EXPECT_LT(r.heading, 3.6);
+  EXPECT_LT(r.inclination, 3.2);
+}
+
+TEST(FusionBroad, Trial28MagnetPassWithoutGyroKf) {
+  // Without a gyroscope a disturbed field is de-weighted, not rejected (nothing else could turn
+  // the heading): the heading follows the motion past the magnet instead of freezing.
+  const Rmse r = score_trial("broad_28_excerpt.csv", FilterKind::kKf);
+  report("28 kf", r);
+  EXPECT_EQ(r.nonfinite_scored, 0u);
+  // Measured 46.4 / 19.2 deg on this excerpt (full trial 74.2 / 40.8; rejecting as the EKF does
+  // gave 96.1 heading on the full trial).
+  EXPECT_LT(r.heading, 52.0);
+  EXPECT_LT(r.inclination, 22.0);
 }
 
 TEST(FusionBroad, Trial28MagnetPassWithGyro) {

@@ -17,18 +17,22 @@
 namespace ecompass::fusion {
 
 struct HeadingKalmanFilterParams {
-  // White angular acceleration driving the constant-rate model. rad/s^2/sqrt(Hz). Default 5:
-  // lets the filter follow hand-held rotation (several rad/s, reversing within seconds).
-  double angular_acceleration_noise_density = 5.0;
+  // White angular acceleration driving the constant-rate model. rad/s^2/sqrt(Hz). Default 3:
+  // hand-held rotation changes its turn rate by about 3 rad/s (170 deg/s) within a second.
+  double angular_acceleration_noise_density = 3.0;
   // Correlation time of the turn rate. s. Default 1.
   double rate_correlation_time_s = 1.0;
   // Noise of the accelerometer/magnetometer solution fed to this filter, as densities
-  // (variance = density^2 / update interval). rad*sqrt(s). Defaults 0.05 (tilt) and 0.1
-  // (heading): in motion the solution's error is dominated by linear acceleration, which tilts
-  // the accelerometer solution by degrees for tenths of a second and leaks into the heading
-  // through the dip (x tan(dip)), so the heading is trusted about half as much as the tilt.
+  // (variance = density^2 / update interval). rad*sqrt(s). Default 0.05 for both. In motion the
+  // solution's error is dominated by linear acceleration, which tilts the accelerometer solution
+  // by degrees for tenths of a second; the heading error is mostly that same tilt error seen
+  // through the dip (x tan(dip)), not an independent noise. Filtering heading with the same
+  // dynamics as roll and pitch keeps the three lags equal, so the output is the orientation of a
+  // moment ago rather than a mix of two moments. (Previous defaults 5 rad/s^2/sqrt(Hz), 0.1 for
+  // heading; with these and the KF's de-weighting of disturbed fields, BROAD trial 02 without
+  // gyroscope: 5.36 -> 4.94 deg heading RMSE.)
   double tilt_noise_density = 0.05;
-  double heading_noise_density = 0.1;
+  double heading_noise_density = 0.05;
   // 1-sigma of the initial angles (from the first solution) and rates. rad, rad/s.
   double initial_angle_sigma = 0.1;
   double initial_rate_sigma = 1.0;
