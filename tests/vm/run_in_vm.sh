@@ -41,6 +41,8 @@
 #   ECOMPASS_VM_QEMU_ARGS   extra qemu flags (split on spaces)
 #   ECOMPASS_VM_PVH=0       boot the compressed bzImage instead of the unpacked ELF kernel (PVH)
 #   ECOMPASS_VM_KEEP=1      keep the per-run work directory (initramfs, console log)
+#   ECOMPASS_VM_STRIP=0     copy ELF files with their debug sections (default: objcopy
+#                           --strip-debug, which keeps the guest's RAM-backed root file system free)
 set -u -o pipefail
 
 readonly SKIP=77
@@ -101,6 +103,8 @@ need_tool dpkg-deb dpkg
 need_tool cpio cpio
 need_tool ldd libc-bin
 need_tool flock util-linux
+strip_debug=0
+[[ ${ECOMPASS_VM_STRIP:-1} != 0 ]] && command -v objcopy >/dev/null 2>&1 && strip_debug=1
 busybox_bin=$(command -v busybox 2>/dev/null || true)
 # ldd_of PATH: ldd's report (never fails; with pipefail, `ldd | grep` would take ldd's status).
 ldd_of() { LC_ALL=C ldd "$1" 2>&1 || true; }
@@ -252,7 +256,17 @@ copy_to_guest() {
   name=${dst##*/}
   case $dir in /bin|/bin/*|/sbin|/sbin/*|/lib|/lib/*|/lib64|/lib64/*) dir=/usr$dir ;; esac
   [[ -e $root$dir/$name || ( -n $base_root && -e $base_root$dir/$name ) ]] && return 0
-  mkdir -p "$root$dir" && cp -L "$src" "$root$dir/$name" || die "cannot copy $src into the guest image" 125
+  mkdir -p "$root$dir" || die "cannot create $dir in the guest image" 125
+  # ELF files go in without their debug sections: the guest's root file system is a RAM-backed
+  # rootfs whose size limit is a fraction of the guest memory (~131 MiB at --mem 512), and a
+  # RelWithDebInfo `ecompass` is ~160 MiB with DWARF, ~2.5 MiB without. Copied whole, it filled
+  # the rootfs, so every write inside the guest (logs, truth CSVs, /tmp) failed with ENOSPC,
+  # including the redirected stderr carrying the program's own error message.
+  if [[ $strip_debug == 1 ]] && is_elf "$src" && objcopy --strip-debug "$src" "$root$dir/$name" 2>/dev/null; then
+    chmod --reference="$(readlink -f "$src")" "$root$dir/$name" 2>/dev/null
+    return 0
+  fi
+  cp -L "$src" "$root$dir/$name" || die "cannot copy $src into the guest image" 125
 }
 # copy_program PATH: the program and its ldd closure (runtime-dlopen'ed libraries are not found).
 copy_program() {
@@ -382,6 +396,13 @@ exit_marker="@@ECOMPASS-VM-EXIT-$nonce="
   done
   echo 'read up _ </proc/uptime'
   echo "echo; echo \"run_in_vm guest: ready after \$up s of guest uptime\"; echo '$begin_marker'"
+  # Shown with the command's output: a full rootfs makes writes fail (ENOSPC) without a clue.
+  cat <<'EOF'
+set -- $(stat -f -c '%a %S' / 2>/dev/null)
+if [ -n "${2:-}" ] && [ $(( $1 * $2 / 1048576 )) -lt 32 ]; then
+  echo "run_in_vm guest: warning: only $(( $1 * $2 / 1048576 )) MiB free on the guest's root file system (RAM-backed, a fraction of --mem): writes may fail with ENOSPC"
+fi
+EOF
   echo '/bin/sh /run/command.sh </dev/null; rc=$?'
   echo "echo; echo '${exit_marker}'\$rc'@@'"
   echo 'stop'
