@@ -14,8 +14,9 @@
 // Truth CSV, one row per sample instant (the stamps of the frames, so it lines up with
 // `ecompass decode` output): t_s (s since the first frame, as `ecompass decode` counts),
 // t_epoch_s (the frames' stamp, s since the epoch, as `decode --absolute-time`: --start-time,
-// default 0 for a log, the wall clock for --can), qw,qx,qy,qz (body FRD -> NED), heading_deg (true),
-// mag_heading_deg, pitch_deg, roll_deg, field_n_ut,field_e_ut,field_d_ut (Earth field, NED),
+// default 0 for a log; for --can the wall-clock time each frame went onto the bus),
+// qw,qx,qy,qz (body FRD -> NED), heading_deg (true), mag_heading_deg, pitch_deg, roll_deg,
+// field_n_ut,field_e_ut,field_d_ut (Earth field, NED),
 // true_acc_* (m/s^2), true_gyr_* (rad/s), true_mag_* (uT): error-free body-frame values
 // (true_mag includes any --disturbance), dist_n_ut,dist_e_ut,dist_d_ut (the disturbance, NED).
 // With --can, SIGINT/SIGTERM end the run early; the truth up to then is still written.
@@ -216,9 +217,12 @@ class TruthTable {
     for (std::size_t i = 0; i < columns_.size(); ++i) columns_[i].push_back(row[i]);
   }
   std::size_t rows() const { return columns_[0].size(); }
-  std::string write(const std::string& path) const {
+  // `epoch_shift_ns` is added to t_epoch_s (see run_sim: the live bus time of the frames).
+  std::string write(const std::string& path, std::int64_t epoch_shift_ns = 0) const {
+    auto columns = columns_;
+    for (auto& t : columns[1]) t += static_cast<double>(epoch_shift_ns) * 1e-9;
     // 16 significant digits keep microseconds of an epoch-based t_s.
-    return write_csv_atomically(path, header(), columns_, 16);
+    return write_csv_atomically(path, header(), columns, 16);
   }
 
  private:
@@ -264,6 +268,11 @@ int run_sim(const SimConfig& cfg) {
   std::optional<std::int64_t> last_stamp;
   std::uint64_t frames = 0, send_failures = 0;
   std::int64_t worst_late_ns = 0;
+  // Live (--can) without --start-time: the stamps were planned from the wall clock before the DBC,
+  // mapping and socket were ready, and the pacer sends the first frame only then (0.5 s later in a
+  // TCG-emulated VM, measured). The truth's t_epoch_s is moved to when the first frame actually went
+  // onto the bus, so it lines up with receivers' kernel timestamps instead of leading them.
+  std::int64_t truth_shift_ns = 0;
   bool interrupted = false;
   while (auto f = gen.next_frame()) {
     if (sender && component::shutdown_requested()) {
@@ -277,6 +286,12 @@ int run_sim(const SimConfig& cfg) {
     if (sender) {
       worst_late_ns = std::max<std::int64_t>(worst_late_ns,
                                              pacer.wait_until_due(f->frame.stamp_ns).count());
+      if (frames == 0 && !cfg.start_time_s) {
+        truth_shift_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                             std::chrono::system_clock::now().time_since_epoch())
+                             .count() -
+                         f->frame.stamp_ns;
+      }
       const auto sent = sender->send(f->frame);
       if (sent.status != transport::SendStatus::kOk) {
         if (++send_failures == 1) {
@@ -296,7 +311,7 @@ int run_sim(const SimConfig& cfg) {
     if (!error.empty()) return fail(error);
   }
   if (!cfg.truth.empty()) {
-    error = truth.write(cfg.truth);
+    error = truth.write(cfg.truth, truth_shift_ns);
     if (!error.empty()) return fail(error);
   }
   if (!cfg.quiet) {
