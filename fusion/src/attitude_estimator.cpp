@@ -244,13 +244,17 @@ void AttitudeEstimator::update_mag(std::int64_t t_ns, const Eigen::Vector3d& m_s
   mag_disturbed_ = md.disturbed;
   // Without a gyroscope the magnetometer is the only heading source: a rejected update leaves the
   // KF's heading at its constant-rate extrapolation, right at rest but wrong within a fraction of a
-  // second while the sensor turns. So the KF rejects a disturbed field only at rest (the
-  // accelerometer's rest test) and otherwise de-weights it (as past the rejection budget).
+  // second while the sensor turns. So the KF rejects a disturbed field only while it is not
+  // turning (the accelerometer's rest test and a heading rate below the detector's turn-rate
+  // threshold) and otherwise de-weights it (as past the rejection budget). A level turn that
+  // starts inside a disturbance looks like rest to it: held until the rejection budget ends.
   // BROAD no-gyro heading RMSE: trial 02 5.44 -> 4.94 deg (the dip check on the KF's noisier down
   // estimate also flags undisturbed samples), trial 28 96.1 -> 74.15 deg.
   double variance_scale = md.variance_scale;
   if (md.reject) {
-    if (uses_quaternion_filter() || rest_.at_rest()) return;
+    if (uses_quaternion_filter()) return;
+    const double turn_rate = std::abs(kf_.state().rate[HeadingKalmanFilter::kHeading]);
+    if (rest_.at_rest() && turn_rate < params_.mag_disturbance.new_reference_min_gyro_dps * kDegToRad) return;
     const double f = params_.mag_disturbance.rejection_factor;
     variance_scale = f * f;
   }

@@ -14,18 +14,6 @@ Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
 }
 }  // namespace
 
-QuaternionEkf::QuaternionEkf(Params params) : params_(params) {}
-
-void QuaternionEkf::initialize(const Eigen::Quaterniond& orientation, const Eigen::Vector3d& gyro_bias) {
-  state_.orientation = orientation.normalized();
-  state_.gyro_bias = gyro_bias;
-  state_.covariance.setZero();
-  const double st = params_.initial_tilt_sigma, sh = params_.initial_heading_sigma;
-  const double sb = params_.initial_bias_sigma;
-  state_.covariance.diagonal() << st * st, st * st, sh * sh, sb * sb, sb * sb, sb * sb;
-  state_.initialized = true;
-}
-
 void QuaternionEkf::predict(const Eigen::Vector3d& gyro, double dt) {
   if (!state_.initialized || !(dt > 0.0)) return;
   const Eigen::Vector3d rate = gyro - state_.gyro_bias;
@@ -50,19 +38,6 @@ void QuaternionEkf::predict(const Eigen::Vector3d& gyro, double dt) {
   p.bottomRightCorner<3, 3>().diagonal().array() += qb;
 }
 
-void QuaternionEkf::predict_without_gyro(double dt) {
-  if (!state_.initialized || !(dt > 0.0)) return;
-  const double q = params_.no_gyro_rate_noise_density * params_.no_gyro_rate_noise_density * dt;
-  state_.covariance.topLeftCorner<3, 3>().diagonal().array() += q;
-}
-
-void QuaternionEkf::inject(const Vector6d& dx) {
-  state_.orientation = (quaternion_exp(dx.head<3>()) * state_.orientation).normalized();
-  state_.gyro_bias += dx.tail<3>();
-  const double n = state_.gyro_bias.norm();
-  if (n > params_.max_bias) state_.gyro_bias *= params_.max_bias / n;
-}
-
 void QuaternionEkf::update_accel(const Eigen::Vector3d& f, double variance) {
   const double norm = f.norm();
   if (!state_.initialized || !(norm > 0.0) || !(variance > 0.0) || !std::isfinite(norm)) return;
@@ -72,15 +47,10 @@ void QuaternionEkf::update_accel(const Eigen::Vector3d& f, double variance) {
   const Eigen::Vector3d h = rt * up_world;
   Eigen::Matrix<double, 3, 6> hm = Eigen::Matrix<double, 3, 6>::Zero();
   hm.leftCols<3>() = rt * skew(up_world);
-  const Matrix6d& p = state_.covariance;
-  const Eigen::Matrix<double, 6, 3> pht = p * hm.transpose();
+  const Eigen::Matrix<double, 6, 3> pht = state_.covariance * hm.transpose();
   Eigen::Matrix3d s = hm * pht;
   s.diagonal().array() += variance;
-  const Eigen::Matrix<double, 6, 3> k = pht * s.inverse();
-  const Vector6d dx = k * (z - h);
-  Matrix6d p_new = p - k * pht.transpose();
-  state_.covariance = 0.5 * (p_new + p_new.transpose());
-  inject(dx);
+  apply_update(pht, s, z - h);
 }
 
 double QuaternionEkf::update_mag_heading(const Eigen::Vector3d& mag, double variance) {
@@ -93,27 +63,9 @@ double QuaternionEkf::update_mag_heading(const Eigen::Vector3d& mag, double vari
   hm(1) = -m.y() * m.z() / h2;
   hm(2) = 1.0;
   const double innovation = wrap_pi(-std::atan2(m.y(), m.x()));
-  const Matrix6d& p = state_.covariance;
-  const Vector6d pxz = p * hm;
-  const double s = hm.dot(pxz) + variance;
-  Vector6d k = pxz / s;
-  project_gain_to_heading(k, state_.orientation.conjugate() * Eigen::Vector3d::UnitZ());
-  state_.covariance = covariance_after_gain(p, k, pxz, s);
-  inject(k * innovation);
+  const Vector6d pxz = state_.covariance * hm;
+  apply_heading_update(pxz, hm.dot(pxz) + variance, innovation);
   return innovation;
-}
-
-void QuaternionEkf::update_rest(const Eigen::Vector3d& gyro_lowpass, double variance) {
-  if (!state_.initialized || !(variance > 0.0) || !gyro_lowpass.allFinite()) return;
-  const Matrix6d& p = state_.covariance;
-  const Eigen::Matrix<double, 6, 3> pht = p.rightCols<3>();
-  Eigen::Matrix3d s = p.bottomRightCorner<3, 3>();
-  s.diagonal().array() += variance;
-  const Eigen::Matrix<double, 6, 3> k = pht * s.inverse();
-  const Vector6d dx = k * (gyro_lowpass - state_.gyro_bias);
-  Matrix6d p_new = p - k * pht.transpose();
-  state_.covariance = 0.5 * (p_new + p_new.transpose());
-  inject(dx);
 }
 
 }  // namespace ecompass::fusion

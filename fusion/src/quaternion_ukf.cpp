@@ -11,18 +11,6 @@ namespace {
 constexpr double kWeight = 1.0 / 12.0;  // Wi of the 12 outer points; W0 = 0
 }
 
-QuaternionUkf::QuaternionUkf(Params params) : params_(params) {}
-
-void QuaternionUkf::initialize(const Eigen::Quaterniond& orientation, const Eigen::Vector3d& gyro_bias) {
-  state_.orientation = orientation.normalized();
-  state_.gyro_bias = gyro_bias;
-  state_.covariance.setZero();
-  const double st = params_.initial_tilt_sigma, sh = params_.initial_heading_sigma;
-  const double sb = params_.initial_bias_sigma;
-  state_.covariance.diagonal() << st * st, st * st, sh * sh, sb * sb, sb * sb, sb * sb;
-  state_.initialized = true;
-}
-
 bool QuaternionUkf::sigma_offsets(Eigen::Matrix<double, kN, kPoints>& offsets) const {
   const Eigen::LLT<Matrix6d> llt(static_cast<double>(kN) * state_.covariance);
   if (llt.info() != Eigen::Success) return false;
@@ -31,13 +19,6 @@ bool QuaternionUkf::sigma_offsets(Eigen::Matrix<double, kN, kPoints>& offsets) c
   offsets.middleCols<kN>(1) = l;
   offsets.rightCols<kN>() = -l;
   return true;
-}
-
-void QuaternionUkf::inject(const Vector6d& dx) {
-  state_.orientation = (quaternion_exp(dx.head<3>()) * state_.orientation).normalized();
-  state_.gyro_bias += dx.tail<3>();
-  const double n = state_.gyro_bias.norm();
-  if (n > params_.max_bias) state_.gyro_bias *= params_.max_bias / n;
 }
 
 void QuaternionUkf::predict(const Eigen::Vector3d& gyro, double dt) {
@@ -72,12 +53,6 @@ void QuaternionUkf::predict(const Eigen::Vector3d& gyro, double dt) {
   state_.covariance = 0.5 * (p + p.transpose());
 }
 
-void QuaternionUkf::predict_without_gyro(double dt) {
-  if (!state_.initialized || !(dt > 0.0)) return;
-  const double q = params_.no_gyro_rate_noise_density * params_.no_gyro_rate_noise_density * dt;
-  state_.covariance.topLeftCorner<3, 3>().diagonal().array() += q;
-}
-
 void QuaternionUkf::update_accel(const Eigen::Vector3d& f, double variance) {
   const double norm = f.norm();
   if (!state_.initialized || !(norm > 0.0) || !(variance > 0.0) || !std::isfinite(norm)) return;
@@ -99,11 +74,7 @@ void QuaternionUkf::update_accel(const Eigen::Vector3d& f, double variance) {
     pxz.noalias() += kWeight * x.col(i) * dz.transpose();
   }
   s.diagonal().array() += variance;
-  const Eigen::Matrix<double, 6, 3> k = pxz * s.inverse();
-  const Vector6d dx = k * (z - h_mean);
-  Matrix6d p = state_.covariance - k * s * k.transpose();
-  state_.covariance = 0.5 * (p + p.transpose());
-  inject(dx);
+  apply_update(pxz, s, z - h_mean);
 }
 
 double QuaternionUkf::update_mag_heading(const Eigen::Vector3d& mag, double variance) {
@@ -128,27 +99,9 @@ double QuaternionUkf::update_mag_heading(const Eigen::Vector3d& mag, double vari
     s += kWeight * dz * dz;
     pxz += kWeight * dz * x.col(i);
   }
-  Vector6d k = pxz / s;
-  project_gain_to_heading(k, state_.orientation.conjugate() * Eigen::Vector3d::UnitZ());
   const double innovation = wrap_pi(0.0 - h_mean);
-  state_.covariance = covariance_after_gain(state_.covariance, k, pxz, s);
-  inject(k * innovation);
+  apply_heading_update(pxz, s, innovation);
   return innovation;
-}
-
-void QuaternionUkf::update_rest(const Eigen::Vector3d& gyro_lowpass, double variance) {
-  // The rest measurement is linear in the state: the unscented transform gives the exact KF
-  // update, so it is written directly.
-  if (!state_.initialized || !(variance > 0.0) || !gyro_lowpass.allFinite()) return;
-  const Matrix6d& p = state_.covariance;
-  const Eigen::Matrix<double, 6, 3> pht = p.rightCols<3>();
-  Eigen::Matrix3d s = p.bottomRightCorner<3, 3>();
-  s.diagonal().array() += variance;
-  const Eigen::Matrix<double, 6, 3> k = pht * s.inverse();
-  const Vector6d dx = k * (gyro_lowpass - state_.gyro_bias);
-  Matrix6d p_new = p - k * pht.transpose();
-  state_.covariance = 0.5 * (p_new + p_new.transpose());
-  inject(dx);
 }
 
 }  // namespace ecompass::fusion

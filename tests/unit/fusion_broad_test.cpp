@@ -73,19 +73,21 @@ Rmse score_trial(const std::string& file, FilterKind kind) {
   return r;
 }
 
-void report(const char* name, const Rmse& r) {
-  std::printf("%s: total %.2f heading %.2f inclination %.2f deg (n=%zu)\n", name, r.total, r.heading,
-              r.inclination, r.scored);
+// Scores `kind` on `file`, prints the figures under `trial` and checks every scored output is finite.
+Rmse score_and_report(const char* file, const char* trial, FilterKind kind) {
+  const Rmse r = score_trial(file, kind);
+  std::printf("%s %s: total %.2f heading %.2f inclination %.2f deg (n=%zu)\n", trial,
+              std::string(to_string(kind)).c_str(), r.total, r.heading, r.inclination, r.scored);
+  EXPECT_EQ(r.nonfinite_scored, 0u);
+  return r;
 }
 
 }  // namespace
 
 TEST(FusionBroad, Trial02UndisturbedWithGyro) {
   for (FilterKind kind : {FilterKind::kEkf, FilterKind::kUkf}) {
-    const Rmse r = score_trial("broad_02_excerpt.csv", kind);
-    report(kind == FilterKind::kEkf ? "02 ekf" : "02 ukf", r);
+    const Rmse r = score_and_report("broad_02_excerpt.csv", "02", kind);
     ASSERT_GT(r.scored, 4000u);
-    EXPECT_EQ(r.nonfinite_scored, 0u);
     // Measured 0.59 / 0.50 deg on this excerpt (full trial: 1.12 / 0.54; Madgwick 1.26 / 0.80).
     EXPECT_LT(r.heading, 0.75);
     EXPECT_LT(r.inclination, 0.65);
@@ -93,9 +95,7 @@ TEST(FusionBroad, Trial02UndisturbedWithGyro) {
 }
 
 TEST(FusionBroad, Trial02WithoutGyroKf) {
-  const Rmse r = score_trial("broad_02_excerpt.csv", FilterKind::kKf);
-  report("02 kf", r);
-  EXPECT_EQ(r.nonfinite_scored, 0u);
+  const Rmse r = score_and_report("broad_02_excerpt.csv", "02", FilterKind::kKf);
   // Measured 3.28 / 2.84 deg on this excerpt (the full trial gives 4.94 / 4.17: the 4 deg target
   // is met on this segment only, see fusion/README.md for why).
   EXPECT_LT(r.heading, 3.6);
@@ -105,10 +105,8 @@ TEST(FusionBroad, Trial02WithoutGyroKf) {
 TEST(FusionBroad, Trial28MagnetPassWithoutGyroKf) {
   // Without a gyroscope a disturbed field is de-weighted, not rejected (nothing else could turn
   // the heading): the heading follows the motion past the magnet instead of freezing.
-  const Rmse r = score_trial("broad_28_excerpt.csv", FilterKind::kKf);
-  report("28 kf", r);
-  EXPECT_EQ(r.nonfinite_scored, 0u);
-  // Measured 46.4 / 19.2 deg on this excerpt (full trial 74.2 / 40.8; rejecting as the EKF does
+  const Rmse r = score_and_report("broad_28_excerpt.csv", "28", FilterKind::kKf);
+  // Measured 46.4 / 19.2 deg on this excerpt (full trial 74.15 / 40.75; rejecting as the EKF does
   // gave 96.1 heading on the full trial).
   EXPECT_LT(r.heading, 52.0);
   EXPECT_LT(r.inclination, 22.0);
@@ -116,10 +114,8 @@ TEST(FusionBroad, Trial28MagnetPassWithoutGyroKf) {
 
 TEST(FusionBroad, Trial28MagnetPassWithGyro) {
   for (FilterKind kind : {FilterKind::kEkf, FilterKind::kUkf}) {
-    const Rmse r = score_trial("broad_28_excerpt.csv", kind);
-    report(kind == FilterKind::kEkf ? "28 ekf" : "28 ukf", r);
+    const Rmse r = score_and_report("broad_28_excerpt.csv", "28", kind);
     ASSERT_GT(r.scored, 2000u);
-    EXPECT_EQ(r.nonfinite_scored, 0u);
     // Measured 0.85 / 0.96 deg on this excerpt (full trial: 2.44 / 3.78; Madgwick 7.46 / 3.70).
     EXPECT_LT(r.heading, 1.1);
     EXPECT_LT(r.inclination, 1.25);

@@ -199,6 +199,29 @@ TEST_P(FusionFilters, RejectionIsBoundedInTime) {
   EXPECT_GT(heading_diff_deg(e.magnetic_heading_deg, 175.0), -1.0);
 }
 
+TEST_P(FusionFilters, ATurnThroughAStrongerFieldIsFollowed) {
+  // The field grows by 40 % (flagged as disturbed) while the sensor turns level at 30 deg/s.
+  // (A level turn that starts inside a disturbance looks like rest to the KF: not covered.)
+  // EKF/UKF reject the magnetometer and turn with the gyro; the KF has no other heading source,
+  // so it de-weights the field instead of freezing the heading.
+  Sim s = make();
+  s.q = quaternion_from_euler(0, 0, 10 * kDegToRad);
+  s.run(25.0);  // past the detector's start-up window (quick acceptance of a new field)
+  s.body_rate = Eigen::Vector3d(0, 0, 30 * kDegToRad);
+  s.run(2.0);  // the KF takes up the turn rate
+  s.field_ned = 1.4 * earth_field();
+  int flagged = 0, samples = 0;
+  double max_error = 0.0;
+  s.run(6.0, [&](const AttitudeEstimate& e) {
+    flagged += (e.flags & kFlagMagDisturbed) != 0;
+    ++samples;
+    max_error = std::max(max_error, std::abs(heading_diff_deg(e.magnetic_heading_deg, s.truth().heading * kRadToDeg)));
+  });
+  EXPECT_GT(flagged, samples * 9 / 10);
+  // A frozen KF heading would be 180 deg behind by now; tracking lags by a few degrees.
+  EXPECT_LT(max_error, GetParam() == FilterKind::kKf ? 8.0 : 2.0);
+}
+
 TEST_P(FusionFilters, LinearAccelerationIsDeWeightedAndFlagged) {
   Sim s = make();
   s.q = quaternion_from_euler(0, 0, 30 * kDegToRad);

@@ -1,5 +1,7 @@
 // Shared pieces of the quaternion filters (QuaternionEkf, QuaternionUkf): process-noise
-// parameters and the filter state.
+// parameters, the filter state, and the base class OrientationFilter holding what the two do
+// alike (initialisation, propagation without a gyroscope, the rest update of the bias, and the
+// application of a gain to the error state).
 //
 // Both filters estimate the orientation q (body FRD -> magnetic NED) and the gyroscope bias b
 // (rad/s, body). The covariance P (6x6) is that of the error state dx = (dtheta, db), where the
@@ -62,6 +64,45 @@ struct AttitudeSigma {
   double roll = 0.0;
 };
 AttitudeSigma attitude_sigma(const OrientationFilterState& state);
+
+// Base of QuaternionEkf and QuaternionUkf: they differ only in how they propagate and how they
+// linearise the accelerometer and magnetometer measurements.
+class OrientationFilter {
+ public:
+  using Params = OrientationFilterParams;
+  using State = OrientationFilterState;
+
+  // Starts from `orientation` with the initial covariance of Params (bias zero unless given).
+  void initialize(const Eigen::Quaterniond& orientation,
+                  const Eigen::Vector3d& gyro_bias = Eigen::Vector3d::Zero());
+  // Grows the attitude uncertainty over dt without a rate measurement (orientation held).
+  void predict_without_gyro(double dt);
+  // Rest: the low-passed gyro reading measures the bias; `variance` per axis ((rad/s)^2).
+  // The measurement is linear (h = b, H = [0, I]), so this is the plain KF update for both.
+  void update_rest(const Eigen::Vector3d& gyro_lowpass, double variance);
+
+  const State& state() const { return state_; }
+  void set_state(const State& state) { state_ = state; }
+  const Params& params() const { return params_; }
+  void reset() { state_ = State{}; }
+
+ protected:
+  explicit OrientationFilter(Params params) : params_(params) {}
+  ~OrientationFilter() = default;
+
+  // Applies a 3-D measurement given its cross-covariance pxz = P H^T (or the unscented
+  // equivalent), innovation covariance s (noise included) and innovation.
+  void apply_update(const Eigen::Matrix<double, 6, 3>& pxz, const Eigen::Matrix3d& s,
+                    const Eigen::Vector3d& innovation);
+  // Applies a scalar heading measurement (cross-covariance pxz, innovation variance s) with the
+  // gain restricted to heading (project_gain_to_heading).
+  void apply_heading_update(const Vector6d& pxz, double s, double innovation);
+  // q <- exp(dtheta) q, b <- b + db (bias magnitude limited to Params::max_bias).
+  void inject(const Vector6d& dx);
+
+  Params params_;
+  State state_;
+};
 
 // Covariance after an update with an arbitrary (here: projected) gain K for a scalar measurement
 // with cross-covariance pxz = P H^T and innovation variance s: P - K pxz^T - pxz K^T + K s K^T.

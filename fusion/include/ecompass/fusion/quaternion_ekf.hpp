@@ -17,38 +17,18 @@
 
 namespace ecompass::fusion {
 
-class QuaternionEkf {
+class QuaternionEkf : public OrientationFilter {
  public:
-  using Params = OrientationFilterParams;
-  using State = OrientationFilterState;
+  explicit QuaternionEkf(Params params = {}) : OrientationFilter(params) {}
 
-  explicit QuaternionEkf(Params params = {});
-
-  // Starts from `orientation` with the initial covariance of Params (bias zero unless given).
-  void initialize(const Eigen::Quaterniond& orientation,
-                  const Eigen::Vector3d& gyro_bias = Eigen::Vector3d::Zero());
   // Integrates the measured rate `gyro` (rad/s, body) over dt seconds.
   void predict(const Eigen::Vector3d& gyro, double dt);
-  // Grows the attitude uncertainty over dt without a rate measurement (orientation held).
-  void predict_without_gyro(double dt);
   // Specific force (m/s^2, body); `variance` of the unit gravity direction per axis (rad^2).
   void update_accel(const Eigen::Vector3d& specific_force, double variance);
   // Magnetic field (any unit, body); `variance` of the heading measurement (rad^2). Corrects
   // heading (and the vertical gyro bias) only. Returns the innovation (rad).
   double update_mag_heading(const Eigen::Vector3d& mag, double variance);
-  // Rest: the low-passed gyro reading measures the bias; `variance` per axis ((rad/s)^2).
-  void update_rest(const Eigen::Vector3d& gyro_lowpass, double variance);
-
-  const State& state() const { return state_; }
-  void set_state(const State& state) { state_ = state; }
-  const Params& params() const { return params_; }
-  void reset() { state_ = State{}; }
-
- private:
-  void inject(const Vector6d& dx);
-
-  Params params_;
-  State state_;
+  // initialize, predict_without_gyro, update_rest, state access: OrientationFilter.
 };
 
 }  // namespace ecompass::fusion

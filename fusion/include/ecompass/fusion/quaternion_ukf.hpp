@@ -18,25 +18,14 @@
 
 namespace ecompass::fusion {
 
-class QuaternionUkf {
+class QuaternionUkf : public OrientationFilter {
  public:
-  using Params = OrientationFilterParams;
-  using State = OrientationFilterState;
+  explicit QuaternionUkf(Params params = {}) : OrientationFilter(params) {}
 
-  explicit QuaternionUkf(Params params = {});
-
-  void initialize(const Eigen::Quaterniond& orientation,
-                  const Eigen::Vector3d& gyro_bias = Eigen::Vector3d::Zero());
   void predict(const Eigen::Vector3d& gyro, double dt);
-  void predict_without_gyro(double dt);
   void update_accel(const Eigen::Vector3d& specific_force, double variance);
   double update_mag_heading(const Eigen::Vector3d& mag, double variance);
-  void update_rest(const Eigen::Vector3d& gyro_lowpass, double variance);
-
-  const State& state() const { return state_; }
-  void set_state(const State& state) { state_ = state; }
-  const Params& params() const { return params_; }
-  void reset() { state_ = State{}; }
+  // initialize, predict_without_gyro, update_rest, state access: OrientationFilter.
 
  private:
   static constexpr int kN = 6;
@@ -44,10 +33,6 @@ class QuaternionUkf {
   // Error-state offsets of the sigma points (column 0 is the centre), or false if P is not
   // positive definite (then the update is skipped).
   bool sigma_offsets(Eigen::Matrix<double, kN, kPoints>& offsets) const;
-  void inject(const Vector6d& dx);
-
-  Params params_;
-  State state_;
 };
 
 }  // namespace ecompass::fusion
