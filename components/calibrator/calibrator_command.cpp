@@ -14,8 +14,8 @@
 
 #include <cstdlib>
 #include <deque>
-#include <thread>
 #include <filesystem>
+#include <thread>
 
 #include "atomic_file.hpp"
 #include "calibration_json.hpp"
@@ -28,6 +28,7 @@
 #include "ecompass/component/shutdown.hpp"
 #include "ecompass/component/status_reporter.hpp"
 #include "ecompass/dds/bounded.hpp"
+#include "ecompass/dds/data_callback.hpp"
 #include "ecompass/dds/participant.hpp"
 #include "ecompass/dds/time.hpp"
 #include "ecompass/dds/topics.hpp"
@@ -216,13 +217,17 @@ int run_calibrator(CalibratorConfig& cfg) {
     }
   }
 
+  dds::DataCallback on_data;  // outlives the readers (declared before the participant)
   dds::Participant p(component::participant_config(cfg.common));
   const auto sample_qos = p.reader_qos("ecompass.sample.reader");
-  auto& mag_reader = p.create_reader(p.topic<MagSamplePubSubType>(dds::topics::kRawMag), sample_qos);
-  auto& accel_reader = p.create_reader(p.topic<AccelSamplePubSubType>(dds::topics::kRawAccel), sample_qos);
+  const auto data_only = eprosima::fastdds::dds::StatusMask::data_available();
+  auto& mag_reader = p.create_reader(p.topic<MagSamplePubSubType>(dds::topics::kRawMag), sample_qos,
+                                     &on_data, data_only);
+  auto& accel_reader = p.create_reader(p.topic<AccelSamplePubSubType>(dds::topics::kRawAccel), sample_qos,
+                                       &on_data, data_only);
   auto& command_reader = p.create_reader(
       p.topic<CalibrationCommandPubSubType>(dds::topics::kCalibrationCommand),
-      p.reader_qos("ecompass.command.reader"));
+      p.reader_qos("ecompass.command.reader"), &on_data, data_only);
   auto& cal_writer = p.create_writer(p.topic<MagCalibrationPubSubType>(dds::topics::kCalibrationMag),
                                      p.writer_qos("ecompass.calibration.writer"));
   auto& out_writer = p.create_writer(
@@ -275,8 +280,10 @@ int run_calibrator(CalibratorConfig& cfg) {
 
   component::RunBound bound(cfg.common);
   auto last_save = std::chrono::steady_clock::now();
-  while (!bound.done(out)) {
-    mag_reader.wait_for_unread_message(eprosima::fastrtps::Duration_t(0, 50000000));
+  // Samples are corrected and re-published in Fast DDS's receive thread as they arrive (no
+  // thread hand-off per sample); this thread saves the state and reports status.
+  auto take_samples = [&] {
+    if (bound.done(out)) return;  // --samples / --duration reached: leave the rest unread
     eprosima::fastdds::dds::SampleInfo info;
     AccelSample a;
     while (accel_reader.take_next_sample(&a, &info) == ReturnCode_t::RETCODE_OK) {
@@ -350,6 +357,15 @@ int run_calibrator(CalibratorConfig& cfg) {
       ++out;
       if (bound.done(out)) break;
     }
+  };
+  auto binding = on_data.bind(take_samples);
+
+  for (;;) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    // No reader call under this lock: the receive thread holds a reader's lock while it waits
+    // for ours.
+    std::lock_guard<std::mutex> lock(on_data.mutex());
+    if (bound.done(out)) break;
     if (dirty && std::chrono::steady_clock::now() - last_save > std::chrono::duration<double>(cfg.save_period_s)) {
       save();
       last_save = std::chrono::steady_clock::now();
@@ -360,6 +376,7 @@ int run_calibrator(CalibratorConfig& cfg) {
                                : HEALTH_WARNING,
                   detail(), fixed ? 100.0 : pr.coverage_pct, counters());
   }
+  binding.unbind();  // the receive thread must be free while the writers wait for acknowledgments
   if (dirty) save();  // flush state on SIGINT/SIGTERM
   out_writer.wait_for_acknowledgments(eprosima::fastrtps::Duration_t(5, 0));
   cal_writer.wait_for_acknowledgments(eprosima::fastrtps::Duration_t(2, 0));

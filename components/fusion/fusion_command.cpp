@@ -8,11 +8,11 @@
 //
 // Status counters: mag_in, accel_in, gyro_in, headings_out, late_samples, deadline_missed,
 // liveliness_lost, stale_events.
-#include <fastdds/dds/core/condition/WaitSet.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <spdlog/spdlog.h>
 
 #include <cmath>
+#include <thread>
 
 #include "commands.hpp"
 #include "ecompass.h"
@@ -20,6 +20,7 @@
 #include "ecompass/component/common_options.hpp"
 #include "ecompass/component/status_reporter.hpp"
 #include "ecompass/dds/bounded.hpp"
+#include "ecompass/dds/data_callback.hpp"
 #include "ecompass/dds/participant.hpp"
 #include "ecompass/dds/time.hpp"
 #include "ecompass/dds/topics.hpp"
@@ -80,14 +81,18 @@ int run_fusion(FusionConfig& cfg) {
                  cfg.position[0], cfg.position[1], cfg.position[2], year);
   }
 
+  dds::DataCallback on_data;  // outlives the readers (declared before the participant)
   dds::Participant p(component::participant_config(cfg.common));
   const auto sample_qos = p.reader_qos("ecompass.sample.reader");
+  const auto data_only = eprosima::fastdds::dds::StatusMask::data_available();
   auto& mag_reader = p.create_reader(
-      p.topic<CalibratedMagSamplePubSubType>(dds::topics::kCalibratedMag), sample_qos);
-  auto& accel_reader = p.create_reader(p.topic<AccelSamplePubSubType>(dds::topics::kRawAccel), sample_qos);
-  auto& gyro_reader = p.create_reader(p.topic<GyroSamplePubSubType>(dds::topics::kRawGyro), sample_qos);
+      p.topic<CalibratedMagSamplePubSubType>(dds::topics::kCalibratedMag), sample_qos, &on_data, data_only);
+  auto& accel_reader = p.create_reader(p.topic<AccelSamplePubSubType>(dds::topics::kRawAccel), sample_qos,
+                                       &on_data, data_only);
+  auto& gyro_reader = p.create_reader(p.topic<GyroSamplePubSubType>(dds::topics::kRawGyro), sample_qos,
+                                      &on_data, data_only);
   auto& cal_reader = p.create_reader(p.topic<MagCalibrationPubSubType>(dds::topics::kCalibrationMag),
-                                     p.reader_qos("ecompass.calibration.reader"));
+                                     p.reader_qos("ecompass.calibration.reader"), &on_data, data_only);
   auto wqos = p.writer_qos("ecompass.heading.writer");
   wqos.ownership_strength().value = static_cast<uint32_t>(cfg.strength);
   auto& heading_writer = p.create_writer(p.topic<HeadingPubSubType>(dds::topics::kHeading), wqos);
@@ -162,15 +167,10 @@ int run_fusion(FusionConfig& cfg) {
   component::RunBound bound(cfg.common);
   const auto stale_after = std::chrono::duration<double>(cfg.stale_after_s);
   auto last_stale_publish = std::chrono::steady_clock::now();
-  // Wake on data from any input (not just one reader's): latency is one hop, not a poll period.
-  eprosima::fastdds::dds::WaitSet waitset;
-  for (auto* r : {&mag_reader, &accel_reader, &gyro_reader, &cal_reader}) {
-    r->get_statuscondition().set_enabled_statuses(eprosima::fastdds::dds::StatusMask::data_available());
-    waitset.attach_condition(r->get_statuscondition());
-  }
-  eprosima::fastdds::dds::ConditionSeq active;
-  while (!bound.done(headings)) {
-    waitset.wait(active, eprosima::fastrtps::Duration_t(0, 20000000));
+  // Samples are filtered and the heading written in Fast DDS's receive thread, as they arrive
+  // (latency is one hop, no thread hand-off); this thread does the periodic checks.
+  auto take_samples = [&] {
+    if (bound.done(headings)) return;  // --samples / --duration reached: leave the rest unread
     eprosima::fastdds::dds::SampleInfo info;
     MagCalibration cal;
     while (cal_reader.take_next_sample(&cal, &info) == ReturnCode_t::RETCODE_OK) {
@@ -206,18 +206,33 @@ int run_fusion(FusionConfig& cfg) {
       write_heading(stale_flags());
       current_written = true;
     }
+  };
+  auto binding = on_data.bind(take_samples);
 
-    // Staleness: local arrival gaps, and what DDS itself reports.
-    eprosima::fastdds::dds::RequestedDeadlineMissedStatus dm;
-    eprosima::fastdds::dds::LivelinessChangedStatus lc;
+  for (;;) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    // What DDS itself reports, where the QoS profiles ask it to watch deadline and liveliness.
+    // Read before taking the handler's lock: the receive thread holds a reader's lock while it
+    // waits for ours, so no reader call may happen under it.
     eprosima::fastdds::dds::DataReader* readers[3] = {&gyro_reader, &accel_reader, &mag_reader};
+    bool lost_liveliness[3] = {};
+    std::uint64_t missed = 0;
+    for (int i = 0; i < 3; ++i) {
+      eprosima::fastdds::dds::RequestedDeadlineMissedStatus dm;
+      eprosima::fastdds::dds::LivelinessChangedStatus lc;
+      readers[i]->get_requested_deadline_missed_status(dm);
+      missed += static_cast<std::uint64_t>(dm.total_count_change);
+      readers[i]->get_liveliness_changed_status(lc);
+      lost_liveliness[i] = lc.not_alive_count_change > 0 && lc.alive_count == 0;
+    }
+    std::lock_guard<std::mutex> lock(on_data.mutex());
+    if (bound.done(headings)) break;
+    // Staleness: local arrival gaps (the deadline) or lost liveliness.
+    deadline_missed += missed;
     const auto now = std::chrono::steady_clock::now();
     bool newly_stale = false;
     for (int i = 0; i < 3; ++i) {
-      readers[i]->get_requested_deadline_missed_status(dm);
-      deadline_missed += static_cast<std::uint64_t>(dm.total_count_change);
-      readers[i]->get_liveliness_changed_status(lc);
-      const bool lost = lc.not_alive_count_change > 0 && lc.alive_count == 0;
+      const bool lost = lost_liveliness[i];
       if (lost) ++liveliness_lost;
       auto& w = watch[i];
       if (w.seen && !w.stale && (lost || now - w.last > stale_after)) {
@@ -255,6 +270,7 @@ int run_fusion(FusionConfig& cfg) {
                    {"deadline_missed", deadline_missed}, {"liveliness_lost", liveliness_lost},
                    {"stale_events", stale_events}});
   }
+  binding.unbind();  // the receive thread must be free while the writer waits for acknowledgments
   aligner.release(feed, true);
   if (!current_written) write_heading(stale_flags());
   heading_writer.wait_for_acknowledgments(eprosima::fastrtps::Duration_t(3, 0));

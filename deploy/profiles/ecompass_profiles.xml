@@ -7,16 +7,21 @@
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
     <!-- Raw and calibrated samples: no loss at full CAN bus load. KEEP_ALL: PLATFORM.md saw
-         KEEP_LAST 100 lose 11 of 10,000 samples under shared memory. -->
+         KEEP_LAST 100 lose 11 of 10,000 samples under shared memory.
+         No DDS deadline or liveliness here, on purpose: in Fast DDS 2.9 every sample written or
+         received restarts those timers, which wakes the middleware's event thread, and on these
+         machines that made each component cost about a third more CPU (tests/bench/
+         bench_pipeline, README). The fusion enforces the same deadline on arrival times
+         (`ecompass fusion -\-stale-after`, 0.5 s) and the heading topic keeps both policies. To
+         have DDS watch the sample topics as well, add to BOTH profiles below:
+           <deadline><period><sec>0</sec><nanosec>500000000</nanosec></period></deadline>
+           <liveliness><kind>AUTOMATIC</kind><lease_duration><sec>2</sec></lease_duration></liveliness>
+         (the fusion counts deadline_missed / liveliness_lost and flags stale input from them). -->
     <data_writer profile_name="ecompass.sample.writer">
       <qos>
         <reliability><kind>RELIABLE</kind>
           <max_blocking_time><sec>1</sec></max_blocking_time></reliability>
         <durability><kind>VOLATILE</kind></durability>
-        <deadline><period><sec>0</sec><nanosec>500000000</nanosec></period></deadline>
-        <liveliness><kind>AUTOMATIC</kind>
-          <lease_duration><sec>2</sec></lease_duration>
-          <announcement_period><sec>0</sec><nanosec>500000000</nanosec></announcement_period></liveliness>
       </qos>
       <topic><historyQos><kind>KEEP_ALL</kind></historyQos>
         <resourceLimitsQos><max_samples>100000</max_samples><max_instances>4</max_instances>
@@ -27,9 +32,6 @@
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
-        <deadline><period><sec>0</sec><nanosec>500000000</nanosec></period></deadline>
-        <liveliness><kind>AUTOMATIC</kind>
-          <lease_duration><sec>2</sec></lease_duration></liveliness>
       </qos>
       <topic><historyQos><kind>KEEP_ALL</kind></historyQos>
         <resourceLimitsQos><max_samples>100000</max_samples><max_instances>4</max_instances>

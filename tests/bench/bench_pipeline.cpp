@@ -1,11 +1,12 @@
 // bench_pipeline: end-to-end latency of the DDS pipeline beside a bare Fast DDS relay of the same
 // shape, measured in the same run, plus CPU and resident memory per component.
-//   bench_pipeline [SECONDS_PER_RUN=15]
+//   bench_pipeline [SECONDS_PER_RUN=15]      (env BENCH_RATE=100 or 1000: that rate only)
 // Pipeline: `ecompass reader --sim static` -> calibrator -> fusion -> this subscriber; latency =
 // arrival of ecompass/heading minus its stamp (the stamp of the newest sample used, which the
 // in-process simulator sets to the frame's due time; on a live bus it is the kernel receive
 // timestamp). Relay: a source writes MagSample stamped at write time -> relay -> relay -> this
-// subscriber, same QoS profiles, no computation. Both at 100 Hz and 1 kHz per sensor.
+// subscriber, same QoS profiles, no computation, source stamps = due times as the simulator's.
+// Both at 100 Hz and 1 kHz per sensor.
 // DDS stays on 127.0.0.1 (ECOMPASS_LOOPBACK=1 is forced).
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <signal.h>
@@ -139,34 +140,50 @@ std::vector<double> collect(const char* topic, const char* profile, double secon
 int run_source(double rate, double seconds) {
   ecompass::dds::Participant p(cfg("bench_source"));
   auto& w = p.create_writer(p.topic<MagSamplePubSubType>("bench/source"), p.writer_qos("ecompass.sample.writer"));
-  const auto period = std::chrono::duration<double>(1.0 / rate);
-  auto next = Clock::now();
+  const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / rate));
+  const auto start = Clock::now();
+  const std::int64_t start_wall_ns = ecompass::dds::wall_clock_ns();
+  auto next = start;
   const auto end = next + std::chrono::duration<double>(seconds);
   std::uint64_t seq = 0;
   while (!g_stop && Clock::now() < end) {
+    // Stamped with the due time, as the pipeline's simulator stamps a frame (a live bus: the
+    // kernel's receive time): both latencies include the first hop's wake-up.
+    std::this_thread::sleep_until(next);
     MagSample m;
     m.sensor_id("bench");
     m.seq(seq++);
-    m.stamp(ecompass::dds::to_stamp(ecompass::dds::wall_clock_ns()));
+    m.stamp(ecompass::dds::to_stamp(start_wall_ns + std::chrono::duration_cast<std::chrono::nanoseconds>(next - start).count()));
     w.write(&m);
-    next += std::chrono::duration_cast<Clock::duration>(period);
-    std::this_thread::sleep_until(next);
+    next += period;
   }
   return 0;
 }
 
-int run_relay(const std::string& in, const std::string& out) {
-  ecompass::dds::Participant p(cfg("bench_relay"));
-  auto& r = p.create_reader(p.topic<MagSamplePubSubType>(in), p.reader_qos("ecompass.sample.reader"));
-  auto& w = p.create_writer(p.topic<MagSamplePubSubType>(out), p.writer_qos("ecompass.sample.writer"));
-  while (!g_stop) {
-    r.wait_for_unread_message(eprosima::fastrtps::Duration_t(0, 50000000));
+// Relay: takes and forwards in Fast DDS's receive thread, as the pipeline's components do (no
+// hand-off to a user thread per sample).
+class ForwardListener : public eprosima::fastdds::dds::DataReaderListener {
+ public:
+  explicit ForwardListener(eprosima::fastdds::dds::DataWriter& w) : w_(w) {}
+  void on_data_available(eprosima::fastdds::dds::DataReader* r) override {
     MagSample m;
     eprosima::fastdds::dds::SampleInfo info;
-    while (r.take_next_sample(&m, &info) == ReturnCode_t::RETCODE_OK) {
-      if (info.valid_data) w.write(&m);
+    while (r->take_next_sample(&m, &info) == ReturnCode_t::RETCODE_OK) {
+      if (info.valid_data) w_.write(&m);
     }
   }
+
+ private:
+  eprosima::fastdds::dds::DataWriter& w_;
+};
+
+int run_relay(const std::string& in, const std::string& out) {
+  ecompass::dds::Participant p(cfg("bench_relay"));
+  auto& w = p.create_writer(p.topic<MagSamplePubSubType>(out), p.writer_qos("ecompass.sample.writer"));
+  ForwardListener listener(w);
+  p.create_reader(p.topic<MagSamplePubSubType>(in), p.reader_qos("ecompass.sample.reader"), &listener,
+                  eprosima::fastdds::dds::StatusMask::data_available());
+  while (!g_stop) std::this_thread::sleep_for(std::chrono::milliseconds(50));
   return 0;
 }
 
@@ -184,7 +201,9 @@ int main(int argc, char** argv) {
   if (!std::getenv("ECOMPASS_DOMAIN")) setenv("ECOMPASS_DOMAIN", "42", 1);
 
   std::printf("%-10s %-8s %10s %10s %8s\n", "path", "rate", "p50_us", "p99_us", "samples");
-  for (int rate : {100, 1000}) {
+  std::vector<int> rates = {100, 1000};
+  if (const char* only = std::getenv("BENCH_RATE")) rates = {std::atoi(only)};
+  for (int rate : rates) {
     const std::string r = std::to_string(rate);
     // Bare relay: source -> relay -> relay -> sink.
     pid_t relay2 = spawn({self, "relay", "bench/hop1", "bench/hop2"});
