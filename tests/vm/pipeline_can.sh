@@ -1,0 +1,194 @@
+#!/bin/sh
+# pipeline_can.sh ECOMPASS: the product's live SocketCAN path, run inside the VM (run_in_vm.sh) on
+# the classic-only vcan1, with can-utils' candump as the independent witness of the bus.
+#
+#   A. `ecompass sim --can vcan1` (turntable, paced live) -> vcan1 -> candump counts every frame;
+#      `ecompass reader --can vcan1` (default deploy/can DBC + mapping) -> `ecompass calibrator`
+#      (a fixed calibration fitted here from an offline tumble of the same simulated module) ->
+#      `ecompass fusion` -> `ecompass echo ecompass/raw/mag` and `ecompass echo ecompass/heading`.
+#      Asserted: candump saw every frame sim says it sent; the raw magnetometer samples carry the
+#      kernel receive timestamp (each stamp, to the microsecond, is the stamp candump got from the
+#      kernel for a frame of the magnetometer's CAN id; the sender's own clock is not on the bus),
+#      in order, seq without gaps, field magnitude sane; headings arrive, calibrated, not stale, and
+#      follow the simulator's truth (RMS error bound) while the turntable turns.
+#   B. `ecompass demo --can vcan1 --duration S` while sim feeds vcan1: exits 0, received headings,
+#      and its reader child reported reading SocketCAN vcan1.
+#
+# The deploy/ directory must be visible at its build-time path (run_in_vm.sh --share), for the DBC,
+# mapping and QoS profiles. Rates are low and durations short: the guest is TCG-emulated.
+# Exit 0 pass, 1 fail (the reason is printed first, then the logs of the programs).
+set -u
+E=${1:?usage: pipeline_can.sh /path/to/ecompass}
+IFACE=vcan1
+SIM_S=${PIPELINE_CAN_SIM_S:-14}         # phase A simulated run, s
+DEMO_S=${PIPELINE_CAN_DEMO_S:-14}       # phase B demo bound, s
+RATES="--accel-rate 50 --gyro-rate 50 --mag-rate 25"
+MAG_ID=110                              # ECOMPASS_MAG, BO_ 272 in deploy/can/ecompass_module_classic.dbc
+RAW_N=40                                # raw magnetometer samples echo must print
+HEADING_N=$((SIM_S * 25))                # headings echo must print: half of the 50 Hz time steps
+W=$(mktemp -d /tmp/pipeline_can.XXXXXX) || exit 1
+export ECOMPASS_LOOPBACK=1 XDG_STATE_HOME=$W/state
+cd "$W" || exit 1
+
+t_begin=$(date +%s)
+note() { echo "vm_pipeline_can: [$(( $(date +%s) - t_begin )) s] $*"; }
+pids=
+stop_all() {
+  for p in $pids; do kill -INT "$p" 2>/dev/null; done
+  sleep 1
+  for p in $pids; do kill -KILL "$p" 2>/dev/null; done
+  pids=
+}
+show() { for f in "$@"; do [ -f "$f" ] && { echo "----- $f (last 25 lines)"; tail -n 25 "$f"; }; done; }
+fail() {
+  echo "vm_pipeline_can: FAIL: $*"
+  stop_all
+  show "$W"/*.txt
+  for d in /tmp/ecompass-demo-*; do [ -d "$d" ] && show "$d"/*.log; done
+  exit 1
+}
+# wait_for PID SECONDS: 0 when PID exited (its status in $wait_rc), 1 when still running after.
+wait_for() {
+  i=0
+  while kill -0 "$1" 2>/dev/null; do
+    [ "$i" -ge $(( $2 * 10 )) ] && return 1
+    sleep 0.1; i=$((i + 1))
+  done
+  wait "$1"; wait_rc=$?
+  return 0
+}
+[ -x "$E" ] || fail "$E is not an executable"
+[ -d /sys/class/net/$IFACE ] || fail "no $IFACE in this guest"
+
+# ---- A0. A fixed calibration for the simulated module (same hard and soft iron as any sim run):
+# offline tumble -> decode -> calibrate, as a user would with a recording.
+"$E" sim --scenario tumble --duration 20 --seed 3 $RATES --output tumble.log >sim_tumble.txt 2>&1 ||
+  fail "ecompass sim --output (offline tumble) exited $?"
+"$E" decode --input tumble.log --output tumble.csv >decode.txt 2>&1 || fail "ecompass decode exited $?"
+"$E" calibrate --input tumble.csv --output cal.json >calibrate.txt 2>&1 || fail "ecompass calibrate exited $? (poor fit?)"
+note "fixed calibration: $(tail -n 1 calibrate.txt)"
+
+# ---- A. Live bus -> reader -> calibrator -> fusion -> echo -----------------------------------
+bound=$((SIM_S + 25))                   # every component stops by itself at the latest after this
+candump -L "$IFACE" >candump.log 2>candump_err.txt & pids="$pids $!"
+"$E" calibrator --calibration cal.json --state cal_state.json --duration $bound >calibrator.txt 2>&1 & pids="$pids $!"
+"$E" fusion --filter ekf --duration $bound >fusion.txt 2>&1 & pids="$pids $!"
+"$E" echo ecompass/raw/mag --csv --samples $RAW_N --duration $bound >raw_mag.csv 2>echo_raw.txt & echo_raw=$!
+"$E" echo ecompass/heading --csv --duration $bound >heading.csv 2>echo_heading.txt & echo_heading=$!
+"$E" reader --can "$IFACE" --duration $bound >reader.txt 2>&1 & reader=$!
+pids="$pids $echo_raw $echo_heading $reader"
+sleep 4                                 # participants start and discover each other (TCG: slow)
+note "started candump, calibrator, fusion, reader, 2x echo; sim --can $IFACE for $SIM_S s"
+"$E" sim --can "$IFACE" --scenario turntable --pitch-deg 10 --roll-deg -5 --duration "$SIM_S" \
+     --seed 5 $RATES --truth truth.csv >sim_live.txt 2>&1
+sim_rc=$?
+note "sim: $(tail -n 1 sim_live.txt)"
+[ $sim_rc -eq 0 ] || fail "ecompass sim --can $IFACE exited $sim_rc"
+wait_for "$echo_raw" 15 || fail "echo ecompass/raw/mag printed $(($(wc -l <raw_mag.csv) - 1)) of $RAW_N samples within 15 s after the bus went quiet"
+[ "$wait_rc" -eq 0 ] || fail "echo ecompass/raw/mag exited $wait_rc"
+sleep 2                                 # the last headings reach echo
+kill -INT "$echo_heading" 2>/dev/null
+wait_for "$echo_heading" 10 || fail "echo ecompass/heading did not stop within 10 s of SIGINT"
+[ "$wait_rc" -eq 0 ] || fail "echo ecompass/heading exited $wait_rc"
+kill -INT "$reader" 2>/dev/null
+wait_for "$reader" 10 || fail "reader did not stop within 10 s of SIGINT"
+[ "$wait_rc" -eq 0 ] || fail "ecompass reader --can $IFACE exited $wait_rc"
+sleep 0.3
+stop_all
+
+# Every frame the simulator sent is on the bus.
+sent=$(sed -n 's/.* \([0-9][0-9]*\) frames (classic CAN) to .*/\1/p' sim_live.txt)
+[ -n "$sent" ] || fail "no frame count in sim's summary"
+grep -q ', 0 send failures' sim_live.txt || fail "sim reported send failures"
+on_bus=$(grep -c " $IFACE " candump.log)
+note "bus: sim sent $sent frames, candump received $on_bus"
+[ "$sent" -gt $((SIM_S * 100)) ] || fail "sim sent only $sent frames in $SIM_S s (expected 125 per s)"
+[ "$on_bus" -eq "$sent" ] || fail "candump received $on_bus frames, sim sent $sent"
+
+# Raw magnetometer samples: kernel timestamps (matched to candump's), order, seq, magnitude.
+# (busybox awk has no sqrt(): Newton's iteration below.)
+awk -F, -v id="$MAG_ID" '
+  function root(v,  r, i) { if (v <= 0) return 0; r = v > 1 ? v : 1; for (i = 0; i < 60; i++) r = (r + v / r) / 2; return r }
+  FNR == NR {  # candump -L: (SEC.USEC) IFACE ID#DATA
+    split($0, f, " "); split(f[3], idd, "#")
+    if (idd[1] == id) { t = substr(f[1], 2, length(f[1]) - 2); kernel[t] = 1; nk++ }
+    next }
+  FNR == 1 { for (i = 1; i <= NF; i++) col[$i] = i; next }
+  {
+    n++
+    s = $(col["stamp_s"]); us = substr(s, 1, index(s, ".") + 6)  # ns -> us, truncated like the kernel
+    if (us in kernel) matched++; else if (bad == "") bad = s
+    seq = $(col["seq"]) + 0
+    if (n > 1 && seq != last_seq + 1) gaps++
+    if (n > 1 && s <= last_s) disorder++
+    last_seq = seq; last_s = s
+    x = $(col["field_uT_x"]); y = $(col["field_uT_y"]); z = $(col["field_uT_z"])
+    m = root(x * x + y * y + z * z)
+    if (!(m > 15 && m < 150)) { odd++; odd_m = m }
+  }
+  END {
+    printf "vm_pipeline_can: raw mag: %d samples, %d with the kernel stamp candump saw for id %s (of %d such frames), %d seq gaps, %d out of order, %d implausible magnitudes\n", n, matched, id, nk, gaps, disorder, odd
+    if (n < 1) { print "vm_pipeline_can: no raw magnetometer sample"; exit 1 }
+    if (matched != n) { print "vm_pipeline_can: stamp " bad " is no kernel receive time of a magnetometer frame"; exit 1 }
+    if (gaps + disorder > 0) exit 1
+    if (odd > 0) { print "vm_pipeline_can: |field| " odd_m " uT"; exit 1 }
+  }' candump.log raw_mag.csv || fail "raw magnetometer samples (see the line above)"
+raw_rows=$(($(wc -l <raw_mag.csv) - 1))
+[ "$raw_rows" -ge "$RAW_N" ] || fail "echo printed $raw_rows raw magnetometer samples, expected $RAW_N"
+
+# Headings: calibrated, not stale, following the truth. The heading's stamp is the frames' kernel
+# receive time, within milliseconds of the simulator's send time (its truth t_epoch_s).
+awk -F, '
+  function root(v,  r, i) { if (v <= 0) return 0; r = v > 1 ? v : 1; for (i = 0; i < 60; i++) r = (r + v / r) / 2; return r }
+  function wrap(d) { while (d > 180) d -= 360; while (d <= -180) d += 360; return d }
+  FNR == 1 { for (i = 1; i <= NF; i++) c[FILENAME, $i] = i; next }
+  FNR == NR { tt[++nt] = $(c[FILENAME, "t_epoch_s"]) + 0; th[nt] = $(c[FILENAME, "mag_heading_deg"]) + 0; next }
+  {
+    n++
+    fl = $(c[FILENAME, "status_flags"]) + 0
+    hd = $(c[FILENAME, "magnetic_heading_deg"])
+    if (hd == "nan" || hd == "-nan") { nan++; next }
+    if (int(fl / 32) % 2) { stale++; next }             # HEADING_FLAG_STALE_INPUT
+    if (int(fl / 16) % 2) { uncal++; next }             # HEADING_FLAG_UNCALIBRATED
+    if (fl % 2) { init++; next }                        # HEADING_FLAG_INITIALIZING
+    t = $(c[FILENAME, "stamp_s"]) + 0
+    while (j < nt && tt[j + 1] <= t) j++                # headings come in time order
+    if (j < 1 || j >= nt) { outside++; next }
+    k = (t - tt[j] < tt[j + 1] - t) ? j : j + 1
+    e = wrap(hd - th[k]); se += e * e; scored++
+    if (e < 0) e = -e
+    if (e > worst) worst = e
+    h = hd + 0; if (scored == 1) { lo = h; hi = h } else { if (h < lo) lo = h; if (h > hi) hi = h }
+  }
+  END {
+    rms = scored ? root(se / scored) : -1
+    printf "vm_pipeline_can: headings: %d (%d scored against the truth: RMS %.2f deg, worst %.2f, range %.1f..%.1f deg; %d stale, %d uncalibrated, %d initializing, %d nan, %d outside the truth)\n", n, scored, rms, worst, lo, hi, stale, uncal, init, nan, outside
+    if (scored < n / 2) { print "vm_pipeline_can: fewer than half of the headings are usable"; exit 1 }
+    if (uncal + nan > 0) exit 1
+    if (!(rms < 3)) { print "vm_pipeline_can: heading RMS error against the truth >= 3 deg"; exit 1 }
+    if (!(hi - lo > 20)) { print "vm_pipeline_can: the heading does not follow the turntable"; exit 1 }
+  }' truth.csv heading.csv || fail "headings (see the line above)"
+heading_rows=$(($(wc -l <heading.csv) - 1))
+[ "$heading_rows" -ge "$HEADING_N" ] || fail "echo printed $heading_rows headings, expected $HEADING_N"
+grep -q "SocketCAN $IFACE" reader.txt || fail "reader did not report reading SocketCAN $IFACE"
+note "phase A passed"
+
+# ---- B. `ecompass demo --can vcan1` while the simulator feeds the bus -------------------------
+"$E" demo --can "$IFACE" --plain --duration "$DEMO_S" >demo.txt 2>&1 & demo=$!
+pids="$demo"
+sleep 2
+"$E" sim --can "$IFACE" --scenario turntable --duration $((DEMO_S + 2)) --seed 6 $RATES --quiet \
+     >sim_demo.txt 2>&1 & sim=$!
+pids="$pids $sim"
+wait_for "$demo" $((DEMO_S + 30)) || fail "demo --duration $DEMO_S still running after $((DEMO_S + 30)) s"
+demo_rc=$wait_rc
+wait_for "$sim" 10 || fail "sim did not end"
+[ "$wait_rc" -eq 0 ] || fail "sim --can $IFACE (feeding the demo) exited $wait_rc"
+pids=
+note "demo: $(grep 'demo finished' demo.txt)"
+[ "$demo_rc" -eq 0 ] || fail "ecompass demo --can $IFACE exited $demo_rc"
+got=$(sed -n 's/^demo finished: \([0-9][0-9]*\) headings received.*/\1/p' demo.txt)
+[ -n "$got" ] && [ "$got" -ge 50 ] || fail "demo received ${got:-no} headings (expected >= 50)"
+grep -q "reading SocketCAN $IFACE" demo.txt || fail "demo never showed its reader reading SocketCAN $IFACE"
+note "phase B passed"
+echo "vm_pipeline_can: PASS"
