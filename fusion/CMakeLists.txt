@@ -13,6 +13,7 @@ add_library(ecompass_fusion STATIC
   src/quaternion_ukf.cpp
   src/rest_detector.cpp
   src/rotation.cpp
+  src/rts_smoother.cpp
   src/tilt_compensator.cpp
   src/world_magnetic_model.cpp)
 target_include_directories(ecompass_fusion PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

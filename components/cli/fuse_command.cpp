@@ -2,13 +2,17 @@
 // fusion component runs, so offline and live give the same numbers for the same input.
 //
 //   ecompass fuse --input IN.csv --output OUT.csv [--calibration CALIB.json]
-//                 [--filter kf|ekf|ukf] [--declination-deg D] [--plot FILE.svg]
+//                 [--filter kf|ekf|ukf] [--smooth] [--declination-deg D] [--plot FILE.svg]
 //
 // Input (header, columns by name, body FRD): t_s (s), acc_x,acc_y,acc_z (m/s^2 specific force),
 // mag_x,mag_y,mag_z (uT), optional gyr_x,gyr_y,gyr_z (rad/s), optional truth qw,qx,qy,qz (plot).
 // Output: one row per input row, t_s,heading_deg,pitch_deg,roll_deg,qw,qx,qy,qz,
 // heading_sigma_deg,flags; q rotates body vectors into NED; heading and q are referenced to true
 // north when --declination-deg is given, else to magnetic north. flags = HEADING_FLAG_* bits.
+// --smooth (KF only): offline Rauch-Tung-Striebel smoothing (fusion/rts_smoother.hpp): the forward
+// KF runs over the whole file recording its predictions, then a backward pass gives every row the
+// estimate conditioned on all samples (no lag; not causal, so not what the live component
+// outputs). Same output format; sigma and the INITIALIZING/GIMBAL flags from the smoothed state.
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cmath>
@@ -33,6 +37,7 @@ namespace {
 struct FuseConfig {
   std::string input, output, calibration, filter, plot;
   std::optional<double> declination_deg;
+  bool smooth = false;
 };
 
 // A gap is an interval this many times the median sample interval.
@@ -101,6 +106,21 @@ std::string write_plot(const FuseConfig& cfg, const CsvTable& t, const std::vect
   return plot.save(cfg.plot);
 }
 
+// Row i of the output columns (see the header in run_fuse) from estimate e.
+void set_output_row(std::vector<std::vector<double>>& out, std::size_t i, double t_s, const fusion::AttitudeEstimate& e) {
+  const bool true_north = std::isfinite(e.true_heading_deg);
+  out[0][i] = t_s;
+  out[1][i] = true_north ? e.true_heading_deg : e.magnetic_heading_deg;
+  out[2][i] = e.pitch_deg;
+  out[3][i] = e.roll_deg;
+  out[4][i] = e.orientation.w();
+  out[5][i] = e.orientation.x();
+  out[6][i] = e.orientation.y();
+  out[7][i] = e.orientation.z();
+  out[8][i] = e.heading_sigma_deg;
+  out[9][i] = static_cast<double>(e.flags);
+}
+
 int run_fuse(const FuseConfig& cfg) {
   CsvReadResult read = read_csv(cfg.input);
   if (!read.table) return fail(read.error);
@@ -126,6 +146,14 @@ int run_fuse(const FuseConfig& cfg) {
       return fail("--filter " + cfg.filter + " needs gyroscope columns gyr_x,gyr_y,gyr_z, which " +
                   cfg.input + " does not have (use --filter kf)");
     params.filter = *kind;
+  }
+  if (cfg.smooth && params.filter != fusion::FilterKind::kKf) {
+    std::fprintf(stderr,
+                 "ecompass fuse: --smooth works with --filter kf only, not %s: the smoother is the RTS "
+                 "backward pass of the linear KF (no error-state smoother for the quaternion EKF/UKF)%s\n",
+                 std::string(fusion::to_string(params.filter)).c_str(),
+                 cfg.filter.empty() ? " (ekf is the default with gyroscope columns; add --filter kf)" : "");
+    return kExitUsage;
   }
   if (cfg.declination_deg) {
     if (!std::isfinite(*cfg.declination_deg) || std::abs(*cfg.declination_deg) > 180.0)
@@ -173,8 +201,16 @@ int run_fuse(const FuseConfig& cfg) {
 
   fusion::AttitudeEstimator estimator(params);
   if (calibration) estimator.set_magnetic_reference(calibration->field_uT, calibration->dip_deg);
+  if (cfg.smooth) estimator.record_for_smoothing(true, t.rows());
 
   std::vector<std::vector<double>> out(10, std::vector<double>(t.rows()));
+  // With --smooth: each row's forward estimate and its epoch in the recorded KF history.
+  std::vector<fusion::AttitudeEstimate> forward;
+  std::vector<std::size_t> epochs;
+  if (cfg.smooth) {
+    forward.reserve(t.rows());
+    epochs.reserve(t.rows());
+  }
   std::size_t nan_rows = 0, first_nan_row = 0;
   for (std::size_t i = 0; i < t.rows(); ++i) {
     const std::int64_t t_ns = std::llround(ts[i] * 1e9);
@@ -194,17 +230,19 @@ int run_fuse(const FuseConfig& cfg) {
     if (row_nan && nan_rows++ == 0) first_nan_row = i;
 
     const fusion::AttitudeEstimate e = estimator.estimate();
-    const bool true_north = std::isfinite(e.true_heading_deg);
-    out[0][i] = ts[i];
-    out[1][i] = true_north ? e.true_heading_deg : e.magnetic_heading_deg;
-    out[2][i] = e.pitch_deg;
-    out[3][i] = e.roll_deg;
-    out[4][i] = e.orientation.w();
-    out[5][i] = e.orientation.x();
-    out[6][i] = e.orientation.y();
-    out[7][i] = e.orientation.z();
-    out[8][i] = e.heading_sigma_deg;
-    out[9][i] = static_cast<double>(e.flags);
+    if (cfg.smooth) {
+      forward.push_back(e);
+      epochs.push_back(estimator.smoothing_epoch());
+    } else {
+      set_output_row(out, i, ts[i], e);
+    }
+  }
+  if (cfg.smooth) {
+    const std::vector<fusion::HeadingKalmanFilter::State> smoothed = estimator.take_smoothed_kf_states();
+    for (std::size_t i = 0; i < t.rows(); ++i) {
+      const fusion::AttitudeEstimate& e = forward[i];
+      set_output_row(out, i, ts[i], epochs[i] < smoothed.size() ? estimator.smoothed_estimate(e, smoothed[epochs[i]]) : e);
+    }
   }
   if (nan_rows > 0)
     std::fprintf(stderr,
@@ -218,9 +256,10 @@ int run_fuse(const FuseConfig& cfg) {
   if (!cfg.plot.empty()) {
     if (const std::string err = write_plot(cfg, t, out); !err.empty()) return fail(err);
   }
-  std::fprintf(stderr, "ecompass fuse: %zu rows, filter %s%s -> %s\n", t.rows(),
+  std::fprintf(stderr, "ecompass fuse: %zu rows, filter %s%s%s -> %s\n", t.rows(),
                std::string(fusion::to_string(params.filter)).c_str(),
-               params.filter == fusion::FilterKind::kKf ? " (no gyroscope)" : "", cfg.output.c_str());
+               params.filter == fusion::FilterKind::kKf ? " (no gyroscope)" : "",
+               cfg.smooth ? ", RTS-smoothed (offline)" : "", cfg.output.c_str());
   return kExitOk;
 }
 
@@ -238,6 +277,9 @@ void add_fuse_command(CLI::App& app, Command& command) {
       ->required();
   sub->add_option("--calibration", cfg->calibration, "Magnetometer calibration JSON of `ecompass calibrate`");
   sub->add_option("--filter", cfg->filter, "kf, ekf or ukf (default: ekf with gyroscope columns, kf without)");
+  sub->add_flag("--smooth", cfg->smooth,
+               "Offline post-processing (KF only): Rauch-Tung-Striebel smoothing over the whole file, "
+               "no lag but not causal (default: the causal filter the live component runs)");
   sub->add_option("--declination-deg", cfg->declination_deg,
                   "Magnetic declination, east positive: output true heading (default: magnetic)");
   sub->add_option("--plot", cfg->plot, "Write an SVG of heading, pitch and roll over time");

@@ -37,6 +37,7 @@ AttitudeEstimator::AttitudeEstimator(AttitudeEstimatorParams params)
       ekf_(params.orientation),
       ukf_(params.orientation),
       kf_(params.kf),
+      kf_history_(params.kf),
       mag_detector_(params.mag_disturbance),
       rest_(params.rest),
       declination_rad_(params.declination_deg * kDegToRad) {}
@@ -45,6 +46,7 @@ void AttitudeEstimator::reset() {
   AttitudeEstimator fresh(params_);
   fresh.declination_rad_ = declination_rad_;
   fresh.mag_calibrated_ = mag_calibrated_;
+  fresh.record_kf_ = record_kf_;
   fresh.set_magnetic_reference(reference_field_, reference_dip_rad_ * kRadToDeg);
   *this = fresh;
 }
@@ -87,9 +89,21 @@ void AttitudeEstimator::propagate(double dt, const Eigen::Vector3d* rate) {
       if (rate != nullptr) ukf_.predict(*rate, dt); else ukf_.predict_without_gyro(dt);
       break;
     case FilterKind::kKf:
+      if (record_kf_) kf_history_.add_prediction(kf_.state(), dt);
       kf_.predict(dt);
       break;
   }
+}
+
+bool AttitudeEstimator::record_for_smoothing(bool on, std::size_t expected_predictions) {
+  if (uses_quaternion_filter()) return false;
+  record_kf_ = on;
+  if (on) kf_history_.reserve(expected_predictions);
+  return true;
+}
+
+std::vector<HeadingKalmanFilter::State> AttitudeEstimator::take_smoothed_kf_states() {
+  return kf_history_.take_smoothed(kf_.state());
 }
 
 void AttitudeEstimator::propagate_to(std::int64_t t_ns) {
@@ -293,51 +307,65 @@ AttitudeEstimate AttitudeEstimator::estimate() const {
     return e;
   }
   e.valid = true;
-  const Eigen::Quaterniond q = magnetic_orientation();
-  double heading = 0, pitch = 0, roll = 0, sh = 0, sp = 0, sr = 0;
-  if (uses_quaternion_filter()) {
-    const OrientationFilterState& st = params_.filter == FilterKind::kEkf ? ekf_.state() : ukf_.state();
-    const EulerAngles a = euler_from_quaternion(q);
-    heading = a.heading;
-    pitch = a.pitch;
-    roll = a.roll;
-    const AttitudeSigma s = attitude_sigma(st);
-    sh = s.heading;
-    sp = s.pitch;
-    sr = s.roll;
-    e.gyro_bias_radps = st.gyro_bias;
-    if (rest_.at_rest()) flags |= kFlagAtRest;
-  } else {
-    heading = kf_.heading();
-    pitch = kf_.pitch();
-    roll = kf_.roll();
-    sh = kf_.sigma(HeadingKalmanFilter::kHeading);
-    sp = kf_.sigma(HeadingKalmanFilter::kPitch);
-    sr = kf_.sigma(HeadingKalmanFilter::kRoll);
-    if (rest_.at_rest()) flags |= kFlagAtRest;
-  }
-  e.orientation_magnetic = q;
-  e.magnetic_heading_deg = heading * kRadToDeg;
-  e.pitch_deg = pitch * kRadToDeg;
-  e.roll_deg = roll * kRadToDeg;
-  e.heading_sigma_deg = sh * kRadToDeg;
-  e.pitch_sigma_deg = sp * kRadToDeg;
-  e.roll_sigma_deg = sr * kRadToDeg;
-  if (std::isfinite(declination_rad_)) {
-    e.declination_deg = declination_rad_ * kRadToDeg;
-    e.true_heading_deg = wrap_two_pi(heading + declination_rad_) * kRadToDeg;
-    e.orientation = quaternion_exp(Eigen::Vector3d(0.0, 0.0, declination_rad_)) * q;
-  } else {
-    e.orientation = q;
-  }
-  if (std::abs(e.pitch_deg) > params_.tilt.gimbal_threshold_deg) flags |= kFlagGimbal;
+  if (rest_.at_rest()) flags |= kFlagAtRest;
   if (accel_disturbed_) flags |= kFlagAccelDisturbed;
   if (mag_disturbed_) flags |= kFlagMagDisturbed;
+  e.flags = flags;
+  if (uses_quaternion_filter()) {
+    const OrientationFilterState& st = params_.filter == FilterKind::kEkf ? ekf_.state() : ukf_.state();
+    set_attitude(e, st.orientation, euler_from_quaternion(st.orientation), attitude_sigma(st));
+    e.gyro_bias_radps = st.gyro_bias;
+  } else {
+    set_kf_attitude(e, kf_.state());
+  }
   const double since_init = static_cast<double>(state_ns_ - init_ns_) * kNsToS;
   if (since_init < params_.initialization_time_s || e.heading_sigma_deg > params_.converged_heading_sigma_deg)
-    flags |= kFlagInitializing;
-  e.flags = flags;
+    e.flags |= kFlagInitializing;
   return e;
+}
+
+AttitudeEstimate AttitudeEstimator::smoothed_estimate(const AttitudeEstimate& forward,
+                                                      const HeadingKalmanFilter::State& smoothed) const {
+  if (!forward.valid || !smoothed.initialized) return forward;
+  AttitudeEstimate e = forward;
+  e.flags &= ~static_cast<std::uint32_t>(kFlagInitializing);
+  set_kf_attitude(e, smoothed);
+  if (e.heading_sigma_deg > params_.converged_heading_sigma_deg) e.flags |= kFlagInitializing;
+  return e;
+}
+
+void AttitudeEstimator::set_kf_attitude(AttitudeEstimate& e, const HeadingKalmanFilter::State& state) const {
+  HeadingKalmanFilter kf(params_.kf);
+  kf.set_state(state);
+  EulerAngles angles;
+  angles.heading = kf.heading();
+  angles.pitch = kf.pitch();
+  angles.roll = kf.roll();
+  AttitudeSigma sigma;
+  sigma.heading = kf.sigma(HeadingKalmanFilter::kHeading);
+  sigma.pitch = kf.sigma(HeadingKalmanFilter::kPitch);
+  sigma.roll = kf.sigma(HeadingKalmanFilter::kRoll);
+  set_attitude(e, kf.orientation(), angles, sigma);
+}
+
+void AttitudeEstimator::set_attitude(AttitudeEstimate& e, const Eigen::Quaterniond& q_magnetic,
+                                     const EulerAngles& angles, const AttitudeSigma& sigma) const {
+  e.orientation_magnetic = q_magnetic;
+  e.magnetic_heading_deg = angles.heading * kRadToDeg;
+  e.pitch_deg = angles.pitch * kRadToDeg;
+  e.roll_deg = angles.roll * kRadToDeg;
+  e.heading_sigma_deg = sigma.heading * kRadToDeg;
+  e.pitch_sigma_deg = sigma.pitch * kRadToDeg;
+  e.roll_sigma_deg = sigma.roll * kRadToDeg;
+  if (std::isfinite(declination_rad_)) {
+    e.declination_deg = declination_rad_ * kRadToDeg;
+    e.true_heading_deg = wrap_two_pi(angles.heading + declination_rad_) * kRadToDeg;
+    e.orientation = quaternion_exp(Eigen::Vector3d(0.0, 0.0, declination_rad_)) * q_magnetic;
+  } else {
+    e.orientation = q_magnetic;
+  }
+  if (std::abs(e.pitch_deg) > params_.tilt.gimbal_threshold_deg) e.flags |= kFlagGimbal;
+  else e.flags &= ~static_cast<std::uint32_t>(kFlagGimbal);
 }
 
 }  // namespace ecompass::fusion

@@ -95,24 +95,45 @@ void filter_mag(benchmark::State& state) {
   }
 }
 
+// range(0): FilterKind; range(1): 1 = KF with the offline RTS smoother (`fuse --smooth`: the
+// forward pass records, then the backward pass and the smoothed estimate of every row).
 void whole_trial(benchmark::State& state) {
   const auto kind = static_cast<FilterKind>(state.range(0));
+  const bool smooth = state.range(1) != 0;
   const std::vector<Row>& rows = trial();
   for (auto _ : state) {
     AttitudeEstimatorParams p;
     p.filter = kind;
     AttitudeEstimator est(p);
+    std::vector<AttitudeEstimate> forward;
+    std::vector<std::size_t> epochs;
+    if (smooth) {
+      est.record_for_smoothing(true, rows.size());
+      forward.reserve(rows.size());
+      epochs.reserve(rows.size());
+    }
     double sum = 0.0;
     for (const Row& r : rows) {
       if (kind != FilterKind::kKf) est.update_gyro(r.t_ns, r.gyr);
       est.update_accel(r.t_ns, r.acc);
       est.update_mag(r.t_ns, r.mag);
-      sum += est.estimate().orientation.w();
+      const AttitudeEstimate e = est.estimate();
+      sum += e.orientation.w();
+      if (smooth) {
+        forward.push_back(e);
+        epochs.push_back(est.smoothing_epoch());
+      }
+    }
+    if (smooth) {
+      const std::vector<HeadingKalmanFilter::State> smoothed = est.take_smoothed_kf_states();
+      for (std::size_t i = 0; i < forward.size(); ++i)
+        sum += est.smoothed_estimate(forward[i], smoothed[epochs[i]]).orientation.w();
     }
     benchmark::DoNotOptimize(sum);
   }
   state.counters["samples"] = static_cast<double>(rows.size());
-  state.SetLabel(std::string(to_string(kind)) + ": 186 s at 286 Hz (gyro+accel+mag+estimate per row)");
+  state.SetLabel(std::string(to_string(kind)) + (smooth ? " + RTS smoother" : "") +
+                 ": 186 s at 286 Hz (gyro+accel+mag+estimate per row)");
 }
 
 }  // namespace
@@ -125,7 +146,8 @@ BENCHMARK_TEMPLATE(filter_step, QuaternionUkf)->Name("ukf/predict+accel+mag");
 BENCHMARK_TEMPLATE(filter_predict, QuaternionUkf)->Name("ukf/predict");
 BENCHMARK_TEMPLATE(filter_accel, QuaternionUkf)->Name("ukf/update_accel");
 BENCHMARK_TEMPLATE(filter_mag, QuaternionUkf)->Name("ukf/update_mag_heading");
-BENCHMARK(whole_trial)->Name("trial186s")->Arg(static_cast<int>(FilterKind::kEkf))
-    ->Arg(static_cast<int>(FilterKind::kUkf))->Arg(static_cast<int>(FilterKind::kKf))->Unit(benchmark::kMillisecond);
+BENCHMARK(whole_trial)->Name("trial186s")->Args({static_cast<int>(FilterKind::kEkf), 0})
+    ->Args({static_cast<int>(FilterKind::kUkf), 0})->Args({static_cast<int>(FilterKind::kKf), 0})
+    ->Args({static_cast<int>(FilterKind::kKf), 1})->Unit(benchmark::kMillisecond);
 
 BENCHMARK_MAIN();

@@ -33,6 +33,7 @@
 #include <limits>
 #include <optional>
 #include <string_view>
+#include <vector>
 
 #include "ecompass/fusion/heading_flags.hpp"
 #include "ecompass/fusion/heading_kalman_filter.hpp"
@@ -42,6 +43,8 @@
 #include "ecompass/fusion/quaternion_ekf.hpp"
 #include "ecompass/fusion/quaternion_ukf.hpp"
 #include "ecompass/fusion/rest_detector.hpp"
+#include "ecompass/fusion/rotation.hpp"
+#include "ecompass/fusion/rts_smoother.hpp"
 #include "ecompass/fusion/tilt_compensator.hpp"
 
 namespace ecompass::fusion {
@@ -134,6 +137,26 @@ class AttitudeEstimator {
   // Whether the magnetometer input is calibrated (HEADING_FLAG_UNCALIBRATED when not). Default true.
   void set_mag_calibrated(bool calibrated) { mag_calibrated_ = calibrated; }
 
+  // Offline smoothing (KF only; `ecompass fuse --smooth`). While on, every KF prediction is
+  // recorded in a HeadingRtsSmoother (about 0.17 kB per prediction; `expected_predictions`
+  // reserves the memory at once, e.g. the number of rows of a file). Returns false, and records
+  // nothing, for the EKF/UKF, which have no smoother. Off by default: the live component and the
+  // default `fuse` are causal.
+  bool record_for_smoothing(bool on, std::size_t expected_predictions = 0);
+  // The epoch of the current estimate() in the recorded history (HeadingRtsSmoother's index).
+  std::size_t smoothing_epoch() const { return kf_history_.predictions(); }
+  // Backward pass over what was recorded: the smoothed KF state of every epoch (index =
+  // smoothing_epoch() of the estimate). Hands the recording over (smoothing_epoch() restarts at 0).
+  std::vector<HeadingKalmanFilter::State> take_smoothed_kf_states();
+  // `forward` (an estimate() taken at some epoch) with its attitude taken from `smoothed`, the
+  // smoothed KF state of that epoch: angles, quaternion and sigmas from the smoothed state and
+  // covariance, HEADING_FLAG_INITIALIZING from the smoothed heading sigma alone (the smoothed
+  // estimate near the start uses the later samples, so the forward pass's settling time does not
+  // apply) and HEADING_FLAG_GIMBAL from the smoothed pitch. The detector flags (disturbances,
+  // rest, skipped samples) stay those of the forward pass. An invalid `forward` is returned as is.
+  AttitudeEstimate smoothed_estimate(const AttitudeEstimate& forward,
+                                     const HeadingKalmanFilter::State& smoothed) const;
+
   const AttitudeEstimatorParams& params() const { return params_; }
   std::uint64_t out_of_order_samples() const { return out_of_order_; }
   std::uint64_t skipped_samples() const { return skipped_; }
@@ -151,6 +174,11 @@ class AttitudeEstimator {
   Eigen::Quaterniond magnetic_orientation() const;
   Eigen::Vector3d down_in_body() const;
   double interval(std::int64_t& last_ns, std::int64_t t_ns) const;
+  // Fills the attitude of `e` (magnetic angles in rad, their 1-sigma), the true-north fields when
+  // the declination is known, and HEADING_FLAG_GIMBAL.
+  void set_attitude(AttitudeEstimate& e, const Eigen::Quaterniond& q_magnetic, const EulerAngles& angles,
+                    const AttitudeSigma& sigma) const;
+  void set_kf_attitude(AttitudeEstimate& e, const HeadingKalmanFilter::State& state) const;
   void skip(Sensor sensor, std::int64_t t_ns);
 
   AttitudeEstimatorParams params_;
@@ -158,6 +186,7 @@ class AttitudeEstimator {
   QuaternionEkf ekf_;
   QuaternionUkf ukf_;
   HeadingKalmanFilter kf_;
+  HeadingRtsSmoother kf_history_;
   MagneticDisturbanceDetector mag_detector_;
   RestDetector rest_;
   double declination_rad_ = std::numeric_limits<double>::quiet_NaN();
@@ -179,6 +208,7 @@ class AttitudeEstimator {
   bool accel_disturbed_ = false, mag_disturbed_ = false;
   std::uint32_t skipped_mask_ = 0;
   std::uint64_t out_of_order_ = 0, skipped_ = 0;
+  bool record_kf_ = false;
   TiltSolution last_tilt_;
 };
 

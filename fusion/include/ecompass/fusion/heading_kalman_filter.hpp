@@ -56,8 +56,16 @@ class HeadingKalmanFilter {
 
   void initialize(double heading, double pitch, double roll);
   void predict(double dt);
+  // The per-axis transition F of predict(dt) (the same for all three axes), for smoothing.
+  Eigen::Matrix2d transition(double dt) const;
   // Measurement of one angle with `variance` (rad^2). Heading and roll innovations are wrapped.
   void update(Axis axis, double measured, double variance);
+
+  // The filter's angle conventions, shared with the smoother: heading into [0, 2 pi), roll into
+  // (-pi, pi], pitch clamped to [-pi/2, pi/2]; differences of heading and roll wrapped into
+  // (-pi, pi], of pitch plain.
+  static double normalized_angle(Axis axis, double angle);
+  static double angle_difference(Axis axis, double a, double b);
 
   double heading() const { return state_.angle[kHeading]; }
   double pitch() const { return state_.angle[kPitch]; }
