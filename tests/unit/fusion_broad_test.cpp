@@ -15,6 +15,7 @@
 #include <cmath>
 #include <cstdio>
 #include <string>
+#include <vector>
 
 #include "csv_table.hpp"
 #include "ecompass/fusion/attitude_estimator.hpp"
@@ -29,28 +30,41 @@ struct Rmse {
   std::size_t scored = 0, nonfinite_scored = 0;
 };
 
-Rmse score_trial(const std::string& file, FilterKind kind) {
+// smooth: the KF's offline RTS smoother over the whole excerpt, as `ecompass fuse --smooth`.
+Rmse score_trial(const std::string& file, FilterKind kind, bool smooth = false) {
   const auto read = ecompass::cli::read_csv(std::string(ECOMPASS_TEST_DATA) + "/broad/" + file);
   if (!read.table) throw std::runtime_error(read.error);
   const auto& t = *read.table;
   AttitudeEstimatorParams params;
   params.filter = kind;
   AttitudeEstimator est(params);
+  if (smooth && !est.record_for_smoothing(true, t.rows())) throw std::runtime_error("no smoother");
   const Eigen::Quaterniond q_enu_ned(0.0, std::sqrt(0.5), std::sqrt(0.5), 0.0);
   const Eigen::Quaterniond q_frd_i(0.0, 1.0, 0.0, 0.0);
   auto frd = [&](const char* x, const char* y, const char* z, std::size_t i) {
     return Eigen::Vector3d(t.column(x)[i], -t.column(y)[i], -t.column(z)[i]);
   };
-  double se_total = 0, se_heading = 0, se_incl = 0;
-  Rmse r;
+  std::vector<AttitudeEstimate> estimates;
+  std::vector<std::size_t> epochs;
   for (std::size_t i = 0; i < t.rows(); ++i) {
     const std::int64_t t_ns = std::llround(t.column("t_s")[i] * 1e9);
     if (kind != FilterKind::kKf) est.update_gyro(t_ns, frd("gyr_x", "gyr_y", "gyr_z", i));
     est.update_accel(t_ns, frd("acc_x", "acc_y", "acc_z", i));
     est.update_mag(t_ns, frd("mag_x", "mag_y", "mag_z", i));
+    estimates.push_back(est.estimate());
+    epochs.push_back(est.smoothing_epoch());
+  }
+  if (smooth) {
+    const std::vector<HeadingKalmanFilter::State> smoothed = est.take_smoothed_kf_states();
+    for (std::size_t i = 0; i < estimates.size(); ++i)
+      estimates[i] = est.smoothed_estimate(estimates[i], smoothed.at(epochs[i]));
+  }
+  double se_total = 0, se_heading = 0, se_incl = 0;
+  Rmse r;
+  for (std::size_t i = 0; i < t.rows(); ++i) {
     const Eigen::Quaterniond gt(t.column("qw")[i], t.column("qx")[i], t.column("qy")[i], t.column("qz")[i]);
     if (!(t.column("movement")[i] > 0.5) || !gt.coeffs().allFinite()) continue;
-    const AttitudeEstimate e = est.estimate();
+    const AttitudeEstimate& e = estimates[i];
     ++r.scored;
     if (!e.orientation.coeffs().allFinite()) {
       ++r.nonfinite_scored;
@@ -74,10 +88,11 @@ Rmse score_trial(const std::string& file, FilterKind kind) {
 }
 
 // Scores `kind` on `file`, prints the figures under `trial` and checks every scored output is finite.
-Rmse score_and_report(const char* file, const char* trial, FilterKind kind) {
-  const Rmse r = score_trial(file, kind);
-  std::printf("%s %s: total %.2f heading %.2f inclination %.2f deg (n=%zu)\n", trial,
-              std::string(to_string(kind)).c_str(), r.total, r.heading, r.inclination, r.scored);
+Rmse score_and_report(const char* file, const char* trial, FilterKind kind, bool smooth = false) {
+  const Rmse r = score_trial(file, kind, smooth);
+  std::printf("%s %s%s: total %.2f heading %.2f inclination %.2f deg (n=%zu)\n", trial,
+              std::string(to_string(kind)).c_str(), smooth ? " smoothed" : "", r.total, r.heading,
+              r.inclination, r.scored);
   EXPECT_EQ(r.nonfinite_scored, 0u);
   return r;
 }
@@ -102,6 +117,19 @@ TEST(FusionBroad, Trial02WithoutGyroKf) {
   EXPECT_LT(r.inclination, 3.2);
 }
 
+TEST(FusionBroad, Trial02WithoutGyroKfSmoothed) {
+  // `fuse --smooth`: the RTS backward pass removes the causal filter's lag (fusion/README.md).
+  const Rmse forward = score_trial("broad_02_excerpt.csv", FilterKind::kKf);
+  const Rmse r = score_and_report("broad_02_excerpt.csv", "02", FilterKind::kKf, true);
+  ASSERT_GT(r.scored, 4000u);
+  // Measured 2.29 / 1.44 deg on this excerpt (causal 3.28 / 2.84; full trial smoothed 3.17 / 2.04,
+  // causal 4.94 / 4.17: the 4 deg target is met on the full trial with smoothing).
+  EXPECT_LT(r.heading, 2.6);
+  EXPECT_LT(r.inclination, 1.7);
+  EXPECT_LT(r.heading, forward.heading);
+  EXPECT_LT(r.inclination, forward.inclination);
+}
+
 TEST(FusionBroad, Trial28MagnetPassWithoutGyroKf) {
   // Without a gyroscope a disturbed field is de-weighted, not rejected (nothing else could turn
   // the heading): the heading follows the motion past the magnet instead of freezing.
@@ -110,6 +138,10 @@ TEST(FusionBroad, Trial28MagnetPassWithoutGyroKf) {
   // gave 96.1 heading on the full trial).
   EXPECT_LT(r.heading, 52.0);
   EXPECT_LT(r.inclination, 22.0);
+  // Smoothing cannot undo a disturbed field, but must not make the pass worse.
+  const Rmse smoothed = score_and_report("broad_28_excerpt.csv", "28", FilterKind::kKf, true);
+  EXPECT_LT(smoothed.heading, r.heading);
+  EXPECT_LT(smoothed.inclination, r.inclination);
 }
 
 TEST(FusionBroad, Trial28MagnetPassWithGyro) {

@@ -116,6 +116,46 @@ TEST_F(FuseCli, KfWithoutGyroColumnsAndUkfOnRequest) {
   EXPECT_EQ(read_output("out_ukf.csv").rows(), 300u);
 }
 
+TEST_F(FuseCli, SmoothIsAnOptInForTheKfOnly) {
+  // A slow level turn without gyroscope: --smooth keeps the format (one row per input row, the
+  // same columns, times), is valid from the first row, and the smoothed start is settled.
+  const std::string in = write_input("turn.csv", 400, false, Eigen::Vector3d::Zero(),
+                                     [&](std::ostringstream& s, int, double t) {
+                                       const Eigen::Quaterniond q = quaternion_from_euler(0, 0, (350.0 + 20.0 * t) * kDegToRad);
+                                       const Eigen::Vector3d f = accel_at(q), m = mag_at(q);
+                                       s << t << "," << f.x() << "," << f.y() << "," << f.z() << "," << m.x()
+                                         << "," << m.y() << "," << m.z() << "\n";
+                                     });
+  Result r = fuse({"--input", in, "--output", path("causal.csv")});
+  ASSERT_EQ(r.status, 0) << r.output;
+  r = fuse({"--input", in, "--output", path("smooth.csv"), "--smooth"});
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("smoothed"), std::string::npos) << r.output;
+  const auto causal = read_output("causal.csv"), smooth = read_output("smooth.csv");
+  EXPECT_EQ(smooth.header, kHeader);
+  ASSERT_EQ(smooth.rows(), 400u);
+  for (std::size_t i = 0; i < smooth.rows(); ++i) {
+    EXPECT_DOUBLE_EQ(smooth.column("t_s")[i], causal.column("t_s")[i]);
+    const double truth = 350.0 + 20.0 * 0.01 * static_cast<double>(i);
+    EXPECT_LT(std::abs(heading_diff_deg(smooth.column("heading_deg")[i], truth)), 2.0) << i;
+  }
+  // The causal filter is settling at the start, the smoothed output is not.
+  EXPECT_NE(static_cast<std::uint32_t>(causal.column("flags")[0]) & kFlagInitializing, 0u);
+  EXPECT_LT(smooth.column("heading_sigma_deg")[0], causal.column("heading_sigma_deg")[0]);
+  // The last row has no later samples: smoothing leaves it as it was.
+  EXPECT_DOUBLE_EQ(smooth.column("heading_deg").back(), causal.column("heading_deg").back());
+
+  // The quaternion filters have no smoother: a usage error naming why and what to use.
+  const std::string in_gyro = write_input("gyro.csv", 100, true);
+  for (const char* filter : {"", "ekf", "ukf"}) {
+    std::vector<std::string> args = {"--input", in_gyro, "--output", path("bad.csv"), "--smooth"};
+    if (*filter != '\0') args.insert(args.end(), {"--filter", filter});
+    r = fuse(args);
+    EXPECT_EQ(r.status, 2) << filter;
+    EXPECT_NE(r.output.find("--smooth works with --filter kf only"), std::string::npos) << r.output;
+  }
+}
+
 TEST_F(FuseCli, NanSamplesMidStreamArePredictedOverAndFlagged) {
   const Eigen::Quaterniond q = quaternion_from_euler(5 * kDegToRad, -10 * kDegToRad, 75 * kDegToRad);
   const Eigen::Vector3d f = accel_at(q), m = mag_at(q);
