@@ -85,7 +85,7 @@ endif()
 # as the witness, `ecompass reader --can vcan1` -> calibrator -> fusion -> `ecompass echo`, then
 # `ecompass demo --can vcan1` while sim feeds the bus; pipeline_can.sh says what is asserted.
 # deploy/ is shared read-only: the DBC, mapping and QoS profiles are read at their build-time
-# paths. ~45 s on a quiet host (boot ~6 s), most of it the two paced simulator runs.
+# paths. ~55 s (boot ~6 s), most of it the two paced simulator runs and Fast DDS start-up under TCG.
 if(TARGET ecompass)
   ecompass_add_vm_test(vm_pipeline_can
     VM_TIMEOUT 170

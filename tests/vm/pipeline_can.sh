@@ -6,13 +6,15 @@
 #      `ecompass reader --can vcan1` (default deploy/can DBC + mapping) -> `ecompass calibrator`
 #      (a fixed calibration fitted here from an offline tumble of the same simulated module) ->
 #      `ecompass fusion` -> `ecompass echo ecompass/raw/mag` and `ecompass echo ecompass/heading`.
-#      Asserted: candump saw every frame sim says it sent; the raw magnetometer samples carry the
-#      kernel receive timestamp (each stamp, to the microsecond, is the stamp candump got from the
-#      kernel for a frame of the magnetometer's CAN id; the sender's own clock is not on the bus),
-#      in order, seq without gaps, field magnitude sane; headings arrive, calibrated, not stale, and
-#      follow the simulator's truth (RMS error bound) while the turntable turns.
-#   B. `ecompass demo --can vcan1 --duration S` while sim feeds vcan1: exits 0, received headings,
-#      and its reader child reported reading SocketCAN vcan1.
+#      Asserted: sim sent 75 frames/s with no send failure and candump saw every one of them; the
+#      raw magnetometer samples carry the kernel receive timestamp (each stamp, to the microsecond,
+#      is the stamp candump got from the kernel for a frame of the magnetometer's CAN id; the
+#      sender's own clock is not on the bus), in order, seq without gaps, |field| 15..150 uT;
+#      headings arrive (>= 25/s of run), none uncalibrated or NaN, >= 2 s of them past
+#      initialization and not stale, and those follow the simulator's truth (nearest truth row by
+#      stamp: RMS < 3 deg) over a heading range > 20 deg (the turntable turns).
+#   B. `ecompass demo --can vcan1 --duration S` while sim feeds vcan1: exits 0, >= 50 headings
+#      received, and its reader child reported reading SocketCAN vcan1.
 #
 # The deploy/ directory must be visible at its build-time path (run_in_vm.sh --share), for the DBC,
 # mapping and QoS profiles. Rates are low and durations short: the guest is TCG-emulated.
@@ -22,10 +24,11 @@ E=${1:?usage: pipeline_can.sh /path/to/ecompass}
 IFACE=vcan1
 SIM_S=${PIPELINE_CAN_SIM_S:-14}         # phase A simulated run, s
 DEMO_S=${PIPELINE_CAN_DEMO_S:-14}       # phase B demo bound, s
-RATES="--accel-rate 50 --gyro-rate 50 --mag-rate 25"
+RATES="--accel-rate 25 --gyro-rate 25 --mag-rate 25"   # 75 frames/s, 75 headings/s
 MAG_ID=110                              # ECOMPASS_MAG, BO_ 272 in deploy/can/ecompass_module_classic.dbc
 RAW_N=40                                # raw magnetometer samples echo must print
-HEADING_N=$((SIM_S * 25))                # headings echo must print: half of the 50 Hz time steps
+HEADING_N=$((SIM_S * 25))               # headings echo must print: a third of the 75 time steps/s
+MIN_SCORED=150                          # of them past initialization: 2 s
 W=$(mktemp -d /tmp/pipeline_can.XXXXXX) || exit 1
 export ECOMPASS_LOOPBACK=1 XDG_STATE_HOME=$W/state
 cd "$W" || exit 1
@@ -40,9 +43,16 @@ stop_all() {
   pids=
 }
 show() { for f in "$@"; do [ -f "$f" ] && { echo "----- $f (last 25 lines)"; tail -n 25 "$f"; }; done; }
+# PIPELINE_CAN_KEEP=DIR: copy the work files there at the end (with run_in_vm.sh --out DIR).
+keep() {
+  [ -n "${PIPELINE_CAN_KEEP:-}" ] || return 0
+  cp "$W"/* "$PIPELINE_CAN_KEEP"/ 2>/dev/null
+  for d in /tmp/ecompass-demo-*; do [ -d "$d" ] && cp "$d"/* "$PIPELINE_CAN_KEEP"/ 2>/dev/null; done
+}
 fail() {
   echo "vm_pipeline_can: FAIL: $*"
   stop_all
+  keep
   show "$W"/*.txt
   for d in /tmp/ecompass-demo-*; do [ -d "$d" ] && show "$d"/*.log; done
   exit 1
@@ -72,7 +82,10 @@ note "fixed calibration: $(tail -n 1 calibrate.txt)"
 bound=$((SIM_S + 25))                   # every component stops by itself at the latest after this
 candump -L "$IFACE" >candump.log 2>candump_err.txt & pids="$pids $!"
 "$E" calibrator --calibration cal.json --state cal_state.json --duration $bound >calibrator.txt 2>&1 & pids="$pids $!"
-"$E" fusion --filter ekf --duration $bound >fusion.txt 2>&1 & pids="$pids $!"
+# A TCG guest on a loaded host stalls for seconds, and then the default 0.5 s alignment hold
+# drops the late magnetometer samples (the heading sigma grows back over the INITIALIZING
+# threshold): hold longer, as tests/integration/pipeline_test does on a loaded CI host.
+"$E" fusion --filter ekf --align-window 3 --stale-after 3 --duration $bound >fusion.txt 2>&1 & pids="$pids $!"
 "$E" echo ecompass/raw/mag --csv --samples $RAW_N --duration $bound >raw_mag.csv 2>echo_raw.txt & echo_raw=$!
 "$E" echo ecompass/heading --csv --duration $bound >heading.csv 2>echo_heading.txt & echo_heading=$!
 "$E" reader --can "$IFACE" --duration $bound >reader.txt 2>&1 & reader=$!
@@ -102,7 +115,7 @@ sent=$(sed -n 's/.* \([0-9][0-9]*\) frames (classic CAN) to .*/\1/p' sim_live.tx
 grep -q ', 0 send failures' sim_live.txt || fail "sim reported send failures"
 on_bus=$(grep -c " $IFACE " candump.log)
 note "bus: sim sent $sent frames, candump received $on_bus"
-[ "$sent" -gt $((SIM_S * 100)) ] || fail "sim sent only $sent frames in $SIM_S s (expected 125 per s)"
+[ "$sent" -ge $((SIM_S * 75)) ] || fail "sim sent only $sent frames in $SIM_S s (expected 75 per s)"
 [ "$on_bus" -eq "$sent" ] || fail "candump received $on_bus frames, sim sent $sent"
 
 # Raw magnetometer samples: kernel timestamps (matched to candump's), order, seq, magnitude.
@@ -138,7 +151,7 @@ raw_rows=$(($(wc -l <raw_mag.csv) - 1))
 
 # Headings: calibrated, not stale, following the truth. The heading's stamp is the frames' kernel
 # receive time, within milliseconds of the simulator's send time (its truth t_epoch_s).
-awk -F, '
+awk -F, -v min_scored=$MIN_SCORED '
   function root(v,  r, i) { if (v <= 0) return 0; r = v > 1 ? v : 1; for (i = 0; i < 60; i++) r = (r + v / r) / 2; return r }
   function wrap(d) { while (d > 180) d -= 360; while (d <= -180) d += 360; return d }
   FNR == 1 { for (i = 1; i <= NF; i++) c[FILENAME, $i] = i; next }
@@ -163,7 +176,9 @@ awk -F, '
   END {
     rms = scored ? root(se / scored) : -1
     printf "vm_pipeline_can: headings: %d (%d scored against the truth: RMS %.2f deg, worst %.2f, range %.1f..%.1f deg; %d stale, %d uncalibrated, %d initializing, %d nan, %d outside the truth)\n", n, scored, rms, worst, lo, hi, stale, uncal, init, nan, outside
-    if (scored < n / 2) { print "vm_pipeline_can: fewer than half of the headings are usable"; exit 1 }
+    # The filter flags INITIALIZING until its heading sigma is under 5 deg (~5 s here at 25 Hz
+    # magnetometer; longer when a loaded host stalls the guest): 2 s of usable headings suffice.
+    if (scored < min_scored) { print "vm_pipeline_can: fewer than " min_scored " headings (2 s) past initialization"; exit 1 }
     if (uncal + nan > 0) exit 1
     if (!(rms < 3)) { print "vm_pipeline_can: heading RMS error against the truth >= 3 deg"; exit 1 }
     if (!(hi - lo > 20)) { print "vm_pipeline_can: the heading does not follow the turntable"; exit 1 }
@@ -191,4 +206,5 @@ got=$(sed -n 's/^demo finished: \([0-9][0-9]*\) headings received.*/\1/p' demo.t
 [ -n "$got" ] && [ "$got" -ge 50 ] || fail "demo received ${got:-no} headings (expected >= 50)"
 grep -q "reading SocketCAN $IFACE" demo.txt || fail "demo never showed its reader reading SocketCAN $IFACE"
 note "phase B passed"
+keep
 echo "vm_pipeline_can: PASS"
