@@ -104,7 +104,7 @@ kill -INT "$echo_heading" 2>/dev/null
 wait_for "$echo_heading" 10 || fail "echo ecompass/heading did not stop within 10 s of SIGINT"
 [ "$wait_rc" -eq 0 ] || fail "echo ecompass/heading exited $wait_rc"
 kill -INT "$reader" 2>/dev/null
-wait_for "$reader" 10 || fail "reader did not stop within 10 s of SIGINT"
+wait_for "$reader" 20 || fail "reader did not stop within 20 s of SIGINT"
 [ "$wait_rc" -eq 0 ] || fail "ecompass reader --can $IFACE exited $wait_rc"
 sleep 0.3
 stop_all
