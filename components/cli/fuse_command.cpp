@@ -204,11 +204,11 @@ int run_fuse(const FuseConfig& cfg) {
   if (cfg.smooth) estimator.record_for_smoothing(true, t.rows());
 
   std::vector<std::vector<double>> out(10, std::vector<double>(t.rows()));
-  // With --smooth: each row's forward estimate and its epoch in the recorded KF history.
-  std::vector<fusion::AttitudeEstimate> forward;
+  // With --smooth: each row's forward estimate (smoothed in place later) and its epoch in the KF history.
+  std::vector<fusion::AttitudeEstimate> estimates;
   std::vector<std::size_t> epochs;
   if (cfg.smooth) {
-    forward.reserve(t.rows());
+    estimates.reserve(t.rows());
     epochs.reserve(t.rows());
   }
   std::size_t nan_rows = 0, first_nan_row = 0;
@@ -231,18 +231,15 @@ int run_fuse(const FuseConfig& cfg) {
 
     const fusion::AttitudeEstimate e = estimator.estimate();
     if (cfg.smooth) {
-      forward.push_back(e);
+      estimates.push_back(e);
       epochs.push_back(estimator.smoothing_epoch());
     } else {
       set_output_row(out, i, ts[i], e);
     }
   }
   if (cfg.smooth) {
-    const std::vector<fusion::HeadingKalmanFilter::State> smoothed = estimator.take_smoothed_kf_states();
-    for (std::size_t i = 0; i < t.rows(); ++i) {
-      const fusion::AttitudeEstimate& e = forward[i];
-      set_output_row(out, i, ts[i], epochs[i] < smoothed.size() ? estimator.smoothed_estimate(e, smoothed[epochs[i]]) : e);
-    }
+    estimator.smooth_estimates(estimates, epochs);
+    for (std::size_t i = 0; i < t.rows(); ++i) set_output_row(out, i, ts[i], estimates[i]);
   }
   if (nan_rows > 0)
     std::fprintf(stderr,

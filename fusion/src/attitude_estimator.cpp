@@ -106,6 +106,13 @@ std::vector<HeadingKalmanFilter::State> AttitudeEstimator::take_smoothed_kf_stat
   return kf_history_.take_smoothed(kf_.state());
 }
 
+void AttitudeEstimator::smooth_estimates(std::vector<AttitudeEstimate>& estimates,
+                                         const std::vector<std::size_t>& epochs) {
+  const std::vector<HeadingKalmanFilter::State> states = take_smoothed_kf_states();
+  for (std::size_t i = 0; i < estimates.size() && i < epochs.size(); ++i)
+    if (epochs[i] < states.size()) estimates[i] = smoothed_estimate(estimates[i], states[epochs[i]]);
+}
+
 void AttitudeEstimator::propagate_to(std::int64_t t_ns) {
   if (!initialized_) {
     if (!have_state_time_ || t_ns > state_ns_) state_ns_ = t_ns;

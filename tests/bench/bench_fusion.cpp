@@ -125,9 +125,8 @@ void whole_trial(benchmark::State& state) {
       }
     }
     if (smooth) {
-      const std::vector<HeadingKalmanFilter::State> smoothed = est.take_smoothed_kf_states();
-      for (std::size_t i = 0; i < forward.size(); ++i)
-        sum += est.smoothed_estimate(forward[i], smoothed[epochs[i]]).orientation.w();
+      est.smooth_estimates(forward, epochs);
+      for (const AttitudeEstimate& e : forward) sum += e.orientation.w();
     }
     benchmark::DoNotOptimize(sum);
   }

@@ -54,11 +54,7 @@ Rmse score_trial(const std::string& file, FilterKind kind, bool smooth = false) 
     estimates.push_back(est.estimate());
     epochs.push_back(est.smoothing_epoch());
   }
-  if (smooth) {
-    const std::vector<HeadingKalmanFilter::State> smoothed = est.take_smoothed_kf_states();
-    for (std::size_t i = 0; i < estimates.size(); ++i)
-      estimates[i] = est.smoothed_estimate(estimates[i], smoothed.at(epochs[i]));
-  }
+  if (smooth) est.smooth_estimates(estimates, epochs);
   double se_total = 0, se_heading = 0, se_incl = 0;
   Rmse r;
   for (std::size_t i = 0; i < t.rows(); ++i) {

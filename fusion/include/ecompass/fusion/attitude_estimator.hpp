@@ -156,6 +156,11 @@ class AttitudeEstimator {
   // rest, skipped samples) stay those of the forward pass. An invalid `forward` is returned as is.
   AttitudeEstimate smoothed_estimate(const AttitudeEstimate& forward,
                                      const HeadingKalmanFilter::State& smoothed) const;
+  // The two steps at once, in place: each of `estimates` (estimates[i] taken at epoch
+  // epochs[i], the smoothing_epoch() at the time) is replaced by its smoothed counterpart.
+  // Hands the recording over. Estimates without a smoothed state (invalid ones, or epochs past
+  // the recording) stay as they are.
+  void smooth_estimates(std::vector<AttitudeEstimate>& estimates, const std::vector<std::size_t>& epochs);
 
   const AttitudeEstimatorParams& params() const { return params_; }
   std::uint64_t out_of_order_samples() const { return out_of_order_; }
