@@ -141,7 +141,7 @@ class AttitudeEstimator {
   // recorded in a HeadingRtsSmoother (about 0.17 kB per prediction; `expected_predictions`
   // reserves the memory at once, e.g. the number of rows of a file). Returns false, and records
   // nothing, for the EKF/UKF, which have no smoother. Off by default: the live component and the
-  // default `fuse` are causal.
+  // default `fuse` are causal. reset() empties the recording (recording stays on).
   bool record_for_smoothing(bool on, std::size_t expected_predictions = 0);
   // The epoch of the current estimate() in the recorded history (HeadingRtsSmoother's index).
   std::size_t smoothing_epoch() const { return kf_history_.predictions(); }
