@@ -282,18 +282,19 @@ int run_calibrator(CalibratorConfig& cfg) {
   auto last_save = std::chrono::steady_clock::now();
   // Samples are corrected and re-published in Fast DDS's receive thread as they arrive (no
   // thread hand-off per sample); this thread saves the state and reports status.
-  auto take_samples = [&] {
+  // Only the reader that has data is read (see DataCallback: lock order).
+  auto take_samples = [&](eprosima::fastdds::dds::DataReader& r) {
     if (bound.done(out)) return;  // --samples / --duration reached: leave the rest unread
     eprosima::fastdds::dds::SampleInfo info;
     AccelSample a;
-    while (accel_reader.take_next_sample(&a, &info) == ReturnCode_t::RETCODE_OK) {
+    while (&r == &accel_reader && accel_reader.take_next_sample(&a, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data || a.sensor_id().to_string() != sensor) continue;
       ++accel_in;
       accels.emplace_back(dds::to_ns(a.stamp()), dds::to_eigen(a.specific_force_mps2()));
       if (accels.size() > 64) accels.pop_front();
     }
     CalibrationCommand cmd;
-    while (command_reader.take_next_sample(&cmd, &info) == ReturnCode_t::RETCODE_OK) {
+    while (&r == &command_reader && command_reader.take_next_sample(&cmd, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data) continue;
       if (cmd.sensor_id().size() != 0 && cmd.sensor_id().to_string() != sensor) continue;
       ++commands;
@@ -324,7 +325,7 @@ int run_calibrator(CalibratorConfig& cfg) {
       save();
     }
     MagSample m;
-    while (mag_reader.take_next_sample(&m, &info) == ReturnCode_t::RETCODE_OK) {
+    while (&r == &mag_reader && mag_reader.take_next_sample(&m, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data || m.sensor_id().to_string() != sensor) continue;
       ++mag_in;
       const std::int64_t t = dds::to_ns(m.stamp());

@@ -168,31 +168,32 @@ int run_fusion(FusionConfig& cfg) {
   const auto stale_after = std::chrono::duration<double>(cfg.stale_after_s);
   auto last_stale_publish = std::chrono::steady_clock::now();
   // Samples are filtered and the heading written in Fast DDS's receive thread, as they arrive
-  // (latency is one hop, no thread hand-off); this thread does the periodic checks.
-  auto take_samples = [&] {
+  // (latency is one hop, no thread hand-off); this thread does the periodic checks. Only the
+  // reader that has data is read (see DataCallback: lock order).
+  auto take_samples = [&](eprosima::fastdds::dds::DataReader& r) {
     if (bound.done(headings)) return;  // --samples / --duration reached: leave the rest unread
     eprosima::fastdds::dds::SampleInfo info;
     MagCalibration cal;
-    while (cal_reader.take_next_sample(&cal, &info) == ReturnCode_t::RETCODE_OK) {
+    while (&r == &cal_reader && cal_reader.take_next_sample(&cal, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data || cal.sensor_id().to_string() != sensor) continue;
       estimator.set_magnetic_reference(cal.field_uT(), cal.dip_deg());
       spdlog::info("calibration #{}: reference field {:.2f} uT, dip {:.1f} deg", cal.seq(),
                    cal.field_uT(), cal.dip_deg());
     }
     GyroSample g;
-    while (gyro_reader.take_next_sample(&g, &info) == ReturnCode_t::RETCODE_OK) {
+    while (&r == &gyro_reader && gyro_reader.take_next_sample(&g, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data || g.sensor_id().to_string() != sensor) continue;
       arrived(Input::kGyro);
       if (!aligner.push(dds::to_ns(g.stamp()), Input::kGyro, dds::to_eigen(g.angular_rate_radps()))) continue;
     }
     AccelSample a;
-    while (accel_reader.take_next_sample(&a, &info) == ReturnCode_t::RETCODE_OK) {
+    while (&r == &accel_reader && accel_reader.take_next_sample(&a, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data || a.sensor_id().to_string() != sensor) continue;
       arrived(Input::kAccel);
       aligner.push(dds::to_ns(a.stamp()), Input::kAccel, dds::to_eigen(a.specific_force_mps2()));
     }
     CalibratedMagSample m;
-    while (mag_reader.take_next_sample(&m, &info) == ReturnCode_t::RETCODE_OK) {
+    while (&r == &mag_reader && mag_reader.take_next_sample(&m, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data || m.sensor_id().to_string() != sensor) continue;
       arrived(Input::kMag);
       const bool unc = (m.flags() & SAMPLE_FLAG_UNCALIBRATED) != 0;
@@ -244,8 +245,9 @@ int run_fusion(FusionConfig& cfg) {
     }
     if (stale_flags() && have_last &&
         (newly_stale || now - last_stale_publish > stale_after)) {
-      // Flush what is pending so the flagged sample carries the newest real estimate.
-      aligner.release(feed, true);
+      // The newest real estimate, flagged. No flush of the aligner: a false alarm on a loaded
+      // host would release the live inputs ahead of a slower one whose samples are then late
+      // and dropped; a truly silent input stops holding the others back after --align-window.
       Heading h = last;
       h.seq(heading_seq++);
       h.status_flags(h.status_flags() | HEADING_FLAG_STALE_INPUT);

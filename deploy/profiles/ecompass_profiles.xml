@@ -82,11 +82,16 @@
       <topic><historyQos><kind>KEEP_LAST</kind><depth>100</depth></historyQos></topic>
     </data_reader>
 
-    <!-- Status: KEEP_LAST 1 per component, durable. -->
+    <!-- Status: KEEP_LAST 1 per component, durable. Liveliness (a once-a-second topic, so the
+         timers cost nothing) tells `ecompass status` and other watchers that a component died:
+         its instance turns NOT_ALIVE_NO_WRITERS once the 2 s lease lapses. -->
     <data_writer profile_name="ecompass.status.writer">
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
+        <liveliness><kind>AUTOMATIC</kind>
+          <lease_duration><sec>2</sec></lease_duration>
+          <announcement_period><sec>0</sec><nanosec>500000000</nanosec></announcement_period></liveliness>
       </qos>
       <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
     </data_writer>
@@ -94,6 +99,8 @@
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
+        <liveliness><kind>AUTOMATIC</kind>
+          <lease_duration><sec>2</sec></lease_duration></liveliness>
       </qos>
       <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
     </data_reader>

@@ -208,6 +208,10 @@ TEST_F(Pipeline, KillingTheReaderMakesFusionReportStaleInputWithinTheDeadline) {
   ChildProcess reader(cmd({"reader", "--sim", "drive", "--sim-duration", "60"}), path("reader.txt"));
   ASSERT_TRUE(eventually([&] { return csv_rows(echo.output(), "sensor_id").size() > 200; }, 20s))
       << fusion.output();
+  // `ecompass status` listening while the reader dies shows it as LOST (liveliness of its
+  // status writer lapses, lease 2 s) or SILENT (no status for 3 s), and the others as live.
+  ChildProcess status(cmd({"status", "--wait", "5"}), path("status.txt"));
+  std::this_thread::sleep_for(1s);
   reader.signal(SIGKILL);
   const auto killed = std::chrono::steady_clock::now();
   auto stale_seen = [&] {
@@ -221,6 +225,21 @@ TEST_F(Pipeline, KillingTheReaderMakesFusionReportStaleInputWithinTheDeadline) {
   // Deadline 0.5 s; polling and delivery add a little. Generous bound for a loaded 2-core host.
   EXPECT_LT(seconds, 3.0);
   EXPECT_NE(fusion.output().find("stale"), std::string::npos);
+
+  ASSERT_EQ(status.wait_for(30s), 0) << status.output();
+  std::map<std::string, std::string> live;  // component kind (id prefix) -> LIVE column
+  std::istringstream lines(status.output());
+  for (std::string line; std::getline(lines, line);) {
+    std::istringstream cols(line);
+    std::string id, health, alive;
+    cols >> id >> health >> alive;
+    for (const char* kind : {"reader", "calibrator", "fusion"}) {
+      if (id.rfind(kind, 0) == 0) live[kind] = alive;
+    }
+  }
+  EXPECT_TRUE(live["reader"] == "LOST" || live["reader"] == "SILENT") << status.output();
+  EXPECT_EQ(live["calibrator"], "yes") << status.output();
+  EXPECT_EQ(live["fusion"], "yes") << status.output();
 }
 
 TEST_F(Pipeline, TwoReadersWithDifferentSensorIdsStaySeparateEndToEnd) {

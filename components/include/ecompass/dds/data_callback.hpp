@@ -6,8 +6,11 @@
 //
 // One mutex serialises the handler with the component's own thread (periodic work such as
 // staleness checks and status reports locks `mutex()`), so state needs no other locking. Lock
-// order: Fast DDS calls the handler holding the reader's own lock, so the component's thread
-// must make no DataReader call (take, get_*_status) while it holds `mutex()`. Writing is fine. The
+// order: Fast DDS calls the handler holding that reader's own lock, and several receive threads
+// (shared memory, each UDP port) may call at once. So the handler touches only the reader it is
+// given, and the component's thread makes no DataReader call (take, get_*_status) while it
+// holds `mutex()`; either would deadlock against another thread's reader lock. Writing is fine.
+// The
 // handler is installed by `bind()`; the returned Binding uninstalls it, waiting for a running
 // call, before the state the handler refers to goes away. Declare the DataCallback before the
 // Participant (it must outlive the readers) and the Binding after the state it uses.
@@ -41,7 +44,8 @@ class DataCallback : public eprosima::fastdds::dds::DataReaderListener {
     DataCallback* owner_;
   };
 
-  [[nodiscard]] Binding bind(std::function<void()> handler) {
+  using Handler = std::function<void(eprosima::fastdds::dds::DataReader& reader)>;
+  [[nodiscard]] Binding bind(Handler handler) {
     std::lock_guard<std::mutex> lock(mutex_);
     handler_ = std::move(handler);
     return Binding(this);
@@ -50,14 +54,14 @@ class DataCallback : public eprosima::fastdds::dds::DataReaderListener {
   // Held while the handler runs; lock it to touch the handler's state from another thread.
   std::mutex& mutex() { return mutex_; }
 
-  void on_data_available(eprosima::fastdds::dds::DataReader* /*reader*/) override {
+  void on_data_available(eprosima::fastdds::dds::DataReader* reader) override {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (handler_) handler_();
+    if (handler_) handler_(*reader);
   }
 
  private:
   std::mutex mutex_;
-  std::function<void()> handler_;
+  Handler handler_;
 };
 
 }  // namespace ecompass::dds
