@@ -210,9 +210,16 @@ int main(int argc, char** argv) {
     pid_t relay1 = spawn({self, "relay", "bench/source", "bench/hop1"});
     std::this_thread::sleep_for(std::chrono::seconds(2));
     pid_t source = spawn({self, "source", r, std::to_string(seconds + 4)});
+    const ProcSample r0[2] = {proc(source), proc(relay1)};
+    const auto rt0 = Clock::now();
     auto relay = stats(collect<MagSample, MagSamplePubSubType>("bench/hop2", "ecompass.sample.reader", seconds + 2, 2));
+    const double rwall = std::chrono::duration<double>(Clock::now() - rt0).count();
+    const ProcSample r1[2] = {proc(source), proc(relay1)};
     stop(source), stop(relay1), stop(relay2);
     std::printf("%-10s %-8s %10.0f %10.0f %8zu\n", "relay", (r + " Hz").c_str(), relay.p50, relay.p99, relay.n);
+    // The middleware's own floor for comparison: one topic at this rate, written / relayed.
+    std::printf("    %-11s CPU %5.2f %% of one core (writes %s samples/s)\n", "source", 100.0 * (r1[0].cpu_s - r0[0].cpu_s) / rwall, r.c_str());
+    std::printf("    %-11s CPU %5.2f %% of one core (takes and writes %s samples/s)\n", "relay hop", 100.0 * (r1[1].cpu_s - r0[1].cpu_s) / rwall, r.c_str());
 
     // Pipeline.
     const std::string dir = "/tmp/bench_pipeline_" + std::to_string(getpid());
