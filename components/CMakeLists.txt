@@ -15,9 +15,11 @@ target_link_libraries(ecompass_dds PUBLIC ecompass_idl fastrtps fastcdr spdlog::
 target_compile_definitions(ecompass_dds PRIVATE
   ECOMPASS_DEFAULT_PROFILES="${PROJECT_SOURCE_DIR}/deploy/profiles/ecompass_profiles.xml")
 
-# Helpers shared by the offline tools (CSV in, SVG out).
+# Helpers shared by the offline tools (CSV in, SVG out) and by whatever starts the project's
+# programs as child processes (the demo, tests, benchmarks).
 add_library(ecompass_cli_support STATIC
   cli/atomic_file.cpp
+  cli/child_process.cpp
   cli/csv_table.cpp
   cli/svg_plot.cpp)
 target_include_directories(ecompass_cli_support PUBLIC cli ${CMAKE_CURRENT_BINARY_DIR}/include)

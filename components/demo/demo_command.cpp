@@ -4,13 +4,9 @@
 // terminal: calibration progress, then heading, pitch and roll against the simulator's truth.
 // Ctrl-C stops all of it cleanly (every child gets SIGINT and flushes its state).
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
-#include <signal.h>
-#include <spawn.h>
 #include <spdlog/spdlog.h>
-#include <sys/wait.h>
-#include <unistd.h>
-#include <fcntl.h>
-#include <cstring>
+
+#include <csignal>
 
 #include <cmath>
 #include <cstdio>
@@ -18,6 +14,7 @@
 #include <map>
 #include <thread>
 
+#include "child_process.hpp"
 #include "commands.hpp"
 #include "ecompass.h"
 #include "ecompassPubSubTypes.h"
@@ -30,7 +27,6 @@
 #include "ecompass/sim/trajectory.hpp"
 #include "../tools/topic_format.hpp"
 
-extern char** environ;
 
 namespace ecompass::cli {
 
@@ -45,53 +41,12 @@ struct DemoConfig {
   bool plain = false;  // no terminal redraw: one line per second (logs, CI)
 };
 
-class Child {
- public:
-  Child(const std::string& name, std::vector<std::string> args, const std::string& log)
-      : name_(name), log_(log) {
-    std::vector<char*> argv;
-    for (auto& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    posix_spawn_file_actions_t fa;
-    posix_spawn_file_actions_init(&fa);
-    posix_spawn_file_actions_addopen(&fa, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    posix_spawn_file_actions_adddup2(&fa, 1, 2);
-    const int rc = posix_spawn(&pid_, argv[0], &fa, nullptr, argv.data(), environ);
-    posix_spawn_file_actions_destroy(&fa);
-    if (rc != 0) throw std::runtime_error("cannot start " + name + ": " + std::strerror(rc));
-  }
-  ~Child() { stop(); }
-  bool running() {
-    if (done_) return false;
-    int st = 0;
-    if (waitpid(pid_, &st, WNOHANG) == pid_) {
-      done_ = true;
-      status_ = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
-    }
-    return !done_;
-  }
-  int stop() {
-    if (!running()) return status_;
-    kill(pid_, SIGINT);
-    for (int i = 0; i < 100 && running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    if (running()) {
-      kill(pid_, SIGKILL);
-      int st = 0;
-      waitpid(pid_, &st, 0);
-      done_ = true;
-      status_ = 137;
-    }
-    return status_;
-  }
-  const std::string& name() const { return name_; }
-  const std::string& log() const { return log_; }
-  int status() const { return status_; }
-
- private:
-  std::string name_, log_;
-  pid_t pid_ = -1;
-  bool done_ = false;
-  int status_ = 0;
+// One component of the demo: its name (for messages) and its process, logging to its own file.
+struct DemoChild {
+  DemoChild(std::string n, std::vector<std::string> args, std::string log_file)
+      : name(std::move(n)), log(std::move(log_file)), process(std::move(args), log) {}
+  std::string name, log;
+  ChildProcess process;
 };
 
 double wrap180(double d) {
@@ -139,7 +94,7 @@ int run_demo(DemoConfig& cfg) {
   auto& status_reader = p.create_reader(p.topic<ComponentStatusPubSubType>(dds::topics::kStatus),
                                         p.reader_qos("ecompass.status.reader"));
 
-  std::vector<std::unique_ptr<Child>> children;
+  std::vector<std::unique_ptr<DemoChild>> children;
   const std::string common_args = "";
   auto base = [&](const char* sub) {
     return std::vector<std::string>{exe, sub, "--sensor-id", sensor, "--log-level", "info",
@@ -148,10 +103,10 @@ int run_demo(DemoConfig& cfg) {
   {
     auto a = base("calibrator");
     a.insert(a.end(), {"--state", dir + "/calibrator.json", "--reset"});
-    children.push_back(std::make_unique<Child>("calibrator", a, dir + "/calibrator.log"));
+    children.push_back(std::make_unique<DemoChild>("calibrator", a, dir + "/calibrator.log"));
     auto f = base("fusion");
     f.insert(f.end(), {"--filter", cfg.filter});
-    children.push_back(std::make_unique<Child>("fusion", f, dir + "/fusion.log"));
+    children.push_back(std::make_unique<DemoChild>("fusion", f, dir + "/fusion.log"));
     auto r = base("reader");
     if (cfg.can.empty()) {
       r.insert(r.end(), {"--sim", "demo", "--sim-duration", std::to_string(cfg.sim_duration),
@@ -160,7 +115,7 @@ int run_demo(DemoConfig& cfg) {
     } else {
       r.insert(r.end(), {"--can", cfg.can});
     }
-    children.push_back(std::make_unique<Child>("reader", r, dir + "/reader.log"));
+    children.push_back(std::make_unique<DemoChild>("reader", r, dir + "/reader.log"));
   }
   std::printf("eCompass demo: %s -> calibrator -> fusion, separate processes on loopback "
               "(domain %d). Logs in %s. Ctrl-C stops.\n",
@@ -203,10 +158,10 @@ int run_demo(DemoConfig& cfg) {
       if (info.valid_data) statuses[s.component_id().to_string()] = s;
     }
     for (auto& ch : children) {
-      if (!ch->running() && ch->name() == "reader") reader_done = true;
-      if (!ch->running() && ch->name() != "reader") {
-        std::fprintf(stderr, "\n%s exited with status %d; see %s\n", ch->name().c_str(), ch->status(),
-                     ch->log().c_str());
+      if (!ch->process.running() && ch->name == "reader") reader_done = true;
+      if (!ch->process.running() && ch->name != "reader") {
+        std::fprintf(stderr, "\n%s exited with status %d; see %s\n", ch->name.c_str(),
+                     ch->process.status().value_or(-1), ch->log.c_str());
         component::request_shutdown();
       }
     }
@@ -258,7 +213,8 @@ int run_demo(DemoConfig& cfg) {
     std::fflush(stdout);
     if (reader_done) break;
   }
-  for (auto it = children.rbegin(); it != children.rend(); ++it) (*it)->stop();
+  // SIGINT, as Ctrl-C in a terminal would send: each component flushes its state and stops.
+  for (auto it = children.rbegin(); it != children.rend(); ++it) (*it)->process.stop(std::chrono::seconds(5), SIGINT);
   std::printf("\ndemo finished: %llu headings received", static_cast<unsigned long long>(headings));
   if (err_n) std::printf(", heading RMS error against the truth after calibration %.2f deg (%llu samples)",
                          std::sqrt(err_sq / err_n), static_cast<unsigned long long>(err_n));

@@ -15,6 +15,6 @@ target_link_libraries(bench_fusion PRIVATE ecompass_fusion ecompass_cli_support 
 target_compile_definitions(bench_fusion PRIVATE ECOMPASS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # pipeline (issue 6): end-to-end latency beside a bare relay, CPU and RSS per component.
 add_executable(bench_pipeline bench_pipeline.cpp)
-target_link_libraries(bench_pipeline PRIVATE ecompass_dds ecompass_warnings)
+target_link_libraries(bench_pipeline PRIVATE ecompass_dds ecompass_cli_support ecompass_warnings)
 target_compile_definitions(bench_pipeline PRIVATE ECOMPASS_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
 add_dependencies(bench_pipeline ecompass)

@@ -10,10 +10,7 @@
 // DDS stays on 127.0.0.1 (ECOMPASS_LOOPBACK=1 is forced).
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <signal.h>
-#include <spawn.h>
-#include <sys/wait.h>
 #include <unistd.h>
-#include <fcntl.h>
 #include <cmath>
 
 #include <algorithm>
@@ -21,6 +18,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -28,11 +26,10 @@
 
 #include "ecompass.h"
 #include "ecompassPubSubTypes.h"
+#include "child_process.hpp"
 #include "ecompass/dds/participant.hpp"
 #include "ecompass/dds/time.hpp"
 #include "ecompass/dds/topics.hpp"
-
-extern char** environ;
 
 namespace {
 using Clock = std::chrono::steady_clock;
@@ -48,32 +45,9 @@ ecompass::dds::ParticipantConfig cfg(const char* name) {
   return ecompass::dds::with_environment(c);
 }
 
-pid_t spawn(std::vector<std::string> args) {
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  pid_t pid = -1;
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
-  posix_spawn_file_actions_addopen(&fa, 2, "/dev/null", O_WRONLY, 0);
-  if (posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ) != 0) {
-    std::fprintf(stderr, "cannot start %s\n", argv[0]);
-    std::exit(1);
-  }
-  posix_spawn_file_actions_destroy(&fa);
-  return pid;
-}
-
-void stop(pid_t pid) {
-  kill(pid, SIGTERM);
-  int st = 0;
-  for (int i = 0; i < 100; ++i) {
-    if (waitpid(pid, &st, WNOHANG) == pid) return;
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
-  kill(pid, SIGKILL);
-  waitpid(pid, &st, 0);
+using ecompass::cli::ChildProcess;
+std::unique_ptr<ChildProcess> spawn(std::vector<std::string> args) {
+  return std::make_unique<ChildProcess>(std::move(args), "/dev/null");
 }
 
 struct ProcSample {
@@ -206,16 +180,16 @@ int main(int argc, char** argv) {
   for (int rate : rates) {
     const std::string r = std::to_string(rate);
     // Bare relay: source -> relay -> relay -> sink.
-    pid_t relay2 = spawn({self, "relay", "bench/hop1", "bench/hop2"});
-    pid_t relay1 = spawn({self, "relay", "bench/source", "bench/hop1"});
+    auto relay2 = spawn({self, "relay", "bench/hop1", "bench/hop2"});
+    auto relay1 = spawn({self, "relay", "bench/source", "bench/hop1"});
     std::this_thread::sleep_for(std::chrono::seconds(2));
-    pid_t source = spawn({self, "source", r, std::to_string(seconds + 4)});
-    const ProcSample r0[2] = {proc(source), proc(relay1)};
+    auto source = spawn({self, "source", r, std::to_string(seconds + 4)});
+    const ProcSample r0[2] = {proc(source->pid()), proc(relay1->pid())};
     const auto rt0 = Clock::now();
     auto relay = stats(collect<MagSample, MagSamplePubSubType>("bench/hop2", "ecompass.sample.reader", seconds + 2, 2));
     const double rwall = std::chrono::duration<double>(Clock::now() - rt0).count();
-    const ProcSample r1[2] = {proc(source), proc(relay1)};
-    stop(source), stop(relay1), stop(relay2);
+    const ProcSample r1[2] = {proc(source->pid()), proc(relay1->pid())};
+    source->stop(), relay1->stop(), relay2->stop();
     std::printf("%-10s %-8s %10.0f %10.0f %8zu\n", "relay", (r + " Hz").c_str(), relay.p50, relay.p99, relay.n);
     // The middleware's own floor for comparison: one topic at this rate, written / relayed.
     std::printf("    %-11s CPU %5.2f %% of one core (writes %s samples/s)\n", "source", 100.0 * (r1[0].cpu_s - r0[0].cpu_s) / rwall, r.c_str());
@@ -223,17 +197,17 @@ int main(int argc, char** argv) {
 
     // Pipeline.
     const std::string dir = "/tmp/bench_pipeline_" + std::to_string(getpid());
-    pid_t cal = spawn({ecompass_bin, "calibrator", "--state", dir + "-state.json", "--reset"});
-    pid_t fus = spawn({ecompass_bin, "fusion"});
-    pid_t rd = spawn({ecompass_bin, "reader", "--sim", "static", "--sim-duration", std::to_string(seconds + 6),
+    auto cal = spawn({ecompass_bin, "calibrator", "--state", dir + "-state.json", "--reset"});
+    auto fus = spawn({ecompass_bin, "fusion"});
+    auto rd = spawn({ecompass_bin, "reader", "--sim", "static", "--sim-duration", std::to_string(seconds + 6),
                       "--mag-rate", r, "--accel-rate", r, "--gyro-rate", r});
     std::this_thread::sleep_for(std::chrono::seconds(3));
-    const ProcSample c0[3] = {proc(rd), proc(cal), proc(fus)};
+    const ProcSample c0[3] = {proc(rd->pid()), proc(cal->pid()), proc(fus->pid())};
     const auto t0 = Clock::now();
     auto pipe = stats(collect<Heading, HeadingPubSubType>(ecompass::dds::topics::kHeading, "ecompass.heading.reader", seconds, 1));
     const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
-    const ProcSample c1[3] = {proc(rd), proc(cal), proc(fus)};
-    stop(rd), stop(fus), stop(cal);
+    const ProcSample c1[3] = {proc(rd->pid()), proc(cal->pid()), proc(fus->pid())};
+    rd->stop(), fus->stop(), cal->stop();
     std::remove((dir + "-state.json").c_str());
     std::printf("%-10s %-8s %10.0f %10.0f %8zu   p50 ratio %.2f x relay\n", "pipeline", (r + " Hz").c_str(),
                 pipe.p50, pipe.p99, pipe.n, pipe.p50 / relay.p50);
