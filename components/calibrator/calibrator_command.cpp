@@ -91,54 +91,82 @@ void set_matrix(MagCalibration& c, const Eigen::Matrix3d& m) {
     for (int k = 0; k < 3; ++k) c.soft_iron().m()[r][k] = m(r, k);
 }
 
-ActiveCalibration from_online(const OnlineCalibrator::Current& cur, const std::string& sensor,
-                              std::uint64_t seq) {
+// What both origins of a calibration (an online fit, a calibration file) provide.
+struct CalibrationValues {
+  std::int64_t stamp_ns = 0;
+  std::uint64_t seq = 0;
+  CalibrationModel model = CALIBRATION_NONE;
+  bool poor = false;
+  Eigen::Vector3d hard_iron = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d soft_iron = Eigen::Matrix3d::Identity();
+  double field_uT = 0, dip_deg = 0, fit_error_pct = 0, coverage_pct = 0, heading_uncertainty_deg = 0;
+  double condition_number = std::numeric_limits<double>::quiet_NaN();
+  std::size_t samples = 0;
+  std::string hint;
+};
+
+ActiveCalibration make_active(const CalibrationValues& v, const std::string& sensor) {
   ActiveCalibration a;
   a.valid = true;
-  a.hard_iron = cur.fit.calibration.hard_iron_uT;
-  a.soft_iron = cur.fit.calibration.soft_iron;
+  a.hard_iron = v.hard_iron;
+  a.soft_iron = v.soft_iron;
   auto& c = a.sample;
   dds::assign_bounded(c.sensor_id(), sensor, "sensor_id");
-  c.stamp(dds::to_stamp(cur.accepted_ns));
-  c.seq(seq);
-  c.model(to_idl_model(cur.fit.model));
-  c.quality(cur.fit.quality == calibration::Quality::kGood ? QUALITY_GOOD : QUALITY_POOR);
+  c.stamp(dds::to_stamp(v.stamp_ns));
+  c.seq(v.seq);
+  c.model(v.model);
+  c.quality(v.poor ? QUALITY_POOR : QUALITY_GOOD);
   c.hard_iron_uT(dds::to_idl(a.hard_iron));
   set_matrix(c, a.soft_iron);
-  const auto& m = cur.fit.metrics;
-  c.field_uT(m.field_uT);
-  c.dip_deg(m.dip_deg);
-  c.fit_error_pct(m.fit_error_pct);
-  c.coverage_pct(m.coverage_pct);
-  c.heading_uncertainty_deg(m.heading_uncertainty_deg);
-  c.condition_number(m.condition_number);
-  c.samples(static_cast<std::uint32_t>(m.samples));
-  c.hint(cur.fit.hint.substr(0, TEXT_MAX_LENGTH));
+  c.field_uT(v.field_uT);
+  c.dip_deg(v.dip_deg);
+  c.fit_error_pct(v.fit_error_pct);
+  c.coverage_pct(v.coverage_pct);
+  c.heading_uncertainty_deg(v.heading_uncertainty_deg);
+  c.condition_number(v.condition_number);
+  c.samples(static_cast<std::uint32_t>(v.samples));
+  c.hint(v.hint.substr(0, TEXT_MAX_LENGTH));
   return a;
 }
 
+ActiveCalibration from_online(const OnlineCalibrator::Current& cur, const std::string& sensor,
+                              std::uint64_t seq) {
+  const auto& m = cur.fit.metrics;
+  CalibrationValues v;
+  v.stamp_ns = cur.accepted_ns;
+  v.seq = seq;
+  v.model = to_idl_model(cur.fit.model);
+  v.poor = cur.fit.quality != calibration::Quality::kGood;
+  v.hard_iron = cur.fit.calibration.hard_iron_uT;
+  v.soft_iron = cur.fit.calibration.soft_iron;
+  v.field_uT = m.field_uT;
+  v.dip_deg = m.dip_deg;
+  v.fit_error_pct = m.fit_error_pct;
+  v.coverage_pct = m.coverage_pct;
+  v.heading_uncertainty_deg = m.heading_uncertainty_deg;
+  v.condition_number = m.condition_number;
+  v.samples = m.samples;
+  v.hint = cur.fit.hint;
+  return make_active(v, sensor);
+}
+
+// A fixed calibration file is sequence 1, stamped when loaded; it has no condition number.
 ActiveCalibration from_file(const MagCalibrationFile& f, const std::string& sensor) {
-  ActiveCalibration a;
-  a.valid = true;
-  a.hard_iron = f.hard_iron_uT;
-  a.soft_iron = f.soft_iron;
-  auto& c = a.sample;
-  dds::assign_bounded(c.sensor_id(), sensor, "sensor_id");
-  c.stamp(dds::to_stamp(dds::wall_clock_ns()));
-  c.seq(1);
-  c.model(model_from_name(f.model));
-  c.quality(f.quality == "poor" ? QUALITY_POOR : QUALITY_GOOD);
-  c.hard_iron_uT(dds::to_idl(a.hard_iron));
-  set_matrix(c, a.soft_iron);
-  c.field_uT(f.field_uT);
-  c.dip_deg(f.dip_deg);
-  c.fit_error_pct(f.fit_error_pct);
-  c.coverage_pct(f.coverage_pct);
-  c.heading_uncertainty_deg(f.heading_uncertainty_deg);
-  c.condition_number(std::numeric_limits<double>::quiet_NaN());
-  c.samples(static_cast<std::uint32_t>(f.samples));
-  c.hint(f.hint.substr(0, TEXT_MAX_LENGTH));
-  return a;
+  CalibrationValues v;
+  v.stamp_ns = dds::wall_clock_ns();
+  v.seq = 1;
+  v.model = model_from_name(f.model);
+  v.poor = f.quality == "poor";
+  v.hard_iron = f.hard_iron_uT;
+  v.soft_iron = f.soft_iron;
+  v.field_uT = f.field_uT;
+  v.dip_deg = f.dip_deg;
+  v.fit_error_pct = f.fit_error_pct;
+  v.coverage_pct = f.coverage_pct;
+  v.heading_uncertainty_deg = f.heading_uncertainty_deg;
+  v.samples = static_cast<std::size_t>(f.samples);
+  v.hint = f.hint;
+  return make_active(v, sensor);
 }
 
 int send_command(CalibratorConfig& cfg) {
