@@ -11,3 +11,6 @@ add_dependencies(pipeline_test ecompass)
 if(TARGET cyclone_heading_sub)
   add_dependencies(pipeline_test cyclone_heading_sub cyclone_raw_pub)
 endif()
+
+ecompass_add_test(security_test DDS SOURCES security_test.cpp LIBS ecompass_test_support TIMEOUT 120)
+add_dependencies(security_test ecompass)

@@ -22,6 +22,9 @@ void add_common_options(CLI::App& app, CommonOptions& o, bool with_sensor) {
       ->capture_default_str();
   app.add_flag("--loopback", o.loopback, "Keep all DDS traffic on 127.0.0.1 (shared memory + loopback UDP)");
   app.add_option("--profiles", o.profiles, "Fast DDS XML QoS profiles file");
+  app.add_option("--security", o.security,
+                 "DDS Security material dir from deploy/security/make_security.sh "
+                 "(also env ECOMPASS_SECURITY)");
   app.add_option("--log-level", o.log_level, "trace|debug|info|warn|error|off")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}))
       ->capture_default_str();
@@ -33,6 +36,7 @@ void add_common_options(CLI::App& app, CommonOptions& o, bool with_sensor) {
 void finalize(CommonOptions& o, const std::string& kind) {
   spdlog::set_level(spdlog::level::from_str(o.log_level));
   spdlog::set_pattern("[%H:%M:%S.%e] [" + kind + "] [%^%l%$] %v");
+  o.security_name = (kind == "reader" || kind == "calibrator" || kind == "fusion") ? kind : "tools";
   if (o.component_id.empty()) {
     char host[64] = {};
     gethostname(host, sizeof host - 1);
@@ -55,6 +59,8 @@ dds::ParticipantConfig participant_config(const CommonOptions& o) {
   c.loopback_only = o.loopback;
   c.profiles_file = o.profiles;
   c.name = o.component_id;
+  c.security_dir = o.security;
+  c.security_name = o.security_name;
   return dds::with_environment(c);
 }
 

@@ -77,7 +77,42 @@ ParticipantConfig with_environment(ParticipantConfig config) {
   if (const char* p = std::getenv("ECOMPASS_PROFILES"); p != nullptr && *p && config.profiles_file.empty()) {
     config.profiles_file = p;
   }
+  if (const char* s = std::getenv("ECOMPASS_SECURITY"); s != nullptr && *s && config.security_dir.empty()) {
+    config.security_dir = s;
+  }
   return config;
+}
+
+std::map<std::string, std::string> security_properties(const std::string& security_dir,
+                                                       const std::string& security_name) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::path dir = fs::absolute(security_dir, ec);
+  if (ec || !fs::is_directory(dir, ec)) {
+    throw DdsError("DDS Security directory not found: " + security_dir +
+                   " (make it with deploy/security/make_security.sh)");
+  }
+  // Fast DDS only says "initialization error" when one is missing: name it here.
+  auto uri = [&](const fs::path& relative) {
+    const fs::path file = (dir / relative).lexically_normal();
+    if (!fs::is_regular_file(file, ec)) {
+      throw DdsError("DDS Security file missing: " + file.string() + " (identity '" +
+                     security_name + "'; make it with deploy/security/make_security.sh)");
+    }
+    return "file://" + file.string();
+  };
+  const fs::path own(security_name);
+  return {
+      {"dds.sec.auth.plugin", "builtin.PKI-DH"},
+      {"dds.sec.auth.builtin.PKI-DH.identity_ca", uri("ca.pem")},
+      {"dds.sec.auth.builtin.PKI-DH.identity_certificate", uri(own / "cert.pem")},
+      {"dds.sec.auth.builtin.PKI-DH.private_key", uri(own / "key.pem")},
+      {"dds.sec.access.plugin", "builtin.Access-Permissions"},
+      {"dds.sec.access.builtin.Access-Permissions.permissions_ca", uri("ca.pem")},
+      {"dds.sec.access.builtin.Access-Permissions.governance", uri("governance.p7s")},
+      {"dds.sec.access.builtin.Access-Permissions.permissions", uri(own / "permissions.p7s")},
+      {"dds.sec.crypto.plugin", "builtin.AES-GCM-GMAC"},
+  };
 }
 
 std::string resolve_profiles_file(const ParticipantConfig& config) {
@@ -99,11 +134,23 @@ Participant::Participant(ParticipantConfig config) : config_(std::move(config)) 
   DomainParticipantQos qos = factory->get_default_participant_qos();
   qos.name(config_.name);
   if (config_.loopback_only) confine_to_loopback(qos);
+  if (!config_.security_dir.empty()) {
+    for (const auto& [name, value] : security_properties(config_.security_dir, config_.security_name)) {
+      qos.properties().properties().emplace_back(name, value);
+    }
+  }
 
   participant_ = factory->create_participant(config_.domain_id, qos);
   if (participant_ == nullptr) {
     throw DdsError("cannot create DDS participant '" + config_.name + "' on domain " +
-                   std::to_string(config_.domain_id));
+                   std::to_string(config_.domain_id) +
+                   (config_.security_dir.empty()
+                        ? std::string()
+                        : " with DDS Security from " + config_.security_dir + " as '" +
+                              config_.security_name +
+                              "' (check the signatures: openssl smime -verify -in FILE.p7s "
+                              "-CAfile ca.pem -text; the domain must be in governance and "
+                              "permissions)"));
   }
   publisher_ = participant_->create_publisher(eprosima::fastdds::dds::PUBLISHER_QOS_DEFAULT);
   subscriber_ = participant_->create_subscriber(eprosima::fastdds::dds::SUBSCRIBER_QOS_DEFAULT);

@@ -34,10 +34,23 @@ struct ParticipantConfig {
   // Fast DDS XML profiles file; empty means env ECOMPASS_PROFILES, else the installed
   // deploy/profiles/ecompass_profiles.xml when it exists.
   std::string profiles_file;
+  // DDS Security: a directory made by deploy/security/make_security.sh (ca.pem, governance.p7s,
+  // <security_name>/{cert.pem,key.pem,permissions.p7s}). Empty means env ECOMPASS_SECURITY,
+  // else no security. When set, the participant authenticates (builtin.PKI-DH), is access
+  // controlled (builtin.Access-Permissions) and encrypts (builtin.AES-GCM-GMAC).
+  std::string security_dir;
+  // The identity inside security_dir: reader, calibrator, fusion or tools.
+  std::string security_name = "tools";
 };
 
-// Applies environment overrides (ECOMPASS_DOMAIN, ECOMPASS_LOOPBACK, ECOMPASS_PROFILES).
+// Applies environment overrides (ECOMPASS_DOMAIN, ECOMPASS_LOOPBACK, ECOMPASS_PROFILES,
+// ECOMPASS_SECURITY).
 ParticipantConfig with_environment(ParticipantConfig config);
+
+// The Fast DDS security properties (dds.sec.*) for `security_name` in `security_dir`, file://
+// absolute URIs. Throws DdsError naming the first missing file.
+std::map<std::string, std::string> security_properties(const std::string& security_dir,
+                                                       const std::string& security_name);
 
 // The profiles file a participant would load for `config` (empty if none is found).
 std::string resolve_profiles_file(const ParticipantConfig& config);

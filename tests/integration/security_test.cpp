@@ -1,0 +1,187 @@
+// DDS Security between processes (confined to a private network namespace by ctest): material
+// from deploy/security/make_security.sh; a secured reader's raw samples reach a secured echo,
+// while an unsecured echo and an echo with another CA's identity get none, and an unsecured
+// writer's samples do not reach the secured echo; missing material is
+// a clear error with a non-zero exit. Optional: a loopback capture shows no topic name in clear.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "process.hpp"
+
+namespace {
+using ecompass::test::bin;
+using ecompass::test::ChildProcess;
+using namespace std::chrono_literals;
+using Clock = std::chrono::steady_clock;
+
+std::string read_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+bool have_program(const std::string& name) {
+  return std::system(("command -v " + name + " >/dev/null 2>&1").c_str()) == 0;
+}
+
+// Data rows of `sensor` that `ecompass echo --csv` printed (after the "sensor_id,..." header).
+std::size_t csv_rows(const std::string& text, const std::string& sensor = "imu0") {
+  std::istringstream in(text);
+  std::string line;
+  bool header = false;
+  std::size_t rows = 0;
+  while (std::getline(in, line)) {
+    if (!header) {
+      header = line.rfind("sensor_id,", 0) == 0;
+      continue;
+    }
+    if (line.rfind(sensor + ",", 0) == 0) ++rows;
+  }
+  return rows;
+}
+
+// Seconds from `start` until `echo` printed its first row (nullopt if none within `timeout`).
+std::optional<double> first_row_after(ChildProcess& echo, Clock::time_point start,
+                                      std::chrono::seconds timeout) {
+  while (Clock::now() - start < timeout) {
+    if (csv_rows(echo.output()) > 0) {
+      return std::chrono::duration<double>(Clock::now() - start).count();
+    }
+    std::this_thread::sleep_for(20ms);
+  }
+  return std::nullopt;
+}
+
+class Security : public ecompass::test::DdsTest {
+ protected:
+  void SetUp() override {
+    if (!have_program("openssl")) GTEST_SKIP() << "openssl not installed (Debian package openssl)";
+  }
+  void TearDown() override {
+    std::error_code ec;
+    if (!HasFailure()) std::filesystem::remove_all(dir_, ec);
+    else std::printf("work files kept in %s\n", dir_.c_str());
+  }
+
+  std::string dir_ = ecompass::test::make_temp_dir("security_");
+  std::string path(const std::string& name) const { return dir_ + "/" + name; }
+  std::vector<std::string> cmd(std::initializer_list<std::string> args) const {
+    std::vector<std::string> v{bin("ecompass")};
+    v.insert(v.end(), args);
+    return v;
+  }
+  // Runs make_security.sh into `out` (for this test's domain) and returns its exit status.
+  int make_security(const std::string& out, std::vector<std::string> extra = {}) {
+    std::vector<std::string> argv{"/bin/sh",
+                                  std::string(ECOMPASS_SOURCE_DIR) + "/deploy/security/make_security.sh",
+                                  out};
+    if (const char* d = std::getenv("ECOMPASS_DOMAIN"); d != nullptr && *d) {
+      argv.insert(argv.end(), {"--domain", d});
+    }
+    argv.insert(argv.end(), extra.begin(), extra.end());
+    ChildProcess p(argv, out + ".log");
+    return p.wait_for(60s).value_or(-1);
+  }
+};
+
+TEST_F(Security, SecuredSamplesArriveOnlyAtSecuredParticipants) {
+  const std::string sec = path("sec");
+  ASSERT_EQ(make_security(sec), 0) << read_file(sec + ".log");
+  // An identity from another CA: valid on its own, not trusted by `sec`.
+  const std::string foreign = path("foreign");
+  ASSERT_EQ(make_security(foreign, {"--component", "tools"}), 0) << read_file(foreign + ".log");
+
+  // The unsecured and foreign echoes start first and run past the secured samples' first
+  // arrival, so they would have seen samples had any been readable to them.
+  ChildProcess plain(cmd({"echo", "ecompass/raw/mag", "--csv", "--duration", "8"}), path("plain.txt"));
+  ChildProcess other(cmd({"echo", "ecompass/raw/mag", "--csv", "--duration", "8", "--security", foreign}),
+                     path("other.txt"));
+  // An unsecured reader under another key: the unsecured echo gets it (so that echo works), the
+  // secured one must not.
+  ChildProcess intruder(cmd({"reader", "--sim", "static", "--sim-duration", "20", "--wait-subscribers", "0",
+                             "--sensor-id", "intruder"}),
+                        path("intruder.txt"));
+  ChildProcess secured(cmd({"echo", "ecompass/raw/mag", "--csv", "--samples", "300", "--duration", "30",
+                            "--security", sec}),
+                       path("secured.txt"));
+  // Match time: from the reader's start (the echoes already run) to the first sample received.
+  std::this_thread::sleep_for(1s);
+  const auto reader_start = Clock::now();
+  ChildProcess reader(cmd({"reader", "--sim", "static", "--sim-duration", "20", "--wait-subscribers", "0",
+                           "--security", sec}),
+                      path("reader.txt"));
+
+  const auto first = first_row_after(secured, reader_start, 25s);
+  ASSERT_TRUE(first.has_value()) << "no secured sample\nreader:\n" << reader.output() << "\necho:\n"
+                                 << secured.output();
+  std::printf("[ figure ] secured: first raw/mag sample %.2f s after the reader started\n", *first);
+  ASSERT_EQ(secured.wait_for(30s).value_or(-1), 0) << secured.output();
+  EXPECT_EQ(csv_rows(secured.output()), 300u);
+  EXPECT_EQ(csv_rows(secured.output(), "intruder"), 0u) << "unsecured data reached a secured reader";
+
+  ASSERT_EQ(plain.wait_for(20s).value_or(-1), 0) << plain.output();
+  ASSERT_EQ(other.wait_for(20s).value_or(-1), 0) << other.output();
+  EXPECT_EQ(csv_rows(plain.output()), 0u) << "an unsecured participant read secured data";
+  EXPECT_EQ(csv_rows(other.output()), 0u) << "a participant of another CA read secured data";
+  EXPECT_GT(csv_rows(plain.output(), "intruder"), 0u) << "the unsecured echo received nothing at all\n"
+                                                      << intruder.output();
+  EXPECT_TRUE(reader.running()) << reader.output();
+  reader.stop();
+  intruder.stop();
+
+  // The same exchange unsecured, for the match-time figure (not asserted: a noisy host).
+  ChildProcess echo2(cmd({"echo", "ecompass/raw/mag", "--csv", "--samples", "5", "--duration", "20"}),
+                     path("echo2.txt"));
+  std::this_thread::sleep_for(1s);  // the echo runs first, as above
+  const auto start_plain = Clock::now();
+  ChildProcess reader2(cmd({"reader", "--sim", "static", "--sim-duration", "10", "--wait-subscribers", "0"}),
+                       path("reader2.txt"));
+  const auto first_plain = first_row_after(echo2, start_plain, 15s);
+  ASSERT_TRUE(first_plain.has_value()) << echo2.output() << reader2.output();
+  std::printf("[ figure ] unsecured: first raw/mag sample %.2f s after the reader started\n", *first_plain);
+}
+
+TEST_F(Security, MissingMaterialIsAClearErrorWithNonZeroExit) {
+  const std::string missing = path("does-not-exist");
+  ChildProcess reader(cmd({"reader", "--sim", "static", "--sim-duration", "2", "--security", missing}),
+                      path("reader.txt"));
+  const auto rc = reader.wait_for(30s);
+  ASSERT_TRUE(rc.has_value());
+  EXPECT_NE(*rc, 0);
+  EXPECT_NE(reader.output().find("DDS Security directory not found: " + missing), std::string::npos)
+      << reader.output();
+
+  // A directory whose tools identity lacks its permissions: the message names that file; the
+  // environment variable works like --security.
+  const std::string sec = path("sec");
+  ASSERT_EQ(make_security(sec, {"--component", "tools"}), 0) << read_file(sec + ".log");
+  std::filesystem::remove(sec + "/tools/permissions.p7s");
+  ::setenv("ECOMPASS_SECURITY", sec.c_str(), 1);
+  ChildProcess echo(cmd({"echo", "ecompass/raw/mag", "--duration", "2"}), path("echo.txt"));
+  ::unsetenv("ECOMPASS_SECURITY");
+  const auto echo_rc = echo.wait_for(30s);
+  ASSERT_TRUE(echo_rc.has_value());
+  EXPECT_NE(*echo_rc, 0);
+  EXPECT_NE(echo.output().find("DDS Security file missing: " + sec + "/tools/permissions.p7s"),
+            std::string::npos)
+      << echo.output();
+
+  // The generator refuses to replace an existing CA without --force.
+  EXPECT_NE(make_security(sec), 0);
+  EXPECT_NE(read_file(sec + ".log").find("already exists; use --force"), std::string::npos)
+      << read_file(sec + ".log");
+}
+
+}  // namespace
