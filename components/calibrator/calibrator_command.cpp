@@ -105,6 +105,17 @@ struct CalibrationValues {
   std::string hint;
 };
 
+// The fit metrics both origins name alike (calibration::FitMetrics, MagCalibrationFile).
+template <typename Metrics>
+void copy_metrics(const Metrics& m, CalibrationValues& v) {
+  v.field_uT = m.field_uT;
+  v.dip_deg = m.dip_deg;
+  v.fit_error_pct = m.fit_error_pct;
+  v.coverage_pct = m.coverage_pct;
+  v.heading_uncertainty_deg = m.heading_uncertainty_deg;
+  v.samples = static_cast<std::size_t>(m.samples);
+}
+
 ActiveCalibration make_active(const CalibrationValues& v, const std::string& sensor) {
   ActiveCalibration a;
   a.valid = true;
@@ -139,13 +150,8 @@ ActiveCalibration from_online(const OnlineCalibrator::Current& cur, const std::s
   v.poor = cur.fit.quality != calibration::Quality::kGood;
   v.hard_iron = cur.fit.calibration.hard_iron_uT;
   v.soft_iron = cur.fit.calibration.soft_iron;
-  v.field_uT = m.field_uT;
-  v.dip_deg = m.dip_deg;
-  v.fit_error_pct = m.fit_error_pct;
-  v.coverage_pct = m.coverage_pct;
-  v.heading_uncertainty_deg = m.heading_uncertainty_deg;
+  copy_metrics(m, v);
   v.condition_number = m.condition_number;
-  v.samples = m.samples;
   v.hint = cur.fit.hint;
   return make_active(v, sensor);
 }
@@ -159,12 +165,7 @@ ActiveCalibration from_file(const MagCalibrationFile& f, const std::string& sens
   v.poor = f.quality == "poor";
   v.hard_iron = f.hard_iron_uT;
   v.soft_iron = f.soft_iron;
-  v.field_uT = f.field_uT;
-  v.dip_deg = f.dip_deg;
-  v.fit_error_pct = f.fit_error_pct;
-  v.coverage_pct = f.coverage_pct;
-  v.heading_uncertainty_deg = f.heading_uncertainty_deg;
-  v.samples = static_cast<std::size_t>(f.samples);
+  copy_metrics(f, v);
   v.hint = f.hint;
   return make_active(v, sensor);
 }
