@@ -2,11 +2,13 @@
 // from deploy/security/make_security.sh; a secured reader's raw samples reach a secured echo,
 // while an unsecured echo and an echo with another CA's identity get none, and an unsecured
 // writer's samples do not reach the secured echo; missing material is
-// a clear error with a non-zero exit. Optional: a loopback capture shows no topic name in clear.
+// a clear error with a non-zero exit. Between two namespaces joined by a veth pair, a packet
+// capture shows the topic name and sample keys unsecured and neither secured.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -182,6 +184,102 @@ TEST_F(Security, MissingMaterialIsAClearErrorWithNonZeroExit) {
   EXPECT_NE(make_security(sec), 0);
   EXPECT_NE(read_file(sec + ".log").find("already exists; use --force"), std::string::npos)
       << read_file(sec + ".log");
+}
+
+// Two "hosts": fresh network namespaces joined by a veth pair (so DDS uses UDP, which a capture
+// sees, instead of shared memory), nothing else in them. Removed on destruction.
+class TwoHosts {
+ public:
+  TwoHosts() {
+    const std::string tag = std::to_string(::getpid());
+    a_ = "ecsec-a-" + tag;
+    b_ = "ecsec-b-" + tag;
+    ok_ = sh("ip netns add " + a_) && sh("ip netns add " + b_) &&
+          sh("ip link add va netns " + a_ + " type veth peer name vb netns " + b_) &&
+          sh("ip -n " + a_ + " addr add 10.77.0.1/24 dev va") &&
+          sh("ip -n " + b_ + " addr add 10.77.0.2/24 dev vb") &&
+          sh("ip -n " + a_ + " link set va up") && sh("ip -n " + b_ + " link set vb up") &&
+          sh("ip -n " + a_ + " link set lo up") && sh("ip -n " + b_ + " link set lo up");
+  }
+  ~TwoHosts() {
+    sh("ip netns delete " + a_);
+    sh("ip netns delete " + b_);
+  }
+  bool ok() const { return ok_; }
+  // argv run in host A or B, without the loopback whitelist (the namespaces confine it).
+  std::vector<std::string> in_a(std::vector<std::string> argv) const { return in(a_, std::move(argv)); }
+  std::vector<std::string> in_b(std::vector<std::string> argv) const { return in(b_, std::move(argv)); }
+
+ private:
+  static bool sh(const std::string& command) {
+    return std::system((command + " >/dev/null 2>&1").c_str()) == 0;
+  }
+  static std::vector<std::string> in(const std::string& ns, std::vector<std::string> argv) {
+    std::vector<std::string> v{"/usr/bin/env", "ip", "netns", "exec", ns, "/usr/bin/env", "-u",
+                               "ECOMPASS_LOOPBACK"};
+    v.insert(v.end(), argv.begin(), argv.end());
+    return v;
+  }
+  std::string a_, b_;
+  bool ok_ = false;
+};
+
+bool contains(const std::string& haystack, const std::string& needle) {
+  return haystack.find(needle) != std::string::npos;
+}
+
+TEST_F(Security, ACaptureBetweenTwoHostsShowsNoTopicNameOrSampleInClear) {
+  if (!have_program("tcpdump")) GTEST_SKIP() << "tcpdump not installed";
+  if (::geteuid() != 0 || !have_program("ip")) GTEST_SKIP() << "needs root and ip netns for two hosts";
+  TwoHosts hosts;
+  if (!hosts.ok()) GTEST_SKIP() << "cannot create two network namespaces joined by a veth pair";
+  const std::string sec = path("sec");
+  ASSERT_EQ(make_security(sec), 0) << read_file(sec + ".log");
+
+  // Echo on host A, reader on host B, tcpdump on A's end of the link; returns the capture.
+  auto exchange = [&](const std::string& name, bool secured) {
+    std::vector<std::string> security;
+    if (secured) security = {"--security", sec};
+    const std::string pcap = path(name + ".pcap");
+    ChildProcess capture(hosts.in_a({"tcpdump", "-i", "va", "--immediate-mode", "-U", "-Z", "root", "-w", pcap}),
+                         path(name + "_tcpdump.txt"));
+    const auto until = Clock::now() + 10s;
+    while (!contains(capture.output(), "listening on") && capture.running() && Clock::now() < until) {
+      std::this_thread::sleep_for(20ms);
+    }
+    EXPECT_TRUE(contains(capture.output(), "listening on")) << capture.output();
+    auto echo_args = cmd({"echo", "ecompass/raw/mag", "--csv", "--samples", "20", "--duration", "20"});
+    echo_args.insert(echo_args.end(), security.begin(), security.end());
+    ChildProcess echo(hosts.in_a(echo_args), path(name + "_echo.txt"));
+    std::this_thread::sleep_for(300ms);
+    auto reader_args = cmd({"reader", "--sim", "static", "--sim-duration", "10", "--wait-subscribers", "0"});
+    reader_args.insert(reader_args.end(), security.begin(), security.end());
+    const auto reader_start = Clock::now();
+    ChildProcess reader(hosts.in_b(reader_args), path(name + "_reader.txt"));
+    if (const auto first = first_row_after(echo, reader_start, 20s)) {
+      std::printf("[ figure ] two hosts, %s: first raw/mag sample %.2f s after the reader started\n",
+                  name.c_str(), *first);
+    }
+    EXPECT_EQ(echo.wait_for(25s).value_or(-1), 0) << echo.output() << reader.output();
+    EXPECT_EQ(csv_rows(echo.output()), 20u) << echo.output() << reader.output();
+    reader.stop();
+    std::this_thread::sleep_for(300ms);  // the last packets reach the file before it stops
+    capture.stop(5s, SIGINT);
+    return read_file(pcap);
+  };
+
+  // Control: unsecured, the capture shows the topic name (discovery) and the key (data) in clear.
+  const std::string plain = exchange("plain", false);
+  EXPECT_TRUE(contains(plain, "ecompass/raw/mag"));
+  EXPECT_TRUE(contains(plain, "imu0"));
+
+  const std::string secured = exchange("secured", true);
+  EXPECT_TRUE(contains(secured, "RTPS")) << "the capture saw no DDS traffic";
+  EXPECT_FALSE(contains(secured, "ecompass/raw/mag")) << "topic name in clear";
+  EXPECT_FALSE(contains(secured, "ecompass::MagSample")) << "type name in clear";
+  EXPECT_FALSE(contains(secured, "imu0")) << "sample key in clear";
+  std::printf("[ figure ] capture: %zu bytes unsecured, %zu bytes secured (same 20-sample exchange)\n",
+              plain.size(), secured.size());
 }
 
 }  // namespace
