@@ -73,7 +73,8 @@ if [ -e "$outdir/ca.pem" ] || [ -e "$outdir/ca.key" ]; then
 fi
 
 work=$(mktemp -d "${TMPDIR:-/tmp}/make_security.XXXXXX") || die "cannot create a temporary directory"
-trap 'rm -rf "$work"' EXIT INT TERM
+trap 'rm -rf "$work"' EXIT
+trap 'exit 130' INT TERM
 umask 077  # keys readable by the owner only
 
 # openssl's own messages go to a log that is shown when a step fails.
