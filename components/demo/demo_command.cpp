@@ -95,10 +95,12 @@ int run_demo(DemoConfig& cfg) {
                                         p.reader_qos("ecompass.status.reader"));
 
   std::vector<std::unique_ptr<DemoChild>> children;
-  const std::string common_args = "";
   auto base = [&](const char* sub) {
-    return std::vector<std::string>{exe, sub, "--sensor-id", sensor, "--log-level", "info",
-                                    "--domain", std::to_string(cfg.common.domain), "--loopback"};
+    std::vector<std::string> a{exe, sub, "--sensor-id", sensor, "--log-level", "info",
+                               "--domain", std::to_string(cfg.common.domain), "--loopback"};
+    // Each child takes its own identity (reader, calibrator, fusion) from the same material.
+    if (!cfg.common.security.empty()) a.insert(a.end(), {"--security", cfg.common.security});
+    return a;
   };
   {
     auto a = base("calibrator");
