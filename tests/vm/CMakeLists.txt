@@ -88,7 +88,7 @@ endif()
 # paths. ~55 s (boot ~6 s), most of it the two paced simulator runs and Fast DDS start-up under TCG.
 if(TARGET ecompass)
   ecompass_add_vm_test(vm_pipeline_can
-    VM_TIMEOUT 170
+    VM_TIMEOUT 230
     VM_ARGS --share ${PROJECT_SOURCE_DIR}/deploy
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/pipeline_can.sh $<TARGET_FILE:ecompass>)
 endif()

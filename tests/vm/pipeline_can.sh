@@ -15,6 +15,9 @@
 #      stamp: RMS < 3 deg) over a heading range > 20 deg (the turntable turns).
 #   B. `ecompass demo --can vcan1 --duration S` while sim feeds vcan1: exits 0, >= 50 headings
 #      received, and its reader child reported reading SocketCAN vcan1.
+#   C. The CAN FD variant on the FD-capable vcan0: `sim --can vcan0 --fd` (64-byte frames, all
+#      three sensors in one) -> candump saw every FD frame -> `reader --can vcan0 --fd` -> echo
+#      ecompass/raw/accel: >= 100 samples, |a| near g, seq without gaps.
 #
 # The deploy/ directory must be visible at its build-time path (run_in_vm.sh --share), for the DBC,
 # mapping and QoS profiles. Rates are low and durations short: the guest is TCG-emulated.
@@ -206,5 +209,45 @@ got=$(sed -n 's/^demo finished: \([0-9][0-9]*\) headings received.*/\1/p' demo.t
 [ -n "$got" ] && [ "$got" -ge 50 ] || fail "demo received ${got:-no} headings (expected >= 50)"
 grep -q "reading SocketCAN $IFACE" demo.txt || fail "demo never showed its reader reading SocketCAN $IFACE"
 note "phase B passed"
+
+# ---- C. The CAN FD variant on the FD-capable vcan0: one 64-byte frame carries all three sensors
+FD_IFACE=vcan0
+FD_S=6                                  # s of FD frames at 25 Hz
+FD_N=100                                # raw accelerometer samples echo must print
+[ -d /sys/class/net/$FD_IFACE ] || fail "no $FD_IFACE in this guest"
+candump -L "$FD_IFACE" >candump_fd.log 2>candump_fd_err.txt & pids="$!"
+"$E" echo ecompass/raw/accel --csv --samples $FD_N --duration 40 >raw_accel_fd.csv 2>echo_fd.txt & echo_fd=$!
+"$E" reader --can "$FD_IFACE" --fd --duration 40 >reader_fd.txt 2>&1 & reader_fd=$!
+pids="$pids $echo_fd $reader_fd"
+sleep 4
+"$E" sim --can "$FD_IFACE" --fd --scenario turntable --duration $FD_S --seed 8 --accel-rate 25 \
+     >sim_fd.txt 2>&1 || fail "ecompass sim --can $FD_IFACE --fd exited $?"
+wait_for "$echo_fd" 15 || fail "echo ecompass/raw/accel printed $(($(wc -l <raw_accel_fd.csv) - 1)) of $FD_N samples within 15 s after the FD bus went quiet"
+[ "$wait_rc" -eq 0 ] || fail "echo ecompass/raw/accel exited $wait_rc"
+kill -INT "$reader_fd" 2>/dev/null
+wait_for "$reader_fd" 20 || fail "reader --fd did not stop within 20 s of SIGINT"
+[ "$wait_rc" -eq 0 ] || fail "ecompass reader --can $FD_IFACE --fd exited $wait_rc"
+sleep 0.3
+stop_all
+fd_sent=$(sed -n 's/.* \([0-9][0-9]*\) frames (CAN FD) to .*/\1/p' sim_fd.txt)
+[ -n "$fd_sent" ] || fail "no frame count in sim --fd's summary"
+grep -q ', 0 send failures' sim_fd.txt || fail "sim --fd reported send failures"
+fd_on_bus=$(grep -c " $FD_IFACE [0-9A-F]*##" candump_fd.log)   # candump -L writes FD frames with ##
+note "FD bus: sim sent $fd_sent FD frames, candump received $fd_on_bus"
+[ "$fd_on_bus" -eq "$fd_sent" ] || fail "candump received $fd_on_bus FD frames, sim sent $fd_sent"
+# The decoded accelerometer: |a| near g on a turntable (level, pitch/roll 0), seq without gaps.
+awk -F, 'NR > 1 {
+    n++; a2 = $4 * $4 + $5 * $5 + $6 * $6
+    if (a2 < 9.0 * 9.0 || a2 > 10.6 * 10.6) bad++
+    if (n > 1 && $3 != prev + 1) gaps++
+    prev = $3
+  } END { printf "%d %d %d\n", n, bad + 0, gaps + 0 }' raw_accel_fd.csv >fd_check.txt
+read fd_rows fd_bad fd_gaps <fd_check.txt
+note "FD raw accel: $fd_rows samples, $fd_bad with |a| outside 9.0..10.6 m/s^2, $fd_gaps seq gaps"
+[ "$fd_rows" -ge "$FD_N" ] || fail "echo printed $fd_rows FD accelerometer samples, expected $FD_N"
+[ "$fd_bad" -eq 0 ] || fail "$fd_bad FD accelerometer samples with |a| far from g"
+[ "$fd_gaps" -eq 0 ] || fail "$fd_gaps seq gaps in the FD accelerometer samples"
+grep -q "SocketCAN $FD_IFACE" reader_fd.txt || fail "reader did not report reading SocketCAN $FD_IFACE"
+note "phase C passed"
 keep
 echo "vm_pipeline_can: PASS"
