@@ -251,12 +251,12 @@ int run_calibrator(CalibratorConfig& cfg) {
   const auto sample_qos = p.reader_qos("ecompass.sample.reader");
   const auto data_only = eprosima::fastdds::dds::StatusMask::data_available();
   auto& mag_reader = p.create_reader(p.topic<MagSamplePubSubType>(dds::topics::kRawMag), sample_qos,
-                                     &on_data, data_only);
+                                     &on_data, data_only, /*enabled=*/false);
   auto& accel_reader = p.create_reader(p.topic<AccelSamplePubSubType>(dds::topics::kRawAccel), sample_qos,
-                                       &on_data, data_only);
+                                       &on_data, data_only, /*enabled=*/false);
   auto& command_reader = p.create_reader(
       p.topic<CalibrationCommandPubSubType>(dds::topics::kCalibrationCommand),
-      p.reader_qos("ecompass.command.reader"), &on_data, data_only);
+      p.reader_qos("ecompass.command.reader"), &on_data, data_only, /*enabled=*/false);
   auto& cal_writer = p.create_writer(p.topic<MagCalibrationPubSubType>(dds::topics::kCalibrationMag),
                                      p.writer_qos("ecompass.calibration.writer"));
   auto& out_writer = p.create_writer(
@@ -389,6 +389,9 @@ int run_calibrator(CalibratorConfig& cfg) {
     }
   };
   auto binding = on_data.bind(take_samples);
+  // Enabled only now, with the handler in place: a durable sample (the calibration) arrives
+  // once, and one that came before the handler would wait unnoticed for the next.
+  for (auto* r : {&mag_reader, &accel_reader, &command_reader}) p.enable_reader(*r);
 
   for (;;) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));

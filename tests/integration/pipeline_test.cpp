@@ -107,6 +107,10 @@ TEST_F(Pipeline, CandumpLogThroughTheChainMatchesOfflineFuse) {
   // test is about equal numbers for equal input, so it waits.
   ChildProcess fusion(cmd({"fusion", "--filter", "ekf", "--align-window", "10", "--stale-after", "10"}),
                       path("fusion.txt"));
+  // The calibration is input too (its field and dip are the disturbance detector's reference,
+  // which offline `fuse --calibration` has from the first row): start the log once fusion has it.
+  ASSERT_TRUE(eventually([&] { return fusion.output().find("calibration #") != std::string::npos; }, 30s))
+      << fusion.output();
   // Paced at twice real time: ecompass/heading is KEEP_LAST 1 (a current value, not a log), so
   // a subscriber sees every heading only when they are not written in one burst.
   ChildProcess reader(cmd({"reader", "--candump", path("a.log"), "--pace", "--speed", "2"}), path("reader.txt"));
@@ -204,14 +208,14 @@ TEST_F(Pipeline, KillingTheReaderMakesFusionReportStaleInputWithinTheDeadline) {
   ChildProcess calibrator(cmd({"calibrator", "--state", path("s.json"), "--reset"}), path("cal.txt"));
   ChildProcess fusion(cmd({"fusion", "--stale-after", "0.5"}), path("fusion.txt"));
   ChildProcess echo(cmd({"echo", "heading", "--csv", "--duration", "40"}), path("echo.txt"));
+  // `ecompass status` listening while the reader dies shows it as LOST (liveliness of its
+  // status writer lapses, lease 2 s) or SILENT (no status for 3 s), and the others as live.
+  // Started first, so it has discovered the reader long before the kill.
+  ChildProcess status(cmd({"status", "--wait", "25"}), path("status.txt"));
   std::this_thread::sleep_for(2s);
   ChildProcess reader(cmd({"reader", "--sim", "drive", "--sim-duration", "60"}), path("reader.txt"));
   ASSERT_TRUE(eventually([&] { return csv_rows(echo.output(), "sensor_id").size() > 200; }, 20s))
       << fusion.output();
-  // `ecompass status` listening while the reader dies shows it as LOST (liveliness of its
-  // status writer lapses, lease 2 s) or SILENT (no status for 3 s), and the others as live.
-  ChildProcess status(cmd({"status", "--wait", "5"}), path("status.txt"));
-  std::this_thread::sleep_for(1s);
   reader.signal(SIGKILL);
   const auto killed = std::chrono::steady_clock::now();
   auto stale_seen = [&] {
@@ -226,7 +230,7 @@ TEST_F(Pipeline, KillingTheReaderMakesFusionReportStaleInputWithinTheDeadline) {
   EXPECT_LT(seconds, 3.0);
   EXPECT_NE(fusion.output().find("stale"), std::string::npos);
 
-  ASSERT_EQ(status.wait_for(30s), 0) << status.output();
+  ASSERT_EQ(status.wait_for(40s), 0) << status.output();
   std::map<std::string, std::string> live;  // component kind (id prefix) -> LIVE column
   std::istringstream lines(status.output());
   for (std::string line; std::getline(lines, line);) {

@@ -80,10 +80,15 @@ class Participant {
   eprosima::fastdds::dds::DataWriter& create_writer(
       eprosima::fastdds::dds::Topic& topic, const eprosima::fastdds::dds::DataWriterQos& qos,
       eprosima::fastdds::dds::DataWriterListener* listener = nullptr);
+  // `enabled` false: the reader is created disabled (it matches and receives nothing) until
+  // enable_reader(); a component whose listener must be ready before the first sample (a durable
+  // sample arrives once and would otherwise be noticed by nobody) enables it afterwards.
   eprosima::fastdds::dds::DataReader& create_reader(
       eprosima::fastdds::dds::Topic& topic, const eprosima::fastdds::dds::DataReaderQos& qos,
       eprosima::fastdds::dds::DataReaderListener* listener = nullptr,
-      eprosima::fastdds::dds::StatusMask mask = eprosima::fastdds::dds::StatusMask::all());
+      eprosima::fastdds::dds::StatusMask mask = eprosima::fastdds::dds::StatusMask::all(),
+      bool enabled = true);
+  void enable_reader(eprosima::fastdds::dds::DataReader& reader);
 
  private:
   eprosima::fastdds::dds::Topic& topic_for(const std::string& name,
