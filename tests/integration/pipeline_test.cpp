@@ -77,16 +77,7 @@ double wrap180(double d) {
   return d - 180.0;
 }
 
-class Pipeline : public ecompass::test::DdsTest {
- protected:
-  std::string dir_ = ecompass::test::make_temp_dir("pipeline_");
-  std::string path(const std::string& name) const { return dir_ + "/" + name; }
-  std::vector<std::string> cmd(std::initializer_list<std::string> args) const {
-    std::vector<std::string> v{bin("ecompass")};
-    v.insert(v.end(), args);
-    return v;
-  }
-};
+class Pipeline : public ecompass::test::ProcessTest {};
 
 TEST_F(Pipeline, CandumpLogThroughTheChainMatchesOfflineFuse) {
   ASSERT_EQ(run(cmd({"sim", "--scenario", "tumble", "--duration", "20", "--seed", "3", "--output",

@@ -66,7 +66,7 @@ std::optional<double> first_row_after(ChildProcess& echo, Clock::time_point star
   return std::nullopt;
 }
 
-class Security : public ecompass::test::DdsTest {
+class Security : public ecompass::test::ProcessTest {
  protected:
   void SetUp() override {
     if (!have_program("openssl")) GTEST_SKIP() << "openssl not installed (Debian package openssl)";
@@ -77,13 +77,6 @@ class Security : public ecompass::test::DdsTest {
     else std::printf("work files kept in %s\n", dir_.c_str());
   }
 
-  std::string dir_ = ecompass::test::make_temp_dir("security_");
-  std::string path(const std::string& name) const { return dir_ + "/" + name; }
-  std::vector<std::string> cmd(std::initializer_list<std::string> args) const {
-    std::vector<std::string> v{bin("ecompass")};
-    v.insert(v.end(), args);
-    return v;
-  }
   // Runs make_security.sh into `out` (for this test's domain) and returns its exit status.
   int make_security(const std::string& out, std::vector<std::string> extra = {}) {
     std::vector<std::string> argv{"/bin/sh",

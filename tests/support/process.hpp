@@ -4,7 +4,9 @@
 
 #include <gtest/gtest.h>
 
+#include <initializer_list>
 #include <string>
+#include <vector>
 
 #include "child_process.hpp"
 
@@ -23,6 +25,19 @@ std::string make_temp_dir(const std::string& prefix);
 class DdsTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite();
+};
+
+// Base of multi-process DDS tests: a fresh work directory, and the project's command line.
+class ProcessTest : public DdsTest {
+ protected:
+  std::string dir_ = make_temp_dir("ecompass_test_");
+  std::string path(const std::string& name) const { return dir_ + "/" + name; }
+  // {bin("ecompass"), args...}
+  std::vector<std::string> cmd(std::initializer_list<std::string> args) const {
+    std::vector<std::string> v{bin("ecompass")};
+    v.insert(v.end(), args);
+    return v;
+  }
 };
 
 }  // namespace ecompass::test

@@ -70,6 +70,27 @@ wait_for() {
   wait "$1"; wait_rc=$?
   return 0
 }
+# echo_done PID CSV N TOPIC: that echo printed its N samples and exited 0 once the bus went quiet.
+echo_done() {
+  wait_for "$1" 15 || fail "echo $4 printed $(($(wc -l <"$2") - 1)) of $3 samples within 15 s after the bus went quiet"
+  [ "$wait_rc" -eq 0 ] || fail "echo $4 exited $wait_rc"
+}
+# interrupt PID SECONDS WHAT: SIGINT, then it must exit 0 within SECONDS.
+interrupt() {
+  kill -INT "$1" 2>/dev/null
+  wait_for "$1" "$2" || fail "$3 did not stop within $2 s of SIGINT"
+  [ "$wait_rc" -eq 0 ] || fail "$3 exited $wait_rc"
+}
+# check_bus SIM_LOG KIND CANDUMP_LOG PATTERN: the frame count of sim's summary ("N frames (KIND)
+# to"), no send failure, and candump saw exactly that many frames; leaves $sent and $on_bus.
+check_bus() {
+  sent=$(sed -n "s/.* \([0-9][0-9]*\) frames ($2) to .*/\1/p" "$1")
+  [ -n "$sent" ] || fail "no frame count in $1"
+  grep -q ', 0 send failures' "$1" || fail "$1: sim reported send failures"
+  on_bus=$(grep -c "$4" "$3")
+  note "bus ($2): sim sent $sent frames, candump received $on_bus"
+  [ "$on_bus" -eq "$sent" ] || fail "candump received $on_bus frames ($2), sim sent $sent"
+}
 [ -x "$E" ] || fail "$E is not an executable"
 [ -d /sys/class/net/$IFACE ] || fail "no $IFACE in this guest"
 
@@ -100,26 +121,16 @@ note "started candump, calibrator, fusion, reader, 2x echo; sim --can $IFACE for
 sim_rc=$?
 note "sim: $(tail -n 1 sim_live.txt)"
 [ $sim_rc -eq 0 ] || fail "ecompass sim --can $IFACE exited $sim_rc"
-wait_for "$echo_raw" 15 || fail "echo ecompass/raw/mag printed $(($(wc -l <raw_mag.csv) - 1)) of $RAW_N samples within 15 s after the bus went quiet"
-[ "$wait_rc" -eq 0 ] || fail "echo ecompass/raw/mag exited $wait_rc"
+echo_done "$echo_raw" raw_mag.csv $RAW_N ecompass/raw/mag
 sleep 2                                 # the last headings reach echo
-kill -INT "$echo_heading" 2>/dev/null
-wait_for "$echo_heading" 10 || fail "echo ecompass/heading did not stop within 10 s of SIGINT"
-[ "$wait_rc" -eq 0 ] || fail "echo ecompass/heading exited $wait_rc"
-kill -INT "$reader" 2>/dev/null
-wait_for "$reader" 20 || fail "reader did not stop within 20 s of SIGINT"
-[ "$wait_rc" -eq 0 ] || fail "ecompass reader --can $IFACE exited $wait_rc"
+interrupt "$echo_heading" 10 "echo ecompass/heading"
+interrupt "$reader" 20 "ecompass reader --can $IFACE"
 sleep 0.3
 stop_all
 
 # Every frame the simulator sent is on the bus.
-sent=$(sed -n 's/.* \([0-9][0-9]*\) frames (classic CAN) to .*/\1/p' sim_live.txt)
-[ -n "$sent" ] || fail "no frame count in sim's summary"
-grep -q ', 0 send failures' sim_live.txt || fail "sim reported send failures"
-on_bus=$(grep -c " $IFACE " candump.log)
-note "bus: sim sent $sent frames, candump received $on_bus"
+check_bus sim_live.txt "classic CAN" candump.log " $IFACE "
 [ "$sent" -ge $((SIM_S * 75)) ] || fail "sim sent only $sent frames in $SIM_S s (expected 75 per s)"
-[ "$on_bus" -eq "$sent" ] || fail "candump received $on_bus frames, sim sent $sent"
 
 # Raw magnetometer samples: kernel timestamps (matched to candump's), order, seq, magnitude.
 # (busybox awk has no sqrt(): Newton's iteration below.)
@@ -222,19 +233,11 @@ pids="$pids $echo_fd $reader_fd"
 sleep 4
 "$E" sim --can "$FD_IFACE" --fd --scenario turntable --duration $FD_S --seed 8 --accel-rate 25 \
      >sim_fd.txt 2>&1 || fail "ecompass sim --can $FD_IFACE --fd exited $?"
-wait_for "$echo_fd" 15 || fail "echo ecompass/raw/accel printed $(($(wc -l <raw_accel_fd.csv) - 1)) of $FD_N samples within 15 s after the FD bus went quiet"
-[ "$wait_rc" -eq 0 ] || fail "echo ecompass/raw/accel exited $wait_rc"
-kill -INT "$reader_fd" 2>/dev/null
-wait_for "$reader_fd" 20 || fail "reader --fd did not stop within 20 s of SIGINT"
-[ "$wait_rc" -eq 0 ] || fail "ecompass reader --can $FD_IFACE --fd exited $wait_rc"
+echo_done "$echo_fd" raw_accel_fd.csv $FD_N ecompass/raw/accel
+interrupt "$reader_fd" 20 "ecompass reader --can $FD_IFACE --fd"
 sleep 0.3
 stop_all
-fd_sent=$(sed -n 's/.* \([0-9][0-9]*\) frames (CAN FD) to .*/\1/p' sim_fd.txt)
-[ -n "$fd_sent" ] || fail "no frame count in sim --fd's summary"
-grep -q ', 0 send failures' sim_fd.txt || fail "sim --fd reported send failures"
-fd_on_bus=$(grep -c " $FD_IFACE [0-9A-F]*##" candump_fd.log)   # candump -L writes FD frames with ##
-note "FD bus: sim sent $fd_sent FD frames, candump received $fd_on_bus"
-[ "$fd_on_bus" -eq "$fd_sent" ] || fail "candump received $fd_on_bus FD frames, sim sent $fd_sent"
+check_bus sim_fd.txt "CAN FD" candump_fd.log " $FD_IFACE [0-9A-F]*##"   # candump -L: FD frames with ##
 # The decoded accelerometer: |a| near g on a turntable (level, pitch/roll 0), seq without gaps.
 awk -F, 'NR > 1 {
     n++; a2 = $4 * $4 + $5 * $5 + $6 * $6
