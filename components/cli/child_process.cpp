@@ -1,5 +1,7 @@
 #include "child_process.hpp"
 
+#include "atomic_file.hpp"
+
 #include <fcntl.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -7,8 +9,6 @@
 
 #include <cerrno>
 #include <cstring>
-#include <fstream>
-#include <sstream>
 #include <stdexcept>
 #include <thread>
 
@@ -73,10 +73,8 @@ int ChildProcess::stop(std::chrono::milliseconds grace, int first_signal) {
 }
 
 std::string ChildProcess::output() const {
-  std::ifstream in(output_file_);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
+  std::string content, error;
+  return read_file(output_file_, content, error) ? content : std::string();  // nothing written yet
 }
 
 }  // namespace ecompass::cli

@@ -6,7 +6,6 @@
 
 #include <cmath>
 #include <csignal>
-#include <fstream>
 #include <map>
 #include <set>
 #include <sstream>
@@ -19,6 +18,7 @@
 namespace {
 using ecompass::test::bin;
 using ecompass::test::ChildProcess;
+using ecompass::test::read_text;
 using namespace std::chrono_literals;
 
 using Row = std::map<std::string, std::string>;
@@ -50,13 +50,6 @@ std::vector<Row> csv_rows(const std::string& text, const std::string& first_colu
   return rows;
 }
 
-std::string read_file(const std::string& path) {
-  std::ifstream in(path);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 int run(const std::vector<std::string>& argv, const std::string& log) {
   ChildProcess p(argv, log);
   return p.wait_for(120s).value_or(-1);
@@ -82,12 +75,12 @@ class Pipeline : public ecompass::test::ProcessTest {};
 TEST_F(Pipeline, CandumpLogThroughTheChainMatchesOfflineFuse) {
   ASSERT_EQ(run(cmd({"sim", "--scenario", "tumble", "--duration", "20", "--seed", "3", "--output",
                      path("a.log"), "--truth", path("truth.csv")}), path("sim.txt")), 0)
-      << read_file(path("sim.txt"));
+      << read_text(path("sim.txt"));
   ASSERT_EQ(run(cmd({"decode", "--input", path("a.log"), "--output", path("in.csv")}), path("dec.txt")), 0);
   ASSERT_EQ(run(cmd({"calibrate", "--input", path("in.csv"), "--output", path("cal.json")}), path("cal.txt")), 0)
-      << read_file(path("cal.txt"));
+      << read_text(path("cal.txt"));
   ASSERT_EQ(run(cmd({"fuse", "--input", path("in.csv"), "--calibration", path("cal.json"), "--output",
-                     path("off.csv")}), path("fuse.txt")), 0) << read_file(path("fuse.txt"));
+                     path("off.csv")}), path("fuse.txt")), 0) << read_text(path("fuse.txt"));
 
   ChildProcess echo(cmd({"echo", "ecompass/heading", "--csv", "--duration", "60", "--sensor-id", "imu0"}),
                     path("echo.txt"));
@@ -106,7 +99,7 @@ TEST_F(Pipeline, CandumpLogThroughTheChainMatchesOfflineFuse) {
   // a subscriber sees every heading only when they are not written in one burst.
   ChildProcess reader(cmd({"reader", "--candump", path("a.log"), "--pace", "--speed", "2"}), path("reader.txt"));
   ASSERT_EQ(reader.wait_for(120s).value_or(-1), 0) << reader.output();
-  const auto offline = csv_rows(read_file(path("off.csv")), "t_s");
+  const auto offline = csv_rows(read_text(path("off.csv")), "t_s");
   ASSERT_EQ(offline.size(), 4000u);
   ASSERT_TRUE(eventually([&] { return csv_rows(echo.output(), "sensor_id").size() >= 3900; }, 30s))
       << csv_rows(echo.output(), "sensor_id").size() << " headings\n" << fusion.output();

@@ -12,7 +12,6 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <optional>
 #include <sstream>
 #include <string>
@@ -26,13 +25,6 @@ using ecompass::test::bin;
 using ecompass::test::ChildProcess;
 using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
-
-std::string read_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 bool have_program(const std::string& name) {
   return std::system(("command -v " + name + " >/dev/null 2>&1").c_str()) == 0;
@@ -93,10 +85,10 @@ class Security : public ecompass::test::ProcessTest {
 
 TEST_F(Security, SecuredSamplesArriveOnlyAtSecuredParticipants) {
   const std::string sec = path("sec");
-  ASSERT_EQ(make_security(sec), 0) << read_file(sec + ".log");
+  ASSERT_EQ(make_security(sec), 0) << ecompass::test::read_text(sec + ".log");
   // An identity from another CA: valid on its own, not trusted by `sec`.
   const std::string foreign = path("foreign");
-  ASSERT_EQ(make_security(foreign, {"--component", "tools"}), 0) << read_file(foreign + ".log");
+  ASSERT_EQ(make_security(foreign, {"--component", "tools"}), 0) << ecompass::test::read_text(foreign + ".log");
 
   // The unsecured and foreign echoes start first and run past the secured samples' first
   // arrival, so they would have seen samples had any been readable to them.
@@ -161,7 +153,7 @@ TEST_F(Security, MissingMaterialIsAClearErrorWithNonZeroExit) {
   // A directory whose tools identity lacks its permissions: the message names that file; the
   // environment variable works like --security.
   const std::string sec = path("sec");
-  ASSERT_EQ(make_security(sec, {"--component", "tools"}), 0) << read_file(sec + ".log");
+  ASSERT_EQ(make_security(sec, {"--component", "tools"}), 0) << ecompass::test::read_text(sec + ".log");
   std::filesystem::remove(sec + "/tools/permissions.p7s");
   ::setenv("ECOMPASS_SECURITY", sec.c_str(), 1);
   ChildProcess echo(cmd({"echo", "ecompass/raw/mag", "--duration", "2"}), path("echo.txt"));
@@ -175,8 +167,8 @@ TEST_F(Security, MissingMaterialIsAClearErrorWithNonZeroExit) {
 
   // The generator refuses to replace an existing CA without --force.
   EXPECT_NE(make_security(sec), 0);
-  EXPECT_NE(read_file(sec + ".log").find("already exists; use --force"), std::string::npos)
-      << read_file(sec + ".log");
+  EXPECT_NE(ecompass::test::read_text(sec + ".log").find("already exists; use --force"), std::string::npos)
+      << ecompass::test::read_text(sec + ".log");
 }
 
 // Two "hosts": fresh network namespaces joined by a veth pair (so DDS uses UDP, which a capture
@@ -227,7 +219,7 @@ TEST_F(Security, ACaptureBetweenTwoHostsShowsNoTopicNameOrSampleInClear) {
   TwoHosts hosts;
   if (!hosts.ok()) GTEST_SKIP() << "cannot create two network namespaces joined by a veth pair";
   const std::string sec = path("sec");
-  ASSERT_EQ(make_security(sec), 0) << read_file(sec + ".log");
+  ASSERT_EQ(make_security(sec), 0) << ecompass::test::read_text(sec + ".log");
 
   // Echo on host A, reader on host B, tcpdump on A's end of the link; returns the capture.
   auto exchange = [&](const std::string& name, bool secured) {
@@ -258,7 +250,7 @@ TEST_F(Security, ACaptureBetweenTwoHostsShowsNoTopicNameOrSampleInClear) {
     reader.stop();
     std::this_thread::sleep_for(300ms);  // the last packets reach the file before it stops
     capture.stop(5s, SIGINT);
-    return read_file(pcap);
+    return ecompass::test::read_text(pcap);
   };
 
   // Control: unsecured, the capture shows the topic name (discovery) and the key (data) in clear.

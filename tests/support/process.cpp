@@ -1,5 +1,7 @@
 #include "process.hpp"
 
+#include "atomic_file.hpp"
+
 #include <unistd.h>
 
 #include <cstdio>
@@ -11,6 +13,11 @@
 #endif
 
 namespace ecompass::test {
+
+std::string read_text(const std::string& path) {
+  std::string content, error;
+  return ecompass::cli::read_file(path, content, error) ? content : std::string();
+}
 
 std::string bin(const std::string& name) { return std::string(ECOMPASS_BIN_DIR) + "/" + name; }
 

@@ -17,6 +17,8 @@ using ChildProcess = ecompass::cli::ChildProcess;
 
 // Absolute path of a binary in the build's bin/ directory.
 std::string bin(const std::string& name);
+// Contents of a text file; empty when it cannot be read (a child that wrote nothing yet).
+std::string read_text(const std::string& path);
 // A fresh directory under the system temp dir, removed by the caller if wanted.
 std::string make_temp_dir(const std::string& prefix);
 

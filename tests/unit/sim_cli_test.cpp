@@ -6,9 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <set>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -34,13 +32,6 @@ ChildRun run_ecompass(const std::vector<std::string>& args, const std::string& d
   r.status = child.wait_for(std::chrono::seconds(120)).value_or(-1);
   r.output = child.output();
   return r;
-}
-
-std::string slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
 }
 
 std::vector<ecompass::transport::CandumpRecord> read_log(const std::string& path,
@@ -114,10 +105,10 @@ TEST_F(SimCli, SameSeedSameBytesOtherSeedDiffers) {
                                dir_);
     ASSERT_EQ(r.status, 0) << r.output;
   }
-  const std::string a = slurp(path("a.log"));
+  const std::string a = ecompass::test::read_text(path("a.log"));
   EXPECT_FALSE(a.empty());
-  EXPECT_EQ(a, slurp(path("b.log")));
-  EXPECT_NE(a, slurp(path("c.log")));
+  EXPECT_EQ(a, ecompass::test::read_text(path("b.log")));
+  EXPECT_NE(a, ecompass::test::read_text(path("c.log")));
 }
 
 TEST_F(SimCli, FdVariantSendsOneFrameWithAllSensors) {
