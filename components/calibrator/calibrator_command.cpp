@@ -389,8 +389,8 @@ int run_calibrator(CalibratorConfig& cfg) {
     }
   };
   auto binding = on_data.bind(take_samples);
-  // Enabled only now, with the handler in place: a durable sample (the calibration) arrives
-  // once, and one that came before the handler would wait unnoticed for the next.
+  // Enabled only now, with the handler in place: a sample that came before it (a one-off
+  // command, the last samples of a stream) would wait unnoticed for the next one.
   for (auto* r : {&mag_reader, &accel_reader, &command_reader}) p.enable_reader(*r);
 
   for (;;) {
