@@ -2,13 +2,10 @@
 
 #include <cmath>
 
+#include "ecompass/fusion/lowpass.hpp"
 #include "ecompass/fusion/rotation.hpp"
 
 namespace ecompass::fusion {
-
-namespace {
-double lowpass_gain(double dt, double tau) { return tau > 0.0 ? 1.0 - std::exp(-dt / tau) : 1.0; }
-}  // namespace
 
 RestDetector::RestDetector(Params params)
     : params_(params),
