@@ -249,14 +249,11 @@ int run_calibrator(CalibratorConfig& cfg) {
   dds::DataCallback on_data;  // outlives the readers (declared before the participant)
   dds::Participant p(component::participant_config(cfg.common));
   const auto sample_qos = p.reader_qos("ecompass.sample.reader");
-  const auto data_only = eprosima::fastdds::dds::StatusMask::data_available();
-  auto& mag_reader = p.create_reader(p.topic<MagSamplePubSubType>(dds::topics::kRawMag), sample_qos,
-                                     &on_data, data_only, /*enabled=*/false);
-  auto& accel_reader = p.create_reader(p.topic<AccelSamplePubSubType>(dds::topics::kRawAccel), sample_qos,
-                                       &on_data, data_only, /*enabled=*/false);
+  auto& mag_reader = p.create_reader(p.topic<MagSamplePubSubType>(dds::topics::kRawMag), sample_qos, on_data);
+  auto& accel_reader = p.create_reader(p.topic<AccelSamplePubSubType>(dds::topics::kRawAccel), sample_qos, on_data);
   auto& command_reader = p.create_reader(
       p.topic<CalibrationCommandPubSubType>(dds::topics::kCalibrationCommand),
-      p.reader_qos("ecompass.command.reader"), &on_data, data_only, /*enabled=*/false);
+      p.reader_qos("ecompass.command.reader"), on_data);
   auto& cal_writer = p.create_writer(p.topic<MagCalibrationPubSubType>(dds::topics::kCalibrationMag),
                                      p.writer_qos("ecompass.calibration.writer"));
   auto& out_writer = p.create_writer(
@@ -388,10 +385,7 @@ int run_calibrator(CalibratorConfig& cfg) {
       if (bound.done(out)) break;
     }
   };
-  auto binding = on_data.bind(take_samples);
-  // Enabled only now, with the handler in place: a sample that came before it (a one-off
-  // command, the last samples of a stream) would wait unnoticed for the next one.
-  for (auto* r : {&mag_reader, &accel_reader, &command_reader}) p.enable_reader(*r);
+  auto binding = on_data.bind(take_samples);  // enables the readers, the handler in place
 
   for (;;) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));

@@ -84,15 +84,12 @@ int run_fusion(FusionConfig& cfg) {
   dds::DataCallback on_data;  // outlives the readers (declared before the participant)
   dds::Participant p(component::participant_config(cfg.common));
   const auto sample_qos = p.reader_qos("ecompass.sample.reader");
-  const auto data_only = eprosima::fastdds::dds::StatusMask::data_available();
   auto& mag_reader = p.create_reader(
-      p.topic<CalibratedMagSamplePubSubType>(dds::topics::kCalibratedMag), sample_qos, &on_data, data_only, /*enabled=*/false);
-  auto& accel_reader = p.create_reader(p.topic<AccelSamplePubSubType>(dds::topics::kRawAccel), sample_qos,
-                                       &on_data, data_only, /*enabled=*/false);
-  auto& gyro_reader = p.create_reader(p.topic<GyroSamplePubSubType>(dds::topics::kRawGyro), sample_qos,
-                                      &on_data, data_only, /*enabled=*/false);
+      p.topic<CalibratedMagSamplePubSubType>(dds::topics::kCalibratedMag), sample_qos, on_data);
+  auto& accel_reader = p.create_reader(p.topic<AccelSamplePubSubType>(dds::topics::kRawAccel), sample_qos, on_data);
+  auto& gyro_reader = p.create_reader(p.topic<GyroSamplePubSubType>(dds::topics::kRawGyro), sample_qos, on_data);
   auto& cal_reader = p.create_reader(p.topic<MagCalibrationPubSubType>(dds::topics::kCalibrationMag),
-                                     p.reader_qos("ecompass.calibration.reader"), &on_data, data_only, /*enabled=*/false);
+                                     p.reader_qos("ecompass.calibration.reader"), on_data);
   auto wqos = p.writer_qos("ecompass.heading.writer");
   wqos.ownership_strength().value = static_cast<uint32_t>(cfg.strength);
   auto& heading_writer = p.create_writer(p.topic<HeadingPubSubType>(dds::topics::kHeading), wqos);
@@ -208,10 +205,7 @@ int run_fusion(FusionConfig& cfg) {
       current_written = true;
     }
   };
-  auto binding = on_data.bind(take_samples);
-  // Enabled only now, with the handler in place: a durable sample (the calibration) arrives
-  // once, and one that came before the handler would wait unnoticed for the next.
-  for (auto* r : {&mag_reader, &accel_reader, &gyro_reader, &cal_reader}) p.enable_reader(*r);
+  auto binding = on_data.bind(take_samples);  // enables the readers, the handler in place
 
   for (;;) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));

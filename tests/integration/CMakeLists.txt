@@ -14,3 +14,6 @@ endif()
 
 ecompass_add_test(security_test DDS SOURCES security_test.cpp LIBS ecompass_test_support TIMEOUT 120)
 add_dependencies(security_test ecompass)
+
+ecompass_add_test(data_callback_test DDS SOURCES data_callback_test.cpp LIBS ecompass_test_support ecompass_dds
+  TIMEOUT 60)

@@ -219,29 +219,29 @@ eprosima::fastdds::dds::DataWriter& Participant::create_writer(
 
 eprosima::fastdds::dds::DataReader& Participant::create_reader(
     eprosima::fastdds::dds::Topic& topic, const DataReaderQos& qos,
-    eprosima::fastdds::dds::DataReaderListener* listener, eprosima::fastdds::dds::StatusMask mask,
-    bool enabled) {
-  eprosima::fastdds::dds::SubscriberQos sqos;
-  if (!enabled) {
-    subscriber_->get_qos(sqos);
-    sqos.entity_factory().autoenable_created_entities = false;
-    if (subscriber_->set_qos(sqos) != ReturnCode::RETCODE_OK) {
-      throw DdsError("cannot switch off auto-enable to create a disabled DataReader on " + topic.get_name());
-    }
-  }
+    eprosima::fastdds::dds::DataReaderListener* listener, eprosima::fastdds::dds::StatusMask mask) {
   auto* reader = subscriber_->create_datareader(&topic, qos, listener, mask);
-  if (!enabled) {
-    sqos.entity_factory().autoenable_created_entities = true;
-    subscriber_->set_qos(sqos);
-  }
   if (reader == nullptr) throw DdsError("cannot create DataReader on " + topic.get_name());
   return *reader;
 }
 
-void Participant::enable_reader(eprosima::fastdds::dds::DataReader& reader) {
-  if (reader.enable() != ReturnCode::RETCODE_OK) {
-    throw DdsError("cannot enable DataReader on " + reader.get_topicdescription()->get_name());
+eprosima::fastdds::dds::DataReader& Participant::create_reader(eprosima::fastdds::dds::Topic& topic,
+                                                               const DataReaderQos& qos, DataCallback& on_data) {
+  eprosima::fastdds::dds::SubscriberQos sqos;
+  subscriber_->get_qos(sqos);
+  sqos.entity_factory().autoenable_created_entities = false;
+  if (subscriber_->set_qos(sqos) != ReturnCode::RETCODE_OK) {
+    throw DdsError("cannot switch off auto-enable to create a disabled DataReader on " + topic.get_name());
   }
+  auto* reader = subscriber_->create_datareader(&topic, qos, &on_data,
+                                                eprosima::fastdds::dds::StatusMask::data_available());
+  sqos.entity_factory().autoenable_created_entities = true;
+  if (subscriber_->set_qos(sqos) != ReturnCode::RETCODE_OK) {
+    throw DdsError("cannot switch auto-enable back on after creating the DataReader on " + topic.get_name());
+  }
+  if (reader == nullptr) throw DdsError("cannot create DataReader on " + topic.get_name());
+  on_data.attach(*reader);
+  return *reader;
 }
 
 }  // namespace ecompass::dds

@@ -16,6 +16,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "ecompass/dds/data_callback.hpp"
+
 namespace ecompass::dds {
 
 // Thrown when a DDS entity cannot be created; the message names the entity and the step.
@@ -80,15 +82,17 @@ class Participant {
   eprosima::fastdds::dds::DataWriter& create_writer(
       eprosima::fastdds::dds::Topic& topic, const eprosima::fastdds::dds::DataWriterQos& qos,
       eprosima::fastdds::dds::DataWriterListener* listener = nullptr);
-  // `enabled` false: the reader is created disabled (it matches and receives nothing) until
-  // enable_reader(); a component whose listener must be ready before the first sample (a durable
-  // sample arrives once and would otherwise be noticed by nobody) enables it afterwards.
   eprosima::fastdds::dds::DataReader& create_reader(
       eprosima::fastdds::dds::Topic& topic, const eprosima::fastdds::dds::DataReaderQos& qos,
       eprosima::fastdds::dds::DataReaderListener* listener = nullptr,
-      eprosima::fastdds::dds::StatusMask mask = eprosima::fastdds::dds::StatusMask::all(),
-      bool enabled = true);
-  void enable_reader(eprosima::fastdds::dds::DataReader& reader);
+      eprosima::fastdds::dds::StatusMask mask = eprosima::fastdds::dds::StatusMask::all());
+  // A reader whose data goes to `on_data`'s handler. It is created disabled (it matches and
+  // receives nothing) and `on_data.bind()` enables it once the handler is in place: a sample that
+  // came before the handler (a durable calibration arrives once, a one-off command, a stream's
+  // last samples) would otherwise wait unnoticed for the next one.
+  eprosima::fastdds::dds::DataReader& create_reader(eprosima::fastdds::dds::Topic& topic,
+                                                    const eprosima::fastdds::dds::DataReaderQos& qos,
+                                                    DataCallback& on_data);
 
  private:
   eprosima::fastdds::dds::Topic& topic_for(const std::string& name,
