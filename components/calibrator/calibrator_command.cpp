@@ -204,7 +204,9 @@ int send_command(CalibratorConfig& cfg) {
 }
 
 int run_calibrator(CalibratorConfig& cfg) {
-  component::finalize(cfg.common, "calibrator");
+  // --send is an operator's command, not the calibrator: it runs as the tools identity, whose
+  // permissions allow publishing commands (the calibrator's only allow reading them).
+  component::finalize(cfg.common, "calibrator", cfg.send.empty() ? "" : "tools");
   if (!cfg.send.empty()) return send_command(cfg);
   const std::string& sensor = cfg.common.sensor_id;
   if (cfg.state.empty()) cfg.state = default_state_path(sensor);

@@ -8,7 +8,10 @@
 #   ca.pem, ca.key                  the CA (EC prime256v1); identity CA = permissions CA
 #   governance.xml, governance.p7s  domain rule: discovery, liveliness and topic data encrypted
 #   NAME/cert.pem, NAME/key.pem     the component's identity, subject CN=NAME,O=eCompass,C=DE
-#   NAME/permissions.xml, .p7s      NAME may publish and subscribe ecompass/* on the domains
+#   NAME/permissions.xml, .p7s      the topics NAME may publish and subscribe on the domains:
+#                                   reader, calibrator, fusion and tools only what they use
+#                                   (publish_topics/subscribe_topics below); any other NAME
+#                                   every ecompass/* topic
 # Defaults: components reader calibrator fusion tools; domains 0..232 (every DDS domain id);
 # validity now .. now + 3650 days.
 #
@@ -167,6 +170,40 @@ sign() {  # sign XML P7S: S/MIME, clear text (-text is required by Fast DDS)
 }
 sign "$work/governance.xml" "$work/governance.p7s"
 
+# --- which topics each identity may publish and subscribe ------------------------------------
+# Least privilege for the known components, following the topic plan (DESIGN.md): a compromised
+# reader cannot forge headings, a fusion cannot inject raw samples, a tool only reads and sends
+# calibration commands. An identity of another name (--component NAME) gets every ecompass/*
+# topic, as a starting point to narrow by hand.
+publish_topics() {
+  case "$1" in
+    reader) echo "ecompass/raw/mag ecompass/raw/accel ecompass/raw/gyro ecompass/status";;
+    calibrator) echo "ecompass/calibration/mag ecompass/calibrated/mag ecompass/status";;
+    fusion) echo "ecompass/heading ecompass/status";;
+    tools) echo "ecompass/calibration/command";;
+    *) echo "ecompass/*";;
+  esac
+}
+subscribe_topics() {
+  case "$1" in
+    reader) echo "";;
+    calibrator) echo "ecompass/raw/mag ecompass/raw/accel ecompass/calibration/command";;
+    fusion) echo "ecompass/calibrated/mag ecompass/raw/accel ecompass/raw/gyro ecompass/calibration/mag";;
+    *) echo "ecompass/*";;
+  esac
+}
+# A <publish> or <subscribe> element naming the topics; nothing when there are none (DENY).
+topics_xml() {
+  [ -n "$2" ] || return 0
+  echo "        <$1>"
+  echo "          <topics>"
+  set -f  # a topic expression such as ecompass/* is not a file pattern
+  for t in $2; do echo "            <topic>$t</topic>"; done
+  set +f
+  echo "          </topics>"
+  echo "        </$1>"
+}
+
 # --- one identity and permissions per component ----------------------------------------------
 serial=$now_s
 for name in $components; do
@@ -214,12 +251,10 @@ EOF
     domains_xml | sed 's/^/  /'
     cat <<EOF
         </domains>
-        <publish>
-          <topics><topic>ecompass/*</topic></topics>
-        </publish>
-        <subscribe>
-          <topics><topic>ecompass/*</topic></topics>
-        </subscribe>
+EOF
+    topics_xml publish "$(publish_topics "$name")"
+    topics_xml subscribe "$(subscribe_topics "$name")"
+    cat <<EOF
       </allow_rule>
       <default>DENY</default>
     </grant>

@@ -171,6 +171,38 @@ TEST_F(Security, MissingMaterialIsAClearErrorWithNonZeroExit) {
       << ecompass::test::read_text(sec + ".log");
 }
 
+TEST_F(Security, EachIdentityUsesOnlyItsOwnTopics) {
+  // Least privilege (make_security.sh): the reader publishes only raw samples and status, the
+  // fusion only the heading and status, the tools read and send calibration commands. The
+  // positive side (reader publishes raw/mag, tools read it) is the first test above.
+  const std::string sec = path("sec");
+  ASSERT_EQ(make_security(sec), 0) << ecompass::test::read_text(sec + ".log");
+  struct Case {
+    std::vector<std::string> args;
+    std::string expected;
+  };
+  const Case cases[] = {
+      {{"reader", "--sim", "static", "--sim-duration", "5", "--wait-subscribers", "0", "--security-identity",
+        "fusion"},
+       "cannot create DataWriter on ecompass/raw/mag (DDS Security: identity 'fusion' may not publish it?"},
+      {{"echo", "ecompass/heading", "--duration", "5", "--security-identity", "reader"},
+       "cannot create DataReader on ecompass/heading (DDS Security: identity 'reader' may not subscribe it?"},
+      {{"calibrator", "--send", "reset", "--security-identity", "calibrator"},
+       "cannot create DataWriter on ecompass/calibration/command (DDS Security: identity 'calibrator'"},
+  };
+  int i = 0;
+  for (const Case& c : cases) {
+    std::vector<std::string> argv = cmd({});
+    argv.insert(argv.end(), c.args.begin(), c.args.end());
+    argv.insert(argv.end(), {"--security", sec});
+    ChildProcess p(argv, path("denied" + std::to_string(i++) + ".txt"));
+    const auto rc = p.wait_for(30s);
+    ASSERT_TRUE(rc.has_value()) << c.args[0] << " did not stop:\n" << p.output();
+    EXPECT_NE(*rc, 0) << p.output();
+    EXPECT_NE(p.output().find(c.expected), std::string::npos) << p.output();
+  }
+}
+
 // Two "hosts": fresh network namespaces joined by a veth pair (so DDS uses UDP, which a capture
 // sees, instead of shared memory), nothing else in them. Removed on destruction.
 class TwoHosts {
@@ -211,6 +243,12 @@ class TwoHosts {
 
 bool contains(const std::string& haystack, const std::string& needle) {
   return haystack.find(needle) != std::string::npos;
+}
+
+std::size_t occurrences(const std::string& haystack, const std::string& needle) {
+  std::size_t n = 0;
+  for (auto at = haystack.find(needle); at != std::string::npos; at = haystack.find(needle, at + 1)) ++n;
+  return n;
 }
 
 TEST_F(Security, ACaptureBetweenTwoHostsShowsNoTopicNameOrSampleInClear) {
@@ -255,12 +293,18 @@ TEST_F(Security, ACaptureBetweenTwoHostsShowsNoTopicNameOrSampleInClear) {
 
   // Control: unsecured, the capture shows the topic name (discovery) and the key (data) in clear.
   const std::string plain = exchange("plain", false);
-  EXPECT_TRUE(contains(plain, "ecompass/raw/mag"));
+  EXPECT_GT(occurrences(plain, "ecompass/raw/mag"), occurrences(plain, "<topic>ecompass/raw/mag</topic>"));
   EXPECT_TRUE(contains(plain, "imu0"));
 
   const std::string secured = exchange("secured", true);
   EXPECT_TRUE(contains(secured, "RTPS")) << "the capture saw no DDS traffic";
-  EXPECT_FALSE(contains(secured, "ecompass/raw/mag")) << "topic name in clear";
+  // The topic name appears only inside the permissions documents that the authentication
+  // handshake carries in clear by the DDS Security standard (property c.perm), never in
+  // discovery or data: every occurrence is a <topic> element of a permissions XML.
+  EXPECT_EQ(occurrences(secured, "ecompass/raw/mag"), occurrences(secured, "<topic>ecompass/raw/mag</topic>"))
+      << "topic name in clear outside the permissions documents";
+  std::printf("[ figure ] secured capture: topic name %zu times, each inside a permissions document\n",
+              occurrences(secured, "ecompass/raw/mag"));
   EXPECT_FALSE(contains(secured, "ecompass::MagSample")) << "type name in clear";
   EXPECT_FALSE(contains(secured, "imu0")) << "sample key in clear";
   std::printf("[ figure ] capture: %zu bytes unsecured, %zu bytes secured (same 20-sample exchange)\n",

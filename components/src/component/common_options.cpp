@@ -3,6 +3,8 @@
 #include <spdlog/spdlog.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <cctype>
 #include <stdexcept>
 
 #include "ecompass.h"
@@ -25,6 +27,9 @@ void add_common_options(CLI::App& app, CommonOptions& o, bool with_sensor) {
   app.add_option("--security", o.security,
                  "DDS Security material dir from deploy/security/make_security.sh "
                  "(also env ECOMPASS_SECURITY)");
+  app.add_option("--security-identity", o.security_identity,
+                 "Identity inside the --security dir (default: reader, calibrator or fusion for those "
+                 "components, tools for the other commands)");
   app.add_option("--log-level", o.log_level, "trace|debug|info|warn|error|off")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}))
       ->capture_default_str();
@@ -33,10 +38,24 @@ void add_common_options(CLI::App& app, CommonOptions& o, bool with_sensor) {
       ->check(CLI::NonNegativeNumber);
 }
 
-void finalize(CommonOptions& o, const std::string& kind) {
+void finalize(CommonOptions& o, const std::string& kind, const std::string& identity) {
   spdlog::set_level(spdlog::level::from_str(o.log_level));
   spdlog::set_pattern("[%H:%M:%S.%e] [" + kind + "] [%^%l%$] %v");
-  o.security_name = (kind == "reader" || kind == "calibrator" || kind == "fusion") ? kind : "tools";
+  if (!o.security_identity.empty()) {
+    // A directory name inside --security, as make_security.sh makes them.
+    const bool plain = std::all_of(o.security_identity.begin(), o.security_identity.end(), [](unsigned char ch) {
+      return std::isalnum(ch) != 0 || ch == '_' || ch == '-';
+    });
+    if (!plain) {
+      throw std::invalid_argument("--security-identity: letters, digits, '_' or '-' only, got '" +
+                                  o.security_identity + "'");
+    }
+    o.security_name = o.security_identity;
+  } else if (!identity.empty()) {
+    o.security_name = identity;
+  } else {
+    o.security_name = (kind == "reader" || kind == "calibrator" || kind == "fusion") ? kind : "tools";
+  }
   if (o.component_id.empty()) {
     char host[64] = {};
     gethostname(host, sizeof host - 1);

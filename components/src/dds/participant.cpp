@@ -209,11 +209,17 @@ DataReaderQos Participant::reader_qos(const std::string& profile) const {
   return qos;
 }
 
+std::string Participant::permission_hint(const std::string& action) const {
+  if (config_.security_dir.empty()) return "";
+  return " (DDS Security: identity '" + config_.security_name + "' may not " + action + " it? see " +
+         (std::filesystem::path(config_.security_dir) / config_.security_name / "permissions.xml").string() + ")";
+}
+
 eprosima::fastdds::dds::DataWriter& Participant::create_writer(
     eprosima::fastdds::dds::Topic& topic, const DataWriterQos& qos,
     eprosima::fastdds::dds::DataWriterListener* listener) {
   auto* writer = publisher_->create_datawriter(&topic, qos, listener);
-  if (writer == nullptr) throw DdsError("cannot create DataWriter on " + topic.get_name());
+  if (writer == nullptr) throw DdsError("cannot create DataWriter on " + topic.get_name() + permission_hint("publish"));
   return *writer;
 }
 
@@ -221,7 +227,7 @@ eprosima::fastdds::dds::DataReader& Participant::create_reader(
     eprosima::fastdds::dds::Topic& topic, const DataReaderQos& qos,
     eprosima::fastdds::dds::DataReaderListener* listener, eprosima::fastdds::dds::StatusMask mask) {
   auto* reader = subscriber_->create_datareader(&topic, qos, listener, mask);
-  if (reader == nullptr) throw DdsError("cannot create DataReader on " + topic.get_name());
+  if (reader == nullptr) throw DdsError("cannot create DataReader on " + topic.get_name() + permission_hint("subscribe"));
   return *reader;
 }
 
@@ -239,7 +245,7 @@ eprosima::fastdds::dds::DataReader& Participant::create_reader(eprosima::fastdds
   if (subscriber_->set_qos(sqos) != ReturnCode::RETCODE_OK) {
     throw DdsError("cannot switch auto-enable back on after creating the DataReader on " + topic.get_name());
   }
-  if (reader == nullptr) throw DdsError("cannot create DataReader on " + topic.get_name());
+  if (reader == nullptr) throw DdsError("cannot create DataReader on " + topic.get_name() + permission_hint("subscribe"));
   on_data.attach(*reader);
   return *reader;
 }

@@ -95,6 +95,8 @@ class Participant {
                                                     DataCallback& on_data);
 
  private:
+  // With DDS Security on, why creating an endpoint most likely failed; empty otherwise.
+  std::string permission_hint(const std::string& action) const;
   eprosima::fastdds::dds::Topic& topic_for(const std::string& name,
                                            eprosima::fastdds::dds::TypeSupport type);
 
