@@ -188,6 +188,58 @@ TEST_F(Pipeline, LateJoinersGetTheCalibrationAndHeadingAtOnceAndARestartedCalibr
   EXPECT_NE(restarted.output().find("resumed calibration"), std::string::npos) << restarted.output();
 }
 
+TEST_F(Pipeline, CalibrationCommandsReachTheRunningCalibrator) {
+  // Nobody listening: a clear error, not a command sent into the void.
+  ChildProcess lonely(cmd({"calibrator", "--send", "reset"}), path("send0.txt"));
+  EXPECT_NE(lonely.wait_for(30s).value_or(0), 0);
+  EXPECT_NE(lonely.output().find("no calibrator listening"), std::string::npos) << lonely.output();
+
+  ChildProcess calibrator(cmd({"calibrator", "--state", path("state.json"), "--reset"}), path("cal.txt"));
+  ChildProcess reader(cmd({"reader", "--sim", "tumble", "--sim-duration", "120", "--speed", "4"}),
+                      path("reader.txt"));
+  auto count = [&](const std::string& text) {
+    const std::string out = calibrator.output();
+    std::size_t n = 0;
+    for (auto at = out.find(text); at != std::string::npos; at = out.find(text, at + 1)) ++n;
+    return n;
+  };
+  ASSERT_TRUE(eventually([&] { return count("calibration #") >= 1; }, 40s)) << calibrator.output();
+  auto send = [&](const std::string& what) {
+    ChildProcess p(cmd({"calibrator", "--send", what}), path("send_" + what + ".txt"));
+    EXPECT_EQ(p.wait_for(30s).value_or(-1), 0) << p.output();
+    EXPECT_NE(p.output().find("sent '" + what + "' to 1 calibrator(s)"), std::string::npos) << p.output();
+  };
+
+  // reset: the calibration is dropped, calibrated samples carry calibration_seq 0 until the
+  // calibrator has fitted anew, which it then does from the ongoing motion (a higher seq).
+  ChildProcess calibrated(cmd({"echo", "calibrated/mag", "--csv", "--duration", "25"}), path("calibrated.txt"));
+  ASSERT_TRUE(eventually([&] { return csv_rows(calibrated.output(), "sensor_id").size() >= 10; }, 15s))
+      << calibrated.output();
+  const std::size_t before = count("calibration #");
+  send("reset");
+  ASSERT_TRUE(eventually([&] { return count("command: reset (no calibration)") == 1; }, 10s)) << calibrator.output();
+  EXPECT_TRUE(eventually([&] { return count("calibration #") > before; }, 40s)) << calibrator.output();
+  std::this_thread::sleep_for(1s);
+  calibrated.stop();
+  // The calibration_seq column: nonzero, then 0 after the reset, then the new fit's (higher).
+  std::vector<unsigned long> seqs;
+  for (const auto& r : csv_rows(calibrated.output(), "sensor_id")) {
+    const unsigned long v = std::stoul(r.at("calibration_seq"));
+    if (seqs.empty() || seqs.back() != v) seqs.push_back(v);
+  }
+  ASSERT_GE(seqs.size(), 3u) << calibrated.output();
+  EXPECT_GT(seqs[0], 0u);
+  EXPECT_EQ(seqs[1], 0u) << "no uncalibrated samples after the reset";
+  EXPECT_GT(seqs[2], seqs[0]) << "no new calibration after the reset";
+
+  send("start-new");
+  EXPECT_TRUE(eventually([&] { return count("command: start a new calibration") == 1; }, 10s)) << calibrator.output();
+  send("reload");
+  EXPECT_TRUE(eventually([&] { return count("command: reloaded") == 1; }, 10s)) << calibrator.output();
+  reader.stop();
+  EXPECT_EQ(calibrator.stop(), 0) << calibrator.output();
+}
+
 TEST_F(Pipeline, KillingTheReaderMakesFusionReportStaleInputWithinTheDeadline) {
   ChildProcess calibrator(cmd({"calibrator", "--state", path("s.json"), "--reset"}), path("cal.txt"));
   ChildProcess fusion(cmd({"fusion", "--stale-after", "0.5"}), path("fusion.txt"));
