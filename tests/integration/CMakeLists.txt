@@ -6,7 +6,7 @@ ecompass_add_test(heading_pubsub_test DDS SOURCES heading_pubsub_test.cpp
   LIBS ecompass_test_support TIMEOUT 180)
 add_dependencies(heading_pubsub_test heading_probe)
 
-ecompass_add_test(pipeline_test DDS SOURCES pipeline_test.cpp LIBS ecompass_test_support TIMEOUT 600)
+ecompass_add_test(pipeline_test DDS SOURCES pipeline_test.cpp LIBS ecompass_test_support ecompass_dds TIMEOUT 600)
 add_dependencies(pipeline_test ecompass)
 if(TARGET cyclone_heading_sub)
   add_dependencies(pipeline_test cyclone_heading_sub cyclone_raw_pub)

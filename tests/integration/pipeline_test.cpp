@@ -4,6 +4,7 @@
 // apart, and Cyclone DDS on both ends of the contract.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <csignal>
 #include <map>
@@ -13,6 +14,8 @@
 #include <thread>
 #include <vector>
 
+#include "ecompass.h"
+#include "host_network.hpp"
 #include "process.hpp"
 
 namespace {
@@ -212,7 +215,7 @@ TEST_F(Pipeline, CalibrationCommandsReachTheRunningCalibrator) {
 
   // reset: the calibration is dropped, calibrated samples carry calibration_seq 0 until the
   // calibrator has fitted anew, which it then does from the ongoing motion (a higher seq).
-  ChildProcess calibrated(cmd({"echo", "calibrated/mag", "--csv", "--duration", "25"}), path("calibrated.txt"));
+  ChildProcess calibrated(cmd({"echo", "calibrated/mag", "--csv", "--duration", "90"}), path("calibrated.txt"));
   ASSERT_TRUE(eventually([&] { return csv_rows(calibrated.output(), "sensor_id").size() >= 10; }, 15s))
       << calibrated.output();
   const std::size_t before = count("calibration #");
@@ -227,16 +230,54 @@ TEST_F(Pipeline, CalibrationCommandsReachTheRunningCalibrator) {
     const unsigned long v = std::stoul(r.at("calibration_seq"));
     if (seqs.empty() || seqs.back() != v) seqs.push_back(v);
   }
-  ASSERT_GE(seqs.size(), 3u) << calibrated.output();
-  EXPECT_GT(seqs[0], 0u);
-  EXPECT_EQ(seqs[1], 0u) << "no uncalibrated samples after the reset";
-  EXPECT_GT(seqs[2], seqs[0]) << "no new calibration after the reset";
+  // (The calibrator may accept further fits before the reset: 1, 2, ..., 0, 3.)
+  ASSERT_FALSE(seqs.empty()) << calibrated.output();
+  EXPECT_GT(seqs.front(), 0u) << "the echo started after the first calibration";
+  const auto reset_at = std::find(seqs.begin(), seqs.end(), 0ul);
+  ASSERT_NE(reset_at, seqs.end()) << "no uncalibrated samples after the reset";
+  ASSERT_NE(reset_at + 1, seqs.end()) << "no new calibration after the reset";
+  EXPECT_GT(*(reset_at + 1), *std::max_element(seqs.begin(), reset_at)) << "the new calibration's seq";
 
   send("start-new");
   EXPECT_TRUE(eventually([&] { return count("command: start a new calibration") == 1; }, 10s)) << calibrator.output();
   send("reload");
   EXPECT_TRUE(eventually([&] { return count("command: reloaded") == 1; }, 10s)) << calibrator.output();
   reader.stop();
+  EXPECT_EQ(calibrator.stop(), 0) << calibrator.output();
+}
+
+TEST_F(Pipeline, ComponentsOnThreeHostsDeliverCalibratedHeadings) {
+  // Reader and a subscriber on host 0, calibrator on host 1, fusion on host 2: three network
+  // namespaces on one bridge, so every hop is UDP between "machines" (discovery by multicast).
+  std::string why_not;
+  if (!ecompass::test::HostNetwork::available(why_not)) GTEST_SKIP() << "three hosts: " << why_not;
+  ecompass::test::HostNetwork lan(3);
+  if (!lan.ok()) GTEST_SKIP() << "three hosts: cannot create network namespaces on a bridge here";
+  ChildProcess calibrator(lan.on(1, cmd({"calibrator", "--state", path("state.json"), "--reset", "--duration", "90"})),
+                          path("calibrator.txt"));
+  ChildProcess fusion(lan.on(2, cmd({"fusion", "--duration", "90"})), path("fusion.txt"));
+  ChildProcess headings(lan.on(0, cmd({"echo", "heading", "--csv", "--duration", "90"})), path("headings.txt"));
+  std::this_thread::sleep_for(2s);
+  ChildProcess reader(lan.on(0, cmd({"reader", "--sim", "tumble", "--sim-duration", "120", "--speed", "4"})),
+                      path("reader.txt"));
+  // The heading subscriber on host 0 sees headings computed on host 2 from samples calibrated on
+  // host 1: calibrated (no UNCALIBRATED flag) and from the fusion's host.
+  auto calibrated_rows = [&] {
+    std::size_t n = 0;
+    for (const auto& r : csv_rows(headings.output(), "sensor_id")) {
+      if ((std::stoul(r.at("status_flags")) & ecompass::HEADING_FLAG_UNCALIBRATED) == 0) ++n;
+    }
+    return n;
+  };
+  EXPECT_TRUE(eventually([&] { return calibrated_rows() >= 200; }, 60s))
+      << "calibrated headings on host 0: " << calibrated_rows() << "\n"
+      << calibrator.output() << fusion.output();
+  const auto rows = csv_rows(headings.output(), "sensor_id");
+  ASSERT_FALSE(rows.empty());
+  EXPECT_NE(rows.back().at("producer").find("fusion-"), std::string::npos) << rows.back().at("producer");
+  reader.stop();
+  headings.stop();
+  EXPECT_EQ(fusion.stop(), 0) << fusion.output();
   EXPECT_EQ(calibrator.stop(), 0) << calibrator.output();
 }
 

@@ -18,6 +18,7 @@
 #include <thread>
 #include <vector>
 
+#include "host_network.hpp"
 #include "process.hpp"
 
 namespace {
@@ -203,44 +204,6 @@ TEST_F(Security, EachIdentityUsesOnlyItsOwnTopics) {
   }
 }
 
-// Two "hosts": fresh network namespaces joined by a veth pair (so DDS uses UDP, which a capture
-// sees, instead of shared memory), nothing else in them. Removed on destruction.
-class TwoHosts {
- public:
-  TwoHosts() {
-    const std::string tag = std::to_string(::getpid());
-    a_ = "ecsec-a-" + tag;
-    b_ = "ecsec-b-" + tag;
-    ok_ = sh("ip netns add " + a_) && sh("ip netns add " + b_) &&
-          sh("ip link add va netns " + a_ + " type veth peer name vb netns " + b_) &&
-          sh("ip -n " + a_ + " addr add 10.77.0.1/24 dev va") &&
-          sh("ip -n " + b_ + " addr add 10.77.0.2/24 dev vb") &&
-          sh("ip -n " + a_ + " link set va up") && sh("ip -n " + b_ + " link set vb up") &&
-          sh("ip -n " + a_ + " link set lo up") && sh("ip -n " + b_ + " link set lo up");
-  }
-  ~TwoHosts() {
-    sh("ip netns delete " + a_);
-    sh("ip netns delete " + b_);
-  }
-  bool ok() const { return ok_; }
-  // argv run in host A or B, without the loopback whitelist (the namespaces confine it).
-  std::vector<std::string> in_a(std::vector<std::string> argv) const { return in(a_, std::move(argv)); }
-  std::vector<std::string> in_b(std::vector<std::string> argv) const { return in(b_, std::move(argv)); }
-
- private:
-  static bool sh(const std::string& command) {
-    return std::system((command + " >/dev/null 2>&1").c_str()) == 0;
-  }
-  static std::vector<std::string> in(const std::string& ns, std::vector<std::string> argv) {
-    std::vector<std::string> v{"/usr/bin/env", "ip", "netns", "exec", ns, "/usr/bin/env", "-u",
-                               "ECOMPASS_LOOPBACK"};
-    v.insert(v.end(), argv.begin(), argv.end());
-    return v;
-  }
-  std::string a_, b_;
-  bool ok_ = false;
-};
-
 bool contains(const std::string& haystack, const std::string& needle) {
   return haystack.find(needle) != std::string::npos;
 }
@@ -253,9 +216,10 @@ std::size_t occurrences(const std::string& haystack, const std::string& needle) 
 
 TEST_F(Security, ACaptureBetweenTwoHostsShowsNoTopicNameOrSampleInClear) {
   if (!have_program("tcpdump")) GTEST_SKIP() << "tcpdump not installed";
-  if (::geteuid() != 0 || !have_program("ip")) GTEST_SKIP() << "needs root and ip netns for two hosts";
-  TwoHosts hosts;
-  if (!hosts.ok()) GTEST_SKIP() << "cannot create two network namespaces joined by a veth pair";
+  std::string why_not;
+  if (!ecompass::test::HostNetwork::available(why_not)) GTEST_SKIP() << "two hosts: " << why_not;
+  ecompass::test::HostNetwork hosts(2);
+  if (!hosts.ok()) GTEST_SKIP() << "two hosts: cannot create network namespaces on a bridge here";
   const std::string sec = path("sec");
   ASSERT_EQ(make_security(sec), 0) << ecompass::test::read_text(sec + ".log");
 
@@ -264,7 +228,7 @@ TEST_F(Security, ACaptureBetweenTwoHostsShowsNoTopicNameOrSampleInClear) {
     std::vector<std::string> security;
     if (secured) security = {"--security", sec};
     const std::string pcap = path(name + ".pcap");
-    ChildProcess capture(hosts.in_a({"tcpdump", "-i", "va", "--immediate-mode", "-U", "-Z", "root", "-w", pcap}),
+    ChildProcess capture(hosts.on(0, {"tcpdump", "-i", ecompass::test::HostNetwork::kInterface, "--immediate-mode", "-U", "-Z", "root", "-w", pcap}),
                          path(name + "_tcpdump.txt"));
     const auto until = Clock::now() + 10s;
     while (!contains(capture.output(), "listening on") && capture.running() && Clock::now() < until) {
@@ -273,12 +237,12 @@ TEST_F(Security, ACaptureBetweenTwoHostsShowsNoTopicNameOrSampleInClear) {
     EXPECT_TRUE(contains(capture.output(), "listening on")) << capture.output();
     auto echo_args = cmd({"echo", "ecompass/raw/mag", "--csv", "--samples", "20", "--duration", "20"});
     echo_args.insert(echo_args.end(), security.begin(), security.end());
-    ChildProcess echo(hosts.in_a(echo_args), path(name + "_echo.txt"));
+    ChildProcess echo(hosts.on(0, echo_args), path(name + "_echo.txt"));
     std::this_thread::sleep_for(300ms);
     auto reader_args = cmd({"reader", "--sim", "static", "--sim-duration", "10", "--wait-subscribers", "0"});
     reader_args.insert(reader_args.end(), security.begin(), security.end());
     const auto reader_start = Clock::now();
-    ChildProcess reader(hosts.in_b(reader_args), path(name + "_reader.txt"));
+    ChildProcess reader(hosts.on(1, reader_args), path(name + "_reader.txt"));
     if (const auto first = first_row_after(echo, reader_start, 20s)) {
       std::printf("[ figure ] two hosts, %s: first raw/mag sample %.2f s after the reader started\n",
                   name.c_str(), *first);
