@@ -251,11 +251,10 @@ int run_calibrator(CalibratorConfig& cfg) {
   dds::DataCallback on_data;  // outlives the readers (declared before the participant)
   dds::Participant p(component::participant_config(cfg.common));
   const auto sample_qos = p.reader_qos("ecompass.sample.reader");
-  auto& mag_reader = p.create_reader(p.topic<MagSamplePubSubType>(dds::topics::kRawMag), sample_qos, on_data);
-  auto& accel_reader = p.create_reader(p.topic<AccelSamplePubSubType>(dds::topics::kRawAccel), sample_qos, on_data);
-  auto& command_reader = p.create_reader(
-      p.topic<CalibrationCommandPubSubType>(dds::topics::kCalibrationCommand),
-      p.reader_qos("ecompass.command.reader"), on_data);
+  // Topics now, readers once the handler is bound (below; DataCallback: order).
+  auto& mag_topic = p.topic<MagSamplePubSubType>(dds::topics::kRawMag);
+  auto& accel_topic = p.topic<AccelSamplePubSubType>(dds::topics::kRawAccel);
+  auto& command_topic = p.topic<CalibrationCommandPubSubType>(dds::topics::kCalibrationCommand);
   auto& cal_writer = p.create_writer(p.topic<MagCalibrationPubSubType>(dds::topics::kCalibrationMag),
                                      p.writer_qos("ecompass.calibration.writer"));
   auto& out_writer = p.create_writer(
@@ -313,16 +312,17 @@ int run_calibrator(CalibratorConfig& cfg) {
   // Only the reader that has data is read (see DataCallback: lock order).
   auto take_samples = [&](eprosima::fastdds::dds::DataReader& r) {
     if (bound.done(out)) return;  // --samples / --duration reached: leave the rest unread
+    const eprosima::fastdds::dds::TopicDescription* topic = r.get_topicdescription();
     eprosima::fastdds::dds::SampleInfo info;
     AccelSample a;
-    while (&r == &accel_reader && accel_reader.take_next_sample(&a, &info) == ReturnCode_t::RETCODE_OK) {
+    while (topic == &accel_topic && r.take_next_sample(&a, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data || a.sensor_id().to_string() != sensor) continue;
       ++accel_in;
       accels.emplace_back(dds::to_ns(a.stamp()), dds::to_eigen(a.specific_force_mps2()));
       if (accels.size() > 64) accels.pop_front();
     }
     CalibrationCommand cmd;
-    while (&r == &command_reader && command_reader.take_next_sample(&cmd, &info) == ReturnCode_t::RETCODE_OK) {
+    while (topic == &command_topic && r.take_next_sample(&cmd, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data) continue;
       if (cmd.sensor_id().size() != 0 && cmd.sensor_id().to_string() != sensor) continue;
       ++commands;
@@ -353,7 +353,7 @@ int run_calibrator(CalibratorConfig& cfg) {
       save();
     }
     MagSample m;
-    while (&r == &mag_reader && mag_reader.take_next_sample(&m, &info) == ReturnCode_t::RETCODE_OK) {
+    while (topic == &mag_topic && r.take_next_sample(&m, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data || m.sensor_id().to_string() != sensor) continue;
       ++mag_in;
       const std::int64_t t = dds::to_ns(m.stamp());
@@ -387,7 +387,10 @@ int run_calibrator(CalibratorConfig& cfg) {
       if (bound.done(out)) break;
     }
   };
-  auto binding = on_data.bind(take_samples);  // enables the readers, the handler in place
+  auto binding = on_data.bind(take_samples);
+  p.create_reader(mag_topic, sample_qos, on_data);
+  p.create_reader(accel_topic, sample_qos, on_data);
+  p.create_reader(command_topic, p.reader_qos("ecompass.command.reader"), on_data);
 
   for (;;) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));

@@ -84,12 +84,11 @@ int run_fusion(FusionConfig& cfg) {
   dds::DataCallback on_data;  // outlives the readers (declared before the participant)
   dds::Participant p(component::participant_config(cfg.common));
   const auto sample_qos = p.reader_qos("ecompass.sample.reader");
-  auto& mag_reader = p.create_reader(
-      p.topic<CalibratedMagSamplePubSubType>(dds::topics::kCalibratedMag), sample_qos, on_data);
-  auto& accel_reader = p.create_reader(p.topic<AccelSamplePubSubType>(dds::topics::kRawAccel), sample_qos, on_data);
-  auto& gyro_reader = p.create_reader(p.topic<GyroSamplePubSubType>(dds::topics::kRawGyro), sample_qos, on_data);
-  auto& cal_reader = p.create_reader(p.topic<MagCalibrationPubSubType>(dds::topics::kCalibrationMag),
-                                     p.reader_qos("ecompass.calibration.reader"), on_data);
+  // Topics now, readers once the handler is bound (below; DataCallback: order).
+  auto& mag_topic = p.topic<CalibratedMagSamplePubSubType>(dds::topics::kCalibratedMag);
+  auto& accel_topic = p.topic<AccelSamplePubSubType>(dds::topics::kRawAccel);
+  auto& gyro_topic = p.topic<GyroSamplePubSubType>(dds::topics::kRawGyro);
+  auto& cal_topic = p.topic<MagCalibrationPubSubType>(dds::topics::kCalibrationMag);
   auto wqos = p.writer_qos("ecompass.heading.writer");
   wqos.ownership_strength().value = static_cast<uint32_t>(cfg.strength);
   auto& heading_writer = p.create_writer(p.topic<HeadingPubSubType>(dds::topics::kHeading), wqos);
@@ -169,28 +168,29 @@ int run_fusion(FusionConfig& cfg) {
   // reader that has data is read (see DataCallback: lock order).
   auto take_samples = [&](eprosima::fastdds::dds::DataReader& r) {
     if (bound.done(headings)) return;  // --samples / --duration reached: leave the rest unread
+    const eprosima::fastdds::dds::TopicDescription* topic = r.get_topicdescription();
     eprosima::fastdds::dds::SampleInfo info;
     MagCalibration cal;
-    while (&r == &cal_reader && cal_reader.take_next_sample(&cal, &info) == ReturnCode_t::RETCODE_OK) {
+    while (topic == &cal_topic && r.take_next_sample(&cal, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data || cal.sensor_id().to_string() != sensor) continue;
       estimator.set_magnetic_reference(cal.field_uT(), cal.dip_deg());
       spdlog::info("calibration #{}: reference field {:.2f} uT, dip {:.1f} deg", cal.seq(),
                    cal.field_uT(), cal.dip_deg());
     }
     GyroSample g;
-    while (&r == &gyro_reader && gyro_reader.take_next_sample(&g, &info) == ReturnCode_t::RETCODE_OK) {
+    while (topic == &gyro_topic && r.take_next_sample(&g, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data || g.sensor_id().to_string() != sensor) continue;
       arrived(Input::kGyro);
       if (!aligner.push(dds::to_ns(g.stamp()), Input::kGyro, dds::to_eigen(g.angular_rate_radps()))) continue;
     }
     AccelSample a;
-    while (&r == &accel_reader && accel_reader.take_next_sample(&a, &info) == ReturnCode_t::RETCODE_OK) {
+    while (topic == &accel_topic && r.take_next_sample(&a, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data || a.sensor_id().to_string() != sensor) continue;
       arrived(Input::kAccel);
       aligner.push(dds::to_ns(a.stamp()), Input::kAccel, dds::to_eigen(a.specific_force_mps2()));
     }
     CalibratedMagSample m;
-    while (&r == &mag_reader && mag_reader.take_next_sample(&m, &info) == ReturnCode_t::RETCODE_OK) {
+    while (topic == &mag_topic && r.take_next_sample(&m, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data || m.sensor_id().to_string() != sensor) continue;
       arrived(Input::kMag);
       const bool unc = (m.flags() & SAMPLE_FLAG_UNCALIBRATED) != 0;
@@ -205,7 +205,11 @@ int run_fusion(FusionConfig& cfg) {
       current_written = true;
     }
   };
-  auto binding = on_data.bind(take_samples);  // enables the readers, the handler in place
+  auto binding = on_data.bind(take_samples);
+  auto& mag_reader = p.create_reader(mag_topic, sample_qos, on_data);
+  auto& accel_reader = p.create_reader(accel_topic, sample_qos, on_data);
+  auto& gyro_reader = p.create_reader(gyro_topic, sample_qos, on_data);
+  p.create_reader(cal_topic, p.reader_qos("ecompass.calibration.reader"), on_data);
 
   for (;;) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));

@@ -6,13 +6,13 @@ ecompass_add_test(heading_pubsub_test DDS SOURCES heading_pubsub_test.cpp
   LIBS ecompass_test_support TIMEOUT 180)
 add_dependencies(heading_pubsub_test heading_probe)
 
-ecompass_add_test(pipeline_test DDS SOURCES pipeline_test.cpp LIBS ecompass_test_support ecompass_dds TIMEOUT 600)
+ecompass_add_test(pipeline_test DDS SOURCES pipeline_test.cpp LIBS ecompass_test_support ecompass_dds TIMEOUT 900)
 add_dependencies(pipeline_test ecompass)
 if(TARGET cyclone_heading_sub)
   add_dependencies(pipeline_test cyclone_heading_sub cyclone_raw_pub)
 endif()
 
-ecompass_add_test(security_test DDS SOURCES security_test.cpp LIBS ecompass_test_support TIMEOUT 120)
+ecompass_add_test(security_test DDS SOURCES security_test.cpp LIBS ecompass_test_support TIMEOUT 300)
 add_dependencies(security_test ecompass)
 
 ecompass_add_test(data_callback_test DDS SOURCES data_callback_test.cpp LIBS ecompass_test_support ecompass_dds

@@ -1,14 +1,14 @@
-// DataCallback with readers made by Participant::create_reader(topic, qos, callback): the readers
-// stay disabled until bind() has installed the handler, so a durable sample written before the
-// component was ready (the calibration is published once) still reaches the handler. Were the
-// reader enabled at creation, that sample's one notification would find no handler and the test
-// would time out waiting for it.
+// DataCallback with readers made by Participant::create_reader(topic, qos, callback): the handler
+// is bound before any of its readers exists (creating one earlier is refused), so a durable
+// sample written before the component was ready (the calibration is published once) reaches the
+// handler; and unbind() stops delivery.
 #include <gtest/gtest.h>
 
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <atomic>
 #include <chrono>
 #include <mutex>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -34,7 +34,21 @@ dds::ParticipantConfig named(const char* name) {
 
 class DataCallbackTest : public ecompass::test::DdsTest {};
 
-TEST_F(DataCallbackTest, DurableSampleWrittenBeforeBindReachesTheHandler) {
+TEST_F(DataCallbackTest, CreatingAReaderBeforeBindIsRefused) {
+  dds::DataCallback on_data;
+  dds::Participant p(named("data_callback_test_order"));
+  try {
+    p.create_reader(p.topic<MagCalibrationPubSubType>(dds::topics::kCalibrationMag),
+                    p.reader_qos("ecompass.calibration.reader"), on_data);
+    FAIL() << "a reader was created for an unbound DataCallback";
+  } catch (const dds::DdsError& e) {
+    EXPECT_NE(std::string(e.what()).find("bind the DataCallback's handler before creating its readers"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+TEST_F(DataCallbackTest, DurableSampleWrittenBeforeTheComponentStartedReachesTheHandler) {
   dds::Participant writer_side(named("data_callback_test_writer"));
   auto& writer = writer_side.create_writer(writer_side.topic<MagCalibrationPubSubType>(dds::topics::kCalibrationMag),
                                            writer_side.writer_qos("ecompass.calibration.writer"));
@@ -47,12 +61,7 @@ TEST_F(DataCallbackTest, DurableSampleWrittenBeforeBindReachesTheHandler) {
   std::vector<unsigned long long> got;
   dds::DataCallback on_data;
   dds::Participant reader_side(named("data_callback_test_reader"));
-  auto& reader = reader_side.create_reader(reader_side.topic<MagCalibrationPubSubType>(dds::topics::kCalibrationMag),
-                                           reader_side.reader_qos("ecompass.calibration.reader"), on_data);
-  EXPECT_FALSE(reader.is_enabled()) << "a callback reader must wait for bind()";
-  // Long enough for discovery and the durable sample to arrive, had the reader been enabled.
-  std::this_thread::sleep_for(2s);
-
+  auto& topic = reader_side.topic<MagCalibrationPubSubType>(dds::topics::kCalibrationMag);
   auto binding = on_data.bind([&](eprosima::fastdds::dds::DataReader& r) {
     MagCalibration s;
     eprosima::fastdds::dds::SampleInfo info;
@@ -62,7 +71,7 @@ TEST_F(DataCallbackTest, DurableSampleWrittenBeforeBindReachesTheHandler) {
       got.push_back(s.seq());
     }
   });
-  EXPECT_TRUE(reader.is_enabled());
+  reader_side.create_reader(topic, reader_side.reader_qos("ecompass.calibration.reader"), on_data);
   auto received = [&](std::size_t n) {
     for (int i = 0; i < 200; ++i) {
       {
@@ -73,8 +82,8 @@ TEST_F(DataCallbackTest, DurableSampleWrittenBeforeBindReachesTheHandler) {
     }
     return false;
   };
-  ASSERT_TRUE(received(1)) << "the calibration written before bind() never reached the handler";
-  // And live data after bind() as usual.
+  ASSERT_TRUE(received(1)) << "the calibration written before the reader existed never reached the handler";
+  // And live data as usual.
   c.seq(8);
   ASSERT_TRUE(writer.write(&c));
   ASSERT_TRUE(received(2));
@@ -88,15 +97,26 @@ TEST_F(DataCallbackTest, UnbindStopsDelivery) {
   dds::Participant p(named("data_callback_test_unbind"));
   auto& topic = p.topic<MagCalibrationPubSubType>(dds::topics::kCalibrationMag);
   auto& writer = p.create_writer(topic, p.writer_qos("ecompass.calibration.writer"));
-  p.create_reader(topic, p.reader_qos("ecompass.calibration.reader"), on_data);
   std::atomic<int> calls{0};
-  auto binding = on_data.bind([&](eprosima::fastdds::dds::DataReader&) { ++calls; });
-  binding.unbind();
+  auto binding = on_data.bind([&](eprosima::fastdds::dds::DataReader& r) {
+    MagCalibration s;
+    eprosima::fastdds::dds::SampleInfo info;
+    while (r.take_next_sample(&s, &info) == ReturnCode_t::RETCODE_OK) ++calls;
+  });
+  p.create_reader(topic, p.reader_qos("ecompass.calibration.reader"), on_data);
   MagCalibration c;
   c.sensor_id("front");
   ASSERT_TRUE(writer.write(&c));
+  // Delivery works while bound (so the silence below means something) ...
+  for (int i = 0; i < 200 && calls.load() == 0; ++i) std::this_thread::sleep_for(50ms);
+  ASSERT_GT(calls.load(), 0) << "no delivery while bound";
+  const int bound_calls = calls.load();
+  // ... and stops once unbound.
+  binding.unbind();
+  c.seq(1);
+  ASSERT_TRUE(writer.write(&c));
   std::this_thread::sleep_for(1s);
-  EXPECT_EQ(calls.load(), 0) << "the handler ran after unbind()";
+  EXPECT_EQ(calls.load(), bound_calls) << "the handler ran after unbind()";
 }
 
 }  // namespace

@@ -198,7 +198,8 @@ TEST_F(Pipeline, CalibrationCommandsReachTheRunningCalibrator) {
   EXPECT_NE(lonely.output().find("no calibrator listening"), std::string::npos) << lonely.output();
 
   ChildProcess calibrator(cmd({"calibrator", "--state", path("state.json"), "--reset"}), path("cal.txt"));
-  ChildProcess reader(cmd({"reader", "--sim", "tumble", "--sim-duration", "120", "--speed", "4"}),
+  // Motion for far longer than the test waits (it stops the reader itself).
+  ChildProcess reader(cmd({"reader", "--sim", "tumble", "--sim-duration", "900", "--speed", "4"}),
                       path("reader.txt"));
   auto count = [&](const std::string& text) {
     const std::string out = calibrator.output();
@@ -252,16 +253,16 @@ TEST_F(Pipeline, ComponentsOnThreeHostsDeliverCalibratedHeadings) {
   std::string why_not;
   if (!ecompass::test::HostNetwork::available(why_not)) GTEST_SKIP() << "three hosts: " << why_not;
   ecompass::test::HostNetwork lan(3);
-  if (!lan.ok()) GTEST_SKIP() << "three hosts: cannot create network namespaces on a bridge here";
+  ASSERT_TRUE(lan.ok()) << lan.error();
   ChildProcess calibrator(lan.on(1, cmd({"calibrator", "--state", path("state.json"), "--reset", "--duration", "90"})),
                           path("calibrator.txt"));
   ChildProcess fusion(lan.on(2, cmd({"fusion", "--duration", "90"})), path("fusion.txt"));
   ChildProcess headings(lan.on(0, cmd({"echo", "heading", "--csv", "--duration", "90"})), path("headings.txt"));
   std::this_thread::sleep_for(2s);
-  ChildProcess reader(lan.on(0, cmd({"reader", "--sim", "tumble", "--sim-duration", "120", "--speed", "4"})),
+  ChildProcess reader(lan.on(0, cmd({"reader", "--sim", "tumble", "--sim-duration", "900", "--speed", "4"})),
                       path("reader.txt"));
   // The heading subscriber on host 0 sees headings computed on host 2 from samples calibrated on
-  // host 1: calibrated (no UNCALIBRATED flag) and from the fusion's host.
+  // host 1: calibrated (no UNCALIBRATED flag), written by the fusion component.
   auto calibrated_rows = [&] {
     std::size_t n = 0;
     for (const auto& r : csv_rows(headings.output(), "sensor_id")) {

@@ -190,6 +190,9 @@ TEST_F(Security, EachIdentityUsesOnlyItsOwnTopics) {
        "cannot create DataReader on ecompass/heading (DDS Security: identity 'reader' may not subscribe it?"},
       {{"calibrator", "--send", "reset", "--security-identity", "calibrator"},
        "cannot create DataWriter on ecompass/calibration/command (DDS Security: identity 'calibrator'"},
+      {{"reader", "--sim", "static", "--sim-duration", "5", "--wait-subscribers", "0", "--security-identity",
+        "tools"},
+       "cannot create DataWriter on ecompass/raw/mag (DDS Security: identity 'tools' may not publish it?"},
   };
   int i = 0;
   for (const Case& c : cases) {
@@ -202,6 +205,19 @@ TEST_F(Security, EachIdentityUsesOnlyItsOwnTopics) {
     EXPECT_NE(*rc, 0) << p.output();
     EXPECT_NE(p.output().find(c.expected), std::string::npos) << p.output();
   }
+}
+
+TEST_F(Security, TheWholePipelineRunsSecuredWithEachComponentsOwnIdentity) {
+  // The permissions are enough for real work: demo runs reader, calibrator and fusion, each
+  // as its own identity, and reads heading, calibration and status as tools.
+  const std::string sec = path("sec");
+  ASSERT_EQ(make_security(sec), 0) << ecompass::test::read_text(sec + ".log");
+  ChildProcess demo(cmd({"demo", "--duration", "20", "--security", sec}), path("demo.txt"));
+  ASSERT_EQ(demo.wait_for(60s).value_or(-1), 0) << demo.output();
+  const std::string out = demo.output();
+  const auto at = out.find("heading RMS error against the truth after calibration");
+  ASSERT_NE(at, std::string::npos) << "no calibrated heading reached the demo:\n" << out;
+  std::printf("[ figure ] secured demo: %s\n", out.substr(out.rfind("demo finished", at)).c_str());
 }
 
 bool contains(const std::string& haystack, const std::string& needle) {
@@ -219,7 +235,7 @@ TEST_F(Security, ACaptureBetweenTwoHostsShowsNoTopicNameOrSampleInClear) {
   std::string why_not;
   if (!ecompass::test::HostNetwork::available(why_not)) GTEST_SKIP() << "two hosts: " << why_not;
   ecompass::test::HostNetwork hosts(2);
-  if (!hosts.ok()) GTEST_SKIP() << "two hosts: cannot create network namespaces on a bridge here";
+  ASSERT_TRUE(hosts.ok()) << hosts.error();
   const std::string sec = path("sec");
   ASSERT_EQ(make_security(sec), 0) << ecompass::test::read_text(sec + ".log");
 

@@ -1,12 +1,33 @@
 #include "host_network.hpp"
 
+#include <signal.h>
 #include <unistd.h>
 
+#include <cerrno>
+#include <cstdio>
 #include <cstdlib>
+#include <random>
 
 namespace ecompass::test {
 namespace {
 bool sh(const std::string& command) { return std::system((command + " >/dev/null 2>&1").c_str()) == 0; }
+
+// Deletes ec-<pid>-* namespaces whose process is gone.
+void remove_stale_namespaces() {
+  FILE* list = ::popen("ip netns list 2>/dev/null", "r");
+  if (list == nullptr) return;
+  std::vector<std::string> stale;
+  char line[256];
+  while (std::fgets(line, sizeof line, list) != nullptr) {
+    std::string name(line);
+    name = name.substr(0, name.find_first_of(" \n"));
+    if (name.rfind("ec-", 0) != 0) continue;
+    const long pid = std::strtol(name.c_str() + 3, nullptr, 10);
+    if (pid > 0 && ::kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH) stale.push_back(name);
+  }
+  ::pclose(list);
+  for (const auto& name : stale) sh("ip netns delete " + name);
+}
 }  // namespace
 
 bool HostNetwork::available(std::string& why_not) {
@@ -21,22 +42,32 @@ bool HostNetwork::available(std::string& why_not) {
   return true;
 }
 
+bool HostNetwork::run(const std::string& command) {
+  if (!error_.empty()) return false;
+  if (!sh(command)) error_ = "failed: " + command;
+  return error_.empty();
+}
+
 HostNetwork::HostNetwork(int hosts) {
-  const std::string tag = std::to_string(::getpid());
-  hub_ = "ec-hub-" + tag;
-  ok_ = sh("ip netns add " + hub_) && sh("ip -n " + hub_ + " link add br0 type bridge") &&
-        // Multicast (SPDP discovery) must reach every port, not only those that joined by IGMP.
-        sh("ip -n " + hub_ + " link set br0 type bridge mcast_snooping 0") &&
-        sh("ip -n " + hub_ + " link set br0 up");
-  for (int i = 0; ok_ && i < hosts; ++i) {
-    const std::string ns = "ec-host" + std::to_string(i) + "-" + tag;
+  remove_stale_namespaces();
+  std::random_device rd;
+  const std::string tag = "ec-" + std::to_string(::getpid()) + "-" + std::to_string(rd() % 100000);
+  hub_ = tag + "-hub";
+  run("ip netns add " + hub_);
+  run("ip -n " + hub_ + " link add br0 mtu 65535 type bridge");
+  // Multicast (SPDP discovery) must reach every port, not only those that joined by IGMP.
+  run("ip -n " + hub_ + " link set br0 type bridge mcast_snooping 0");
+  run("ip -n " + hub_ + " link set br0 up");
+  for (int i = 0; i < hosts && ok(); ++i) {
+    const std::string ns = tag + "-h" + std::to_string(i);
     const std::string port = "p" + std::to_string(i);
-    hosts_.push_back(ns);
-    ok_ = sh("ip netns add " + ns) &&
-          sh("ip -n " + hub_ + " link add " + port + " type veth peer name " + kInterface + " netns " + ns) &&
-          sh("ip -n " + hub_ + " link set " + port + " master br0") && sh("ip -n " + hub_ + " link set " + port + " up") &&
-          sh("ip -n " + ns + " addr add " + address(i) + "/24 dev " + kInterface) &&
-          sh("ip -n " + ns + " link set " + kInterface + " up") && sh("ip -n " + ns + " link set lo up");
+    if (run("ip netns add " + ns)) hosts_.push_back(ns);
+    run("ip -n " + hub_ + " link add " + port + " mtu 65535 type veth peer name " + kInterface + " mtu 65535 netns " + ns);
+    run("ip -n " + hub_ + " link set " + port + " master br0");
+    run("ip -n " + hub_ + " link set " + port + " up");
+    run("ip -n " + ns + " addr add " + address(i) + "/24 dev " + kInterface);
+    run("ip -n " + ns + " link set " + kInterface + " up");
+    run("ip -n " + ns + " link set lo up");
   }
 }
 

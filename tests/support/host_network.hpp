@@ -2,7 +2,10 @@
 // interface `lan0` (10.77.0.<host + 1>/24) on a bridge that lives in a namespace of its own, and
 // nothing else. DDS between two hosts therefore goes over UDP on that LAN (Fast DDS uses shared
 // memory only inside one host; PLATFORM.md), and nothing can reach the machine's real network.
-// Needs root and `ip`; ok() says whether it was built. Everything is removed on destruction.
+// The LAN's MTU is 65535, so a capture holds each RTPS datagram whole (no IP fragments that could
+// split a string a test looks for). Needs root and `ip`. Namespaces are named
+// ec-<pid>-<random>-...; construction first removes those of processes that no longer run (a
+// test killed by a timeout), and everything is removed on destruction.
 #pragma once
 
 #include <string>
@@ -17,18 +20,22 @@ class HostNetwork {
   HostNetwork(const HostNetwork&) = delete;
   HostNetwork& operator=(const HostNetwork&) = delete;
 
-  bool ok() const { return ok_; }
-  // Whether this machine can build one at all (root and the ip tool); say why when not.
+  // Whether this machine can build one at all (root and the ip tool); says why not.
   static bool available(std::string& why_not);
+  // Empty when the network was built, else the command that failed.
+  const std::string& error() const { return error_; }
+  bool ok() const { return error_.empty(); }
   // argv run on host `host` (0-based), without the loopback whitelist: the namespace confines it.
   std::vector<std::string> on(int host, std::vector<std::string> argv) const;
   std::string address(int host) const { return "10.77.0." + std::to_string(host + 1); }
   static constexpr const char* kInterface = "lan0";
 
  private:
+  bool run(const std::string& command);
+
   std::string hub_;
   std::vector<std::string> hosts_;
-  bool ok_ = false;
+  std::string error_;
 };
 
 }  // namespace ecompass::test

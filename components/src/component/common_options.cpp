@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cstdlib>
 #include <stdexcept>
 
 #include "ecompass.h"
@@ -49,6 +50,10 @@ void finalize(CommonOptions& o, const std::string& kind, const std::string& iden
     if (!plain) {
       throw std::invalid_argument("--security-identity: letters, digits, '_' or '-' only, got '" +
                                   o.security_identity + "'");
+    }
+    const char* env = std::getenv("ECOMPASS_SECURITY");
+    if (o.security.empty() && (env == nullptr || *env == '\0')) {
+      throw std::invalid_argument("--security-identity: has no effect without --security DIR (or ECOMPASS_SECURITY)");
     }
     o.security_name = o.security_identity;
   } else if (!identity.empty()) {

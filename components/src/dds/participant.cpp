@@ -233,21 +233,12 @@ eprosima::fastdds::dds::DataReader& Participant::create_reader(
 
 eprosima::fastdds::dds::DataReader& Participant::create_reader(eprosima::fastdds::dds::Topic& topic,
                                                                const DataReaderQos& qos, DataCallback& on_data) {
-  eprosima::fastdds::dds::SubscriberQos sqos;
-  subscriber_->get_qos(sqos);
-  sqos.entity_factory().autoenable_created_entities = false;
-  if (subscriber_->set_qos(sqos) != ReturnCode::RETCODE_OK) {
-    throw DdsError("cannot switch off auto-enable to create a disabled DataReader on " + topic.get_name());
+  if (!on_data.bound()) {
+    throw DdsError("DataReader on " + topic.get_name() +
+                   ": bind the DataCallback's handler before creating its readers (a sample that arrived "
+                   "first would go unnoticed)");
   }
-  auto* reader = subscriber_->create_datareader(&topic, qos, &on_data,
-                                                eprosima::fastdds::dds::StatusMask::data_available());
-  sqos.entity_factory().autoenable_created_entities = true;
-  if (subscriber_->set_qos(sqos) != ReturnCode::RETCODE_OK) {
-    throw DdsError("cannot switch auto-enable back on after creating the DataReader on " + topic.get_name());
-  }
-  if (reader == nullptr) throw DdsError("cannot create DataReader on " + topic.get_name() + permission_hint("subscribe"));
-  on_data.attach(*reader);
-  return *reader;
+  return create_reader(topic, qos, &on_data, eprosima::fastdds::dds::StatusMask::data_available());
 }
 
 }  // namespace ecompass::dds

@@ -11,22 +11,20 @@
 // given, and the component's thread makes no DataReader call (take, get_*_status) while it
 // holds `mutex()`; either would deadlock against another thread's reader lock. Writing is fine.
 //
-// Readers made with Participant::create_reader(topic, qos, callback) start disabled and are
-// attached here; `bind()` installs the handler and then enables them, so no sample can arrive
-// before there is a handler to notice it (a durable sample such as the calibration arrives once).
+// Order: bind() first, then create the readers with Participant::create_reader(topic, qos,
+// callback), which refuses a callback that is not bound. So no sample can arrive before there is
+// a handler to notice it (a durable sample such as the calibration arrives once). The handler
+// tells the readers apart by topic (reader.get_topicdescription()). Readers are not created
+// disabled and enabled later: with DDS Security, Fast DDS 2.9 intermittently never matched
+// readers enabled after creation (3 of 23 secured pipeline runs, 0 of 16 created enabled).
 // The returned Binding uninstalls the handler, waiting for a running call, before the state the
 // handler refers to goes away. Declare the DataCallback before the Participant (it must outlive
 // the readers) and the Binding after the state it uses.
 #pragma once
 
-#include <fastdds/dds/subscriber/DataReader.hpp>
 #include <fastdds/dds/subscriber/DataReaderListener.hpp>
-#include <fastdds/dds/topic/TopicDescription.hpp>
 #include <functional>
 #include <mutex>
-#include <stdexcept>
-#include <string>
-#include <vector>
 
 namespace ecompass::dds {
 
@@ -45,6 +43,7 @@ class DataCallback : public eprosima::fastdds::dds::DataReaderListener {
       if (owner_ == nullptr) return;
       std::lock_guard<std::mutex> lock(owner_->mutex_);
       owner_->handler_ = nullptr;
+      owner_->bound_ = false;
       owner_ = nullptr;
     }
 
@@ -53,26 +52,18 @@ class DataCallback : public eprosima::fastdds::dds::DataReaderListener {
   };
 
   using Handler = std::function<void(eprosima::fastdds::dds::DataReader& reader)>;
-  // Installs `handler`, then enables the attached readers (throws std::runtime_error naming the
-  // topic when one cannot be enabled; the handler is uninstalled again then).
+  // Installs `handler`; create the readers after this.
   [[nodiscard]] Binding bind(Handler handler) {
-    Binding binding(this);
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      handler_ = std::move(handler);
-    }
-    // Outside the lock: enabling starts matching, and Fast DDS may deliver at once.
-    for (auto* reader : disabled_readers_) {
-      if (reader->enable() != eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
-        throw std::runtime_error("cannot enable DataReader on " + reader->get_topicdescription()->get_name());
-      }
-    }
-    disabled_readers_.clear();
-    return binding;
+    std::lock_guard<std::mutex> lock(mutex_);
+    handler_ = std::move(handler);
+    bound_ = true;
+    return Binding(this);
   }
 
-  // A reader created disabled with this callback as its listener; bind() enables it.
-  void attach(eprosima::fastdds::dds::DataReader& reader) { disabled_readers_.push_back(&reader); }
+  bool bound() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return bound_;
+  }
 
   // Held while the handler runs; lock it to touch the handler's state from another thread.
   std::mutex& mutex() { return mutex_; }
@@ -85,7 +76,7 @@ class DataCallback : public eprosima::fastdds::dds::DataReaderListener {
  private:
   std::mutex mutex_;
   Handler handler_;
-  std::vector<eprosima::fastdds::dds::DataReader*> disabled_readers_;
+  bool bound_ = false;  // a handler is installed
 };
 
 }  // namespace ecompass::dds

@@ -17,14 +17,9 @@
 #include <string>
 
 #include "ecompass/dds/data_callback.hpp"
+#include "ecompass/dds/dds_error.hpp"
 
 namespace ecompass::dds {
-
-// Thrown when a DDS entity cannot be created; the message names the entity and the step.
-class DdsError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
 
 struct ParticipantConfig {
   int domain_id = 0;                 // DDS domain; env ECOMPASS_DOMAIN overrides the default
@@ -86,10 +81,9 @@ class Participant {
       eprosima::fastdds::dds::Topic& topic, const eprosima::fastdds::dds::DataReaderQos& qos,
       eprosima::fastdds::dds::DataReaderListener* listener = nullptr,
       eprosima::fastdds::dds::StatusMask mask = eprosima::fastdds::dds::StatusMask::all());
-  // A reader whose data goes to `on_data`'s handler. It is created disabled (it matches and
-  // receives nothing) and `on_data.bind()` enables it once the handler is in place: a sample that
-  // came before the handler (a durable calibration arrives once, a one-off command, a stream's
-  // last samples) would otherwise wait unnoticed for the next one.
+  // A reader whose data goes to `on_data`'s handler, which must be bound already (throws
+  // DdsError otherwise): so no sample, not even a durable one that arrives only once, can come
+  // before the handler (data_callback.hpp).
   eprosima::fastdds::dds::DataReader& create_reader(eprosima::fastdds::dds::Topic& topic,
                                                     const eprosima::fastdds::dds::DataReaderQos& qos,
                                                     DataCallback& on_data);
