@@ -201,12 +201,7 @@ TEST_F(Pipeline, CalibrationCommandsReachTheRunningCalibrator) {
   // Motion for far longer than the test waits (it stops the reader itself).
   ChildProcess reader(cmd({"reader", "--sim", "tumble", "--sim-duration", "900", "--speed", "4"}),
                       path("reader.txt"));
-  auto count = [&](const std::string& text) {
-    const std::string out = calibrator.output();
-    std::size_t n = 0;
-    for (auto at = out.find(text); at != std::string::npos; at = out.find(text, at + 1)) ++n;
-    return n;
-  };
+  auto count = [&](const std::string& text) { return ecompass::test::count_occurrences(calibrator.output(), text); };
   ASSERT_TRUE(eventually([&] { return count("calibration #") >= 1; }, 40s)) << calibrator.output();
   auto send = [&](const std::string& what) {
     ChildProcess p(cmd({"calibrator", "--send", what}), path("send_" + what + ".txt"));

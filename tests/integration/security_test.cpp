@@ -27,9 +27,7 @@ using ecompass::test::ChildProcess;
 using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
 
-bool have_program(const std::string& name) {
-  return std::system(("command -v " + name + " >/dev/null 2>&1").c_str()) == 0;
-}
+using ecompass::test::have_program;
 
 // Data rows of `sensor` that `ecompass echo --csv` printed (after the "sensor_id,..." header).
 std::size_t csv_rows(const std::string& text, const std::string& sensor = "imu0") {
@@ -224,11 +222,7 @@ bool contains(const std::string& haystack, const std::string& needle) {
   return haystack.find(needle) != std::string::npos;
 }
 
-std::size_t occurrences(const std::string& haystack, const std::string& needle) {
-  std::size_t n = 0;
-  for (auto at = haystack.find(needle); at != std::string::npos; at = haystack.find(needle, at + 1)) ++n;
-  return n;
-}
+using ecompass::test::count_occurrences;
 
 TEST_F(Security, ACaptureBetweenTwoHostsShowsNoTopicNameOrSampleInClear) {
   if (!have_program("tcpdump")) GTEST_SKIP() << "tcpdump not installed";
@@ -273,7 +267,7 @@ TEST_F(Security, ACaptureBetweenTwoHostsShowsNoTopicNameOrSampleInClear) {
 
   // Control: unsecured, the capture shows the topic name (discovery) and the key (data) in clear.
   const std::string plain = exchange("plain", false);
-  EXPECT_GT(occurrences(plain, "ecompass/raw/mag"), occurrences(plain, "<topic>ecompass/raw/mag</topic>"));
+  EXPECT_GT(count_occurrences(plain, "ecompass/raw/mag"), count_occurrences(plain, "<topic>ecompass/raw/mag</topic>"));
   EXPECT_TRUE(contains(plain, "imu0"));
 
   const std::string secured = exchange("secured", true);
@@ -281,10 +275,10 @@ TEST_F(Security, ACaptureBetweenTwoHostsShowsNoTopicNameOrSampleInClear) {
   // The topic name appears only inside the permissions documents that the authentication
   // handshake carries in clear by the DDS Security standard (property c.perm), never in
   // discovery or data: every occurrence is a <topic> element of a permissions XML.
-  EXPECT_EQ(occurrences(secured, "ecompass/raw/mag"), occurrences(secured, "<topic>ecompass/raw/mag</topic>"))
+  EXPECT_EQ(count_occurrences(secured, "ecompass/raw/mag"), count_occurrences(secured, "<topic>ecompass/raw/mag</topic>"))
       << "topic name in clear outside the permissions documents";
   std::printf("[ figure ] secured capture: topic name %zu times, each inside a permissions document\n",
-              occurrences(secured, "ecompass/raw/mag"));
+              count_occurrences(secured, "ecompass/raw/mag"));
   EXPECT_FALSE(contains(secured, "ecompass::MagSample")) << "type name in clear";
   EXPECT_FALSE(contains(secured, "imu0")) << "sample key in clear";
   std::printf("[ figure ] capture: %zu bytes unsecured, %zu bytes secured (same 20-sample exchange)\n",

@@ -1,5 +1,7 @@
 #include "host_network.hpp"
 
+#include "process.hpp"
+
 #include <signal.h>
 #include <unistd.h>
 
@@ -35,7 +37,7 @@ bool HostNetwork::available(std::string& why_not) {
     why_not = "needs root to create network namespaces";
     return false;
   }
-  if (!sh("command -v ip")) {
+  if (!have_program("ip")) {
     why_not = "the ip tool (Debian package iproute2) is not installed";
     return false;
   }

@@ -28,6 +28,16 @@ std::string make_temp_dir(const std::string& prefix) {
   return tmpl;
 }
 
+bool have_program(const std::string& name) {
+  return std::system(("command -v " + name + " >/dev/null 2>&1").c_str()) == 0;
+}
+
+std::size_t count_occurrences(const std::string& text, const std::string& needle) {
+  std::size_t n = 0;
+  for (auto at = text.find(needle); at != std::string::npos; at = text.find(needle, at + 1)) ++n;
+  return n;
+}
+
 void DdsTest::SetUpTestSuite() {
   const char* loopback = std::getenv("ECOMPASS_LOOPBACK");
   const char* ns = std::getenv("ECOMPASS_NETNS");

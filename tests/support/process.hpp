@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cstddef>
 #include <initializer_list>
 #include <string>
 #include <vector>
@@ -21,6 +22,10 @@ std::string bin(const std::string& name);
 std::string read_text(const std::string& path);
 // A fresh directory under the system temp dir, removed by the caller if wanted.
 std::string make_temp_dir(const std::string& prefix);
+// Whether `name` is a program on PATH (for skipping a test that needs it, with the reason).
+bool have_program(const std::string& name);
+// How often `needle` occurs in `text` (overlapping occurrences counted).
+std::size_t count_occurrences(const std::string& text, const std::string& needle);
 
 // Base fixture of every DDS test: checks that the test runs under the network rule (a private
 // namespace or the loopback whitelist) and prints which, so a log shows how it was confined.
