@@ -43,7 +43,6 @@ class DataCallback : public eprosima::fastdds::dds::DataReaderListener {
       if (owner_ == nullptr) return;
       std::lock_guard<std::mutex> lock(owner_->mutex_);
       owner_->handler_ = nullptr;
-      owner_->bound_ = false;
       owner_ = nullptr;
     }
 
@@ -56,13 +55,13 @@ class DataCallback : public eprosima::fastdds::dds::DataReaderListener {
   [[nodiscard]] Binding bind(Handler handler) {
     std::lock_guard<std::mutex> lock(mutex_);
     handler_ = std::move(handler);
-    bound_ = true;
     return Binding(this);
   }
 
+  // A handler is installed (bind() called, not yet unbound).
   bool bound() {
     std::lock_guard<std::mutex> lock(mutex_);
-    return bound_;
+    return static_cast<bool>(handler_);
   }
 
   // Held while the handler runs; lock it to touch the handler's state from another thread.
@@ -76,7 +75,6 @@ class DataCallback : public eprosima::fastdds::dds::DataReaderListener {
  private:
   std::mutex mutex_;
   Handler handler_;
-  bool bound_ = false;  // a handler is installed
 };
 
 }  // namespace ecompass::dds
