@@ -287,8 +287,13 @@ TEST_F(Pipeline, KillingTheReaderMakesFusionReportStaleInputWithinTheDeadline) {
   ChildProcess status(cmd({"status", "--wait", "25"}), path("status.txt"));
   std::this_thread::sleep_for(2s);
   ChildProcess reader(cmd({"reader", "--sim", "drive", "--sim-duration", "60"}), path("reader.txt"));
+  const auto reader_started = std::chrono::steady_clock::now();
   ASSERT_TRUE(eventually([&] { return csv_rows(echo.output(), "sensor_id").size() > 200; }, 20s))
       << fusion.output();
+  // The reader reports its status once a second; on a loaded host the status tool may need about
+  // a second to discover it. Kill it only after it has had time for a few reports, so that the
+  // status tool has seen it alive (seen once in CI: killed after 1.2 s, never listed).
+  std::this_thread::sleep_until(reader_started + 4s);
   reader.signal(SIGKILL);
   const auto killed = std::chrono::steady_clock::now();
   auto stale_seen = [&] {
