@@ -5,6 +5,7 @@
 #include <string>
 
 #include "commands.hpp"
+#include "ecompass/component/yaml_config.hpp"
 #include "ecompass/version.hpp"
 
 int main(int argc, char** argv) {
@@ -28,6 +29,15 @@ int main(int argc, char** argv) {
 
   try {
     app.parse(argc, argv);
+    // A component's --config file, applied to the selected subcommand (yaml_config.hpp says why
+    // not by CLI11 itself); flags given on the command line keep precedence.
+    for (CLI::App* sub : app.get_subcommands()) {
+      ecompass::component::apply_yaml_config(*sub);
+      if (ecompass::component::print_config_requested(*sub)) {
+        std::fputs(ecompass::component::effective_config_yaml(*sub).c_str(), stdout);
+        return kExitOk;
+      }
+    }
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? kExitOk : kExitUsage;
   }

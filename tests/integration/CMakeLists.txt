@@ -17,3 +17,7 @@ add_dependencies(security_test ecompass)
 
 ecompass_add_test(data_callback_test DDS SOURCES data_callback_test.cpp LIBS ecompass_test_support ecompass_dds
   TIMEOUT 60)
+
+# --config through the real command, live (issue 14: the file used to be parsed and ignored).
+ecompass_add_test(config_test DDS SOURCES config_test.cpp LIBS ecompass_test_support TIMEOUT 120)
+add_dependencies(config_test ecompass)

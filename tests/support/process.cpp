@@ -28,6 +28,19 @@ std::string make_temp_dir(const std::string& prefix) {
   return tmpl;
 }
 
+CommandRun run_ecompass(const std::vector<std::string>& args, const std::string& work_dir,
+                        std::chrono::seconds timeout) {
+  std::vector<std::string> argv{bin("ecompass")};
+  argv.insert(argv.end(), args.begin(), args.end());
+  static int serial = 0;
+  ChildProcess child(argv, work_dir + "/run" + std::to_string(++serial) + ".out");
+  CommandRun r;
+  r.status = child.wait_for(timeout).value_or(-1);
+  if (r.status == -1) child.stop(std::chrono::seconds(1), SIGKILL);
+  r.output = child.output();
+  return r;
+}
+
 bool have_program(const std::string& name) {
   return std::system(("command -v " + name + " >/dev/null 2>&1").c_str()) == 0;
 }

@@ -27,6 +27,17 @@ bool have_program(const std::string& name);
 // How often `needle` occurs in `text` (overlapping occurrences counted).
 std::size_t count_occurrences(const std::string& text, const std::string& needle);
 
+// What a finished run of a project command left: its exit status (-1: did not end within the
+// timeout, then killed) and everything it printed (stdout and stderr).
+struct CommandRun {
+  int status = -1;
+  std::string output;
+  bool printed(const std::string& text) const { return output.find(text) != std::string::npos; }
+};
+// Runs `ecompass ARGS...` to completion (killed after `timeout`), output into `work_dir`.
+CommandRun run_ecompass(const std::vector<std::string>& args, const std::string& work_dir,
+                        std::chrono::seconds timeout = std::chrono::seconds(60));
+
 // Base fixture of every DDS test: checks that the test runs under the network rule (a private
 // namespace or the loopback whitelist) and prints which, so a log shows how it was confined.
 class DdsTest : public ::testing::Test {

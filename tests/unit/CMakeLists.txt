@@ -33,4 +33,5 @@ add_dependencies(calibration_cli_test ecompass)  # runs build/bin/ecompass calib
 ecompass_add_test(fusion_cli_test SOURCES fusion_cli_test.cpp
   LIBS ecompass_fusion ecompass_cli_support ecompass_test_support LABELS fusion)
 add_dependencies(fusion_cli_test ecompass)  # runs build/bin/ecompass fuse
-ecompass_add_test(yaml_config_test SOURCES yaml_config_test.cpp LIBS ecompass_dds)
+ecompass_add_test(yaml_config_test SOURCES yaml_config_test.cpp LIBS ecompass_test_support)
+add_dependencies(yaml_config_test ecompass)  # runs build/bin/ecompass COMPONENT --config

@@ -1,74 +1,122 @@
-// Component configuration: a YAML file sets options by their long names, the command line
-// overrides it, and a malformed file is an error naming the line.
+// Component configuration through the real entry point: `ecompass COMPONENT --config F.yaml`.
+// A key sets the option of the same long name, the command line overrides the file, and every
+// mistake (missing file, unknown key, bad value, malformed YAML) is a usage error naming it.
+// `--print-config` shows the effective options, which is what these tests read; the live effect
+// (a component really on the file's domain and sensor) is checked in tests/integration/config_test.
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <string>
+#include <vector>
 
-#include "ecompass/component/common_options.hpp"
-#include "ecompass/component/yaml_config.hpp"
+#include "process.hpp"
 
 namespace {
 
-std::string write(const std::string& name, const std::string& text) {
-  const std::string path = std::string(::testing::TempDir()) + name;
-  std::ofstream(path) << text;
-  return path;
-}
+using ecompass::test::CommandRun;
 
-struct Parsed {
-  ecompass::component::CommonOptions common;
-  std::string state;
-  std::vector<double> position;
+class ComponentConfig : public ::testing::Test {
+ protected:
+  std::string dir_ = ecompass::test::make_temp_dir("yaml_config");
+
+  std::string write(const std::string& name, const std::string& text) const {
+    const std::string p = dir_ + "/" + name;
+    std::ofstream(p) << text;
+    return p;
+  }
+  CommandRun ecompass(const std::vector<std::string>& args) const { return ecompass::test::run_ecompass(args, dir_); }
+  static bool has(const CommandRun& r, const std::string& text) { return r.printed(text); }
 };
 
-void parse(Parsed& p, std::vector<std::string> args) {
-  CLI::App app{"test"};
-  ecompass::component::add_common_options(app, p.common);
-  app.add_option("--state", p.state);
-  app.add_option("--position", p.position)->expected(3);
-  std::vector<const char*> argv{"test"};
-  for (auto& a : args) argv.push_back(a.c_str());
-  app.parse(static_cast<int>(argv.size()), argv.data());
-}
-
-TEST(YamlConfig, FileSetsOptionsByLongName) {
-  const auto cfg = write("c1.yaml",
-                         "sensor-id: front\ndomain: 7\nloopback: true\nstate: /tmp/x.json\n"
-                         "position: [52.5, 13.4, 34]\nlog-level: debug\n");
-  Parsed p;
-  parse(p, {"--config", cfg});
-  EXPECT_EQ(p.common.sensor_id, "front");
-  EXPECT_EQ(p.common.domain, 7);
-  EXPECT_TRUE(p.common.loopback);
-  EXPECT_EQ(p.state, "/tmp/x.json");
-  ASSERT_EQ(p.position.size(), 3u);
-  EXPECT_DOUBLE_EQ(p.position[1], 13.4);
-  EXPECT_EQ(p.common.log_level, "debug");
-}
-
-TEST(YamlConfig, CommandLineOverridesTheFile) {
-  const auto cfg = write("c2.yaml", "sensor-id: front\ndomain: 7\n");
-  Parsed p;
-  parse(p, {"--config", cfg, "--domain", "9"});
-  EXPECT_EQ(p.common.domain, 9);
-  EXPECT_EQ(p.common.sensor_id, "front");
-}
-
-TEST(YamlConfig, MalformedFileNamesTheLine) {
-  const auto cfg = write("c3.yaml", "sensor-id: front\ndomain: [7\n");
-  Parsed p;
-  try {
-    parse(p, {"--config", cfg});
-    FAIL() << "a malformed YAML file must be refused";
-  } catch (const CLI::Error& e) {
-    EXPECT_NE(std::string(e.what()).find("line"), std::string::npos) << e.what();
+TEST_F(ComponentConfig, EveryComponentTakesItsOptionsFromTheFile) {
+  const auto cfg = write("c1.yaml", "sensor-id: front\ndomain: 7\nloopback: true\nlog-level: debug\n");
+  for (const char* component : {"fusion", "calibrator", "reader", "demo"}) {
+    const CommandRun r = ecompass({component, "--config", cfg, "--print-config"});
+    ASSERT_EQ(r.status, 0) << component << ": " << r.output;
+    EXPECT_TRUE(has(r, "sensor-id: front")) << component << ": " << r.output;
+    EXPECT_TRUE(has(r, "domain: 7")) << component << ": " << r.output;
+    EXPECT_TRUE(has(r, "loopback: true")) << component << ": " << r.output;
+    EXPECT_TRUE(has(r, "log-level: debug")) << component << ": " << r.output;
   }
+  const CommandRun echo = ecompass({"status", "--config", write("c1s.yaml", "domain: 9\n"), "--print-config"});
+  ASSERT_EQ(echo.status, 0) << echo.output;
+  EXPECT_TRUE(has(echo, "domain: 9")) << echo.output;
 }
 
-TEST(YamlConfig, ValuesAreCheckedLikeFlags) {
-  const auto cfg = write("c4.yaml", "domain: 999\n");
-  Parsed p;
-  EXPECT_THROW(parse(p, {"--config", cfg}), CLI::ValidationError);
+TEST_F(ComponentConfig, ComponentOptionsAndListsComeFromTheFile) {
+  const auto cfg = write("c2.yaml",
+                         "filter: ukf\nstrength: 40\nposition: [52.5, 13.4, 34]\nstale-after: 0.8\n");
+  const CommandRun r = ecompass({"fusion", "--config", cfg, "--print-config"});
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_TRUE(has(r, "filter: ukf")) << r.output;
+  EXPECT_TRUE(has(r, "strength: 40")) << r.output;
+  EXPECT_TRUE(has(r, "position: [52.5, 13.4, 34]")) << r.output;
+  EXPECT_TRUE(has(r, "stale-after: 0.8")) << r.output;
+}
+
+TEST_F(ComponentConfig, TheCommandLineOverridesTheFile) {
+  const auto cfg = write("c3.yaml", "sensor-id: front\ndomain: 7\n");
+  const CommandRun r = ecompass({"fusion", "--config", cfg, "--domain", "9", "--print-config"});
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_TRUE(has(r, "domain: 9")) << r.output;
+  EXPECT_TRUE(has(r, "sensor-id: front")) << r.output;
+}
+
+TEST_F(ComponentConfig, WithoutAFileTheDefaultsApply) {
+  const CommandRun r = ecompass({"fusion", "--print-config"});
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_TRUE(has(r, "sensor-id: imu0")) << r.output;
+  EXPECT_TRUE(has(r, "domain: 0")) << r.output;
+}
+
+TEST_F(ComponentConfig, AMissingFileIsAUsageError) {
+  const CommandRun r = ecompass({"fusion", "--config", dir_ + "/nope.yaml", "--print-config"});
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_TRUE(has(r, "nope.yaml")) << r.output;
+  const CommandRun d = ecompass({"fusion", "--config", dir_, "--print-config"});
+  EXPECT_EQ(d.status, 2) << d.output;
+  EXPECT_TRUE(has(d, "not a regular file")) << d.output;
+}
+
+TEST_F(ComponentConfig, AnUnknownKeyIsRefusedWithItsLine) {
+  const auto cfg = write("c4.yaml", "domain: 3\nsensor_idd: front\n");
+  const CommandRun r = ecompass({"fusion", "--config", cfg, "--print-config"});
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_TRUE(has(r, "c4.yaml:2")) << r.output;
+  EXPECT_TRUE(has(r, "'sensor_idd' is not an option of `ecompass fusion`")) << r.output;
+}
+
+TEST_F(ComponentConfig, ValuesAreCheckedLikeFlags) {
+  const CommandRun r = ecompass({"fusion", "--config", write("c5.yaml", "domain: 999\n"), "--print-config"});
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_TRUE(has(r, "c5.yaml:1")) << r.output;
+  EXPECT_TRUE(has(r, "domain")) << r.output;
+  const CommandRun n = ecompass({"fusion", "--config", write("c6.yaml", "position: [1, 2]\n"), "--print-config"});
+  EXPECT_EQ(n.status, 2) << n.output;
+  EXPECT_TRUE(has(n, "position")) << n.output;
+}
+
+TEST_F(ComponentConfig, MalformedYamlNamesTheLine) {
+  const CommandRun r = ecompass({"fusion", "--config", write("c7.yaml", "sensor-id: front\ndomain: [7\n"),
+                          "--print-config"});
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_TRUE(has(r, "c7.yaml:")) << r.output;
+  const CommandRun nested = ecompass({"fusion", "--config", write("c8.yaml", "fusion:\n  domain: 3\n"),
+                               "--print-config"});
+  EXPECT_EQ(nested.status, 2) << nested.output;
+  EXPECT_TRUE(has(nested, "holds a map")) << nested.output;
+  const CommandRun twice = ecompass({"fusion", "--config", write("c9.yaml", "domain: 3\ndomain: 4\n"),
+                              "--print-config"});
+  EXPECT_EQ(twice.status, 2) << twice.output;
+  EXPECT_TRUE(has(twice, "given twice")) << twice.output;
+}
+
+TEST_F(ComponentConfig, TheShippedConfigFilesLoad) {
+  for (const char* component : {"reader", "calibrator", "fusion"}) {
+    const std::string file = std::string(ECOMPASS_SOURCE_DIR) + "/deploy/config/" + component + ".yaml";
+    const CommandRun r = ecompass({component, "--config", file, "--print-config"});
+    EXPECT_EQ(r.status, 0) << file << ": " << r.output;
+  }
 }
 
 }  // namespace

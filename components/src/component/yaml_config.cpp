@@ -1,78 +1,168 @@
 #include "ecompass/component/yaml_config.hpp"
 
+#include <sys/stat.h>
 #include <yaml-cpp/yaml.h>
 
+#include <fstream>
+#include <set>
 #include <sstream>
 
 namespace ecompass::component {
 
 namespace {
 
-void flatten(const YAML::Node& node, std::vector<std::string> parents,
-             std::vector<CLI::ConfigItem>& out) {
-  for (const auto& kv : node) {
-    const std::string key = kv.first.as<std::string>();
-    const YAML::Node& value = kv.second;
-    CLI::ConfigItem item;
-    item.parents = parents;
-    item.name = key;
-    if (value.IsMap()) {
-      auto sub = parents;
-      sub.push_back(key);
-      flatten(value, sub, out);
-      continue;
-    }
-    if (value.IsSequence()) {
-      for (const auto& v : value) {
-        if (!v.IsScalar()) {
-          throw CLI::ConversionError("config key '" + key + "': a list may hold only scalars");
-        }
-        item.inputs.push_back(v.as<std::string>());
+// A config file is a few dozen lines; anything larger is not one (e.g. --config /dev/zero).
+constexpr off_t kMaxConfigBytes = 1 << 20;
+// Options that steer the config mechanism itself and may not appear inside a file.
+const std::set<std::string> kNotConfigurable = {"help", "config", "print-config", "version"};
+
+std::string where(const std::string& source, int line) {
+  return "config " + source + (line > 0 ? ":" + std::to_string(line) : "");
+}
+
+ConfigEntry entry_of(const std::string& source, const YAML::Node& key, const YAML::Node& value) {
+  ConfigEntry e;
+  e.key = key.as<std::string>();
+  e.line = key.Mark().line + 1;
+  if (value.IsMap()) {
+    throw CLI::FileError(where(source, e.line) + ": '" + e.key +
+                         "' holds a map; a component's options are flat (key: value)");
+  }
+  if (value.IsSequence()) {
+    for (const auto& v : value) {
+      if (!v.IsScalar()) {
+        throw CLI::FileError(where(source, e.line) + ": '" + e.key + "': a list may hold only values");
       }
-    } else if (value.IsScalar()) {
-      item.inputs.push_back(value.as<std::string>());
-    } else {
-      continue;  // null: leave the option at its default
+      e.values.push_back(v.as<std::string>());
     }
-    out.push_back(std::move(item));
+  } else if (value.IsScalar()) {
+    e.values.push_back(value.as<std::string>());
+  }
+  return e;  // null: no values, leaves the option at its default
+}
+
+std::string read_config_file(const std::string& path) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) throw CLI::FileError("--config: no such file '" + path + "'");
+  if (!S_ISREG(st.st_mode)) throw CLI::FileError("--config: '" + path + "' is not a regular file");
+  if (st.st_size > kMaxConfigBytes) {
+    throw CLI::FileError("--config: '" + path + "' is larger than 1 MiB; not a config file");
+  }
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw CLI::FileError("--config: cannot read '" + path + "'");
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+void check_relations(const CLI::App& app, const CLI::Option& opt) {
+  for (const CLI::Option* other : opt.get_excludes()) {
+    if (other->count() > 0) {
+      throw CLI::ExcludesError(opt.get_name() + " excludes " + other->get_name() +
+                               " (one of them set by --config)", CLI::ExitCodes::ExcludesError);
+    }
+  }
+  for (const CLI::Option* other : opt.get_needs()) {
+    if (other->count() == 0) {
+      throw CLI::RequiresError(opt.get_name() + " requires " + other->get_name() + " (in `ecompass " +
+                               app.get_name() + "`)", CLI::ExitCodes::RequiresError);
+    }
+  }
+}
+
+void apply_entry(CLI::App& app, const std::string& source, const ConfigEntry& e) {
+  const std::string at = where(source, e.line);
+  CLI::Option* opt = kNotConfigurable.count(e.key) != 0 ? nullptr : app.get_option_no_throw("--" + e.key);
+  if (opt == nullptr) {
+    throw CLI::ValidationError(at + ": '" + e.key + "' is not an option of `ecompass " +
+                               app.get_name() + "` (see `ecompass " + app.get_name() + " --help`)");
+  }
+  if (opt->count() > 0 || e.values.empty()) return;  // the command line wins
+  const int n = static_cast<int>(e.values.size());
+  if (opt->get_expected_max() > 0 &&
+      (n < opt->get_items_expected_min() || n > opt->get_items_expected_max())) {
+    throw CLI::ValidationError(at + ": '" + e.key + "' takes " +
+                               std::to_string(opt->get_items_expected_min()) +
+                               (opt->get_items_expected_max() != opt->get_items_expected_min()
+                                    ? " or more" : "") + " value(s), got " + std::to_string(n));
+  }
+  try {
+    for (const auto& v : e.values) opt->add_result(v);
+    opt->run_callback();
+  } catch (const CLI::ParseError& err) {
+    throw CLI::ValidationError(at + ": '" + e.key + "': " + err.what());
   }
 }
 
 }  // namespace
 
-std::vector<CLI::ConfigItem> YamlConfig::from_config(std::istream& input) const {
+std::vector<ConfigEntry> parse_yaml_config(std::istream& input, const std::string& source) {
   YAML::Node root;
   try {
     root = YAML::Load(input);
   } catch (const YAML::Exception& e) {
-    throw CLI::FileError("YAML config, line " + std::to_string(e.mark.line + 1) + ": " + e.msg);
+    throw CLI::FileError(where(source, e.mark.line + 1) + ": " + e.msg);
   }
-  std::vector<CLI::ConfigItem> parsed;
-  if (root.IsNull()) return parsed;
-  if (!root.IsMap()) throw CLI::FileError("YAML config: the top level must be a map of options");
-  flatten(root, {}, parsed);
-  return parsed;
-}
-
-std::string YamlConfig::to_config(const CLI::App* app, bool default_also, bool,
-                                  std::string prefix) const {
-  std::ostringstream out;
-  for (const CLI::Option* opt : app->get_options()) {
-    if (opt->get_lnames().empty() || opt->get_configurable() == false) continue;
-    const std::string name = prefix + opt->get_lnames().front();
-    if (name == "help" || name == "config") continue;
-    std::string value = opt->as<std::string>();
-    if (value.empty() && default_also) value = opt->get_default_str();
-    if (value.empty()) continue;
-    out << name << ": " << value << "\n";
+  std::vector<ConfigEntry> entries;
+  if (root.IsNull()) return entries;
+  if (!root.IsMap()) throw CLI::FileError(where(source, 0) + ": the top level must be a map of options");
+  std::set<std::string> seen;
+  for (const auto& kv : root) {
+    if (!kv.first.IsScalar()) throw CLI::FileError(where(source, kv.first.Mark().line + 1) + ": a key must be a name");
+    ConfigEntry e = entry_of(source, kv.first, kv.second);
+    if (!seen.insert(e.key).second) {
+      throw CLI::FileError(where(source, e.line) + ": '" + e.key + "' is given twice");
+    }
+    entries.push_back(std::move(e));
   }
-  return out.str();
+  return entries;
 }
 
 void add_yaml_config_option(CLI::App& app) {
-  app.config_formatter(std::make_shared<YamlConfig>());
-  app.set_config("--config", "", "YAML file of options (keys are the long option names); "
+  app.add_option("--config", "YAML file of options (keys are the long option names); "
                  "command-line flags override it");
+  app.add_flag("--print-config", "Print the effective options (file + flags) as YAML and exit");
+}
+
+void apply_yaml_config(CLI::App& app) {
+  const CLI::Option* config = app.get_option_no_throw("--config");
+  if (config == nullptr || config->count() == 0) return;
+  const std::string path = config->as<std::string>();
+  std::istringstream text(read_config_file(path));
+  for (const ConfigEntry& e : parse_yaml_config(text, path)) apply_entry(app, path, e);
+  for (const CLI::Option* opt : app.get_options()) {
+    if (opt->count() > 0) check_relations(app, *opt);
+  }
+}
+
+bool print_config_requested(const CLI::App& app) {
+  const CLI::Option* opt = app.get_option_no_throw("--print-config");
+  return opt != nullptr && opt->count() > 0;
+}
+
+std::string effective_config_yaml(const CLI::App& app) {
+  YAML::Emitter out;
+  out << YAML::BeginMap;
+  for (const CLI::Option* opt : app.get_options()) {
+    if (opt->get_lnames().empty()) continue;
+    const std::string& name = opt->get_lnames().front();
+    if (kNotConfigurable.count(name) != 0) continue;
+    std::vector<std::string> values = opt->results();
+    if (opt->get_expected_max() == 0) {  // a flag
+      values = {opt->count() > 0 && opt->as<bool>() ? "true" : "false"};
+    } else if (values.empty() && !opt->get_default_str().empty()) {
+      values = {opt->get_default_str()};
+    }
+    if (values.empty()) continue;
+    out << YAML::Key << name << YAML::Value;
+    if (values.size() == 1 && opt->get_items_expected_max() <= 1) {
+      out << values.front();
+    } else {
+      out << YAML::Flow << values;
+    }
+  }
+  out << YAML::EndMap;
+  return std::string(out.c_str()) + "\n";
 }
 
 }  // namespace ecompass::component

@@ -1,0 +1,50 @@
+// `--config FILE.yaml` through the real `ecompass` command, live: components started from a
+// config file really run on the file's domain, sensor and id (it used to be parsed and ignored),
+// and a subscriber on that domain sees them. Runs confined (private namespace, loopback).
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <fstream>
+#include <string>
+
+#include "process.hpp"
+
+namespace {
+using ecompass::test::ChildProcess;
+using namespace std::chrono_literals;
+
+class ConfigFile : public ecompass::test::ProcessTest {
+ protected:
+  std::string write(const std::string& name, const std::string& text) const {
+    std::ofstream(path(name)) << text;
+    return path(name);
+  }
+};
+
+TEST_F(ConfigFile, ComponentsRunOnTheDomainSensorAndIdOfTheirFile) {
+  // The test wrapper picks a random domain through ECOMPASS_DOMAIN, which overrides every
+  // component's domain; this test is about the file's domain, and its namespace is private anyway.
+  ::unsetenv("ECOMPASS_DOMAIN");
+  const auto reader_cfg = write("reader.yaml",
+                                "sim: static\nsim-duration: 30\nspeed: 1\nwait-subscribers: 0\n"
+                                "domain: 7\nsensor-id: fromfile\nid: reader-from-file\n");
+  const auto fusion_cfg = write("fusion.yaml", "domain: 7\nsensor-id: fromfile\nid: fusion-from-file\n"
+                                               "filter: kf\nstrength: 77\n");
+  ChildProcess fusion(cmd({"fusion", "--config", fusion_cfg, "--duration", "25"}), path("fusion.txt"));
+  ChildProcess reader(cmd({"reader", "--config", reader_cfg, "--duration", "25"}), path("reader.txt"));
+  // Raw samples of the file's sensor on the file's domain.
+  ChildProcess echo(cmd({"echo", "raw/accel", "--domain", "7", "--csv", "--samples", "5", "--duration", "20"}),
+                    path("echo.txt"));
+  ASSERT_EQ(echo.wait_for(30s).value_or(-1), 0) << echo.output() << "\n--- reader:\n" << reader.output();
+  EXPECT_GE(ecompass::test::count_occurrences(echo.output(), "\nfromfile,"), 5u) << echo.output();
+  // Both components announce themselves under the file's ids on domain 7, nothing on domain 0.
+  ChildProcess status(cmd({"status", "--domain", "7", "--wait", "4"}), path("status.txt"));
+  ASSERT_EQ(status.wait_for(30s).value_or(-1), 0) << status.output();
+  EXPECT_NE(status.output().find("reader-from-file"), std::string::npos) << status.output();
+  EXPECT_NE(status.output().find("fusion-from-file"), std::string::npos) << status.output();
+  ChildProcess other(cmd({"status", "--domain", "0", "--wait", "3"}), path("status0.txt"));
+  other.wait_for(30s);
+  EXPECT_EQ(other.output().find("from-file"), std::string::npos) << other.output();
+}
+
+}  // namespace
