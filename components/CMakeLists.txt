@@ -21,6 +21,7 @@ add_library(ecompass_cli_support STATIC
   cli/atomic_file.cpp
   cli/child_process.cpp
   cli/csv_table.cpp
+  cli/time_text.cpp
   cli/svg_plot.cpp)
 target_include_directories(ecompass_cli_support PUBLIC cli ${CMAKE_CURRENT_BINARY_DIR}/include)
 target_link_libraries(ecompass_cli_support PUBLIC CLI11::CLI11 fmt::fmt PRIVATE ecompass_warnings)

@@ -25,6 +25,7 @@
 #include "ecompassPubSubTypes.h"
 #include "ecompass/calibration/online_calibrator.hpp"
 #include "ecompass/component/common_options.hpp"
+#include "ecompass/component/option_checks.hpp"
 #include "ecompass/component/shutdown.hpp"
 #include "ecompass/component/status_reporter.hpp"
 #include "ecompass/dds/bounded.hpp"
@@ -428,6 +429,7 @@ void add_calibrator_command(CLI::App& app, Command& command) {
   sub->add_flag("--reset", cfg->reset, "Start with no calibration (ignore and replace the saved state)");
   sub->add_option("--send", cfg->send, "Send a command to running calibrators and exit: start-new|reset|reload");
   sub->add_option("--save-period", cfg->save_period_s, "Save the state at least this often while it changes, s")
+      ->check(component::finite_in(0.01, 86400, "s"))
       ->capture_default_str();
   sub->callback([cfg, &command] { command.run = [cfg] { return run_calibrator(*cfg); }; });
 }

@@ -12,11 +12,29 @@
 
 namespace ecompass::cli {
 
-std::string write_file_atomically(const std::string& path, std::string_view content) {
-  namespace fs = std::filesystem;
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path folder_of(const std::string& path) {
   const fs::path target(path);
-  const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
-  std::string tmp = (dir / ("." + target.filename().string() + ".tmpXXXXXX")).string();
+  return target.has_parent_path() ? target.parent_path() : fs::path(".");
+}
+
+void sync_folder(const fs::path& dir) {
+  int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY);
+  if (dfd >= 0) {
+    ::fsync(dfd);  // make the rename durable; failure here does not lose the file
+    ::close(dfd);
+  }
+}
+
+// Writes `content` to a new temporary file beside `path` and syncs it. Sets `tmp` to its name.
+std::string write_temporary(const std::string& path, std::string_view content, std::string& tmp) {
+  const fs::path dir = folder_of(path);
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) return path + ": folder '" + dir.string() + "' does not exist";
+  tmp = (dir / ("." + fs::path(path).filename().string() + ".tmpXXXXXX")).string();
   int fd = ::mkstemp(tmp.data());
   if (fd < 0) return path + ": cannot create temporary file: " + std::strerror(errno);
   auto fail = [&](const char* what) {
@@ -42,20 +60,64 @@ std::string write_file_atomically(const std::string& path, std::string_view cont
     ::unlink(tmp.c_str());
     return path + ": close failed: " + std::strerror(errno);
   }
-  if (::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::string msg = path + ": rename failed: " + std::strerror(errno);
-    ::unlink(tmp.c_str());
-    return msg;
-  }
-  int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY);
-  if (dfd >= 0) {
-    ::fsync(dfd);  // make the rename durable; failure here does not lose the file
-    ::close(dfd);
-  }
   return {};
 }
 
-bool read_file(const std::string& path, std::string& content, std::string& error) {
+}  // namespace
+
+std::string write_file_atomically(const std::string& path, std::string_view content) {
+  OutputFiles out;
+  if (std::string e = out.stage(path, content); !e.empty()) return e;
+  return out.commit();
+}
+
+OutputFiles::~OutputFiles() {
+  for (const Staged& s : staged_) ::unlink(s.temporary.c_str());
+}
+
+std::string OutputFiles::stage(const std::string& path, std::string_view content) {
+  for (const Staged& s : staged_) {
+    if (s.target == path) return path + ": written twice by one command";
+  }
+  std::string tmp;
+  if (std::string e = write_temporary(path, content, tmp); !e.empty()) return e;
+  staged_.push_back({path, tmp});
+  return {};
+}
+
+std::string OutputFiles::commit() {
+  std::string error;
+  for (Staged& s : staged_) {
+    if (!error.empty()) break;
+    if (::rename(s.temporary.c_str(), s.target.c_str()) != 0) {
+      error = s.target + ": rename failed: " + std::strerror(errno);
+    } else {
+      sync_folder(folder_of(s.target));
+      s.temporary.clear();
+    }
+  }
+  for (const Staged& s : staged_) {
+    if (!s.temporary.empty()) ::unlink(s.temporary.c_str());
+  }
+  staged_.clear();
+  return error;
+}
+
+bool read_file(const std::string& path, std::string& content, std::string& error,
+               std::size_t max_bytes) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) {
+    error = path + ": cannot open: " + std::strerror(errno);
+    return false;
+  }
+  if (!S_ISREG(st.st_mode)) {
+    error = path + ": not a regular file";
+    return false;
+  }
+  if (static_cast<std::size_t>(st.st_size) > max_bytes) {
+    error = path + ": larger than " + std::to_string(max_bytes >> 20) + " MiB";
+    return false;
+  }
   std::ifstream in(path, std::ios::binary);
   if (!in) {
     error = path + ": cannot open: " + std::strerror(errno);
@@ -69,6 +131,17 @@ bool read_file(const std::string& path, std::string& content, std::string& error
   }
   content = ss.str();
   return true;
+}
+
+std::string check_not_same_file(const std::string& input, const std::string& input_option,
+                                const std::string& output, const std::string& output_option) {
+  std::error_code ec;
+  if (output.empty() || input.empty() || !fs::exists(output, ec)) return {};
+  if (fs::equivalent(input, output, ec) && !ec) {
+    return output_option + " '" + output + "' is the same file as " + input_option + " '" + input +
+           "': it would be replaced while being read";
+  }
+  return {};
 }
 
 }  // namespace ecompass::cli

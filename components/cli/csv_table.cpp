@@ -9,6 +9,9 @@
 #include <limits>
 #include <sstream>
 #include <stdexcept>
+#include <unordered_set>
+
+#include "time_text.hpp"
 
 namespace ecompass::cli {
 
@@ -42,6 +45,29 @@ bool parse_number(std::string_view cell, double& out) {
   return ec == std::errc() && ptr == cell.data() + cell.size();
 }
 
+// std::getline with a bound: false at the end of input; `too_long` set (and the rest of the
+// line left unread) when the line exceeds `max_bytes`, so a file without newlines (/dev/zero)
+// cannot grow memory without bound.
+bool read_line(std::istream& in, std::string& line, std::size_t max_bytes, bool& too_long) {
+  line.clear();
+  too_long = false;
+  std::streambuf* buf = in.rdbuf();
+  for (;;) {
+    const int c = buf->sbumpc();
+    if (c == std::char_traits<char>::eof()) return !line.empty();
+    if (c == '\n') return true;
+    if (line.size() >= max_bytes) {
+      too_long = true;
+      return true;
+    }
+    line.push_back(static_cast<char>(c));
+  }
+}
+
+std::string at_line(const std::string& path, std::size_t line_no) {
+  return path + ":" + std::to_string(line_no) + ": ";
+}
+
 }  // namespace
 
 std::optional<std::size_t> CsvTable::find(std::string_view name) const {
@@ -73,9 +99,60 @@ std::optional<std::size_t> CsvTable::first_nan(std::string_view name) const {
   return std::nullopt;
 }
 
-CsvReadResult read_csv(const std::string& path) {
+namespace {
+
+// The header line: names, each once, at most `max_columns`.
+std::string read_header(const std::string& path, std::size_t line_no, std::string_view line,
+                        const CsvReadOptions& options, CsvTable& table) {
+  if (line.substr(0, 3) == "\xEF\xBB\xBF") line.remove_prefix(3);  // UTF-8 byte-order mark
+  const auto cells = split(line);
+  if (cells.size() > options.max_columns) {
+    return at_line(path, line_no) + "header has " + std::to_string(cells.size()) +
+           " columns, more than the " + std::to_string(options.max_columns) + " a table may have";
+  }
+  std::unordered_set<std::string_view> seen;
+  for (auto cell : cells) {
+    if (cell.empty()) return at_line(path, line_no) + "empty column name in header";
+    if (!seen.insert(cell).second) return at_line(path, line_no) + "duplicate column '" + std::string(cell) + "'";
+    table.header.emplace_back(cell);
+  }
+  table.columns.resize(table.header.size());
+  for (const std::string& name : options.time_columns) {
+    if (table.find(name)) table.times_ns[name];
+  }
+  return {};
+}
+
+std::string read_row(const std::string& path, std::size_t line_no, std::string_view line, CsvTable& table) {
+  auto cells = split(line);
+  if (cells.size() != table.header.size()) {
+    return at_line(path, line_no) + std::to_string(cells.size()) + " cells, header has " +
+           std::to_string(table.header.size());
+  }
+  for (std::size_t c = 0; c < cells.size(); ++c) {
+    auto time = table.times_ns.find(table.header[c]);
+    if (time != table.times_ns.end()) {
+      const auto ns = parse_seconds_ns(cells[c]);
+      if (!ns) return at_line(path, line_no) + time_refusal("column '" + table.header[c] + "'", cells[c]);
+      time->second.push_back(*ns);
+      table.columns[c].push_back(static_cast<double>(*ns) * 1e-9);
+      continue;
+    }
+    double v = 0;
+    if (!parse_number(cells[c], v)) {
+      return at_line(path, line_no) + "column '" + table.header[c] + "': not a number: '" + std::string(cells[c]) + "'";
+    }
+    table.columns[c].push_back(v);
+  }
+  table.lines.push_back(line_no);
+  return {};
+}
+
+}  // namespace
+
+CsvReadResult read_csv(const std::string& path, const CsvReadOptions& options) {
   CsvReadResult result;
-  std::ifstream in(path);
+  std::ifstream in(path, std::ios::binary);
   if (!in) {
     result.error = path + ": cannot open: " + std::strerror(errno);
     return result;
@@ -83,59 +160,42 @@ CsvReadResult read_csv(const std::string& path) {
   CsvTable table;
   std::string line;
   std::size_t line_no = 0;
-  while (std::getline(in, line)) {
+  bool too_long = false, header_done = false;
+  while (read_line(in, line, options.max_line_bytes, too_long)) {
     ++line_no;
-    if (!trim(line).empty()) break;
+    if (too_long) {
+      result.error = at_line(path, line_no) + "line longer than " +
+                     std::to_string(options.max_line_bytes) + " bytes (not a CSV of this project)";
+      return result;
+    }
+    if (trim(line).empty() || (!header_done && trim(line) == "\xEF\xBB\xBF")) continue;
+    result.error = header_done ? read_row(path, line_no, line, table)
+                               : read_header(path, line_no, trim(line), options, table);
+    if (!result.error.empty()) return result;
+    header_done = true;
   }
-  if (trim(line).empty()) {
-    result.error = path + ": empty file (expected a header line)";
+  if (in.bad()) {
+    result.error = path + ": read failed";
     return result;
   }
-  for (auto cell : split(line)) {
-    std::string name(cell);
-    if (name.empty()) {
-      result.error = path + ":" + std::to_string(line_no) + ": empty column name in header";
-      return result;
-    }
-    if (table.find(name)) {
-      result.error = path + ":" + std::to_string(line_no) + ": duplicate column '" + name + "'";
-      return result;
-    }
-    table.header.push_back(std::move(name));
-  }
-  table.columns.resize(table.header.size());
-  while (std::getline(in, line)) {
-    ++line_no;
-    if (trim(line).empty()) continue;
-    auto cells = split(line);
-    if (cells.size() != table.header.size()) {
-      result.error = path + ":" + std::to_string(line_no) + ": " + std::to_string(cells.size()) +
-                     " cells, header has " + std::to_string(table.header.size());
-      return result;
-    }
-    for (std::size_t c = 0; c < cells.size(); ++c) {
-      double v = 0;
-      if (!parse_number(cells[c], v)) {
-        result.error = path + ":" + std::to_string(line_no) + ": column '" + table.header[c] +
-                       "': not a number: '" + std::string(cells[c]) + "'";
-        return result;
-      }
-      table.columns[c].push_back(v);
-    }
-    table.lines.push_back(line_no);
+  if (!header_done) {
+    result.error = path + ": empty file (expected a header line)";
+    return result;
   }
   result.table = std::move(table);
   return result;
 }
 
-std::string write_csv_atomically(const std::string& path, const std::vector<std::string>& header,
-                                 const std::vector<std::vector<double>>& columns, int precision) {
-  if (header.size() != columns.size()) {
-    return path + ": internal error: header and column count differ";
-  }
-  std::size_t rows = columns.empty() ? 0 : columns.front().size();
+std::string format_csv(const std::vector<std::string>& header,
+                       const std::vector<std::vector<double>>& columns, int precision,
+                       const std::map<std::size_t, std::vector<std::int64_t>>& times_ns) {
+  if (header.size() != columns.size()) throw std::invalid_argument("CSV: header and column count differ");
+  const std::size_t rows = columns.empty() ? 0 : columns.front().size();
   for (const auto& c : columns) {
-    if (c.size() != rows) return path + ": internal error: columns of different length";
+    if (c.size() != rows) throw std::invalid_argument("CSV: columns of different length");
+  }
+  for (const auto& [index, t] : times_ns) {
+    if (index >= columns.size() || t.size() != rows) throw std::invalid_argument("CSV: time column does not fit");
   }
   std::string out;
   out.reserve(rows * columns.size() * 12 + 64);
@@ -144,17 +204,29 @@ std::string write_csv_atomically(const std::string& path, const std::vector<std:
     out += c + 1 < header.size() ? ',' : '\n';
   }
   char buf[64];
+  std::vector<const std::vector<std::int64_t>*> time_of(columns.size(), nullptr);
+  for (const auto& [index, t] : times_ns) time_of[index] = &t;
   for (std::size_t r = 0; r < rows; ++r) {
     for (std::size_t c = 0; c < columns.size(); ++c) {
-      double v = columns[c][r];
-      if (!std::isnan(v)) {
+      if (time_of[c] != nullptr) {
+        out += format_seconds_ns((*time_of[c])[r]);
+      } else if (const double v = columns[c][r]; !std::isnan(v)) {
         auto res = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::general, precision);
         out.append(buf, res.ptr);
       }
       out += c + 1 < columns.size() ? ',' : '\n';
     }
   }
-  return write_file_atomically(path, out);
+  return out;
+}
+
+std::string write_csv_atomically(const std::string& path, const std::vector<std::string>& header,
+                                 const std::vector<std::vector<double>>& columns, int precision) {
+  try {
+    return write_file_atomically(path, format_csv(header, columns, precision));
+  } catch (const std::invalid_argument& e) {
+    return path + ": internal error: " + e.what();
+  }
 }
 
 }  // namespace ecompass::cli

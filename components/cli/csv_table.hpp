@@ -3,6 +3,8 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
+#include <map>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -19,6 +21,9 @@ struct CsvTable {
   std::vector<std::vector<double>> columns;
   // 1-based file line of each row, for error messages.
   std::vector<std::size_t> lines;
+  // Time columns (CsvReadOptions::time_columns) as exact nanoseconds, parsed from the decimal
+  // text (a double keeps only ~0.2 us of an epoch stamp). `columns` holds them in seconds too.
+  std::map<std::string, std::vector<std::int64_t>, std::less<>> times_ns;
 
   std::size_t rows() const { return lines.size(); }
   // Index of the column called `name`, if present.
@@ -31,14 +36,24 @@ struct CsvTable {
   std::optional<std::size_t> first_nan(std::string_view name) const;
 };
 
+struct CsvReadOptions {
+  // Columns holding time in seconds (the project's time rules, README "Time"): parsed exactly to
+  // ns, each within [0, 2100-01-01]; an out-of-range or non-numeric cell is an error naming it.
+  std::vector<std::string> time_columns = {"t_s"};
+  // Bounds that keep a hostile file from hanging or exhausting the reader.
+  std::size_t max_columns = 1024;
+  std::size_t max_line_bytes = 64 * 1024;
+};
+
 struct CsvReadResult {
   std::optional<CsvTable> table;
   std::string error;  // "PATH:LINE: what is wrong" when table is empty
 };
 
 // Reads a comma-separated file with a header line. Errors name the file and line: missing file,
-// empty file, duplicate column names, a row with the wrong number of cells, a non-numeric cell.
-CsvReadResult read_csv(const std::string& path);
+// empty file, duplicate column names, a row with the wrong number of cells, a non-numeric cell,
+// a line or header beyond the bounds in `options`. A UTF-8 byte-order mark is skipped.
+CsvReadResult read_csv(const std::string& path, const CsvReadOptions& options = {});
 
 // Writes rows as CSV with `header`, through a temporary file that is fsync'ed and renamed over
 // `path`, so a reader never sees a half-written file. Returns an error message or empty.
@@ -46,5 +61,13 @@ CsvReadResult read_csv(const std::string& path);
 std::string write_csv_atomically(const std::string& path, const std::vector<std::string>& header,
                                  const std::vector<std::vector<double>>& columns,
                                  int precision = 9);
+
+// The CSV text of `columns` under `header` (`precision` significant digits, NaN as an empty
+// cell). Time columns (`times_ns`, keyed by column index) are written exactly from nanoseconds
+// with 9 decimals and replace the double column of that index. Throws std::invalid_argument on
+// columns of different length.
+std::string format_csv(const std::vector<std::string>& header,
+                       const std::vector<std::vector<double>>& columns, int precision,
+                       const std::map<std::size_t, std::vector<std::int64_t>>& times_ns = {});
 
 }  // namespace ecompass::cli

@@ -24,6 +24,7 @@
 
 #include "commands.hpp"
 #include "csv_table.hpp"
+#include "ecompass/component/option_checks.hpp"
 #include "ecompass/transport/candump.hpp"
 #include "ecompass/transport/dbc.hpp"
 #include "ecompass/transport/mapping.hpp"
@@ -76,6 +77,10 @@ int run_decode(const DecodeConfig& cfg) {
   const std::string map_path =
       cfg.mapping.empty() ? can_dir + "/ecompass_module_classic.yaml" : cfg.mapping;
   if (cfg.window_ms < 0 || !std::isfinite(cfg.window_ms)) return fail("--window-ms must be >= 0");
+  for (const auto& [path, option] : {std::pair{cfg.input, "--input"}, std::pair{dbc_path, "--dbc"},
+                                     std::pair{map_path, "--mapping"}}) {
+    if (const std::string e = check_not_same_file(path, option, cfg.output, "--output"); !e.empty()) return fail(e);
+  }
 
   const auto dbc = tr::load_dbc(dbc_path);
   if (!dbc.database) return fail(dbc.error);
@@ -120,6 +125,7 @@ int run_decode(const DecodeConfig& cfg) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const auto window_ns = static_cast<std::int64_t>(cfg.window_ms * 1e6);
   std::vector<std::vector<double>> columns(10);
+  std::vector<std::int64_t> row_t_ns;  // t_s exactly (written from ns, README "Time rules")
   std::int64_t row_start = 0;
   std::array<bool, tr::kSensorKindCount> filled{};
   bool open = false;
@@ -128,6 +134,7 @@ int run_decode(const DecodeConfig& cfg) {
     row_start = stamp;
     filled = {};
     open = true;
+    row_t_ns.push_back(stamp - t0);
     columns[0].push_back(static_cast<double>(stamp - t0) * 1e-9);
     for (std::size_t c = 1; c < 10; ++c) columns[c].push_back(nan);
   };
@@ -141,10 +148,15 @@ int run_decode(const DecodeConfig& cfg) {
   }
   const std::vector<std::string> header = {"t_s",   "acc_x", "acc_y", "acc_z", "gyr_x",
                                            "gyr_y", "gyr_z", "mag_x", "mag_y", "mag_z"};
-  if (auto e = write_csv_atomically(cfg.output, header, columns, cfg.absolute_time ? 17 : 12); !e.empty())
+  const tr::DecoderCounters c = decoder.counters();
+  // Nothing decoded: an error, and an existing output stays as it was (no header-only file).
+  if (c.samples == 0 || columns[0].empty()) {
+    return fail("no sensor sample decoded from " + cfg.input + (c.samples > 0 ? " for --sensor-id" : "") +
+                "; " + cfg.output + " not written");
+  }
+  if (auto e = write_file_atomically(cfg.output, format_csv(header, columns, 12, {{0, row_t_ns}})); !e.empty())
     return fail(e);
 
-  const tr::DecoderCounters c = decoder.counters();
   std::fprintf(stderr,
                "ecompass decode: %zu log records (%zu malformed lines skipped%s), %llu frames decoded, "
                "%llu samples, %zu rows -> %s\n",
@@ -163,7 +175,6 @@ int run_decode(const DecodeConfig& cfg) {
     std::fprintf(stderr, "ecompass decode: t_s = seconds since %lld.%09lld (the first frame)\n",
                  static_cast<long long>(*first_stamp / 1'000'000'000),
                  static_cast<long long>(*first_stamp % 1'000'000'000));
-  if (c.samples == 0) return fail("no sensor sample decoded from " + cfg.input);
   return kExitOk;
 }
 
@@ -176,9 +187,11 @@ void add_decode_command(CLI::App& app, Command& command) {
   sub->add_option("--output", cfg->output, "CSV: t_s,acc_*,gyr_*,mag_* (m/s^2, rad/s, uT)")->required();
   sub->add_option("--dbc", cfg->dbc, "DBC file (default: deploy/can/ecompass_module_classic.dbc)");
   sub->add_option("--mapping", cfg->mapping, "Mapping YAML (default: deploy/can/ecompass_module_classic.yaml)");
-  sub->add_option("--window-ms", cfg->window_ms, "Samples this close (ms) share a row (default 1)");
+  sub->add_option("--window-ms", cfg->window_ms, "Samples this close (ms) share a row (default 1)")
+      ->check(component::finite_in(0, 1000, "ms"));
   sub->add_option("--interface", cfg->interface, "Only frames logged on this interface");
-  sub->add_option("--sensor-id", cfg->sensor_id, "Only samples of this sensor_id");
+  sub->add_option("--sensor-id", cfg->sensor_id, "Only samples of this sensor_id")
+      ->check(component::integer_in(0, 4294967295LL));
   sub->add_flag("--absolute-time", cfg->absolute_time, "t_s in seconds since the epoch");
   sub->callback([cfg, &command] { command.run = [cfg] { return run_decode(*cfg); }; });
 }

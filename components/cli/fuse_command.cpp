@@ -29,6 +29,7 @@
 #include "ecompass/fusion/attitude_estimator.hpp"
 #include "ecompass/fusion/rotation.hpp"
 #include "svg_plot.hpp"
+#include "time_text.hpp"
 
 namespace ecompass::cli {
 
@@ -59,9 +60,13 @@ Eigen::Vector3d row_vector(const CsvTable& t, const std::vector<std::string>& na
 
 std::string line_of(const CsvTable& t, std::size_t row) { return std::to_string(t.lines[row]); }
 
-std::string write_plot(const FuseConfig& cfg, const CsvTable& t, const std::vector<std::vector<double>>& out) {
+// The SVG of heading, pitch and roll over time (seconds since the first row, so an epoch-based
+// t_s still plots with its detail).
+std::string render_plot(const FuseConfig& cfg, const CsvTable& t, const std::vector<std::vector<double>>& out,
+                        const std::vector<std::int64_t>& t_ns) {
   SvgPlot plot(900, 780, "ecompass fuse: " + cfg.input);
-  const std::vector<double>& ts = out[0];
+  std::vector<double> ts(t_ns.size());
+  for (std::size_t i = 0; i < ts.size(); ++i) ts[i] = static_cast<double>(t_ns[i] - t_ns.front()) * 1e-9;
   const bool truth = t.missing(kTruth).empty();
   std::vector<double> th, tp, tr;
   if (truth) {
@@ -94,7 +99,7 @@ std::string write_plot(const FuseConfig& cfg, const CsvTable& t, const std::vect
       SvgPlot::range(all, p.y_min, p.y_max);
     }
     p.title = names[k];
-    p.x_label = "t (s)";
+    p.x_label = "t since the first row (s)";
     p.y_label = names[k];
     const int id = plot.add_panel(p);
     const std::vector<double>& est = out[k == 0 ? 1 : (k == 1 ? 2 : 3)];
@@ -103,7 +108,7 @@ std::string write_plot(const FuseConfig& cfg, const CsvTable& t, const std::vect
     if (k == 0) plot.points(id, ts, est, "#1f77b4", 0.8, "estimate");
     else plot.line(id, ts, est, "#1f77b4", 1.0, "estimate");
   }
-  return plot.save(cfg.plot);
+  return plot.str();
 }
 
 // Row i of the output columns (see the header in run_fuse) from estimate e.
@@ -161,17 +166,25 @@ int run_fuse(const FuseConfig& cfg) {
     params.declination_deg = *cfg.declination_deg;
   }
 
-  // Time: finite, strictly increasing, no gaps.
+  for (const auto& [output, option] : {std::pair{cfg.output, "--output"}, std::pair{cfg.plot, "--plot"}}) {
+    for (const auto& [input, in_option] : {std::pair{cfg.input, "--input"}, std::pair{cfg.calibration, "--calibration"}}) {
+      if (const std::string e = check_not_same_file(input, in_option, output, option); !e.empty()) return fail(e);
+    }
+  }
+  if (!cfg.plot.empty() && cfg.plot == cfg.output) return fail("--plot and --output name the same file");
+
+  // Time (README, "Time rules"): exact ns from the text, in range (read_csv), strictly
+  // increasing, no gaps.
+  const std::vector<std::int64_t>& t_ns = t.times_ns.at("t_s");
   const std::vector<double>& ts = t.column("t_s");
-  for (std::size_t i = 0; i < t.rows(); ++i) {
-    if (!std::isfinite(ts[i])) return fail(cfg.input + ":" + line_of(t, i) + ": t_s is not a number");
-    if (i > 0 && !(ts[i] > ts[i - 1]))
-      return fail(cfg.input + ":" + line_of(t, i) + ": time is not increasing (t_s " + std::to_string(ts[i]) +
-                  " after " + std::to_string(ts[i - 1]) + ")");
+  for (std::size_t i = 1; i < t.rows(); ++i) {
+    if (t_ns[i] <= t_ns[i - 1])
+      return fail(cfg.input + ":" + line_of(t, i) + ": time is not increasing (t_s " + format_seconds_ns(t_ns[i]) +
+                  " after " + format_seconds_ns(t_ns[i - 1]) + ")");
   }
   if (t.rows() > 2) {
     std::vector<double> dts(t.rows() - 1);
-    for (std::size_t i = 1; i < t.rows(); ++i) dts[i - 1] = ts[i] - ts[i - 1];
+    for (std::size_t i = 1; i < t.rows(); ++i) dts[i - 1] = static_cast<double>(t_ns[i] - t_ns[i - 1]) * 1e-9;
     std::vector<double> sorted = dts;
     std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(sorted.size() / 2), sorted.end());
     const double median = sorted[sorted.size() / 2];
@@ -213,20 +226,19 @@ int run_fuse(const FuseConfig& cfg) {
   }
   std::size_t nan_rows = 0, first_nan_row = 0;
   for (std::size_t i = 0; i < t.rows(); ++i) {
-    const std::int64_t t_ns = std::llround(ts[i] * 1e9);
     bool row_nan = false;
     if (have_gyro) {
       const Eigen::Vector3d w = row_vector(t, kGyro, i);
       row_nan |= !w.allFinite();
-      estimator.update_gyro(t_ns, w);
+      estimator.update_gyro(t_ns[i], w);
     }
     const Eigen::Vector3d f = row_vector(t, kAccel, i);
     row_nan |= !f.allFinite();
-    estimator.update_accel(t_ns, f);
+    estimator.update_accel(t_ns[i], f);
     Eigen::Vector3d m = row_vector(t, kMag, i);
     row_nan |= !m.allFinite();
     if (calibration && m.allFinite()) m = calibration->apply(m);
-    estimator.update_mag(t_ns, m);
+    estimator.update_mag(t_ns[i], m);
     if (row_nan && nan_rows++ == 0) first_nan_row = i;
 
     const fusion::AttitudeEstimate e = estimator.estimate();
@@ -249,10 +261,14 @@ int run_fuse(const FuseConfig& cfg) {
 
   const std::vector<std::string> header = {"t_s", "heading_deg", "pitch_deg", "roll_deg", "qw", "qx",
                                            "qy", "qz", "heading_sigma_deg", "flags"};
-  if (const std::string err = write_csv_atomically(cfg.output, header, out, 10); !err.empty()) return fail(err);
+  // Both outputs are staged first: a plot that cannot be written leaves the CSV untouched too.
+  OutputFiles outputs;
+  if (const std::string err = outputs.stage(cfg.output, format_csv(header, out, 10, {{0, t_ns}})); !err.empty())
+    return fail(err);
   if (!cfg.plot.empty()) {
-    if (const std::string err = write_plot(cfg, t, out); !err.empty()) return fail(err);
+    if (const std::string err = outputs.stage(cfg.plot, render_plot(cfg, t, out, t_ns)); !err.empty()) return fail(err);
   }
+  if (const std::string err = outputs.commit(); !err.empty()) return fail(err);
   std::fprintf(stderr, "ecompass fuse: %zu rows, filter %s%s%s -> %s\n", t.rows(),
                std::string(fusion::to_string(params.filter)).c_str(),
                params.filter == fusion::FilterKind::kKf ? " (no gyroscope)" : "",

@@ -35,6 +35,8 @@
 #include "atomic_file.hpp"
 #include "commands.hpp"
 #include "csv_table.hpp"
+#include "time_text.hpp"
+#include "ecompass/component/option_checks.hpp"
 #include "ecompass/component/shutdown.hpp"
 #include "ecompass/fusion/world_magnetic_model.hpp"
 #include "ecompass/sim/frame_generator.hpp"
@@ -65,7 +67,7 @@ struct SimConfig {
   std::string hard_iron, soft_iron;
   std::vector<std::string> disturbances;
   bool ideal = false;
-  std::optional<double> start_time_s;
+  std::string start_time;  // seconds since the epoch, parsed exactly (README, "Time rules")
   double speed = 1.0;
   bool quiet = false;
 };
@@ -127,25 +129,41 @@ std::optional<sim::SimParams> make_params(const SimConfig& cfg, std::string& err
     const auto v = parse_numbers(cfg.hard_iron, 3, "--hard-iron", error);
     if (!v) return std::nullopt;
     p.hard_iron_ut = Eigen::Vector3d((*v)[0], (*v)[1], (*v)[2]);
+    if (p.hard_iron_ut.cwiseAbs().maxCoeff() > 10000.0) {
+      error = "--hard-iron: each component within +-10000 uT";
+      return std::nullopt;
+    }
   }
   if (!cfg.soft_iron.empty()) {
     const auto v = parse_numbers(cfg.soft_iron, 9, "--soft-iron", error);
     if (!v) return std::nullopt;
     for (int i = 0; i < 9; ++i) p.soft_iron(i / 3, i % 3) = (*v)[static_cast<std::size_t>(i)];
+    // A sensor's soft iron scales and shears; it does not mirror the field (det <= 0) or blow it up.
+    if (!(p.soft_iron.determinant() > 1e-3) || p.soft_iron.cwiseAbs().maxCoeff() > 100.0) {
+      error = "--soft-iron: entries within +-100 and a positive determinant (no reflection), got det " +
+              std::to_string(p.soft_iron.determinant());
+      return std::nullopt;
+    }
   }
   for (const auto& text : cfg.disturbances) {
     const auto v = parse_numbers(text, 5, "--disturbance", error);
     if (!v) return std::nullopt;
-    if (!((*v)[1] > 0.0)) {
-      error = "--disturbance " + text + ": duration must be > 0 s";
+    if (!((*v)[1] > 0.0) || (*v)[0] < 0.0 || (*v)[1] > 1e6 ||
+        Eigen::Vector3d((*v)[2], (*v)[3], (*v)[4]).cwiseAbs().maxCoeff() > 10000.0) {
+      error = "--disturbance " + text + ": start >= 0 s, duration in (0, 1e6] s, field within +-10000 uT";
       return std::nullopt;
     }
     p.disturbances.push_back({(*v)[0], (*v)[1], Eigen::Vector3d((*v)[2], (*v)[3], (*v)[4])});
   }
   p.sensor_errors = !cfg.ideal;
   p.seed = cfg.seed;
-  if (cfg.start_time_s) {
-    p.start_ns = static_cast<std::int64_t>(std::llround(*cfg.start_time_s * 1e9));
+  if (!cfg.start_time.empty()) {
+    const auto start = parse_seconds_ns(cfg.start_time);
+    if (!start) {
+      error = time_refusal("--start-time", cfg.start_time);
+      return std::nullopt;
+    }
+    p.start_ns = *start;
   } else if (!cfg.can.empty()) {
     p.start_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
                      std::chrono::system_clock::now().time_since_epoch())
@@ -171,7 +189,7 @@ std::optional<sim::SimParams> make_params(const SimConfig& cfg, std::string& err
     auto wmm = fusion::WorldMagneticModel::load(error);
     if (!wmm) return std::nullopt;
     const std::int64_t when_ns =
-        (cfg.start_time_s || !cfg.can.empty())
+        (!cfg.start_time.empty() || !cfg.can.empty())
             ? p.start_ns
             : std::chrono::duration_cast<std::chrono::nanoseconds>(
                   std::chrono::system_clock::now().time_since_epoch())
@@ -184,6 +202,11 @@ std::optional<sim::SimParams> make_params(const SimConfig& cfg, std::string& err
     const fusion::GeomagneticField f =
         wmm->field(year, (*v)[0], (*v)[1], v->size() > 2 ? (*v)[2] : 0.0);
     p.field = {f.total_nT * 1e-3, f.inclination_deg, f.declination_deg};
+  }
+  // The last frame's stamp must still be a valid time (README, "Time rules").
+  if (p.start_ns > kLatestStampNs - static_cast<std::int64_t>(cfg.duration_s * 1e9)) {
+    error = "--start-time + --duration: the run would end after 2100-01-01 (the latest valid stamp)";
+    return std::nullopt;
   }
   return p;
 }
@@ -215,18 +238,21 @@ class TruthTable {
                           t.field_body.x(), t.field_body.y(), t.field_body.z(),
                           t.disturbance_ned.x(), t.disturbance_ned.y(), t.disturbance_ned.z()};
     for (std::size_t i = 0; i < columns_.size(); ++i) columns_[i].push_back(row[i]);
+    t_ns_.push_back(std::llround(t.t_s * 1e9));
+    epoch_ns_.push_back(t.stamp_ns);
   }
   std::size_t rows() const { return columns_[0].size(); }
   // `epoch_shift_ns` is added to t_epoch_s (see run_sim: the live bus time of the frames).
-  std::string write(const std::string& path, std::int64_t epoch_shift_ns = 0) const {
-    auto columns = columns_;
-    for (auto& t : columns[1]) t += static_cast<double>(epoch_shift_ns) * 1e-9;
-    // 16 significant digits keep microseconds of an epoch-based t_s.
-    return write_csv_atomically(path, header(), columns, 16);
+  // The CSV text; t_s and t_epoch_s are written exactly from nanoseconds.
+  std::string csv(std::int64_t epoch_shift_ns = 0) const {
+    auto epoch = epoch_ns_;
+    for (auto& t : epoch) t += epoch_shift_ns;
+    return format_csv(header(), columns_, 16, {{0, t_ns_}, {1, epoch}});
   }
 
  private:
   std::vector<std::vector<double>> columns_;
+  std::vector<std::int64_t> t_ns_, epoch_ns_;
 };
 
 int run_sim(const SimConfig& cfg) {
@@ -286,7 +312,7 @@ int run_sim(const SimConfig& cfg) {
     if (sender) {
       worst_late_ns = std::max<std::int64_t>(worst_late_ns,
                                              pacer.wait_until_due(f->frame.stamp_ns).count());
-      if (frames == 0 && !cfg.start_time_s) {
+      if (frames == 0 && cfg.start_time.empty()) {
         truth_shift_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
                              std::chrono::system_clock::now().time_since_epoch())
                              .count() -
@@ -305,15 +331,16 @@ int run_sim(const SimConfig& cfg) {
     ++frames;
   }
 
+  // The log and the truth are staged together: one that cannot be written leaves both untouched.
+  OutputFiles outputs;
   if (!cfg.output.empty()) {
     if (!writer.ok()) return fail("cannot format the log");
-    error = write_file_atomically(cfg.output, log.str());
-    if (!error.empty()) return fail(error);
+    if (error = outputs.stage(cfg.output, log.str()); !error.empty()) return fail(error);
   }
   if (!cfg.truth.empty()) {
-    error = truth.write(cfg.truth, truth_shift_ns);
-    if (!error.empty()) return fail(error);
+    if (error = outputs.stage(cfg.truth, truth.csv(truth_shift_ns)); !error.empty()) return fail(error);
   }
+  if (error = outputs.commit(); !error.empty()) return fail(error);
   if (!cfg.quiet) {
     std::printf("ecompass sim: field %.2f uT, dip %.2f deg, declination %.2f deg\n",
                 params->field.strength_ut, params->field.dip_deg, params->field.declination_deg);
@@ -344,7 +371,8 @@ void add_sim_command(CLI::App& app, Command& command) {
   for (const auto& n : sim::scenario_names()) names += (names.empty() ? "" : "|") + n;
   sub->add_option("--scenario", cfg->scenario, "Trajectory: " + names +
                   " (demo: calibration tumble, then a drive)")->capture_default_str();
-  sub->add_option("--duration", cfg->duration_s, "Length, s")->capture_default_str();
+  sub->add_option("--duration", cfg->duration_s, "Length, s")
+      ->check(component::finite_in(0.001, 604800, "s"))->capture_default_str();
   sub->add_option("--seed", cfg->seed, "Noise seed (same seed, same output)")->capture_default_str();
   auto* out = sub->add_option("--output", cfg->output, "candump log to write (-l format)");
   auto* can = sub->add_option("--can", cfg->can, "SocketCAN interface to send onto, paced live");
@@ -355,23 +383,36 @@ void add_sim_command(CLI::App& app, Command& command) {
   sub->add_option("--mapping", cfg->mapping, "Mapping YAML (default: deploy/can reference module)");
   sub->add_option("--interface-name", cfg->interface_name, "Interface name written in the log")
       ->capture_default_str();
-  sub->add_option("--accel-rate", cfg->accel_rate, "Accelerometer rate, Hz (default 200)");
-  sub->add_option("--gyro-rate", cfg->gyro_rate, "Gyroscope rate, Hz (default: accel rate)");
-  sub->add_option("--mag-rate", cfg->mag_rate, "Magnetometer rate, Hz (default 100; FD: accel rate)");
-  sub->add_option("--field-ut", cfg->field_ut, "Earth field strength, uT (default 50)");
-  sub->add_option("--dip-deg", cfg->dip_deg, "Inclination, deg, positive down (default 60)");
+  sub->add_option("--accel-rate", cfg->accel_rate, "Accelerometer rate, Hz (default 200)")
+      ->check(component::finite_in(1, 10000, "Hz"));
+  sub->add_option("--gyro-rate", cfg->gyro_rate, "Gyroscope rate, Hz (default: accel rate)")
+      ->check(component::finite_in(1, 10000, "Hz"));
+  sub->add_option("--mag-rate", cfg->mag_rate, "Magnetometer rate, Hz (default 100; FD: accel rate)")
+      ->check(component::finite_in(1, 10000, "Hz"));
+  sub->add_option("--field-ut", cfg->field_ut, "Earth field strength, uT (default 50)")
+      ->check(component::finite_in(1, 1000, "uT"));
+  sub->add_option("--dip-deg", cfg->dip_deg, "Inclination, deg, positive down (default 60)")
+      ->check(component::finite_in(-90, 90, "deg"));
   sub->add_option("--declination-deg", cfg->declination_deg,
-                  "Declination, deg, positive east (default 0)");
+                  "Declination, deg, positive east (default 0)")
+      ->check(component::finite_in(-180, 180, "deg"));
   sub->add_option("--position", cfg->position,
                   "LAT,LON[,HEIGHT_M]: field from the World Magnetic Model instead");
-  sub->add_option("--year", cfg->year, "Decimal year for --position (default: start time or now)");
+  sub->add_option("--year", cfg->year, "Decimal year for --position (default: start time or now)")
+      ->check(component::finite_in(1900, 2100));
   sub->add_option("--heading-deg", cfg->heading_deg, "True heading at the start, deg")
+      ->check(component::finite_in(-360, 360, "deg"))
       ->capture_default_str();
-  sub->add_option("--pitch-deg", cfg->pitch_deg, "Tilt of static/turntable: pitch, deg");
-  sub->add_option("--roll-deg", cfg->roll_deg, "Tilt of static/turntable: roll, deg");
-  sub->add_option("--rate-deg-s", cfg->rate_deg_s, "Turntable rate, deg/s (default 20)");
-  sub->add_option("--vibration", cfg->vibration, "Drive vibration scale (0: none)")->capture_default_str();
+  sub->add_option("--pitch-deg", cfg->pitch_deg, "Tilt of static/turntable: pitch, deg")
+      ->check(component::finite_in(-90, 90, "deg"));
+  sub->add_option("--roll-deg", cfg->roll_deg, "Tilt of static/turntable: roll, deg")
+      ->check(component::finite_in(-180, 180, "deg"));
+  sub->add_option("--rate-deg-s", cfg->rate_deg_s, "Turntable rate, deg/s (default 20)")
+      ->check(component::finite_in(-3600, 3600, "deg/s"));
+  sub->add_option("--vibration", cfg->vibration, "Drive vibration scale (0: none)")
+      ->check(component::finite_in(0, 100))->capture_default_str();
   sub->add_option("--demo-tumble", cfg->demo_tumble_s, "Demo: tumble length before the drive, s")
+      ->check(component::finite_in(0, 3600, "s"))
       ->capture_default_str();
   sub->add_option("--hard-iron", cfg->hard_iron, "Hard iron X,Y,Z, uT (default 18,-9.5,31)");
   sub->add_option("--soft-iron", cfg->soft_iron,
@@ -381,9 +422,11 @@ void add_sim_command(CLI::App& app, Command& command) {
                   "envelope; repeatable")
       ->take_all();
   sub->add_flag("--ideal", cfg->ideal, "No sensor errors: no noise, bias, hard or soft iron");
-  sub->add_option("--start-time", cfg->start_time_s,
-                  "Stamp of t = 0, s since the epoch (default: 0 for --output, now for --can)");
-  sub->add_option("--speed", cfg->speed, "Live pacing: 2 = twice real time")->capture_default_str();
+  sub->add_option("--start-time", cfg->start_time,
+                  "Stamp of t = 0, s since the epoch, 0 to 4102444800 (default: 0 for --output, now "
+                  "for --can)");
+  sub->add_option("--speed", cfg->speed, "Live pacing: 2 = twice real time")
+      ->check(component::finite_in(0.001, 1000))->capture_default_str();
   sub->add_flag("--quiet", cfg->quiet, "No summary line");
   sub->callback([cfg, &command] { command.run = [cfg] { return run_sim(*cfg); }; });
 }

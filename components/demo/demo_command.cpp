@@ -19,6 +19,7 @@
 #include "ecompass.h"
 #include "ecompassPubSubTypes.h"
 #include "ecompass/component/common_options.hpp"
+#include "ecompass/component/option_checks.hpp"
 #include "ecompass/component/shutdown.hpp"
 #include "ecompass/dds/participant.hpp"
 #include "ecompass/dds/time.hpp"
@@ -231,7 +232,8 @@ void add_demo_command(CLI::App& app, Command& command) {
   auto* sub = app.add_subcommand("demo", "Run simulator, reader, calibrator and fusion on loopback and show the heading live");
   component::add_common_options(*sub, cfg->common);
   sub->add_option("--can", cfg->can, "Read this SocketCAN interface instead of the simulator");
-  sub->add_option("--sim-duration", cfg->sim_duration, "Length of the simulated motion, s")->capture_default_str();
+  sub->add_option("--sim-duration", cfg->sim_duration, "Length of the simulated motion, s")
+      ->check(component::finite_in(1, 604800, "s"))->capture_default_str();
   sub->add_option("--seed", cfg->seed, "Simulator seed")->capture_default_str();
   sub->add_option("--filter", cfg->filter, "kf | ekf | ukf")->capture_default_str();
   sub->add_flag("--plain", cfg->plain, "No in-place redraw: a block of lines per second");

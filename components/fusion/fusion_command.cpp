@@ -18,6 +18,7 @@
 #include "ecompass.h"
 #include "ecompassPubSubTypes.h"
 #include "ecompass/component/common_options.hpp"
+#include "ecompass/component/option_checks.hpp"
 #include "ecompass/component/status_reporter.hpp"
 #include "ecompass/dds/bounded.hpp"
 #include "ecompass/dds/data_callback.hpp"
@@ -65,8 +66,10 @@ int run_fusion(FusionConfig& cfg) {
   fusion::AttitudeEstimator estimator(params);
   if (!std::isnan(cfg.declination_deg)) estimator.set_declination_deg(cfg.declination_deg);
   if (!cfg.position.empty()) {
-    if (cfg.position.size() != 3) {
-      spdlog::error("--position: expected LAT LON HEIGHT_M");
+    if (cfg.position.size() != 3 || std::abs(cfg.position[0]) > 90.0 || std::abs(cfg.position[1]) > 360.0 ||
+        cfg.position[2] < -11000.0 || cfg.position[2] > 1e5) {
+      spdlog::error("--position: expected LAT LON HEIGHT_M with latitude in [-90, 90] deg, longitude in "
+                    "[-360, 360] deg, height in [-11000, 100000] m");
       return kExitUsage;
     }
     std::string error;
@@ -290,13 +293,17 @@ void add_fusion_command(CLI::App& app, Command& command) {
   auto* sub = app.add_subcommand("fusion", "Tilt-compensated, Kalman-filtered heading over DDS");
   component::add_common_options(*sub, cfg->common);
   sub->add_option("--filter", cfg->filter, "kf | ekf | ukf")->capture_default_str();
-  sub->add_option("--declination-deg", cfg->declination_deg, "Magnetic declination, east positive");
+  sub->add_option("--declination-deg", cfg->declination_deg, "Magnetic declination, east positive")
+      ->check(component::finite_in(-180, 180, "deg"));
   sub->add_option("--position", cfg->position, "LAT LON HEIGHT_M: declination from the World Magnetic Model")
+      ->check(component::finite_in(-1e6, 1e6))
       ->expected(3);
   sub->add_option("--strength", cfg->strength, "Ownership strength of ecompass/heading (highest live wins)")
       ->capture_default_str();
-  sub->add_option("--align-window", cfg->align_window_s, "An input silent this long (wall time) stops holding the others back in time alignment, s")->capture_default_str();
+  sub->add_option("--align-window", cfg->align_window_s, "An input silent this long (wall time) stops holding the others back in time alignment, s")
+      ->check(component::finite_in(0.001, 60, "s"))->capture_default_str();
   sub->add_option("--stale-after", cfg->stale_after_s, "An input silent this long is stale, s")
+      ->check(component::finite_in(0.001, 3600, "s"))
       ->capture_default_str();
   sub->callback([cfg, &command] { command.run = [cfg] { return run_fusion(*cfg); }; });
 }

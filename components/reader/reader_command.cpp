@@ -15,6 +15,7 @@
 #include "ecompass.h"
 #include "ecompassPubSubTypes.h"
 #include "ecompass/component/common_options.hpp"
+#include "ecompass/component/option_checks.hpp"
 #include "ecompass/component/shutdown.hpp"
 #include "ecompass/component/status_reporter.hpp"
 #include "ecompass/dds/bounded.hpp"
@@ -313,16 +314,23 @@ void add_reader_command(CLI::App& app, Command& command) {
   sub->add_option("--candump", cfg->candump, "Replay a candump log instead of a live bus");
   sub->add_flag("--pace", cfg->pace, "Replay the log paced by its timestamps");
   sub->add_option("--speed", cfg->speed, "Pace factor for --pace and --sim (0 with --sim: as fast as possible)")
+      ->check(component::finite_in(0, 1000))
       ->capture_default_str();
   sub->add_option("--sim", cfg->sim, "Run the simulator in-process with this scenario");
-  sub->add_option("--sim-duration", cfg->sim_duration, "Simulated motion length, s")->capture_default_str();
+  sub->add_option("--sim-duration", cfg->sim_duration, "Simulated motion length, s")
+      ->check(component::finite_in(0.001, 604800, "s"))->capture_default_str();
   sub->add_option("--seed", cfg->seed, "Simulator seed")->capture_default_str();
-  sub->add_option("--sim-start", cfg->sim_start_s, "Simulator t=0 as epoch seconds (default: now)");
-  sub->add_option("--mag-rate", cfg->mag_rate, "Simulated magnetometer rate, Hz")->capture_default_str();
-  sub->add_option("--accel-rate", cfg->accel_rate, "Simulated accelerometer rate, Hz")->capture_default_str();
-  sub->add_option("--gyro-rate", cfg->gyro_rate, "Simulated gyroscope rate, Hz")->capture_default_str();
+  sub->add_option("--sim-start", cfg->sim_start_s, "Simulator t=0 as epoch seconds (default: now)")
+      ->check(component::finite_in(0, 4102444800.0 - 604800.0, "s since the epoch"));
+  sub->add_option("--mag-rate", cfg->mag_rate, "Simulated magnetometer rate, Hz")
+      ->check(component::finite_in(1, 10000, "Hz"))->capture_default_str();
+  sub->add_option("--accel-rate", cfg->accel_rate, "Simulated accelerometer rate, Hz")
+      ->check(component::finite_in(1, 10000, "Hz"))->capture_default_str();
+  sub->add_option("--gyro-rate", cfg->gyro_rate, "Simulated gyroscope rate, Hz")
+      ->check(component::finite_in(1, 10000, "Hz"))->capture_default_str();
   sub->add_option("--wait-subscribers", cfg->wait_subscribers_s,
-                  "Seconds to wait for subscribers before replaying (default 5 for --candump/--sim, 0 for --can)");
+                  "Seconds to wait for subscribers before replaying (default 5 for --candump/--sim, 0 for --can)")
+      ->check(component::finite_in(0, 3600, "s"));
   sub->add_flag("--fd", cfg->fd, "Use the CAN FD variant of the reference module");
   sub->add_option("--dbc", cfg->dbc, "DBC file (default: the reference module in deploy/can/)");
   sub->add_option("--mapping", cfg->mapping, "Signal mapping YAML (default: the reference module)");

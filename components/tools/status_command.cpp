@@ -13,6 +13,7 @@
 
 #include "commands.hpp"
 #include "ecompass/component/common_options.hpp"
+#include "ecompass/component/option_checks.hpp"
 #include "ecompass/dds/participant.hpp"
 #include "ecompass/dds/time.hpp"
 #include "ecompass/dds/topics.hpp"
@@ -105,7 +106,8 @@ void add_status_command(CLI::App& app, Command& command) {
   auto cfg = std::make_shared<StatusConfig>();
   auto* sub = app.add_subcommand("status", "List the ecompass components on the domain with their health");
   component::add_common_options(*sub, cfg->common, /*with_sensor=*/false);
-  sub->add_option("--wait", cfg->wait_s, "Seconds to listen for status samples")->capture_default_str();
+  sub->add_option("--wait", cfg->wait_s, "Seconds to listen for status samples")
+      ->check(component::finite_in(0, 3600, "s"))->capture_default_str();
   sub->callback([cfg, &command] { command.run = [cfg] { return run_status(*cfg); }; });
 }
 

@@ -35,3 +35,6 @@ ecompass_add_test(fusion_cli_test SOURCES fusion_cli_test.cpp
 add_dependencies(fusion_cli_test ecompass)  # runs build/bin/ecompass fuse
 ecompass_add_test(yaml_config_test SOURCES yaml_config_test.cpp LIBS ecompass_test_support)
 add_dependencies(yaml_config_test ecompass)  # runs build/bin/ecompass COMPONENT --config
+# offline commands under hostile input (issue 14): time rules, option ranges, outputs on error
+ecompass_add_test(cli_input_test SOURCES cli_input_test.cpp LIBS ecompass_test_support ecompass_cli_support)
+add_dependencies(cli_input_test ecompass)  # runs build/bin/ecompass fuse/sim/decode

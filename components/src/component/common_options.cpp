@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "ecompass.h"
+#include "ecompass/component/option_checks.hpp"
 #include "ecompass/component/shutdown.hpp"
 #include "ecompass/component/yaml_config.hpp"
 
@@ -36,7 +37,7 @@ void add_common_options(CLI::App& app, CommonOptions& o, bool with_sensor) {
       ->capture_default_str();
   app.add_option("--samples", o.samples, "Stop after this many output samples (0: run until stopped)");
   app.add_option("--duration", o.duration_s, "Stop after this many seconds (0: run until stopped)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(finite_in(0, 1e9, "s"));
 }
 
 void finalize(CommonOptions& o, const std::string& kind, const std::string& identity) {

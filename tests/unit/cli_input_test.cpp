@@ -1,0 +1,202 @@
+// Hostile and unusual input to the offline commands (issue 14): time out of range or at epoch
+// scale, options outside their range or NaN, outputs that cannot be written, the same file as
+// input and output, and files built to hang or exhaust the reader. Each case is refused with a
+// message naming what was wrong, and no previous output is replaced.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "csv_table.hpp"
+#include "process.hpp"
+#include "time_text.hpp"
+
+namespace {
+
+using ecompass::cli::format_seconds_ns;
+using ecompass::cli::parse_seconds_ns;
+using ecompass::test::CommandRun;
+
+TEST(TimeText, ParsesDecimalSecondsExactly) {
+  EXPECT_EQ(parse_seconds_ns("1700000000.123456789"), 1'700'000'000'123'456'789LL);
+  EXPECT_EQ(parse_seconds_ns("0.5"), 500'000'000LL);
+  EXPECT_EQ(parse_seconds_ns("+12"), 12'000'000'000LL);
+  EXPECT_EQ(parse_seconds_ns("1.5e-3"), 1'500'000LL);
+  EXPECT_EQ(parse_seconds_ns("1.7e9"), 1'700'000'000'000'000'000LL);
+  EXPECT_EQ(parse_seconds_ns("0.0000000014"), 1LL);  // rounded to the nearest ns
+  EXPECT_EQ(parse_seconds_ns("4102444800"), 4'102'444'800'000'000'000LL);
+  for (const char* bad : {"", ".", "-1", "1e10", "4102444800.000000001", "nan", "inf", "0x10", "1,5",
+                          "12a", "1e", "99999999999999999999999"}) {
+    EXPECT_FALSE(parse_seconds_ns(bad).has_value()) << bad;
+  }
+  EXPECT_EQ(format_seconds_ns(1'700'000'000'000'000'001LL), "1700000000.000000001");
+  EXPECT_EQ(parse_seconds_ns(format_seconds_ns(123'456'789LL)), 123'456'789LL);
+}
+
+class CliInput : public ::testing::Test {
+ protected:
+  std::string dir_ = ecompass::test::make_temp_dir("cli_input");
+  std::string path(const std::string& name) const { return dir_ + "/" + name; }
+  CommandRun ecompass(const std::vector<std::string>& args) const {
+    return ecompass::test::run_ecompass(args, dir_);
+  }
+  std::string write(const std::string& name, const std::string& text) const {
+    std::ofstream(path(name)) << text;
+    return path(name);
+  }
+  static std::string read(const std::string& p) { return ecompass::test::read_text(p); }
+
+  // A level, still sensor at 100 Hz, heading 30 deg, starting at `t0` ("0" or an epoch stamp).
+  std::string still_csv(const std::string& name, long long t0_s, int rows) const {
+    std::ostringstream out;
+    out << "t_s,acc_x,acc_y,acc_z,gyr_x,gyr_y,gyr_z,mag_x,mag_y,mag_z\n";
+    const double h = 30.0 * M_PI / 180.0, bh = 25.0, bz = 40.0;
+    for (int i = 0; i < rows; ++i) {
+      out << t0_s << "." << (i % 100 < 10 ? "0" : "") << (i % 100) << "0000000";
+      out << ",0,0,-9.81,0,0,0," << bh * std::cos(h) << "," << -bh * std::sin(h)
+          << "," << bz << "\n";
+    }
+    return write(name, out.str());
+  }
+};
+
+TEST_F(CliInput, FuseKeepsEpochStampsExactAndAgreesWithRelativeTime) {
+  // 1 s at 100 Hz: rows at t0 + i/100 (only the first second, so the text above is exact).
+  const auto rel = still_csv("rel.csv", 0, 100);
+  const auto abs = still_csv("abs.csv", 1'700'000'000, 100);
+  ASSERT_EQ(ecompass({"fuse", "--input", rel, "--output", path("rel_out.csv")}).status, 0);
+  const CommandRun r = ecompass({"fuse", "--input", abs, "--output", path("abs_out.csv")});
+  ASSERT_EQ(r.status, 0) << r.output;
+  const auto a = ecompass::cli::read_csv(path("abs_out.csv"));
+  const auto b = ecompass::cli::read_csv(path("rel_out.csv"));
+  ASSERT_TRUE(a.table && b.table) << a.error << b.error;
+  const auto& ta = a.table->times_ns.at("t_s");
+  ASSERT_EQ(ta.size(), 100u);
+  for (std::size_t i = 0; i < ta.size(); ++i) {
+    EXPECT_EQ(ta[i], 1'700'000'000'000'000'000LL + static_cast<long long>(i) * 10'000'000LL) << i;
+  }
+  const auto& ha = a.table->column("heading_deg");
+  const auto& hb = b.table->column("heading_deg");
+  for (std::size_t i = 0; i < ha.size(); ++i) EXPECT_NEAR(ha[i], hb[i], 1e-6) << "row " << i;
+  EXPECT_NEAR(ha.back(), 30.0, 1.0);
+}
+
+TEST_F(CliInput, FuseRefusesTimeOutOfRange) {
+  std::string csv = read(still_csv("s.csv", 0, 20));
+  const auto far = write("far.csv", csv.replace(csv.find("\n0.") + 1, 1, "10000000000"));
+  const CommandRun r = ecompass({"fuse", "--input", far, "--output", path("o.csv")});
+  EXPECT_EQ(r.status, 1) << r.output;
+  EXPECT_TRUE(r.printed("far.csv:2")) << r.output;
+  EXPECT_TRUE(r.printed("column 't_s'")) << r.output;
+  EXPECT_TRUE(r.printed("1970 to 2100")) << r.output;
+  const auto neg = write("neg.csv", "t_s,acc_x,acc_y,acc_z,mag_x,mag_y,mag_z\n-1,0,0,-9.8,20,0,40\n");
+  EXPECT_EQ(ecompass({"fuse", "--input", neg, "--output", path("o.csv")}).status, 1);
+}
+
+TEST_F(CliInput, FuseRefusesTimeStandingStill) {
+  const auto csv = write("still.csv", "t_s,acc_x,acc_y,acc_z,mag_x,mag_y,mag_z\n"
+                                      "1700000000.01,0,0,-9.8,20,0,40\n1700000000.01,0,0,-9.8,20,0,40\n");
+  const CommandRun r = ecompass({"fuse", "--input", csv, "--output", path("o.csv")});
+  EXPECT_EQ(r.status, 1) << r.output;
+  EXPECT_TRUE(r.printed("still.csv:3: time is not increasing")) << r.output;
+}
+
+TEST_F(CliInput, SimRefusesAStartTimeBeyondTheRangeAndKeepsNanoseconds) {
+  const CommandRun far = ecompass({"sim", "--scenario", "static", "--duration", "1", "--output",
+                                   path("f.log"), "--start-time", "1e10"});
+  EXPECT_EQ(far.status, 1) << far.output;
+  EXPECT_TRUE(far.printed("--start-time")) << far.output;
+  const CommandRun end = ecompass({"sim", "--scenario", "static", "--duration", "10", "--output",
+                                   path("e.log"), "--start-time", "4102444795"});
+  EXPECT_EQ(end.status, 1) << end.output;
+  EXPECT_TRUE(end.printed("after 2100-01-01")) << end.output;
+  const CommandRun ok = ecompass({"sim", "--scenario", "static", "--duration", "1", "--output", path("ok.log"),
+                                  "--truth", path("truth.csv"), "--start-time", "1700000000.123456789"});
+  ASSERT_EQ(ok.status, 0) << ok.output;
+  const auto truth = ecompass::cli::read_csv(path("truth.csv"), {{"t_s", "t_epoch_s"}});
+  ASSERT_TRUE(truth.table) << truth.error;
+  EXPECT_EQ(truth.table->times_ns.at("t_epoch_s").front(), 1'700'000'000'123'456'789LL);
+}
+
+TEST_F(CliInput, OptionsOutsideTheirRangeAreUsageErrors) {
+  const std::vector<std::vector<std::string>> cases = {
+      {"sim", "--output", path("a.log"), "--pitch-deg", "nan"},
+      {"sim", "--output", path("a.log"), "--duration", "1e308"},
+      {"sim", "--output", path("a.log"), "--accel-rate", "inf"},
+      {"decode", "--input", path("x.log"), "--output", path("x.csv"), "--sensor-id", "4294967297"},
+      {"decode", "--input", path("x.log"), "--output", path("x.csv"), "--window-ms", "1e300"},
+      {"fusion", "--duration", "1e308", "--print-config"},
+      {"reader", "--duration", "nan", "--print-config"},
+  };
+  for (const auto& args : cases) {
+    const CommandRun r = ecompass(args);
+    std::string line;
+    for (const auto& a : args) line += a + " ";
+    EXPECT_EQ(r.status, 2) << line << "\n" << r.output;
+    EXPECT_TRUE(r.printed(args[args.size() - (args.back() == "--print-config" ? 3 : 2)])) << line << "\n" << r.output;
+  }
+  EXPECT_FALSE(std::ifstream(path("a.log")).good()) << "a refused run wrote its log";
+}
+
+TEST_F(CliInput, AFailedDecodeKeepsTheOldOutput) {
+  write("keep.csv", "precious\n");
+  write("empty.log", "(1700000000.000000) can0 7FF#00\n");
+  const CommandRun r = ecompass({"decode", "--input", path("empty.log"), "--output", path("keep.csv")});
+  EXPECT_EQ(r.status, 1) << r.output;
+  EXPECT_EQ(read(path("keep.csv")), "precious\n");
+}
+
+TEST_F(CliInput, AnOutputThatCannotBeWrittenReplacesNothing) {
+  const auto in = still_csv("in.csv", 0, 100);
+  write("out.csv", "precious\n");
+  const CommandRun fuse = ecompass({"fuse", "--input", in, "--output", path("out.csv"), "--plot",
+                                    path("missing/dir/p.svg")});
+  EXPECT_EQ(fuse.status, 1) << fuse.output;
+  EXPECT_TRUE(fuse.printed("missing/dir")) << fuse.output;
+  EXPECT_EQ(read(path("out.csv")), "precious\n");
+  const CommandRun sim = ecompass({"sim", "--scenario", "static", "--duration", "1", "--output", path("s.log"),
+                                   "--truth", path("missing/t.csv")});
+  EXPECT_EQ(sim.status, 1) << sim.output;
+  EXPECT_FALSE(std::ifstream(path("s.log")).good()) << "the log was written though the truth was not";
+}
+
+TEST_F(CliInput, TheSameFileAsInputAndOutputIsRefused) {
+  const auto in = still_csv("same.csv", 0, 50);
+  const std::string before = read(in);
+  const CommandRun r = ecompass({"fuse", "--input", in, "--output", in});
+  EXPECT_EQ(r.status, 1) << r.output;
+  EXPECT_TRUE(r.printed("is the same file as --input")) << r.output;
+  EXPECT_EQ(read(in), before);
+  ASSERT_EQ(ecompass({"sim", "--scenario", "static", "--duration", "1", "--output", path("d.log")}).status, 0);
+  const std::string log = read(path("d.log"));
+  const CommandRun d = ecompass({"decode", "--input", path("d.log"), "--output", path("d.log")});
+  EXPECT_EQ(d.status, 1) << d.output;
+  EXPECT_EQ(read(path("d.log")), log);
+}
+
+TEST_F(CliInput, HostileCsvFilesAreRefusedQuickly) {
+  std::string wide = "t_s", wider = "t_s";
+  for (int i = 0; i < 2000; ++i) wide += ",c" + std::to_string(i);
+  for (int i = 0; i < 200000; ++i) wider += ",c" + std::to_string(i);
+  const CommandRun w = ecompass({"fuse", "--input", write("wide.csv", wide + "\n"), "--output", path("o.csv")});
+  EXPECT_EQ(w.status, 1) << w.output;
+  EXPECT_TRUE(w.printed("header has 2001 columns, more than the 1024")) << w.output.substr(0, 400);
+  const CommandRun w2 = ecompass({"fuse", "--input", write("wider.csv", wider + "\n"), "--output", path("o.csv")});
+  EXPECT_EQ(w2.status, 1) << w2.output;
+  EXPECT_TRUE(w2.printed("wider.csv:1: line longer than")) << w2.output.substr(0, 400);
+  const CommandRun z = ecompass({"fuse", "--input", "/dev/zero", "--output", path("o.csv")});
+  EXPECT_EQ(z.status, 1) << z.output;
+  EXPECT_TRUE(z.printed("line longer than")) << z.output;
+}
+
+TEST_F(CliInput, AByteOrderMarkBeforeTheHeaderIsSkipped) {
+  const std::string csv = read(still_csv("plain.csv", 0, 100));
+  const auto bom = write("bom.csv", "\xEF\xBB\xBF" + csv);
+  const CommandRun r = ecompass({"fuse", "--input", bom, "--output", path("o.csv")});
+  EXPECT_EQ(r.status, 0) << r.output;
+}
+
+}  // namespace
