@@ -48,3 +48,16 @@ TEST_F(ConfigFile, ComponentsRunOnTheDomainSensorAndIdOfTheirFile) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST_F(ConfigFile, AMalformedProfilesFileIsNamedWithItsLine) {
+  const auto xml = write("bad.xml", "<?xml version=\"1.0\"?>\n<dds>\n  <profiles>\n    <oops>\n  </profiles>\n</dds>\n");
+  ChildProcess echo(cmd({"echo", "heading", "--profiles", xml, "--duration", "2"}), path("echo.txt"));
+  EXPECT_EQ(echo.wait_for(30s).value_or(-1), 1) << echo.output();
+  // tinyxml2 names the element left open (line 4), not Fast DDS's bare "Error opening".
+  EXPECT_NE(echo.output().find("bad.xml: line 4"), std::string::npos) << echo.output();
+  EXPECT_NE(echo.output().find("oops"), std::string::npos) << echo.output();
+}
+
+}  // namespace

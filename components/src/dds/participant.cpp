@@ -1,5 +1,7 @@
 #include "ecompass/dds/participant.hpp"
 
+#include <tinyxml2.h>
+
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
@@ -37,9 +39,17 @@ void load_profiles_once(const std::string& path) {
   static std::set<std::string> loaded;
   std::lock_guard<std::mutex> lock(mutex);
   if (path.empty() || loaded.count(path) != 0) return;
+  // Fast DDS reports any XML mistake as "Error opening"; tinyxml2 (Fast DDS's own parser)
+  // names the line first, so a typo in a hand-edited profile is found at once.
+  tinyxml2::XMLDocument doc;
+  if (doc.LoadFile(path.c_str()) != tinyxml2::XML_SUCCESS) {
+    throw DdsError("Fast DDS XML profiles " + path + ": line " + std::to_string(doc.ErrorLineNum()) + ": " +
+                   (doc.ErrorStr() != nullptr ? doc.ErrorStr() : "not well-formed XML"));
+  }
   auto* factory = DomainParticipantFactory::get_instance();
   if (factory->load_XML_profiles_file(path) != ReturnCode::RETCODE_OK) {
-    throw DdsError("cannot load Fast DDS XML profiles from " + path);
+    throw DdsError("cannot load Fast DDS XML profiles from " + path +
+                   " (well-formed XML, but not a valid Fast DDS profiles document)");
   }
   loaded.insert(path);
 }
