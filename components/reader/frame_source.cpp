@@ -1,5 +1,8 @@
 #include "frame_source.hpp"
 
+#include <spdlog/spdlog.h>
+
+#include <optional>
 #include <thread>
 
 #include "ecompass/sim/frame_generator.hpp"
@@ -51,17 +54,42 @@ class CandumpSource : public FrameSource {
     if (!reader_.ok()) error = reader_.open_error();
     return reader_.ok();
   }
+  // Returns within about `timeout` whatever the log holds (a long gap when paced, a run of
+  // malformed lines), so the reader's loop sees a stop request within a second.
   SourceStatus next(std::vector<transport::CanFrame>& frames, std::vector<transport::BusEvent>&,
-                    std::chrono::nanoseconds, std::string&) override {
-    transport::CandumpRecord rec;
+                    std::chrono::nanoseconds timeout, std::string& error) override {
+    const auto give_up = std::chrono::steady_clock::now() + timeout;
     // Batches of up to 64 frames keep the publishing loop cheap when not paced.
     for (int i = 0; i < 64; ++i) {
-      if (!reader_.next(rec)) return frames.empty() ? SourceStatus::kEnd : SourceStatus::kFrames;
-      if (options_.paced) pacer_.wait_until_due(rec.frame.stamp_ns);
-      frames.push_back(rec.frame);
+      if (!pending_) {
+        transport::CandumpRecord rec;
+        const auto st = reader_.read(rec, kLinesPerCall);
+        report_new_diagnostics();
+        if (st == transport::CandumpReadStatus::kBudget) break;
+        if (st == transport::CandumpReadStatus::kEnd) {
+          if (!frames.empty()) return SourceStatus::kFrames;
+          if (!reader_.fatal_error().empty() && !fatal_reported_) {
+            fatal_reported_ = true;
+            error = reader_.fatal_error();
+            return SourceStatus::kError;
+          }
+          return SourceStatus::kEnd;
+        }
+        pending_ = rec.frame;
+      }
+      if (options_.paced) {
+        const auto due = pacer_.due(pending_->stamp_ns);
+        if (due > give_up) {
+          std::this_thread::sleep_until(give_up);
+          break;
+        }
+        std::this_thread::sleep_until(due);
+      }
+      frames.push_back(*pending_);
+      pending_.reset();
       if (options_.paced) break;
     }
-    return SourceStatus::kFrames;
+    return frames.empty() ? SourceStatus::kIdle : SourceStatus::kFrames;
   }
   std::string describe() const override {
     return "candump " + options_.path + (options_.paced ? " (paced)" : "");
@@ -69,12 +97,32 @@ class CandumpSource : public FrameSource {
   void add_counters(component::Counters& c) const override {
     c.emplace_back("log_records", reader_.records());
     c.emplace_back("log_malformed", reader_.malformed());
+    c.emplace_back("time_not_increasing", reader_.time_not_increasing());
   }
 
  private:
+  static constexpr std::size_t kLinesPerCall = 4096;
+  // One warning for the first malformed line and one for the first dropped stamp (the counters
+  // carry the totals).
+  void report_new_diagnostics() {
+    if (!malformed_reported_ && !reader_.errors().empty()) {
+      malformed_reported_ = true;
+      spdlog::warn("candump log: skipped malformed line {} (counter log_malformed)",
+                   reader_.format_error(reader_.errors().front()));
+    }
+    if (!time_reported_ && reader_.first_time_not_increasing()) {
+      time_reported_ = true;
+      spdlog::warn("candump log: {}", reader_.format_error(*reader_.first_time_not_increasing()));
+    }
+  }
+
   CandumpSourceOptions options_;
   transport::CandumpReader reader_;
   sim::Pacer pacer_;
+  std::optional<transport::CanFrame> pending_;  // read, not yet due (paced)
+  bool malformed_reported_ = false;
+  bool time_reported_ = false;
+  bool fatal_reported_ = false;
 };
 
 class SimSource : public FrameSource {

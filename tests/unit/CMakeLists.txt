@@ -18,6 +18,11 @@ ecompass_add_test(transport_decode_cli_test SOURCES transport_decode_cli_test.cp
 if(TARGET transport_decode_cli_test)
   add_dependencies(transport_decode_cli_test ecompass)  # runs build/bin/ecompass decode
 endif()
+ecompass_add_test(transport_reader_cli_test DDS SOURCES transport_reader_cli_test.cpp
+  LIBS ecompass_test_support LABELS transport)
+if(TARGET transport_reader_cli_test)
+  add_dependencies(transport_reader_cli_test ecompass)  # runs build/bin/ecompass reader
+endif()
 # fusion (issue 4)
 ecompass_add_test(fusion_tilt_test SOURCES fusion_tilt_test.cpp LIBS ecompass_fusion LABELS fusion)
 ecompass_add_test(fusion_filters_test SOURCES fusion_filters_test.cpp LIBS ecompass_fusion LABELS fusion)

@@ -184,3 +184,111 @@ TEST(Candump, ReplayFastAndPaced) {
     EXPECT_EQ(st.records, 2u);
   }
 }
+
+// ---- the project's time rules at the candump input ----------------------------------------------
+
+TEST(CandumpTime, StampsParseExactlyToIntegerNanoseconds) {
+  CandumpRecord r;
+  // 1.7e9 s with 9 decimals: a double keeps only ~16 significant digits of the 19.
+  ASSERT_EQ(parse_candump_line("(1700000000.123456789) can0 123#00", r), "");
+  EXPECT_EQ(r.frame.stamp_ns, 1'700'000'000'123'456'789LL);
+  ASSERT_EQ(parse_candump_line("(4102444800.000000) can0 123#00", r), "");  // 2100-01-01, inclusive
+  EXPECT_EQ(r.frame.stamp_ns, 4'102'444'800'000'000'000LL);
+  ASSERT_EQ(parse_candump_line("(0.000000) can0 123#00", r), "");
+  EXPECT_EQ(r.frame.stamp_ns, 0);
+}
+
+TEST(CandumpTime, StampsOutsideTheValidRangeAreRefusedNamingTheValue) {
+  CandumpRecord r;
+  for (const char* stamp : {"4102444800.000001", "5000000000.000000", "-1.000000", "-0.500000",
+                            "99999999999999999999999.0"}) {
+    const std::string err = parse_candump_line("(" + std::string(stamp) + ") can0 123#00", r);
+    EXPECT_NE(err.find("out of range"), std::string::npos) << stamp << ": " << err;
+    EXPECT_NE(err.find(stamp), std::string::npos) << stamp << ": " << err;
+  }
+}
+
+TEST(CandumpTime, NonIncreasingStampsPerStreamAreDroppedAndCountedWithTheFirstLine) {
+  std::istringstream in(
+      "(1.000000) can0 110#01\n"
+      "(1.000000) can0 111#02\n"      // another id: its own stream
+      "(1.000000) can0 110#03\n"      // line 3: equal -> dropped
+      "(0.500000) can0 110#04\n"      // earlier -> dropped
+      "(1.000000) can1 110#05\n"      // another interface: its own stream
+      "(1.000001) can0 110#06\n"
+      "(1.000001) can0 12345678#07\n"  // 29-bit id 0x12345678 is not 11-bit 0x678
+      "(1.000001) can0 678#08\n");
+  CandumpReader reader(in, "t.log");
+  std::vector<int> kept;
+  CandumpRecord r;
+  while (reader.next(r)) kept.push_back(r.frame.data[0]);
+  EXPECT_EQ(kept, (std::vector<int>{1, 2, 5, 6, 7, 8}));
+  EXPECT_EQ(reader.time_not_increasing(), 2u);
+  EXPECT_EQ(reader.records(), 6u);
+  EXPECT_EQ(reader.malformed(), 0u);
+  ASSERT_TRUE(reader.first_time_not_increasing());
+  const std::string msg = reader.format_error(*reader.first_time_not_increasing());
+  EXPECT_EQ(msg.substr(0, 8), "t.log:3:") << msg;
+  EXPECT_NE(msg.find("line 1"), std::string::npos) << msg;  // the stamp it is not after
+}
+
+TEST(CandumpTime, AnOverlongLineEndsTheReadingWithBoundedMemory) {
+  // /dev/zero as a log: no line end ever. The reader must stop at the bound, not buffer it all.
+  std::string zeros(3 * CandumpReader::kMaxLineBytes, '\0');
+  std::istringstream in("(1.000000) can0 110#01\n" + zeros + "\n(2.000000) can0 110#02\n");
+  CandumpReader reader(in, "zero.log");
+  CandumpRecord r;
+  ASSERT_TRUE(reader.next(r));
+  EXPECT_FALSE(reader.next(r));
+  EXPECT_NE(reader.fatal_error().find("zero.log:2: line longer than 4096 bytes"), std::string::npos)
+      << reader.fatal_error();
+  // A line at the bound is still an ordinary (malformed) line.
+  std::istringstream edge(std::string(CandumpReader::kMaxLineBytes, 'x') + "\n(1.0) can0 110#01\n");
+  CandumpReader edge_reader(edge);
+  EXPECT_TRUE(edge_reader.next(r));
+  EXPECT_EQ(edge_reader.malformed(), 1u);
+  EXPECT_EQ(edge_reader.fatal_error(), "");
+}
+
+TEST(CandumpTime, ReadWithALineBudgetReturnsBetweenMalformedLines) {
+  std::string log;
+  for (int i = 0; i < 100; ++i) log += "garbage\n";
+  log += "(1.000000) can0 110#01\n";
+  std::istringstream in(log);
+  CandumpReader reader(in);
+  CandumpRecord r;
+  int budget_returns = 0;
+  CandumpReadStatus s;
+  while ((s = reader.read(r, 10)) == CandumpReadStatus::kBudget) ++budget_returns;
+  EXPECT_EQ(s, CandumpReadStatus::kRecord);
+  EXPECT_EQ(budget_returns, 10);
+  EXPECT_EQ(reader.read(r, 10), CandumpReadStatus::kEnd);
+}
+
+TEST(CandumpTime, AFolderIsNotALog) {
+  CandumpReader reader(::testing::TempDir());
+  EXPECT_FALSE(reader.ok());
+  EXPECT_NE(reader.open_error().find("is a folder"), std::string::npos) << reader.open_error();
+}
+
+TEST(CandumpWrite, InterfaceNamesThatWouldNotReadBackAreRefused) {
+  std::stringstream ss;
+  CandumpWriter w(ss);
+  CanFrame f;
+  f.id = 0x123;
+  f.stamp_ns = 1'000'000'000;
+  for (const char* bad : {"can 0", "a#b", "", "tab\there", "(x)", "sixteen_bytes_xx"}) {
+    EXPECT_NE(candump_interface_error(bad), "") << bad;
+    EXPECT_THROW(w.write(f, bad), std::invalid_argument) << bad;
+  }
+  EXPECT_EQ(ss.str(), "");
+  EXPECT_EQ(candump_interface_error("vcan0"), "");
+  f.stamp_ns = -1;
+  EXPECT_THROW(w.write(f, "can0"), std::invalid_argument);
+  f.stamp_ns = 1'000'000'000;
+  w.write(f, "slcan_15_bytes_");
+  CandumpReader reader(ss);
+  CandumpRecord r;
+  ASSERT_TRUE(reader.next(r));
+  EXPECT_EQ(r.interface, "slcan_15_bytes_");
+}

@@ -1,7 +1,10 @@
 #include "ecompass/transport/candump.hpp"
 
+#include <sys/stat.h>
+
 #include <charconv>
 #include <cstdio>
+#include <stdexcept>
 #include <thread>
 
 namespace ecompass::transport {
@@ -9,6 +12,14 @@ namespace {
 
 constexpr std::uint32_t kErrFlag = 0x20000000u;  // CAN_ERR_FLAG
 constexpr std::uint32_t kErrMask = 0x1FFFFFFFu;
+
+// "sec.nnnnnnnnn" of a valid stamp.
+std::string format_stamp(std::int64_t stamp_ns) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%lld.%09lld", static_cast<long long>(stamp_ns / 1'000'000'000),
+                static_cast<long long>(stamp_ns % 1'000'000'000));
+  return text;
+}
 
 int hex_value(char c) {
   if (c >= '0' && c <= '9') return c - '0';
@@ -41,7 +52,53 @@ int parse_data(std::string_view s, std::uint8_t* data, std::size_t max, std::str
   return static_cast<int>(n);
 }
 
+// "<seconds>.<fraction>" -> ns, exactly (integer arithmetic only; the range check comes before
+// the multiplication, so nothing can overflow).
+std::string parse_stamp(std::string_view stamp, std::int64_t& stamp_ns) {
+  const std::size_t dot = stamp.find('.');
+  if (dot == std::string_view::npos || dot == 0 || dot + 1 >= stamp.size())
+    return "timestamp '" + std::string(stamp.substr(0, 40)) + "' must be <seconds>.<fraction>";
+  const std::string_view sec_text = stamp.substr(0, dot);
+  const std::string_view frac = stamp.substr(dot + 1);
+  auto digits_only = [](std::string_view t) {
+    for (char c : t)
+      if (c < '0' || c > '9') return false;
+    return true;
+  };
+  if (!digits_only(frac)) return "timestamp fraction '" + std::string(frac.substr(0, 40)) + "' is not a number";
+  if (frac.size() > 9) return "timestamp fraction has more than 9 digits";
+  const std::string out_of_range = "timestamp " + std::string(stamp.substr(0, 40)) +
+                                   " out of range (0 to " + std::to_string(kLatestStampSeconds) +
+                                   " s, 1970-01-01 to 2100-01-01)";
+  if (sec_text[0] == '-') return out_of_range;
+  if (!digits_only(sec_text)) return "timestamp seconds '" + std::string(sec_text.substr(0, 40)) + "' are not a number";
+  std::uint64_t sec = 0;
+  const auto r = std::from_chars(sec_text.data(), sec_text.data() + sec_text.size(), sec);
+  if (r.ec == std::errc::result_out_of_range) return out_of_range;
+  std::int64_t frac_ns = 0;
+  for (std::size_t i = 0; i < 9; ++i) frac_ns = frac_ns * 10 + (i < frac.size() ? frac[i] - '0' : 0);
+  if (sec > static_cast<std::uint64_t>(kLatestStampSeconds) ||
+      (sec == static_cast<std::uint64_t>(kLatestStampSeconds) && frac_ns > 0))
+    return out_of_range;
+  stamp_ns = static_cast<std::int64_t>(sec) * 1'000'000'000 + frac_ns;
+  return {};
+}
+
 }  // namespace
+
+std::string candump_interface_error(std::string_view name) {
+  if (name.empty()) return "an empty interface name cannot be written in a candump log";
+  if (name.size() > 15)
+    return "interface name '" + std::string(name) + "' is longer than 15 bytes (Linux IFNAMSIZ)";
+  for (char c : name) {
+    const auto u = static_cast<unsigned char>(c);
+    if (u <= 0x20 || u == 0x7F || c == '#' || c == '(' || c == ')')
+      return "interface name '" + std::string(name) +
+             "' holds white space, a control character, '#', '(' or ')': a candump log line "
+             "written with it would not read back";
+  }
+  return {};
+}
 
 std::string parse_candump_frame(std::string_view text, CanFrame& frame) {
   frame = CanFrame{};
@@ -120,25 +177,8 @@ std::string parse_candump_line(std::string_view line, CandumpRecord& record) {
   const std::size_t close = line.find(')', p);
   if (close == std::string_view::npos) return "timestamp not closed by ')'";
   const std::string_view stamp = line.substr(p + 1, close - p - 1);
-  const std::size_t dot = stamp.find('.');
-  if (dot == std::string_view::npos || dot == 0 || dot + 1 >= stamp.size())
-    return "timestamp must be <seconds>.<fraction>";
-  std::int64_t sec = 0;
-  auto r = std::from_chars(stamp.data(), stamp.data() + dot, sec);
-  if (r.ec != std::errc() || r.ptr != stamp.data() + dot || sec < 0)
-    return "timestamp seconds are not a number";
-  const std::string_view frac = stamp.substr(dot + 1);
-  if (frac.size() > 9) return "timestamp fraction has more than 9 digits";
-  std::int64_t frac_ns = 0;
-  for (std::size_t i = 0; i < 9; ++i) {
-    int digit = 0;
-    if (i < frac.size()) {
-      if (frac[i] < '0' || frac[i] > '9') return "timestamp fraction is not a number";
-      digit = frac[i] - '0';
-    }
-    frac_ns = frac_ns * 10 + digit;
-  }
-  if (sec > 9'000'000'000) return "timestamp out of range";
+  std::int64_t stamp_ns = 0;
+  if (std::string err = parse_stamp(stamp, stamp_ns); !err.empty()) return err;
   p = skip_ws(close + 1);
   std::size_t e = line.find_first_of(" \t", p);
   if (e == std::string_view::npos || e == p) return "expected an interface name and a frame";
@@ -149,7 +189,7 @@ std::string parse_candump_line(std::string_view line, CandumpRecord& record) {
   if (p >= line.size()) return "missing frame after interface";
   std::string err = parse_candump_frame(line.substr(p, e - p), record.frame);
   if (!err.empty()) return err;
-  record.frame.stamp_ns = sec * 1'000'000'000 + frac_ns;
+  record.frame.stamp_ns = stamp_ns;
   return {};
 }
 
@@ -198,7 +238,12 @@ std::string format_candump_line(const CanFrame& f, std::string_view interface) {
 }
 
 CandumpReader::CandumpReader(const std::string& path) : source_(path) {
-  file_ = std::make_unique<std::ifstream>(path);
+  struct stat st {};
+  if (::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode)) {
+    open_error_ = path + ": is a folder, not a candump log";
+    return;
+  }
+  file_ = std::make_unique<std::ifstream>(path, std::ios::binary);
   if (*file_) {
     in_ = file_.get();
   } else {
@@ -210,23 +255,77 @@ CandumpReader::CandumpReader(const std::string& path) : source_(path) {
 CandumpReader::CandumpReader(std::istream& in, std::string source)
     : in_(&in), source_(std::move(source)) {}
 
+CandumpReader::LineStatus CandumpReader::read_line() {
+  buffer_.clear();
+  std::streambuf* sb = in_->rdbuf();
+  for (;;) {
+    const int c = sb->sbumpc();
+    if (c == std::char_traits<char>::eof()) return buffer_.empty() ? LineStatus::kEnd : LineStatus::kLine;
+    if (c == '\n') return LineStatus::kLine;
+    if (buffer_.size() >= kMaxLineBytes) return LineStatus::kTooLong;
+    buffer_.push_back(static_cast<char>(c));
+  }
+}
+
+bool CandumpReader::stamp_increases(const CandumpRecord& record) {
+  if (record.interface != last_interface_ || interfaces_.empty()) {
+    const auto [it, added] =
+        interfaces_.emplace(record.interface, static_cast<std::uint32_t>(interfaces_.size()));
+    last_interface_ = record.interface;
+    last_interface_index_ = it->second;
+  }
+  const CanFrame& f = record.frame;
+  const std::uint64_t key = (std::uint64_t{last_interface_index_} << 32) |
+                            (f.extended ? 0x80000000u : 0u) | (f.error ? 0x40000000u : 0u) | f.id;
+  const auto [it, added] = last_of_stream_.try_emplace(key, StreamLast{f.stamp_ns, line_});
+  if (added) return true;
+  if (f.stamp_ns > it->second.stamp_ns) {
+    it->second = {f.stamp_ns, line_};
+    return true;
+  }
+  if (time_not_increasing_++ == 0) {
+    first_time_not_increasing_ = CandumpLineError{
+        line_, "stamp " + format_stamp(f.stamp_ns) + " of " + record.interface + " " +
+                   format_candump_frame(f).substr(0, f.extended || f.error ? 8 : 3) +
+                   " is not after " + format_stamp(it->second.stamp_ns) + " of line " +
+                   std::to_string(it->second.line) + ": record dropped (time_not_increasing)"};
+  }
+  return false;
+}
+
 bool CandumpReader::next(CandumpRecord& record) {
-  if (!in_) return false;
-  while (std::getline(*in_, buffer_)) {
+  CandumpReadStatus s;
+  do {
+    s = read(record, 1u << 20);
+  } while (s == CandumpReadStatus::kBudget);
+  return s == CandumpReadStatus::kRecord;
+}
+
+CandumpReadStatus CandumpReader::read(CandumpRecord& record, std::size_t max_lines) {
+  if (!in_ || !fatal_error_.empty()) return CandumpReadStatus::kEnd;
+  for (std::size_t n = 0; n < max_lines; ++n) {
+    const LineStatus ls = read_line();
+    if (ls == LineStatus::kEnd) return CandumpReadStatus::kEnd;
     ++line_;
+    if (ls == LineStatus::kTooLong) {
+      fatal_error_ = source_ + ":" + std::to_string(line_) + ": line longer than " +
+                     std::to_string(kMaxLineBytes) + " bytes: not a candump log; reading stopped";
+      return CandumpReadStatus::kEnd;
+    }
     std::string_view l = buffer_;
     if (!l.empty() && l.back() == '\r') l.remove_suffix(1);
     const std::size_t b = l.find_first_not_of(" \t");
     if (b == std::string_view::npos || l[b] == '#' || l.substr(b, 2) == "//") continue;
     std::string err = parse_candump_line(l, record);
     if (err.empty()) {
+      if (!stamp_increases(record)) continue;
       ++records_;
-      return true;
+      return CandumpReadStatus::kRecord;
     }
     ++malformed_;
     if (errors_.size() < kMaxKeptErrors) errors_.push_back({line_, err});
   }
-  return false;
+  return CandumpReadStatus::kBudget;
 }
 
 std::string CandumpReader::format_error(const CandumpLineError& e) const {
@@ -234,6 +333,10 @@ std::string CandumpReader::format_error(const CandumpLineError& e) const {
 }
 
 void CandumpWriter::write(const CanFrame& frame, std::string_view interface) {
+  if (std::string e = candump_interface_error(interface); !e.empty()) throw std::invalid_argument(e);
+  if (!is_valid_stamp(frame.stamp_ns))
+    throw std::invalid_argument("stamp " + std::to_string(frame.stamp_ns) +
+                                " ns is outside 1970-01-01 .. 2100-01-01: not written to the log");
   *out_ << format_candump_line(frame, interface) << '\n';
 }
 
@@ -258,6 +361,7 @@ ReplayStats replay(CandumpReader& reader, const std::function<bool(const Candump
     }
   }
   stats.malformed = reader.malformed();
+  stats.time_not_increasing = reader.time_not_increasing();
   stats.elapsed = std::chrono::steady_clock::now() - start;
   return stats;
 }

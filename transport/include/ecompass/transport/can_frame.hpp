@@ -13,6 +13,14 @@ inline constexpr std::uint32_t kMaxExtendedId = 0x1FFFFFFFu;
 inline constexpr std::size_t kMaxClassicData = 8;
 inline constexpr std::size_t kMaxFdData = 64;
 
+// Valid receive stamps (the project's time rule 1, deploy/can/README.md): 0 (1970-01-01) to
+// 4,102,444,800 s (2100-01-01T00:00:00Z) inclusive, in ns since the Unix epoch.
+inline constexpr std::int64_t kLatestStampSeconds = 4'102'444'800;
+inline constexpr std::int64_t kLatestStampNs = kLatestStampSeconds * 1'000'000'000;
+constexpr bool is_valid_stamp(std::int64_t stamp_ns) {
+  return stamp_ns >= 0 && stamp_ns <= kLatestStampNs;
+}
+
 struct CanFrame {
   // Identifier without any flag bits (11 bits when !extended, 29 bits when extended). For an
   // error frame: the error class bits (CAN_ERR_* of <linux/can/error.h>, without CAN_ERR_FLAG).

@@ -7,6 +7,15 @@
 // Data bytes may be separated by '.', as cansend accepts; a classic frame may carry a raw DLC
 // 9..F suffix ("_F"), read and dropped. A trailing direction/annotation field is ignored.
 // Malformed lines are reported with their number and skipped, never fatal.
+//
+// Time (the project's time rules, deploy/can/README.md "Time"): the stamp is parsed from its
+// decimal text to integer ns exactly (up to 9 fraction digits); a stamp outside 0 ..
+// 4,102,444,800 s makes the line malformed (named with its value). Per stream (interface + CAN id)
+// stamps must strictly increase: a record stamped at or before the previous record of its stream
+// is dropped and counted (time_not_increasing(), the first one kept with its line), so a block
+// replayed into a log is not decoded twice. A line longer than kMaxLineBytes ends the reading
+// with a fatal error (a candump line is under 300 bytes; /dev/zero or a binary file is not a log),
+// so memory stays bounded whatever the input.
 #pragma once
 
 #include <chrono>
@@ -19,6 +28,7 @@
 #include <ostream>
 #include <string>
 #include <string_view>
+#include <unordered_map>
 #include <vector>
 
 #include "ecompass/transport/can_frame.hpp"
@@ -40,16 +50,31 @@ std::string parse_candump_line(std::string_view line, CandumpRecord& record);
 std::string format_candump_frame(const CanFrame& frame);
 // "(sec.usec) iface frame": microseconds, as candump -l writes and canplayer expects.
 std::string format_candump_line(const CanFrame& frame, std::string_view interface);
+// Why `name` cannot be written as the interface field of a log line (empty when it can): empty,
+// longer than 15 bytes (Linux IFNAMSIZ), or holding white space, a control character, '#', '('
+// or ')' (the reader splits fields at white space; such a line would not read back).
+std::string candump_interface_error(std::string_view name);
 
 struct CandumpLineError {
   std::size_t line = 0;
   std::string message;
 };
 
+// What CandumpReader::read() found.
+enum class CandumpReadStatus {
+  kRecord,  // `record` holds the next well-formed record
+  kEnd,     // end of input, or a fatal error (fatal_error() not empty)
+  kBudget,  // `max_lines` lines read without a record; call again (lets a caller poll signals)
+};
+
 // Reads records one at a time from a file or stream, skipping (and keeping a list of) malformed
-// lines. Blank lines and lines starting with '#' or '//' are skipped silently.
+// lines and records whose stamp does not increase in their stream. Blank lines and lines starting
+// with '#' or '//' are skipped silently.
 class CandumpReader {
  public:
+  // Longest line accepted; a longer one is a fatal error (fatal_error()).
+  static constexpr std::size_t kMaxLineBytes = 4096;
+
   // Opens `path`; check ok() / open_error().
   explicit CandumpReader(const std::string& path);
   // Reads from a stream the caller keeps alive.
@@ -58,12 +83,22 @@ class CandumpReader {
   bool ok() const { return in_ != nullptr; }
   const std::string& open_error() const { return open_error_; }
 
-  // Next well-formed record; false at end of input.
+  // Next well-formed record; false at end of input or on a fatal error.
   bool next(CandumpRecord& record);
+  // The same, reading at most `max_lines` lines before it returns kBudget.
+  CandumpReadStatus read(CandumpRecord& record, std::size_t max_lines);
+  // "source:line: why": the reading stopped before the end (an over-long line). Empty otherwise.
+  const std::string& fatal_error() const { return fatal_error_; }
 
   std::size_t lines_read() const { return line_; }
   std::size_t records() const { return records_; }
   std::size_t malformed() const { return malformed_; }
+  // Records dropped because their stamp was not after the previous record of their stream
+  // (interface + CAN id), and the first of them ("source:line: ..." via format_error()).
+  std::size_t time_not_increasing() const { return time_not_increasing_; }
+  const std::optional<CandumpLineError>& first_time_not_increasing() const {
+    return first_time_not_increasing_;
+  }
   // The first `kMaxKeptErrors` malformed lines ("source:line: message" via format_error()).
   const std::vector<CandumpLineError>& errors() const { return errors_; }
   std::string format_error(const CandumpLineError& e) const;
@@ -74,17 +109,36 @@ class CandumpReader {
   std::istream* in_ = nullptr;
   std::string source_;
   std::string open_error_;
+  enum class LineStatus { kLine, kEnd, kTooLong };
+  LineStatus read_line();
+  // True when `record` is stamped after the previous record of its stream (and remembers it).
+  bool stamp_increases(const CandumpRecord& record);
+
   std::string buffer_;
+  std::string fatal_error_;
   std::size_t line_ = 0;
   std::size_t records_ = 0;
   std::size_t malformed_ = 0;
+  std::size_t time_not_increasing_ = 0;
+  std::optional<CandumpLineError> first_time_not_increasing_;
   std::vector<CandumpLineError> errors_;
+  // Last stamp and its line per stream; key = interface index << 32 | flags | id.
+  struct StreamLast {
+    std::int64_t stamp_ns;
+    std::size_t line;
+  };
+  std::unordered_map<std::string, std::uint32_t> interfaces_;
+  std::unordered_map<std::uint64_t, StreamLast> last_of_stream_;
+  std::string last_interface_;
+  std::uint32_t last_interface_index_ = 0;
 };
 
 // Writes records in candump -l format.
 class CandumpWriter {
  public:
   explicit CandumpWriter(std::ostream& out) : out_(&out) {}
+  // Throws std::invalid_argument for an interface name that would not read back
+  // (candump_interface_error()) or a stamp outside the valid range (is_valid_stamp()).
   void write(const CanFrame& frame, std::string_view interface);
   bool ok() const { return static_cast<bool>(*out_); }
 
@@ -102,6 +156,7 @@ struct ReplayOptions {
 struct ReplayStats {
   std::size_t records = 0;    // given to the sink
   std::size_t malformed = 0;  // skipped lines
+  std::size_t time_not_increasing = 0;  // records dropped: stamp not after their stream's last
   std::chrono::nanoseconds elapsed{0};
   bool stopped = false;       // the sink returned false
 };

@@ -1,0 +1,65 @@
+// `ecompass reader --candump` against hostile logs, through the real command (it talks DDS, so
+// ctest runs it confined like every DDS test): /dev/zero stops at the line bound instead of
+// growing memory until bad_alloc, and a paced log with an hour-long gap still honours SIGTERM.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <fstream>
+#include <thread>
+
+#include "process.hpp"
+
+namespace {
+
+using ecompass::test::ChildProcess;
+using Clock = std::chrono::steady_clock;
+
+class ReaderCandump : public ecompass::test::ProcessTest {};
+
+// Waits until `p` printed `text` (or ended); false after `limit`.
+bool wait_for_output(ChildProcess& p, const std::string& text, std::chrono::seconds limit) {
+  const auto until = Clock::now() + limit;
+  while (Clock::now() < until) {
+    if (p.output().find(text) != std::string::npos) return true;
+    if (!p.running()) return p.output().find(text) != std::string::npos;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  return false;
+}
+
+}  // namespace
+
+TEST_F(ReaderCandump, DevZeroEndsAtTheLineBound) {
+  ChildProcess reader(cmd({"reader", "--candump", "/dev/zero", "--wait-subscribers", "0"}),
+                      path("reader.txt"));
+  const auto rc = reader.wait_for(std::chrono::seconds(60));
+  ASSERT_TRUE(rc) << "reader --candump /dev/zero did not end: " << reader.output();
+  EXPECT_NE(reader.output().find("/dev/zero:1: line longer than 4096 bytes"), std::string::npos)
+      << reader.output();
+}
+
+TEST_F(ReaderCandump, APacedLogWithAnHourLongGapStillStopsOnSigterm) {
+  {
+    std::ofstream log(path("gap.log"));
+    log << "(1700000000.000000) can0 7FF#00\n"
+        << "(1700003600.000000) can0 7FF#01\n";  // due an hour later when paced
+  }
+  ChildProcess reader(
+      cmd({"reader", "--candump", path("gap.log"), "--pace", "--wait-subscribers", "0"}),
+      path("reader.txt"));
+  ASSERT_TRUE(wait_for_output(reader, "reading candump", std::chrono::seconds(60)))
+      << reader.output();
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // into the wait for the 2nd frame
+  ASSERT_TRUE(reader.running()) << reader.output();
+  const auto t0 = Clock::now();
+  reader.signal(SIGTERM);
+  const auto rc = reader.wait_for(std::chrono::seconds(30));
+  const double took = std::chrono::duration<double>(Clock::now() - t0).count();
+  ASSERT_TRUE(rc) << "SIGTERM not honoured within 30 s: " << reader.output();
+  std::printf("reader stopped %.2f s after SIGTERM (the frame source returns every 100 ms)\n",
+              took);
+  EXPECT_EQ(*rc, 0) << reader.output();
+  // Within a second on a quiet machine; 5 s leaves room for DDS teardown on a loaded one (it
+  // used to wait for the hour).
+  EXPECT_LT(took, 5.0) << reader.output();
+}
