@@ -44,6 +44,7 @@ struct DecodeConfig {
   std::string interface;
   long long sensor_id = -1;
   bool absolute_time = false;
+  bool strict_dbc = false;
 };
 
 bool file_exists(const std::string& p) { return ::access(p.c_str(), R_OK) == 0; }
@@ -82,8 +83,10 @@ int run_decode(const DecodeConfig& cfg) {
     if (const std::string e = check_not_same_file(path, option, cfg.output, "--output"); !e.empty()) return fail(e);
   }
 
-  const auto dbc = tr::load_dbc(dbc_path);
+  const auto dbc = tr::load_dbc(dbc_path, tr::DbcParseOptions{cfg.strict_dbc});
   if (!dbc.database) return fail(dbc.error);
+  for (const auto& w : dbc.database->skipped_warnings())
+    std::fprintf(stderr, "ecompass decode: warning: %s\n", w.c_str());
   const auto mapping = tr::load_mapping(map_path);
   if (!mapping.mapping) return fail(mapping.error);
   auto created = tr::SampleDecoder::create(*dbc.database, *mapping.mapping);
@@ -109,6 +112,10 @@ int run_decode(const DecodeConfig& cfg) {
     std::fprintf(stderr, "ecompass decode: skipped malformed line %s\n", reader.format_error(e).c_str());
   if (reader.malformed() > reader.errors().size())
     std::fprintf(stderr, "ecompass decode: ... %zu malformed lines in all\n", reader.malformed());
+  if (!reader.fatal_error().empty()) return fail(reader.fatal_error());
+  if (const auto& first = reader.first_time_not_increasing())
+    std::fprintf(stderr, "ecompass decode: warning: %s; %zu records dropped in all (time_not_increasing)\n",
+                 reader.format_error(*first).c_str(), reader.time_not_increasing());
 
   if (cfg.sensor_id >= 0) {
     samples.erase(std::remove_if(samples.begin(), samples.end(),
@@ -166,11 +173,12 @@ int run_decode(const DecodeConfig& cfg) {
                columns[0].size(), cfg.output.c_str());
   std::fprintf(stderr,
                "ecompass decode: counters: unknown_id %llu, non_data %llu, dlc_too_short %llu, crc_errors %llu, "
-               "counter_repeated %llu, counter_stale %llu, frames_lost %llu, out_of_range %llu\n",
+               "counter_repeated %llu, counter_stale %llu, frames_lost %llu, out_of_range %llu, non_finite %llu\n",
                static_cast<unsigned long long>(c.unknown_id), static_cast<unsigned long long>(c.non_data),
                static_cast<unsigned long long>(c.dlc_too_short), static_cast<unsigned long long>(c.crc_errors),
                static_cast<unsigned long long>(c.counter_repeated), static_cast<unsigned long long>(c.counter_stale),
-               static_cast<unsigned long long>(c.frames_lost), static_cast<unsigned long long>(c.out_of_range));
+               static_cast<unsigned long long>(c.frames_lost), static_cast<unsigned long long>(c.out_of_range),
+               static_cast<unsigned long long>(c.non_finite));
   if (!cfg.absolute_time && first_stamp)
     std::fprintf(stderr, "ecompass decode: t_s = seconds since %lld.%09lld (the first frame)\n",
                  static_cast<long long>(*first_stamp / 1'000'000'000),
@@ -193,6 +201,8 @@ void add_decode_command(CLI::App& app, Command& command) {
   sub->add_option("--sensor-id", cfg->sensor_id, "Only samples of this sensor_id")
       ->check(component::integer_in(0, 4294967295LL));
   sub->add_flag("--absolute-time", cfg->absolute_time, "t_s in seconds since the epoch");
+  sub->add_flag("--strict-dbc", cfg->strict_dbc,
+                "Refuse a DBC with any malformed statement (default: skip those the mapping does not use, with a warning)");
   sub->callback([cfg, &command] { command.run = [cfg] { return run_decode(*cfg); }; });
 }
 

@@ -46,6 +46,7 @@ struct ReaderConfig {
   double mag_rate = 100, accel_rate = 200, gyro_rate = 200;
   bool fd = false;
   std::string dbc, mapping, filter;
+  bool strict_dbc = false;  // --strict-dbc
   double wait_subscribers_s = -1;  // <0: 5 s for a log or the simulator, 0 for a live bus
 };
 
@@ -180,11 +181,12 @@ int run_reader(ReaderConfig& cfg) {
   if (cfg.dbc.empty()) cfg.dbc = sim::reference_dbc_path(cfg.fd);
   if (cfg.mapping.empty()) cfg.mapping = sim::reference_mapping_path(cfg.fd);
 
-  auto dbc = transport::load_dbc(cfg.dbc);
+  auto dbc = transport::load_dbc(cfg.dbc, transport::DbcParseOptions{cfg.strict_dbc});
   if (!dbc.database) {
     spdlog::error("{}", dbc.error);
     return kExitFailure;
   }
+  for (const auto& w : dbc.database->skipped_warnings()) spdlog::warn("{}", w);
   auto mapping = transport::load_mapping(cfg.mapping);
   if (!mapping.mapping) {
     spdlog::error("{}", mapping.error);
@@ -334,6 +336,8 @@ void add_reader_command(CLI::App& app, Command& command) {
   sub->add_flag("--fd", cfg->fd, "Use the CAN FD variant of the reference module");
   sub->add_option("--dbc", cfg->dbc, "DBC file (default: the reference module in deploy/can/)");
   sub->add_option("--mapping", cfg->mapping, "Signal mapping YAML (default: the reference module)");
+  sub->add_flag("--strict-dbc", cfg->strict_dbc,
+                "Refuse a DBC with any malformed statement (default: skip those the mapping does not use, with a warning)");
   sub->callback([cfg, &command] { command.run = [cfg] { return run_reader(*cfg); }; });
 }
 

@@ -29,6 +29,8 @@ DbcSignal sig(unsigned start, unsigned len, ByteOrder order, bool is_signed) {
   return s;
 }
 
+const DbcParseOptions kStrict{true};
+
 std::string wrap(const std::string& body) {
   return "VERSION \"\"\nNS_ :\n\tCM_\nBS_:\nBU_: A\n" + body;
 }
@@ -215,13 +217,14 @@ TEST(Dbc, MalformedFilesNameTheLine) {
        "32 (float)"},
   };
   for (const auto& c : cases) {
-    auto r = parse_dbc(c.text, "t.dbc");
+    auto r = parse_dbc(c.text, "t.dbc", kStrict);
     ASSERT_FALSE(r.database) << c.text;
     EXPECT_NE(r.error.find("t.dbc:" + std::to_string(c.line) + ":"), std::string::npos)
         << "want line " << c.line << ", got: " << r.error;
     EXPECT_NE(r.error.find(c.words), std::string::npos) << "want '" << c.words << "', got: " << r.error;
   }
   EXPECT_NE(load_dbc("/nonexistent/x.dbc").error.find("cannot open"), std::string::npos);
+  EXPECT_NE(load_dbc(::testing::TempDir()).error.find("is a folder, not a DBC file"), std::string::npos);
 }
 
 TEST(Dbc, ReferenceModuleDbcsParse) {
@@ -236,30 +239,215 @@ TEST(Dbc, ReferenceModuleDbcsParse) {
   EXPECT_EQ(m.id, 0x18FEC110u);
 }
 
-TEST(Dbc, MutatedFilesGiveAResultOrALineNeverACrash) {
+namespace {
+std::string test_dbc_text() {
   std::ifstream in(kTestDbc);
   std::stringstream ss;
   ss << in.rdbuf();
-  const std::string base = ss.str();
+  return ss.str();
+}
+
+// `base` with 1..4 random deletions, insertions or replacements of DBC punctuation.
+std::string mutate(std::string text, std::mt19937& rng) {
+  const std::string alphabet = " \t\n\r:|@+-()[],;\"0123456789ABM_mx.";
+  const int edits = 1 + static_cast<int>(rng() % 4);
+  for (int e = 0; e < edits; ++e) {
+    const std::size_t pos = rng() % text.size();
+    switch (rng() % 3) {
+      case 0: text.erase(pos, 1 + rng() % 5); break;
+      case 1: text.insert(pos, 1, alphabet[rng() % alphabet.size()]); break;
+      default: text[pos] = alphabet[rng() % alphabet.size()];
+    }
+  }
+  return text;
+}
+}  // namespace
+
+TEST(Dbc, MutatedFilesGiveAResultOrALineNeverACrash) {
+  const std::string base = test_dbc_text();
   std::mt19937 rng(77);
-  const std::string alphabet = " \t\n:|@+-()[],;\"0123456789ABM_mx.";
   int errors = 0;
   for (int i = 0; i < 2000; ++i) {
-    std::string text = base;
-    const int edits = 1 + static_cast<int>(rng() % 4);
-    for (int e = 0; e < edits; ++e) {
-      const std::size_t pos = rng() % text.size();
-      switch (rng() % 3) {
-        case 0: text.erase(pos, 1 + rng() % 5); break;
-        case 1: text.insert(pos, 1, alphabet[rng() % alphabet.size()]); break;
-        default: text[pos] = alphabet[rng() % alphabet.size()];
-      }
-    }
-    const auto r = parse_dbc(text, "m.dbc");
+    const std::string text = mutate(base, rng);
+    const auto r = parse_dbc(text, "m.dbc", kStrict);
     if (!r.database) {
       ++errors;
       EXPECT_EQ(r.error.rfind("m.dbc:", 0), 0u) << r.error;
     }
   }
   EXPECT_GT(errors, 100);  // the mutations do break files, and each break is reported
+}
+
+// ---- real vehicle DBC files: tolerant loading ------------------------------------------------------
+
+namespace {
+const char* kTwoMessages =
+    "BO_ 100 USED: 8 A\n"
+    " SG_ X : 0|16@1- (0.1,0) [-3276.8|3276.7] \"uT\" A\n"
+    " SG_ Y : 16|16@1- (0.1,0) [-3276.8|3276.7] \"uT\" A\n"
+    "BO_ 200 OTHER: 8 A\n"
+    " SG_ Z : 0|8@1+ (1,0) [0|255] \"\" A\n";
+}
+
+TEST(DbcTolerant, AMalformedStatementIsSkippedNamedAndCounted) {
+  // As in real vehicle DBCs: a CM_ SG_ without signal name, a VAL_ missing its ';', a stray line.
+  const std::string text = wrap(std::string(kTwoMessages) +
+                                "CM_ SG_ 200 \"no signal name\";\n"       // line 11
+                                "VAL_ 200 Z 0 \"off\" 1 \"on\"\n"         // line 12: no ';'
+                                "VAL_ 100 X 0 \"zero\" ;\n"                // line 13: still read
+                                "CM_ BO_ 100 \"kept\";\n");
+  auto strict = parse_dbc(text, "car.dbc", kStrict);
+  ASSERT_FALSE(strict.database);
+  EXPECT_NE(strict.error.find("car.dbc:11:"), std::string::npos) << strict.error;
+
+  auto r = parse_dbc(text, "car.dbc");
+  ASSERT_TRUE(r.database) << r.error;
+  const DbcDatabase& db = *r.database;
+  ASSERT_EQ(db.skipped.size(), 2u);
+  EXPECT_EQ(db.describe(db.skipped[0]).rfind("car.dbc:11: skipped CM_: expected signal name", 0), 0u)
+      << db.describe(db.skipped[0]);
+  EXPECT_EQ(db.skipped[1].line, 12);
+  EXPECT_NE(db.skipped[1].reason.find("missing ';' at the end of VAL_ (line 13 starts the next statement)"),
+            std::string::npos)
+      << db.skipped[1].reason;
+  EXPECT_EQ(db.find_message("USED")->find_signal("X")->value_descriptions.at(0), "zero");
+  EXPECT_EQ(db.find_message("USED")->comment, "kept");
+}
+
+TEST(DbcTolerant, ABrokenMessageOrSignalIsSkippedWithItsLine) {
+  const std::string text = wrap(std::string(kTwoMessages) +
+                                "BO_ 300 BROKEN: 99 A\n"                                   // line 11
+                                " SG_ LOST : 0|8@1+ (1,0) [0|255] \"\" A\n"
+                                "BO_ 400 HALF: 8 A\n"
+                                " SG_ GOOD : 0|8@1+ (1,0) [0|255] \"\" A\n"
+                                " SG_ BAD : 8|8@7+ (1,0) [0|255] \"\" A\n");               // line 15
+  auto r = parse_dbc(text, "car.dbc");
+  ASSERT_TRUE(r.database) << r.error;
+  const DbcDatabase& db = *r.database;
+  EXPECT_EQ(db.find_message("BROKEN"), nullptr);
+  ASSERT_NE(db.find_message("HALF"), nullptr);
+  EXPECT_NE(db.find_message("HALF")->find_signal("GOOD"), nullptr);
+  EXPECT_EQ(db.find_message("HALF")->find_signal("BAD"), nullptr);
+  ASSERT_EQ(db.skipped.size(), 2u);
+  EXPECT_EQ(db.describe(db.skipped[0]),
+            "car.dbc:11: skipped BO_ BROKEN with its 1 signal(s): message size 99 is not a CAN or CAN FD length");
+  EXPECT_EQ(db.describe(db.skipped[1]).rfind("car.dbc:15: skipped SG_ BAD of message HALF: byte order", 0), 0u)
+      << db.describe(db.skipped[1]);
+}
+
+TEST(DbcTolerant, AByteOrderMarkAndCrOnlyLineEndsAreRead) {
+  std::string text = "\xEF\xBB\xBF" + wrap(kTwoMessages);
+  for (char& c : text)
+    if (c == '\n') c = '\r';
+  auto r = parse_dbc(text, "mac.dbc", kStrict);
+  ASSERT_TRUE(r.database) << r.error;
+  EXPECT_EQ(r.database->messages.size(), 2u);
+  ASSERT_NE(r.database->find_message("OTHER"), nullptr);
+  EXPECT_EQ(r.database->find_message("OTHER")->line, 9);
+  // CR LF too.
+  std::string crlf;
+  for (char c : wrap(kTwoMessages)) crlf += c == '\n' ? std::string("\r\n") : std::string(1, c);
+  auto w = parse_dbc(crlf, "win.dbc", kStrict);
+  ASSERT_TRUE(w.database) << w.error;
+  EXPECT_EQ(w.database->find_message("OTHER")->line, 9);
+}
+
+TEST(DbcIds, Bits29And30WithoutBit31AreRefusedNotReadAsAStandardId) {
+  // 1073742337 = 0x40000201: it used to load silently as standard id 0x201.
+  auto r = parse_dbc(wrap("BO_ 1073742337 ODD: 8 A\n"), "ids.dbc", kStrict);
+  ASSERT_FALSE(r.database);
+  EXPECT_NE(r.error.find("ids.dbc:6: message id 1073742337 (0x40000201) has bit 29 or 30 set"), std::string::npos)
+      << r.error;
+  auto e = parse_dbc(wrap("BO_ 3758096897 ODD: 8 A\n"), "ids.dbc", kStrict);  // 0xE0000201
+  EXPECT_FALSE(e.database);
+  auto t = parse_dbc(wrap("BO_ 1073742337 ODD: 8 A\n"), "ids.dbc");
+  ASSERT_TRUE(t.database);
+  EXPECT_EQ(t.database->find_message(0x201, false), nullptr);
+  ASSERT_EQ(t.database->skipped.size(), 1u);
+  EXPECT_EQ(t.database->skipped[0].message, "ODD");
+}
+
+TEST(DbcIds, IndependentSignalsMessageWithoutBit31IsAccepted) {
+  for (const char* id : {"3221225472", "1073741824"}) {  // 0xC0000000, 0x40000000
+    auto r = parse_dbc(wrap(std::string("BO_ ") + id +
+                            " VECTOR__INDEPENDENT_SIG_MSG: 0 Vector__XXX\n"
+                            " SG_ FREE : 0|16@1+ (1,0) [0|0] \"\" Vector__XXX\n" + kTwoMessages),
+                       "i.dbc", kStrict);
+    ASSERT_TRUE(r.database) << id << ": " << r.error;
+    EXPECT_EQ(r.database->messages.size(), 2u);
+    EXPECT_EQ(r.database->find_message("VECTOR__INDEPENDENT_SIG_MSG"), nullptr);
+  }
+}
+
+TEST(DbcFrameFormat, VFrameFormatDeclaresCanFdMessagesOfEightBytesOrLess) {
+  const std::string text = wrap(std::string(kTwoMessages) +
+                                "BA_DEF_ BO_ \"VFrameFormat\" ENUM \"StandardCAN\",\"ExtendedCAN\",\"reserved\","
+                                "\"reserved\",\"reserved\",\"reserved\",\"reserved\",\"reserved\",\"reserved\","
+                                "\"reserved\",\"reserved\",\"reserved\",\"reserved\",\"reserved\","
+                                "\"StandardCAN_FD\",\"ExtendedCAN_FD\";\n"
+                                "BA_DEF_DEF_ \"VFrameFormat\" \"StandardCAN\";\n"
+                                "BA_ \"VFrameFormat\" BO_ 100 14;\n");
+  auto r = parse_dbc(text, "fd.dbc", kStrict);
+  ASSERT_TRUE(r.database) << r.error;
+  EXPECT_TRUE(r.database->find_message("USED")->fd);
+  EXPECT_FALSE(r.database->find_message("OTHER")->fd);
+  const CanFrame f = encode_message(*r.database->find_message("USED"), {{"X", 1.0}});
+  EXPECT_TRUE(f.fd);
+  EXPECT_EQ(f.len, 8);
+  EXPECT_FALSE(encode_message(*r.database->find_message("OTHER"), {}).fd);
+  // Without a BA_DEF_, Vector's enum: 15 = ExtendedCAN_FD. An index outside the enum is an error.
+  auto v = parse_dbc(wrap(std::string(kTwoMessages) + "BA_ \"VFrameFormat\" BO_ 200 15;\n"), "v.dbc", kStrict);
+  ASSERT_TRUE(v.database) << v.error;
+  EXPECT_TRUE(v.database->find_message("OTHER")->fd);
+  auto bad = parse_dbc(wrap(std::string(kTwoMessages) + "BA_ \"VFrameFormat\" BO_ 200 42;\n"), "v.dbc", kStrict);
+  ASSERT_FALSE(bad.database);
+  EXPECT_NE(bad.error.find("v.dbc:11: VFrameFormat 42 of message OTHER"), std::string::npos) << bad.error;
+}
+
+TEST(DbcValidation, SignalsThatCannotDecodeCorrectlyAreRefused) {
+  struct Case {
+    std::string signals;
+    std::string words;
+  };
+  const std::vector<Case> cases = {
+      {" SG_ A : 0|16@1+ (1,0) [0|0] \"\" X\n SG_ B : 8|8@1+ (1,0) [0|0] \"\" X\n", "B overlaps signal A (line 7)"},
+      {" SG_ A : 7|16@0+ (1,0) [0|0] \"\" X\n SG_ B : 15|4@0+ (1,0) [0|0] \"\" X\n", "B overlaps signal A"},
+      {" SG_ A : 0|8@1+ (1,0) [10|5] \"\" X\n", "minimum 10.000000 > maximum 5.000000"},
+      {" SG_ A : 0|16@1+ (1e308,0) [0|0] \"\" X\n", "overflow a double"},
+      {" SG_ A : 0|8@1- (1,-1.7e308) [0|0] \"\" X\n SG_ B : 8|8@1+ (1e306,0) [0|0] \"\" X\n", "overflow"},
+  };
+  for (const auto& c : cases) {
+    const std::string text = wrap("BO_ 100 M: 8 A\n" + c.signals);
+    auto strict = parse_dbc(text, "v.dbc", kStrict);
+    ASSERT_FALSE(strict.database) << c.signals;
+    EXPECT_NE(strict.error.find(c.words), std::string::npos) << strict.error;
+    auto tolerant = parse_dbc(text, "v.dbc");
+    ASSERT_TRUE(tolerant.database) << tolerant.error;
+    ASSERT_FALSE(tolerant.database->skipped.empty());
+    EXPECT_NE(tolerant.database->skipped[0].reason.find(c.words), std::string::npos);
+  }
+  // Multiplexed signals of different groups may share bits; a signal outside the groups may not.
+  const std::string mux = wrap(
+      "BO_ 100 M: 8 A\n SG_ SEL M : 0|8@1+ (1,0) [0|0] \"\" X\n"
+      " SG_ P m0 : 8|16@1+ (1,0) [0|0] \"\" X\n SG_ Q m1 : 8|16@1+ (1,0) [0|0] \"\" X\n");
+  EXPECT_TRUE(parse_dbc(mux, "m.dbc", kStrict).database);
+  auto clash = parse_dbc(mux + " SG_ R : 16|8@1+ (1,0) [0|0] \"\" X\n", "m.dbc", kStrict);
+  EXPECT_FALSE(clash.database);
+}
+
+TEST(DbcTolerant, MutatedFilesLoadWithEverySkipNamingALine) {
+  const std::string base = test_dbc_text();
+  std::mt19937 rng(78);
+  int with_skips = 0;
+  for (int i = 0; i < 2000; ++i) {
+    const std::string text = mutate(base, rng);
+    const auto r = parse_dbc(text, "m.dbc");
+    ASSERT_TRUE(r.database) << r.error;  // tolerant loading always yields a database
+    for (const auto& sk : r.database->skipped) {
+      EXPECT_GE(sk.line, 1);
+      EXPECT_FALSE(sk.reason.empty());
+    }
+    with_skips += r.database->skipped.empty() ? 0 : 1;
+  }
+  EXPECT_GT(with_skips, 100);
 }

@@ -16,14 +16,20 @@ using namespace ecompass::transport;
 
 namespace {
 const std::string kCanDir = std::string(ECOMPASS_SOURCE_DIR) + "/deploy/can/";
-}
 
-TEST(DecodeCli, LogToBodyFrameCsv) {
+// The reference module's classic encoder (throws if the deploy/can files do not load).
+SampleEncoder classic_encoder() {
   auto dbc = load_dbc(kCanDir + "ecompass_module_classic.dbc");
   auto map = load_mapping(kCanDir + "ecompass_module_classic.yaml");
-  ASSERT_TRUE(dbc.database && map.mapping);
+  if (!dbc.database || !map.mapping) throw std::runtime_error(dbc.error + map.error);
   auto enc = SampleEncoder::create(*dbc.database, *map.mapping);
-  ASSERT_TRUE(enc.encoder) << enc.error;
+  if (!enc.encoder) throw std::runtime_error(enc.error);
+  return std::move(*enc.encoder);
+}
+}  // namespace
+
+TEST(DecodeCli, LogToBodyFrameCsv) {
+  SampleEncoder encoder = classic_encoder();
   const std::string dir = ecompass::test::make_temp_dir("decode_cli");
   const std::string log = dir + "/in.log";
   const std::string csv = dir + "/out.csv";
@@ -38,13 +44,13 @@ TEST(DecodeCli, LogToBodyFrameCsv) {
     // 10 steps of 5 ms: accel + gyro every step (100 us apart), mag every second step.
     for (int i = 0; i < 10; ++i) {
       const std::int64_t t = t0 + i * 5'000'000LL;
-      w.write(enc.encoder->encode("ECOMPASS_ACCEL", v, t), "can0");
-      w.write(enc.encoder->encode("ECOMPASS_GYRO", v, t + 100'000), "can0");
-      if (i % 2 == 0) w.write(enc.encoder->encode("ECOMPASS_MAG", v, t + 200'000), "can0");
+      w.write(encoder.encode("ECOMPASS_ACCEL", v, t), "can0");
+      w.write(encoder.encode("ECOMPASS_GYRO", v, t + 100'000), "can0");
+      if (i % 2 == 0) w.write(encoder.encode("ECOMPASS_MAG", v, t + 200'000), "can0");
       if (i == 3) out << "this line is broken\n";
       if (i == 4) out << "(1700000000.020300) can0 7FF#00\n";  // unknown id
       if (i == 6) {
-        CanFrame bad = enc.encoder->encode("ECOMPASS_MAG", v, t + 300'000);
+        CanFrame bad = encoder.encode("ECOMPASS_MAG", v, t + 300'000);
         bad.data[0] ^= 1;  // CRC fails
         w.write(bad, "can0");
       }
@@ -101,4 +107,47 @@ TEST(DecodeCli, BadArgumentsFail) {
     EXPECT_EQ(*rc, 1);
     EXPECT_NE(p.output().find("bad.dbc:2:"), std::string::npos) << p.output();
   }
+}
+
+// The time rules at decode's input: /dev/zero is refused at the line bound (it used to grow
+// memory until bad_alloc), and a block replayed into the log after the counter resynchronised is
+// dropped by its stamps, with one warning naming the first such line.
+TEST(DecodeCli, DevZeroIsRefusedAtTheLineBound) {
+  const std::string dir = ecompass::test::make_temp_dir("decode_cli_zero");
+  ecompass::test::ChildProcess p({ecompass::test::bin("ecompass"), "decode", "--input", "/dev/zero",
+                                  "--output", dir + "/o.csv"},
+                                 dir + "/e.txt");
+  auto rc = p.wait_for(std::chrono::seconds(30));
+  ASSERT_TRUE(rc) << "decode --input /dev/zero did not end";
+  EXPECT_EQ(*rc, 1);
+  EXPECT_NE(p.output().find("/dev/zero:1: line longer than 4096 bytes"), std::string::npos) << p.output();
+}
+
+TEST(DecodeCli, AReplayedBlockIsDroppedByItsStamps) {
+  SampleEncoder encoder = classic_encoder();
+  const std::string dir = ecompass::test::make_temp_dir("decode_cli_replay");
+  BodyValues v;
+  v.mag = Eigen::Vector3d(20.0, -3.0, 40.0);
+  const std::int64_t t0 = 1'700'000'000'000'000'000;
+  std::vector<std::string> lines;
+  for (int i = 0; i < 20; ++i)
+    lines.push_back(format_candump_line(encoder.encode("ECOMPASS_MAG", v, t0 + i * 10'000'000LL), "can0"));
+  {
+    std::ofstream out(dir + "/in.log");
+    for (const auto& l : lines) out << l << '\n';
+    // Frames 5..14 again: after 3 counter rejects the E2E check resynchronises and would accept
+    // the other 7 as new samples, stamped in the past.
+    for (int i = 5; i < 15; ++i) out << lines[static_cast<std::size_t>(i)] << '\n';
+  }
+  ecompass::test::ChildProcess p({ecompass::test::bin("ecompass"), "decode", "--input", dir + "/in.log",
+                                  "--output", dir + "/o.csv"},
+                                 dir + "/e.txt");
+  auto rc = p.wait_for(std::chrono::seconds(30));
+  ASSERT_TRUE(rc);
+  EXPECT_EQ(*rc, 0) << p.output();
+  EXPECT_NE(p.output().find("in.log:21:"), std::string::npos) << p.output();
+  EXPECT_NE(p.output().find("10 records dropped in all (time_not_increasing)"), std::string::npos) << p.output();
+  auto table = ecompass::cli::read_csv(dir + "/o.csv");
+  ASSERT_TRUE(table.table) << table.error;
+  EXPECT_EQ(table.table->rows(), 20u);
 }

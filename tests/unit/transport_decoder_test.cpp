@@ -2,8 +2,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
+#include <limits>
 #include <map>
 #include <random>
+#include <sstream>
 
 #include "ecompass/transport/bus_state.hpp"
 #include "ecompass/transport/dbc.hpp"
@@ -354,4 +357,271 @@ TEST(SampleDecoder, RandomFramesNeverCrashAndCountersAddUp) {
   EXPECT_GT(c.unknown_id, 0u);
   // A random byte passes CRC-8 about once in 256 tries.
   EXPECT_LT(c.frames_decoded, c.crc_errors / 50 + 50);
+}
+
+// ---- mapping validation (issue 14) --------------------------------------------------------------
+
+namespace {
+std::string one_sensor(const std::string& sensor_line, const std::string& message_extra = "") {
+  return "messages:\n  - message: ECOMPASS_MAG\n" + message_extra + "    sensors:\n      - " + sensor_line + "\n";
+}
+}  // namespace
+
+TEST(MappingValidation, DuplicateAxesAreRefused) {
+  auto r = parse_mapping(one_sensor("{kind: mag, unit: uT, axes: [MAG_X, MAG_X, MAG_X]}"), "m.yaml");
+  ASSERT_FALSE(r.mapping);
+  EXPECT_NE(r.error.find("m.yaml: messages[0].sensors[0].axes: signal MAG_X is used twice"), std::string::npos)
+      << r.error;
+  // A counter that is also an axis: refused against the DBC.
+  auto c = parse_mapping(one_sensor("{kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_COUNTER]}", "    counter: MAG_COUNTER\n"));
+  ASSERT_TRUE(c.mapping) << c.error;
+  Module mod = load_module("classic");
+  EXPECT_NE(SampleDecoder::create(mod.dbc, *c.mapping).error.find("'MAG_COUNTER' has two roles"), std::string::npos);
+}
+
+TEST(MappingValidation, UnknownKeysAreErrorsNamingTheKey) {
+  struct Case {
+    std::string yaml;
+    std::string words;
+  };
+  const std::vector<Case> cases = {
+      {one_sensor("{kind: mag, unit: uT, scale: 2, axes: [MAG_X, MAG_Y, MAG_Z]}"),
+       "messages[0].sensors[0].scale: unknown key (known here: kind, unit, axes, sensor_id, mounting)"},
+      {"sensorid: 3\n" + one_sensor("{kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_Z]}"), "sensorid: unknown key"},
+      {one_sensor("{kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_Z]}", "    counter: {signal: C, resync_gap: 1}\n"),
+       "messages[0].counter.resync_gap: unknown key"},
+      {one_sensor("{kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_Z]}", "    crc: {signal: C, dataid: 1}\n"),
+       "messages[0].crc.dataid: unknown key"},
+      {one_sensor("{kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_Z], mounting: {rpy: [0, 0, 0]}}"),
+       "mounting.rpy: unknown key"},
+      {"messages:\n  - message: ECOMPASS_MAG\n    sensor:\n      - {kind: mag}\n", "messages[0].sensor: unknown key"},
+  };
+  for (const auto& c : cases) {
+    auto r = parse_mapping(c.yaml, "m.yaml");
+    ASSERT_FALSE(r.mapping) << c.yaml;
+    EXPECT_NE(r.error.find(c.words), std::string::npos) << r.error;
+  }
+}
+
+TEST(MappingValidation, NumbersMustBeFiniteAndInRange) {
+  const std::string s = "{kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_Z]}";
+  for (const char* gap : {".nan", ".inf", "-1", "1e300"}) {
+    auto r = parse_mapping(one_sensor(s, std::string("    counter: {signal: MAG_COUNTER, resync_gap_s: ") + gap + "}\n"));
+    ASSERT_FALSE(r.mapping) << gap;
+    EXPECT_NE(r.error.find("resync_gap_s"), std::string::npos) << r.error;
+  }
+  auto neg = parse_mapping("sensor_id: -1\n" + one_sensor(s));
+  ASSERT_FALSE(neg.mapping);
+  EXPECT_NE(neg.error.find("sensor_id: must not be negative"), std::string::npos) << neg.error;
+  auto big = parse_mapping("sensor_id: 4294967297\n" + one_sensor(s));
+  EXPECT_FALSE(big.mapping);
+  auto rpy = parse_mapping("mounting: {rpy_deg: [.nan, 0, 0]}\n" + one_sensor(s));
+  ASSERT_FALSE(rpy.mapping);
+  EXPECT_NE(rpy.error.find("finite"), std::string::npos) << rpy.error;
+}
+
+TEST(MappingValidation, ADeeplyNestedDocumentGetsAClearMessage) {
+  std::string deep = "messages: ";
+  for (int i = 0; i < 10000; ++i) deep += "[";
+  auto r = parse_mapping(deep, "deep.yaml");
+  ASSERT_FALSE(r.mapping);
+  EXPECT_NE(r.error.find("deep.yaml: (document): nested deeper than 32 levels at line 1"), std::string::npos)
+      << r.error;
+  std::string block = "a:\n";
+  for (int i = 1; i < 40; ++i) block += std::string(static_cast<std::size_t>(2 * i), ' ') + "a:\n";
+  r = parse_mapping(block, "block.yaml");
+  ASSERT_FALSE(r.mapping);
+  EXPECT_NE(r.error.find("nested deeper than 32 levels at line 33"), std::string::npos) << r.error;
+}
+
+// ---- non-finite values -------------------------------------------------------------------------
+
+namespace {
+// A module whose magnetometer axes are IEEE float signals, and a frame of it.
+const char* kFloatDbc =
+    "BO_ 100 FMAG: 12 A\n"
+    " SG_ FX : 0|32@1- (1,0) [0|0] \"uT\" A\n"
+    " SG_ FY : 32|32@1- (1,0) [0|0] \"uT\" A\n"
+    " SG_ FZ : 64|32@1- (1,0) [0|0] \"uT\" A\n"
+    "SIG_VALTYPE_ 100 FX : 1;\nSIG_VALTYPE_ 100 FY : 1;\nSIG_VALTYPE_ 100 FZ : 1;\n";
+const char* kFloatMapping =
+    "mounting: {rpy_deg: [0, 0, 90]}\n"
+    "messages:\n  - message: FMAG\n    sensors:\n      - {kind: mag, unit: uT, axes: [FX, FY, FZ]}\n";
+}  // namespace
+
+TEST(SampleDecoder, ANonFiniteAxisRefusesTheWholeSampleAndIsCounted) {
+  auto dbc = parse_dbc(kFloatDbc, "f.dbc", DbcParseOptions{true});
+  ASSERT_TRUE(dbc.database) << dbc.error;
+  auto map = parse_mapping(kFloatMapping);
+  ASSERT_TRUE(map.mapping) << map.error;
+  auto dec = SampleDecoder::create(*dbc.database, *map.mapping);
+  ASSERT_TRUE(dec.decoder) << dec.error;
+  const DbcMessage& m = *dbc.database->find_message("FMAG");
+  std::vector<SensorSample> out;
+  const double inf = std::numeric_limits<double>::infinity();
+  std::int64_t t = 1'000;
+  for (const double bad : {std::numeric_limits<double>::quiet_NaN(), inf, -inf}) {
+    CanFrame f = encode_message(m, {{"FX", 1.0}, {"FY", bad}, {"FZ", 3.0}});
+    f.stamp_ns = ++t;
+    EXPECT_EQ(dec.decoder->decode(f, out), FrameVerdict::kNonFinite);
+  }
+  EXPECT_TRUE(out.empty());  // not a sample with blanks or NaN in the other axes
+  CanFrame ok = encode_message(m, {{"FX", 1.0}, {"FY", 2.0}, {"FZ", 3.0}});
+  ok.stamp_ns = ++t;
+  ASSERT_EQ(dec.decoder->decode(ok, out), FrameVerdict::kDecoded);
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_TRUE(out[0].value.allFinite());
+  EXPECT_EQ(out[0].sequence, 3u);  // the refused samples leave a gap in the sequence
+  const DecoderCounters c = dec.decoder->counters();
+  EXPECT_EQ(c.non_finite, 3u);
+  EXPECT_EQ(c.frames_non_finite, 3u);
+  EXPECT_EQ(c.samples, 1u);
+}
+
+// ---- DBC statements skipped by a tolerant load ---------------------------------------------------
+
+TEST(SampleDecoder, AMappingThatUsesASkippedDbcStatementIsRefusedWithItsLine) {
+  const std::string text =
+      "BO_ 272 ECOMPASS_MAG: 8 A\n"
+      " SG_ MAG_X : 0|16@1- (0.05,0) [-1300|1300] \"uT\" A\n"
+      " SG_ MAG_Y : 16|16@1- (0.05,0) [-1300|1300] \"uT\" A\n"
+      " SG_ MAG_Z : 32|16@1- (0.05,0) [-1300|1300 \"uT\" A\n"  // line 4: broken
+      " SG_ MAG_T : 48|8@1- (1,0) [0|0] \"\" A\n"
+      "BO_ 273 OTHER: 8 A\n"
+      " SG_ O : 0|8@1+ (1,0) [0|0] \"\" A\n"
+      "CM_ SG_ 273 \"broken comment\";\n";  // line 8: harmless
+  auto dbc = parse_dbc(text, "car.dbc");
+  ASSERT_TRUE(dbc.database) << dbc.error;
+  ASSERT_EQ(dbc.database->skipped.size(), 2u);
+  auto uses_z = parse_mapping(one_sensor("{kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_Z]}"));
+  auto d = SampleDecoder::create(*dbc.database, *uses_z.mapping);
+  ASSERT_FALSE(d.decoder);
+  EXPECT_NE(d.error.find("car.dbc:4: skipped SG_ MAG_Z of message ECOMPASS_MAG"), std::string::npos) << d.error;
+  // The same database serves a mapping that does not touch the broken signal.
+  auto other = parse_mapping(one_sensor("{kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_T]}"));
+  EXPECT_TRUE(SampleDecoder::create(*dbc.database, *other.mapping).decoder);
+  // A skipped BO_ the mapping names: its line, not "no message of that name".
+  auto bad_bo = parse_dbc("BO_ 1073742096 ECOMPASS_MAG: 8 A\n SG_ MAG_X : 0|16@1- (1,0) [0|0] \"\" A\n", "car.dbc");
+  ASSERT_TRUE(bad_bo.database);
+  auto e = SampleDecoder::create(*bad_bo.database, *uses_z.mapping);
+  EXPECT_NE(e.error.find("car.dbc:1: skipped BO_ ECOMPASS_MAG with its 1 signal(s): message id 1073742096"),
+            std::string::npos)
+      << e.error;
+}
+
+// ---- several modules on one bus (issue 12) --------------------------------------------------------
+
+namespace {
+// Two reference modules on one bus: the second's messages at ids + 0x10 (ECOMPASS2_*).
+std::string two_module_dbc() {
+  auto text = [](const std::string& path) {
+    std::ifstream in(path);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+  };
+  std::string second;
+  std::istringstream in(text(kCanDir + "ecompass_module_classic.dbc"));
+  for (std::string line; std::getline(in, line);) {
+    if (line.rfind("BO_ ", 0) == 0) {
+      std::istringstream w(line.substr(4));
+      unsigned id = 0;
+      std::string rest;
+      w >> id;
+      std::getline(w, rest);
+      const auto p = rest.find("ECOMPASS_");
+      rest.replace(p, 9, "ECOMPASS2_");
+      second += "BO_ " + std::to_string(id + 0x10) + rest + "\n";
+    } else if (line.rfind(" SG_ ", 0) == 0) {
+      second += line + "\n";
+    }
+  }
+  return text(kCanDir + "ecompass_module_classic.dbc") + "\n" + second;
+}
+
+const char* kTwoModules = R"(modules:
+  - sensor_id: 1
+    name: front
+    messages:
+      - message: ECOMPASS_MAG
+        counter: MAG_COUNTER
+        crc: {signal: MAG_CRC, data_id: 0x0110}
+        sensors:
+          - {kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_Z]}
+  - sensor_id: 2
+    name: rear
+    mounting: {rpy_deg: [0, 0, 180]}
+    messages:
+      - message: ECOMPASS2_MAG
+        counter: MAG_COUNTER
+        crc: {signal: MAG_CRC, data_id: 0x0120}
+        sensors:
+          - {kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_Z]}
+      - message: ECOMPASS2_ACCEL
+        sensors:
+          - {kind: accel, unit: g, axes: [ACC_X, ACC_Y, ACC_Z]}
+)";
+}  // namespace
+
+TEST(MappingModules, OneMappingServesSeveralModulesOnOneBus) {
+  auto dbc = parse_dbc(two_module_dbc(), "two.dbc", DbcParseOptions{true});
+  ASSERT_TRUE(dbc.database) << dbc.error;
+  auto map = parse_mapping(kTwoModules, "two.yaml");
+  ASSERT_TRUE(map.mapping) << map.error;
+  const Mapping& m = *map.mapping;
+  ASSERT_EQ(m.modules.size(), 2u);
+  EXPECT_EQ(m.modules[0].sensor_id, 1u);
+  EXPECT_EQ(m.modules[0].name, "front");
+  EXPECT_EQ(m.find_module(2)->name, "rear");
+  EXPECT_EQ(m.find_module(3), nullptr);
+  ASSERT_EQ(m.messages.size(), 3u);
+
+  auto enc = SampleEncoder::create(*dbc.database, m);
+  auto dec = SampleDecoder::create(*dbc.database, m);
+  ASSERT_TRUE(enc.encoder && dec.decoder) << enc.error << dec.error;
+  BodyValues v;
+  v.mag = Eigen::Vector3d(20, -3, 40);
+  v.accel = Eigen::Vector3d(0, 0, -9.80665);
+  std::vector<SensorSample> out;
+  EXPECT_EQ(dec.decoder->decode(enc.encoder->encode("ECOMPASS_MAG", v, 10), out), FrameVerdict::kDecoded);
+  EXPECT_EQ(dec.decoder->decode(enc.encoder->encode("ECOMPASS2_MAG", v, 11), out), FrameVerdict::kDecoded);
+  EXPECT_EQ(dec.decoder->decode(enc.encoder->encode("ECOMPASS2_ACCEL", v, 12), out), FrameVerdict::kDecoded);
+  ASSERT_EQ(out.size(), 3u);
+  EXPECT_EQ(out[0].sensor_id, 1u);
+  EXPECT_EQ(out[1].sensor_id, 2u);
+  EXPECT_EQ(out[2].sensor_id, 2u);
+  EXPECT_EQ(out[2].kind, SensorKind::kAccel);
+  for (const auto& s : {out[0], out[1]}) EXPECT_NEAR((s.value - *v.mag).norm(), 0, 0.05);  // body frame each
+  // The second module's data id differs: its frame copied onto the first module's id fails.
+  CanFrame copied = enc.encoder->encode("ECOMPASS2_MAG", v, 13);
+  copied.id = 0x110;
+  EXPECT_EQ(dec.decoder->decode(copied, out), FrameVerdict::kCrcError);
+}
+
+TEST(MappingModules, OneModuleFilesKeepWorkingAndModulesAreChecked) {
+  auto classic = load_mapping(kCanDir + "ecompass_module_classic.yaml");
+  ASSERT_TRUE(classic.mapping) << classic.error;
+  ASSERT_EQ(classic.mapping->modules.size(), 1u);
+  EXPECT_EQ(classic.mapping->modules[0].sensor_id, 1u);
+  EXPECT_EQ(classic.mapping->modules[0].name, "");
+  const std::string mag = "{kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_Z]}";
+  struct Case {
+    std::string yaml;
+    std::string words;
+  };
+  const std::vector<Case> cases = {
+      {"modules:\n  - sensor_id: 1\n    messages: [{message: A, sensors: [" + mag + "]}]\n"
+       "  - sensor_id: 1\n    messages: [{message: B, sensors: [" + mag + "]}]\n",
+       "modules[1].sensor_id: 1 is also modules[0]'s"},
+      {"modules:\n  - messages: [{message: A, sensors: [" + mag + "]}]\n", "modules[0].sensor_id: missing"},
+      {"sensor_id: 1\nmodules:\n  - sensor_id: 1\n    messages: [{message: A, sensors: [" + mag + "]}]\n",
+       "not both"},
+      {"messages:\n  - {message: A, sensors: [" + mag + "]}\n  - {message: B, sensors: [" + mag + "]}\n",
+       "sensor_id 1 has two mag sensors (the second in message B)"},
+  };
+  for (const auto& c : cases) {
+    auto r = parse_mapping(c.yaml, "m.yaml");
+    ASSERT_FALSE(r.mapping) << c.yaml;
+    EXPECT_NE(r.error.find(c.words), std::string::npos) << r.error;
+  }
 }

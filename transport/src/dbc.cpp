@@ -1,10 +1,14 @@
 #include "ecompass/transport/dbc.hpp"
 
+#include <sys/stat.h>
+
 #include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstring>
+#include <cstdio>
 #include <fstream>
+#include <limits>
 #include <set>
 #include <sstream>
 #include <stdexcept>
@@ -182,7 +186,7 @@ CanFrame encode_message(const DbcMessage& message, const std::map<std::string, d
   frame.id = message.id;
   frame.extended = message.extended;
   frame.len = static_cast<std::uint8_t>(message.size);
-  frame.fd = message.size > 8;
+  frame.fd = message.fd || message.size > 8;
   for (const auto& [name, v] : values)
     if (!message.find_signal(name))
       throw std::invalid_argument("message " + message.name + " has no signal " + name);
@@ -205,6 +209,13 @@ namespace {
 struct ParseError {
   int line;
   std::string message;
+};
+
+// A ParseError and what it concerns, for the skip list of a tolerant load.
+struct StatementError {
+  ParseError error;
+  std::string message;               // message name, when known
+  std::vector<std::string> signals;  // signal names, when known
 };
 
 // A cursor over one statement's text.
@@ -326,6 +337,12 @@ bool is_terminated_keyword(std::string_view kw) {
   return k.count(kw) != 0;
 }
 
+// A keyword that starts a statement of its own: a multi-line statement cannot run into it.
+bool starts_statement(std::string_view kw) {
+  return is_terminated_keyword(kw) || kw == "BO_" || kw == "SG_" || kw == "BU_" || kw == "BS_" ||
+         kw == "NS_" || kw == "VERSION";
+}
+
 bool looks_like_keyword(std::string_view w) {
   if (w.empty() || !std::isupper(static_cast<unsigned char>(w[0]))) return false;
   for (char c : w)
@@ -335,7 +352,11 @@ bool looks_like_keyword(std::string_view w) {
   return true;
 }
 
-constexpr std::uint64_t kIndependentSignalsId = 0xC0000000u;  // VECTOR__INDEPENDENT_SIG_MSG
+// VECTOR__INDEPENDENT_SIG_MSG, the pseudo message holding signals of no message: 0xC0000000 by
+// the DBC convention; some tools write it without bit 31.
+bool is_independent_signals_id(std::uint64_t raw_id) {
+  return raw_id == 0xC0000000u || raw_id == 0x40000000u;
+}
 
 void parse_message(Cursor& c, DbcMessage& m, bool& skip) {
   const std::uint64_t raw_id = c.unsigned_integer("message id");
@@ -343,16 +364,19 @@ void parse_message(Cursor& c, DbcMessage& m, bool& skip) {
   c.expect(':', "after the message name");
   const std::uint64_t size = c.unsigned_integer("message size");
   m.transmitter = c.word();
-  skip = raw_id == kIndependentSignalsId;
+  skip = is_independent_signals_id(raw_id);
   if (skip) return;
-  if (raw_id > 0xFFFFFFFFu) c.fail("message id " + std::to_string(raw_id) + " too large");
+  char hex[24];
+  std::snprintf(hex, sizeof hex, " (0x%llX)", static_cast<unsigned long long>(raw_id));
+  if (raw_id > 0xFFFFFFFFu) c.fail("message id " + std::to_string(raw_id) + hex + " too large");
+  if ((raw_id & 0x60000000u) != 0)
+    c.fail("message id " + std::to_string(raw_id) + hex +
+           " has bit 29 or 30 set: not a CAN id (bit 31 marks a 29-bit id)");
   m.extended = (raw_id & 0x80000000u) != 0;
   m.id = static_cast<std::uint32_t>(raw_id & 0x1FFFFFFFu);
   if (!m.extended && m.id > kMaxStandardId)
     c.fail("standard (11-bit) message id " + std::to_string(raw_id) +
            " exceeds 2047 (set bit 31 for a 29-bit id)");
-  if ((raw_id & 0x60000000u) != 0 && m.extended)
-    c.fail("message id " + std::to_string(raw_id) + " has bits 29-30 set");
   if (size > 64 || (size > 8 && !is_valid_fd_length(static_cast<unsigned>(size))))
     c.fail("message size " + std::to_string(size) + " is not a CAN or CAN FD length");
   m.size = static_cast<unsigned>(size);
@@ -417,29 +441,312 @@ void parse_signal(Cursor& c, DbcSignal& s) {
   s.byte_order = order == 1 ? ByteOrder::kIntel : ByteOrder::kMotorola;
 }
 
-DbcMessage* find_mutable(DbcDatabase& db, std::uint64_t raw_id) {
-  const bool ext = (raw_id & 0x80000000u) != 0;
-  const auto id = static_cast<std::uint32_t>(raw_id & 0x1FFFFFFFu);
-  for (auto& m : db.messages)
-    if (m.id == id && m.extended == ext) return &m;
-  return nullptr;
+// Text lines of a DBC: a UTF-8 byte order mark dropped; LF, CR LF and CR alone end a line.
+std::vector<std::string_view> split_lines(std::string_view text) {
+  if (text.substr(0, 3) == "\xEF\xBB\xBF") text.remove_prefix(3);
+  std::vector<std::string_view> lines;
+  std::size_t pos = 0;
+  while (pos <= text.size()) {
+    std::size_t end = text.find_first_of("\r\n", pos);
+    if (end == std::string_view::npos) end = text.size();
+    lines.push_back(text.substr(pos, end - pos));
+    pos = end + (end + 1 < text.size() && text[end] == '\r' && text[end + 1] == '\n' ? 2 : 1);
+  }
+  return lines;
 }
 
-void parse_terminated(std::string_view kw, Cursor& c, DbcDatabase& db) {
-  if (kw == "CM_") {
+// The n-th white-space separated word of `body` without a trailing ':' (a message or signal name
+// for the skip list of a statement that did not parse).
+std::string nth_word(std::string_view body, int n) {
+  std::istringstream in{std::string(body.substr(0, 200))};
+  std::string w;
+  for (int i = 0; i <= n; ++i)
+    if (!(in >> w)) return {};
+  const std::size_t colon = w.find(':');
+  return colon == std::string::npos ? w : w.substr(0, colon);
+}
+
+// The physical value of the raw extreme `raw` is finite.
+bool finite_physical(const DbcSignal& s, double raw) { return std::isfinite(raw * s.factor + s.offset); }
+
+// Why the signal cannot be decoded correctly on its own (empty when it can).
+std::string signal_problem(const DbcSignal& s, const DbcMessage& m) {
+  if (s.byte_order == ByteOrder::kIntel ? s.start_bit + s.length > 8 * m.size
+                                        : s.last_byte() >= m.size ||
+                                              motorola_msb_index(s.start_bit) + s.length > 8 * m.size)
+    return "signal " + s.name + " (start " + std::to_string(s.start_bit) + ", length " +
+           std::to_string(s.length) + ") does not fit in " + std::to_string(m.size) +
+           " bytes of message " + m.name;
+  if (s.has_range() && s.minimum > s.maximum)
+    return "signal " + s.name + " has minimum " + std::to_string(s.minimum) + " > maximum " +
+           std::to_string(s.maximum);
+  double lo = 0.0, hi = 0.0;
+  switch (s.value_type) {
+    case SignalValueType::kFloat32:
+      lo = -static_cast<double>(std::numeric_limits<float>::max());
+      hi = -lo;
+      break;
+    case SignalValueType::kFloat64:  // any factor but 1 can overflow a double: checked as offset
+      lo = hi = 0.0;
+      break;
+    case SignalValueType::kInteger:
+      lo = s.is_signed ? -std::ldexp(1.0, static_cast<int>(s.length) - 1) : 0.0;
+      hi = std::ldexp(1.0, static_cast<int>(s.length) - (s.is_signed ? 1 : 0));
+      break;
+  }
+  if (!finite_physical(s, lo) || !finite_physical(s, hi))
+    return "signal " + s.name + ": factor " + std::to_string(s.factor) + " and offset " +
+           std::to_string(s.offset) + " overflow a double over the raw range";
+  return {};
+}
+
+// Bits (DBC numbering, 0..511) a signal occupies.
+std::vector<unsigned> signal_bits(const DbcSignal& s) {
+  std::vector<unsigned> bits;
+  if (s.byte_order == ByteOrder::kIntel) {
+    for (unsigned b = 0; b < s.length; ++b) bits.push_back(s.start_bit + b);
+  } else {
+    const unsigned msb = motorola_msb_index(s.start_bit);
+    for (unsigned q = msb; q < msb + s.length; ++q) bits.push_back((q / 8) * 8 + 7 - q % 8);
+  }
+  return bits;
+}
+
+// Finds, for each signal in order, an earlier signal it overlaps while both can be present (not
+// in different multiplexed groups). Returns (later, earlier) index pairs.
+std::vector<std::pair<std::size_t, std::size_t>> overlapping_signals(const DbcMessage& m) {
+  constexpr int kFree = -1;
+  std::vector<int> always(512, kFree);                 // owner of each bit among unmultiplexed
+  std::vector<int> any_group(512, kFree);              // some multiplexed owner of each bit
+  std::map<std::uint64_t, std::vector<int>> groups;   // owners per multiplexor value
+  std::vector<std::pair<std::size_t, std::size_t>> found;
+  for (std::size_t i = 0; i < m.signals.size(); ++i) {
+    const DbcSignal& s = m.signals[i];
+    const auto bits = signal_bits(s);
+    std::vector<int>* group = nullptr;
+    if (s.multiplex_value) {
+      auto& g = groups[*s.multiplex_value];
+      if (g.empty()) g.assign(512, kFree);
+      group = &g;
+    }
+    int clash = kFree;
+    for (unsigned b : bits) {
+      if (b >= 512) continue;
+      if (always[b] != kFree) clash = always[b];
+      else if (group && (*group)[b] != kFree) clash = (*group)[b];
+      else if (!group && any_group[b] != kFree) clash = any_group[b];
+      if (clash != kFree) break;
+    }
+    if (clash != kFree) {
+      found.emplace_back(i, static_cast<std::size_t>(clash));
+      continue;  // not entered: it will be skipped
+    }
+    for (unsigned b : bits) {
+      if (b >= 512) continue;
+      if (group) {
+        (*group)[b] = static_cast<int>(i);
+        any_group[b] = static_cast<int>(i);
+      } else {
+        always[b] = static_cast<int>(i);
+      }
+    }
+  }
+  return found;
+}
+
+// The parse of one DBC text. Strict: the first problem throws ParseError. Tolerant: problems are
+// recorded in db.skipped and parsing goes on.
+class DbcParser {
+ public:
+  DbcParser(std::string_view text, bool strict) : lines_(split_lines(text)), strict_(strict) {}
+
+  DbcDatabase run() {
+    for (i_ = 0; i_ < lines_.size(); ++i_) {
+      std::string_view l = lines_[i_];
+      const bool indented = !l.empty() && (l[0] == ' ' || l[0] == '\t');
+      const std::size_t b = l.find_first_not_of(" \t");
+      if (b == std::string_view::npos) continue;
+      const std::string_view body = l.substr(b);
+      if (body.substr(0, 2) == "//") continue;
+      const std::string_view kw = body.substr(0, body.find_first_of(" \t:"));
+      if (in_ns_) {
+        if (indented && kw != "SG_" && kw != "BO_") continue;
+        in_ns_ = false;
+      }
+      try {
+        statement(kw, body);
+      } catch (const StatementError& e) {
+        if (strict_) throw e.error;
+        skip(e, std::string(kw));
+      } catch (const ParseError& e) {
+        if (strict_) throw;
+        skip(StatementError{e, guess_message(kw, body, indented), guess_signals(kw, body)},
+             std::string(kw));
+      }
+    }
+    apply_frame_formats();
+    validate();
+    return std::move(db_);
+  }
+
+ private:
+  int line_no() const { return static_cast<int>(i_) + 1; }
+
+  void statement(std::string_view kw, std::string_view body) {
+    if (kw == "NS_") {
+      in_ns_ = true;
+      return;
+    }
+    if (kw == "VERSION" || kw == "BS_" || kw == "BU_" || kw == "NS_DESC_") return;
+    if (kw == "BO_") {
+      current_ = kNone;
+      block_ = Block::kNone;
+      Cursor c(body.substr(3), line_no());
+      DbcMessage m;
+      m.line = line_no();
+      bool independent = false;
+      parse_message(c, m, independent);
+      if (independent) {
+        block_ = Block::kIndependent;
+        return;
+      }
+      db_.messages.push_back(std::move(m));
+      current_ = db_.messages.size() - 1;
+      block_ = Block::kMessage;
+      return;
+    }
+    if (kw == "SG_") {
+      if (block_ == Block::kNone) throw ParseError{line_no(), "SG_ outside a BO_ message"};
+      if (block_ == Block::kSkipped) {  // the signals of a skipped message go with it
+        db_.skipped[skipped_block_].signals.push_back(nth_word(body, 1));
+        return;
+      }
+      Cursor c(body.substr(3), line_no());
+      DbcSignal s;
+      s.line = line_no();
+      parse_signal(c, s);
+      if (block_ == Block::kMessage) db_.messages[current_].signals.push_back(std::move(s));
+      return;
+    }
+    if (is_terminated_keyword(kw)) {
+      current_ = kNone;
+      block_ = Block::kNone;
+      const int first_line = line_no();
+      const std::string stmt = gather_terminated(kw, body);
+      Cursor c(stmt, first_line);
+      terminated(kw, c);
+      return;
+    }
+    if (looks_like_keyword(kw)) return;  // an unknown section: tolerated
+    throw ParseError{line_no(), "unexpected text '" + std::string(body.substr(0, 30)) + "'"};
+  }
+
+  // The statement from line i_ up to its ';' outside quotes (CM_ strings may span lines); i_ is
+  // left on its last line. A line starting another statement before the ';' is an error naming
+  // the missing ';'.
+  std::string gather_terminated(std::string_view kw, std::string_view body) {
+    const std::size_t first = i_;
+    std::string stmt;
+    bool in_quote = false;
+    std::string_view part = body.substr(kw.size());
+    for (std::size_t j = first;;) {
+      for (std::size_t k = 0; k < part.size(); ++k) {
+        const char ch = part[k];
+        stmt += ch;
+        if (ch == '\\' && in_quote && k + 1 < part.size()) {
+          stmt += part[++k];
+          continue;
+        }
+        if (ch == '"') in_quote = !in_quote;
+        if (ch == ';' && !in_quote) {
+          i_ = j;
+          return stmt;
+        }
+      }
+      if (++j >= lines_.size()) {
+        // An unterminated string: only its first line is known to belong to it.
+        throw ParseError{static_cast<int>(first) + 1,
+                         std::string(kw) + " statement not terminated by ';'" +
+                             (in_quote ? " (unterminated string)" : "")};
+      }
+      const std::string_view next = lines_[j];
+      const std::size_t b = next.find_first_not_of(" \t");
+      if (!in_quote && b != std::string_view::npos) {
+        const std::string_view next_kw = next.substr(b, next.find_first_of(" \t:", b) - b);
+        if (starts_statement(next_kw)) {
+          i_ = j - 1;  // resume at the statement that follows
+          throw ParseError{static_cast<int>(first) + 1,
+                           "missing ';' at the end of " + std::string(kw) + " (line " +
+                               std::to_string(j + 1) + " starts the next statement)"};
+        }
+      }
+      stmt += '\n';
+      part = next;
+    }
+  }
+
+  DbcMessage* find_mutable(std::uint64_t raw_id) {
+    if (raw_id > 0xFFFFFFFFu || (raw_id & 0x60000000u) != 0) return nullptr;
+    const bool ext = (raw_id & 0x80000000u) != 0;
+    const auto id = static_cast<std::uint32_t>(raw_id & 0x1FFFFFFFu);
+    for (auto& m : db_.messages)
+      if (m.id == id && m.extended == ext) return &m;
+    return nullptr;
+  }
+
+  void terminated(std::string_view kw, Cursor& c) {
+    if (kw == "CM_") {
+      comment(c);
+    } else if (kw == "VAL_TABLE_") {
+      const std::string name = c.identifier("value table name");
+      auto table = value_list(c);
+      c.expect(';', "at the end of VAL_TABLE_");
+      db_.value_tables[name] = std::move(table);
+    } else if (kw == "VAL_") {
+      if (!std::isdigit(static_cast<unsigned char>(c.peek()))) return;  // environment variable
+      const auto id = c.unsigned_integer("message id");
+      const std::string sig = c.identifier("signal name");
+      auto table = value_list(c);
+      c.expect(';', "at the end of VAL_");
+      if (auto* m = find_mutable(id))
+        for (auto& s : m->signals)
+          if (s.name == sig) s.value_descriptions = table;
+    } else if (kw == "SIG_VALTYPE_") {
+      value_type(c);
+    } else if (kw == "BA_DEF_") {
+      attribute_definition(c);
+    } else if (kw == "BA_DEF_DEF_") {
+      if (c.peek() != '"' || c.quoted("attribute name") != "VFrameFormat") return;
+      if (c.peek() == '"') frame_format_default_ = c.quoted("VFrameFormat default");
+    } else if (kw == "BA_") {
+      attribute(c);
+    }
+    // Other terminated statements (attributes, groups, environment variables) are tolerated.
+  }
+
+  std::map<std::int64_t, std::string> value_list(Cursor& c) {
+    std::map<std::int64_t, std::string> table;
+    while (c.peek() != ';' && !c.at_end()) {
+      const auto v = c.signed_integer("value");
+      table[v] = c.quoted("value description");
+    }
+    return table;
+  }
+
+  void comment(Cursor& c) {
     if (c.peek() == '"') {
-      db.comment = c.quoted("comment");
+      db_.comment = c.quoted("comment");
     } else {
       const std::string what = c.identifier("comment object (BO_, SG_, BU_, EV_)");
       if (what == "BO_") {
         const auto id = c.unsigned_integer("message id");
         std::string text = c.quoted("comment");
-        if (auto* m = find_mutable(db, id)) m->comment = text;
+        if (auto* m = find_mutable(id)) m->comment = text;
       } else if (what == "SG_") {
         const auto id = c.unsigned_integer("message id");
         const std::string sig = c.identifier("signal name");
         std::string text = c.quoted("comment");
-        if (auto* m = find_mutable(db, id))
+        if (auto* m = find_mutable(id))
           for (auto& s : m->signals)
             if (s.name == sig) s.comment = text;
       } else if (what == "BU_" || what == "EV_") {
@@ -450,35 +757,19 @@ void parse_terminated(std::string_view kw, Cursor& c, DbcDatabase& db) {
       }
     }
     c.expect(';', "at the end of CM_");
-  } else if (kw == "VAL_TABLE_") {
-    const std::string name = c.identifier("value table name");
-    auto& table = db.value_tables[name];
-    while (c.peek() != ';' && !c.at_end()) {
-      const auto v = c.signed_integer("value");
-      table[v] = c.quoted("value description");
-    }
-    c.expect(';', "at the end of VAL_TABLE_");
-  } else if (kw == "VAL_") {
-    if (!std::isdigit(static_cast<unsigned char>(c.peek()))) return;  // environment variable
+  }
+
+  // SIG_VALTYPE_ changes how a signal decodes: a broken one puts that signal in doubt.
+  void value_type(Cursor& c) {
     const auto id = c.unsigned_integer("message id");
+    DbcMessage* m = find_mutable(id);
     const std::string sig = c.identifier("signal name");
-    std::map<std::int64_t, std::string> table;
-    while (c.peek() != ';' && !c.at_end()) {
-      const auto v = c.signed_integer("value");
-      table[v] = c.quoted("value description");
-    }
-    c.expect(';', "at the end of VAL_");
-    if (auto* m = find_mutable(db, id))
-      for (auto& s : m->signals)
-        if (s.name == sig) s.value_descriptions = table;
-  } else if (kw == "SIG_VALTYPE_") {
-    const auto id = c.unsigned_integer("message id");
-    const std::string sig = c.identifier("signal name");
-    c.accept(':');
-    const auto type = c.unsigned_integer("value type (0 integer, 1 float, 2 double)");
-    c.expect(';', "at the end of SIG_VALTYPE_");
-    if (type > 2) c.fail("SIG_VALTYPE_ must be 0, 1 or 2");
-    if (auto* m = find_mutable(db, id)) {
+    try {
+      c.accept(':');
+      const auto type = c.unsigned_integer("value type (0 integer, 1 float, 2 double)");
+      c.expect(';', "at the end of SIG_VALTYPE_");
+      if (type > 2) c.fail("SIG_VALTYPE_ must be 0, 1 or 2");
+      if (!m) return;
       for (auto& s : m->signals) {
         if (s.name != sig) continue;
         if ((type == 1 && s.length != 32) || (type == 2 && s.length != 64))
@@ -487,156 +778,230 @@ void parse_terminated(std::string_view kw, Cursor& c, DbcDatabase& db) {
                        : type == 2 ? SignalValueType::kFloat64
                                    : SignalValueType::kInteger;
       }
+    } catch (const ParseError& e) {
+      throw StatementError{e, m ? m->name : std::string(), {sig}};
     }
   }
-  // Other terminated statements (attributes, groups, environment variables) are tolerated.
-}
 
-void validate(const DbcDatabase& db) {
-  std::set<std::pair<std::uint32_t, bool>> ids;
-  for (const auto& m : db.messages) {
-    if (!ids.insert({m.id, m.extended}).second)
-      throw ParseError{m.line, "duplicate message id " + std::to_string(m.id) + " (" + m.name + ")"};
-    std::set<std::string> names;
-    int multiplexors = 0;
-    for (const auto& s : m.signals) {
-      if (!names.insert(s.name).second)
-        throw ParseError{s.line, "duplicate signal " + s.name + " in message " + m.name};
-      if (s.byte_order == ByteOrder::kIntel ? s.start_bit + s.length > 8 * m.size
-                                            : s.last_byte() >= m.size ||
-                                                  motorola_msb_index(s.start_bit) + s.length > 8 * m.size)
-        throw ParseError{s.line, "signal " + s.name + " (start " + std::to_string(s.start_bit) +
-                                     ", length " + std::to_string(s.length) + ") does not fit in " +
-                                     std::to_string(m.size) + " bytes of message " + m.name};
-      if (s.is_multiplexor) ++multiplexors;
+  // BA_DEF_ BO_ "VFrameFormat" ENUM "StandardCAN","ExtendedCAN",...,"StandardCAN_FD",...;
+  void attribute_definition(Cursor& c) {
+    if (c.peek() != '"') c.identifier("attribute object");
+    if (c.quoted("attribute name") != "VFrameFormat") return;
+    if (c.identifier("attribute type") != "ENUM") return;
+    std::vector<std::string> names;
+    while (c.peek() == '"') {
+      names.push_back(c.quoted("VFrameFormat value"));
+      c.accept(',');
     }
-    for (const auto& s : m.signals)
-      if (s.multiplex_value && multiplexors == 0)
-        throw ParseError{s.line, "multiplexed signal " + s.name + " but message " + m.name +
-                                     " has no multiplexor (M) signal"};
-    if (multiplexors > 1)
-      throw ParseError{m.line, "message " + m.name + " has more than one multiplexor signal"};
+    c.expect(';', "at the end of BA_DEF_");
+    frame_format_names_ = std::move(names);
   }
-}
+
+  // BA_ "VFrameFormat" BO_ <id> <enum index or "name">;
+  void attribute(Cursor& c) {
+    if (c.peek() != '"' || c.quoted("attribute name") != "VFrameFormat") return;
+    if (c.identifier("attribute object") != "BO_") return;
+    const auto id = c.unsigned_integer("message id");
+    FrameFormat f;
+    f.line = line_no();
+    if (c.peek() == '"') {
+      f.name = c.quoted("VFrameFormat value");
+    } else {
+      f.index = c.signed_integer("VFrameFormat value");
+    }
+    c.expect(';', "at the end of BA_");
+    frame_formats_[id] = f;
+  }
+
+  // Vector's VFrameFormat enum when the file has no BA_DEF_ of it.
+  static const std::vector<std::string>& standard_frame_format_names() {
+    static const std::vector<std::string> names = {
+        "StandardCAN", "ExtendedCAN", "reserved", "reserved", "reserved", "reserved",
+        "reserved",    "reserved",    "reserved", "reserved", "reserved", "reserved",
+        "reserved",    "reserved",    "StandardCAN_FD", "ExtendedCAN_FD"};
+    return names;
+  }
+  static bool is_fd_format(const std::string& name) {
+    return name.size() >= 3 && name.compare(name.size() - 3, 3, "_FD") == 0;
+  }
+
+  void apply_frame_formats() {
+    const auto& names = frame_format_names_.empty() ? standard_frame_format_names() : frame_format_names_;
+    const bool default_fd = is_fd_format(frame_format_default_);
+    for (auto& m : db_.messages) m.fd = default_fd || m.size > 8;
+    for (const auto& [raw_id, f] : frame_formats_) {
+      DbcMessage* m = find_mutable(raw_id);
+      if (!m) continue;
+      std::string name = f.name;
+      if (name.empty()) {
+        if (f.index < 0 || static_cast<std::size_t>(f.index) >= names.size()) {
+          const ParseError e{f.line, "VFrameFormat " + std::to_string(f.index) + " of message " +
+                                         m->name + " is not a value of its BA_DEF_ enum"};
+          if (strict_) throw e;
+          skip(StatementError{e, m->name, {}}, "BA_");
+          continue;
+        }
+        name = names[static_cast<std::size_t>(f.index)];
+      }
+      m->fd = is_fd_format(name) || m->size > 8;
+    }
+  }
+
+  // Checks what the statements together must satisfy; tolerant: drops what fails, recording it.
+  void validate() {
+    std::set<std::pair<std::uint32_t, bool>> ids;
+    for (std::size_t k = 0; k < db_.messages.size();) {
+      DbcMessage& m = db_.messages[k];
+      if (!ids.insert({m.id, m.extended}).second) {
+        problem(m.line, "BO_", m.name, {},
+                "duplicate message id " + std::to_string(m.id) + " (" + m.name + ")");
+        db_.messages.erase(db_.messages.begin() + static_cast<std::ptrdiff_t>(k));
+        continue;
+      }
+      validate_signals(m);
+      ++k;
+    }
+  }
+
+  void validate_signals(DbcMessage& m) {
+    std::set<std::string> names;
+    std::vector<bool> drop(m.signals.size(), false);
+    for (std::size_t k = 0; k < m.signals.size(); ++k) {
+      const DbcSignal& s = m.signals[k];
+      std::string why;
+      if (!names.insert(s.name).second) why = "duplicate signal " + s.name + " in message " + m.name;
+      if (why.empty()) why = signal_problem(s, m);
+      if (why.empty() && s.multiplex_value && !m.multiplexor())
+        why = "multiplexed signal " + s.name + " but message " + m.name + " has no multiplexor (M) signal";
+      if (!why.empty()) {
+        problem(s.line, "SG_", m.name, {s.name}, why);
+        drop[k] = true;
+      }
+    }
+    erase_dropped(m, drop);
+    int multiplexors = 0;
+    for (const auto& s : m.signals) multiplexors += s.is_multiplexor ? 1 : 0;
+    if (multiplexors > 1) {
+      problem(m.line, "BO_", m.name, {}, "message " + m.name + " has more than one multiplexor signal");
+      m.signals.clear();  // tolerant: no signal of it can be trusted; the mapping check refuses it
+      return;
+    }
+    drop.assign(m.signals.size(), false);
+    for (const auto& [later, earlier] : overlapping_signals(m)) {
+      const DbcSignal& s = m.signals[later];
+      problem(s.line, "SG_", m.name, {s.name, m.signals[earlier].name},
+              "signal " + s.name + " overlaps signal " + m.signals[earlier].name + " (line " +
+                  std::to_string(m.signals[earlier].line) + ") in message " + m.name);
+      drop[later] = true;
+    }
+    erase_dropped(m, drop);
+  }
+
+  static void erase_dropped(DbcMessage& m, const std::vector<bool>& drop) {
+    std::vector<DbcSignal> kept;
+    for (std::size_t k = 0; k < m.signals.size(); ++k)
+      if (!drop[k]) kept.push_back(std::move(m.signals[k]));
+    m.signals = std::move(kept);
+  }
+
+  void problem(int line, const char* keyword, const std::string& message, std::vector<std::string> signals,
+               const std::string& why) {
+    if (strict_) throw ParseError{line, why};
+    db_.skipped.push_back({line, keyword, message, std::move(signals), why});
+  }
+
+  void skip(const StatementError& e, const std::string& keyword) {
+    db_.skipped.push_back({e.error.line, keyword, e.message, e.signals, e.error.message});
+    if (keyword == "BO_") {
+      current_ = kNone;
+      block_ = Block::kSkipped;
+      skipped_block_ = db_.skipped.size() - 1;
+    }
+  }
+
+  std::string guess_message(std::string_view kw, std::string_view body, bool indented) const {
+    if (kw == "BO_") return nth_word(body, 2);
+    if (kw == "SG_" || indented) {
+      if (block_ == Block::kMessage) return db_.messages[current_].name;
+      if (block_ == Block::kSkipped) return db_.skipped[skipped_block_].message;
+    }
+    return {};
+  }
+  static std::vector<std::string> guess_signals(std::string_view kw, std::string_view body) {
+    if (kw != "SG_") return {};
+    std::string name = nth_word(body, 1);
+    if (name.empty()) return {};
+    return {name};
+  }
+
+  enum class Block { kNone, kMessage, kIndependent, kSkipped };  // what SG_ lines belong to
+  static constexpr std::size_t kNone = static_cast<std::size_t>(-1);
+  struct FrameFormat {
+    int line = 0;
+    std::int64_t index = -1;
+    std::string name;
+  };
+
+  std::vector<std::string_view> lines_;
+  bool strict_;
+  std::size_t i_ = 0;
+  DbcDatabase db_;
+  std::size_t current_ = kNone;
+  Block block_ = Block::kNone;
+  std::size_t skipped_block_ = 0;
+  bool in_ns_ = false;
+  std::vector<std::string> frame_format_names_;
+  std::string frame_format_default_;
+  std::map<std::uint64_t, FrameFormat> frame_formats_;
+};
 
 }  // namespace
 
-DbcParseResult parse_dbc(std::string_view text, const std::string& source) {
+std::string DbcDatabase::describe(const DbcSkippedStatement& s) const {
+  std::string what = s.keyword.empty() ? "text" : s.keyword;
+  if (s.keyword == "SG_" && !s.signals.empty()) what += " " + s.signals.front();
+  if (!s.message.empty()) what += (s.keyword == "BO_" ? " " : " of message ") + s.message;
+  if (s.keyword == "BO_" && !s.signals.empty())
+    what += " with its " + std::to_string(s.signals.size()) + " signal(s)";
+  return source + ":" + std::to_string(s.line) + ": skipped " + what + ": " + s.reason;
+}
+
+std::vector<std::string> DbcDatabase::skipped_warnings(std::size_t max_listed) const {
+  std::vector<std::string> out;
+  for (std::size_t k = 0; k < skipped.size() && k < max_listed; ++k) out.push_back(describe(skipped[k]));
+  if (!skipped.empty())
+    out.push_back(source + ": " + std::to_string(skipped.size()) +
+                  " malformed statement(s) skipped in all (--strict-dbc refuses the file instead)");
+  return out;
+}
+
+DbcParseResult parse_dbc(std::string_view text, const std::string& source, const DbcParseOptions& options) {
   DbcParseResult result;
-  DbcDatabase db;
-  // Split into lines, keeping 1-based numbers.
-  std::vector<std::string_view> lines;
-  for (std::size_t pos = 0; pos <= text.size();) {
-    std::size_t nl = text.find('\n', pos);
-    if (nl == std::string_view::npos) nl = text.size();
-    std::string_view l = text.substr(pos, nl - pos);
-    if (!l.empty() && l.back() == '\r') l.remove_suffix(1);
-    lines.push_back(l);
-    pos = nl + 1;
-  }
   try {
-    DbcMessage* current = nullptr;  // message receiving SG_ lines
-    bool skipping_message = false;  // inside VECTOR__INDEPENDENT_SIG_MSG
-    bool in_ns = false;
-    for (std::size_t i = 0; i < lines.size(); ++i) {
-      const int line_no = static_cast<int>(i) + 1;
-      std::string_view l = lines[i];
-      const bool indented = !l.empty() && (l[0] == ' ' || l[0] == '\t');
-      std::size_t b = l.find_first_not_of(" \t");
-      if (b == std::string_view::npos) continue;
-      std::string_view body = l.substr(b);
-      if (body.substr(0, 2) == "//") continue;
-      std::size_t e = body.find_first_of(" \t:");
-      std::string_view kw = body.substr(0, e);
-      if (in_ns) {
-        if (indented && kw != "SG_" && kw != "BO_") continue;
-        in_ns = false;
-      }
-      if (kw == "NS_") {
-        in_ns = true;
-        continue;
-      }
-      if (kw == "VERSION" || kw == "BS_" || kw == "BU_" || kw == "NS_DESC_") continue;
-      if (kw == "BO_") {
-        Cursor c(body.substr(3), line_no);
-        DbcMessage m;
-        m.line = line_no;
-        bool skip = false;
-        parse_message(c, m, skip);
-        skipping_message = skip;
-        if (skip) {
-          current = nullptr;
-        } else {
-          db.messages.push_back(std::move(m));
-          current = &db.messages.back();
-        }
-        continue;
-      }
-      if (kw == "SG_") {
-        if (!current && !skipping_message) throw ParseError{line_no, "SG_ outside a BO_ message"};
-        Cursor c(body.substr(3), line_no);
-        DbcSignal s;
-        s.line = line_no;
-        parse_signal(c, s);
-        if (current) current->signals.push_back(std::move(s));
-        continue;
-      }
-      if (is_terminated_keyword(kw)) {
-        current = nullptr;
-        skipping_message = false;
-        // Gather the statement up to a ';' outside quotes (CM_ strings may span lines).
-        std::string stmt;
-        bool in_quote = false, done = false;
-        std::size_t j = i;
-        std::string_view part = body.substr(kw.size());
-        while (true) {
-          for (std::size_t k = 0; k < part.size(); ++k) {
-            const char ch = part[k];
-            stmt += ch;
-            if (ch == '\\' && in_quote && k + 1 < part.size()) {
-              stmt += part[++k];
-              continue;
-            }
-            if (ch == '"') in_quote = !in_quote;
-            if (ch == ';' && !in_quote) {
-              done = true;
-              break;
-            }
-          }
-          if (done) break;
-          if (++j >= lines.size())
-            throw ParseError{line_no, std::string(kw) + " statement not terminated by ';'" +
-                                          (in_quote ? " (unterminated string)" : "")};
-          stmt += '\n';
-          part = lines[j];
-        }
-        Cursor c(stmt, line_no);
-        parse_terminated(kw, c, db);
-        i = j;
-        continue;
-      }
-      if (looks_like_keyword(kw)) continue;  // an unknown section: tolerated
-      throw ParseError{line_no, "unexpected text '" + std::string(body.substr(0, 30)) + "'"};
-    }
-    validate(db);
+    DbcParser parser(text, options.strict);
+    result.database = parser.run();
+    result.database->source = source;
   } catch (const ParseError& e) {
     result.error = source + ":" + std::to_string(e.line) + ": " + e.message;
-    return result;
   }
-  result.database = std::move(db);
   return result;
 }
 
-DbcParseResult load_dbc(const std::string& path) {
+DbcParseResult load_dbc(const std::string& path, const DbcParseOptions& options) {
+  DbcParseResult r;
+  struct stat st {};
+  if (::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode)) {
+    r.error = path + ": is a folder, not a DBC file";
+    return r;
+  }
   std::ifstream in(path, std::ios::binary);
   if (!in) {
-    DbcParseResult r;
     r.error = path + ": cannot open DBC file";
     return r;
   }
   std::ostringstream ss;
   ss << in.rdbuf();
-  return parse_dbc(ss.str(), path);
+  return parse_dbc(ss.str(), path, options);
 }
 
 }  // namespace ecompass::transport

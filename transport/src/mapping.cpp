@@ -3,7 +3,9 @@
 #include <yaml-cpp/yaml.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
+#include <initializer_list>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -61,7 +63,17 @@ Eigen::Matrix3d rotation_from_rpy_deg(double roll_deg, double pitch_deg, double 
       .toRotationMatrix();
 }
 
+const MappingModule* Mapping::find_module(std::uint32_t id) const {
+  for (const auto& m : modules)
+    if (m.sensor_id == id) return &m;
+  return nullptr;
+}
+
 namespace {
+
+// Longest accepted counter resync gap: the gap is converted to int64 ns, and an hour is far
+// beyond any sensor period.
+constexpr double kMaxResyncGapS = 3600.0;
 
 struct MappingError {
   std::string where;
@@ -86,8 +98,37 @@ T as(const YAML::Node& n, const std::string& where) {
   }
 }
 
+// An unknown key is an error naming it: a typo such as `scale:` must not be ignored.
+void check_keys(const YAML::Node& n, std::initializer_list<const char*> known, const std::string& where) {
+  for (auto it = n.begin(); it != n.end(); ++it) {
+    const std::string key = it->first.IsScalar() ? it->first.Scalar() : std::string("(not a name)");
+    bool ok = false;
+    std::string list;
+    for (const char* k : known) {
+      ok = ok || key == k;
+      list += (list.empty() ? "" : ", ") + std::string(k);
+    }
+    if (!ok) fail(where.empty() ? key : where + "." + key, "unknown key (known here: " + list + ")" + mark(it->first));
+  }
+}
+
+double finite_number(const YAML::Node& n, const std::string& where) {
+  const auto v = as<double>(n, where);
+  if (!std::isfinite(v)) fail(where, "must be a finite number" + mark(n));
+  return v;
+}
+
+std::uint32_t unsigned_number(const YAML::Node& n, const std::string& where) {
+  // yaml-cpp reads "-1" as 4294967295 for an unsigned type.
+  if (n.IsScalar() && !n.Scalar().empty() && n.Scalar()[0] == '-')
+    fail(where, "must not be negative" + mark(n));
+  return as<std::uint32_t>(n, where);
+}
+
 Eigen::Matrix3d parse_mounting(const YAML::Node& n, const std::string& where) {
   if (!n.IsMap()) fail(where, "must be a map with `matrix` or `rpy_deg`" + mark(n));
+  check_keys(n, {"matrix", "rpy_deg"}, where);
+  if (n["matrix"] && n["rpy_deg"]) fail(where, "give `matrix` or `rpy_deg`, not both" + mark(n));
   Eigen::Matrix3d m;
   if (n["matrix"]) {
     const auto& rows = n["matrix"];
@@ -102,7 +143,8 @@ Eigen::Matrix3d parse_mounting(const YAML::Node& n, const std::string& where) {
   } else if (n["rpy_deg"]) {
     const auto& v = n["rpy_deg"];
     if (!v.IsSequence() || v.size() != 3) fail(where + ".rpy_deg", "must be [roll, pitch, yaw]" + mark(v));
-    m = rotation_from_rpy_deg(as<double>(v[0], where), as<double>(v[1], where), as<double>(v[2], where));
+    m = rotation_from_rpy_deg(finite_number(v[0], where + ".rpy_deg"), finite_number(v[1], where + ".rpy_deg"),
+                              finite_number(v[2], where + ".rpy_deg"));
   } else {
     fail(where, "needs `matrix` or `rpy_deg`" + mark(n));
   }
@@ -112,82 +154,206 @@ Eigen::Matrix3d parse_mounting(const YAML::Node& n, const std::string& where) {
   return m;
 }
 
+CounterMapping parse_counter(const YAML::Node& c, const std::string& w) {
+  CounterMapping cm;
+  if (c.IsScalar()) {
+    cm.signal = as<std::string>(c, w);
+    return cm;
+  }
+  if (!c.IsMap() || !c["signal"]) fail(w, "must be a signal name or {signal: NAME}" + mark(c));
+  check_keys(c, {"signal", "resync_after_rejects", "resync_gap_s"}, w);
+  cm.signal = as<std::string>(c["signal"], w + ".signal");
+  if (c["resync_after_rejects"])
+    cm.resync_after_rejects = unsigned_number(c["resync_after_rejects"], w + ".resync_after_rejects");
+  if (c["resync_gap_s"]) {
+    cm.resync_gap_s = finite_number(c["resync_gap_s"], w + ".resync_gap_s");
+    if (cm.resync_gap_s < 0 || cm.resync_gap_s > kMaxResyncGapS)
+      fail(w + ".resync_gap_s", "must be 0 (never) to " + std::to_string(static_cast<int>(kMaxResyncGapS)) +
+                                    " s" + mark(c["resync_gap_s"]));
+  }
+  return cm;
+}
+
+CrcMapping parse_crc(const YAML::Node& c, const std::string& w) {
+  CrcMapping cm;
+  if (!c.IsMap() || !c["signal"]) fail(w, "must be {signal: NAME, ...}" + mark(c));
+  check_keys(c, {"signal", "algorithm", "data_id"}, w);
+  cm.signal = as<std::string>(c["signal"], w + ".signal");
+  if (c["algorithm"]) {
+    const auto a = as<std::string>(c["algorithm"], w + ".algorithm");
+    if (a != "crc8_sae_j1850") fail(w + ".algorithm", "unknown algorithm '" + a + "' (known: crc8_sae_j1850)");
+  }
+  if (c["data_id"]) {
+    const auto id = unsigned_number(c["data_id"], w + ".data_id");
+    if (id > 0xFFFF) fail(w + ".data_id", "must fit in 16 bits");
+    cm.data_id = static_cast<std::uint16_t>(id);
+  }
+  return cm;
+}
+
+SensorMapping parse_sensor(const YAML::Node& sn, const std::string& ws, std::uint32_t sensor_id,
+                           const Eigen::Matrix3d& mounting) {
+  if (!sn.IsMap()) fail(ws, "must be a map" + mark(sn));
+  check_keys(sn, {"kind", "unit", "axes", "sensor_id", "mounting"}, ws);
+  SensorMapping sm;
+  sm.sensor_id = sensor_id;
+  sm.mounting = mounting;
+  if (!sn["kind"]) fail(ws + ".kind", "missing (mag, accel or gyro)" + mark(sn));
+  const auto kind_text = as<std::string>(sn["kind"], ws + ".kind");
+  const auto kind = parse_sensor_kind(kind_text);
+  if (!kind) fail(ws + ".kind", "unknown kind '" + kind_text + "' (mag, accel or gyro)");
+  sm.kind = *kind;
+  if (!sn["unit"]) fail(ws + ".unit", "missing" + mark(sn));
+  sm.unit = as<std::string>(sn["unit"], ws + ".unit");
+  const auto scale = unit_scale_to_si(sm.kind, sm.unit);
+  if (!scale) fail(ws + ".unit", "unknown unit '" + sm.unit + "' for " + kind_text);
+  sm.scale_to_si = *scale;
+  const auto& axes = sn["axes"];
+  if (!axes || !axes.IsSequence() || axes.size() != 3)
+    fail(ws + ".axes", "must list 3 signal names [x, y, z]" + mark(sn));
+  for (std::size_t k = 0; k < 3; ++k) sm.axes[k] = as<std::string>(axes[k], ws + ".axes");
+  if (sn["sensor_id"]) sm.sensor_id = unsigned_number(sn["sensor_id"], ws + ".sensor_id");
+  if (sn["mounting"]) sm.mounting = parse_mounting(sn["mounting"], ws + ".mounting");
+  return sm;
+}
+
+MessageMapping parse_message(const YAML::Node& mn, const std::string& w, std::uint32_t sensor_id,
+                             const Eigen::Matrix3d& mounting) {
+  if (!mn.IsMap()) fail(w, "must be a map" + mark(mn));
+  check_keys(mn, {"message", "counter", "crc", "sensors"}, w);
+  MessageMapping mm;
+  if (!mn["message"]) fail(w + ".message", "missing (the DBC message name)" + mark(mn));
+  mm.message = as<std::string>(mn["message"], w + ".message");
+  if (const auto& c = mn["counter"]) mm.counter = parse_counter(c, w + ".counter");
+  if (const auto& c = mn["crc"]) mm.crc = parse_crc(c, w + ".crc");
+  const auto& sensors = mn["sensors"];
+  if (!sensors || !sensors.IsSequence() || sensors.size() == 0)
+    fail(w + ".sensors", "must be a non-empty list" + mark(mn));
+  std::vector<std::string> axes_used;
+  for (std::size_t j = 0; j < sensors.size(); ++j) {
+    const std::string ws = w + ".sensors[" + std::to_string(j) + "]";
+    mm.sensors.push_back(parse_sensor(sensors[j], ws, sensor_id, mounting));
+    for (const auto& a : mm.sensors.back().axes) {
+      if (std::find(axes_used.begin(), axes_used.end(), a) != axes_used.end())
+        fail(ws + ".axes", "signal " + a + " is used twice in this message" + mark(sensors[j]["axes"]));
+      axes_used.push_back(a);
+    }
+  }
+  return mm;
+}
+
+void parse_messages(const YAML::Node& msgs, const std::string& where, std::uint32_t sensor_id,
+                    const Eigen::Matrix3d& mounting, std::vector<MessageMapping>& out) {
+  if (!msgs || !msgs.IsSequence() || msgs.size() == 0) fail(where, "must be a non-empty list");
+  for (std::size_t i = 0; i < msgs.size(); ++i)
+    out.push_back(parse_message(msgs[i], where + "[" + std::to_string(i) + "]", sensor_id, mounting));
+}
+
+// modules: [{sensor_id: N, name: S, mounting: ..., messages: [...]}, ...]
+void parse_modules(const YAML::Node& mods, Mapping& mapping, std::vector<std::string>& names) {
+  if (!mods.IsSequence() || mods.size() == 0) fail("modules", "must be a non-empty list" + mark(mods));
+  for (std::size_t k = 0; k < mods.size(); ++k) {
+    const auto& mod = mods[k];
+    const std::string w = "modules[" + std::to_string(k) + "]";
+    if (!mod.IsMap()) fail(w, "must be a map" + mark(mod));
+    check_keys(mod, {"sensor_id", "name", "mounting", "messages"}, w);
+    if (!mod["sensor_id"]) fail(w + ".sensor_id", "missing (each module needs its own)" + mark(mod));
+    const std::uint32_t id = unsigned_number(mod["sensor_id"], w + ".sensor_id");
+    const std::string name = mod["name"] ? as<std::string>(mod["name"], w + ".name") : std::string();
+    if (mod["name"] && name.empty()) fail(w + ".name", "must not be empty" + mark(mod["name"]));
+    for (std::size_t j = 0; j < mapping.modules.size(); ++j) {
+      if (mapping.modules[j].sensor_id == id)
+        fail(w + ".sensor_id", std::to_string(id) + " is also modules[" + std::to_string(j) + "]'s" + mark(mod));
+      if (!name.empty() && mapping.modules[j].name == name)
+        fail(w + ".name", "'" + name + "' is also modules[" + std::to_string(j) + "]'s" + mark(mod));
+    }
+    mapping.modules.push_back({id, name});
+    names.push_back(name);
+    const Eigen::Matrix3d mounting = mod["mounting"] ? parse_mounting(mod["mounting"], w + ".mounting") : mapping.mounting;
+    parse_messages(mod["messages"], w + ".messages", id, mounting, mapping.messages);
+  }
+}
+
+// Every (sensor_id, kind) is one stream: two sensors feeding it would interleave two devices.
+void check_streams(const Mapping& mapping) {
+  std::vector<std::pair<std::uint32_t, SensorKind>> seen;
+  for (const auto& mm : mapping.messages)
+    for (const auto& sm : mm.sensors) {
+      const std::pair<std::uint32_t, SensorKind> key{sm.sensor_id, sm.kind};
+      if (std::find(seen.begin(), seen.end(), key) != seen.end())
+        fail("messages", "sensor_id " + std::to_string(sm.sensor_id) + " has two " + to_string(sm.kind) +
+                             " sensors (the second in message " + mm.message + ")");
+      seen.push_back(key);
+    }
+}
+
 Mapping parse_root(const YAML::Node& root) {
   Mapping mapping;
-  if (!root.IsMap()) fail("(root)", "must be a map with `messages`");
-  if (root["sensor_id"]) mapping.sensor_id = as<std::uint32_t>(root["sensor_id"], "sensor_id");
+  if (!root.IsMap()) fail("(root)", "must be a map with `messages` or `modules`");
+  check_keys(root, {"sensor_id", "mounting", "messages", "modules"}, "");
+  if (root["sensor_id"]) mapping.sensor_id = unsigned_number(root["sensor_id"], "sensor_id");
   if (root["mounting"]) mapping.mounting = parse_mounting(root["mounting"], "mounting");
-  const auto& msgs = root["messages"];
-  if (!msgs || !msgs.IsSequence() || msgs.size() == 0)
-    fail("messages", "must be a non-empty list");
-  for (std::size_t i = 0; i < msgs.size(); ++i) {
-    const auto& mn = msgs[i];
-    const std::string w = "messages[" + std::to_string(i) + "]";
-    if (!mn.IsMap()) fail(w, "must be a map" + mark(mn));
-    MessageMapping mm;
-    if (!mn["message"]) fail(w + ".message", "missing (the DBC message name)" + mark(mn));
-    mm.message = as<std::string>(mn["message"], w + ".message");
-    if (const auto& c = mn["counter"]) {
-      CounterMapping cm;
-      if (c.IsScalar()) {
-        cm.signal = as<std::string>(c, w + ".counter");
-      } else if (c.IsMap() && c["signal"]) {
-        cm.signal = as<std::string>(c["signal"], w + ".counter.signal");
-        if (c["resync_after_rejects"])
-          cm.resync_after_rejects = as<std::uint32_t>(c["resync_after_rejects"], w + ".counter.resync_after_rejects");
-        if (c["resync_gap_s"]) cm.resync_gap_s = as<double>(c["resync_gap_s"], w + ".counter.resync_gap_s");
-      } else {
-        fail(w + ".counter", "must be a signal name or {signal: NAME}" + mark(c));
-      }
-      mm.counter = cm;
-    }
-    if (const auto& c = mn["crc"]) {
-      CrcMapping cm;
-      if (!c.IsMap() || !c["signal"]) fail(w + ".crc", "must be {signal: NAME, ...}" + mark(c));
-      cm.signal = as<std::string>(c["signal"], w + ".crc.signal");
-      if (c["algorithm"]) {
-        const auto a = as<std::string>(c["algorithm"], w + ".crc.algorithm");
-        if (a != "crc8_sae_j1850")
-          fail(w + ".crc.algorithm", "unknown algorithm '" + a + "' (known: crc8_sae_j1850)");
-      }
-      if (c["data_id"]) {
-        const auto id = as<std::uint32_t>(c["data_id"], w + ".crc.data_id");
-        if (id > 0xFFFF) fail(w + ".crc.data_id", "must fit in 16 bits");
-        cm.data_id = static_cast<std::uint16_t>(id);
-      }
-      mm.crc = cm;
-    }
-    const auto& sensors = mn["sensors"];
-    if (!sensors || !sensors.IsSequence() || sensors.size() == 0)
-      fail(w + ".sensors", "must be a non-empty list" + mark(mn));
-    for (std::size_t j = 0; j < sensors.size(); ++j) {
-      const auto& sn = sensors[j];
-      const std::string ws = w + ".sensors[" + std::to_string(j) + "]";
-      if (!sn.IsMap()) fail(ws, "must be a map" + mark(sn));
-      SensorMapping sm;
-      sm.sensor_id = mapping.sensor_id;
-      sm.mounting = mapping.mounting;
-      if (!sn["kind"]) fail(ws + ".kind", "missing (mag, accel or gyro)" + mark(sn));
-      const auto kind_text = as<std::string>(sn["kind"], ws + ".kind");
-      const auto kind = parse_sensor_kind(kind_text);
-      if (!kind) fail(ws + ".kind", "unknown kind '" + kind_text + "' (mag, accel or gyro)");
-      sm.kind = *kind;
-      if (!sn["unit"]) fail(ws + ".unit", "missing" + mark(sn));
-      sm.unit = as<std::string>(sn["unit"], ws + ".unit");
-      const auto scale = unit_scale_to_si(sm.kind, sm.unit);
-      if (!scale) fail(ws + ".unit", "unknown unit '" + sm.unit + "' for " + kind_text);
-      sm.scale_to_si = *scale;
-      const auto& axes = sn["axes"];
-      if (!axes || !axes.IsSequence() || axes.size() != 3)
-        fail(ws + ".axes", "must list 3 signal names [x, y, z]" + mark(sn));
-      for (std::size_t k = 0; k < 3; ++k) sm.axes[k] = as<std::string>(axes[k], ws + ".axes");
-      if (sn["sensor_id"]) sm.sensor_id = as<std::uint32_t>(sn["sensor_id"], ws + ".sensor_id");
-      if (sn["mounting"]) sm.mounting = parse_mounting(sn["mounting"], ws + ".mounting");
-      mm.sensors.push_back(sm);
-    }
-    mapping.messages.push_back(std::move(mm));
+  std::vector<std::string> names;
+  if (root["modules"]) {
+    if (root["messages"] || root["sensor_id"])
+      fail("modules", "give `modules` (several modules) or top-level `sensor_id`/`messages` (one), not both");
+    parse_modules(root["modules"], mapping, names);
+  } else {
+    parse_messages(root["messages"], "messages", mapping.sensor_id, mapping.mounting, mapping.messages);
+    mapping.modules.push_back({mapping.sensor_id, {}});
   }
+  // Per-sensor sensor_id overrides of a one-module mapping: each id is a module of its own.
+  for (const auto& mm : mapping.messages)
+    for (const auto& sm : mm.sensors)
+      if (!mapping.find_module(sm.sensor_id)) mapping.modules.push_back({sm.sensor_id, {}});
+  check_streams(mapping);
   return mapping;
+}
+
+// Nesting depth of YAML text, counted before yaml-cpp parses it (its recursion on a deeply nested
+// document ends in an unhelpful error): block indentation levels plus flow brackets. Returns the
+// 1-based line where `limit` is first exceeded, 0 if never.
+int line_exceeding_depth(std::string_view text, int limit) {
+  std::vector<std::size_t> indents;
+  int flow = 0, line = 1;
+  bool at_line_start = true, in_single = false, in_double = false, comment = false;
+  std::size_t indent = 0;
+  for (char ch : text) {
+    if (ch == '\n') {
+      ++line;
+      at_line_start = true;
+      indent = 0;
+      comment = false;
+      continue;
+    }
+    if (comment) continue;
+    if (at_line_start) {
+      if (ch == ' ' || ch == '-') {  // a "- " item nests one level deeper than its key
+        ++indent;
+        continue;
+      }
+      at_line_start = false;
+      if (ch != '#' && flow == 0) {
+        while (!indents.empty() && indents.back() >= indent) indents.pop_back();
+        indents.push_back(indent);
+      }
+    }
+    if (in_double) {
+      in_double = ch != '"';
+      continue;
+    }
+    if (in_single) {
+      in_single = ch != '\'';
+      continue;
+    }
+    if (ch == '#') comment = true;
+    if (ch == '"') in_double = true;
+    if (ch == '\'') in_single = true;
+    if (ch == '[' || ch == '{') ++flow;
+    if ((ch == ']' || ch == '}') && flow > 0) --flow;
+    if (static_cast<int>(indents.size()) + flow > limit) return line;
+  }
+  return 0;
 }
 
 }  // namespace
@@ -195,6 +361,9 @@ Mapping parse_root(const YAML::Node& root) {
 MappingLoadResult parse_mapping(std::string_view yaml, const std::string& source) {
   MappingLoadResult result;
   try {
+    if (const int line = line_exceeding_depth(yaml, kMaxMappingDepth))
+      fail("(document)", "nested deeper than " + std::to_string(kMaxMappingDepth) + " levels at line " +
+                             std::to_string(line) + " (a mapping needs about 8)");
     const YAML::Node root = YAML::Load(std::string(yaml));
     result.mapping = parse_root(root);
   } catch (const MappingError& e) {

@@ -15,6 +15,7 @@ const char* to_string(FrameVerdict v) {
     case FrameVerdict::kCrcError: return "CRC error";
     case FrameVerdict::kCounterRepeated: return "counter repeated";
     case FrameVerdict::kCounterStale: return "counter stale";
+    case FrameVerdict::kNonFinite: return "no finite sample";
   }
   return "?";
 }
@@ -35,6 +36,7 @@ struct CompiledMessage {
   std::string name;
   std::uint32_t id = 0;
   bool extended = false;
+  bool fd = false;  // sent as CAN FD (DbcMessage::fd)
   unsigned size = 0;
   std::vector<CompiledSensor> sensors;
   std::vector<DbcSignal> other_signals;  // unmapped signals (encoder writes them as 0 raw)
@@ -55,12 +57,36 @@ std::uint32_t key_of(std::uint32_t id, bool extended) {
   return id | (extended ? 0x80000000u : 0u);
 }
 
+// The signal names a message mapping uses (axes, counter, CRC).
+std::vector<std::string> used_signals(const MessageMapping& mm) {
+  std::vector<std::string> used;
+  for (const auto& sm : mm.sensors) used.insert(used.end(), sm.axes.begin(), sm.axes.end());
+  if (mm.counter) used.push_back(mm.counter->signal);
+  if (mm.crc) used.push_back(mm.crc->signal);
+  return used;
+}
+
+// A statement a tolerant DBC load skipped that the mapped message depends on: the message itself
+// (or its whole definition in doubt) or a signal it uses. Returns the error or empty.
+std::string skipped_dependency(const DbcDatabase& dbc, const MessageMapping& mm, const std::string& where) {
+  const auto used = used_signals(mm);
+  for (const auto& sk : dbc.skipped) {
+    if (sk.message != mm.message) continue;
+    bool hit = sk.keyword == "BO_" || sk.signals.empty();
+    for (const auto& name : sk.signals)
+      hit = hit || std::find(used.begin(), used.end(), name) != used.end();
+    if (hit) return where + ": uses what the DBC loader had to skip: " + dbc.describe(sk);
+  }
+  return {};
+}
+
 // Compiles the mapping against the DBC; returns an error message or empty.
 std::string compile(const DbcDatabase& dbc, const Mapping& mapping,
                     std::vector<detail::CompiledMessage>& out) {
   for (std::size_t i = 0; i < mapping.messages.size(); ++i) {
     const MessageMapping& mm = mapping.messages[i];
     const std::string w = "mapping messages[" + std::to_string(i) + "] (" + mm.message + ")";
+    if (auto e = skipped_dependency(dbc, mm, w); !e.empty()) return e;
     const DbcMessage* m = dbc.find_message(mm.message);
     if (!m) return w + ": no message of that name in the DBC";
     for (const auto& other : out)
@@ -70,6 +96,7 @@ std::string compile(const DbcDatabase& dbc, const Mapping& mapping,
     cm.name = m->name;
     cm.id = m->id;
     cm.extended = m->extended;
+    cm.fd = m->fd;
     cm.size = m->size;
     auto signal = [&](const std::string& name, const std::string& role,
                       std::string& error) -> const DbcSignal* {
@@ -124,6 +151,9 @@ std::string compile(const DbcDatabase& dbc, const Mapping& mapping,
       cm.data_id = mm.crc->data_id ? *mm.crc->data_id : static_cast<std::uint16_t>(m->id & 0xFFFFu);
       used.push_back(s->name);
     }
+    for (std::size_t k = 0; k < used.size(); ++k)
+      if (std::find(used.begin() + static_cast<std::ptrdiff_t>(k) + 1, used.end(), used[k]) != used.end())
+        return w + ": signal '" + used[k] + "' has two roles (axis, counter, CRC)";
     for (const auto& s : m->signals)
       if (std::find(used.begin(), used.end(), s.name) == used.end()) cm.other_signals.push_back(s);
     out.push_back(std::move(cm));
@@ -207,6 +237,7 @@ FrameVerdict SampleDecoder::decode(const CanFrame& frame, std::vector<SensorSamp
         break;
     }
   }
+  bool any_sample = false;
   for (auto& s : m.sensors) {
     Eigen::Vector3d v;
     std::uint32_t flags = common_flags;
@@ -216,18 +247,31 @@ FrameVerdict SampleDecoder::decode(const CanFrame& frame, std::vector<SensorSamp
       if (sig.has_range() && (p < sig.minimum || p > sig.maximum)) flags |= kSampleOutOfRange;
       v[k] = p;
     }
+    const Eigen::Vector3d body = s.to_body_si * v;
+    // The mounting rotation mixes the axes, so one NaN or inf axis would corrupt the others:
+    // the whole sample is refused and counted (a float signal sent NaN, or a value overflowing).
+    if (!body.allFinite()) {
+      ++counters_.non_finite;
+      ++s.sequence;
+      continue;
+    }
     if (flags & kSampleOutOfRange) ++counters_.out_of_range;
     SensorSample& out_sample = out.emplace_back();
     out_sample.kind = s.kind;
     out_sample.sensor_id = s.sensor_id;
-    out_sample.value = s.to_body_si * v;
+    out_sample.value = body;
     out_sample.stamp_ns = frame.stamp_ns;
     out_sample.flags = flags;
     out_sample.frame_id = frame.id;
     out_sample.sequence = s.sequence++;
     ++counters_.samples;
+    any_sample = true;
   }
   m.seen = true;
+  if (!any_sample) {
+    ++counters_.frames_non_finite;
+    return FrameVerdict::kNonFinite;
+  }
   ++counters_.frames_decoded;
   return FrameVerdict::kDecoded;
 }
@@ -278,7 +322,7 @@ CanFrame SampleEncoder::encode(std::string_view message, const BodyValues& value
   f.id = m.id;
   f.extended = m.extended;
   f.len = static_cast<std::uint8_t>(m.size);
-  f.fd = m.size > 8;
+  f.fd = m.fd;
   f.stamp_ns = stamp_ns;
   std::uint8_t* data = f.data.data();
   for (const auto& s : m.sensors) {

@@ -2,7 +2,17 @@
 // start bit, length, Intel (@1) or Motorola (@0) byte order, signed/unsigned, factor, offset,
 // min, max, unit; 29-bit ids (bit 31 of the DBC id); simple multiplexing (M / mN); value tables
 // (VAL_, VAL_TABLE_) and comments (CM_) read and kept; other sections (BA_*, NS_, BS_, BU_, EV_,
-// SIG_GROUP_, ...) tolerated and skipped. A malformed file gives an error naming the line.
+// SIG_GROUP_, ...) tolerated and skipped; BA_ "VFrameFormat" marks CAN FD messages.
+//
+// Malformed input (DbcParseOptions::strict): strict, any malformed statement refuses the file with
+// "file:line: why". Tolerant (the default), a malformed statement is skipped and kept in
+// DbcDatabase::skipped with its line, what it was and why, and the rest of the file loads: real
+// vehicle DBCs often hold one broken comment or value table far from the signals a mapping uses.
+// A skipped BO_ takes its SG_ lines with it. Signals that cannot be decoded correctly (overlapping
+// another signal, min > max, a factor or offset whose physical range overflows a double, not
+// fitting the message) and duplicate messages are skipped the same way. SampleDecoder::create
+// refuses a mapping that uses anything skipped, naming the line. A UTF-8 byte order mark is
+// ignored; lines may end in LF, CR LF or CR alone.
 //
 // Bit numbering is the DBC (Vector) convention: bit b is bit (b % 8) of byte (b / 8). An Intel
 // signal starts at its least significant bit and grows upwards; a Motorola signal starts at its
@@ -53,6 +63,7 @@ struct DbcSignal {
 struct DbcMessage {
   std::uint32_t id = 0;  // without the DBC bit 31
   bool extended = false;
+  bool fd = false;       // CAN FD: BA_ "VFrameFormat" says *_FD, or size > 8
   std::string name;
   unsigned size = 0;     // bytes (DLC in the DBC, up to 64)
   std::string transmitter;
@@ -64,13 +75,36 @@ struct DbcMessage {
   const DbcSignal* multiplexor() const;  // the "M" signal, if any
 };
 
+// A statement left out of a tolerantly loaded database.
+struct DbcSkippedStatement {
+  int line = 0;                      // its first line
+  std::string keyword;               // "CM_", "VAL_", "BO_", "SG_", ... ("" for unexpected text)
+  std::string message;               // the message it belongs to or names, when known
+  std::vector<std::string> signals;  // the signals it concerns, when known; empty with a message:
+                                     // the whole message is in doubt
+  std::string reason;                // what was wrong
+};
+
 struct DbcDatabase {
   std::vector<DbcMessage> messages;
+  std::vector<DbcSkippedStatement> skipped;  // tolerant loading only
+  std::string source;                        // the `source` given to parse_dbc (a path)
   std::map<std::string, std::map<std::int64_t, std::string>> value_tables;  // VAL_TABLE_
   std::string comment;  // CM_ "..." of the network
 
   const DbcMessage* find_message(std::uint32_t id, bool extended) const;
   const DbcMessage* find_message(std::string_view name) const;
+  // "source:line: skipped SG_ X of message M: why"
+  std::string describe(const DbcSkippedStatement& skipped) const;
+  // The warnings a tool prints after a tolerant load: describe() of the first `max_listed`
+  // skipped statements, then a count of them all. Empty when nothing was skipped.
+  std::vector<std::string> skipped_warnings(std::size_t max_listed = 20) const;
+};
+
+struct DbcParseOptions {
+  // true: the first malformed statement refuses the whole file (ecompass --strict-dbc).
+  // false: malformed statements are skipped and listed in DbcDatabase::skipped.
+  bool strict = false;
 };
 
 struct DbcParseResult {
@@ -79,9 +113,10 @@ struct DbcParseResult {
 };
 
 // Parses DBC text; `source` names it in error messages (a path or "<string>").
-DbcParseResult parse_dbc(std::string_view text, const std::string& source = "<string>");
-// Reads and parses a DBC file.
-DbcParseResult load_dbc(const std::string& path);
+DbcParseResult parse_dbc(std::string_view text, const std::string& source = "<string>",
+                         const DbcParseOptions& options = {});
+// Reads and parses a DBC file (a folder or an unreadable path is an error saying so).
+DbcParseResult load_dbc(const std::string& path, const DbcParseOptions& options = {});
 
 // ---- codec -------------------------------------------------------------------------------------
 // Raw (unscaled) value of `signal` in `data` (the caller checks that data holds the signal's
@@ -105,8 +140,8 @@ void encode_signal(const DbcSignal& signal, double value, std::uint8_t* data);
 // tests; SampleDecoder uses precompiled plans instead.
 std::map<std::string, double> decode_message(const DbcMessage& message, const CanFrame& frame);
 // Builds a frame of `message` from name -> physical value (missing signals are 0 raw; a
-// multiplexed signal is written only when its multiplexor value selects it). fd is set when
-// size > 8. Throws std::invalid_argument naming an unknown signal name.
+// multiplexed signal is written only when its multiplexor value selects it). fd is set for an FD
+// message (DbcMessage::fd). Throws std::invalid_argument naming an unknown signal name.
 CanFrame encode_message(const DbcMessage& message, const std::map<std::string, double>& values);
 
 }  // namespace ecompass::transport

@@ -1,6 +1,12 @@
 // The mapping from DBC signals to sensor quantities: which message carries which sensor, which
 // signals are its x/y/z axes, their unit, the sensor -> body mounting rotation, and the optional
 // alive-counter and CRC signals of each message. Read from YAML; format in deploy/can/README.md.
+//
+// One mapping may describe several sensor modules on one bus (`modules:`, each with its own
+// sensor_id, mounting and messages); a mapping with top-level `messages:` is one module. Either
+// way the messages end up in one flat list whose sensors carry their module's sensor_id, so
+// SampleDecoder serves every module at once; `modules` says which sensor_ids exist and their
+// names for DDS.
 #pragma once
 
 #include <Eigen/Core>
@@ -52,10 +58,23 @@ struct MessageMapping {
   std::vector<SensorMapping> sensors;
 };
 
+// One sensor module of the bus.
+struct MappingModule {
+  std::uint32_t sensor_id = 1;  // SensorSample::sensor_id of its samples
+  // The DDS sensor_id key its samples are published under (`name:` in the YAML); empty: the
+  // reader chooses (its --sensor-id for the first module).
+  std::string name;
+};
+
 struct Mapping {
-  std::uint32_t sensor_id = 1;
-  Eigen::Matrix3d mounting = Eigen::Matrix3d::Identity();  // module default
-  std::vector<MessageMapping> messages;
+  std::uint32_t sensor_id = 1;                             // top-level default (one module)
+  Eigen::Matrix3d mounting = Eigen::Matrix3d::Identity();  // top-level default
+  std::vector<MessageMapping> messages;                    // every module's, in file order
+  // Every sensor_id the messages produce, in order of first appearance (one entry per module; a
+  // per-sensor `sensor_id:` override of a one-module mapping adds its own).
+  std::vector<MappingModule> modules;
+
+  const MappingModule* find_module(std::uint32_t sensor_id) const;
 };
 
 struct MappingLoadResult {
@@ -63,9 +82,12 @@ struct MappingLoadResult {
   std::string error;  // "<source>: messages[1].sensors[0].unit: unknown unit 'furlong' for accel"
 };
 
-// Parses mapping YAML. Checks the structure, units and that mountings are rotations
-// (orthonormal, det +1, to 1e-6); whether the signals exist is checked by SampleDecoder::create
-// against a DBC.
+// Parses mapping YAML. Checks the structure (an unknown key is an error naming it), units, that
+// mountings are rotations (orthonormal, det +1, to 1e-6), that no signal is used twice in a
+// message, that each (sensor_id, kind) stream comes from one sensor, and numbers (finite, in
+// range); YAML nested deeper than kMaxMappingDepth is refused before yaml-cpp sees it. Whether
+// the signals exist is checked by SampleDecoder::create against a DBC.
+inline constexpr int kMaxMappingDepth = 32;
 MappingLoadResult parse_mapping(std::string_view yaml, const std::string& source = "<string>");
 MappingLoadResult load_mapping(const std::string& path);
 

@@ -1,6 +1,7 @@
 // CAN frame -> decoded sensor samples, driven by a DBC and a mapping (no frame layout in code).
 // Checks per frame: known id, DLC at least the DBC size (else rejected), CRC and alive counter
-// (E2E, else rejected), DBC min/max (flagged, not rejected). Everything counted, nothing fatal.
+// (E2E, else rejected), DBC min/max (flagged, not rejected), finite values (a sample with a NaN
+// or infinite axis is refused and counted). Everything counted, nothing fatal.
 //
 //   auto dbc = load_dbc("deploy/can/ecompass_module_classic.dbc");
 //   auto map = load_mapping("deploy/can/ecompass_module_classic.yaml");
@@ -56,6 +57,11 @@ struct DecoderCounters {
   std::uint64_t counter_resyncs = 0;   // resynchronisations after the first frame
   std::uint64_t frames_lost = 0;       // frames missing according to counter jumps
   std::uint64_t out_of_range = 0;      // samples flagged kSampleOutOfRange
+  // Samples refused because an axis was NaN or +-inf (a float signal, or a value overflowing in
+  // the unit conversion): the mounting rotation mixes the axes, so the whole sample is refused,
+  // never passed on with blanks. Its sequence number is used up, so the gap shows downstream.
+  std::uint64_t non_finite = 0;
+  std::uint64_t frames_non_finite = 0;  // frames whose every sample was refused so
   std::uint64_t rejected() const {
     return dlc_too_short + crc_errors + counter_repeated + counter_stale;
   }
@@ -69,6 +75,7 @@ enum class FrameVerdict {
   kCrcError,
   kCounterRepeated,
   kCounterStale,
+  kNonFinite,  // passed the checks, but every sample of it had a non-finite axis (non_finite)
 };
 const char* to_string(FrameVerdict verdict);
 
