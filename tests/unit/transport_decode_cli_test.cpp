@@ -151,3 +151,36 @@ TEST(DecodeCli, AReplayedBlockIsDroppedByItsStamps) {
   ASSERT_TRUE(table.table) << table.error;
   EXPECT_EQ(table.table->rows(), 20u);
 }
+
+// A real-vehicle-style DBC: the reference module plus one harmless broken line. decode loads it
+// with a warning naming file:line and the count; --strict-dbc refuses it as before.
+TEST(DecodeCli, AHarmlessBrokenDbcLineIsSkippedUnlessStrict) {
+  SampleEncoder encoder = classic_encoder();
+  const std::string dir = ecompass::test::make_temp_dir("decode_cli_dbc");
+  {
+    std::ifstream in(kCanDir + "ecompass_module_classic.dbc");
+    std::ofstream out(dir + "/car.dbc");
+    out << in.rdbuf() << "\nCM_ SG_ 273 \"a comment without its signal name\";\n";
+    std::ofstream log(dir + "/in.log");
+    BodyValues v;
+    v.mag = Eigen::Vector3d(20.0, -3.0, 40.0);
+    log << format_candump_line(encoder.encode("ECOMPASS_MAG", v, 1'700'000'000'000'000'000), "can0") << '\n';
+  }
+  const std::string lines = std::to_string(ecompass::test::count_occurrences(
+      ecompass::test::read_text(dir + "/car.dbc"), "\n"));
+  auto run = [&](bool strict, const std::string& name) {
+    std::vector<std::string> args = {ecompass::test::bin("ecompass"), "decode", "--input", dir + "/in.log",
+                                     "--output", dir + "/o.csv", "--dbc", dir + "/car.dbc"};
+    if (strict) args.push_back("--strict-dbc");
+    ecompass::test::ChildProcess p(args, dir + "/" + name);
+    auto rc = p.wait_for(std::chrono::seconds(30));
+    return std::make_pair(rc.value_or(-1), p.output());
+  };
+  const auto [rc, out] = run(false, "tolerant.txt");
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("car.dbc:" + lines + ": skipped CM_"), std::string::npos) << out;
+  EXPECT_NE(out.find("1 malformed statement(s) skipped in all"), std::string::npos) << out;
+  const auto [src, sout] = run(true, "strict.txt");
+  EXPECT_EQ(src, 1) << sout;
+  EXPECT_NE(sout.find("car.dbc:" + lines + ":"), std::string::npos) << sout;
+}
