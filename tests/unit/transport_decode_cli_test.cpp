@@ -184,3 +184,19 @@ TEST(DecodeCli, AHarmlessBrokenDbcLineIsSkippedUnlessStrict) {
   EXPECT_EQ(src, 1) << sout;
   EXPECT_NE(sout.find("car.dbc:" + lines + ":"), std::string::npos) << sout;
 }
+
+// An interface name with a space or '#' used to be written into the log, which decode then could
+// not read: CandumpWriter refuses it where the log is written, and sim writes no log.
+TEST(DecodeCli, SimRefusesAnInterfaceNameThatWouldNotReadBack) {
+  const std::string dir = ecompass::test::make_temp_dir("decode_cli_iface");
+  for (const std::string name : {"can 0", "can#0"}) {
+    ecompass::test::ChildProcess p({ecompass::test::bin("ecompass"), "sim", "--duration", "0.1", "--output",
+                                    dir + "/s.log", "--interface-name", name},
+                                   dir + "/e.txt");
+    auto rc = p.wait_for(std::chrono::seconds(30));
+    ASSERT_TRUE(rc);
+    EXPECT_NE(*rc, 0) << name << ": " << p.output();
+    EXPECT_NE(p.output().find("interface name '" + name + "'"), std::string::npos) << p.output();
+    EXPECT_FALSE(std::ifstream(dir + "/s.log").good()) << name;
+  }
+}
