@@ -15,6 +15,7 @@ endif()
 option(ECOMPASS_SANITIZE "Debug build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(ECOMPASS_BUILD_TESTS "Build the test suite" ON)
 option(ECOMPASS_BUILD_BENCH "Build the benchmarks under tests/bench" ON)
+option(ECOMPASS_FUZZ "libFuzzer targets under tests/fuzz (clang, own build dir; tests/fuzz/run_fuzz.sh)" OFF)
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
@@ -30,6 +31,16 @@ target_compile_options(ecompass_warnings INTERFACE
 if(ECOMPASS_SANITIZE)
   set(CMAKE_BUILD_TYPE Debug CACHE STRING "Build type" FORCE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+if(ECOMPASS_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "ECOMPASS_FUZZ needs clang (CC=clang CXX=clang++ in a build dir of its own)")
+  endif()
+  # Coverage instrumentation for libFuzzer plus ASan/UBSan on every library the targets link.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+    -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
 

@@ -451,3 +451,14 @@ TEST(DbcTolerant, MutatedFilesLoadWithEverySkipNamingALine) {
   }
   EXPECT_GT(with_skips, 100);
 }
+
+// Regression (fuzz_dbc finding): a NUL byte among a signal's receivers made the receiver loop
+// spin forever (strchr finds the terminator, so NUL counted as a stop character).
+TEST(DbcFuzzFindings, ANulByteInAReceiverListEndsTheStatement) {
+  std::string text = wrap("BO_ 100 M: 8 A\n SG_ S : 0|8@1+ (1,0) [0|0] \"\" RECEIVER");
+  text += std::string(3, '\0') + " OTHER\n";
+  const auto r = parse_dbc(text, "nul.dbc", kStrict);  // returns (it used to hang)
+  ASSERT_TRUE(r.database) << r.error;
+  ASSERT_NE(r.database->find_message("M"), nullptr);
+  EXPECT_EQ(r.database->find_message("M")->find_signal("S")->receivers.size(), 2u);
+}

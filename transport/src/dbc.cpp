@@ -218,6 +218,11 @@ struct StatementError {
   std::vector<std::string> signals;  // signal names, when known
 };
 
+// Whether `c` is one of the characters of `set`. Unlike std::strchr, a NUL byte in the text is
+// never "in" the set (strchr finds the terminator: a NUL in a receiver list looped forever, found
+// by fuzz_dbc).
+bool is_one_of(char c, const char* set) { return c != '\0' && std::strchr(set, c) != nullptr; }
+
 // A cursor over one statement's text.
 class Cursor {
  public:
@@ -259,7 +264,7 @@ class Cursor {
     skip_ws();
     std::size_t b = pos_;
     while (pos_ < s_.size() && !std::isspace(static_cast<unsigned char>(s_[pos_])) &&
-           !std::strchr(stops, s_[pos_]))
+           !is_one_of(s_[pos_], stops))
       ++pos_;
     return std::string(s_.substr(b, pos_ - b));
   }
@@ -267,7 +272,7 @@ class Cursor {
     skip_ws();
     std::size_t b = pos_;
     while (pos_ < s_.size() && (std::isdigit(static_cast<unsigned char>(s_[pos_])) ||
-                                std::strchr("+-.eE", s_[pos_])))
+                                is_one_of(s_[pos_], "+-.eE")))
       ++pos_;
     double v = 0;
     const char* first = s_.data() + b;
@@ -850,17 +855,17 @@ class DbcParser {
   // Checks what the statements together must satisfy; tolerant: drops what fails, recording it.
   void validate() {
     std::set<std::pair<std::uint32_t, bool>> ids;
-    for (std::size_t k = 0; k < db_.messages.size();) {
-      DbcMessage& m = db_.messages[k];
+    std::vector<DbcMessage> kept;
+    kept.reserve(db_.messages.size());
+    for (auto& m : db_.messages) {
       if (!ids.insert({m.id, m.extended}).second) {
-        problem(m.line, "BO_", m.name, {},
-                "duplicate message id " + std::to_string(m.id) + " (" + m.name + ")");
-        db_.messages.erase(db_.messages.begin() + static_cast<std::ptrdiff_t>(k));
+        problem(m.line, "BO_", m.name, {}, "duplicate message id " + std::to_string(m.id) + " (" + m.name + ")");
         continue;
       }
       validate_signals(m);
-      ++k;
+      kept.push_back(std::move(m));
     }
+    db_.messages = std::move(kept);
   }
 
   void validate_signals(DbcMessage& m) {
