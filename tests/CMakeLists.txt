@@ -39,6 +39,4 @@ if(ECOMPASS_BUILD_BENCH)
 endif()
 add_subdirectory(vm)
 add_subdirectory(interop)
-if(ECOMPASS_FUZZ)
-  add_subdirectory(fuzz)
-endif()
+add_subdirectory(fuzz)  # libFuzzer targets with ECOMPASS_FUZZ, else their corpora replayed by ctest
