@@ -63,3 +63,33 @@ TEST_F(ReaderCandump, APacedLogWithAnHourLongGapStillStopsOnSigterm) {
   // used to wait for the hour).
   EXPECT_LT(took, 5.0) << reader.output();
 }
+
+TEST_F(ReaderCandump, StrictDbcRefusesAHarmlessBrokenLineTheDefaultSkips) {
+  {
+    std::ifstream in(std::string(ECOMPASS_SOURCE_DIR) + "/deploy/can/ecompass_module_classic.dbc");
+    std::ofstream out(path("car.dbc"));
+    out << in.rdbuf() << "\nVAL_ 273 ACC_STATUS 0 \"Ok\"\n";  // its ';' missing, at the end
+    std::ofstream(path("empty.log")) << "";
+  }
+  const std::string line = std::to_string(
+      ecompass::test::count_occurrences(ecompass::test::read_text(path("car.dbc")), "\n"));
+  ChildProcess strict(cmd({"reader", "--candump", path("empty.log"), "--dbc", path("car.dbc"),
+                           "--strict-dbc", "--wait-subscribers", "0"}),
+                      path("strict.txt"));
+  const auto src = strict.wait_for(std::chrono::seconds(60));
+  ASSERT_TRUE(src);
+  EXPECT_EQ(*src, 1) << strict.output();
+  EXPECT_NE(strict.output().find("car.dbc:" + line + ": VAL_ statement not terminated by ';'"),
+            std::string::npos)
+      << strict.output();
+  ChildProcess tolerant(cmd({"reader", "--candump", path("empty.log"), "--dbc", path("car.dbc"),
+                             "--wait-subscribers", "0"}),
+                        path("tolerant.txt"));
+  const auto trc = tolerant.wait_for(std::chrono::seconds(60));
+  ASSERT_TRUE(trc);
+  EXPECT_EQ(*trc, 0) << tolerant.output();
+  EXPECT_NE(tolerant.output().find("car.dbc:" + line + ": skipped VAL_"), std::string::npos)
+      << tolerant.output();
+  EXPECT_NE(tolerant.output().find("1 malformed statement(s) skipped in all"), std::string::npos)
+      << tolerant.output();
+}
