@@ -1,6 +1,7 @@
-# ecompass_calibration: see DESIGN.md. No DDS dependency.
+# ecompass_calibration: see DESIGN.md. No DDS dependency, no JSON.
 add_library(ecompass_calibration STATIC
   src/calibration_types.cpp
+  src/calibration_check.cpp
   src/coverage.cpp
   src/algebraic_fit.cpp
   src/geometric_refinement.cpp
@@ -9,5 +10,15 @@ add_library(ecompass_calibration STATIC
   src/online_calibrator.cpp
   src/accel_calibration.cpp)
 target_include_directories(ecompass_calibration PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(ecompass_calibration PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
-  PRIVATE fmt::fmt ecompass_warnings)
+target_link_libraries(ecompass_calibration PUBLIC Eigen3::Eigen PRIVATE fmt::fmt ecompass_warnings)
+
+# ecompass_calibration_io: the calibration files, kept out of the algorithms: the calibration
+# JSON (written by `ecompass calibrate`, read by `fuse --calibration`, `calibrator --calibration`)
+# and the online calibrator's state file. Atomic writes come from ecompass_cli_support.
+add_library(ecompass_calibration_io STATIC
+  io/src/bounded_read.cpp
+  io/src/calibration_json.cpp
+  io/src/calibration_state_file.cpp)
+target_include_directories(ecompass_calibration_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/io/include)
+target_link_libraries(ecompass_calibration_io PUBLIC ecompass_calibration Eigen3::Eigen
+  PRIVATE ecompass_cli_support nlohmann_json::nlohmann_json fmt::fmt ecompass_warnings)

@@ -27,14 +27,6 @@ add_library(ecompass_cli_support STATIC
 target_include_directories(ecompass_cli_support PUBLIC cli ${CMAKE_CURRENT_BINARY_DIR}/include)
 target_link_libraries(ecompass_cli_support PUBLIC CLI11::CLI11 fmt::fmt PRIVATE ecompass_warnings)
 
-# Calibration files: the calibration JSON (read by `ecompass fuse --calibration`) and the online
-# calibrator's state file. Owned by the calibration area.
-add_library(ecompass_calibration_io STATIC
-  cli/calibration_json.cpp
-  cli/calibration_state_file.cpp)
-target_link_libraries(ecompass_calibration_io PUBLIC ecompass_cli_support ecompass_calibration
-  Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE ecompass_warnings)
-
 # One object library per subcommand keeps each area buildable on its own.
 add_executable(ecompass
   cli/main.cpp

@@ -2,40 +2,13 @@
 
 #include <Eigen/Dense>
 #include <cmath>
-#include <nlohmann/json.hpp>
+#include <fmt/format.h>
 
+#include "ecompass/calibration/calibration_check.hpp"
 #include "ecompass/calibration/coverage.hpp"
 
 namespace ecompass::calibration {
 
-namespace {
-using nlohmann::json;
-
-json vec(const Eigen::Vector3d& v) {
-  if (!v.allFinite()) return nullptr;
-  return json::array({v.x(), v.y(), v.z()});
-}
-json num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
-
-bool read_vec(const json& j, Eigen::Vector3d& out) {
-  if (!j.is_array() || j.size() != 3) return false;
-  for (std::size_t i = 0; i < 3; ++i) {
-    if (!j[i].is_number()) return false;
-    out[static_cast<int>(i)] = j[i].get<double>();
-    if (!std::isfinite(out[static_cast<int>(i)])) return false;
-  }
-  return true;
-}
-std::string read_str(const json& j, const char* key) {
-  auto it = j.find(key);
-  if (it == j.end() || !it->is_string()) return {};
-  return it->get<std::string>();
-}
-double read_num(const json& j, const char* key) {
-  auto it = j.find(key);
-  return (it != j.end() && it->is_number()) ? it->get<double>() : std::numeric_limits<double>::quiet_NaN();
-}
-}  // namespace
 
 double OnlineCalibrator::separation_scale() const {
   if (current_) return current_->fit.calibration.field_uT;
@@ -140,138 +113,60 @@ OnlineCalibrator::Progress OnlineCalibrator::progress() const {
 
 void OnlineCalibrator::reset() { *this = OnlineCalibrator(params_); }
 
-std::string OnlineCalibrator::to_json() const {
-  json j;
-  j["format"] = "ecompass-online-calibrator";
-  j["version"] = 1;
-  json samples = json::array();
-  for (const auto& s : buffer_) {
-    samples.push_back({{"t_ns", s.time_ns}, {"mag_uT", vec(s.mag_uT)}, {"accel_mps2", vec(s.accel_mps2)}});
-  }
-  j["samples"] = samples;
-  j["next_slot"] = next_slot_;
-  j["since_refit"] = since_refit_;
-  j["fed"] = fed_;
-  j["refits"] = refits_;
-  j["accepted"] = accepted_;
-  j["rejected"] = rejected_;
-  j["last_reason"] = last_reason_;
-  if (current_) {
-    const FitResult& f = current_->fit;
-    json c;
-    c["accepted_ns"] = current_->accepted_ns;
-    c["hard_iron_uT"] = vec(f.calibration.hard_iron_uT);
-    json rows = json::array();
-    for (int r = 0; r < 3; ++r) rows.push_back(vec(f.calibration.soft_iron.row(r).transpose()));
-    c["soft_iron"] = rows;
-    c["field_uT"] = num(f.calibration.field_uT);
-    c["model"] = to_string(f.model);
-    c["quality"] = to_string(f.quality);
-    c["reason"] = f.reason;
-    c["hint"] = f.hint;
-    c["samples"] = f.metrics.samples;
-    c["dip_deg"] = num(f.metrics.dip_deg);
-    c["fit_error_pct"] = num(f.metrics.fit_error_pct);
-    c["coverage_pct"] = num(f.metrics.coverage_pct);
-    c["heading_uncertainty_deg"] = num(f.metrics.heading_uncertainty_deg);
-    c["condition_number"] = num(f.metrics.condition_number);
-    j["current"] = c;
-  } else {
-    j["current"] = nullptr;
-  }
-  return j.dump();
+OnlineCalibrator::State OnlineCalibrator::getState() const {
+  return State{buffer_, next_slot_, since_refit_, fed_, refits_, accepted_, rejected_, last_reason_, current_};
 }
 
-std::optional<OnlineCalibrator> OnlineCalibrator::from_json(const std::string& text, const Params& params,
-                                                            std::string& error) {
-  const json j = json::parse(text, nullptr, /*allow_exceptions=*/false);
-  if (j.is_discarded()) {
-    error = "calibrator state is not valid JSON";
-    return std::nullopt;
+namespace {
+
+// Why `state` cannot be the state of a calibrator, or empty.
+std::string state_problem(const OnlineCalibrator::State& state) {
+  const CalibrationLimits limits;
+  const double max_reading_uT = limits.max_hard_iron_uT + limits.max_field_uT;
+  for (std::size_t i = 0; i < state.buffer.size(); ++i) {
+    const auto& s = state.buffer[i];
+    if (!(s.mag_uT.cwiseAbs().maxCoeff() <= max_reading_uT)) {
+      return fmt::format("sample {}: magnetometer reading not finite or beyond {:g} uT", i, max_reading_uT);
+    }
+    if (!s.accel_mps2.allFinite() && !s.accel_mps2.array().isNaN().all()) {
+      return fmt::format("sample {}: accelerometer reading partly non-finite", i);
+    }
   }
-  try {
-    if (!j.is_object() || read_str(j, "format") != "ecompass-online-calibrator") {
-      error = "calibrator state: not an ecompass online calibrator state (key 'format')";
-      return std::nullopt;
-    }
-    if (j.value("version", 0) != 1) {
-      error = "calibrator state: unsupported version (key 'version')";
-      return std::nullopt;
-    }
-    OnlineCalibrator oc(params);
-    const json& samples = j.at("samples");
-    if (!samples.is_array()) {
-      error = "calibrator state: key 'samples' is not an array";
-      return std::nullopt;
-    }
-    const std::size_t cap = std::max<std::size_t>(params.capacity, 1);
-    for (std::size_t i = 0; i < samples.size(); ++i) {
-      const json& s = samples[i];
-      Sample smp;
-      if (!s.is_object() || !s.contains("t_ns") || !s["t_ns"].is_number_integer() ||
-          !read_vec(s.value("mag_uT", json()), smp.mag_uT)) {
-        error = "calibrator state: sample " + std::to_string(i) + " is malformed";
-        return std::nullopt;
-      }
-      smp.time_ns = s["t_ns"].get<std::int64_t>();
-      const json acc = s.value("accel_mps2", json());
-      if (!acc.is_null() && !read_vec(acc, smp.accel_mps2)) {
-        error = "calibrator state: sample " + std::to_string(i) + " has a malformed accel_mps2";
-        return std::nullopt;
-      }
-      oc.buffer_.push_back(smp);
-    }
-    // A smaller capacity than the saved state's keeps the newest samples.
-    if (oc.buffer_.size() > cap) oc.buffer_.erase(oc.buffer_.begin(), oc.buffer_.end() - static_cast<long>(cap));
-    oc.next_slot_ = j.at("next_slot").get<std::size_t>() % cap;
-    oc.since_refit_ = j.at("since_refit").get<std::size_t>();
-    oc.fed_ = j.at("fed").get<std::size_t>();
-    oc.refits_ = j.at("refits").get<std::size_t>();
-    oc.accepted_ = j.at("accepted").get<std::size_t>();
-    oc.rejected_ = j.at("rejected").get<std::size_t>();
-    oc.last_reason_ = read_str(j, "last_reason");
-    const json& c = j.at("current");
-    if (!c.is_null()) {
-      Current cur;
-      FitResult& f = cur.fit;
-      bool ok = c.is_object() && read_vec(c.value("hard_iron_uT", json()), f.calibration.hard_iron_uT);
-      const json rows = ok ? c.value("soft_iron", json()) : json();
-      ok = ok && rows.is_array() && rows.size() == 3;
-      for (std::size_t r = 0; ok && r < 3; ++r) {
-        Eigen::Vector3d row;
-        ok = read_vec(rows[r], row);
-        if (ok) f.calibration.soft_iron.row(static_cast<int>(r)) = row.transpose();
-      }
-      f.calibration.field_uT = ok ? read_num(c, "field_uT") : std::numeric_limits<double>::quiet_NaN();
-      ok = ok && f.calibration.field_uT > 0.0 && std::abs(f.calibration.soft_iron.determinant()) > 1e-12;
-      Model m = Model::kAuto;
-      ok = ok && parse_model(read_str(c, "model"), m) && m != Model::kAuto;
-      const double sigma = ok ? read_num(c, "heading_uncertainty_deg") : std::numeric_limits<double>::quiet_NaN();
-      ok = ok && sigma >= 0.0 && c.contains("accepted_ns") && c["accepted_ns"].is_number_integer();
-      if (!ok) {
-        error = "calibrator state: key 'current' is malformed";
-        return std::nullopt;
-      }
-      f.model = m;
-      f.rejection = Rejection::kNone;
-      f.quality = read_str(c, "quality") == "good" ? Quality::kGood : Quality::kPoor;
-      f.reason = read_str(c, "reason");
-      f.hint = read_str(c, "hint");
-      f.metrics.samples = c.value("samples", std::size_t{0});
-      f.metrics.field_uT = f.calibration.field_uT;
-      f.metrics.dip_deg = read_num(c, "dip_deg");
-      f.metrics.fit_error_pct = read_num(c, "fit_error_pct");
-      f.metrics.coverage_pct = read_num(c, "coverage_pct");
-      f.metrics.heading_uncertainty_deg = sigma;
-      f.metrics.condition_number = read_num(c, "condition_number");
-      cur.accepted_ns = c["accepted_ns"].get<std::int64_t>();
-      oc.current_ = std::move(cur);
-    }
-    return oc;
-  } catch (const json::exception& e) {
-    error = std::string("calibrator state: missing or malformed key (") + e.what() + ")";
-    return std::nullopt;
+  if (state.accepted + state.rejected > state.refits) {
+    return fmt::format("counters contradict each other: {} accepted + {} rejected of {} refits", state.accepted,
+                       state.rejected, state.refits);
   }
+  if (state.refits > state.fed || state.buffer.size() > state.fed || state.since_refit > state.fed) {
+    return fmt::format("counters contradict each other: {} readings fed, {} kept, {} refits, {} since the last",
+                       state.fed, state.buffer.size(), state.refits, state.since_refit);
+  }
+  if (state.current) {
+    if (state.accepted == 0) return "a current calibration but no accepted refit";
+    const FitResult& f = state.current->fit;
+    if (f.model == Model::kAuto) return "current calibration: model is not sphere, diag or full";
+    if (auto e = check_calibration(f.calibration, limits); !e.empty()) return "current calibration: " + e;
+    if (!(f.metrics.heading_uncertainty_deg >= 0.0)) return "current calibration: heading_uncertainty_deg is not >= 0";
+  }
+  return {};
+}
+
+}  // namespace
+
+std::string OnlineCalibrator::setState(const State& state) {
+  if (auto e = state_problem(state); !e.empty()) return e;
+  const std::size_t cap = std::max<std::size_t>(params_.capacity, 1);
+  buffer_ = state.buffer;
+  // A smaller capacity than the saved state's keeps the newest samples.
+  if (buffer_.size() > cap) buffer_.erase(buffer_.begin(), buffer_.end() - static_cast<long>(cap));
+  next_slot_ = state.next_slot % cap;
+  since_refit_ = state.since_refit;
+  fed_ = state.fed;
+  refits_ = state.refits;
+  accepted_ = state.accepted;
+  rejected_ = state.rejected;
+  last_reason_ = state.last_reason;
+  current_ = state.current;
+  return {};
 }
 
 }  // namespace ecompass::calibration

@@ -18,8 +18,8 @@
 #include <thread>
 
 #include "atomic_file.hpp"
-#include "calibration_json.hpp"
-#include "calibration_state_file.hpp"
+#include "ecompass/calibration/calibration_json.hpp"
+#include "ecompass/calibration/calibration_state_file.hpp"
 #include "commands.hpp"
 #include "ecompass.h"
 #include "ecompassPubSubTypes.h"

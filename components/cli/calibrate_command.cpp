@@ -9,6 +9,8 @@
 // Exit: 0 good; 3 poorly determined (JSON written, "quality": "poor", hint on stderr);
 // 1 rejected fit or bad input (one-line reason on stderr, nothing written); 2 usage.
 #include <CLI/CLI.hpp>
+#include <fmt/format.h>
+
 #include <Eigen/Dense>
 #include <cmath>
 #include <limits>
@@ -17,9 +19,10 @@
 #include <string>
 #include <vector>
 
-#include "calibration_json.hpp"
+#include "ecompass/calibration/calibration_json.hpp"
 #include "commands.hpp"
 #include "csv_table.hpp"
+#include "ecompass/calibration/calibration_check.hpp"
 #include "ecompass/calibration/ellipsoid_fit.hpp"
 #include "svg_plot.hpp"
 
@@ -104,6 +107,15 @@ std::string write_plot(const std::string& path, const std::vector<Eigen::Vector3
 int run_calibrate(const CalibrateConfig& cfg) {
   calibration::Model model = calibration::Model::kAuto;
   if (!calibration::parse_model(cfg.model, model)) return fail("--model must be auto, sphere, diag or full");
+  if (!(cfg.uncertainty_limit_deg > 0.0 && cfg.uncertainty_limit_deg <= 180.0)) {
+    return fail("--uncertainty-limit-deg must be in (0, 180]");
+  }
+  const calibration::CalibrationLimits limits;  // what every loader of the result accepts
+  if (!(cfg.min_field_uT >= limits.min_field_uT && cfg.min_field_uT < cfg.max_field_uT &&
+        cfg.max_field_uT <= limits.max_field_uT)) {
+    return fail(fmt::format("--min-field-uT and --max-field-uT must satisfy {:g} <= min < max <= {:g}",
+                            limits.min_field_uT, limits.max_field_uT));
+  }
   auto read = read_csv(cfg.input);
   if (!read.table) return fail(read.error);
   const CsvTable& t = *read.table;
@@ -152,6 +164,10 @@ int run_calibrate(const CalibrateConfig& cfg) {
   params.max_field_uT = cfg.max_field_uT;
   const calibration::FitResult fit = calibration::EllipsoidFit(params).fit(mag, acc);
   if (!fit.accepted()) return fail("rejected: " + fit.reason);
+  // What every loader would refuse is not written (--min/--max-field-uT beyond the loaders' range).
+  if (auto problem = calibration::check_calibration(fit.calibration); !problem.empty()) {
+    return fail("rejected: the fitted calibration is implausible: " + problem);
+  }
 
   MagCalibrationFile out;
   out.hard_iron_uT = fit.calibration.hard_iron_uT;

@@ -23,7 +23,7 @@
 #include <string>
 #include <vector>
 
-#include "calibration_json.hpp"
+#include "ecompass/calibration/calibration_json.hpp"
 #include "commands.hpp"
 #include "csv_table.hpp"
 #include "ecompass/fusion/attitude_estimator.hpp"

@@ -31,9 +31,9 @@ ecompass_add_test(fusion_smoother_test SOURCES fusion_smoother_test.cpp LIBS eco
 ecompass_add_test(fusion_broad_test SOURCES fusion_broad_test.cpp LIBS ecompass_fusion ecompass_cli_support LABELS fusion)
 # calibration (issue 3)
 ecompass_add_test(calibration_fit_test SOURCES calibration_fit_test.cpp LIBS ecompass_calibration LABELS calibration)
-ecompass_add_test(calibration_online_test SOURCES calibration_online_test.cpp LIBS ecompass_calibration_io LABELS calibration)
+ecompass_add_test(calibration_online_test SOURCES calibration_online_test.cpp LIBS ecompass_calibration_io ecompass_cli_support nlohmann_json::nlohmann_json LABELS calibration)
 ecompass_add_test(calibration_broad_test SOURCES calibration_broad_test.cpp LIBS ecompass_calibration ecompass_cli_support LABELS calibration)
-ecompass_add_test(calibration_cli_test SOURCES calibration_cli_test.cpp LIBS ecompass_calibration_io LABELS calibration)
+ecompass_add_test(calibration_cli_test SOURCES calibration_cli_test.cpp LIBS ecompass_calibration_io ecompass_cli_support LABELS calibration)
 add_dependencies(calibration_cli_test ecompass)  # runs build/bin/ecompass calibrate
 ecompass_add_test(fusion_cli_test SOURCES fusion_cli_test.cpp
   LIBS ecompass_fusion ecompass_cli_support ecompass_test_support LABELS fusion)

@@ -5,10 +5,12 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <memory>
+#include <sstream>
 #include <string>
 
 #include "atomic_file.hpp"
-#include "calibration_json.hpp"
+#include "ecompass/calibration/calibration_json.hpp"
 #include "calibration_sim.hpp"
 
 using namespace ecompass::calibration;
@@ -23,8 +25,8 @@ struct RunResult {
   std::string output;  // stdout + stderr
 };
 
-RunResult run_cli(const std::string& args) {
-  const std::string cmd = std::string(ECOMPASS_BIN_DIR) + "/ecompass calibrate " + args + " 2>&1";
+// Runs a shell command line, stdout and stderr together.
+RunResult run_command(const std::string& cmd) {
   RunResult r;
   FILE* p = popen(cmd.c_str(), "r");
   if (!p) return r;
@@ -34,6 +36,12 @@ RunResult run_cli(const std::string& args) {
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   return r;
 }
+
+RunResult run_ecompass(const std::string& args) {
+  return run_command(std::string(ECOMPASS_BIN_DIR) + "/ecompass " + args + " 2>&1");
+}
+
+RunResult run_cli(const std::string& args) { return run_ecompass("calibrate " + args); }
 
 class CalibrateCli : public ::testing::Test {
  protected:
@@ -150,4 +158,77 @@ TEST_F(CalibrateCli, BadModelIsAnError) {
   c.samples = 100;
   const RunResult r = run_cli("--input " + write_csv("m.csv", c) + " --output " + path("x.json") + " --model cubic");
   EXPECT_NE(r.exit_code, 0);
+}
+
+namespace {
+
+// A calibration file with one key's JSON text replaced.
+std::string calibration_text(const std::string& soft_iron = "[[1,0,0],[0,1,0],[0,0,1]]",
+                             const std::string& field = "50") {
+  return "{\"hard_iron_uT\": [1, 2, 3], \"soft_iron\": " + soft_iron + ", \"field_uT\": " + field + "}";
+}
+
+std::string parse_error(const std::string& text) {
+  std::string error;
+  EXPECT_FALSE(ecompass::cli::parse_calibration_json(text, error).has_value()) << text;
+  return error;
+}
+
+}  // namespace
+
+TEST(CalibrationJson, ImplausibleCalibrationsAreRefusedNamingTheKey) {
+  std::string error;
+  ASSERT_TRUE(ecompass::cli::parse_calibration_json(calibration_text(), error).has_value()) << error;
+  EXPECT_NE(parse_error(calibration_text("[[-1,0,0],[0,-1,0],[0,0,-1]]")).find("determinant -1"), std::string::npos);
+  EXPECT_NE(parse_error(calibration_text("[[1,0,0],[0,1,0],[0,0,-1]]")).find("reflection"), std::string::npos);
+  EXPECT_NE(parse_error(calibration_text("[[1,0.2,0],[0,1,0],[0,0,1]]")).find("not symmetric"), std::string::npos);
+  EXPECT_NE(parse_error(calibration_text("[[1e308,0,0],[0,1,0],[0,0,1]]")).find("soft_iron"), std::string::npos);
+  EXPECT_NE(parse_error(calibration_text("[[1,0,0],[0,1,0],[0,0,1]]", "0")).find("field_uT"), std::string::npos);
+  EXPECT_NE(parse_error(calibration_text("[[1,0,0],[0,1,0],[0,0,1]]", "1e200")).find("field_uT"), std::string::npos);
+  EXPECT_NE(parse_error(calibration_text("[[1,0,0],[0,1,0],[0,0,1]]", "1e999")).find("overflow"), std::string::npos);
+  EXPECT_NE(parse_error(calibration_text("[[1,0,0],[0,1,0],[0,0,1]]", "-50")).find("field_uT"), std::string::npos);
+}
+
+TEST(CalibrationJson, SyntaxErrorNamesLineAndColumn) {
+  const std::string error = parse_error("{\n  \"hard_iron_uT\": [1, 2, 3],\n  \"soft_iron\": [[1,0,0] [0,1,0]]\n}");
+  EXPECT_NE(error.find("not valid JSON"), std::string::npos) << error;
+  EXPECT_NE(error.find("line 3, column"), std::string::npos) << error;
+  EXPECT_NE(parse_error(std::string(100000, '[')).find("nested"), std::string::npos);
+}
+
+TEST_F(CalibrateCli, FuseRefusesAReflectedSoftIron) {
+  SimCase c;
+  c.samples = 200;
+  const std::string csv = write_csv("fuse_in.csv", c);
+  { std::ofstream(path("mirror.json")) << calibration_text("[[1,0,0],[0,-1,0],[0,0,1]]"); }
+  const RunResult r = run_ecompass("fuse --input " + csv + " --calibration " + path("mirror.json") + " --output " +
+                                   path("heading.csv"));
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("mirror.json"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("reflection"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(path("heading.csv")));
+}
+
+TEST_F(CalibrateCli, CalibratorRefusesAReflectedSoftIron) {
+  // Run without any network (unshare -n): had the file been accepted, the component would have
+  // started DDS, which must not reach this machine's network.
+  if (std::system("unshare -n true 2>/dev/null") != 0) GTEST_SKIP() << "unshare -n (a private network namespace) not permitted";
+  { std::ofstream(path("mirror.json")) << calibration_text("[[-1,0,0],[0,-1,0],[0,0,-1]]"); }
+  const RunResult r = run_command("unshare -n " + std::string(ECOMPASS_BIN_DIR) + "/ecompass calibrator --calibration " +
+                                  path("mirror.json") + " --state " + path("state.json") + " --duration 2 2>&1");
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("determinant -1"), std::string::npos) << r.output;
+}
+
+TEST_F(CalibrateCli, LimitsOutsideWhatLoadersAcceptAreUsageErrors) {
+  SimCase c;
+  c.samples = 100;
+  const std::string in = write_csv("lim.csv", c);
+  for (const std::string bad : {"--uncertainty-limit-deg nan", "--uncertainty-limit-deg 0", "--max-field-uT 1e300",
+                                "--min-field-uT 0", "--min-field-uT 80 --max-field-uT 40"}) {
+    const RunResult r = run_cli("--input " + in + " --output " + path("lim.json") + " " + bad);
+    EXPECT_TRUE(r.exit_code == 1 || r.exit_code == 2) << bad << ": exit " << r.exit_code << ", " << r.output;
+    EXPECT_NE(r.output.find(bad.substr(0, bad.find(' '))), std::string::npos) << r.output;
+    EXPECT_FALSE(fs::exists(path("lim.json"))) << bad;
+  }
 }

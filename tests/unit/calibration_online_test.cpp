@@ -1,12 +1,19 @@
 // OnlineCalibrator (thinning, refits, acceptance, aging, JSON state) and the state file.
 #include <gtest/gtest.h>
+#include <sched.h>
+#include <sys/mount.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
+#include <cerrno>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 
 #include "calibration_sim.hpp"
-#include "calibration_state_file.hpp"
+#include "ecompass/calibration/calibration_state_file.hpp"
 #include "ecompass/calibration/online_calibrator.hpp"
 
 using namespace ecompass::calibration;
@@ -85,16 +92,16 @@ TEST(OnlineCalibrator, KeepsBetterCalibrationUntilItAges) {
 TEST(OnlineCalibrator, JsonRoundTrip) {
   OnlineCalibrator oc = feed(default_case(), OnlineCalibrator());
   ASSERT_TRUE(oc.has_calibration());
-  const std::string text = oc.to_json();
+  const std::string text = ecompass::cli::calibrator_state_to_json(oc);
   std::string error;
-  auto back = OnlineCalibrator::from_json(text, oc.params(), error);
+  auto back = ecompass::cli::calibrator_state_from_json(text, oc.params(), error);
   ASSERT_TRUE(back.has_value()) << error;
   EXPECT_EQ(back->buffer().size(), oc.buffer().size());
   EXPECT_EQ(back->progress().refits, oc.progress().refits);
   ASSERT_TRUE(back->has_calibration());
   EXPECT_TRUE(back->current()->fit.calibration.soft_iron.isApprox(oc.current()->fit.calibration.soft_iron, 1e-12));
   EXPECT_EQ(back->current()->accepted_ns, oc.current()->accepted_ns);
-  EXPECT_EQ(back->to_json(), text);
+  EXPECT_EQ(ecompass::cli::calibrator_state_to_json(*back), text);
 }
 
 TEST(OnlineCalibrator, CorruptJsonIsAClearError) {
@@ -103,13 +110,13 @@ TEST(OnlineCalibrator, CorruptJsonIsAClearError) {
                                 "{\"format\":\"ecompass-online-calibrator\",\"version\":1}",
                                 "{\"format\":\"ecompass-online-calibrator\",\"version\":1,\"samples\":[{\"t_ns\":1,\"mag_uT\":[1,2]}]}"}) {
     error.clear();
-    EXPECT_FALSE(OnlineCalibrator::from_json(bad, {}, error).has_value()) << bad;
+    EXPECT_FALSE(ecompass::cli::calibrator_state_from_json(bad, {}, error).has_value()) << bad;
     EXPECT_FALSE(error.empty()) << bad;
   }
   OnlineCalibrator oc = feed(default_case(), OnlineCalibrator());
-  std::string text = oc.to_json();
+  std::string text = ecompass::cli::calibrator_state_to_json(oc);
   text.resize(text.size() / 2);  // truncated file
-  EXPECT_FALSE(OnlineCalibrator::from_json(text, {}, error).has_value());
+  EXPECT_FALSE(ecompass::cli::calibrator_state_from_json(text, {}, error).has_value());
 }
 
 TEST(CalibrationStateFile, SavesAtomicallyAndLoads) {
@@ -132,7 +139,7 @@ TEST(CalibrationStateFile, SavesAtomicallyAndLoads) {
   OnlineCalibrator back = ecompass::cli::load_calibrator_state(path, {}, msg);
   EXPECT_EQ(msg, "");
   EXPECT_TRUE(back.has_calibration());
-  EXPECT_EQ(back.to_json(), oc.to_json());
+  EXPECT_EQ(ecompass::cli::calibrator_state_to_json(back), ecompass::cli::calibrator_state_to_json(oc));
 
   // Corrupt: clean start, message names the path.
   { std::ofstream(path) << "{\"format\": garbage"; }
@@ -144,4 +151,149 @@ TEST(CalibrationStateFile, SavesAtomicallyAndLoads) {
   // Unwritable location: an error, not a crash.
   EXPECT_NE(ecompass::cli::save_calibrator_state((dir / "no" / "such" / "dir.json").string(), oc), "");
   fs::remove_all(dir);
+}
+
+namespace {
+
+namespace fs = std::filesystem;
+
+// A saved state with one key replaced (nlohmann JSON patch by path).
+std::string state_with(const std::string& pointer, const nlohmann::json& value) {
+  static const std::string saved = ecompass::cli::calibrator_state_to_json(feed(default_case(), OnlineCalibrator()));
+  nlohmann::json j = nlohmann::json::parse(saved);
+  j[nlohmann::json::json_pointer(pointer)] = value;
+  return j.dump();
+}
+
+std::string load_error(const std::string& text) {
+  std::string error;
+  EXPECT_FALSE(ecompass::cli::calibrator_state_from_json(text, {}, error).has_value()) << text.substr(0, 200);
+  return error;
+}
+
+struct TempDir {
+  fs::path dir = fs::temp_directory_path() / ("ecompass_state_v_" + std::to_string(::getpid()));
+  TempDir() { fs::create_directories(dir); }
+  ~TempDir() { fs::remove_all(dir); }
+  std::string path(const std::string& name) const { return (dir / name).string(); }
+};
+
+}  // namespace
+
+TEST(CalibrationStateFile, NegativeOrContradictoryCountersAreRefused) {
+  EXPECT_NE(load_error(state_with("/accepted", -1)).find("'accepted'"), std::string::npos);
+  EXPECT_NE(load_error(state_with("/fed", -5)).find("'fed'"), std::string::npos);
+  EXPECT_NE(load_error(state_with("/accepted", 1000000)).find("contradict"), std::string::npos);
+}
+
+TEST(CalibrationStateFile, ImplausibleCurrentCalibrationIsRefused) {
+  using nlohmann::json;
+  const json reflection = {{-1, 0, 0}, {0, -1, 0}, {0, 0, -1}};
+  EXPECT_NE(load_error(state_with("/current/soft_iron", reflection)).find("determinant"), std::string::npos);
+  EXPECT_NE(load_error(state_with("/current/soft_iron", json{{1, 0.3, 0}, {0, 1, 0}, {0, 0, 1}})).find("symmetric"),
+            std::string::npos);
+  EXPECT_NE(load_error(state_with("/current/field_uT", 0)).find("field_uT"), std::string::npos);
+  EXPECT_NE(load_error(state_with("/current/field_uT", 1e200)).find("field_uT"), std::string::npos);
+}
+
+TEST(CalibrationStateFile, SyntaxErrorNamesLineAndColumn) {
+  const std::string error = load_error("{\n  \"format\": garbage\n}");
+  EXPECT_NE(error.find("not valid JSON"), std::string::npos) << error;
+  EXPECT_NE(error.find("line 2, column"), std::string::npos) << error;
+  EXPECT_NE(load_error("{\"format\": 1e999}").find("overflow"), std::string::npos);  // threw before
+}
+
+TEST(CalibrationStateFile, CorruptFileIsKeptAsideAndTheCalibratorStartsClean) {
+  TempDir t;
+  const std::string path = t.path("state.json");
+  std::string text = ecompass::cli::calibrator_state_to_json(feed(default_case(), OnlineCalibrator()));
+  text.resize(text.size() / 2);  // a save cut short
+  { std::ofstream(path) << text; }
+  std::string msg;
+  const OnlineCalibrator clean = ecompass::cli::load_calibrator_state(path, {}, msg);
+  EXPECT_FALSE(clean.has_calibration());
+  EXPECT_EQ(clean.progress().fed, 0u);
+  EXPECT_NE(msg.find("corrupt"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("starting clean"), std::string::npos) << msg;
+  EXPECT_FALSE(fs::exists(path)) << "the corrupt file must be moved aside, not left to be overwritten";
+  std::vector<fs::path> aside;
+  for (const auto& e : fs::directory_iterator(t.dir)) aside.push_back(e.path());
+  ASSERT_EQ(aside.size(), 1u);
+  EXPECT_EQ(aside[0].filename().string().rfind("state.json.corrupt-", 0), 0u) << aside[0];
+  EXPECT_NE(msg.find(aside[0].string()), std::string::npos) << msg;
+  std::ifstream in(aside[0]);
+  EXPECT_EQ(std::string(std::istreambuf_iterator<char>(in), {}), text);
+}
+
+TEST(CalibrationStateFile, DeviceOrPipeIsNeitherReadEndlesslyNorReplaced) {
+  std::string msg;
+  const OnlineCalibrator clean = ecompass::cli::load_calibrator_state("/dev/zero", {}, msg);
+  EXPECT_FALSE(clean.has_calibration());
+  EXPECT_NE(msg.find("/dev/zero: not a regular file"), std::string::npos) << msg;
+  TempDir t;
+  const std::string fifo = t.path("state.fifo");
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  EXPECT_FALSE(ecompass::cli::load_calibrator_state(fifo, {}, msg).has_calibration());
+  EXPECT_NE(msg.find("not a regular file"), std::string::npos) << msg;
+  EXPECT_NE(ecompass::cli::save_calibrator_state(fifo, OnlineCalibrator()).find("not a regular file"), std::string::npos);
+  struct stat st {};
+  ASSERT_EQ(::stat(fifo.c_str(), &st), 0);
+  EXPECT_TRUE(S_ISFIFO(st.st_mode)) << "the pipe was replaced by the state file";
+}
+
+// In a child process with its own mount namespace: a 256 KiB tmpfs, a state saved, the disk
+// filled, a second save. Returns "" on success, "SKIP: ..." or a failure description.
+std::string full_disk_keeps_previous_state(const std::string& mount_point) {
+  if (::unshare(CLONE_NEWNS) != 0) return std::string("SKIP: unshare(CLONE_NEWNS): ") + std::strerror(errno);
+  if (::mount("none", "/", nullptr, MS_REC | MS_PRIVATE, nullptr) != 0)
+    return std::string("SKIP: making / private: ") + std::strerror(errno);
+  if (::mount("tmpfs", mount_point.c_str(), "tmpfs", 0, "size=256k") != 0)
+    return std::string("SKIP: mounting a tmpfs: ") + std::strerror(errno);
+  const std::string path = mount_point + "/state.json";
+  const OnlineCalibrator first = feed(default_case(), OnlineCalibrator());
+  if (auto e = ecompass::cli::save_calibrator_state(path, first); !e.empty()) return "first save failed: " + e;
+  const std::string saved = ecompass::cli::calibrator_state_to_json(first);
+  {
+    std::ofstream fill(mount_point + "/filler", std::ios::binary);
+    const std::string block(4096, 'x');
+    while (fill.write(block.data(), static_cast<std::streamsize>(block.size())) && fill.flush()) {
+    }
+  }
+  SimCase more = default_case();
+  more.seed = 99;
+  const OnlineCalibrator second = feed(more, first, 3600 * kSecond);
+  const std::string error = ecompass::cli::save_calibrator_state(path, second);
+  if (error.find(path) == std::string::npos || error.find("No space left") == std::string::npos)
+    return "a save on a full disk was not reported as such: '" + error + "'";
+  std::string msg;
+  const OnlineCalibrator back = ecompass::cli::load_calibrator_state(path, {}, msg);
+  if (!msg.empty() || ecompass::cli::calibrator_state_to_json(back) != saved) return "previous state lost: " + msg;
+  std::size_t files = 0;
+  for (const auto& e : fs::directory_iterator(mount_point)) files += e.is_regular_file();
+  if (files != 2) return "temporary file left behind (" + std::to_string(files) + " files)";
+  return {};
+}
+
+TEST(CalibrationStateFile, FullDiskIsReportedAndThePreviousStateKept) {
+  TempDir t;
+  int pipe_fd[2];
+  ASSERT_EQ(::pipe(pipe_fd), 0);
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    ::close(pipe_fd[0]);
+    const std::string result = full_disk_keeps_previous_state(t.dir.string());
+    (void)!::write(pipe_fd[1], result.data(), result.size());
+    ::_exit(0);
+  }
+  ::close(pipe_fd[1]);
+  std::string result;
+  char buf[512];
+  for (ssize_t n; (n = ::read(pipe_fd[0], buf, sizeof buf)) > 0;) result.append(buf, static_cast<std::size_t>(n));
+  ::close(pipe_fd[0]);
+  int status = 0;
+  ::waitpid(child, &status, 0);
+  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "child died";
+  if (result.rfind("SKIP: ", 0) == 0) GTEST_SKIP() << "needs a private mount namespace: " << result.substr(6);
+  EXPECT_EQ(result, "");
 }

@@ -81,12 +81,21 @@ class OnlineCalibrator {
   const std::vector<Sample>& buffer() const { return buffer_; }
   void reset();
 
-  // State as JSON text: buffer, counters and the current calibration.
-  std::string to_json() const;
-  // Restores a state written by to_json(). Corrupt or inconsistent input gives nullopt and a
-  // message naming what was wrong (never throws).
-  static std::optional<OnlineCalibrator> from_json(const std::string& text, const Params& params,
-                                                   std::string& error);
+  // Everything the calibrator learnt: enough to resume after a restart (the state file,
+  // calibration_state_file.hpp in ecompass_calibration_io, stores it as JSON).
+  struct State {
+    std::vector<Sample> buffer;       // kept readings, at most Params::capacity
+    std::size_t next_slot = 0;        // ring position overwritten next once the buffer is full
+    std::size_t since_refit = 0;      // kept readings since the last refit
+    std::size_t fed = 0, refits = 0, accepted = 0, rejected = 0;  // counters, as in Progress
+    std::string last_reason;
+    std::optional<Current> current;   // the accepted calibration
+  };
+  State getState() const;
+  // Restores `state` (a smaller capacity keeps the newest readings). An inconsistent state
+  // (counters that contradict each other, non-finite readings, an implausible calibration, see
+  // calibration_check.hpp) is refused: returns why and leaves the calibrator as it was.
+  std::string setState(const State& state);
 
  private:
   double separation_scale() const;

@@ -1,16 +1,20 @@
-#include "calibration_json.hpp"
+#include "ecompass/calibration/calibration_json.hpp"
 
 #include <Eigen/Dense>
 #include <cmath>
 #include <nlohmann/json.hpp>
 
-#include "atomic_file.hpp"
+#include "bounded_read.hpp"
+#include "ecompass/calibration/calibration_check.hpp"
 
 namespace ecompass::cli {
 
 namespace {
 
 using nlohmann::json;
+
+// A calibration file is a few hundred bytes; anything this large is not one.
+constexpr std::size_t kMaxCalibrationFileBytes = 1 << 20;
 
 json number_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
@@ -35,6 +39,23 @@ bool optional_string(const json& j, const char* key, std::string& out, std::stri
   }
   out = it->get<std::string>();
   return true;
+}
+
+// The optional figures, when present, must be what they say (NaN: absent).
+std::string metrics_problem(const MagCalibrationFile& cal) {
+  auto absent = [](double v) { return std::isnan(v); };
+  if (!absent(cal.dip_deg) && !(std::abs(cal.dip_deg) <= 90.0)) return "key 'dip_deg' is not within -90..90";
+  if (!absent(cal.fit_error_pct) && !(cal.fit_error_pct >= 0.0 && cal.fit_error_pct < 1e6))
+    return "key 'fit_error_pct' is not a percentage >= 0";
+  if (!absent(cal.coverage_pct) && !(cal.coverage_pct >= 0.0 && cal.coverage_pct <= 100.0))
+    return "key 'coverage_pct' is not within 0..100";
+  if (!absent(cal.heading_uncertainty_deg) && !(cal.heading_uncertainty_deg >= 0.0 && cal.heading_uncertainty_deg <= 360.0))
+    return "key 'heading_uncertainty_deg' is not within 0..360";
+  calibration::Model model;
+  if (!cal.model.empty() && (!calibration::parse_model(cal.model, model) || model == calibration::Model::kAuto))
+    return "key 'model' is not sphere, diag or full";
+  if (!cal.quality.empty() && cal.quality != "good" && cal.quality != "poor") return "key 'quality' is not good or poor";
+  return {};
 }
 
 bool finite_number(const json& v, double& out) {
@@ -65,11 +86,8 @@ std::string calibration_to_json(const MagCalibrationFile& cal) {
 }
 
 std::optional<MagCalibrationFile> parse_calibration_json(const std::string& text, std::string& error) {
-  json j = json::parse(text, nullptr, /*allow_exceptions=*/false);
-  if (j.is_discarded()) {
-    error = "not valid JSON";
-    return std::nullopt;
-  }
+  json j = parse_json_text(text, error);
+  if (j.is_discarded()) return std::nullopt;
   if (!j.is_object()) {
     error = "not a JSON object";
     return std::nullopt;
@@ -107,18 +125,18 @@ std::optional<MagCalibrationFile> parse_calibration_json(const std::string& text
     error = "key 'soft_iron' is not a 3x3 array of finite numbers";
     return std::nullopt;
   }
-  const double det = cal.soft_iron.determinant();
-  if (!(std::abs(det) > 1e-9)) {
-    error = "key 'soft_iron' is singular";
-    return std::nullopt;
-  }
   auto fi = j.find("field_uT");
   if (fi == j.end()) {
     error = "missing key 'field_uT'";
     return std::nullopt;
   }
-  if (!finite_number(*fi, cal.field_uT) || cal.field_uT <= 0.0) {
-    error = "key 'field_uT' is not a positive number";
+  if (!fi->is_number()) {
+    error = "key 'field_uT' is not a number";
+    return std::nullopt;
+  }
+  cal.field_uT = fi->get<double>();
+  if (auto problem = calibration::check_calibration(cal.as_calibration()); !problem.empty()) {
+    error = problem;
     return std::nullopt;
   }
   if (!optional_number(j, "dip_deg", cal.dip_deg, error) ||
@@ -131,9 +149,13 @@ std::optional<MagCalibrationFile> parse_calibration_json(const std::string& text
       !optional_string(j, "reason", cal.reason, error)) {
     return std::nullopt;
   }
+  if (auto problem = metrics_problem(cal); !problem.empty()) {
+    error = problem;
+    return std::nullopt;
+  }
   auto sa = j.find("samples");
   if (sa != j.end() && !sa->is_null()) {
-    if (!sa->is_number_unsigned() && !(sa->is_number_integer() && sa->get<long long>() >= 0)) {
+    if (!sa->is_number_unsigned()) {
       error = "key 'samples' is not a non-negative integer";
       return std::nullopt;
     }
@@ -144,7 +166,7 @@ std::optional<MagCalibrationFile> parse_calibration_json(const std::string& text
 
 std::optional<MagCalibrationFile> load_calibration_json(const std::string& path, std::string& error) {
   std::string text;
-  if (!read_file(path, text, error)) return std::nullopt;
+  if (!read_file_bounded(path, kMaxCalibrationFileBytes, text, error)) return std::nullopt;
   std::string what;
   auto cal = parse_calibration_json(text, what);
   if (!cal) error = path + ": " + what;

@@ -1,0 +1,291 @@
+#include "ecompass/calibration/calibration_state_file.hpp"
+
+#include <sys/stat.h>
+
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <ctime>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <system_error>
+
+#include "atomic_file.hpp"
+#include "bounded_read.hpp"
+
+namespace ecompass::cli {
+
+namespace {
+
+using calibration::OnlineCalibrator;
+using nlohmann::json;
+
+// The state holds at most a few thousand readings (~100 bytes each); far below this.
+constexpr std::size_t kMaxStateFileBytes = std::size_t{64} << 20;
+
+json vec(const Eigen::Vector3d& v) {
+  if (!v.allFinite()) return nullptr;
+  return json::array({v.x(), v.y(), v.z()});
+}
+json num(double v) {
+  return std::isfinite(v) ? json(v) : json(nullptr);
+}
+
+bool read_vec(const json& j, Eigen::Vector3d& out) {
+  if (!j.is_array() || j.size() != 3) return false;
+  for (std::size_t i = 0; i < 3; ++i) {
+    if (!j[i].is_number()) return false;
+    out[static_cast<int>(i)] = j[i].get<double>();
+    if (!std::isfinite(out[static_cast<int>(i)])) return false;
+  }
+  return true;
+}
+std::string read_str(const json& j, const char* key) {
+  auto it = j.find(key);
+  if (it == j.end() || !it->is_string()) return {};
+  return it->get<std::string>();
+}
+double read_num(const json& j, const char* key) {
+  auto it = j.find(key);
+  return (it != j.end() && it->is_number()) ? it->get<double>()
+                                            : std::numeric_limits<double>::quiet_NaN();
+}
+// A counter: a non-negative integer (a negative one would wrap to 2^64 - 1).
+bool read_count(const json& j, const char* key, std::size_t& out, std::string& error) {
+  auto it = j.find(key);
+  if (it == j.end() || !it->is_number_unsigned()) {
+    error = std::string("key '") + key + "' is missing or not a non-negative integer";
+    return false;
+  }
+  out = it->get<std::size_t>();
+  return true;
+}
+
+json current_to_json(const OnlineCalibrator::Current& current) {
+  const calibration::FitResult& f = current.fit;
+  json c;
+  c["accepted_ns"] = current.accepted_ns;
+  c["hard_iron_uT"] = vec(f.calibration.hard_iron_uT);
+  json rows = json::array();
+  for (int r = 0; r < 3; ++r) rows.push_back(vec(f.calibration.soft_iron.row(r).transpose()));
+  c["soft_iron"] = rows;
+  c["field_uT"] = num(f.calibration.field_uT);
+  c["model"] = to_string(f.model);
+  c["quality"] = to_string(f.quality);
+  c["reason"] = f.reason;
+  c["hint"] = f.hint;
+  c["samples"] = f.metrics.samples;
+  c["dip_deg"] = num(f.metrics.dip_deg);
+  c["fit_error_pct"] = num(f.metrics.fit_error_pct);
+  c["coverage_pct"] = num(f.metrics.coverage_pct);
+  c["heading_uncertainty_deg"] = num(f.metrics.heading_uncertainty_deg);
+  c["condition_number"] = num(f.metrics.condition_number);
+  return c;
+}
+
+// The shape of "current"; its plausibility is OnlineCalibrator::setState's to judge.
+bool current_from_json(const json& c, OnlineCalibrator::Current& cur, std::string& error) {
+  calibration::FitResult& f = cur.fit;
+  bool ok = c.is_object() && read_vec(c.value("hard_iron_uT", json()), f.calibration.hard_iron_uT);
+  const json rows = ok ? c.value("soft_iron", json()) : json();
+  ok = ok && rows.is_array() && rows.size() == 3;
+  for (std::size_t r = 0; ok && r < 3; ++r) {
+    Eigen::Vector3d row;
+    ok = read_vec(rows[r], row);
+    if (ok) f.calibration.soft_iron.row(static_cast<int>(r)) = row.transpose();
+  }
+  calibration::Model m = calibration::Model::kAuto;
+  ok = ok && calibration::parse_model(read_str(c, "model"), m);
+  ok = ok && c.contains("accepted_ns") && c["accepted_ns"].is_number_integer();
+  const std::string quality = ok ? read_str(c, "quality") : "";
+  ok = ok && (quality == "good" || quality == "poor");
+  if (!ok) {
+    error = "key 'current' is malformed";
+    return false;
+  }
+  f.calibration.field_uT = read_num(c, "field_uT");
+  f.model = m;
+  f.rejection = calibration::Rejection::kNone;
+  f.quality = quality == "good" ? calibration::Quality::kGood : calibration::Quality::kPoor;
+  f.reason = read_str(c, "reason");
+  f.hint = read_str(c, "hint");
+  const json samples = c.value("samples", json(0));
+  f.metrics.samples = samples.is_number_unsigned() ? samples.get<std::size_t>() : 0;
+  f.metrics.field_uT = f.calibration.field_uT;
+  f.metrics.dip_deg = read_num(c, "dip_deg");
+  f.metrics.fit_error_pct = read_num(c, "fit_error_pct");
+  f.metrics.coverage_pct = read_num(c, "coverage_pct");
+  f.metrics.heading_uncertainty_deg = read_num(c, "heading_uncertainty_deg");
+  f.metrics.condition_number = read_num(c, "condition_number");
+  cur.accepted_ns = c["accepted_ns"].get<std::int64_t>();
+  return true;
+}
+
+bool samples_from_json(const json& samples, std::vector<OnlineCalibrator::Sample>& out,
+                       std::string& error) {
+  if (!samples.is_array()) {
+    error = "key 'samples' is not an array";
+    return false;
+  }
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const json& s = samples[i];
+    OnlineCalibrator::Sample smp;
+    if (!s.is_object() || !s.contains("t_ns") || !s["t_ns"].is_number_integer() ||
+        !read_vec(s.value("mag_uT", json()), smp.mag_uT)) {
+      error = "sample " + std::to_string(i) + " is malformed";
+      return false;
+    }
+    smp.time_ns = s["t_ns"].get<std::int64_t>();
+    const json acc = s.value("accel_mps2", json());
+    if (!acc.is_null() && !read_vec(acc, smp.accel_mps2)) {
+      error = "sample " + std::to_string(i) + " has a malformed accel_mps2";
+      return false;
+    }
+    out.push_back(smp);
+  }
+  return true;
+}
+
+bool state_from_json(const json& j, OnlineCalibrator::State& state, std::string& error) {
+  if (!j.is_object() || read_str(j, "format") != "ecompass-online-calibrator") {
+    error = "not an ecompass online calibrator state (key 'format')";
+    return false;
+  }
+  if (j.value("version", json()) != json(1)) {
+    error = "unsupported version (key 'version')";
+    return false;
+  }
+  auto samples = j.find("samples");
+  if (samples == j.end()) {
+    error = "missing key 'samples'";
+    return false;
+  }
+  if (!samples_from_json(*samples, state.buffer, error)) return false;
+  if (!read_count(j, "next_slot", state.next_slot, error) ||
+      !read_count(j, "since_refit", state.since_refit, error) ||
+      !read_count(j, "fed", state.fed, error) || !read_count(j, "refits", state.refits, error) ||
+      !read_count(j, "accepted", state.accepted, error) ||
+      !read_count(j, "rejected", state.rejected, error)) {
+    return false;
+  }
+  state.last_reason = read_str(j, "last_reason");
+  auto c = j.find("current");
+  if (c == j.end()) {
+    error = "missing key 'current'";
+    return false;
+  }
+  if (!c->is_null()) {
+    OnlineCalibrator::Current cur;
+    if (!current_from_json(*c, cur, error)) return false;
+    state.current = std::move(cur);
+  }
+  return true;
+}
+
+// "20261217T091800Z": when a corrupt state was kept aside.
+std::string utc_stamp() {
+  const std::time_t now = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&now, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y%m%dT%H%M%SZ", &tm);
+  return buf;
+}
+
+// Renames a corrupt state out of the way; returns what happened, for the message.
+std::string keep_aside(const std::string& path) {
+  namespace fs = std::filesystem;
+  std::string aside = path + ".corrupt-" + utc_stamp();
+  std::error_code ec;
+  for (int k = 1; fs::exists(aside, ec); ++k)
+    aside = path + ".corrupt-" + utc_stamp() + "-" + std::to_string(k);
+  fs::rename(path, aside, ec);
+  if (ec) return "could not keep it aside (" + ec.message() + ")";
+  return "kept aside as " + aside;
+}
+
+// Whether `path` exists and is something other than a regular file.
+bool exists_but_not_regular(const std::string& path) {
+  struct stat st {};
+  return ::stat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode);
+}
+
+}  // namespace
+
+std::string calibrator_state_to_json(const OnlineCalibrator& calibrator) {
+  const OnlineCalibrator::State state = calibrator.getState();
+  json j;
+  j["format"] = "ecompass-online-calibrator";
+  j["version"] = 1;
+  json samples = json::array();
+  for (const auto& s : state.buffer) {
+    samples.push_back(
+        {{"t_ns", s.time_ns}, {"mag_uT", vec(s.mag_uT)}, {"accel_mps2", vec(s.accel_mps2)}});
+  }
+  j["samples"] = samples;
+  j["next_slot"] = state.next_slot;
+  j["since_refit"] = state.since_refit;
+  j["fed"] = state.fed;
+  j["refits"] = state.refits;
+  j["accepted"] = state.accepted;
+  j["rejected"] = state.rejected;
+  j["last_reason"] = state.last_reason;
+  j["current"] = state.current ? current_to_json(*state.current) : json(nullptr);
+  return j.dump();
+}
+
+std::optional<OnlineCalibrator> calibrator_state_from_json(const std::string& text,
+                                                           const OnlineCalibrator::Params& params,
+                                                           std::string& error) {
+  std::string why;
+  const json j = parse_json_text(text, why);
+  OnlineCalibrator::State state;
+  if (!j.is_discarded() && state_from_json(j, state, why)) {
+    OnlineCalibrator calibrator(params);
+    why = calibrator.setState(state);
+    if (why.empty()) return calibrator;
+  }
+  error = "calibrator state: " + why;
+  return std::nullopt;
+}
+
+std::string save_calibrator_state(const std::string& path, const OnlineCalibrator& calibrator) {
+  if (exists_but_not_regular(path))
+    return path + ": not a regular file, not replaced by the calibrator state";
+  return write_file_atomically(path, calibrator_state_to_json(calibrator) + "\n");
+}
+
+OnlineCalibrator load_calibrator_state(const std::string& path,
+                                       const OnlineCalibrator::Params& params,
+                                       std::string& message) {
+  message.clear();
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) {
+    message = errno == ENOENT ? path + ": no saved calibrator state, starting clean"
+                              : path + ": cannot read the calibrator state (" +
+                                    std::strerror(errno) + "), starting clean";
+    return OnlineCalibrator(params);
+  }
+  if (!S_ISREG(st.st_mode)) {
+    message = path + ": not a regular file, starting clean; the state will not be saved there";
+    return OnlineCalibrator(params);
+  }
+  if (static_cast<std::uintmax_t>(st.st_size) > kMaxStateFileBytes) {
+    message = path + ": corrupt: " + std::to_string(st.st_size) +
+              " bytes, larger than any calibrator state; " + keep_aside(path) + "; starting clean";
+    return OnlineCalibrator(params);
+  }
+  std::string text, error;
+  if (!read_file_bounded(path, kMaxStateFileBytes, text, error)) {
+    message = error + "; starting clean";
+    return OnlineCalibrator(params);
+  }
+  auto loaded = calibrator_state_from_json(text, params, error);
+  if (!loaded) {
+    message = path + ": corrupt: " + error + "; " + keep_aside(path) + "; starting clean";
+    return OnlineCalibrator(params);
+  }
+  return std::move(*loaded);
+}
+
+}  // namespace ecompass::cli
