@@ -19,6 +19,12 @@ namespace ecompass::calibration {
 namespace {
 
 constexpr double kDeg = M_PI / 180.0;
+constexpr std::size_t kMinSamplesFloor =
+    10;  // below this no model has enough rows, whatever Params say
+constexpr double kMinNoiseFraction =
+    1e-5;  // floor of the estimated noise (exact data would weigh infinitely)
+constexpr double kMinCosDip = 0.1;             // the gravity-noise estimate divides by cos(dip)
+constexpr unsigned kBootstrapSeed = 0x5eed5u;  // fixed: the fit is deterministic
 
 struct Candidate {
   Model model = Model::kFull;
@@ -102,7 +108,9 @@ UnitEllipsoid project_to(const UnitEllipsoid& e, Model model) {
   return out;
 }
 
-std::string fmt_num(double v) { return fmt::format("{:.3g}", v); }
+std::string fmt_num(double v) {
+  return fmt::format("{:.3g}", v);
+}
 
 }  // namespace
 
@@ -116,294 +124,307 @@ double tilt_compensated_heading_deg(const Eigen::Vector3d& m, double roll, doubl
   return h;
 }
 
-FitResult EllipsoidFit::fit(const std::vector<Eigen::Vector3d>& mag_in,
-                            const std::vector<Eigen::Vector3d>& accel_in) const {
-  const Params& p = params_;
-  FitResult result;
-  result.quality = Quality::kRejected;
+namespace {
 
-  // 1. Finite samples, gravity directions from (nearly) static accelerometer readings.
-  std::vector<Eigen::Vector3d> mag;
+// The readings one fit works on and what is derived from them before any model is fitted.
+struct FitData {
+  std::vector<Eigen::Vector3d> mag;   // finite magnetometer readings
+  std::vector<Eigen::Vector3d> down;  // unit gravity direction per reading, NaN where unknown
+  std::size_t n = 0;
+  std::size_t n_down = 0;  // readings with a gravity direction
+  bool with_dip = false;   // enough of them for the dip constraint
+};
+
+// Stage 1: finite samples; gravity directions from (nearly) static accelerometer readings.
+FitData select_samples(const EllipsoidFit::Params& p, const std::vector<Eigen::Vector3d>& mag_in,
+                       const std::vector<Eigen::Vector3d>& accel_in) {
+  FitData d;
   std::vector<Eigen::Vector3d> acc;
   const bool have_accel_column = p.use_accel && accel_in.size() == mag_in.size();
   for (std::size_t i = 0; i < mag_in.size(); ++i) {
     if (!mag_in[i].allFinite()) continue;
-    mag.push_back(mag_in[i]);
+    d.mag.push_back(mag_in[i]);
     acc.push_back(have_accel_column ? accel_in[i] : Eigen::Vector3d::Constant(NAN));
   }
-  const std::size_t n = mag.size();
-  result.metrics.samples = n;
-  const std::size_t min_needed = std::max<std::size_t>(p.min_samples, 10);
-  if (n < min_needed) {
-    result.rejection = Rejection::kTooFewSamples;
-    result.reason = fmt::format("too few samples: {} finite readings, at least {} needed", n, min_needed);
-    return result;
+  d.n = d.mag.size();
+  d.down.assign(d.n, Eigen::Vector3d::Constant(NAN));
+  std::vector<double> norms;
+  for (const auto& a : acc) {
+    if (a.allFinite() && a.norm() > 0.0) norms.push_back(a.norm());
   }
-  std::vector<Eigen::Vector3d> down(n, Eigen::Vector3d::Constant(NAN));
-  std::size_t n_down = 0;
-  {
-    std::vector<double> norms;
-    for (const auto& a : acc) {
-      if (a.allFinite() && a.norm() > 0.0) norms.push_back(a.norm());
-    }
-    if (norms.size() >= 10) {
-      std::nth_element(norms.begin(), norms.begin() + static_cast<long>(norms.size() / 2), norms.end());
-      const double median = norms[norms.size() / 2];
-      for (std::size_t i = 0; i < n; ++i) {
-        if (!acc[i].allFinite()) continue;
-        const double an = acc[i].norm();
-        if (std::abs(an - median) > p.accel_static_tolerance_mps2 || an <= 0.0) continue;
-        down[i] = -acc[i] / an;  // specific force points up at rest: gravity is its opposite
-        ++n_down;
-      }
+  if (norms.size() >= p.min_accel_samples) {
+    std::nth_element(norms.begin(), norms.begin() + static_cast<long>(norms.size() / 2),
+                     norms.end());
+    const double median = norms[norms.size() / 2];
+    for (std::size_t i = 0; i < d.n; ++i) {
+      if (!acc[i].allFinite()) continue;
+      const double an = acc[i].norm();
+      if (std::abs(an - median) > p.accel_static_tolerance_mps2 || an <= 0.0) continue;
+      d.down[i] = -acc[i] / an;  // specific force points up at rest: gravity is its opposite
+      ++d.n_down;
     }
   }
-  const bool with_dip = n_down >= 10;
-  result.metrics.accel_samples = with_dip ? n_down : 0;
+  d.with_dip = d.n_down >= p.min_accel_samples;
+  return d;
+}
 
-  // 2. Degenerate data: constant or coplanar readings.
+// Stage 2: constant or coplanar readings have no 3-D shape to fit. Empty when fine.
+std::string degenerate_reason(const EllipsoidFit::Params& p, const FitData& d) {
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  for (const auto& m : mag) mean += m;
-  mean /= static_cast<double>(n);
+  for (const auto& m : d.mag) mean += m;
+  mean /= static_cast<double>(d.n);
   Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
-  for (const auto& m : mag) scatter.noalias() += (m - mean) * (m - mean).transpose();
-  scatter /= static_cast<double>(n);
+  for (const auto& m : d.mag) scatter.noalias() += (m - mean) * (m - mean).transpose();
+  scatter /= static_cast<double>(d.n);
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> pca(scatter);
   const Eigen::Vector3d sd = pca.eigenvalues().cwiseMax(0.0).cwiseSqrt();
-  if (sd[2] < 0.05) {
-    result.rejection = Rejection::kDegenerate;
-    result.reason = fmt::format("degenerate: readings are constant (spread {} uT)", fmt_num(sd[2]));
-    return result;
+  if (sd[2] < p.min_spread_uT) {
+    return fmt::format("degenerate: readings are constant (spread {} uT)", fmt_num(sd[2]));
   }
   if (sd[0] < p.min_planarity * sd[2]) {
-    result.rejection = Rejection::kDegenerate;
-    result.reason = fmt::format(
+    return fmt::format(
         "degenerate: readings are nearly coplanar (spread {} uT across the plane, {} uT in it); "
         "tilt the sensor as well as turning it",
         fmt_num(sd[0]), fmt_num(sd[2]));
-    return result;
   }
+  return {};
+}
 
-  // 3. First guesses.
-  const auto sphere0 = fit_sphere_linear(mag);
-  if (!sphere0) {
-    result.rejection = Rejection::kDegenerate;
-    result.reason = "degenerate: no sphere fits the readings";
-    return result;
-  }
+// The refinement problem shared by every candidate model, and the first guesses it starts from.
+struct FitSetup {
+  const FitData* data = nullptr;
+  GeometricProblem problem;  // model kFull; noise re-estimated by estimate_noise()
+  RefinementOptions options;
+  std::vector<std::optional<UnitEllipsoid>> first_guesses;
+};
+
+// Stage 3: first guesses (false: not even a sphere fits).
+bool make_first_guesses(const EllipsoidFit::Params& p, const FitData& d, FitSetup& s) {
+  const auto sphere0 = fit_sphere_linear(d.mag);
+  if (!sphere0) return false;
   const double r0 = 1.0 / sphere0->w_unit(0, 0);
-  const auto lg = fit_ellipsoid_li_griffiths(mag);
+  const auto lg = fit_ellipsoid_li_griffiths(d.mag);
   std::optional<UnitEllipsoid> dip0, dot0;
-  if (with_dip) {
-    dip0 = fit_sphere_with_dip_linear(mag, down, r0);
-    dot0 = fit_dot_product_linear(mag, down);
+  if (d.with_dip) {
+    dip0 = fit_sphere_with_dip_linear(d.mag, d.down, r0);
+    dot0 = fit_dot_product_linear(d.mag, d.down);
   }
-  const std::vector<std::optional<UnitEllipsoid>> first_guesses = {dot0, lg, sphere0, dip0};
+  s.data = &d;
+  s.first_guesses = {dot0, lg, sphere0, dip0};
+  s.options.max_iterations = p.max_iterations;
+  s.problem.points = &d.mag;
+  s.problem.down = &d.down;
+  s.problem.model = Model::kFull;
+  s.problem.with_dip = d.with_dip;
+  s.problem.sigma_unit = p.initial_noise_fraction;
+  s.problem.sigma_down_rad = p.accel_noise_mps2 / p.gravity_mps2;
+  return true;
+}
 
-  RefinementOptions ropt;
-  ropt.max_iterations = p.max_iterations;
-
-  GeometricProblem prob;
-  prob.points = &mag;
-  prob.down = &down;
-  prob.model = Model::kFull;
-  prob.with_dip = with_dip;
-  prob.sigma_unit = 0.01;
-  prob.sigma_down_rad = p.accel_noise_mps2 / p.gravity_mps2;
-
-  // Best refinement of `pm` over several first guesses (projected onto its model).
-  auto refine_best = [&](const GeometricProblem& pm, const std::vector<std::optional<UnitEllipsoid>>& starts) {
-    RefinementResult best;
-    bool have = false;
-    for (const auto& start : starts) {
-      if (!start) continue;
-      GeometricEstimate g0;
-      g0.ellipsoid = project_to(*start, pm.model);
-      if (pm.with_dip) g0.dip_rad = initial_dip(g0.ellipsoid, mag, down);
-      RefinementResult r = refine_geometric(pm, g0, ropt);
-      if (!r.estimate.ellipsoid.w_unit.allFinite() || !std::isfinite(r.chi2)) continue;
-      if (!have || (r.positive_definite && !best.positive_definite) ||
-          (r.positive_definite == best.positive_definite && r.chi2 < best.chi2)) {
-        best = r;
-        have = true;
-      }
-    }
-    return std::make_pair(have, best);
-  };
-
-  // Noise of the readings (and of the gravity direction), from the most flexible fit: the
-  // relative weights of the residuals depend on them, so estimate, then refit below.
-  double sigma_unit = 0.01;
-  {
-    auto [have, full] = refine_best(prob, first_guesses);
-    if (have) {
-      const double dof = std::max<double>(static_cast<double>(n) - parameter_count(Model::kFull, with_dip), 1.0);
-      sigma_unit = std::max(std::sqrt(full.magnitude_ss / dof), 1e-5);
-      if (with_dip) {
-        double ss = 0.0;
-        std::size_t k = 0;
-        const auto& e = full.estimate;
-        for (std::size_t i = 0; i < n; ++i) {
-          if (!std::isfinite(down[i].x())) continue;
-          const double rv =
-              (e.ellipsoid.w_unit * (mag[i] - e.ellipsoid.center)).dot(down[i]) - std::sin(e.dip_rad);
-          ss += rv * rv;
-          ++k;
-        }
-        const double cd = std::max(std::abs(std::cos(e.dip_rad)), 0.1);
-        const double var_a = (ss / static_cast<double>(k) - sigma_unit * sigma_unit) / (cd * cd);
-        prob.sigma_down_rad = std::max(prob.sigma_down_rad, std::sqrt(std::max(var_a, 0.0)));
-      }
+// Best refinement of `pm` over several first guesses (projected onto its model); false when
+// none converged to finite numbers.
+bool refine_best(const FitSetup& s, const GeometricProblem& pm,
+                 const std::vector<std::optional<UnitEllipsoid>>& starts, RefinementResult& best) {
+  bool have = false;
+  for (const auto& start : starts) {
+    if (!start) continue;
+    GeometricEstimate g0;
+    g0.ellipsoid = project_to(*start, pm.model);
+    if (pm.with_dip) g0.dip_rad = initial_dip(g0.ellipsoid, s.data->mag, s.data->down);
+    RefinementResult r = refine_geometric(pm, g0, s.options);
+    if (!r.estimate.ellipsoid.w_unit.allFinite() || !std::isfinite(r.chi2)) continue;
+    if (!have || (r.positive_definite && !best.positive_definite) ||
+        (r.positive_definite == best.positive_definite && r.chi2 < best.chi2)) {
+      best = r;
+      have = true;
     }
   }
-  prob.sigma_unit = sigma_unit;
+  return have;
+}
 
-  // 4. Candidates.
+// Stage 3b: noise of the readings (and of the gravity direction) from the most flexible fit:
+// the relative weights of the residuals depend on them, so estimate, then refit.
+void estimate_noise(FitSetup& s) {
+  const FitData& d = *s.data;
+  double sigma_unit = s.problem.sigma_unit;
+  RefinementResult full;
+  if (refine_best(s, s.problem, s.first_guesses, full)) {
+    const double dof =
+        std::max<double>(static_cast<double>(d.n) - parameter_count(Model::kFull, d.with_dip), 1.0);
+    sigma_unit = std::max(std::sqrt(full.magnitude_ss / dof), kMinNoiseFraction);
+    if (d.with_dip) {
+      double ss = 0.0;
+      std::size_t k = 0;
+      const auto& e = full.estimate;
+      for (std::size_t i = 0; i < d.n; ++i) {
+        if (!std::isfinite(d.down[i].x())) continue;
+        const double rv = (e.ellipsoid.w_unit * (d.mag[i] - e.ellipsoid.center)).dot(d.down[i]) -
+                          std::sin(e.dip_rad);
+        ss += rv * rv;
+        ++k;
+      }
+      // The vertical residual's scatter beyond the reading noise is the gravity direction's.
+      const double cd = std::max(std::abs(std::cos(e.dip_rad)), kMinCosDip);
+      const double var_a = (ss / static_cast<double>(k) - sigma_unit * sigma_unit) / (cd * cd);
+      s.problem.sigma_down_rad =
+          std::max(s.problem.sigma_down_rad, std::sqrt(std::max(var_a, 0.0)));
+    }
+  }
+  s.problem.sigma_unit = sigma_unit;
+}
+
+// Stage 4: one candidate model, refined from the first guesses and the previous candidate.
+Candidate fit_candidate(const EllipsoidFit::Params& p, const FitSetup& s, Model model,
+                        const std::optional<UnitEllipsoid>& previous) {
+  Candidate c;
+  c.model = model;
+  GeometricProblem pm = s.problem;
+  pm.model = model;
+  std::vector<std::optional<UnitEllipsoid>> starts = s.first_guesses;
+  starts.insert(starts.begin(), previous);
+  if (!refine_best(s, pm, starts, c.fit)) return c;
+  c.condition = scaled_condition(c.fit.information);
+  c.bic = c.fit.chi2 +
+          parameter_count(model, s.data->with_dip) * std::log(static_cast<double>(c.fit.rows));
+  c.usable = c.fit.positive_definite && c.condition <= p.max_condition_number;
+  return c;
+}
+
+std::vector<Candidate> fit_candidates(const EllipsoidFit::Params& p, const FitSetup& s) {
   std::vector<Model> models;
   if (p.model == Model::kAuto) {
     models = {Model::kSphere, Model::kDiag, Model::kFull};
   } else {
     models = {p.model};
   }
-  auto fit_model = [&](Model model, const std::optional<UnitEllipsoid>& previous) {
-    Candidate c;
-    c.model = model;
-    GeometricProblem pm = prob;
-    pm.model = model;
-    std::vector<std::optional<UnitEllipsoid>> starts = first_guesses;
-    starts.insert(starts.begin(), previous);
-    auto [have, r] = refine_best(pm, starts);
-    c.fit = r;
-    if (!have) return c;
-    c.condition = scaled_condition(c.fit.information);
-    c.bic = c.fit.chi2 + parameter_count(model, with_dip) * std::log(static_cast<double>(c.fit.rows));
-    c.usable = c.fit.positive_definite && c.condition <= p.max_condition_number;
-    return c;
-  };
   std::vector<Candidate> candidates;
   std::optional<UnitEllipsoid> previous;
   for (Model m : models) {
-    candidates.push_back(fit_model(m, previous));
-    if (candidates.back().fit.positive_definite) previous = candidates.back().fit.estimate.ellipsoid;
+    candidates.push_back(fit_candidate(p, s, m, previous));
+    if (candidates.back().fit.positive_definite)
+      previous = candidates.back().fit.estimate.ellipsoid;
   }
+  return candidates;
+}
 
-  // Model choice.
+std::string describe(const Candidate& c, std::size_t n) {
+  const double rms_pct = 100.0 * std::sqrt(c.fit.magnitude_ss / static_cast<double>(n));
+  return fmt::format("{} (fit error {}%, BIC {}, condition {})", to_string(c.model),
+                     fmt_num(rms_pct), fmt_num(c.bic), fmt_num(c.condition));
+}
+
+// Stage 4b, model choice: the lowest BIC among usable candidates, else the last positive-definite
+// one; -1 when none is positive definite. `why` says why.
+int choose_model(const EllipsoidFit::Params& p, const std::vector<Candidate>& candidates,
+                 std::size_t n, std::string& why) {
   int chosen = -1;
   for (std::size_t i = 0; i < candidates.size(); ++i) {
     if (!candidates[i].usable) continue;
-    if (chosen < 0 || candidates[i].bic < candidates[static_cast<std::size_t>(chosen)].bic) chosen = static_cast<int>(i);
+    if (chosen < 0 || candidates[i].bic < candidates[static_cast<std::size_t>(chosen)].bic)
+      chosen = static_cast<int>(i);
   }
-  std::string why;
-  auto describe = [&](const Candidate& c) {
-    const double rms_pct = 100.0 * std::sqrt(c.fit.magnitude_ss / static_cast<double>(n));
-    return fmt::format("{} (fit error {}%, BIC {}, condition {})", to_string(c.model), fmt_num(rms_pct),
-                       fmt_num(c.bic), fmt_num(c.condition));
-  };
   if (chosen < 0) {
-    // Nothing usable: report the least bad positive-definite fit if any, else reject.
+    // Nothing usable: report the least bad positive-definite fit if any.
     for (std::size_t i = 0; i < candidates.size(); ++i) {
       if (candidates[i].fit.positive_definite) chosen = static_cast<int>(i);
     }
-    if (chosen < 0) {
-      result.rejection = Rejection::kNotEllipsoid;
-      result.model = candidates.empty() ? p.model : candidates.back().model;
-      result.reason = "not an ellipsoid: the fitted quadric is not positive definite";
-      return result;
+    if (chosen >= 0) {
+      why = fmt::format("{}: the only positive-definite fit, poorly conditioned",
+                        describe(candidates[static_cast<std::size_t>(chosen)], n));
     }
-    why = fmt::format("{}: the only positive-definite fit, poorly conditioned", describe(candidates[static_cast<std::size_t>(chosen)]));
   } else if (p.model != Model::kAuto) {
-    why = fmt::format("{}: requested", describe(candidates[static_cast<std::size_t>(chosen)]));
+    why = fmt::format("{}: requested", describe(candidates[static_cast<std::size_t>(chosen)], n));
   } else {
-    why = fmt::format("{}: lowest BIC of", to_string(candidates[static_cast<std::size_t>(chosen)].model));
-    for (const auto& c : candidates) why += " " + describe(c) + (c.usable ? "" : " [unusable]") + ";";
+    why = fmt::format("{}: lowest BIC of",
+                      to_string(candidates[static_cast<std::size_t>(chosen)].model));
+    for (const auto& c : candidates)
+      why += " " + describe(c, n) + (c.usable ? "" : " [unusable]") + ";";
     why.pop_back();
   }
-  const Candidate& best = candidates[static_cast<std::size_t>(chosen)];
-  result.model = best.model;
-  GeometricEstimate est = best.fit.estimate;
-  const int np = parameter_count(best.model, with_dip);
-  const double dof = std::max<double>(static_cast<double>(best.fit.rows) - np, 1.0);
-  const double birge = std::max(1.0, best.fit.chi2 / dof);
-  HeadingPrediction hp;
-  hp.model = best.model;
-  hp.with_dip = with_dip;
-  hp.estimate = est;
-  hp.eval_dip_rad = with_dip ? est.dip_rad : p.assumed_dip_deg * kDeg;
-  hp.covariance_scale = birge;
-  double sigma_heading = predicted_heading_sigma_deg(hp, best.fit.information);
+  return chosen;
+}
 
-  // Parametric bootstrap: the maximum-likelihood fit of a curved model has a bias that grows
-  // with noise^2 and is amplified when orientations cover only a band. Refit synthetic data made
-  // from the estimate (same orientations, gravity directions and noise), subtract the mean shift
-  // (bootstrap bias correction, Efron & Tibshirani 1993, ch. 10) and take the replicates' spread
-  // into the predicted uncertainty. Seeded: the fit stays deterministic.
-  if (p.bootstrap_replicates > 0 && std::isfinite(sigma_heading)) {
-    std::mt19937 rng(0x5eed5u);
-    std::normal_distribution<double> nd;
-    const GeometricEstimate fitted = est;
-    const Eigen::VectorXd theta = pack_parameters(fitted, best.model, with_dip);
-    std::vector<Eigen::Vector3d> syn_mag(n), syn_down(n);
-    double spread = 0.0;
-    int reps_used = 0;
-    // Round 1 simulates from the fit, round 2 from the corrected estimate (an iterated bias
-    // correction: it solves E[fit(data(theta))] = fitted to second order).
-    for (int round = 0; round < p.bootstrap_rounds; ++round) {
-      const GeometricEstimate source = est;
-      const Eigen::Matrix3d w_inv = source.ellipsoid.w_unit.inverse();
-      const double sigma_raw = sigma_unit / std::cbrt(source.ellipsoid.w_unit.determinant());
-      const double sd_dip = std::sin(source.dip_rad), cd_dip = std::cos(source.dip_rad);
-      Eigen::VectorXd sum = Eigen::VectorXd::Zero(theta.size());
-      std::vector<GeometricEstimate> reps;
-      for (int k = 0; k < p.bootstrap_replicates; ++k) {
-        for (std::size_t i = 0; i < n; ++i) {
-          const Eigen::Vector3d u = source.ellipsoid.w_unit * (mag[i] - source.ellipsoid.center);
-          Eigen::Vector3d u_true = u.normalized();
-          syn_down[i] = down[i];
-          if (std::isfinite(down[i].x())) {
-            const Eigen::Vector3d hz = u - u.dot(down[i]) * down[i];
-            u_true = sd_dip * down[i] + cd_dip * hz.normalized();
-            syn_down[i] = (down[i] + prob.sigma_down_rad * Eigen::Vector3d(nd(rng), nd(rng), nd(rng))).normalized();
-          }
-          syn_mag[i] = w_inv * u_true + source.ellipsoid.center + sigma_raw * Eigen::Vector3d(nd(rng), nd(rng), nd(rng));
+// Stage 5: parametric bootstrap. The maximum-likelihood fit of a curved model has a bias that
+// grows with noise^2 and is amplified when orientations cover only a band. Refit synthetic data
+// made from the estimate (same orientations, gravity directions and noise), subtract the mean
+// shift (bootstrap bias correction, Efron & Tibshirani 1993, ch. 10) and take the replicates'
+// spread into the predicted uncertainty. Seeded: the fit stays deterministic. Updates `est` and
+// `sigma_heading`.
+void bootstrap_correct(const EllipsoidFit::Params& p, const FitSetup& s,
+                       const HeadingPrediction& hp, GeometricEstimate& est, double& sigma_heading) {
+  const FitData& d = *s.data;
+  const Model model = hp.model;
+  std::mt19937 rng(kBootstrapSeed);
+  std::normal_distribution<double> nd;
+  const Eigen::VectorXd theta = pack_parameters(est, model, d.with_dip);
+  std::vector<Eigen::Vector3d> syn_mag(d.n), syn_down(d.n);
+  double spread = 0.0;
+  int reps_used = 0;
+  // Round 1 simulates from the fit, round 2 from the corrected estimate (an iterated bias
+  // correction: it solves E[fit(data(theta))] = fitted to second order).
+  for (int round = 0; round < p.bootstrap_rounds; ++round) {
+    const GeometricEstimate source = est;
+    const Eigen::Matrix3d w_inv = source.ellipsoid.w_unit.inverse();
+    const double sigma_raw =
+        s.problem.sigma_unit / std::cbrt(source.ellipsoid.w_unit.determinant());
+    const double sd_dip = std::sin(source.dip_rad), cd_dip = std::cos(source.dip_rad);
+    Eigen::VectorXd sum = Eigen::VectorXd::Zero(theta.size());
+    std::vector<GeometricEstimate> reps;
+    for (int k = 0; k < p.bootstrap_replicates; ++k) {
+      for (std::size_t i = 0; i < d.n; ++i) {
+        const Eigen::Vector3d u = source.ellipsoid.w_unit * (d.mag[i] - source.ellipsoid.center);
+        Eigen::Vector3d u_true = u.normalized();
+        syn_down[i] = d.down[i];
+        if (std::isfinite(d.down[i].x())) {
+          const Eigen::Vector3d hz = u - u.dot(d.down[i]) * d.down[i];
+          u_true = sd_dip * d.down[i] + cd_dip * hz.normalized();
+          syn_down[i] =
+              (d.down[i] + s.problem.sigma_down_rad * Eigen::Vector3d(nd(rng), nd(rng), nd(rng)))
+                  .normalized();
         }
-        GeometricProblem ps = prob;
-        ps.points = &syn_mag;
-        ps.down = &syn_down;
-        ps.model = best.model;
-        const RefinementResult r = refine_geometric(ps, source, ropt);
-        if (!r.positive_definite) continue;
-        reps.push_back(r.estimate);
-        sum += pack_parameters(r.estimate, best.model, with_dip);
+        syn_mag[i] = w_inv * u_true + source.ellipsoid.center +
+                     sigma_raw * Eigen::Vector3d(nd(rng), nd(rng), nd(rng));
       }
-      if (reps.size() < 2) break;
-      const Eigen::VectorXd mean_rep = sum / static_cast<double>(reps.size());
-      HeadingPrediction hm = hp;
-      hm.estimate = unpack_parameters(mean_rep, best.model, with_dip);
-      double ss = 0.0;
-      for (const auto& r : reps) {
-        const double e = heading_rms_difference_deg(hm, r);
-        ss += e * e;
-      }
-      spread = std::sqrt(ss / static_cast<double>(reps.size() - 1));
-      reps_used = static_cast<int>(reps.size());
-      const Eigen::VectorXd bias = mean_rep - pack_parameters(source, best.model, with_dip);
-      const GeometricEstimate corrected = unpack_parameters(theta - bias, best.model, with_dip);
-      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(corrected.ellipsoid.w_unit);
-      if (!(es.eigenvalues().minCoeff() > 0.0)) break;
-      est = corrected;
+      GeometricProblem ps = s.problem;
+      ps.points = &syn_mag;
+      ps.down = &syn_down;
+      ps.model = model;
+      const RefinementResult r = refine_geometric(ps, source, s.options);
+      if (!r.positive_definite) continue;
+      reps.push_back(r.estimate);
+      sum += pack_parameters(r.estimate, model, d.with_dip);
     }
-    if (reps_used >= 2) {
-      // Uncertainty: the larger of linearised and replicate spread, inflated for the finite
-      // number of replicates, plus the size of the bias correction itself as an allowance for
-      // the bias that remains (it is largest exactly where the linearisation is least valid).
-      const double kr = static_cast<double>(reps_used);
-      const double base = std::sqrt(1.0 + 1.0 / kr) * std::max(sigma_heading, spread);
-      const double shift = heading_rms_difference_deg(hp, est);
-      sigma_heading = std::sqrt(base * base + shift * shift);
+    if (reps.size() < 2) break;
+    const Eigen::VectorXd mean_rep = sum / static_cast<double>(reps.size());
+    HeadingPrediction hm = hp;
+    hm.estimate = unpack_parameters(mean_rep, model, d.with_dip);
+    double ss = 0.0;
+    for (const auto& r : reps) {
+      const double e = heading_rms_difference_deg(hm, r);
+      ss += e * e;
     }
+    spread = std::sqrt(ss / static_cast<double>(reps.size() - 1));
+    reps_used = static_cast<int>(reps.size());
+    const Eigen::VectorXd bias = mean_rep - pack_parameters(source, model, d.with_dip);
+    const GeometricEstimate corrected = unpack_parameters(theta - bias, model, d.with_dip);
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(corrected.ellipsoid.w_unit);
+    if (!(es.eigenvalues().minCoeff() > 0.0)) break;
+    est = corrected;
   }
+  if (reps_used >= 2) {
+    // Uncertainty: the larger of linearised and replicate spread, inflated for the finite
+    // number of replicates, plus the size of the bias correction itself as an allowance for
+    // the bias that remains (it is largest exactly where the linearisation is least valid).
+    const double kr = static_cast<double>(reps_used);
+    const double base = std::sqrt(1.0 + 1.0 / kr) * std::max(sigma_heading, spread);
+    const double shift = heading_rms_difference_deg(hp, est);
+    sigma_heading = std::sqrt(base * base + shift * shift);
+  }
+}
 
-  // 5. Calibration and metrics.
+// Stage 5b: the calibration and its figures of merit.
+void fill_calibration(const FitData& d, const Candidate& best, const GeometricEstimate& est,
+                      double sigma_unit, double sigma_heading, FitResult& result) {
   const double det = est.ellipsoid.w_unit.determinant();
   const double field = 1.0 / std::cbrt(det);
   result.calibration.hard_iron_uT = est.ellipsoid.center;
@@ -411,34 +432,36 @@ FitResult EllipsoidFit::fit(const std::vector<Eigen::Vector3d>& mag_in,
   result.calibration.field_uT = field;
   FitMetrics& mt = result.metrics;
   mt.field_uT = field;
-  mt.fit_error_pct = 100.0 * std::sqrt(best.fit.magnitude_ss / static_cast<double>(n));
-  mt.dip_deg = with_dip ? est.dip_rad / kDeg : std::numeric_limits<double>::quiet_NaN();
+  mt.fit_error_pct = 100.0 * std::sqrt(best.fit.magnitude_ss / static_cast<double>(d.n));
+  mt.dip_deg = d.with_dip ? est.dip_rad / kDeg : std::numeric_limits<double>::quiet_NaN();
   mt.condition_number = best.condition;
   mt.noise_uT = sigma_unit * field;
   mt.iterations = best.fit.iterations;
-  {
-    std::vector<Eigen::Vector3d> dirs;
-    dirs.reserve(n);
-    for (const auto& m : mag) dirs.push_back(est.ellipsoid.w_unit * (m - est.ellipsoid.center));
-    mt.coverage_pct = coverage_percent(dirs);
-  }
-  hp.estimate = est;
+  std::vector<Eigen::Vector3d> dirs;
+  dirs.reserve(d.n);
+  for (const auto& m : d.mag) dirs.push_back(est.ellipsoid.w_unit * (m - est.ellipsoid.center));
+  mt.coverage_pct = coverage_percent(dirs);
   mt.heading_uncertainty_deg = sigma_heading;
+}
 
-  // 6. Rejections and quality.
-  result.reason = why;
+// Stage 6: rejection (named reason) or quality good/poor with a hint. `birge` is the chosen
+// model's chi2/dof with the noise of the most flexible fit.
+void judge(const EllipsoidFit::Params& p, const FitSetup& s, const HeadingPrediction& hp,
+           const RefinementResult& best_fit, double birge, FitResult& result) {
+  const FitMetrics& mt = result.metrics;
+  const double field = result.calibration.field_uT;
   if (!(field >= p.min_field_uT && field <= p.max_field_uT)) {
     result.rejection = Rejection::kFieldOutOfRange;
-    result.reason = fmt::format("field strength out of range: {} uT fitted, allowed {}-{} uT", fmt_num(field),
-                                fmt_num(p.min_field_uT), fmt_num(p.max_field_uT));
-    return result;
+    result.reason = fmt::format("field strength out of range: {} uT fitted, allowed {}-{} uT",
+                                fmt_num(field), fmt_num(p.min_field_uT), fmt_num(p.max_field_uT));
+    return;
   }
   if (mt.coverage_pct < p.min_coverage_pct) {
     result.rejection = Rejection::kPoorCoverage;
     result.reason = fmt::format("poor coverage: {}% of the sphere seen, at least {}% needed; {}",
                                 fmt_num(mt.coverage_pct), fmt_num(p.min_coverage_pct),
                                 "turn the sensor through all headings while tilting it");
-    return result;
+    return;
   }
   result.rejection = Rejection::kNone;
   const bool uncertain = !(mt.heading_uncertainty_deg <= p.heading_uncertainty_limit_deg);
@@ -449,14 +472,81 @@ FitResult EllipsoidFit::fit(const std::vector<Eigen::Vector3d>& mag_in,
   result.quality = (uncertain || misfit || model_error) ? Quality::kPoor : Quality::kGood;
   if (model_error && !misfit) {
     result.hint = fmt::format(
-        "the {} model does not describe the readings (residual {} times the noise): use the full model",
-        to_string(best.model), fmt_num(std::sqrt(birge)));
+        "the {} model does not describe the readings (residual {} times the noise): use the full "
+        "model",
+        to_string(result.model), fmt_num(std::sqrt(birge)));
   } else if (uncertain) {
-    result.hint = best_motion_hint(hp, best.fit.information, prob.sigma_unit, prob.sigma_down_rad, n);
+    result.hint = best_motion_hint(hp, best_fit.information, s.problem.sigma_unit,
+                                   s.problem.sigma_down_rad, s.data->n);
   } else if (misfit) {
-    result.hint = "readings scatter more than a sensor's noise: move away from magnetic disturbances "
-                  "(steel, magnets, currents) and repeat";
+    result.hint =
+        "readings scatter more than a sensor's noise: move away from magnetic disturbances "
+        "(steel, magnets, currents) and repeat";
   }
+}
+
+FitResult rejected(Rejection why, std::string reason, const FitData& d) {
+  FitResult r;
+  r.quality = Quality::kRejected;
+  r.rejection = why;
+  r.reason = std::move(reason);
+  r.metrics.samples = d.n;
+  r.metrics.accel_samples = d.with_dip ? d.n_down : 0;
+  return r;
+}
+
+}  // namespace
+
+FitResult EllipsoidFit::fit(const std::vector<Eigen::Vector3d>& mag_in,
+                            const std::vector<Eigen::Vector3d>& accel_in) const {
+  const Params& p = params_;
+  const FitData d = select_samples(p, mag_in, accel_in);
+  const std::size_t min_needed = std::max<std::size_t>(p.min_samples, kMinSamplesFloor);
+  if (d.n < min_needed) {
+    return rejected(
+        Rejection::kTooFewSamples,
+        fmt::format("too few samples: {} finite readings, at least {} needed", d.n, min_needed), d);
+  }
+  if (auto why = degenerate_reason(p, d); !why.empty())
+    return rejected(Rejection::kDegenerate, why, d);
+  FitSetup s;
+  if (!make_first_guesses(p, d, s)) {
+    return rejected(Rejection::kDegenerate, "degenerate: no sphere fits the readings", d);
+  }
+  estimate_noise(s);
+  const std::vector<Candidate> candidates = fit_candidates(p, s);
+  std::string why;
+  const int chosen = choose_model(p, candidates, d.n, why);
+  if (chosen < 0) {
+    FitResult r = rejected(Rejection::kNotEllipsoid,
+                           "not an ellipsoid: the fitted quadric is not positive definite", d);
+    r.model = candidates.empty() ? p.model : candidates.back().model;
+    return r;
+  }
+  const Candidate& best = candidates[static_cast<std::size_t>(chosen)];
+  FitResult result;
+  result.quality = Quality::kRejected;
+  result.model = best.model;
+  result.reason = why;
+  result.metrics.samples = d.n;
+  result.metrics.accel_samples = d.with_dip ? d.n_down : 0;
+
+  GeometricEstimate est = best.fit.estimate;
+  const double dof = std::max<double>(
+      static_cast<double>(best.fit.rows) - parameter_count(best.model, d.with_dip), 1.0);
+  const double birge = std::max(1.0, best.fit.chi2 / dof);
+  HeadingPrediction hp;
+  hp.model = best.model;
+  hp.with_dip = d.with_dip;
+  hp.estimate = est;
+  hp.eval_dip_rad = d.with_dip ? est.dip_rad : p.assumed_dip_deg * kDeg;
+  hp.covariance_scale = birge;
+  double sigma_heading = predicted_heading_sigma_deg(hp, best.fit.information);
+  if (p.bootstrap_replicates > 0 && std::isfinite(sigma_heading))
+    bootstrap_correct(p, s, hp, est, sigma_heading);
+  fill_calibration(d, best, est, s.problem.sigma_unit, sigma_heading, result);
+  hp.estimate = est;
+  judge(p, s, hp, best.fit, birge, result);
   return result;
 }
 

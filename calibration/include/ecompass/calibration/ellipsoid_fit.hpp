@@ -42,36 +42,63 @@ struct FitResult {
 
 class EllipsoidFit {
  public:
+  // Every threshold of the fit (meaning, unit, default).
   struct Params {
-    Model model = Model::kAuto;        // forced model, or kAuto
-    std::size_t min_samples = 30;      // fewer finite samples: kTooFewSamples
-    double min_field_uT = 10.0;        // fitted field below: kFieldOutOfRange
-    double max_field_uT = 100.0;       // fitted field above: kFieldOutOfRange
-    double min_coverage_pct = 8.0;     // calibrated directions cover less: kPoorCoverage
-    // Smallest / largest standard deviation of the readings along their principal axes below
-    // which they count as coplanar (kDegenerate).
+    // Model fitted: kAuto chooses by BIC among sphere, diag and full; any other is forced.
+    // Default kAuto.
+    Model model = Model::kAuto;
+    // Fewer finite readings are rejected (kTooFewSamples); never fewer than 10. Default 30.
+    std::size_t min_samples = 30;
+    // Fitted field strength outside [min, max] is rejected (kFieldOutOfRange), uT. Default
+    // 10-100 (the geomagnetic field is 25-65 uT).
+    double min_field_uT = 10.0;
+    double max_field_uT = 100.0;
+    // Calibrated directions covering less of the sphere (equal-area bins, coverage.hpp) are
+    // rejected (kPoorCoverage), percent. Default 8.
+    double min_coverage_pct = 8.0;
+    // Readings whose largest principal standard deviation is below this are constant
+    // (kDegenerate), uT. Default 0.05 (a sensor's noise).
+    double min_spread_uT = 0.05;
+    // Smallest / largest principal standard deviation below which the readings count as
+    // coplanar (kDegenerate), ratio. Default 0.05.
     double min_planarity = 0.05;
-    double heading_uncertainty_limit_deg = 1.0;  // predicted 1-sigma heading error above: poor
-    double max_fit_error_pct = 5.0;    // fit error above: poor (disturbed or wrong model)
-    double max_condition_number = 1e9; // auto model choice skips worse-conditioned models
-    // chi2 / dof of the chosen model (noise from the most flexible fit) above this: poor, the
-    // model itself is wrong (e.g. a forced sphere on soft-iron data).
+    // Predicted 1-sigma heading error above which the fit is poor, deg. Default 1.
+    double heading_uncertainty_limit_deg = 1.0;
+    // RMS(|m_cal| - B) / B above which the fit is poor (disturbed or wrong model), percent.
+    // Default 5.
+    double max_fit_error_pct = 5.0;
+    // Auto model choice skips models whose scaled information matrix is worse conditioned,
+    // ratio. Default 1e9.
+    double max_condition_number = 1e9;
+    // chi2 / dof of the chosen model (noise from the most flexible fit) above which the model
+    // itself is wrong (e.g. a forced sphere on soft-iron data) and the fit poor, ratio.
+    // Default 4.
     double max_chi2_ratio = 4.0;
-    bool use_accel = true;             // use accelerometer readings for the dip constraint
+    // Use accelerometer readings for the dip constraint. Default true.
+    bool use_accel = true;
+    // Accelerometer readings needed (finite, static) before they are used, count. Default 10.
+    std::size_t min_accel_samples = 10;
     // Accelerometer readings whose magnitude differs from the median by more than this are not
-    // used (the sensor was accelerating), m/s^2.
+    // used (the sensor was accelerating), m/s^2. Default 0.5.
     double accel_static_tolerance_mps2 = 0.5;
-    double accel_noise_mps2 = 0.02;    // accelerometer noise per axis, 1 sigma (a floor: the
-                                       // fit raises it when the data scatter more)
-    double gravity_mps2 = 9.80665;     // only for converting accel noise to an angle
-    // Dip assumed for the heading-uncertainty prediction when no accelerometer data is given
-    // (deg; 65 is typical of Europe and North America, higher dips give larger errors).
+    // Accelerometer noise per axis, 1 sigma, m/s^2: a floor, the fit raises it when the data
+    // scatter more. Default 0.02.
+    double accel_noise_mps2 = 0.02;
+    // Gravity, only for converting the accelerometer noise to an angle, m/s^2. Default 9.80665.
+    double gravity_mps2 = 9.80665;
+    // Reading noise relative to the field assumed for the first refinement, before it is
+    // estimated from the most flexible fit, fraction. Default 0.01.
+    double initial_noise_fraction = 0.01;
+    // Dip assumed for the heading-uncertainty prediction when no accelerometer data is given,
+    // deg. Default 65 (typical of Europe and North America; higher dips give larger errors).
     double assumed_dip_deg = 65.0;
-    int max_iterations = 50;           // Levenberg-Marquardt iterations per candidate
-    // Parametric-bootstrap replicates for bias correction and the uncertainty (0: off; the
-    // linearised covariance alone then underestimates band-limited, noisy cases).
+    // Levenberg-Marquardt iterations per candidate and first guess, count. Default 50.
+    int max_iterations = 50;
+    // Parametric-bootstrap replicates for bias correction and the uncertainty, count (0: off;
+    // the linearised covariance alone then underestimates band-limited, noisy cases). Default 4.
     int bootstrap_replicates = 4;
-    int bootstrap_rounds = 2;          // iterations of the bias correction
+    // Iterations of the bootstrap bias correction, count. Default 2.
+    int bootstrap_rounds = 2;
   };
 
   EllipsoidFit() = default;
