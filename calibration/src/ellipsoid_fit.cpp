@@ -133,7 +133,29 @@ struct FitData {
   std::size_t n = 0;
   std::size_t n_down = 0;  // readings with a gravity direction
   bool with_dip = false;   // enough of them for the dip constraint
+  // RMS angle of the gravity directions from their mean, deg: how far the sensor tilted (NaN
+  // without gravity directions).
+  double tilt_spread_deg = std::numeric_limits<double>::quiet_NaN();
 };
+
+// RMS angle (deg) of the finite unit vectors in `down` from their mean direction.
+double tilt_spread_deg(const std::vector<Eigen::Vector3d>& down) {
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& v : down) {
+    if (v.allFinite()) mean += v;
+  }
+  if (!(mean.norm() > 0.0)) return 90.0;  // directions all around: widely tilted
+  mean.normalize();
+  double ss = 0.0;
+  std::size_t k = 0;
+  for (const auto& v : down) {
+    if (!v.allFinite()) continue;
+    const double angle = std::acos(std::clamp(v.dot(mean), -1.0, 1.0));
+    ss += angle * angle;
+    ++k;
+  }
+  return std::sqrt(ss / static_cast<double>(k)) / kDeg;
+}
 
 // Stage 1: finite samples; gravity directions from (nearly) static accelerometer readings.
 FitData select_samples(const EllipsoidFit::Params& p, const std::vector<Eigen::Vector3d>& mag_in,
@@ -165,6 +187,7 @@ FitData select_samples(const EllipsoidFit::Params& p, const std::vector<Eigen::V
     }
   }
   d.with_dip = d.n_down >= p.min_accel_samples;
+  if (d.with_dip) d.tilt_spread_deg = tilt_spread_deg(d.down);
   return d;
 }
 
@@ -290,16 +313,12 @@ Candidate fit_candidate(const EllipsoidFit::Params& p, const FitSetup& s, Model 
   return c;
 }
 
+// Every model, also when one is forced: a forced model is judged against the one the data
+// would choose.
 std::vector<Candidate> fit_candidates(const EllipsoidFit::Params& p, const FitSetup& s) {
-  std::vector<Model> models;
-  if (p.model == Model::kAuto) {
-    models = {Model::kSphere, Model::kDiag, Model::kFull};
-  } else {
-    models = {p.model};
-  }
   std::vector<Candidate> candidates;
   std::optional<UnitEllipsoid> previous;
-  for (Model m : models) {
+  for (Model m : {Model::kSphere, Model::kDiag, Model::kFull}) {
     candidates.push_back(fit_candidate(p, s, m, previous));
     if (candidates.back().fit.positive_definite)
       previous = candidates.back().fit.estimate.ellipsoid;
@@ -313,16 +332,32 @@ std::string describe(const Candidate& c, std::size_t n) {
                      fmt_num(rms_pct), fmt_num(c.bic), fmt_num(c.condition));
 }
 
-// Stage 4b, model choice: the lowest BIC among usable candidates, else the last positive-definite
-// one; -1 when none is positive definite. `why` says why.
-int choose_model(const EllipsoidFit::Params& p, const std::vector<Candidate>& candidates,
-                 std::size_t n, std::string& why) {
-  int chosen = -1;
+// The data's own choice: the lowest BIC among usable candidates; -1 when none is usable.
+int lowest_bic(const std::vector<Candidate>& candidates) {
+  int best = -1;
   for (std::size_t i = 0; i < candidates.size(); ++i) {
     if (!candidates[i].usable) continue;
-    if (chosen < 0 || candidates[i].bic < candidates[static_cast<std::size_t>(chosen)].bic)
-      chosen = static_cast<int>(i);
+    if (best < 0 || candidates[i].bic < candidates[static_cast<std::size_t>(best)].bic)
+      best = static_cast<int>(i);
   }
+  return best;
+}
+
+// Stage 4b, model choice: the forced model, or (auto) the lowest BIC among usable candidates,
+// else the last positive-definite one; -1 when that is not positive definite. `why` says why.
+int choose_model(const EllipsoidFit::Params& p, const std::vector<Candidate>& candidates,
+                 std::size_t n, std::string& why) {
+  if (p.model != Model::kAuto) {
+    for (std::size_t i = 0; i < candidates.size(); ++i) {
+      const Candidate& c = candidates[i];
+      if (c.model != p.model) continue;
+      if (!c.fit.positive_definite) return -1;
+      why = fmt::format("{}: requested{}", describe(c, n), c.usable ? "" : ", poorly conditioned");
+      return static_cast<int>(i);
+    }
+    return -1;
+  }
+  int chosen = lowest_bic(candidates);
   if (chosen < 0) {
     // Nothing usable: report the least bad positive-definite fit if any.
     for (std::size_t i = 0; i < candidates.size(); ++i) {
@@ -332,26 +367,107 @@ int choose_model(const EllipsoidFit::Params& p, const std::vector<Candidate>& ca
       why = fmt::format("{}: the only positive-definite fit, poorly conditioned",
                         describe(candidates[static_cast<std::size_t>(chosen)], n));
     }
-  } else if (p.model != Model::kAuto) {
-    why = fmt::format("{}: requested", describe(candidates[static_cast<std::size_t>(chosen)], n));
-  } else {
-    why = fmt::format("{}: lowest BIC of",
-                      to_string(candidates[static_cast<std::size_t>(chosen)].model));
-    for (const auto& c : candidates)
-      why += " " + describe(c, n) + (c.usable ? "" : " [unusable]") + ";";
-    why.pop_back();
+    return chosen;
   }
+  why = fmt::format("{}: lowest BIC of",
+                    to_string(candidates[static_cast<std::size_t>(chosen)].model));
+  for (const auto& c : candidates)
+    why += " " + describe(c, n) + (c.usable ? "" : " [unusable]") + ";";
+  why.pop_back();
   return chosen;
+}
+
+// How well the chosen model describes the readings.
+struct ModelCheck {
+  // chi2 / dof of the chosen model with the noise of the most flexible fit.
+  double birge = 1.0;
+  // A forced model simpler than the data's choice, which the BIC refutes: `needed` is the data's
+  // choice, `error_deg` the RMS heading difference between the two calibrations.
+  bool too_simple = false;
+  Model needed = Model::kFull;
+  double bic_excess = 0.0;
+  double error_deg = 0.0;
+};
+
+// Stage 4c: the model-error check, the same for a forced model as for auto's choice.
+ModelCheck check_model(const EllipsoidFit::Params& p, const FitData& d,
+                       const std::vector<Candidate>& candidates, const Candidate& chosen,
+                       const HeadingPrediction& hp) {
+  ModelCheck mc;
+  const double dof = std::max<double>(
+      static_cast<double>(chosen.fit.rows) - parameter_count(chosen.model, d.with_dip), 1.0);
+  mc.birge = std::max(1.0, chosen.fit.chi2 / dof);
+  const int data_choice = lowest_bic(candidates);
+  if (data_choice < 0) return mc;
+  const Candidate& needed = candidates[static_cast<std::size_t>(data_choice)];
+  mc.needed = needed.model;
+  mc.bic_excess = chosen.bic - needed.bic;
+  if (parameter_count(chosen.model, d.with_dip) >= parameter_count(needed.model, d.with_dip) ||
+      !(mc.bic_excess > p.max_bic_excess)) {
+    return mc;
+  }
+  mc.too_simple = true;
+  HeadingPrediction truth = hp;
+  truth.model = needed.model;
+  truth.estimate = needed.fit.estimate;
+  if (d.with_dip) truth.eval_dip_rad = needed.fit.estimate.dip_rad;
+  mc.error_deg = heading_rms_difference_deg(truth, chosen.fit.estimate);
+  return mc;
+}
+
+// Integrated autocorrelation time of a residual sequence in the order the readings came:
+// tau = 1 + 2 sum rho_k, summed by Geyer's initial positive sequence (pairs rho_2m + rho_2m+1
+// while positive; C. J. Geyer, "Practical Markov chain Monte Carlo", Stat. Sci. 7, 1992).
+// White noise gives about 1; disturbances and model misfit that vary slowly along the motion
+// give more: n correlated readings carry the information of about n / tau independent ones.
+double correlation_time(const std::vector<double>& r, std::size_t max_lag) {
+  const std::size_t n = r.size();
+  if (n < 4) return 1.0;
+  double mean = 0.0;
+  for (double v : r) mean += v;
+  mean /= static_cast<double>(n);
+  double var = 0.0;
+  for (double v : r) var += (v - mean) * (v - mean);
+  if (!(var > 0.0)) return 1.0;
+  auto rho = [&](std::size_t k) {
+    double c = 0.0;
+    for (std::size_t i = 0; i + k < n; ++i) c += (r[i] - mean) * (r[i + k] - mean);
+    return c / var;
+  };
+  double tau = -1.0;
+  for (std::size_t m = 0; 2 * m + 1 < std::min(n, max_lag); ++m) {
+    const double pair = (m == 0 ? 1.0 : rho(2 * m)) + rho(2 * m + 1);
+    if (!(pair > 0.0)) break;
+    tau += 2.0 * pair;
+  }
+  return std::max(tau, 1.0);
+}
+
+// The larger correlation time of the magnitude and (with gravity) vertical-component residuals
+// of `e`, lags up to a quarter of the readings.
+double residual_correlation_time(const FitData& d, const GeometricEstimate& e) {
+  std::vector<double> magnitude, vertical;
+  magnitude.reserve(d.n);
+  for (std::size_t i = 0; i < d.n; ++i) {
+    const Eigen::Vector3d u = e.ellipsoid.w_unit * (d.mag[i] - e.ellipsoid.center);
+    magnitude.push_back(u.norm() - 1.0);
+    if (d.with_dip && std::isfinite(d.down[i].x()))
+      vertical.push_back(u.dot(d.down[i]) - std::sin(e.dip_rad));
+  }
+  return std::max(correlation_time(magnitude, d.n / 4),
+                  correlation_time(vertical, vertical.size() / 4));
 }
 
 // Stage 5: parametric bootstrap. The maximum-likelihood fit of a curved model has a bias that
 // grows with noise^2 and is amplified when orientations cover only a band. Refit synthetic data
 // made from the estimate (same orientations, gravity directions and noise), subtract the mean
 // shift (bootstrap bias correction, Efron & Tibshirani 1993, ch. 10) and take the replicates'
-// spread into the predicted uncertainty. Seeded: the fit stays deterministic. Updates `est` and
-// `sigma_heading`.
+// spread into the predicted uncertainty. Seeded: the fit stays deterministic. The replicates'
+// noise is white: their spread is scaled by sqrt(tau), the residuals' correlation time. Updates
+// `est` and `sigma_heading`.
 void bootstrap_correct(const EllipsoidFit::Params& p, const FitSetup& s,
-                       const HeadingPrediction& hp, GeometricEstimate& est, double& sigma_heading) {
+                       const HeadingPrediction& hp, double tau, GeometricEstimate& est,
+                       double& sigma_heading) {
   const FitData& d = *s.data;
   const Model model = hp.model;
   std::mt19937 rng(kBootstrapSeed);
@@ -403,7 +519,7 @@ void bootstrap_correct(const EllipsoidFit::Params& p, const FitSetup& s,
       const double e = heading_rms_difference_deg(hm, r);
       ss += e * e;
     }
-    spread = std::sqrt(ss / static_cast<double>(reps.size() - 1));
+    spread = std::sqrt(tau * ss / static_cast<double>(reps.size() - 1));
     reps_used = static_cast<int>(reps.size());
     const Eigen::VectorXd bias = mean_rep - pack_parameters(source, model, d.with_dip);
     const GeometricEstimate corrected = unpack_parameters(theta - bias, model, d.with_dip);
@@ -422,7 +538,8 @@ void bootstrap_correct(const EllipsoidFit::Params& p, const FitSetup& s,
   }
 }
 
-// Stage 5b: the calibration and its figures of merit.
+// Stage 5b: the calibration and its figures of merit, all of the calibration written (after the
+// bias correction): fit_error_pct is RMS(|m_cal| - field_uT) / field_uT of exactly that.
 void fill_calibration(const FitData& d, const Candidate& best, const GeometricEstimate& est,
                       double sigma_unit, double sigma_heading, FitResult& result) {
   const double det = est.ellipsoid.w_unit.determinant();
@@ -432,7 +549,10 @@ void fill_calibration(const FitData& d, const Candidate& best, const GeometricEs
   result.calibration.field_uT = field;
   FitMetrics& mt = result.metrics;
   mt.field_uT = field;
-  mt.fit_error_pct = 100.0 * std::sqrt(best.fit.magnitude_ss / static_cast<double>(d.n));
+  double magnitude_ss = 0.0;
+  for (const auto& m : d.mag)
+    magnitude_ss += std::pow((est.ellipsoid.w_unit * (m - est.ellipsoid.center)).norm() - 1.0, 2);
+  mt.fit_error_pct = 100.0 * std::sqrt(magnitude_ss / static_cast<double>(d.n));
   mt.dip_deg = d.with_dip ? est.dip_rad / kDeg : std::numeric_limits<double>::quiet_NaN();
   mt.condition_number = best.condition;
   mt.noise_uT = sigma_unit * field;
@@ -444,37 +564,64 @@ void fill_calibration(const FitData& d, const Candidate& best, const GeometricEs
   mt.heading_uncertainty_deg = sigma_heading;
 }
 
-// Stage 6: rejection (named reason) or quality good/poor with a hint. `birge` is the chosen
-// model's chi2/dof with the noise of the most flexible fit.
+// Stage 6: rejection (named reason) or quality good/poor with a hint. Poor coverage is named
+// first when it is the cause: too little motion (little tilt, or no gravity to tell) makes the
+// other figures (a field of 1000 uT) meaningless; after a wide motion, a field out of range
+// says the readings are disturbed.
 void judge(const EllipsoidFit::Params& p, const FitSetup& s, const HeadingPrediction& hp,
-           const RefinementResult& best_fit, double birge, FitResult& result) {
+           const RefinementResult& best_fit, const ModelCheck& mc, FitResult& result) {
   const FitMetrics& mt = result.metrics;
   const double field = result.calibration.field_uT;
-  if (!(field >= p.min_field_uT && field <= p.max_field_uT)) {
-    result.rejection = Rejection::kFieldOutOfRange;
-    result.reason = fmt::format("field strength out of range: {} uT fitted, allowed {}-{} uT",
-                                fmt_num(field), fmt_num(p.min_field_uT), fmt_num(p.max_field_uT));
+  const bool field_ok = field >= p.min_field_uT && field <= p.max_field_uT;
+  const std::string field_text = fmt::format("{} uT fitted, allowed {}-{} uT", fmt_num(field),
+                                             fmt_num(p.min_field_uT), fmt_num(p.max_field_uT));
+  const bool flat_motion =
+      !(s.data->tilt_spread_deg >= p.min_tilt_spread_deg);  // NaN: unknown, assume so
+  if (mt.coverage_pct < p.min_coverage_pct && (field_ok || flat_motion)) {
+    result.rejection = Rejection::kPoorCoverage;
+    result.reason =
+        fmt::format("poor coverage: {}% of the sphere seen, at least {}% needed{}; {}",
+                    fmt_num(mt.coverage_pct), fmt_num(p.min_coverage_pct),
+                    field_ok ? "" : " (so the field strength, " + field_text + ", means nothing)",
+                    "turn the sensor through all headings while tilting it");
     return;
   }
-  if (mt.coverage_pct < p.min_coverage_pct) {
-    result.rejection = Rejection::kPoorCoverage;
-    result.reason = fmt::format("poor coverage: {}% of the sphere seen, at least {}% needed; {}",
-                                fmt_num(mt.coverage_pct), fmt_num(p.min_coverage_pct),
-                                "turn the sensor through all headings while tilting it");
+  if (!field_ok) {
+    result.rejection = Rejection::kFieldOutOfRange;
+    result.reason = "field strength out of range: " + field_text;
+    if (mt.coverage_pct < p.min_coverage_pct) {
+      result.reason += fmt::format(
+          "; the sensor tilted widely ({} deg RMS), so the readings are disturbed "
+          "(magnets, steel, currents nearby)",
+          fmt_num(s.data->tilt_spread_deg));
+    }
     return;
   }
   result.rejection = Rejection::kNone;
   const bool uncertain = !(mt.heading_uncertainty_deg <= p.heading_uncertainty_limit_deg);
   const bool misfit = mt.fit_error_pct > p.max_fit_error_pct;
-  // The chosen model leaves residuals well above the noise of the most flexible fit (a forced
-  // simpler model on soft-iron data): its covariance cannot account for that model error.
-  const bool model_error = birge > p.max_chi2_ratio;
+  // The chosen model leaves residuals well above the noise of the most flexible fit, or (forced)
+  // the data refute it for a richer model: its covariance cannot account for that model error.
+  const bool model_error = mc.birge > p.max_chi2_ratio || mc.too_simple;
   result.quality = (uncertain || misfit || model_error) ? Quality::kPoor : Quality::kGood;
-  if (model_error && !misfit) {
+  if (model_error && !misfit && result.model == Model::kFull) {
+    result.hint = fmt::format(
+        "readings scatter {} times more than the noise even with the full model: move away from "
+        "magnetic "
+        "disturbances (steel, magnets, currents) and repeat",
+        fmt_num(std::sqrt(mc.birge)));
+  } else if (mc.too_simple && !misfit) {
+    result.hint = fmt::format(
+        "the {} model does not describe the readings (the {} model fits them better by BIC {}; the "
+        "two differ by {} "
+        "deg of heading): use the {} model",
+        to_string(result.model), to_string(mc.needed), fmt_num(mc.bic_excess),
+        fmt_num(mc.error_deg), to_string(mc.needed));
+  } else if (model_error && !misfit) {
     result.hint = fmt::format(
         "the {} model does not describe the readings (residual {} times the noise): use the full "
         "model",
-        to_string(result.model), fmt_num(std::sqrt(birge)));
+        to_string(result.model), fmt_num(std::sqrt(mc.birge)));
   } else if (uncertain) {
     result.hint = best_motion_hint(hp, best_fit.information, s.problem.sigma_unit,
                                    s.problem.sigma_down_rad, s.data->n);
@@ -532,21 +679,22 @@ FitResult EllipsoidFit::fit(const std::vector<Eigen::Vector3d>& mag_in,
   result.metrics.accel_samples = d.with_dip ? d.n_down : 0;
 
   GeometricEstimate est = best.fit.estimate;
-  const double dof = std::max<double>(
-      static_cast<double>(best.fit.rows) - parameter_count(best.model, d.with_dip), 1.0);
-  const double birge = std::max(1.0, best.fit.chi2 / dof);
   HeadingPrediction hp;
   hp.model = best.model;
   hp.with_dip = d.with_dip;
   hp.estimate = est;
   hp.eval_dip_rad = d.with_dip ? est.dip_rad : p.assumed_dip_deg * kDeg;
-  hp.covariance_scale = birge;
+  const ModelCheck mc = check_model(p, d, candidates, best, hp);
+  const double tau = residual_correlation_time(d, est);
+  hp.covariance_scale = mc.birge * tau;
   double sigma_heading = predicted_heading_sigma_deg(hp, best.fit.information);
   if (p.bootstrap_replicates > 0 && std::isfinite(sigma_heading))
-    bootstrap_correct(p, s, hp, est, sigma_heading);
+    bootstrap_correct(p, s, hp, tau, est, sigma_heading);
+  // A forced model's error against the data's choice is part of its uncertainty.
+  sigma_heading = std::hypot(sigma_heading, mc.error_deg);
   fill_calibration(d, best, est, s.problem.sigma_unit, sigma_heading, result);
   hp.estimate = est;
-  judge(p, s, hp, best.fit, birge, result);
+  judge(p, s, hp, best.fit, mc, result);
   return result;
 }
 

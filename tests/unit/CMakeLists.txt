@@ -35,6 +35,9 @@ ecompass_add_test(calibration_online_test SOURCES calibration_online_test.cpp LI
 ecompass_add_test(calibration_broad_test SOURCES calibration_broad_test.cpp LIBS ecompass_calibration ecompass_cli_support LABELS calibration)
 ecompass_add_test(calibration_cli_test SOURCES calibration_cli_test.cpp LIBS ecompass_calibration_io ecompass_cli_support LABELS calibration)
 add_dependencies(calibration_cli_test ecompass)  # runs build/bin/ecompass calibrate
+# ~4 min on a loaded 2-core machine (16 block-bootstrap refits of 3 real recordings + 4 simulated)
+ecompass_add_test(calibration_uncertainty_test SOURCES calibration_uncertainty_test.cpp
+  LIBS ecompass_calibration ecompass_cli_support LABELS calibration TIMEOUT 1200)
 ecompass_add_test(fusion_cli_test SOURCES fusion_cli_test.cpp
   LIBS ecompass_fusion ecompass_cli_support ecompass_test_support LABELS fusion)
 add_dependencies(fusion_cli_test ecompass)  # runs build/bin/ecompass fuse

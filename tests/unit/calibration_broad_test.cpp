@@ -5,29 +5,16 @@
 #include <Eigen/Dense>
 #include <random>
 
-#include "calibration_sim.hpp"
-#include "csv_table.hpp"
+#include "calibration_broad.hpp"
 #include "ecompass/calibration/ellipsoid_fit.hpp"
 
 using namespace ecompass::calibration;
 
+using ecompass::calibration::testing::Recording;
+
 namespace {
 
-struct Recording {
-  std::vector<Eigen::Vector3d> mag, acc;
-};
-
-Recording load() {
-  Recording r;
-  const auto csv = ecompass::cli::read_csv(std::string(ECOMPASS_TEST_DATA) + "/calibration/broad_02_frd_every20.csv");
-  if (!csv.table) return r;
-  const auto& t = *csv.table;
-  for (std::size_t i = 0; i < t.rows(); ++i) {
-    r.mag.emplace_back(t.column("mag_x")[i], t.column("mag_y")[i], t.column("mag_z")[i]);
-    r.acc.emplace_back(t.column("acc_x")[i], t.column("acc_y")[i], t.column("acc_z")[i]);
-  }
-  return r;
-}
+Recording load() { return ecompass::calibration::testing::load_broad("02"); }
 
 }  // namespace
 
@@ -67,4 +54,27 @@ TEST(CalibrationBroad, RecoversKnownDistortion) {
   EXPECT_LT((ratio / scale - Eigen::Matrix3d::Identity()).norm(), 0.02) << ratio;
   // And against the truth of the distortion itself (the maker's calibration is good to ~2 %).
   EXPECT_LT((f.calibration.hard_iron_uT - b).norm() / 44.0, 0.05);
+}
+
+TEST(CalibrationBroad, ForcedSimplerModelsAreNotGradedGoodOnRealNoise) {
+  const Recording r = load();
+  ASSERT_GT(r.mag.size(), 2000u);
+  std::mt19937 rng(5);
+  const Eigen::Matrix3d a = ecompass::calibration::testing::random_soft_iron(rng, 0.85, 1.15);
+  std::vector<Eigen::Vector3d> distorted;
+  for (const auto& m : r.mag) distorted.push_back(a * m + Eigen::Vector3d(40.0, -25.0, 70.0));
+  const FitResult full = EllipsoidFit().fit(distorted, r.acc);
+  ASSERT_TRUE(full.accepted()) << full.reason;
+  ASSERT_EQ(full.model, Model::kFull) << full.reason;
+  for (Model forced : {Model::kSphere, Model::kDiag}) {
+    EllipsoidFit::Params p;
+    p.model = forced;
+    const FitResult f = EllipsoidFit(p).fit(distorted, r.acc);
+    ASSERT_TRUE(f.accepted()) << f.reason;
+    EXPECT_EQ(f.quality, Quality::kPoor) << to_string(forced) << ": " << f.reason;
+    // Its error against the full fit (the measure) is within what it claims.
+    const double off = ecompass::calibration::testing::heading_rms_difference_deg(full.calibration, f.calibration,
+                                                                                 full.metrics.dip_deg);
+    EXPECT_GE(f.metrics.heading_uncertainty_deg, off) << to_string(forced);
+  }
 }

@@ -220,6 +220,47 @@ TEST_F(CalibrateCli, CalibratorRefusesAReflectedSoftIron) {
   EXPECT_NE(r.output.find("determinant -1"), std::string::npos) << r.output;
 }
 
+TEST_F(CalibrateCli, PoorVerdictJsonDescribesTheCalibrationWritten) {
+  SimCase noisy = random_case(3, Coverage::kTilt30);
+  noisy.samples = 200;
+  noisy.mag_noise_uT = 0.6;
+  SimCase soft;
+  soft.distortion = random_soft_iron(*std::make_unique<std::mt19937>(3));
+  const struct {
+    std::string name, args;
+    SimCase c;
+    bool accel;
+  } cases[] = {{"band", "", noisy, true}, {"sphere", " --model sphere", soft, true}};
+  for (const auto& k : cases) {
+    const std::string in = write_csv(k.name + ".csv", k.c, k.accel);
+    const RunResult r = run_cli("--input " + in + " --output " + path(k.name + ".json") + k.args);
+    ASSERT_EQ(r.exit_code, 3) << k.name << ": " << r.output;
+    std::string error;
+    const auto cal = ecompass::cli::load_calibration_json(path(k.name + ".json"), error);
+    ASSERT_TRUE(cal.has_value()) << error;
+    EXPECT_EQ(cal->quality, "poor");
+    // |m_cal| of the written calibration over the same readings.
+    const SimData d = simulate(k.c);
+    double sum = 0.0, ss = 0.0;
+    for (const auto& m : d.mag) {
+      // The CSV holds the readings as printed (6 significant digits): use those.
+      auto as_printed = [](double v) {
+        std::ostringstream o;
+        o << v;
+        return std::stod(o.str());
+      };
+      const Eigen::Vector3d printed(as_printed(m.x()), as_printed(m.y()), as_printed(m.z()));
+      const double norm = cal->apply(printed).norm();
+      sum += norm;
+      ss += std::pow(norm - cal->field_uT, 2);
+    }
+    const double n = static_cast<double>(d.mag.size());
+    const double measured_pct = 100.0 * std::sqrt(ss / n) / cal->field_uT;
+    EXPECT_NEAR(cal->fit_error_pct, measured_pct, 0.02 * measured_pct) << k.name;
+    EXPECT_NEAR(sum / n, cal->field_uT, cal->field_uT * cal->fit_error_pct / 100.0) << k.name;
+  }
+}
+
 TEST_F(CalibrateCli, LimitsOutsideWhatLoadersAcceptAreUsageErrors) {
   SimCase c;
   c.samples = 100;

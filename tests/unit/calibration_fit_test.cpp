@@ -259,3 +259,72 @@ TEST(AccelCalibration, RejectsTooFewAndCoplanar) {
   for (int i = 0; i < 20; ++i) flat.emplace_back(kG * std::cos(i * 0.3), kG * std::sin(i * 0.3), 0.0);
   EXPECT_EQ(AccelCalibration().fit(flat).rejection, Rejection::kDegenerate);
 }
+
+TEST(CalibrationFit, ForcedSimplerModelIsPoorAndItsUncertaintyCoversItsError) {
+  std::mt19937 rng(21);
+  SimCase c;
+  c.distortion = random_soft_iron(rng, 0.9, 1.12);
+  c.hard_iron_uT = Eigen::Vector3d(20, -35, 12);
+  c.mag_noise_uT = 0.3;
+  c.samples = 1000;
+  for (Model forced : {Model::kSphere, Model::kDiag}) {
+    EllipsoidFit::Params p;
+    p.model = forced;
+    const Outcome o = run(c, p);
+    ASSERT_TRUE(o.fit.accepted()) << o.fit.reason;
+    EXPECT_EQ(o.fit.model, forced);
+    EXPECT_EQ(o.fit.quality, Quality::kPoor) << to_string(forced) << ": " << o.fit.reason;
+    EXPECT_NE(o.fit.hint.find("use the full model"), std::string::npos) << o.fit.hint;
+    EXPECT_GE(o.fit.metrics.heading_uncertainty_deg, o.heading_err)
+        << to_string(forced) << ": predicted " << o.fit.metrics.heading_uncertainty_deg << " deg, actual "
+        << o.heading_err << " deg";
+  }
+  // The data's own choice is not affected.
+  EllipsoidFit::Params full;
+  full.model = Model::kFull;
+  const Outcome o = run(c, full);
+  EXPECT_EQ(o.fit.quality, Quality::kGood) << o.fit.reason << " " << o.fit.hint;
+}
+
+TEST(CalibrationFit, FiguresDescribeTheCalibrationWritten) {
+  // Few noisy readings of a band: a large bias correction, so the refined fit and the
+  // calibration written differ most.
+  for (unsigned seed : {3u, 5u}) {
+    SimCase c = random_case(seed, Coverage::kTilt30);
+    c.samples = 200;
+    c.mag_noise_uT = 0.6;
+    const SimData d = simulate(c);
+    const FitResult f = EllipsoidFit().fit(d.mag, d.accel);
+    ASSERT_TRUE(f.accepted()) << f.reason;
+    double ss = 0.0;
+    for (const auto& m : d.mag) ss += std::pow(f.calibration.apply(m).norm() - f.calibration.field_uT, 2);
+    const double measured_pct = 100.0 * std::sqrt(ss / static_cast<double>(d.mag.size())) / f.calibration.field_uT;
+    EXPECT_NEAR(f.metrics.fit_error_pct, measured_pct, 1e-9 * measured_pct + 1e-12) << "seed " << seed;
+    EXPECT_EQ(f.metrics.field_uT, f.calibration.field_uT);
+  }
+}
+
+TEST(CalibrationFit, FlatRecordingIsRejectedForCoverageFirst) {
+  // Yaw only (a vehicle on level ground): roll and pitch wobble by 2.5 deg, enough not to be
+  // coplanar, far too little to see the ellipsoid.
+  std::mt19937 rng(8);
+  std::normal_distribution<double> nd;
+  std::uniform_real_distribution<double> uni(0.0, 2 * M_PI);
+  const Eigen::Matrix3d a = random_soft_iron(rng);
+  const Eigen::Vector3d b(30, -20, 45);
+  const Eigen::Vector3d h = field_ned(48.0, 64.0);
+  std::vector<Eigen::Vector3d> mag, acc;
+  for (int i = 0; i < 800; ++i) {
+    const Eigen::Matrix3d r = body_to_ned(2.5 * nd(rng) * kDegRad, 2.5 * nd(rng) * kDegRad, uni(rng));
+    mag.push_back(a * (r.transpose() * h) + b + 0.3 * Eigen::Vector3d(nd(rng), nd(rng), nd(rng)));
+    acc.push_back(r.transpose() * Eigen::Vector3d(0, 0, -kG) + 0.02 * Eigen::Vector3d(nd(rng), nd(rng), nd(rng)));
+  }
+  // Without gravity the ellipsoid is unobservable: the fit wanders off (a field of hundreds of
+  // uT) and the reason must be the motion, not the field.
+  const FitResult f = EllipsoidFit().fit(mag);
+  EXPECT_EQ(f.rejection, Rejection::kPoorCoverage) << f.reason;
+  EXPECT_EQ(f.reason.rfind("poor coverage", 0), 0u) << f.reason;
+  // With gravity the dip constraint pins the vertical; tilted headings stay unknown: not good.
+  const FitResult g = EllipsoidFit().fit(mag, acc);
+  EXPECT_NE(g.quality, Quality::kGood) << g.reason << " sigma " << g.metrics.heading_uncertainty_deg;
+}

@@ -1,20 +1,25 @@
 // Magnetometer calibration from a batch of readings: hard iron, soft iron and field strength,
 // optionally aided by the accelerometer, with quality metrics and an honest uncertainty.
 //
-// Pipeline (EllipsoidFit::fit):
-//  1. checks: enough finite samples, not constant, not coplanar;
-//  2. first guesses: linear sphere fit; ellipsoid-specific algebraic fit (Li & Griffiths 2004);
-//     with accelerometer data, a linear fit of the hard iron from "the vertical field component
-//     is constant" (m.d = b.d + B sin(dip));
-//  3. Levenberg-Marquardt geometric refinement of each candidate model (sphere, diag, full),
-//     maximum likelihood of field magnitude plus, where gravity is known, the dip constraint;
-//  4. model choice (auto): the lowest BIC = chi2 + P ln(rows) among well-conditioned
-//     positive-definite fits; the reason names the figures;
-//  5. parametric bootstrap: bias correction and replicate spread (see ellipsoid_fit.cpp);
-//     parameter covariance (inverse information, scaled up by chi2/dof when the scatter exceeds
-//     the noise model) -> predicted 1-sigma heading error over orientations up to 45 deg tilt;
-//  6. rejection (named reason) or quality good/poor, with a hint of which motion would help most
-//     (the candidate motion whose extra samples would shrink the predicted error most).
+// Pipeline (EllipsoidFit::fit, one function per stage in ellipsoid_fit.cpp):
+//  1. select_samples: finite readings; gravity directions from static accelerometer readings;
+//  2. degenerate_reason: not constant, not coplanar;
+//  3. make_first_guesses: linear sphere fit; ellipsoid-specific algebraic fit (Li & Griffiths
+//     2004); with accelerometer data, a linear fit of the hard iron from "the vertical field
+//     component is constant" (m.d = b.d + B sin(dip)); estimate_noise from the most flexible fit;
+//  4. fit_candidates: Levenberg-Marquardt geometric refinement of every model (sphere, diag,
+//     full), maximum likelihood of field magnitude plus, where gravity is known, the dip
+//     constraint; choose_model: the forced one, or (auto) the lowest BIC = chi2 + P ln(rows)
+//     among well-conditioned positive-definite fits; check_model: the same model-error check for
+//     both (chi2/dof against the most flexible fit's noise, and a forced model the BIC refutes);
+//  5. bootstrap_correct: parametric bootstrap bias correction and replicate spread; parameter
+//     covariance (inverse information, scaled up by chi2/dof when the scatter exceeds the noise
+//     model and by the residuals' correlation time in reading order) -> predicted 1-sigma heading
+//     error over orientations up to 45 deg tilt (+ a refuted forced model's heading error);
+//     fill_calibration: the figures of the calibration written;
+//  6. judge: rejection (named reason; poor coverage first) or quality good/poor, with a hint of
+//     which motion would help most.
+// Readings are expected in time order (the correlation time is measured along it).
 // Output: m_cal = soft_iron * (m_raw - hard_iron_uT) with soft_iron = B * W, W mapping the
 // ellipsoid onto the unit sphere; B is chosen so that det(soft_iron) = 1 (B = the geometric mean
 // of the semi-axes), so |m_cal| = B and the calibrated sphere keeps the raw ellipsoid's volume.
@@ -59,6 +64,10 @@ class EllipsoidFit {
     // Readings whose largest principal standard deviation is below this are constant
     // (kDegenerate), uT. Default 0.05 (a sensor's noise).
     double min_spread_uT = 0.05;
+    // RMS angle of the gravity directions from their mean below which the motion was flat
+    // (yaw only): a fit whose calibrated directions then cover too little of the sphere is
+    // rejected for coverage even if its field is out of range too, deg. Default 10.
+    double min_tilt_spread_deg = 10.0;
     // Smallest / largest principal standard deviation below which the readings count as
     // coplanar (kDegenerate), ratio. Default 0.05.
     double min_planarity = 0.05;
@@ -74,6 +83,11 @@ class EllipsoidFit {
     // itself is wrong (e.g. a forced sphere on soft-iron data) and the fit poor, ratio.
     // Default 4.
     double max_chi2_ratio = 4.0;
+    // A forced model simpler than the one the data choose (lowest BIC) whose BIC exceeds that
+    // one's by more than this is refuted by the data: poor, and the heading difference between
+    // the two is added to its uncertainty. Default 10 ("very strong" evidence, R. E. Kass and
+    // A. E. Raftery, "Bayes factors", JASA 90, 1995).
+    double max_bic_excess = 10.0;
     // Use accelerometer readings for the dip constraint. Default true.
     bool use_accel = true;
     // Accelerometer readings needed (finite, static) before they are used, count. Default 10.
