@@ -6,6 +6,22 @@
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
+    <!-- Every participant: a dead participant (killed, crashed, unplugged) is forgotten after 3 s
+         instead of Fast DDS's 20 s. Fast DDS 2.9 did not flag the liveliness of a killed writer
+         while the topic had other live writers, so a dead fusion kept the ownership of
+         ecompass/heading, and its standby or restarted copy was not heard, until this lease ran
+         out (tests/integration/fault_test measured 8-21 s gaps with 20 s). Cost: one discovery
+         announcement per participant and second. -->
+    <participant profile_name="ecompass.participant" is_default_profile="true">
+      <rtps>
+        <builtin>
+          <discovery_config>
+            <leaseDuration><sec>3</sec></leaseDuration>
+            <leaseAnnouncement><sec>1</sec></leaseAnnouncement>
+          </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
     <!-- Raw and calibrated samples: no loss at full CAN bus load. KEEP_ALL: PLATFORM.md saw
          KEEP_LAST 100 lose 11 of 10,000 samples under shared memory.
          No DDS deadline or liveliness here, on purpose: in Fast DDS 2.9 every sample written or

@@ -54,17 +54,19 @@ void load_profiles_once(const std::string& path) {
   loaded.insert(path);
 }
 
-void confine_to_loopback(DomainParticipantQos& qos) {
+// The transports: UDPv4 (only 127.0.0.1 when loopback_only), plus shared memory when asked for
+// (ParticipantConfig::shared_memory says why not by default).
+void choose_transports(DomainParticipantQos& qos, bool loopback_only, bool shared_memory) {
   using namespace eprosima::fastdds::rtps;
   auto udp = std::make_shared<UDPv4TransportDescriptor>();
+  qos.transport().use_builtin_transports = false;
+  qos.transport().user_transports.clear();
+  if (shared_memory) qos.transport().user_transports.push_back(std::make_shared<SharedMemTransportDescriptor>());
+  qos.transport().user_transports.push_back(udp);
+  if (!loopback_only) return;
   udp->interfaceWhiteList.emplace_back("127.0.0.1");
   // Unicast discovery on 127.0.0.1 reaches this many participants per host.
   udp->maxInitialPeersRange = 32;
-  auto shm = std::make_shared<SharedMemTransportDescriptor>();
-  qos.transport().use_builtin_transports = false;
-  qos.transport().user_transports.clear();
-  qos.transport().user_transports.push_back(shm);
-  qos.transport().user_transports.push_back(udp);
   eprosima::fastrtps::rtps::Locator_t peer;
   eprosima::fastrtps::rtps::IPLocator::setIPv4(peer, 127, 0, 0, 1);
   qos.wire_protocol().builtin.initialPeersList.clear();
@@ -84,6 +86,7 @@ ParticipantConfig with_environment(ParticipantConfig config) {
     config.domain_id = static_cast<int>(v);
   }
   if (env_flag("ECOMPASS_LOOPBACK")) config.loopback_only = true;
+  if (env_flag("ECOMPASS_SHM")) config.shared_memory = true;
   if (const char* p = std::getenv("ECOMPASS_PROFILES"); p != nullptr && *p && config.profiles_file.empty()) {
     config.profiles_file = p;
   }
@@ -141,9 +144,15 @@ Participant::Participant(ParticipantConfig config) : config_(std::move(config)) 
     }
     load_profiles_once(profiles);
   }
+  // The profiles' participant settings (ecompass.participant: the lease) when the file has them;
+  // Fast DDS 2.9 does not apply an XML default participant profile by itself here.
   DomainParticipantQos qos = factory->get_default_participant_qos();
+  if (!profiles.empty()) factory->get_participant_qos_from_profile("ecompass.participant", qos);
   qos.name(config_.name);
-  if (config_.loopback_only) confine_to_loopback(qos);
+  choose_transports(qos, config_.loopback_only, config_.shared_memory);
+  spdlog::debug("participant '{}': lease {} s, {}{}", config_.name,
+                qos.wire_protocol().builtin.discovery_config.leaseDuration.seconds,
+                config_.shared_memory ? "shared memory + " : "", config_.loopback_only ? "UDP on 127.0.0.1" : "UDP");
   if (!config_.security_dir.empty()) {
     for (const auto& [name, value] : security_properties(config_.security_dir, config_.security_name)) {
       qos.properties().properties().emplace_back(name, value);

@@ -24,10 +24,18 @@ namespace ecompass::dds {
 struct ParticipantConfig {
   int domain_id = 0;                 // DDS domain; env ECOMPASS_DOMAIN overrides the default
   std::string name = "ecompass";     // participant name shown by discovery tools
-  // Keep all traffic on this host: shared memory plus UDP on 127.0.0.1 only, discovery by
+  // Keep all traffic on this host: UDP on 127.0.0.1 only (plus shared memory if asked), discovery by
   // unicast to 127.0.0.1 (and multicast where loopback allows it). Env ECOMPASS_LOOPBACK=1
   // forces it on.
   bool loopback_only = false;
+  // Fast DDS's shared-memory transport between processes on one host. Off by default: in Fast
+  // DDS 2.9 a process killed (SIGKILL, a crash) and restarted on the same host is never sent
+  // data again by the processes that talked to it over shared memory (they keep writing into the
+  // dead process's segment: eProsima/Fast-DDS issues 2811, 5053; fixed after 2.9), so a
+  // restarted calibrator received no samples at all (tests/integration/fault_test). UDP recovers
+  // by itself. Env ECOMPASS_SHM=1 turns it on, for the lower per-sample cost, where no component
+  // ever dies without a clean stop.
+  bool shared_memory = false;
   // Fast DDS XML profiles file; empty means env ECOMPASS_PROFILES, else the installed
   // deploy/profiles/ecompass_profiles.xml when it exists.
   std::string profiles_file;
@@ -40,8 +48,8 @@ struct ParticipantConfig {
   std::string security_name = "tools";
 };
 
-// Applies environment overrides (ECOMPASS_DOMAIN, ECOMPASS_LOOPBACK, ECOMPASS_PROFILES,
-// ECOMPASS_SECURITY).
+// Applies environment overrides (ECOMPASS_DOMAIN, ECOMPASS_LOOPBACK, ECOMPASS_SHM,
+// ECOMPASS_PROFILES, ECOMPASS_SECURITY).
 ParticipantConfig with_environment(ParticipantConfig config);
 
 // The Fast DDS security properties (dds.sec.*) for `security_name` in `security_dir`, file://
