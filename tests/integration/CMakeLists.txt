@@ -21,3 +21,7 @@ ecompass_add_test(data_callback_test DDS SOURCES data_callback_test.cpp LIBS eco
 # --config through the real command, live (issue 14: the file used to be parsed and ignored).
 ecompass_add_test(config_test DDS SOURCES config_test.cpp LIBS ecompass_test_support TIMEOUT 120)
 add_dependencies(config_test ecompass)
+
+# kill -9 and restart of each component under load, 20 rounds each (issue 14, faults).
+ecompass_add_test(fault_test DDS SOURCES fault_test.cpp LIBS ecompass_test_support ecompass_idl TIMEOUT 900)
+add_dependencies(fault_test ecompass)
