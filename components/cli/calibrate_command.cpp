@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "ecompass/calibration/calibration_json.hpp"
+#include "atomic_file.hpp"
 #include "commands.hpp"
 #include "csv_table.hpp"
 #include "ecompass/calibration/calibration_check.hpp"
@@ -56,8 +57,7 @@ void ellipse_outline(const Eigen::Matrix3d& w_unit, const Eigen::Vector3d& c, in
   }
 }
 
-std::string write_plot(const std::string& path, const std::vector<Eigen::Vector3d>& raw,
-                       const calibration::FitResult& fit) {
+std::string render_plot(const std::vector<Eigen::Vector3d>& raw, const calibration::FitResult& fit) {
   const auto& cal = fit.calibration;
   const Eigen::Matrix3d w_unit = cal.soft_iron / cal.field_uT;
   SvgPlot plot(1260, 470, "Magnetometer calibration: raw (blue) and calibrated (red) readings, uT");
@@ -101,7 +101,7 @@ std::string write_plot(const std::string& path, const std::vector<Eigen::Vector3
     plot.points(p, cx, cy, "#d62728", 1.2, legend ? "calibrated" : "");
     plot.line(p, ox, oy, "#2ca02c", 1.5, legend ? "circle |B| = field" : "");
   }
-  return plot.save(path);
+  return plot.str();
 }
 
 int run_calibrate(const CalibrateConfig& cfg) {
@@ -115,6 +115,11 @@ int run_calibrate(const CalibrateConfig& cfg) {
         cfg.max_field_uT <= limits.max_field_uT)) {
     return fail(fmt::format("--min-field-uT and --max-field-uT must satisfy {:g} <= min < max <= {:g}",
                             limits.min_field_uT, limits.max_field_uT));
+  }
+  if (auto e = check_not_same_file(cfg.input, "--input", cfg.output, "--output"); !e.empty()) return fail(e);
+  if (!cfg.plot.empty()) {
+    if (auto e = check_not_same_file(cfg.input, "--input", cfg.plot, "--plot"); !e.empty()) return fail(e);
+    if (cfg.plot == cfg.output) return fail("--plot and --output name the same file");
   }
   auto read = read_csv(cfg.input);
   if (!read.table) return fail(read.error);
@@ -182,10 +187,13 @@ int run_calibrate(const CalibrateConfig& cfg) {
   out.quality = calibration::to_string(fit.quality);
   out.hint = fit.hint;
   out.reason = fit.reason;
-  if (auto err = write_file_atomically(cfg.output, calibration_to_json(out)); !err.empty()) return fail(err);
+  // Both outputs are staged first: a plot that cannot be written leaves the JSON untouched too.
+  OutputFiles outputs;
+  if (auto err = outputs.stage(cfg.output, calibration_to_json(out)); !err.empty()) return fail(err);
   if (!cfg.plot.empty()) {
-    if (auto err = write_plot(cfg.plot, mag, fit); !err.empty()) return fail(err);
+    if (auto err = outputs.stage(cfg.plot, render_plot(mag, fit)); !err.empty()) return fail(err);
   }
+  if (auto err = outputs.commit(); !err.empty()) return fail(err);
   std::printf("model %s, field %.2f uT, dip %.2f deg, fit error %.2f %%, coverage %.0f %%, heading uncertainty %.3f deg, %s\n",
               out.model.c_str(), out.field_uT, out.dip_deg, out.fit_error_pct, out.coverage_pct,
               out.heading_uncertainty_deg, out.quality.c_str());

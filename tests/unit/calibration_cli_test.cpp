@@ -273,3 +273,23 @@ TEST_F(CalibrateCli, LimitsOutsideWhatLoadersAcceptAreUsageErrors) {
     EXPECT_FALSE(fs::exists(path("lim.json"))) << bad;
   }
 }
+
+TEST_F(CalibrateCli, OutputsAreReplacedTogetherOrNotAtAll) {
+  SimCase c = random_case(2, Coverage::kSphere);
+  c.samples = 400;
+  const std::string in = write_csv("both.csv", c);
+  std::string before, error;
+  ASSERT_TRUE(ecompass::cli::read_file(in, before, error)) << error;
+  RunResult r = run_cli("--input " + in + " --output " + in);
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("same file"), std::string::npos) << r.output;
+  std::string after;
+  ASSERT_TRUE(ecompass::cli::read_file(in, after, error)) << error;
+  EXPECT_EQ(after, before) << "the input was replaced";
+  // A plot that cannot be written leaves the previous calibration in place.
+  { std::ofstream(path("keep.json")) << "previous"; }
+  r = run_cli("--input " + in + " --output " + path("keep.json") + " --plot " + path("no/such/dir/p.svg"));
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  ASSERT_TRUE(ecompass::cli::read_file(path("keep.json"), after, error)) << error;
+  EXPECT_EQ(after, "previous");
+}

@@ -4,7 +4,8 @@
 #include <cmath>
 #include <nlohmann/json.hpp>
 
-#include "bounded_read.hpp"
+#include "atomic_file.hpp"
+#include "json_text.hpp"
 #include "ecompass/calibration/calibration_check.hpp"
 
 namespace ecompass::cli {
@@ -166,7 +167,7 @@ std::optional<MagCalibrationFile> parse_calibration_json(const std::string& text
 
 std::optional<MagCalibrationFile> load_calibration_json(const std::string& path, std::string& error) {
   std::string text;
-  if (!read_file_bounded(path, kMaxCalibrationFileBytes, text, error)) return std::nullopt;
+  if (!read_file(path, text, error, kMaxCalibrationFileBytes)) return std::nullopt;
   std::string what;
   auto cal = parse_calibration_json(text, what);
   if (!cal) error = path + ": " + what;

@@ -11,7 +11,7 @@
 #include <system_error>
 
 #include "atomic_file.hpp"
-#include "bounded_read.hpp"
+#include "json_text.hpp"
 
 namespace ecompass::cli {
 
@@ -276,7 +276,7 @@ OnlineCalibrator load_calibrator_state(const std::string& path,
     return OnlineCalibrator(params);
   }
   std::string text, error;
-  if (!read_file_bounded(path, kMaxStateFileBytes, text, error)) {
+  if (!read_file(path, text, error, kMaxStateFileBytes)) {
     message = error + "; starting clean";
     return OnlineCalibrator(params);
   }

@@ -1,43 +1,8 @@
-#include "bounded_read.hpp"
-
-#include <fcntl.h>
-#include <unistd.h>
+#include "json_text.hpp"
 
 #include <algorithm>
-#include <cerrno>
-#include <cstring>
 
 namespace ecompass::cli {
-
-bool read_file_bounded(const std::string& path, std::size_t max_bytes, std::string& content,
-                       std::string& error) {
-  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) {
-    error = path + ": cannot open: " + std::strerror(errno);
-    return false;
-  }
-  content.clear();
-  char buf[65536];
-  while (true) {
-    const ssize_t n = ::read(fd, buf, sizeof buf);
-    if (n < 0 && errno == EINTR) continue;
-    if (n < 0) {
-      error = path + ": read failed: " + std::strerror(errno);
-      ::close(fd);
-      return false;
-    }
-    if (n == 0) break;
-    if (content.size() + static_cast<std::size_t>(n) > max_bytes) {
-      error = path + ": larger than " + std::to_string(max_bytes / 1024) +
-              " KiB, not a calibration file";
-      ::close(fd);
-      return false;
-    }
-    content.append(buf, static_cast<std::size_t>(n));
-  }
-  ::close(fd);
-  return true;
-}
 
 namespace {
 
