@@ -85,10 +85,26 @@ endif()
 # as the witness, `ecompass reader --can vcan1` -> calibrator -> fusion -> `ecompass echo`, then
 # `ecompass demo --can vcan1` while sim feeds the bus; pipeline_can.sh says what is asserted.
 # deploy/ is shared read-only: the DBC, mapping and QoS profiles are read at their build-time
-# paths. ~55 s (boot ~6 s), most of it the two paced simulator runs and Fast DDS start-up under TCG.
+# paths; tests/vm too, for guest_lib.sh. ~55 s (boot ~6 s), most of it the two paced simulator
+# runs and Fast DDS start-up under TCG.
 if(TARGET ecompass)
   ecompass_add_vm_test(vm_pipeline_can
     VM_TIMEOUT 230
-    VM_ARGS --share ${PROJECT_SOURCE_DIR}/deploy
+    VM_ARGS --share ${PROJECT_SOURCE_DIR}/deploy --share ${CMAKE_CURRENT_SOURCE_DIR}
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/pipeline_can.sh $<TARGET_FILE:ecompass>)
+endif()
+
+# (e) The reader under a flood (issue 14): `ecompass sim --can vcan1` beside can_flood (random
+# foreign ids, lengths and payloads) -> `reader --can vcan1`; its counters must account for every
+# frame candump saw and every magnetometer frame must arrive; flood_can.sh says what is asserted.
+# ~40 s (boot ~6 s, 12 s of flood, Fast DDS start-up under TCG).
+if(NOT TARGET can_flood)
+  add_executable(can_flood can_flood.cpp)
+  target_link_libraries(can_flood PRIVATE ecompass_transport ecompass_warnings)
+endif()
+if(TARGET ecompass)
+  ecompass_add_vm_test(vm_flood_can
+    VM_TIMEOUT 200
+    VM_ARGS --share ${PROJECT_SOURCE_DIR}/deploy --share ${CMAKE_CURRENT_SOURCE_DIR}
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/flood_can.sh $<TARGET_FILE:ecompass> $<TARGET_FILE:can_flood>)
 endif()

@@ -19,8 +19,9 @@
 #      three sensors in one) -> candump saw every FD frame -> `reader --can vcan0 --fd` -> echo
 #      ecompass/raw/accel: >= 100 samples, |a| near g, seq without gaps.
 #
-# The deploy/ directory must be visible at its build-time path (run_in_vm.sh --share), for the DBC,
-# mapping and QoS profiles. Rates are low and durations short: the guest is TCG-emulated.
+# The deploy/ and tests/vm/ directories must be visible at their build-time paths (run_in_vm.sh
+# --share), for the DBC, mapping and QoS profiles, and guest_lib.sh. Rates are low and durations
+# short: the guest is TCG-emulated.
 # Exit 0 pass, 1 fail (the reason is printed first, then the logs of the programs).
 set -u
 E=${1:?usage: pipeline_can.sh /path/to/ecompass}
@@ -36,16 +37,8 @@ W=$(mktemp -d /tmp/pipeline_can.XXXXXX) || exit 1
 export ECOMPASS_LOOPBACK=1 XDG_STATE_HOME=$W/state
 cd "$W" || exit 1
 
-t_begin=$(date +%s)
-note() { echo "vm_pipeline_can: [$(( $(date +%s) - t_begin )) s] $*"; }
-pids=
-stop_all() {
-  for p in $pids; do kill -INT "$p" 2>/dev/null; done
-  sleep 1
-  for p in $pids; do kill -KILL "$p" 2>/dev/null; done
-  pids=
-}
-show() { for f in "$@"; do [ -f "$f" ] && { echo "----- $f (last 25 lines)"; tail -n 25 "$f"; }; done; }
+TEST_NAME=vm_pipeline_can
+. "$(dirname "$0")/guest_lib.sh"
 # PIPELINE_CAN_KEEP=DIR: copy the work files there at the end (with run_in_vm.sh --out DIR).
 keep() {
   [ -n "${PIPELINE_CAN_KEEP:-}" ] || return 0
@@ -59,16 +52,6 @@ fail() {
   show "$W"/*.txt
   for d in /tmp/ecompass-demo-*; do [ -d "$d" ] && show "$d"/*.log; done
   exit 1
-}
-# wait_for PID SECONDS: 0 when PID exited (its status in $wait_rc), 1 when still running after.
-wait_for() {
-  i=0
-  while kill -0 "$1" 2>/dev/null; do
-    [ "$i" -ge $(( $2 * 10 )) ] && return 1
-    sleep 0.1; i=$((i + 1))
-  done
-  wait "$1"; wait_rc=$?
-  return 0
 }
 # echo_done PID CSV N TOPIC: that echo printed its N samples and exited 0 once the bus went quiet.
 echo_done() {
@@ -133,33 +116,7 @@ check_bus sim_live.txt "classic CAN" candump.log " $IFACE "
 [ "$sent" -ge $((SIM_S * 75)) ] || fail "sim sent only $sent frames in $SIM_S s (expected 75 per s)"
 
 # Raw magnetometer samples: kernel timestamps (matched to candump's), order, seq, magnitude.
-# (busybox awk has no sqrt(): Newton's iteration below.)
-awk -F, -v id="$MAG_ID" '
-  function root(v,  r, i) { if (v <= 0) return 0; r = v > 1 ? v : 1; for (i = 0; i < 60; i++) r = (r + v / r) / 2; return r }
-  FNR == NR {  # candump -L: (SEC.USEC) IFACE ID#DATA
-    split($0, f, " "); split(f[3], idd, "#")
-    if (idd[1] == id) { t = substr(f[1], 2, length(f[1]) - 2); kernel[t] = 1; nk++ }
-    next }
-  FNR == 1 { for (i = 1; i <= NF; i++) col[$i] = i; next }
-  {
-    n++
-    s = $(col["stamp_s"]); us = substr(s, 1, index(s, ".") + 6)  # ns -> us, truncated like the kernel
-    if (us in kernel) matched++; else if (bad == "") bad = s
-    seq = $(col["seq"]) + 0
-    if (n > 1 && seq != last_seq + 1) gaps++
-    if (n > 1 && s <= last_s) disorder++
-    last_seq = seq; last_s = s
-    x = $(col["field_uT_x"]); y = $(col["field_uT_y"]); z = $(col["field_uT_z"])
-    m = root(x * x + y * y + z * z)
-    if (!(m > 15 && m < 150)) { odd++; odd_m = m }
-  }
-  END {
-    printf "vm_pipeline_can: raw mag: %d samples, %d with the kernel stamp candump saw for id %s (of %d such frames), %d seq gaps, %d out of order, %d implausible magnitudes\n", n, matched, id, nk, gaps, disorder, odd
-    if (n < 1) { print "vm_pipeline_can: no raw magnetometer sample"; exit 1 }
-    if (matched != n) { print "vm_pipeline_can: stamp " bad " is no kernel receive time of a magnetometer frame"; exit 1 }
-    if (gaps + disorder > 0) exit 1
-    if (odd > 0) { print "vm_pipeline_can: |field| " odd_m " uT"; exit 1 }
-  }' candump.log raw_mag.csv || fail "raw magnetometer samples (see the line above)"
+check_raw_mag candump.log raw_mag.csv "$MAG_ID" 0 || fail "raw magnetometer samples (see the line above)"
 raw_rows=$(($(wc -l <raw_mag.csv) - 1))
 [ "$raw_rows" -ge "$RAW_N" ] || fail "echo printed $raw_rows raw magnetometer samples, expected $RAW_N"
 
