@@ -22,3 +22,9 @@ add_library(ecompass_calibration_io STATIC
 target_include_directories(ecompass_calibration_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/io/include)
 target_link_libraries(ecompass_calibration_io PUBLIC ecompass_calibration Eigen3::Eigen
   PRIVATE ecompass_cli_support nlohmann_json::nlohmann_json fmt::fmt ecompass_warnings)
+
+# The calibrator component's core: one sensor module's pairing, commands, acceptance and state,
+# without DDS (components/calibrator/ wires it to topics and state files).
+add_library(ecompass_calibrator_core STATIC src/calibrator_core.cpp)
+target_link_libraries(ecompass_calibrator_core PUBLIC ecompass_calibration ecompass_input_check
+  PRIVATE fmt::fmt ecompass_warnings)

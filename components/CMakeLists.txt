@@ -4,6 +4,7 @@ configure_file(version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/include/ecompass/versi
 # Shared DDS set-up: participant, profiles, topic names, type registration.
 add_library(ecompass_dds STATIC
   src/dds/participant.cpp
+  src/dds/sensor_filter.cpp
   src/component/common_options.cpp
   src/component/shutdown.cpp
   src/component/status_reporter.cpp
@@ -43,7 +44,8 @@ add_executable(ecompass
   cli/fuse_command.cpp
   cli/calibrate_command.cpp)
 target_link_libraries(ecompass PRIVATE ecompass_cli_support ecompass_dds ecompass_warnings)
-target_link_libraries(ecompass PRIVATE ecompass_fusion ecompass_calibration_io)
+target_link_libraries(ecompass PRIVATE ecompass_fusion ecompass_fusion_core ecompass_calibrator_core
+  ecompass_calibration_io)
 target_link_libraries(ecompass PRIVATE ecompass_sim ecompass_fusion)  # ecompass sim (WMM field)
 target_link_libraries(ecompass PRIVATE ecompass_transport)  # ecompass decode
 target_link_libraries(ecompass PRIVATE ecompass_calibration_io)  # ecompass calibrate

@@ -21,3 +21,15 @@ target_include_directories(ecompass_fusion SYSTEM PRIVATE ${GEOGRAPHICLIB_INCLUD
 target_link_libraries(ecompass_fusion PUBLIC Eigen3::Eigen PRIVATE ${GEOGRAPHICLIB_LIBRARY} ecompass_warnings)
 # Where the World Magnetic Model files are found unless $ECOMPASS_WMM_DIR says otherwise.
 target_compile_definitions(ecompass_fusion PRIVATE ECOMPASS_WMM_DIR="${PROJECT_SOURCE_DIR}/deploy/wmm")
+
+# The input check every live component core applies (time rules, finite and plausible values);
+# shared by the fusion core and the calibrator core (calibration/). No DDS.
+add_library(ecompass_input_check STATIC src/input_check.cpp)
+target_include_directories(ecompass_input_check PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(ecompass_input_check PUBLIC Eigen3::Eigen PRIVATE ecompass_warnings)
+
+# The fusion component's core: one sensor module's alignment, staleness, estimator and flags,
+# without DDS (components/fusion/ wires it to topics).
+add_library(ecompass_fusion_core STATIC src/fusion_core.cpp)
+target_link_libraries(ecompass_fusion_core PUBLIC ecompass_fusion ecompass_input_check
+  PRIVATE ecompass_warnings)

@@ -1,135 +1,179 @@
-// `ecompass calibrator`: subscribes to raw magnetometer (and accelerometer) samples of one
-// sensor, runs the online calibrator, publishes the accepted calibration (durable: late joiners
-// get it at once) and the corrected samples, and persists its state so a restart resumes.
+// `ecompass calibrator`: one process calibrates every sensor module on the domain (or only
+// --sensor-id): raw magnetometer and accelerometer samples go to a CalibratorCore per sensor_id
+// (calibration/calibrator_core.hpp: pairing, input checks, online fit, acceptance, commands,
+// state), made on the sensor's first sample; the accepted calibration is published durable
+// (late joiners get it at once), the corrected samples as they come, and each sensor's state is
+// persisted so a restart resumes. This file is wiring: options -> participant -> typed readers
+// and writers -> cores, and the state files.
 //
-// Commands: ecompass/calibration/command (START_NEW, RESET, RELOAD), or from the command line:
+// State files (--state PATH): the file of sensor S is PATH with "{sensor}" replaced by S. A PATH
+// without "{sensor}" names the file itself when the process serves one sensor (--sensor-id or
+// --calibration), and otherwise gets "-S" before its extension (state.json -> state-imu0.json).
+// Default: $XDG_STATE_HOME/ecompass/calibrator-{sensor}.json (else ~/.local/state/..., else
+// /var/lib/...). At start every sensor with a saved state is resumed and its calibration
+// published at once. A sensor_id that cannot name a file (other than letters, digits, '.', '_',
+// '-', or starting with '.') is refused and counted (bad_sensor_id).
+//
+// Commands: ecompass/calibration/command (START_NEW, RESET, RELOAD; an empty sensor_id
+// addresses every sensor), or from the command line:
 //   ecompass calibrator --reset            start with no calibration and an empty buffer
-//   ecompass calibrator --send reset|start-new|reload   tell running calibrators, then exit
-// A fixed calibration (`--calibration CALIB.json` from `ecompass calibrate`) disables refits.
+//   ecompass calibrator --send reset|start-new|reload [--sensor-id S]   tell running calibrators
+//                                          (every sensor, or S), then exit
+// A fixed calibration (`--calibration CALIB.json` from `ecompass calibrate`) is one module's:
+// it serves only --sensor-id (default imu0) and disables refits.
 //
-// Status counters: mag_in, accel_in, calibrated_out, kept, dropped, refits, accepted, rejected,
-// commands, state_saves, state_save_errors.
-#include <fastdds/dds/subscriber/SampleInfo.hpp>
+// Status counters (summed over the sensors served): mag_in, accel_in, calibrated_out, kept,
+// dropped, refits, accepted, rejected, commands, state_saves, state_save_errors, sensors, and
+// refusals: non_finite, value_out_of_range, time_out_of_range, time_not_increasing,
+// time_in_future, other_sensor, bad_sensor_id, sensors_refused, bad_command.
 #include <spdlog/spdlog.h>
 
+#include <cctype>
 #include <cstdlib>
-#include <deque>
 #include <filesystem>
 #include <thread>
 
-#include "atomic_file.hpp"
 #include "ecompass/calibration/calibration_json.hpp"
 #include "ecompass/calibration/calibration_state_file.hpp"
 #include "commands.hpp"
 #include "ecompass.h"
-#include "ecompassPubSubTypes.h"
-#include "ecompass/calibration/online_calibrator.hpp"
+#include "ecompass/calibration/calibrator_core.hpp"
 #include "ecompass/component/common_options.hpp"
 #include "ecompass/component/option_checks.hpp"
 #include "ecompass/component/shutdown.hpp"
 #include "ecompass/component/status_reporter.hpp"
 #include "ecompass/dds/bounded.hpp"
-#include "ecompass/dds/data_callback.hpp"
 #include "ecompass/dds/participant.hpp"
+#include "ecompass/dds/refusal_counters.hpp"
+#include "ecompass/dds/sensor_table.hpp"
+#include "ecompass/dds/subscription.hpp"
 #include "ecompass/dds/time.hpp"
-#include "ecompass/dds/topics.hpp"
+#include "ecompassPubSubTypes.h"
 
 namespace ecompass::cli {
 
 namespace {
 
-using calibration::OnlineCalibrator;
+using calibration::CalibratorCommand;
+using calibration::CalibratorCore;
+using calibration::PublishedCalibration;
+using eprosima::fastdds::dds::DataWriter;
 
 struct CalibratorConfig {
   component::CommonOptions common;
-  std::string state;            // state file; default under $XDG_STATE_HOME or ~/.local/state
-  std::string fixed;            // --calibration: a fixed calibration JSON, no refits
+  bool restricted = false;  // --sensor-id given: serve that sensor only
+  std::string state;        // state file template (see above)
+  std::string fixed;        // --calibration: a fixed calibration JSON, no refits
   bool reset = false;
   std::string send;             // --send: publish a command and exit
   double save_period_s = 10.0;  // also save the buffer this often while it changes
-  double accel_pairing_s = 0.05;
+  std::size_t max_sensors = 64;
 };
 
-std::string default_state_path(const std::string& sensor) {
-  std::string base;
-  if (const char* x = std::getenv("XDG_STATE_HOME"); x && *x) {
-    base = x;
-  } else if (const char* h = std::getenv("HOME"); h && *h) {
-    base = std::string(h) + "/.local/state";
-  } else {
-    base = "/var/lib";
-  }
-  return base + "/ecompass/calibrator-" + sensor + ".json";
+// ---- state files ----
+
+std::string default_state_dir() {
+  if (const char* x = std::getenv("XDG_STATE_HOME"); x && *x) return std::string(x) + "/ecompass";
+  if (const char* h = std::getenv("HOME"); h && *h)
+    return std::string(h) + "/.local/state/ecompass";
+  return "/var/lib/ecompass";
 }
+
+constexpr const char* kSensorField = "{sensor}";
+
+std::string state_template(const CalibratorConfig& cfg, bool one_sensor) {
+  if (cfg.state.empty()) return default_state_dir() + "/calibrator-" + kSensorField + ".json";
+  if (cfg.state.find(kSensorField) != std::string::npos || one_sensor) return cfg.state;
+  const std::filesystem::path p(cfg.state);
+  return (p.parent_path() / (p.stem().string() + "-" + kSensorField + p.extension().string()))
+      .string();
+}
+
+std::string state_path(std::string path, const std::string& sensor) {
+  for (auto at = path.find(kSensorField); at != std::string::npos;
+       at = path.find(kSensorField, at + sensor.size())) {
+    path.replace(at, std::string(kSensorField).size(), sensor);
+  }
+  return path;
+}
+
+// Ids that are safe inside a file name: no separator, no hidden or relative names.
+bool file_safe_id(std::string_view id) {
+  if (id.empty() || id.size() > SENSOR_ID_MAX_LENGTH || id.front() == '.') return false;
+  for (const char c : id) {
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '.' && c != '_' && c != '-')
+      return false;
+  }
+  return true;
+}
+
+// The sensors with a saved state under `tmpl` (one "{sensor}" in the file name).
+std::vector<std::string> saved_sensors(const std::string& tmpl) {
+  const std::filesystem::path p(tmpl);
+  const std::string name = p.filename().string();
+  const auto at = name.find(kSensorField);
+  std::vector<std::string> ids;
+  if (at == std::string::npos || p.parent_path().string().find(kSensorField) != std::string::npos)
+    return ids;
+  const std::string prefix = name.substr(0, at),
+                    suffix = name.substr(at + std::string(kSensorField).size());
+  std::error_code ec;
+  for (const auto& e :
+       std::filesystem::directory_iterator(p.parent_path().empty() ? "." : p.parent_path(), ec)) {
+    const std::string f = e.path().filename().string();
+    if (f.size() <= prefix.size() + suffix.size() || f.rfind(prefix, 0) != 0 ||
+        f.compare(f.size() - suffix.size(), suffix.size(), suffix) != 0) {
+      continue;
+    }
+    const std::string id = f.substr(prefix.size(), f.size() - prefix.size() - suffix.size());
+    if (file_safe_id(id)) ids.push_back(id);
+  }
+  return ids;
+}
+
+std::string make_parent_dir(const std::string& path) {
+  const auto dir = std::filesystem::path(path).parent_path();
+  std::error_code ec;
+  if (!dir.empty()) std::filesystem::create_directories(dir, ec);
+  return ec ? "cannot create directory " + dir.string() + ": " + ec.message() : "";
+}
+
+calibration::CalibratorStore file_store(const std::string& path) {
+  return {[path](const calibration::OnlineCalibrator::Params& params, std::string& message) {
+            return load_calibrator_state(path, params, message);
+          },
+          [path](const calibration::OnlineCalibrator& c) {
+            if (auto err = make_parent_dir(path); !err.empty()) return path + ": " + err;
+            return save_calibrator_state(path, c);
+          },
+          path};
+}
+
+// ---- the wire ----
 
 CalibrationModel to_idl_model(calibration::Model m) {
   switch (m) {
-    case calibration::Model::kSphere: return CALIBRATION_SPHERE;
-    case calibration::Model::kDiag: return CALIBRATION_DIAGONAL;
-    case calibration::Model::kFull: return CALIBRATION_FULL;
-    default: return CALIBRATION_NONE;
+    case calibration::Model::kSphere:
+      return CALIBRATION_SPHERE;
+    case calibration::Model::kDiag:
+      return CALIBRATION_DIAGONAL;
+    case calibration::Model::kFull:
+      return CALIBRATION_FULL;
+    default:
+      return CALIBRATION_NONE;
   }
 }
 
-CalibrationModel model_from_name(const std::string& m) {
-  if (m == "sphere") return CALIBRATION_SPHERE;
-  if (m == "diag") return CALIBRATION_DIAGONAL;
-  if (m == "full") return CALIBRATION_FULL;
-  return CALIBRATION_NONE;
-}
-
-// The calibration in force, whatever its origin (online fit or fixed file), as published.
-struct ActiveCalibration {
-  bool valid = false;
-  MagCalibration sample;  // what goes on the wire
-  Eigen::Vector3d hard_iron = Eigen::Vector3d::Zero();
-  Eigen::Matrix3d soft_iron = Eigen::Matrix3d::Identity();
-  Eigen::Vector3d apply(const Eigen::Vector3d& raw) const { return soft_iron * (raw - hard_iron); }
-};
-
-void set_matrix(MagCalibration& c, const Eigen::Matrix3d& m) {
-  for (int r = 0; r < 3; ++r)
-    for (int k = 0; k < 3; ++k) c.soft_iron().m()[r][k] = m(r, k);
-}
-
-// What both origins of a calibration (an online fit, a calibration file) provide.
-struct CalibrationValues {
-  std::int64_t stamp_ns = 0;
-  std::uint64_t seq = 0;
-  CalibrationModel model = CALIBRATION_NONE;
-  bool poor = false;
-  Eigen::Vector3d hard_iron = Eigen::Vector3d::Zero();
-  Eigen::Matrix3d soft_iron = Eigen::Matrix3d::Identity();
-  double field_uT = 0, dip_deg = 0, fit_error_pct = 0, coverage_pct = 0, heading_uncertainty_deg = 0;
-  double condition_number = std::numeric_limits<double>::quiet_NaN();
-  std::size_t samples = 0;
-  std::string hint;
-};
-
-// The fit metrics both origins name alike (calibration::FitMetrics, MagCalibrationFile).
-template <typename Metrics>
-void copy_metrics(const Metrics& m, CalibrationValues& v) {
-  v.field_uT = m.field_uT;
-  v.dip_deg = m.dip_deg;
-  v.fit_error_pct = m.fit_error_pct;
-  v.coverage_pct = m.coverage_pct;
-  v.heading_uncertainty_deg = m.heading_uncertainty_deg;
-  v.samples = static_cast<std::size_t>(m.samples);
-}
-
-ActiveCalibration make_active(const CalibrationValues& v, const std::string& sensor) {
-  ActiveCalibration a;
-  a.valid = true;
-  a.hard_iron = v.hard_iron;
-  a.soft_iron = v.soft_iron;
-  auto& c = a.sample;
+MagCalibration to_idl(const PublishedCalibration& v, const std::string& sensor) {
+  MagCalibration c;
   dds::assign_bounded(c.sensor_id(), sensor, "sensor_id");
   c.stamp(dds::to_stamp(v.stamp_ns));
   c.seq(v.seq);
-  c.model(v.model);
+  c.model(to_idl_model(v.model));
   c.quality(v.poor ? QUALITY_POOR : QUALITY_GOOD);
-  c.hard_iron_uT(dds::to_idl(a.hard_iron));
-  set_matrix(c, a.soft_iron);
+  c.hard_iron_uT(dds::to_idl(v.hard_iron_uT));
+  for (int r = 0; r < 3; ++r)
+    for (int k = 0; k < 3; ++k) c.soft_iron().m()[r][k] = v.soft_iron(r, k);
   c.field_uT(v.field_uT);
   c.dip_deg(v.dip_deg);
   c.fit_error_pct(v.fit_error_pct);
@@ -138,51 +182,185 @@ ActiveCalibration make_active(const CalibrationValues& v, const std::string& sen
   c.condition_number(v.condition_number);
   c.samples(static_cast<std::uint32_t>(v.samples));
   c.hint(v.hint.substr(0, TEXT_MAX_LENGTH));
-  return a;
-}
-
-ActiveCalibration from_online(const OnlineCalibrator::Current& cur, const std::string& sensor,
-                              std::uint64_t seq) {
-  const auto& m = cur.fit.metrics;
-  CalibrationValues v;
-  v.stamp_ns = cur.accepted_ns;
-  v.seq = seq;
-  v.model = to_idl_model(cur.fit.model);
-  v.poor = cur.fit.quality != calibration::Quality::kGood;
-  v.hard_iron = cur.fit.calibration.hard_iron_uT;
-  v.soft_iron = cur.fit.calibration.soft_iron;
-  copy_metrics(m, v);
-  v.condition_number = m.condition_number;
-  v.hint = cur.fit.hint;
-  return make_active(v, sensor);
+  return c;
 }
 
 // A fixed calibration file is sequence 1, stamped when loaded; it has no condition number.
-ActiveCalibration from_file(const MagCalibrationFile& f, const std::string& sensor) {
-  CalibrationValues v;
+PublishedCalibration from_file(const MagCalibrationFile& f) {
+  PublishedCalibration v;
   v.stamp_ns = dds::wall_clock_ns();
   v.seq = 1;
-  v.model = model_from_name(f.model);
+  calibration::parse_model(f.model, v.model);
   v.poor = f.quality == "poor";
-  v.hard_iron = f.hard_iron_uT;
+  v.hard_iron_uT = f.hard_iron_uT;
   v.soft_iron = f.soft_iron;
-  copy_metrics(f, v);
+  calibration::copy_metrics(f, v);
   v.hint = f.hint;
-  return make_active(v, sensor);
+  return v;
+}
+
+// ---- per sensor ----
+
+struct Writers {
+  DataWriter* calibration;
+  DataWriter* calibrated;
+};
+
+// How each sensor's core starts: resumed from its file, reset, or with the fixed calibration.
+struct CoreStart {
+  calibration::CalibratorCoreParams params;
+  std::string state_template;
+  bool reset = false;
+  std::optional<PublishedCalibration> fixed;
+};
+
+struct SensorCalibrator {
+  SensorCalibrator(const std::string& sensor, const CoreStart& start, Writers w)
+      : core(make_core(sensor, start, w)) {
+    core.publish_current();
+  }
+  static CalibratorCore make_core(const std::string& sensor, const CoreStart& start, Writers w) {
+    auto publish = [sensor, w](const PublishedCalibration& v) {
+      MagCalibration c = to_idl(v, sensor);
+      w.calibration->write(&c);
+      spdlog::info(
+          "{}: calibration #{}: hard iron ({:.2f}, {:.2f}, {:.2f}) uT, field {:.2f} uT, fit error "
+          "{:.2f}%, coverage {:.0f}%, heading sigma {:.2f} deg",
+          sensor, v.seq, v.hard_iron_uT.x(), v.hard_iron_uT.y(), v.hard_iron_uT.z(), v.field_uT,
+          v.fit_error_pct, v.coverage_pct, v.heading_uncertainty_deg);
+    };
+    auto notice = [sensor](bool warning, const std::string& text) {
+      if (warning)
+        spdlog::warn("{}: {}", sensor, text);
+      else
+        spdlog::info("{}: {}", sensor, text);
+    };
+    if (start.fixed) return CalibratorCore(start.params, *start.fixed, publish, notice);
+    return CalibratorCore(
+        start.params, file_store(state_path(start.state_template, sensor)), publish, notice,
+        start.reset ? CalibratorCore::Start::kReset : CalibratorCore::Start::kResume);
+  }
+  CalibratorCore core;
+};
+
+struct CalibratorState {
+  dds::SensorTable<SensorCalibrator> sensors;
+  std::uint64_t bad_command = 0;
+  std::uint64_t written = 0;  // calibrated samples of every sensor (the --samples bound)
+
+  std::uint64_t out() const { return written; }
+  component::Counters counters() {
+    calibration::CalibratorCounters c;
+    sensors.for_each([&](const std::string&, SensorCalibrator& s) { c += s.core.counters(); });
+    component::Counters out{{"mag_in", c.mag_in},
+                            {"accel_in", c.accel_in},
+                            {"calibrated_out", c.calibrated_out},
+                            {"kept", c.kept},
+                            {"dropped", c.dropped},
+                            {"refits", c.refits},
+                            {"accepted", c.accepted},
+                            {"rejected", c.rejected},
+                            {"commands", c.commands},
+                            {"state_saves", c.state_saves},
+                            {"state_save_errors", c.state_save_errors},
+                            {"sensors", sensors.size()},
+                            {"bad_command", bad_command}};
+    dds::add_refusal_counters(c.refused, sensors.counters(), out);
+    return out;
+  }
+  // Health, detail and progress (the least covered sensor's) for the status topic.
+  void report(component::StatusReporter& status, bool final = false) {
+    Health health = sensors.size() == 0 ? HEALTH_WARNING : HEALTH_OK;
+    double progress = sensors.size() == 0 ? 0.0 : 100.0;
+    std::size_t calibrated = 0;
+    std::string detail = "waiting for samples";
+    sensors.for_each([&](const std::string&, SensorCalibrator& s) {
+      const auto& a = s.core.active();
+      if (!a || a->poor) health = HEALTH_WARNING;
+      calibrated += a ? 1 : 0;
+      if (!s.core.fixed()) progress = std::min(progress, s.core.progress().coverage_pct);
+      detail = s.core.detail();
+    });
+    if (sensors.size() > 1)
+      detail = fmt::format("{} sensors, {} calibrated", sensors.size(), calibrated);
+    status.report(final ? HEALTH_STOPPED : health, final ? "stopped; " + detail : detail, progress,
+                  counters(), final);
+  }
+};
+
+std::optional<CalibratorCommand> from_idl(CalibrationCommandKind k) {
+  switch (k) {
+    case CALIBRATION_COMMAND_START_NEW:
+      return CalibratorCommand::kStartNew;
+    case CALIBRATION_COMMAND_RESET:
+      return CalibratorCommand::kReset;
+    case CALIBRATION_COMMAND_RELOAD:
+      return CalibratorCommand::kReload;
+  }
+  return std::nullopt;
+}
+
+void subscribe(dds::Subscriptions& subs, dds::Participant& p, CalibratorState& state,
+               DataWriter& out, const component::RunBound& bound, const std::string& only) {
+  subs.add(
+      p, dds::specs::kRawAccel,
+      [&](const AccelSample& a) {
+        if (auto* s = state.sensors.get(a.sensor_id().to_string())) {
+          s->core.on_accel(dds::to_ns_checked(a.stamp()), dds::to_eigen(a.specific_force_mps2()),
+                           dds::wall_clock_ns());
+        }
+      },
+      only);
+  subs.add(p, dds::specs::kCalibrationCommand, [&](const CalibrationCommand& cmd) {
+    const auto command = from_idl(cmd.command());
+    if (!command) return void(++state.bad_command);
+    if (cmd.sensor_id().size() == 0) {
+      state.sensors.for_each(
+          [&](const std::string&, SensorCalibrator& s) { s.core.on_command(*command); });
+    } else if (auto* s = state.sensors.get(cmd.sensor_id().to_string())) {
+      s->core.on_command(*command);
+    }
+  });
+  subs.add(
+      p, dds::specs::kRawMag,
+      [&](const MagSample& m) {
+        if (bound.done(state.out()))
+          return false;  // --samples / --duration reached: leave the rest unread
+        auto* s = state.sensors.get(m.sensor_id().to_string());
+        if (s == nullptr) return true;
+        const auto r = s->core.on_mag(dds::to_ns_checked(m.stamp()), dds::to_eigen(m.field_uT()),
+                                      dds::wall_clock_ns());
+        if (r.verdict != fusion::InputVerdict::kAccepted) return true;
+        CalibratedMagSample c;
+        c.sensor_id(m.sensor_id());
+        c.stamp(m.stamp());
+        c.seq(m.seq());
+        c.flags(m.flags() | (r.calibration_seq != 0 ? 0u : SAMPLE_FLAG_UNCALIBRATED));
+        c.field_uT(dds::to_idl(r.field_uT));
+        c.calibration_sequence(r.calibration_seq);
+        out.write(&c);
+        ++state.written;
+        return true;
+      },
+      only);
 }
 
 int send_command(CalibratorConfig& cfg) {
   CalibrationCommandKind kind;
-  if (cfg.send == "start-new") kind = CALIBRATION_COMMAND_START_NEW;
-  else if (cfg.send == "reset") kind = CALIBRATION_COMMAND_RESET;
-  else if (cfg.send == "reload") kind = CALIBRATION_COMMAND_RELOAD;
+  if (cfg.send == "start-new")
+    kind = CALIBRATION_COMMAND_START_NEW;
+  else if (cfg.send == "reset")
+    kind = CALIBRATION_COMMAND_RESET;
+  else if (cfg.send == "reload")
+    kind = CALIBRATION_COMMAND_RELOAD;
   else {
     spdlog::error("--send: expected start-new, reset or reload, got '{}'", cfg.send);
     return kExitUsage;
   }
   dds::Participant p(component::participant_config(cfg.common));
-  auto& w = p.create_writer(p.topic<CalibrationCommandPubSubType>(dds::topics::kCalibrationCommand),
-                            p.writer_qos("ecompass.command.writer"));
+  const auto& spec = dds::specs::kCalibrationCommand;
+  auto& w = p.create_writer(p.topic<CalibrationCommandPubSubType>(spec.name),
+                            p.writer_qos(spec.writer_profile));
   // Wait briefly for calibrators to match, so the command is not sent into the void.
   eprosima::fastdds::dds::PublicationMatchedStatus st;
   for (int i = 0; i < 300 && !component::shutdown_requested(); ++i) {
@@ -195,7 +373,7 @@ int send_command(CalibratorConfig& cfg) {
     return kExitFailure;
   }
   CalibrationCommand c;
-  dds::assign_bounded(c.sensor_id(), cfg.common.sensor_id, "sensor_id");
+  dds::assign_bounded(c.sensor_id(), cfg.restricted ? cfg.common.sensor_id : "", "sensor_id");
   c.stamp(dds::to_stamp(dds::wall_clock_ns()));
   c.command(kind);
   w.write(&c);
@@ -204,217 +382,82 @@ int send_command(CalibratorConfig& cfg) {
   return kExitOk;
 }
 
+std::optional<CoreStart> core_start(const CalibratorConfig& cfg) {
+  CoreStart start;
+  start.params.save_period_s = cfg.save_period_s;
+  start.reset = cfg.reset;
+  start.state_template = state_template(cfg, cfg.restricted || !cfg.fixed.empty());
+  if (cfg.fixed.empty()) return start;
+  std::string error;
+  auto f = load_calibration_json(cfg.fixed, error);
+  if (!f) {
+    spdlog::error("{}", error);
+    return std::nullopt;
+  }
+  start.fixed = from_file(*f);
+  spdlog::info("fixed calibration from {} for sensor '{}' (refits off)", cfg.fixed,
+               cfg.common.sensor_id);
+  return start;
+}
+
+// The sensors whose calibration is published at once: the one served, or every saved one.
+void make_known_sensors(CalibratorState& state, const CoreStart& start, const std::string& only) {
+  if (!only.empty()) {
+    state.sensors.get(only);
+  } else if (!start.reset) {
+    for (const auto& id : saved_sensors(start.state_template)) state.sensors.get(id);
+  }
+}
+
 int run_calibrator(CalibratorConfig& cfg) {
   // --send is an operator's command, not the calibrator: it runs as the tools identity, whose
   // permissions allow publishing commands (the calibrator's only allow reading them).
   component::finalize(cfg.common, "calibrator", cfg.send.empty() ? "" : "tools");
   if (!cfg.send.empty()) return send_command(cfg);
-  const std::string& sensor = cfg.common.sensor_id;
-  if (cfg.state.empty()) cfg.state = default_state_path(sensor);
-  if (auto dir = std::filesystem::path(cfg.state).parent_path(); !dir.empty()) {
-    std::error_code ec;
-    std::filesystem::create_directories(dir, ec);
-    if (ec) {
-      spdlog::error("--state {}: cannot create directory {}: {}", cfg.state, dir.string(), ec.message());
-      return kExitFailure;
-    }
+  const auto start = core_start(cfg);
+  if (!start) return kExitFailure;
+  if (auto err = make_parent_dir(start->state_template); !err.empty()) {
+    spdlog::error("--state {}: {}", start->state_template, err);
+    return kExitFailure;
   }
+  const std::string only = cfg.restricted || start->fixed ? cfg.common.sensor_id : "";
 
-  OnlineCalibrator::Params params;
-  OnlineCalibrator calibrator(params);
-  ActiveCalibration active;
-  std::uint64_t calibration_seq = 0;
-  const bool fixed = !cfg.fixed.empty();
-  if (fixed) {
-    std::string error;
-    auto f = load_calibration_json(cfg.fixed, error);
-    if (!f) {
-      spdlog::error("{}", error);
-      return kExitFailure;
-    }
-    active = from_file(*f, sensor);
-    calibration_seq = 1;
-    spdlog::info("fixed calibration from {} (refits off)", cfg.fixed);
-  } else if (cfg.reset) {
-    spdlog::info("--reset: starting with no calibration; {} will be replaced", cfg.state);
-  } else {
-    std::string message;
-    calibrator = load_calibrator_state(cfg.state, params, message);
-    if (!message.empty()) spdlog::warn("{}", message);
-    if (calibrator.current()) {
-      // The accepted count in the state file is the calibration's sequence: it continues.
-      calibration_seq = std::max<std::uint64_t>(1, calibrator.progress().accepted);
-      active = from_online(*calibrator.current(), sensor, calibration_seq);
-      spdlog::info("resumed calibration #{} from {}", calibration_seq, cfg.state);
-    }
-  }
-
-  dds::DataCallback on_data;  // outlives the readers (declared before the participant)
+  dds::Subscriptions subs;  // outlives the readers (declared before the participant)
   dds::Participant p(component::participant_config(cfg.common));
-  const auto sample_qos = p.reader_qos("ecompass.sample.reader");
-  // Topics now, readers once the handler is bound (below; DataCallback: order).
-  auto& mag_topic = p.topic<MagSamplePubSubType>(dds::topics::kRawMag);
-  auto& accel_topic = p.topic<AccelSamplePubSubType>(dds::topics::kRawAccel);
-  auto& command_topic = p.topic<CalibrationCommandPubSubType>(dds::topics::kCalibrationCommand);
-  auto& cal_writer = p.create_writer(p.topic<MagCalibrationPubSubType>(dds::topics::kCalibrationMag),
-                                     p.writer_qos("ecompass.calibration.writer"));
-  auto& out_writer = p.create_writer(
-      p.topic<CalibratedMagSamplePubSubType>(dds::topics::kCalibratedMag),
-      p.writer_qos("ecompass.sample.writer"));
-  component::StatusReporter status(p, cfg.common.component_id, COMPONENT_CALIBRATOR, sensor);
-
-  std::uint64_t mag_in = 0, accel_in = 0, out = 0, kept = 0, dropped = 0, commands = 0,
-                saves = 0, save_errors = 0;
-  bool dirty = false;
-  auto save = [&] {
-    if (fixed) return;
-    if (auto err = save_calibrator_state(cfg.state, calibrator); !err.empty()) {
-      ++save_errors;
-      spdlog::error("{}", err);
-    } else {
-      ++saves;
-      dirty = false;
-    }
-  };
-  auto publish_calibration = [&] {
-    if (!active.valid) return;
-    cal_writer.write(&active.sample);
-    spdlog::info("calibration #{}: hard iron ({:.2f}, {:.2f}, {:.2f}) uT, field {:.2f} uT, fit error "
-                 "{:.2f}%, coverage {:.0f}%, heading sigma {:.2f} deg",
-                 active.sample.seq(), active.hard_iron.x(), active.hard_iron.y(), active.hard_iron.z(),
-                 active.sample.field_uT(), active.sample.fit_error_pct(),
-                 active.sample.coverage_pct(), active.sample.heading_uncertainty_deg());
-  };
-  publish_calibration();
-
-  // Recent accelerometer samples, to pair each magnetometer sample with gravity (dip constraint).
-  std::deque<std::pair<std::int64_t, Eigen::Vector3d>> accels;
-  auto counters = [&] {
-    const auto pr = calibrator.progress();
-    return component::Counters{{"mag_in", mag_in}, {"accel_in", accel_in}, {"calibrated_out", out},
-                               {"kept", kept}, {"dropped", dropped}, {"refits", pr.refits},
-                               {"accepted", pr.accepted}, {"rejected", pr.rejected},
-                               {"commands", commands}, {"state_saves", saves},
-                               {"state_save_errors", save_errors}};
-  };
-  auto detail = [&] {
-    const auto pr = calibrator.progress();
-    if (fixed) return std::string("fixed calibration from file");
-    std::string d = fmt::format("{} coverage {:.0f}%, {} samples", active.valid ? "calibrated," : "calibrating:",
-                                pr.coverage_pct, pr.samples);
-    if (active.valid) d += fmt::format(", heading sigma {:.2f} deg", active.sample.heading_uncertainty_deg());
-    return d;
-  };
+  const auto& cal_spec = dds::specs::kCalibrationMag;
+  const auto& out_spec = dds::specs::kCalibratedMag;
+  auto& cal_writer = p.create_writer(p.topic<MagCalibrationPubSubType>(cal_spec.name),
+                                     p.writer_qos(cal_spec.writer_profile));
+  auto& out_writer = p.create_writer(p.topic<CalibratedMagSamplePubSubType>(out_spec.name),
+                                     p.writer_qos(out_spec.writer_profile));
+  component::StatusReporter status(p, cfg.common.component_id, COMPONENT_CALIBRATOR, only);
+  CalibratorState state{dds::SensorTable<SensorCalibrator>(
+      only, cfg.max_sensors,
+      [&](const std::string& id) {
+        spdlog::info("calibrating sensor '{}' (state {})", id,
+                     start->fixed ? "not saved" : state_path(start->state_template, id));
+        return std::make_unique<SensorCalibrator>(id, *start, Writers{&cal_writer, &out_writer});
+      },
+      file_safe_id)};
+  make_known_sensors(state, *start, only);
 
   component::RunBound bound(cfg.common);
-  auto last_save = std::chrono::steady_clock::now();
-  // Samples are corrected and re-published in Fast DDS's receive thread as they arrive (no
-  // thread hand-off per sample); this thread saves the state and reports status.
-  // Only the reader that has data is read (see DataCallback: lock order).
-  auto take_samples = [&](eprosima::fastdds::dds::DataReader& r) {
-    if (bound.done(out)) return;  // --samples / --duration reached: leave the rest unread
-    const eprosima::fastdds::dds::TopicDescription* topic = r.get_topicdescription();
-    eprosima::fastdds::dds::SampleInfo info;
-    AccelSample a;
-    while (topic == &accel_topic && r.take_next_sample(&a, &info) == ReturnCode_t::RETCODE_OK) {
-      if (!info.valid_data || a.sensor_id().to_string() != sensor) continue;
-      ++accel_in;
-      accels.emplace_back(dds::to_ns(a.stamp()), dds::to_eigen(a.specific_force_mps2()));
-      if (accels.size() > 64) accels.pop_front();
-    }
-    CalibrationCommand cmd;
-    while (topic == &command_topic && r.take_next_sample(&cmd, &info) == ReturnCode_t::RETCODE_OK) {
-      if (!info.valid_data) continue;
-      if (cmd.sensor_id().size() != 0 && cmd.sensor_id().to_string() != sensor) continue;
-      ++commands;
-      if (fixed) {
-        spdlog::warn("command ignored: running with a fixed calibration");
-        continue;
-      }
-      if (cmd.command() == CALIBRATION_COMMAND_RESET) {
-        calibrator.reset();
-        active = {};
-        spdlog::info("command: reset (no calibration)");
-      } else if (cmd.command() == CALIBRATION_COMMAND_START_NEW) {
-        // Keep using the current calibration until a new one is accepted.
-        auto keep = calibrator.current();
-        calibrator = OnlineCalibrator(params);
-        spdlog::info("command: start a new calibration{}", keep ? " (current one stays until replaced)" : "");
-      } else {
-        std::string message;
-        calibrator = load_calibrator_state(cfg.state, params, message);
-        if (!message.empty()) spdlog::warn("{}", message);
-        if (calibrator.current()) {
-          active = from_online(*calibrator.current(), sensor, ++calibration_seq);
-          publish_calibration();
-        }
-        spdlog::info("command: reloaded {}", cfg.state);
-      }
-      dirty = true;
-      save();
-    }
-    MagSample m;
-    while (topic == &mag_topic && r.take_next_sample(&m, &info) == ReturnCode_t::RETCODE_OK) {
-      if (!info.valid_data || m.sensor_id().to_string() != sensor) continue;
-      ++mag_in;
-      const std::int64_t t = dds::to_ns(m.stamp());
-      const Eigen::Vector3d raw = dds::to_eigen(m.field_uT());
-      if (!fixed) {
-        const Eigen::Vector3d* accel = nullptr;
-        for (auto it = accels.rbegin(); it != accels.rend(); ++it) {
-          if (std::abs(it->first - t) <= static_cast<std::int64_t>(cfg.accel_pairing_s * 1e9)) {
-            accel = &it->second;
-            break;
-          }
-        }
-        const auto ev = calibrator.update(t, raw, accel);
-        if (ev == OnlineCalibrator::Event::kDropped) ++dropped;
-        else ++kept, dirty = true;
-        if (ev == OnlineCalibrator::Event::kAccepted && calibrator.current()) {
-          active = from_online(*calibrator.current(), sensor, ++calibration_seq);
-          publish_calibration();
-          save();
-        }
-      }
-      CalibratedMagSample c;
-      c.sensor_id(m.sensor_id());
-      c.stamp(m.stamp());
-      c.seq(m.seq());
-      c.flags(m.flags() | (active.valid ? 0u : SAMPLE_FLAG_UNCALIBRATED));
-      c.field_uT(dds::to_idl(active.valid ? active.apply(raw) : raw));
-      c.calibration_sequence(active.valid ? active.sample.seq() : 0);
-      out_writer.write(&c);
-      ++out;
-      if (bound.done(out)) break;
-    }
-  };
-  auto binding = on_data.bind(take_samples);
-  p.create_reader(mag_topic, sample_qos, on_data);
-  p.create_reader(accel_topic, sample_qos, on_data);
-  p.create_reader(command_topic, p.reader_qos("ecompass.command.reader"), on_data);
-
+  auto binding = subs.bind();
+  subscribe(subs, p, state, out_writer, bound, only);
   for (;;) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    // No reader call under this lock: the receive thread holds a reader's lock while it waits
-    // for ours.
-    std::lock_guard<std::mutex> lock(on_data.mutex());
-    if (bound.done(out)) break;
-    if (dirty && std::chrono::steady_clock::now() - last_save > std::chrono::duration<double>(cfg.save_period_s)) {
-      save();
-      last_save = std::chrono::steady_clock::now();
-    }
-    if (!status.due()) continue;  // progress() bins the whole buffer: only when reporting
-    const auto pr = calibrator.progress();
-    status.report(active.valid ? (active.sample.quality() == QUALITY_POOR ? HEALTH_WARNING : HEALTH_OK)
-                               : HEALTH_WARNING,
-                  detail(), fixed ? 100.0 : pr.coverage_pct, counters());
+    std::lock_guard<std::mutex> lock(subs.mutex());  // no reader call under it (data_callback.hpp)
+    if (bound.done(state.out())) break;
+    state.sensors.for_each([](const std::string&, SensorCalibrator& s) { s.core.save_if_due(); });
+    if (status.due()) state.report(status);
   }
   binding.unbind();  // the receive thread must be free while the writers wait for acknowledgments
-  if (dirty) save();  // flush state on SIGINT/SIGTERM
+  state.sensors.for_each(
+      [](const std::string&, SensorCalibrator& s) { s.core.flush(); });  // SIGINT/SIGTERM
   out_writer.wait_for_acknowledgments(eprosima::fastrtps::Duration_t(5, 0));
   cal_writer.wait_for_acknowledgments(eprosima::fastrtps::Duration_t(2, 0));
-  status.report(HEALTH_STOPPED, "stopped; " + detail(), calibrator.progress().coverage_pct, counters(), true);
-  spdlog::info("stopped: {} samples in, {} out, state {}", mag_in, out, fixed ? "not saved (fixed)" : cfg.state);
+  state.report(status, true);
+  spdlog::info("stopped: {} sensors, {} samples out", state.sensors.size(), state.out());
   return kExitOk;
 }
 
@@ -424,14 +467,34 @@ void add_calibrator_command(CLI::App& app, Command& command) {
   auto cfg = std::make_shared<CalibratorConfig>();
   auto* sub = app.add_subcommand("calibrator", "Online hard/soft-iron calibration over DDS");
   component::add_common_options(*sub, cfg->common);
-  sub->add_option("--state", cfg->state, "State file (default $XDG_STATE_HOME/ecompass/calibrator-<sensor>.json)");
-  sub->add_option("--calibration", cfg->fixed, "Use this fixed calibration JSON (from `ecompass calibrate`); no refits");
-  sub->add_flag("--reset", cfg->reset, "Start with no calibration (ignore and replace the saved state)");
-  sub->add_option("--send", cfg->send, "Send a command to running calibrators and exit: start-new|reset|reload");
-  sub->add_option("--save-period", cfg->save_period_s, "Save the state at least this often while it changes, s")
+  auto* sensor = sub->get_option("--sensor-id");
+  sensor->description("Calibrate only this sensor module (default: every module on the domain)");
+  sub->add_option("--state", cfg->state,
+                  "State file; {sensor} is replaced by the sensor id (default "
+                  "$XDG_STATE_HOME/ecompass/calibrator-{sensor}.json)");
+  sub->add_option(
+      "--calibration", cfg->fixed,
+      "Use this fixed calibration JSON (from `ecompass calibrate`) for --sensor-id; no refits");
+  sub->add_flag("--reset", cfg->reset,
+                "Start with no calibration (ignore and replace the saved state)");
+  sub->add_option("--send", cfg->send,
+                  "Send a command to running calibrators (every sensor, or --sensor-id) and exit: "
+                  "start-new|reset|reload");
+  sub->add_option("--save-period", cfg->save_period_s,
+                  "Save the state at least this often while it changes, s")
       ->check(component::finite_in(0.01, 86400, "s"))
       ->capture_default_str();
-  sub->callback([cfg, &command] { command.run = [cfg] { return run_calibrator(*cfg); }; });
+  sub->add_option("--max-sensors", cfg->max_sensors,
+                  "Serve at most this many sensor modules (others are counted)")
+      ->check(component::integer_in(1, 4096))
+      ->capture_default_str();
+  sub->callback([cfg, sensor, &command] {
+    // Whether --sensor-id was given is known once a --config file was applied (after parsing).
+    command.run = [cfg, sensor] {
+      cfg->restricted = sensor->count() > 0;
+      return run_calibrator(*cfg);
+    };
+  });
 }
 
 }  // namespace ecompass::cli

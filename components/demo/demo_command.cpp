@@ -3,7 +3,6 @@
 // `ecompass calibrator`, `ecompass fusion`, and this process as a subscriber showing live in the
 // terminal: calibration progress, then heading, pitch and roll against the simulator's truth.
 // Ctrl-C stops all of it cleanly (every child gets SIGINT and flushes its state).
-#include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <spdlog/spdlog.h>
 
 #include <csignal>
@@ -22,6 +21,7 @@
 #include "ecompass/component/option_checks.hpp"
 #include "ecompass/component/shutdown.hpp"
 #include "ecompass/dds/participant.hpp"
+#include "ecompass/dds/subscription.hpp"
 #include "ecompass/dds/time.hpp"
 #include "ecompass/dds/topics.hpp"
 #include "ecompass/sim/sample_generator.hpp"
@@ -62,6 +62,120 @@ std::string self_exe() {
   return ec ? std::string("ecompass") : p.string();
 }
 
+// What the demo shows, updated by the subscription handlers (under their mutex).
+struct DemoView {
+  std::string sensor;
+  std::int64_t t0 = 0;
+  const sim::SampleGenerator* truth = nullptr;
+  MagCalibration cal{};
+  bool have_cal = false;
+  Heading h{};
+  bool have_heading = false;
+  std::map<std::string, ComponentStatus> statuses;
+  double err_sq = 0;
+  std::uint64_t err_n = 0, headings = 0;
+
+  void on_heading(const Heading& hs) {
+    if (hs.sensor_id().to_string() != sensor) return;
+    h = hs;
+    have_heading = true;
+    ++headings;
+    if (truth && have_cal && !(h.status_flags() & (HEADING_FLAG_INITIALIZING | HEADING_FLAG_STALE_INPUT))) {
+      const double e = wrap180(h.magnetic_heading_deg() - truth->truth((dds::to_ns(h.stamp()) - t0) * 1e-9).magnetic_heading_deg);
+      err_sq += e * e;
+      ++err_n;
+    }
+  }
+  double rms() const { return err_n ? std::sqrt(err_sq / static_cast<double>(err_n)) : std::nan(""); }
+
+  std::string calibration_line() const {
+    double progress = std::nan("");
+    for (const auto& [id, st] : statuses) {
+      if (st.kind() == COMPONENT_CALIBRATOR) progress = st.progress_pct();
+    }
+    if (!have_cal) {
+      return fmt::format("calibration: collecting, coverage {:5.1f}%  (tumble the module)",
+                         std::isnan(progress) ? 0.0 : progress);
+    }
+    return fmt::format("calibration #{}: {} fit, hard iron ({:.1f}, {:.1f}, {:.1f}) uT, "
+                       "field {:.1f} uT, fit error {:.2f}%, heading sigma {:.2f} deg",
+                       cal.seq(), tools::model_name(cal.model()), cal.hard_iron_uT().x(), cal.hard_iron_uT().y(),
+                       cal.hard_iron_uT().z(), cal.field_uT(), cal.fit_error_pct(), cal.heading_uncertainty_deg());
+  }
+  std::string heading_line() const {
+    if (!have_heading) return "heading: waiting for the fusion component...";
+    std::string vs;
+    if (truth) {
+      const auto t = truth->truth((dds::to_ns(h.stamp()) - t0) * 1e-9);
+      vs = fmt::format("  truth {:6.1f} / {:5.1f} / {:6.1f}  error {:+6.2f} deg  (RMS since calibrated {:.2f})",
+                       t.magnetic_heading_deg, t.pitch_deg, t.roll_deg,
+                       wrap180(h.magnetic_heading_deg() - t.magnetic_heading_deg), rms());
+    }
+    return fmt::format("heading {:6.1f} deg +-{:4.2f}  pitch {:5.1f}  roll {:6.1f}  [{}] {}{}", h.magnetic_heading_deg(),
+                       h.heading_sigma_deg(), h.pitch_deg(), h.roll_deg(), tools::filter_name(h.filter()),
+                       tools::heading_flags_text(h.status_flags()), vs);
+  }
+  std::vector<std::string> lines() const {
+    std::vector<std::string> out{calibration_line(), heading_line()};
+    for (const auto& [id, st] : statuses) {
+      out.push_back(fmt::format("  {:<12} {:<8} {}", tools::health_name(st.health()), id.substr(0, id.find('-')),
+                                st.detail().to_string()));
+    }
+    return out;
+  }
+};
+
+std::vector<std::unique_ptr<DemoChild>> start_children(const DemoConfig& cfg, const std::string& dir, std::int64_t t0) {
+  const std::string exe = self_exe();
+  auto base = [&](const char* sub) {
+    std::vector<std::string> a{exe, sub, "--sensor-id", cfg.common.sensor_id, "--log-level", "info",
+                               "--domain", std::to_string(cfg.common.domain), "--loopback"};
+    // Each child takes its own identity (reader, calibrator, fusion) from the same material.
+    if (!cfg.common.security.empty()) a.insert(a.end(), {"--security", cfg.common.security});
+    return a;
+  };
+  std::vector<std::unique_ptr<DemoChild>> children;
+  auto a = base("calibrator");
+  a.insert(a.end(), {"--state", dir + "/calibrator.json", "--reset"});
+  children.push_back(std::make_unique<DemoChild>("calibrator", a, dir + "/calibrator.log"));
+  auto f = base("fusion");
+  f.insert(f.end(), {"--filter", cfg.filter});
+  children.push_back(std::make_unique<DemoChild>("fusion", f, dir + "/fusion.log"));
+  auto r = base("reader");
+  if (cfg.can.empty()) {
+    r.insert(r.end(), {"--sim", "demo", "--sim-duration", std::to_string(cfg.sim_duration), "--seed",
+                       std::to_string(cfg.seed), "--sim-start", fmt::format("{:.9f}", t0 * 1e-9)});
+  } else {
+    r.insert(r.end(), {"--can", cfg.can});
+  }
+  children.push_back(std::make_unique<DemoChild>("reader", r, dir + "/reader.log"));
+  return children;
+}
+
+// True once the reader has ended; a calibrator or fusion that ended stops the demo.
+bool check_children(std::vector<std::unique_ptr<DemoChild>>& children) {
+  bool reader_done = false;
+  for (auto& ch : children) {
+    if (ch->process.running()) continue;
+    if (ch->name == "reader") {
+      reader_done = true;
+      continue;
+    }
+    std::fprintf(stderr, "\n%s exited with status %d; see %s\n", ch->name.c_str(), ch->process.status().value_or(-1),
+                 ch->log.c_str());
+    component::request_shutdown();
+  }
+  return reader_done;
+}
+
+void draw(const std::vector<std::string>& lines, bool plain, int& lines_drawn) {
+  if (!plain && lines_drawn > 0) std::printf("\033[%dA", lines_drawn);  // redraw in place
+  for (const auto& l : lines) std::printf(plain ? "%s\n" : "\033[2K%s\n", l.c_str());
+  if (plain) std::printf("\n");
+  lines_drawn = static_cast<int>(lines.size());
+  std::fflush(stdout);
+}
+
 int run_demo(DemoConfig& cfg) {
   component::finalize(cfg.common, "demo");
   // Everything stays on this host: loopback UDP and shared memory only.
@@ -69,12 +183,10 @@ int run_demo(DemoConfig& cfg) {
   setenv("ECOMPASS_LOOPBACK", "1", 1);
   setenv("ECOMPASS_DOMAIN", std::to_string(cfg.common.domain).c_str(), 1);
   cfg.common.loopback = true;
-  const std::string exe = self_exe();
   const std::string dir = (std::filesystem::temp_directory_path() /
                            ("ecompass-demo-" + std::to_string(getpid()))).string();
   std::filesystem::create_directories(dir);
   const std::int64_t t0 = dds::wall_clock_ns() + 3'000'000'000LL;  // give discovery 3 s
-  const std::string& sensor = cfg.common.sensor_id;
 
   // The simulator's truth, evaluated here from the same parameters as the reader's.
   std::optional<sim::SampleGenerator> truth;
@@ -86,143 +198,40 @@ int run_demo(DemoConfig& cfg) {
     sp.start_ns = t0;
     truth.emplace(sp);
   }
-
+  DemoView view;
+  view.sensor = cfg.common.sensor_id;
+  view.t0 = t0;
+  view.truth = truth ? &*truth : nullptr;
+  dds::Subscriptions subs;
   dds::Participant p(component::participant_config(cfg.common));
-  auto& heading_reader = p.create_reader(p.topic<HeadingPubSubType>(dds::topics::kHeading),
-                                         p.reader_qos("ecompass.heading.reader"));
-  auto& cal_reader = p.create_reader(p.topic<MagCalibrationPubSubType>(dds::topics::kCalibrationMag),
-                                     p.reader_qos("ecompass.calibration.reader"));
-  auto& status_reader = p.create_reader(p.topic<ComponentStatusPubSubType>(dds::topics::kStatus),
-                                        p.reader_qos("ecompass.status.reader"));
+  auto binding = subs.bind();
+  subs.add(p, dds::specs::kHeading, [&](const Heading& h) { view.on_heading(h); });
+  subs.add(p, dds::specs::kCalibrationMag, [&](const MagCalibration& c) {
+    if (c.sensor_id().to_string() == view.sensor) view.cal = c, view.have_cal = true;
+  });
+  subs.add(p, dds::specs::kStatus, [&](const ComponentStatus& s) { view.statuses[s.component_id().to_string()] = s; });
 
-  std::vector<std::unique_ptr<DemoChild>> children;
-  auto base = [&](const char* sub) {
-    std::vector<std::string> a{exe, sub, "--sensor-id", sensor, "--log-level", "info",
-                               "--domain", std::to_string(cfg.common.domain), "--loopback"};
-    // Each child takes its own identity (reader, calibrator, fusion) from the same material.
-    if (!cfg.common.security.empty()) a.insert(a.end(), {"--security", cfg.common.security});
-    return a;
-  };
-  {
-    auto a = base("calibrator");
-    a.insert(a.end(), {"--state", dir + "/calibrator.json", "--reset"});
-    children.push_back(std::make_unique<DemoChild>("calibrator", a, dir + "/calibrator.log"));
-    auto f = base("fusion");
-    f.insert(f.end(), {"--filter", cfg.filter});
-    children.push_back(std::make_unique<DemoChild>("fusion", f, dir + "/fusion.log"));
-    auto r = base("reader");
-    if (cfg.can.empty()) {
-      r.insert(r.end(), {"--sim", "demo", "--sim-duration", std::to_string(cfg.sim_duration),
-                         "--seed", std::to_string(cfg.seed), "--sim-start",
-                         fmt::format("{:.9f}", t0 * 1e-9)});
-    } else {
-      r.insert(r.end(), {"--can", cfg.can});
-    }
-    children.push_back(std::make_unique<DemoChild>("reader", r, dir + "/reader.log"));
-  }
+  auto children = start_children(cfg, dir, t0);
   std::printf("eCompass demo: %s -> calibrator -> fusion, separate processes on loopback "
               "(domain %d). Logs in %s. Ctrl-C stops.\n",
               cfg.can.empty() ? "simulated module (calibration tumble, then a drive)" : cfg.can.c_str(),
               cfg.common.domain, dir.c_str());
-
-  MagCalibration cal{};
-  bool have_cal = false;
-  Heading h{};
-  bool have_heading = false;
-  std::map<std::string, ComponentStatus> statuses;
-  double err_sq = 0;
-  std::uint64_t err_n = 0, headings = 0;
   component::RunBound bound(cfg.common);
-  auto last_draw = std::chrono::steady_clock::now();
-  bool reader_done = false;
   int lines_drawn = 0;
-  while (!bound.done(0)) {
-    heading_reader.wait_for_unread_message(eprosima::fastrtps::Duration_t(0, 50000000));
-    eprosima::fastdds::dds::SampleInfo info;
-    Heading hs;
-    while (heading_reader.take_next_sample(&hs, &info) == ReturnCode_t::RETCODE_OK) {
-      if (!info.valid_data || hs.sensor_id().to_string() != sensor) continue;
-      h = hs;
-      have_heading = true;
-      ++headings;
-      if (truth && have_cal && !(h.status_flags() & (HEADING_FLAG_INITIALIZING | HEADING_FLAG_STALE_INPUT))) {
-        const auto t = truth->truth((dds::to_ns(h.stamp()) - t0) * 1e-9);
-        const double e = wrap180(h.magnetic_heading_deg() - t.magnetic_heading_deg);
-        err_sq += e * e;
-        ++err_n;
-      }
-    }
-    MagCalibration c;
-    while (cal_reader.take_next_sample(&c, &info) == ReturnCode_t::RETCODE_OK) {
-      if (info.valid_data && c.sensor_id().to_string() == sensor) cal = c, have_cal = true;
-    }
-    ComponentStatus s;
-    while (status_reader.take_next_sample(&s, &info) == ReturnCode_t::RETCODE_OK) {
-      if (info.valid_data) statuses[s.component_id().to_string()] = s;
-    }
-    for (auto& ch : children) {
-      if (!ch->process.running() && ch->name == "reader") reader_done = true;
-      if (!ch->process.running() && ch->name != "reader") {
-        std::fprintf(stderr, "\n%s exited with status %d; see %s\n", ch->name.c_str(),
-                     ch->process.status().value_or(-1), ch->log.c_str());
-        component::request_shutdown();
-      }
-    }
-    const auto now = std::chrono::steady_clock::now();
-    if (now - last_draw < std::chrono::milliseconds(cfg.plain ? 1000 : 200)) {
-      if (reader_done) break;
-      continue;
-    }
-    last_draw = now;
-    std::vector<std::string> lines;
-    double progress = std::nan("");
-    for (const auto& [id, st] : statuses) {
-      if (st.kind() == COMPONENT_CALIBRATOR) progress = st.progress_pct();
-    }
-    if (!have_cal) {
-      lines.push_back(fmt::format("calibration: collecting, coverage {:5.1f}%  (tumble the module)",
-                                  std::isnan(progress) ? 0.0 : progress));
-    } else {
-      lines.push_back(fmt::format("calibration #{}: {} fit, hard iron ({:.1f}, {:.1f}, {:.1f}) uT, "
-                                  "field {:.1f} uT, fit error {:.2f}%, heading sigma {:.2f} deg",
-                                  cal.seq(), tools::model_name(cal.model()), cal.hard_iron_uT().x(),
-                                  cal.hard_iron_uT().y(), cal.hard_iron_uT().z(), cal.field_uT(),
-                                  cal.fit_error_pct(), cal.heading_uncertainty_deg()));
-    }
-    if (have_heading) {
-      std::string vs;
-      if (truth) {
-        const auto t = truth->truth((dds::to_ns(h.stamp()) - t0) * 1e-9);
-        vs = fmt::format("  truth {:6.1f} / {:5.1f} / {:6.1f}  error {:+6.2f} deg  (RMS since calibrated {:.2f})",
-                         t.magnetic_heading_deg, t.pitch_deg, t.roll_deg,
-                         wrap180(h.magnetic_heading_deg() - t.magnetic_heading_deg),
-                         err_n ? std::sqrt(err_sq / static_cast<double>(err_n)) : std::nan(""));
-      }
-      lines.push_back(fmt::format("heading {:6.1f} deg +-{:4.2f}  pitch {:5.1f}  roll {:6.1f}  [{}] {}{}",
-                                  h.magnetic_heading_deg(), h.heading_sigma_deg(), h.pitch_deg(),
-                                  h.roll_deg(), tools::filter_name(h.filter()),
-                                  tools::heading_flags_text(h.status_flags()), vs));
-    } else {
-      lines.push_back("heading: waiting for the fusion component...");
-    }
-    for (const auto& [id, st] : statuses) {
-      lines.push_back(fmt::format("  {:<12} {:<8} {}", tools::health_name(st.health()),
-                                  id.substr(0, id.find('-')), st.detail().to_string()));
-    }
-    if (!cfg.plain && lines_drawn > 0) std::printf("\033[%dA", lines_drawn);  // redraw in place
-    for (const auto& l : lines) std::printf(cfg.plain ? "%s\n" : "\033[2K%s\n", l.c_str());
-    if (cfg.plain) std::printf("\n");
-    lines_drawn = static_cast<int>(lines.size());
-    std::fflush(stdout);
-    if (reader_done) break;
+  for (bool reader_done = false; !bound.done(0) && !reader_done;) {
+    component::wait_for_shutdown(std::chrono::milliseconds(cfg.plain ? 1000 : 200));
+    reader_done = check_children(children);
+    std::lock_guard<std::mutex> lock(subs.mutex());
+    draw(view.lines(), cfg.plain, lines_drawn);
   }
+  binding.unbind();
   // SIGINT, as Ctrl-C in a terminal would send: each component flushes its state and stops.
   for (auto it = children.rbegin(); it != children.rend(); ++it) (*it)->process.stop(std::chrono::seconds(5), SIGINT);
-  std::printf("\ndemo finished: %llu headings received", static_cast<unsigned long long>(headings));
-  if (err_n) std::printf(", heading RMS error against the truth after calibration %.2f deg (%llu samples)",
-                         std::sqrt(err_sq / err_n), static_cast<unsigned long long>(err_n));
+  std::printf("\ndemo finished: %llu headings received", static_cast<unsigned long long>(view.headings));
+  if (view.err_n) std::printf(", heading RMS error against the truth after calibration %.2f deg (%llu samples)",
+                              view.rms(), static_cast<unsigned long long>(view.err_n));
   std::printf("\n");
-  return headings > 0 ? kExitOk : kExitFailure;
+  return view.headings > 0 ? kExitOk : kExitFailure;
 }
 
 }  // namespace

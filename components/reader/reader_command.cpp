@@ -171,36 +171,31 @@ void add_decoder_counters(const transport::DecoderCounters& d, component::Counte
   c.emplace_back("out_of_range", d.out_of_range);
 }
 
-int run_reader(ReaderConfig& cfg) {
-  component::finalize(cfg.common, "reader");
-  const int sources = !cfg.can.empty() + !cfg.candump.empty() + !cfg.sim.empty();
-  if (sources != 1) {
-    spdlog::error("give exactly one source: --can IFACE, --candump FILE or --sim SCENARIO");
-    return kExitUsage;
-  }
+// The DBC, the mapping and the decoder made of them; null (logged) when one is unusable.
+std::optional<transport::SampleDecoder> load_decoder(ReaderConfig& cfg) {
   if (cfg.dbc.empty()) cfg.dbc = sim::reference_dbc_path(cfg.fd);
   if (cfg.mapping.empty()) cfg.mapping = sim::reference_mapping_path(cfg.fd);
-
   auto dbc = transport::load_dbc(cfg.dbc, transport::DbcParseOptions{cfg.strict_dbc});
   if (!dbc.database) {
     spdlog::error("{}", dbc.error);
-    return kExitFailure;
+    return std::nullopt;
   }
   for (const auto& w : dbc.database->skipped_warnings()) spdlog::warn("{}", w);
   auto mapping = transport::load_mapping(cfg.mapping);
   if (!mapping.mapping) {
     spdlog::error("{}", mapping.error);
-    return kExitFailure;
+    return std::nullopt;
   }
   auto created = transport::SampleDecoder::create(*dbc.database, *mapping.mapping);
-  if (!created.decoder) {
-    spdlog::error("{} with {}: {}", cfg.mapping, cfg.dbc, created.error);
-    return kExitFailure;
-  }
-  transport::SampleDecoder& decoder = *created.decoder;
+  if (!created.decoder) spdlog::error("{} with {}: {}", cfg.mapping, cfg.dbc, created.error);
+  return std::move(created.decoder);
+}
 
+// The one frame source the options name; null with `exit_code` set when unusable.
+std::unique_ptr<reader::FrameSource> open_source(const ReaderConfig& cfg, int& exit_code) {
   std::string error;
   std::unique_ptr<reader::FrameSource> source;
+  exit_code = kExitFailure;
   if (!cfg.can.empty()) {
     source = reader::open_can_source({cfg.can, cfg.filter, true}, error);
   } else if (!cfg.candump.empty()) {
@@ -212,7 +207,8 @@ int run_reader(ReaderConfig& cfg) {
       std::string names;
       for (const auto& n : sim::scenario_names()) names += " " + n;
       spdlog::error("--sim: unknown scenario '{}'; known:{}", cfg.sim, names);
-      return kExitUsage;
+      exit_code = kExitUsage;
+      return nullptr;
     }
     so.params.trajectory.scenario = *scenario;
     so.params.trajectory.duration_s = cfg.sim_duration;
@@ -226,10 +222,38 @@ int run_reader(ReaderConfig& cfg) {
     so.speed = cfg.speed;
     source = reader::open_sim_source(so, error);
   }
-  if (!source) {
-    spdlog::error("cannot open the frame source: {}", error);
-    return kExitFailure;
+  if (!source) spdlog::error("cannot open the frame source: {}", error);
+  return source;
+}
+
+// Health and detail from the source's last status, the bus state and the decoder's rejections.
+std::pair<Health, std::string> reader_health(reader::SourceStatus st, transport::BusState bs,
+                                             const transport::SampleDecoder& decoder,
+                                             const reader::FrameSource& source) {
+  if (st == reader::SourceStatus::kInterfaceDown || bs == transport::BusState::kBusOff ||
+      bs == transport::BusState::kInterfaceDown) {
+    return {HEALTH_ERROR, std::string("bus ") + transport::to_string(bs)};
   }
+  if (bs == transport::BusState::kErrorPassive || bs == transport::BusState::kErrorWarning ||
+      decoder.counters().rejected() > 0) {
+    return {HEALTH_WARNING, std::string("bus ") + transport::to_string(bs) + ", rejected frames " +
+                                std::to_string(decoder.counters().rejected())};
+  }
+  return {HEALTH_OK, std::string("reading ") + source.describe()};
+}
+
+int run_reader(ReaderConfig& cfg) {
+  component::finalize(cfg.common, "reader");
+  const int sources = !cfg.can.empty() + !cfg.candump.empty() + !cfg.sim.empty();
+  if (sources != 1) {
+    spdlog::error("give exactly one source: --can IFACE, --candump FILE or --sim SCENARIO");
+    return kExitUsage;
+  }
+  auto decoder = load_decoder(cfg);
+  if (!decoder) return kExitFailure;
+  int exit_code = kExitOk;
+  auto source = open_source(cfg, exit_code);
+  if (!source) return exit_code;
 
   dds::Participant participant(component::participant_config(cfg.common));
   RawPublisher publisher(participant, cfg.common.sensor_id, source->simulated());
@@ -245,11 +269,9 @@ int run_reader(ReaderConfig& cfg) {
 
   transport::BusStateTracker bus;
   std::uint64_t bus_events = 0;
-  std::string state_detail = "running";
-  Health health = HEALTH_OK;
   auto counters = [&] {
     component::Counters c;
-    add_decoder_counters(decoder.counters(), c);
+    add_decoder_counters(decoder->counters(), c);
     publisher.add_counters(c);
     c.emplace_back("bus_events", bus_events);
     source->add_counters(c);
@@ -260,6 +282,7 @@ int run_reader(ReaderConfig& cfg) {
   std::vector<transport::CanFrame> frames;
   std::vector<transport::BusEvent> events;
   std::vector<transport::SensorSample> samples;
+  std::string error;
   bool ended = false;
   while (!bound.done(publisher.total())) {
     frames.clear();
@@ -272,32 +295,17 @@ int run_reader(ReaderConfig& cfg) {
     }
     for (const auto& f : frames) {
       samples.clear();
-      decoder.decode(f, samples);
+      decoder->decode(f, samples);
       for (const auto& s : samples) publisher.publish(s);
     }
-    if (st == reader::SourceStatus::kEnd) {
-      ended = true;
-      break;
-    }
+    if ((ended = st == reader::SourceStatus::kEnd)) break;
     if (st == reader::SourceStatus::kError) spdlog::warn("source: {}", error);
-    const auto bs = bus.state();
-    if (st == reader::SourceStatus::kInterfaceDown || bs == transport::BusState::kBusOff ||
-        bs == transport::BusState::kInterfaceDown) {
-      health = HEALTH_ERROR;
-      state_detail = std::string("bus ") + transport::to_string(bs);
-    } else if (bs == transport::BusState::kErrorPassive || bs == transport::BusState::kErrorWarning ||
-               decoder.counters().rejected() > 0) {
-      health = HEALTH_WARNING;
-      state_detail = std::string("bus ") + transport::to_string(bs) + ", rejected frames " +
-                     std::to_string(decoder.counters().rejected());
-    } else {
-      health = HEALTH_OK;
-      state_detail = std::string("reading ") + source->describe();
-    }
-    if (status.due()) status.report(health, state_detail, std::numeric_limits<double>::quiet_NaN(), counters());
+    if (!status.due()) continue;
+    const auto [health, detail] = reader_health(st, bus.state(), *decoder, *source);
+    status.report(health, detail, std::numeric_limits<double>::quiet_NaN(), counters());
   }
   publisher.flush();
-  const auto d = decoder.counters();
+  const auto d = decoder->counters();
   spdlog::info("{}: {} frames, {} samples published, {} rejected, {} unknown ids", ended ? "end of input" : "stopped",
                d.frames, publisher.total(), d.rejected(), d.unknown_id);
   status.report(HEALTH_STOPPED, ended ? "end of input" : "stopped", std::numeric_limits<double>::quiet_NaN(),

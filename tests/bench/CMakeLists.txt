@@ -18,3 +18,8 @@ add_executable(bench_pipeline bench_pipeline.cpp)
 target_link_libraries(bench_pipeline PRIVATE ecompass_dds ecompass_cli_support ecompass_warnings)
 target_compile_definitions(bench_pipeline PRIVATE ECOMPASS_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
 add_dependencies(bench_pipeline ecompass)
+# components (issue 12): N modules at 200 Hz through one calibrator and one fusion.
+add_executable(bench_scale bench_scale.cpp)
+target_link_libraries(bench_scale PRIVATE ecompass_dds ecompass_cli_support ecompass_warnings)
+target_compile_definitions(bench_scale PRIVATE ECOMPASS_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+add_dependencies(bench_scale ecompass)

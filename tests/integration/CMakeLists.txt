@@ -25,3 +25,7 @@ add_dependencies(config_test ecompass)
 # kill -9 and restart of each component under load, 20 rounds each (issue 14, faults).
 ecompass_add_test(fault_test DDS SOURCES fault_test.cpp LIBS ecompass_test_support ecompass_idl TIMEOUT 900)
 add_dependencies(fault_test ecompass)
+
+ecompass_add_test(many_modules_test DDS SOURCES many_modules_test.cpp LIBS ecompass_test_support ecompass_dds
+  TIMEOUT 300)
+add_dependencies(many_modules_test ecompass)

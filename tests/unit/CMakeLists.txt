@@ -46,3 +46,9 @@ add_dependencies(yaml_config_test ecompass)  # runs build/bin/ecompass COMPONENT
 # offline commands under hostile input (issue 14): time rules, option ranges, outputs on error
 ecompass_add_test(cli_input_test SOURCES cli_input_test.cpp LIBS ecompass_test_support ecompass_cli_support)
 add_dependencies(cli_input_test ecompass)  # runs build/bin/ecompass fuse/sim/decode
+# component cores (issue 12): DDS-free, what the live components do per sensor
+ecompass_add_test(fusion_core_test SOURCES fusion_core_test.cpp LIBS ecompass_fusion_core LABELS fusion)
+ecompass_add_test(calibrator_core_test SOURCES calibrator_core_test.cpp LIBS ecompass_calibrator_core
+  ecompass_calibration_io
+  LABELS calibration)
+ecompass_add_test(sensor_filter_test SOURCES sensor_filter_test.cpp LIBS ecompass_dds)

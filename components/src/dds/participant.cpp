@@ -2,6 +2,8 @@
 
 #include <tinyxml2.h>
 
+#include "ecompass/dds/sensor_filter.hpp"
+
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
@@ -71,6 +73,14 @@ void choose_transports(DomainParticipantQos& qos, bool loopback_only, bool share
   eprosima::fastrtps::rtps::IPLocator::setIPv4(peer, 127, 0, 0, 1);
   qos.wire_protocol().builtin.initialPeersList.clear();
   qos.wire_protocol().builtin.initialPeersList.push_back(peer);
+}
+
+// The topic's own name; for a content-filtered one, the name of the topic it filters.
+std::string topic_name(const eprosima::fastdds::dds::TopicDescription& topic) {
+  if (const auto* f = dynamic_cast<const eprosima::fastdds::dds::ContentFilteredTopic*>(&topic)) {
+    return f->get_related_topic()->get_name();
+  }
+  return topic.get_name();
 }
 
 }  // namespace
@@ -171,6 +181,8 @@ Participant::Participant(ParticipantConfig config) : config_(std::move(config)) 
                               "-CAfile ca.pem -text; the domain must be in governance and "
                               "permissions)"));
   }
+  // Before any endpoint exists, so this participant's writers filter for restricted readers.
+  participant_->register_content_filter_factory(kSensorFilterClass, &SensorIdFilterFactory::instance());
   publisher_ = participant_->create_publisher(eprosima::fastdds::dds::PUBLISHER_QOS_DEFAULT);
   subscriber_ = participant_->create_subscriber(eprosima::fastdds::dds::SUBSCRIBER_QOS_DEFAULT);
   if (publisher_ == nullptr || subscriber_ == nullptr) {
@@ -204,6 +216,20 @@ eprosima::fastdds::dds::Topic& Participant::topic_for(const std::string& name,
   }
   topics_.emplace(name, topic);
   return *topic;
+}
+
+eprosima::fastdds::dds::ContentFilteredTopic& Participant::sensor_topic(eprosima::fastdds::dds::Topic& topic,
+                                                                       const std::string& sensor_id) {
+  const std::string name = topic.get_name() + "|sensor_id=" + sensor_id;
+  if (auto it = sensor_topics_.find(name); it != sensor_topics_.end()) return *it->second;
+  auto* filtered = participant_->create_contentfilteredtopic(name, &topic, "sensor_id = %0",
+                                                             {"'" + sensor_id + "'"}, kSensorFilterClass);
+  if (filtered == nullptr) {
+    throw DdsError("cannot restrict " + topic.get_name() + " of type " + topic.get_type_name() +
+                   " to sensor_id '" + sensor_id + "' (at most 32 bytes, a type keyed by sensor_id)");
+  }
+  sensor_topics_.emplace(name, filtered);
+  return *filtered;
 }
 
 DataWriterQos Participant::writer_qos(const std::string& profile) const {
@@ -243,17 +269,17 @@ eprosima::fastdds::dds::DataWriter& Participant::create_writer(
 }
 
 eprosima::fastdds::dds::DataReader& Participant::create_reader(
-    eprosima::fastdds::dds::Topic& topic, const DataReaderQos& qos,
+    eprosima::fastdds::dds::TopicDescription& topic, const DataReaderQos& qos,
     eprosima::fastdds::dds::DataReaderListener* listener, eprosima::fastdds::dds::StatusMask mask) {
   auto* reader = subscriber_->create_datareader(&topic, qos, listener, mask);
-  if (reader == nullptr) throw DdsError("cannot create DataReader on " + topic.get_name() + permission_hint("subscribe"));
+  if (reader == nullptr) throw DdsError("cannot create DataReader on " + topic_name(topic) + permission_hint("subscribe"));
   return *reader;
 }
 
-eprosima::fastdds::dds::DataReader& Participant::create_reader(eprosima::fastdds::dds::Topic& topic,
+eprosima::fastdds::dds::DataReader& Participant::create_reader(eprosima::fastdds::dds::TopicDescription& topic,
                                                                const DataReaderQos& qos, DataCallback& on_data) {
   if (!on_data.bound()) {
-    throw DdsError("DataReader on " + topic.get_name() +
+    throw DdsError("DataReader on " + topic_name(topic) +
                    ": bind the DataCallback's handler before creating its readers (a sample that arrived "
                    "first would go unnoticed)");
   }

@@ -8,6 +8,7 @@
 #include <fastdds/dds/publisher/Publisher.hpp>
 #include <fastdds/dds/subscriber/DataReader.hpp>
 #include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/topic/ContentFilteredTopic.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
 #include <map>
@@ -77,6 +78,16 @@ class Participant {
     return topic_for(name, eprosima::fastdds::dds::TypeSupport(new PubSubType()));
   }
 
+  // `topic` restricted to the samples of one sensor_id (a content-filtered topic, created once).
+  // The filter is this project's own class (kSensorFilterClass), which every Participant
+  // registers: a writer in another eCompass process then filters before sending, so a reader
+  // restricted to one sensor is not sent the others' samples at all; writers that do not know
+  // the class (another vendor's) send everything and the reader filters on arrival. The filter
+  // reads the key (sensor_id, the first member of every sample type) from the serialized
+  // sample. Throws DdsError for a type without that key or an over-long id.
+  eprosima::fastdds::dds::ContentFilteredTopic& sensor_topic(eprosima::fastdds::dds::Topic& topic,
+                                                             const std::string& sensor_id);
+
   // Writer/reader QoS from the named XML profile, or the default QoS when the profile is not
   // defined in the loaded files (logged once).
   eprosima::fastdds::dds::DataWriterQos writer_qos(const std::string& profile) const;
@@ -86,13 +97,13 @@ class Participant {
       eprosima::fastdds::dds::Topic& topic, const eprosima::fastdds::dds::DataWriterQos& qos,
       eprosima::fastdds::dds::DataWriterListener* listener = nullptr);
   eprosima::fastdds::dds::DataReader& create_reader(
-      eprosima::fastdds::dds::Topic& topic, const eprosima::fastdds::dds::DataReaderQos& qos,
+      eprosima::fastdds::dds::TopicDescription& topic, const eprosima::fastdds::dds::DataReaderQos& qos,
       eprosima::fastdds::dds::DataReaderListener* listener = nullptr,
       eprosima::fastdds::dds::StatusMask mask = eprosima::fastdds::dds::StatusMask::all());
   // A reader whose data goes to `on_data`'s handler, which must be bound already (throws
   // DdsError otherwise): so no sample, not even a durable one that arrives only once, can come
   // before the handler (data_callback.hpp).
-  eprosima::fastdds::dds::DataReader& create_reader(eprosima::fastdds::dds::Topic& topic,
+  eprosima::fastdds::dds::DataReader& create_reader(eprosima::fastdds::dds::TopicDescription& topic,
                                                     const eprosima::fastdds::dds::DataReaderQos& qos,
                                                     DataCallback& on_data);
 
@@ -107,6 +118,10 @@ class Participant {
   eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
   eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
   std::map<std::string, eprosima::fastdds::dds::Topic*> topics_;
+  std::map<std::string, eprosima::fastdds::dds::ContentFilteredTopic*> sensor_topics_;
 };
+
+// The content filter class of Participant::sensor_topic ("sensor_id = %0").
+inline constexpr const char* kSensorFilterClass = "ECOMPASS_SENSOR_ID";
 
 }  // namespace ecompass::dds

@@ -27,6 +27,13 @@ inline std::int64_t to_ns(const Stamp& s) {
   return static_cast<std::int64_t>(s.sec()) * 1000000000 + s.nanosec();
 }
 
+// The same for a stamp from the wire, which may carry anything: a nanosec field of 10^9 or more
+// is not a time and gives INT64_MIN, outside every valid range (the cores refuse and count it).
+inline std::int64_t to_ns_checked(const Stamp& s) {
+  if (s.nanosec() >= 1000000000u) return INT64_MIN;
+  return to_ns(s);
+}
+
 inline std::int64_t wall_clock_ns() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(
              std::chrono::system_clock::now().time_since_epoch())

@@ -15,7 +15,7 @@
 #include <set>
 #include <tuple>
 
-namespace ecompass::fusion_component {
+namespace ecompass::fusion {
 
 enum class Input : int { kGyro = 0, kAccel = 1, kMag = 2 };
 
@@ -98,4 +98,4 @@ class SampleAligner {
   std::uint64_t arrivals_ = 0, late_ = 0;
 };
 
-}  // namespace ecompass::fusion_component
+}  // namespace ecompass::fusion

@@ -1,0 +1,214 @@
+#include "ecompass/calibration/calibrator_core.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+
+namespace ecompass::calibration {
+
+namespace {
+enum Stream : std::size_t { kMagStream = 0, kAccelStream = 1 };
+}  // namespace
+
+PublishedCalibration published_from_fit(const OnlineCalibrator::Current& current,
+                                        std::uint64_t seq) {
+  const auto& fit = current.fit;
+  const auto& m = fit.metrics;
+  PublishedCalibration c;
+  c.seq = seq;
+  c.stamp_ns = current.accepted_ns;
+  c.model = fit.model;
+  c.poor = fit.quality != Quality::kGood;
+  c.hard_iron_uT = fit.calibration.hard_iron_uT;
+  c.soft_iron = fit.calibration.soft_iron;
+  copy_metrics(m, c);
+  c.condition_number = m.condition_number;
+  c.hint = fit.hint;
+  return c;
+}
+
+CalibratorCounters& CalibratorCounters::operator+=(const CalibratorCounters& o) {
+  mag_in += o.mag_in, accel_in += o.accel_in, calibrated_out += o.calibrated_out;
+  kept += o.kept, dropped += o.dropped;
+  refits += o.refits, accepted += o.accepted, rejected += o.rejected;
+  commands += o.commands, state_saves += o.state_saves, state_save_errors += o.state_save_errors;
+  refused += o.refused;
+  return *this;
+}
+
+CalibratorCore::CalibratorCore(const CalibratorCoreParams& params, CalibratorStore store,
+                               CalibrationSink publish, NoticeSink notice, Start start)
+    : params_(params),
+      store_(std::move(store)),
+      publish_(std::move(publish)),
+      notice_(std::move(notice)),
+      calibrator_(params.online),
+      check_(params.input, {params.max_abs_field_uT, params.max_abs_specific_force_mps2}) {
+  if (start == Start::kReset) {
+    this->notice(false,
+                 "--reset: starting with no calibration; " + store_.where + " will be replaced");
+    return;
+  }
+  std::string message;
+  calibrator_ = store_.load(params_.online, message);
+  if (!message.empty()) this->notice(true, message);
+  if (!calibrator_.current()) return;
+  // The accepted count in the saved state is the calibration's sequence: it continues.
+  seq_ = std::max<std::uint64_t>(1, calibrator_.progress().accepted);
+  active_ = published_from_fit(*calibrator_.current(), seq_);
+  this->notice(false, fmt::format("resumed calibration #{} from {}", seq_, store_.where));
+}
+
+CalibratorCore::CalibratorCore(const CalibratorCoreParams& params,
+                               const PublishedCalibration& fixed, CalibrationSink publish,
+                               NoticeSink notice)
+    : params_(params),
+      publish_(std::move(publish)),
+      notice_(std::move(notice)),
+      fixed_(true),
+      calibrator_(params.online),
+      active_(fixed),
+      seq_(fixed.seq),
+      check_(params.input, {params.max_abs_field_uT, params.max_abs_specific_force_mps2}) {}
+
+void CalibratorCore::notice(bool warning, const std::string& text) const {
+  if (notice_) notice_(warning, text);
+}
+
+void CalibratorCore::publish_current() {
+  if (active_ && publish_) publish_(*active_);
+}
+
+fusion::InputVerdict CalibratorCore::on_accel(std::int64_t t_ns, const Eigen::Vector3d& f,
+                                              std::int64_t wall_now_ns) {
+  ++counters_.accel_in;
+  bool first = false;
+  const auto v = check_.check(kAccelStream, t_ns, f, wall_now_ns, &first);
+  if (first)
+    notice(true,
+           fmt::format("accel sample stamped {} ns refused ({}); further refusals are only counted",
+                       t_ns, fusion::to_string(v)));
+  if (v != fusion::InputVerdict::kAccepted) return v;
+  accels_.emplace_back(t_ns, f);
+  if (accels_.size() > params_.accel_history) accels_.pop_front();
+  return v;
+}
+
+const Eigen::Vector3d* CalibratorCore::paired_accel(std::int64_t t_ns) const {
+  const auto window = static_cast<std::int64_t>(params_.accel_pairing_s * 1e9);
+  for (auto it = accels_.rbegin(); it != accels_.rend(); ++it) {
+    // Both stamps passed the range check: the difference cannot overflow.
+    if (std::abs(it->first - t_ns) <= window) return &it->second;
+  }
+  return nullptr;
+}
+
+CalibratorCore::MagOutput CalibratorCore::on_mag(std::int64_t t_ns, const Eigen::Vector3d& raw,
+                                                 std::int64_t wall_now_ns) {
+  ++counters_.mag_in;
+  MagOutput out;
+  bool first = false;
+  out.verdict = check_.check(kMagStream, t_ns, raw, wall_now_ns, &first);
+  if (first)
+    notice(true,
+           fmt::format("mag sample stamped {} ns refused ({}); further refusals are only counted",
+                       t_ns, fusion::to_string(out.verdict)));
+  if (out.verdict != fusion::InputVerdict::kAccepted) return out;
+  if (!fixed_) {
+    const auto ev = calibrator_.update(t_ns, raw, paired_accel(t_ns));
+    if (ev == OnlineCalibrator::Event::kDropped) {
+      ++counters_.dropped;
+    } else {
+      ++counters_.kept;
+      dirty_ = true;
+    }
+    if (ev == OnlineCalibrator::Event::kAccepted && calibrator_.current()) accept_current();
+  }
+  out.field_uT = active_ ? active_->apply(raw) : raw;
+  out.calibration_seq = active_ ? active_->seq : 0;
+  ++counters_.calibrated_out;
+  return out;
+}
+
+void CalibratorCore::accept_current() {
+  active_ = published_from_fit(*calibrator_.current(), ++seq_);
+  publish_current();
+  save();
+}
+
+void CalibratorCore::on_command(CalibratorCommand command) {
+  ++counters_.commands;
+  if (fixed_) {
+    notice(true, "command ignored: running with a fixed calibration");
+    return;
+  }
+  switch (command) {
+    case CalibratorCommand::kReset:
+      calibrator_.reset();
+      active_.reset();
+      notice(false, "command: reset (no calibration)");
+      break;
+    case CalibratorCommand::kStartNew:
+      // The current calibration stays in force until a new one is accepted.
+      calibrator_ = OnlineCalibrator(params_.online);
+      notice(false, std::string("command: start a new calibration") +
+                        (active_ ? " (current one stays until replaced)" : ""));
+      break;
+    case CalibratorCommand::kReload: {
+      std::string message;
+      calibrator_ = store_.load(params_.online, message);
+      if (!message.empty()) notice(true, message);
+      if (calibrator_.current()) {
+        active_ = published_from_fit(*calibrator_.current(), ++seq_);
+        publish_current();
+      }
+      notice(false, "command: reloaded " + store_.where);
+      break;
+    }
+  }
+  dirty_ = true;
+  save();
+}
+
+void CalibratorCore::save() {
+  if (fixed_) return;
+  if (auto err = store_.save(calibrator_); !err.empty()) {
+    ++counters_.state_save_errors;
+    notice(true, err);
+  } else {
+    ++counters_.state_saves;
+    dirty_ = false;
+  }
+}
+
+void CalibratorCore::save_if_due(Clock::time_point now) {
+  if (!dirty_ || now - last_save_ <= std::chrono::duration<double>(params_.save_period_s)) return;
+  save();
+  last_save_ = now;
+}
+
+void CalibratorCore::flush() {
+  if (dirty_) save();
+}
+
+CalibratorCounters CalibratorCore::counters() const {
+  CalibratorCounters c = counters_;
+  // The fit's own counts; they continue from a resumed state.
+  const auto p = calibrator_.progress();
+  c.refits = p.refits, c.accepted = p.accepted, c.rejected = p.rejected;
+  c.refused = check_.rejections();
+  return c;
+}
+
+std::string CalibratorCore::detail() const {
+  if (fixed_) return "fixed calibration from file";
+  const auto pr = calibrator_.progress();
+  std::string d =
+      fmt::format("{} coverage {:.0f}%, {} samples",
+                  active_ ? "calibrated," : "calibrating:", pr.coverage_pct, pr.samples);
+  if (active_) d += fmt::format(", heading sigma {:.2f} deg", active_->heading_uncertainty_deg);
+  return d;
+}
+
+}  // namespace ecompass::calibration

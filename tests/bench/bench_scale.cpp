@@ -1,0 +1,251 @@
+// bench_scale: N sensor modules at 200 Hz on one domain through one `ecompass calibrator` and
+// one `ecompass fusion` (every module), for N = 1, 4, 16, 64: samples lost, CPU per process,
+// heading latency p50/p99, printed as a table. Not a CI test (./run bench).
+//   bench_scale [SECONDS_PER_N=20]     env BENCH_N=16: that N only
+//                                      env BENCH_RESTRICTED=1: also a fusion --sensor-id m0
+//                                      beside the others (what a restricted process pays)
+// The modules: one `modules` child process of this program writes, every 5 ms, each module's
+// magnetometer, accelerometer and gyroscope sample (a still, level module, heading different per
+// module) on the raw topics with the reader's QoS, stamped with the due time as the reader's
+// simulator stamps a frame: what one reader serving N modules on a bus publishes. (The reader
+// itself serves one module per process until the multi-module mapping lands in transport/; N
+// reader processes would measure N participants, not the components.)
+// Loss: samples written minus samples the fusion took in (its status counters gyro_in,
+// accel_in, mag_in after the run) and the calibrator's mag_in. Latency: heading arrival at this
+// process minus its stamp (the newest sample's due time), over every module.
+// DDS stays on 127.0.0.1 (ECOMPASS_LOOPBACK=1 is forced).
+#include <signal.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "child_process.hpp"
+#include "ecompass.h"
+#include "ecompass/dds/participant.hpp"
+#include "ecompass/dds/subscription.hpp"
+#include "ecompass/dds/time.hpp"
+
+namespace {
+using Clock = std::chrono::steady_clock;
+using namespace ecompass;
+using ecompass::cli::ChildProcess;
+
+volatile sig_atomic_t g_stop = 0;
+void on_signal(int) {
+  g_stop = 1;
+}
+
+constexpr double kRateHz = 200.0;
+
+dds::ParticipantConfig cfg(const char* name) {
+  dds::ParticipantConfig c;
+  c.name = name;
+  c.loopback_only = true;
+  return dds::with_environment(c);
+}
+
+double cpu_seconds(pid_t pid) {
+  std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
+  std::string line;
+  std::getline(stat, line);
+  const auto rp = line.rfind(')');
+  if (rp == std::string::npos) return NAN;
+  std::istringstream in(line.substr(rp + 2));
+  std::vector<std::string> f;
+  for (std::string x; in >> x;) f.push_back(x);
+  if (f.size() <= 13) return NAN;
+  return (std::stod(f[11]) + std::stod(f[12])) / static_cast<double>(sysconf(_SC_CLK_TCK));
+}
+
+// --- the modules process ---
+int run_modules(int n, double seconds) {
+  dds::Participant p(cfg("bench_modules"));
+  auto writer = [&](auto spec) {
+    return &p.create_writer(p.topic<typename decltype(spec)::PubSub>(spec.name),
+                            p.writer_qos(spec.writer_profile));
+  };
+  auto* mag_w = writer(dds::specs::kRawMag);
+  auto* accel_w = writer(dds::specs::kRawAccel);
+  auto* gyro_w = writer(dds::specs::kRawGyro);
+  // Wait for the calibrator and the fusion (VOLATILE readers miss what was written before).
+  eprosima::fastdds::dds::PublicationMatchedStatus st;
+  for (int i = 0; i < 500 && !g_stop; ++i) {
+    mag_w->get_publication_matched_status(st);
+    if (st.current_count >= 1) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  std::vector<std::string> ids;
+  for (int k = 0; k < n; ++k) ids.push_back("m" + std::to_string(k));
+  const auto period =
+      std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / kRateHz));
+  const auto start = Clock::now();
+  const std::int64_t start_wall = dds::wall_clock_ns();
+  const auto ticks = static_cast<std::uint64_t>(seconds * kRateHz);
+  for (std::uint64_t tick = 0; tick < ticks && !g_stop; ++tick) {
+    const auto due = start + tick * period;
+    std::this_thread::sleep_until(due);
+    const auto stamp = dds::to_stamp(
+        start_wall + std::chrono::duration_cast<std::chrono::nanoseconds>(due - start).count());
+    for (int k = 0; k < n; ++k) {
+      const double psi = 2.0 * M_PI * k / std::max(n, 1);
+      GyroSample g;
+      g.sensor_id(ids[k]), g.stamp(stamp), g.seq(tick);
+      gyro_w->write(&g);
+      AccelSample a;
+      a.sensor_id(ids[k]), a.stamp(stamp), a.seq(tick);
+      a.specific_force_mps2(dds::to_idl(Eigen::Vector3d(0, 0, -9.81)));
+      accel_w->write(&a);
+      MagSample m;
+      m.sensor_id(ids[k]), m.stamp(stamp), m.seq(tick);
+      m.field_uT(dds::to_idl(Eigen::Vector3d(20 * std::cos(psi), -20 * std::sin(psi), 45)));
+      mag_w->write(&m);
+    }
+  }
+  for (auto* w : {mag_w, accel_w, gyro_w})
+    w->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(5, 0));
+  return 0;
+}
+
+struct Result {
+  int n = 0;
+  std::uint64_t written = 0, lost_fusion = 0, lost_calibrator = 0, headings = 0;
+  double cpu_modules = NAN, cpu_calibrator = NAN, cpu_fusion = NAN, cpu_restricted = NAN;
+  double p50_ms = NAN, p99_ms = NAN;
+};
+
+// What the bench listens to: every heading's latency, the newest status of each component kind.
+struct Listener {
+  std::mutex* mutex = nullptr;
+  std::vector<double> latency_ms;
+  std::map<int, std::map<std::string, std::uint64_t>> counters;  // ComponentKind -> name -> value
+  std::string restricted_id;
+};
+
+Result measure(int n, double seconds, const std::string& ecompass_bin, const std::string& self,
+               bool restricted) {
+  Result r;
+  r.n = n;
+  const std::string dir = "/tmp/bench_scale_" + std::to_string(getpid());
+  Listener l;
+  dds::Subscriptions subs;
+  dds::Participant p(cfg("bench_sink"));
+  auto binding = subs.bind();
+  bool measuring = false;
+  subs.add(p, dds::specs::kHeading, [&](const Heading& h) {
+    if (measuring && h.producer().to_string() != "bench-restricted") {
+      l.latency_ms.push_back(static_cast<double>(dds::wall_clock_ns() - dds::to_ns(h.stamp())) *
+                             1e-6);
+    }
+  });
+  subs.add(p, dds::specs::kStatus, [&](const ComponentStatus& s) {
+    if (s.component_id().to_string() == "bench-restricted") return;
+    for (const auto& c : s.counters()) l.counters[s.kind()][c.name().to_string()] = c.value();
+  });
+  auto cal = std::make_unique<ChildProcess>(
+      std::vector<std::string>{ecompass_bin, "calibrator", "--state", dir + "-{sensor}.json",
+                               "--reset", "--id", "bench-calibrator"},
+      "/dev/null");
+  auto fus = std::make_unique<ChildProcess>(
+      std::vector<std::string>{ecompass_bin, "fusion", "--id", "bench-fusion"}, "/dev/null");
+  std::unique_ptr<ChildProcess> one;
+  if (restricted) {
+    one = std::make_unique<ChildProcess>(
+        std::vector<std::string>{ecompass_bin, "fusion", "--sensor-id", "m0", "--id",
+                                 "bench-restricted", "--strength", "1"},
+        "/dev/null");
+  }
+  std::this_thread::sleep_for(std::chrono::seconds(3));
+  const double warmup_s = 2.0;
+  auto modules =
+      std::make_unique<ChildProcess>(std::vector<std::string>{self, "modules", std::to_string(n),
+                                                              std::to_string(seconds + warmup_s)},
+                                     "/dev/null");
+  std::this_thread::sleep_for(std::chrono::duration<double>(warmup_s));
+  {
+    std::lock_guard<std::mutex> lock(subs.mutex());
+    measuring = true;
+  }
+  const double c0[4] = {cpu_seconds(modules->pid()), cpu_seconds(cal->pid()),
+                        cpu_seconds(fus->pid()), one ? cpu_seconds(one->pid()) : NAN};
+  const auto t0 = Clock::now();
+  std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
+  const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
+  const double c1[4] = {cpu_seconds(modules->pid()), cpu_seconds(cal->pid()),
+                        cpu_seconds(fus->pid()), one ? cpu_seconds(one->pid()) : NAN};
+  {
+    std::lock_guard<std::mutex> lock(subs.mutex());
+    measuring = false;
+  }
+  modules->wait_for(std::chrono::seconds(30));
+  std::this_thread::sleep_for(std::chrono::milliseconds(2500));  // two more status reports
+  binding.unbind();
+  fus->stop(), cal->stop();
+  if (one) one->stop();
+  for (int k = 0; k < n; ++k) std::remove((dir + "-m" + std::to_string(k) + ".json").c_str());
+  r.cpu_modules = 100.0 * (c1[0] - c0[0]) / wall;
+  r.cpu_calibrator = 100.0 * (c1[1] - c0[1]) / wall;
+  r.cpu_fusion = 100.0 * (c1[2] - c0[2]) / wall;
+  r.cpu_restricted = 100.0 * (c1[3] - c0[3]) / wall;
+  r.written =
+      static_cast<std::uint64_t>((seconds + warmup_s) * kRateHz) * static_cast<std::uint64_t>(n);
+  auto& f = l.counters[COMPONENT_FUSION];
+  auto& c = l.counters[COMPONENT_CALIBRATOR];
+  const auto lost = [&](std::uint64_t in) { return in >= r.written ? 0 : r.written - in; };
+  r.lost_fusion = lost(f["gyro_in"]) + lost(f["accel_in"]) + lost(f["mag_in"]);
+  r.lost_calibrator = lost(c["mag_in"]) + lost(c["accel_in"]);
+  auto v = l.latency_ms;
+  r.headings = v.size();
+  if (!v.empty()) {
+    std::sort(v.begin(), v.end());
+    r.p50_ms = v[v.size() / 2];
+    r.p99_ms = v[std::min(v.size() - 1, v.size() * 99 / 100)];
+  }
+  return r;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  signal(SIGINT, on_signal);
+  signal(SIGTERM, on_signal);
+  setenv("ECOMPASS_LOOPBACK", "1", 1);
+  if (argc >= 4 && std::string(argv[1]) == "modules")
+    return run_modules(std::atoi(argv[2]), std::atof(argv[3]));
+  const double seconds = argc > 1 ? std::atof(argv[1]) : 20.0;
+  const std::string ecompass_bin = std::string(ECOMPASS_BIN_DIR) + "/ecompass";
+  if (!std::getenv("ECOMPASS_DOMAIN")) setenv("ECOMPASS_DOMAIN", "43", 1);
+  const bool restricted = std::getenv("BENCH_RESTRICTED") != nullptr;
+  std::vector<int> ns = {1, 4, 16, 64};
+  if (const char* only = std::getenv("BENCH_N")) ns = {std::atoi(only)};
+  std::printf("%d Hz per module, %.0f s per N; CPU in %% of one core\n", static_cast<int>(kRateHz),
+              seconds);
+  std::printf("%4s %10s %8s %8s %9s %8s %8s %10s %8s %8s%s\n", "N", "samples", "lost_fus",
+              "lost_cal", "headings", "p50_ms", "p99_ms", "cpu_mods", "cpu_cal", "cpu_fus",
+              restricted ? "  cpu_fus(m0 only)" : "");
+  for (int n : ns) {
+    if (g_stop) break;
+    const Result r = measure(n, seconds, ecompass_bin, argv[0], restricted);
+    std::printf("%4d %10llu %8llu %8llu %9llu %8.2f %8.2f %10.1f %8.1f %8.1f", r.n,
+                static_cast<unsigned long long>(r.written * 3),
+                static_cast<unsigned long long>(r.lost_fusion),
+                static_cast<unsigned long long>(r.lost_calibrator),
+                static_cast<unsigned long long>(r.headings), r.p50_ms, r.p99_ms, r.cpu_modules,
+                r.cpu_calibrator, r.cpu_fusion);
+    if (restricted) std::printf("  %8.1f", r.cpu_restricted);
+    std::printf("\n");
+    std::fflush(stdout);
+  }
+  return 0;
+}

@@ -1,0 +1,210 @@
+// CalibratorCore (one sensor's live calibration without DDS): accelerometer pairing, acceptance
+// and sequence numbers, commands, resume from and saves to its store, a fixed calibration, and
+// hostile samples refused and counted without reaching the fit.
+#include "ecompass/calibration/calibration_state_file.hpp"
+#include "ecompass/calibration/calibrator_core.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <optional>
+#include <vector>
+
+#include "calibration_sim.hpp"
+
+using namespace ecompass::calibration;
+using namespace ecompass::calibration::testing;
+using ecompass::fusion::InputVerdict;
+
+namespace {
+
+constexpr std::int64_t kSecond = 1'000'000'000;
+constexpr std::int64_t kT0 = 1'765'000'000 * kSecond;
+
+// A store in memory: what was saved, and what a load returns.
+struct MemoryStore {
+  std::optional<std::string> saved_json;
+  int saves = 0, loads = 0;
+  CalibratorStore store() {
+    return {[this](const OnlineCalibrator::Params& p, std::string& message) {
+              ++loads;
+              std::string error;
+              if (saved_json) {
+                if (auto c = ecompass::cli::calibrator_state_from_json(*saved_json, p, error)) return *c;
+              }
+              message = "memory: no saved state, starting clean";
+              return OnlineCalibrator(p);
+            },
+            [this](const OnlineCalibrator& c) {
+              ++saves;
+              saved_json = ecompass::cli::calibrator_state_to_json(c);
+              return std::string();
+            },
+            "memory"};
+  }
+};
+
+struct Rig {
+  MemoryStore memory;
+  std::vector<PublishedCalibration> published;
+  std::vector<std::string> notices;
+  CalibratorCore core;
+  explicit Rig(CalibratorCore::Start start = CalibratorCore::Start::kResume, MemoryStore m = {})
+      : memory(std::move(m)),
+        core(
+            {}, memory.store(), [this](const PublishedCalibration& c) { published.push_back(c); },
+            [this](bool, const std::string& t) { notices.push_back(t); }, start) {}
+};
+
+SimCase tumble() {
+  SimCase c = random_case(4, Coverage::kSphere);
+  c.samples = 1500;
+  return c;
+}
+
+// Feeds the tumble at 50 Hz, accelerometer 10 ms before each magnetometer sample.
+void feed(CalibratorCore& core, const SimCase& c, std::int64_t t0 = kT0) {
+  const SimData d = simulate(c);
+  for (std::size_t i = 0; i < d.mag.size(); ++i) {
+    const std::int64_t t = t0 + static_cast<std::int64_t>(i) * kSecond / 50;
+    core.on_accel(t - kSecond / 100, d.accel[i], t);
+    core.on_mag(t, d.mag[i], t);
+  }
+}
+
+}  // namespace
+
+TEST(CalibratorCore, AcceptsAFitPublishesItAndCorrectsTheFollowingSamples) {
+  Rig rig(CalibratorCore::Start::kReset);
+  const SimCase c = tumble();
+  feed(rig.core, c);
+  ASSERT_FALSE(rig.published.empty());
+  EXPECT_EQ(rig.published.front().seq, 1u);
+  for (std::size_t i = 1; i < rig.published.size(); ++i) EXPECT_EQ(rig.published[i].seq, i + 1);
+  EXPECT_LT((rig.published.back().hard_iron_uT - c.hard_iron_uT).norm(), 0.05 * c.field_uT);
+  EXPECT_GT(rig.memory.saves, 0) << "an acceptance is saved at once";
+  const auto raw = simulate(c).mag[10];
+  const auto out = rig.core.on_mag(kT0 + 1000 * kSecond, raw, kT0 + 1000 * kSecond);
+  EXPECT_EQ(out.verdict, InputVerdict::kAccepted);
+  EXPECT_EQ(out.calibration_seq, rig.published.back().seq);
+  EXPECT_NEAR(out.field_uT.norm(), rig.published.back().field_uT, 0.05 * c.field_uT);
+  // Gravity paired 10 ms apart: the fit knows the dip.
+  EXPECT_NEAR(rig.published.back().dip_deg, c.dip_deg, 3.0);
+}
+
+TEST(CalibratorCore, PairsTheAccelerometerOnlyWithinThePairingWindow) {
+  Rig rig(CalibratorCore::Start::kReset);
+  rig.core.on_accel(kT0, {0, 0, -9.8}, kT0);
+  rig.core.on_mag(kT0 + 40'000'000, {10, 20, 30}, kT0);     // 40 ms: paired
+  rig.core.on_mag(kT0 + 200'000'000, {-30, 20, -10}, kT0);  // 200 ms: not
+  const auto& buffer = rig.core.calibrator().buffer();
+  ASSERT_EQ(buffer.size(), 2u);
+  EXPECT_TRUE(buffer[0].accel_mps2.allFinite());
+  EXPECT_FALSE(buffer[1].accel_mps2.allFinite());
+}
+
+TEST(CalibratorCore, CommandsResetStartNewAndReload) {
+  Rig rig(CalibratorCore::Start::kReset);
+  feed(rig.core, tumble());
+  ASSERT_TRUE(rig.core.active());
+  const std::uint64_t seq = rig.core.active()->seq;
+  const std::string saved = *rig.memory.saved_json;
+
+  rig.core.on_command(CalibratorCommand::kStartNew);
+  EXPECT_TRUE(rig.core.active()) << "the current calibration stays until a new one is accepted";
+  EXPECT_EQ(rig.core.calibrator().buffer().size(), 0u);
+
+  rig.core.on_command(CalibratorCommand::kReset);
+  EXPECT_FALSE(rig.core.active());
+  EXPECT_EQ(rig.core.on_mag(kT0 + 2000 * kSecond, {1, 2, 3}, kT0 + 2000 * kSecond).calibration_seq,
+            0u);
+
+  rig.memory.saved_json = saved;  // the state file still holds the fit
+  const std::size_t before = rig.published.size();
+  rig.core.on_command(CalibratorCommand::kReload);
+  ASSERT_TRUE(rig.core.active());
+  EXPECT_EQ(rig.core.active()->seq, seq + 1) << "a reloaded calibration is a new one on the wire";
+  EXPECT_EQ(rig.published.size(), before + 1);
+  EXPECT_EQ(rig.core.counters().commands, 3u);
+  EXPECT_NE(std::find(rig.notices.begin(), rig.notices.end(), "command: reset (no calibration)"),
+            rig.notices.end());
+}
+
+TEST(CalibratorCore, ResumesTheSavedCalibrationWithItsSequence) {
+  Rig first(CalibratorCore::Start::kReset);
+  feed(first.core, tumble());
+  ASSERT_TRUE(first.core.active());
+  first.core.flush();
+  Rig resumed(CalibratorCore::Start::kResume, first.memory);
+  ASSERT_TRUE(resumed.core.active());
+  EXPECT_EQ(resumed.core.active()->seq, first.core.active()->seq);
+  EXPECT_EQ(resumed.core.active()->hard_iron_uT, first.core.active()->hard_iron_uT);
+  EXPECT_TRUE(resumed.published.empty()) << "published only when asked";
+  resumed.core.publish_current();
+  EXPECT_EQ(resumed.published.size(), 1u);
+  Rig reset(CalibratorCore::Start::kReset, first.memory);
+  EXPECT_FALSE(reset.core.active());
+}
+
+TEST(CalibratorCore, SavesAChangedStateAtMostEverySavePeriodAndAtStop) {
+  Rig rig(CalibratorCore::Start::kReset);
+  rig.core.on_mag(kT0, {10, 20, 30}, kT0);
+  const auto now = CalibratorCore::Clock::now();
+  rig.core.save_if_due(now);
+  EXPECT_EQ(rig.memory.saves, 0) << "within the save period";
+  rig.core.save_if_due(now + std::chrono::seconds(11));
+  EXPECT_EQ(rig.memory.saves, 1);
+  rig.core.save_if_due(now + std::chrono::seconds(30));
+  EXPECT_EQ(rig.memory.saves, 1) << "unchanged: not saved again";
+  rig.core.on_mag(kT0 + kSecond, {-30, 20, -10}, kT0);
+  rig.core.flush();
+  EXPECT_EQ(rig.memory.saves, 2);
+}
+
+TEST(CalibratorCore, AFixedCalibrationCorrectsWithoutRefitsAndIgnoresCommands) {
+  PublishedCalibration fixed;
+  fixed.seq = 1;
+  fixed.hard_iron_uT = {10, 0, 0};
+  fixed.field_uT = 50;
+  std::vector<PublishedCalibration> published;
+  CalibratorCore core({}, fixed, [&](const PublishedCalibration& c) { published.push_back(c); },
+                      {});
+  core.publish_current();
+  ASSERT_EQ(published.size(), 1u);
+  feed(core, tumble());
+  EXPECT_EQ(published.size(), 1u) << "no refits";
+  core.on_command(CalibratorCommand::kReset);
+  ASSERT_TRUE(core.active());
+  const auto out = core.on_mag(kT0 + 5000 * kSecond, {15, 1, 2}, kT0 + 5000 * kSecond);
+  EXPECT_EQ(out.field_uT, Eigen::Vector3d(5, 1, 2));
+  EXPECT_EQ(out.calibration_seq, 1u);
+}
+
+TEST(CalibratorCore, HostileSamplesAreRefusedCountedAndNeverFitted) {
+  Rig rig(CalibratorCore::Start::kReset);
+  const double inf = std::numeric_limits<double>::infinity();
+  const std::int64_t t = kT0;
+  EXPECT_EQ(rig.core.on_mag(t, {10, 20, 30}, t).verdict, InputVerdict::kAccepted);
+  EXPECT_EQ(rig.core.on_mag(t + 1, {std::nan(""), 0, 0}, t).verdict, InputVerdict::kNonFinite);
+  EXPECT_EQ(rig.core.on_mag(t + 1, {0, -inf, 0}, t).verdict, InputVerdict::kNonFinite);
+  EXPECT_EQ(rig.core.on_mag(t + 1, {1e308, 0, 0}, t).verdict, InputVerdict::kValueOutOfRange);
+  EXPECT_EQ(rig.core.on_mag(-1, {1, 2, 3}, t).verdict, InputVerdict::kTimeOutOfRange);
+  EXPECT_EQ(rig.core.on_mag(t, {-30, 20, -10}, t).verdict, InputVerdict::kTimeNotIncreasing);
+  EXPECT_EQ(rig.core.on_mag(t + 61 * kSecond, {-30, 20, -10}, t).verdict,
+            InputVerdict::kTimeInFuture);
+  EXPECT_EQ(rig.core.on_accel(t, {1e308, 0, 0}, t), InputVerdict::kValueOutOfRange);
+  EXPECT_EQ(rig.core.calibrator().buffer().size(), 1u)
+      << "only the honest sample was offered to the fit";
+  const auto c = rig.core.counters();
+  EXPECT_EQ(c.mag_in, 7u);
+  EXPECT_EQ(c.calibrated_out, 1u);
+  EXPECT_EQ(c.refused.non_finite, 2u);
+  EXPECT_EQ(c.refused.value_out_of_range, 2u);
+  EXPECT_EQ(c.refused.time_out_of_range, 1u);
+  EXPECT_EQ(c.refused.time_not_increasing, 1u);
+  EXPECT_EQ(c.refused.time_in_future, 1u);
+  // The future stamp did not move the stream: the next honest sample is taken.
+  EXPECT_EQ(rig.core.on_mag(t + kSecond, {-30, 20, -10}, t + kSecond).verdict,
+            InputVerdict::kAccepted);
+}
