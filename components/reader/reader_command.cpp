@@ -1,6 +1,8 @@
 // `ecompass reader`: CAN frames (SocketCAN, a candump log, or the simulator) decoded by a DBC and
 // a mapping, published as raw magnetometer, accelerometer and gyroscope samples keyed by
-// sensor_id, with the frame's kernel receive timestamp and a sequence number per topic.
+// sensor_id, with the frame's kernel receive timestamp and a sequence number per topic. A bus
+// with several modules: the mapping's `modules:` name each module's sensor_id (unnamed ones are
+// --sensor-id for the first, "<id>-<n>" for the others).
 //
 // Status counters (ecompass/status): frames, frames_decoded, samples, unknown_id, dlc_too_short,
 // crc_errors, counter_repeated, counter_stale, frames_lost, out_of_range, published_mag/accel/gyro,
@@ -53,17 +55,21 @@ struct ReaderConfig {
 // Publishes decoded samples; one writer per sensor kind, one sequence per (kind, sensor).
 class RawPublisher {
  public:
-  RawPublisher(dds::Participant& p, const std::string& sensor_prefix, bool simulated)
-      : sensor_prefix_(sensor_prefix), simulated_(simulated) {
+  // `names`: the DDS keys the mapping gives its modules (`modules: [{sensor_id, name}]`).
+  RawPublisher(dds::Participant& p, const std::string& sensor_prefix, bool simulated,
+               std::map<std::uint32_t, std::string> names)
+      : sensor_prefix_(sensor_prefix), simulated_(simulated), names_(std::move(names)) {
     const auto qos = p.writer_qos("ecompass.sample.writer");
     mag_ = &p.create_writer(p.topic<MagSamplePubSubType>(dds::topics::kRawMag), qos);
     accel_ = &p.create_writer(p.topic<AccelSamplePubSubType>(dds::topics::kRawAccel), qos);
     gyro_ = &p.create_writer(p.topic<GyroSamplePubSubType>(dds::topics::kRawGyro), qos);
   }
 
-  // The DDS key of a transport sensor number: the configured id for the module's first sensor
-  // number, "<id>-<n>" for any other, so several modules on one bus stay apart.
+  // The DDS key of a transport sensor number: the mapping's name for its module; else the
+  // configured id for the first sensor number, "<id>-<n>" for any other, so several modules on
+  // one bus stay apart.
   std::string key(std::uint32_t sensor_number) {
+    if (auto it = names_.find(sensor_number); it != names_.end()) return it->second;
     if (!first_number_) first_number_ = sensor_number;
     return sensor_number == *first_number_ ? sensor_prefix_
                                            : sensor_prefix_ + "-" + std::to_string(sensor_number);
@@ -150,6 +156,7 @@ class RawPublisher {
 
   std::string sensor_prefix_;
   bool simulated_;
+  std::map<std::uint32_t, std::string> names_;
   std::optional<std::uint32_t> first_number_;
   eprosima::fastdds::dds::DataWriter *mag_, *accel_, *gyro_;
   std::map<std::pair<int, std::string>, std::uint64_t> seqs_;
@@ -172,7 +179,9 @@ void add_decoder_counters(const transport::DecoderCounters& d, component::Counte
 }
 
 // The DBC, the mapping and the decoder made of them; null (logged) when one is unusable.
-std::optional<transport::SampleDecoder> load_decoder(ReaderConfig& cfg) {
+// `names`: the DDS key of each module the mapping names.
+std::optional<transport::SampleDecoder> load_decoder(ReaderConfig& cfg,
+                                                     std::map<std::uint32_t, std::string>& names) {
   if (cfg.dbc.empty()) cfg.dbc = sim::reference_dbc_path(cfg.fd);
   if (cfg.mapping.empty()) cfg.mapping = sim::reference_mapping_path(cfg.fd);
   auto dbc = transport::load_dbc(cfg.dbc, transport::DbcParseOptions{cfg.strict_dbc});
@@ -185,6 +194,15 @@ std::optional<transport::SampleDecoder> load_decoder(ReaderConfig& cfg) {
   if (!mapping.mapping) {
     spdlog::error("{}", mapping.error);
     return std::nullopt;
+  }
+  for (const auto& m : mapping.mapping->modules) {
+    if (m.name.empty()) continue;
+    if (m.name.size() > SENSOR_ID_MAX_LENGTH) {
+      spdlog::error("{}: module name '{}' is {} bytes; a sensor_id has at most {}", cfg.mapping, m.name,
+                    m.name.size(), SENSOR_ID_MAX_LENGTH);
+      return std::nullopt;
+    }
+    names[m.sensor_id] = m.name;
   }
   auto created = transport::SampleDecoder::create(*dbc.database, *mapping.mapping);
   if (!created.decoder) spdlog::error("{} with {}: {}", cfg.mapping, cfg.dbc, created.error);
@@ -249,14 +267,15 @@ int run_reader(ReaderConfig& cfg) {
     spdlog::error("give exactly one source: --can IFACE, --candump FILE or --sim SCENARIO");
     return kExitUsage;
   }
-  auto decoder = load_decoder(cfg);
+  std::map<std::uint32_t, std::string> names;
+  auto decoder = load_decoder(cfg, names);
   if (!decoder) return kExitFailure;
   int exit_code = kExitOk;
   auto source = open_source(cfg, exit_code);
   if (!source) return exit_code;
 
   dds::Participant participant(component::participant_config(cfg.common));
-  RawPublisher publisher(participant, cfg.common.sensor_id, source->simulated());
+  RawPublisher publisher(participant, cfg.common.sensor_id, source->simulated(), names);
   component::StatusReporter status(participant, cfg.common.component_id, COMPONENT_READER,
                                    cfg.common.sensor_id);
   spdlog::info("reading {} with {} + {}; publishing sensor '{}' on domain {}", source->describe(),
