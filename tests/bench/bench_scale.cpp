@@ -49,11 +49,11 @@ void on_signal(int) {
 
 constexpr double kRateHz = 200.0;
 
-dds::ParticipantConfig cfg(const char* name) {
-  dds::ParticipantConfig c;
+ecompass::dds::ParticipantConfig cfg(const char* name) {
+  ecompass::dds::ParticipantConfig c;
   c.name = name;
   c.loopback_only = true;
-  return dds::with_environment(c);
+  return ecompass::dds::with_environment(c);
 }
 
 double cpu_seconds(pid_t pid) {
@@ -71,16 +71,16 @@ double cpu_seconds(pid_t pid) {
 
 // --- the modules process ---
 int run_modules(int n, double seconds) {
-  dds::Participant p(cfg("bench_modules"));
+  ecompass::dds::Participant p(cfg("bench_modules"));
   auto writer = [&](auto spec) {
     return &p.create_writer(p.topic<typename decltype(spec)::PubSub>(spec.name),
                             p.writer_qos(spec.writer_profile));
   };
-  auto* mag_w = writer(dds::specs::kRawMag);
-  auto* accel_w = writer(dds::specs::kRawAccel);
-  auto* gyro_w = writer(dds::specs::kRawGyro);
+  auto* mag_w = writer(ecompass::dds::specs::kRawMag);
+  auto* accel_w = writer(ecompass::dds::specs::kRawAccel);
+  auto* gyro_w = writer(ecompass::dds::specs::kRawGyro);
   // Wait for the calibrator and the fusion (VOLATILE readers miss what was written before).
-  eprosima::fastdds::dds::PublicationMatchedStatus st;
+  eprosima::fastdds::ecompass::dds::PublicationMatchedStatus st;
   for (int i = 0; i < 500 && !g_stop; ++i) {
     mag_w->get_publication_matched_status(st);
     if (st.current_count >= 1) break;
@@ -91,12 +91,12 @@ int run_modules(int n, double seconds) {
   const auto period =
       std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / kRateHz));
   const auto start = Clock::now();
-  const std::int64_t start_wall = dds::wall_clock_ns();
+  const std::int64_t start_wall = ecompass::dds::wall_clock_ns();
   const auto ticks = static_cast<std::uint64_t>(seconds * kRateHz);
   for (std::uint64_t tick = 0; tick < ticks && !g_stop; ++tick) {
     const auto due = start + tick * period;
     std::this_thread::sleep_until(due);
-    const auto stamp = dds::to_stamp(
+    const auto stamp = ecompass::dds::to_stamp(
         start_wall + std::chrono::duration_cast<std::chrono::nanoseconds>(due - start).count());
     for (int k = 0; k < n; ++k) {
       const double psi = 2.0 * M_PI * k / std::max(n, 1);
@@ -105,11 +105,11 @@ int run_modules(int n, double seconds) {
       gyro_w->write(&g);
       AccelSample a;
       a.sensor_id(ids[k]), a.stamp(stamp), a.seq(tick);
-      a.specific_force_mps2(dds::to_idl(Eigen::Vector3d(0, 0, -9.81)));
+      a.specific_force_mps2(ecompass::dds::to_idl(Eigen::Vector3d(0, 0, -9.81)));
       accel_w->write(&a);
       MagSample m;
       m.sensor_id(ids[k]), m.stamp(stamp), m.seq(tick);
-      m.field_uT(dds::to_idl(Eigen::Vector3d(20 * std::cos(psi), -20 * std::sin(psi), 45)));
+      m.field_uT(ecompass::dds::to_idl(Eigen::Vector3d(20 * std::cos(psi), -20 * std::sin(psi), 45)));
       mag_w->write(&m);
     }
   }
@@ -139,17 +139,17 @@ Result measure(int n, double seconds, const std::string& ecompass_bin, const std
   r.n = n;
   const std::string dir = "/tmp/bench_scale_" + std::to_string(getpid());
   Listener l;
-  dds::Subscriptions subs;
-  dds::Participant p(cfg("bench_sink"));
+  ecompass::dds::Subscriptions subs;
+  ecompass::dds::Participant p(cfg("bench_sink"));
   auto binding = subs.bind();
   bool measuring = false;
-  subs.add(p, dds::specs::kHeading, [&](const Heading& h) {
+  subs.add(p, ecompass::dds::specs::kHeading, [&](const Heading& h) {
     if (measuring && h.producer().to_string() != "bench-restricted") {
-      l.latency_ms.push_back(static_cast<double>(dds::wall_clock_ns() - dds::to_ns(h.stamp())) *
+      l.latency_ms.push_back(static_cast<double>(ecompass::dds::wall_clock_ns() - ecompass::dds::to_ns(h.stamp())) *
                              1e-6);
     }
   });
-  subs.add(p, dds::specs::kStatus, [&](const ComponentStatus& s) {
+  subs.add(p, ecompass::dds::specs::kStatus, [&](const ComponentStatus& s) {
     if (s.component_id().to_string() == "bench-restricted") return;
     for (const auto& c : s.counters()) l.counters[s.kind()][c.name().to_string()] = c.value();
   });
