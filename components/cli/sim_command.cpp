@@ -1,7 +1,7 @@
 // `ecompass sim`: the simulated reference sensor module. Frames go to a candump log or, paced by
 // the wall clock, onto a SocketCAN interface; the ground truth goes to a CSV beside them.
 //
-//   ecompass sim --scenario tumble|turntable|drive|demo|static --duration S --seed N
+//   ecompass sim --scenario tumble|turntable|drive|demo|static|vehicle --duration S --seed N
 //                (--output FILE.log | --can IFACE) [--truth FILE.csv] [--fd]
 //                [--accel-rate HZ --gyro-rate HZ --mag-rate HZ] [--field-ut F --dip-deg I
 //                --declination-deg D | --position LAT,LON[,H] [--year Y]] [--hard-iron X,Y,Z]

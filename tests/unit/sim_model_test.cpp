@@ -89,14 +89,14 @@ TEST_P(SimEveryScenario, StartsAtRestAndNameRoundTrips) {
 INSTANTIATE_TEST_SUITE_P(All, SimEveryScenario,
                          ::testing::Values(Scenario::kStatic, Scenario::kTumble,
                                            Scenario::kTurntable, Scenario::kDrive,
-                                           Scenario::kDemo),
+                                           Scenario::kDemo, Scenario::kVehicle),
                          [](const auto& param_info) { return std::string(scenario_name(param_info.param)); });
 
 TEST(SimTrajectory, RatesStayPlausibleForAnyDuration) {
   // Short scenarios leave motions out rather than speeding them up beyond the module's range
   // (+-2000 deg/s) or a hand's ability.
   for (Scenario scenario : {Scenario::kTumble, Scenario::kTurntable, Scenario::kDrive,
-                            Scenario::kDemo}) {
+                            Scenario::kDemo, Scenario::kVehicle}) {
     for (double duration : {0.3, 1.0, 2.0, 5.0, 12.0, 35.0, 80.0}) {
       TrajectoryParams tp;
       tp.scenario = scenario;
@@ -113,7 +113,7 @@ TEST(SimTrajectory, RatesStayPlausibleForAnyDuration) {
 
 TEST(SimTrajectory, UnknownScenarioNameIsRejected) {
   EXPECT_FALSE(parse_scenario("spin").has_value());
-  EXPECT_EQ(scenario_names().size(), 5u);
+  EXPECT_EQ(scenario_names().size(), 6u);
   TrajectoryParams tp;
   tp.duration_s = -1.0;
   EXPECT_THROW(make_trajectory(tp), std::invalid_argument);
@@ -357,6 +357,60 @@ TEST(SimDemo, TumbleEndsLevelAtInitialHeadingThenDrives) {
   EXPECT_LT(min_long, -1.0);
   EXPECT_GT(max_lat, 1.5);
   EXPECT_LT(max_lat, 8.0);
+}
+
+}  // namespace
+}  // namespace ecompass::sim
+
+namespace ecompass::sim {
+namespace {
+
+// The vehicle scenario has the manoeuvres the issue names, at their sizes: the longest stretch of
+// horizontal acceleration of at least `level` m/s^2 along (longitudinal) or across (lateral) the
+// vehicle's heading.
+double longest_stretch_s(const Trajectory& traj, double duration, double level, bool lateral) {
+  double longest = 0.0, run = 0.0;
+  const double dt = 0.01;
+  for (double t = 0.0; t < duration; t += dt) {
+    const TrajectoryState s = traj.state(t);
+    const Eigen::Vector2d along(std::cos(s.yaw), std::sin(s.yaw)), across(-std::sin(s.yaw), std::cos(s.yaw));
+    const double a = std::abs((lateral ? across : along).dot(s.accel_n.head<2>()));
+    run = a >= level ? run + dt : 0.0;
+    longest = std::max(longest, run);
+  }
+  return longest;
+}
+
+TEST(SimVehicle, BrakesCornersAndPassesIron) {
+  TrajectoryParams tp;
+  tp.scenario = Scenario::kVehicle;
+  tp.duration_s = 150.0;
+  tp.vibration_scale = 0.0;  // the manoeuvres alone
+  const auto traj = make_trajectory(tp);
+  constexpr double kG = 9.80665;
+  // Braking at 0.6 g for 3 s (the longest 0.59 g stretch: the braking), cornering at 0.4 g for
+  // 10 s (>= 0.39 g lateral for 10 s at least).
+  EXPECT_NEAR(longest_stretch_s(*traj, 150.0, 0.59 * kG, false), 3.0, 0.15);
+  EXPECT_GE(longest_stretch_s(*traj, 150.0, 0.39 * kG, true), 10.0);
+  // A ramp: 8 deg of pitch somewhere; and the drive ends at rest.
+  double max_pitch = 0.0;
+  for (double t = 0.0; t < 150.0; t += 0.05) max_pitch = std::max(max_pitch, std::abs(traj->state(t).pitch));
+  EXPECT_NEAR(max_pitch / kDeg, 8.0, 0.5);
+
+  // The iron is in the truth: at least three disturbances of 5-20 uT, one lasting >= 40 s.
+  SimParams p = params_for(Scenario::kVehicle, 150.0);
+  SampleGenerator gen(p);
+  ASSERT_GE(gen.params().disturbances.size(), 3u);
+  bool long_one = false;
+  for (const auto& d : gen.params().disturbances) {
+    EXPECT_GE(d.field_ned_ut.norm(), 5.0);
+    EXPECT_LE(d.field_ned_ut.norm(), 20.0);
+    long_one |= d.duration_s >= 40.0;
+  }
+  EXPECT_TRUE(long_one);
+  const auto& first = gen.params().disturbances.front();
+  const TruthSample mid = gen.truth(first.start_s + 0.5 * first.duration_s);
+  EXPECT_NEAR((mid.disturbance_ned - first.field_ned_ut).norm(), 0.0, 1e-9);
 }
 
 }  // namespace

@@ -4,6 +4,7 @@ add_library(ecompass_sim STATIC
   src/random.cpp
   src/rate_profile.cpp
   src/trajectory.cpp
+  src/vehicle_drive.cpp
   src/earth_field.cpp
   src/sensor_model.cpp
   src/sample_generator.cpp

@@ -1,5 +1,7 @@
 #include "ecompass/sim/sample_generator.hpp"
 
+#include "ecompass/sim/vehicle_drive.hpp"
+
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -48,6 +50,15 @@ const SimParams& validated(const SimParams& p) {
 
 std::int64_t period_of(double rate_hz) { return std::llround(1e9 / rate_hz); }
 
+SimParams with_scenario_disturbances(const SimParams& params) {
+  SimParams p = params;
+  if (p.trajectory.scenario == Scenario::kVehicle) {
+    for (const ScenarioFieldEvent& e : vehicle_field_events(p.trajectory.duration_s))
+      p.disturbances.push_back({e.start_s, e.duration_s, e.field_ned_ut});
+  }
+  return p;
+}
+
 }  // namespace
 
 const char* sensor_name(SensorKind kind) {
@@ -63,7 +74,7 @@ const char* sensor_name(SensorKind kind) {
 }
 
 SampleGenerator::SampleGenerator(const SimParams& params)
-    : params_(validated(params)),
+    : params_(validated(with_scenario_disturbances(params))),
       trajectory_(make_trajectory(params.trajectory)),
       field_ned_(earth_field_ned(params.field)),
       duration_ns_(std::llround(params.trajectory.duration_s * 1e9)),

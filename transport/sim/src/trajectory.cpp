@@ -8,6 +8,7 @@
 #include <string>
 
 #include "ecompass/sim/rate_profile.hpp"
+#include "ecompass/sim/vehicle_drive.hpp"
 
 namespace ecompass::sim {
 namespace {
@@ -20,11 +21,12 @@ struct NamedScenario {
   Scenario scenario;
   const char* name;
 };
-constexpr std::array<NamedScenario, 5> kScenarios{{{Scenario::kStatic, "static"},
+constexpr std::array<NamedScenario, 6> kScenarios{{{Scenario::kStatic, "static"},
                                                     {Scenario::kTumble, "tumble"},
                                                     {Scenario::kTurntable, "turntable"},
                                                     {Scenario::kDrive, "drive"},
-                                                    {Scenario::kDemo, "demo"}}};
+                                                    {Scenario::kDemo, "demo"},
+                                                    {Scenario::kVehicle, "vehicle"}}};
 
 void require(bool ok, const std::string& what) {
   if (!ok) throw std::invalid_argument("trajectory: " + what);
@@ -334,6 +336,9 @@ std::unique_ptr<Trajectory> make_trajectory(const TrajectoryParams& p) {
       break;
     case Scenario::kDrive:
       t = std::make_unique<DriveTrajectory>(p, p.duration_s);
+      break;
+    case Scenario::kVehicle:
+      t = make_vehicle_trajectory(p, p.duration_s);
       break;
     case Scenario::kDemo:
       require(p.demo_tumble_s > 0.0, "demo tumble length must be > 0 s");

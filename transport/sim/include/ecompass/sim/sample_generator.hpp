@@ -32,7 +32,9 @@ const char* sensor_name(SensorKind kind);  // "accel", "gyro", "mag"
 struct SimParams {
   TrajectoryParams trajectory;
   EarthFieldParams field;
-  std::vector<MagneticDisturbance> disturbances;  // none by default
+  // Transient disturbances; none by default. The `vehicle` scenario adds its own
+  // (vehicle_field_events) to these.
+  std::vector<MagneticDisturbance> disturbances;
 
   // Sample rates, Hz (> 0). The sample period is rounded to whole nanoseconds, so sensors
   // whose rates divide each other share sample instants exactly.

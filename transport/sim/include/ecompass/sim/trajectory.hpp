@@ -24,9 +24,10 @@ enum class Scenario {
   kTurntable,  // rotation about the vertical at a fixed tilt
   kDrive,      // vehicle drive: starts, stops, turns (incl. a 270 deg loop), grade, vibration
   kDemo,       // calibration tumble (demo_tumble_s) followed by a drive
+  kVehicle,    // road drive with braking, cornering, roundabout, ramps, iron passed (vehicle_drive.hpp)
 };
 
-// "static", "tumble", "turntable", "drive", "demo".
+// "static", "tumble", "turntable", "drive", "demo", "vehicle".
 const char* scenario_name(Scenario scenario);
 std::optional<Scenario> parse_scenario(std::string_view name);
 std::vector<std::string> scenario_names();
@@ -60,7 +61,7 @@ struct TrajectoryParams {
   // Peak linear acceleration of the hand moving the module, m/s^2.
   double tumble_hand_accel_m_s2 = 0.3;
 
-  // drive: multiplier of the road vibration (angular and linear); 0 disables it.
+  // drive, vehicle: multiplier of the road (and engine) vibration; 0 disables it.
   double vibration_scale = 1.0;
   // drive: peak road grade, deg.
   double road_grade_deg = 1.5;
