@@ -5,7 +5,9 @@ find_path(GEOGRAPHICLIB_INCLUDE_DIR GeographicLib/MagneticModel.hpp REQUIRED)
 
 add_library(ecompass_fusion STATIC
   src/attitude_estimator.cpp
+  src/estimator_param_names.cpp
   src/heading_kalman_filter.cpp
+  src/inertial_accel_lowpass.cpp
   src/linear_acceleration_detector.cpp
   src/magnetic_disturbance_detector.cpp
   src/orientation_filter.cpp

@@ -3,6 +3,7 @@
 //
 //   ecompass fuse --input IN.csv --output OUT.csv [--calibration CALIB.json]
 //                 [--filter kf|ekf|ukf] [--smooth] [--declination-deg D] [--plot FILE.svg]
+//                 [--param NAME=VALUE ...]
 //
 // Input (header, columns by name, body FRD): t_s (s), acc_x,acc_y,acc_z (m/s^2 specific force),
 // mag_x,mag_y,mag_z (uT), optional gyr_x,gyr_y,gyr_z (rad/s), optional truth qw,qx,qy,qz (plot).
@@ -20,6 +21,7 @@
 #include <cstdio>
 #include <memory>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -27,6 +29,7 @@
 #include "commands.hpp"
 #include "csv_table.hpp"
 #include "ecompass/fusion/attitude_estimator.hpp"
+#include "ecompass/fusion/estimator_param_names.hpp"
 #include "ecompass/fusion/rotation.hpp"
 #include "svg_plot.hpp"
 #include "time_text.hpp"
@@ -38,6 +41,7 @@ namespace {
 struct FuseConfig {
   std::string input, output, calibration, filter, plot;
   std::optional<double> declination_deg;
+  std::vector<std::string> params;  // --param NAME=VALUE
   bool smooth = false;
 };
 
@@ -159,6 +163,20 @@ int run_fuse(const FuseConfig& cfg) {
                  std::string(fusion::to_string(params.filter)).c_str(),
                  cfg.filter.empty() ? " (ekf is the default with gyroscope columns; add --filter kf)" : "");
     return kExitUsage;
+  }
+  for (const std::string& assignment : cfg.params) {
+    const std::size_t eq = assignment.find('=');
+    double value = NAN;
+    std::size_t used = 0;
+    try {
+      if (eq != std::string::npos) value = std::stod(assignment.substr(eq + 1), &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (eq == std::string::npos || used == 0 || used != assignment.size() - eq - 1 || !std::isfinite(value))
+      return fail("--param must be NAME=NUMBER, not '" + assignment + "'");
+    if (const std::string err = fusion::set_estimator_param(params, assignment.substr(0, eq), value); !err.empty())
+      return fail("--param: " + err);
   }
   if (cfg.declination_deg) {
     if (!std::isfinite(*cfg.declination_deg) || std::abs(*cfg.declination_deg) > 180.0)
@@ -296,6 +314,8 @@ void add_fuse_command(CLI::App& app, Command& command) {
   sub->add_option("--declination-deg", cfg->declination_deg,
                   "Magnetic declination, east positive: output true heading (default: magnetic)");
   sub->add_option("--plot", cfg->plot, "Write an SVG of heading, pitch and roll over time");
+  sub->add_option("--param", cfg->params,
+                  "NAME=VALUE: set a fusion parameter (repeatable; names and defaults in fusion/README.md)");
   sub->callback([cfg, &command] { command.run = [cfg] { return run_fuse(*cfg); }; });
 }
 

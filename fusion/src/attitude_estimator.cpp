@@ -39,6 +39,8 @@ AttitudeEstimator::AttitudeEstimator(AttitudeEstimatorParams params)
       kf_(params.kf),
       kf_history_(params.kf),
       mag_detector_(params.mag_disturbance),
+      accel_lowpass_(params.accel_lowpass),
+      accel_gate_(params.linear_acceleration),
       rest_(params.rest),
       declination_rad_(params.declination_deg * kDegToRad) {}
 
@@ -81,6 +83,12 @@ double AttitudeEstimator::interval(std::int64_t& last_ns, std::int64_t t_ns) con
 }
 
 void AttitudeEstimator::propagate(double dt, const Eigen::Vector3d* rate) {
+  if (uses_quaternion_filter()) {
+    // The low-pass frame follows the bias-corrected gyroscope; without one it cannot, so the
+    // average restarts once the gyroscope is back.
+    if (rate != nullptr) accel_lowpass_.rotate(*rate - orientation_state().gyro_bias, dt);
+    else accel_lowpass_.reset();
+  }
   switch (params_.filter) {
     case FilterKind::kEkf:
       if (rate != nullptr) ekf_.predict(*rate, dt); else ekf_.predict_without_gyro(dt);
@@ -149,6 +157,10 @@ void AttitudeEstimator::try_initialize(std::int64_t t_ns) {
   have_state_time_ = true;
 }
 
+const OrientationFilterState& AttitudeEstimator::orientation_state() const {
+  return params_.filter == FilterKind::kUkf ? ukf_.state() : ekf_.state();
+}
+
 Eigen::Quaterniond AttitudeEstimator::magnetic_orientation() const {
   switch (params_.filter) {
     case FilterKind::kEkf:
@@ -206,36 +218,44 @@ void AttitudeEstimator::update_accel(std::int64_t t_ns, const Eigen::Vector3d& f
   have_accel_ = true;
   accel_ = f;
   accel_ns_ = std::max(accel_ns_, t_ns);
-  const LinearAccelerationResult lin = detect_linear_acceleration(f, params_.linear_acceleration);
-  accel_disturbed_ = lin.disturbed;
   if (!initialized_) {
+    accel_disturbed_ = detect_linear_acceleration(f, params_.linear_acceleration).disturbed;
     try_initialize(t_ns);
     accel_update_ns_ = t_ns;
     return;
   }
-  const double dens = params_.filter == FilterKind::kKf ? params_.kf.tilt_noise_density
-                                                       : params_.noise.accel_direction_noise_density;
-  const double variance = dens * dens / interval(accel_update_ns_, t_ns) + lin.added_variance;
-  switch (params_.filter) {
-    case FilterKind::kEkf:
-      ekf_.update_accel(f, variance);
-      break;
-    case FilterKind::kUkf:
-      ukf_.update_accel(f, variance);
-      break;
-    case FilterKind::kKf: {
-      const TiltSolution s = tilt_.solve_tilt(f, kf_.roll());
-      if (!s.valid) break;
-      last_tilt_ = s;
-      kf_.update(HeadingKalmanFilter::kPitch, s.pitch, variance);
-      // In the gimbal zone roll is not observable (held by the tilt solution): no roll update.
-      // Elsewhere roll and heading are not de-weighted with 1/cos^2(pitch): at high pitch only
-      // their combination is determined, and holding both back against a swinging measurement
-      // made the combination wrong (BROAD trial 02: 5.7 -> 5.4 deg heading RMSE without it).
-      if (!s.gimbal) kf_.update(HeadingKalmanFilter::kRoll, s.roll, variance);
-      break;
-    }
+  if (uses_quaternion_filter()) {
+    update_orientation_tilt(t_ns, f, dt_accel);
+    return;
   }
+  const LinearAccelerationResult lin = detect_linear_acceleration(f, params_.linear_acceleration);
+  accel_disturbed_ = lin.disturbed;
+  const double variance =
+      params_.kf.tilt_noise_density * params_.kf.tilt_noise_density / interval(accel_update_ns_, t_ns) +
+      lin.added_variance;
+  const TiltSolution s = tilt_.solve_tilt(f, kf_.roll());
+  if (!s.valid) return;
+  last_tilt_ = s;
+  kf_.update(HeadingKalmanFilter::kPitch, s.pitch, variance);
+  // In the gimbal zone roll is not observable (held by the tilt solution): no roll update.
+  // Elsewhere roll and heading are not de-weighted with 1/cos^2(pitch): at high pitch only
+  // their combination is determined, and holding both back against a swinging measurement
+  // made the combination wrong (BROAD trial 02: 5.7 -> 5.4 deg heading RMSE without it).
+  if (!s.gimbal) kf_.update(HeadingKalmanFilter::kRoll, s.roll, variance);
+}
+
+void AttitudeEstimator::update_orientation_tilt(std::int64_t t_ns, const Eigen::Vector3d& f, double dt_accel) {
+  const Eigen::Vector3d f_lowpass = accel_lowpass_.update(f, dt_accel, accel_rejecting_);
+  const LinearAccelerationGateResult gate =
+      accel_gate_.update(accel_lowpass_.lowpass_inertial(), accel_lowpass_.reference_inertial(),
+                         accel_lowpass_.residual_bound(), dt_accel);
+  accel_disturbed_ = gate.disturbed;
+  accel_rejecting_ = gate.reject;
+  const double dens = params_.noise.accel_direction_noise_density;
+  const double variance = dens * dens / interval(accel_update_ns_, t_ns);
+  if (gate.reject) return;
+  if (params_.filter == FilterKind::kEkf) ekf_.update_accel(f_lowpass, variance);
+  else ukf_.update_accel(f_lowpass, variance);
 }
 
 void AttitudeEstimator::update_mag(std::int64_t t_ns, const Eigen::Vector3d& m_sensor) {
@@ -320,7 +340,10 @@ AttitudeEstimate AttitudeEstimator::estimate() const {
   e.flags = flags;
   if (uses_quaternion_filter()) {
     const OrientationFilterState& st = params_.filter == FilterKind::kEkf ? ekf_.state() : ukf_.state();
-    set_attitude(e, st.orientation, euler_from_quaternion(st.orientation), attitude_sigma(st));
+    AttitudeSigma sigma = attitude_sigma(st);
+    const double floor = params_.heading_sigma_floor_deg * kDegToRad;
+    sigma.heading = std::sqrt(sigma.heading * sigma.heading + floor * floor);
+    set_attitude(e, st.orientation, euler_from_quaternion(st.orientation), sigma);
     e.gyro_bias_radps = st.gyro_bias;
   } else {
     set_kf_attitude(e, kf_.state());

@@ -1,6 +1,9 @@
 #include "ecompass/fusion/linear_acceleration_detector.hpp"
 
+#include <algorithm>
 #include <cmath>
+
+#include "ecompass/fusion/rotation.hpp"
 
 namespace ecompass::fusion {
 
@@ -16,6 +19,35 @@ LinearAccelerationResult detect_linear_acceleration(const Eigen::Vector3d& f,
   r.disturbed = excess > params.tolerance_mps2;
   const double angle = excess / params.gravity_mps2;
   r.added_variance = params.weight * angle * angle;
+  return r;
+}
+
+LinearAccelerationGate::LinearAccelerationGate(Params params)
+    : params_(params),
+      min_angle_rad_(params.rejection_angle_deg * kDegToRad),
+      release_angle_rad_(params.release_angle_deg * kDegToRad) {}
+
+LinearAccelerationGateResult LinearAccelerationGate::update(const Eigen::Vector3d& f, const Eigen::Vector3d& up,
+                                                            double residual, double dt) {
+  LinearAccelerationGateResult r;
+  const double norms = f.norm() * up.norm();
+  if (!(norms > 0.0) || !std::isfinite(norms)) {
+    r.disturbed = r.reject = true;
+    return r;
+  }
+  r.angle_rad = std::acos(std::clamp(f.dot(up) / norms, -1.0, 1.0));
+  dt = std::max(0.0, dt);
+  const double widening = params_.residual_sigmas * std::max(0.0, residual) / params_.gravity_mps2;
+  state_.disturbed = r.angle_rad > (state_.disturbed ? release_angle_rad_ : min_angle_rad_) + widening;
+  if (!state_.disturbed) {
+    state_.rejection_time = std::max(0.0, state_.rejection_time - params_.rejection_factor * dt);
+    return r;
+  }
+  r.disturbed = true;
+  if (state_.rejection_time < params_.max_rejection_time_s) {
+    state_.rejection_time += dt;
+    r.reject = true;
+  }
   return r;
 }
 

@@ -28,6 +28,7 @@ ecompass_add_test(fusion_tilt_test SOURCES fusion_tilt_test.cpp LIBS ecompass_fu
 ecompass_add_test(fusion_filters_test SOURCES fusion_filters_test.cpp LIBS ecompass_fusion LABELS fusion)
 ecompass_add_test(fusion_wmm_test SOURCES fusion_wmm_test.cpp LIBS ecompass_fusion LABELS fusion)
 ecompass_add_test(fusion_smoother_test SOURCES fusion_smoother_test.cpp LIBS ecompass_fusion LABELS fusion)
+ecompass_add_test(fusion_vehicle_test SOURCES fusion_vehicle_test.cpp LIBS ecompass_fusion ecompass_sim LABELS fusion)
 ecompass_add_test(fusion_broad_test SOURCES fusion_broad_test.cpp LIBS ecompass_fusion ecompass_cli_support LABELS fusion)
 # calibration (issue 3)
 ecompass_add_test(calibration_fit_test SOURCES calibration_fit_test.cpp LIBS ecompass_calibration LABELS calibration)

@@ -28,6 +28,7 @@ namespace {
 struct Rmse {
   double total = 0, heading = 0, inclination = 0;
   std::size_t scored = 0, nonfinite_scored = 0;
+  double within_sigma[3] = {0, 0, 0};  // fraction of scored samples with heading error <= k sigma
 };
 
 // smooth: the KF's offline RTS smoother over the whole excerpt, as `ecompass fuse --smooth`.
@@ -75,20 +76,23 @@ Rmse score_trial(const std::string& file, FilterKind kind, bool smooth = false) 
     se_heading += heading * heading;
     se_incl += incl * incl;
     se_total += total * total;
+    for (int k = 0; k < 3; ++k) r.within_sigma[k] += heading * kRadToDeg <= (k + 1) * e.heading_sigma_deg;
   }
   const double n = static_cast<double>(r.scored - r.nonfinite_scored);
   r.heading = std::sqrt(se_heading / n) * kRadToDeg;
   r.inclination = std::sqrt(se_incl / n) * kRadToDeg;
   r.total = std::sqrt(se_total / n) * kRadToDeg;
+  for (double& w : r.within_sigma) w /= n;
   return r;
 }
 
 // Scores `kind` on `file`, prints the figures under `trial` and checks every scored output is finite.
 Rmse score_and_report(const char* file, const char* trial, FilterKind kind, bool smooth = false) {
   const Rmse r = score_trial(file, kind, smooth);
-  std::printf("%s %s%s: total %.2f heading %.2f inclination %.2f deg (n=%zu)\n", trial,
-              std::string(to_string(kind)).c_str(), smooth ? " smoothed" : "", r.total, r.heading,
-              r.inclination, r.scored);
+  std::printf("%s %s%s: total %.2f heading %.2f inclination %.2f deg (n=%zu), heading error within "
+              "1/2/3 sigma %.0f/%.0f/%.0f %%\n", trial, std::string(to_string(kind)).c_str(), smooth ? " smoothed" : "",
+              r.total, r.heading, r.inclination, r.scored, 100 * r.within_sigma[0], 100 * r.within_sigma[1],
+              100 * r.within_sigma[2]);
   EXPECT_EQ(r.nonfinite_scored, 0u);
   return r;
 }
@@ -99,7 +103,7 @@ TEST(FusionBroad, Trial02UndisturbedWithGyro) {
   for (FilterKind kind : {FilterKind::kEkf, FilterKind::kUkf}) {
     const Rmse r = score_and_report("broad_02_excerpt.csv", "02", kind);
     ASSERT_GT(r.scored, 4000u);
-    // Measured 0.59 / 0.50 deg on this excerpt (full trial: 1.12 / 0.54; Madgwick 1.26 / 0.80).
+    // Measured 0.60 / 0.48 deg on this excerpt (full trial: 1.21 / 0.53; Madgwick 1.26 / 0.80).
     EXPECT_LT(r.heading, 0.75);
     EXPECT_LT(r.inclination, 0.65);
   }
@@ -144,8 +148,43 @@ TEST(FusionBroad, Trial28MagnetPassWithGyro) {
   for (FilterKind kind : {FilterKind::kEkf, FilterKind::kUkf}) {
     const Rmse r = score_and_report("broad_28_excerpt.csv", "28", kind);
     ASSERT_GT(r.scored, 2000u);
-    // Measured 0.85 / 0.96 deg on this excerpt (full trial: 2.44 / 3.78; Madgwick 7.46 / 3.70).
+    // Measured 0.76 / 0.93 deg on this excerpt (full trial: 1.66 / 1.52; Madgwick 7.46 / 3.70).
     EXPECT_LT(r.heading, 1.1);
     EXPECT_LT(r.inclination, 1.25);
   }
 }
+
+// The six further recordings (issue 11): fast rotation, slow and fast translation, tapping, a
+// magnet in the room, a magnet attached to the board. Pinned: heading and inclination RMSE on
+// each excerpt (measured value + margin, EKF and UKF alike), and a heading sigma that is not
+// overconfident (at least 90 % of the samples within 3 sigma).
+struct ExcerptPin {
+  const char* file;
+  const char* trial;
+  double max_heading, max_inclination;
+};
+
+class FusionBroadExcerpt : public ::testing::TestWithParam<ExcerptPin> {};
+
+TEST_P(FusionBroadExcerpt, EkfAndUkfWithinPinnedRmse) {
+  const ExcerptPin& pin = GetParam();
+  for (FilterKind kind : {FilterKind::kEkf, FilterKind::kUkf}) {
+    const Rmse r = score_and_report(pin.file, pin.trial, kind);
+    ASSERT_GT(r.scored, 2000u);
+    EXPECT_LT(r.heading, pin.max_heading) << to_string(kind);
+    EXPECT_LT(r.inclination, pin.max_inclination) << to_string(kind);
+    EXPECT_GE(r.within_sigma[2], 0.9) << to_string(kind);
+  }
+}
+
+// Measured (EKF) heading / inclination on the excerpts: see the comments; full trials in
+// fusion/README.md (tests/bench/broad_table.py).
+INSTANTIATE_TEST_SUITE_P(
+    Issue11, FusionBroadExcerpt,
+    ::testing::Values(ExcerptPin{"broad_06_excerpt.csv", "06", 2.8, 0.9},    // 2.37 / 0.75
+                      ExcerptPin{"broad_10_excerpt.csv", "10", 0.85, 0.35},  // 0.71 / 0.29
+                      ExcerptPin{"broad_15_excerpt.csv", "15", 1.45, 0.45},  // 1.21 / 0.34
+                      ExcerptPin{"broad_25_excerpt.csv", "25", 0.6, 0.3},    // 0.46 / 0.24
+                      ExcerptPin{"broad_30_excerpt.csv", "30", 3.3, 1.85},   // 2.81 / 1.57
+                      ExcerptPin{"broad_34_excerpt.csv", "34", 2.1, 0.9}),   // 1.77 / 0.76
+    [](const auto& param_info) { return std::string("trial") + param_info.param.trial; });

@@ -99,6 +99,18 @@ TEST_F(FuseCli, OneRowPerInputRowAndEkfByDefaultWithGyro) {
   EXPECT_GT(t.column("heading_sigma_deg").back(), 0.0);
 }
 
+TEST_F(FuseCli, ParamChangesTheFilter) {
+  // --param reaches the estimator: a 10x smaller magnetometer noise density gives a smaller
+  // heading sigma than the default on the same input.
+  const std::string in = write_input("gyro.csv", 400, true);
+  ASSERT_EQ(fuse({"--input", in, "--output", path("a.csv")}).status, 0);
+  const Result r = fuse({"--input", in, "--output", path("b.csv"), "--param", "mag_heading_noise_density=0.02"});
+  ASSERT_EQ(r.status, 0) << r.output;
+  const auto a = read_output("a.csv"), b = read_output("b.csv");
+  ASSERT_EQ(a.rows(), b.rows());
+  EXPECT_LT(b.column("heading_sigma_deg").back(), 0.8 * a.column("heading_sigma_deg").back());
+}
+
 TEST_F(FuseCli, KfWithoutGyroColumnsAndUkfOnRequest) {
   const std::string in = write_input("nogyro.csv", 300, false);
   Result r = fuse({"--input", in, "--output", path("out.csv")});
@@ -222,6 +234,9 @@ TEST_F(FuseCli, BadInputIsAClearError) {
   expect_error(header + "0" + row + "0.01" + row, "kf, ekf or ukf", {"--filter", "madgwick"});
   expect_error(header + "0,nan,nan,nan,20,0,40\n0.01,nan,nan,nan,20,0,40\n", "acc_x");
   expect_error("t_s,acc_x,acc_y,acc_z,mag_x,mag_y,mag_z,gyr_x\n0,0,0,-9.8,20,0,40,0\n", "gyr_y");
+  // --param: an unknown name is refused naming the known ones; a value must be a number.
+  expect_error(header + "0" + row + "0.01" + row, "accel_lowpass_tau_s", {"--param", "no_such=1"});
+  expect_error(header + "0" + row + "0.01" + row, "NAME=NUMBER", {"--param", "accel_lowpass_tau_s=fast"});
   std::ofstream(path("ok.csv")) << header << "0" << row << "0.01" << row;
   const Result r = fuse({"--input", path("ok.csv"), "--output", path("o.csv"), "--calibration", path("missing.json")});
   EXPECT_EQ(r.status, 1);

@@ -2,6 +2,8 @@
 // determinism, errors, and (when `ecompass decode` exists) the decoded CSV.
 #include <gtest/gtest.h>
 
+#include <Eigen/Core>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -172,6 +174,30 @@ TEST_F(SimCli, DisturbanceShowsInTruthAndMeasurements) {
     EXPECT_NEAR(t.column("true_mag_y")[i], t.column("field_e_ut")[i] + de, 1e-9);
   }
   EXPECT_NEAR(peak, 15.0, 1e-6);
+}
+
+TEST_F(SimCli, VehicleScenarioBrakesAndPassesATruck) {
+  // `--scenario vehicle`: the truth carries the scenario's own iron (the truck alongside from
+  // 15.5 s for 5 s, 8.6 uT at its middle) and its braking (0.6 g from 26.7 s for 3 s).
+  const ChildRun r = run_ecompass({"sim", "--scenario", "vehicle", "--duration", "30", "--output",
+                                   path("v.log"), "--truth", path("v.csv")},
+                                  dir_);
+  ASSERT_EQ(r.status, 0) << r.output;
+  const auto truth = ecompass::cli::read_csv(path("v.csv"));
+  ASSERT_TRUE(truth.table) << truth.error;
+  const auto& t = *truth.table;
+  double peak_disturbance = 0.0, peak_decel = 0.0;
+  for (std::size_t i = 0; i < t.rows(); ++i) {
+    const Eigen::Vector3d d(t.column("dist_n_ut")[i], t.column("dist_e_ut")[i], t.column("dist_d_ut")[i]);
+    peak_disturbance = std::max(peak_disturbance, d.norm());
+    if (t.column("t_s")[i] < 15.0) {
+      EXPECT_NEAR(d.norm(), 0.0, 1e-9);
+    }
+    // Driving straight: braking shows as a negative forward specific force.
+    peak_decel = std::max(peak_decel, -t.column("true_acc_x")[i]);
+  }
+  EXPECT_NEAR(peak_disturbance, std::sqrt(9.0 + 49.0 + 16.0), 0.01);
+  EXPECT_NEAR(peak_decel / 9.80665, 0.6, 0.06);
 }
 
 TEST_F(SimCli, BadArgumentsFailWithAMessage) {

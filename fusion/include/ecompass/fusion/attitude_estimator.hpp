@@ -37,6 +37,7 @@
 
 #include "ecompass/fusion/heading_flags.hpp"
 #include "ecompass/fusion/heading_kalman_filter.hpp"
+#include "ecompass/fusion/inertial_accel_lowpass.hpp"
 #include "ecompass/fusion/linear_acceleration_detector.hpp"
 #include "ecompass/fusion/magnetic_disturbance_detector.hpp"
 #include "ecompass/fusion/orientation_filter.hpp"
@@ -58,10 +59,12 @@ std::optional<FilterKind> parse_filter_kind(std::string_view text);
 
 // Measurement noise as densities (1-sigma error of a 1 s average).
 struct MeasurementNoiseParams {
-  // Gravity direction from the accelerometer, per axis. rad*sqrt(s). Default 0.03 (1.7 deg over
-  // 1 s): dominated by the linear acceleration of ordinary motion, not by sensor noise. With the
-  // gyro density of 0.005 this gives a tilt time constant of about 0.03 / 0.005 = 6 s.
-  double accel_direction_noise_density = 0.03;
+  // Gravity direction from the accelerometer low-passed in a quasi-inertial frame
+  // (inertial_accel_lowpass.hpp; EKF/UKF), per axis. rad*sqrt(s). Default 0.01 (0.6 deg over
+  // 1 s): what is left after the low-pass is the slow part of the linear acceleration and the
+  // drift of the gyro-carried frame. With the gyro density of 0.005 this gives a tilt time
+  // constant of about 0.01 / 0.005 = 2 s on top of the low-pass's 3 s.
+  double accel_direction_noise_density = 0.01;
   // Heading from the magnetometer. rad*sqrt(s). Default 0.2 (11 deg over 1 s, 3.6 deg over
   // 10 s): residual calibration error and local field distortion give heading errors of a few
   // degrees that depend on orientation and place and persist for seconds, so the heading leans
@@ -87,6 +90,7 @@ struct AttitudeEstimatorParams {
   TiltCompensatorParams tilt;              // gimbal threshold
   MagneticDisturbanceParams mag_disturbance;
   LinearAccelerationParams linear_acceleration;
+  InertialAccelLowpassParams accel_lowpass;  // EKF and UKF: tilt measurement
   RestDetectorParams rest;
   // No gyro sample within this time: HEADING_FLAG_NO_GYRO and propagation without rate. s. 0.5
   double gyro_timeout_s = 0.5;
@@ -94,6 +98,12 @@ struct AttitudeEstimatorParams {
   // converged_heading_sigma_deg. s, deg. 1.0, 5.0
   double initialization_time_s = 1.0;
   double converged_heading_sigma_deg = 5.0;
+  // EKF/UKF: a 1-sigma heading error the covariance does not model, added in quadrature to the
+  // reported heading_sigma_deg (not to the filter): the magnetometer's slow, orientation- and
+  // place-dependent error (residual calibration, nearby iron) that no time average removes.
+  // deg. Default 0: the covariance alone covers the BROAD errors (within 2 sigma on 99-100 % of
+  // the scored samples of all eight recordings; fusion/README.md).
+  double heading_sigma_floor_deg = 0.0;
 };
 
 struct AttitudeEstimate {
@@ -177,6 +187,9 @@ class AttitudeEstimator {
   void propagate(double dt, const Eigen::Vector3d* rate);
   void try_initialize(std::int64_t t_ns);
   Eigen::Quaterniond magnetic_orientation() const;
+  const OrientationFilterState& orientation_state() const;
+  // EKF/UKF tilt update from the quasi-inertially low-passed specific force, gated.
+  void update_orientation_tilt(std::int64_t t_ns, const Eigen::Vector3d& f, double dt_accel);
   Eigen::Vector3d down_in_body() const;
   double interval(std::int64_t& last_ns, std::int64_t t_ns) const;
   // Fills the attitude of `e` (magnetic angles in rad, their 1-sigma), the true-north fields when
@@ -193,6 +206,8 @@ class AttitudeEstimator {
   HeadingKalmanFilter kf_;
   HeadingRtsSmoother kf_history_;
   MagneticDisturbanceDetector mag_detector_;
+  InertialAccelLowpass accel_lowpass_;
+  LinearAccelerationGate accel_gate_;
   RestDetector rest_;
   double declination_rad_ = std::numeric_limits<double>::quiet_NaN();
   bool mag_calibrated_ = true;
@@ -211,6 +226,7 @@ class AttitudeEstimator {
   // Time of the previous update of each kind (0: none yet), for variance = density^2 / interval.
   std::int64_t accel_update_ns_ = 0, mag_update_ns_ = 0, rest_update_ns_ = 0;
   bool accel_disturbed_ = false, mag_disturbed_ = false;
+  bool accel_rejecting_ = false;  // the gate rejected the previous tilt update: hold its reference
   std::uint32_t skipped_mask_ = 0;
   std::uint64_t out_of_order_ = 0, skipped_ = 0;
   bool record_kf_ = false;

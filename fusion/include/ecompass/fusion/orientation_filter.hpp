@@ -28,10 +28,12 @@ struct OrientationFilterParams {
   // Relative rate error (scale factor, axis misalignment, g-sensitivity): adds
   // (gyro_relative_error * |w|)^2 to the squared density while turning, so fast motion makes the
   // filter rely more on the accelerometer and magnetometer. Treated as white over ~1 s. 1.
-  // Default 0: in hand-held motion the accelerometer's linear-acceleration error grows faster
-  // with the motion than the gyro's scale error, so trusting the accelerometer more while turning
-  // made tilt worse (BROAD trial 28: inclination 3.2 -> 10 deg at 0.01). Set it for slow platforms.
-  double gyro_relative_error = 0.0;
+  // Default 0.002: a calibrated MEMS gyro's scale and misalignment errors are 0.1-0.5 %
+  // (BROAD's gyro integrates 150 s of fast rotation to within 1 deg of heading). With the
+  // quasi-inertially low-passed accelerometer (inertial_accel_lowpass.hpp) the tilt measurement
+  // no longer carries the motion's linear acceleration, so trusting it more while turning helps;
+  // with the raw accelerometer it did not (BROAD trial 28 inclination 3.2 -> 10 deg at 0.01).
+  double gyro_relative_error = 0.002;
   // Gyroscope bias random walk. rad/s per sqrt(s). Default 1e-4 (bias drifts ~0.3 deg/s an hour).
   double gyro_bias_random_walk = 1e-4;
   // 1-sigma of the initial bias. rad/s. Default 0.0087 (0.5 deg/s).
