@@ -80,7 +80,7 @@ int run_modules(int n, double seconds) {
   auto* accel_w = writer(ecompass::dds::specs::kRawAccel);
   auto* gyro_w = writer(ecompass::dds::specs::kRawGyro);
   // Wait for the calibrator and the fusion (VOLATILE readers miss what was written before).
-  eprosima::fastdds::ecompass::dds::PublicationMatchedStatus st;
+  eprosima::fastdds::dds::PublicationMatchedStatus st;
   for (int i = 0; i < 500 && !g_stop; ++i) {
     mag_w->get_publication_matched_status(st);
     if (st.current_count >= 1) break;
