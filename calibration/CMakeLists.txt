@@ -14,14 +14,14 @@ target_link_libraries(ecompass_calibration PUBLIC Eigen3::Eigen PRIVATE fmt::fmt
 
 # ecompass_calibration_io: the calibration files, kept out of the algorithms: the calibration
 # JSON (written by `ecompass calibrate`, read by `fuse --calibration`, `calibrator --calibration`)
-# and the online calibrator's state file. Atomic writes come from ecompass_cli_support.
+# and the online calibrator's state file. Atomic writes come from ecompass_io.
 add_library(ecompass_calibration_io STATIC
   io/src/calibration_json.cpp
   io/src/calibration_state_file.cpp
   io/src/json_text.cpp)
 target_include_directories(ecompass_calibration_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/io/include)
 target_link_libraries(ecompass_calibration_io PUBLIC ecompass_calibration Eigen3::Eigen
-  PRIVATE ecompass_cli_support nlohmann_json::nlohmann_json fmt::fmt ecompass_warnings)
+  PRIVATE ecompass_io nlohmann_json::nlohmann_json fmt::fmt ecompass_warnings)
 
 # The calibrator component's core: one sensor module's pairing, commands, acceptance and state,
 # without DDS (components/calibrator/ wires it to topics and state files).

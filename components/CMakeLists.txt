@@ -17,16 +17,19 @@ target_link_libraries(ecompass_dds PUBLIC ecompass_idl fastrtps fastcdr spdlog::
 target_compile_definitions(ecompass_dds PRIVATE
   ECOMPASS_DEFAULT_PROFILES="${PROJECT_SOURCE_DIR}/deploy/profiles/ecompass_profiles.xml")
 
-# Helpers shared by the offline tools (CSV in, SVG out) and by whatever starts the project's
-# programs as child processes (the demo, tests, benchmarks).
-add_library(ecompass_cli_support STATIC
-  cli/atomic_file.cpp
-  cli/child_process.cpp
-  cli/csv_table.cpp
-  cli/time_text.cpp
-  cli/svg_plot.cpp)
-target_include_directories(ecompass_cli_support PUBLIC cli ${CMAKE_CURRENT_BINARY_DIR}/include)
-target_link_libraries(ecompass_cli_support PUBLIC CLI11::CLI11 fmt::fmt PRIVATE ecompass_warnings)
+# components/io: what the processes share that is not DDS: durable file writes, CSV tables,
+# stamps as text, SVG plots, and child processes (the demo, tests and benchmarks start the
+# project's programs through it). No DDS.
+add_library(ecompass_io STATIC
+  io/atomic_file.cpp
+  io/child_process.cpp
+  io/csv_table.cpp
+  io/time_text.cpp
+  io/svg_plot.cpp)
+target_include_directories(ecompass_io PUBLIC io ${CMAKE_CURRENT_BINARY_DIR}/include)
+target_link_libraries(ecompass_io PUBLIC CLI11::CLI11 fmt::fmt PRIVATE ecompass_warnings)
+# The library's name until this session (components/cli/); kept only while open branches move over.
+add_library(ecompass_cli_support ALIAS ecompass_io)
 
 # One object library per subcommand keeps each area buildable on its own.
 add_executable(ecompass
@@ -43,7 +46,8 @@ add_executable(ecompass
   cli/decode_command.cpp
   cli/fuse_command.cpp
   cli/calibrate_command.cpp)
-target_link_libraries(ecompass PRIVATE ecompass_cli_support ecompass_dds ecompass_warnings)
+target_include_directories(ecompass PRIVATE cli)  # command.hpp, commands.hpp
+target_link_libraries(ecompass PRIVATE ecompass_io ecompass_dds ecompass_warnings)
 target_link_libraries(ecompass PRIVATE ecompass_fusion ecompass_fusion_core ecompass_calibrator_core
   ecompass_calibration_io)
 target_link_libraries(ecompass PRIVATE ecompass_sim ecompass_fusion)  # ecompass sim (WMM field)

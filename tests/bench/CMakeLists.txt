@@ -11,15 +11,15 @@ add_executable(bench_calibration bench_calibration.cpp)
 target_link_libraries(bench_calibration PRIVATE ecompass_calibration benchmark::benchmark ecompass_warnings)
 # fusion (issue 4): EKF update (< 1 us), UKF update (< 10 us), 186 s trial at 286 Hz (< 0.3 s).
 add_executable(bench_fusion bench_fusion.cpp)
-target_link_libraries(bench_fusion PRIVATE ecompass_fusion ecompass_cli_support benchmark::benchmark ecompass_warnings)
+target_link_libraries(bench_fusion PRIVATE ecompass_fusion ecompass_io benchmark::benchmark ecompass_warnings)
 target_compile_definitions(bench_fusion PRIVATE ECOMPASS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # pipeline (issue 6): end-to-end latency beside a bare relay, CPU and RSS per component.
 add_executable(bench_pipeline bench_pipeline.cpp)
-target_link_libraries(bench_pipeline PRIVATE ecompass_dds ecompass_cli_support ecompass_warnings)
+target_link_libraries(bench_pipeline PRIVATE ecompass_dds ecompass_io ecompass_warnings)
 target_compile_definitions(bench_pipeline PRIVATE ECOMPASS_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
 add_dependencies(bench_pipeline ecompass)
 # components (issue 12): N modules at 200 Hz through one calibrator and one fusion.
 add_executable(bench_scale bench_scale.cpp)
-target_link_libraries(bench_scale PRIVATE ecompass_dds ecompass_cli_support ecompass_warnings)
+target_link_libraries(bench_scale PRIVATE ecompass_dds ecompass_io ecompass_warnings)
 target_compile_definitions(bench_scale PRIVATE ECOMPASS_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
 add_dependencies(bench_scale ecompass)

@@ -13,7 +13,7 @@
 
 namespace ecompass::test {
 
-// Child processes: the same helper the demo uses (components/cli/child_process.hpp).
+// Child processes: the same helper the demo uses (components/io/child_process.hpp).
 using ChildProcess = ecompass::cli::ChildProcess;
 
 // Absolute path of a binary in the build's bin/ directory.

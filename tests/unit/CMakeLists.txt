@@ -3,7 +3,7 @@ ecompass_add_test(idl_roundtrip_test SOURCES idl_roundtrip_test.cpp LIBS ecompas
 ecompass_add_test(sim_model_test SOURCES sim_model_test.cpp LIBS ecompass_sim LABELS sim)
 ecompass_add_test(sim_frames_test SOURCES sim_frames_test.cpp LIBS ecompass_sim ecompass_transport LABELS sim)
 ecompass_add_test(sim_cli_test SOURCES sim_cli_test.cpp
-  LIBS ecompass_transport ecompass_test_support ecompass_cli_support LABELS sim)
+  LIBS ecompass_transport ecompass_test_support ecompass_io LABELS sim)
 add_dependencies(sim_cli_test ecompass)  # runs build/bin/ecompass sim (and decode when present)
 # transport (issue 5): no CAN needed; the real-socket tests are tests/vm/socketcan_vm_test.cpp.
 ecompass_add_test(transport_filter_test SOURCES transport_filter_test.cpp LIBS ecompass_transport LABELS transport)
@@ -14,7 +14,7 @@ ecompass_add_test(transport_socketcan_host_test SOURCES transport_socketcan_host
 ecompass_add_test(transport_canmatrix_test SOURCES transport_canmatrix_test.cpp
   LIBS ecompass_transport ecompass_test_support nlohmann_json::nlohmann_json LABELS transport)
 ecompass_add_test(transport_decode_cli_test SOURCES transport_decode_cli_test.cpp
-  LIBS ecompass_transport ecompass_test_support ecompass_cli_support LABELS transport)
+  LIBS ecompass_transport ecompass_test_support ecompass_io LABELS transport)
 if(TARGET transport_decode_cli_test)
   add_dependencies(transport_decode_cli_test ecompass)  # runs build/bin/ecompass decode
 endif()
@@ -29,23 +29,23 @@ ecompass_add_test(fusion_filters_test SOURCES fusion_filters_test.cpp LIBS ecomp
 ecompass_add_test(fusion_wmm_test SOURCES fusion_wmm_test.cpp LIBS ecompass_fusion LABELS fusion)
 ecompass_add_test(fusion_smoother_test SOURCES fusion_smoother_test.cpp LIBS ecompass_fusion LABELS fusion)
 ecompass_add_test(fusion_vehicle_test SOURCES fusion_vehicle_test.cpp LIBS ecompass_fusion ecompass_sim LABELS fusion)
-ecompass_add_test(fusion_broad_test SOURCES fusion_broad_test.cpp LIBS ecompass_fusion ecompass_cli_support LABELS fusion)
+ecompass_add_test(fusion_broad_test SOURCES fusion_broad_test.cpp LIBS ecompass_fusion ecompass_io LABELS fusion)
 # calibration (issue 3)
 ecompass_add_test(calibration_fit_test SOURCES calibration_fit_test.cpp LIBS ecompass_calibration LABELS calibration)
-ecompass_add_test(calibration_online_test SOURCES calibration_online_test.cpp LIBS ecompass_calibration_io ecompass_cli_support nlohmann_json::nlohmann_json LABELS calibration)
-ecompass_add_test(calibration_broad_test SOURCES calibration_broad_test.cpp LIBS ecompass_calibration ecompass_cli_support LABELS calibration)
-ecompass_add_test(calibration_cli_test SOURCES calibration_cli_test.cpp LIBS ecompass_calibration_io ecompass_cli_support LABELS calibration)
+ecompass_add_test(calibration_online_test SOURCES calibration_online_test.cpp LIBS ecompass_calibration_io ecompass_io nlohmann_json::nlohmann_json LABELS calibration)
+ecompass_add_test(calibration_broad_test SOURCES calibration_broad_test.cpp LIBS ecompass_calibration ecompass_io LABELS calibration)
+ecompass_add_test(calibration_cli_test SOURCES calibration_cli_test.cpp LIBS ecompass_calibration_io ecompass_io LABELS calibration)
 add_dependencies(calibration_cli_test ecompass)  # runs build/bin/ecompass calibrate
 # ~4 min on a loaded 2-core machine (16 block-bootstrap refits of 3 real recordings + 4 simulated)
 ecompass_add_test(calibration_uncertainty_test SOURCES calibration_uncertainty_test.cpp
-  LIBS ecompass_calibration ecompass_cli_support LABELS calibration TIMEOUT 1200)
+  LIBS ecompass_calibration ecompass_io LABELS calibration TIMEOUT 1200)
 ecompass_add_test(fusion_cli_test SOURCES fusion_cli_test.cpp
-  LIBS ecompass_fusion ecompass_cli_support ecompass_test_support LABELS fusion)
+  LIBS ecompass_fusion ecompass_io ecompass_test_support LABELS fusion)
 add_dependencies(fusion_cli_test ecompass)  # runs build/bin/ecompass fuse
 ecompass_add_test(yaml_config_test SOURCES yaml_config_test.cpp LIBS ecompass_test_support)
 add_dependencies(yaml_config_test ecompass)  # runs build/bin/ecompass COMPONENT --config
 # offline commands under hostile input (issue 14): time rules, option ranges, outputs on error
-ecompass_add_test(cli_input_test SOURCES cli_input_test.cpp LIBS ecompass_test_support ecompass_cli_support)
+ecompass_add_test(cli_input_test SOURCES cli_input_test.cpp LIBS ecompass_test_support ecompass_io)
 add_dependencies(cli_input_test ecompass)  # runs build/bin/ecompass fuse/sim/decode
 # component cores (issue 12): DDS-free, what the live components do per sensor
 ecompass_add_test(fusion_core_test SOURCES fusion_core_test.cpp LIBS ecompass_fusion_core LABELS fusion)
