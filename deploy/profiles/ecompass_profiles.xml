@@ -6,18 +6,20 @@
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
-    <!-- Every participant: a dead participant (killed, crashed, unplugged) is forgotten after 3 s
-         instead of Fast DDS's 20 s. Fast DDS 2.9 did not flag the liveliness of a killed writer
-         while the topic had other live writers, so a dead fusion kept the ownership of
-         ecompass/heading, and its standby or restarted copy was not heard, until this lease ran
-         out (tests/integration/fault_test measured 8-21 s gaps with 20 s). Cost: one discovery
-         announcement per participant and second. -->
+    <!-- Every participant. The lease decides how long a dead participant (killed, crashed,
+         unplugged) is still believed alive. Fast DDS 2.9 did not flag the liveliness of a killed
+         writer while the topic had other live writers, so a killed fusion keeps the ownership of
+         ecompass/heading, and its restarted copy or standby is not heard, until this lease runs
+         out: tests/integration/fault_test measured gaps of 8-21 s with 20 s and 0.5-2 s with 3 s.
+         20 s stays the default: with 3 s, on a 2-core machine stalled for seconds by load, live
+         participants were dropped and a subscriber (the demo) stopped receiving for good. Lower
+         it (e.g. 5 s, announcements 1 s) where hosts are never starved and failover must be fast. -->
     <participant profile_name="ecompass.participant" is_default_profile="true">
       <rtps>
         <builtin>
           <discovery_config>
-            <leaseDuration><sec>3</sec></leaseDuration>
-            <leaseAnnouncement><sec>1</sec></leaseAnnouncement>
+            <leaseDuration><sec>20</sec></leaseDuration>
+            <leaseAnnouncement><sec>3</sec></leaseAnnouncement>
           </discovery_config>
         </builtin>
       </rtps>
