@@ -12,7 +12,10 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
 endif()
 
-option(ECOMPASS_SANITIZE "Debug build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+# ECOMPASS_SANITIZE: OFF, address (AddressSanitizer + UndefinedBehaviorSanitizer; ON means the
+# same) or thread (ThreadSanitizer). Built -O1 -g: fast enough for the recorded-data tests (Eigen
+# at -O0 is tens of times slower), with frames kept for the reports.
+set(ECOMPASS_SANITIZE OFF CACHE STRING "OFF, address (ASan + UBSan) or thread (TSan)")
 option(ECOMPASS_BUILD_TESTS "Build the test suite" ON)
 option(ECOMPASS_BUILD_BENCH "Build the benchmarks under tests/bench" ON)
 option(ECOMPASS_FUZZ "libFuzzer targets under tests/fuzz (clang, own build dir; tests/fuzz/run_fuzz.sh)" OFF)
@@ -28,10 +31,15 @@ target_compile_options(ecompass_warnings INTERFACE
   -Wcast-align -Woverloaded-virtual -Wdouble-promotion -Wformat=2 -Wimplicit-fallthrough>
   $<$<COMPILE_LANGUAGE:C>:-Wall -Wextra>)
 
-if(ECOMPASS_SANITIZE)
-  set(CMAKE_BUILD_TYPE Debug CACHE STRING "Build type" FORCE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+if(ECOMPASS_SANITIZE STREQUAL "ON" OR ECOMPASS_SANITIZE STREQUAL "address")
+  add_compile_options(-O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+elseif(ECOMPASS_SANITIZE STREQUAL "thread")
+  add_compile_options(-O1 -g -fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
+elseif(ECOMPASS_SANITIZE AND NOT ECOMPASS_SANITIZE STREQUAL "OFF")
+  message(FATAL_ERROR "ECOMPASS_SANITIZE: expected OFF, address or thread, got '${ECOMPASS_SANITIZE}'")
 endif()
 
 if(ECOMPASS_FUZZ)
