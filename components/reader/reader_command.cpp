@@ -176,6 +176,8 @@ void add_decoder_counters(const transport::DecoderCounters& d, component::Counte
   c.emplace_back("counter_stale", d.counter_stale);
   c.emplace_back("frames_lost", d.frames_lost);
   c.emplace_back("out_of_range", d.out_of_range);
+  c.emplace_back("non_finite", d.non_finite);
+  c.emplace_back("frames_non_finite", d.frames_non_finite);
 }
 
 // The DBC, the mapping and the decoder made of them; null (logged) when one is unusable.
@@ -301,7 +303,7 @@ int run_reader(ReaderConfig& cfg) {
   std::vector<transport::CanFrame> frames;
   std::vector<transport::BusEvent> events;
   std::vector<transport::SensorSample> samples;
-  std::string error;
+  std::string error, first_error;
   bool ended = false;
   while (!bound.done(publisher.total())) {
     frames.clear();
@@ -318,7 +320,10 @@ int run_reader(ReaderConfig& cfg) {
       for (const auto& s : samples) publisher.publish(s);
     }
     if ((ended = st == reader::SourceStatus::kEnd)) break;
-    if (st == reader::SourceStatus::kError) spdlog::warn("source: {}", error);
+    if (st == reader::SourceStatus::kError) {
+      spdlog::warn("source: {}", error);
+      if (first_error.empty()) first_error = error;
+    }
     if (!status.due()) continue;
     const auto [health, detail] = reader_health(st, bus.state(), *decoder, *source);
     status.report(health, detail, std::numeric_limits<double>::quiet_NaN(), counters());
@@ -329,6 +334,12 @@ int run_reader(ReaderConfig& cfg) {
                d.frames, publisher.total(), d.rejected(), d.unknown_id);
   status.report(HEALTH_STOPPED, ended ? "end of input" : "stopped", std::numeric_limits<double>::quiet_NaN(),
                 counters(), true);
+  // A log that could not be read to its end (e.g. a line beyond the bound) is a failed replay,
+  // not a finished one; a live bus's transient errors are counted and reported instead.
+  if (!cfg.candump.empty() && !first_error.empty()) {
+    spdlog::error("{}: replay failed: {}", cfg.candump, first_error);
+    return kExitFailure;
+  }
   return kExitOk;
 }
 
