@@ -28,8 +28,6 @@ add_library(ecompass_io STATIC
   io/svg_plot.cpp)
 target_include_directories(ecompass_io PUBLIC io ${CMAKE_CURRENT_BINARY_DIR}/include)
 target_link_libraries(ecompass_io PUBLIC CLI11::CLI11 fmt::fmt PRIVATE ecompass_warnings)
-# The library's name until this session (components/cli/); kept only while open branches move over.
-add_library(ecompass_cli_support ALIAS ecompass_io)
 
 # One object library per subcommand keeps each area buildable on its own.
 add_executable(ecompass

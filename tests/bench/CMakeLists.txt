@@ -25,6 +25,6 @@ target_compile_definitions(bench_scale PRIVATE ECOMPASS_BIN_DIR="${CMAKE_RUNTIME
 add_dependencies(bench_scale ecompass)
 # soak (issue 14): the whole pipeline at 1 kHz for 30 min: seq loss, RSS growth, latency p99 per window.
 add_executable(bench_soak bench_soak.cpp)
-target_link_libraries(bench_soak PRIVATE ecompass_dds ecompass_cli_support ecompass_warnings)
+target_link_libraries(bench_soak PRIVATE ecompass_dds ecompass_io ecompass_warnings)
 target_compile_definitions(bench_soak PRIVATE ECOMPASS_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
 add_dependencies(bench_soak ecompass)
