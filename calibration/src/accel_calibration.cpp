@@ -35,7 +35,9 @@ AccelCalibrationResult AccelCalibration::fit(const std::vector<Eigen::Vector3d>&
   const Eigen::Vector3d sd = pca.eigenvalues().cwiseMax(0.0).cwiseSqrt();
   if (sd[2] < 1e-3 * p.gravity_mps2 || sd[0] < p.min_planarity * sd[2]) {
     out.rejection = Rejection::kDegenerate;
-    out.reason = "degenerate: static readings are constant or coplanar; hold the sensor in more orientations";
+    out.reason =
+        "degenerate: static readings are constant or coplanar; hold the sensor in more "
+        "orientations";
     return out;
   }
   const auto sphere = fit_sphere_linear(a);
@@ -54,7 +56,8 @@ AccelCalibrationResult AccelCalibration::fit(const std::vector<Eigen::Vector3d>&
     g0.ellipsoid = *start;
     if (out.model != Model::kFull) g0.ellipsoid.w_unit = start->w_unit.diagonal().asDiagonal();
     if (out.model == Model::kSphere) {
-      g0.ellipsoid.w_unit = Eigen::Matrix3d::Identity() * std::cbrt(std::max(start->w_unit.determinant(), 1e-300));
+      g0.ellipsoid.w_unit =
+          Eigen::Matrix3d::Identity() * std::cbrt(std::max(start->w_unit.determinant(), 1e-300));
     }
     RefinementResult r = refine_geometric(prob, g0, opt);
     if (r.positive_definite && (!have || r.chi2 < best.chi2)) {
@@ -75,17 +78,22 @@ AccelCalibrationResult AccelCalibration::fit(const std::vector<Eigen::Vector3d>&
   std::vector<Eigen::Vector3d> dirs;
   for (const auto& v : a) dirs.push_back(e.w_unit * (v - e.center));
   out.coverage_pct = coverage_percent(dirs);
-  const Eigen::VectorXd dscale = best.information.diagonal().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(dscale.asDiagonal() * best.information * dscale.asDiagonal());
-  out.condition_number = std::sqrt(es.eigenvalues().maxCoeff() / std::max(es.eigenvalues().minCoeff(), 1e-300));
+  const Eigen::VectorXd dscale =
+      best.information.diagonal().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(dscale.asDiagonal() * best.information *
+                                                    dscale.asDiagonal());
+  out.condition_number =
+      std::sqrt(es.eigenvalues().maxCoeff() / std::max(es.eigenvalues().minCoeff(), 1e-300));
   if (std::abs(radius / p.gravity_mps2 - 1.0) > p.max_scale_error) {
     out.rejection = Rejection::kFieldOutOfRange;
-    out.reason = fmt::format("field strength out of range: readings have magnitude {:.3g} m/s^2, expected about {:.3g}",
-                             radius, p.gravity_mps2);
+    out.reason = fmt::format(
+        "field strength out of range: readings have magnitude {:.3g} m/s^2, expected about {:.3g}",
+        radius, p.gravity_mps2);
     return out;
   }
-  out.reason = fmt::format("{}: fit error {:.3g}%, coverage {:.3g}%, condition {:.3g}", to_string(out.model),
-                           out.fit_error_pct, out.coverage_pct, out.condition_number);
+  out.reason =
+      fmt::format("{}: fit error {:.3g}%, coverage {:.3g}%, condition {:.3g}", to_string(out.model),
+                  out.fit_error_pct, out.coverage_pct, out.condition_number);
   return out;
 }
 

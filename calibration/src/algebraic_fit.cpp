@@ -12,7 +12,8 @@ namespace {
 std::optional<Eigen::Matrix3d> sqrt_spd(const Eigen::Matrix3d& m) {
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(0.5 * (m + m.transpose()));
   if (es.info() != Eigen::Success || !(es.eigenvalues().minCoeff() > 0.0)) return std::nullopt;
-  return es.eigenvectors() * es.eigenvalues().cwiseSqrt().asDiagonal() * es.eigenvectors().transpose();
+  return es.eigenvectors() * es.eigenvalues().cwiseSqrt().asDiagonal() *
+         es.eigenvectors().transpose();
 }
 
 }  // namespace
@@ -44,7 +45,8 @@ std::optional<UnitEllipsoid> fit_sphere_linear(const std::vector<Eigen::Vector3d
   return e;
 }
 
-std::optional<UnitEllipsoid> fit_ellipsoid_li_griffiths(const std::vector<Eigen::Vector3d>& points) {
+std::optional<UnitEllipsoid> fit_ellipsoid_li_griffiths(
+    const std::vector<Eigen::Vector3d>& points) {
   if (points.size() < 10) return std::nullopt;
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
   for (const auto& p : points) mean += p;
@@ -149,8 +151,8 @@ std::optional<UnitEllipsoid> fit_dot_product_linear(const std::vector<Eigen::Vec
     if (!std::isfinite(d.x())) continue;
     const Eigen::Vector3d m = (points[i] - mean) / scale;
     Vector10d r;
-    r << d.x() * m.x(), d.y() * m.y(), d.z() * m.z(), d.y() * m.z() + d.z() * m.y(), d.x() * m.z() + d.z() * m.x(),
-        d.x() * m.y() + d.y() * m.x(), -d.x(), -d.y(), -d.z(), -1.0;
+    r << d.x() * m.x(), d.y() * m.y(), d.z() * m.z(), d.y() * m.z() + d.z() * m.y(),
+        d.x() * m.z() + d.z() * m.x(), d.x() * m.y() + d.y() * m.x(), -d.x(), -d.y(), -d.z(), -1.0;
     s.selfadjointView<Eigen::Lower>().rankUpdate(r);
   }
   s = s.selfadjointView<Eigen::Lower>();

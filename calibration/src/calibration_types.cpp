@@ -4,31 +4,44 @@ namespace ecompass::calibration {
 
 const char* to_string(Model m) {
   switch (m) {
-    case Model::kAuto: return "auto";
-    case Model::kSphere: return "sphere";
-    case Model::kDiag: return "diag";
-    case Model::kFull: return "full";
+    case Model::kAuto:
+      return "auto";
+    case Model::kSphere:
+      return "sphere";
+    case Model::kDiag:
+      return "diag";
+    case Model::kFull:
+      return "full";
   }
   return "?";
 }
 
 const char* to_string(Rejection r) {
   switch (r) {
-    case Rejection::kNone: return "none";
-    case Rejection::kTooFewSamples: return "too few samples";
-    case Rejection::kDegenerate: return "degenerate";
-    case Rejection::kNotEllipsoid: return "not an ellipsoid";
-    case Rejection::kFieldOutOfRange: return "field strength out of range";
-    case Rejection::kPoorCoverage: return "poor coverage";
+    case Rejection::kNone:
+      return "none";
+    case Rejection::kTooFewSamples:
+      return "too few samples";
+    case Rejection::kDegenerate:
+      return "degenerate";
+    case Rejection::kNotEllipsoid:
+      return "not an ellipsoid";
+    case Rejection::kFieldOutOfRange:
+      return "field strength out of range";
+    case Rejection::kPoorCoverage:
+      return "poor coverage";
   }
   return "?";
 }
 
 const char* to_string(Quality q) {
   switch (q) {
-    case Quality::kGood: return "good";
-    case Quality::kPoor: return "poor";
-    case Quality::kRejected: return "rejected";
+    case Quality::kGood:
+      return "good";
+    case Quality::kPoor:
+      return "poor";
+    case Quality::kRejected:
+      return "rejected";
   }
   return "?";
 }

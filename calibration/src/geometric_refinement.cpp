@@ -13,17 +13,24 @@ using Jac3 = Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, kMaxParams>;
 
 int w_count(Model model) {
   switch (model) {
-    case Model::kSphere: return 1;
-    case Model::kDiag: return 3;
-    default: return 6;
+    case Model::kSphere:
+      return 1;
+    case Model::kDiag:
+      return 3;
+    default:
+      return 6;
   }
 }
 
-bool has_down(const GeometricProblem& p) { return p.with_dip && p.down && !p.down->empty(); }
+bool has_down(const GeometricProblem& p) {
+  return p.with_dip && p.down && !p.down->empty();
+}
 
 }  // namespace
 
-int parameter_count(Model model, bool with_dip) { return 3 + w_count(model) + (with_dip ? 1 : 0); }
+int parameter_count(Model model, bool with_dip) {
+  return 3 + w_count(model) + (with_dip ? 1 : 0);
+}
 
 Eigen::VectorXd pack_parameters(const GeometricEstimate& e, Model model, bool with_dip) {
   Eigen::VectorXd t(parameter_count(model, with_dip));
@@ -118,9 +125,12 @@ double evaluate_problem(const GeometricProblem& problem, const GeometricEstimate
           gu(0, 3) = ev.x();
           gu(1, 4) = ev.y();
           gu(2, 5) = ev.z();
-          gu(1, 6) = ev.z(); gu(2, 6) = ev.y();  // yz
-          gu(0, 7) = ev.z(); gu(2, 7) = ev.x();  // xz
-          gu(0, 8) = ev.y(); gu(1, 8) = ev.x();  // xy
+          gu(1, 6) = ev.z();
+          gu(2, 6) = ev.y();  // yz
+          gu(0, 7) = ev.z();
+          gu(2, 7) = ev.x();  // xz
+          gu(0, 8) = ev.y();
+          gu(1, 8) = ev.x();  // xy
           break;
       }
     }
@@ -187,7 +197,8 @@ RefinementResult refine_geometric(const GeometricProblem& problem, const Geometr
   RefinementResult out;
   Eigen::MatrixXd h;
   Eigen::VectorXd g;
-  double cost = evaluate_problem(problem, unpack_parameters(theta, problem.model, with_dip), &h, &g);
+  double cost =
+      evaluate_problem(problem, unpack_parameters(theta, problem.model, with_dip), &h, &g);
   double lambda = 1e-4;
   int it = 0;
   for (; it < options.max_iterations; ++it) {
@@ -203,7 +214,8 @@ RefinementResult refine_geometric(const GeometricProblem& problem, const Geometr
       const Eigen::VectorXd trial = theta + step;
       Eigen::MatrixXd h2;
       Eigen::VectorXd g2;
-      const double cost2 = evaluate_problem(problem, unpack_parameters(trial, problem.model, with_dip), &h2, &g2);
+      const double cost2 =
+          evaluate_problem(problem, unpack_parameters(trial, problem.model, with_dip), &h2, &g2);
       if (std::isfinite(cost2) && cost2 <= cost) {
         const double drop = cost - cost2;
         theta = trial;

@@ -18,7 +18,8 @@ struct Attitude {
 };
 
 Eigen::Matrix3d body_to_ned(const Attitude& a) {
-  return (Eigen::AngleAxisd(a.yaw, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(a.pitch, Eigen::Vector3d::UnitY()) *
+  return (Eigen::AngleAxisd(a.yaw, Eigen::Vector3d::UnitZ()) *
+          Eigen::AngleAxisd(a.pitch, Eigen::Vector3d::UnitY()) *
           Eigen::AngleAxisd(a.roll, Eigen::Vector3d::UnitX()))
       .toRotationMatrix();
 }
@@ -46,14 +47,16 @@ Eigen::Vector3d raw_for(const HeadingPrediction& hp, const Attitude& a) {
 
 }  // namespace
 
-double predicted_heading_sigma_deg(const HeadingPrediction& hp, const Eigen::MatrixXd& information) {
+double predicted_heading_sigma_deg(const HeadingPrediction& hp,
+                                   const Eigen::MatrixXd& information) {
   const int np = static_cast<int>(information.rows());
   if (np == 0) return std::numeric_limits<double>::infinity();
   // Covariance with Jacobi scaling for a well-behaved inverse.
   const Eigen::VectorXd d = information.diagonal().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
   const Eigen::MatrixXd hs = d.asDiagonal() * information * d.asDiagonal();
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(hs);
-  if (es.info() != Eigen::Success || !(es.eigenvalues().minCoeff() > 1e-14 * es.eigenvalues().maxCoeff())) {
+  if (es.info() != Eigen::Success ||
+      !(es.eigenvalues().minCoeff() > 1e-14 * es.eigenvalues().maxCoeff())) {
     return std::numeric_limits<double>::infinity();
   }
   const Eigen::MatrixXd cov = hp.covariance_scale * d.asDiagonal() *
@@ -68,9 +71,9 @@ double predicted_heading_sigma_deg(const HeadingPrediction& hp, const Eigen::Mat
     const Eigen::Vector3d ev = raw_for(hp, a) - hp.estimate.ellipsoid.center;
     const Eigen::Vector3d u = w * ev;
     // Levelling rows of Ry(pitch) Rx(roll), heading = atan2(-YH, XH).
-    const Eigen::Matrix3d lvl =
-        (Eigen::AngleAxisd(a.pitch, Eigen::Vector3d::UnitY()) * Eigen::AngleAxisd(a.roll, Eigen::Vector3d::UnitX()))
-            .toRotationMatrix();
+    const Eigen::Matrix3d lvl = (Eigen::AngleAxisd(a.pitch, Eigen::Vector3d::UnitY()) *
+                                 Eigen::AngleAxisd(a.roll, Eigen::Vector3d::UnitX()))
+                                    .toRotationMatrix();
     const double xh = lvl.row(0).dot(u), yh = lvl.row(1).dot(u);
     const double r2 = xh * xh + yh * yh;
     const Eigen::RowVector3d dpsi_du = (-xh * lvl.row(1) + yh * lvl.row(0)) / r2;
@@ -82,13 +85,20 @@ double predicted_heading_sigma_deg(const HeadingPrediction& hp, const Eigen::Mat
         gu.col(3) = ev;
         break;
       case Model::kDiag:
-        gu(0, 3) = ev.x(); gu(1, 4) = ev.y(); gu(2, 5) = ev.z();
+        gu(0, 3) = ev.x();
+        gu(1, 4) = ev.y();
+        gu(2, 5) = ev.z();
         break;
       default:
-        gu(0, 3) = ev.x(); gu(1, 4) = ev.y(); gu(2, 5) = ev.z();
-        gu(1, 6) = ev.z(); gu(2, 6) = ev.y();
-        gu(0, 7) = ev.z(); gu(2, 7) = ev.x();
-        gu(0, 8) = ev.y(); gu(1, 8) = ev.x();
+        gu(0, 3) = ev.x();
+        gu(1, 4) = ev.y();
+        gu(2, 5) = ev.z();
+        gu(1, 6) = ev.z();
+        gu(2, 6) = ev.y();
+        gu(0, 7) = ev.z();
+        gu(2, 7) = ev.x();
+        gu(0, 8) = ev.y();
+        gu(1, 8) = ev.x();
         break;
     }
     jh = dpsi_du * gu;
@@ -105,7 +115,8 @@ std::string best_motion_hint(const HeadingPrediction& hp, const Eigen::MatrixXd&
   };
   std::vector<Motion> motions = {
       {"tilt further about the pitch axis (nose up and down, to about 60 deg) while turning", {}},
-      {"tilt further about the roll axis (left and right side down, to about 60 deg) while turning", {}},
+      {"tilt further about the roll axis (left and right side down, to about 60 deg) while turning",
+       {}},
       {"turn the sensor upside down and through all headings", {}},
       {"turn through a full circle of headings", {}},
   };
@@ -144,8 +155,10 @@ std::string best_motion_hint(const HeadingPrediction& hp, const Eigen::MatrixXd&
       best_text = m.text;
     }
   }
-  if (!std::isfinite(best_sigma)) return "tilt the sensor in every direction while turning it through all headings";
-  return fmt::format("{} (predicted heading uncertainty then about {:.2g} deg)", best_text, best_sigma);
+  if (!std::isfinite(best_sigma))
+    return "tilt the sensor in every direction while turning it through all headings";
+  return fmt::format("{} (predicted heading uncertainty then about {:.2g} deg)", best_text,
+                     best_sigma);
 }
 
 }  // namespace ecompass::calibration
@@ -157,13 +170,15 @@ double heading_rms_difference_deg(const HeadingPrediction& truth, const Geometri
   double ss = 0.0;
   for (const auto& a : atts) {
     const Eigen::Vector3d raw = raw_for(truth, a);
-    const Eigen::Vector3d u0 = truth.estimate.ellipsoid.w_unit * (raw - truth.estimate.ellipsoid.center);
+    const Eigen::Vector3d u0 =
+        truth.estimate.ellipsoid.w_unit * (raw - truth.estimate.ellipsoid.center);
     const Eigen::Vector3d u1 = other.ellipsoid.w_unit * (raw - other.ellipsoid.center);
-    const Eigen::Matrix3d lvl =
-        (Eigen::AngleAxisd(a.pitch, Eigen::Vector3d::UnitY()) * Eigen::AngleAxisd(a.roll, Eigen::Vector3d::UnitX()))
-            .toRotationMatrix();
+    const Eigen::Matrix3d lvl = (Eigen::AngleAxisd(a.pitch, Eigen::Vector3d::UnitY()) *
+                                 Eigen::AngleAxisd(a.roll, Eigen::Vector3d::UnitX()))
+                                    .toRotationMatrix();
     const Eigen::Vector3d l0 = lvl * u0, l1 = lvl * u1;
-    const double e = std::remainder(std::atan2(-l1.y(), l1.x()) - std::atan2(-l0.y(), l0.x()), 2.0 * M_PI);
+    const double e =
+        std::remainder(std::atan2(-l1.y(), l1.x()) - std::atan2(-l0.y(), l0.x()), 2.0 * M_PI);
     ss += e * e;
   }
   return std::sqrt(ss / static_cast<double>(atts.size())) / kDeg;

@@ -1,14 +1,14 @@
 #include "ecompass/calibration/online_calibrator.hpp"
 
+#include <fmt/format.h>
+
 #include <Eigen/Dense>
 #include <cmath>
-#include <fmt/format.h>
 
 #include "ecompass/calibration/calibration_check.hpp"
 #include "ecompass/calibration/coverage.hpp"
 
 namespace ecompass::calibration {
-
 
 double OnlineCalibrator::separation_scale() const {
   if (current_) return current_->fit.calibration.field_uT;
@@ -32,7 +32,8 @@ bool OnlineCalibrator::near_duplicate(const Eigen::Vector3d& mag) const {
   return false;
 }
 
-OnlineCalibrator::Event OnlineCalibrator::update(std::int64_t time_ns, const Eigen::Vector3d& mag_uT,
+OnlineCalibrator::Event OnlineCalibrator::update(std::int64_t time_ns,
+                                                 const Eigen::Vector3d& mag_uT,
                                                  const Eigen::Vector3d* accel_mps2) {
   ++fed_;
   if (!mag_uT.allFinite() || near_duplicate(mag_uT)) return Event::kDropped;
@@ -73,7 +74,8 @@ OnlineCalibrator::Event OnlineCalibrator::refit(std::int64_t now_ns) {
     acc.push_back(s.accel_mps2);
     any_accel = any_accel || s.accel_mps2.allFinite();
   }
-  FitResult r = EllipsoidFit(params_.fit).fit(mag, any_accel ? acc : std::vector<Eigen::Vector3d>{});
+  FitResult r =
+      EllipsoidFit(params_.fit).fit(mag, any_accel ? acc : std::vector<Eigen::Vector3d>{});
   last_reason_ = r.reason;
   if (!r.accepted()) {
     ++rejected_;
@@ -111,10 +113,13 @@ OnlineCalibrator::Progress OnlineCalibrator::progress() const {
   return p;
 }
 
-void OnlineCalibrator::reset() { *this = OnlineCalibrator(params_); }
+void OnlineCalibrator::reset() {
+  *this = OnlineCalibrator(params_);
+}
 
 OnlineCalibrator::State OnlineCalibrator::getState() const {
-  return State{buffer_, next_slot_, since_refit_, fed_, refits_, accepted_, rejected_, last_reason_, current_};
+  return State{buffer_,   next_slot_, since_refit_, fed_,    refits_,
+               accepted_, rejected_,  last_reason_, current_};
 }
 
 namespace {
@@ -126,26 +131,31 @@ std::string state_problem(const OnlineCalibrator::State& state) {
   for (std::size_t i = 0; i < state.buffer.size(); ++i) {
     const auto& s = state.buffer[i];
     if (!(s.mag_uT.cwiseAbs().maxCoeff() <= max_reading_uT)) {
-      return fmt::format("sample {}: magnetometer reading not finite or beyond {:g} uT", i, max_reading_uT);
+      return fmt::format("sample {}: magnetometer reading not finite or beyond {:g} uT", i,
+                         max_reading_uT);
     }
     if (!s.accel_mps2.allFinite() && !s.accel_mps2.array().isNaN().all()) {
       return fmt::format("sample {}: accelerometer reading partly non-finite", i);
     }
   }
   if (state.accepted + state.rejected > state.refits) {
-    return fmt::format("counters contradict each other: {} accepted + {} rejected of {} refits", state.accepted,
-                       state.rejected, state.refits);
+    return fmt::format("counters contradict each other: {} accepted + {} rejected of {} refits",
+                       state.accepted, state.rejected, state.refits);
   }
-  if (state.refits > state.fed || state.buffer.size() > state.fed || state.since_refit > state.fed) {
-    return fmt::format("counters contradict each other: {} readings fed, {} kept, {} refits, {} since the last",
-                       state.fed, state.buffer.size(), state.refits, state.since_refit);
+  if (state.refits > state.fed || state.buffer.size() > state.fed ||
+      state.since_refit > state.fed) {
+    return fmt::format(
+        "counters contradict each other: {} readings fed, {} kept, {} refits, {} since the last",
+        state.fed, state.buffer.size(), state.refits, state.since_refit);
   }
   if (state.current) {
     if (state.accepted == 0) return "a current calibration but no accepted refit";
     const FitResult& f = state.current->fit;
     if (f.model == Model::kAuto) return "current calibration: model is not sphere, diag or full";
-    if (auto e = check_calibration(f.calibration, limits); !e.empty()) return "current calibration: " + e;
-    if (!(f.metrics.heading_uncertainty_deg >= 0.0)) return "current calibration: heading_uncertainty_deg is not >= 0";
+    if (auto e = check_calibration(f.calibration, limits); !e.empty())
+      return "current calibration: " + e;
+    if (!(f.metrics.heading_uncertainty_deg >= 0.0))
+      return "current calibration: heading_uncertainty_deg is not >= 0";
   }
   return {};
 }

@@ -33,10 +33,10 @@
 #include <filesystem>
 #include <thread>
 
-#include "ecompass/calibration/calibration_json.hpp"
-#include "ecompass/calibration/calibration_state_file.hpp"
 #include "commands.hpp"
 #include "ecompass.h"
+#include "ecompass/calibration/calibration_json.hpp"
+#include "ecompass/calibration/calibration_state_file.hpp"
 #include "ecompass/calibration/calibrator_core.hpp"
 #include "ecompass/component/common_options.hpp"
 #include "ecompass/component/option_checks.hpp"

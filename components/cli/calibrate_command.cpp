@@ -8,22 +8,22 @@
 // Output: the calibration JSON (calibration_json.hpp), m_cal = soft_iron * (m_raw - hard_iron_uT).
 // Exit: 0 good; 3 poorly determined (JSON written, "quality": "poor", hint on stderr);
 // 1 rejected fit or bad input (one-line reason on stderr, nothing written); 2 usage.
-#include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
+#include <CLI/CLI.hpp>
 #include <Eigen/Dense>
 #include <cmath>
-#include <limits>
 #include <cstdio>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
 
-#include "ecompass/calibration/calibration_json.hpp"
 #include "atomic_file.hpp"
 #include "commands.hpp"
 #include "csv_table.hpp"
 #include "ecompass/calibration/calibration_check.hpp"
+#include "ecompass/calibration/calibration_json.hpp"
 #include "ecompass/calibration/ellipsoid_fit.hpp"
 #include "svg_plot.hpp"
 
@@ -43,8 +43,8 @@ int fail(const std::string& message) {
 }
 
 // Outline of the projection of the ellipsoid {x : |W (x - c)| = 1} onto axes (i, j).
-void ellipse_outline(const Eigen::Matrix3d& w_unit, const Eigen::Vector3d& c, int i, int j, std::vector<double>& xs,
-                     std::vector<double>& ys) {
+void ellipse_outline(const Eigen::Matrix3d& w_unit, const Eigen::Vector3d& c, int i, int j,
+                     std::vector<double>& xs, std::vector<double>& ys) {
   const Eigen::Matrix3d shape = (w_unit.transpose() * w_unit).inverse();  // M^-1
   Eigen::Matrix2d sub;
   sub << shape(i, i), shape(i, j), shape(j, i), shape(j, j);
@@ -57,7 +57,8 @@ void ellipse_outline(const Eigen::Matrix3d& w_unit, const Eigen::Vector3d& c, in
   }
 }
 
-std::string render_plot(const std::vector<Eigen::Vector3d>& raw, const calibration::FitResult& fit) {
+std::string render_plot(const std::vector<Eigen::Vector3d>& raw,
+                        const calibration::FitResult& fit) {
   const auto& cal = fit.calibration;
   const Eigen::Matrix3d w_unit = cal.soft_iron / cal.field_uT;
   SvgPlot plot(1260, 470, "Magnetometer calibration: raw (blue) and calibrated (red) readings, uT");
@@ -106,19 +107,23 @@ std::string render_plot(const std::vector<Eigen::Vector3d>& raw, const calibrati
 
 int run_calibrate(const CalibrateConfig& cfg) {
   calibration::Model model = calibration::Model::kAuto;
-  if (!calibration::parse_model(cfg.model, model)) return fail("--model must be auto, sphere, diag or full");
+  if (!calibration::parse_model(cfg.model, model))
+    return fail("--model must be auto, sphere, diag or full");
   if (!(cfg.uncertainty_limit_deg > 0.0 && cfg.uncertainty_limit_deg <= 180.0)) {
     return fail("--uncertainty-limit-deg must be in (0, 180]");
   }
   const calibration::CalibrationLimits limits;  // what every loader of the result accepts
   if (!(cfg.min_field_uT >= limits.min_field_uT && cfg.min_field_uT < cfg.max_field_uT &&
         cfg.max_field_uT <= limits.max_field_uT)) {
-    return fail(fmt::format("--min-field-uT and --max-field-uT must satisfy {:g} <= min < max <= {:g}",
-                            limits.min_field_uT, limits.max_field_uT));
+    return fail(
+        fmt::format("--min-field-uT and --max-field-uT must satisfy {:g} <= min < max <= {:g}",
+                    limits.min_field_uT, limits.max_field_uT));
   }
-  if (auto e = check_not_same_file(cfg.input, "--input", cfg.output, "--output"); !e.empty()) return fail(e);
+  if (auto e = check_not_same_file(cfg.input, "--input", cfg.output, "--output"); !e.empty())
+    return fail(e);
   if (!cfg.plot.empty()) {
-    if (auto e = check_not_same_file(cfg.input, "--input", cfg.plot, "--plot"); !e.empty()) return fail(e);
+    if (auto e = check_not_same_file(cfg.input, "--input", cfg.plot, "--plot"); !e.empty())
+      return fail(e);
     if (cfg.plot == cfg.output) return fail("--plot and --output name the same file");
   }
   auto read = read_csv(cfg.input);
@@ -145,21 +150,24 @@ int run_calibrate(const CalibrateConfig& cfg) {
     Eigen::Vector3d m, a(nan, nan, nan);
     const int has_mag = vec("mag_x", "mag_y", "mag_z", r, m);
     if (has_mag < 0) {
-      return fail(cfg.input + ":" + std::to_string(t.lines[r]) + ": mag_x,mag_y,mag_z partly empty or NaN");
+      return fail(cfg.input + ":" + std::to_string(t.lines[r]) +
+                  ": mag_x,mag_y,mag_z partly empty or NaN");
     }
     if (has_mag == 0) {
       ++skipped;
       continue;
     }
     if (with_accel && vec("acc_x", "acc_y", "acc_z", r, a) < 0) {
-      return fail(cfg.input + ":" + std::to_string(t.lines[r]) + ": acc_x,acc_y,acc_z partly empty or NaN");
+      return fail(cfg.input + ":" + std::to_string(t.lines[r]) +
+                  ": acc_x,acc_y,acc_z partly empty or NaN");
     }
     mag.push_back(m);
     if (with_accel) acc.push_back(a);
   }
   (void)used;
   if (skipped > 0) {
-    std::fprintf(stderr, "ecompass calibrate: %zu rows without a magnetometer sample skipped\n", skipped);
+    std::fprintf(stderr, "ecompass calibrate: %zu rows without a magnetometer sample skipped\n",
+                 skipped);
   }
 
   calibration::EllipsoidFit::Params params;
@@ -189,16 +197,21 @@ int run_calibrate(const CalibrateConfig& cfg) {
   out.reason = fit.reason;
   // Both outputs are staged first: a plot that cannot be written leaves the JSON untouched too.
   OutputFiles outputs;
-  if (auto err = outputs.stage(cfg.output, calibration_to_json(out)); !err.empty()) return fail(err);
+  if (auto err = outputs.stage(cfg.output, calibration_to_json(out)); !err.empty())
+    return fail(err);
   if (!cfg.plot.empty()) {
     if (auto err = outputs.stage(cfg.plot, render_plot(mag, fit)); !err.empty()) return fail(err);
   }
   if (auto err = outputs.commit(); !err.empty()) return fail(err);
-  std::printf("model %s, field %.2f uT, dip %.2f deg, fit error %.2f %%, coverage %.0f %%, heading uncertainty %.3f deg, %s\n",
-              out.model.c_str(), out.field_uT, out.dip_deg, out.fit_error_pct, out.coverage_pct,
-              out.heading_uncertainty_deg, out.quality.c_str());
+  std::printf(
+      "model %s, field %.2f uT, dip %.2f deg, fit error %.2f %%, coverage %.0f %%, heading "
+      "uncertainty %.3f deg, %s\n",
+      out.model.c_str(), out.field_uT, out.dip_deg, out.fit_error_pct, out.coverage_pct,
+      out.heading_uncertainty_deg, out.quality.c_str());
   if (fit.quality == calibration::Quality::kPoor) {
-    std::fprintf(stderr, "ecompass calibrate: poorly determined (heading uncertainty %.3g deg, fit error %.3g %%): %s\n",
+    std::fprintf(stderr,
+                 "ecompass calibrate: poorly determined (heading uncertainty %.3g deg, fit error "
+                 "%.3g %%): %s\n",
                  out.heading_uncertainty_deg, out.fit_error_pct, fit.hint.c_str());
     return kExitPoorQuality;
   }
@@ -210,16 +223,21 @@ int run_calibrate(const CalibrateConfig& cfg) {
 void add_calibrate_command(CLI::App& app, Command& command) {
   auto cfg = std::make_shared<CalibrateConfig>();
   CLI::App* sub = app.add_subcommand(
-      "calibrate", "Fit hard and soft iron to a magnetometer recording (exit 3: poorly determined)");
-  sub->add_option("--input", cfg->input, "CSV with mag_x,mag_y,mag_z (uT) [, acc_x,acc_y,acc_z (m/s^2)]")->required();
+      "calibrate",
+      "Fit hard and soft iron to a magnetometer recording (exit 3: poorly determined)");
+  sub->add_option("--input", cfg->input,
+                  "CSV with mag_x,mag_y,mag_z (uT) [, acc_x,acc_y,acc_z (m/s^2)]")
+      ->required();
   sub->add_option("--output", cfg->output, "calibration JSON to write")->required();
   sub->add_option("--model", cfg->model, "auto|sphere|diag|full")->capture_default_str();
   sub->add_option("--plot", cfg->plot, "SVG of raw and calibrated readings in three projections");
   sub->add_option("--uncertainty-limit-deg", cfg->uncertainty_limit_deg,
                   "predicted 1-sigma heading error above which the fit is poor")
       ->capture_default_str();
-  sub->add_option("--min-field-uT", cfg->min_field_uT, "smallest plausible field strength")->capture_default_str();
-  sub->add_option("--max-field-uT", cfg->max_field_uT, "largest plausible field strength")->capture_default_str();
+  sub->add_option("--min-field-uT", cfg->min_field_uT, "smallest plausible field strength")
+      ->capture_default_str();
+  sub->add_option("--max-field-uT", cfg->max_field_uT, "largest plausible field strength")
+      ->capture_default_str();
   sub->callback([cfg, &command] { command.run = [cfg] { return run_calibrate(*cfg); }; });
 }
 

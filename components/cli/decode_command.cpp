@@ -47,7 +47,9 @@ struct DecodeConfig {
   bool strict_dbc = false;
 };
 
-bool file_exists(const std::string& p) { return ::access(p.c_str(), R_OK) == 0; }
+bool file_exists(const std::string& p) {
+  return ::access(p.c_str(), R_OK) == 0;
+}
 
 // deploy/can of the source tree: compile-time path first, then relative to the binary
 // (build/bin/ecompass -> ../../deploy/can).
@@ -80,7 +82,8 @@ int run_decode(const DecodeConfig& cfg) {
   if (cfg.window_ms < 0 || !std::isfinite(cfg.window_ms)) return fail("--window-ms must be >= 0");
   for (const auto& [path, option] : {std::pair{cfg.input, "--input"}, std::pair{dbc_path, "--dbc"},
                                      std::pair{map_path, "--mapping"}}) {
-    if (const std::string e = check_not_same_file(path, option, cfg.output, "--output"); !e.empty()) return fail(e);
+    if (const std::string e = check_not_same_file(path, option, cfg.output, "--output"); !e.empty())
+      return fail(e);
   }
 
   const auto dbc = tr::load_dbc(dbc_path, tr::DbcParseOptions{cfg.strict_dbc});
@@ -109,12 +112,14 @@ int run_decode(const DecodeConfig& cfg) {
     decoder.decode(rec.frame, samples);
   }
   for (const auto& e : reader.errors())
-    std::fprintf(stderr, "ecompass decode: skipped malformed line %s\n", reader.format_error(e).c_str());
+    std::fprintf(stderr, "ecompass decode: skipped malformed line %s\n",
+                 reader.format_error(e).c_str());
   if (reader.malformed() > reader.errors().size())
     std::fprintf(stderr, "ecompass decode: ... %zu malformed lines in all\n", reader.malformed());
   if (!reader.fatal_error().empty()) return fail(reader.fatal_error());
   if (const auto& first = reader.first_time_not_increasing())
-    std::fprintf(stderr, "ecompass decode: warning: %s; %zu records dropped in all (time_not_increasing)\n",
+    std::fprintf(stderr,
+                 "ecompass decode: warning: %s; %zu records dropped in all (time_not_increasing)\n",
                  reader.format_error(*first).c_str(), reader.time_not_increasing());
 
   if (cfg.sensor_id >= 0) {
@@ -124,8 +129,9 @@ int run_decode(const DecodeConfig& cfg) {
                                  }),
                   samples.end());
   }
-  std::stable_sort(samples.begin(), samples.end(),
-                   [](const tr::SensorSample& a, const tr::SensorSample& b) { return a.stamp_ns < b.stamp_ns; });
+  std::stable_sort(
+      samples.begin(), samples.end(),
+      [](const tr::SensorSample& a, const tr::SensorSample& b) { return a.stamp_ns < b.stamp_ns; });
 
   // Group into rows: a row starts at its first sample; later samples within the window join it
   // if their kind's slot is still empty.
@@ -150,34 +156,46 @@ int run_decode(const DecodeConfig& cfg) {
     if (!open || s.stamp_ns - row_start > window_ns || filled[k]) start_row(s.stamp_ns);
     filled[k] = true;
     // Column blocks: acc 1-3, gyr 4-6, mag 7-9.
-    const std::size_t base = s.kind == tr::SensorKind::kAccel ? 1 : s.kind == tr::SensorKind::kGyro ? 4 : 7;
-    for (std::size_t a = 0; a < 3; ++a) columns[base + a].back() = s.value[static_cast<Eigen::Index>(a)];
+    const std::size_t base = s.kind == tr::SensorKind::kAccel  ? 1
+                             : s.kind == tr::SensorKind::kGyro ? 4
+                                                               : 7;
+    for (std::size_t a = 0; a < 3; ++a)
+      columns[base + a].back() = s.value[static_cast<Eigen::Index>(a)];
   }
   const std::vector<std::string> header = {"t_s",   "acc_x", "acc_y", "acc_z", "gyr_x",
                                            "gyr_y", "gyr_z", "mag_x", "mag_y", "mag_z"};
   const tr::DecoderCounters c = decoder.counters();
   // Nothing decoded: an error, and an existing output stays as it was (no header-only file).
   if (c.samples == 0 || columns[0].empty()) {
-    return fail("no sensor sample decoded from " + cfg.input + (c.samples > 0 ? " for --sensor-id" : "") +
-                "; " + cfg.output + " not written");
+    return fail("no sensor sample decoded from " + cfg.input +
+                (c.samples > 0 ? " for --sensor-id" : "") + "; " + cfg.output + " not written");
   }
-  if (auto e = write_file_atomically(cfg.output, format_csv(header, columns, 12, {{0, row_t_ns}})); !e.empty())
+  if (auto e = write_file_atomically(cfg.output, format_csv(header, columns, 12, {{0, row_t_ns}}));
+      !e.empty())
     return fail(e);
 
+  std::fprintf(
+      stderr,
+      "ecompass decode: %zu log records (%zu malformed lines skipped%s), %llu frames decoded, "
+      "%llu samples, %zu rows -> %s\n",
+      reader.records(), reader.malformed(),
+      other_interface ? (", " + std::to_string(other_interface) + " on other interfaces").c_str()
+                      : "",
+      static_cast<unsigned long long>(c.frames_decoded), static_cast<unsigned long long>(c.samples),
+      columns[0].size(), cfg.output.c_str());
   std::fprintf(stderr,
-               "ecompass decode: %zu log records (%zu malformed lines skipped%s), %llu frames decoded, "
-               "%llu samples, %zu rows -> %s\n",
-               reader.records(), reader.malformed(),
-               other_interface ? (", " + std::to_string(other_interface) + " on other interfaces").c_str() : "",
-               static_cast<unsigned long long>(c.frames_decoded), static_cast<unsigned long long>(c.samples),
-               columns[0].size(), cfg.output.c_str());
-  std::fprintf(stderr,
-               "ecompass decode: counters: unknown_id %llu, non_data %llu, dlc_too_short %llu, crc_errors %llu, "
-               "counter_repeated %llu, counter_stale %llu, frames_lost %llu, out_of_range %llu, non_finite %llu\n",
-               static_cast<unsigned long long>(c.unknown_id), static_cast<unsigned long long>(c.non_data),
-               static_cast<unsigned long long>(c.dlc_too_short), static_cast<unsigned long long>(c.crc_errors),
-               static_cast<unsigned long long>(c.counter_repeated), static_cast<unsigned long long>(c.counter_stale),
-               static_cast<unsigned long long>(c.frames_lost), static_cast<unsigned long long>(c.out_of_range),
+               "ecompass decode: counters: unknown_id %llu, non_data %llu, dlc_too_short %llu, "
+               "crc_errors %llu, "
+               "counter_repeated %llu, counter_stale %llu, frames_lost %llu, out_of_range %llu, "
+               "non_finite %llu\n",
+               static_cast<unsigned long long>(c.unknown_id),
+               static_cast<unsigned long long>(c.non_data),
+               static_cast<unsigned long long>(c.dlc_too_short),
+               static_cast<unsigned long long>(c.crc_errors),
+               static_cast<unsigned long long>(c.counter_repeated),
+               static_cast<unsigned long long>(c.counter_stale),
+               static_cast<unsigned long long>(c.frames_lost),
+               static_cast<unsigned long long>(c.out_of_range),
                static_cast<unsigned long long>(c.non_finite));
   if (!cfg.absolute_time && first_stamp)
     std::fprintf(stderr, "ecompass decode: t_s = seconds since %lld.%09lld (the first frame)\n",
@@ -192,9 +210,11 @@ void add_decode_command(CLI::App& app, Command& command) {
   auto cfg = std::make_shared<DecodeConfig>();
   auto* sub = app.add_subcommand("decode", "Decode a candump log into the sensor CSV (body frame)");
   sub->add_option("--input", cfg->input, "candump log (candump -l format)")->required();
-  sub->add_option("--output", cfg->output, "CSV: t_s,acc_*,gyr_*,mag_* (m/s^2, rad/s, uT)")->required();
+  sub->add_option("--output", cfg->output, "CSV: t_s,acc_*,gyr_*,mag_* (m/s^2, rad/s, uT)")
+      ->required();
   sub->add_option("--dbc", cfg->dbc, "DBC file (default: deploy/can/ecompass_module_classic.dbc)");
-  sub->add_option("--mapping", cfg->mapping, "Mapping YAML (default: deploy/can/ecompass_module_classic.yaml)");
+  sub->add_option("--mapping", cfg->mapping,
+                  "Mapping YAML (default: deploy/can/ecompass_module_classic.yaml)");
   sub->add_option("--window-ms", cfg->window_ms, "Samples this close (ms) share a row (default 1)")
       ->check(component::finite_in(0, 1000, "ms"));
   sub->add_option("--interface", cfg->interface, "Only frames logged on this interface");
@@ -202,7 +222,8 @@ void add_decode_command(CLI::App& app, Command& command) {
       ->check(component::integer_in(0, 4294967295LL));
   sub->add_flag("--absolute-time", cfg->absolute_time, "t_s in seconds since the epoch");
   sub->add_flag("--strict-dbc", cfg->strict_dbc,
-                "Refuse a DBC with any malformed statement (default: skip those the mapping does not use, with a warning)");
+                "Refuse a DBC with any malformed statement (default: skip those the mapping does "
+                "not use, with a warning)");
   sub->callback([cfg, &command] { command.run = [cfg] { return run_decode(*cfg); }; });
 }
 

@@ -25,9 +25,9 @@
 #include <string>
 #include <vector>
 
-#include "ecompass/calibration/calibration_json.hpp"
 #include "commands.hpp"
 #include "csv_table.hpp"
+#include "ecompass/calibration/calibration_json.hpp"
 #include "ecompass/fusion/attitude_estimator.hpp"
 #include "ecompass/fusion/estimator_param_names.hpp"
 #include "ecompass/fusion/rotation.hpp"
@@ -58,24 +58,30 @@ int fail(const std::string& message) {
   return kExitFailure;
 }
 
-Eigen::Vector3d row_vector(const CsvTable& t, const std::vector<std::string>& names, std::size_t i) {
+Eigen::Vector3d row_vector(const CsvTable& t, const std::vector<std::string>& names,
+                           std::size_t i) {
   return Eigen::Vector3d(t.column(names[0])[i], t.column(names[1])[i], t.column(names[2])[i]);
 }
 
-std::string line_of(const CsvTable& t, std::size_t row) { return std::to_string(t.lines[row]); }
+std::string line_of(const CsvTable& t, std::size_t row) {
+  return std::to_string(t.lines[row]);
+}
 
 // The SVG of heading, pitch and roll over time (seconds since the first row, so an epoch-based
 // t_s still plots with its detail).
-std::string render_plot(const FuseConfig& cfg, const CsvTable& t, const std::vector<std::vector<double>>& out,
+std::string render_plot(const FuseConfig& cfg, const CsvTable& t,
+                        const std::vector<std::vector<double>>& out,
                         const std::vector<std::int64_t>& t_ns) {
   SvgPlot plot(900, 780, "ecompass fuse: " + cfg.input);
   std::vector<double> ts(t_ns.size());
-  for (std::size_t i = 0; i < ts.size(); ++i) ts[i] = static_cast<double>(t_ns[i] - t_ns.front()) * 1e-9;
+  for (std::size_t i = 0; i < ts.size(); ++i)
+    ts[i] = static_cast<double>(t_ns[i] - t_ns.front()) * 1e-9;
   const bool truth = t.missing(kTruth).empty();
   std::vector<double> th, tp, tr;
   if (truth) {
     for (std::size_t i = 0; i < t.rows(); ++i) {
-      const Eigen::Quaterniond q(t.column("qw")[i], t.column("qx")[i], t.column("qy")[i], t.column("qz")[i]);
+      const Eigen::Quaterniond q(t.column("qw")[i], t.column("qx")[i], t.column("qy")[i],
+                                 t.column("qz")[i]);
       if (!q.coeffs().allFinite() || q.norm() == 0.0) {
         th.push_back(NAN), tp.push_back(NAN), tr.push_back(NAN);
         continue;
@@ -109,14 +115,17 @@ std::string render_plot(const FuseConfig& cfg, const CsvTable& t, const std::vec
     const std::vector<double>& est = out[k == 0 ? 1 : (k == 1 ? 2 : 3)];
     if (truth) plot.points(id, ts, *truth_series[k], "#999999", 0.8, "truth");
     // Heading wraps at 0/360: points, not a line, so the wrap does not draw a vertical stroke.
-    if (k == 0) plot.points(id, ts, est, "#1f77b4", 0.8, "estimate");
-    else plot.line(id, ts, est, "#1f77b4", 1.0, "estimate");
+    if (k == 0)
+      plot.points(id, ts, est, "#1f77b4", 0.8, "estimate");
+    else
+      plot.line(id, ts, est, "#1f77b4", 1.0, "estimate");
   }
   return plot.str();
 }
 
 // Row i of the output columns (see the header in run_fuse) from estimate e.
-void set_output_row(std::vector<std::vector<double>>& out, std::size_t i, double t_s, const fusion::AttitudeEstimate& e) {
+void set_output_row(std::vector<std::vector<double>>& out, std::size_t i, double t_s,
+                    const fusion::AttitudeEstimate& e) {
   const bool true_north = std::isfinite(e.true_heading_deg);
   out[0][i] = t_s;
   out[1][i] = true_north ? e.true_heading_deg : e.magnetic_heading_deg;
@@ -141,7 +150,8 @@ int run_fuse(const FuseConfig& cfg) {
     return fail(cfg.input + ": missing column(s): " + missing);
   const std::string gyro_missing = t.missing(kGyro);
   const bool have_gyro = gyro_missing.empty();
-  const auto gyro_present = std::count_if(kGyro.begin(), kGyro.end(), [&](const std::string& n) { return t.find(n).has_value(); });
+  const auto gyro_present = std::count_if(
+      kGyro.begin(), kGyro.end(), [&](const std::string& n) { return t.find(n).has_value(); });
   if (gyro_present > 0 && !have_gyro)
     return fail(cfg.input + ": incomplete gyroscope columns, missing: " + gyro_missing);
   if (t.rows() == 0) return fail(cfg.input + ": no data rows");
@@ -157,11 +167,12 @@ int run_fuse(const FuseConfig& cfg) {
     params.filter = *kind;
   }
   if (cfg.smooth && params.filter != fusion::FilterKind::kKf) {
-    std::fprintf(stderr,
-                 "ecompass fuse: --smooth works with --filter kf only, not %s: the smoother is the RTS "
-                 "backward pass of the linear KF (no error-state smoother for the quaternion EKF/UKF)%s\n",
-                 std::string(fusion::to_string(params.filter)).c_str(),
-                 cfg.filter.empty() ? " (ekf is the default with gyroscope columns; add --filter kf)" : "");
+    std::fprintf(
+        stderr,
+        "ecompass fuse: --smooth works with --filter kf only, not %s: the smoother is the RTS "
+        "backward pass of the linear KF (no error-state smoother for the quaternion EKF/UKF)%s\n",
+        std::string(fusion::to_string(params.filter)).c_str(),
+        cfg.filter.empty() ? " (ekf is the default with gyroscope columns; add --filter kf)" : "");
     return kExitUsage;
   }
   for (const std::string& assignment : cfg.params) {
@@ -173,9 +184,12 @@ int run_fuse(const FuseConfig& cfg) {
     } catch (const std::exception&) {
       used = 0;
     }
-    if (eq == std::string::npos || used == 0 || used != assignment.size() - eq - 1 || !std::isfinite(value))
+    if (eq == std::string::npos || used == 0 || used != assignment.size() - eq - 1 ||
+        !std::isfinite(value))
       return fail("--param must be NAME=NUMBER, not '" + assignment + "'");
-    if (const std::string err = fusion::set_estimator_param(params, assignment.substr(0, eq), value); !err.empty())
+    if (const std::string err =
+            fusion::set_estimator_param(params, assignment.substr(0, eq), value);
+        !err.empty())
       return fail("--param: " + err);
   }
   if (cfg.declination_deg) {
@@ -184,12 +198,16 @@ int run_fuse(const FuseConfig& cfg) {
     params.declination_deg = *cfg.declination_deg;
   }
 
-  for (const auto& [output, option] : {std::pair{cfg.output, "--output"}, std::pair{cfg.plot, "--plot"}}) {
-    for (const auto& [input, in_option] : {std::pair{cfg.input, "--input"}, std::pair{cfg.calibration, "--calibration"}}) {
-      if (const std::string e = check_not_same_file(input, in_option, output, option); !e.empty()) return fail(e);
+  for (const auto& [output, option] :
+       {std::pair{cfg.output, "--output"}, std::pair{cfg.plot, "--plot"}}) {
+    for (const auto& [input, in_option] :
+         {std::pair{cfg.input, "--input"}, std::pair{cfg.calibration, "--calibration"}}) {
+      if (const std::string e = check_not_same_file(input, in_option, output, option); !e.empty())
+        return fail(e);
     }
   }
-  if (!cfg.plot.empty() && cfg.plot == cfg.output) return fail("--plot and --output name the same file");
+  if (!cfg.plot.empty() && cfg.plot == cfg.output)
+    return fail("--plot and --output name the same file");
 
   // Time (README, "Time rules"): exact ns from the text, in range (read_csv), strictly
   // increasing, no gaps.
@@ -197,14 +215,16 @@ int run_fuse(const FuseConfig& cfg) {
   const std::vector<double>& ts = t.column("t_s");
   for (std::size_t i = 1; i < t.rows(); ++i) {
     if (t_ns[i] <= t_ns[i - 1])
-      return fail(cfg.input + ":" + line_of(t, i) + ": time is not increasing (t_s " + format_seconds_ns(t_ns[i]) +
-                  " after " + format_seconds_ns(t_ns[i - 1]) + ")");
+      return fail(cfg.input + ":" + line_of(t, i) + ": time is not increasing (t_s " +
+                  format_seconds_ns(t_ns[i]) + " after " + format_seconds_ns(t_ns[i - 1]) + ")");
   }
   if (t.rows() > 2) {
     std::vector<double> dts(t.rows() - 1);
-    for (std::size_t i = 1; i < t.rows(); ++i) dts[i - 1] = static_cast<double>(t_ns[i] - t_ns[i - 1]) * 1e-9;
+    for (std::size_t i = 1; i < t.rows(); ++i)
+      dts[i - 1] = static_cast<double>(t_ns[i] - t_ns[i - 1]) * 1e-9;
     std::vector<double> sorted = dts;
-    std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(sorted.size() / 2), sorted.end());
+    std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(sorted.size() / 2),
+                     sorted.end());
     const double median = sorted[sorted.size() / 2];
     for (std::size_t i = 0; i < dts.size(); ++i) {
       if (dts[i] > kGapFactor * median)
@@ -235,7 +255,8 @@ int run_fuse(const FuseConfig& cfg) {
   if (cfg.smooth) estimator.record_for_smoothing(true, t.rows());
 
   std::vector<std::vector<double>> out(10, std::vector<double>(t.rows()));
-  // With --smooth: each row's forward estimate (smoothed in place later) and its epoch in the KF history.
+  // With --smooth: each row's forward estimate (smoothed in place later) and its epoch in the KF
+  // history.
   std::vector<fusion::AttitudeEstimate> estimates;
   std::vector<std::size_t> epochs;
   if (cfg.smooth) {
@@ -272,19 +293,24 @@ int run_fuse(const FuseConfig& cfg) {
     for (std::size_t i = 0; i < t.rows(); ++i) set_output_row(out, i, ts[i], estimates[i]);
   }
   if (nan_rows > 0)
-    std::fprintf(stderr,
-                 "ecompass fuse: %zu row(s) with NaN sensor values (first at %s:%s): skipped by the "
-                 "filter (predict only) and flagged\n",
-                 nan_rows, cfg.input.c_str(), line_of(t, first_nan_row).c_str());
+    std::fprintf(
+        stderr,
+        "ecompass fuse: %zu row(s) with NaN sensor values (first at %s:%s): skipped by the "
+        "filter (predict only) and flagged\n",
+        nan_rows, cfg.input.c_str(), line_of(t, first_nan_row).c_str());
 
-  const std::vector<std::string> header = {"t_s", "heading_deg", "pitch_deg", "roll_deg", "qw", "qx",
-                                           "qy", "qz", "heading_sigma_deg", "flags"};
+  const std::vector<std::string> header = {
+      "t_s", "heading_deg", "pitch_deg", "roll_deg",          "qw",
+      "qx",  "qy",          "qz",        "heading_sigma_deg", "flags"};
   // Both outputs are staged first: a plot that cannot be written leaves the CSV untouched too.
   OutputFiles outputs;
-  if (const std::string err = outputs.stage(cfg.output, format_csv(header, out, 10, {{0, t_ns}})); !err.empty())
+  if (const std::string err = outputs.stage(cfg.output, format_csv(header, out, 10, {{0, t_ns}}));
+      !err.empty())
     return fail(err);
   if (!cfg.plot.empty()) {
-    if (const std::string err = outputs.stage(cfg.plot, render_plot(cfg, t, out, t_ns)); !err.empty()) return fail(err);
+    if (const std::string err = outputs.stage(cfg.plot, render_plot(cfg, t, out, t_ns));
+        !err.empty())
+      return fail(err);
   }
   if (const std::string err = outputs.commit(); !err.empty()) return fail(err);
   std::fprintf(stderr, "ecompass fuse: %zu rows, filter %s%s%s -> %s\n", t.rows(),
@@ -299,23 +325,30 @@ int run_fuse(const FuseConfig& cfg) {
 void add_fuse_command(CLI::App& app, Command& command) {
   auto cfg = std::make_shared<FuseConfig>();
   auto* sub = app.add_subcommand(
-      "fuse", "Offline fusion of a CSV recording: heading, pitch, roll, quaternion, uncertainty, flags");
-  sub->add_option("--input", cfg->input,
-                  "Input CSV: t_s, acc_x..z (m/s^2), mag_x..z (uT), optional gyr_x..z (rad/s), body FRD")
+      "fuse",
+      "Offline fusion of a CSV recording: heading, pitch, roll, quaternion, uncertainty, flags");
+  sub->add_option(
+         "--input", cfg->input,
+         "Input CSV: t_s, acc_x..z (m/s^2), mag_x..z (uT), optional gyr_x..z (rad/s), body FRD")
       ->required();
-  sub->add_option("--output", cfg->output,
-                  "Output CSV: t_s,heading_deg,pitch_deg,roll_deg,qw,qx,qy,qz,heading_sigma_deg,flags")
+  sub->add_option(
+         "--output", cfg->output,
+         "Output CSV: t_s,heading_deg,pitch_deg,roll_deg,qw,qx,qy,qz,heading_sigma_deg,flags")
       ->required();
-  sub->add_option("--calibration", cfg->calibration, "Magnetometer calibration JSON of `ecompass calibrate`");
-  sub->add_option("--filter", cfg->filter, "kf, ekf or ukf (default: ekf with gyroscope columns, kf without)");
-  sub->add_flag("--smooth", cfg->smooth,
-               "Offline post-processing (KF only): Rauch-Tung-Striebel smoothing over the whole file, "
-               "no lag but not causal (default: the causal filter the live component runs)");
+  sub->add_option("--calibration", cfg->calibration,
+                  "Magnetometer calibration JSON of `ecompass calibrate`");
+  sub->add_option("--filter", cfg->filter,
+                  "kf, ekf or ukf (default: ekf with gyroscope columns, kf without)");
+  sub->add_flag(
+      "--smooth", cfg->smooth,
+      "Offline post-processing (KF only): Rauch-Tung-Striebel smoothing over the whole file, "
+      "no lag but not causal (default: the causal filter the live component runs)");
   sub->add_option("--declination-deg", cfg->declination_deg,
                   "Magnetic declination, east positive: output true heading (default: magnetic)");
   sub->add_option("--plot", cfg->plot, "Write an SVG of heading, pitch and roll over time");
-  sub->add_option("--param", cfg->params,
-                  "NAME=VALUE: set a fusion parameter (repeatable; names and defaults in fusion/README.md)");
+  sub->add_option(
+      "--param", cfg->params,
+      "NAME=VALUE: set a fusion parameter (repeatable; names and defaults in fusion/README.md)");
   sub->callback([cfg, &command] { command.run = [cfg] { return run_fuse(*cfg); }; });
 }
 

@@ -35,7 +35,6 @@
 #include "atomic_file.hpp"
 #include "commands.hpp"
 #include "csv_table.hpp"
-#include "time_text.hpp"
 #include "ecompass/component/option_checks.hpp"
 #include "ecompass/component/shutdown.hpp"
 #include "ecompass/fusion/world_magnetic_model.hpp"
@@ -43,6 +42,7 @@
 #include "ecompass/sim/pacer.hpp"
 #include "ecompass/transport/candump.hpp"
 #include "ecompass/transport/socketcan.hpp"
+#include "time_text.hpp"
 
 namespace ecompass::cli {
 namespace {
@@ -114,7 +114,8 @@ std::optional<sim::SimParams> make_params(const SimConfig& cfg, std::string& err
   p.trajectory.scenario = *scenario;
   p.trajectory.duration_s = cfg.duration_s;
   p.trajectory.initial_heading_deg = cfg.heading_deg;
-  if (cfg.pitch_deg) p.trajectory.static_pitch_deg = p.trajectory.turntable_pitch_deg = *cfg.pitch_deg;
+  if (cfg.pitch_deg)
+    p.trajectory.static_pitch_deg = p.trajectory.turntable_pitch_deg = *cfg.pitch_deg;
   if (cfg.roll_deg) p.trajectory.static_roll_deg = p.trajectory.turntable_roll_deg = *cfg.roll_deg;
   if (cfg.rate_deg_s) p.trajectory.turntable_rate_deg_s = *cfg.rate_deg_s;
   p.trajectory.vibration_scale = cfg.vibration;
@@ -138,10 +139,12 @@ std::optional<sim::SimParams> make_params(const SimConfig& cfg, std::string& err
     const auto v = parse_numbers(cfg.soft_iron, 9, "--soft-iron", error);
     if (!v) return std::nullopt;
     for (int i = 0; i < 9; ++i) p.soft_iron(i / 3, i % 3) = (*v)[static_cast<std::size_t>(i)];
-    // A sensor's soft iron scales and shears; it does not mirror the field (det <= 0) or blow it up.
+    // A sensor's soft iron scales and shears; it does not mirror the field (det <= 0) or blow it
+    // up.
     if (!(p.soft_iron.determinant() > 1e-3) || p.soft_iron.cwiseAbs().maxCoeff() > 100.0) {
-      error = "--soft-iron: entries within +-100 and a positive determinant (no reflection), got det " +
-              std::to_string(p.soft_iron.determinant());
+      error =
+          "--soft-iron: entries within +-100 and a positive determinant (no reflection), got det " +
+          std::to_string(p.soft_iron.determinant());
       return std::nullopt;
     }
   }
@@ -150,7 +153,8 @@ std::optional<sim::SimParams> make_params(const SimConfig& cfg, std::string& err
     if (!v) return std::nullopt;
     if (!((*v)[1] > 0.0) || (*v)[0] < 0.0 || (*v)[1] > 1e6 ||
         Eigen::Vector3d((*v)[2], (*v)[3], (*v)[4]).cwiseAbs().maxCoeff() > 10000.0) {
-      error = "--disturbance " + text + ": start >= 0 s, duration in (0, 1e6] s, field within +-10000 uT";
+      error = "--disturbance " + text +
+              ": start >= 0 s, duration in (0, 1e6] s, field within +-10000 uT";
       return std::nullopt;
     }
     p.disturbances.push_back({(*v)[0], (*v)[1], Eigen::Vector3d((*v)[2], (*v)[3], (*v)[4])});
@@ -171,8 +175,9 @@ std::optional<sim::SimParams> make_params(const SimConfig& cfg, std::string& err
   }
   if (!cfg.position.empty()) {
     if (cfg.field_ut || cfg.dip_deg || cfg.declination_deg) {
-      error = "--position gives the field: do not combine it with --field-ut/--dip-deg/"
-              "--declination-deg";
+      error =
+          "--position gives the field: do not combine it with --field-ut/--dip-deg/"
+          "--declination-deg";
       return std::nullopt;
     }
     std::string parse_error;
@@ -188,12 +193,11 @@ std::optional<sim::SimParams> make_params(const SimConfig& cfg, std::string& err
     }
     auto wmm = fusion::WorldMagneticModel::load(error);
     if (!wmm) return std::nullopt;
-    const std::int64_t when_ns =
-        (!cfg.start_time.empty() || !cfg.can.empty())
-            ? p.start_ns
-            : std::chrono::duration_cast<std::chrono::nanoseconds>(
-                  std::chrono::system_clock::now().time_since_epoch())
-                  .count();
+    const std::int64_t when_ns = (!cfg.start_time.empty() || !cfg.can.empty())
+                                     ? p.start_ns
+                                     : std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                           std::chrono::system_clock::now().time_since_epoch())
+                                           .count();
     const double year = cfg.year.value_or(fusion::decimal_year_from_unix_ns(when_ns));
     if (!wmm->valid_for(year)) {
       error = "--year " + std::to_string(year) + ": outside the validity of " + wmm->description();
@@ -205,7 +209,8 @@ std::optional<sim::SimParams> make_params(const SimConfig& cfg, std::string& err
   }
   // The last frame's stamp must still be a valid time (README, "Time rules").
   if (p.start_ns > kLatestStampNs - static_cast<std::int64_t>(cfg.duration_s * 1e9)) {
-    error = "--start-time + --duration: the run would end after 2100-01-01 (the latest valid stamp)";
+    error =
+        "--start-time + --duration: the run would end after 2100-01-01 (the latest valid stamp)";
     return std::nullopt;
   }
   return p;
@@ -216,27 +221,42 @@ class TruthTable {
  public:
   static const std::vector<std::string>& header() {
     static const std::vector<std::string> h = {
-        "t_s",        "t_epoch_s",   "qw",           "qx",         "qy",         "qz",
-        "heading_deg", "mag_heading_deg", "pitch_deg", "roll_deg",
-        "field_n_ut", "field_e_ut",  "field_d_ut",
-        "true_acc_x", "true_acc_y",  "true_acc_z",   "true_gyr_x", "true_gyr_y", "true_gyr_z",
-        "true_mag_x", "true_mag_y",  "true_mag_z",
-        "dist_n_ut",  "dist_e_ut",   "dist_d_ut"};
+        "t_s",         "t_epoch_s",       "qw",         "qx",         "qy",         "qz",
+        "heading_deg", "mag_heading_deg", "pitch_deg",  "roll_deg",   "field_n_ut", "field_e_ut",
+        "field_d_ut",  "true_acc_x",      "true_acc_y", "true_acc_z", "true_gyr_x", "true_gyr_y",
+        "true_gyr_z",  "true_mag_x",      "true_mag_y", "true_mag_z", "dist_n_ut",  "dist_e_ut",
+        "dist_d_ut"};
     return h;
   }
   TruthTable() : columns_(header().size()) {}
 
   void add(const sim::TruthSample& t) {
     const auto& q = t.motion.q_nb;
-    const double row[] = {t.t_s, static_cast<double>(t.stamp_ns) * 1e-9,
-                          q.w(), q.x(), q.y(), q.z(),
-                          t.heading_deg, t.magnetic_heading_deg, t.pitch_deg, t.roll_deg,
-                          t.field_ned.x(), t.field_ned.y(), t.field_ned.z(),
-                          t.specific_force_body.x(), t.specific_force_body.y(),
+    const double row[] = {t.t_s,
+                          static_cast<double>(t.stamp_ns) * 1e-9,
+                          q.w(),
+                          q.x(),
+                          q.y(),
+                          q.z(),
+                          t.heading_deg,
+                          t.magnetic_heading_deg,
+                          t.pitch_deg,
+                          t.roll_deg,
+                          t.field_ned.x(),
+                          t.field_ned.y(),
+                          t.field_ned.z(),
+                          t.specific_force_body.x(),
+                          t.specific_force_body.y(),
                           t.specific_force_body.z(),
-                          t.motion.omega_b.x(), t.motion.omega_b.y(), t.motion.omega_b.z(),
-                          t.field_body.x(), t.field_body.y(), t.field_body.z(),
-                          t.disturbance_ned.x(), t.disturbance_ned.y(), t.disturbance_ned.z()};
+                          t.motion.omega_b.x(),
+                          t.motion.omega_b.y(),
+                          t.motion.omega_b.z(),
+                          t.field_body.x(),
+                          t.field_body.y(),
+                          t.field_body.z(),
+                          t.disturbance_ned.x(),
+                          t.disturbance_ned.y(),
+                          t.disturbance_ned.z()};
     for (std::size_t i = 0; i < columns_.size(); ++i) columns_[i].push_back(row[i]);
     t_ns_.push_back(std::llround(t.t_s * 1e9));
     epoch_ns_.push_back(t.stamp_ns);
@@ -264,7 +284,8 @@ int run_sim(const SimConfig& cfg) {
   const auto params = make_params(cfg, error);
   if (!params) return fail(error);
   const std::string dbc = cfg.dbc.empty() ? sim::reference_dbc_path(cfg.fd) : cfg.dbc;
-  const std::string mapping = cfg.mapping.empty() ? sim::reference_mapping_path(cfg.fd) : cfg.mapping;
+  const std::string mapping =
+      cfg.mapping.empty() ? sim::reference_mapping_path(cfg.fd) : cfg.mapping;
 
   sim::FrameGenerator::CreateResult created;
   try {
@@ -296,8 +317,8 @@ int run_sim(const SimConfig& cfg) {
   std::int64_t worst_late_ns = 0;
   // Live (--can) without --start-time: the stamps were planned from the wall clock before the DBC,
   // mapping and socket were ready, and the pacer sends the first frame only then (0.5 s later in a
-  // TCG-emulated VM, measured). The truth's t_epoch_s is moved to when the first frame actually went
-  // onto the bus, so it lines up with receivers' kernel timestamps instead of leading them.
+  // TCG-emulated VM, measured). The truth's t_epoch_s is moved to when the first frame actually
+  // went onto the bus, so it lines up with receivers' kernel timestamps instead of leading them.
   std::int64_t truth_shift_ns = 0;
   bool interrupted = false;
   while (auto f = gen.next_frame()) {
@@ -310,8 +331,8 @@ int run_sim(const SimConfig& cfg) {
       if (!cfg.truth.empty()) truth.add(gen.truth(f->samples.front().t_s));
     }
     if (sender) {
-      worst_late_ns = std::max<std::int64_t>(worst_late_ns,
-                                             pacer.wait_until_due(f->frame.stamp_ns).count());
+      worst_late_ns =
+          std::max<std::int64_t>(worst_late_ns, pacer.wait_until_due(f->frame.stamp_ns).count());
       if (frames == 0 && cfg.start_time.empty()) {
         truth_shift_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
                              std::chrono::system_clock::now().time_since_epoch())
@@ -338,7 +359,8 @@ int run_sim(const SimConfig& cfg) {
     if (error = outputs.stage(cfg.output, log.str()); !error.empty()) return fail(error);
   }
   if (!cfg.truth.empty()) {
-    if (error = outputs.stage(cfg.truth, truth.csv(truth_shift_ns)); !error.empty()) return fail(error);
+    if (error = outputs.stage(cfg.truth, truth.csv(truth_shift_ns)); !error.empty())
+      return fail(error);
   }
   if (error = outputs.commit(); !error.empty()) return fail(error);
   if (!cfg.quiet) {
@@ -365,15 +387,19 @@ int run_sim(const SimConfig& cfg) {
 void add_sim_command(CLI::App& app, Command& command) {
   auto cfg = std::make_shared<SimConfig>();
   CLI::App* sub = app.add_subcommand(
-      "sim", "Simulate the reference sensor module: CAN frames to a candump log or a SocketCAN "
-             "interface, ground truth to CSV");
+      "sim",
+      "Simulate the reference sensor module: CAN frames to a candump log or a SocketCAN "
+      "interface, ground truth to CSV");
   std::string names;
   for (const auto& n : sim::scenario_names()) names += (names.empty() ? "" : "|") + n;
-  sub->add_option("--scenario", cfg->scenario, "Trajectory: " + names +
-                  " (demo: calibration tumble, then a drive)")->capture_default_str();
+  sub->add_option("--scenario", cfg->scenario,
+                  "Trajectory: " + names + " (demo: calibration tumble, then a drive)")
+      ->capture_default_str();
   sub->add_option("--duration", cfg->duration_s, "Length, s")
-      ->check(component::finite_in(0.001, 604800, "s"))->capture_default_str();
-  sub->add_option("--seed", cfg->seed, "Noise seed (same seed, same output)")->capture_default_str();
+      ->check(component::finite_in(0.001, 604800, "s"))
+      ->capture_default_str();
+  sub->add_option("--seed", cfg->seed, "Noise seed (same seed, same output)")
+      ->capture_default_str();
   auto* out = sub->add_option("--output", cfg->output, "candump log to write (-l format)");
   auto* can = sub->add_option("--can", cfg->can, "SocketCAN interface to send onto, paced live");
   out->excludes(can);
@@ -387,7 +413,8 @@ void add_sim_command(CLI::App& app, Command& command) {
       ->check(component::finite_in(1, 10000, "Hz"));
   sub->add_option("--gyro-rate", cfg->gyro_rate, "Gyroscope rate, Hz (default: accel rate)")
       ->check(component::finite_in(1, 10000, "Hz"));
-  sub->add_option("--mag-rate", cfg->mag_rate, "Magnetometer rate, Hz (default 100; FD: accel rate)")
+  sub->add_option("--mag-rate", cfg->mag_rate,
+                  "Magnetometer rate, Hz (default 100; FD: accel rate)")
       ->check(component::finite_in(1, 10000, "Hz"));
   sub->add_option("--field-ut", cfg->field_ut, "Earth field strength, uT (default 50)")
       ->check(component::finite_in(1, 1000, "uT"));
@@ -410,7 +437,8 @@ void add_sim_command(CLI::App& app, Command& command) {
   sub->add_option("--rate-deg-s", cfg->rate_deg_s, "Turntable rate, deg/s (default 20)")
       ->check(component::finite_in(-3600, 3600, "deg/s"));
   sub->add_option("--vibration", cfg->vibration, "Drive vibration scale (0: none)")
-      ->check(component::finite_in(0, 100))->capture_default_str();
+      ->check(component::finite_in(0, 100))
+      ->capture_default_str();
   sub->add_option("--demo-tumble", cfg->demo_tumble_s, "Demo: tumble length before the drive, s")
       ->check(component::finite_in(0, 3600, "s"))
       ->capture_default_str();
@@ -422,11 +450,13 @@ void add_sim_command(CLI::App& app, Command& command) {
                   "envelope; repeatable")
       ->take_all();
   sub->add_flag("--ideal", cfg->ideal, "No sensor errors: no noise, bias, hard or soft iron");
-  sub->add_option("--start-time", cfg->start_time,
-                  "Stamp of t = 0, s since the epoch, 0 to 4102444800 (default: 0 for --output, now "
-                  "for --can)");
+  sub->add_option(
+      "--start-time", cfg->start_time,
+      "Stamp of t = 0, s since the epoch, 0 to 4102444800 (default: 0 for --output, now "
+      "for --can)");
   sub->add_option("--speed", cfg->speed, "Live pacing: 2 = twice real time")
-      ->check(component::finite_in(0.001, 1000))->capture_default_str();
+      ->check(component::finite_in(0.001, 1000))
+      ->capture_default_str();
   sub->add_flag("--quiet", cfg->quiet, "No summary line");
   sub->callback([cfg, &command] { command.run = [cfg] { return run_sim(*cfg); }; });
 }

@@ -5,18 +5,17 @@
 // Ctrl-C stops all of it cleanly (every child gets SIGINT and flushes its state).
 #include <spdlog/spdlog.h>
 
-#include <csignal>
-
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <map>
 #include <thread>
 
+#include "../tools/topic_format.hpp"
 #include "child_process.hpp"
 #include "commands.hpp"
 #include "ecompass.h"
-#include "ecompassPubSubTypes.h"
 #include "ecompass/component/common_options.hpp"
 #include "ecompass/component/option_checks.hpp"
 #include "ecompass/component/shutdown.hpp"
@@ -26,8 +25,7 @@
 #include "ecompass/dds/topics.hpp"
 #include "ecompass/sim/sample_generator.hpp"
 #include "ecompass/sim/trajectory.hpp"
-#include "../tools/topic_format.hpp"
-
+#include "ecompassPubSubTypes.h"
 
 namespace ecompass::cli {
 
@@ -80,13 +78,18 @@ struct DemoView {
     h = hs;
     have_heading = true;
     ++headings;
-    if (truth && have_cal && !(h.status_flags() & (HEADING_FLAG_INITIALIZING | HEADING_FLAG_STALE_INPUT))) {
-      const double e = wrap180(h.magnetic_heading_deg() - truth->truth((dds::to_ns(h.stamp()) - t0) * 1e-9).magnetic_heading_deg);
+    if (truth && have_cal &&
+        !(h.status_flags() & (HEADING_FLAG_INITIALIZING | HEADING_FLAG_STALE_INPUT))) {
+      const double e =
+          wrap180(h.magnetic_heading_deg() -
+                  truth->truth((dds::to_ns(h.stamp()) - t0) * 1e-9).magnetic_heading_deg);
       err_sq += e * e;
       ++err_n;
     }
   }
-  double rms() const { return err_n ? std::sqrt(err_sq / static_cast<double>(err_n)) : std::nan(""); }
+  double rms() const {
+    return err_n ? std::sqrt(err_sq / static_cast<double>(err_n)) : std::nan("");
+  }
 
   std::string calibration_line() const {
     double progress = std::nan("");
@@ -97,39 +100,45 @@ struct DemoView {
       return fmt::format("calibration: collecting, coverage {:5.1f}%  (tumble the module)",
                          std::isnan(progress) ? 0.0 : progress);
     }
-    return fmt::format("calibration #{}: {} fit, hard iron ({:.1f}, {:.1f}, {:.1f}) uT, "
-                       "field {:.1f} uT, fit error {:.2f}%, heading sigma {:.2f} deg",
-                       cal.seq(), tools::model_name(cal.model()), cal.hard_iron_uT().x(), cal.hard_iron_uT().y(),
-                       cal.hard_iron_uT().z(), cal.field_uT(), cal.fit_error_pct(), cal.heading_uncertainty_deg());
+    return fmt::format(
+        "calibration #{}: {} fit, hard iron ({:.1f}, {:.1f}, {:.1f}) uT, "
+        "field {:.1f} uT, fit error {:.2f}%, heading sigma {:.2f} deg",
+        cal.seq(), tools::model_name(cal.model()), cal.hard_iron_uT().x(), cal.hard_iron_uT().y(),
+        cal.hard_iron_uT().z(), cal.field_uT(), cal.fit_error_pct(), cal.heading_uncertainty_deg());
   }
   std::string heading_line() const {
     if (!have_heading) return "heading: waiting for the fusion component...";
     std::string vs;
     if (truth) {
       const auto t = truth->truth((dds::to_ns(h.stamp()) - t0) * 1e-9);
-      vs = fmt::format("  truth {:6.1f} / {:5.1f} / {:6.1f}  error {:+6.2f} deg  (RMS since calibrated {:.2f})",
-                       t.magnetic_heading_deg, t.pitch_deg, t.roll_deg,
-                       wrap180(h.magnetic_heading_deg() - t.magnetic_heading_deg), rms());
+      vs = fmt::format(
+          "  truth {:6.1f} / {:5.1f} / {:6.1f}  error {:+6.2f} deg  (RMS since calibrated {:.2f})",
+          t.magnetic_heading_deg, t.pitch_deg, t.roll_deg,
+          wrap180(h.magnetic_heading_deg() - t.magnetic_heading_deg), rms());
     }
-    return fmt::format("heading {:6.1f} deg +-{:4.2f}  pitch {:5.1f}  roll {:6.1f}  [{}] {}{}", h.magnetic_heading_deg(),
-                       h.heading_sigma_deg(), h.pitch_deg(), h.roll_deg(), tools::filter_name(h.filter()),
-                       tools::heading_flags_text(h.status_flags()), vs);
+    return fmt::format("heading {:6.1f} deg +-{:4.2f}  pitch {:5.1f}  roll {:6.1f}  [{}] {}{}",
+                       h.magnetic_heading_deg(), h.heading_sigma_deg(), h.pitch_deg(), h.roll_deg(),
+                       tools::filter_name(h.filter()), tools::heading_flags_text(h.status_flags()),
+                       vs);
   }
   std::vector<std::string> lines() const {
     std::vector<std::string> out{calibration_line(), heading_line()};
     for (const auto& [id, st] : statuses) {
-      out.push_back(fmt::format("  {:<12} {:<8} {}", tools::health_name(st.health()), id.substr(0, id.find('-')),
-                                st.detail().to_string()));
+      out.push_back(fmt::format("  {:<12} {:<8} {}", tools::health_name(st.health()),
+                                id.substr(0, id.find('-')), st.detail().to_string()));
     }
     return out;
   }
 };
 
-std::vector<std::unique_ptr<DemoChild>> start_children(const DemoConfig& cfg, const std::string& dir, std::int64_t t0) {
+std::vector<std::unique_ptr<DemoChild>> start_children(const DemoConfig& cfg,
+                                                       const std::string& dir, std::int64_t t0) {
   const std::string exe = self_exe();
   auto base = [&](const char* sub) {
-    std::vector<std::string> a{exe, sub, "--sensor-id", cfg.common.sensor_id, "--log-level", "info",
-                               "--domain", std::to_string(cfg.common.domain), "--loopback"};
+    std::vector<std::string> a{
+        exe,           sub,    "--sensor-id", cfg.common.sensor_id,
+        "--log-level", "info", "--domain",    std::to_string(cfg.common.domain),
+        "--loopback"};
     // Each child takes its own identity (reader, calibrator, fusion) from the same material.
     if (!cfg.common.security.empty()) a.insert(a.end(), {"--security", cfg.common.security});
     return a;
@@ -143,8 +152,9 @@ std::vector<std::unique_ptr<DemoChild>> start_children(const DemoConfig& cfg, co
   children.push_back(std::make_unique<DemoChild>("fusion", f, dir + "/fusion.log"));
   auto r = base("reader");
   if (cfg.can.empty()) {
-    r.insert(r.end(), {"--sim", "demo", "--sim-duration", std::to_string(cfg.sim_duration), "--seed",
-                       std::to_string(cfg.seed), "--sim-start", fmt::format("{:.9f}", t0 * 1e-9)});
+    r.insert(r.end(),
+             {"--sim", "demo", "--sim-duration", std::to_string(cfg.sim_duration), "--seed",
+              std::to_string(cfg.seed), "--sim-start", fmt::format("{:.9f}", t0 * 1e-9)});
   } else {
     r.insert(r.end(), {"--can", cfg.can});
   }
@@ -161,8 +171,8 @@ bool check_children(std::vector<std::unique_ptr<DemoChild>>& children) {
       reader_done = true;
       continue;
     }
-    std::fprintf(stderr, "\n%s exited with status %d; see %s\n", ch->name.c_str(), ch->process.status().value_or(-1),
-                 ch->log.c_str());
+    std::fprintf(stderr, "\n%s exited with status %d; see %s\n", ch->name.c_str(),
+                 ch->process.status().value_or(-1), ch->log.c_str());
     component::request_shutdown();
   }
   return reader_done;
@@ -183,8 +193,9 @@ int run_demo(DemoConfig& cfg) {
   setenv("ECOMPASS_LOOPBACK", "1", 1);
   setenv("ECOMPASS_DOMAIN", std::to_string(cfg.common.domain).c_str(), 1);
   cfg.common.loopback = true;
-  const std::string dir = (std::filesystem::temp_directory_path() /
-                           ("ecompass-demo-" + std::to_string(getpid()))).string();
+  const std::string dir =
+      (std::filesystem::temp_directory_path() / ("ecompass-demo-" + std::to_string(getpid())))
+          .string();
   std::filesystem::create_directories(dir);
   const std::int64_t t0 = dds::wall_clock_ns() + 3'000'000'000LL;  // give discovery 3 s
 
@@ -209,13 +220,15 @@ int run_demo(DemoConfig& cfg) {
   subs.add(p, dds::specs::kCalibrationMag, [&](const MagCalibration& c) {
     if (c.sensor_id().to_string() == view.sensor) view.cal = c, view.have_cal = true;
   });
-  subs.add(p, dds::specs::kStatus, [&](const ComponentStatus& s) { view.statuses[s.component_id().to_string()] = s; });
+  subs.add(p, dds::specs::kStatus,
+           [&](const ComponentStatus& s) { view.statuses[s.component_id().to_string()] = s; });
 
   auto children = start_children(cfg, dir, t0);
-  std::printf("eCompass demo: %s -> calibrator -> fusion, separate processes on loopback "
-              "(domain %d). Logs in %s. Ctrl-C stops.\n",
-              cfg.can.empty() ? "simulated module (calibration tumble, then a drive)" : cfg.can.c_str(),
-              cfg.common.domain, dir.c_str());
+  std::printf(
+      "eCompass demo: %s -> calibrator -> fusion, separate processes on loopback "
+      "(domain %d). Logs in %s. Ctrl-C stops.\n",
+      cfg.can.empty() ? "simulated module (calibration tumble, then a drive)" : cfg.can.c_str(),
+      cfg.common.domain, dir.c_str());
   component::RunBound bound(cfg.common);
   int lines_drawn = 0;
   for (bool reader_done = false; !bound.done(0) && !reader_done;) {
@@ -226,10 +239,13 @@ int run_demo(DemoConfig& cfg) {
   }
   binding.unbind();
   // SIGINT, as Ctrl-C in a terminal would send: each component flushes its state and stops.
-  for (auto it = children.rbegin(); it != children.rend(); ++it) (*it)->process.stop(std::chrono::seconds(5), SIGINT);
-  std::printf("\ndemo finished: %llu headings received", static_cast<unsigned long long>(view.headings));
-  if (view.err_n) std::printf(", heading RMS error against the truth after calibration %.2f deg (%llu samples)",
-                              view.rms(), static_cast<unsigned long long>(view.err_n));
+  for (auto it = children.rbegin(); it != children.rend(); ++it)
+    (*it)->process.stop(std::chrono::seconds(5), SIGINT);
+  std::printf("\ndemo finished: %llu headings received",
+              static_cast<unsigned long long>(view.headings));
+  if (view.err_n)
+    std::printf(", heading RMS error against the truth after calibration %.2f deg (%llu samples)",
+                view.rms(), static_cast<unsigned long long>(view.err_n));
   std::printf("\n");
   return view.headings > 0 ? kExitOk : kExitFailure;
 }
@@ -238,11 +254,13 @@ int run_demo(DemoConfig& cfg) {
 
 void add_demo_command(CLI::App& app, Command& command) {
   auto cfg = std::make_shared<DemoConfig>();
-  auto* sub = app.add_subcommand("demo", "Run simulator, reader, calibrator and fusion on loopback and show the heading live");
+  auto* sub = app.add_subcommand(
+      "demo", "Run simulator, reader, calibrator and fusion on loopback and show the heading live");
   component::add_common_options(*sub, cfg->common);
   sub->add_option("--can", cfg->can, "Read this SocketCAN interface instead of the simulator");
   sub->add_option("--sim-duration", cfg->sim_duration, "Length of the simulated motion, s")
-      ->check(component::finite_in(1, 604800, "s"))->capture_default_str();
+      ->check(component::finite_in(1, 604800, "s"))
+      ->capture_default_str();
   sub->add_option("--seed", cfg->seed, "Simulator seed")->capture_default_str();
   sub->add_option("--filter", cfg->filter, "kf | ekf | ukf")->capture_default_str();
   sub->add_flag("--plain", cfg->plain, "No in-place redraw: a block of lines per second");

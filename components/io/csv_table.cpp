@@ -19,7 +19,8 @@ namespace {
 
 std::string_view trim(std::string_view s) {
   while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
-  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) s.remove_suffix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r'))
+    s.remove_suffix(1);
   return s;
 }
 
@@ -28,7 +29,8 @@ std::vector<std::string_view> split(std::string_view line) {
   std::size_t start = 0;
   while (true) {
     std::size_t comma = line.find(',', start);
-    cells.push_back(trim(line.substr(start, comma == std::string_view::npos ? comma : comma - start)));
+    cells.push_back(
+        trim(line.substr(start, comma == std::string_view::npos ? comma : comma - start)));
     if (comma == std::string_view::npos) break;
     start = comma + 1;
   }
@@ -113,7 +115,8 @@ std::string read_header(const std::string& path, std::size_t line_no, std::strin
   std::unordered_set<std::string_view> seen;
   for (auto cell : cells) {
     if (cell.empty()) return at_line(path, line_no) + "empty column name in header";
-    if (!seen.insert(cell).second) return at_line(path, line_no) + "duplicate column '" + std::string(cell) + "'";
+    if (!seen.insert(cell).second)
+      return at_line(path, line_no) + "duplicate column '" + std::string(cell) + "'";
     table.header.emplace_back(cell);
   }
   table.columns.resize(table.header.size());
@@ -123,7 +126,8 @@ std::string read_header(const std::string& path, std::size_t line_no, std::strin
   return {};
 }
 
-std::string read_row(const std::string& path, std::size_t line_no, std::string_view line, CsvTable& table) {
+std::string read_row(const std::string& path, std::size_t line_no, std::string_view line,
+                     CsvTable& table) {
   auto cells = split(line);
   if (cells.size() != table.header.size()) {
     return at_line(path, line_no) + std::to_string(cells.size()) + " cells, header has " +
@@ -133,14 +137,16 @@ std::string read_row(const std::string& path, std::size_t line_no, std::string_v
     auto time = table.times_ns.find(table.header[c]);
     if (time != table.times_ns.end()) {
       const auto ns = parse_seconds_ns(cells[c]);
-      if (!ns) return at_line(path, line_no) + time_refusal("column '" + table.header[c] + "'", cells[c]);
+      if (!ns)
+        return at_line(path, line_no) + time_refusal("column '" + table.header[c] + "'", cells[c]);
       time->second.push_back(*ns);
       table.columns[c].push_back(static_cast<double>(*ns) * 1e-9);
       continue;
     }
     double v = 0;
     if (!parse_number(cells[c], v)) {
-      return at_line(path, line_no) + "column '" + table.header[c] + "': not a number: '" + std::string(cells[c]) + "'";
+      return at_line(path, line_no) + "column '" + table.header[c] + "': not a number: '" +
+             std::string(cells[c]) + "'";
     }
     table.columns[c].push_back(v);
   }
@@ -189,13 +195,15 @@ CsvReadResult read_csv(const std::string& path, const CsvReadOptions& options) {
 std::string format_csv(const std::vector<std::string>& header,
                        const std::vector<std::vector<double>>& columns, int precision,
                        const std::map<std::size_t, std::vector<std::int64_t>>& times_ns) {
-  if (header.size() != columns.size()) throw std::invalid_argument("CSV: header and column count differ");
+  if (header.size() != columns.size())
+    throw std::invalid_argument("CSV: header and column count differ");
   const std::size_t rows = columns.empty() ? 0 : columns.front().size();
   for (const auto& c : columns) {
     if (c.size() != rows) throw std::invalid_argument("CSV: columns of different length");
   }
   for (const auto& [index, t] : times_ns) {
-    if (index >= columns.size() || t.size() != rows) throw std::invalid_argument("CSV: time column does not fit");
+    if (index >= columns.size() || t.size() != rows)
+      throw std::invalid_argument("CSV: time column does not fit");
   }
   std::string out;
   out.reserve(rows * columns.size() * 12 + 64);

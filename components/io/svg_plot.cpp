@@ -16,11 +16,20 @@ std::string escape(const std::string& s) {
   std::string out;
   for (char c : s) {
     switch (c) {
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '&': out += "&amp;"; break;
-      case '"': out += "&quot;"; break;
-      default: out += c;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '&':
+        out += "&amp;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      default:
+        out += c;
     }
   }
   return out;
@@ -62,9 +71,9 @@ void SvgPlot::line(int panel, const std::vector<double>& xs, const std::vector<d
   std::string pts;
   auto flush = [&] {
     if (!pts.empty()) {
-      out += fmt::format(
-          "<polyline fill=\"none\" stroke=\"{}\" stroke-width=\"{}\" points=\"{}\"/>\n", color,
-          stroke_width, pts);
+      out +=
+          fmt::format("<polyline fill=\"none\" stroke=\"{}\" stroke-width=\"{}\" points=\"{}\"/>\n",
+                      color, stroke_width, pts);
       pts.clear();
     }
   };
@@ -119,16 +128,18 @@ std::string SvgPlot::str() const {
       "fill=\"white\"/>\n",
       width_, height_);
   if (!title_.empty()) {
-    out += fmt::format("<text x=\"{}\" y=\"18\" text-anchor=\"middle\" font-size=\"15\">{}</text>\n",
-                       width_ / 2, escape(title_));
+    out +=
+        fmt::format("<text x=\"{}\" y=\"18\" text-anchor=\"middle\" font-size=\"15\">{}</text>\n",
+                    width_ / 2, escape(title_));
   }
   for (std::size_t i = 0; i < panels_.size(); ++i) {
     const Panel& p = panels_[i];
     const double x0 = p.x + kMargin, y0 = p.y + kMargin;
     const double w = p.width - 2 * kMargin, h = p.height - 2 * kMargin;
-    out += fmt::format("<g>\n<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"none\" "
-                       "stroke=\"#888\"/>\n",
-                       x0, y0, w, h);
+    out += fmt::format(
+        "<g>\n<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"none\" "
+        "stroke=\"#888\"/>\n",
+        x0, y0, w, h);
     for (int t = 0; t <= 4; ++t) {  // five ticks per axis
       const double fx = p.x_min + (p.x_max - p.x_min) * t / 4.0;
       const double fy = p.y_min + (p.y_max - p.y_min) * t / 4.0;
@@ -136,29 +147,35 @@ std::string SvgPlot::str() const {
                          px(p, fx), y0 + h + 14, fx);
       out += fmt::format("<text x=\"{:.1f}\" y=\"{:.1f}\" text-anchor=\"end\">{:.4g}</text>\n",
                          x0 - 4, py(p, fy) + 4, fy);
-      out += fmt::format("<line x1=\"{0:.1f}\" x2=\"{0:.1f}\" y1=\"{1}\" y2=\"{2}\" stroke=\"#eee\"/>\n",
-                         px(p, fx), y0, y0 + h);
-      out += fmt::format("<line y1=\"{0:.1f}\" y2=\"{0:.1f}\" x1=\"{1}\" x2=\"{2}\" stroke=\"#eee\"/>\n",
-                         py(p, fy), x0, x0 + w);
+      out += fmt::format(
+          "<line x1=\"{0:.1f}\" x2=\"{0:.1f}\" y1=\"{1}\" y2=\"{2}\" stroke=\"#eee\"/>\n",
+          px(p, fx), y0, y0 + h);
+      out += fmt::format(
+          "<line y1=\"{0:.1f}\" y2=\"{0:.1f}\" x1=\"{1}\" x2=\"{2}\" stroke=\"#eee\"/>\n",
+          py(p, fy), x0, x0 + w);
     }
-    out += fmt::format("<text x=\"{}\" y=\"{}\" text-anchor=\"middle\" font-size=\"13\">{}</text>\n",
-                       x0 + w / 2, y0 - 8, escape(p.title));
+    out +=
+        fmt::format("<text x=\"{}\" y=\"{}\" text-anchor=\"middle\" font-size=\"13\">{}</text>\n",
+                    x0 + w / 2, y0 - 8, escape(p.title));
     out += fmt::format("<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>\n", x0 + w / 2,
                        y0 + h + 30, escape(p.x_label));
-    out += fmt::format("<text transform=\"translate({},{}) rotate(-90)\" text-anchor=\"middle\">{}"
-                       "</text>\n",
-                       p.x + 10, y0 + h / 2, escape(p.y_label));
-    out += fmt::format("<svg x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" overflow=\"hidden\" "
-                       "viewBox=\"{} {} {} {}\">\n",
-                       x0, y0, w, h, x0, y0, w, h);
+    out += fmt::format(
+        "<text transform=\"translate({},{}) rotate(-90)\" text-anchor=\"middle\">{}"
+        "</text>\n",
+        p.x + 10, y0 + h / 2, escape(p.y_label));
+    out += fmt::format(
+        "<svg x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" overflow=\"hidden\" "
+        "viewBox=\"{} {} {} {}\">\n",
+        x0, y0, w, h, x0, y0, w, h);
     out += body_[i];
     out += "</svg>\n";
     double ly = y0 + 14;
     for (const auto& s : legend_) {
       if (s.panel != static_cast<int>(i)) continue;
-      out += fmt::format("<rect x=\"{}\" y=\"{}\" width=\"10\" height=\"10\" fill=\"{}\"/>"
-                         "<text x=\"{}\" y=\"{}\">{}</text>\n",
-                         x0 + w - 110, ly - 9, s.color, x0 + w - 96, ly, escape(s.label));
+      out += fmt::format(
+          "<rect x=\"{}\" y=\"{}\" width=\"10\" height=\"10\" fill=\"{}\"/>"
+          "<text x=\"{}\" y=\"{}\">{}</text>\n",
+          x0 + w - 110, ly - 9, s.color, x0 + w - 96, ly, escape(s.label));
       ly += 14;
     }
     out += "</g>\n";
@@ -167,6 +184,8 @@ std::string SvgPlot::str() const {
   return out;
 }
 
-std::string SvgPlot::save(const std::string& path) const { return write_file_atomically(path, str()); }
+std::string SvgPlot::save(const std::string& path) const {
+  return write_file_atomically(path, str());
+}
 
 }  // namespace ecompass::cli

@@ -10,7 +10,7 @@ namespace ecompass::cli {
 class SvgPlot {
  public:
   struct Panel {
-    double x = 0, y = 0, width = 400, height = 300;  // placement in the figure, px
+    double x = 0, y = 0, width = 400, height = 300;     // placement in the figure, px
     double x_min = 0, x_max = 1, y_min = 0, y_max = 1;  // data range shown
     std::string title, x_label, y_label;
     bool equal_aspect = false;  // widen the shorter data range so circles stay round

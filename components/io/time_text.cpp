@@ -52,7 +52,9 @@ std::optional<std::int64_t> parse_seconds_ns(std::string_view text) {
   if (keep > 19) return std::nullopt;
   std::uint64_t v = 0;  // at most 19 digits: below 1e19 < 2^64
   for (int k = 0; k < keep; ++k) v = v * 10 + (digits[static_cast<std::size_t>(k)] - '0');
-  if (keep >= 0 && keep < static_cast<int>(digits.size()) && digits[static_cast<std::size_t>(keep)] >= '5') ++v;
+  if (keep >= 0 && keep < static_cast<int>(digits.size()) &&
+      digits[static_cast<std::size_t>(keep)] >= '5')
+    ++v;
   if (v > static_cast<std::uint64_t>(kLatestStampNs)) return std::nullopt;
   return static_cast<std::int64_t>(v);
 }
@@ -60,9 +62,10 @@ std::optional<std::int64_t> parse_seconds_ns(std::string_view text) {
 std::string format_seconds_ns(std::int64_t ns) {
   char buf[48];
   const char* sign = ns < 0 ? "-" : "";
-  const unsigned long long mag = ns < 0 ? 0ULL - static_cast<unsigned long long>(ns)
-                                         : static_cast<unsigned long long>(ns);
-  std::snprintf(buf, sizeof buf, "%s%llu.%09llu", sign, mag / 1'000'000'000ULL, mag % 1'000'000'000ULL);
+  const unsigned long long mag =
+      ns < 0 ? 0ULL - static_cast<unsigned long long>(ns) : static_cast<unsigned long long>(ns);
+  std::snprintf(buf, sizeof buf, "%s%llu.%09llu", sign, mag / 1'000'000'000ULL,
+                mag % 1'000'000'000ULL);
   return buf;
 }
 

@@ -25,10 +25,15 @@ class CanSource : public FrameSource {
                     std::string& error) override {
     auto r = receiver_.receive(frames, events, timeout);
     switch (r.status) {
-      case transport::ReceiveStatus::kOk: return SourceStatus::kFrames;
-      case transport::ReceiveStatus::kTimeout: return SourceStatus::kIdle;
-      case transport::ReceiveStatus::kInterfaceDown: return SourceStatus::kInterfaceDown;
-      case transport::ReceiveStatus::kError: error = r.error; return SourceStatus::kError;
+      case transport::ReceiveStatus::kOk:
+        return SourceStatus::kFrames;
+      case transport::ReceiveStatus::kTimeout:
+        return SourceStatus::kIdle;
+      case transport::ReceiveStatus::kInterfaceDown:
+        return SourceStatus::kInterfaceDown;
+      case transport::ReceiveStatus::kError:
+        error = r.error;
+        return SourceStatus::kError;
     }
     return SourceStatus::kError;
   }
@@ -49,7 +54,8 @@ class CanSource : public FrameSource {
 
 class CandumpSource : public FrameSource {
  public:
-  explicit CandumpSource(const CandumpSourceOptions& o) : options_(o), reader_(o.path), pacer_(o.speed) {}
+  explicit CandumpSource(const CandumpSourceOptions& o)
+      : options_(o), reader_(o.path), pacer_(o.speed) {}
   bool ok(std::string& error) const {
     if (!reader_.ok()) error = reader_.open_error();
     return reader_.ok();
@@ -127,7 +133,8 @@ class CandumpSource : public FrameSource {
 
 class SimSource : public FrameSource {
  public:
-  SimSource(sim::FrameGenerator gen, double speed) : gen_(std::move(gen)), speed_(speed), pacer_(speed) {}
+  SimSource(sim::FrameGenerator gen, double speed)
+      : gen_(std::move(gen)), speed_(speed), pacer_(speed) {}
   SourceStatus next(std::vector<transport::CanFrame>& frames, std::vector<transport::BusEvent>&,
                     std::chrono::nanoseconds, std::string&) override {
     auto f = gen_.next_frame();
@@ -174,7 +181,8 @@ std::unique_ptr<FrameSource> open_can_source(const CanSourceOptions& o, std::str
   return std::make_unique<CanSource>(std::move(*receiver), o.interface);
 }
 
-std::unique_ptr<FrameSource> open_candump_source(const CandumpSourceOptions& o, std::string& error) {
+std::unique_ptr<FrameSource> open_candump_source(const CandumpSourceOptions& o,
+                                                 std::string& error) {
   auto src = std::make_unique<CandumpSource>(o);
   if (!src->ok(error)) return nullptr;
   return src;

@@ -8,10 +8,10 @@
 #include <string>
 #include <vector>
 
+#include "ecompass/component/status_reporter.hpp"
 #include "ecompass/sim/sample_generator.hpp"
 #include "ecompass/transport/bus_state.hpp"
 #include "ecompass/transport/can_frame.hpp"
-#include "ecompass/component/status_reporter.hpp"
 
 namespace ecompass::reader {
 

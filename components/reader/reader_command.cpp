@@ -15,7 +15,6 @@
 
 #include "commands.hpp"
 #include "ecompass.h"
-#include "ecompassPubSubTypes.h"
 #include "ecompass/component/common_options.hpp"
 #include "ecompass/component/option_checks.hpp"
 #include "ecompass/component/shutdown.hpp"
@@ -29,6 +28,7 @@
 #include "ecompass/transport/dbc.hpp"
 #include "ecompass/transport/mapping.hpp"
 #include "ecompass/transport/sample_decoder.hpp"
+#include "ecompassPubSubTypes.h"
 #include "frame_source.hpp"
 
 namespace ecompass::cli {
@@ -37,18 +37,18 @@ namespace {
 
 struct ReaderConfig {
   component::CommonOptions common;
-  std::string can;             // --can IFACE
-  std::string candump;         // --candump FILE
+  std::string can;      // --can IFACE
+  std::string candump;  // --candump FILE
   bool pace = false;
   double speed = 1.0;
-  std::string sim;             // --sim SCENARIO
+  std::string sim;  // --sim SCENARIO
   double sim_duration = 60.0;
   std::uint64_t seed = 1;
-  double sim_start_s = 0.0;    // epoch seconds of t=0 (0: now)
+  double sim_start_s = 0.0;  // epoch seconds of t=0 (0: now)
   double mag_rate = 100, accel_rate = 200, gyro_rate = 200;
   bool fd = false;
   std::string dbc, mapping, filter;
-  bool strict_dbc = false;  // --strict-dbc
+  bool strict_dbc = false;         // --strict-dbc
   double wait_subscribers_s = -1;  // <0: 5 s for a log or the simulator, 0 for a live bus
 };
 
@@ -129,7 +129,8 @@ class RawPublisher {
       while (true) {
         w->get_publication_matched_status(st);
         if (st.current_count > 0) break;
-        if (std::chrono::steady_clock::now() >= deadline || component::shutdown_requested()) return false;
+        if (std::chrono::steady_clock::now() >= deadline || component::shutdown_requested())
+          return false;
         std::this_thread::sleep_for(std::chrono::milliseconds(10));
       }
     }
@@ -200,8 +201,8 @@ std::optional<transport::SampleDecoder> load_decoder(ReaderConfig& cfg,
   for (const auto& m : mapping.mapping->modules) {
     if (m.name.empty()) continue;
     if (m.name.size() > SENSOR_ID_MAX_LENGTH) {
-      spdlog::error("{}: module name '{}' is {} bytes; a sensor_id has at most {}", cfg.mapping, m.name,
-                    m.name.size(), SENSOR_ID_MAX_LENGTH);
+      spdlog::error("{}: module name '{}' is {} bytes; a sensor_id has at most {}", cfg.mapping,
+                    m.name, m.name.size(), SENSOR_ID_MAX_LENGTH);
       return std::nullopt;
     }
     names[m.sensor_id] = m.name;
@@ -283,7 +284,8 @@ int run_reader(ReaderConfig& cfg) {
   spdlog::info("reading {} with {} + {}; publishing sensor '{}' on domain {}", source->describe(),
                cfg.dbc, cfg.mapping, cfg.common.sensor_id, participant.config().domain_id);
 
-  const double wait_s = cfg.wait_subscribers_s >= 0 ? cfg.wait_subscribers_s : (cfg.can.empty() ? 5.0 : 0.0);
+  const double wait_s =
+      cfg.wait_subscribers_s >= 0 ? cfg.wait_subscribers_s : (cfg.can.empty() ? 5.0 : 0.0);
   if (wait_s > 0 && !publisher.wait_for_subscribers(std::chrono::duration<double>(wait_s))) {
     spdlog::warn("not every raw topic has a subscriber after {:.1f} s; starting anyway", wait_s);
   }
@@ -311,8 +313,9 @@ int run_reader(ReaderConfig& cfg) {
     const auto st = source->next(frames, events, std::chrono::milliseconds(100), error);
     for (const auto& e : events) {
       ++bus_events;
-      if (bus.apply(e)) spdlog::warn("CAN bus: {} -> {}", transport::to_string(e.kind),
-                                     transport::to_string(bus.state()));
+      if (bus.apply(e))
+        spdlog::warn("CAN bus: {} -> {}", transport::to_string(e.kind),
+                     transport::to_string(bus.state()));
     }
     for (const auto& f : frames) {
       samples.clear();
@@ -330,10 +333,11 @@ int run_reader(ReaderConfig& cfg) {
   }
   publisher.flush();
   const auto d = decoder->counters();
-  spdlog::info("{}: {} frames, {} samples published, {} rejected, {} unknown ids", ended ? "end of input" : "stopped",
-               d.frames, publisher.total(), d.rejected(), d.unknown_id);
-  status.report(HEALTH_STOPPED, ended ? "end of input" : "stopped", std::numeric_limits<double>::quiet_NaN(),
-                counters(), true);
+  spdlog::info("{}: {} frames, {} samples published, {} rejected, {} unknown ids",
+               ended ? "end of input" : "stopped", d.frames, publisher.total(), d.rejected(),
+               d.unknown_id);
+  status.report(HEALTH_STOPPED, ended ? "end of input" : "stopped",
+                std::numeric_limits<double>::quiet_NaN(), counters(), true);
   // A log that could not be read to its end (e.g. a line beyond the bound) is a failed replay,
   // not a finished one; a live bus's transient errors are counted and reported instead.
   if (!cfg.candump.empty() && !first_error.empty()) {
@@ -353,29 +357,36 @@ void add_reader_command(CLI::App& app, Command& command) {
   sub->add_option("--filter", cfg->filter, "Kernel CAN filters, candump syntax (id:mask,id~mask)");
   sub->add_option("--candump", cfg->candump, "Replay a candump log instead of a live bus");
   sub->add_flag("--pace", cfg->pace, "Replay the log paced by its timestamps");
-  sub->add_option("--speed", cfg->speed, "Pace factor for --pace and --sim (0 with --sim: as fast as possible)")
+  sub->add_option("--speed", cfg->speed,
+                  "Pace factor for --pace and --sim (0 with --sim: as fast as possible)")
       ->check(component::finite_in(0, 1000))
       ->capture_default_str();
   sub->add_option("--sim", cfg->sim, "Run the simulator in-process with this scenario");
   sub->add_option("--sim-duration", cfg->sim_duration, "Simulated motion length, s")
-      ->check(component::finite_in(0.001, 604800, "s"))->capture_default_str();
+      ->check(component::finite_in(0.001, 604800, "s"))
+      ->capture_default_str();
   sub->add_option("--seed", cfg->seed, "Simulator seed")->capture_default_str();
   sub->add_option("--sim-start", cfg->sim_start_s, "Simulator t=0 as epoch seconds (default: now)")
       ->check(component::finite_in(0, 4102444800.0 - 604800.0, "s since the epoch"));
   sub->add_option("--mag-rate", cfg->mag_rate, "Simulated magnetometer rate, Hz")
-      ->check(component::finite_in(1, 10000, "Hz"))->capture_default_str();
+      ->check(component::finite_in(1, 10000, "Hz"))
+      ->capture_default_str();
   sub->add_option("--accel-rate", cfg->accel_rate, "Simulated accelerometer rate, Hz")
-      ->check(component::finite_in(1, 10000, "Hz"))->capture_default_str();
+      ->check(component::finite_in(1, 10000, "Hz"))
+      ->capture_default_str();
   sub->add_option("--gyro-rate", cfg->gyro_rate, "Simulated gyroscope rate, Hz")
-      ->check(component::finite_in(1, 10000, "Hz"))->capture_default_str();
+      ->check(component::finite_in(1, 10000, "Hz"))
+      ->capture_default_str();
   sub->add_option("--wait-subscribers", cfg->wait_subscribers_s,
-                  "Seconds to wait for subscribers before replaying (default 5 for --candump/--sim, 0 for --can)")
+                  "Seconds to wait for subscribers before replaying (default 5 for "
+                  "--candump/--sim, 0 for --can)")
       ->check(component::finite_in(0, 3600, "s"));
   sub->add_flag("--fd", cfg->fd, "Use the CAN FD variant of the reference module");
   sub->add_option("--dbc", cfg->dbc, "DBC file (default: the reference module in deploy/can/)");
   sub->add_option("--mapping", cfg->mapping, "Signal mapping YAML (default: the reference module)");
   sub->add_flag("--strict-dbc", cfg->strict_dbc,
-                "Refuse a DBC with any malformed statement (default: skip those the mapping does not use, with a warning)");
+                "Refuse a DBC with any malformed statement (default: skip those the mapping does "
+                "not use, with a warning)");
   sub->callback([cfg, &command] { command.run = [cfg] { return run_reader(*cfg); }; });
 }
 

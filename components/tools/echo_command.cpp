@@ -1,10 +1,10 @@
 // `ecompass echo TOPIC`: print any ecompass topic as it arrives, as text or CSV.
-#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <spdlog/spdlog.h>
 
 #include <cstdio>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <functional>
 #include <map>
-#include <spdlog/spdlog.h>
 
 #include "commands.hpp"
 #include "ecompass/component/common_options.hpp"
@@ -39,7 +39,8 @@ int echo(const EchoConfig& cfg, const std::string& reader_profile) {
     eprosima::fastdds::dds::SampleInfo info;
     while (reader.take_next_sample(&sample, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data) continue;
-      if (!cfg.sensor_filter.empty() && sample.sensor_id().to_string() != cfg.sensor_filter) continue;
+      if (!cfg.sensor_filter.empty() && sample.sensor_id().to_string() != cfg.sensor_filter)
+        continue;
       const std::string line =
           cfg.csv ? tools::TopicFormat<T>::csv(sample) : tools::TopicFormat<T>::text(sample);
       std::printf("%s\n", line.c_str());
@@ -56,14 +57,34 @@ int run_echo(EchoConfig& cfg) {
   component::finalize(cfg.common, "echo");
   using Fn = std::function<int(const EchoConfig&)>;
   const std::map<std::string, Fn> kTopics = {
-      {dds::topics::kRawMag, [](auto& c) { return echo<MagSample, MagSamplePubSubType>(c, "ecompass.sample.reader"); }},
-      {dds::topics::kRawAccel, [](auto& c) { return echo<AccelSample, AccelSamplePubSubType>(c, "ecompass.sample.reader"); }},
-      {dds::topics::kRawGyro, [](auto& c) { return echo<GyroSample, GyroSamplePubSubType>(c, "ecompass.sample.reader"); }},
-      {dds::topics::kCalibratedMag, [](auto& c) { return echo<CalibratedMagSample, CalibratedMagSamplePubSubType>(c, "ecompass.sample.reader"); }},
-      {dds::topics::kCalibrationMag, [](auto& c) { return echo<MagCalibration, MagCalibrationPubSubType>(c, "ecompass.calibration.reader"); }},
-      {dds::topics::kCalibrationCommand, [](auto& c) { return echo<CalibrationCommand, CalibrationCommandPubSubType>(c, "ecompass.command.reader"); }},
-      {dds::topics::kHeading, [](auto& c) { return echo<Heading, HeadingPubSubType>(c, "ecompass.heading.reader"); }},
-      {dds::topics::kStatus, [](auto& c) { return echo<ComponentStatus, ComponentStatusPubSubType>(c, "ecompass.status.reader"); }},
+      {dds::topics::kRawMag,
+       [](auto& c) { return echo<MagSample, MagSamplePubSubType>(c, "ecompass.sample.reader"); }},
+      {dds::topics::kRawAccel,
+       [](auto& c) {
+         return echo<AccelSample, AccelSamplePubSubType>(c, "ecompass.sample.reader");
+       }},
+      {dds::topics::kRawGyro,
+       [](auto& c) { return echo<GyroSample, GyroSamplePubSubType>(c, "ecompass.sample.reader"); }},
+      {dds::topics::kCalibratedMag,
+       [](auto& c) {
+         return echo<CalibratedMagSample, CalibratedMagSamplePubSubType>(c,
+                                                                         "ecompass.sample.reader");
+       }},
+      {dds::topics::kCalibrationMag,
+       [](auto& c) {
+         return echo<MagCalibration, MagCalibrationPubSubType>(c, "ecompass.calibration.reader");
+       }},
+      {dds::topics::kCalibrationCommand,
+       [](auto& c) {
+         return echo<CalibrationCommand, CalibrationCommandPubSubType>(c,
+                                                                       "ecompass.command.reader");
+       }},
+      {dds::topics::kHeading,
+       [](auto& c) { return echo<Heading, HeadingPubSubType>(c, "ecompass.heading.reader"); }},
+      {dds::topics::kStatus,
+       [](auto& c) {
+         return echo<ComponentStatus, ComponentStatusPubSubType>(c, "ecompass.status.reader");
+       }},
   };
   std::string name = cfg.topic;
   if (name.rfind("ecompass/", 0) != 0) name = "ecompass/" + name;  // `echo heading` works too

@@ -3,9 +3,9 @@
 // component whose status writer loses liveliness while we listen (killed, hung, cut off; lease
 // 2 s in deploy/profiles) is shown as LOST, one whose last status is older than three report
 // periods as SILENT.
+#include <cstdio>
 #include <fastdds/dds/subscriber/DataReaderListener.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
-#include <cstdio>
 #include <map>
 #include <mutex>
 #include <set>
@@ -33,7 +33,8 @@ class LivelinessWatch : public eprosima::fastdds::dds::DataReaderListener {
     std::lock_guard<std::mutex> lock(mutex_);
     // not_alive +1: the lease lapsed; alive -1 with no not_alive change: the writer is gone
     // (its participant left, or its lease ran out at the discovery level).
-    if (s.not_alive_count_change > 0 || (s.alive_count_change < 0 && s.not_alive_count_change == 0)) {
+    if (s.not_alive_count_change > 0 ||
+        (s.alive_count_change < 0 && s.not_alive_count_change == 0)) {
       lost_.insert(s.last_publication_handle);
     }
     if (s.alive_count_change > 0) lost_.erase(s.last_publication_handle);
@@ -60,8 +61,9 @@ int run_status(StatusConfig& cfg) {
   dds::Participant participant(component::participant_config(cfg.common));
   auto& topic = participant.topic<ComponentStatusPubSubType>(dds::topics::kStatus);
   LivelinessWatch liveliness;
-  auto& reader = participant.create_reader(topic, participant.reader_qos("ecompass.status.reader"),
-                                           &liveliness, eprosima::fastdds::dds::StatusMask::liveliness_changed());
+  auto& reader = participant.create_reader(
+      topic, participant.reader_qos("ecompass.status.reader"), &liveliness,
+      eprosima::fastdds::dds::StatusMask::liveliness_changed());
   struct Entry {
     ComponentStatus status;
     eprosima::fastrtps::rtps::InstanceHandle_t writer;
@@ -83,7 +85,8 @@ int run_status(StatusConfig& cfg) {
     return kExitFailure;
   }
   const double now_s = dds::wall_clock_ns() * 1e-9;
-  std::printf("%-40s %-8s %-6s %-8s %s\n", "COMPONENT", "HEALTH", "LIVE", "AGE", "DETAIL / COUNTERS");
+  std::printf("%-40s %-8s %-6s %-8s %s\n", "COMPONENT", "HEALTH", "LIVE", "AGE",
+              "DETAIL / COUNTERS");
   for (const auto& [id, e] : components) {
     const double age = now_s - dds::to_ns(e.status.stamp()) * 1e-9;
     std::string counters;
@@ -95,7 +98,8 @@ int run_status(StatusConfig& cfg) {
     // of the topic stay alive, until the participant's 20 s lease ends). Same-host clocks
     // assumed; across machines the age includes their clock offset.
     const char* live = liveliness.lost(e.writer) ? "LOST" : age > kSilentAfterS ? "SILENT" : "yes";
-    std::printf("%-40s %-8s %-6s %6.1fs  %s%s\n", id.c_str(), tools::health_name(e.status.health()), live, age, e.status.detail().c_str(), counters.c_str());
+    std::printf("%-40s %-8s %-6s %6.1fs  %s%s\n", id.c_str(), tools::health_name(e.status.health()),
+                live, age, e.status.detail().c_str(), counters.c_str());
   }
   return kExitOk;
 }
@@ -104,10 +108,12 @@ int run_status(StatusConfig& cfg) {
 
 void add_status_command(CLI::App& app, Command& command) {
   auto cfg = std::make_shared<StatusConfig>();
-  auto* sub = app.add_subcommand("status", "List the ecompass components on the domain with their health");
+  auto* sub =
+      app.add_subcommand("status", "List the ecompass components on the domain with their health");
   component::add_common_options(*sub, cfg->common, /*with_sensor=*/false);
   sub->add_option("--wait", cfg->wait_s, "Seconds to listen for status samples")
-      ->check(component::finite_in(0, 3600, "s"))->capture_default_str();
+      ->check(component::finite_in(0, 3600, "s"))
+      ->capture_default_str();
   sub->callback([cfg, &command] { command.run = [cfg] { return run_status(*cfg); }; });
 }
 

@@ -7,8 +7,12 @@
 namespace ecompass::tools {
 
 namespace {
-std::string stamp(const Stamp& s) { return fmt::format("{}.{:09d}", s.sec(), s.nanosec()); }
-std::string vec_csv(const Vector3& v) { return fmt::format("{:.6g},{:.6g},{:.6g}", v.x(), v.y(), v.z()); }
+std::string stamp(const Stamp& s) {
+  return fmt::format("{}.{:09d}", s.sec(), s.nanosec());
+}
+std::string vec_csv(const Vector3& v) {
+  return fmt::format("{:.6g},{:.6g},{:.6g}", v.x(), v.y(), v.z());
+}
 std::string vec_text(const Vector3& v) {
   return fmt::format("({:9.3f}, {:9.3f}, {:9.3f})", v.x(), v.y(), v.z());
 }
@@ -30,29 +34,40 @@ std::string sample_text(const S& s, const Vector3& v, const char* unit) {
 
 const char* health_name(Health h) {
   switch (h) {
-    case HEALTH_OK: return "OK";
-    case HEALTH_WARNING: return "WARNING";
-    case HEALTH_ERROR: return "ERROR";
-    case HEALTH_STOPPED: return "STOPPED";
+    case HEALTH_OK:
+      return "OK";
+    case HEALTH_WARNING:
+      return "WARNING";
+    case HEALTH_ERROR:
+      return "ERROR";
+    case HEALTH_STOPPED:
+      return "STOPPED";
   }
   return "?";
 }
 
 const char* filter_name(FilterKind f) {
   switch (f) {
-    case FILTER_KF: return "kf";
-    case FILTER_EKF: return "ekf";
-    case FILTER_UKF: return "ukf";
+    case FILTER_KF:
+      return "kf";
+    case FILTER_EKF:
+      return "ekf";
+    case FILTER_UKF:
+      return "ukf";
   }
   return "?";
 }
 
 const char* model_name(CalibrationModel m) {
   switch (m) {
-    case CALIBRATION_NONE: return "none";
-    case CALIBRATION_SPHERE: return "sphere";
-    case CALIBRATION_DIAGONAL: return "diag";
-    case CALIBRATION_FULL: return "full";
+    case CALIBRATION_NONE:
+      return "none";
+    case CALIBRATION_SPHERE:
+      return "sphere";
+    case CALIBRATION_DIAGONAL:
+      return "diag";
+    case CALIBRATION_FULL:
+      return "full";
   }
   return "?";
 }
@@ -76,18 +91,32 @@ std::string heading_flags_text(unsigned long flags) {
   return out.empty() ? "-" : out;
 }
 
-std::string TopicFormat<MagSample>::header() { return sample_header<MagSample>("field_uT"); }
-std::string TopicFormat<MagSample>::csv(const MagSample& s) { return sample_csv(s, s.field_uT()); }
-std::string TopicFormat<MagSample>::text(const MagSample& s) { return sample_text(s, s.field_uT(), "uT"); }
+std::string TopicFormat<MagSample>::header() {
+  return sample_header<MagSample>("field_uT");
+}
+std::string TopicFormat<MagSample>::csv(const MagSample& s) {
+  return sample_csv(s, s.field_uT());
+}
+std::string TopicFormat<MagSample>::text(const MagSample& s) {
+  return sample_text(s, s.field_uT(), "uT");
+}
 
-std::string TopicFormat<AccelSample>::header() { return sample_header<AccelSample>("accel_mps2"); }
-std::string TopicFormat<AccelSample>::csv(const AccelSample& s) { return sample_csv(s, s.specific_force_mps2()); }
+std::string TopicFormat<AccelSample>::header() {
+  return sample_header<AccelSample>("accel_mps2");
+}
+std::string TopicFormat<AccelSample>::csv(const AccelSample& s) {
+  return sample_csv(s, s.specific_force_mps2());
+}
 std::string TopicFormat<AccelSample>::text(const AccelSample& s) {
   return sample_text(s, s.specific_force_mps2(), "m/s^2");
 }
 
-std::string TopicFormat<GyroSample>::header() { return sample_header<GyroSample>("rate_radps"); }
-std::string TopicFormat<GyroSample>::csv(const GyroSample& s) { return sample_csv(s, s.angular_rate_radps()); }
+std::string TopicFormat<GyroSample>::header() {
+  return sample_header<GyroSample>("rate_radps");
+}
+std::string TopicFormat<GyroSample>::csv(const GyroSample& s) {
+  return sample_csv(s, s.angular_rate_radps());
+}
 std::string TopicFormat<GyroSample>::text(const GyroSample& s) {
   return sample_text(s, s.angular_rate_radps(), "rad/s");
 }
@@ -99,7 +128,8 @@ std::string TopicFormat<CalibratedMagSample>::csv(const CalibratedMagSample& s) 
   return sample_csv(s, s.field_uT()) + fmt::format(",{}", s.calibration_sequence());
 }
 std::string TopicFormat<CalibratedMagSample>::text(const CalibratedMagSample& s) {
-  return sample_text(s, s.field_uT(), "uT") + fmt::format(" calibration={}", s.calibration_sequence());
+  return sample_text(s, s.field_uT(), "uT") +
+         fmt::format(" calibration={}", s.calibration_sequence());
 }
 
 std::string TopicFormat<MagCalibration>::header() {
@@ -112,8 +142,8 @@ std::string TopicFormat<MagCalibration>::csv(const MagCalibration& c) {
                      c.sensor_id().to_string(), stamp(c.stamp()), c.seq(), model_name(c.model()),
                      static_cast<int>(c.quality()), vec_csv(c.hard_iron_uT()), m[0][0], m[0][1],
                      m[0][2], m[1][0], m[1][1], m[1][2], m[2][0], m[2][1], m[2][2], c.field_uT(),
-                     c.dip_deg(), c.fit_error_pct(), c.coverage_pct(),
-                     c.heading_uncertainty_deg(), c.samples());
+                     c.dip_deg(), c.fit_error_pct(), c.coverage_pct(), c.heading_uncertainty_deg(),
+                     c.samples());
 }
 std::string TopicFormat<MagCalibration>::text(const MagCalibration& c) {
   return fmt::format(
@@ -133,21 +163,21 @@ std::string TopicFormat<Heading>::header() {
 }
 std::string TopicFormat<Heading>::csv(const Heading& h) {
   const auto& q = h.orientation();
-  return fmt::format("{},{},{},{:.6f},{:.6f},{:.6f},{:.6f},{:.6f},{:.9f},{:.9f},{:.9f},{:.9f},{:.6f},"
-                     "{:.6f},{:.6f},{},{},{},{:.9f}",
-                     h.sensor_id().to_string(), stamp(h.stamp()), h.seq(), h.magnetic_heading_deg(),
-                     h.true_heading_deg(), h.declination_deg(), h.roll_deg(), h.pitch_deg(), q.w(),
-                     q.x(), q.y(), q.z(), h.heading_sigma_deg(), h.roll_sigma_deg(),
-                     h.pitch_sigma_deg(), h.status_flags(), filter_name(h.filter()),
-                     h.producer().to_string(), dds::wall_clock_ns() * 1e-9);
+  return fmt::format(
+      "{},{},{},{:.6f},{:.6f},{:.6f},{:.6f},{:.6f},{:.9f},{:.9f},{:.9f},{:.9f},{:.6f},"
+      "{:.6f},{:.6f},{},{},{},{:.9f}",
+      h.sensor_id().to_string(), stamp(h.stamp()), h.seq(), h.magnetic_heading_deg(),
+      h.true_heading_deg(), h.declination_deg(), h.roll_deg(), h.pitch_deg(), q.w(), q.x(), q.y(),
+      q.z(), h.heading_sigma_deg(), h.roll_sigma_deg(), h.pitch_sigma_deg(), h.status_flags(),
+      filter_name(h.filter()), h.producer().to_string(), dds::wall_clock_ns() * 1e-9);
 }
 std::string TopicFormat<Heading>::text(const Heading& h) {
-  return fmt::format("[{}] {} seq={} heading={:7.2f} deg (true {:7.2f}) +-{:.2f}  pitch={:6.2f}  "
-                     "roll={:7.2f}  {} {} by {}",
-                     h.sensor_id().to_string(), stamp(h.stamp()), h.seq(), h.magnetic_heading_deg(),
-                     h.true_heading_deg(), h.heading_sigma_deg(), h.pitch_deg(), h.roll_deg(),
-                     filter_name(h.filter()), heading_flags_text(h.status_flags()),
-                     h.producer().to_string());
+  return fmt::format(
+      "[{}] {} seq={} heading={:7.2f} deg (true {:7.2f}) +-{:.2f}  pitch={:6.2f}  "
+      "roll={:7.2f}  {} {} by {}",
+      h.sensor_id().to_string(), stamp(h.stamp()), h.seq(), h.magnetic_heading_deg(),
+      h.true_heading_deg(), h.heading_sigma_deg(), h.pitch_deg(), h.roll_deg(),
+      filter_name(h.filter()), heading_flags_text(h.status_flags()), h.producer().to_string());
 }
 
 std::string TopicFormat<ComponentStatus>::header() {
@@ -156,7 +186,8 @@ std::string TopicFormat<ComponentStatus>::header() {
 std::string TopicFormat<ComponentStatus>::csv(const ComponentStatus& s) {
   std::string counters;
   for (const auto& c : s.counters()) {
-    counters += (counters.empty() ? "" : ";") + c.name().to_string() + "=" + std::to_string(c.value());
+    counters +=
+        (counters.empty() ? "" : ";") + c.name().to_string() + "=" + std::to_string(c.value());
   }
   return fmt::format("{},{},{},{},{},{:.1f},\"{}\",\"{}\"", s.component_id().to_string(),
                      static_cast<int>(s.kind()), s.sensor_id().to_string(), stamp(s.stamp()),
@@ -171,7 +202,9 @@ std::string TopicFormat<ComponentStatus>::text(const ComponentStatus& s) {
                      s.detail().to_string(), counters);
 }
 
-std::string TopicFormat<CalibrationCommand>::header() { return "sensor_id,stamp_s,seq,command"; }
+std::string TopicFormat<CalibrationCommand>::header() {
+  return "sensor_id,stamp_s,seq,command";
+}
 std::string TopicFormat<CalibrationCommand>::csv(const CalibrationCommand& c) {
   return fmt::format("{},{},{},{}", c.sensor_id().to_string(), stamp(c.stamp()), c.seq(),
                      static_cast<int>(c.command()));

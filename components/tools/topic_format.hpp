@@ -10,12 +10,12 @@ namespace ecompass::tools {
 template <typename T>
 struct TopicFormat;  // header(), csv(const T&), text(const T&)
 
-#define ECOMPASS_DECLARE_FORMAT(T)           \
-  template <>                                \
-  struct TopicFormat<T> {                    \
-    static std::string header();             \
-    static std::string csv(const T& s);      \
-    static std::string text(const T& s);     \
+#define ECOMPASS_DECLARE_FORMAT(T)       \
+  template <>                            \
+  struct TopicFormat<T> {                \
+    static std::string header();         \
+    static std::string csv(const T& s);  \
+    static std::string text(const T& s); \
   };
 
 ECOMPASS_DECLARE_FORMAT(MagSample)

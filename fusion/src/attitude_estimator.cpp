@@ -77,7 +77,8 @@ bool AttitudeEstimator::gyro_fresh(std::int64_t t_ns) const {
 
 double AttitudeEstimator::interval(std::int64_t& last_ns, std::int64_t t_ns) const {
   const MeasurementNoiseParams& n = params_.noise;
-  const double dt = last_ns == 0 ? n.min_update_interval_s : static_cast<double>(t_ns - last_ns) * kNsToS;
+  const double dt =
+      last_ns == 0 ? n.min_update_interval_s : static_cast<double>(t_ns - last_ns) * kNsToS;
   last_ns = t_ns;
   return std::clamp(dt, n.min_update_interval_s, n.max_update_interval_s);
 }
@@ -86,15 +87,23 @@ void AttitudeEstimator::propagate(double dt, const Eigen::Vector3d* rate) {
   if (uses_quaternion_filter()) {
     // The low-pass frame follows the bias-corrected gyroscope; without one it cannot, so the
     // average restarts once the gyroscope is back.
-    if (rate != nullptr) accel_lowpass_.rotate(*rate - orientation_state().gyro_bias, dt);
-    else accel_lowpass_.reset();
+    if (rate != nullptr)
+      accel_lowpass_.rotate(*rate - orientation_state().gyro_bias, dt);
+    else
+      accel_lowpass_.reset();
   }
   switch (params_.filter) {
     case FilterKind::kEkf:
-      if (rate != nullptr) ekf_.predict(*rate, dt); else ekf_.predict_without_gyro(dt);
+      if (rate != nullptr)
+        ekf_.predict(*rate, dt);
+      else
+        ekf_.predict_without_gyro(dt);
       break;
     case FilterKind::kUkf:
-      if (rate != nullptr) ukf_.predict(*rate, dt); else ukf_.predict_without_gyro(dt);
+      if (rate != nullptr)
+        ukf_.predict(*rate, dt);
+      else
+        ukf_.predict_without_gyro(dt);
       break;
     case FilterKind::kKf:
       if (record_kf_) kf_history_.add_prediction(kf_.state(), dt);
@@ -118,7 +127,8 @@ void AttitudeEstimator::smooth_estimates(std::vector<AttitudeEstimate>& estimate
                                          const std::vector<std::size_t>& epochs) {
   const std::vector<HeadingKalmanFilter::State> states = take_smoothed_kf_states();
   for (std::size_t i = 0; i < estimates.size() && i < epochs.size(); ++i)
-    if (epochs[i] < states.size()) estimates[i] = smoothed_estimate(estimates[i], states[epochs[i]]);
+    if (epochs[i] < states.size())
+      estimates[i] = smoothed_estimate(estimates[i], states[epochs[i]]);
 }
 
 void AttitudeEstimator::propagate_to(std::int64_t t_ns) {
@@ -200,8 +210,10 @@ void AttitudeEstimator::update_gyro(std::int64_t t_ns, const Eigen::Vector3d& ra
   if (initialized_ && uses_quaternion_filter() && rest_.at_rest()) {
     const double dens = params_.noise.rest_bias_noise_density;
     const double variance = dens * dens / interval(rest_update_ns_, t_ns);
-    if (params_.filter == FilterKind::kEkf) ekf_.update_rest(rest_.gyro_lowpass(), variance);
-    else ukf_.update_rest(rest_.gyro_lowpass(), variance);
+    if (params_.filter == FilterKind::kEkf)
+      ekf_.update_rest(rest_.gyro_lowpass(), variance);
+    else
+      ukf_.update_rest(rest_.gyro_lowpass(), variance);
   }
 }
 
@@ -230,9 +242,9 @@ void AttitudeEstimator::update_accel(std::int64_t t_ns, const Eigen::Vector3d& f
   }
   const LinearAccelerationResult lin = detect_linear_acceleration(f, params_.linear_acceleration);
   accel_disturbed_ = lin.disturbed;
-  const double variance =
-      params_.kf.tilt_noise_density * params_.kf.tilt_noise_density / interval(accel_update_ns_, t_ns) +
-      lin.added_variance;
+  const double variance = params_.kf.tilt_noise_density * params_.kf.tilt_noise_density /
+                              interval(accel_update_ns_, t_ns) +
+                          lin.added_variance;
   const TiltSolution s = tilt_.solve_tilt(f, kf_.roll());
   if (!s.valid) return;
   last_tilt_ = s;
@@ -244,7 +256,8 @@ void AttitudeEstimator::update_accel(std::int64_t t_ns, const Eigen::Vector3d& f
   if (!s.gimbal) kf_.update(HeadingKalmanFilter::kRoll, s.roll, variance);
 }
 
-void AttitudeEstimator::update_orientation_tilt(std::int64_t t_ns, const Eigen::Vector3d& f, double dt_accel) {
+void AttitudeEstimator::update_orientation_tilt(std::int64_t t_ns, const Eigen::Vector3d& f,
+                                                double dt_accel) {
   const Eigen::Vector3d f_lowpass = accel_lowpass_.update(f, dt_accel, accel_rejecting_);
   const LinearAccelerationGateResult gate =
       accel_gate_.update(accel_lowpass_.lowpass_inertial(), accel_lowpass_.reference_inertial(),
@@ -254,8 +267,10 @@ void AttitudeEstimator::update_orientation_tilt(std::int64_t t_ns, const Eigen::
   const double dens = params_.noise.accel_direction_noise_density;
   const double variance = dens * dens / interval(accel_update_ns_, t_ns);
   if (gate.reject) return;
-  if (params_.filter == FilterKind::kEkf) ekf_.update_accel(f_lowpass, variance);
-  else ukf_.update_accel(f_lowpass, variance);
+  if (params_.filter == FilterKind::kEkf)
+    ekf_.update_accel(f_lowpass, variance);
+  else
+    ukf_.update_accel(f_lowpass, variance);
 }
 
 void AttitudeEstimator::update_mag(std::int64_t t_ns, const Eigen::Vector3d& m_sensor) {
@@ -266,7 +281,8 @@ void AttitudeEstimator::update_mag(std::int64_t t_ns, const Eigen::Vector3d& m_s
   skipped_mask_ &= ~static_cast<std::uint32_t>(kMag);
   const Eigen::Vector3d m = params_.sensor_to_body * m_sensor;
   propagate_to(t_ns);
-  const double dt_mag = have_mag_ ? std::max(0.0, static_cast<double>(t_ns - mag_ns_) * kNsToS) : 0.0;
+  const double dt_mag =
+      have_mag_ ? std::max(0.0, static_cast<double>(t_ns - mag_ns_) * kNsToS) : 0.0;
   have_mag_ = true;
   mag_ = m;
   mag_ns_ = std::max(mag_ns_, t_ns);
@@ -295,12 +311,14 @@ void AttitudeEstimator::update_mag(std::int64_t t_ns, const Eigen::Vector3d& m_s
   if (md.reject) {
     if (uses_quaternion_filter()) return;
     const double turn_rate = std::abs(kf_.state().rate[HeadingKalmanFilter::kHeading]);
-    if (rest_.at_rest() && turn_rate < params_.mag_disturbance.new_reference_min_gyro_dps * kDegToRad) return;
+    if (rest_.at_rest() &&
+        turn_rate < params_.mag_disturbance.new_reference_min_gyro_dps * kDegToRad)
+      return;
     const double f = params_.mag_disturbance.rejection_factor;
     variance_scale = f * f;
   }
   const double dens = params_.filter == FilterKind::kKf ? params_.kf.heading_noise_density
-                                                       : params_.noise.mag_heading_noise_density;
+                                                        : params_.noise.mag_heading_noise_density;
   const double variance = dens * dens / interval(mag_update_ns_, t_ns) * variance_scale;
   switch (params_.filter) {
     case FilterKind::kEkf:
@@ -313,7 +331,8 @@ void AttitudeEstimator::update_mag(std::int64_t t_ns, const Eigen::Vector3d& m_s
       // The method: heading from the magnetometer rotated into the horizontal plane with the
       // accelerometer's roll and pitch (the newest tilt solution). (Using the filtered tilt
       // instead was worse on BROAD trial 02.)
-      const double heading = TiltCompensator::tilt_compensated_heading(m, last_tilt_.roll, last_tilt_.pitch);
+      const double heading =
+          TiltCompensator::tilt_compensated_heading(m, last_tilt_.roll, last_tilt_.pitch);
       kf_.update(HeadingKalmanFilter::kHeading, heading, variance);
       break;
     }
@@ -339,7 +358,8 @@ AttitudeEstimate AttitudeEstimator::estimate() const {
   if (mag_disturbed_) flags |= kFlagMagDisturbed;
   e.flags = flags;
   if (uses_quaternion_filter()) {
-    const OrientationFilterState& st = params_.filter == FilterKind::kEkf ? ekf_.state() : ukf_.state();
+    const OrientationFilterState& st =
+        params_.filter == FilterKind::kEkf ? ekf_.state() : ukf_.state();
     AttitudeSigma sigma = attitude_sigma(st);
     const double floor = params_.heading_sigma_floor_deg * kDegToRad;
     sigma.heading = std::sqrt(sigma.heading * sigma.heading + floor * floor);
@@ -349,13 +369,14 @@ AttitudeEstimate AttitudeEstimator::estimate() const {
     set_kf_attitude(e, kf_.state());
   }
   const double since_init = static_cast<double>(state_ns_ - init_ns_) * kNsToS;
-  if (since_init < params_.initialization_time_s || e.heading_sigma_deg > params_.converged_heading_sigma_deg)
+  if (since_init < params_.initialization_time_s ||
+      e.heading_sigma_deg > params_.converged_heading_sigma_deg)
     e.flags |= kFlagInitializing;
   return e;
 }
 
-AttitudeEstimate AttitudeEstimator::smoothed_estimate(const AttitudeEstimate& forward,
-                                                      const HeadingKalmanFilter::State& smoothed) const {
+AttitudeEstimate AttitudeEstimator::smoothed_estimate(
+    const AttitudeEstimate& forward, const HeadingKalmanFilter::State& smoothed) const {
   if (!forward.valid || !smoothed.initialized) return forward;
   AttitudeEstimate e = forward;
   e.flags &= ~static_cast<std::uint32_t>(kFlagInitializing);
@@ -364,7 +385,8 @@ AttitudeEstimate AttitudeEstimator::smoothed_estimate(const AttitudeEstimate& fo
   return e;
 }
 
-void AttitudeEstimator::set_kf_attitude(AttitudeEstimate& e, const HeadingKalmanFilter::State& state) const {
+void AttitudeEstimator::set_kf_attitude(AttitudeEstimate& e,
+                                        const HeadingKalmanFilter::State& state) const {
   HeadingKalmanFilter kf(params_.kf);
   kf.set_state(state);
   EulerAngles angles;
@@ -394,8 +416,10 @@ void AttitudeEstimator::set_attitude(AttitudeEstimate& e, const Eigen::Quaternio
   } else {
     e.orientation = q_magnetic;
   }
-  if (std::abs(e.pitch_deg) > params_.tilt.gimbal_threshold_deg) e.flags |= kFlagGimbal;
-  else e.flags &= ~static_cast<std::uint32_t>(kFlagGimbal);
+  if (std::abs(e.pitch_deg) > params_.tilt.gimbal_threshold_deg)
+    e.flags |= kFlagGimbal;
+  else
+    e.flags &= ~static_cast<std::uint32_t>(kFlagGimbal);
 }
 
 }  // namespace ecompass::fusion

@@ -10,7 +10,8 @@ namespace ecompass::fusion {
 HeadingKalmanFilter::HeadingKalmanFilter(Params params) : params_(params) {}
 
 void HeadingKalmanFilter::initialize(double heading, double pitch, double roll) {
-  state_.angle = Eigen::Vector3d(normalized_angle(kHeading, heading), pitch, normalized_angle(kRoll, roll));
+  state_.angle =
+      Eigen::Vector3d(normalized_angle(kHeading, heading), pitch, normalized_angle(kRoll, roll));
   state_.rate.setZero();
   const double sa = params_.initial_angle_sigma, sr = params_.initial_rate_sigma;
   for (auto& p : state_.covariance) p = Eigen::Vector2d(sa * sa, sr * sr).asDiagonal();
@@ -28,7 +29,8 @@ Eigen::Matrix2d HeadingKalmanFilter::transition(double dt) const {
 
 void HeadingKalmanFilter::predict(double dt) {
   if (!state_.initialized || !(dt > 0.0)) return;
-  const double qa = params_.angular_acceleration_noise_density * params_.angular_acceleration_noise_density;
+  const double qa =
+      params_.angular_acceleration_noise_density * params_.angular_acceleration_noise_density;
   const Eigen::Matrix2d f = transition(dt);
   const double gain = f(0, 1), decay = f(1, 1);
   Eigen::Matrix2d q;
@@ -39,7 +41,8 @@ void HeadingKalmanFilter::predict(double dt) {
     state_.rate[i] *= decay;
     state_.covariance[i] = f * state_.covariance[i] * f.transpose() + q;
   }
-  for (int i = 0; i < 3; ++i) state_.angle[i] = normalized_angle(static_cast<Axis>(i), state_.angle[i]);
+  for (int i = 0; i < 3; ++i)
+    state_.angle[i] = normalized_angle(static_cast<Axis>(i), state_.angle[i]);
 }
 
 void HeadingKalmanFilter::update(Axis axis, double measured, double variance) {

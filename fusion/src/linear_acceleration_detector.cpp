@@ -27,7 +27,8 @@ LinearAccelerationGate::LinearAccelerationGate(Params params)
       min_angle_rad_(params.rejection_angle_deg * kDegToRad),
       release_angle_rad_(params.release_angle_deg * kDegToRad) {}
 
-LinearAccelerationGateResult LinearAccelerationGate::update(const Eigen::Vector3d& f, const Eigen::Vector3d& up,
+LinearAccelerationGateResult LinearAccelerationGate::update(const Eigen::Vector3d& f,
+                                                            const Eigen::Vector3d& up,
                                                             double residual, double dt) {
   LinearAccelerationGateResult r;
   const double norms = f.norm() * up.norm();
@@ -38,7 +39,8 @@ LinearAccelerationGateResult LinearAccelerationGate::update(const Eigen::Vector3
   r.angle_rad = std::acos(std::clamp(f.dot(up) / norms, -1.0, 1.0));
   dt = std::max(0.0, dt);
   const double widening = params_.residual_sigmas * std::max(0.0, residual) / params_.gravity_mps2;
-  state_.disturbed = r.angle_rad > (state_.disturbed ? release_angle_rad_ : min_angle_rad_) + widening;
+  state_.disturbed =
+      r.angle_rad > (state_.disturbed ? release_angle_rad_ : min_angle_rad_) + widening;
   if (!state_.disturbed) {
     state_.rejection_time = std::max(0.0, state_.rejection_time - params_.rejection_factor * dt);
     return r;

@@ -24,7 +24,8 @@ void MagneticDisturbanceDetector::set_reference(double norm, double dip_rad) {
   }
 }
 
-bool MagneticDisturbanceDetector::deviates(double norm, double dip, double ref_norm, double ref_dip) const {
+bool MagneticDisturbanceDetector::deviates(double norm, double dip, double ref_norm,
+                                           double ref_dip) const {
   return std::abs(norm - ref_norm) > params_.norm_threshold * ref_norm ||
          std::abs(dip - ref_dip) > dip_threshold_rad_;
 }
@@ -80,7 +81,8 @@ MagneticDisturbanceResult MagneticDisturbanceDetector::update(const Eigen::Vecto
     s.disturbed = true;
     s.undisturbed_time = 0.0;
     // Track a candidate for a new reference.
-    if (!s.have_candidate || deviates(s.current_norm, s.current_dip, s.candidate_norm, s.candidate_dip)) {
+    if (!s.have_candidate ||
+        deviates(s.current_norm, s.current_dip, s.candidate_norm, s.candidate_dip)) {
       s.candidate_norm = s.current_norm;
       s.candidate_dip = s.current_dip;
       s.candidate_time = 0.0;
@@ -91,8 +93,9 @@ MagneticDisturbanceResult MagneticDisturbanceDetector::update(const Eigen::Vecto
       s.candidate_dip += a * (s.current_dip - s.candidate_dip);
       if (!std::isfinite(gyro_norm) || gyro_norm >= min_gyro_radps_) s.candidate_time += dt;
     }
-    const double needed = s.elapsed < params_.new_reference_time_s ? params_.new_reference_first_time_s
-                                                                   : params_.new_reference_time_s;
+    const double needed = s.elapsed < params_.new_reference_time_s
+                              ? params_.new_reference_first_time_s
+                              : params_.new_reference_time_s;
     if (s.candidate_time >= needed) {
       s.reference_norm = s.candidate_norm;
       s.reference_dip = s.candidate_dip;

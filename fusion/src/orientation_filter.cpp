@@ -19,12 +19,14 @@ AttitudeSigma attitude_sigma(const OrientationFilterState& s) {
   return out;
 }
 
-Matrix6d covariance_after_gain(const Matrix6d& p, const Vector6d& k, const Vector6d& pxz, double s) {
+Matrix6d covariance_after_gain(const Matrix6d& p, const Vector6d& k, const Vector6d& pxz,
+                               double s) {
   Matrix6d out = p - k * pxz.transpose() - pxz * k.transpose() + (s * k) * k.transpose();
   return 0.5 * (out + out.transpose());
 }
 
-void OrientationFilter::initialize(const Eigen::Quaterniond& orientation, const Eigen::Vector3d& gyro_bias) {
+void OrientationFilter::initialize(const Eigen::Quaterniond& orientation,
+                                   const Eigen::Vector3d& gyro_bias) {
   state_.orientation = orientation.normalized();
   state_.gyro_bias = gyro_bias;
   state_.covariance.setZero();
@@ -48,8 +50,8 @@ void OrientationFilter::update_rest(const Eigen::Vector3d& gyro_lowpass, double 
   apply_update(pht, s, gyro_lowpass - state_.gyro_bias);
 }
 
-void OrientationFilter::apply_update(const Eigen::Matrix<double, 6, 3>& pxz, const Eigen::Matrix3d& s,
-                                     const Eigen::Vector3d& innovation) {
+void OrientationFilter::apply_update(const Eigen::Matrix<double, 6, 3>& pxz,
+                                     const Eigen::Matrix3d& s, const Eigen::Vector3d& innovation) {
   const Eigen::Matrix<double, 6, 3> k = pxz * s.inverse();
   const Matrix6d p = state_.covariance - k * pxz.transpose();
   state_.covariance = 0.5 * (p + p.transpose());

@@ -29,7 +29,8 @@ void QuaternionEkf::predict(const Eigen::Vector3d& gyro, double dt) {
   Eigen::Matrix3d a_new = a + bg + bg.transpose() + gc * g.transpose();
   const Eigen::Matrix3d b_new = b + gc;
   const double rate_error = params_.gyro_relative_error * gyro.norm();
-  const double qg = (params_.gyro_noise_density * params_.gyro_noise_density + rate_error * rate_error) * dt;
+  const double qg =
+      (params_.gyro_noise_density * params_.gyro_noise_density + rate_error * rate_error) * dt;
   const double qb = params_.gyro_bias_random_walk * params_.gyro_bias_random_walk * dt;
   a_new.diagonal().array() += qg;
   p.topLeftCorner<3, 3>() = a_new;

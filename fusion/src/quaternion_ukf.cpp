@@ -46,7 +46,8 @@ void QuaternionUkf::predict(const Eigen::Vector3d& gyro, double dt) {
     p.noalias() += kWeight * d * d.transpose();
   }
   const double rate_error = params_.gyro_relative_error * gyro.norm();
-  const double qg = (params_.gyro_noise_density * params_.gyro_noise_density + rate_error * rate_error) * dt;
+  const double qg =
+      (params_.gyro_noise_density * params_.gyro_noise_density + rate_error * rate_error) * dt;
   const double qb = params_.gyro_bias_random_walk * params_.gyro_bias_random_walk * dt;
   p.topLeftCorner<3, 3>().diagonal().array() += qg;
   p.bottomRightCorner<3, 3>().diagonal().array() += qb;

@@ -22,7 +22,8 @@ void RestDetector::update_gyro(const Eigen::Vector3d& w, double dt) {
   }
   s.gyro_lp += lowpass_gain(dt, params_.filter_tau_s) * (w - s.gyro_lp);
   s.gyro_short += lowpass_gain(dt, params_.vibration_tau_s) * (w - s.gyro_short);
-  const bool steady = (s.gyro_short - s.gyro_lp).norm() < gyro_threshold_ && s.gyro_lp.norm() < bias_limit_;
+  const bool steady =
+      (s.gyro_short - s.gyro_lp).norm() < gyro_threshold_ && s.gyro_lp.norm() < bias_limit_;
   s.gyro_steady_time = steady ? s.gyro_steady_time + dt : 0.0;
   s.gyro_steady = s.gyro_steady_time >= params_.min_time_s;
 }

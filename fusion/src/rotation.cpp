@@ -56,7 +56,8 @@ Eigen::Vector3d quaternion_log(const Eigen::Quaterniond& q_in) {
   return (angle / s) * v;
 }
 
-double horizontal_field_angle(const Eigen::Quaterniond& body_to_world, const Eigen::Vector3d& mag_body) {
+double horizontal_field_angle(const Eigen::Quaterniond& body_to_world,
+                              const Eigen::Vector3d& mag_body) {
   const Eigen::Vector3d m = body_to_world * mag_body;
   return std::atan2(m.y(), m.x());
 }

@@ -20,7 +20,8 @@ void HeadingRtsSmoother::reserve(std::size_t predictions) {
   dt_.reserve(predictions);
 }
 
-std::vector<HeadingRtsSmoother::State> HeadingRtsSmoother::take_smoothed(const State& final_filtered) {
+std::vector<HeadingRtsSmoother::State> HeadingRtsSmoother::take_smoothed(
+    const State& final_filtered) {
   std::vector<State> states = std::move(filtered_);
   const std::vector<double> dts = std::move(dt_);
   clear();
@@ -48,7 +49,8 @@ std::vector<HeadingRtsSmoother::State> HeadingRtsSmoother::take_smoothed(const S
       const Eigen::Vector2d delta = gain * correction;
       out.angle[i] = HeadingKalmanFilter::normalized_angle(axis, filtered.angle[i] + delta(0));
       out.rate[i] = filtered.rate[i] + delta(1);
-      const Eigen::Matrix2d p = p_filtered + gain * (next.covariance[i] - p_predicted) * gain.transpose();
+      const Eigen::Matrix2d p =
+          p_filtered + gain * (next.covariance[i] - p_predicted) * gain.transpose();
       out.covariance[i] = 0.5 * (p + p.transpose());
     }
   }

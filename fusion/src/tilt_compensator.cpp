@@ -9,7 +9,8 @@ namespace ecompass::fusion {
 TiltCompensator::TiltCompensator(TiltCompensatorParams params)
     : params_(params), cos_gimbal_(std::cos(params.gimbal_threshold_deg * kDegToRad)) {}
 
-TiltSolution TiltCompensator::solve_tilt(const Eigen::Vector3d& f, std::optional<double> roll_hint) const {
+TiltSolution TiltCompensator::solve_tilt(const Eigen::Vector3d& f,
+                                         std::optional<double> roll_hint) const {
   TiltSolution s;
   const double norm = f.norm();
   if (!std::isfinite(norm) || norm <= 0.0) return s;
@@ -26,7 +27,8 @@ TiltSolution TiltCompensator::solve_tilt(const Eigen::Vector3d& f, std::optional
   return s;
 }
 
-double TiltCompensator::tilt_compensated_heading(const Eigen::Vector3d& m, double roll, double pitch) {
+double TiltCompensator::tilt_compensated_heading(const Eigen::Vector3d& m, double roll,
+                                                 double pitch) {
   const double cr = std::cos(roll), sr = std::sin(roll);
   const double cp = std::cos(pitch), sp = std::sin(pitch);
   const double xh = m.x() * cp + m.y() * sp * sr + m.z() * sp * cr;

@@ -18,7 +18,8 @@ std::string WorldMagneticModel::default_directory() {
   return ECOMPASS_WMM_DIR;
 }
 
-std::optional<WorldMagneticModel> WorldMagneticModel::load(std::string& error, const std::string& directory,
+std::optional<WorldMagneticModel> WorldMagneticModel::load(std::string& error,
+                                                           const std::string& directory,
                                                            const std::string& name) {
   const std::string dir = directory.empty() ? default_directory() : directory;
   try {
@@ -51,7 +52,9 @@ bool WorldMagneticModel::valid_for(double year) const {
   return year >= model_->MinTime() && year <= model_->MaxTime();
 }
 
-std::string WorldMagneticModel::description() const { return model_->Description(); }
+std::string WorldMagneticModel::description() const {
+  return model_->Description();
+}
 
 double decimal_year_from_unix_ns(std::int64_t t_ns) {
   const std::time_t secs = static_cast<std::time_t>(t_ns / 1000000000);

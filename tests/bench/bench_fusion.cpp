@@ -23,7 +23,8 @@ struct Row {
 
 const std::vector<Row>& trial() {
   static const std::vector<Row> rows = [] {
-    const auto read = ecompass::cli::read_csv(std::string(ECOMPASS_SOURCE_DIR) + "/tests/data/broad/broad_02_excerpt.csv");
+    const auto read = ecompass::cli::read_csv(std::string(ECOMPASS_SOURCE_DIR) +
+                                              "/tests/data/broad/broad_02_excerpt.csv");
     if (!read.table) throw std::runtime_error(read.error);
     const auto& t = *read.table;
     auto frd = [&](const char* x, const char* y, const char* z, std::size_t i) {
@@ -145,8 +146,12 @@ BENCHMARK_TEMPLATE(filter_step, QuaternionUkf)->Name("ukf/predict+accel+mag");
 BENCHMARK_TEMPLATE(filter_predict, QuaternionUkf)->Name("ukf/predict");
 BENCHMARK_TEMPLATE(filter_accel, QuaternionUkf)->Name("ukf/update_accel");
 BENCHMARK_TEMPLATE(filter_mag, QuaternionUkf)->Name("ukf/update_mag_heading");
-BENCHMARK(whole_trial)->Name("trial186s")->Args({static_cast<int>(FilterKind::kEkf), 0})
-    ->Args({static_cast<int>(FilterKind::kUkf), 0})->Args({static_cast<int>(FilterKind::kKf), 0})
-    ->Args({static_cast<int>(FilterKind::kKf), 1})->Unit(benchmark::kMillisecond);
+BENCHMARK(whole_trial)
+    ->Name("trial186s")
+    ->Args({static_cast<int>(FilterKind::kEkf), 0})
+    ->Args({static_cast<int>(FilterKind::kUkf), 0})
+    ->Args({static_cast<int>(FilterKind::kKf), 0})
+    ->Args({static_cast<int>(FilterKind::kKf), 1})
+    ->Unit(benchmark::kMillisecond);
 
 BENCHMARK_MAIN();

@@ -8,15 +8,15 @@
 // subscriber, same QoS profiles, no computation, source stamps = due times as the simulator's.
 // Both at 100 Hz and 1 kHz per sensor.
 // DDS stays on 127.0.0.1 (ECOMPASS_LOOPBACK=1 is forced).
-#include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <signal.h>
 #include <unistd.h>
-#include <cmath>
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <fstream>
 #include <memory>
 #include <sstream>
@@ -24,19 +24,21 @@
 #include <thread>
 #include <vector>
 
-#include "ecompass.h"
-#include "ecompassPubSubTypes.h"
 #include "child_process.hpp"
+#include "ecompass.h"
 #include "ecompass/dds/participant.hpp"
 #include "ecompass/dds/time.hpp"
 #include "ecompass/dds/topics.hpp"
+#include "ecompassPubSubTypes.h"
 
 namespace {
 using Clock = std::chrono::steady_clock;
 using namespace ecompass;
 
 volatile sig_atomic_t g_stop = 0;
-void on_signal(int) { g_stop = 1; }
+void on_signal(int) {
+  g_stop = 1;
+}
 
 ecompass::dds::ParticipantConfig cfg(const char* name) {
   ecompass::dds::ParticipantConfig c;
@@ -66,7 +68,8 @@ ProcSample proc(pid_t pid) {
     std::vector<std::string> fields;
     while (in >> f) fields.push_back(f);
     if (fields.size() > 13) {
-      s.cpu_s = (std::stod(fields[11]) + std::stod(fields[12])) / static_cast<double>(sysconf(_SC_CLK_TCK));
+      s.cpu_s = (std::stod(fields[11]) + std::stod(fields[12])) /
+                static_cast<double>(sysconf(_SC_CLK_TCK));
     }
   }
   std::ifstream status("/proc/" + std::to_string(pid) + "/status");
@@ -91,7 +94,8 @@ Stats stats(std::vector<double> v) {
 }
 
 template <typename T, typename PubSub>
-std::vector<double> collect(const char* topic, const char* profile, double seconds, double warmup_s) {
+std::vector<double> collect(const char* topic, const char* profile, double seconds,
+                            double warmup_s) {
   ecompass::dds::Participant p(cfg("bench_sink"));
   auto& reader = p.create_reader(p.topic<PubSub>(topic), p.reader_qos(profile));
   std::vector<double> lat_us;
@@ -103,7 +107,9 @@ std::vector<double> collect(const char* topic, const char* profile, double secon
     eprosima::fastdds::dds::SampleInfo info;
     while (reader.take_next_sample(&s, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data) continue;
-      const double l = static_cast<double>(ecompass::dds::wall_clock_ns() - ecompass::dds::to_ns(s.stamp())) * 1e-3;
+      const double l =
+          static_cast<double>(ecompass::dds::wall_clock_ns() - ecompass::dds::to_ns(s.stamp())) *
+          1e-3;
       if (Clock::now() - start > std::chrono::duration<double>(warmup_s)) lat_us.push_back(l);
     }
   }
@@ -113,8 +119,10 @@ std::vector<double> collect(const char* topic, const char* profile, double secon
 // --- bare relay processes ---
 int run_source(double rate, double seconds) {
   ecompass::dds::Participant p(cfg("bench_source"));
-  auto& w = p.create_writer(p.topic<MagSamplePubSubType>("bench/source"), p.writer_qos("ecompass.sample.writer"));
-  const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / rate));
+  auto& w = p.create_writer(p.topic<MagSamplePubSubType>("bench/source"),
+                            p.writer_qos("ecompass.sample.writer"));
+  const auto period =
+      std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / rate));
   const auto start = Clock::now();
   const std::int64_t start_wall_ns = ecompass::dds::wall_clock_ns();
   auto next = start;
@@ -127,7 +135,9 @@ int run_source(double rate, double seconds) {
     MagSample m;
     m.sensor_id("bench");
     m.seq(seq++);
-    m.stamp(ecompass::dds::to_stamp(start_wall_ns + std::chrono::duration_cast<std::chrono::nanoseconds>(next - start).count()));
+    m.stamp(ecompass::dds::to_stamp(
+        start_wall_ns +
+        std::chrono::duration_cast<std::chrono::nanoseconds>(next - start).count()));
     w.write(&m);
     next += period;
   }
@@ -153,10 +163,11 @@ class ForwardListener : public eprosima::fastdds::dds::DataReaderListener {
 
 int run_relay(const std::string& in, const std::string& out) {
   ecompass::dds::Participant p(cfg("bench_relay"));
-  auto& w = p.create_writer(p.topic<MagSamplePubSubType>(out), p.writer_qos("ecompass.sample.writer"));
+  auto& w =
+      p.create_writer(p.topic<MagSamplePubSubType>(out), p.writer_qos("ecompass.sample.writer"));
   ForwardListener listener(w);
-  p.create_reader(p.topic<MagSamplePubSubType>(in), p.reader_qos("ecompass.sample.reader"), &listener,
-                  eprosima::fastdds::dds::StatusMask::data_available());
+  p.create_reader(p.topic<MagSamplePubSubType>(in), p.reader_qos("ecompass.sample.reader"),
+                  &listener, eprosima::fastdds::dds::StatusMask::data_available());
   while (!g_stop) std::this_thread::sleep_for(std::chrono::milliseconds(50));
   return 0;
 }
@@ -168,7 +179,8 @@ int main(int argc, char** argv) {
   signal(SIGTERM, on_signal);
   setenv("ECOMPASS_LOOPBACK", "1", 1);
   const std::string self = argv[0];
-  if (argc >= 4 && std::string(argv[1]) == "source") return run_source(std::atof(argv[2]), std::atof(argv[3]));
+  if (argc >= 4 && std::string(argv[1]) == "source")
+    return run_source(std::atof(argv[2]), std::atof(argv[3]));
   if (argc >= 4 && std::string(argv[1]) == "relay") return run_relay(argv[2], argv[3]);
   const double seconds = argc > 1 ? std::atof(argv[1]) : 15.0;
   const std::string ecompass_bin = std::string(ECOMPASS_BIN_DIR) + "/ecompass";
@@ -186,31 +198,37 @@ int main(int argc, char** argv) {
     auto source = spawn({self, "source", r, std::to_string(seconds + 4)});
     const ProcSample r0[2] = {proc(source->pid()), proc(relay1->pid())};
     const auto rt0 = Clock::now();
-    auto relay = stats(collect<MagSample, MagSamplePubSubType>("bench/hop2", "ecompass.sample.reader", seconds + 2, 2));
+    auto relay = stats(collect<MagSample, MagSamplePubSubType>(
+        "bench/hop2", "ecompass.sample.reader", seconds + 2, 2));
     const double rwall = std::chrono::duration<double>(Clock::now() - rt0).count();
     const ProcSample r1[2] = {proc(source->pid()), proc(relay1->pid())};
     source->stop(), relay1->stop(), relay2->stop();
-    std::printf("%-10s %-8s %10.0f %10.0f %8zu\n", "relay", (r + " Hz").c_str(), relay.p50, relay.p99, relay.n);
+    std::printf("%-10s %-8s %10.0f %10.0f %8zu\n", "relay", (r + " Hz").c_str(), relay.p50,
+                relay.p99, relay.n);
     // The middleware's own floor for comparison: one topic at this rate, written / relayed.
-    std::printf("    %-11s CPU %5.2f %% of one core (writes %s samples/s)\n", "source", 100.0 * (r1[0].cpu_s - r0[0].cpu_s) / rwall, r.c_str());
-    std::printf("    %-11s CPU %5.2f %% of one core (takes and writes %s samples/s)\n", "relay hop", 100.0 * (r1[1].cpu_s - r0[1].cpu_s) / rwall, r.c_str());
+    std::printf("    %-11s CPU %5.2f %% of one core (writes %s samples/s)\n", "source",
+                100.0 * (r1[0].cpu_s - r0[0].cpu_s) / rwall, r.c_str());
+    std::printf("    %-11s CPU %5.2f %% of one core (takes and writes %s samples/s)\n", "relay hop",
+                100.0 * (r1[1].cpu_s - r0[1].cpu_s) / rwall, r.c_str());
 
     // Pipeline.
     const std::string dir = "/tmp/bench_pipeline_" + std::to_string(getpid());
     auto cal = spawn({ecompass_bin, "calibrator", "--state", dir + "-state.json", "--reset"});
     auto fus = spawn({ecompass_bin, "fusion"});
-    auto rd = spawn({ecompass_bin, "reader", "--sim", "static", "--sim-duration", std::to_string(seconds + 6),
-                      "--mag-rate", r, "--accel-rate", r, "--gyro-rate", r});
+    auto rd =
+        spawn({ecompass_bin, "reader", "--sim", "static", "--sim-duration",
+               std::to_string(seconds + 6), "--mag-rate", r, "--accel-rate", r, "--gyro-rate", r});
     std::this_thread::sleep_for(std::chrono::seconds(3));
     const ProcSample c0[3] = {proc(rd->pid()), proc(cal->pid()), proc(fus->pid())};
     const auto t0 = Clock::now();
-    auto pipe = stats(collect<Heading, HeadingPubSubType>(ecompass::dds::topics::kHeading, "ecompass.heading.reader", seconds, 1));
+    auto pipe = stats(collect<Heading, HeadingPubSubType>(ecompass::dds::topics::kHeading,
+                                                          "ecompass.heading.reader", seconds, 1));
     const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
     const ProcSample c1[3] = {proc(rd->pid()), proc(cal->pid()), proc(fus->pid())};
     rd->stop(), fus->stop(), cal->stop();
     std::remove((dir + "-state.json").c_str());
-    std::printf("%-10s %-8s %10.0f %10.0f %8zu   p50 ratio %.2f x relay\n", "pipeline", (r + " Hz").c_str(),
-                pipe.p50, pipe.p99, pipe.n, pipe.p50 / relay.p50);
+    std::printf("%-10s %-8s %10.0f %10.0f %8zu   p50 ratio %.2f x relay\n", "pipeline",
+                (r + " Hz").c_str(), pipe.p50, pipe.p99, pipe.n, pipe.p50 / relay.p50);
     const char* names[3] = {"reader", "calibrator", "fusion"};
     for (int i = 0; i < 3; ++i) {
       std::printf("    %-11s CPU %5.2f %% of one core, RSS %6.1f MB\n", names[i],

@@ -109,7 +109,8 @@ int run_modules(int n, double seconds) {
       accel_w->write(&a);
       MagSample m;
       m.sensor_id(ids[k]), m.stamp(stamp), m.seq(tick);
-      m.field_uT(ecompass::dds::to_idl(Eigen::Vector3d(20 * std::cos(psi), -20 * std::sin(psi), 45)));
+      m.field_uT(
+          ecompass::dds::to_idl(Eigen::Vector3d(20 * std::cos(psi), -20 * std::sin(psi), 45)));
       mag_w->write(&m);
     }
   }
@@ -145,8 +146,9 @@ Result measure(int n, double seconds, const std::string& ecompass_bin, const std
   bool measuring = false;
   subs.add(p, ecompass::dds::specs::kHeading, [&](const Heading& h) {
     if (measuring && h.producer().to_string() != "bench-restricted") {
-      l.latency_ms.push_back(static_cast<double>(ecompass::dds::wall_clock_ns() - ecompass::dds::to_ns(h.stamp())) *
-                             1e-6);
+      l.latency_ms.push_back(
+          static_cast<double>(ecompass::dds::wall_clock_ns() - ecompass::dds::to_ns(h.stamp())) *
+          1e-6);
     }
   });
   subs.add(p, ecompass::dds::specs::kStatus, [&](const ComponentStatus& s) {

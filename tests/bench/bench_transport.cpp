@@ -72,8 +72,12 @@ void decode_loop(benchmark::State& state, const std::string& variant) {
   state.counters["rejected"] = static_cast<double>(c.rejected());
 }
 
-void BM_SampleDecoderClassic(benchmark::State& state) { decode_loop(state, "classic"); }
-void BM_SampleDecoderFd(benchmark::State& state) { decode_loop(state, "fd"); }
+void BM_SampleDecoderClassic(benchmark::State& state) {
+  decode_loop(state, "classic");
+}
+void BM_SampleDecoderFd(benchmark::State& state) {
+  decode_loop(state, "fd");
+}
 
 void BM_CandumpParseLine(benchmark::State& state) {
   Setup s = make("classic");

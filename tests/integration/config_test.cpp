@@ -28,14 +28,19 @@ TEST_F(ConfigFile, ComponentsRunOnTheDomainSensorAndIdOfTheirFile) {
   const auto reader_cfg = write("reader.yaml",
                                 "sim: static\nsim-duration: 30\nspeed: 1\nwait-subscribers: 0\n"
                                 "domain: 7\nsensor-id: fromfile\nid: reader-from-file\n");
-  const auto fusion_cfg = write("fusion.yaml", "domain: 7\nsensor-id: fromfile\nid: fusion-from-file\n"
-                                               "filter: kf\nstrength: 77\n");
-  ChildProcess fusion(cmd({"fusion", "--config", fusion_cfg, "--duration", "25"}), path("fusion.txt"));
-  ChildProcess reader(cmd({"reader", "--config", reader_cfg, "--duration", "25"}), path("reader.txt"));
+  const auto fusion_cfg = write("fusion.yaml",
+                                "domain: 7\nsensor-id: fromfile\nid: fusion-from-file\n"
+                                "filter: kf\nstrength: 77\n");
+  ChildProcess fusion(cmd({"fusion", "--config", fusion_cfg, "--duration", "25"}),
+                      path("fusion.txt"));
+  ChildProcess reader(cmd({"reader", "--config", reader_cfg, "--duration", "25"}),
+                      path("reader.txt"));
   // Raw samples of the file's sensor on the file's domain.
-  ChildProcess echo(cmd({"echo", "raw/accel", "--domain", "7", "--csv", "--samples", "5", "--duration", "20"}),
-                    path("echo.txt"));
-  ASSERT_EQ(echo.wait_for(30s).value_or(-1), 0) << echo.output() << "\n--- reader:\n" << reader.output();
+  ChildProcess echo(
+      cmd({"echo", "raw/accel", "--domain", "7", "--csv", "--samples", "5", "--duration", "20"}),
+      path("echo.txt"));
+  ASSERT_EQ(echo.wait_for(30s).value_or(-1), 0) << echo.output() << "\n--- reader:\n"
+                                                << reader.output();
   EXPECT_GE(ecompass::test::count_occurrences(echo.output(), "\nfromfile,"), 5u) << echo.output();
   // Both components announce themselves under the file's ids on domain 7, nothing on domain 0.
   ChildProcess status(cmd({"status", "--domain", "7", "--wait", "4"}), path("status.txt"));
@@ -52,8 +57,11 @@ TEST_F(ConfigFile, ComponentsRunOnTheDomainSensorAndIdOfTheirFile) {
 namespace {
 
 TEST_F(ConfigFile, AMalformedProfilesFileIsNamedWithItsLine) {
-  const auto xml = write("bad.xml", "<?xml version=\"1.0\"?>\n<dds>\n  <profiles>\n    <oops>\n  </profiles>\n</dds>\n");
-  ChildProcess echo(cmd({"echo", "heading", "--profiles", xml, "--duration", "2"}), path("echo.txt"));
+  const auto xml =
+      write("bad.xml",
+            "<?xml version=\"1.0\"?>\n<dds>\n  <profiles>\n    <oops>\n  </profiles>\n</dds>\n");
+  ChildProcess echo(cmd({"echo", "heading", "--profiles", xml, "--duration", "2"}),
+                    path("echo.txt"));
   EXPECT_EQ(echo.wait_for(30s).value_or(-1), 1) << echo.output();
   // tinyxml2 names the element left open (line 4), not Fast DDS's bare "Error opening".
   EXPECT_NE(echo.output().find("bad.xml: line 4"), std::string::npos) << echo.output();

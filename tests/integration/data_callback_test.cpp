@@ -2,21 +2,22 @@
 // is bound before any of its readers exists (creating one earlier is refused), so a durable
 // sample written before the component was ready (the calibration is published once) reaches the
 // handler; and unbind() stops delivery.
+#include "ecompass/dds/data_callback.hpp"
+
 #include <gtest/gtest.h>
 
-#include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <atomic>
 #include <chrono>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include "ecompass.h"
-#include "ecompassPubSubTypes.h"
-#include "ecompass/dds/data_callback.hpp"
 #include "ecompass/dds/participant.hpp"
 #include "ecompass/dds/topics.hpp"
+#include "ecompassPubSubTypes.h"
 #include "process.hpp"
 
 namespace {
@@ -42,16 +43,18 @@ TEST_F(DataCallbackTest, CreatingAReaderBeforeBindIsRefused) {
                     p.reader_qos("ecompass.calibration.reader"), on_data);
     FAIL() << "a reader was created for an unbound DataCallback";
   } catch (const dds::DdsError& e) {
-    EXPECT_NE(std::string(e.what()).find("bind the DataCallback's handler before creating its readers"),
-              std::string::npos)
+    EXPECT_NE(
+        std::string(e.what()).find("bind the DataCallback's handler before creating its readers"),
+        std::string::npos)
         << e.what();
   }
 }
 
 TEST_F(DataCallbackTest, DurableSampleWrittenBeforeTheComponentStartedReachesTheHandler) {
   dds::Participant writer_side(named("data_callback_test_writer"));
-  auto& writer = writer_side.create_writer(writer_side.topic<MagCalibrationPubSubType>(dds::topics::kCalibrationMag),
-                                           writer_side.writer_qos("ecompass.calibration.writer"));
+  auto& writer = writer_side.create_writer(
+      writer_side.topic<MagCalibrationPubSubType>(dds::topics::kCalibrationMag),
+      writer_side.writer_qos("ecompass.calibration.writer"));
   MagCalibration c;
   c.sensor_id("front");
   c.seq(7);
@@ -82,7 +85,8 @@ TEST_F(DataCallbackTest, DurableSampleWrittenBeforeTheComponentStartedReachesThe
     }
     return false;
   };
-  ASSERT_TRUE(received(1)) << "the calibration written before the reader existed never reached the handler";
+  ASSERT_TRUE(received(1))
+      << "the calibration written before the reader existed never reached the handler";
   // And live data as usual.
   c.seq(8);
   ASSERT_TRUE(writer.write(&c));

@@ -72,7 +72,8 @@ class HeadingFollower {
 class Faults : public ecompass::test::ProcessTest {
  protected:
   std::vector<std::string> reader_cmd() const {
-    return cmd({"reader", "--sim", "tumble", "--sim-duration", "1200", "--speed", "1", "--wait-subscribers", "0"});
+    return cmd({"reader", "--sim", "tumble", "--sim-duration", "1200", "--speed", "1",
+                "--wait-subscribers", "0"});
   }
   std::vector<std::string> calibrator_cmd() const {
     return cmd({"calibrator", "--state", path("state.json"), "--save-period", "0.05"});
@@ -86,12 +87,15 @@ class Faults : public ecompass::test::ProcessTest {
     reader_ = std::make_unique<ChildProcess>(reader_cmd(), path("reader0.txt"));
     // Wait for a fitted calibration (the tumble covers the sphere within ~20 s) and good headings.
     const auto deadline = Clock::now() + 90s;
-    while (Clock::now() < deadline && calibrator_->output().find("calibration #1") == std::string::npos) {
+    while (Clock::now() < deadline &&
+           calibrator_->output().find("calibration #1") == std::string::npos) {
       std::this_thread::sleep_for(100ms);
     }
-    ASSERT_NE(calibrator_->output().find("calibration #1"), std::string::npos) << calibrator_->output();
+    ASSERT_NE(calibrator_->output().find("calibration #1"), std::string::npos)
+        << calibrator_->output();
     HeadingFollower follower(path("echo.txt"));
-    ASSERT_TRUE(wait_good(follower, wall_s(), 30s)) << echo_->output().substr(0, 2000) << fusion_->output();
+    ASSERT_TRUE(wait_good(follower, wall_s(), 30s))
+        << echo_->output().substr(0, 2000) << fusion_->output();
   }
 
   static bool wait_good(HeadingFollower& f, double after_s, std::chrono::seconds timeout) {
@@ -104,7 +108,8 @@ class Faults : public ecompass::test::ProcessTest {
   }
 
   // Kills `victim` with SIGKILL `rounds()` times, restarting it each time; returns the gaps (s).
-  std::vector<double> kill_and_restart(std::unique_ptr<ChildProcess>& victim, const std::string& name,
+  std::vector<double> kill_and_restart(std::unique_ptr<ChildProcess>& victim,
+                                       const std::string& name,
                                        const std::vector<std::string>& restart_cmd,
                                        const std::function<void(int, const ChildProcess&)>& check) {
     std::mt19937 rng(7);
@@ -122,7 +127,8 @@ class Faults : public ecompass::test::ProcessTest {
       follower.reset();
       if (!wait_good(follower, killed_at, 60s)) {
         ADD_FAILURE() << name << " round " << i << ": no good heading within 60 s of the restart\n"
-                      << victim->output() << "\n--- fusion:\n" << fusion_->output().substr(0, 3000);
+                      << victim->output() << "\n--- fusion:\n"
+                      << fusion_->output().substr(0, 3000);
         return gaps;
       }
       gaps.push_back(std::chrono::duration<double>(Clock::now() - t0).count());
@@ -130,8 +136,9 @@ class Faults : public ecompass::test::ProcessTest {
     }
     std::vector<double> sorted = gaps;
     std::sort(sorted.begin(), sorted.end());
-    std::printf("[ figures ] %s killed and restarted %zu times: heading gap p50 %.2f s, max %.2f s\n",
-                name.c_str(), gaps.size(), sorted[sorted.size() / 2], sorted.back());
+    std::printf(
+        "[ figures ] %s killed and restarted %zu times: heading gap p50 %.2f s, max %.2f s\n",
+        name.c_str(), gaps.size(), sorted[sorted.size() / 2], sorted.back());
     return gaps;
   }
 
@@ -141,16 +148,20 @@ class Faults : public ecompass::test::ProcessTest {
 TEST_F(Faults, AKilledCalibratorResumesItsCalibrationEveryTime) {
   start_pipeline();
   if (HasFatalFailure()) return;
-  const auto gaps = kill_and_restart(calibrator_, "cal", calibrator_cmd(), [](int i, const ChildProcess& c) {
-    // The restarted calibrator has the calibration back from its state file (never lost to a
-    // kill during a save): it says so before any new fit.
-    const auto deadline = Clock::now() + 10s;
-    while (Clock::now() < deadline && c.output().find("resumed calibration #") == std::string::npos) {
-      std::this_thread::sleep_for(20ms);
-    }
-    EXPECT_NE(c.output().find("resumed calibration #"), std::string::npos) << "round " << i << ":\n" << c.output();
-    EXPECT_EQ(c.output().find("starting with no calibration"), std::string::npos) << c.output();
-  });
+  const auto gaps =
+      kill_and_restart(calibrator_, "cal", calibrator_cmd(), [](int i, const ChildProcess& c) {
+        // The restarted calibrator has the calibration back from its state file (never lost to a
+        // kill during a save): it says so before any new fit.
+        const auto deadline = Clock::now() + 10s;
+        while (Clock::now() < deadline &&
+               c.output().find("resumed calibration #") == std::string::npos) {
+          std::this_thread::sleep_for(20ms);
+        }
+        EXPECT_NE(c.output().find("resumed calibration #"), std::string::npos)
+            << "round " << i << ":\n"
+            << c.output();
+        EXPECT_EQ(c.output().find("starting with no calibration"), std::string::npos) << c.output();
+      });
   EXPECT_EQ(static_cast<int>(gaps.size()), rounds());
 }
 

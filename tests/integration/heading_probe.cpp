@@ -4,23 +4,25 @@
 //   heading_probe subscribe SENSOR_ID EXPECTED_LAST_SEQ TIMEOUT_MS
 // The subscriber prints one line per sample, "seq=<n> heading=<deg>", and exits 0 once it has
 // seen EXPECTED_LAST_SEQ, 1 on timeout.
-#include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <chrono>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <string>
 #include <thread>
 
 #include "ecompass.h"
-#include "ecompassPubSubTypes.h"
 #include "ecompass/dds/participant.hpp"
 #include "ecompass/dds/topics.hpp"
+#include "ecompassPubSubTypes.h"
 
 namespace {
 volatile std::sig_atomic_t g_stop = 0;
-void on_signal(int) { g_stop = 1; }
+void on_signal(int) {
+  g_stop = 1;
+}
 
 using Clock = std::chrono::steady_clock;
 using namespace ecompass;
@@ -34,7 +36,8 @@ ecompass::dds::ParticipantConfig named(const char* name) {
 int publish(int count, const std::string& sensor, bool wait_reader, int linger_ms) {
   ecompass::dds::Participant participant(named("heading_probe_pub"));
   auto& topic = participant.topic<HeadingPubSubType>(ecompass::dds::topics::kHeading);
-  auto& writer = participant.create_writer(topic, participant.writer_qos("ecompass.heading.writer"));
+  auto& writer =
+      participant.create_writer(topic, participant.writer_qos("ecompass.heading.writer"));
   if (wait_reader) {
     const auto deadline = Clock::now() + std::chrono::seconds(20);
     eprosima::fastdds::dds::PublicationMatchedStatus st;
@@ -68,7 +71,8 @@ int publish(int count, const std::string& sensor, bool wait_reader, int linger_m
   std::printf("published %d\n", count);
   std::fflush(stdout);
   const auto until = Clock::now() + std::chrono::milliseconds(linger_ms);
-  while (!g_stop && Clock::now() < until) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  while (!g_stop && Clock::now() < until)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
   // Let reliable repairs finish before the writer goes away.
   writer.wait_for_acknowledgments(eprosima::fastrtps::Duration_t(2, 0));
   return 0;
@@ -77,7 +81,8 @@ int publish(int count, const std::string& sensor, bool wait_reader, int linger_m
 int subscribe(const std::string& sensor, unsigned long long last_seq, int timeout_ms) {
   ecompass::dds::Participant participant(named("heading_probe_sub"));
   auto& topic = participant.topic<HeadingPubSubType>(ecompass::dds::topics::kHeading);
-  auto& reader = participant.create_reader(topic, participant.reader_qos("ecompass.heading.reader"));
+  auto& reader =
+      participant.create_reader(topic, participant.reader_qos("ecompass.heading.reader"));
   std::printf("subscribed\n");
   std::fflush(stdout);
   const auto deadline = Clock::now() + std::chrono::milliseconds(timeout_ms);
@@ -87,7 +92,8 @@ int subscribe(const std::string& sensor, unsigned long long last_seq, int timeou
     eprosima::fastdds::dds::SampleInfo info;
     while (reader.take_next_sample(&h, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data || h.sensor_id().to_string() != sensor) continue;
-      std::printf("seq=%llu heading=%.3f\n", static_cast<unsigned long long>(h.seq()), h.magnetic_heading_deg());
+      std::printf("seq=%llu heading=%.3f\n", static_cast<unsigned long long>(h.seq()),
+                  h.magnetic_heading_deg());
       std::fflush(stdout);
       if (h.seq() == last_seq) return 0;
     }
@@ -113,6 +119,8 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "heading_probe: %s\n", e.what());
     return 1;
   }
-  std::fprintf(stderr, "usage: heading_probe publish COUNT SENSOR [WAIT] [LINGER_MS] | subscribe SENSOR LAST_SEQ TIMEOUT_MS\n");
+  std::fprintf(stderr,
+               "usage: heading_probe publish COUNT SENSOR [WAIT] [LINGER_MS] | subscribe SENSOR "
+               "LAST_SEQ TIMEOUT_MS\n");
   return 2;
 }

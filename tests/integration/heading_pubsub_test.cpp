@@ -42,7 +42,8 @@ class HeadingPubSub : public ecompass::test::DdsTest {
 TEST_F(HeadingPubSub, ReliableDeliveryOfEverySampleInOrder) {
   ChildProcess sub({bin("heading_probe"), "subscribe", "front", "99", "30000"}, dir_ + "/sub.txt");
   ASSERT_TRUE(wait_for_line(sub, "subscribed", 20s));
-  ChildProcess pub({bin("heading_probe"), "publish", "100", "front", "1", "500"}, dir_ + "/pub.txt");
+  ChildProcess pub({bin("heading_probe"), "publish", "100", "front", "1", "500"},
+                   dir_ + "/pub.txt");
   auto sub_rc = sub.wait_for(40s);
   ASSERT_TRUE(sub_rc.has_value()) << sub.output();
   EXPECT_EQ(*sub_rc, 0) << sub.output();
@@ -53,7 +54,8 @@ TEST_F(HeadingPubSub, ReliableDeliveryOfEverySampleInOrder) {
 }
 
 TEST_F(HeadingPubSub, LateJoinerReceivesTheLastSampleAtOnce) {
-  ChildProcess pub({bin("heading_probe"), "publish", "50", "front", "0", "30000"}, dir_ + "/pub.txt");
+  ChildProcess pub({bin("heading_probe"), "publish", "50", "front", "0", "30000"},
+                   dir_ + "/pub.txt");
   ASSERT_TRUE(wait_for_line(pub, "published 50", 20s)) << pub.output();
   std::this_thread::sleep_for(1s);  // the reader joins well after the last write
   ChildProcess sub({bin("heading_probe"), "subscribe", "front", "49", "15000"}, dir_ + "/sub.txt");
@@ -69,12 +71,14 @@ TEST_F(HeadingPubSub, LateJoinerReceivesTheLastSampleAtOnce) {
 }
 
 TEST_F(HeadingPubSub, OtherSensorIdsAreNotMixedIn) {
-  ChildProcess pub({bin("heading_probe"), "publish", "10", "rear", "0", "20000"}, dir_ + "/pub.txt");
+  ChildProcess pub({bin("heading_probe"), "publish", "10", "rear", "0", "20000"},
+                   dir_ + "/pub.txt");
   ASSERT_TRUE(wait_for_line(pub, "published 10", 20s)) << pub.output();
   ChildProcess sub({bin("heading_probe"), "subscribe", "front", "9", "3000"}, dir_ + "/sub.txt");
   auto sub_rc = sub.wait_for(20s);
   ASSERT_TRUE(sub_rc.has_value());
-  EXPECT_EQ(*sub_rc, 1) << "a subscriber for 'front' must time out on 'rear' data: " << sub.output();
+  EXPECT_EQ(*sub_rc, 1) << "a subscriber for 'front' must time out on 'rear' data: "
+                        << sub.output();
   EXPECT_TRUE(seqs(sub.output()).empty());
   pub.stop();
 }

@@ -77,35 +77,50 @@ class Pipeline : public ecompass::test::ProcessTest {};
 
 TEST_F(Pipeline, CandumpLogThroughTheChainMatchesOfflineFuse) {
   ASSERT_EQ(run(cmd({"sim", "--scenario", "tumble", "--duration", "20", "--seed", "3", "--output",
-                     path("a.log"), "--truth", path("truth.csv")}), path("sim.txt")), 0)
+                     path("a.log"), "--truth", path("truth.csv")}),
+                path("sim.txt")),
+            0)
       << read_text(path("sim.txt"));
-  ASSERT_EQ(run(cmd({"decode", "--input", path("a.log"), "--output", path("in.csv")}), path("dec.txt")), 0);
-  ASSERT_EQ(run(cmd({"calibrate", "--input", path("in.csv"), "--output", path("cal.json")}), path("cal.txt")), 0)
+  ASSERT_EQ(
+      run(cmd({"decode", "--input", path("a.log"), "--output", path("in.csv")}), path("dec.txt")),
+      0);
+  ASSERT_EQ(run(cmd({"calibrate", "--input", path("in.csv"), "--output", path("cal.json")}),
+                path("cal.txt")),
+            0)
       << read_text(path("cal.txt"));
-  ASSERT_EQ(run(cmd({"fuse", "--input", path("in.csv"), "--calibration", path("cal.json"), "--output",
-                     path("off.csv")}), path("fuse.txt")), 0) << read_text(path("fuse.txt"));
+  ASSERT_EQ(run(cmd({"fuse", "--input", path("in.csv"), "--calibration", path("cal.json"),
+                     "--output", path("off.csv")}),
+                path("fuse.txt")),
+            0)
+      << read_text(path("fuse.txt"));
 
-  ChildProcess echo(cmd({"echo", "ecompass/heading", "--csv", "--duration", "60", "--sensor-id", "imu0"}),
-                    path("echo.txt"));
-  ChildProcess calibrator(cmd({"calibrator", "--calibration", path("cal.json"), "--state", path("st.json")}),
-                          path("calibrator.txt"));
+  ChildProcess echo(
+      cmd({"echo", "ecompass/heading", "--csv", "--duration", "60", "--sensor-id", "imu0"}),
+      path("echo.txt"));
+  ChildProcess calibrator(
+      cmd({"calibrator", "--calibration", path("cal.json"), "--state", path("st.json")}),
+      path("calibrator.txt"));
   // A long alignment hold: on a loaded CI host the calibrator's hop can stall for more than the
   // default 0.5 s, and then fusion would (rightly, live) stop waiting for the magnetometer; this
   // test is about equal numbers for equal input, so it waits.
-  ChildProcess fusion(cmd({"fusion", "--filter", "ekf", "--align-window", "10", "--stale-after", "10"}),
-                      path("fusion.txt"));
+  ChildProcess fusion(
+      cmd({"fusion", "--filter", "ekf", "--align-window", "10", "--stale-after", "10"}),
+      path("fusion.txt"));
   // The calibration is input too (its field and dip are the disturbance detector's reference,
   // which offline `fuse --calibration` has from the first row): start the log once fusion has it.
-  ASSERT_TRUE(eventually([&] { return fusion.output().find("calibration #") != std::string::npos; }, 30s))
+  ASSERT_TRUE(
+      eventually([&] { return fusion.output().find("calibration #") != std::string::npos; }, 30s))
       << fusion.output();
   // Paced at twice real time: ecompass/heading is KEEP_LAST 1 (a current value, not a log), so
   // a subscriber sees every heading only when they are not written in one burst.
-  ChildProcess reader(cmd({"reader", "--candump", path("a.log"), "--pace", "--speed", "2"}), path("reader.txt"));
+  ChildProcess reader(cmd({"reader", "--candump", path("a.log"), "--pace", "--speed", "2"}),
+                      path("reader.txt"));
   ASSERT_EQ(reader.wait_for(120s).value_or(-1), 0) << reader.output();
   const auto offline = csv_rows(read_text(path("off.csv")), "t_s");
   ASSERT_EQ(offline.size(), 4000u);
   ASSERT_TRUE(eventually([&] { return csv_rows(echo.output(), "sensor_id").size() >= 3900; }, 30s))
-      << csv_rows(echo.output(), "sensor_id").size() << " headings\n" << fusion.output();
+      << csv_rows(echo.output(), "sensor_id").size() << " headings\n"
+      << fusion.output();
   fusion.stop();
   echo.stop();
   // The log's stamps start at 0, so the heading's stamp is the offline t_s.
@@ -134,12 +149,14 @@ TEST_F(Pipeline, CandumpLogThroughTheChainMatchesOfflineFuse) {
 TEST_F(Pipeline, ZeroSampleLossAt1kHzPerSensor) {
   std::vector<std::unique_ptr<ChildProcess>> echos;
   for (const char* topic : {"ecompass/raw/mag", "ecompass/raw/accel", "ecompass/raw/gyro"}) {
-    echos.push_back(std::make_unique<ChildProcess>(
-        cmd({"echo", topic, "--csv", "--duration", "40"}), path(std::string(topic).substr(13) + ".txt")));
+    echos.push_back(
+        std::make_unique<ChildProcess>(cmd({"echo", topic, "--csv", "--duration", "40"}),
+                                       path(std::string(topic).substr(13) + ".txt")));
   }
   std::this_thread::sleep_for(3s);
-  ChildProcess reader(cmd({"reader", "--sim", "static", "--sim-duration", "10", "--mag-rate", "1000",
-                           "--accel-rate", "1000", "--gyro-rate", "1000"}), path("reader.txt"));
+  ChildProcess reader(cmd({"reader", "--sim", "static", "--sim-duration", "10", "--mag-rate",
+                           "1000", "--accel-rate", "1000", "--gyro-rate", "1000"}),
+                      path("reader.txt"));
   ASSERT_EQ(reader.wait_for(60s).value_or(-1), 0) << reader.output();
   for (auto& e : echos) {
     ASSERT_TRUE(eventually([&] { return csv_rows(e->output(), "sensor_id").size() >= 10000; }, 20s))
@@ -157,7 +174,8 @@ TEST_F(Pipeline, ZeroSampleLossAt1kHzPerSensor) {
 }
 
 TEST_F(Pipeline, LateJoinersGetTheCalibrationAndHeadingAtOnceAndARestartedCalibratorResumes) {
-  ChildProcess calibrator(cmd({"calibrator", "--state", path("state.json"), "--reset"}), path("cal1.txt"));
+  ChildProcess calibrator(cmd({"calibrator", "--state", path("state.json"), "--reset"}),
+                          path("cal1.txt"));
   ChildProcess fusion(cmd({"fusion"}), path("fusion.txt"));
   std::this_thread::sleep_for(2s);
   ChildProcess reader(cmd({"reader", "--sim", "tumble", "--sim-duration", "40", "--speed", "4"}),
@@ -165,8 +183,9 @@ TEST_F(Pipeline, LateJoinersGetTheCalibrationAndHeadingAtOnceAndARestartedCalibr
   ASSERT_EQ(reader.wait_for(60s).value_or(-1), 0) << reader.output();
   std::this_thread::sleep_for(1s);
   // A subscriber that joins after everything was written gets the newest calibration and heading.
-  ChildProcess late_cal(cmd({"echo", "calibration/mag", "--csv", "--samples", "1", "--duration", "5"}),
-                        path("late_cal.txt"));
+  ChildProcess late_cal(
+      cmd({"echo", "calibration/mag", "--csv", "--samples", "1", "--duration", "5"}),
+      path("late_cal.txt"));
   ChildProcess late_heading(cmd({"echo", "heading", "--csv", "--samples", "1", "--duration", "5"}),
                             path("late_heading.txt"));
   ASSERT_EQ(late_cal.wait_for(20s).value_or(-1), 0);
@@ -181,14 +200,16 @@ TEST_F(Pipeline, LateJoinersGetTheCalibrationAndHeadingAtOnceAndARestartedCalibr
   // Stop (state flushed), restart with no reader running: the same calibration is back at once.
   EXPECT_EQ(calibrator.stop(), 0) << calibrator.output();
   ChildProcess restarted(cmd({"calibrator", "--state", path("state.json")}), path("cal2.txt"));
-  ChildProcess again(cmd({"echo", "calibration/mag", "--csv", "--samples", "1", "--duration", "10"}),
-                     path("again.txt"));
+  ChildProcess again(
+      cmd({"echo", "calibration/mag", "--csv", "--samples", "1", "--duration", "10"}),
+      path("again.txt"));
   ASSERT_EQ(again.wait_for(20s).value_or(-1), 0);
   const auto resumed = csv_rows(again.output(), "sensor_id");
   ASSERT_EQ(resumed.size(), 1u) << restarted.output();
   EXPECT_EQ(resumed[0].at("hard_x"), cal_rows[0].at("hard_x"));
   EXPECT_EQ(resumed[0].at("seq"), cal_rows[0].at("seq"));
-  EXPECT_NE(restarted.output().find("resumed calibration"), std::string::npos) << restarted.output();
+  EXPECT_NE(restarted.output().find("resumed calibration"), std::string::npos)
+      << restarted.output();
 }
 
 TEST_F(Pipeline, CalibrationCommandsReachTheRunningCalibrator) {
@@ -197,27 +218,35 @@ TEST_F(Pipeline, CalibrationCommandsReachTheRunningCalibrator) {
   EXPECT_NE(lonely.wait_for(30s).value_or(0), 0);
   EXPECT_NE(lonely.output().find("no calibrator listening"), std::string::npos) << lonely.output();
 
-  ChildProcess calibrator(cmd({"calibrator", "--state", path("state.json"), "--reset"}), path("cal.txt"));
+  ChildProcess calibrator(cmd({"calibrator", "--state", path("state.json"), "--reset"}),
+                          path("cal.txt"));
   // Motion for far longer than the test waits (it stops the reader itself).
   ChildProcess reader(cmd({"reader", "--sim", "tumble", "--sim-duration", "900", "--speed", "4"}),
                       path("reader.txt"));
-  auto count = [&](const std::string& text) { return ecompass::test::count_occurrences(calibrator.output(), text); };
+  auto count = [&](const std::string& text) {
+    return ecompass::test::count_occurrences(calibrator.output(), text);
+  };
   ASSERT_TRUE(eventually([&] { return count("calibration #") >= 1; }, 40s)) << calibrator.output();
   auto send = [&](const std::string& what) {
     ChildProcess p(cmd({"calibrator", "--send", what}), path("send_" + what + ".txt"));
     EXPECT_EQ(p.wait_for(30s).value_or(-1), 0) << p.output();
-    EXPECT_NE(p.output().find("sent '" + what + "' to 1 calibrator(s)"), std::string::npos) << p.output();
+    EXPECT_NE(p.output().find("sent '" + what + "' to 1 calibrator(s)"), std::string::npos)
+        << p.output();
   };
 
   // reset: the calibration is dropped, calibrated samples carry calibration_seq 0 until the
   // calibrator has fitted anew, which it then does from the ongoing motion (a higher seq).
-  ChildProcess calibrated(cmd({"echo", "calibrated/mag", "--csv", "--duration", "90"}), path("calibrated.txt"));
-  ASSERT_TRUE(eventually([&] { return csv_rows(calibrated.output(), "sensor_id").size() >= 10; }, 15s))
+  ChildProcess calibrated(cmd({"echo", "calibrated/mag", "--csv", "--duration", "90"}),
+                          path("calibrated.txt"));
+  ASSERT_TRUE(
+      eventually([&] { return csv_rows(calibrated.output(), "sensor_id").size() >= 10; }, 15s))
       << calibrated.output();
   const std::size_t before = count("calibration #");
   send("reset");
-  ASSERT_TRUE(eventually([&] { return count("command: reset (no calibration)") == 1; }, 10s)) << calibrator.output();
-  EXPECT_TRUE(eventually([&] { return count("calibration #") > before; }, 40s)) << calibrator.output();
+  ASSERT_TRUE(eventually([&] { return count("command: reset (no calibration)") == 1; }, 10s))
+      << calibrator.output();
+  EXPECT_TRUE(eventually([&] { return count("calibration #") > before; }, 40s))
+      << calibrator.output();
   std::this_thread::sleep_for(1s);
   calibrated.stop();
   // The calibration_seq column: nonzero, then 0 after the reset, then the new fit's (higher).
@@ -232,12 +261,15 @@ TEST_F(Pipeline, CalibrationCommandsReachTheRunningCalibrator) {
   const auto reset_at = std::find(seqs.begin(), seqs.end(), 0ul);
   ASSERT_NE(reset_at, seqs.end()) << "no uncalibrated samples after the reset";
   ASSERT_NE(reset_at + 1, seqs.end()) << "no new calibration after the reset";
-  EXPECT_GT(*(reset_at + 1), *std::max_element(seqs.begin(), reset_at)) << "the new calibration's seq";
+  EXPECT_GT(*(reset_at + 1), *std::max_element(seqs.begin(), reset_at))
+      << "the new calibration's seq";
 
   send("start-new");
-  EXPECT_TRUE(eventually([&] { return count("command: start a new calibration") == 1; }, 10s)) << calibrator.output();
+  EXPECT_TRUE(eventually([&] { return count("command: start a new calibration") == 1; }, 10s))
+      << calibrator.output();
   send("reload");
-  EXPECT_TRUE(eventually([&] { return count("command: reloaded") == 1; }, 10s)) << calibrator.output();
+  EXPECT_TRUE(eventually([&] { return count("command: reloaded") == 1; }, 10s))
+      << calibrator.output();
   reader.stop();
   EXPECT_EQ(calibrator.stop(), 0) << calibrator.output();
 }
@@ -249,13 +281,16 @@ TEST_F(Pipeline, ComponentsOnThreeHostsDeliverCalibratedHeadings) {
   if (!ecompass::test::HostNetwork::available(why_not)) GTEST_SKIP() << "three hosts: " << why_not;
   ecompass::test::HostNetwork lan(3);
   ASSERT_TRUE(lan.ok()) << lan.error();
-  ChildProcess calibrator(lan.on(1, cmd({"calibrator", "--state", path("state.json"), "--reset", "--duration", "90"})),
-                          path("calibrator.txt"));
+  ChildProcess calibrator(
+      lan.on(1, cmd({"calibrator", "--state", path("state.json"), "--reset", "--duration", "90"})),
+      path("calibrator.txt"));
   ChildProcess fusion(lan.on(2, cmd({"fusion", "--duration", "90"})), path("fusion.txt"));
-  ChildProcess headings(lan.on(0, cmd({"echo", "heading", "--csv", "--duration", "90"})), path("headings.txt"));
+  ChildProcess headings(lan.on(0, cmd({"echo", "heading", "--csv", "--duration", "90"})),
+                        path("headings.txt"));
   std::this_thread::sleep_for(2s);
-  ChildProcess reader(lan.on(0, cmd({"reader", "--sim", "tumble", "--sim-duration", "900", "--speed", "4"})),
-                      path("reader.txt"));
+  ChildProcess reader(
+      lan.on(0, cmd({"reader", "--sim", "tumble", "--sim-duration", "900", "--speed", "4"})),
+      path("reader.txt"));
   // The heading subscriber on host 0 sees headings computed on host 2 from samples calibrated on
   // host 1: calibrated (no UNCALIBRATED flag), written by the fusion component.
   auto calibrated_rows = [&] {
@@ -270,7 +305,8 @@ TEST_F(Pipeline, ComponentsOnThreeHostsDeliverCalibratedHeadings) {
       << calibrator.output() << fusion.output();
   const auto rows = csv_rows(headings.output(), "sensor_id");
   ASSERT_FALSE(rows.empty());
-  EXPECT_NE(rows.back().at("producer").find("fusion-"), std::string::npos) << rows.back().at("producer");
+  EXPECT_NE(rows.back().at("producer").find("fusion-"), std::string::npos)
+      << rows.back().at("producer");
   reader.stop();
   headings.stop();
   EXPECT_EQ(fusion.stop(), 0) << fusion.output();
@@ -278,7 +314,8 @@ TEST_F(Pipeline, ComponentsOnThreeHostsDeliverCalibratedHeadings) {
 }
 
 TEST_F(Pipeline, KillingTheReaderMakesFusionReportStaleInputWithinTheDeadline) {
-  ChildProcess calibrator(cmd({"calibrator", "--state", path("s.json"), "--reset"}), path("cal.txt"));
+  ChildProcess calibrator(cmd({"calibrator", "--state", path("s.json"), "--reset"}),
+                          path("cal.txt"));
   ChildProcess fusion(cmd({"fusion", "--stale-after", "0.5"}), path("fusion.txt"));
   ChildProcess echo(cmd({"echo", "heading", "--csv", "--duration", "40"}), path("echo.txt"));
   // `ecompass status` listening while the reader dies shows it as LOST (liveliness of its
@@ -286,7 +323,8 @@ TEST_F(Pipeline, KillingTheReaderMakesFusionReportStaleInputWithinTheDeadline) {
   // Started first, so it has discovered the reader long before the kill.
   ChildProcess status(cmd({"status", "--wait", "25"}), path("status.txt"));
   std::this_thread::sleep_for(2s);
-  ChildProcess reader(cmd({"reader", "--sim", "drive", "--sim-duration", "60"}), path("reader.txt"));
+  ChildProcess reader(cmd({"reader", "--sim", "drive", "--sim-duration", "60"}),
+                      path("reader.txt"));
   const auto reader_started = std::chrono::steady_clock::now();
   ASSERT_TRUE(eventually([&] { return csv_rows(echo.output(), "sensor_id").size() > 200; }, 20s))
       << fusion.output();
@@ -303,7 +341,8 @@ TEST_F(Pipeline, KillingTheReaderMakesFusionReportStaleInputWithinTheDeadline) {
     return false;
   };
   ASSERT_TRUE(eventually(stale_seen, 10s)) << fusion.output();
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - killed).count();
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - killed).count();
   // Deadline 0.5 s; polling and delivery add a little. Generous bound for a loaded 2-core host.
   EXPECT_LT(seconds, 3.0);
   EXPECT_NE(fusion.output().find("stale"), std::string::npos);
@@ -327,19 +366,23 @@ TEST_F(Pipeline, KillingTheReaderMakesFusionReportStaleInputWithinTheDeadline) {
 TEST_F(Pipeline, TwoReadersWithDifferentSensorIdsStaySeparateEndToEnd) {
   std::vector<std::unique_ptr<ChildProcess>> procs;
   for (const char* id : {"front", "rear"}) {
-    procs.push_back(std::make_unique<ChildProcess>(
-        cmd({"calibrator", "--sensor-id", id, "--state", path(std::string(id) + ".json"), "--reset"}),
-        path(std::string("cal_") + id + ".txt")));
+    procs.push_back(
+        std::make_unique<ChildProcess>(cmd({"calibrator", "--sensor-id", id, "--state",
+                                            path(std::string(id) + ".json"), "--reset"}),
+                                       path(std::string("cal_") + id + ".txt")));
     procs.push_back(std::make_unique<ChildProcess>(cmd({"fusion", "--sensor-id", id}),
                                                    path(std::string("fus_") + id + ".txt")));
   }
-  ChildProcess echo_front(cmd({"echo", "heading", "--csv", "--duration", "40", "--sensor-id", "front"}),
-                          path("front.txt"));
+  ChildProcess echo_front(
+      cmd({"echo", "heading", "--csv", "--duration", "40", "--sensor-id", "front"}),
+      path("front.txt"));
   ChildProcess echo_all(cmd({"echo", "heading", "--csv", "--duration", "40"}), path("all.txt"));
   std::this_thread::sleep_for(2s);
   // front sits still; rear turns on a turntable.
-  ChildProcess r1(cmd({"reader", "--sensor-id", "front", "--sim", "static", "--sim-duration", "8"}), path("r1.txt"));
-  ChildProcess r2(cmd({"reader", "--sensor-id", "rear", "--sim", "turntable", "--sim-duration", "8", "--seed", "9"}),
+  ChildProcess r1(cmd({"reader", "--sensor-id", "front", "--sim", "static", "--sim-duration", "8"}),
+                  path("r1.txt"));
+  ChildProcess r2(cmd({"reader", "--sensor-id", "rear", "--sim", "turntable", "--sim-duration", "8",
+                       "--seed", "9"}),
                   path("r2.txt"));
   ASSERT_EQ(r1.wait_for(60s).value_or(-1), 0) << r1.output();
   ASSERT_EQ(r2.wait_for(60s).value_or(-1), 0) << r2.output();
@@ -356,7 +399,8 @@ TEST_F(Pipeline, TwoReadersWithDifferentSensorIdsStaySeparateEndToEnd) {
   ASSERT_EQ(producers["front"].size(), 1u);
   ASSERT_EQ(producers["rear"].size(), 1u);
   EXPECT_NE(*producers["front"].begin(), *producers["rear"].begin());
-  for (const auto& r : csv_rows(echo_front.output(), "sensor_id")) EXPECT_EQ(r.at("sensor_id"), "front");
+  for (const auto& r : csv_rows(echo_front.output(), "sensor_id"))
+    EXPECT_EQ(r.at("sensor_id"), "front");
   // Spread of the heading from sample `from` on (the still module's start-up transient excluded).
   auto spread = [](const std::vector<double>& v, std::size_t from) {
     double lo = 1e9, hi = -1e9;
@@ -369,12 +413,16 @@ TEST_F(Pipeline, TwoReadersWithDifferentSensorIdsStaySeparateEndToEnd) {
 }
 
 TEST_F(Pipeline, AStandbyFusionTakesOverWhenTheOwnerDies) {
-  ChildProcess calibrator(cmd({"calibrator", "--state", path("s.json"), "--reset"}), path("cal.txt"));
-  ChildProcess primary(cmd({"fusion", "--id", "fusion-primary", "--strength", "200"}), path("primary.txt"));
-  ChildProcess standby(cmd({"fusion", "--id", "fusion-standby", "--strength", "100"}), path("standby.txt"));
+  ChildProcess calibrator(cmd({"calibrator", "--state", path("s.json"), "--reset"}),
+                          path("cal.txt"));
+  ChildProcess primary(cmd({"fusion", "--id", "fusion-primary", "--strength", "200"}),
+                       path("primary.txt"));
+  ChildProcess standby(cmd({"fusion", "--id", "fusion-standby", "--strength", "100"}),
+                       path("standby.txt"));
   ChildProcess echo(cmd({"echo", "heading", "--csv", "--duration", "40"}), path("echo.txt"));
   std::this_thread::sleep_for(2s);
-  ChildProcess reader(cmd({"reader", "--sim", "static", "--sim-duration", "30"}), path("reader.txt"));
+  ChildProcess reader(cmd({"reader", "--sim", "static", "--sim-duration", "30"}),
+                      path("reader.txt"));
   auto producers_since = [&](std::size_t from) {
     std::map<std::string, int> n;
     const auto rows = csv_rows(echo.output(), "sensor_id");
@@ -399,15 +447,17 @@ TEST_F(Pipeline, CycloneDdsSubscribesToHeadingAndFeedsRawSamples) {
                     "(run through tests/support/in_private_netns.sh)";
   }
   const std::string cyc_sub = bin("cyclone_heading_sub"), cyc_pub = bin("cyclone_raw_pub");
-  ChildProcess calibrator(cmd({"calibrator", "--sensor-id", "cyc", "--state", path("c.json"), "--reset"}),
-                          path("cal.txt"));
+  ChildProcess calibrator(
+      cmd({"calibrator", "--sensor-id", "cyc", "--state", path("c.json"), "--reset"}),
+      path("cal.txt"));
   ChildProcess fusion(cmd({"fusion", "--sensor-id", "cyc"}), path("fusion.txt"));
   ChildProcess cyclone_reader({cyc_sub, "cyc", "50", "40"}, path("cyc_sub.txt"));
   std::this_thread::sleep_for(2s);
   // A Cyclone writer holds a still, level module pointing at 120 deg.
   ChildProcess cyclone_writer({cyc_pub, "cyc", "120", "100", "8"}, path("cyc_pub.txt"));
   ASSERT_EQ(cyclone_reader.wait_for(60s).value_or(-1), 0)
-      << cyclone_reader.output() << "\n--- fusion:\n" << fusion.output();
+      << cyclone_reader.output() << "\n--- fusion:\n"
+      << fusion.output();
   EXPECT_EQ(cyclone_writer.wait_for(30s).value_or(-1), 0) << cyclone_writer.output();
   // The Fast DDS fusion processed the Cyclone samples, and Cyclone read the result.
   std::istringstream in(cyclone_reader.output());

@@ -64,15 +64,16 @@ class Security : public ecompass::test::ProcessTest {
   }
   void TearDown() override {
     std::error_code ec;
-    if (!HasFailure()) std::filesystem::remove_all(dir_, ec);
-    else std::printf("work files kept in %s\n", dir_.c_str());
+    if (!HasFailure())
+      std::filesystem::remove_all(dir_, ec);
+    else
+      std::printf("work files kept in %s\n", dir_.c_str());
   }
 
   // Runs make_security.sh into `out` (for this test's domain) and returns its exit status.
   int make_security(const std::string& out, std::vector<std::string> extra = {}) {
-    std::vector<std::string> argv{"/bin/sh",
-                                  std::string(ECOMPASS_SOURCE_DIR) + "/deploy/security/make_security.sh",
-                                  out};
+    std::vector<std::string> argv{
+        "/bin/sh", std::string(ECOMPASS_SOURCE_DIR) + "/deploy/security/make_security.sh", out};
     if (const char* d = std::getenv("ECOMPASS_DOMAIN"); d != nullptr && *d) {
       argv.insert(argv.end(), {"--domain", d});
     }
@@ -87,62 +88,72 @@ TEST_F(Security, SecuredSamplesArriveOnlyAtSecuredParticipants) {
   ASSERT_EQ(make_security(sec), 0) << ecompass::test::read_text(sec + ".log");
   // An identity from another CA: valid on its own, not trusted by `sec`.
   const std::string foreign = path("foreign");
-  ASSERT_EQ(make_security(foreign, {"--component", "tools"}), 0) << ecompass::test::read_text(foreign + ".log");
+  ASSERT_EQ(make_security(foreign, {"--component", "tools"}), 0)
+      << ecompass::test::read_text(foreign + ".log");
 
   // The unsecured and foreign echoes start first and run past the secured samples' first
   // arrival, so they would have seen samples had any been readable to them.
-  ChildProcess plain(cmd({"echo", "ecompass/raw/mag", "--csv", "--duration", "8"}), path("plain.txt"));
-  ChildProcess other(cmd({"echo", "ecompass/raw/mag", "--csv", "--duration", "8", "--security", foreign}),
-                     path("other.txt"));
+  ChildProcess plain(cmd({"echo", "ecompass/raw/mag", "--csv", "--duration", "8"}),
+                     path("plain.txt"));
+  ChildProcess other(
+      cmd({"echo", "ecompass/raw/mag", "--csv", "--duration", "8", "--security", foreign}),
+      path("other.txt"));
   // An unsecured reader under another key: the unsecured echo gets it (so that echo works), the
   // secured one must not.
-  ChildProcess intruder(cmd({"reader", "--sim", "static", "--sim-duration", "20", "--wait-subscribers", "0",
-                             "--sensor-id", "intruder"}),
+  ChildProcess intruder(cmd({"reader", "--sim", "static", "--sim-duration", "20",
+                             "--wait-subscribers", "0", "--sensor-id", "intruder"}),
                         path("intruder.txt"));
-  ChildProcess secured(cmd({"echo", "ecompass/raw/mag", "--csv", "--samples", "300", "--duration", "30",
-                            "--security", sec}),
+  ChildProcess secured(cmd({"echo", "ecompass/raw/mag", "--csv", "--samples", "300", "--duration",
+                            "30", "--security", sec}),
                        path("secured.txt"));
   // Match time: from the reader's start (the echoes already run) to the first sample received.
   std::this_thread::sleep_for(1s);
   const auto reader_start = Clock::now();
-  ChildProcess reader(cmd({"reader", "--sim", "static", "--sim-duration", "20", "--wait-subscribers", "0",
-                           "--security", sec}),
+  ChildProcess reader(cmd({"reader", "--sim", "static", "--sim-duration", "20",
+                           "--wait-subscribers", "0", "--security", sec}),
                       path("reader.txt"));
 
   const auto first = first_row_after(secured, reader_start, 25s);
-  ASSERT_TRUE(first.has_value()) << "no secured sample\nreader:\n" << reader.output() << "\necho:\n"
+  ASSERT_TRUE(first.has_value()) << "no secured sample\nreader:\n"
+                                 << reader.output() << "\necho:\n"
                                  << secured.output();
   std::printf("[ figure ] secured: first raw/mag sample %.2f s after the reader started\n", *first);
   ASSERT_EQ(secured.wait_for(30s).value_or(-1), 0) << secured.output();
   EXPECT_EQ(csv_rows(secured.output()), 300u);
-  EXPECT_EQ(csv_rows(secured.output(), "intruder"), 0u) << "unsecured data reached a secured reader";
+  EXPECT_EQ(csv_rows(secured.output(), "intruder"), 0u)
+      << "unsecured data reached a secured reader";
 
   ASSERT_EQ(plain.wait_for(20s).value_or(-1), 0) << plain.output();
   ASSERT_EQ(other.wait_for(20s).value_or(-1), 0) << other.output();
   EXPECT_EQ(csv_rows(plain.output()), 0u) << "an unsecured participant read secured data";
   EXPECT_EQ(csv_rows(other.output()), 0u) << "a participant of another CA read secured data";
-  EXPECT_GT(csv_rows(plain.output(), "intruder"), 0u) << "the unsecured echo received nothing at all\n"
-                                                      << intruder.output();
+  EXPECT_GT(csv_rows(plain.output(), "intruder"), 0u)
+      << "the unsecured echo received nothing at all\n"
+      << intruder.output();
   EXPECT_TRUE(reader.running()) << reader.output();
   reader.stop();
   intruder.stop();
 
   // The same exchange unsecured, for the match-time figure (not asserted: a noisy host).
-  ChildProcess echo2(cmd({"echo", "ecompass/raw/mag", "--csv", "--samples", "5", "--duration", "20"}),
-                     path("echo2.txt"));
+  ChildProcess echo2(
+      cmd({"echo", "ecompass/raw/mag", "--csv", "--samples", "5", "--duration", "20"}),
+      path("echo2.txt"));
   std::this_thread::sleep_for(1s);  // the echo runs first, as above
   const auto start_plain = Clock::now();
-  ChildProcess reader2(cmd({"reader", "--sim", "static", "--sim-duration", "10", "--wait-subscribers", "0"}),
-                       path("reader2.txt"));
+  ChildProcess reader2(
+      cmd({"reader", "--sim", "static", "--sim-duration", "10", "--wait-subscribers", "0"}),
+      path("reader2.txt"));
   const auto first_plain = first_row_after(echo2, start_plain, 15s);
   ASSERT_TRUE(first_plain.has_value()) << echo2.output() << reader2.output();
-  std::printf("[ figure ] unsecured: first raw/mag sample %.2f s after the reader started\n", *first_plain);
+  std::printf("[ figure ] unsecured: first raw/mag sample %.2f s after the reader started\n",
+              *first_plain);
 }
 
 TEST_F(Security, MissingMaterialIsAClearErrorWithNonZeroExit) {
   const std::string missing = path("does-not-exist");
-  ChildProcess reader(cmd({"reader", "--sim", "static", "--sim-duration", "2", "--security", missing}),
-                      path("reader.txt"));
+  ChildProcess reader(
+      cmd({"reader", "--sim", "static", "--sim-duration", "2", "--security", missing}),
+      path("reader.txt"));
   const auto rc = reader.wait_for(30s);
   ASSERT_TRUE(rc.has_value());
   EXPECT_NE(*rc, 0);
@@ -152,7 +163,8 @@ TEST_F(Security, MissingMaterialIsAClearErrorWithNonZeroExit) {
   // A directory whose tools identity lacks its permissions: the message names that file; the
   // environment variable works like --security.
   const std::string sec = path("sec");
-  ASSERT_EQ(make_security(sec, {"--component", "tools"}), 0) << ecompass::test::read_text(sec + ".log");
+  ASSERT_EQ(make_security(sec, {"--component", "tools"}), 0)
+      << ecompass::test::read_text(sec + ".log");
   std::filesystem::remove(sec + "/tools/permissions.p7s");
   ::setenv("ECOMPASS_SECURITY", sec.c_str(), 1);
   ChildProcess echo(cmd({"echo", "ecompass/raw/mag", "--duration", "2"}), path("echo.txt"));
@@ -166,7 +178,8 @@ TEST_F(Security, MissingMaterialIsAClearErrorWithNonZeroExit) {
 
   // The generator refuses to replace an existing CA without --force.
   EXPECT_NE(make_security(sec), 0);
-  EXPECT_NE(ecompass::test::read_text(sec + ".log").find("already exists; use --force"), std::string::npos)
+  EXPECT_NE(ecompass::test::read_text(sec + ".log").find("already exists; use --force"),
+            std::string::npos)
       << ecompass::test::read_text(sec + ".log");
 }
 
@@ -181,16 +194,20 @@ TEST_F(Security, EachIdentityUsesOnlyItsOwnTopics) {
     std::string expected;
   };
   const Case cases[] = {
-      {{"reader", "--sim", "static", "--sim-duration", "5", "--wait-subscribers", "0", "--security-identity",
-        "fusion"},
-       "cannot create DataWriter on ecompass/raw/mag (DDS Security: identity 'fusion' may not publish it?"},
+      {{"reader", "--sim", "static", "--sim-duration", "5", "--wait-subscribers", "0",
+        "--security-identity", "fusion"},
+       "cannot create DataWriter on ecompass/raw/mag (DDS Security: identity 'fusion' may not "
+       "publish it?"},
       {{"echo", "ecompass/heading", "--duration", "5", "--security-identity", "reader"},
-       "cannot create DataReader on ecompass/heading (DDS Security: identity 'reader' may not subscribe it?"},
+       "cannot create DataReader on ecompass/heading (DDS Security: identity 'reader' may not "
+       "subscribe it?"},
       {{"calibrator", "--send", "reset", "--security-identity", "calibrator"},
-       "cannot create DataWriter on ecompass/calibration/command (DDS Security: identity 'calibrator'"},
-      {{"reader", "--sim", "static", "--sim-duration", "5", "--wait-subscribers", "0", "--security-identity",
-        "tools"},
-       "cannot create DataWriter on ecompass/raw/mag (DDS Security: identity 'tools' may not publish it?"},
+       "cannot create DataWriter on ecompass/calibration/command (DDS Security: identity "
+       "'calibrator'"},
+      {{"reader", "--sim", "static", "--sim-duration", "5", "--wait-subscribers", "0",
+        "--security-identity", "tools"},
+       "cannot create DataWriter on ecompass/raw/mag (DDS Security: identity 'tools' may not "
+       "publish it?"},
   };
   int i = 0;
   for (const Case& c : cases) {
@@ -238,24 +255,29 @@ TEST_F(Security, ACaptureBetweenTwoHostsShowsNoTopicNameOrSampleInClear) {
     std::vector<std::string> security;
     if (secured) security = {"--security", sec};
     const std::string pcap = path(name + ".pcap");
-    ChildProcess capture(hosts.on(0, {"tcpdump", "-i", ecompass::test::HostNetwork::kInterface, "--immediate-mode", "-U", "-Z", "root", "-w", pcap}),
+    ChildProcess capture(hosts.on(0, {"tcpdump", "-i", ecompass::test::HostNetwork::kInterface,
+                                      "--immediate-mode", "-U", "-Z", "root", "-w", pcap}),
                          path(name + "_tcpdump.txt"));
     const auto until = Clock::now() + 10s;
-    while (!contains(capture.output(), "listening on") && capture.running() && Clock::now() < until) {
+    while (!contains(capture.output(), "listening on") && capture.running() &&
+           Clock::now() < until) {
       std::this_thread::sleep_for(20ms);
     }
     EXPECT_TRUE(contains(capture.output(), "listening on")) << capture.output();
-    auto echo_args = cmd({"echo", "ecompass/raw/mag", "--csv", "--samples", "20", "--duration", "20"});
+    auto echo_args =
+        cmd({"echo", "ecompass/raw/mag", "--csv", "--samples", "20", "--duration", "20"});
     echo_args.insert(echo_args.end(), security.begin(), security.end());
     ChildProcess echo(hosts.on(0, echo_args), path(name + "_echo.txt"));
     std::this_thread::sleep_for(300ms);
-    auto reader_args = cmd({"reader", "--sim", "static", "--sim-duration", "10", "--wait-subscribers", "0"});
+    auto reader_args =
+        cmd({"reader", "--sim", "static", "--sim-duration", "10", "--wait-subscribers", "0"});
     reader_args.insert(reader_args.end(), security.begin(), security.end());
     const auto reader_start = Clock::now();
     ChildProcess reader(hosts.on(1, reader_args), path(name + "_reader.txt"));
     if (const auto first = first_row_after(echo, reader_start, 20s)) {
-      std::printf("[ figure ] two hosts, %s: first raw/mag sample %.2f s after the reader started\n",
-                  name.c_str(), *first);
+      std::printf(
+          "[ figure ] two hosts, %s: first raw/mag sample %.2f s after the reader started\n",
+          name.c_str(), *first);
     }
     EXPECT_EQ(echo.wait_for(25s).value_or(-1), 0) << echo.output() << reader.output();
     EXPECT_EQ(csv_rows(echo.output()), 20u) << echo.output() << reader.output();
@@ -267,7 +289,8 @@ TEST_F(Security, ACaptureBetweenTwoHostsShowsNoTopicNameOrSampleInClear) {
 
   // Control: unsecured, the capture shows the topic name (discovery) and the key (data) in clear.
   const std::string plain = exchange("plain", false);
-  EXPECT_GT(count_occurrences(plain, "ecompass/raw/mag"), count_occurrences(plain, "<topic>ecompass/raw/mag</topic>"));
+  EXPECT_GT(count_occurrences(plain, "ecompass/raw/mag"),
+            count_occurrences(plain, "<topic>ecompass/raw/mag</topic>"));
   EXPECT_TRUE(contains(plain, "imu0"));
 
   const std::string secured = exchange("secured", true);
@@ -275,14 +298,17 @@ TEST_F(Security, ACaptureBetweenTwoHostsShowsNoTopicNameOrSampleInClear) {
   // The topic name appears only inside the permissions documents that the authentication
   // handshake carries in clear by the DDS Security standard (property c.perm), never in
   // discovery or data: every occurrence is a <topic> element of a permissions XML.
-  EXPECT_EQ(count_occurrences(secured, "ecompass/raw/mag"), count_occurrences(secured, "<topic>ecompass/raw/mag</topic>"))
+  EXPECT_EQ(count_occurrences(secured, "ecompass/raw/mag"),
+            count_occurrences(secured, "<topic>ecompass/raw/mag</topic>"))
       << "topic name in clear outside the permissions documents";
-  std::printf("[ figure ] secured capture: topic name %zu times, each inside a permissions document\n",
-              count_occurrences(secured, "ecompass/raw/mag"));
+  std::printf(
+      "[ figure ] secured capture: topic name %zu times, each inside a permissions document\n",
+      count_occurrences(secured, "ecompass/raw/mag"));
   EXPECT_FALSE(contains(secured, "ecompass::MagSample")) << "type name in clear";
   EXPECT_FALSE(contains(secured, "imu0")) << "sample key in clear";
-  std::printf("[ figure ] capture: %zu bytes unsecured, %zu bytes secured (same 20-sample exchange)\n",
-              plain.size(), secured.size());
+  std::printf(
+      "[ figure ] capture: %zu bytes unsecured, %zu bytes secured (same 20-sample exchange)\n",
+      plain.size(), secured.size());
 }
 
 }  // namespace

@@ -1,7 +1,5 @@
 #include "host_network.hpp"
 
-#include "process.hpp"
-
 #include <signal.h>
 #include <unistd.h>
 
@@ -10,9 +8,13 @@
 #include <cstdlib>
 #include <random>
 
+#include "process.hpp"
+
 namespace ecompass::test {
 namespace {
-bool sh(const std::string& command) { return std::system((command + " >/dev/null 2>&1").c_str()) == 0; }
+bool sh(const std::string& command) {
+  return std::system((command + " >/dev/null 2>&1").c_str()) == 0;
+}
 
 // Deletes ec-<pid>-* namespaces whose process is gone.
 void remove_stale_namespaces() {
@@ -64,7 +66,8 @@ HostNetwork::HostNetwork(int hosts) {
     const std::string ns = tag + "-h" + std::to_string(i);
     const std::string port = "p" + std::to_string(i);
     if (run("ip netns add " + ns)) hosts_.push_back(ns);
-    run("ip -n " + hub_ + " link add " + port + " mtu 65535 type veth peer name " + kInterface + " mtu 65535 netns " + ns);
+    run("ip -n " + hub_ + " link add " + port + " mtu 65535 type veth peer name " + kInterface +
+        " mtu 65535 netns " + ns);
     run("ip -n " + hub_ + " link set " + port + " master br0");
     run("ip -n " + hub_ + " link set " + port + " up");
     run("ip -n " + ns + " addr add " + address(i) + "/24 dev " + kInterface);
@@ -79,8 +82,14 @@ HostNetwork::~HostNetwork() {
 }
 
 std::vector<std::string> HostNetwork::on(int host, std::vector<std::string> argv) const {
-  std::vector<std::string> v{"/usr/bin/env", "ip", "netns", "exec", hosts_.at(static_cast<std::size_t>(host)),
-                             "/usr/bin/env", "-u", "ECOMPASS_LOOPBACK"};
+  std::vector<std::string> v{"/usr/bin/env",
+                             "ip",
+                             "netns",
+                             "exec",
+                             hosts_.at(static_cast<std::size_t>(host)),
+                             "/usr/bin/env",
+                             "-u",
+                             "ECOMPASS_LOOPBACK"};
   v.insert(v.end(), argv.begin(), argv.end());
   return v;
 }

@@ -1,12 +1,12 @@
 #include "process.hpp"
 
-#include "atomic_file.hpp"
-
 #include <unistd.h>
 
 #include <cstdio>
 #include <cstdlib>
 #include <stdexcept>
+
+#include "atomic_file.hpp"
 
 #ifndef ECOMPASS_BIN_DIR
 #define ECOMPASS_BIN_DIR "."
@@ -19,11 +19,13 @@ std::string read_text(const std::string& path) {
   return ecompass::cli::read_file(path, content, error) ? content : std::string();
 }
 
-std::string bin(const std::string& name) { return std::string(ECOMPASS_BIN_DIR) + "/" + name; }
+std::string bin(const std::string& name) {
+  return std::string(ECOMPASS_BIN_DIR) + "/" + name;
+}
 
 std::string make_temp_dir(const std::string& prefix) {
-  std::string tmpl = std::string(std::getenv("TMPDIR") ? std::getenv("TMPDIR") : "/tmp") + "/" +
-                     prefix + "XXXXXX";
+  std::string tmpl =
+      std::string(std::getenv("TMPDIR") ? std::getenv("TMPDIR") : "/tmp") + "/" + prefix + "XXXXXX";
   if (::mkdtemp(tmpl.data()) == nullptr) throw std::runtime_error("mkdtemp failed");
   return tmpl;
 }

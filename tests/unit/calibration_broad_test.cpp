@@ -1,11 +1,12 @@
 // Calibration on real sensor noise: BROAD trial 02 (already calibrated, |B| about 44 uT; excerpt
 // and CC BY 4.0 attribution in tests/data/calibration/), distorted with a known hard and soft iron.
+#include "calibration_broad.hpp"
+
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
 #include <random>
 
-#include "calibration_broad.hpp"
 #include "ecompass/calibration/ellipsoid_fit.hpp"
 
 using namespace ecompass::calibration;
@@ -14,7 +15,9 @@ using ecompass::calibration::testing::Recording;
 
 namespace {
 
-Recording load() { return ecompass::calibration::testing::load_broad("02"); }
+Recording load() {
+  return ecompass::calibration::testing::load_broad("02");
+}
 
 }  // namespace
 
@@ -73,8 +76,8 @@ TEST(CalibrationBroad, ForcedSimplerModelsAreNotGradedGoodOnRealNoise) {
     ASSERT_TRUE(f.accepted()) << f.reason;
     EXPECT_EQ(f.quality, Quality::kPoor) << to_string(forced) << ": " << f.reason;
     // Its error against the full fit (the measure) is within what it claims.
-    const double off = ecompass::calibration::testing::heading_rms_difference_deg(full.calibration, f.calibration,
-                                                                                 full.metrics.dip_deg);
+    const double off = ecompass::calibration::testing::heading_rms_difference_deg(
+        full.calibration, f.calibration, full.metrics.dip_deg);
     EXPECT_GE(f.metrics.heading_uncertainty_deg, off) << to_string(forced);
   }
 }

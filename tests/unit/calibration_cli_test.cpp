@@ -10,8 +10,8 @@
 #include <string>
 
 #include "atomic_file.hpp"
-#include "ecompass/calibration/calibration_json.hpp"
 #include "calibration_sim.hpp"
+#include "ecompass/calibration/calibration_json.hpp"
 
 using namespace ecompass::calibration;
 using namespace ecompass::calibration::testing;
@@ -41,14 +41,17 @@ RunResult run_ecompass(const std::string& args) {
   return run_command(std::string(ECOMPASS_BIN_DIR) + "/ecompass " + args + " 2>&1");
 }
 
-RunResult run_cli(const std::string& args) { return run_ecompass("calibrate " + args); }
+RunResult run_cli(const std::string& args) {
+  return run_ecompass("calibrate " + args);
+}
 
 class CalibrateCli : public ::testing::Test {
  protected:
   void SetUp() override {
     dir_ = fs::temp_directory_path() / ("ecompass_calib_cli_" + std::to_string(::getpid()));
     fs::create_directories(dir_);
-    if (!fs::exists(std::string(ECOMPASS_BIN_DIR) + "/ecompass")) GTEST_SKIP() << "ecompass binary not built";
+    if (!fs::exists(std::string(ECOMPASS_BIN_DIR) + "/ecompass"))
+      GTEST_SKIP() << "ecompass binary not built";
   }
   void TearDown() override { fs::remove_all(dir_); }
   std::string path(const std::string& name) const { return (dir_ / name).string(); }
@@ -73,7 +76,8 @@ TEST_F(CalibrateCli, GoodFitWritesJsonAndPlot) {
   SimCase c = random_case(2, Coverage::kSphere);
   c.samples = 600;
   const std::string in = write_csv("good.csv", c);
-  const RunResult r = run_cli("--input " + in + " --output " + path("cal.json") + " --plot " + path("cal.svg"));
+  const RunResult r =
+      run_cli("--input " + in + " --output " + path("cal.json") + " --plot " + path("cal.svg"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   std::string error;
   auto cal = ecompass::cli::load_calibration_json(path("cal.json"), error);
@@ -99,7 +103,8 @@ TEST_F(CalibrateCli, PoorFitExits3AndStillWritesJson) {
   c.samples = 200;
   c.mag_noise_uT = 0.6;
   const std::string in = write_csv("poor.csv", c);
-  const RunResult r = run_cli("--input " + in + " --output " + path("poor.json") + " --uncertainty-limit-deg 0.05");
+  const RunResult r =
+      run_cli("--input " + in + " --output " + path("poor.json") + " --uncertainty-limit-deg 0.05");
   ASSERT_EQ(r.exit_code, 3) << r.output;
   std::string error;
   auto cal = ecompass::cli::load_calibration_json(path("poor.json"), error);
@@ -156,7 +161,8 @@ TEST_F(CalibrateCli, MissingFileAndTooFewSamplesFail) {
 TEST_F(CalibrateCli, BadModelIsAnError) {
   SimCase c;
   c.samples = 100;
-  const RunResult r = run_cli("--input " + write_csv("m.csv", c) + " --output " + path("x.json") + " --model cubic");
+  const RunResult r = run_cli("--input " + write_csv("m.csv", c) + " --output " + path("x.json") +
+                              " --model cubic");
   EXPECT_NE(r.exit_code, 0);
 }
 
@@ -165,7 +171,8 @@ namespace {
 // A calibration file with one key's JSON text replaced.
 std::string calibration_text(const std::string& soft_iron = "[[1,0,0],[0,1,0],[0,0,1]]",
                              const std::string& field = "50") {
-  return "{\"hard_iron_uT\": [1, 2, 3], \"soft_iron\": " + soft_iron + ", \"field_uT\": " + field + "}";
+  return "{\"hard_iron_uT\": [1, 2, 3], \"soft_iron\": " + soft_iron + ", \"field_uT\": " + field +
+         "}";
 }
 
 std::string parse_error(const std::string& text) {
@@ -178,19 +185,29 @@ std::string parse_error(const std::string& text) {
 
 TEST(CalibrationJson, ImplausibleCalibrationsAreRefusedNamingTheKey) {
   std::string error;
-  ASSERT_TRUE(ecompass::cli::parse_calibration_json(calibration_text(), error).has_value()) << error;
-  EXPECT_NE(parse_error(calibration_text("[[-1,0,0],[0,-1,0],[0,0,-1]]")).find("determinant -1"), std::string::npos);
-  EXPECT_NE(parse_error(calibration_text("[[1,0,0],[0,1,0],[0,0,-1]]")).find("reflection"), std::string::npos);
-  EXPECT_NE(parse_error(calibration_text("[[1,0.2,0],[0,1,0],[0,0,1]]")).find("not symmetric"), std::string::npos);
-  EXPECT_NE(parse_error(calibration_text("[[1e308,0,0],[0,1,0],[0,0,1]]")).find("soft_iron"), std::string::npos);
-  EXPECT_NE(parse_error(calibration_text("[[1,0,0],[0,1,0],[0,0,1]]", "0")).find("field_uT"), std::string::npos);
-  EXPECT_NE(parse_error(calibration_text("[[1,0,0],[0,1,0],[0,0,1]]", "1e200")).find("field_uT"), std::string::npos);
-  EXPECT_NE(parse_error(calibration_text("[[1,0,0],[0,1,0],[0,0,1]]", "1e999")).find("overflow"), std::string::npos);
-  EXPECT_NE(parse_error(calibration_text("[[1,0,0],[0,1,0],[0,0,1]]", "-50")).find("field_uT"), std::string::npos);
+  ASSERT_TRUE(ecompass::cli::parse_calibration_json(calibration_text(), error).has_value())
+      << error;
+  EXPECT_NE(parse_error(calibration_text("[[-1,0,0],[0,-1,0],[0,0,-1]]")).find("determinant -1"),
+            std::string::npos);
+  EXPECT_NE(parse_error(calibration_text("[[1,0,0],[0,1,0],[0,0,-1]]")).find("reflection"),
+            std::string::npos);
+  EXPECT_NE(parse_error(calibration_text("[[1,0.2,0],[0,1,0],[0,0,1]]")).find("not symmetric"),
+            std::string::npos);
+  EXPECT_NE(parse_error(calibration_text("[[1e308,0,0],[0,1,0],[0,0,1]]")).find("soft_iron"),
+            std::string::npos);
+  EXPECT_NE(parse_error(calibration_text("[[1,0,0],[0,1,0],[0,0,1]]", "0")).find("field_uT"),
+            std::string::npos);
+  EXPECT_NE(parse_error(calibration_text("[[1,0,0],[0,1,0],[0,0,1]]", "1e200")).find("field_uT"),
+            std::string::npos);
+  EXPECT_NE(parse_error(calibration_text("[[1,0,0],[0,1,0],[0,0,1]]", "1e999")).find("overflow"),
+            std::string::npos);
+  EXPECT_NE(parse_error(calibration_text("[[1,0,0],[0,1,0],[0,0,1]]", "-50")).find("field_uT"),
+            std::string::npos);
 }
 
 TEST(CalibrationJson, SyntaxErrorNamesLineAndColumn) {
-  const std::string error = parse_error("{\n  \"hard_iron_uT\": [1, 2, 3],\n  \"soft_iron\": [[1,0,0] [0,1,0]]\n}");
+  const std::string error =
+      parse_error("{\n  \"hard_iron_uT\": [1, 2, 3],\n  \"soft_iron\": [[1,0,0] [0,1,0]]\n}");
   EXPECT_NE(error.find("not valid JSON"), std::string::npos) << error;
   EXPECT_NE(error.find("line 3, column"), std::string::npos) << error;
   EXPECT_NE(parse_error(std::string(100000, '[')).find("nested"), std::string::npos);
@@ -201,8 +218,8 @@ TEST_F(CalibrateCli, FuseRefusesAReflectedSoftIron) {
   c.samples = 200;
   const std::string csv = write_csv("fuse_in.csv", c);
   { std::ofstream(path("mirror.json")) << calibration_text("[[1,0,0],[0,-1,0],[0,0,1]]"); }
-  const RunResult r = run_ecompass("fuse --input " + csv + " --calibration " + path("mirror.json") + " --output " +
-                                   path("heading.csv"));
+  const RunResult r = run_ecompass("fuse --input " + csv + " --calibration " + path("mirror.json") +
+                                   " --output " + path("heading.csv"));
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_NE(r.output.find("mirror.json"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("reflection"), std::string::npos) << r.output;
@@ -212,10 +229,12 @@ TEST_F(CalibrateCli, FuseRefusesAReflectedSoftIron) {
 TEST_F(CalibrateCli, CalibratorRefusesAReflectedSoftIron) {
   // Run without any network (unshare -n): had the file been accepted, the component would have
   // started DDS, which must not reach this machine's network.
-  if (std::system("unshare -n true 2>/dev/null") != 0) GTEST_SKIP() << "unshare -n (a private network namespace) not permitted";
+  if (std::system("unshare -n true 2>/dev/null") != 0)
+    GTEST_SKIP() << "unshare -n (a private network namespace) not permitted";
   { std::ofstream(path("mirror.json")) << calibration_text("[[-1,0,0],[0,-1,0],[0,0,-1]]"); }
-  const RunResult r = run_command("unshare -n " + std::string(ECOMPASS_BIN_DIR) + "/ecompass calibrator --calibration " +
-                                  path("mirror.json") + " --state " + path("state.json") + " --duration 2 2>&1");
+  const RunResult r = run_command("unshare -n " + std::string(ECOMPASS_BIN_DIR) +
+                                  "/ecompass calibrator --calibration " + path("mirror.json") +
+                                  " --state " + path("state.json") + " --duration 2 2>&1");
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_NE(r.output.find("determinant -1"), std::string::npos) << r.output;
 }
@@ -265,10 +284,12 @@ TEST_F(CalibrateCli, LimitsOutsideWhatLoadersAcceptAreUsageErrors) {
   SimCase c;
   c.samples = 100;
   const std::string in = write_csv("lim.csv", c);
-  for (const std::string bad : {"--uncertainty-limit-deg nan", "--uncertainty-limit-deg 0", "--max-field-uT 1e300",
-                                "--min-field-uT 0", "--min-field-uT 80 --max-field-uT 40"}) {
+  for (const std::string bad :
+       {"--uncertainty-limit-deg nan", "--uncertainty-limit-deg 0", "--max-field-uT 1e300",
+        "--min-field-uT 0", "--min-field-uT 80 --max-field-uT 40"}) {
     const RunResult r = run_cli("--input " + in + " --output " + path("lim.json") + " " + bad);
-    EXPECT_TRUE(r.exit_code == 1 || r.exit_code == 2) << bad << ": exit " << r.exit_code << ", " << r.output;
+    EXPECT_TRUE(r.exit_code == 1 || r.exit_code == 2)
+        << bad << ": exit " << r.exit_code << ", " << r.output;
     EXPECT_NE(r.output.find(bad.substr(0, bad.find(' '))), std::string::npos) << r.output;
     EXPECT_FALSE(fs::exists(path("lim.json"))) << bad;
   }
@@ -288,7 +309,8 @@ TEST_F(CalibrateCli, OutputsAreReplacedTogetherOrNotAtAll) {
   EXPECT_EQ(after, before) << "the input was replaced";
   // A plot that cannot be written leaves the previous calibration in place.
   { std::ofstream(path("keep.json")) << "previous"; }
-  r = run_cli("--input " + in + " --output " + path("keep.json") + " --plot " + path("no/such/dir/p.svg"));
+  r = run_cli("--input " + in + " --output " + path("keep.json") + " --plot " +
+              path("no/such/dir/p.svg"));
   EXPECT_EQ(r.exit_code, 1) << r.output;
   ASSERT_TRUE(ecompass::cli::read_file(path("keep.json"), after, error)) << error;
   EXPECT_EQ(after, "previous");

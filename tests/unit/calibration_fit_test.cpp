@@ -29,7 +29,8 @@ Outcome run(const SimCase& c, const EllipsoidFit::Params& params = {}) {
 
 std::string describe(const SimCase& c) {
   return "seed " + std::to_string(c.seed) + " field " + std::to_string(c.field_uT) + " dip " +
-         std::to_string(c.dip_deg) + " noise " + std::to_string(c.mag_noise_uT) + " n " + std::to_string(c.samples);
+         std::to_string(c.dip_deg) + " noise " + std::to_string(c.mag_noise_uT) + " n " +
+         std::to_string(c.samples);
 }
 
 // The issue's matrix: random cases plus the corners (weak field + strongest noise, steepest
@@ -43,7 +44,7 @@ std::vector<SimCase> matrix(Coverage cov) {
     c.coverage = cov;
     c.field_uT = 25.0;
     c.dip_deg = dip;
-    c.mag_noise_uT = 0.5;  // 2 % of the field
+    c.mag_noise_uT = 0.5;                                 // 2 % of the field
     c.hard_iron_uT = Eigen::Vector3d(75.0, -75.0, 60.0);  // 3x the field
     c.distortion = random_soft_iron(rng);
     // With 2 % noise at dip 75 deg, the information in fewer samples does not support 0.3 deg
@@ -65,7 +66,8 @@ TEST(CalibrationFit, WholeSphereMeetsIssueFigures) {
   for (const auto& c : matrix(Coverage::kSphere)) {
     const Outcome o = run(c);
     ASSERT_TRUE(o.fit.accepted()) << describe(c) << ": " << o.fit.reason;
-    EXPECT_LE(o.heading_err, 0.3) << describe(c) << " predicted " << o.fit.metrics.heading_uncertainty_deg;
+    EXPECT_LE(o.heading_err, 0.3) << describe(c) << " predicted "
+                                  << o.fit.metrics.heading_uncertainty_deg;
     EXPECT_LE(o.hard_iron_err, 1.5) << describe(c);
     EXPECT_LE(o.heading_err, 3.0 * o.fit.metrics.heading_uncertainty_deg) << describe(c);
     EXPECT_EQ(o.fit.model, Model::kFull) << describe(c);
@@ -78,7 +80,8 @@ TEST(CalibrationFit, Tilt60MeetsIssueFigures) {
   for (const auto& c : matrix(Coverage::kTilt60)) {
     const Outcome o = run(c);
     ASSERT_TRUE(o.fit.accepted()) << describe(c) << ": " << o.fit.reason;
-    EXPECT_LE(o.heading_err, 0.3) << describe(c) << " predicted " << o.fit.metrics.heading_uncertainty_deg;
+    EXPECT_LE(o.heading_err, 0.3) << describe(c) << " predicted "
+                                  << o.fit.metrics.heading_uncertainty_deg;
     EXPECT_LE(o.hard_iron_err, 1.5) << describe(c);
     EXPECT_LE(o.heading_err, 3.0 * o.fit.metrics.heading_uncertainty_deg) << describe(c);
   }
@@ -91,7 +94,8 @@ TEST(CalibrationFit, Tilt30WithAccelerometerBeatsIssueFigures) {
     const Outcome o = run(c);
     ASSERT_TRUE(o.fit.accepted()) << describe(c) << ": " << o.fit.reason;
     const bool worst = c.mag_noise_uT / c.field_uT >= 0.015 && std::abs(c.dip_deg) > 60.0;
-    EXPECT_LE(o.heading_err, worst ? 3.0 : 0.5) << describe(c) << " predicted " << o.fit.metrics.heading_uncertainty_deg;
+    EXPECT_LE(o.heading_err, worst ? 3.0 : 0.5)
+        << describe(c) << " predicted " << o.fit.metrics.heading_uncertainty_deg;
     EXPECT_LE(o.heading_err, 3.0 * o.fit.metrics.heading_uncertainty_deg) << describe(c);
     within_015 += o.heading_err <= 0.15;
     ++n;
@@ -105,7 +109,8 @@ TEST(CalibrationFit, Tilt30WithoutAccelerometerIsFlaggedNotTrusted) {
   const Outcome o = run(c);
   if (o.fit.accepted()) {
     // Either poorly determined (and says so) or honest about its error.
-    EXPECT_TRUE(o.fit.quality == Quality::kPoor || o.heading_err <= 3.0 * o.fit.metrics.heading_uncertainty_deg)
+    EXPECT_TRUE(o.fit.quality == Quality::kPoor ||
+                o.heading_err <= 3.0 * o.fit.metrics.heading_uncertainty_deg)
         << o.heading_err << " vs " << o.fit.metrics.heading_uncertainty_deg;
   }
 }
@@ -152,7 +157,8 @@ TEST(CalibrationFit, RejectsPoorCoverage) {
   std::mt19937 rng(5);
   std::normal_distribution<double> nd;
   for (int i = 0; i < 300; ++i) {
-    const Eigen::Vector3d dir = (Eigen::Vector3d(1, 0, 0) + 0.12 * Eigen::Vector3d(nd(rng), nd(rng), nd(rng))).normalized();
+    const Eigen::Vector3d dir =
+        (Eigen::Vector3d(1, 0, 0) + 0.12 * Eigen::Vector3d(nd(rng), nd(rng), nd(rng))).normalized();
     narrow.push_back(45.0 * dir + 0.2 * Eigen::Vector3d(nd(rng), nd(rng), nd(rng)));
   }
   const FitResult r = EllipsoidFit().fit(narrow);
@@ -205,7 +211,8 @@ TEST(CalibrationFit, PoorFitGivesMotionHint) {
   p.heading_uncertainty_limit_deg = 0.05;  // strict limit: forces "poor"
   const Outcome o = run(c, p);
   ASSERT_TRUE(o.fit.accepted()) << o.fit.reason;
-  EXPECT_EQ(o.fit.quality, Quality::kPoor) << o.fit.reason << " sigma " << o.fit.metrics.heading_uncertainty_deg;
+  EXPECT_EQ(o.fit.quality, Quality::kPoor)
+      << o.fit.reason << " sigma " << o.fit.metrics.heading_uncertainty_deg;
   EXPECT_FALSE(o.fit.hint.empty());
 }
 
@@ -256,7 +263,8 @@ TEST(AccelCalibration, RejectsTooFewAndCoplanar) {
   std::vector<Eigen::Vector3d> few(5, Eigen::Vector3d(0, 0, -kG));
   EXPECT_EQ(AccelCalibration().fit(few).rejection, Rejection::kTooFewSamples);
   std::vector<Eigen::Vector3d> flat;
-  for (int i = 0; i < 20; ++i) flat.emplace_back(kG * std::cos(i * 0.3), kG * std::sin(i * 0.3), 0.0);
+  for (int i = 0; i < 20; ++i)
+    flat.emplace_back(kG * std::cos(i * 0.3), kG * std::sin(i * 0.3), 0.0);
   EXPECT_EQ(AccelCalibration().fit(flat).rejection, Rejection::kDegenerate);
 }
 
@@ -276,8 +284,8 @@ TEST(CalibrationFit, ForcedSimplerModelIsPoorAndItsUncertaintyCoversItsError) {
     EXPECT_EQ(o.fit.quality, Quality::kPoor) << to_string(forced) << ": " << o.fit.reason;
     EXPECT_NE(o.fit.hint.find("use the full model"), std::string::npos) << o.fit.hint;
     EXPECT_GE(o.fit.metrics.heading_uncertainty_deg, o.heading_err)
-        << to_string(forced) << ": predicted " << o.fit.metrics.heading_uncertainty_deg << " deg, actual "
-        << o.heading_err << " deg";
+        << to_string(forced) << ": predicted " << o.fit.metrics.heading_uncertainty_deg
+        << " deg, actual " << o.heading_err << " deg";
   }
   // The data's own choice is not affected.
   EllipsoidFit::Params full;
@@ -297,9 +305,12 @@ TEST(CalibrationFit, FiguresDescribeTheCalibrationWritten) {
     const FitResult f = EllipsoidFit().fit(d.mag, d.accel);
     ASSERT_TRUE(f.accepted()) << f.reason;
     double ss = 0.0;
-    for (const auto& m : d.mag) ss += std::pow(f.calibration.apply(m).norm() - f.calibration.field_uT, 2);
-    const double measured_pct = 100.0 * std::sqrt(ss / static_cast<double>(d.mag.size())) / f.calibration.field_uT;
-    EXPECT_NEAR(f.metrics.fit_error_pct, measured_pct, 1e-9 * measured_pct + 1e-12) << "seed " << seed;
+    for (const auto& m : d.mag)
+      ss += std::pow(f.calibration.apply(m).norm() - f.calibration.field_uT, 2);
+    const double measured_pct =
+        100.0 * std::sqrt(ss / static_cast<double>(d.mag.size())) / f.calibration.field_uT;
+    EXPECT_NEAR(f.metrics.fit_error_pct, measured_pct, 1e-9 * measured_pct + 1e-12)
+        << "seed " << seed;
     EXPECT_EQ(f.metrics.field_uT, f.calibration.field_uT);
   }
 }
@@ -315,9 +326,11 @@ TEST(CalibrationFit, FlatRecordingIsRejectedForCoverageFirst) {
   const Eigen::Vector3d h = field_ned(48.0, 64.0);
   std::vector<Eigen::Vector3d> mag, acc;
   for (int i = 0; i < 800; ++i) {
-    const Eigen::Matrix3d r = body_to_ned(2.5 * nd(rng) * kDegRad, 2.5 * nd(rng) * kDegRad, uni(rng));
+    const Eigen::Matrix3d r =
+        body_to_ned(2.5 * nd(rng) * kDegRad, 2.5 * nd(rng) * kDegRad, uni(rng));
     mag.push_back(a * (r.transpose() * h) + b + 0.3 * Eigen::Vector3d(nd(rng), nd(rng), nd(rng)));
-    acc.push_back(r.transpose() * Eigen::Vector3d(0, 0, -kG) + 0.02 * Eigen::Vector3d(nd(rng), nd(rng), nd(rng)));
+    acc.push_back(r.transpose() * Eigen::Vector3d(0, 0, -kG) +
+                  0.02 * Eigen::Vector3d(nd(rng), nd(rng), nd(rng)));
   }
   // Without gravity the ellipsoid is unobservable: the fit wanders off (a field of hundreds of
   // uT) and the reason must be the motion, not the field.
@@ -326,5 +339,6 @@ TEST(CalibrationFit, FlatRecordingIsRejectedForCoverageFirst) {
   EXPECT_EQ(f.reason.rfind("poor coverage", 0), 0u) << f.reason;
   // With gravity the dip constraint pins the vertical; tilted headings stay unknown: not good.
   const FitResult g = EllipsoidFit().fit(mag, acc);
-  EXPECT_NE(g.quality, Quality::kGood) << g.reason << " sigma " << g.metrics.heading_uncertainty_deg;
+  EXPECT_NE(g.quality, Quality::kGood)
+      << g.reason << " sigma " << g.metrics.heading_uncertainty_deg;
 }

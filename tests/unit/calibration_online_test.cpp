@@ -43,7 +43,8 @@ TEST(OnlineCalibrator, ThinsNearDuplicates) {
   OnlineCalibrator oc;
   const Eigen::Vector3d m(10, 20, 30);
   EXPECT_EQ(oc.update(0, m), OnlineCalibrator::Event::kKept);
-  for (int i = 1; i < 100; ++i) EXPECT_EQ(oc.update(i, m + Eigen::Vector3d(0.01 * i, 0, 0)), OnlineCalibrator::Event::kDropped);
+  for (int i = 1; i < 100; ++i)
+    EXPECT_EQ(oc.update(i, m + Eigen::Vector3d(0.01 * i, 0, 0)), OnlineCalibrator::Event::kDropped);
   EXPECT_EQ(oc.progress().samples, 1u);
   EXPECT_EQ(oc.progress().fed, 100u);
   Eigen::Vector3d nan = Eigen::Vector3d::Constant(NAN);
@@ -99,7 +100,8 @@ TEST(OnlineCalibrator, JsonRoundTrip) {
   EXPECT_EQ(back->buffer().size(), oc.buffer().size());
   EXPECT_EQ(back->progress().refits, oc.progress().refits);
   ASSERT_TRUE(back->has_calibration());
-  EXPECT_TRUE(back->current()->fit.calibration.soft_iron.isApprox(oc.current()->fit.calibration.soft_iron, 1e-12));
+  EXPECT_TRUE(back->current()->fit.calibration.soft_iron.isApprox(
+      oc.current()->fit.calibration.soft_iron, 1e-12));
   EXPECT_EQ(back->current()->accepted_ns, oc.current()->accepted_ns);
   EXPECT_EQ(ecompass::cli::calibrator_state_to_json(*back), text);
 }
@@ -108,7 +110,8 @@ TEST(OnlineCalibrator, CorruptJsonIsAClearError) {
   std::string error;
   for (const std::string bad : {"", "{", "[]", "{\"format\":\"x\"}",
                                 "{\"format\":\"ecompass-online-calibrator\",\"version\":1}",
-                                "{\"format\":\"ecompass-online-calibrator\",\"version\":1,\"samples\":[{\"t_ns\":1,\"mag_uT\":[1,2]}]}"}) {
+                                "{\"format\":\"ecompass-online-calibrator\",\"version\":1,"
+                                "\"samples\":[{\"t_ns\":1,\"mag_uT\":[1,2]}]}"}) {
     error.clear();
     EXPECT_FALSE(ecompass::cli::calibrator_state_from_json(bad, {}, error).has_value()) << bad;
     EXPECT_FALSE(error.empty()) << bad;
@@ -139,7 +142,8 @@ TEST(CalibrationStateFile, SavesAtomicallyAndLoads) {
   OnlineCalibrator back = ecompass::cli::load_calibrator_state(path, {}, msg);
   EXPECT_EQ(msg, "");
   EXPECT_TRUE(back.has_calibration());
-  EXPECT_EQ(ecompass::cli::calibrator_state_to_json(back), ecompass::cli::calibrator_state_to_json(oc));
+  EXPECT_EQ(ecompass::cli::calibrator_state_to_json(back),
+            ecompass::cli::calibrator_state_to_json(oc));
 
   // Corrupt: clean start, message names the path.
   { std::ofstream(path) << "{\"format\": garbage"; }
@@ -149,7 +153,8 @@ TEST(CalibrationStateFile, SavesAtomicallyAndLoads) {
   EXPECT_NE(msg.find("starting clean"), std::string::npos);
 
   // Unwritable location: an error, not a crash.
-  EXPECT_NE(ecompass::cli::save_calibrator_state((dir / "no" / "such" / "dir.json").string(), oc), "");
+  EXPECT_NE(ecompass::cli::save_calibrator_state((dir / "no" / "such" / "dir.json").string(), oc),
+            "");
   fs::remove_all(dir);
 }
 
@@ -159,7 +164,8 @@ namespace fs = std::filesystem;
 
 // A saved state with one key replaced (nlohmann JSON patch by path).
 std::string state_with(const std::string& pointer, const nlohmann::json& value) {
-  static const std::string saved = ecompass::cli::calibrator_state_to_json(feed(default_case(), OnlineCalibrator()));
+  static const std::string saved =
+      ecompass::cli::calibrator_state_to_json(feed(default_case(), OnlineCalibrator()));
   nlohmann::json j = nlohmann::json::parse(saved);
   j[nlohmann::json::json_pointer(pointer)] = value;
   return j.dump();
@@ -167,7 +173,8 @@ std::string state_with(const std::string& pointer, const nlohmann::json& value) 
 
 std::string load_error(const std::string& text) {
   std::string error;
-  EXPECT_FALSE(ecompass::cli::calibrator_state_from_json(text, {}, error).has_value()) << text.substr(0, 200);
+  EXPECT_FALSE(ecompass::cli::calibrator_state_from_json(text, {}, error).has_value())
+      << text.substr(0, 200);
   return error;
 }
 
@@ -189,8 +196,10 @@ TEST(CalibrationStateFile, NegativeOrContradictoryCountersAreRefused) {
 TEST(CalibrationStateFile, ImplausibleCurrentCalibrationIsRefused) {
   using nlohmann::json;
   const json reflection = {{-1, 0, 0}, {0, -1, 0}, {0, 0, -1}};
-  EXPECT_NE(load_error(state_with("/current/soft_iron", reflection)).find("determinant"), std::string::npos);
-  EXPECT_NE(load_error(state_with("/current/soft_iron", json{{1, 0.3, 0}, {0, 1, 0}, {0, 0, 1}})).find("symmetric"),
+  EXPECT_NE(load_error(state_with("/current/soft_iron", reflection)).find("determinant"),
+            std::string::npos);
+  EXPECT_NE(load_error(state_with("/current/soft_iron", json{{1, 0.3, 0}, {0, 1, 0}, {0, 0, 1}}))
+                .find("symmetric"),
             std::string::npos);
   EXPECT_NE(load_error(state_with("/current/field_uT", 0)).find("field_uT"), std::string::npos);
   EXPECT_NE(load_error(state_with("/current/field_uT", 1e200)).find("field_uT"), std::string::npos);
@@ -206,7 +215,8 @@ TEST(CalibrationStateFile, SyntaxErrorNamesLineAndColumn) {
 TEST(CalibrationStateFile, CorruptFileIsKeptAsideAndTheCalibratorStartsClean) {
   TempDir t;
   const std::string path = t.path("state.json");
-  std::string text = ecompass::cli::calibrator_state_to_json(feed(default_case(), OnlineCalibrator()));
+  std::string text =
+      ecompass::cli::calibrator_state_to_json(feed(default_case(), OnlineCalibrator()));
   text.resize(text.size() / 2);  // a save cut short
   { std::ofstream(path) << text; }
   std::string msg;
@@ -215,7 +225,8 @@ TEST(CalibrationStateFile, CorruptFileIsKeptAsideAndTheCalibratorStartsClean) {
   EXPECT_EQ(clean.progress().fed, 0u);
   EXPECT_NE(msg.find("corrupt"), std::string::npos) << msg;
   EXPECT_NE(msg.find("starting clean"), std::string::npos) << msg;
-  EXPECT_FALSE(fs::exists(path)) << "the corrupt file must be moved aside, not left to be overwritten";
+  EXPECT_FALSE(fs::exists(path))
+      << "the corrupt file must be moved aside, not left to be overwritten";
   std::vector<fs::path> aside;
   for (const auto& e : fs::directory_iterator(t.dir)) aside.push_back(e.path());
   ASSERT_EQ(aside.size(), 1u);
@@ -235,7 +246,9 @@ TEST(CalibrationStateFile, DeviceOrPipeIsNeitherReadEndlesslyNorReplaced) {
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
   EXPECT_FALSE(ecompass::cli::load_calibrator_state(fifo, {}, msg).has_calibration());
   EXPECT_NE(msg.find("not a regular file"), std::string::npos) << msg;
-  EXPECT_NE(ecompass::cli::save_calibrator_state(fifo, OnlineCalibrator()).find("not a regular file"), std::string::npos);
+  EXPECT_NE(
+      ecompass::cli::save_calibrator_state(fifo, OnlineCalibrator()).find("not a regular file"),
+      std::string::npos);
   struct stat st {};
   ASSERT_EQ(::stat(fifo.c_str(), &st), 0);
   EXPECT_TRUE(S_ISFIFO(st.st_mode)) << "the pipe was replaced by the state file";
@@ -244,14 +257,16 @@ TEST(CalibrationStateFile, DeviceOrPipeIsNeitherReadEndlesslyNorReplaced) {
 // In a child process with its own mount namespace: a 256 KiB tmpfs, a state saved, the disk
 // filled, a second save. Returns "" on success, "SKIP: ..." or a failure description.
 std::string full_disk_keeps_previous_state(const std::string& mount_point) {
-  if (::unshare(CLONE_NEWNS) != 0) return std::string("SKIP: unshare(CLONE_NEWNS): ") + std::strerror(errno);
+  if (::unshare(CLONE_NEWNS) != 0)
+    return std::string("SKIP: unshare(CLONE_NEWNS): ") + std::strerror(errno);
   if (::mount("none", "/", nullptr, MS_REC | MS_PRIVATE, nullptr) != 0)
     return std::string("SKIP: making / private: ") + std::strerror(errno);
   if (::mount("tmpfs", mount_point.c_str(), "tmpfs", 0, "size=256k") != 0)
     return std::string("SKIP: mounting a tmpfs: ") + std::strerror(errno);
   const std::string path = mount_point + "/state.json";
   const OnlineCalibrator first = feed(default_case(), OnlineCalibrator());
-  if (auto e = ecompass::cli::save_calibrator_state(path, first); !e.empty()) return "first save failed: " + e;
+  if (auto e = ecompass::cli::save_calibrator_state(path, first); !e.empty())
+    return "first save failed: " + e;
   const std::string saved = ecompass::cli::calibrator_state_to_json(first);
   {
     std::ofstream fill(mount_point + "/filler", std::ios::binary);
@@ -267,7 +282,8 @@ std::string full_disk_keeps_previous_state(const std::string& mount_point) {
     return "a save on a full disk was not reported as such: '" + error + "'";
   std::string msg;
   const OnlineCalibrator back = ecompass::cli::load_calibrator_state(path, {}, msg);
-  if (!msg.empty() || ecompass::cli::calibrator_state_to_json(back) != saved) return "previous state lost: " + msg;
+  if (!msg.empty() || ecompass::cli::calibrator_state_to_json(back) != saved)
+    return "previous state lost: " + msg;
   std::size_t files = 0;
   for (const auto& e : fs::directory_iterator(mount_point)) files += e.is_regular_file();
   if (files != 2) return "temporary file left behind (" + std::to_string(files) + " files)";
@@ -289,11 +305,13 @@ TEST(CalibrationStateFile, FullDiskIsReportedAndThePreviousStateKept) {
   ::close(pipe_fd[1]);
   std::string result;
   char buf[512];
-  for (ssize_t n; (n = ::read(pipe_fd[0], buf, sizeof buf)) > 0;) result.append(buf, static_cast<std::size_t>(n));
+  for (ssize_t n; (n = ::read(pipe_fd[0], buf, sizeof buf)) > 0;)
+    result.append(buf, static_cast<std::size_t>(n));
   ::close(pipe_fd[0]);
   int status = 0;
   ::waitpid(child, &status, 0);
   ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "child died";
-  if (result.rfind("SKIP: ", 0) == 0) GTEST_SKIP() << "needs a private mount namespace: " << result.substr(6);
+  if (result.rfind("SKIP: ", 0) == 0)
+    GTEST_SKIP() << "needs a private mount namespace: " << result.substr(6);
   EXPECT_EQ(result, "");
 }

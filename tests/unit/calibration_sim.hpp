@@ -36,7 +36,8 @@ inline constexpr double kG = 9.80665;
 inline constexpr double kDegRad = M_PI / 180.0;
 
 inline Eigen::Matrix3d body_to_ned(double roll, double pitch, double yaw) {
-  return (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()) *
+  return (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
+          Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()) *
           Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()))
       .toRotationMatrix();
 }
@@ -49,7 +50,8 @@ inline Eigen::Vector3d field_ned(double field_uT, double dip_deg) {
 inline Eigen::Matrix3d random_soft_iron(std::mt19937& rng, double lo = 0.75, double hi = 1.3) {
   std::uniform_real_distribution<double> ev(lo, hi);
   std::normal_distribution<double> nd;
-  const Eigen::Matrix3d q = Eigen::Quaterniond(nd(rng), nd(rng), nd(rng), nd(rng)).normalized().toRotationMatrix();
+  const Eigen::Matrix3d q =
+      Eigen::Quaterniond(nd(rng), nd(rng), nd(rng), nd(rng)).normalized().toRotationMatrix();
   return q * Eigen::Vector3d(ev(rng), ev(rng), ev(rng)).asDiagonal() * q.transpose();
 }
 
@@ -82,8 +84,8 @@ inline SimData simulate(const SimCase& c) {
 
 // RMS heading error (deg) of `cal` over fresh random orientations (any yaw, roll and pitch up to
 // 45 deg), with the true roll and pitch used for tilt compensation.
-inline double heading_rms_error_deg(const MagCalibration& cal, const SimCase& c, unsigned seed = 999,
-                                    int n = 2000) {
+inline double heading_rms_error_deg(const MagCalibration& cal, const SimCase& c,
+                                    unsigned seed = 999, int n = 2000) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> uni(0.0, 1.0);
   const Eigen::Vector3d h_ned = field_ned(c.field_uT, c.dip_deg);
@@ -92,7 +94,8 @@ inline double heading_rms_error_deg(const MagCalibration& cal, const SimCase& c,
     const double roll = (2 * uni(rng) - 1) * 45.0 * kDegRad;
     const double pitch = (2 * uni(rng) - 1) * 45.0 * kDegRad;
     const double yaw = 2 * M_PI * uni(rng);
-    const Eigen::Vector3d raw = c.distortion * (body_to_ned(roll, pitch, yaw).transpose() * h_ned) + c.hard_iron_uT;
+    const Eigen::Vector3d raw =
+        c.distortion * (body_to_ned(roll, pitch, yaw).transpose() * h_ned) + c.hard_iron_uT;
     const double h = tilt_compensated_heading_deg(cal.apply(raw), roll, pitch);
     double e = h - yaw / kDegRad;
     e = std::remainder(e, 360.0);

@@ -1,7 +1,6 @@
 // CalibratorCore (one sensor's live calibration without DDS): accelerometer pairing, acceptance
 // and sequence numbers, commands, resume from and saves to its store, a fixed calibration, and
 // hostile samples refused and counted without reaching the fit.
-#include "ecompass/calibration/calibration_state_file.hpp"
 #include "ecompass/calibration/calibrator_core.hpp"
 
 #include <gtest/gtest.h>
@@ -12,6 +11,7 @@
 #include <vector>
 
 #include "calibration_sim.hpp"
+#include "ecompass/calibration/calibration_state_file.hpp"
 
 using namespace ecompass::calibration;
 using namespace ecompass::calibration::testing;
@@ -31,7 +31,8 @@ struct MemoryStore {
               ++loads;
               std::string error;
               if (saved_json) {
-                if (auto c = ecompass::cli::calibrator_state_from_json(*saved_json, p, error)) return *c;
+                if (auto c = ecompass::cli::calibrator_state_from_json(*saved_json, p, error))
+                  return *c;
               }
               message = "memory: no saved state, starting clean";
               return OnlineCalibrator(p);

@@ -28,8 +28,8 @@ TEST(TimeText, ParsesDecimalSecondsExactly) {
   EXPECT_EQ(parse_seconds_ns("1.7e9"), 1'700'000'000'000'000'000LL);
   EXPECT_EQ(parse_seconds_ns("0.0000000014"), 1LL);  // rounded to the nearest ns
   EXPECT_EQ(parse_seconds_ns("4102444800"), 4'102'444'800'000'000'000LL);
-  for (const char* bad : {"", ".", "-1", "1e10", "4102444800.000000001", "nan", "inf", "0x10", "1,5",
-                          "12a", "1e", "99999999999999999999999"}) {
+  for (const char* bad : {"", ".", "-1", "1e10", "4102444800.000000001", "nan", "inf", "0x10",
+                          "1,5", "12a", "1e", "99999999999999999999999"}) {
     EXPECT_FALSE(parse_seconds_ns(bad).has_value()) << bad;
   }
   EXPECT_EQ(format_seconds_ns(1'700'000'000'000'000'001LL), "1700000000.000000001");
@@ -56,8 +56,8 @@ class CliInput : public ::testing::Test {
     const double h = 30.0 * M_PI / 180.0, bh = 25.0, bz = 40.0;
     for (int i = 0; i < rows; ++i) {
       out << t0_s << "." << (i % 100 < 10 ? "0" : "") << (i % 100) << "0000000";
-      out << ",0,0,-9.81,0,0,0," << bh * std::cos(h) << "," << -bh * std::sin(h)
-          << "," << bz << "\n";
+      out << ",0,0,-9.81,0,0,0," << bh * std::cos(h) << "," << -bh * std::sin(h) << "," << bz
+          << "\n";
     }
     return write(name, out.str());
   }
@@ -92,13 +92,15 @@ TEST_F(CliInput, FuseRefusesTimeOutOfRange) {
   EXPECT_TRUE(r.printed("far.csv:2")) << r.output;
   EXPECT_TRUE(r.printed("column 't_s'")) << r.output;
   EXPECT_TRUE(r.printed("1970 to 2100")) << r.output;
-  const auto neg = write("neg.csv", "t_s,acc_x,acc_y,acc_z,mag_x,mag_y,mag_z\n-1,0,0,-9.8,20,0,40\n");
+  const auto neg =
+      write("neg.csv", "t_s,acc_x,acc_y,acc_z,mag_x,mag_y,mag_z\n-1,0,0,-9.8,20,0,40\n");
   EXPECT_EQ(ecompass({"fuse", "--input", neg, "--output", path("o.csv")}).status, 1);
 }
 
 TEST_F(CliInput, FuseRefusesTimeStandingStill) {
-  const auto csv = write("still.csv", "t_s,acc_x,acc_y,acc_z,mag_x,mag_y,mag_z\n"
-                                      "1700000000.01,0,0,-9.8,20,0,40\n1700000000.01,0,0,-9.8,20,0,40\n");
+  const auto csv = write("still.csv",
+                         "t_s,acc_x,acc_y,acc_z,mag_x,mag_y,mag_z\n"
+                         "1700000000.01,0,0,-9.8,20,0,40\n1700000000.01,0,0,-9.8,20,0,40\n");
   const CommandRun r = ecompass({"fuse", "--input", csv, "--output", path("o.csv")});
   EXPECT_EQ(r.status, 1) << r.output;
   EXPECT_TRUE(r.printed("still.csv:3: time is not increasing")) << r.output;
@@ -113,8 +115,9 @@ TEST_F(CliInput, SimRefusesAStartTimeBeyondTheRangeAndKeepsNanoseconds) {
                                    path("e.log"), "--start-time", "4102444795"});
   EXPECT_EQ(end.status, 1) << end.output;
   EXPECT_TRUE(end.printed("after 2100-01-01")) << end.output;
-  const CommandRun ok = ecompass({"sim", "--scenario", "static", "--duration", "1", "--output", path("ok.log"),
-                                  "--truth", path("truth.csv"), "--start-time", "1700000000.123456789"});
+  const CommandRun ok =
+      ecompass({"sim", "--scenario", "static", "--duration", "1", "--output", path("ok.log"),
+                "--truth", path("truth.csv"), "--start-time", "1700000000.123456789"});
   ASSERT_EQ(ok.status, 0) << ok.output;
   const auto truth = ecompass::cli::read_csv(path("truth.csv"), {{"t_s", "t_epoch_s"}});
   ASSERT_TRUE(truth.table) << truth.error;
@@ -136,7 +139,9 @@ TEST_F(CliInput, OptionsOutsideTheirRangeAreUsageErrors) {
     std::string line;
     for (const auto& a : args) line += a + " ";
     EXPECT_EQ(r.status, 2) << line << "\n" << r.output;
-    EXPECT_TRUE(r.printed(args[args.size() - (args.back() == "--print-config" ? 3 : 2)])) << line << "\n" << r.output;
+    EXPECT_TRUE(r.printed(args[args.size() - (args.back() == "--print-config" ? 3 : 2)]))
+        << line << "\n"
+        << r.output;
   }
   EXPECT_FALSE(std::ifstream(path("a.log")).good()) << "a refused run wrote its log";
 }
@@ -144,7 +149,8 @@ TEST_F(CliInput, OptionsOutsideTheirRangeAreUsageErrors) {
 TEST_F(CliInput, AFailedDecodeKeepsTheOldOutput) {
   write("keep.csv", "precious\n");
   write("empty.log", "(1700000000.000000) can0 7FF#00\n");
-  const CommandRun r = ecompass({"decode", "--input", path("empty.log"), "--output", path("keep.csv")});
+  const CommandRun r =
+      ecompass({"decode", "--input", path("empty.log"), "--output", path("keep.csv")});
   EXPECT_EQ(r.status, 1) << r.output;
   EXPECT_EQ(read(path("keep.csv")), "precious\n");
 }
@@ -152,15 +158,16 @@ TEST_F(CliInput, AFailedDecodeKeepsTheOldOutput) {
 TEST_F(CliInput, AnOutputThatCannotBeWrittenReplacesNothing) {
   const auto in = still_csv("in.csv", 0, 100);
   write("out.csv", "precious\n");
-  const CommandRun fuse = ecompass({"fuse", "--input", in, "--output", path("out.csv"), "--plot",
-                                    path("missing/dir/p.svg")});
+  const CommandRun fuse = ecompass(
+      {"fuse", "--input", in, "--output", path("out.csv"), "--plot", path("missing/dir/p.svg")});
   EXPECT_EQ(fuse.status, 1) << fuse.output;
   EXPECT_TRUE(fuse.printed("missing/dir")) << fuse.output;
   EXPECT_EQ(read(path("out.csv")), "precious\n");
-  const CommandRun sim = ecompass({"sim", "--scenario", "static", "--duration", "1", "--output", path("s.log"),
-                                   "--truth", path("missing/t.csv")});
+  const CommandRun sim = ecompass({"sim", "--scenario", "static", "--duration", "1", "--output",
+                                   path("s.log"), "--truth", path("missing/t.csv")});
   EXPECT_EQ(sim.status, 1) << sim.output;
-  EXPECT_FALSE(std::ifstream(path("s.log")).good()) << "the log was written though the truth was not";
+  EXPECT_FALSE(std::ifstream(path("s.log")).good())
+      << "the log was written though the truth was not";
 }
 
 TEST_F(CliInput, TheSameFileAsInputAndOutputIsRefused) {
@@ -170,7 +177,9 @@ TEST_F(CliInput, TheSameFileAsInputAndOutputIsRefused) {
   EXPECT_EQ(r.status, 1) << r.output;
   EXPECT_TRUE(r.printed("is the same file as --input")) << r.output;
   EXPECT_EQ(read(in), before);
-  ASSERT_EQ(ecompass({"sim", "--scenario", "static", "--duration", "1", "--output", path("d.log")}).status, 0);
+  ASSERT_EQ(ecompass({"sim", "--scenario", "static", "--duration", "1", "--output", path("d.log")})
+                .status,
+            0);
   const std::string log = read(path("d.log"));
   const CommandRun d = ecompass({"decode", "--input", path("d.log"), "--output", path("d.log")});
   EXPECT_EQ(d.status, 1) << d.output;
@@ -181,10 +190,12 @@ TEST_F(CliInput, HostileCsvFilesAreRefusedQuickly) {
   std::string wide = "t_s", wider = "t_s";
   for (int i = 0; i < 2000; ++i) wide += ",c" + std::to_string(i);
   for (int i = 0; i < 200000; ++i) wider += ",c" + std::to_string(i);
-  const CommandRun w = ecompass({"fuse", "--input", write("wide.csv", wide + "\n"), "--output", path("o.csv")});
+  const CommandRun w =
+      ecompass({"fuse", "--input", write("wide.csv", wide + "\n"), "--output", path("o.csv")});
   EXPECT_EQ(w.status, 1) << w.output;
   EXPECT_TRUE(w.printed("header has 2001 columns, more than the 1024")) << w.output.substr(0, 400);
-  const CommandRun w2 = ecompass({"fuse", "--input", write("wider.csv", wider + "\n"), "--output", path("o.csv")});
+  const CommandRun w2 =
+      ecompass({"fuse", "--input", write("wider.csv", wider + "\n"), "--output", path("o.csv")});
   EXPECT_EQ(w2.status, 1) << w2.output;
   EXPECT_TRUE(w2.printed("wider.csv:1: line longer than")) << w2.output.substr(0, 400);
   const CommandRun z = ecompass({"fuse", "--input", "/dev/zero", "--output", path("o.csv")});

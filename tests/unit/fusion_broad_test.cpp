@@ -59,7 +59,8 @@ Rmse score_trial(const std::string& file, FilterKind kind, bool smooth = false) 
   double se_total = 0, se_heading = 0, se_incl = 0;
   Rmse r;
   for (std::size_t i = 0; i < t.rows(); ++i) {
-    const Eigen::Quaterniond gt(t.column("qw")[i], t.column("qx")[i], t.column("qy")[i], t.column("qz")[i]);
+    const Eigen::Quaterniond gt(t.column("qw")[i], t.column("qx")[i], t.column("qy")[i],
+                                t.column("qz")[i]);
     if (!(t.column("movement")[i] > 0.5) || !gt.coeffs().allFinite()) continue;
     const AttitudeEstimate& e = estimates[i];
     ++r.scored;
@@ -76,7 +77,8 @@ Rmse score_trial(const std::string& file, FilterKind kind, bool smooth = false) 
     se_heading += heading * heading;
     se_incl += incl * incl;
     se_total += total * total;
-    for (int k = 0; k < 3; ++k) r.within_sigma[k] += heading * kRadToDeg <= (k + 1) * e.heading_sigma_deg;
+    for (int k = 0; k < 3; ++k)
+      r.within_sigma[k] += heading * kRadToDeg <= (k + 1) * e.heading_sigma_deg;
   }
   const double n = static_cast<double>(r.scored - r.nonfinite_scored);
   r.heading = std::sqrt(se_heading / n) * kRadToDeg;
@@ -86,13 +88,16 @@ Rmse score_trial(const std::string& file, FilterKind kind, bool smooth = false) 
   return r;
 }
 
-// Scores `kind` on `file`, prints the figures under `trial` and checks every scored output is finite.
+// Scores `kind` on `file`, prints the figures under `trial` and checks every scored output is
+// finite.
 Rmse score_and_report(const char* file, const char* trial, FilterKind kind, bool smooth = false) {
   const Rmse r = score_trial(file, kind, smooth);
-  std::printf("%s %s%s: total %.2f heading %.2f inclination %.2f deg (n=%zu), heading error within "
-              "1/2/3 sigma %.0f/%.0f/%.0f %%\n", trial, std::string(to_string(kind)).c_str(), smooth ? " smoothed" : "",
-              r.total, r.heading, r.inclination, r.scored, 100 * r.within_sigma[0], 100 * r.within_sigma[1],
-              100 * r.within_sigma[2]);
+  std::printf(
+      "%s %s%s: total %.2f heading %.2f inclination %.2f deg (n=%zu), heading error within "
+      "1/2/3 sigma %.0f/%.0f/%.0f %%\n",
+      trial, std::string(to_string(kind)).c_str(), smooth ? " smoothed" : "", r.total, r.heading,
+      r.inclination, r.scored, 100 * r.within_sigma[0], 100 * r.within_sigma[1],
+      100 * r.within_sigma[2]);
   EXPECT_EQ(r.nonfinite_scored, 0u);
   return r;
 }

@@ -33,10 +33,12 @@ class FuseCli : public ::testing::Test {
   std::string path(const std::string& name) const { return dir_ + "/" + name; }
 
   // Static attitude at 100 Hz; hard_iron is added to the magnetometer.
-  std::string write_input(const std::string& name, int rows, bool gyro,
-                          const Eigen::Vector3d& hard_iron = Eigen::Vector3d::Zero(),
-                          const std::function<void(std::ostringstream&, int, double)>& row_hook = {}) {
-    const Eigen::Quaterniond q = quaternion_from_euler(5 * kDegToRad, -10 * kDegToRad, 75 * kDegToRad);
+  std::string write_input(
+      const std::string& name, int rows, bool gyro,
+      const Eigen::Vector3d& hard_iron = Eigen::Vector3d::Zero(),
+      const std::function<void(std::ostringstream&, int, double)>& row_hook = {}) {
+    const Eigen::Quaterniond q =
+        quaternion_from_euler(5 * kDegToRad, -10 * kDegToRad, 75 * kDegToRad);
     const Eigen::Vector3d f = accel_at(q), m = mag_at(q) + hard_iron;
     std::ostringstream s;
     s << "t_s,acc_x,acc_y,acc_z,mag_x,mag_y,mag_z" << (gyro ? ",gyr_x,gyr_y,gyr_z" : "") << "\n";
@@ -46,7 +48,8 @@ class FuseCli : public ::testing::Test {
         row_hook(s, i, t);
         continue;
       }
-      s << t << "," << f.x() << "," << f.y() << "," << f.z() << "," << m.x() << "," << m.y() << "," << m.z();
+      s << t << "," << f.x() << "," << f.y() << "," << f.z() << "," << m.x() << "," << m.y() << ","
+        << m.z();
       if (gyro) s << ",0,0,0";
       s << "\n";
     }
@@ -74,8 +77,9 @@ class FuseCli : public ::testing::Test {
   std::string dir_;
 };
 
-const std::vector<std::string> kHeader = {"t_s", "heading_deg", "pitch_deg", "roll_deg", "qw", "qx",
-                                          "qy", "qz", "heading_sigma_deg", "flags"};
+const std::vector<std::string> kHeader = {
+    "t_s", "heading_deg", "pitch_deg", "roll_deg",          "qw",
+    "qx",  "qy",          "qz",        "heading_sigma_deg", "flags"};
 
 }  // namespace
 
@@ -104,7 +108,8 @@ TEST_F(FuseCli, ParamChangesTheFilter) {
   // heading sigma than the default on the same input.
   const std::string in = write_input("gyro.csv", 400, true);
   ASSERT_EQ(fuse({"--input", in, "--output", path("a.csv")}).status, 0);
-  const Result r = fuse({"--input", in, "--output", path("b.csv"), "--param", "mag_heading_noise_density=0.02"});
+  const Result r =
+      fuse({"--input", in, "--output", path("b.csv"), "--param", "mag_heading_noise_density=0.02"});
   ASSERT_EQ(r.status, 0) << r.output;
   const auto a = read_output("a.csv"), b = read_output("b.csv");
   ASSERT_EQ(a.rows(), b.rows());
@@ -131,13 +136,13 @@ TEST_F(FuseCli, KfWithoutGyroColumnsAndUkfOnRequest) {
 TEST_F(FuseCli, SmoothIsAnOptInForTheKfOnly) {
   // A slow level turn without gyroscope: --smooth keeps the format (one row per input row, the
   // same columns, times), is valid from the first row, and the smoothed start is settled.
-  const std::string in = write_input("turn.csv", 400, false, Eigen::Vector3d::Zero(),
-                                     [&](std::ostringstream& s, int, double t) {
-                                       const Eigen::Quaterniond q = quaternion_from_euler(0, 0, (350.0 + 20.0 * t) * kDegToRad);
-                                       const Eigen::Vector3d f = accel_at(q), m = mag_at(q);
-                                       s << t << "," << f.x() << "," << f.y() << "," << f.z() << "," << m.x()
-                                         << "," << m.y() << "," << m.z() << "\n";
-                                     });
+  const std::string in = write_input(
+      "turn.csv", 400, false, Eigen::Vector3d::Zero(), [&](std::ostringstream& s, int, double t) {
+        const Eigen::Quaterniond q = quaternion_from_euler(0, 0, (350.0 + 20.0 * t) * kDegToRad);
+        const Eigen::Vector3d f = accel_at(q), m = mag_at(q);
+        s << t << "," << f.x() << "," << f.y() << "," << f.z() << "," << m.x() << "," << m.y()
+          << "," << m.z() << "\n";
+      });
   Result r = fuse({"--input", in, "--output", path("causal.csv")});
   ASSERT_EQ(r.status, 0) << r.output;
   r = fuse({"--input", in, "--output", path("smooth.csv"), "--smooth"});
@@ -169,16 +174,19 @@ TEST_F(FuseCli, SmoothIsAnOptInForTheKfOnly) {
 }
 
 TEST_F(FuseCli, NanSamplesMidStreamArePredictedOverAndFlagged) {
-  const Eigen::Quaterniond q = quaternion_from_euler(5 * kDegToRad, -10 * kDegToRad, 75 * kDegToRad);
+  const Eigen::Quaterniond q =
+      quaternion_from_euler(5 * kDegToRad, -10 * kDegToRad, 75 * kDegToRad);
   const Eigen::Vector3d f = accel_at(q), m = mag_at(q);
-  const std::string in = write_input("nan.csv", 300, true, Eigen::Vector3d::Zero(),
-                                     [&](std::ostringstream& s, int i, double t) {
-                                       s << t << ",";
-                                       if (i == 150) s << "nan,,nan,";
-                                       else s << f.x() << "," << f.y() << "," << f.z() << ",";
-                                       s << m.x() << "," << m.y() << "," << (i == 151 ? "NaN" : std::to_string(m.z()))
-                                         << ",0,0,0\n";
-                                     });
+  const std::string in = write_input(
+      "nan.csv", 300, true, Eigen::Vector3d::Zero(), [&](std::ostringstream& s, int i, double t) {
+        s << t << ",";
+        if (i == 150)
+          s << "nan,,nan,";
+        else
+          s << f.x() << "," << f.y() << "," << f.z() << ",";
+        s << m.x() << "," << m.y() << "," << (i == 151 ? "NaN" : std::to_string(m.z()))
+          << ",0,0,0\n";
+      });
   const Result r = fuse({"--input", in, "--output", path("out.csv")});
   ASSERT_EQ(r.status, 0) << r.output;
   EXPECT_NE(r.output.find("NaN"), std::string::npos) << r.output;  // warned, not fatal
@@ -212,17 +220,21 @@ TEST_F(FuseCli, DeclinationCalibrationAndPlot) {
   // Without the calibration the hard iron pulls the heading away.
   const Result raw = fuse({"--input", in, "--output", path("raw_out.csv")});
   ASSERT_EQ(raw.status, 0);
-  EXPECT_GT(std::abs(heading_diff_deg(read_output("raw_out.csv").column("heading_deg").back(), 75.0)), 3.0);
+  EXPECT_GT(
+      std::abs(heading_diff_deg(read_output("raw_out.csv").column("heading_deg").back(), 75.0)),
+      3.0);
 }
 
 TEST_F(FuseCli, BadInputIsAClearError) {
-  auto expect_error = [&](const std::string& csv, const std::string& needle, std::vector<std::string> extra = {}) {
+  auto expect_error = [&](const std::string& csv, const std::string& needle,
+                          std::vector<std::string> extra = {}) {
     std::ofstream(path("bad.csv")) << csv;
     std::vector<std::string> args = {"--input", path("bad.csv"), "--output", path("bad_out.csv")};
     args.insert(args.end(), extra.begin(), extra.end());
     const Result r = fuse(args);
     EXPECT_EQ(r.status, 1) << csv;
-    EXPECT_NE(r.output.find(needle), std::string::npos) << "wanted '" << needle << "' in: " << r.output;
+    EXPECT_NE(r.output.find(needle), std::string::npos)
+        << "wanted '" << needle << "' in: " << r.output;
   };
   const std::string header = "t_s,acc_x,acc_y,acc_z,mag_x,mag_y,mag_z\n";
   const std::string row = ",0,0,-9.8,20,0,40\n";
@@ -236,9 +248,11 @@ TEST_F(FuseCli, BadInputIsAClearError) {
   expect_error("t_s,acc_x,acc_y,acc_z,mag_x,mag_y,mag_z,gyr_x\n0,0,0,-9.8,20,0,40,0\n", "gyr_y");
   // --param: an unknown name is refused naming the known ones; a value must be a number.
   expect_error(header + "0" + row + "0.01" + row, "accel_lowpass_tau_s", {"--param", "no_such=1"});
-  expect_error(header + "0" + row + "0.01" + row, "NAME=NUMBER", {"--param", "accel_lowpass_tau_s=fast"});
+  expect_error(header + "0" + row + "0.01" + row, "NAME=NUMBER",
+               {"--param", "accel_lowpass_tau_s=fast"});
   std::ofstream(path("ok.csv")) << header << "0" << row << "0.01" << row;
-  const Result r = fuse({"--input", path("ok.csv"), "--output", path("o.csv"), "--calibration", path("missing.json")});
+  const Result r = fuse({"--input", path("ok.csv"), "--output", path("o.csv"), "--calibration",
+                         path("missing.json")});
   EXPECT_EQ(r.status, 1);
   EXPECT_NE(r.output.find("missing.json"), std::string::npos) << r.output;
 }

@@ -36,7 +36,9 @@ struct Sim {
   bool gyro = true;
   Noise noise{7};
 
-  std::int64_t t_ns() const { return static_cast<std::int64_t>(std::llround(t * 1e9)) + 1700000000LL * kSecond; }
+  std::int64_t t_ns() const {
+    return static_cast<std::int64_t>(std::llround(t * 1e9)) + 1700000000LL * kSecond;
+  }
   // Advances dt and feeds one sample of each sensor; `each` is called with the estimate.
   void run(double seconds, const std::function<void(const AttitudeEstimate&)>& each = {}) {
     const int n = static_cast<int>(std::llround(seconds / dt));
@@ -78,7 +80,8 @@ std::string kind_name(const ::testing::TestParamInfo<FilterKind>& info) {
 }  // namespace
 
 INSTANTIATE_TEST_SUITE_P(All, FusionFilters,
-                         ::testing::Values(FilterKind::kKf, FilterKind::kEkf, FilterKind::kUkf), kind_name);
+                         ::testing::Values(FilterKind::kKf, FilterKind::kEkf, FilterKind::kUkf),
+                         kind_name);
 
 TEST_P(FusionFilters, ConvergesToAStaticAttitudeWithFiniteUncertainty) {
   Sim s = make();
@@ -116,7 +119,9 @@ TEST_P(FusionFilters, HeadingCrossesNorthWithoutAJump) {
     max_step = std::max(max_step, std::abs(step));
     if (previous > 300.0 && e.magnetic_heading_deg < 60.0) crossed = true;
     previous = e.magnetic_heading_deg;
-    max_error = std::max(max_error, std::abs(heading_diff_deg(e.magnetic_heading_deg, s.truth().heading * kRadToDeg)));
+    max_error =
+        std::max(max_error,
+                 std::abs(heading_diff_deg(e.magnetic_heading_deg, s.truth().heading * kRadToDeg)));
     EXPECT_GE(e.magnetic_heading_deg, 0.0);
     EXPECT_LT(e.magnetic_heading_deg, 360.0);
   });
@@ -138,7 +143,8 @@ TEST_P(FusionFilters, MagnetDisturbanceMovesNeitherTiltNorHeadingForTheBoundedTi
   s.run(20.0, [&](const AttitudeEstimate& e) {
     max_tilt_change = std::max({max_tilt_change, std::abs(e.roll_deg - before.roll_deg),
                                 std::abs(e.pitch_deg - before.pitch_deg)});
-    max_heading_error = std::max(max_heading_error, std::abs(heading_diff_deg(e.magnetic_heading_deg, 90.0)));
+    max_heading_error =
+        std::max(max_heading_error, std::abs(heading_diff_deg(e.magnetic_heading_deg, 90.0)));
     flagged += (e.flags & kFlagMagDisturbed) != 0;
     ++samples;
   });
@@ -175,7 +181,8 @@ TEST_P(FusionFilters, AMisleadingFieldNeverTiltsRollOrPitch) {
   const AttitudeEstimate after = s.est.estimate();
   EXPECT_NEAR(after.roll_deg, before.roll_deg, 0.05);
   EXPECT_NEAR(after.pitch_deg, before.pitch_deg, 0.05);
-  EXPECT_GT(std::abs(heading_diff_deg(after.magnetic_heading_deg, before.magnetic_heading_deg)), 10.0);
+  EXPECT_GT(std::abs(heading_diff_deg(after.magnetic_heading_deg, before.magnetic_heading_deg)),
+            10.0);
 }
 
 TEST_P(FusionFilters, RejectionIsBoundedInTime) {
@@ -215,7 +222,9 @@ TEST_P(FusionFilters, ATurnThroughAStrongerFieldIsFollowed) {
   s.run(6.0, [&](const AttitudeEstimate& e) {
     flagged += (e.flags & kFlagMagDisturbed) != 0;
     ++samples;
-    max_error = std::max(max_error, std::abs(heading_diff_deg(e.magnetic_heading_deg, s.truth().heading * kRadToDeg)));
+    max_error =
+        std::max(max_error,
+                 std::abs(heading_diff_deg(e.magnetic_heading_deg, s.truth().heading * kRadToDeg)));
   });
   EXPECT_GT(flagged, samples * 9 / 10);
   // A frozen KF heading would be 180 deg behind by now; tracking lags by a few degrees.
@@ -268,13 +277,14 @@ TEST_P(FusionFilters, NanSamplesArePredictedOverAndFlagged) {
 
 TEST_P(FusionFilters, MountingRotationMapsSensorAxesToTheBody) {
   // Sensor mounted turned 90 deg right about down and upside down (180 about forward).
-  const Eigen::Matrix3d body_to_sensor =
-      (Eigen::AngleAxisd(kPi, Eigen::Vector3d::UnitX()) * Eigen::AngleAxisd(0.5 * kPi, Eigen::Vector3d::UnitZ()))
-          .toRotationMatrix();
+  const Eigen::Matrix3d body_to_sensor = (Eigen::AngleAxisd(kPi, Eigen::Vector3d::UnitX()) *
+                                          Eigen::AngleAxisd(0.5 * kPi, Eigen::Vector3d::UnitZ()))
+                                             .toRotationMatrix();
   AttitudeEstimatorParams p = params_for(GetParam());
   p.sensor_to_body = body_to_sensor.transpose();
   AttitudeEstimator est(p);
-  const Eigen::Quaterniond q = quaternion_from_euler(15 * kDegToRad, -10 * kDegToRad, 250 * kDegToRad);
+  const Eigen::Quaterniond q =
+      quaternion_from_euler(15 * kDegToRad, -10 * kDegToRad, 250 * kDegToRad);
   for (int i = 1; i <= 500; ++i) {
     const std::int64_t t = i * 10000000LL;
     if (GetParam() != FilterKind::kKf) est.update_gyro(t, Eigen::Vector3d::Zero());
@@ -295,8 +305,11 @@ TEST_P(FusionFilters, DeclinationGivesTrueHeadingAndTrueNorthQuaternion) {
   const AttitudeEstimate e = s.est.estimate();
   EXPECT_EQ(e.flags & kFlagTrueHeadingInvalid, 0u);
   EXPECT_NEAR(heading_diff_deg(e.true_heading_deg, 5.0), 0.0, 1.0);
-  EXPECT_NEAR(heading_diff_deg(euler_from_quaternion(e.orientation).heading * kRadToDeg, 5.0), 0.0, 1.0);
-  EXPECT_NEAR(heading_diff_deg(euler_from_quaternion(e.orientation_magnetic).heading * kRadToDeg, 350.0), 0.0, 1.0);
+  EXPECT_NEAR(heading_diff_deg(euler_from_quaternion(e.orientation).heading * kRadToDeg, 5.0), 0.0,
+              1.0);
+  EXPECT_NEAR(
+      heading_diff_deg(euler_from_quaternion(e.orientation_magnetic).heading * kRadToDeg, 350.0),
+      0.0, 1.0);
   EXPECT_DOUBLE_EQ(e.declination_deg, 15.0);
 }
 
@@ -316,8 +329,8 @@ TEST_P(FusionFilters, NearVerticalIsFlaggedAndStaysFinite) {
 // ---- gyroscope-only behaviour (EKF and UKF) ----
 
 class FusionGyroFilters : public ::testing::TestWithParam<FilterKind> {};
-INSTANTIATE_TEST_SUITE_P(Quaternion, FusionGyroFilters, ::testing::Values(FilterKind::kEkf, FilterKind::kUkf),
-                         kind_name);
+INSTANTIATE_TEST_SUITE_P(Quaternion, FusionGyroFilters,
+                         ::testing::Values(FilterKind::kEkf, FilterKind::kUkf), kind_name);
 
 TEST_P(FusionGyroFilters, RestDetectionEstimatesTheGyroBias) {
   Sim s(params_for(GetParam()), 200.0);
@@ -355,7 +368,8 @@ TEST_P(FusionGyroFilters, TracksRotationWithAnyInterleavingOfSensors) {
   for (std::int64_t t = 0; t < 8 * kSecond; t += 5000000) events.push_back({t, 0});
   for (std::int64_t t = 3000000; t < 8 * kSecond; t += 10000000) events.push_back({t, 1});
   for (std::int64_t t = 7000000; t < 8 * kSecond; t += 20000000) events.push_back({t, 2});
-  std::stable_sort(events.begin(), events.end(), [](const Ev& a, const Ev& b) { return a.t < b.t; });
+  std::stable_sort(events.begin(), events.end(),
+                   [](const Ev& a, const Ev& b) { return a.t < b.t; });
   double max_error = 0.0;
   for (const Ev& ev : events) {
     const double t = static_cast<double>(ev.t) * 1e-9;
@@ -390,11 +404,16 @@ TEST(FusionEstimator, FlagValuesMatchTheIdl) {
   std::ifstream idl(std::string(ECOMPASS_SOURCE_DIR) + "/idl/ecompass.idl");
   ASSERT_TRUE(idl.good());
   const std::map<std::string, std::uint32_t> ours = {
-      {"INITIALIZING", kFlagInitializing}, {"MAG_DISTURBED", kFlagMagDisturbed},
-      {"ACCEL_DISTURBED", kFlagAccelDisturbed}, {"AT_REST", kFlagAtRest},
-      {"UNCALIBRATED", kFlagUncalibrated}, {"STALE_INPUT", kFlagStaleInput},
-      {"GIMBAL", kFlagGimbal}, {"SAMPLE_SKIPPED", kFlagSampleSkipped},
-      {"NO_GYRO", kFlagNoGyro}, {"TRUE_HEADING_INVALID", kFlagTrueHeadingInvalid}};
+      {"INITIALIZING", kFlagInitializing},
+      {"MAG_DISTURBED", kFlagMagDisturbed},
+      {"ACCEL_DISTURBED", kFlagAccelDisturbed},
+      {"AT_REST", kFlagAtRest},
+      {"UNCALIBRATED", kFlagUncalibrated},
+      {"STALE_INPUT", kFlagStaleInput},
+      {"GIMBAL", kFlagGimbal},
+      {"SAMPLE_SKIPPED", kFlagSampleSkipped},
+      {"NO_GYRO", kFlagNoGyro},
+      {"TRUE_HEADING_INVALID", kFlagTrueHeadingInvalid}};
   const std::regex re(R"(const\s+unsigned\s+long\s+HEADING_FLAG_(\w+)\s*=\s*(0x[0-9A-Fa-f]+))");
   std::string line;
   std::size_t seen = 0;
@@ -404,7 +423,8 @@ TEST(FusionEstimator, FlagValuesMatchTheIdl) {
     ++seen;
     const auto it = ours.find(m[1].str());
     ASSERT_NE(it, ours.end()) << "IDL flag without a fusion constant: " << m[1].str();
-    EXPECT_EQ(it->second, static_cast<std::uint32_t>(std::stoul(m[2].str(), nullptr, 16))) << m[1].str();
+    EXPECT_EQ(it->second, static_cast<std::uint32_t>(std::stoul(m[2].str(), nullptr, 16)))
+        << m[1].str();
   }
   EXPECT_EQ(seen, ours.size());
 }

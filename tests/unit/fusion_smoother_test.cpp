@@ -41,7 +41,8 @@ TurnRun run_turn(double start_deg, double mean_rate_dps, double seconds, unsigne
     const double t = i / 200.0;
     const double heading_deg = start_deg + mean_rate_dps * t + 40.0 * std::sin(1.3 * t);
     const double pitch_deg = 15.0 * std::sin(0.7 * t), roll_deg = 20.0 * std::sin(0.9 * t + 0.5);
-    const Eigen::Quaterniond q = quaternion_from_euler(roll_deg * kDegToRad, pitch_deg * kDegToRad, heading_deg * kDegToRad);
+    const Eigen::Quaterniond q =
+        quaternion_from_euler(roll_deg * kDegToRad, pitch_deg * kDegToRad, heading_deg * kDegToRad);
     const std::int64_t t_ns = std::llround(t * 1e9);
     est.update_accel(t_ns, accel_at(q) + noise.vec(0.4));
     est.update_mag(t_ns, mag_at(q) + noise.vec(0.6));
@@ -112,7 +113,8 @@ TEST(FusionSmoother, LastEpochIsTheFilterStateAndFlagsFollowTheSmoothedSigma) {
   EXPECT_NE(r.forward.front().flags & kFlagInitializing, 0u);
   EXPECT_LT(r.smoothed.front().heading_sigma_deg, r.forward.front().heading_sigma_deg);
   for (const AttitudeEstimate& e : r.smoothed)
-    EXPECT_EQ((e.flags & kFlagInitializing) != 0, e.heading_sigma_deg > AttitudeEstimatorParams{}.converged_heading_sigma_deg);
+    EXPECT_EQ((e.flags & kFlagInitializing) != 0,
+              e.heading_sigma_deg > AttitudeEstimatorParams{}.converged_heading_sigma_deg);
 }
 
 TEST(FusionSmoother, QuaternionFiltersHaveNoSmoother) {

@@ -24,7 +24,8 @@ inline Eigen::Vector3d accel_at(const Eigen::Quaterniond& q) {
   return q.conjugate() * Eigen::Vector3d(0.0, 0.0, -kG);
 }
 
-inline Eigen::Vector3d mag_at(const Eigen::Quaterniond& q, const Eigen::Vector3d& field_ned = earth_field()) {
+inline Eigen::Vector3d mag_at(const Eigen::Quaterniond& q,
+                              const Eigen::Vector3d& field_ned = earth_field()) {
   return q.conjugate() * field_ned;
 }
 

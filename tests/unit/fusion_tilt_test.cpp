@@ -15,14 +15,16 @@ TEST(FusionTilt, RecoversRollPitchHeadingOverTheFullRange) {
   for (double roll = -180.0; roll <= 180.0; roll += 15.0) {
     for (double pitch = -84.0; pitch <= 84.0; pitch += 12.0) {
       for (double heading = 0.0; heading < 360.0; heading += 22.5) {
-        const Eigen::Quaterniond q = quaternion_from_euler(roll * kDegToRad, pitch * kDegToRad, heading * kDegToRad);
+        const Eigen::Quaterniond q =
+            quaternion_from_euler(roll * kDegToRad, pitch * kDegToRad, heading * kDegToRad);
         const TiltSolution s = tilt.solve(accel_at(q), mag_at(q));
         ASSERT_TRUE(s.valid);
         EXPECT_FALSE(s.gimbal);
         // Roll +-180 are the same attitude.
         EXPECT_NEAR(heading_diff_deg(s.roll * kRadToDeg, roll), 0.0, 1e-9) << roll << " " << pitch;
         EXPECT_NEAR(s.pitch * kRadToDeg, pitch, 1e-9);
-        EXPECT_NEAR(heading_diff_deg(s.heading * kRadToDeg, heading), 0.0, 1e-9) << roll << " " << pitch << " " << heading;
+        EXPECT_NEAR(heading_diff_deg(s.heading * kRadToDeg, heading), 0.0, 1e-9)
+            << roll << " " << pitch << " " << heading;
         EXPECT_GE(s.heading, 0.0);
         EXPECT_LT(s.heading, 2.0 * kPi);
         ++checked;
@@ -78,7 +80,8 @@ TEST(FusionRotation, EulerRoundTripAndWrap) {
   for (double r = -170; r <= 170; r += 34)
     for (double p = -80; p <= 80; p += 20)
       for (double h = 0; h < 360; h += 45) {
-        const EulerAngles e = euler_from_quaternion(quaternion_from_euler(r * kDegToRad, p * kDegToRad, h * kDegToRad));
+        const EulerAngles e = euler_from_quaternion(
+            quaternion_from_euler(r * kDegToRad, p * kDegToRad, h * kDegToRad));
         EXPECT_NEAR(e.roll * kRadToDeg, r, 1e-9);
         EXPECT_NEAR(e.pitch * kRadToDeg, p, 1e-9);
         EXPECT_NEAR(heading_diff_deg(e.heading * kRadToDeg, h), 0.0, 1e-9);

@@ -43,7 +43,8 @@ TEST(FusionWmm, MissingModelIsAClearError) {
 
 TEST(FusionWmm, DecimalYear) {
   EXPECT_NEAR(decimal_year_from_unix_ns(1735689600LL * 1000000000LL), 2025.0, 1e-9);  // 2025-01-01
-  EXPECT_NEAR(decimal_year_from_unix_ns(1751328000LL * 1000000000LL), 2025.0 + 181.0 / 365.0, 1e-9);  // 2025-07-01
+  EXPECT_NEAR(decimal_year_from_unix_ns(1751328000LL * 1000000000LL), 2025.0 + 181.0 / 365.0,
+              1e-9);  // 2025-07-01
 }
 
 TEST(FusionWmm, EstimatorTakesDeclinationFromPosition) {

@@ -1,15 +1,15 @@
 // Every IDL type survives CDR serialisation with boundary values: the wire contract.
+#include <fastdds/rtps/common/SerializedPayload.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstring>
-#include <fastdds/rtps/common/SerializedPayload.h>
 #include <limits>
 #include <string>
 
 #include "ecompass.h"
-#include "ecompassPubSubTypes.h"
 #include "ecompass/dds/bounded.hpp"
+#include "ecompassPubSubTypes.h"
 
 namespace {
 
@@ -19,8 +19,8 @@ constexpr auto kMaxU64 = std::numeric_limits<unsigned long long>::max();
 template <typename PubSub, typename T>
 T roundtrip(const T& in) {
   PubSub type;
-  eprosima::fastrtps::rtps::SerializedPayload_t payload(type.getSerializedSizeProvider(
-      const_cast<T*>(&in))());
+  eprosima::fastrtps::rtps::SerializedPayload_t payload(
+      type.getSerializedSizeProvider(const_cast<T*>(&in))());
   EXPECT_TRUE(type.serialize(const_cast<T*>(&in), &payload));
   T out;
   EXPECT_TRUE(type.deserialize(&payload, &out));
@@ -28,9 +28,13 @@ T roundtrip(const T& in) {
 }
 
 // Bitwise equality, so that NaN == NaN (the policy: NaN passes through unchanged).
-bool same(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+bool same(double a, double b) {
+  return std::memcmp(&a, &b, sizeof a) == 0;
+}
 
-std::string max_sensor_id() { return std::string(ecompass::SENSOR_ID_MAX_LENGTH, 'S'); }
+std::string max_sensor_id() {
+  return std::string(ecompass::SENSOR_ID_MAX_LENGTH, 'S');
+}
 
 ecompass::Stamp max_stamp() {
   ecompass::Stamp s;
@@ -141,7 +145,8 @@ TEST(IdlRoundTrip, HeadingAllFields) {
   in.orientation().w(std::sqrt(0.5));
   in.orientation().z(-std::sqrt(0.5));
   in.heading_sigma_deg(0.25);
-  in.status_flags(ecompass::HEADING_FLAG_MAG_DISTURBED | ecompass::HEADING_FLAG_TRUE_HEADING_INVALID);
+  in.status_flags(ecompass::HEADING_FLAG_MAG_DISTURBED |
+                  ecompass::HEADING_FLAG_TRUE_HEADING_INVALID);
   in.filter(ecompass::FILTER_UKF);
   in.producer(std::string(ecompass::COMPONENT_ID_MAX_LENGTH, 'p'));
   auto out = roundtrip<ecompass::HeadingPubSubType>(in);

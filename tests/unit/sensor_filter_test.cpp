@@ -1,11 +1,12 @@
 // SensorIdFilter (the content filter of Participant::sensor_topic): reads the leading sensor_id
 // of a serialized sample, in either byte order, and passes exactly its sensor; a truncated or
 // lying length passes nothing.
+#include "ecompass/dds/sensor_filter.hpp"
+
 #include <gtest/gtest.h>
 
 #include <vector>
 
-#include "ecompass/dds/sensor_filter.hpp"
 #include "ecompassPubSubTypes.h"
 
 using ecompass::dds::SensorIdFilter;
@@ -48,7 +49,8 @@ TEST(SensorIdFilter, ReadsBigEndianAndRefusesTruncatedOrLyingLengths) {
   std::vector<unsigned char> be = {0, 0, 0, 0, 0, 0, 0, 6, 'f', 'r', 'o', 'n', 't', 0};
   EXPECT_TRUE(front.matches(be.data(), be.size()));
   EXPECT_FALSE(front.matches(be.data(), 12)) << "truncated";
-  std::vector<unsigned char> lying = {0, 1, 0, 0, 0xff, 0xff, 0xff, 0xff, 'f', 'r', 'o', 'n', 't', 0};
+  std::vector<unsigned char> lying = {0,    1,   0,   0,   0xff, 0xff, 0xff,
+                                      0xff, 'f', 'r', 'o', 'n',  't',  0};
   EXPECT_FALSE(front.matches(lying.data(), lying.size()));
   EXPECT_FALSE(front.matches(nullptr, 0));
 }

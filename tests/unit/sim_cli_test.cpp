@@ -3,7 +3,6 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Core>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -37,7 +36,7 @@ ChildRun run_ecompass(const std::vector<std::string>& args, const std::string& d
 }
 
 std::vector<ecompass::transport::CandumpRecord> read_log(const std::string& path,
-                                                          std::size_t& malformed) {
+                                                         std::size_t& malformed) {
   ecompass::transport::CandumpReader reader(path);
   EXPECT_TRUE(reader.ok()) << reader.open_error();
   std::vector<ecompass::transport::CandumpRecord> out;
@@ -56,10 +55,10 @@ class SimCli : public ::testing::Test {
 };
 
 TEST_F(SimCli, WritesLogAndAlignedTruth) {
-  const ChildRun r = run_ecompass({"sim", "--scenario", "tumble", "--duration", "2", "--seed", "3",
-                              "--start-time", "1765000000.5", "--output", path("a.log"),
-                              "--truth", path("a.csv")},
-                             dir_);
+  const ChildRun r =
+      run_ecompass({"sim", "--scenario", "tumble", "--duration", "2", "--seed", "3", "--start-time",
+                    "1765000000.5", "--output", path("a.log"), "--truth", path("a.csv")},
+                   dir_);
   ASSERT_EQ(r.status, 0) << r.output;
   std::size_t malformed = 0;
   const auto records = read_log(path("a.log"), malformed);
@@ -100,11 +99,11 @@ TEST_F(SimCli, WritesLogAndAlignedTruth) {
 }
 
 TEST_F(SimCli, SameSeedSameBytesOtherSeedDiffers) {
-  for (const auto& [name, seed] : std::vector<std::pair<std::string, std::string>>{
-           {"a", "5"}, {"b", "5"}, {"c", "6"}}) {
-    const ChildRun r = run_ecompass({"sim", "--scenario", "drive", "--duration", "1", "--seed", seed,
-                                "--output", path(name + ".log"), "--quiet"},
-                               dir_);
+  for (const auto& [name, seed] :
+       std::vector<std::pair<std::string, std::string>>{{"a", "5"}, {"b", "5"}, {"c", "6"}}) {
+    const ChildRun r = run_ecompass({"sim", "--scenario", "drive", "--duration", "1", "--seed",
+                                     seed, "--output", path(name + ".log"), "--quiet"},
+                                    dir_);
     ASSERT_EQ(r.status, 0) << r.output;
   }
   const std::string a = ecompass::test::read_text(path("a.log"));
@@ -114,10 +113,10 @@ TEST_F(SimCli, SameSeedSameBytesOtherSeedDiffers) {
 }
 
 TEST_F(SimCli, FdVariantSendsOneFrameWithAllSensors) {
-  const ChildRun r = run_ecompass({"sim", "--scenario", "turntable", "--duration", "1", "--fd",
-                              "--output", path("fd.log"), "--field-ut", "40", "--dip-deg", "-30",
-                              "--truth", path("fd.csv")},
-                             dir_);
+  const ChildRun r = run_ecompass(
+      {"sim", "--scenario", "turntable", "--duration", "1", "--fd", "--output", path("fd.log"),
+       "--field-ut", "40", "--dip-deg", "-30", "--truth", path("fd.csv")},
+      dir_);
   ASSERT_EQ(r.status, 0) << r.output;
   std::size_t malformed = 0;
   const auto records = read_log(path("fd.log"), malformed);
@@ -133,10 +132,10 @@ TEST_F(SimCli, FdVariantSendsOneFrameWithAllSensors) {
 }
 
 TEST_F(SimCli, PositionTakesTheFieldFromTheWorldMagneticModel) {
-  ChildRun r = run_ecompass({"sim", "--scenario", "static", "--duration", "0.5", "--position",
-                             "48.14,11.58,520", "--year", "2026.5", "--output", path("w.log"),
-                             "--truth", path("w.csv")},
-                            dir_);
+  ChildRun r = run_ecompass(
+      {"sim", "--scenario", "static", "--duration", "0.5", "--position", "48.14,11.58,520",
+       "--year", "2026.5", "--output", path("w.log"), "--truth", path("w.csv")},
+      dir_);
   ASSERT_EQ(r.status, 0) << r.output;
   const auto truth = ecompass::cli::read_csv(path("w.csv"));
   ASSERT_TRUE(truth.table) << truth.error;
@@ -155,10 +154,10 @@ TEST_F(SimCli, PositionTakesTheFieldFromTheWorldMagneticModel) {
 }
 
 TEST_F(SimCli, DisturbanceShowsInTruthAndMeasurements) {
-  const ChildRun r = run_ecompass({"sim", "--scenario", "static", "--duration", "3", "--output",
-                                   path("m.log"), "--truth", path("m.csv"), "--disturbance",
-                                   "1,1,0,15,0", "--ideal"},
-                                  dir_);
+  const ChildRun r =
+      run_ecompass({"sim", "--scenario", "static", "--duration", "3", "--output", path("m.log"),
+                    "--truth", path("m.csv"), "--disturbance", "1,1,0,15,0", "--ideal"},
+                   dir_);
   ASSERT_EQ(r.status, 0) << r.output;
   const auto truth = ecompass::cli::read_csv(path("m.csv"));
   ASSERT_TRUE(truth.table) << truth.error;
@@ -188,7 +187,8 @@ TEST_F(SimCli, VehicleScenarioBrakesAndPassesATruck) {
   const auto& t = *truth.table;
   double peak_disturbance = 0.0, peak_decel = 0.0;
   for (std::size_t i = 0; i < t.rows(); ++i) {
-    const Eigen::Vector3d d(t.column("dist_n_ut")[i], t.column("dist_e_ut")[i], t.column("dist_d_ut")[i]);
+    const Eigen::Vector3d d(t.column("dist_n_ut")[i], t.column("dist_e_ut")[i],
+                            t.column("dist_d_ut")[i]);
     peak_disturbance = std::max(peak_disturbance, d.norm());
     if (t.column("t_s")[i] < 15.0) {
       EXPECT_NEAR(d.norm(), 0.0, 1e-9);
@@ -220,9 +220,9 @@ TEST_F(SimCli, DecodeOfTheLogGivesOneRowPerInstant) {
   if (run_ecompass({"decode", "--help"}, dir_).status != 0) {
     GTEST_SKIP() << "`ecompass decode` is not built into this binary yet";
   }
-  ChildRun r = run_ecompass({"sim", "--scenario", "demo", "--duration", "3", "--seed", "9", "--output",
-                        path("d.log"), "--truth", path("d_truth.csv")},
-                       dir_);
+  ChildRun r = run_ecompass({"sim", "--scenario", "demo", "--duration", "3", "--seed", "9",
+                             "--output", path("d.log"), "--truth", path("d_truth.csv")},
+                            dir_);
   ASSERT_EQ(r.status, 0) << r.output;
   r = run_ecompass({"decode", "--input", path("d.log"), "--output", path("d.csv")}, dir_);
   ASSERT_EQ(r.status, 0) << r.output;

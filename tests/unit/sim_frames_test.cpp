@@ -110,7 +110,9 @@ TEST(SimFrames, ClassicFramesDecodeToSimulatedValuesWithinQuantisation) {
   check_round_trip(false);
 }
 
-TEST(SimFrames, FdFramesDecodeToSimulatedValuesWithinQuantisation) { check_round_trip(true); }
+TEST(SimFrames, FdFramesDecodeToSimulatedValuesWithinQuantisation) {
+  check_round_trip(true);
+}
 
 TEST(SimFrames, QuantisationIsVisibleInDecodedValues) {
   // The decoder does not just echo the simulated value: it differs by up to half an LSB.
@@ -144,7 +146,8 @@ TEST(SimFrames, MountingRotationIsUndoneByTheDecoder) {
   ASSERT_TRUE(created.generator) << created.error;
   auto decoder = tp::SampleDecoder::create(layout.dbc, layout.mapping);
   ASSERT_TRUE(decoder.decoder) << decoder.error;
-  auto identity = tp::SampleDecoder::create(load_reference(false).dbc, load_reference(false).mapping);
+  auto identity =
+      tp::SampleDecoder::create(load_reference(false).dbc, load_reference(false).mapping);
   ASSERT_TRUE(identity.decoder);
   std::vector<tp::SensorSample> decoded, raw;
   double largest_axis_change = 0.0;

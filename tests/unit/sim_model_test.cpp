@@ -46,8 +46,8 @@ TEST(SimRateProfile, DerivativesAndIntegralAreConsistent) {
     numeric_integral += p.value(t + 0.5 * dt) * dt;  // midpoint rule
     if (t > h && std::fmod(t, 0.37) < dt) {
       EXPECT_NEAR(p.derivative(t), (p.value(t + h) - p.value(t - h)) / (2 * h), 1e-5) << t;
-      EXPECT_NEAR(p.second_derivative(t),
-                  (p.derivative(t + h) - p.derivative(t - h)) / (2 * h), 1e-3)
+      EXPECT_NEAR(p.second_derivative(t), (p.derivative(t + h) - p.derivative(t - h)) / (2 * h),
+                  1e-3)
           << t;
     }
   }
@@ -88,9 +88,11 @@ TEST_P(SimEveryScenario, StartsAtRestAndNameRoundTrips) {
 
 INSTANTIATE_TEST_SUITE_P(All, SimEveryScenario,
                          ::testing::Values(Scenario::kStatic, Scenario::kTumble,
-                                           Scenario::kTurntable, Scenario::kDrive,
-                                           Scenario::kDemo, Scenario::kVehicle),
-                         [](const auto& param_info) { return std::string(scenario_name(param_info.param)); });
+                                           Scenario::kTurntable, Scenario::kDrive, Scenario::kDemo,
+                                           Scenario::kVehicle),
+                         [](const auto& param_info) {
+                           return std::string(scenario_name(param_info.param));
+                         });
 
 TEST(SimTrajectory, RatesStayPlausibleForAnyDuration) {
   // Short scenarios leave motions out rather than speeding them up beyond the module's range
@@ -132,8 +134,7 @@ TEST(SimTruth, LevelStaticModuleMeasuresMinusGravityAndHeading) {
   EXPECT_NEAR(truth.roll_deg, 0.0, 1e-12);
   // The heading a compass would compute from the ideal body field (DESIGN.md formula, level):
   // atan2(-my, mx) is the magnetic heading.
-  const double mag_heading =
-      std::atan2(-truth.field_body.y(), truth.field_body.x()) / kDeg;
+  const double mag_heading = std::atan2(-truth.field_body.y(), truth.field_body.x()) / kDeg;
   EXPECT_NEAR(std::remainder(mag_heading - 119.0, 360.0), 0.0, 1e-9);
 }
 
@@ -207,8 +208,8 @@ TEST(SimSamples, RatesTimeOrderAndStamps) {
     ASSERT_GE(s.stamp_ns, last);
     last = s.stamp_ns;
     EXPECT_EQ(s.index, static_cast<std::uint64_t>(count[k]));
-    EXPECT_EQ(s.stamp_ns - p.start_ns, static_cast<std::int64_t>(s.index) *
-                                           SampleGenerator(p).period_ns(s.kind));
+    EXPECT_EQ(s.stamp_ns - p.start_ns,
+              static_cast<std::int64_t>(s.index) * SampleGenerator(p).period_ns(s.kind));
     ++count[k];
   }
   EXPECT_EQ(count[0], 400);
@@ -241,8 +242,10 @@ TEST(SimSamples, ChangingOneRateLeavesOtherSensorsNoiseUnchanged) {
   p.mag_rate_hz = 50.0;
   const auto b = all_samples(p);
   std::vector<Eigen::Vector3d> acc_a, acc_b;
-  for (const auto& s : a) if (s.kind == SensorKind::kAccel) acc_a.push_back(s.value);
-  for (const auto& s : b) if (s.kind == SensorKind::kAccel) acc_b.push_back(s.value);
+  for (const auto& s : a)
+    if (s.kind == SensorKind::kAccel) acc_a.push_back(s.value);
+  for (const auto& s : b)
+    if (s.kind == SensorKind::kAccel) acc_b.push_back(s.value);
   EXPECT_EQ(acc_a, acc_b);
 }
 
@@ -373,7 +376,8 @@ double longest_stretch_s(const Trajectory& traj, double duration, double level, 
   const double dt = 0.01;
   for (double t = 0.0; t < duration; t += dt) {
     const TrajectoryState s = traj.state(t);
-    const Eigen::Vector2d along(std::cos(s.yaw), std::sin(s.yaw)), across(-std::sin(s.yaw), std::cos(s.yaw));
+    const Eigen::Vector2d along(std::cos(s.yaw), std::sin(s.yaw)),
+        across(-std::sin(s.yaw), std::cos(s.yaw));
     const double a = std::abs((lateral ? across : along).dot(s.accel_n.head<2>()));
     run = a >= level ? run + dt : 0.0;
     longest = std::max(longest, run);
@@ -394,7 +398,8 @@ TEST(SimVehicle, BrakesCornersAndPassesIron) {
   EXPECT_GE(longest_stretch_s(*traj, 150.0, 0.39 * kG, true), 10.0);
   // A ramp: 8 deg of pitch somewhere; and the drive ends at rest.
   double max_pitch = 0.0;
-  for (double t = 0.0; t < 150.0; t += 0.05) max_pitch = std::max(max_pitch, std::abs(traj->state(t).pitch));
+  for (double t = 0.0; t < 150.0; t += 0.05)
+    max_pitch = std::max(max_pitch, std::abs(traj->state(t).pitch));
   EXPECT_NEAR(max_pitch / kDeg, 8.0, 0.5);
 
   // The iron is in the truth: at least three disturbances of 5-20 uT, one lasting >= 40 s.

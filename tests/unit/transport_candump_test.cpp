@@ -52,11 +52,11 @@ TEST(Candump, ParsesEveryFrameKind) {
 TEST(Candump, MalformedLinesHaveReasons) {
   CandumpRecord r;
   for (const char* bad :
-       {"can0 123#00", "(abc.def) can0 123#00", "(1.5 can0 123#00", "(1.5) can0", "(1.5) can0 1234#00",
-        "(1.5) can0 800#00", "(1.5) can0 123#0", "(1.5) can0 123#001122334455667788",
-        "(1.5) can0 123##1001122334455667788", "(1.5) can0 123#R9", "(1.5) can0 123DEAD",
-        "(1.5) can0 12G#00", "(1.5) can0 C0000000#00", "(1.5) can0 123#00_F",
-        "(1.1234567890) can0 123#00"}) {
+       {"can0 123#00", "(abc.def) can0 123#00", "(1.5 can0 123#00", "(1.5) can0",
+        "(1.5) can0 1234#00", "(1.5) can0 800#00", "(1.5) can0 123#0",
+        "(1.5) can0 123#001122334455667788", "(1.5) can0 123##1001122334455667788",
+        "(1.5) can0 123#R9", "(1.5) can0 123DEAD", "(1.5) can0 12G#00", "(1.5) can0 C0000000#00",
+        "(1.5) can0 123#00_F", "(1.1234567890) can0 123#00"}) {
     EXPECT_NE(parse_candump_line(bad, r), "") << bad;
   }
 }
@@ -99,7 +99,8 @@ TEST(Candump, WriteMatchesCandumpAndRoundTrips) {
     g.brs = g.fd && (rng() & 1);
     g.esi = g.fd && (rng() & 1);
     if (!g.remote)
-      for (int k = 0; k < g.len; ++k) g.data[static_cast<std::size_t>(k)] = static_cast<std::uint8_t>(rng());
+      for (int k = 0; k < g.len; ++k)
+        g.data[static_cast<std::size_t>(k)] = static_cast<std::uint8_t>(rng());
     g.stamp_ns = 1'600'000'000'000'000'000 + static_cast<std::int64_t>(i) * 1'234'000;  // whole us
     frames.push_back(g);
   }
@@ -111,7 +112,8 @@ TEST(Candump, WriteMatchesCandumpAndRoundTrips) {
   std::size_t i = 0;
   while (reader.next(rec)) {
     ASSERT_LT(i, frames.size());
-    EXPECT_EQ(rec.frame, frames[i]) << format_candump_frame(frames[i]) << " vs " << format_candump_frame(rec.frame);
+    EXPECT_EQ(rec.frame, frames[i])
+        << format_candump_frame(frames[i]) << " vs " << format_candump_frame(rec.frame);
     EXPECT_EQ(rec.interface, "vcan0");
     ++i;
   }
@@ -151,7 +153,8 @@ TEST(Candump, ReaderSkipsAndReportsMalformedLinesByNumber) {
 
 TEST(Candump, ReplayFastAndPaced) {
   std::string log;
-  for (int i = 0; i < 5; ++i) log += "(100." + std::to_string(100000 + i * 20000) + ") can0 123#0" + std::to_string(i) + "\n";
+  for (int i = 0; i < 5; ++i)
+    log += "(100." + std::to_string(100000 + i * 20000) + ") can0 123#0" + std::to_string(i) + "\n";
   log += "broken\n";
   {
     std::istringstream in(log);
@@ -171,7 +174,8 @@ TEST(Candump, ReplayFastAndPaced) {
     CandumpReader reader(in);
     ReplayOptions o;
     o.paced = true;
-    const ReplayStats st = replay(reader, [](const CandumpRecord&) { return true; }, o);
+    const ReplayStats st = replay(
+        reader, [](const CandumpRecord&) { return true; }, o);
     EXPECT_EQ(st.records, 5u);
     EXPECT_GE(st.elapsed, std::chrono::milliseconds(80));
   }
@@ -211,10 +215,10 @@ TEST(CandumpTime, StampsOutsideTheValidRangeAreRefusedNamingTheValue) {
 TEST(CandumpTime, NonIncreasingStampsPerStreamAreDroppedAndCountedWithTheFirstLine) {
   std::istringstream in(
       "(1.000000) can0 110#01\n"
-      "(1.000000) can0 111#02\n"      // another id: its own stream
-      "(1.000000) can0 110#03\n"      // line 3: equal -> dropped
-      "(0.500000) can0 110#04\n"      // earlier -> dropped
-      "(1.000000) can1 110#05\n"      // another interface: its own stream
+      "(1.000000) can0 111#02\n"  // another id: its own stream
+      "(1.000000) can0 110#03\n"  // line 3: equal -> dropped
+      "(0.500000) can0 110#04\n"  // earlier -> dropped
+      "(1.000000) can1 110#05\n"  // another interface: its own stream
       "(1.000001) can0 110#06\n"
       "(1.000001) can0 12345678#07\n"  // 29-bit id 0x12345678 is not 11-bit 0x678
       "(1.000001) can0 678#08\n");

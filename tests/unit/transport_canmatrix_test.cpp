@@ -17,7 +17,8 @@ using namespace ecompass::transport;
 
 namespace {
 
-const std::string kScript = std::string(ECOMPASS_SOURCE_DIR) + "/tests/unit/transport_canmatrix_check.py";
+const std::string kScript =
+    std::string(ECOMPASS_SOURCE_DIR) + "/tests/unit/transport_canmatrix_check.py";
 const std::vector<std::string> kDbcs = {
     std::string(ECOMPASS_TEST_DATA) + "/transport/codec_test.dbc",
     std::string(ECOMPASS_SOURCE_DIR) + "/deploy/can/ecompass_module_classic.dbc",
@@ -35,7 +36,9 @@ int run(const std::vector<std::string>& argv, const std::string& log) {
   return rc ? *rc : -1;
 }
 
-bool close(double a, double b) { return std::abs(a - b) <= 1e-6 * std::max(1.0, std::abs(b)); }
+bool close(double a, double b) {
+  return std::abs(a - b) <= 1e-6 * std::max(1.0, std::abs(b));
+}
 
 }  // namespace
 
@@ -45,9 +48,10 @@ TEST(CanmatrixCrossCheck, FramesEncodedByCanmatrixDecodeToTheSameValues) {
   for (std::size_t k = 0; k < kDbcs.size(); ++k) {
     const std::string log = dir + "/f" + std::to_string(k) + ".log";
     const std::string json = dir + "/f" + std::to_string(k) + ".json";
-    ASSERT_EQ(run({"/usr/bin/python3", kScript, "encode", kDbcs[k], log, json, std::to_string(11 + k)},
-                  dir + "/py.txt"),
-              0)
+    ASSERT_EQ(
+        run({"/usr/bin/python3", kScript, "encode", kDbcs[k], log, json, std::to_string(11 + k)},
+            dir + "/py.txt"),
+        0)
         << kDbcs[k];
     auto db = load_dbc(kDbcs[k]);
     ASSERT_TRUE(db.database) << db.error;
@@ -65,7 +69,8 @@ TEST(CanmatrixCrossCheck, FramesEncodedByCanmatrixDecodeToTheSameValues) {
       for (const auto& [name, value] : e["values"].items()) {
         ASSERT_TRUE(ours.count(name)) << m->name << "." << name;
         EXPECT_TRUE(close(ours.at(name), value.get<double>()))
-            << m->name << "." << name << ": ours " << ours.at(name) << ", canmatrix " << value.get<double>();
+            << m->name << "." << name << ": ours " << ours.at(name) << ", canmatrix "
+            << value.get<double>();
         ++compared;
       }
     }
@@ -99,7 +104,8 @@ TEST(CanmatrixCrossCheck, FramesWeEncodeDecodeTheSameInCanmatrix) {
           for (const auto& s : m.signals) {
             if (s.is_multiplexor || (s.multiplex_value && *s.multiplex_value != *mux)) continue;
             if (s.value_type != SignalValueType::kInteger) {
-              values[s.name] = static_cast<double>(static_cast<float>(std::uniform_real_distribution<>(-100, 100)(rng)));
+              values[s.name] = static_cast<double>(
+                  static_cast<float>(std::uniform_real_distribution<>(-100, 100)(rng)));
               continue;
             }
             const std::uint64_t mask = s.length >= 64 ? ~0ull : ((1ull << s.length) - 1);
@@ -114,7 +120,8 @@ TEST(CanmatrixCrossCheck, FramesWeEncodeDecodeTheSameInCanmatrix) {
         }
       }
     }
-    ASSERT_EQ(run({"/usr/bin/python3", kScript, "decode", kDbcs[k], log, json}, dir + "/py.txt"), 0);
+    ASSERT_EQ(run({"/usr/bin/python3", kScript, "decode", kDbcs[k], log, json}, dir + "/py.txt"),
+              0);
     const auto got = nlohmann::json::parse(std::ifstream(json));
     ASSERT_EQ(got.size(), sent.size());
     for (std::size_t i = 0; i < sent.size(); ++i) {

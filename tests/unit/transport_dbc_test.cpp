@@ -60,10 +60,12 @@ TEST(Dbc, ParsesMessagesSignalsAndTolerates) {
   EXPECT_EQ(u12->unit, "unit_a");
   ASSERT_EQ(u12->receivers.size(), 1u);
   EXPECT_EQ(u12->receivers[0], "GW");
-  EXPECT_NE(db.comment.find("spans\nthree lines and has a \"quote\"."), std::string::npos) << db.comment;
+  EXPECT_NE(db.comment.find("spans\nthree lines and has a \"quote\"."), std::string::npos)
+      << db.comment;
   EXPECT_EQ(db.find_message("MOTO_MIX")->find_signal("M16")->comment, "Motorola signed 16-bit.");
   EXPECT_EQ(db.value_tables.at("Modes").at(2), "Fast");
-  EXPECT_EQ(db.find_message("MUXED")->find_signal("MUX")->value_descriptions.at(1), "PressureHumidity");
+  EXPECT_EQ(db.find_message("MUXED")->find_signal("MUX")->value_descriptions.at(1),
+            "PressureHumidity");
 }
 
 TEST(Dbc, ExtendedIdsUseBit31) {
@@ -147,7 +149,8 @@ TEST(Dbc, RandomRoundTripEverySignalOfTheTestDatabase) {
       for (const auto& s : m.signals) {
         if (s.is_multiplexor || (s.multiplex_value && *s.multiplex_value != *mux)) continue;
         if (s.value_type == SignalValueType::kFloat32) {
-          values[s.name] = static_cast<double>(static_cast<float>(std::uniform_real_distribution<>(-1e3, 1e3)(rng)));
+          values[s.name] = static_cast<double>(
+              static_cast<float>(std::uniform_real_distribution<>(-1e3, 1e3)(rng)));
           continue;
         }
         const std::uint64_t mask = s.length >= 64 ? ~0ull : ((1ull << s.length) - 1);
@@ -161,7 +164,8 @@ TEST(Dbc, RandomRoundTripEverySignalOfTheTestDatabase) {
         ASSERT_TRUE(back.count(name)) << m.name << "." << name;
         EXPECT_NEAR(back.at(name), v, 1e-9 * std::max(1.0, std::abs(v))) << m.name << "." << name;
       }
-      for (const auto& [name, v] : back) EXPECT_TRUE(values.count(name)) << "decoded extra " << name;
+      for (const auto& [name, v] : back)
+        EXPECT_TRUE(values.count(name)) << "decoded extra " << name;
     }
   }
 }
@@ -202,8 +206,9 @@ TEST(Dbc, MalformedFilesNameTheLine) {
   const std::vector<Case> cases = {
       {wrap("BO_ x NAME: 8 A\n"), 6, "message id"},
       {wrap("BO_ 100 NAME: 8 A\n SG_ S : 0|8@2+ (1,0) [0|0] \"\" A\n"), 7, "byte order"},
-      {wrap("BO_ 100 NAME: 8 A\n SG_ S : 0|8@1+ (1,0) [0|0] \"\" A\n SG_ T : 60|8@1+ (1,0) [0|0] \"\" A\n"), 8,
-       "does not fit"},
+      {wrap("BO_ 100 NAME: 8 A\n SG_ S : 0|8@1+ (1,0) [0|0] \"\" A\n SG_ T : 60|8@1+ (1,0) [0|0] "
+            "\"\" A\n"),
+       8, "does not fit"},
       {wrap(" SG_ S : 0|8@1+ (1,0) [0|0] \"\" A\n"), 6, "outside a BO_"},
       {wrap("BO_ 100 NAME: 8 A\n SG_ S : 0|8@1+ (1,0 [0|0] \"\" A\n"), 7, "')'"},
       {wrap("BO_ 100 NAME: 8 A\n SG_ S : 0|0@1+ (1,0) [0|0] \"\" A\n"), 7, "length"},
@@ -221,10 +226,12 @@ TEST(Dbc, MalformedFilesNameTheLine) {
     ASSERT_FALSE(r.database) << c.text;
     EXPECT_NE(r.error.find("t.dbc:" + std::to_string(c.line) + ":"), std::string::npos)
         << "want line " << c.line << ", got: " << r.error;
-    EXPECT_NE(r.error.find(c.words), std::string::npos) << "want '" << c.words << "', got: " << r.error;
+    EXPECT_NE(r.error.find(c.words), std::string::npos)
+        << "want '" << c.words << "', got: " << r.error;
   }
   EXPECT_NE(load_dbc("/nonexistent/x.dbc").error.find("cannot open"), std::string::npos);
-  EXPECT_NE(load_dbc(::testing::TempDir()).error.find("is a folder, not a DBC file"), std::string::npos);
+  EXPECT_NE(load_dbc(::testing::TempDir()).error.find("is a folder, not a DBC file"),
+            std::string::npos);
 }
 
 TEST(Dbc, ReferenceModuleDbcsParse) {
@@ -254,9 +261,14 @@ std::string mutate(std::string text, std::mt19937& rng) {
   for (int e = 0; e < edits; ++e) {
     const std::size_t pos = rng() % text.size();
     switch (rng() % 3) {
-      case 0: text.erase(pos, 1 + rng() % 5); break;
-      case 1: text.insert(pos, 1, alphabet[rng() % alphabet.size()]); break;
-      default: text[pos] = alphabet[rng() % alphabet.size()];
+      case 0:
+        text.erase(pos, 1 + rng() % 5);
+        break;
+      case 1:
+        text.insert(pos, 1, alphabet[rng() % alphabet.size()]);
+        break;
+      default:
+        text[pos] = alphabet[rng() % alphabet.size()];
     }
   }
   return text;
@@ -278,7 +290,8 @@ TEST(Dbc, MutatedFilesGiveAResultOrALineNeverACrash) {
   EXPECT_GT(errors, 100);  // the mutations do break files, and each break is reported
 }
 
-// ---- real vehicle DBC files: tolerant loading ------------------------------------------------------
+// ---- real vehicle DBC files: tolerant loading
+// ------------------------------------------------------
 
 namespace {
 const char* kTwoMessages =
@@ -292,9 +305,9 @@ const char* kTwoMessages =
 TEST(DbcTolerant, AMalformedStatementIsSkippedNamedAndCounted) {
   // As in real vehicle DBCs: a CM_ SG_ without signal name, a VAL_ missing its ';', a stray line.
   const std::string text = wrap(std::string(kTwoMessages) +
-                                "CM_ SG_ 200 \"no signal name\";\n"       // line 11
-                                "VAL_ 200 Z 0 \"off\" 1 \"on\"\n"         // line 12: no ';'
-                                "VAL_ 100 X 0 \"zero\" ;\n"                // line 13: still read
+                                "CM_ SG_ 200 \"no signal name\";\n"  // line 11
+                                "VAL_ 200 Z 0 \"off\" 1 \"on\"\n"    // line 12: no ';'
+                                "VAL_ 100 X 0 \"zero\" ;\n"          // line 13: still read
                                 "CM_ BO_ 100 \"kept\";\n");
   auto strict = parse_dbc(text, "car.dbc", kStrict);
   ASSERT_FALSE(strict.database);
@@ -304,10 +317,12 @@ TEST(DbcTolerant, AMalformedStatementIsSkippedNamedAndCounted) {
   ASSERT_TRUE(r.database) << r.error;
   const DbcDatabase& db = *r.database;
   ASSERT_EQ(db.skipped.size(), 2u);
-  EXPECT_EQ(db.describe(db.skipped[0]).rfind("car.dbc:11: skipped CM_: expected signal name", 0), 0u)
+  EXPECT_EQ(db.describe(db.skipped[0]).rfind("car.dbc:11: skipped CM_: expected signal name", 0),
+            0u)
       << db.describe(db.skipped[0]);
   EXPECT_EQ(db.skipped[1].line, 12);
-  EXPECT_NE(db.skipped[1].reason.find("missing ';' at the end of VAL_ (line 13 starts the next statement)"),
+  EXPECT_NE(db.skipped[1].reason.find(
+                "missing ';' at the end of VAL_ (line 13 starts the next statement)"),
             std::string::npos)
       << db.skipped[1].reason;
   EXPECT_EQ(db.find_message("USED")->find_signal("X")->value_descriptions.at(0), "zero");
@@ -316,11 +331,11 @@ TEST(DbcTolerant, AMalformedStatementIsSkippedNamedAndCounted) {
 
 TEST(DbcTolerant, ABrokenMessageOrSignalIsSkippedWithItsLine) {
   const std::string text = wrap(std::string(kTwoMessages) +
-                                "BO_ 300 BROKEN: 99 A\n"                                   // line 11
+                                "BO_ 300 BROKEN: 99 A\n"  // line 11
                                 " SG_ LOST : 0|8@1+ (1,0) [0|255] \"\" A\n"
                                 "BO_ 400 HALF: 8 A\n"
                                 " SG_ GOOD : 0|8@1+ (1,0) [0|255] \"\" A\n"
-                                " SG_ BAD : 8|8@7+ (1,0) [0|255] \"\" A\n");               // line 15
+                                " SG_ BAD : 8|8@7+ (1,0) [0|255] \"\" A\n");  // line 15
   auto r = parse_dbc(text, "car.dbc");
   ASSERT_TRUE(r.database) << r.error;
   const DbcDatabase& db = *r.database;
@@ -330,8 +345,11 @@ TEST(DbcTolerant, ABrokenMessageOrSignalIsSkippedWithItsLine) {
   EXPECT_EQ(db.find_message("HALF")->find_signal("BAD"), nullptr);
   ASSERT_EQ(db.skipped.size(), 2u);
   EXPECT_EQ(db.describe(db.skipped[0]),
-            "car.dbc:11: skipped BO_ BROKEN with its 1 signal(s): message size 99 is not a CAN or CAN FD length");
-  EXPECT_EQ(db.describe(db.skipped[1]).rfind("car.dbc:15: skipped SG_ BAD of message HALF: byte order", 0), 0u)
+            "car.dbc:11: skipped BO_ BROKEN with its 1 signal(s): message size 99 is not a CAN or "
+            "CAN FD length");
+  EXPECT_EQ(db.describe(db.skipped[1])
+                .rfind("car.dbc:15: skipped SG_ BAD of message HALF: byte order", 0),
+            0u)
       << db.describe(db.skipped[1]);
 }
 
@@ -356,7 +374,8 @@ TEST(DbcIds, Bits29And30WithoutBit31AreRefusedNotReadAsAStandardId) {
   // 1073742337 = 0x40000201: it used to load silently as standard id 0x201.
   auto r = parse_dbc(wrap("BO_ 1073742337 ODD: 8 A\n"), "ids.dbc", kStrict);
   ASSERT_FALSE(r.database);
-  EXPECT_NE(r.error.find("ids.dbc:6: message id 1073742337 (0x40000201) has bit 29 or 30 set"), std::string::npos)
+  EXPECT_NE(r.error.find("ids.dbc:6: message id 1073742337 (0x40000201) has bit 29 or 30 set"),
+            std::string::npos)
       << r.error;
   auto e = parse_dbc(wrap("BO_ 3758096897 ODD: 8 A\n"), "ids.dbc", kStrict);  // 0xE0000201
   EXPECT_FALSE(e.database);
@@ -371,7 +390,8 @@ TEST(DbcIds, IndependentSignalsMessageWithoutBit31IsAccepted) {
   for (const char* id : {"3221225472", "1073741824"}) {  // 0xC0000000, 0x40000000
     auto r = parse_dbc(wrap(std::string("BO_ ") + id +
                             " VECTOR__INDEPENDENT_SIG_MSG: 0 Vector__XXX\n"
-                            " SG_ FREE : 0|16@1+ (1,0) [0|0] \"\" Vector__XXX\n" + kTwoMessages),
+                            " SG_ FREE : 0|16@1+ (1,0) [0|0] \"\" Vector__XXX\n" +
+                            kTwoMessages),
                        "i.dbc", kStrict);
     ASSERT_TRUE(r.database) << id << ": " << r.error;
     EXPECT_EQ(r.database->messages.size(), 2u);
@@ -380,13 +400,14 @@ TEST(DbcIds, IndependentSignalsMessageWithoutBit31IsAccepted) {
 }
 
 TEST(DbcFrameFormat, VFrameFormatDeclaresCanFdMessagesOfEightBytesOrLess) {
-  const std::string text = wrap(std::string(kTwoMessages) +
-                                "BA_DEF_ BO_ \"VFrameFormat\" ENUM \"StandardCAN\",\"ExtendedCAN\",\"reserved\","
-                                "\"reserved\",\"reserved\",\"reserved\",\"reserved\",\"reserved\",\"reserved\","
-                                "\"reserved\",\"reserved\",\"reserved\",\"reserved\",\"reserved\","
-                                "\"StandardCAN_FD\",\"ExtendedCAN_FD\";\n"
-                                "BA_DEF_DEF_ \"VFrameFormat\" \"StandardCAN\";\n"
-                                "BA_ \"VFrameFormat\" BO_ 100 14;\n");
+  const std::string text =
+      wrap(std::string(kTwoMessages) +
+           "BA_DEF_ BO_ \"VFrameFormat\" ENUM \"StandardCAN\",\"ExtendedCAN\",\"reserved\","
+           "\"reserved\",\"reserved\",\"reserved\",\"reserved\",\"reserved\",\"reserved\","
+           "\"reserved\",\"reserved\",\"reserved\",\"reserved\",\"reserved\","
+           "\"StandardCAN_FD\",\"ExtendedCAN_FD\";\n"
+           "BA_DEF_DEF_ \"VFrameFormat\" \"StandardCAN\";\n"
+           "BA_ \"VFrameFormat\" BO_ 100 14;\n");
   auto r = parse_dbc(text, "fd.dbc", kStrict);
   ASSERT_TRUE(r.database) << r.error;
   EXPECT_TRUE(r.database->find_message("USED")->fd);
@@ -396,12 +417,15 @@ TEST(DbcFrameFormat, VFrameFormatDeclaresCanFdMessagesOfEightBytesOrLess) {
   EXPECT_EQ(f.len, 8);
   EXPECT_FALSE(encode_message(*r.database->find_message("OTHER"), {}).fd);
   // Without a BA_DEF_, Vector's enum: 15 = ExtendedCAN_FD. An index outside the enum is an error.
-  auto v = parse_dbc(wrap(std::string(kTwoMessages) + "BA_ \"VFrameFormat\" BO_ 200 15;\n"), "v.dbc", kStrict);
+  auto v = parse_dbc(wrap(std::string(kTwoMessages) + "BA_ \"VFrameFormat\" BO_ 200 15;\n"),
+                     "v.dbc", kStrict);
   ASSERT_TRUE(v.database) << v.error;
   EXPECT_TRUE(v.database->find_message("OTHER")->fd);
-  auto bad = parse_dbc(wrap(std::string(kTwoMessages) + "BA_ \"VFrameFormat\" BO_ 200 42;\n"), "v.dbc", kStrict);
+  auto bad = parse_dbc(wrap(std::string(kTwoMessages) + "BA_ \"VFrameFormat\" BO_ 200 42;\n"),
+                       "v.dbc", kStrict);
   ASSERT_FALSE(bad.database);
-  EXPECT_NE(bad.error.find("v.dbc:11: VFrameFormat 42 of message OTHER"), std::string::npos) << bad.error;
+  EXPECT_NE(bad.error.find("v.dbc:11: VFrameFormat 42 of message OTHER"), std::string::npos)
+      << bad.error;
 }
 
 TEST(DbcValidation, SignalsThatCannotDecodeCorrectlyAreRefused) {
@@ -410,11 +434,14 @@ TEST(DbcValidation, SignalsThatCannotDecodeCorrectlyAreRefused) {
     std::string words;
   };
   const std::vector<Case> cases = {
-      {" SG_ A : 0|16@1+ (1,0) [0|0] \"\" X\n SG_ B : 8|8@1+ (1,0) [0|0] \"\" X\n", "B overlaps signal A (line 7)"},
-      {" SG_ A : 7|16@0+ (1,0) [0|0] \"\" X\n SG_ B : 15|4@0+ (1,0) [0|0] \"\" X\n", "B overlaps signal A"},
+      {" SG_ A : 0|16@1+ (1,0) [0|0] \"\" X\n SG_ B : 8|8@1+ (1,0) [0|0] \"\" X\n",
+       "B overlaps signal A (line 7)"},
+      {" SG_ A : 7|16@0+ (1,0) [0|0] \"\" X\n SG_ B : 15|4@0+ (1,0) [0|0] \"\" X\n",
+       "B overlaps signal A"},
       {" SG_ A : 0|8@1+ (1,0) [10|5] \"\" X\n", "minimum 10.000000 > maximum 5.000000"},
       {" SG_ A : 0|16@1+ (1e308,0) [0|0] \"\" X\n", "overflow a double"},
-      {" SG_ A : 0|8@1- (1,-1.7e308) [0|0] \"\" X\n SG_ B : 8|8@1+ (1e306,0) [0|0] \"\" X\n", "overflow"},
+      {" SG_ A : 0|8@1- (1,-1.7e308) [0|0] \"\" X\n SG_ B : 8|8@1+ (1e306,0) [0|0] \"\" X\n",
+       "overflow"},
   };
   for (const auto& c : cases) {
     const std::string text = wrap("BO_ 100 M: 8 A\n" + c.signals);

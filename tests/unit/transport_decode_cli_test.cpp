@@ -56,8 +56,9 @@ TEST(DecodeCli, LogToBodyFrameCsv) {
       }
     }
   }
-  ecompass::test::ChildProcess p({ecompass::test::bin("ecompass"), "decode", "--input", log, "--output", csv},
-                                 dir + "/stderr.txt");
+  ecompass::test::ChildProcess p(
+      {ecompass::test::bin("ecompass"), "decode", "--input", log, "--output", csv},
+      dir + "/stderr.txt");
   auto rc = p.wait_for(std::chrono::seconds(30));
   ASSERT_TRUE(rc);
   const std::string out = p.output();
@@ -69,8 +70,8 @@ TEST(DecodeCli, LogToBodyFrameCsv) {
   auto table = ecompass::cli::read_csv(csv);
   ASSERT_TRUE(table.table) << table.error;
   const auto& t = *table.table;
-  EXPECT_EQ(t.header, (std::vector<std::string>{"t_s", "acc_x", "acc_y", "acc_z", "gyr_x", "gyr_y", "gyr_z",
-                                                "mag_x", "mag_y", "mag_z"}));
+  EXPECT_EQ(t.header, (std::vector<std::string>{"t_s", "acc_x", "acc_y", "acc_z", "gyr_x", "gyr_y",
+                                                "gyr_z", "mag_x", "mag_y", "mag_z"}));
   ASSERT_EQ(t.rows(), 10u);
   for (std::size_t r = 0; r < 10; ++r) {
     EXPECT_NEAR(t.column("t_s")[r], 0.005 * static_cast<double>(r), 1e-9) << r;
@@ -88,8 +89,8 @@ TEST(DecodeCli, LogToBodyFrameCsv) {
 TEST(DecodeCli, BadArgumentsFail) {
   const std::string dir = ecompass::test::make_temp_dir("decode_cli_bad");
   {
-    ecompass::test::ChildProcess p({ecompass::test::bin("ecompass"), "decode", "--input", dir + "/missing.log",
-                                    "--output", dir + "/o.csv"},
+    ecompass::test::ChildProcess p({ecompass::test::bin("ecompass"), "decode", "--input",
+                                    dir + "/missing.log", "--output", dir + "/o.csv"},
                                    dir + "/e1.txt");
     auto rc = p.wait_for(std::chrono::seconds(30));
     ASSERT_TRUE(rc);
@@ -99,9 +100,10 @@ TEST(DecodeCli, BadArgumentsFail) {
   {
     std::ofstream(dir + "/bad.dbc") << "BO_ 1 X: 8 A\n SG_ broken\n";
     std::ofstream(dir + "/in.log") << "(1.0) can0 110#00\n";
-    ecompass::test::ChildProcess p({ecompass::test::bin("ecompass"), "decode", "--input", dir + "/in.log",
-                                    "--output", dir + "/o.csv", "--dbc", dir + "/bad.dbc"},
-                                   dir + "/e2.txt");
+    ecompass::test::ChildProcess p(
+        {ecompass::test::bin("ecompass"), "decode", "--input", dir + "/in.log", "--output",
+         dir + "/o.csv", "--dbc", dir + "/bad.dbc"},
+        dir + "/e2.txt");
     auto rc = p.wait_for(std::chrono::seconds(30));
     ASSERT_TRUE(rc);
     EXPECT_EQ(*rc, 1);
@@ -120,7 +122,8 @@ TEST(DecodeCli, DevZeroIsRefusedAtTheLineBound) {
   auto rc = p.wait_for(std::chrono::seconds(30));
   ASSERT_TRUE(rc) << "decode --input /dev/zero did not end";
   EXPECT_EQ(*rc, 1);
-  EXPECT_NE(p.output().find("/dev/zero:1: line longer than 4096 bytes"), std::string::npos) << p.output();
+  EXPECT_NE(p.output().find("/dev/zero:1: line longer than 4096 bytes"), std::string::npos)
+      << p.output();
 }
 
 TEST(DecodeCli, AReplayedBlockIsDroppedByItsStamps) {
@@ -131,7 +134,8 @@ TEST(DecodeCli, AReplayedBlockIsDroppedByItsStamps) {
   const std::int64_t t0 = 1'700'000'000'000'000'000;
   std::vector<std::string> lines;
   for (int i = 0; i < 20; ++i)
-    lines.push_back(format_candump_line(encoder.encode("ECOMPASS_MAG", v, t0 + i * 10'000'000LL), "can0"));
+    lines.push_back(
+        format_candump_line(encoder.encode("ECOMPASS_MAG", v, t0 + i * 10'000'000LL), "can0"));
   {
     std::ofstream out(dir + "/in.log");
     for (const auto& l : lines) out << l << '\n';
@@ -139,14 +143,15 @@ TEST(DecodeCli, AReplayedBlockIsDroppedByItsStamps) {
     // the other 7 as new samples, stamped in the past.
     for (int i = 5; i < 15; ++i) out << lines[static_cast<std::size_t>(i)] << '\n';
   }
-  ecompass::test::ChildProcess p({ecompass::test::bin("ecompass"), "decode", "--input", dir + "/in.log",
-                                  "--output", dir + "/o.csv"},
+  ecompass::test::ChildProcess p({ecompass::test::bin("ecompass"), "decode", "--input",
+                                  dir + "/in.log", "--output", dir + "/o.csv"},
                                  dir + "/e.txt");
   auto rc = p.wait_for(std::chrono::seconds(30));
   ASSERT_TRUE(rc);
   EXPECT_EQ(*rc, 0) << p.output();
   EXPECT_NE(p.output().find("in.log:21:"), std::string::npos) << p.output();
-  EXPECT_NE(p.output().find("10 records dropped in all (time_not_increasing)"), std::string::npos) << p.output();
+  EXPECT_NE(p.output().find("10 records dropped in all (time_not_increasing)"), std::string::npos)
+      << p.output();
   auto table = ecompass::cli::read_csv(dir + "/o.csv");
   ASSERT_TRUE(table.table) << table.error;
   EXPECT_EQ(table.table->rows(), 20u);
@@ -164,13 +169,20 @@ TEST(DecodeCli, AHarmlessBrokenDbcLineIsSkippedUnlessStrict) {
     std::ofstream log(dir + "/in.log");
     BodyValues v;
     v.mag = Eigen::Vector3d(20.0, -3.0, 40.0);
-    log << format_candump_line(encoder.encode("ECOMPASS_MAG", v, 1'700'000'000'000'000'000), "can0") << '\n';
+    log << format_candump_line(encoder.encode("ECOMPASS_MAG", v, 1'700'000'000'000'000'000), "can0")
+        << '\n';
   }
-  const std::string lines = std::to_string(ecompass::test::count_occurrences(
-      ecompass::test::read_text(dir + "/car.dbc"), "\n"));
+  const std::string lines = std::to_string(
+      ecompass::test::count_occurrences(ecompass::test::read_text(dir + "/car.dbc"), "\n"));
   auto run = [&](bool strict, const std::string& name) {
-    std::vector<std::string> args = {ecompass::test::bin("ecompass"), "decode", "--input", dir + "/in.log",
-                                     "--output", dir + "/o.csv", "--dbc", dir + "/car.dbc"};
+    std::vector<std::string> args = {ecompass::test::bin("ecompass"),
+                                     "decode",
+                                     "--input",
+                                     dir + "/in.log",
+                                     "--output",
+                                     dir + "/o.csv",
+                                     "--dbc",
+                                     dir + "/car.dbc"};
     if (strict) args.push_back("--strict-dbc");
     ecompass::test::ChildProcess p(args, dir + "/" + name);
     auto rc = p.wait_for(std::chrono::seconds(30));
@@ -190,8 +202,8 @@ TEST(DecodeCli, AHarmlessBrokenDbcLineIsSkippedUnlessStrict) {
 TEST(DecodeCli, SimRefusesAnInterfaceNameThatWouldNotReadBack) {
   const std::string dir = ecompass::test::make_temp_dir("decode_cli_iface");
   for (const std::string name : {"can 0", "can#0"}) {
-    ecompass::test::ChildProcess p({ecompass::test::bin("ecompass"), "sim", "--duration", "0.1", "--output",
-                                    dir + "/s.log", "--interface-name", name},
+    ecompass::test::ChildProcess p({ecompass::test::bin("ecompass"), "sim", "--duration", "0.1",
+                                    "--output", dir + "/s.log", "--interface-name", name},
                                    dir + "/e.txt");
     auto rc = p.wait_for(std::chrono::seconds(30));
     ASSERT_TRUE(rc);

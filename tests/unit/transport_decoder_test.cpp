@@ -48,7 +48,8 @@ BodyValues typical() {
 TEST(E2e, Crc8SaeJ1850CheckValues) {
   const std::string check = "123456789";
   // Catalogue check value of CRC-8/SAE-J1850.
-  EXPECT_EQ(crc8_sae_j1850(reinterpret_cast<const std::uint8_t*>(check.data()), check.size()), 0x4B);
+  EXPECT_EQ(crc8_sae_j1850(reinterpret_cast<const std::uint8_t*>(check.data()), check.size()),
+            0x4B);
   // AUTOSAR SWS CRC Library examples for Crc_CalculateCRC8.
   const std::uint8_t zeros[4] = {0, 0, 0, 0};
   EXPECT_EQ(crc8_sae_j1850(zeros, 4), 0x59);
@@ -116,27 +117,42 @@ TEST(Mapping, UnitConversions) {
 }
 
 TEST(Mapping, ErrorsNameThePlace) {
-  auto r = parse_mapping("messages:\n  - message: M\n    sensors:\n      - {kind: accel, unit: furlong, axes: [A, B, C]}\n", "m.yaml");
+  auto r = parse_mapping(
+      "messages:\n  - message: M\n    sensors:\n      - {kind: accel, unit: furlong, axes: [A, B, "
+      "C]}\n",
+      "m.yaml");
   ASSERT_FALSE(r.mapping);
-  EXPECT_NE(r.error.find("m.yaml: messages[0].sensors[0].unit: unknown unit 'furlong'"), std::string::npos) << r.error;
-  r = parse_mapping("messages:\n  - message: M\n    sensors:\n      - {kind: compass, unit: uT, axes: [A, B, C]}\n");
+  EXPECT_NE(r.error.find("m.yaml: messages[0].sensors[0].unit: unknown unit 'furlong'"),
+            std::string::npos)
+      << r.error;
+  r = parse_mapping(
+      "messages:\n  - message: M\n    sensors:\n      - {kind: compass, unit: uT, axes: [A, B, "
+      "C]}\n");
   EXPECT_NE(r.error.find("unknown kind 'compass'"), std::string::npos) << r.error;
-  r = parse_mapping("mounting: {matrix: [[1,0,0],[0,1,0],[0,0,2]]}\nmessages:\n  - message: M\n    sensors:\n      - {kind: mag, unit: uT, axes: [A, B, C]}\n");
+  r = parse_mapping(
+      "mounting: {matrix: [[1,0,0],[0,1,0],[0,0,2]]}\nmessages:\n  - message: M\n    sensors:\n    "
+      "  - {kind: mag, unit: uT, axes: [A, B, C]}\n");
   EXPECT_NE(r.error.find("not a rotation"), std::string::npos) << r.error;
-  r = parse_mapping("messages:\n  - message: M\n    sensors:\n      - {kind: mag, unit: uT, axes: [A, B]}\n");
+  r = parse_mapping(
+      "messages:\n  - message: M\n    sensors:\n      - {kind: mag, unit: uT, axes: [A, B]}\n");
   EXPECT_NE(r.error.find("axes"), std::string::npos) << r.error;
   r = parse_mapping("messages: [\n");
   EXPECT_NE(r.error.find("YAML"), std::string::npos) << r.error;
   // Against a DBC: unknown signal or message.
   Module mod = load_module("classic");
-  auto bad = parse_mapping("messages:\n  - message: ECOMPASS_MAG\n    sensors:\n      - {kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_W]}\n");
+  auto bad = parse_mapping(
+      "messages:\n  - message: ECOMPASS_MAG\n    sensors:\n      - {kind: mag, unit: uT, axes: "
+      "[MAG_X, MAG_Y, MAG_W]}\n");
   ASSERT_TRUE(bad.mapping) << bad.error;
   auto d = SampleDecoder::create(mod.dbc, *bad.mapping);
   ASSERT_FALSE(d.decoder);
   EXPECT_NE(d.error.find("'MAG_W' not in DBC message ECOMPASS_MAG"), std::string::npos) << d.error;
-  auto bad_crc = parse_mapping("messages:\n  - message: ECOMPASS_MAG\n    crc: {signal: MAG_X}\n    sensors:\n      - {kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_Z]}\n");
+  auto bad_crc = parse_mapping(
+      "messages:\n  - message: ECOMPASS_MAG\n    crc: {signal: MAG_X}\n    sensors:\n      - "
+      "{kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_Z]}\n");
   ASSERT_TRUE(bad_crc.mapping);
-  EXPECT_NE(SampleDecoder::create(mod.dbc, *bad_crc.mapping).error.find("must be 8 bits"), std::string::npos);
+  EXPECT_NE(SampleDecoder::create(mod.dbc, *bad_crc.mapping).error.find("must be 8 bits"),
+            std::string::npos);
 }
 
 TEST(SampleDecoder, EncodeDecodeRoundTripBothVariants) {
@@ -152,16 +168,22 @@ TEST(SampleDecoder, EncodeDecodeRoundTripBothVariants) {
     for (int i = 0; i < 40; ++i) {
       for (const auto& name : enc.encoder->message_names()) {
         const CanFrame f = enc.encoder->encode(name, v, t);
-        EXPECT_EQ(dec.decoder->decode(f, out), FrameVerdict::kDecoded) << variant << " " << name << " " << i;
+        EXPECT_EQ(dec.decoder->decode(f, out), FrameVerdict::kDecoded)
+            << variant << " " << name << " " << i;
       }
       t += 5'000'000;
     }
     ASSERT_EQ(out.size(), 120u) << variant;
     for (const auto& s : out) {
-      const Eigen::Vector3d& want = s.kind == SensorKind::kMag ? *v.mag : s.kind == SensorKind::kAccel ? *v.accel : *v.gyro;
+      const Eigen::Vector3d& want = s.kind == SensorKind::kMag     ? *v.mag
+                                    : s.kind == SensorKind::kAccel ? *v.accel
+                                                                   : *v.gyro;
       // Quantisation: half an LSB (0.025 uT, 0.0024 m/s^2, 0.00055 rad/s).
-      const double lsb = s.kind == SensorKind::kMag ? 0.05 : s.kind == SensorKind::kAccel ? 9.80665 / 2048 : kPi / 180 / 16;
-      EXPECT_LE((s.value - want).cwiseAbs().maxCoeff(), 0.5 * lsb + 1e-12) << variant << " " << to_string(s.kind);
+      const double lsb = s.kind == SensorKind::kMag     ? 0.05
+                         : s.kind == SensorKind::kAccel ? 9.80665 / 2048
+                                                        : kPi / 180 / 16;
+      EXPECT_LE((s.value - want).cwiseAbs().maxCoeff(), 0.5 * lsb + 1e-12)
+          << variant << " " << to_string(s.kind);
       EXPECT_EQ(s.sensor_id, 1u);
       EXPECT_EQ(s.flags & ~static_cast<std::uint32_t>(kSampleResynced), 0u);
     }
@@ -177,7 +199,8 @@ TEST(SampleDecoder, MountingRotationAppliesSensorToBody) {
   // Sensor mounted upside down about x (roll 180 deg): sensor y = -body y, sensor z = -body z.
   const std::string yaml =
       "sensor_id: 7\nmounting: {rpy_deg: [180, 0, 0]}\nmessages:\n"
-      "  - message: ECOMPASS_MAG\n    counter: MAG_COUNTER\n    crc: {signal: MAG_CRC, data_id: 0x0110}\n"
+      "  - message: ECOMPASS_MAG\n    counter: MAG_COUNTER\n    crc: {signal: MAG_CRC, data_id: "
+      "0x0110}\n"
       "    sensors:\n      - {kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_Z]}\n";
   Module rotated = load_module("classic", yaml);
   Module plain = load_module("classic");
@@ -187,7 +210,8 @@ TEST(SampleDecoder, MountingRotationAppliesSensorToBody) {
   BodyValues v;
   v.mag = Eigen::Vector3d(10, 20, 30);  // what the sensor measures on its own axes
   std::vector<SensorSample> out;
-  ASSERT_EQ(dec.decoder->decode(plain_enc.encoder->encode("ECOMPASS_MAG", v, 1), out), FrameVerdict::kDecoded);
+  ASSERT_EQ(dec.decoder->decode(plain_enc.encoder->encode("ECOMPASS_MAG", v, 1), out),
+            FrameVerdict::kDecoded);
   ASSERT_EQ(out.size(), 1u);
   EXPECT_NEAR(out[0].value.x(), 10, 1e-9);
   EXPECT_NEAR(out[0].value.y(), -20, 1e-9);
@@ -278,9 +302,11 @@ TEST(SampleDecoder, StaleCounterRejected) {
   std::vector<SensorSample> out;
   const BodyValues v = typical();
   enc.encoder->set_next_counter("ECOMPASS_GYRO", 10);
-  EXPECT_EQ(dec.decoder->decode(enc.encoder->encode("ECOMPASS_GYRO", v, 1'000'000), out), FrameVerdict::kDecoded);
+  EXPECT_EQ(dec.decoder->decode(enc.encoder->encode("ECOMPASS_GYRO", v, 1'000'000), out),
+            FrameVerdict::kDecoded);
   enc.encoder->set_next_counter("ECOMPASS_GYRO", 8);
-  EXPECT_EQ(dec.decoder->decode(enc.encoder->encode("ECOMPASS_GYRO", v, 2'000'000), out), FrameVerdict::kCounterStale);
+  EXPECT_EQ(dec.decoder->decode(enc.encoder->encode("ECOMPASS_GYRO", v, 2'000'000), out),
+            FrameVerdict::kCounterStale);
   EXPECT_EQ(dec.decoder->counters().counter_stale, 1u);
 }
 
@@ -363,20 +389,25 @@ TEST(SampleDecoder, RandomFramesNeverCrashAndCountersAddUp) {
 
 namespace {
 std::string one_sensor(const std::string& sensor_line, const std::string& message_extra = "") {
-  return "messages:\n  - message: ECOMPASS_MAG\n" + message_extra + "    sensors:\n      - " + sensor_line + "\n";
+  return "messages:\n  - message: ECOMPASS_MAG\n" + message_extra + "    sensors:\n      - " +
+         sensor_line + "\n";
 }
 }  // namespace
 
 TEST(MappingValidation, DuplicateAxesAreRefused) {
-  auto r = parse_mapping(one_sensor("{kind: mag, unit: uT, axes: [MAG_X, MAG_X, MAG_X]}"), "m.yaml");
+  auto r =
+      parse_mapping(one_sensor("{kind: mag, unit: uT, axes: [MAG_X, MAG_X, MAG_X]}"), "m.yaml");
   ASSERT_FALSE(r.mapping);
-  EXPECT_NE(r.error.find("m.yaml: messages[0].sensors[0].axes: signal MAG_X is used twice"), std::string::npos)
+  EXPECT_NE(r.error.find("m.yaml: messages[0].sensors[0].axes: signal MAG_X is used twice"),
+            std::string::npos)
       << r.error;
   // A counter that is also an axis: refused against the DBC.
-  auto c = parse_mapping(one_sensor("{kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_COUNTER]}", "    counter: MAG_COUNTER\n"));
+  auto c = parse_mapping(one_sensor("{kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_COUNTER]}",
+                                    "    counter: MAG_COUNTER\n"));
   ASSERT_TRUE(c.mapping) << c.error;
   Module mod = load_module("classic");
-  EXPECT_NE(SampleDecoder::create(mod.dbc, *c.mapping).error.find("'MAG_COUNTER' has two roles"), std::string::npos);
+  EXPECT_NE(SampleDecoder::create(mod.dbc, *c.mapping).error.find("'MAG_COUNTER' has two roles"),
+            std::string::npos);
 }
 
 TEST(MappingValidation, UnknownKeysAreErrorsNamingTheKey) {
@@ -386,15 +417,20 @@ TEST(MappingValidation, UnknownKeysAreErrorsNamingTheKey) {
   };
   const std::vector<Case> cases = {
       {one_sensor("{kind: mag, unit: uT, scale: 2, axes: [MAG_X, MAG_Y, MAG_Z]}"),
-       "messages[0].sensors[0].scale: unknown key (known here: kind, unit, axes, sensor_id, mounting)"},
-      {"sensorid: 3\n" + one_sensor("{kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_Z]}"), "sensorid: unknown key"},
-      {one_sensor("{kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_Z]}", "    counter: {signal: C, resync_gap: 1}\n"),
+       "messages[0].sensors[0].scale: unknown key (known here: kind, unit, axes, sensor_id, "
+       "mounting)"},
+      {"sensorid: 3\n" + one_sensor("{kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_Z]}"),
+       "sensorid: unknown key"},
+      {one_sensor("{kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_Z]}",
+                  "    counter: {signal: C, resync_gap: 1}\n"),
        "messages[0].counter.resync_gap: unknown key"},
-      {one_sensor("{kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_Z]}", "    crc: {signal: C, dataid: 1}\n"),
+      {one_sensor("{kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_Z]}",
+                  "    crc: {signal: C, dataid: 1}\n"),
        "messages[0].crc.dataid: unknown key"},
       {one_sensor("{kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_Z], mounting: {rpy: [0, 0, 0]}}"),
        "mounting.rpy: unknown key"},
-      {"messages:\n  - message: ECOMPASS_MAG\n    sensor:\n      - {kind: mag}\n", "messages[0].sensor: unknown key"},
+      {"messages:\n  - message: ECOMPASS_MAG\n    sensor:\n      - {kind: mag}\n",
+       "messages[0].sensor: unknown key"},
   };
   for (const auto& c : cases) {
     auto r = parse_mapping(c.yaml, "m.yaml");
@@ -406,7 +442,8 @@ TEST(MappingValidation, UnknownKeysAreErrorsNamingTheKey) {
 TEST(MappingValidation, NumbersMustBeFiniteAndInRange) {
   const std::string s = "{kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_Z]}";
   for (const char* gap : {".nan", ".inf", "-1", "1e300"}) {
-    auto r = parse_mapping(one_sensor(s, std::string("    counter: {signal: MAG_COUNTER, resync_gap_s: ") + gap + "}\n"));
+    auto r = parse_mapping(one_sensor(
+        s, std::string("    counter: {signal: MAG_COUNTER, resync_gap_s: ") + gap + "}\n"));
     ASSERT_FALSE(r.mapping) << gap;
     EXPECT_NE(r.error.find("resync_gap_s"), std::string::npos) << r.error;
   }
@@ -425,7 +462,8 @@ TEST(MappingValidation, ADeeplyNestedDocumentGetsAClearMessage) {
   for (int i = 0; i < 10000; ++i) deep += "[";
   auto r = parse_mapping(deep, "deep.yaml");
   ASSERT_FALSE(r.mapping);
-  EXPECT_NE(r.error.find("deep.yaml: (document): nested deeper than 32 levels at line 1"), std::string::npos)
+  EXPECT_NE(r.error.find("deep.yaml: (document): nested deeper than 32 levels at line 1"),
+            std::string::npos)
       << r.error;
   std::string block = "a:\n";
   for (int i = 1; i < 40; ++i) block += std::string(static_cast<std::size_t>(2 * i), ' ') + "a:\n";
@@ -446,7 +484,8 @@ const char* kFloatDbc =
     "SIG_VALTYPE_ 100 FX : 1;\nSIG_VALTYPE_ 100 FY : 1;\nSIG_VALTYPE_ 100 FZ : 1;\n";
 const char* kFloatMapping =
     "mounting: {rpy_deg: [0, 0, 90]}\n"
-    "messages:\n  - message: FMAG\n    sensors:\n      - {kind: mag, unit: uT, axes: [FX, FY, FZ]}\n";
+    "messages:\n  - message: FMAG\n    sensors:\n      - {kind: mag, unit: uT, axes: [FX, FY, "
+    "FZ]}\n";
 }  // namespace
 
 TEST(SampleDecoder, ANonFiniteAxisRefusesTheWholeSampleAndIsCounted) {
@@ -478,7 +517,8 @@ TEST(SampleDecoder, ANonFiniteAxisRefusesTheWholeSampleAndIsCounted) {
   EXPECT_EQ(c.samples, 1u);
 }
 
-// ---- DBC statements skipped by a tolerant load ---------------------------------------------------
+// ---- DBC statements skipped by a tolerant load
+// ---------------------------------------------------
 
 TEST(SampleDecoder, AMappingThatUsesASkippedDbcStatementIsRefusedWithItsLine) {
   const std::string text =
@@ -496,20 +536,24 @@ TEST(SampleDecoder, AMappingThatUsesASkippedDbcStatementIsRefusedWithItsLine) {
   auto uses_z = parse_mapping(one_sensor("{kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_Z]}"));
   auto d = SampleDecoder::create(*dbc.database, *uses_z.mapping);
   ASSERT_FALSE(d.decoder);
-  EXPECT_NE(d.error.find("car.dbc:4: skipped SG_ MAG_Z of message ECOMPASS_MAG"), std::string::npos) << d.error;
+  EXPECT_NE(d.error.find("car.dbc:4: skipped SG_ MAG_Z of message ECOMPASS_MAG"), std::string::npos)
+      << d.error;
   // The same database serves a mapping that does not touch the broken signal.
   auto other = parse_mapping(one_sensor("{kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_T]}"));
   EXPECT_TRUE(SampleDecoder::create(*dbc.database, *other.mapping).decoder);
   // A skipped BO_ the mapping names: its line, not "no message of that name".
-  auto bad_bo = parse_dbc("BO_ 1073742096 ECOMPASS_MAG: 8 A\n SG_ MAG_X : 0|16@1- (1,0) [0|0] \"\" A\n", "car.dbc");
+  auto bad_bo = parse_dbc(
+      "BO_ 1073742096 ECOMPASS_MAG: 8 A\n SG_ MAG_X : 0|16@1- (1,0) [0|0] \"\" A\n", "car.dbc");
   ASSERT_TRUE(bad_bo.database);
   auto e = SampleDecoder::create(*bad_bo.database, *uses_z.mapping);
-  EXPECT_NE(e.error.find("car.dbc:1: skipped BO_ ECOMPASS_MAG with its 1 signal(s): message id 1073742096"),
+  EXPECT_NE(e.error.find(
+                "car.dbc:1: skipped BO_ ECOMPASS_MAG with its 1 signal(s): message id 1073742096"),
             std::string::npos)
       << e.error;
 }
 
-// ---- several modules on one bus (issue 12) --------------------------------------------------------
+// ---- several modules on one bus (issue 12)
+// --------------------------------------------------------
 
 namespace {
 // Two reference modules on one bus: the second's messages at ids + 0x10 (ECOMPASS2_*).
@@ -583,15 +627,19 @@ TEST(MappingModules, OneMappingServesSeveralModulesOnOneBus) {
   v.mag = Eigen::Vector3d(20, -3, 40);
   v.accel = Eigen::Vector3d(0, 0, -9.80665);
   std::vector<SensorSample> out;
-  EXPECT_EQ(dec.decoder->decode(enc.encoder->encode("ECOMPASS_MAG", v, 10), out), FrameVerdict::kDecoded);
-  EXPECT_EQ(dec.decoder->decode(enc.encoder->encode("ECOMPASS2_MAG", v, 11), out), FrameVerdict::kDecoded);
-  EXPECT_EQ(dec.decoder->decode(enc.encoder->encode("ECOMPASS2_ACCEL", v, 12), out), FrameVerdict::kDecoded);
+  EXPECT_EQ(dec.decoder->decode(enc.encoder->encode("ECOMPASS_MAG", v, 10), out),
+            FrameVerdict::kDecoded);
+  EXPECT_EQ(dec.decoder->decode(enc.encoder->encode("ECOMPASS2_MAG", v, 11), out),
+            FrameVerdict::kDecoded);
+  EXPECT_EQ(dec.decoder->decode(enc.encoder->encode("ECOMPASS2_ACCEL", v, 12), out),
+            FrameVerdict::kDecoded);
   ASSERT_EQ(out.size(), 3u);
   EXPECT_EQ(out[0].sensor_id, 1u);
   EXPECT_EQ(out[1].sensor_id, 2u);
   EXPECT_EQ(out[2].sensor_id, 2u);
   EXPECT_EQ(out[2].kind, SensorKind::kAccel);
-  for (const auto& s : {out[0], out[1]}) EXPECT_NEAR((s.value - *v.mag).norm(), 0, 0.05);  // body frame each
+  for (const auto& s : {out[0], out[1]})
+    EXPECT_NEAR((s.value - *v.mag).norm(), 0, 0.05);  // body frame each
   // The second module's data id differs: its frame copied onto the first module's id fails.
   CanFrame copied = enc.encoder->encode("ECOMPASS2_MAG", v, 13);
   copied.id = 0x110;
@@ -610,13 +658,18 @@ TEST(MappingModules, OneModuleFilesKeepWorkingAndModulesAreChecked) {
     std::string words;
   };
   const std::vector<Case> cases = {
-      {"modules:\n  - sensor_id: 1\n    messages: [{message: A, sensors: [" + mag + "]}]\n"
-       "  - sensor_id: 1\n    messages: [{message: B, sensors: [" + mag + "]}]\n",
+      {"modules:\n  - sensor_id: 1\n    messages: [{message: A, sensors: [" + mag +
+           "]}]\n"
+           "  - sensor_id: 1\n    messages: [{message: B, sensors: [" +
+           mag + "]}]\n",
        "modules[1].sensor_id: 1 is also modules[0]'s"},
-      {"modules:\n  - messages: [{message: A, sensors: [" + mag + "]}]\n", "modules[0].sensor_id: missing"},
-      {"sensor_id: 1\nmodules:\n  - sensor_id: 1\n    messages: [{message: A, sensors: [" + mag + "]}]\n",
+      {"modules:\n  - messages: [{message: A, sensors: [" + mag + "]}]\n",
+       "modules[0].sensor_id: missing"},
+      {"sensor_id: 1\nmodules:\n  - sensor_id: 1\n    messages: [{message: A, sensors: [" + mag +
+           "]}]\n",
        "not both"},
-      {"messages:\n  - {message: A, sensors: [" + mag + "]}\n  - {message: B, sensors: [" + mag + "]}\n",
+      {"messages:\n  - {message: A, sensors: [" + mag + "]}\n  - {message: B, sensors: [" + mag +
+           "]}\n",
        "sensor_id 1 has two mag sensors (the second in message B)"},
   };
   for (const auto& c : cases) {

@@ -73,8 +73,8 @@ TEST(CanFilterParse, ErrorMaskAndJoin) {
 }
 
 TEST(CanFilterParse, MalformedFiltersNameTheItem) {
-  for (const char* bad : {"123", "12x:7FF", "123:", ":7FF", "123:7FF,", "123:7FF,,200:700",
-                          "#", "#xyz", "123456789:1", "k"}) {
+  for (const char* bad : {"123", "12x:7FF", "123:", ":7FF", "123:7FF,", "123:7FF,,200:700", "#",
+                          "#xyz", "123456789:1", "k"}) {
     auto r = parse_can_filters(bad);
     EXPECT_FALSE(r.filters) << bad;
     EXPECT_NE(r.error.find("filter "), std::string::npos) << bad << ": " << r.error;
@@ -85,8 +85,8 @@ TEST(CanFilterParse, MalformedFiltersNameTheItem) {
 }
 
 TEST(CanFilterParse, FormatRoundTrips) {
-  for (const char* text : {"123:7FF", "200~700,1A0:7F0", "12345678:1FFFFFFF,#000000FF",
-                           "100:700,1F0~7F0,j"}) {
+  for (const char* text :
+       {"123:7FF", "200~700,1A0:7F0", "12345678:1FFFFFFF,#000000FF", "100:700,1F0~7F0,j"}) {
     auto a = parse_can_filters(text);
     ASSERT_TRUE(a.filters) << text;
     auto b = parse_can_filters(format_can_filters(*a.filters));

@@ -36,7 +36,8 @@ TEST_F(ReaderCandump, DevZeroEndsAtTheLineBound) {
   ASSERT_TRUE(rc) << "reader --candump /dev/zero did not end: " << reader.output();
   EXPECT_NE(reader.output().find("/dev/zero:1: line longer than 4096 bytes"), std::string::npos)
       << reader.output();
-  EXPECT_EQ(*rc, 1) << "a log that cannot be read to its end is a failed replay: " << reader.output();
+  EXPECT_EQ(*rc, 1) << "a log that cannot be read to its end is a failed replay: "
+                    << reader.output();
 }
 
 TEST_F(ReaderCandump, APacedLogWithAnHourLongGapStillStopsOnSigterm) {

@@ -24,12 +24,15 @@ class ComponentConfig : public ::testing::Test {
     std::ofstream(p) << text;
     return p;
   }
-  CommandRun ecompass(const std::vector<std::string>& args) const { return ecompass::test::run_ecompass(args, dir_); }
+  CommandRun ecompass(const std::vector<std::string>& args) const {
+    return ecompass::test::run_ecompass(args, dir_);
+  }
   static bool has(const CommandRun& r, const std::string& text) { return r.printed(text); }
 };
 
 TEST_F(ComponentConfig, EveryComponentTakesItsOptionsFromTheFile) {
-  const auto cfg = write("c1.yaml", "sensor-id: front\ndomain: 7\nloopback: true\nlog-level: debug\n");
+  const auto cfg =
+      write("c1.yaml", "sensor-id: front\ndomain: 7\nloopback: true\nlog-level: debug\n");
   for (const char* component : {"fusion", "calibrator", "reader", "demo"}) {
     const CommandRun r = ecompass({component, "--config", cfg, "--print-config"});
     ASSERT_EQ(r.status, 0) << component << ": " << r.output;
@@ -38,14 +41,15 @@ TEST_F(ComponentConfig, EveryComponentTakesItsOptionsFromTheFile) {
     EXPECT_TRUE(has(r, "loopback: true")) << component << ": " << r.output;
     EXPECT_TRUE(has(r, "log-level: debug")) << component << ": " << r.output;
   }
-  const CommandRun echo = ecompass({"status", "--config", write("c1s.yaml", "domain: 9\n"), "--print-config"});
+  const CommandRun echo =
+      ecompass({"status", "--config", write("c1s.yaml", "domain: 9\n"), "--print-config"});
   ASSERT_EQ(echo.status, 0) << echo.output;
   EXPECT_TRUE(has(echo, "domain: 9")) << echo.output;
 }
 
 TEST_F(ComponentConfig, ComponentOptionsAndListsComeFromTheFile) {
-  const auto cfg = write("c2.yaml",
-                         "filter: ukf\nstrength: 40\nposition: [52.5, 13.4, 34]\nstale-after: 0.8\n");
+  const auto cfg =
+      write("c2.yaml", "filter: ukf\nstrength: 40\nposition: [52.5, 13.4, 34]\nstale-after: 0.8\n");
   const CommandRun r = ecompass({"fusion", "--config", cfg, "--print-config"});
   ASSERT_EQ(r.status, 0) << r.output;
   EXPECT_TRUE(has(r, "filter: ukf")) << r.output;
@@ -87,33 +91,36 @@ TEST_F(ComponentConfig, AnUnknownKeyIsRefusedWithItsLine) {
 }
 
 TEST_F(ComponentConfig, ValuesAreCheckedLikeFlags) {
-  const CommandRun r = ecompass({"fusion", "--config", write("c5.yaml", "domain: 999\n"), "--print-config"});
+  const CommandRun r =
+      ecompass({"fusion", "--config", write("c5.yaml", "domain: 999\n"), "--print-config"});
   EXPECT_EQ(r.status, 2) << r.output;
   EXPECT_TRUE(has(r, "c5.yaml:1")) << r.output;
   EXPECT_TRUE(has(r, "domain")) << r.output;
-  const CommandRun n = ecompass({"fusion", "--config", write("c6.yaml", "position: [1, 2]\n"), "--print-config"});
+  const CommandRun n =
+      ecompass({"fusion", "--config", write("c6.yaml", "position: [1, 2]\n"), "--print-config"});
   EXPECT_EQ(n.status, 2) << n.output;
   EXPECT_TRUE(has(n, "position")) << n.output;
 }
 
 TEST_F(ComponentConfig, MalformedYamlNamesTheLine) {
-  const CommandRun r = ecompass({"fusion", "--config", write("c7.yaml", "sensor-id: front\ndomain: [7\n"),
-                          "--print-config"});
+  const CommandRun r = ecompass(
+      {"fusion", "--config", write("c7.yaml", "sensor-id: front\ndomain: [7\n"), "--print-config"});
   EXPECT_EQ(r.status, 2) << r.output;
   EXPECT_TRUE(has(r, "c7.yaml:")) << r.output;
-  const CommandRun nested = ecompass({"fusion", "--config", write("c8.yaml", "fusion:\n  domain: 3\n"),
-                               "--print-config"});
+  const CommandRun nested = ecompass(
+      {"fusion", "--config", write("c8.yaml", "fusion:\n  domain: 3\n"), "--print-config"});
   EXPECT_EQ(nested.status, 2) << nested.output;
   EXPECT_TRUE(has(nested, "holds a map")) << nested.output;
-  const CommandRun twice = ecompass({"fusion", "--config", write("c9.yaml", "domain: 3\ndomain: 4\n"),
-                              "--print-config"});
+  const CommandRun twice = ecompass(
+      {"fusion", "--config", write("c9.yaml", "domain: 3\ndomain: 4\n"), "--print-config"});
   EXPECT_EQ(twice.status, 2) << twice.output;
   EXPECT_TRUE(has(twice, "given twice")) << twice.output;
 }
 
 TEST_F(ComponentConfig, TheShippedConfigFilesLoad) {
   for (const char* component : {"reader", "calibrator", "fusion"}) {
-    const std::string file = std::string(ECOMPASS_SOURCE_DIR) + "/deploy/config/" + component + ".yaml";
+    const std::string file =
+        std::string(ECOMPASS_SOURCE_DIR) + "/deploy/config/" + component + ".yaml";
     const CommandRun r = ecompass({component, "--config", file, "--print-config"});
     EXPECT_EQ(r.status, 0) << file << ": " << r.output;
   }

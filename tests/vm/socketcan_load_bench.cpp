@@ -60,7 +60,9 @@ bool parse(int argc, char** argv, Args& a) {
     } else if (!k.empty() && k[0] != '-') {
       a.duration_s = std::atof(k.c_str());
     } else {
-      std::fprintf(stderr, "usage: %s [--duration S] [--interface IF] [--rate N] [--batch N] [--rcvbuf B]\n", argv[0]);
+      std::fprintf(
+          stderr, "usage: %s [--duration S] [--interface IF] [--rate N] [--batch N] [--rcvbuf B]\n",
+          argv[0]);
       return false;
     }
   }
@@ -82,7 +84,8 @@ int main(int argc, char** argv) {
   {
     FileDescriptor probe;
     if (auto e = socketcan::open_raw(probe); !e.empty()) {
-      std::printf("SKIP: no SocketCAN in this kernel (%s); run inside tests/vm/run_in_vm.sh\n", e.c_str());
+      std::printf("SKIP: no SocketCAN in this kernel (%s); run inside tests/vm/run_in_vm.sh\n",
+                  e.c_str());
       return 77;
     }
   }
@@ -123,7 +126,8 @@ int main(int argc, char** argv) {
       tick += std::chrono::milliseconds(1);
       std::this_thread::sleep_until(tick);
       // Everything due by now (catches up after a late wake-up).
-      const auto due_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - t0).count();
+      const auto due_ns =
+          std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - t0).count();
       std::uint64_t due = static_cast<std::uint64_t>(static_cast<double>(due_ns) * per_ns);
       if (due > total) due = total;
       for (; seq < due; ++seq) {
@@ -196,22 +200,29 @@ int main(int argc, char** argv) {
   const ReceiverStats st = rx->stats();
   const double send_rate = static_cast<double>(n_sent) / a.duration_s;
 
-  std::printf("socketcan_load_bench: interface %s, %.0f s at %.0f frames/s target (classic, 8 bytes)\n",
-              a.interface.c_str(), a.duration_s, a.rate);
-  std::printf("  frames sent        %" PRIu64 " (%.0f frames/s, %.1f %% of target; send timeouts %" PRIu64 ", errors %" PRIu64 "%s%s)\n",
+  std::printf(
+      "socketcan_load_bench: interface %s, %.0f s at %.0f frames/s target (classic, 8 bytes)\n",
+      a.interface.c_str(), a.duration_s, a.rate);
+  std::printf("  frames sent        %" PRIu64
+              " (%.0f frames/s, %.1f %% of target; send timeouts %" PRIu64 ", errors %" PRIu64
+              "%s%s)\n",
               n_sent, send_rate, 100.0 * send_rate / a.rate, send_timeouts, send_errors,
               send_error.empty() ? "" : ": ", send_error.c_str());
   std::printf("  frames received    %" PRIu64 "\n", received);
-  std::printf("  frames lost        %" PRIu64 " (sequence gaps %" PRIu64 ", kernel drops SO_RXQ_OVFL %" PRIu64 ")\n",
+  std::printf("  frames lost        %" PRIu64 " (sequence gaps %" PRIu64
+              ", kernel drops SO_RXQ_OVFL %" PRIu64 ")\n",
               lost, gaps, st.kernel_drops);
-  std::printf("  duplicates %" PRIu64 ", reordered %" PRIu64 ", corrupt %" PRIu64 "\n", duplicates, reordered, corrupt);
+  std::printf("  duplicates %" PRIu64 ", reordered %" PRIu64 ", corrupt %" PRIu64 "\n", duplicates,
+              reordered, corrupt);
   std::printf("  recvmmsg reads     %" PRIu64 " (mean %.1f frames/read, max %zu, batch %zu)\n",
-              st.reads, st.reads ? static_cast<double>(received) / static_cast<double>(st.reads) : 0.0,
+              st.reads,
+              st.reads ? static_cast<double>(received) / static_cast<double>(st.reads) : 0.0,
               max_batch, a.batch);
-  std::printf("  wall %.1f s, process CPU %.1f s (%.0f %% of one core, sender + receiver)\n", wall, cpu,
-              100.0 * cpu / wall);
+  std::printf("  wall %.1f s, process CPU %.1f s (%.0f %% of one core, sender + receiver)\n", wall,
+              cpu, 100.0 * cpu / wall);
   const bool ok = lost == 0 && duplicates == 0 && corrupt == 0 && send_rate >= 0.95 * a.rate;
-  std::printf("%s: %s\n", ok ? "PASS" : "FAIL",
-              ok ? "zero frames lost at the target load" : "frames lost or target rate not reached");
+  std::printf(
+      "%s: %s\n", ok ? "PASS" : "FAIL",
+      ok ? "zero frames lost at the target load" : "frames lost or target rate not reached");
   return ok ? 0 : 1;
 }

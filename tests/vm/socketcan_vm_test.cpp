@@ -83,13 +83,15 @@ std::string set_interface_up(const std::string& name, bool up) {
   if (auto e = socketcan::open_raw(fd); !e.empty()) return e;
   ifreq ifr{};
   std::strncpy(ifr.ifr_name, name.c_str(), IFNAMSIZ - 1);
-  if (ioctl(fd.get(), SIOCGIFFLAGS, &ifr) < 0) return std::string("SIOCGIFFLAGS: ") + std::strerror(errno);
+  if (ioctl(fd.get(), SIOCGIFFLAGS, &ifr) < 0)
+    return std::string("SIOCGIFFLAGS: ") + std::strerror(errno);
   if (up) {
     ifr.ifr_flags = static_cast<short>(ifr.ifr_flags | IFF_UP);
   } else {
     ifr.ifr_flags = static_cast<short>(ifr.ifr_flags & ~IFF_UP);
   }
-  if (ioctl(fd.get(), SIOCSIFFLAGS, &ifr) < 0) return std::string("SIOCSIFFLAGS: ") + std::strerror(errno);
+  if (ioctl(fd.get(), SIOCSIFFLAGS, &ifr) < 0)
+    return std::string("SIOCSIFFLAGS: ") + std::strerror(errno);
   return {};
 }
 
@@ -175,7 +177,8 @@ TEST(SocketCanVm, ReceivesACanplayerReplayOfOurOwnLogFormat) {
         f.fd = true;
         f.brs = true;
         f.len = 12;
-        for (int k = 0; k < 12; ++k) f.data[static_cast<std::size_t>(k)] = static_cast<std::uint8_t>(i + k);
+        for (int k = 0; k < 12; ++k)
+          f.data[static_cast<std::size_t>(k)] = static_cast<std::uint8_t>(i + k);
       }
       f.stamp_ns = 1'700'000'000'000'000'000 + i * 1'000'000LL;
       written.push_back(f);
@@ -201,13 +204,19 @@ TEST(SocketCanVm, KernelFiltersMatchTheParsedCandumpSyntax) {
   REQUIRE_SOCKETCAN();
   // Each filter string is applied by the kernel; the set of ids that arrive must equal what the
   // pure model (CanFilterSet::accepts) predicts for the same frames.
-  const std::vector<std::string> filter_texts = {
-      "110:7F0", "123~7FF", "110:7F0,200:700", "12345678:1FFFFFFF", "100:700,1F0~7F0,j",
-      "00000110:800007FF"};
-  std::vector<CanFrame> probes = {classic(0x110, {1}), classic(0x11F, {2}), classic(0x120, {3}),
-                                  classic(0x123, {4}), classic(0x200, {5}), classic(0x2FF, {6}),
-                                  classic(0x1F5, {7}), classic(0x110, {8}, true),
-                                  classic(0x12345678, {9}, true), classic(0x12345679, {10}, true)};
+  const std::vector<std::string> filter_texts = {"110:7F0",           "123~7FF",
+                                                 "110:7F0,200:700",   "12345678:1FFFFFFF",
+                                                 "100:700,1F0~7F0,j", "00000110:800007FF"};
+  std::vector<CanFrame> probes = {classic(0x110, {1}),
+                                  classic(0x11F, {2}),
+                                  classic(0x120, {3}),
+                                  classic(0x123, {4}),
+                                  classic(0x200, {5}),
+                                  classic(0x2FF, {6}),
+                                  classic(0x1F5, {7}),
+                                  classic(0x110, {8}, true),
+                                  classic(0x12345678, {9}, true),
+                                  classic(0x12345679, {10}, true)};
   auto tx = open_sender(SenderOptions{kFdIf});
   for (const auto& text : filter_texts) {
     auto parsed = parse_can_filters(text);
@@ -251,7 +260,8 @@ TEST(SocketCanVm, FdFramesTravelAndAClassicInterfaceRefusesThem) {
   f.fd = true;
   f.brs = true;
   f.len = 64;
-  for (int i = 0; i < 64; ++i) f.data[static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(i * 3);
+  for (int i = 0; i < 64; ++i)
+    f.data[static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(i * 3);
   ASSERT_EQ(tx.send(f).status, SendStatus::kOk);
   CanFrame g = classic(0x1A0, {});
   g.fd = true;
@@ -322,7 +332,8 @@ TEST(SocketCanVm, InjectedErrorFramesBecomeBusStateEvents) {
   auto rx_no_errors = open_receiver(quiet);
   auto tx = open_sender(SenderOptions{kFdIf});
 
-  CanFrame passive = classic(CAN_ERR_CRTL | CAN_ERR_CNT, {0, CAN_ERR_CRTL_TX_PASSIVE, 0, 0, 0, 0, 130, 5});
+  CanFrame passive =
+      classic(CAN_ERR_CRTL | CAN_ERR_CNT, {0, CAN_ERR_CRTL_TX_PASSIVE, 0, 0, 0, 0, 130, 5});
   passive.error = true;
   CanFrame busoff = classic(CAN_ERR_BUSOFF, {0, 0, 0, 0, 0, 0, 0, 0});
   busoff.error = true;
@@ -433,14 +444,18 @@ TEST(SocketCanVm, BatchedReadsKeepOrderAndLoseNothing) {
   auto tx = open_sender(SenderOptions{kClassicIf});
   constexpr int kCount = 500;
   for (int i = 0; i < kCount; ++i) {
-    CanFrame f = classic(0x555, {static_cast<std::uint8_t>(i & 0xFF), static_cast<std::uint8_t>(i >> 8)});
+    CanFrame f =
+        classic(0x555, {static_cast<std::uint8_t>(i & 0xFF), static_cast<std::uint8_t>(i >> 8)});
     ASSERT_EQ(tx.send(f, 1s).status, SendStatus::kOk) << i;
   }
   auto frames = receive_frames(rx, kCount);
   ASSERT_EQ(frames.size(), static_cast<std::size_t>(kCount));
   for (int i = 0; i < kCount; ++i)
-    EXPECT_EQ(frames[static_cast<std::size_t>(i)].data[0] | (frames[static_cast<std::size_t>(i)].data[1] << 8), i);
-  EXPECT_LT(rx.stats().reads, static_cast<std::uint64_t>(kCount)) << "recvmmsg returned one frame per call";
+    EXPECT_EQ(frames[static_cast<std::size_t>(i)].data[0] |
+                  (frames[static_cast<std::size_t>(i)].data[1] << 8),
+              i);
+  EXPECT_LT(rx.stats().reads, static_cast<std::uint64_t>(kCount))
+      << "recvmmsg returned one frame per call";
   EXPECT_EQ(rx.stats().kernel_drops, 0u);
 }
 
@@ -473,7 +488,9 @@ TEST(SocketCanVm, ReferenceModuleFramesDecodeAfterTheRealSocket) {
   for (const auto& f : frames) EXPECT_EQ(dec.decoder->decode(f, samples), FrameVerdict::kDecoded);
   ASSERT_EQ(samples.size(), 30u);
   for (const auto& s : samples) {
-    const Eigen::Vector3d& want = s.kind == SensorKind::kMag ? *v.mag : s.kind == SensorKind::kAccel ? *v.accel : *v.gyro;
+    const Eigen::Vector3d& want = s.kind == SensorKind::kMag     ? *v.mag
+                                  : s.kind == SensorKind::kAccel ? *v.accel
+                                                                 : *v.gyro;
     EXPECT_LT((s.value - want).norm(), 0.05) << to_string(s.kind);
     EXPECT_GT(s.stamp_ns, 0);
   }

@@ -6,31 +6,50 @@ namespace ecompass::transport {
 
 const char* to_string(BusEventKind k) {
   switch (k) {
-    case BusEventKind::kErrorWarning: return "error-warning";
-    case BusEventKind::kErrorPassive: return "error-passive";
-    case BusEventKind::kErrorActive: return "error-active";
-    case BusEventKind::kBusOff: return "bus-off";
-    case BusEventKind::kRestarted: return "restarted";
-    case BusEventKind::kControllerOverflow: return "controller-overflow";
-    case BusEventKind::kProtocolError: return "protocol-error";
-    case BusEventKind::kNoAck: return "no-ack";
-    case BusEventKind::kTransceiverError: return "transceiver-error";
-    case BusEventKind::kLostArbitration: return "lost-arbitration";
-    case BusEventKind::kTxTimeout: return "tx-timeout";
-    case BusEventKind::kInterfaceDown: return "interface-down";
-    case BusEventKind::kInterfaceUp: return "interface-up";
-    case BusEventKind::kKernelDrops: return "kernel-drops";
+    case BusEventKind::kErrorWarning:
+      return "error-warning";
+    case BusEventKind::kErrorPassive:
+      return "error-passive";
+    case BusEventKind::kErrorActive:
+      return "error-active";
+    case BusEventKind::kBusOff:
+      return "bus-off";
+    case BusEventKind::kRestarted:
+      return "restarted";
+    case BusEventKind::kControllerOverflow:
+      return "controller-overflow";
+    case BusEventKind::kProtocolError:
+      return "protocol-error";
+    case BusEventKind::kNoAck:
+      return "no-ack";
+    case BusEventKind::kTransceiverError:
+      return "transceiver-error";
+    case BusEventKind::kLostArbitration:
+      return "lost-arbitration";
+    case BusEventKind::kTxTimeout:
+      return "tx-timeout";
+    case BusEventKind::kInterfaceDown:
+      return "interface-down";
+    case BusEventKind::kInterfaceUp:
+      return "interface-up";
+    case BusEventKind::kKernelDrops:
+      return "kernel-drops";
   }
   return "?";
 }
 
 const char* to_string(BusState s) {
   switch (s) {
-    case BusState::kErrorActive: return "error-active";
-    case BusState::kErrorWarning: return "error-warning";
-    case BusState::kErrorPassive: return "error-passive";
-    case BusState::kBusOff: return "bus-off";
-    case BusState::kInterfaceDown: return "interface-down";
+    case BusState::kErrorActive:
+      return "error-active";
+    case BusState::kErrorWarning:
+      return "error-warning";
+    case BusState::kErrorPassive:
+      return "error-passive";
+    case BusState::kBusOff:
+      return "bus-off";
+    case BusState::kInterfaceDown:
+      return "interface-down";
   }
   return "?";
 }

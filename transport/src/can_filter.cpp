@@ -6,9 +6,9 @@
 namespace ecompass::transport {
 namespace {
 
-constexpr std::uint32_t kEffFlag = 0x80000000u;  // CAN_EFF_FLAG
-constexpr std::uint32_t kRtrFlag = 0x40000000u;  // CAN_RTR_FLAG
-constexpr std::uint32_t kErrFlag = 0x20000000u;  // CAN_ERR_FLAG
+constexpr std::uint32_t kEffFlag = 0x80000000u;    // CAN_EFF_FLAG
+constexpr std::uint32_t kRtrFlag = 0x40000000u;    // CAN_RTR_FLAG
+constexpr std::uint32_t kErrFlag = 0x20000000u;    // CAN_ERR_FLAG
 constexpr std::uint32_t kInvFilter = 0x20000000u;  // CAN_INV_FILTER (same bit, in can_id)
 constexpr std::uint32_t kSffMask = 0x7FFu;
 

@@ -65,18 +65,21 @@ std::string parse_stamp(std::string_view stamp, std::int64_t& stamp_ns) {
       if (c < '0' || c > '9') return false;
     return true;
   };
-  if (!digits_only(frac)) return "timestamp fraction '" + std::string(frac.substr(0, 40)) + "' is not a number";
+  if (!digits_only(frac))
+    return "timestamp fraction '" + std::string(frac.substr(0, 40)) + "' is not a number";
   if (frac.size() > 9) return "timestamp fraction has more than 9 digits";
   const std::string out_of_range = "timestamp " + std::string(stamp.substr(0, 40)) +
                                    " out of range (0 to " + std::to_string(kLatestStampSeconds) +
                                    " s, 1970-01-01 to 2100-01-01)";
   if (sec_text[0] == '-') return out_of_range;
-  if (!digits_only(sec_text)) return "timestamp seconds '" + std::string(sec_text.substr(0, 40)) + "' are not a number";
+  if (!digits_only(sec_text))
+    return "timestamp seconds '" + std::string(sec_text.substr(0, 40)) + "' are not a number";
   std::uint64_t sec = 0;
   const auto r = std::from_chars(sec_text.data(), sec_text.data() + sec_text.size(), sec);
   if (r.ec == std::errc::result_out_of_range) return out_of_range;
   std::int64_t frac_ns = 0;
-  for (std::size_t i = 0; i < 9; ++i) frac_ns = frac_ns * 10 + (i < frac.size() ? frac[i] - '0' : 0);
+  for (std::size_t i = 0; i < 9; ++i)
+    frac_ns = frac_ns * 10 + (i < frac.size() ? frac[i] - '0' : 0);
   if (sec > static_cast<std::uint64_t>(kLatestStampSeconds) ||
       (sec == static_cast<std::uint64_t>(kLatestStampSeconds) && frac_ns > 0))
     return out_of_range;
@@ -130,7 +133,8 @@ std::string parse_candump_frame(std::string_view text, CanFrame& frame) {
   std::string error;
   if (!rest.empty() && rest[0] == '#') {  // CAN FD
     if (frame.error) return "an error frame cannot be CAN FD";
-    if (rest.size() < 2 || hex_value(rest[1]) < 0) return "CAN FD frame needs a flags digit after ##";
+    if (rest.size() < 2 || hex_value(rest[1]) < 0)
+      return "CAN FD frame needs a flags digit after ##";
     const int flags = hex_value(rest[1]);
     frame.fd = true;
     frame.brs = (flags & 1) != 0;
@@ -260,7 +264,8 @@ CandumpReader::LineStatus CandumpReader::read_line() {
   std::streambuf* sb = in_->rdbuf();
   for (;;) {
     const int c = sb->sbumpc();
-    if (c == std::char_traits<char>::eof()) return buffer_.empty() ? LineStatus::kEnd : LineStatus::kLine;
+    if (c == std::char_traits<char>::eof())
+      return buffer_.empty() ? LineStatus::kEnd : LineStatus::kLine;
     if (c == '\n') return LineStatus::kLine;
     if (buffer_.size() >= kMaxLineBytes) return LineStatus::kTooLong;
     buffer_.push_back(static_cast<char>(c));
@@ -333,7 +338,8 @@ std::string CandumpReader::format_error(const CandumpLineError& e) const {
 }
 
 void CandumpWriter::write(const CanFrame& frame, std::string_view interface) {
-  if (std::string e = candump_interface_error(interface); !e.empty()) throw std::invalid_argument(e);
+  if (std::string e = candump_interface_error(interface); !e.empty())
+    throw std::invalid_argument(e);
   if (!is_valid_stamp(frame.stamp_ns))
     throw std::invalid_argument("stamp " + std::to_string(frame.stamp_ns) +
                                 " ns is outside 1970-01-01 .. 2100-01-01: not written to the log");
@@ -350,8 +356,8 @@ ReplayStats replay(CandumpReader& reader, const std::function<bool(const Candump
   while (reader.next(rec)) {
     if (options.paced) {
       if (!first_stamp) first_stamp = rec.frame.stamp_ns;
-      const auto offset = std::chrono::nanoseconds(
-          static_cast<std::int64_t>(static_cast<double>(rec.frame.stamp_ns - *first_stamp) / speed));
+      const auto offset = std::chrono::nanoseconds(static_cast<std::int64_t>(
+          static_cast<double>(rec.frame.stamp_ns - *first_stamp) / speed));
       if (offset.count() > 0) std::this_thread::sleep_until(start + offset);
     }
     ++stats.records;

@@ -5,8 +5,8 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
-#include <cstring>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <limits>
 #include <set>
@@ -20,7 +20,9 @@ namespace {
 
 // Big-endian linear index of a Motorola signal's most significant bit: index q is bit 7 - q % 8 of
 // byte q / 8, so consecutive indices walk the frame in network order.
-unsigned motorola_msb_index(unsigned start_bit) { return (start_bit / 8) * 8 + (7 - start_bit % 8); }
+unsigned motorola_msb_index(unsigned start_bit) {
+  return (start_bit / 8) * 8 + (7 - start_bit % 8);
+}
 
 std::uint64_t field_mask(unsigned length) {
   return length >= 64 ? ~std::uint64_t{0} : ((std::uint64_t{1} << length) - 1);
@@ -139,7 +141,8 @@ std::uint64_t physical_to_raw(const DbcSignal& s, double value) {
   return static_cast<std::uint64_t>(r);
 }
 
-std::optional<double> decode_signal(const DbcSignal& s, const std::uint8_t* data, std::size_t size) {
+std::optional<double> decode_signal(const DbcSignal& s, const std::uint8_t* data,
+                                    std::size_t size) {
   if (size <= s.last_byte()) return std::nullopt;
   return raw_to_physical(s, extract_raw(s, data));
 }
@@ -221,7 +224,9 @@ struct StatementError {
 // Whether `c` is one of the characters of `set`. Unlike std::strchr, a NUL byte in the text is
 // never "in" the set (strchr finds the terminator: a NUL in a receiver list looped forever, found
 // by fuzz_dbc).
-bool is_one_of(char c, const char* set) { return c != '\0' && std::strchr(set, c) != nullptr; }
+bool is_one_of(char c, const char* set) {
+  return c != '\0' && std::strchr(set, c) != nullptr;
+}
 
 // A cursor over one statement's text.
 class Cursor {
@@ -271,8 +276,8 @@ class Cursor {
   double number(const char* what) {
     skip_ws();
     std::size_t b = pos_;
-    while (pos_ < s_.size() && (std::isdigit(static_cast<unsigned char>(s_[pos_])) ||
-                                is_one_of(s_[pos_], "+-.eE")))
+    while (pos_ < s_.size() &&
+           (std::isdigit(static_cast<unsigned char>(s_[pos_])) || is_one_of(s_[pos_], "+-.eE")))
       ++pos_;
     double v = 0;
     const char* first = s_.data() + b;
@@ -308,7 +313,8 @@ class Cursor {
   }
   std::string quoted(const char* what) {
     skip_ws();
-    if (pos_ >= s_.size() || s_[pos_] != '"') fail(std::string("expected a quoted ") + what + near());
+    if (pos_ >= s_.size() || s_[pos_] != '"')
+      fail(std::string("expected a quoted ") + what + near());
     ++pos_;
     std::string out;
     while (pos_ < s_.size() && s_[pos_] != '"') {
@@ -333,12 +339,13 @@ class Cursor {
 
 bool is_terminated_keyword(std::string_view kw) {
   static const std::set<std::string_view> k{
-      "CM_",         "VAL_",        "VAL_TABLE_",     "BA_DEF_",      "BA_",
-      "BA_DEF_DEF_", "BA_DEF_SGTYPE_", "BA_SGTYPE_",  "SIG_VALTYPE_", "BO_TX_BU_",
-      "SIG_GROUP_",  "EV_",         "ENVVAR_DATA_",   "SGTYPE_",      "SGTYPE_VAL_",
-      "SIG_TYPE_REF_", "BA_DEF_REL_", "BA_REL_",      "BA_DEF_DEF_REL_", "BU_SG_REL_",
-      "BU_EV_REL_",  "BU_BO_REL_",  "SG_MUL_VAL_",    "CAT_DEF_",     "CAT_",
-      "FILTER",      "SIG_GROUP_"};
+      "CM_",          "VAL_",        "VAL_TABLE_",      "BA_DEF_",
+      "BA_",          "BA_DEF_DEF_", "BA_DEF_SGTYPE_",  "BA_SGTYPE_",
+      "SIG_VALTYPE_", "BO_TX_BU_",   "SIG_GROUP_",      "EV_",
+      "ENVVAR_DATA_", "SGTYPE_",     "SGTYPE_VAL_",     "SIG_TYPE_REF_",
+      "BA_DEF_REL_",  "BA_REL_",     "BA_DEF_DEF_REL_", "BU_SG_REL_",
+      "BU_EV_REL_",   "BU_BO_REL_",  "SG_MUL_VAL_",     "CAT_DEF_",
+      "CAT_",         "FILTER",      "SIG_GROUP_"};
   return k.count(kw) != 0;
 }
 
@@ -351,8 +358,8 @@ bool starts_statement(std::string_view kw) {
 bool looks_like_keyword(std::string_view w) {
   if (w.empty() || !std::isupper(static_cast<unsigned char>(w[0]))) return false;
   for (char c : w)
-    if (!(std::isupper(static_cast<unsigned char>(c)) || std::isdigit(static_cast<unsigned char>(c)) ||
-          c == '_'))
+    if (!(std::isupper(static_cast<unsigned char>(c)) ||
+          std::isdigit(static_cast<unsigned char>(c)) || c == '_'))
       return false;
   return true;
 }
@@ -438,7 +445,8 @@ void parse_signal(Cursor& c, DbcSignal& s) {
     if (!r.empty()) s.receivers.push_back(r);
     c.accept(',');
   }
-  if (length < 1 || length > 64) c.fail("signal length " + std::to_string(length) + " not in 1..64");
+  if (length < 1 || length > 64)
+    c.fail("signal length " + std::to_string(length) + " not in 1..64");
   if (start > 511) c.fail("start bit " + std::to_string(start) + " beyond 64 bytes");
   if (s.factor == 0.0 || !std::isfinite(s.factor)) c.fail("factor must be finite and non-zero");
   s.start_bit = static_cast<unsigned>(start);
@@ -472,13 +480,15 @@ std::string nth_word(std::string_view body, int n) {
 }
 
 // The physical value of the raw extreme `raw` is finite.
-bool finite_physical(const DbcSignal& s, double raw) { return std::isfinite(raw * s.factor + s.offset); }
+bool finite_physical(const DbcSignal& s, double raw) {
+  return std::isfinite(raw * s.factor + s.offset);
+}
 
 // Why the signal cannot be decoded correctly on its own (empty when it can).
 std::string signal_problem(const DbcSignal& s, const DbcMessage& m) {
-  if (s.byte_order == ByteOrder::kIntel ? s.start_bit + s.length > 8 * m.size
-                                        : s.last_byte() >= m.size ||
-                                              motorola_msb_index(s.start_bit) + s.length > 8 * m.size)
+  if (s.byte_order == ByteOrder::kIntel
+          ? s.start_bit + s.length > 8 * m.size
+          : s.last_byte() >= m.size || motorola_msb_index(s.start_bit) + s.length > 8 * m.size)
     return "signal " + s.name + " (start " + std::to_string(s.start_bit) + ", length " +
            std::to_string(s.length) + ") does not fit in " + std::to_string(m.size) +
            " bytes of message " + m.name;
@@ -521,9 +531,9 @@ std::vector<unsigned> signal_bits(const DbcSignal& s) {
 // in different multiplexed groups). Returns (later, earlier) index pairs.
 std::vector<std::pair<std::size_t, std::size_t>> overlapping_signals(const DbcMessage& m) {
   constexpr int kFree = -1;
-  std::vector<int> always(512, kFree);                 // owner of each bit among unmultiplexed
-  std::vector<int> any_group(512, kFree);              // some multiplexed owner of each bit
-  std::map<std::uint64_t, std::vector<int>> groups;   // owners per multiplexor value
+  std::vector<int> always(512, kFree);               // owner of each bit among unmultiplexed
+  std::vector<int> any_group(512, kFree);            // some multiplexed owner of each bit
+  std::map<std::uint64_t, std::vector<int>> groups;  // owners per multiplexor value
   std::vector<std::pair<std::size_t, std::size_t>> found;
   for (std::size_t i = 0; i < m.signals.size(); ++i) {
     const DbcSignal& s = m.signals[i];
@@ -537,9 +547,12 @@ std::vector<std::pair<std::size_t, std::size_t>> overlapping_signals(const DbcMe
     int clash = kFree;
     for (unsigned b : bits) {
       if (b >= 512) continue;
-      if (always[b] != kFree) clash = always[b];
-      else if (group && (*group)[b] != kFree) clash = (*group)[b];
-      else if (!group && any_group[b] != kFree) clash = any_group[b];
+      if (always[b] != kFree)
+        clash = always[b];
+      else if (group && (*group)[b] != kFree)
+        clash = (*group)[b];
+      else if (!group && any_group[b] != kFree)
+        clash = any_group[b];
       if (clash != kFree) break;
     }
     if (clash != kFree) {
@@ -821,8 +834,8 @@ class DbcParser {
   // Vector's VFrameFormat enum when the file has no BA_DEF_ of it.
   static const std::vector<std::string>& standard_frame_format_names() {
     static const std::vector<std::string> names = {
-        "StandardCAN", "ExtendedCAN", "reserved", "reserved", "reserved", "reserved",
-        "reserved",    "reserved",    "reserved", "reserved", "reserved", "reserved",
+        "StandardCAN", "ExtendedCAN", "reserved",       "reserved",      "reserved", "reserved",
+        "reserved",    "reserved",    "reserved",       "reserved",      "reserved", "reserved",
         "reserved",    "reserved",    "StandardCAN_FD", "ExtendedCAN_FD"};
     return names;
   }
@@ -831,7 +844,8 @@ class DbcParser {
   }
 
   void apply_frame_formats() {
-    const auto& names = frame_format_names_.empty() ? standard_frame_format_names() : frame_format_names_;
+    const auto& names =
+        frame_format_names_.empty() ? standard_frame_format_names() : frame_format_names_;
     const bool default_fd = is_fd_format(frame_format_default_);
     for (auto& m : db_.messages) m.fd = default_fd || m.size > 8;
     for (const auto& [raw_id, f] : frame_formats_) {
@@ -859,7 +873,8 @@ class DbcParser {
     kept.reserve(db_.messages.size());
     for (auto& m : db_.messages) {
       if (!ids.insert({m.id, m.extended}).second) {
-        problem(m.line, "BO_", m.name, {}, "duplicate message id " + std::to_string(m.id) + " (" + m.name + ")");
+        problem(m.line, "BO_", m.name, {},
+                "duplicate message id " + std::to_string(m.id) + " (" + m.name + ")");
         continue;
       }
       validate_signals(m);
@@ -874,10 +889,12 @@ class DbcParser {
     for (std::size_t k = 0; k < m.signals.size(); ++k) {
       const DbcSignal& s = m.signals[k];
       std::string why;
-      if (!names.insert(s.name).second) why = "duplicate signal " + s.name + " in message " + m.name;
+      if (!names.insert(s.name).second)
+        why = "duplicate signal " + s.name + " in message " + m.name;
       if (why.empty()) why = signal_problem(s, m);
       if (why.empty() && s.multiplex_value && !m.multiplexor())
-        why = "multiplexed signal " + s.name + " but message " + m.name + " has no multiplexor (M) signal";
+        why = "multiplexed signal " + s.name + " but message " + m.name +
+              " has no multiplexor (M) signal";
       if (!why.empty()) {
         problem(s.line, "SG_", m.name, {s.name}, why);
         drop[k] = true;
@@ -887,7 +904,8 @@ class DbcParser {
     int multiplexors = 0;
     for (const auto& s : m.signals) multiplexors += s.is_multiplexor ? 1 : 0;
     if (multiplexors > 1) {
-      problem(m.line, "BO_", m.name, {}, "message " + m.name + " has more than one multiplexor signal");
+      problem(m.line, "BO_", m.name, {},
+              "message " + m.name + " has more than one multiplexor signal");
       m.signals.clear();  // tolerant: no signal of it can be trusted; the mapping check refuses it
       return;
     }
@@ -909,8 +927,8 @@ class DbcParser {
     m.signals = std::move(kept);
   }
 
-  void problem(int line, const char* keyword, const std::string& message, std::vector<std::string> signals,
-               const std::string& why) {
+  void problem(int line, const char* keyword, const std::string& message,
+               std::vector<std::string> signals, const std::string& why) {
     if (strict_) throw ParseError{line, why};
     db_.skipped.push_back({line, keyword, message, std::move(signals), why});
   }
@@ -973,14 +991,16 @@ std::string DbcDatabase::describe(const DbcSkippedStatement& s) const {
 
 std::vector<std::string> DbcDatabase::skipped_warnings(std::size_t max_listed) const {
   std::vector<std::string> out;
-  for (std::size_t k = 0; k < skipped.size() && k < max_listed; ++k) out.push_back(describe(skipped[k]));
+  for (std::size_t k = 0; k < skipped.size() && k < max_listed; ++k)
+    out.push_back(describe(skipped[k]));
   if (!skipped.empty())
     out.push_back(source + ": " + std::to_string(skipped.size()) +
                   " malformed statement(s) skipped in all (--strict-dbc refuses the file instead)");
   return out;
 }
 
-DbcParseResult parse_dbc(std::string_view text, const std::string& source, const DbcParseOptions& options) {
+DbcParseResult parse_dbc(std::string_view text, const std::string& source,
+                         const DbcParseOptions& options) {
   DbcParseResult result;
   try {
     DbcParser parser(text, options.strict);

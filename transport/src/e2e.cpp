@@ -17,7 +17,9 @@ constexpr std::array<std::uint8_t, 256> make_table() {
 }
 constexpr std::array<std::uint8_t, 256> kTable = make_table();
 
-inline std::uint8_t step(std::uint8_t crc, std::uint8_t byte) { return kTable[crc ^ byte]; }
+inline std::uint8_t step(std::uint8_t crc, std::uint8_t byte) {
+  return kTable[crc ^ byte];
+}
 
 }  // namespace
 
@@ -44,8 +46,8 @@ CounterCheck AliveCounterChecker::check(std::uint64_t counter, std::int64_t stam
   const bool gap = has_last_ && params_.resync_gap_ns > 0 &&
                    (stamp_ns - last_stamp_ns_ > params_.resync_gap_ns ||
                     stamp_ns < last_stamp_ns_ - params_.resync_gap_ns);
-  const bool resync = params_.resync_after_rejects > 0 &&
-                      rejects_in_row_ >= params_.resync_after_rejects;
+  const bool resync =
+      params_.resync_after_rejects > 0 && rejects_in_row_ >= params_.resync_after_rejects;
   if (!has_last_ || gap || resync) {
     result.verdict = CounterVerdict::kInitial;
   } else {

@@ -5,8 +5,8 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
-#include <initializer_list>
 #include <fstream>
+#include <initializer_list>
 #include <sstream>
 #include <stdexcept>
 
@@ -14,9 +14,12 @@ namespace ecompass::transport {
 
 const char* to_string(SensorKind kind) {
   switch (kind) {
-    case SensorKind::kMag: return "mag";
-    case SensorKind::kAccel: return "accel";
-    case SensorKind::kGyro: return "gyro";
+    case SensorKind::kMag:
+      return "mag";
+    case SensorKind::kAccel:
+      return "accel";
+    case SensorKind::kGyro:
+      return "gyro";
   }
   return "?";
 }
@@ -38,7 +41,7 @@ std::optional<double> unit_scale_to_si(SensorKind kind, std::string_view u) {
       if (u == "mT") return 1e3;
       if (u == "T") return 1e6;
       if (u == "G" || u == "gauss" || u == "Gs") return 100.0;  // 1 G = 1e-4 T
-      if (u == "mG" || u == "mGs") return 0.1;                 // milligauss
+      if (u == "mG" || u == "mGs") return 0.1;                  // milligauss
       return std::nullopt;
     case SensorKind::kAccel:
       if (u == "m/s^2" || u == "m/s2" || u == "m/s²") return 1.0;
@@ -99,7 +102,8 @@ T as(const YAML::Node& n, const std::string& where) {
 }
 
 // An unknown key is an error naming it: a typo such as `scale:` must not be ignored.
-void check_keys(const YAML::Node& n, std::initializer_list<const char*> known, const std::string& where) {
+void check_keys(const YAML::Node& n, std::initializer_list<const char*> known,
+                const std::string& where) {
   for (auto it = n.begin(); it != n.end(); ++it) {
     const std::string key = it->first.IsScalar() ? it->first.Scalar() : std::string("(not a name)");
     bool ok = false;
@@ -108,7 +112,9 @@ void check_keys(const YAML::Node& n, std::initializer_list<const char*> known, c
       ok = ok || key == k;
       list += (list.empty() ? "" : ", ") + std::string(k);
     }
-    if (!ok) fail(where.empty() ? key : where + "." + key, "unknown key (known here: " + list + ")" + mark(it->first));
+    if (!ok)
+      fail(where.empty() ? key : where + "." + key,
+           "unknown key (known here: " + list + ")" + mark(it->first));
   }
 }
 
@@ -132,7 +138,8 @@ Eigen::Matrix3d parse_mounting(const YAML::Node& n, const std::string& where) {
   Eigen::Matrix3d m;
   if (n["matrix"]) {
     const auto& rows = n["matrix"];
-    if (!rows.IsSequence() || rows.size() != 3) fail(where + ".matrix", "must be 3 rows" + mark(rows));
+    if (!rows.IsSequence() || rows.size() != 3)
+      fail(where + ".matrix", "must be 3 rows" + mark(rows));
     for (int r = 0; r < 3; ++r) {
       const auto& row = rows[static_cast<std::size_t>(r)];
       if (!row.IsSequence() || row.size() != 3)
@@ -142,13 +149,16 @@ Eigen::Matrix3d parse_mounting(const YAML::Node& n, const std::string& where) {
     }
   } else if (n["rpy_deg"]) {
     const auto& v = n["rpy_deg"];
-    if (!v.IsSequence() || v.size() != 3) fail(where + ".rpy_deg", "must be [roll, pitch, yaw]" + mark(v));
-    m = rotation_from_rpy_deg(finite_number(v[0], where + ".rpy_deg"), finite_number(v[1], where + ".rpy_deg"),
+    if (!v.IsSequence() || v.size() != 3)
+      fail(where + ".rpy_deg", "must be [roll, pitch, yaw]" + mark(v));
+    m = rotation_from_rpy_deg(finite_number(v[0], where + ".rpy_deg"),
+                              finite_number(v[1], where + ".rpy_deg"),
                               finite_number(v[2], where + ".rpy_deg"));
   } else {
     fail(where, "needs `matrix` or `rpy_deg`" + mark(n));
   }
-  if (!m.allFinite() || (m * m.transpose() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-6 ||
+  if (!m.allFinite() ||
+      (m * m.transpose() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-6 ||
       std::abs(m.determinant() - 1.0) > 1e-6)
     fail(where, "is not a rotation (orthonormal with determinant +1)" + mark(n));
   return m;
@@ -164,12 +174,14 @@ CounterMapping parse_counter(const YAML::Node& c, const std::string& w) {
   check_keys(c, {"signal", "resync_after_rejects", "resync_gap_s"}, w);
   cm.signal = as<std::string>(c["signal"], w + ".signal");
   if (c["resync_after_rejects"])
-    cm.resync_after_rejects = unsigned_number(c["resync_after_rejects"], w + ".resync_after_rejects");
+    cm.resync_after_rejects =
+        unsigned_number(c["resync_after_rejects"], w + ".resync_after_rejects");
   if (c["resync_gap_s"]) {
     cm.resync_gap_s = finite_number(c["resync_gap_s"], w + ".resync_gap_s");
     if (cm.resync_gap_s < 0 || cm.resync_gap_s > kMaxResyncGapS)
-      fail(w + ".resync_gap_s", "must be 0 (never) to " + std::to_string(static_cast<int>(kMaxResyncGapS)) +
-                                    " s" + mark(c["resync_gap_s"]));
+      fail(w + ".resync_gap_s", "must be 0 (never) to " +
+                                    std::to_string(static_cast<int>(kMaxResyncGapS)) + " s" +
+                                    mark(c["resync_gap_s"]));
   }
   return cm;
 }
@@ -181,7 +193,8 @@ CrcMapping parse_crc(const YAML::Node& c, const std::string& w) {
   cm.signal = as<std::string>(c["signal"], w + ".signal");
   if (c["algorithm"]) {
     const auto a = as<std::string>(c["algorithm"], w + ".algorithm");
-    if (a != "crc8_sae_j1850") fail(w + ".algorithm", "unknown algorithm '" + a + "' (known: crc8_sae_j1850)");
+    if (a != "crc8_sae_j1850")
+      fail(w + ".algorithm", "unknown algorithm '" + a + "' (known: crc8_sae_j1850)");
   }
   if (c["data_id"]) {
     const auto id = unsigned_number(c["data_id"], w + ".data_id");
@@ -235,7 +248,8 @@ MessageMapping parse_message(const YAML::Node& mn, const std::string& w, std::ui
     mm.sensors.push_back(parse_sensor(sensors[j], ws, sensor_id, mounting));
     for (const auto& a : mm.sensors.back().axes) {
       if (std::find(axes_used.begin(), axes_used.end(), a) != axes_used.end())
-        fail(ws + ".axes", "signal " + a + " is used twice in this message" + mark(sensors[j]["axes"]));
+        fail(ws + ".axes",
+             "signal " + a + " is used twice in this message" + mark(sensors[j]["axes"]));
       axes_used.push_back(a);
     }
   }
@@ -246,30 +260,37 @@ void parse_messages(const YAML::Node& msgs, const std::string& where, std::uint3
                     const Eigen::Matrix3d& mounting, std::vector<MessageMapping>& out) {
   if (!msgs || !msgs.IsSequence() || msgs.size() == 0) fail(where, "must be a non-empty list");
   for (std::size_t i = 0; i < msgs.size(); ++i)
-    out.push_back(parse_message(msgs[i], where + "[" + std::to_string(i) + "]", sensor_id, mounting));
+    out.push_back(
+        parse_message(msgs[i], where + "[" + std::to_string(i) + "]", sensor_id, mounting));
 }
 
 // modules: [{sensor_id: N, name: S, mounting: ..., messages: [...]}, ...]
 void parse_modules(const YAML::Node& mods, Mapping& mapping, std::vector<std::string>& names) {
-  if (!mods.IsSequence() || mods.size() == 0) fail("modules", "must be a non-empty list" + mark(mods));
+  if (!mods.IsSequence() || mods.size() == 0)
+    fail("modules", "must be a non-empty list" + mark(mods));
   for (std::size_t k = 0; k < mods.size(); ++k) {
     const auto& mod = mods[k];
     const std::string w = "modules[" + std::to_string(k) + "]";
     if (!mod.IsMap()) fail(w, "must be a map" + mark(mod));
     check_keys(mod, {"sensor_id", "name", "mounting", "messages"}, w);
-    if (!mod["sensor_id"]) fail(w + ".sensor_id", "missing (each module needs its own)" + mark(mod));
+    if (!mod["sensor_id"])
+      fail(w + ".sensor_id", "missing (each module needs its own)" + mark(mod));
     const std::uint32_t id = unsigned_number(mod["sensor_id"], w + ".sensor_id");
-    const std::string name = mod["name"] ? as<std::string>(mod["name"], w + ".name") : std::string();
+    const std::string name =
+        mod["name"] ? as<std::string>(mod["name"], w + ".name") : std::string();
     if (mod["name"] && name.empty()) fail(w + ".name", "must not be empty" + mark(mod["name"]));
     for (std::size_t j = 0; j < mapping.modules.size(); ++j) {
       if (mapping.modules[j].sensor_id == id)
-        fail(w + ".sensor_id", std::to_string(id) + " is also modules[" + std::to_string(j) + "]'s" + mark(mod));
+        fail(w + ".sensor_id",
+             std::to_string(id) + " is also modules[" + std::to_string(j) + "]'s" + mark(mod));
       if (!name.empty() && mapping.modules[j].name == name)
-        fail(w + ".name", "'" + name + "' is also modules[" + std::to_string(j) + "]'s" + mark(mod));
+        fail(w + ".name",
+             "'" + name + "' is also modules[" + std::to_string(j) + "]'s" + mark(mod));
     }
     mapping.modules.push_back({id, name});
     names.push_back(name);
-    const Eigen::Matrix3d mounting = mod["mounting"] ? parse_mounting(mod["mounting"], w + ".mounting") : mapping.mounting;
+    const Eigen::Matrix3d mounting =
+        mod["mounting"] ? parse_mounting(mod["mounting"], w + ".mounting") : mapping.mounting;
     parse_messages(mod["messages"], w + ".messages", id, mounting, mapping.messages);
   }
 }
@@ -281,8 +302,9 @@ void check_streams(const Mapping& mapping) {
     for (const auto& sm : mm.sensors) {
       const std::pair<std::uint32_t, SensorKind> key{sm.sensor_id, sm.kind};
       if (std::find(seen.begin(), seen.end(), key) != seen.end())
-        fail("messages", "sensor_id " + std::to_string(sm.sensor_id) + " has two " + to_string(sm.kind) +
-                             " sensors (the second in message " + mm.message + ")");
+        fail("messages", "sensor_id " + std::to_string(sm.sensor_id) + " has two " +
+                             to_string(sm.kind) + " sensors (the second in message " + mm.message +
+                             ")");
       seen.push_back(key);
     }
 }
@@ -296,10 +318,12 @@ Mapping parse_root(const YAML::Node& root) {
   std::vector<std::string> names;
   if (root["modules"]) {
     if (root["messages"] || root["sensor_id"])
-      fail("modules", "give `modules` (several modules) or top-level `sensor_id`/`messages` (one), not both");
+      fail("modules",
+           "give `modules` (several modules) or top-level `sensor_id`/`messages` (one), not both");
     parse_modules(root["modules"], mapping, names);
   } else {
-    parse_messages(root["messages"], "messages", mapping.sensor_id, mapping.mounting, mapping.messages);
+    parse_messages(root["messages"], "messages", mapping.sensor_id, mapping.mounting,
+                   mapping.messages);
     mapping.modules.push_back({mapping.sensor_id, {}});
   }
   // Per-sensor sensor_id overrides of a one-module mapping: each id is a module of its own.
@@ -362,8 +386,9 @@ MappingLoadResult parse_mapping(std::string_view yaml, const std::string& source
   MappingLoadResult result;
   try {
     if (const int line = line_exceeding_depth(yaml, kMaxMappingDepth))
-      fail("(document)", "nested deeper than " + std::to_string(kMaxMappingDepth) + " levels at line " +
-                             std::to_string(line) + " (a mapping needs about 8)");
+      fail("(document)", "nested deeper than " + std::to_string(kMaxMappingDepth) +
+                             " levels at line " + std::to_string(line) +
+                             " (a mapping needs about 8)");
     const YAML::Node root = YAML::Load(std::string(yaml));
     result.mapping = parse_root(root);
   } catch (const MappingError& e) {

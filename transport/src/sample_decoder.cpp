@@ -8,14 +8,22 @@ namespace ecompass::transport {
 
 const char* to_string(FrameVerdict v) {
   switch (v) {
-    case FrameVerdict::kDecoded: return "decoded";
-    case FrameVerdict::kUnknownId: return "unknown id";
-    case FrameVerdict::kNonData: return "remote or error frame";
-    case FrameVerdict::kDlcTooShort: return "DLC too short";
-    case FrameVerdict::kCrcError: return "CRC error";
-    case FrameVerdict::kCounterRepeated: return "counter repeated";
-    case FrameVerdict::kCounterStale: return "counter stale";
-    case FrameVerdict::kNonFinite: return "no finite sample";
+    case FrameVerdict::kDecoded:
+      return "decoded";
+    case FrameVerdict::kUnknownId:
+      return "unknown id";
+    case FrameVerdict::kNonData:
+      return "remote or error frame";
+    case FrameVerdict::kDlcTooShort:
+      return "DLC too short";
+    case FrameVerdict::kCrcError:
+      return "CRC error";
+    case FrameVerdict::kCounterRepeated:
+      return "counter repeated";
+    case FrameVerdict::kCounterStale:
+      return "counter stale";
+    case FrameVerdict::kNonFinite:
+      return "no finite sample";
   }
   return "?";
 }
@@ -68,7 +76,8 @@ std::vector<std::string> used_signals(const MessageMapping& mm) {
 
 // A statement a tolerant DBC load skipped that the mapped message depends on: the message itself
 // (or its whole definition in doubt) or a signal it uses. Returns the error or empty.
-std::string skipped_dependency(const DbcDatabase& dbc, const MessageMapping& mm, const std::string& where) {
+std::string skipped_dependency(const DbcDatabase& dbc, const MessageMapping& mm,
+                               const std::string& where) {
   const auto used = used_signals(mm);
   for (const auto& sk : dbc.skipped) {
     if (sk.message != mm.message) continue;
@@ -90,8 +99,7 @@ std::string compile(const DbcDatabase& dbc, const Mapping& mapping,
     const DbcMessage* m = dbc.find_message(mm.message);
     if (!m) return w + ": no message of that name in the DBC";
     for (const auto& other : out)
-      if (other.id == m->id && other.extended == m->extended)
-        return w + ": message mapped twice";
+      if (other.id == m->id && other.extended == m->extended) return w + ": message mapped twice";
     detail::CompiledMessage cm;
     cm.name = m->name;
     cm.id = m->id;
@@ -152,7 +160,8 @@ std::string compile(const DbcDatabase& dbc, const Mapping& mapping,
       used.push_back(s->name);
     }
     for (std::size_t k = 0; k < used.size(); ++k)
-      if (std::find(used.begin() + static_cast<std::ptrdiff_t>(k) + 1, used.end(), used[k]) != used.end())
+      if (std::find(used.begin() + static_cast<std::ptrdiff_t>(k) + 1, used.end(), used[k]) !=
+          used.end())
         return w + ": signal '" + used[k] + "' has two roles (axis, counter, CRC)";
     for (const auto& s : m->signals)
       if (std::find(used.begin(), used.end(), s.name) == used.end()) cm.other_signals.push_back(s);

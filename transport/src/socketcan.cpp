@@ -130,26 +130,36 @@ std::string apply_filters(int fd, const CanFilterSet& filters, std::uint32_t err
   return {};
 }
 
-bool is_interface_gone(int e) { return e == ENETDOWN || e == ENODEV || e == ENXIO || e == ENETUNREACH; }
+bool is_interface_gone(int e) {
+  return e == ENETDOWN || e == ENODEV || e == ENXIO || e == ENETUNREACH;
+}
 
 }  // namespace socketcan
 
 const char* to_string(ReceiveStatus s) {
   switch (s) {
-    case ReceiveStatus::kOk: return "ok";
-    case ReceiveStatus::kTimeout: return "timeout";
-    case ReceiveStatus::kInterfaceDown: return "interface down";
-    case ReceiveStatus::kError: return "error";
+    case ReceiveStatus::kOk:
+      return "ok";
+    case ReceiveStatus::kTimeout:
+      return "timeout";
+    case ReceiveStatus::kInterfaceDown:
+      return "interface down";
+    case ReceiveStatus::kError:
+      return "error";
   }
   return "?";
 }
 
 const char* to_string(SendStatus s) {
   switch (s) {
-    case SendStatus::kOk: return "ok";
-    case SendStatus::kTimeout: return "timeout";
-    case SendStatus::kInterfaceDown: return "interface down";
-    case SendStatus::kError: return "error";
+    case SendStatus::kOk:
+      return "ok";
+    case SendStatus::kTimeout:
+      return "timeout";
+    case SendStatus::kInterfaceDown:
+      return "interface down";
+    case SendStatus::kError:
+      return "error";
   }
   return "?";
 }
@@ -192,8 +202,8 @@ std::string open_receive_socket(const ReceiverOptions& o, FileDescriptor& out, b
                           error_code);
       !e.empty())
     return e;
-  if (auto e = set_option(fd.get(), SOL_SOCKET, SO_RXQ_OVFL, &on, sizeof on, "SO_RXQ_OVFL",
-                          error_code);
+  if (auto e =
+          set_option(fd.get(), SOL_SOCKET, SO_RXQ_OVFL, &on, sizeof on, "SO_RXQ_OVFL", error_code);
       !e.empty())
     return e;
   if (o.receive_buffer_bytes > 0) {
@@ -253,7 +263,8 @@ struct SocketCanReceiver::Impl {
     FileDescriptor probe;
     if (!socketcan::open_raw(probe).empty()) return false;
     bool up = false;
-    if (!socketcan::interface_is_up(probe.get(), options.interface, up).empty() || !up) return false;
+    if (!socketcan::interface_is_up(probe.get(), options.interface, up).empty() || !up)
+      return false;
     FileDescriptor fresh;
     bool capable = false;
     if (!open_receive_socket(options, fresh, capable, nullptr).empty()) return false;
@@ -277,7 +288,8 @@ struct SocketCanReceiver::Impl {
       msgs[i].msg_hdr.msg_control = control.data() + i * control_size;
       msgs[i].msg_hdr.msg_controllen = control_size;
     }
-    const int got = ::recvmmsg(fd.get(), msgs.data(), static_cast<unsigned>(n), MSG_DONTWAIT, nullptr);
+    const int got =
+        ::recvmmsg(fd.get(), msgs.data(), static_cast<unsigned>(n), MSG_DONTWAIT, nullptr);
     if (got < 0) return -errno;
     if (got > 0) ++stats.reads;
     int produced = 0;
@@ -287,7 +299,8 @@ struct SocketCanReceiver::Impl {
       if (m.msg_len != CAN_MTU && m.msg_len != CANFD_MTU) continue;  // not a CAN frame
       CanFrame f;
       f.stamp_ns = 0;
-      for (cmsghdr* c = CMSG_FIRSTHDR(&m.msg_hdr); c; c = CMSG_NXTHDR(const_cast<msghdr*>(&m.msg_hdr), c)) {
+      for (cmsghdr* c = CMSG_FIRSTHDR(&m.msg_hdr); c;
+           c = CMSG_NXTHDR(const_cast<msghdr*>(&m.msg_hdr), c)) {
         if (c->cmsg_level != SOL_SOCKET) continue;
         if (c->cmsg_type == SO_TIMESTAMPNS) {
           timespec ts;
@@ -380,8 +393,10 @@ ReceiveResult SocketCanReceiver::receive(std::vector<CanFrame>& frames,
       }
       if (!d.try_reconnect(events)) {
         const auto now = std::chrono::steady_clock::now();
-        if (now >= deadline || events.size() > events_before) return finish(ReceiveStatus::kInterfaceDown);
-        std::this_thread::sleep_for(std::min<std::chrono::nanoseconds>(d.options.reconnect_poll, deadline - now));
+        if (now >= deadline || events.size() > events_before)
+          return finish(ReceiveStatus::kInterfaceDown);
+        std::this_thread::sleep_for(
+            std::min<std::chrono::nanoseconds>(d.options.reconnect_poll, deadline - now));
         continue;
       }
       return finish(ReceiveStatus::kOk);  // the kInterfaceUp event, at once
@@ -390,7 +405,8 @@ ReceiveResult SocketCanReceiver::receive(std::vector<CanFrame>& frames,
     const auto left = deadline > now ? deadline - now : std::chrono::nanoseconds(0);
     pollfd p{d.fd.get(), POLLIN, 0};
     const auto left_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(left).count();
-    timespec ts{static_cast<time_t>(left_ns / 1'000'000'000), static_cast<long>(left_ns % 1'000'000'000)};
+    timespec ts{static_cast<time_t>(left_ns / 1'000'000'000),
+                static_cast<long>(left_ns % 1'000'000'000)};
     const int pr = ::ppoll(&p, 1, &ts, nullptr);
     if (pr < 0) {
       if (errno == EINTR) continue;
@@ -428,12 +444,24 @@ ReceiveResult SocketCanReceiver::receive(std::vector<CanFrame>& frames,
   }
 }
 
-ReceiverStats SocketCanReceiver::stats() const { return impl_->stats; }
-BusState SocketCanReceiver::bus_state() const { return impl_->tracker.state(); }
-bool SocketCanReceiver::connected() const { return impl_->fd.valid(); }
-bool SocketCanReceiver::fd_capable() const { return impl_->fd_capable; }
-int SocketCanReceiver::native_handle() const { return impl_->fd.get(); }
-const ReceiverOptions& SocketCanReceiver::options() const { return impl_->options; }
+ReceiverStats SocketCanReceiver::stats() const {
+  return impl_->stats;
+}
+BusState SocketCanReceiver::bus_state() const {
+  return impl_->tracker.state();
+}
+bool SocketCanReceiver::connected() const {
+  return impl_->fd.valid();
+}
+bool SocketCanReceiver::fd_capable() const {
+  return impl_->fd_capable;
+}
+int SocketCanReceiver::native_handle() const {
+  return impl_->fd.get();
+}
+const ReceiverOptions& SocketCanReceiver::options() const {
+  return impl_->options;
+}
 
 // ---- sender -------------------------------------------------------------------------------------
 namespace {
@@ -589,7 +617,11 @@ SendResult SocketCanSender::send(const CanFrame& f, std::chrono::nanoseconds tim
   }
 }
 
-int SocketCanSender::native_handle() const { return impl_->fd.get(); }
-std::uint64_t SocketCanSender::frames_sent() const { return impl_->sent; }
+int SocketCanSender::native_handle() const {
+  return impl_->fd.get();
+}
+std::uint64_t SocketCanSender::frames_sent() const {
+  return impl_->sent;
+}
 
 }  // namespace ecompass::transport

@@ -5,8 +5,8 @@
 #include <nlohmann/json.hpp>
 
 #include "atomic_file.hpp"
-#include "json_text.hpp"
 #include "ecompass/calibration/calibration_check.hpp"
+#include "json_text.hpp"
 
 namespace ecompass::cli {
 
@@ -17,7 +17,9 @@ using nlohmann::json;
 // A calibration file is a few hundred bytes; anything this large is not one.
 constexpr std::size_t kMaxCalibrationFileBytes = 1 << 20;
 
-json number_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+json number_or_null(double v) {
+  return std::isfinite(v) ? json(v) : json(nullptr);
+}
 
 // Reads an optional number: absent or null gives NaN; anything but a number is an error.
 bool optional_number(const json& j, const char* key, double& out, std::string& error) {
@@ -45,17 +47,21 @@ bool optional_string(const json& j, const char* key, std::string& out, std::stri
 // The optional figures, when present, must be what they say (NaN: absent).
 std::string metrics_problem(const MagCalibrationFile& cal) {
   auto absent = [](double v) { return std::isnan(v); };
-  if (!absent(cal.dip_deg) && !(std::abs(cal.dip_deg) <= 90.0)) return "key 'dip_deg' is not within -90..90";
+  if (!absent(cal.dip_deg) && !(std::abs(cal.dip_deg) <= 90.0))
+    return "key 'dip_deg' is not within -90..90";
   if (!absent(cal.fit_error_pct) && !(cal.fit_error_pct >= 0.0 && cal.fit_error_pct < 1e6))
     return "key 'fit_error_pct' is not a percentage >= 0";
   if (!absent(cal.coverage_pct) && !(cal.coverage_pct >= 0.0 && cal.coverage_pct <= 100.0))
     return "key 'coverage_pct' is not within 0..100";
-  if (!absent(cal.heading_uncertainty_deg) && !(cal.heading_uncertainty_deg >= 0.0 && cal.heading_uncertainty_deg <= 360.0))
+  if (!absent(cal.heading_uncertainty_deg) &&
+      !(cal.heading_uncertainty_deg >= 0.0 && cal.heading_uncertainty_deg <= 360.0))
     return "key 'heading_uncertainty_deg' is not within 0..360";
   calibration::Model model;
-  if (!cal.model.empty() && (!calibration::parse_model(cal.model, model) || model == calibration::Model::kAuto))
+  if (!cal.model.empty() &&
+      (!calibration::parse_model(cal.model, model) || model == calibration::Model::kAuto))
     return "key 'model' is not sphere, diag or full";
-  if (!cal.quality.empty() && cal.quality != "good" && cal.quality != "poor") return "key 'quality' is not good or poor";
+  if (!cal.quality.empty() && cal.quality != "good" && cal.quality != "poor")
+    return "key 'quality' is not good or poor";
   return {};
 }
 
@@ -71,7 +77,8 @@ std::string calibration_to_json(const MagCalibrationFile& cal) {
   json j;
   j["hard_iron_uT"] = {cal.hard_iron_uT.x(), cal.hard_iron_uT.y(), cal.hard_iron_uT.z()};
   json rows = json::array();
-  for (int r = 0; r < 3; ++r) rows.push_back({cal.soft_iron(r, 0), cal.soft_iron(r, 1), cal.soft_iron(r, 2)});
+  for (int r = 0; r < 3; ++r)
+    rows.push_back({cal.soft_iron(r, 0), cal.soft_iron(r, 1), cal.soft_iron(r, 2)});
   j["soft_iron"] = rows;
   j["field_uT"] = number_or_null(cal.field_uT);
   j["dip_deg"] = number_or_null(cal.dip_deg);
@@ -86,7 +93,8 @@ std::string calibration_to_json(const MagCalibrationFile& cal) {
   return j.dump(2) + "\n";
 }
 
-std::optional<MagCalibrationFile> parse_calibration_json(const std::string& text, std::string& error) {
+std::optional<MagCalibrationFile> parse_calibration_json(const std::string& text,
+                                                         std::string& error) {
   json j = parse_json_text(text, error);
   if (j.is_discarded()) return std::nullopt;
   if (!j.is_object()) {
@@ -165,7 +173,8 @@ std::optional<MagCalibrationFile> parse_calibration_json(const std::string& text
   return cal;
 }
 
-std::optional<MagCalibrationFile> load_calibration_json(const std::string& path, std::string& error) {
+std::optional<MagCalibrationFile> load_calibration_json(const std::string& path,
+                                                        std::string& error) {
   std::string text;
   if (!read_file(path, text, error, kMaxCalibrationFileBytes)) return std::nullopt;
   std::string what;

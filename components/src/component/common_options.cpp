@@ -22,20 +22,24 @@ void add_common_options(CLI::App& app, CommonOptions& o, bool with_sensor) {
     app.add_option("--sensor-id", o.sensor_id, "Sensor module id (the DDS key)")
         ->capture_default_str();
   }
-  app.add_option("--domain", o.domain, "DDS domain id")->check(CLI::Range(0, 232))
+  app.add_option("--domain", o.domain, "DDS domain id")
+      ->check(CLI::Range(0, 232))
       ->capture_default_str();
-  app.add_flag("--loopback", o.loopback, "Keep all DDS traffic on 127.0.0.1 (shared memory + loopback UDP)");
+  app.add_flag("--loopback", o.loopback,
+               "Keep all DDS traffic on 127.0.0.1 (shared memory + loopback UDP)");
   app.add_option("--profiles", o.profiles, "Fast DDS XML QoS profiles file");
   app.add_option("--security", o.security,
                  "DDS Security material dir from deploy/security/make_security.sh "
                  "(also env ECOMPASS_SECURITY)");
-  app.add_option("--security-identity", o.security_identity,
-                 "Identity inside the --security dir (default: reader, calibrator or fusion for those "
-                 "components, tools for the other commands)");
+  app.add_option(
+      "--security-identity", o.security_identity,
+      "Identity inside the --security dir (default: reader, calibrator or fusion for those "
+      "components, tools for the other commands)");
   app.add_option("--log-level", o.log_level, "trace|debug|info|warn|error|off")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}))
       ->capture_default_str();
-  app.add_option("--samples", o.samples, "Stop after this many output samples (0: run until stopped)");
+  app.add_option("--samples", o.samples,
+                 "Stop after this many output samples (0: run until stopped)");
   app.add_option("--duration", o.duration_s, "Stop after this many seconds (0: run until stopped)")
       ->check(finite_in(0, 1e9, "s"));
 }
@@ -45,22 +49,24 @@ void finalize(CommonOptions& o, const std::string& kind, const std::string& iden
   spdlog::set_pattern("[%H:%M:%S.%e] [" + kind + "] [%^%l%$] %v");
   if (!o.security_identity.empty()) {
     // A directory name inside --security, as make_security.sh makes them.
-    const bool plain = std::all_of(o.security_identity.begin(), o.security_identity.end(), [](unsigned char ch) {
-      return std::isalnum(ch) != 0 || ch == '_' || ch == '-';
-    });
+    const bool plain = std::all_of(
+        o.security_identity.begin(), o.security_identity.end(),
+        [](unsigned char ch) { return std::isalnum(ch) != 0 || ch == '_' || ch == '-'; });
     if (!plain) {
       throw std::invalid_argument("--security-identity: letters, digits, '_' or '-' only, got '" +
                                   o.security_identity + "'");
     }
     const char* env = std::getenv("ECOMPASS_SECURITY");
     if (o.security.empty() && (env == nullptr || *env == '\0')) {
-      throw std::invalid_argument("--security-identity: has no effect without --security DIR (or ECOMPASS_SECURITY)");
+      throw std::invalid_argument(
+          "--security-identity: has no effect without --security DIR (or ECOMPASS_SECURITY)");
     }
     o.security_name = o.security_identity;
   } else if (!identity.empty()) {
     o.security_name = identity;
   } else {
-    o.security_name = (kind == "reader" || kind == "calibrator" || kind == "fusion") ? kind : "tools";
+    o.security_name =
+        (kind == "reader" || kind == "calibrator" || kind == "fusion") ? kind : "tools";
   }
   if (o.component_id.empty()) {
     char host[64] = {};

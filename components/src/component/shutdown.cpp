@@ -1,11 +1,12 @@
 #include "ecompass/component/shutdown.hpp"
 
+#include <unistd.h>
+
 #include <atomic>
 #include <condition_variable>
 #include <csignal>
 #include <mutex>
 #include <thread>
-#include <unistd.h>
 
 namespace ecompass::component {
 
@@ -27,7 +28,9 @@ void install_shutdown_handlers() {
   sigaction(SIGTERM, &sa, nullptr);
 }
 
-bool shutdown_requested() { return g_signals.load() > 0; }
+bool shutdown_requested() {
+  return g_signals.load() > 0;
+}
 
 void request_shutdown() {
   g_signals.fetch_add(1);
@@ -41,8 +44,8 @@ bool wait_for_shutdown(std::chrono::nanoseconds d) {
     const auto now = std::chrono::steady_clock::now();
     if (now >= deadline) return false;
     std::unique_lock<std::mutex> lock(g_mutex);
-    g_cv.wait_for(lock, std::min<std::chrono::nanoseconds>(deadline - now,
-                                                           std::chrono::milliseconds(20)));
+    g_cv.wait_for(
+        lock, std::min<std::chrono::nanoseconds>(deadline - now, std::chrono::milliseconds(20)));
   }
   return true;
 }

@@ -2,10 +2,10 @@
 
 #include <spdlog/spdlog.h>
 
-#include "ecompassPubSubTypes.h"
 #include "ecompass/dds/bounded.hpp"
 #include "ecompass/dds/time.hpp"
 #include "ecompass/dds/topics.hpp"
+#include "ecompassPubSubTypes.h"
 
 namespace ecompass::component {
 

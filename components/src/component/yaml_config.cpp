@@ -31,7 +31,8 @@ ConfigEntry entry_of(const std::string& source, const YAML::Node& key, const YAM
   if (value.IsSequence()) {
     for (const auto& v : value) {
       if (!v.IsScalar()) {
-        throw CLI::FileError(where(source, e.line) + ": '" + e.key + "': a list may hold only values");
+        throw CLI::FileError(where(source, e.line) + ": '" + e.key +
+                             "': a list may hold only values");
       }
       e.values.push_back(v.as<std::string>());
     }
@@ -58,21 +59,24 @@ std::string read_config_file(const std::string& path) {
 void check_relations(const CLI::App& app, const CLI::Option& opt) {
   for (const CLI::Option* other : opt.get_excludes()) {
     if (other->count() > 0) {
-      throw CLI::ExcludesError(opt.get_name() + " excludes " + other->get_name() +
-                               " (one of them set by --config)", CLI::ExitCodes::ExcludesError);
+      throw CLI::ExcludesError(
+          opt.get_name() + " excludes " + other->get_name() + " (one of them set by --config)",
+          CLI::ExitCodes::ExcludesError);
     }
   }
   for (const CLI::Option* other : opt.get_needs()) {
     if (other->count() == 0) {
-      throw CLI::RequiresError(opt.get_name() + " requires " + other->get_name() + " (in `ecompass " +
-                               app.get_name() + "`)", CLI::ExitCodes::RequiresError);
+      throw CLI::RequiresError(opt.get_name() + " requires " + other->get_name() +
+                                   " (in `ecompass " + app.get_name() + "`)",
+                               CLI::ExitCodes::RequiresError);
     }
   }
 }
 
 void apply_entry(CLI::App& app, const std::string& source, const ConfigEntry& e) {
   const std::string at = where(source, e.line);
-  CLI::Option* opt = kNotConfigurable.count(e.key) != 0 ? nullptr : app.get_option_no_throw("--" + e.key);
+  CLI::Option* opt =
+      kNotConfigurable.count(e.key) != 0 ? nullptr : app.get_option_no_throw("--" + e.key);
   if (opt == nullptr) {
     throw CLI::ValidationError(at + ": '" + e.key + "' is not an option of `ecompass " +
                                app.get_name() + "` (see `ecompass " + app.get_name() + " --help`)");
@@ -81,10 +85,10 @@ void apply_entry(CLI::App& app, const std::string& source, const ConfigEntry& e)
   const int n = static_cast<int>(e.values.size());
   if (opt->get_expected_max() > 0 &&
       (n < opt->get_items_expected_min() || n > opt->get_items_expected_max())) {
-    throw CLI::ValidationError(at + ": '" + e.key + "' takes " +
-                               std::to_string(opt->get_items_expected_min()) +
-                               (opt->get_items_expected_max() != opt->get_items_expected_min()
-                                    ? " or more" : "") + " value(s), got " + std::to_string(n));
+    throw CLI::ValidationError(
+        at + ": '" + e.key + "' takes " + std::to_string(opt->get_items_expected_min()) +
+        (opt->get_items_expected_max() != opt->get_items_expected_min() ? " or more" : "") +
+        " value(s), got " + std::to_string(n));
   }
   try {
     for (const auto& v : e.values) opt->add_result(v);
@@ -105,10 +109,12 @@ std::vector<ConfigEntry> parse_yaml_config(std::istream& input, const std::strin
   }
   std::vector<ConfigEntry> entries;
   if (root.IsNull()) return entries;
-  if (!root.IsMap()) throw CLI::FileError(where(source, 0) + ": the top level must be a map of options");
+  if (!root.IsMap())
+    throw CLI::FileError(where(source, 0) + ": the top level must be a map of options");
   std::set<std::string> seen;
   for (const auto& kv : root) {
-    if (!kv.first.IsScalar()) throw CLI::FileError(where(source, kv.first.Mark().line + 1) + ": a key must be a name");
+    if (!kv.first.IsScalar())
+      throw CLI::FileError(where(source, kv.first.Mark().line + 1) + ": a key must be a name");
     ConfigEntry e = entry_of(source, kv.first, kv.second);
     if (!seen.insert(e.key).second) {
       throw CLI::FileError(where(source, e.line) + ": '" + e.key + "' is given twice");
@@ -119,7 +125,8 @@ std::vector<ConfigEntry> parse_yaml_config(std::istream& input, const std::strin
 }
 
 void add_yaml_config_option(CLI::App& app) {
-  app.add_option("--config", "YAML file of options (keys are the long option names); "
+  app.add_option("--config",
+                 "YAML file of options (keys are the long option names); "
                  "command-line flags override it");
   app.add_flag("--print-config", "Print the effective options (file + flags) as YAML and exit");
 }

@@ -1,19 +1,18 @@
 #include "ecompass/dds/participant.hpp"
 
-#include <tinyxml2.h>
-
-#include "ecompass/dds/sensor_filter.hpp"
-
-#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 #include <fastrtps/utils/IPLocator.h>
 #include <spdlog/spdlog.h>
+#include <tinyxml2.h>
 
 #include <cstdlib>
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <filesystem>
 #include <mutex>
 #include <set>
+
+#include "ecompass/dds/sensor_filter.hpp"
 
 #ifndef ECOMPASS_DEFAULT_PROFILES
 #define ECOMPASS_DEFAULT_PROFILES ""
@@ -45,7 +44,8 @@ void load_profiles_once(const std::string& path) {
   // names the line first, so a typo in a hand-edited profile is found at once.
   tinyxml2::XMLDocument doc;
   if (doc.LoadFile(path.c_str()) != tinyxml2::XML_SUCCESS) {
-    throw DdsError("Fast DDS XML profiles " + path + ": line " + std::to_string(doc.ErrorLineNum()) + ": " +
+    throw DdsError("Fast DDS XML profiles " + path + ": line " +
+                   std::to_string(doc.ErrorLineNum()) + ": " +
                    (doc.ErrorStr() != nullptr ? doc.ErrorStr() : "not well-formed XML"));
   }
   auto* factory = DomainParticipantFactory::get_instance();
@@ -63,7 +63,8 @@ void choose_transports(DomainParticipantQos& qos, bool loopback_only, bool share
   auto udp = std::make_shared<UDPv4TransportDescriptor>();
   qos.transport().use_builtin_transports = false;
   qos.transport().user_transports.clear();
-  if (shared_memory) qos.transport().user_transports.push_back(std::make_shared<SharedMemTransportDescriptor>());
+  if (shared_memory)
+    qos.transport().user_transports.push_back(std::make_shared<SharedMemTransportDescriptor>());
   qos.transport().user_transports.push_back(udp);
   if (!loopback_only) return;
   udp->interfaceWhiteList.emplace_back("127.0.0.1");
@@ -97,10 +98,12 @@ ParticipantConfig with_environment(ParticipantConfig config) {
   }
   if (env_flag("ECOMPASS_LOOPBACK")) config.loopback_only = true;
   if (env_flag("ECOMPASS_SHM")) config.shared_memory = true;
-  if (const char* p = std::getenv("ECOMPASS_PROFILES"); p != nullptr && *p && config.profiles_file.empty()) {
+  if (const char* p = std::getenv("ECOMPASS_PROFILES");
+      p != nullptr && *p && config.profiles_file.empty()) {
     config.profiles_file = p;
   }
-  if (const char* s = std::getenv("ECOMPASS_SECURITY"); s != nullptr && *s && config.security_dir.empty()) {
+  if (const char* s = std::getenv("ECOMPASS_SECURITY");
+      s != nullptr && *s && config.security_dir.empty()) {
     config.security_dir = s;
   }
   return config;
@@ -162,9 +165,11 @@ Participant::Participant(ParticipantConfig config) : config_(std::move(config)) 
   choose_transports(qos, config_.loopback_only, config_.shared_memory);
   spdlog::debug("participant '{}': lease {} s, {}{}", config_.name,
                 qos.wire_protocol().builtin.discovery_config.leaseDuration.seconds,
-                config_.shared_memory ? "shared memory + " : "", config_.loopback_only ? "UDP on 127.0.0.1" : "UDP");
+                config_.shared_memory ? "shared memory + " : "",
+                config_.loopback_only ? "UDP on 127.0.0.1" : "UDP");
   if (!config_.security_dir.empty()) {
-    for (const auto& [name, value] : security_properties(config_.security_dir, config_.security_name)) {
+    for (const auto& [name, value] :
+         security_properties(config_.security_dir, config_.security_name)) {
       qos.properties().properties().emplace_back(name, value);
     }
   }
@@ -182,7 +187,8 @@ Participant::Participant(ParticipantConfig config) : config_(std::move(config)) 
                               "permissions)"));
   }
   // Before any endpoint exists, so this participant's writers filter for restricted readers.
-  participant_->register_content_filter_factory(kSensorFilterClass, &SensorIdFilterFactory::instance());
+  participant_->register_content_filter_factory(kSensorFilterClass,
+                                                &SensorIdFilterFactory::instance());
   publisher_ = participant_->create_publisher(eprosima::fastdds::dds::PUBLISHER_QOS_DEFAULT);
   subscriber_ = participant_->create_subscriber(eprosima::fastdds::dds::SUBSCRIBER_QOS_DEFAULT);
   if (publisher_ == nullptr || subscriber_ == nullptr) {
@@ -209,8 +215,8 @@ eprosima::fastdds::dds::Topic& Participant::topic_for(const std::string& name,
       type.register_type(participant_) != ReturnCode::RETCODE_OK) {
     throw DdsError("cannot register DDS type " + type_name);
   }
-  auto* topic = participant_->create_topic(name, type_name,
-                                           eprosima::fastdds::dds::TOPIC_QOS_DEFAULT);
+  auto* topic =
+      participant_->create_topic(name, type_name, eprosima::fastdds::dds::TOPIC_QOS_DEFAULT);
   if (topic == nullptr) {
     throw DdsError("cannot create topic " + name + " of type " + type_name);
   }
@@ -218,15 +224,16 @@ eprosima::fastdds::dds::Topic& Participant::topic_for(const std::string& name,
   return *topic;
 }
 
-eprosima::fastdds::dds::ContentFilteredTopic& Participant::sensor_topic(eprosima::fastdds::dds::Topic& topic,
-                                                                       const std::string& sensor_id) {
+eprosima::fastdds::dds::ContentFilteredTopic& Participant::sensor_topic(
+    eprosima::fastdds::dds::Topic& topic, const std::string& sensor_id) {
   const std::string name = topic.get_name() + "|sensor_id=" + sensor_id;
   if (auto it = sensor_topics_.find(name); it != sensor_topics_.end()) return *it->second;
-  auto* filtered = participant_->create_contentfilteredtopic(name, &topic, "sensor_id = %0",
-                                                             {"'" + sensor_id + "'"}, kSensorFilterClass);
+  auto* filtered = participant_->create_contentfilteredtopic(
+      name, &topic, "sensor_id = %0", {"'" + sensor_id + "'"}, kSensorFilterClass);
   if (filtered == nullptr) {
     throw DdsError("cannot restrict " + topic.get_name() + " of type " + topic.get_type_name() +
-                   " to sensor_id '" + sensor_id + "' (at most 32 bytes, a type keyed by sensor_id)");
+                   " to sensor_id '" + sensor_id +
+                   "' (at most 32 bytes, a type keyed by sensor_id)");
   }
   sensor_topics_.emplace(name, filtered);
   return *filtered;
@@ -237,7 +244,7 @@ DataWriterQos Participant::writer_qos(const std::string& profile) const {
   if (publisher_->get_datawriter_qos_from_profile(profile, qos) != ReturnCode::RETCODE_OK) {
     spdlog::warn("DataWriter QoS profile '{}' not found in {}; using defaults", profile,
                  resolve_profiles_file(config_).empty() ? "(no profiles file)"
-                                                         : resolve_profiles_file(config_));
+                                                        : resolve_profiles_file(config_));
     qos = eprosima::fastdds::dds::DATAWRITER_QOS_DEFAULT;
   }
   return qos;
@@ -248,7 +255,7 @@ DataReaderQos Participant::reader_qos(const std::string& profile) const {
   if (subscriber_->get_datareader_qos_from_profile(profile, qos) != ReturnCode::RETCODE_OK) {
     spdlog::warn("DataReader QoS profile '{}' not found in {}; using defaults", profile,
                  resolve_profiles_file(config_).empty() ? "(no profiles file)"
-                                                         : resolve_profiles_file(config_));
+                                                        : resolve_profiles_file(config_));
     qos = eprosima::fastdds::dds::DATAREADER_QOS_DEFAULT;
   }
   return qos;
@@ -256,15 +263,19 @@ DataReaderQos Participant::reader_qos(const std::string& profile) const {
 
 std::string Participant::permission_hint(const std::string& action) const {
   if (config_.security_dir.empty()) return "";
-  return " (DDS Security: identity '" + config_.security_name + "' may not " + action + " it? see " +
-         (std::filesystem::path(config_.security_dir) / config_.security_name / "permissions.xml").string() + ")";
+  return " (DDS Security: identity '" + config_.security_name + "' may not " + action +
+         " it? see " +
+         (std::filesystem::path(config_.security_dir) / config_.security_name / "permissions.xml")
+             .string() +
+         ")";
 }
 
 eprosima::fastdds::dds::DataWriter& Participant::create_writer(
     eprosima::fastdds::dds::Topic& topic, const DataWriterQos& qos,
     eprosima::fastdds::dds::DataWriterListener* listener) {
   auto* writer = publisher_->create_datawriter(&topic, qos, listener);
-  if (writer == nullptr) throw DdsError("cannot create DataWriter on " + topic.get_name() + permission_hint("publish"));
+  if (writer == nullptr)
+    throw DdsError("cannot create DataWriter on " + topic.get_name() + permission_hint("publish"));
   return *writer;
 }
 
@@ -272,16 +283,20 @@ eprosima::fastdds::dds::DataReader& Participant::create_reader(
     eprosima::fastdds::dds::TopicDescription& topic, const DataReaderQos& qos,
     eprosima::fastdds::dds::DataReaderListener* listener, eprosima::fastdds::dds::StatusMask mask) {
   auto* reader = subscriber_->create_datareader(&topic, qos, listener, mask);
-  if (reader == nullptr) throw DdsError("cannot create DataReader on " + topic_name(topic) + permission_hint("subscribe"));
+  if (reader == nullptr)
+    throw DdsError("cannot create DataReader on " + topic_name(topic) +
+                   permission_hint("subscribe"));
   return *reader;
 }
 
-eprosima::fastdds::dds::DataReader& Participant::create_reader(eprosima::fastdds::dds::TopicDescription& topic,
-                                                               const DataReaderQos& qos, DataCallback& on_data) {
+eprosima::fastdds::dds::DataReader& Participant::create_reader(
+    eprosima::fastdds::dds::TopicDescription& topic, const DataReaderQos& qos,
+    DataCallback& on_data) {
   if (!on_data.bound()) {
-    throw DdsError("DataReader on " + topic_name(topic) +
-                   ": bind the DataCallback's handler before creating its readers (a sample that arrived "
-                   "first would go unnoticed)");
+    throw DdsError(
+        "DataReader on " + topic_name(topic) +
+        ": bind the DataCallback's handler before creating its readers (a sample that arrived "
+        "first would go unnoticed)");
   }
   return create_reader(topic, qos, &on_data, eprosima::fastdds::dds::StatusMask::data_available());
 }

@@ -93,7 +93,8 @@ FrameGenerator::CreateResult FrameGenerator::create(const SimParams& params,
     return result;
   }
   try {
-    result.generator.emplace(FrameGenerator(params, std::move(*created.encoder), std::move(routes)));
+    result.generator.emplace(
+        FrameGenerator(params, std::move(*created.encoder), std::move(routes)));
   } catch (const std::exception& e) {
     result.error = e.what();
   }

@@ -10,9 +10,15 @@ namespace {
 constexpr double kTwoPi = 2.0 * M_PI;
 
 // Cycloidal blend and its derivatives / integral with respect to u.
-double blend(double u) { return u - std::sin(kTwoPi * u) / kTwoPi; }
-double blend_d1(double u) { return 1.0 - std::cos(kTwoPi * u); }
-double blend_d2(double u) { return kTwoPi * std::sin(kTwoPi * u); }
+double blend(double u) {
+  return u - std::sin(kTwoPi * u) / kTwoPi;
+}
+double blend_d1(double u) {
+  return 1.0 - std::cos(kTwoPi * u);
+}
+double blend_d2(double u) {
+  return kTwoPi * std::sin(kTwoPi * u);
+}
 // Integral of blend from 0 to u.
 double blend_integral(double u) {
   return 0.5 * u * u + (std::cos(kTwoPi * u) - 1.0) / (kTwoPi * kTwoPi);

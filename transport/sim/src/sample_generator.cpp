@@ -1,10 +1,10 @@
 #include "ecompass/sim/sample_generator.hpp"
 
-#include "ecompass/sim/vehicle_drive.hpp"
-
 #include <cmath>
 #include <stdexcept>
 #include <string>
+
+#include "ecompass/sim/vehicle_drive.hpp"
 
 namespace ecompass::sim {
 namespace {
@@ -48,7 +48,9 @@ const SimParams& validated(const SimParams& p) {
   return p;
 }
 
-std::int64_t period_of(double rate_hz) { return std::llround(1e9 / rate_hz); }
+std::int64_t period_of(double rate_hz) {
+  return std::llround(1e9 / rate_hz);
+}
 
 SimParams with_scenario_disturbances(const SimParams& params) {
   SimParams p = params;

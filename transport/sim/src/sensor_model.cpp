@@ -18,8 +18,8 @@ NoiseParams default_accel_noise() {
 NoiseParams default_gyro_noise() {
   constexpr double kDeg = M_PI / 180.0;
   NoiseParams p;
-  p.white_noise_density = 0.005 * kDeg;   // 0.005 deg/s/sqrt(Hz)
-  p.turn_on_bias_sigma = 0.3 * kDeg;      // 0.3 deg/s
+  p.white_noise_density = 0.005 * kDeg;            // 0.005 deg/s/sqrt(Hz)
+  p.turn_on_bias_sigma = 0.3 * kDeg;               // 0.3 deg/s
   p.bias_instability_sigma = 5.0 / 3600.0 * kDeg;  // 5 deg/h
   p.bias_correlation_time_s = 100.0;
   p.bias_random_walk = 1e-5;

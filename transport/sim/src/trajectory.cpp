@@ -22,11 +22,11 @@ struct NamedScenario {
   const char* name;
 };
 constexpr std::array<NamedScenario, 6> kScenarios{{{Scenario::kStatic, "static"},
-                                                    {Scenario::kTumble, "tumble"},
-                                                    {Scenario::kTurntable, "turntable"},
-                                                    {Scenario::kDrive, "drive"},
-                                                    {Scenario::kDemo, "demo"},
-                                                    {Scenario::kVehicle, "vehicle"}}};
+                                                   {Scenario::kTumble, "tumble"},
+                                                   {Scenario::kTurntable, "turntable"},
+                                                   {Scenario::kDrive, "drive"},
+                                                   {Scenario::kDemo, "demo"},
+                                                   {Scenario::kVehicle, "vehicle"}}};
 
 void require(bool ok, const std::string& what) {
   if (!ok) throw std::invalid_argument("trajectory: " + what);
@@ -268,9 +268,7 @@ class Clamped final : public Trajectory {
     final_.omega_b.setZero();
     final_.accel_n.setZero();
   }
-  TrajectoryState state(double t) const override {
-    return t < end_ ? inner_->state(t) : final_;
-  }
+  TrajectoryState state(double t) const override { return t < end_ ? inner_->state(t) : final_; }
 
  private:
   std::unique_ptr<Trajectory> inner_;
@@ -312,9 +310,9 @@ TrajectoryState from_euler(const EulerMotion& m, const Eigen::Vector3d& accel_n)
   if (s.q_nb.w() < 0.0) s.q_nb.coeffs() = -s.q_nb.coeffs();  // unique sign: w >= 0
   const double sr = std::sin(m.roll), cr = std::cos(m.roll);
   const double sp = std::sin(m.pitch), cp = std::cos(m.pitch);
-  s.omega_b = Eigen::Vector3d(m.roll_rate - m.yaw_rate * sp,
-                              m.pitch_rate * cr + m.yaw_rate * cp * sr,
-                              -m.pitch_rate * sr + m.yaw_rate * cp * cr);
+  s.omega_b =
+      Eigen::Vector3d(m.roll_rate - m.yaw_rate * sp, m.pitch_rate * cr + m.yaw_rate * cp * sr,
+                      -m.pitch_rate * sr + m.yaw_rate * cp * cr);
   s.accel_n = accel_n;
   return s;
 }

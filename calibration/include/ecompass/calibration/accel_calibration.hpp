@@ -19,7 +19,7 @@ struct AccelCalibrationResult {
   Eigen::Vector3d offset_mps2 = Eigen::Vector3d::Zero();
   Eigen::Matrix3d scale = Eigen::Matrix3d::Identity();
   double fit_error_pct = std::numeric_limits<double>::quiet_NaN();  // RMS(|a_cal| - g) / g
-  double coverage_pct = 0.0;     // equal-area bins of the calibrated directions
+  double coverage_pct = 0.0;  // equal-area bins of the calibrated directions
   double condition_number = std::numeric_limits<double>::quiet_NaN();
   std::string reason;
 
@@ -30,11 +30,11 @@ struct AccelCalibrationResult {
 class AccelCalibration {
  public:
   struct Params {
-    Model model = Model::kFull;      // kSphere: offset only (+ common scale); kDiag: + axis scales
-    double gravity_mps2 = 9.80665;   // the magnitude every calibrated static reading should have
-    std::size_t min_samples = 12;    // static readings needed (from at least 6 orientations)
-    double min_planarity = 0.05;     // as EllipsoidFit::Params::min_planarity
-    double max_scale_error = 0.3;    // |raw radius / g - 1| above: kFieldOutOfRange
+    Model model = Model::kFull;     // kSphere: offset only (+ common scale); kDiag: + axis scales
+    double gravity_mps2 = 9.80665;  // the magnitude every calibrated static reading should have
+    std::size_t min_samples = 12;   // static readings needed (from at least 6 orientations)
+    double min_planarity = 0.05;    // as EllipsoidFit::Params::min_planarity
+    double max_scale_error = 0.3;   // |raw radius / g - 1| above: kFieldOutOfRange
     int max_iterations = 50;
   };
 

@@ -33,9 +33,9 @@ enum class Quality {
   kRejected,  // no calibration (see Rejection)
 };
 
-const char* to_string(Model m);       // "auto", "sphere", "diag", "full"
-const char* to_string(Rejection r);   // "none", "too few samples", "degenerate", ...
-const char* to_string(Quality q);     // "good", "poor", "rejected"
+const char* to_string(Model m);      // "auto", "sphere", "diag", "full"
+const char* to_string(Rejection r);  // "none", "too few samples", "degenerate", ...
+const char* to_string(Quality q);    // "good", "poor", "rejected"
 // Parses "auto|sphere|diag|full"; returns false for anything else.
 bool parse_model(const std::string& text, Model& out);
 
@@ -45,23 +45,26 @@ struct MagCalibration {
   Eigen::Matrix3d soft_iron = Eigen::Matrix3d::Identity();
   double field_uT = std::numeric_limits<double>::quiet_NaN();
 
-  Eigen::Vector3d apply(const Eigen::Vector3d& raw_uT) const { return soft_iron * (raw_uT - hard_iron_uT); }
+  Eigen::Vector3d apply(const Eigen::Vector3d& raw_uT) const {
+    return soft_iron * (raw_uT - hard_iron_uT);
+  }
 };
 
 // Figures of merit of one fit.
 struct FitMetrics {
-  std::size_t samples = 0;             // samples used
-  std::size_t accel_samples = 0;       // of which with a usable accelerometer reading
+  std::size_t samples = 0;        // samples used
+  std::size_t accel_samples = 0;  // of which with a usable accelerometer reading
   double fit_error_pct = std::numeric_limits<double>::quiet_NaN();  // RMS(|m_cal| - B) / B, %
-  double coverage_pct = 0.0;           // equal-area sphere bins hit by calibrated directions, %
-  double field_uT = std::numeric_limits<double>::quiet_NaN();       // B
-  double dip_deg = std::numeric_limits<double>::quiet_NaN();        // NaN without accelerometer
-  double condition_number = std::numeric_limits<double>::quiet_NaN();  // of the scaled normal matrix
-  double noise_uT = std::numeric_limits<double>::quiet_NaN();       // estimated reading noise, 1 sigma
+  double coverage_pct = 0.0;  // equal-area sphere bins hit by calibrated directions, %
+  double field_uT = std::numeric_limits<double>::quiet_NaN();  // B
+  double dip_deg = std::numeric_limits<double>::quiet_NaN();   // NaN without accelerometer
+  double condition_number =
+      std::numeric_limits<double>::quiet_NaN();                // of the scaled normal matrix
+  double noise_uT = std::numeric_limits<double>::quiet_NaN();  // estimated reading noise, 1 sigma
   // 1-sigma heading error this calibration is predicted to cause (deg), RMS over orientations up
   // to 45 deg tilt, from the parameter covariance.
   double heading_uncertainty_deg = std::numeric_limits<double>::infinity();
-  int iterations = 0;                  // refinement iterations
+  int iterations = 0;  // refinement iterations
 };
 
 }  // namespace ecompass::calibration

@@ -129,6 +129,7 @@ class EllipsoidFit {
 
 // Heading (deg, clockwise from magnetic north, [0, 360)) of a calibrated body-FRD field for a
 // known roll and pitch (rad): the tilt compensation of the method.
-double tilt_compensated_heading_deg(const Eigen::Vector3d& field_body, double roll_rad, double pitch_rad);
+double tilt_compensated_heading_deg(const Eigen::Vector3d& field_body, double roll_rad,
+                                    double pitch_rad);
 
 }  // namespace ecompass::calibration

@@ -26,10 +26,10 @@ struct GeometricProblem {
   // Unit "down" (gravity) direction per point in the sensor frame, or NaN where not known.
   // Null or empty: no dip constraint.
   const std::vector<Eigen::Vector3d>* down = nullptr;
-  Model model = Model::kFull;   // kSphere, kDiag or kFull
-  bool with_dip = false;        // estimate the dip and use the dip constraint
-  double sigma_unit = 1e-2;     // noise of one reading relative to the field (unit space)
-  double sigma_down_rad = 2e-3; // noise of the gravity direction, rad per axis
+  Model model = Model::kFull;    // kSphere, kDiag or kFull
+  bool with_dip = false;         // estimate the dip and use the dip constraint
+  double sigma_unit = 1e-2;      // noise of one reading relative to the field (unit space)
+  double sigma_down_rad = 2e-3;  // noise of the gravity direction, rad per axis
 };
 
 struct GeometricEstimate {
@@ -38,8 +38,8 @@ struct GeometricEstimate {
 };
 
 struct RefinementOptions {
-  int max_iterations = 50;           // LM iterations
-  double relative_tolerance = 1e-10; // stop when the cost falls by less than this fraction
+  int max_iterations = 50;            // LM iterations
+  double relative_tolerance = 1e-10;  // stop when the cost falls by less than this fraction
 };
 
 struct RefinementResult {

@@ -23,8 +23,8 @@ namespace ecompass::calibration {
 class OnlineCalibrator {
  public:
   struct Params {
-    EllipsoidFit::Params fit;         // the batch fit run on the buffer
-    std::size_t capacity = 600;       // samples kept at most; when full the oldest is replaced
+    EllipsoidFit::Params fit;    // the batch fit run on the buffer
+    std::size_t capacity = 600;  // samples kept at most; when full the oldest is replaced
     // A new reading closer than this (percent of the field strength, or of the buffer's radius
     // before the first calibration) to a kept one is a near-duplicate and is dropped.
     double min_separation_pct = 4.0;
@@ -36,26 +36,28 @@ class OnlineCalibrator {
   struct Sample {
     std::int64_t time_ns = 0;
     Eigen::Vector3d mag_uT = Eigen::Vector3d::Zero();
-    Eigen::Vector3d accel_mps2 = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+    Eigen::Vector3d accel_mps2 =
+        Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
   };
 
   // What one update() did.
   enum class Event {
-    kDropped,   // near-duplicate (or non-finite) reading, not kept
-    kKept,      // kept in the buffer, no refit yet
-    kRefitKept, // refitted; the current calibration stays (refit rejected or not better)
-    kAccepted,  // refitted and the new calibration was accepted
+    kDropped,    // near-duplicate (or non-finite) reading, not kept
+    kKept,       // kept in the buffer, no refit yet
+    kRefitKept,  // refitted; the current calibration stays (refit rejected or not better)
+    kAccepted,   // refitted and the new calibration was accepted
   };
 
   struct Progress {
-    std::size_t fed = 0;          // readings offered
-    std::size_t samples = 0;      // readings in the buffer
-    double coverage_pct = 0.0;    // of the buffer, in the current calibration's frame
+    std::size_t fed = 0;        // readings offered
+    std::size_t samples = 0;    // readings in the buffer
+    double coverage_pct = 0.0;  // of the buffer, in the current calibration's frame
     bool calibrated = false;
-    double fit_error_pct = std::numeric_limits<double>::quiet_NaN();            // current calibration
-    double heading_uncertainty_deg = std::numeric_limits<double>::quiet_NaN();  // current calibration
+    double fit_error_pct = std::numeric_limits<double>::quiet_NaN();  // current calibration
+    double heading_uncertainty_deg =
+        std::numeric_limits<double>::quiet_NaN();  // current calibration
     std::size_t refits = 0, accepted = 0, rejected = 0;
-    std::string last_reason;      // of the last refit (why chosen / why rejected)
+    std::string last_reason;  // of the last refit (why chosen / why rejected)
   };
 
   // The accepted calibration and when it was accepted.
@@ -69,7 +71,8 @@ class OnlineCalibrator {
   const Params& params() const { return params_; }
 
   // Offers one reading (accelerometer optional: null or NaN for none).
-  Event update(std::int64_t time_ns, const Eigen::Vector3d& mag_uT, const Eigen::Vector3d* accel_mps2 = nullptr);
+  Event update(std::int64_t time_ns, const Eigen::Vector3d& mag_uT,
+               const Eigen::Vector3d* accel_mps2 = nullptr);
   // Refits the buffer now (as update() does periodically).
   Event refit(std::int64_t now_ns);
 
@@ -84,12 +87,12 @@ class OnlineCalibrator {
   // Everything the calibrator learnt: enough to resume after a restart (the state file,
   // calibration_state_file.hpp in ecompass_calibration_io, stores it as JSON).
   struct State {
-    std::vector<Sample> buffer;       // kept readings, at most Params::capacity
-    std::size_t next_slot = 0;        // ring position overwritten next once the buffer is full
-    std::size_t since_refit = 0;      // kept readings since the last refit
+    std::vector<Sample> buffer;   // kept readings, at most Params::capacity
+    std::size_t next_slot = 0;    // ring position overwritten next once the buffer is full
+    std::size_t since_refit = 0;  // kept readings since the last refit
     std::size_t fed = 0, refits = 0, accepted = 0, rejected = 0;  // counters, as in Progress
     std::string last_reason;
-    std::optional<Current> current;   // the accepted calibration
+    std::optional<Current> current;  // the accepted calibration
   };
   State getState() const;
   // Restores `state` (a smaller capacity keeps the newest readings). An inconsistent state
@@ -103,8 +106,8 @@ class OnlineCalibrator {
 
   Params params_;
   std::vector<Sample> buffer_;
-  std::size_t next_slot_ = 0;       // ring position to overwrite when full
-  std::size_t since_refit_ = 0;     // kept samples since the last refit
+  std::size_t next_slot_ = 0;    // ring position to overwrite when full
+  std::size_t since_refit_ = 0;  // kept samples since the last refit
   std::size_t fed_ = 0, refits_ = 0, accepted_ = 0, rejected_ = 0;
   std::string last_reason_;
   std::optional<Current> current_;

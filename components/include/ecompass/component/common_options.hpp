@@ -12,20 +12,20 @@
 namespace ecompass::component {
 
 struct CommonOptions {
-  std::string component_id;      // unique per process; default "<kind>-<host>-<pid>"
+  std::string component_id;  // unique per process; default "<kind>-<host>-<pid>"
   std::string sensor_id = "imu0";
-  int domain = 0;                // DDS domain id
-  bool loopback = false;         // keep DDS traffic on 127.0.0.1 (also env ECOMPASS_LOOPBACK=1)
-  std::string profiles;          // Fast DDS XML profiles file (default deploy/profiles/...)
-  std::string security;          // DDS Security material dir (also env ECOMPASS_SECURITY)
-  std::string security_identity; // --security-identity: overrides the identity of the kind
+  int domain = 0;                 // DDS domain id
+  bool loopback = false;          // keep DDS traffic on 127.0.0.1 (also env ECOMPASS_LOOPBACK=1)
+  std::string profiles;           // Fast DDS XML profiles file (default deploy/profiles/...)
+  std::string security;           // DDS Security material dir (also env ECOMPASS_SECURITY)
+  std::string security_identity;  // --security-identity: overrides the identity of the kind
   // Identity in `security`: set by finalize() from --security-identity, else the kind (reader,
   // calibrator, fusion; every other tool is "tools"). Each identity's permissions name the
   // topics it may publish and subscribe (deploy/security/make_security.sh).
   std::string security_name = "tools";
   std::string log_level = "info";
-  std::uint64_t samples = 0;     // stop after this many output samples (0: no bound)
-  double duration_s = 0.0;       // stop after this many seconds (0: no bound)
+  std::uint64_t samples = 0;  // stop after this many output samples (0: no bound)
+  double duration_s = 0.0;    // stop after this many seconds (0: no bound)
 };
 
 // Adds --id, --sensor-id (when with_sensor), --domain, --loopback, --profiles, --security,
@@ -33,10 +33,10 @@ struct CommonOptions {
 // --samples, --duration and --config (YAML) to `app`.
 void add_common_options(CLI::App& app, CommonOptions& options, bool with_sensor = true);
 
-// Fills defaults that depend on the environment (component id, security identity), applies the log level, and
-// validates (sensor id length). Throws std::invalid_argument with a message naming the option.
-// `identity`: the security identity of this kind when --security-identity is not given (default:
-// the kind itself for reader, calibrator and fusion, "tools" for every other kind).
+// Fills defaults that depend on the environment (component id, security identity), applies the log
+// level, and validates (sensor id length). Throws std::invalid_argument with a message naming the
+// option. `identity`: the security identity of this kind when --security-identity is not given
+// (default: the kind itself for reader, calibrator and fusion, "tools" for every other kind).
 void finalize(CommonOptions& options, const std::string& kind, const std::string& identity = "");
 
 dds::ParticipantConfig participant_config(const CommonOptions& options);

@@ -3,9 +3,8 @@
 // helpers, which refuse an over-long value with a message naming the field.
 #pragma once
 
-#include <fastrtps/utils/fixed_size_string.hpp>
-
 #include <cstddef>
+#include <fastrtps/utils/fixed_size_string.hpp>
 #include <string>
 #include <string_view>
 #include <vector>

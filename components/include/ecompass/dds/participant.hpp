@@ -23,10 +23,10 @@
 namespace ecompass::dds {
 
 struct ParticipantConfig {
-  int domain_id = 0;                 // DDS domain; env ECOMPASS_DOMAIN overrides the default
-  std::string name = "ecompass";     // participant name shown by discovery tools
-  // Keep all traffic on this host: UDP on 127.0.0.1 only (plus shared memory if asked), discovery by
-  // unicast to 127.0.0.1 (and multicast where loopback allows it). Env ECOMPASS_LOOPBACK=1
+  int domain_id = 0;              // DDS domain; env ECOMPASS_DOMAIN overrides the default
+  std::string name = "ecompass";  // participant name shown by discovery tools
+  // Keep all traffic on this host: UDP on 127.0.0.1 only (plus shared memory if asked), discovery
+  // by unicast to 127.0.0.1 (and multicast where loopback allows it). Env ECOMPASS_LOOPBACK=1
   // forces it on.
   bool loopback_only = false;
   // Fast DDS's shared-memory transport between processes on one host. Off by default: in Fast
@@ -97,15 +97,16 @@ class Participant {
       eprosima::fastdds::dds::Topic& topic, const eprosima::fastdds::dds::DataWriterQos& qos,
       eprosima::fastdds::dds::DataWriterListener* listener = nullptr);
   eprosima::fastdds::dds::DataReader& create_reader(
-      eprosima::fastdds::dds::TopicDescription& topic, const eprosima::fastdds::dds::DataReaderQos& qos,
+      eprosima::fastdds::dds::TopicDescription& topic,
+      const eprosima::fastdds::dds::DataReaderQos& qos,
       eprosima::fastdds::dds::DataReaderListener* listener = nullptr,
       eprosima::fastdds::dds::StatusMask mask = eprosima::fastdds::dds::StatusMask::all());
   // A reader whose data goes to `on_data`'s handler, which must be bound already (throws
   // DdsError otherwise): so no sample, not even a durable one that arrives only once, can come
   // before the handler (data_callback.hpp).
-  eprosima::fastdds::dds::DataReader& create_reader(eprosima::fastdds::dds::TopicDescription& topic,
-                                                    const eprosima::fastdds::dds::DataReaderQos& qos,
-                                                    DataCallback& on_data);
+  eprosima::fastdds::dds::DataReader& create_reader(
+      eprosima::fastdds::dds::TopicDescription& topic,
+      const eprosima::fastdds::dds::DataReaderQos& qos, DataCallback& on_data);
 
  private:
   // With DDS Security on, why creating an endpoint most likely failed; empty otherwise.

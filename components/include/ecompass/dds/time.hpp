@@ -48,7 +48,9 @@ inline Vector3 to_idl(const Eigen::Vector3d& v) {
   return o;
 }
 
-inline Eigen::Vector3d to_eigen(const Vector3& v) { return {v.x(), v.y(), v.z()}; }
+inline Eigen::Vector3d to_eigen(const Vector3& v) {
+  return {v.x(), v.y(), v.z()};
+}
 
 inline Quaternion to_idl(const Eigen::Quaterniond& q) {
   Quaternion o;

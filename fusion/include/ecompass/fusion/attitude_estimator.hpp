@@ -85,9 +85,9 @@ struct AttitudeEstimatorParams {
   // Magnetic declination, east positive. deg. NaN: unknown (true heading NaN).
   double declination_deg = std::numeric_limits<double>::quiet_NaN();
   MeasurementNoiseParams noise;
-  OrientationFilterParams orientation;     // EKF and UKF
-  HeadingKalmanFilterParams kf;            // KF
-  TiltCompensatorParams tilt;              // gimbal threshold
+  OrientationFilterParams orientation;  // EKF and UKF
+  HeadingKalmanFilterParams kf;         // KF
+  TiltCompensatorParams tilt;           // gimbal threshold
   MagneticDisturbanceParams mag_disturbance;
   LinearAccelerationParams linear_acceleration;
   InertialAccelLowpassParams accel_lowpass;  // EKF and UKF: tilt measurement
@@ -107,16 +107,17 @@ struct AttitudeEstimatorParams {
 };
 
 struct AttitudeEstimate {
-  bool valid = false;                   // false until accelerometer and magnetometer were seen
-  std::int64_t stamp_ns = 0;            // time of the newest sample used
+  bool valid = false;         // false until accelerometer and magnetometer were seen
+  std::int64_t stamp_ns = 0;  // time of the newest sample used
   double magnetic_heading_deg = std::numeric_limits<double>::quiet_NaN();  // [0, 360)
-  double true_heading_deg = std::numeric_limits<double>::quiet_NaN();      // NaN without declination
+  double true_heading_deg = std::numeric_limits<double>::quiet_NaN();  // NaN without declination
   double declination_deg = std::numeric_limits<double>::quiet_NaN();
-  double roll_deg = std::numeric_limits<double>::quiet_NaN();              // [-180, 180]
-  double pitch_deg = std::numeric_limits<double>::quiet_NaN();             // [-90, 90]
+  double roll_deg = std::numeric_limits<double>::quiet_NaN();   // [-180, 180]
+  double pitch_deg = std::numeric_limits<double>::quiet_NaN();  // [-90, 90]
   // body FRD -> NED; true north when the declination is known, else magnetic north.
-  Eigen::Quaterniond orientation = Eigen::Quaterniond(std::numeric_limits<double>::quiet_NaN(), 0, 0, 0);
-  Eigen::Quaterniond orientation_magnetic = orientation;  // body FRD -> magnetic NED
+  Eigen::Quaterniond orientation =
+      Eigen::Quaterniond(std::numeric_limits<double>::quiet_NaN(), 0, 0, 0);
+  Eigen::Quaterniond orientation_magnetic = orientation;                // body FRD -> magnetic NED
   double heading_sigma_deg = std::numeric_limits<double>::quiet_NaN();  // 1 sigma, from covariance
   double pitch_sigma_deg = std::numeric_limits<double>::quiet_NaN();
   double roll_sigma_deg = std::numeric_limits<double>::quiet_NaN();
@@ -144,7 +145,8 @@ class AttitudeEstimator {
   // Expected field strength (uT, as the calibrated magnetometer reports it) and dip (deg),
   // e.g. from the calibration; NaN parts are learned from the first samples.
   void set_magnetic_reference(double field_uT, double dip_deg);
-  // Whether the magnetometer input is calibrated (HEADING_FLAG_UNCALIBRATED when not). Default true.
+  // Whether the magnetometer input is calibrated (HEADING_FLAG_UNCALIBRATED when not). Default
+  // true.
   void set_mag_calibrated(bool calibrated) { mag_calibrated_ = calibrated; }
 
   // Offline smoothing (KF only; `ecompass fuse --smooth`). While on, every KF prediction is
@@ -170,7 +172,8 @@ class AttitudeEstimator {
   // epochs[i], the smoothing_epoch() at the time) is replaced by its smoothed counterpart.
   // Hands the recording over. Estimates without a smoothed state (invalid ones, or epochs past
   // the recording) stay as they are.
-  void smooth_estimates(std::vector<AttitudeEstimate>& estimates, const std::vector<std::size_t>& epochs);
+  void smooth_estimates(std::vector<AttitudeEstimate>& estimates,
+                        const std::vector<std::size_t>& epochs);
 
   const AttitudeEstimatorParams& params() const { return params_; }
   std::uint64_t out_of_order_samples() const { return out_of_order_; }
@@ -194,8 +197,8 @@ class AttitudeEstimator {
   double interval(std::int64_t& last_ns, std::int64_t t_ns) const;
   // Fills the attitude of `e` (magnetic angles in rad, their 1-sigma), the true-north fields when
   // the declination is known, and HEADING_FLAG_GIMBAL.
-  void set_attitude(AttitudeEstimate& e, const Eigen::Quaterniond& q_magnetic, const EulerAngles& angles,
-                    const AttitudeSigma& sigma) const;
+  void set_attitude(AttitudeEstimate& e, const Eigen::Quaterniond& q_magnetic,
+                    const EulerAngles& angles, const AttitudeSigma& sigma) const;
   void set_kf_attitude(AttitudeEstimate& e, const HeadingKalmanFilter::State& state) const;
   void skip(Sensor sensor, std::int64_t t_ns);
 

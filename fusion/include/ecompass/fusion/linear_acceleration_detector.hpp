@@ -1,8 +1,9 @@
 // Linear acceleration, two ways.
 //
-// detect_linear_acceleration (the KF, which has no gyroscope): from the specific-force norm against gravity (as MATLAB ahrsfilter and
-// x-io Fusion's acceleration rejection): the accelerometer measures gravity only when the
-// sensor does not accelerate, so a norm far from g means the direction is not "down" either.
+// detect_linear_acceleration (the KF, which has no gyroscope): from the specific-force norm against
+// gravity (as MATLAB ahrsfilter and x-io Fusion's acceleration rejection): the accelerometer
+// measures gravity only when the sensor does not accelerate, so a norm far from g means the
+// direction is not "down" either.
 //
 // De-weighting: a linear acceleration a tilts the measured direction by up to |a|/g rad, and
 // | |f| - g | is a lower bound of |a|. The tilt update's variance therefore gets the additive
@@ -78,7 +79,7 @@ class LinearAccelerationGate {
 
   struct State {
     double rejection_time = 0.0;  // rejection budget spent. s
-    bool disturbed = false;       // above rejection_angle_deg and not yet back below release_angle_deg
+    bool disturbed = false;  // above rejection_angle_deg and not yet back below release_angle_deg
   };
 
   explicit LinearAccelerationGate(Params params = {});
@@ -86,8 +87,8 @@ class LinearAccelerationGate {
   // `lowpass_force` the fast average and `reference` the gravity reference (any common frame),
   // `residual` what the average leaves of high-frequency motion (m/s^2), dt (s) since the
   // previous accelerometer sample.
-  LinearAccelerationGateResult update(const Eigen::Vector3d& lowpass_force, const Eigen::Vector3d& reference,
-                                      double residual, double dt);
+  LinearAccelerationGateResult update(const Eigen::Vector3d& lowpass_force,
+                                      const Eigen::Vector3d& reference, double residual, double dt);
 
   const State& state() const { return state_; }
   void set_state(const State& state) { state_ = state; }

@@ -27,17 +27,17 @@
 namespace ecompass::fusion {
 
 struct MagneticDisturbanceParams {
-  bool enabled = true;                      // false: never flag or reject
-  double norm_threshold = 0.1;              // relative deviation of |B| from the reference. 0.1
-  double dip_threshold_deg = 10.0;          // deviation of the dip angle. deg. 10
-  double current_tau_s = 0.05;              // low-pass of the current norm and dip. s. 0.05
-  double reference_tau_s = 20.0;            // adaptation of the reference while undisturbed. s. 20
-  double min_undisturbed_time_s = 0.5;      // field back in range this long before it is used. s. 0.5
-  double max_rejection_time_s = 60.0;       // longest total rejection. s. 60
-  double rejection_factor = 2.0;            // budget recovery rate and de-weighting past it. 2
-  double new_reference_time_s = 20.0;       // consistent disturbed field accepted as new. s. 20
-  double new_reference_first_time_s = 5.0;  // the same during the first new_reference_time_s. s. 5
-  double new_reference_min_gyro_dps = 20.0; // turn rate that counts toward acceptance. deg/s. 20
+  bool enabled = true;                  // false: never flag or reject
+  double norm_threshold = 0.1;          // relative deviation of |B| from the reference. 0.1
+  double dip_threshold_deg = 10.0;      // deviation of the dip angle. deg. 10
+  double current_tau_s = 0.05;          // low-pass of the current norm and dip. s. 0.05
+  double reference_tau_s = 20.0;        // adaptation of the reference while undisturbed. s. 20
+  double min_undisturbed_time_s = 0.5;  // field back in range this long before it is used. s. 0.5
+  double max_rejection_time_s = 60.0;   // longest total rejection. s. 60
+  double rejection_factor = 2.0;        // budget recovery rate and de-weighting past it. 2
+  double new_reference_time_s = 20.0;   // consistent disturbed field accepted as new. s. 20
+  double new_reference_first_time_s = 5.0;   // the same during the first new_reference_time_s. s. 5
+  double new_reference_min_gyro_dps = 20.0;  // turn rate that counts toward acceptance. deg/s. 20
 };
 
 struct MagneticDisturbanceResult {

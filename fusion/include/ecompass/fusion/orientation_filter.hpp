@@ -22,8 +22,9 @@ namespace ecompass::fusion {
 struct OrientationFilterParams {
   // Gyroscope rate noise including unmodelled rate errors (scale factor, axis misalignment,
   // sampling jitter), as a density: attitude random walk per sqrt(second). rad/s/sqrt(Hz).
-  // Default 0.005 (0.29 deg/s/sqrt(Hz)): well above a MEMS gyro's white noise (~0.01 deg/s/sqrt(Hz))
-  // because over a handheld or vehicle motion the scale/misalignment errors dominate.
+  // Default 0.005 (0.29 deg/s/sqrt(Hz)): well above a MEMS gyro's white noise (~0.01
+  // deg/s/sqrt(Hz)) because over a handheld or vehicle motion the scale/misalignment errors
+  // dominate.
   double gyro_noise_density = 0.005;
   // Relative rate error (scale factor, axis misalignment, g-sensitivity): adds
   // (gyro_relative_error * |w|)^2 to the squared density while turning, so fast motion makes the
@@ -38,9 +39,10 @@ struct OrientationFilterParams {
   double gyro_bias_random_walk = 1e-4;
   // 1-sigma of the initial bias. rad/s. Default 0.0087 (0.5 deg/s).
   double initial_bias_sigma = 0.0087;
-  // 1-sigma of the initial roll/pitch and heading (from one accelerometer/magnetometer sample). rad.
-  double initial_tilt_sigma = 0.05;     // ~3 deg
-  double initial_heading_sigma = 0.2;   // ~11 deg
+  // 1-sigma of the initial roll/pitch and heading (from one accelerometer/magnetometer sample).
+  // rad.
+  double initial_tilt_sigma = 0.05;    // ~3 deg
+  double initial_heading_sigma = 0.2;  // ~11 deg
   // Magnitude limit of the bias estimate. rad/s. Default 0.087 (5 deg/s).
   double max_bias = 0.087;
   // Attitude random walk used when propagating without a gyroscope. rad/s/sqrt(Hz). Default 1.
@@ -108,7 +110,8 @@ class OrientationFilter {
 
 // Covariance after an update with an arbitrary (here: projected) gain K for a scalar measurement
 // with cross-covariance pxz = P H^T and innovation variance s: P - K pxz^T - pxz K^T + K s K^T.
-Matrix6d covariance_after_gain(const Matrix6d& p, const Vector6d& gain, const Vector6d& pxz, double s);
+Matrix6d covariance_after_gain(const Matrix6d& p, const Vector6d& gain, const Vector6d& pxz,
+                               double s);
 
 // Restricts a heading-update gain to heading: zeroes the world tilt components and keeps only the
 // bias component along the body direction of world down (`down_body`), which rotates about the

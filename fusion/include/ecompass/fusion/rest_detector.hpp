@@ -15,7 +15,7 @@ namespace ecompass::fusion {
 
 struct RestDetectorParams {
   bool enabled = true;
-  double filter_tau_s = 0.5;          // low-pass time constant. s. 0.5
+  double filter_tau_s = 0.5;  // low-pass time constant. s. 0.5
   // Pre-filter of the readings the steadiness tests use. s. 0.05 (27 Hz idle vibration / 8.5).
   double vibration_tau_s = 0.05;
   double min_time_s = 1.5;            // steady this long before rest is declared. s. 1.5

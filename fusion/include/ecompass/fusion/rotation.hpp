@@ -36,6 +36,7 @@ Eigen::Vector3d quaternion_log(const Eigen::Quaterniond& q);
 // Heading of the body's magnetic measurement after rotating it into the world frame with
 // `body_to_world`: the angle (rad) of the horizontal component from north (positive east).
 // For the true attitude (in the magnetic frame) this is zero; it is defined at any tilt.
-double horizontal_field_angle(const Eigen::Quaterniond& body_to_world, const Eigen::Vector3d& mag_body);
+double horizontal_field_angle(const Eigen::Quaterniond& body_to_world,
+                              const Eigen::Vector3d& mag_body);
 
 }  // namespace ecompass::fusion

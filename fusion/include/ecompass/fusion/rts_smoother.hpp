@@ -61,7 +61,7 @@ class HeadingRtsSmoother {
   void reserve(std::size_t predictions);
 
  private:
-  HeadingKalmanFilter filter_;  // used for its predict() only
+  HeadingKalmanFilter filter_;   // used for its predict() only
   std::vector<State> filtered_;  // epoch k before prediction k
   std::vector<double> dt_;       // interval of prediction k (s)
 };

@@ -7,8 +7,8 @@
 //   heading = atan2(-YH, XH)                        [0, 360) deg, magnetic
 //
 // f is the specific force in body FRD (about (0, 0, -9.81) m/s^2 level at rest): it equals
-// R^T (0, 0, -g), whose components are g (sin(pitch), -sin(roll) cos(pitch), -cos(roll) cos(pitch)).
-// The paper's arctan forms are limited to +-90 deg; the atan2 forms above are not.
+// R^T (0, 0, -g), whose components are g (sin(pitch), -sin(roll) cos(pitch), -cos(roll)
+// cos(pitch)). The paper's arctan forms are limited to +-90 deg; the atan2 forms above are not.
 //
 // Near pitch +-90 deg the accelerometer no longer determines roll (f_y, f_z -> 0) and only a
 // combination of roll and heading is observable. Defined behaviour there: when |pitch| exceeds

@@ -27,7 +27,8 @@ class WorldMagneticModel {
  public:
   // Loads model `name` (file NAME.wmm and NAME.wmm.cof) from `directory`; an empty directory
   // means default_directory(). Returns nullopt and sets `error` (naming the file) on failure.
-  static std::optional<WorldMagneticModel> load(std::string& error, const std::string& directory = {},
+  static std::optional<WorldMagneticModel> load(std::string& error,
+                                                const std::string& directory = {},
                                                 const std::string& name = "wmm2025");
   // $ECOMPASS_WMM_DIR if set, else the deploy/wmm directory of this source tree.
   static std::string default_directory();

@@ -12,20 +12,20 @@
 namespace ecompass::transport {
 
 enum class BusEventKind {
-  kErrorWarning,     // controller: tx or rx error counter >= 96 (CAN_ERR_CRTL_*_WARNING)
-  kErrorPassive,     // controller: error counter >= 128 (CAN_ERR_CRTL_*_PASSIVE)
-  kErrorActive,      // controller back to error-active (CAN_ERR_CRTL_ACTIVE)
-  kBusOff,           // CAN_ERR_BUSOFF
-  kRestarted,        // controller restarted after bus-off (CAN_ERR_RESTARTED)
+  kErrorWarning,        // controller: tx or rx error counter >= 96 (CAN_ERR_CRTL_*_WARNING)
+  kErrorPassive,        // controller: error counter >= 128 (CAN_ERR_CRTL_*_PASSIVE)
+  kErrorActive,         // controller back to error-active (CAN_ERR_CRTL_ACTIVE)
+  kBusOff,              // CAN_ERR_BUSOFF
+  kRestarted,           // controller restarted after bus-off (CAN_ERR_RESTARTED)
   kControllerOverflow,  // rx/tx buffer overflow in the controller (CAN_ERR_CRTL_*_OVERFLOW)
-  kProtocolError,    // bus error: protocol violation (CAN_ERR_PROT) or CAN_ERR_BUSERROR
-  kNoAck,            // no acknowledge on transmission (CAN_ERR_ACK)
-  kTransceiverError, // CAN_ERR_TRX
-  kLostArbitration,  // CAN_ERR_LOSTARB
-  kTxTimeout,        // CAN_ERR_TX_TIMEOUT
-  kInterfaceDown,    // the receiver saw ENETDOWN/ENODEV (not from an error frame)
-  kInterfaceUp,      // the receiver is bound again after kInterfaceDown
-  kKernelDrops,      // the socket's receive queue overflowed (SO_RXQ_OVFL count grew)
+  kProtocolError,       // bus error: protocol violation (CAN_ERR_PROT) or CAN_ERR_BUSERROR
+  kNoAck,               // no acknowledge on transmission (CAN_ERR_ACK)
+  kTransceiverError,    // CAN_ERR_TRX
+  kLostArbitration,     // CAN_ERR_LOSTARB
+  kTxTimeout,           // CAN_ERR_TX_TIMEOUT
+  kInterfaceDown,       // the receiver saw ENETDOWN/ENODEV (not from an error frame)
+  kInterfaceUp,         // the receiver is bound again after kInterfaceDown
+  kKernelDrops,         // the socket's receive queue overflowed (SO_RXQ_OVFL count grew)
 };
 const char* to_string(BusEventKind kind);
 
@@ -36,7 +36,7 @@ struct BusEvent {
   // Error counters when the frame carries them (CAN_ERR_CNT), else -1.
   int tx_errors = -1;
   int rx_errors = -1;
-  std::uint64_t count = 0;        // kKernelDrops: frames dropped since the previous event
+  std::uint64_t count = 0;  // kKernelDrops: frames dropped since the previous event
 };
 
 // Events described by one error frame (frame.error set; id = class bits, data per error.h).

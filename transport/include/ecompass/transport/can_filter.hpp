@@ -35,8 +35,8 @@ struct CanFilterSet {
   // Data-frame filters; empty: every data frame is received (as candump: a list holding only an
   // error mask keeps all data frames; write 0~0 to receive none).
   std::vector<CanFilter> filters;
-  std::uint32_t error_mask = 0;    // CAN_RAW_ERR_FILTER; 0: no error frames
-  bool join = false;               // CAN_RAW_JOIN_FILTERS
+  std::uint32_t error_mask = 0;  // CAN_RAW_ERR_FILTER; 0: no error frames
+  bool join = false;             // CAN_RAW_JOIN_FILTERS
 
   // Whether a data frame with raw kernel id `raw_id` would be delivered (for tests and for
   // filtering log replays in user space the same way the kernel would).

@@ -48,6 +48,8 @@ constexpr bool is_valid_fd_length(unsigned len) {
 // Frames compare equal when every field that travels on the bus (and the stamp) is equal; data
 // beyond `len` is ignored.
 bool operator==(const CanFrame& a, const CanFrame& b);
-inline bool operator!=(const CanFrame& a, const CanFrame& b) { return !(a == b); }
+inline bool operator!=(const CanFrame& a, const CanFrame& b) {
+  return !(a == b);
+}
 
 }  // namespace ecompass::transport

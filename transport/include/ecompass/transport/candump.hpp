@@ -154,11 +154,11 @@ struct ReplayOptions {
 };
 
 struct ReplayStats {
-  std::size_t records = 0;    // given to the sink
-  std::size_t malformed = 0;  // skipped lines
+  std::size_t records = 0;              // given to the sink
+  std::size_t malformed = 0;            // skipped lines
   std::size_t time_not_increasing = 0;  // records dropped: stamp not after their stream's last
   std::chrono::nanoseconds elapsed{0};
-  bool stopped = false;       // the sink returned false
+  bool stopped = false;  // the sink returned false
 };
 
 // Replays every record of `reader` into `sink` (return false to stop). Paced replay sleeps on

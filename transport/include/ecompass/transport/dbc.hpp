@@ -42,17 +42,17 @@ struct DbcSignal {
   ByteOrder byte_order = ByteOrder::kIntel;
   bool is_signed = false;  // two's complement raw value
   SignalValueType value_type = SignalValueType::kInteger;
-  double factor = 1.0;     // physical = raw * factor + offset
+  double factor = 1.0;  // physical = raw * factor + offset
   double offset = 0.0;
-  double minimum = 0.0;    // physical range; minimum == maximum == 0 means "no range"
+  double minimum = 0.0;  // physical range; minimum == maximum == 0 means "no range"
   double maximum = 0.0;
   std::string unit;
   std::vector<std::string> receivers;
-  bool is_multiplexor = false;           // "M"
+  bool is_multiplexor = false;                   // "M"
   std::optional<std::uint64_t> multiplex_value;  // "mN": present only when the multiplexor == N
   std::map<std::int64_t, std::string> value_descriptions;  // VAL_
-  std::string comment;                   // CM_ SG_
-  int line = 0;                          // line of the SG_ statement
+  std::string comment;                                     // CM_ SG_
+  int line = 0;                                            // line of the SG_ statement
 
   bool has_range() const { return !(minimum == 0.0 && maximum == 0.0); }
   // Bytes [first_byte, last_byte] the signal touches.
@@ -63,9 +63,9 @@ struct DbcSignal {
 struct DbcMessage {
   std::uint32_t id = 0;  // without the DBC bit 31
   bool extended = false;
-  bool fd = false;       // CAN FD: BA_ "VFrameFormat" says *_FD, or size > 8
+  bool fd = false;  // CAN FD: BA_ "VFrameFormat" says *_FD, or size > 8
   std::string name;
-  unsigned size = 0;     // bytes (DLC in the DBC, up to 64)
+  unsigned size = 0;  // bytes (DLC in the DBC, up to 64)
   std::string transmitter;
   std::vector<DbcSignal> signals;
   std::string comment;

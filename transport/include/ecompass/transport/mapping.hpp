@@ -30,10 +30,10 @@ std::optional<double> unit_scale_to_si(SensorKind kind, std::string_view unit);
 
 struct SensorMapping {
   SensorKind kind = SensorKind::kMag;
-  std::uint32_t sensor_id = 1;           // DDS key; the module's unless overridden
-  std::array<std::string, 3> axes;       // signal names of sensor x, y, z
-  std::string unit;                      // unit of the DBC physical values
-  double scale_to_si = 1.0;              // from unit_scale_to_si(kind, unit)
+  std::uint32_t sensor_id = 1;      // DDS key; the module's unless overridden
+  std::array<std::string, 3> axes;  // signal names of sensor x, y, z
+  std::string unit;                 // unit of the DBC physical values
+  double scale_to_si = 1.0;         // from unit_scale_to_si(kind, unit)
   Eigen::Matrix3d mounting = Eigen::Matrix3d::Identity();  // body = mounting * sensor
 };
 
@@ -46,8 +46,8 @@ struct CrcMapping {
 };
 
 struct CounterMapping {
-  std::string signal;                     // unsigned counter signal; modulus 2^length
-  std::uint32_t resync_after_rejects = 3; // see AliveCounterParams
+  std::string signal;                      // unsigned counter signal; modulus 2^length
+  std::uint32_t resync_after_rejects = 3;  // see AliveCounterParams
   double resync_gap_s = 0.5;
 };
 

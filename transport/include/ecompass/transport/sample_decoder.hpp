@@ -38,10 +38,10 @@ struct SensorSample {
   SensorKind kind = SensorKind::kMag;
   std::uint32_t sensor_id = 1;
   Eigen::Vector3d value = Eigen::Vector3d::Zero();  // body frame FRD; uT, m/s^2, rad/s
-  std::int64_t stamp_ns = 0;                       // the frame's stamp (kernel receive time)
-  std::uint32_t flags = 0;                         // SampleFlags
-  std::uint32_t frame_id = 0;                      // CAN id of the source frame (no flags)
-  std::uint32_t sequence = 0;                      // per (message, sensor) count of samples, from 0
+  std::int64_t stamp_ns = 0;                        // the frame's stamp (kernel receive time)
+  std::uint32_t flags = 0;                          // SampleFlags
+  std::uint32_t frame_id = 0;                       // CAN id of the source frame (no flags)
+  std::uint32_t sequence = 0;  // per (message, sensor) count of samples, from 0
 };
 
 struct DecoderCounters {

@@ -90,10 +90,10 @@ struct ReceiverOptions {
   CanFilterSet filters;            // kernel data-frame filters (empty: every frame)
   // CAN_RAW_ERR_FILTER; used when filters.error_mask is 0. 0 here too: no error frames.
   std::uint32_t error_mask = kAllErrorClasses;
-  bool receive_own = false;        // CAN_RAW_RECV_OWN_MSGS: also frames this process sent
-  std::size_t batch = 64;          // frames per recvmmsg call (1..1024)
-  int receive_buffer_bytes = 0;    // SO_RCVBUFFORCE (root) or SO_RCVBUF when > 0; kernel doubles
-  bool reconnect = true;           // reopen after the interface went down/away
+  bool receive_own = false;      // CAN_RAW_RECV_OWN_MSGS: also frames this process sent
+  std::size_t batch = 64;        // frames per recvmmsg call (1..1024)
+  int receive_buffer_bytes = 0;  // SO_RCVBUFFORCE (root) or SO_RCVBUF when > 0; kernel doubles
+  bool reconnect = true;         // reopen after the interface went down/away
   std::chrono::milliseconds reconnect_poll{50};  // how often to look while it is down
 };
 
@@ -114,12 +114,12 @@ struct ReceiveResult {
 };
 
 struct ReceiverStats {
-  std::uint64_t frames = 0;        // data frames (classic + FD)
+  std::uint64_t frames = 0;  // data frames (classic + FD)
   std::uint64_t fd_frames = 0;
-  std::uint64_t error_frames = 0;  // CAN_ERR_FLAG frames turned into events
-  std::uint64_t kernel_drops = 0;  // SO_RXQ_OVFL: frames the socket queue dropped
-  std::uint64_t reads = 0;         // recvmmsg calls that returned frames
-  std::uint64_t reconnects = 0;    // successful reopenings after the interface came back
+  std::uint64_t error_frames = 0;        // CAN_ERR_FLAG frames turned into events
+  std::uint64_t kernel_drops = 0;        // SO_RXQ_OVFL: frames the socket queue dropped
+  std::uint64_t reads = 0;               // recvmmsg calls that returned frames
+  std::uint64_t reconnects = 0;          // successful reopenings after the interface came back
   std::uint64_t missing_timestamps = 0;  // frames without a kernel stamp (stamped at read)
 };
 
@@ -143,8 +143,8 @@ class SocketCanReceiver {
 
   ReceiverStats stats() const;
   BusState bus_state() const;
-  bool connected() const;   // false while the interface is down
-  bool fd_capable() const;  // the interface's MTU is CANFD_MTU
+  bool connected() const;     // false while the interface is down
+  bool fd_capable() const;    // the interface's MTU is CANFD_MTU
   int native_handle() const;  // -1 while disconnected
   const ReceiverOptions& options() const;
 
@@ -156,10 +156,10 @@ class SocketCanReceiver {
 
 struct SenderOptions {
   std::string interface = "can0";
-  bool fd_frames = false;  // CAN_RAW_FD_FRAMES; required to send FD frames (interface MTU 72)
-  bool loopback = true;    // CAN_RAW_LOOPBACK: other sockets on this host see our frames
+  bool fd_frames = false;     // CAN_RAW_FD_FRAMES; required to send FD frames (interface MTU 72)
+  bool loopback = true;       // CAN_RAW_LOOPBACK: other sockets on this host see our frames
   int send_buffer_bytes = 0;  // SO_SNDBUF when > 0
-  bool reconnect = true;   // reopen on the next send after the interface went down
+  bool reconnect = true;      // reopen on the next send after the interface went down
 };
 
 enum class SendStatus { kOk, kTimeout, kInterfaceDown, kError };

@@ -19,14 +19,14 @@
 namespace ecompass::cli {
 
 struct MagCalibrationFile {
-  Eigen::Vector3d hard_iron_uT = Eigen::Vector3d::Zero();  // subtracted from the raw reading
-  Eigen::Matrix3d soft_iron = Eigen::Matrix3d::Identity();  // applied after the offset
+  Eigen::Vector3d hard_iron_uT = Eigen::Vector3d::Zero();      // subtracted from the raw reading
+  Eigen::Matrix3d soft_iron = Eigen::Matrix3d::Identity();     // applied after the offset
   double field_uT = std::numeric_limits<double>::quiet_NaN();  // |m_cal|
   double dip_deg = std::numeric_limits<double>::quiet_NaN();   // NaN when unknown
   double fit_error_pct = std::numeric_limits<double>::quiet_NaN();
   double coverage_pct = std::numeric_limits<double>::quiet_NaN();
   double heading_uncertainty_deg = std::numeric_limits<double>::quiet_NaN();  // 1 sigma
-  std::string model;    // "sphere", "diag" or "full"
+  std::string model;  // "sphere", "diag" or "full"
   std::size_t samples = 0;
   std::string quality;  // "good" or "poor"
   std::string hint;     // which motion would improve the fit (may be empty)
@@ -34,7 +34,9 @@ struct MagCalibrationFile {
 
   calibration::MagCalibration as_calibration() const { return {hard_iron_uT, soft_iron, field_uT}; }
   // m_cal = soft_iron * (raw - hard_iron_uT).
-  Eigen::Vector3d apply(const Eigen::Vector3d& raw_uT) const { return soft_iron * (raw_uT - hard_iron_uT); }
+  Eigen::Vector3d apply(const Eigen::Vector3d& raw_uT) const {
+    return soft_iron * (raw_uT - hard_iron_uT);
+  }
 };
 
 // Serialises `cal` as the JSON text described above (pretty-printed, trailing newline).
@@ -44,10 +46,12 @@ std::string calibration_to_json(const MagCalibrationFile& cal);
 // check_calibration() accepts (a reflection, det <= 0, an asymmetric soft iron, a field of 0 or
 // 1e200 are refused); the other keys are optional but checked when present. On failure returns
 // nullopt and sets `error` (names the key; a syntax error names line and column).
-std::optional<MagCalibrationFile> parse_calibration_json(const std::string& text, std::string& error);
+std::optional<MagCalibrationFile> parse_calibration_json(const std::string& text,
+                                                         std::string& error);
 
-// Reads (at most 1 MiB) and parses a calibration file. On failure returns nullopt and sets `error`, which
-// starts with the path ("PATH: missing key 'soft_iron'", "PATH: cannot open: ...").
-std::optional<MagCalibrationFile> load_calibration_json(const std::string& path, std::string& error);
+// Reads (at most 1 MiB) and parses a calibration file. On failure returns nullopt and sets `error`,
+// which starts with the path ("PATH: missing key 'soft_iron'", "PATH: cannot open: ...").
+std::optional<MagCalibrationFile> load_calibration_json(const std::string& path,
+                                                        std::string& error);
 
 }  // namespace ecompass::cli

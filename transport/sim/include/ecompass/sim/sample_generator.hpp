@@ -80,12 +80,12 @@ struct TruthSample {
   double t_s = 0.0;
   std::int64_t stamp_ns = 0;
   TrajectoryState motion;
-  Eigen::Vector3d field_ned = Eigen::Vector3d::Zero();        // Earth field, uT
-  Eigen::Vector3d disturbance_ned = Eigen::Vector3d::Zero();  // disturbance on top of it, uT
-  Eigen::Vector3d field_body = Eigen::Vector3d::Zero();       // Earth field + disturbance, uT
+  Eigen::Vector3d field_ned = Eigen::Vector3d::Zero();            // Earth field, uT
+  Eigen::Vector3d disturbance_ned = Eigen::Vector3d::Zero();      // disturbance on top of it, uT
+  Eigen::Vector3d field_body = Eigen::Vector3d::Zero();           // Earth field + disturbance, uT
   Eigen::Vector3d specific_force_body = Eigen::Vector3d::Zero();  // m/s^2, (0,0,-g) level, still
-  double heading_deg = 0.0;           // true heading, [0, 360)
-  double magnetic_heading_deg = 0.0;  // heading - declination, [0, 360)
+  double heading_deg = 0.0;                                       // true heading, [0, 360)
+  double magnetic_heading_deg = 0.0;                              // heading - declination, [0, 360)
   double pitch_deg = 0.0;
   double roll_deg = 0.0;
 };

@@ -24,7 +24,8 @@ enum class Scenario {
   kTurntable,  // rotation about the vertical at a fixed tilt
   kDrive,      // vehicle drive: starts, stops, turns (incl. a 270 deg loop), grade, vibration
   kDemo,       // calibration tumble (demo_tumble_s) followed by a drive
-  kVehicle,    // road drive with braking, cornering, roundabout, ramps, iron passed (vehicle_drive.hpp)
+  kVehicle,    // road drive with braking, cornering, roundabout, ramps, iron passed
+               // (vehicle_drive.hpp)
 };
 
 // "static", "tumble", "turntable", "drive", "demo", "vehicle".
@@ -72,14 +73,14 @@ struct TrajectoryParams {
 
 struct TrajectoryState {
   Eigen::Quaterniond q_nb = Eigen::Quaterniond::Identity();  // rotates body FRD into NED
-  Eigen::Vector3d omega_b = Eigen::Vector3d::Zero();          // body angular rate, rad/s
-  Eigen::Vector3d accel_n = Eigen::Vector3d::Zero();          // linear acceleration, NED, m/s^2
-  double yaw = 0.0, pitch = 0.0, roll = 0.0;                  // ZYX Euler angles, rad
+  Eigen::Vector3d omega_b = Eigen::Vector3d::Zero();         // body angular rate, rad/s
+  Eigen::Vector3d accel_n = Eigen::Vector3d::Zero();         // linear acceleration, NED, m/s^2
+  double yaw = 0.0, pitch = 0.0, roll = 0.0;                 // ZYX Euler angles, rad
 };
 
 // Euler angles with their rates; converted to a state by from_euler().
 struct EulerMotion {
-  double yaw = 0.0, pitch = 0.0, roll = 0.0;        // rad
+  double yaw = 0.0, pitch = 0.0, roll = 0.0;                 // rad
   double yaw_rate = 0.0, pitch_rate = 0.0, roll_rate = 0.0;  // rad/s
 };
 TrajectoryState from_euler(const EulerMotion& motion, const Eigen::Vector3d& accel_n);
