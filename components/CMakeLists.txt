@@ -29,6 +29,13 @@ add_library(ecompass_io STATIC
 target_include_directories(ecompass_io PUBLIC io ${CMAKE_CURRENT_BINARY_DIR}/include)
 target_link_libraries(ecompass_io PUBLIC CLI11::CLI11 fmt::fmt PRIVATE ecompass_warnings)
 
+# components/ros2: ROS 2 output (--ros2). The conversion core (REP 103/145 frames, units, time,
+# covariances, topic and frame names) is DDS-free and unit tested; the publisher fills the ROS 2
+# types generated in idl/ros2 and writes them.
+add_library(ecompass_ros2_core STATIC ros2/ros_frames.cpp ros2/ros_messages.cpp ros2/ros_names.cpp)
+target_include_directories(ecompass_ros2_core PUBLIC ros2)
+target_link_libraries(ecompass_ros2_core PUBLIC Eigen3::Eigen ecompass_fusion PRIVATE ecompass_warnings)
+
 # One object library per subcommand keeps each area buildable on its own.
 add_executable(ecompass
   cli/main.cpp

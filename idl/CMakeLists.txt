@@ -22,3 +22,4 @@ target_include_directories(ecompass_idl SYSTEM PUBLIC
   ${CMAKE_CURRENT_BINARY_DIR}/generated/ecompass/idl ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(ecompass_idl PUBLIC fastcdr fastrtps)
 set_target_properties(ecompass_idl PROPERTIES POSITION_INDEPENDENT_CODE ON)
+add_subdirectory(ros2)  # ROS 2 message types (--ros2), ros2/CMakeLists.txt

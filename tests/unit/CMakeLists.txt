@@ -53,3 +53,11 @@ ecompass_add_test(calibrator_core_test SOURCES calibrator_core_test.cpp LIBS eco
   ecompass_calibration_io
   LABELS calibration)
 ecompass_add_test(sensor_filter_test SOURCES sensor_filter_test.cpp LIBS ecompass_dds)
+
+# ROS 2 output: the conversion core against hand-worked cases, and the generated ROS 2 types
+# against the ROS 2 definitions, field by field (idl/ros2).
+ecompass_add_test(ros2_test SOURCES ros2_test.cpp LIBS ecompass_ros2_core LABELS ros2)
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+add_test(NAME ros2_idl_check COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/ros2_idl_check.py
+  ${ECOMPASS_ROS2_IDL_DIR} ${ECOMPASS_ROS2_CPP_DIR})
+set_tests_properties(ros2_idl_check PROPERTIES LABELS ros2 TIMEOUT 60)
