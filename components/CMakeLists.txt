@@ -40,6 +40,7 @@ target_link_libraries(ecompass_ros2_core PUBLIC Eigen3::Eigen ecompass_fusion PR
 add_executable(ecompass
   cli/main.cpp
   cli/sim_command.cpp
+  cli/sim_field.cpp
   tools/topic_format.cpp
   tools/echo_command.cpp
   tools/status_command.cpp

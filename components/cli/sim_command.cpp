@@ -37,11 +37,11 @@
 #include "csv_table.hpp"
 #include "ecompass/component/option_checks.hpp"
 #include "ecompass/component/shutdown.hpp"
-#include "ecompass/fusion/world_magnetic_model.hpp"
 #include "ecompass/sim/frame_generator.hpp"
 #include "ecompass/sim/pacer.hpp"
 #include "ecompass/transport/candump.hpp"
 #include "ecompass/transport/socketcan.hpp"
+#include "sim_field.hpp"
 #include "time_text.hpp"
 
 namespace ecompass::cli {
@@ -183,29 +183,22 @@ std::optional<sim::SimParams> make_params(const SimConfig& cfg, std::string& err
     std::string parse_error;
     auto v = parse_numbers(cfg.position, 3, "--position", parse_error);
     if (!v) v = parse_numbers(cfg.position, 2, "--position", error);
-    if (!v) {
-      error = "--position: expected LAT,LON or LAT,LON,HEIGHT_M (deg, deg, m)";
+    const auto where = v ? position_from(*v, "--position", error) : std::nullopt;
+    if (!where) {
+      if (!v) error = "--position: expected LAT,LON or LAT,LON,HEIGHT_M (deg, deg, m)";
       return std::nullopt;
     }
-    if (std::abs((*v)[0]) > 90.0 || std::abs((*v)[1]) > 360.0) {
-      error = "--position: latitude must be within -90..90 deg, longitude -360..360 deg";
-      return std::nullopt;
-    }
-    auto wmm = fusion::WorldMagneticModel::load(error);
-    if (!wmm) return std::nullopt;
     const std::int64_t when_ns = (!cfg.start_time.empty() || !cfg.can.empty())
                                      ? p.start_ns
                                      : std::chrono::duration_cast<std::chrono::nanoseconds>(
                                            std::chrono::system_clock::now().time_since_epoch())
                                            .count();
-    const double year = cfg.year.value_or(fusion::decimal_year_from_unix_ns(when_ns));
-    if (!wmm->valid_for(year)) {
-      error = "--year " + std::to_string(year) + ": outside the validity of " + wmm->description();
+    auto field = field_at(*where, when_ns, cfg.year, error);
+    if (!field) {
+      if (cfg.year) error = "--" + error;
       return std::nullopt;
     }
-    const fusion::GeomagneticField f =
-        wmm->field(year, (*v)[0], (*v)[1], v->size() > 2 ? (*v)[2] : 0.0);
-    p.field = {f.total_nT * 1e-3, f.inclination_deg, f.declination_deg};
+    p.field = *field;
   }
   // The last frame's stamp must still be a valid time (README, "Time rules").
   if (p.start_ns > kLatestStampNs - static_cast<std::int64_t>(cfg.duration_s * 1e9)) {

@@ -4,6 +4,8 @@
 // terminal: calibration progress, then heading, pitch and roll against the simulator's truth.
 // Ctrl-C stops all of it cleanly (every child gets SIGINT and flushes its state).
 #include <spdlog/spdlog.h>
+#include <sys/ioctl.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <csignal>
@@ -26,6 +28,7 @@
 #include "ecompass/sim/sample_generator.hpp"
 #include "ecompass/sim/trajectory.hpp"
 #include "ecompassPubSubTypes.h"
+#include "sim_field.hpp"
 
 namespace ecompass::cli {
 
@@ -37,7 +40,10 @@ struct DemoConfig {
   double sim_duration = 90.0;
   std::uint64_t seed = 7;
   std::string filter = "ekf";
-  bool plain = false;  // no terminal redraw: one line per second (logs, CI)
+  bool plain = false;  // no terminal redraw: one block per second (also when stdout is no tty)
+  // Where the simulated drive is: the World Magnetic Model gives the simulated field there and
+  // the fusion's declination, so the demo shows true heading beside magnetic.
+  std::vector<double> position{52.5163, 13.3777, 35.0};  // Berlin, Brandenburg Gate
 };
 
 // One component of the demo: its name (for messages) and its process, logging to its own file.
@@ -91,42 +97,64 @@ struct DemoView {
     return err_n ? std::sqrt(err_sq / static_cast<double>(err_n)) : std::nan("");
   }
 
-  std::string calibration_line() const {
+  // Each line is a list of segments: the terminal view folds them to its width, so no line
+  // ever wraps (a wrapped line is what left stale copies behind on every redraw).
+  using Segments = std::vector<std::string>;
+
+  Segments calibration_line() const {
     double progress = std::nan("");
     for (const auto& [id, st] : statuses) {
       if (st.kind() == COMPONENT_CALIBRATOR) progress = st.progress_pct();
     }
     if (!have_cal) {
-      return fmt::format("calibration: collecting, coverage {:5.1f}%  (tumble the module)",
-                         std::isnan(progress) ? 0.0 : progress);
+      return {"calibration: collecting,",
+              fmt::format("coverage {:5.1f}%", std::isnan(progress) ? 0.0 : progress),
+              "(tumble the module)"};
     }
-    return fmt::format(
-        "calibration #{}: {} fit, hard iron ({:.1f}, {:.1f}, {:.1f}) uT, "
-        "field {:.1f} uT, fit error {:.2f}%, heading sigma {:.2f} deg",
-        cal.seq(), tools::model_name(cal.model()), cal.hard_iron_uT().x(), cal.hard_iron_uT().y(),
-        cal.hard_iron_uT().z(), cal.field_uT(), cal.fit_error_pct(), cal.heading_uncertainty_deg());
+    return {fmt::format("calibration #{}: {} fit,", cal.seq(), tools::model_name(cal.model())),
+            fmt::format("field {:.1f} uT,", cal.field_uT()),
+            fmt::format("fit error {:.2f}%,", cal.fit_error_pct()),
+            fmt::format("heading sigma {:.2f} deg,", cal.heading_uncertainty_deg()),
+            fmt::format("hard iron ({:.1f}, {:.1f}, {:.1f}) uT", cal.hard_iron_uT().x(),
+                        cal.hard_iron_uT().y(), cal.hard_iron_uT().z())};
   }
-  std::string heading_line() const {
-    if (!have_heading) return "heading: waiting for the fusion component...";
-    std::string vs;
-    if (truth) {
-      const auto t = truth->truth((dds::to_ns(h.stamp()) - t0) * 1e-9);
-      vs = fmt::format(
-          "  truth {:6.1f} / {:5.1f} / {:6.1f}  error {:+6.2f} deg  (RMS since calibrated {:.2f})",
-          t.magnetic_heading_deg, t.pitch_deg, t.roll_deg,
-          wrap180(h.magnetic_heading_deg() - t.magnetic_heading_deg), rms());
-    }
-    return fmt::format("heading {:6.1f} deg +-{:4.2f}  pitch {:5.1f}  roll {:6.1f}  [{}] {}{}",
-                       h.magnetic_heading_deg(), h.heading_sigma_deg(), h.pitch_deg(), h.roll_deg(),
-                       tools::filter_name(h.filter()), tools::heading_flags_text(h.status_flags()),
-                       vs);
+  // The headline, the truth line and the fusion's status row all describe the same sample, h.
+  std::string heading_text() const {
+    if (!std::isfinite(h.true_heading_deg()))
+      return fmt::format("heading {:5.1f} deg magnetic", h.magnetic_heading_deg());
+    return fmt::format("heading {:5.1f} deg true (magnetic {:5.1f}, declination {:+.1f})",
+                       h.true_heading_deg(), h.magnetic_heading_deg(), h.declination_deg());
   }
-  std::vector<std::string> lines() const {
-    std::vector<std::string> out{calibration_line(), heading_line()};
-    for (const auto& [id, st] : statuses) {
-      out.push_back(fmt::format("  {:<12} {:<8} {}", tools::health_name(st.health()),
-                                id.substr(0, id.find('-')), st.detail().to_string()));
-    }
+  Segments heading_line() const {
+    if (!have_heading) return {"heading: waiting for the fusion component..."};
+    return {heading_text(), fmt::format("+-{:4.2f}", h.heading_sigma_deg()),
+            fmt::format("pitch {:5.1f}  roll {:6.1f}", h.pitch_deg(), h.roll_deg()),
+            fmt::format("[{}] {}", tools::filter_name(h.filter()),
+                        tools::heading_flags_text(h.status_flags()))};
+  }
+  Segments truth_line() const {
+    if (!have_heading || !truth) return {};
+    const auto t = truth->truth((dds::to_ns(h.stamp()) - t0) * 1e-9);
+    return {fmt::format("  truth {:5.1f} true (magnetic {:5.1f})", t.heading_deg,
+                        t.magnetic_heading_deg),
+            fmt::format("pitch {:5.1f}  roll {:6.1f}", t.pitch_deg, t.roll_deg),
+            fmt::format("error {:+6.2f} deg",
+                        wrap180(h.magnetic_heading_deg() - t.magnetic_heading_deg)),
+            fmt::format("(RMS since calibrated {:.2f})", rms())};
+  }
+  Segments status_line(const std::string& id, const ComponentStatus& st) const {
+    std::string detail = st.detail().to_string();
+    // The fusion's own summary names its latest heading, which is rarely the sample above.
+    if (st.kind() == COMPONENT_FUSION && st.health() == HEALTH_OK && have_heading)
+      detail = heading_text() + fmt::format(" at t={:.2f} s", (dds::to_ns(h.stamp()) - t0) * 1e-9);
+    return {
+        fmt::format("  {:<7} {:<10}", tools::health_name(st.health()), id.substr(0, id.find('-'))),
+        detail};
+  }
+  std::vector<Segments> lines() const {
+    std::vector<Segments> out{calibration_line(), heading_line()};
+    if (auto t = truth_line(); !t.empty()) out.push_back(std::move(t));
+    for (const auto& [id, st] : statuses) out.push_back(status_line(id, st));
     return out;
   }
 };
@@ -147,14 +175,18 @@ std::vector<std::unique_ptr<DemoChild>> start_children(const DemoConfig& cfg,
   auto a = base("calibrator");
   a.insert(a.end(), {"--state", dir + "/calibrator.json", "--reset"});
   children.push_back(std::make_unique<DemoChild>("calibrator", a, dir + "/calibrator.log"));
+  std::vector<std::string> where;
+  for (double v : cfg.position) where.push_back(fmt::format("{}", v));
   auto f = base("fusion");
-  f.insert(f.end(), {"--filter", cfg.filter});
+  f.insert(f.end(), {"--filter", cfg.filter, "--position"});
+  f.insert(f.end(), where.begin(), where.end());
   children.push_back(std::make_unique<DemoChild>("fusion", f, dir + "/fusion.log"));
   auto r = base("reader");
   if (cfg.can.empty()) {
-    r.insert(r.end(),
-             {"--sim", "demo", "--sim-duration", std::to_string(cfg.sim_duration), "--seed",
-              std::to_string(cfg.seed), "--sim-start", fmt::format("{:.9f}", t0 * 1e-9)});
+    r.insert(r.end(), {"--sim", "demo", "--sim-duration", std::to_string(cfg.sim_duration),
+                       "--seed", std::to_string(cfg.seed), "--sim-start",
+                       fmt::format("{:.9f}", t0 * 1e-9), "--sim-position"});
+    r.insert(r.end(), where.begin(), where.end());
   } else {
     r.insert(r.end(), {"--can", cfg.can});
   }
@@ -178,11 +210,57 @@ bool check_children(std::vector<std::unique_ptr<DemoChild>>& children) {
   return reader_done;
 }
 
-void draw(const std::vector<std::string>& lines, bool plain, int& lines_drawn) {
-  if (!plain && lines_drawn > 0) std::printf("\033[%dA", lines_drawn);  // redraw in place
-  for (const auto& l : lines) std::printf(plain ? "%s\n" : "\033[2K%s\n", l.c_str());
-  if (plain) std::printf("\n");
-  lines_drawn = static_cast<int>(lines.size());
+// The terminal's width in columns, or 0 when stdout is not a terminal (a pipe or a file).
+int terminal_columns() {
+  if (!isatty(STDOUT_FILENO)) return 0;
+  winsize ws{};
+  if (ioctl(STDOUT_FILENO, TIOCGWINSZ, &ws) == 0 && ws.ws_col > 0) return ws.ws_col;
+  return 80;
+}
+
+// Folds segments into lines of at most `columns - 1` characters (continuations indented; a
+// single segment longer than that is cut), so the cursor arithmetic of the redraw holds.
+std::vector<std::string> fold(const std::vector<std::string>& segments, int columns) {
+  const std::size_t width = columns > 20 ? static_cast<std::size_t>(columns - 1) : 79;
+  std::vector<std::string> out;
+  std::string line;
+  for (const auto& s : segments) {
+    if (!line.empty() && line.size() + 1 + s.size() > width) {
+      out.push_back(line);
+      line = "    ";
+    }
+    line += (line.empty() || line == "    " ? "" : " ") + s;
+  }
+  if (!line.empty()) out.push_back(line);
+  for (auto& l : out) {
+    if (l.size() > width) l.resize(width);
+  }
+  return out;
+}
+
+// Terminal: moves up over the previous block and rewrites it line by line, then clears what is
+// left below (the block can shrink). Plain (pipe, file, --plain): a block of lines per second.
+void draw(const std::vector<std::vector<std::string>>& blocks, bool plain, int& lines_drawn) {
+  const int columns = plain ? 0 : terminal_columns();
+  if (!plain && lines_drawn > 0) std::printf("\033[%dA\r", lines_drawn);
+  int n = 0;
+  for (const auto& segments : blocks) {
+    if (plain) {
+      std::string l;
+      for (const auto& s : segments) l += (l.empty() ? "" : " ") + s;
+      std::printf("%s\n", l.c_str());
+      continue;
+    }
+    for (const auto& l : fold(segments, columns)) {
+      std::printf("\033[2K%s\n", l.c_str());
+      ++n;
+    }
+  }
+  if (plain)
+    std::printf("\n");
+  else
+    std::printf("\033[J");
+  lines_drawn = n;
   std::fflush(stdout);
 }
 
@@ -199,10 +277,18 @@ int run_demo(DemoConfig& cfg) {
   std::filesystem::create_directories(dir);
   const std::int64_t t0 = dds::wall_clock_ns() + 3'000'000'000LL;  // give discovery 3 s
 
+  std::string error;
+  const auto where = position_from(cfg.position, "--position", error);
+  const auto field = where ? field_at(*where, t0, std::nullopt, error) : std::nullopt;
+  if (!field) {
+    spdlog::error("{}", error);
+    return kExitUsage;
+  }
   // The simulator's truth, evaluated here from the same parameters as the reader's.
   std::optional<sim::SampleGenerator> truth;
   if (cfg.can.empty()) {
     sim::SimParams sp;
+    sp.field = *field;
     sp.trajectory.scenario = sim::Scenario::kDemo;
     sp.trajectory.duration_s = cfg.sim_duration;
     sp.seed = cfg.seed;
@@ -224,18 +310,25 @@ int run_demo(DemoConfig& cfg) {
            [&](const ComponentStatus& s) { view.statuses[s.component_id().to_string()] = s; });
 
   auto children = start_children(cfg, dir, t0);
-  std::printf(
-      "eCompass demo: %s -> calibrator -> fusion, separate processes on loopback "
-      "(domain %d). Logs in %s. Ctrl-C stops.\n",
-      cfg.can.empty() ? "simulated module (calibration tumble, then a drive)" : cfg.can.c_str(),
-      cfg.common.domain, dir.c_str());
+  // A pipe or a file gets plain lines: no cursor movement, no escape codes.
+  const bool plain = cfg.plain || !isatty(STDOUT_FILENO);
+  const std::vector<std::string> intro{
+      "eCompass demo:",
+      cfg.can.empty() ? "simulated module (calibration tumble, then a drive)" : cfg.can,
+      "-> calibrator -> fusion,",
+      "separate processes on loopback",
+      fmt::format("(domain {}).", cfg.common.domain),
+      fmt::format("Logs in {}.", dir),
+      "Ctrl-C stops."};
+  for (const auto& l : fold(intro, plain ? 100000 : terminal_columns()))
+    std::printf("%s\n", l.c_str());
   component::RunBound bound(cfg.common);
   int lines_drawn = 0;
   for (bool reader_done = false; !bound.done(0) && !reader_done;) {
-    component::wait_for_shutdown(std::chrono::milliseconds(cfg.plain ? 1000 : 200));
+    component::wait_for_shutdown(std::chrono::milliseconds(plain ? 1000 : 200));
     reader_done = check_children(children);
     std::lock_guard<std::mutex> lock(subs.mutex());
-    draw(view.lines(), cfg.plain, lines_drawn);
+    draw(view.lines(), plain, lines_drawn);
   }
   binding.unbind();
   // SIGINT, as Ctrl-C in a terminal would send: each component flushes its state and stops.
@@ -263,7 +356,14 @@ void add_demo_command(CLI::App& app, Command& command) {
       ->capture_default_str();
   sub->add_option("--seed", cfg->seed, "Simulator seed")->capture_default_str();
   sub->add_option("--filter", cfg->filter, "kf | ekf | ukf")->capture_default_str();
-  sub->add_flag("--plain", cfg->plain, "No in-place redraw: a block of lines per second");
+  sub->add_flag("--plain", cfg->plain,
+                "No in-place redraw: a block of lines per second (the default when stdout is "
+                "not a terminal)");
+  sub->add_option("--position", cfg->position,
+                  "LAT LON [HEIGHT_M] of the drive: the simulated field and the fusion's "
+                  "declination (World Magnetic Model)")
+      ->expected(2, 3)
+      ->capture_default_str();
   sub->callback([cfg, &command] { command.run = [cfg] { return run_demo(*cfg); }; });
 }
 

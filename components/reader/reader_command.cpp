@@ -30,6 +30,7 @@
 #include "ecompass/transport/sample_decoder.hpp"
 #include "ecompassPubSubTypes.h"
 #include "frame_source.hpp"
+#include "sim_field.hpp"
 
 namespace ecompass::cli {
 
@@ -44,7 +45,8 @@ struct ReaderConfig {
   std::string sim;  // --sim SCENARIO
   double sim_duration = 60.0;
   std::uint64_t seed = 1;
-  double sim_start_s = 0.0;  // epoch seconds of t=0 (0: now)
+  double sim_start_s = 0.0;          // epoch seconds of t=0 (0: now)
+  std::vector<double> sim_position;  // LAT LON [HEIGHT_M]: the simulated field from the WMM there
   double mag_rate = 100, accel_rate = 200, gyro_rate = 200;
   bool fd = false;
   std::string dbc, mapping, filter;
@@ -236,6 +238,17 @@ std::unique_ptr<reader::FrameSource> open_source(const ReaderConfig& cfg, int& e
     so.params.seed = cfg.seed;
     so.params.start_ns = cfg.sim_start_s > 0 ? static_cast<std::int64_t>(cfg.sim_start_s * 1e9)
                                              : dds::wall_clock_ns();
+    if (!cfg.sim_position.empty()) {
+      const auto where = cli::position_from(cfg.sim_position, "--sim-position", error);
+      const auto field =
+          where ? cli::field_at(*where, so.params.start_ns, std::nullopt, error) : std::nullopt;
+      if (!field) {
+        spdlog::error("{}", error);
+        exit_code = kExitUsage;
+        return nullptr;
+      }
+      so.params.field = *field;
+    }
     so.params.mag_rate_hz = cfg.mag_rate;
     so.params.accel_rate_hz = cfg.accel_rate;
     so.params.gyro_rate_hz = cfg.gyro_rate;
@@ -368,6 +381,10 @@ void add_reader_command(CLI::App& app, Command& command) {
   sub->add_option("--seed", cfg->seed, "Simulator seed")->capture_default_str();
   sub->add_option("--sim-start", cfg->sim_start_s, "Simulator t=0 as epoch seconds (default: now)")
       ->check(component::finite_in(0, 4102444800.0 - 604800.0, "s since the epoch"));
+  sub->add_option("--sim-position", cfg->sim_position,
+                  "LAT LON [HEIGHT_M]: simulate the World Magnetic Model's field there "
+                  "(default: 50 uT, dip 60 deg, declination 0)")
+      ->expected(2, 3);
   sub->add_option("--mag-rate", cfg->mag_rate, "Simulated magnetometer rate, Hz")
       ->check(component::finite_in(1, 10000, "Hz"))
       ->capture_default_str();

@@ -29,3 +29,8 @@ add_dependencies(fault_test ecompass)
 ecompass_add_test(many_modules_test DDS SOURCES many_modules_test.cpp LIBS ecompass_test_support ecompass_dds
   TIMEOUT 300)
 add_dependencies(many_modules_test ecompass)
+
+# `ecompass demo` in a real terminal (tmux at 80 and 160 columns) and through a pipe (issue 13).
+ecompass_add_test(demo_terminal_test DDS SOURCES demo_terminal_test.cpp LIBS ecompass_test_support
+  TIMEOUT 300)
+add_dependencies(demo_terminal_test ecompass)
