@@ -46,10 +46,10 @@ void QuaternionEkf::update_accel(const Eigen::Vector3d& f, double variance) {
   const Eigen::Matrix3d rt = state_.orientation.toRotationMatrix().transpose();
   const Eigen::Vector3d up_world(0.0, 0.0, -1.0);  // direction of specific force at rest
   const Eigen::Vector3d h = rt * up_world;
-  Eigen::Matrix<double, 3, 6> hm = Eigen::Matrix<double, 3, 6>::Zero();
-  hm.leftCols<3>() = rt * skew(up_world);
-  const Eigen::Matrix<double, 6, 3> pht = state_.covariance * hm.transpose();
-  Eigen::Matrix3d s = hm * pht;
+  // H = [rt [up]x, 0]: only its attitude block is multiplied out.
+  const Eigen::Matrix3d h_attitude = rt * skew(up_world);
+  const Eigen::Matrix<double, 6, 3> pht = state_.covariance.leftCols<3>() * h_attitude.transpose();
+  Eigen::Matrix3d s = h_attitude * pht.topRows<3>();
   s.diagonal().array() += variance;
   apply_update(pht, s, z - h);
 }
@@ -59,13 +59,11 @@ double QuaternionEkf::update_mag_heading(const Eigen::Vector3d& mag, double vari
   const Eigen::Vector3d m = state_.orientation * mag;
   const double h2 = m.x() * m.x() + m.y() * m.y();
   if (!(h2 > 1e-12 * m.squaredNorm())) return 0.0;  // field vertical: no heading information
-  Vector6d hm = Vector6d::Zero();
-  hm(0) = -m.x() * m.z() / h2;
-  hm(1) = -m.y() * m.z() / h2;
-  hm(2) = 1.0;
+  // H = (-mx mz / h2, -my mz / h2, 1, 0, 0, 0): only its attitude part is multiplied out.
+  const Eigen::Vector3d h_attitude(-m.x() * m.z() / h2, -m.y() * m.z() / h2, 1.0);
   const double innovation = wrap_pi(-std::atan2(m.y(), m.x()));
-  const Vector6d pxz = state_.covariance * hm;
-  apply_heading_update(pxz, hm.dot(pxz) + variance, innovation);
+  const Vector6d pxz = state_.covariance.leftCols<3>() * h_attitude;
+  apply_heading_update(pxz, h_attitude.dot(pxz.head<3>()) + variance, innovation);
   return innovation;
 }
 

@@ -9,7 +9,14 @@ namespace ecompass::fusion {
 
 namespace {
 constexpr double kWeight = 1.0 / 12.0;  // Wi of the 12 outer points; W0 = 0
+
+// The offsets are +-columns of a lower-triangular Cholesky factor, so the points of its last
+// three columns (and the centre) leave the attitude as it is: their attitude is the mean's, and
+// what a measurement predicts for them is the centre's. Checked, not assumed, per point.
+bool moves_attitude(const Eigen::Matrix<double, 6, 1>& offset) {
+  return offset.head<3>().squaredNorm() != 0.0;
 }
+}  // namespace
 
 bool QuaternionUkf::sigma_offsets(Eigen::Matrix<double, kN, kPoints>& offsets) const {
   const Eigen::LLT<Matrix6d> llt(static_cast<double>(kN) * state_.covariance);
@@ -25,16 +32,25 @@ void QuaternionUkf::predict(const Eigen::Vector3d& gyro, double dt) {
   if (!state_.initialized || !(dt > 0.0)) return;
   Eigen::Matrix<double, kN, kPoints> x;
   if (!sigma_offsets(x)) return;
-  // Propagate every sigma point through the quaternion kinematics.
+  // Propagate every sigma point through the quaternion kinematics. The centre (weight 0) is the
+  // mean itself; the points of a +-pair share exp(+-dtheta) (one is the other's conjugate).
   const Eigen::Quaterniond q_mean =
       state_.orientation * quaternion_exp((gyro - state_.gyro_bias) * dt);
   const Eigen::Quaterniond q_mean_inv = q_mean.conjugate();
   Eigen::Matrix<double, 3, kPoints> e;
-  for (int i = 0; i < kPoints; ++i) {
-    const Eigen::Quaterniond qi = quaternion_exp(x.col(i).head<3>()) * state_.orientation;
-    const Eigen::Vector3d bi = state_.gyro_bias + x.col(i).tail<3>();
-    const Eigen::Quaterniond qi_new = qi * quaternion_exp((gyro - bi) * dt);
-    e.col(i) = quaternion_log(qi_new * q_mean_inv);
+  e.col(0).setZero();
+  for (int j = 1; j <= kN; ++j) {
+    Eigen::Quaterniond dq = Eigen::Quaterniond::Identity();
+    const bool tilted = moves_attitude(x.col(j));
+    if (tilted) dq = quaternion_exp(x.col(j).head<3>());
+    for (int i : {j, j + kN}) {
+      const Eigen::Quaterniond qi =
+          tilted ? Eigen::Quaterniond(i == j ? dq : dq.conjugate()) * state_.orientation
+                 : state_.orientation;
+      const Eigen::Vector3d bi = state_.gyro_bias + x.col(i).tail<3>();
+      const Eigen::Quaterniond qi_new = qi * quaternion_exp((gyro - bi) * dt);
+      e.col(i) = quaternion_log(qi_new * q_mean_inv);
+    }
   }
   const Eigen::Vector3d mean_err = e.rightCols<kPoints - 1>().rowwise().sum() * kWeight;
   state_.orientation = (quaternion_exp(mean_err) * q_mean).normalized();
@@ -62,7 +78,12 @@ void QuaternionUkf::update_accel(const Eigen::Vector3d& f, double variance) {
   const Eigen::Vector3d z = f / norm;
   const Eigen::Vector3d up_world(0.0, 0.0, -1.0);
   Eigen::Matrix<double, 3, kPoints> h;
+  const Eigen::Vector3d h0 = state_.orientation.conjugate() * up_world;
   for (int i = 0; i < kPoints; ++i) {
+    if (!moves_attitude(x.col(i))) {
+      h.col(i) = h0;
+      continue;
+    }
     const Eigen::Quaterniond qi = quaternion_exp(x.col(i).head<3>()) * state_.orientation;
     h.col(i) = qi.conjugate() * up_world;
   }
@@ -89,6 +110,10 @@ double QuaternionUkf::update_mag_heading(const Eigen::Vector3d& mag, double vari
   const double h0 = std::atan2(m0.y(), m0.x());
   Eigen::Matrix<double, 1, kPoints> h;
   for (int i = 0; i < kPoints; ++i) {
+    if (!moves_attitude(x.col(i))) {
+      h(i) = h0;
+      continue;
+    }
     const Eigen::Quaterniond qi = quaternion_exp(x.col(i).head<3>()) * state_.orientation;
     h(i) = h0 + wrap_pi(horizontal_field_angle(qi, mag) - h0);
   }

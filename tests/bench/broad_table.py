@@ -42,7 +42,7 @@ FLAG_MAG_DISTURBED = 0x2
 # Leave-one-out grid: the parameters a user would tune, each around its default (x 1/2, 1, 2).
 LOO_GRID = {
     'accel_direction_noise_density': [0.005, 0.01, 0.02],
-    'mag_heading_noise_density': [0.1, 0.2, 0.4],
+    'mag_heading_noise_density': [0.15, 0.3, 0.6],
     'accel_lowpass_tau_s': [1.5, 3.0, 6.0],
 }
 
