@@ -24,6 +24,34 @@
         </builtin>
       </rtps>
     </participant>
+    <!-- The same participant as a client of a Discovery Server, for networks that drop
+         multicast (deploy/README.md, "Running on separate machines"). Chosen with
+         `-\-participant-profile ecompass.participant.discovery_client` (config key
+         participant-profile, env ECOMPASS_PARTICIPANT_PROFILE). Set the address to the host
+         that runs `fastdds discovery -i 0 -l ADDRESS -p 11811`; the prefix is the one that
+         server id 0 takes (44.53.<id in hex>.5f.45.50.52.4f.53.49.4d.41). Instead of this
+         profile, env ROS_DISCOVERY_SERVER=ADDRESS:11811 makes the default profile a client of
+         the same server (Fast DDS reads it). Data still goes directly between the components;
+         only discovery goes through the server, so running components keep talking while it
+         is down (tests/integration/discovery_server_test). -->
+    <participant profile_name="ecompass.participant.discovery_client">
+      <rtps>
+        <builtin>
+          <discovery_config>
+            <discoveryProtocol>CLIENT</discoveryProtocol>
+            <discoveryServersList>
+              <RemoteServer prefix="44.53.00.5f.45.50.52.4f.53.49.4d.41">
+                <metatrafficUnicastLocatorList>
+                  <locator><udpv4><address>192.168.1.10</address><port>11811</port></udpv4></locator>
+                </metatrafficUnicastLocatorList>
+              </RemoteServer>
+            </discoveryServersList>
+            <leaseDuration><sec>20</sec></leaseDuration>
+            <leaseAnnouncement><sec>3</sec></leaseAnnouncement>
+          </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
     <!-- Raw and calibrated samples: no loss at full CAN bus load. KEEP_ALL: PLATFORM.md saw
          KEEP_LAST 100 lose 11 of 10,000 samples under shared memory.
          No DDS deadline or liveliness here, on purpose: in Fast DDS 2.9 every sample written or

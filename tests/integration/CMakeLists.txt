@@ -34,3 +34,9 @@ add_dependencies(many_modules_test ecompass)
 ecompass_add_test(demo_terminal_test DDS SOURCES demo_terminal_test.cpp LIBS ecompass_test_support
   TIMEOUT 300)
 add_dependencies(demo_terminal_test ecompass)
+
+# Separate hosts on a LAN without multicast (Discovery Server) and link cuts (issue 13). Each test
+# builds its own namespaces and bridge; it skips without root, ip, nft or fastdds-tools.
+ecompass_add_test(separate_hosts_test DDS SOURCES separate_hosts_test.cpp LIBS ecompass_test_support ecompass_idl
+  TIMEOUT 900)
+add_dependencies(separate_hosts_test ecompass)

@@ -6,6 +6,7 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <random>
 
 #include "process.hpp"
@@ -64,7 +65,7 @@ HostNetwork::HostNetwork(int hosts) {
   run("ip -n " + hub_ + " link set br0 up");
   for (int i = 0; i < hosts && ok(); ++i) {
     const std::string ns = tag + "-h" + std::to_string(i);
-    const std::string port = "p" + std::to_string(i);
+    const std::string port = this->port(i);
     if (run("ip netns add " + ns)) hosts_.push_back(ns);
     run("ip -n " + hub_ + " link add " + port + " mtu 65535 type veth peer name " + kInterface +
         " mtu 65535 netns " + ns);
@@ -79,6 +80,45 @@ HostNetwork::HostNetwork(int hosts) {
 HostNetwork::~HostNetwork() {
   for (const auto& ns : hosts_) sh("ip netns delete " + ns);
   sh("ip netns delete " + hub_);
+}
+
+bool HostNetwork::nftables_available(std::string& why_not) {
+  if (!available(why_not)) return false;
+  if (!have_program("nft")) {
+    why_not = "the nft tool (Debian package nftables) is not installed";
+    return false;
+  }
+  return true;
+}
+
+bool HostNetwork::drop_multicast() {
+  const std::string nft = "ip netns exec " + hub_ + " nft ";
+  run(nft + "add table bridge ecompass");
+  run(nft + "add chain bridge ecompass forward '{ type filter hook forward priority 0; }'");
+  return run(nft + "add rule bridge ecompass forward ip daddr 224.0.0.0/4 counter drop");
+}
+
+long HostNetwork::multicast_dropped() const {
+  const std::string command =
+      "ip netns exec " + hub_ + " nft list chain bridge ecompass forward 2>/dev/null";
+  FILE* out = ::popen(command.c_str(), "r");
+  if (out == nullptr) return -1;
+  long packets = -1;
+  char line[512];
+  while (std::fgets(line, sizeof line, out) != nullptr) {
+    const char* at = std::strstr(line, "counter packets ");
+    if (at != nullptr) packets = std::strtol(at + std::strlen("counter packets "), nullptr, 10);
+  }
+  ::pclose(out);
+  return packets;
+}
+
+bool HostNetwork::cut_link(int host) {
+  return run("ip -n " + hub_ + " link set " + port(host) + " down");
+}
+
+bool HostNetwork::restore_link(int host) {
+  return run("ip -n " + hub_ + " link set " + port(host) + " up");
 }
 
 std::vector<std::string> HostNetwork::on(int host, std::vector<std::string> argv) const {

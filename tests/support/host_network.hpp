@@ -30,8 +30,23 @@ class HostNetwork {
   std::string address(int host) const { return "10.77.0." + std::to_string(host + 1); }
   static constexpr const char* kInterface = "lan0";
 
+  // Whether nftables can be used here (the nft tool); says why not.
+  static bool nftables_available(std::string& why_not);
+  // A LAN whose switch forwards no multicast: an nftables rule in the bridge drops every IPv4
+  // multicast datagram (224.0.0.0/4) between hosts, counting what it drops. (`ip link set
+  // multicast off` does not stop Fast DDS from sending it: PLATFORM.md.) False, with error(),
+  // when nft fails.
+  bool drop_multicast();
+  // Multicast datagrams the rule of drop_multicast() has dropped so far (-1: no such rule).
+  long multicast_dropped() const;
+  // The host's cable pulled at the switch: its bridge port down (its lan0 loses carrier), and
+  // plugged in again. False, with error(), when ip fails.
+  bool cut_link(int host);
+  bool restore_link(int host);
+
  private:
   bool run(const std::string& command);
+  std::string port(int host) const { return "p" + std::to_string(host); }
 
   std::string hub_;
   std::vector<std::string> hosts_;

@@ -28,6 +28,10 @@ void add_common_options(CLI::App& app, CommonOptions& o, bool with_sensor) {
   app.add_flag("--loopback", o.loopback,
                "Keep all DDS traffic on 127.0.0.1 (shared memory + loopback UDP)");
   app.add_option("--profiles", o.profiles, "Fast DDS XML QoS profiles file");
+  app.add_option("--participant-profile", o.participant_profile,
+                 "Participant profile in the profiles file (default ecompass.participant; "
+                 "ecompass.participant.discovery_client: a Discovery Server client; also env "
+                 "ECOMPASS_PARTICIPANT_PROFILE)");
   app.add_option("--security", o.security,
                  "DDS Security material dir from deploy/security/make_security.sh "
                  "(also env ECOMPASS_SECURITY)");
@@ -89,6 +93,7 @@ dds::ParticipantConfig participant_config(const CommonOptions& o) {
   c.domain_id = o.domain;
   c.loopback_only = o.loopback;
   c.profiles_file = o.profiles;
+  c.participant_profile = o.participant_profile;
   c.name = o.component_id;
   c.security_dir = o.security;
   c.security_name = o.security_name;

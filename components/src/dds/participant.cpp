@@ -102,6 +102,10 @@ ParticipantConfig with_environment(ParticipantConfig config) {
       p != nullptr && *p && config.profiles_file.empty()) {
     config.profiles_file = p;
   }
+  if (const char* p = std::getenv("ECOMPASS_PARTICIPANT_PROFILE");
+      p != nullptr && *p && config.participant_profile.empty()) {
+    config.participant_profile = p;
+  }
   if (const char* s = std::getenv("ECOMPASS_SECURITY");
       s != nullptr && *s && config.security_dir.empty()) {
     config.security_dir = s;
@@ -160,10 +164,20 @@ Participant::Participant(ParticipantConfig config) : config_(std::move(config)) 
   // The profiles' participant settings (ecompass.participant: the lease) when the file has them;
   // Fast DDS 2.9 does not apply an XML default participant profile by itself here.
   DomainParticipantQos qos = factory->get_default_participant_qos();
-  if (!profiles.empty()) factory->get_participant_qos_from_profile("ecompass.participant", qos);
+  const std::string participant_profile = config_.participant_profile.empty()
+                                              ? std::string(kDefaultParticipantProfile)
+                                              : config_.participant_profile;
+  const bool found =
+      !profiles.empty() && factory->get_participant_qos_from_profile(participant_profile, qos) ==
+                               ReturnCode::RETCODE_OK;
+  if (!found && !config_.participant_profile.empty()) {
+    throw DdsError("participant profile '" + participant_profile + "' not found in " +
+                   (profiles.empty() ? std::string("(no profiles file)") : profiles));
+  }
   qos.name(config_.name);
   choose_transports(qos, config_.loopback_only, config_.shared_memory);
-  spdlog::debug("participant '{}': lease {} s, {}{}", config_.name,
+  spdlog::debug("participant '{}': profile {}, lease {} s, {}{}", config_.name,
+                found ? participant_profile : "(Fast DDS defaults)",
                 qos.wire_protocol().builtin.discovery_config.leaseDuration.seconds,
                 config_.shared_memory ? "shared memory + " : "",
                 config_.loopback_only ? "UDP on 127.0.0.1" : "UDP");

@@ -17,6 +17,7 @@ struct CommonOptions {
   int domain = 0;                 // DDS domain id
   bool loopback = false;          // keep DDS traffic on 127.0.0.1 (also env ECOMPASS_LOOPBACK=1)
   std::string profiles;           // Fast DDS XML profiles file (default deploy/profiles/...)
+  std::string participant_profile;  // participant profile in it (default ecompass.participant)
   std::string security;           // DDS Security material dir (also env ECOMPASS_SECURITY)
   std::string security_identity;  // --security-identity: overrides the identity of the kind
   // Identity in `security`: set by finalize() from --security-identity, else the kind (reader,
@@ -28,7 +29,8 @@ struct CommonOptions {
   double duration_s = 0.0;    // stop after this many seconds (0: no bound)
 };
 
-// Adds --id, --sensor-id (when with_sensor), --domain, --loopback, --profiles, --security,
+// Adds --id, --sensor-id (when with_sensor), --domain, --loopback, --profiles,
+// --participant-profile, --security,
 // --security-identity, --log-level,
 // --samples, --duration and --config (YAML) to `app`.
 void add_common_options(CLI::App& app, CommonOptions& options, bool with_sensor = true);

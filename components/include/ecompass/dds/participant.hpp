@@ -40,6 +40,12 @@ struct ParticipantConfig {
   // Fast DDS XML profiles file; empty means env ECOMPASS_PROFILES, else the installed
   // deploy/profiles/ecompass_profiles.xml when it exists.
   std::string profiles_file;
+  // The participant profile in those files (lease, discovery). Empty means env
+  // ECOMPASS_PARTICIPANT_PROFILE, else "ecompass.participant" (Fast DDS's defaults when the files
+  // lack it). One that is named and missing is an error. deploy/profiles has a second one,
+  // "ecompass.participant.discovery_client": discovery through a Discovery Server on networks
+  // without multicast (deploy/README.md, "Running on separate machines").
+  std::string participant_profile;
   // DDS Security: a directory made by deploy/security/make_security.sh (ca.pem, governance.p7s,
   // <security_name>/{cert.pem,key.pem,permissions.p7s}). Empty means env ECOMPASS_SECURITY,
   // else no security. When set, the participant authenticates (builtin.PKI-DH), is access
@@ -50,7 +56,9 @@ struct ParticipantConfig {
 };
 
 // Applies environment overrides (ECOMPASS_DOMAIN, ECOMPASS_LOOPBACK, ECOMPASS_SHM,
-// ECOMPASS_PROFILES, ECOMPASS_SECURITY).
+// ECOMPASS_PROFILES, ECOMPASS_PARTICIPANT_PROFILE, ECOMPASS_SECURITY). Fast DDS itself reads
+// ROS_DISCOVERY_SERVER (IP:PORT[;IP:PORT...]): set, it makes every participant whose profile
+// asks for plain (multicast) discovery a client of those Discovery Servers.
 ParticipantConfig with_environment(ParticipantConfig config);
 
 // The Fast DDS security properties (dds.sec.*) for `security_name` in `security_dir`, file://
@@ -121,6 +129,9 @@ class Participant {
   std::map<std::string, eprosima::fastdds::dds::Topic*> topics_;
   std::map<std::string, eprosima::fastdds::dds::ContentFilteredTopic*> sensor_topics_;
 };
+
+// The participant profile used when none is named.
+inline constexpr const char* kDefaultParticipantProfile = "ecompass.participant";
 
 // The content filter class of Participant::sensor_topic ("sensor_id = %0").
 inline constexpr const char* kSensorFilterClass = "ECOMPASS_SENSOR_ID";
