@@ -7,7 +7,9 @@
 #include <algorithm>
 #include <cmath>
 #include <csignal>
+#include <cstdlib>
 #include <map>
+#include <memory>
 #include <set>
 #include <sstream>
 #include <string>
@@ -15,6 +17,7 @@
 #include <vector>
 
 #include "ecompass.h"
+#include "heading_log.hpp"
 #include "host_network.hpp"
 #include "process.hpp"
 
@@ -439,6 +442,66 @@ TEST_F(Pipeline, AStandbyFusionTakesOverWhenTheOwnerDies) {
   // Once the owner's liveliness lease (2 s) lapses, the standby owns the instance.
   ASSERT_TRUE(eventually([&] { return producers_since(at_kill)["fusion-standby"] > 100; }, 15s))
       << echo.output().substr(0, 500) << standby.output();
+}
+
+TEST_F(Pipeline, TheStandbyFusionTakesOverEveryTimeTheOwnerIsKilled) {
+  // Kill the owning fusion (SIGKILL) ECOMPASS_FAILOVER_KILLS times (default 10), each time
+  // measuring the gap until the standby's heading reaches a subscriber. The standby then owns the
+  // heading and a new, weaker standby is started for the next round (strengths fall from round to
+  // round: a new fusion stronger than the owner would take the heading over when it starts, which
+  // is not the failover measured here). Gaps are printed, not bounded.
+  const char* env = std::getenv("ECOMPASS_FAILOVER_KILLS");
+  const int kills = env != nullptr && std::atoi(env) > 0 ? std::atoi(env) : 10;
+  ChildProcess calibrator(cmd({"calibrator", "--state", path("s.json"), "--reset"}),
+                          path("cal.txt"));
+  ChildProcess echo(cmd({"echo", "heading", "--csv"}), path("echo.txt"));
+  ChildProcess reader(cmd({"reader", "--sim", "static", "--sim-duration", "3600"}),
+                      path("reader.txt"));
+  ecompass::test::HeadingLog headings(path("echo.txt"));
+  auto fusion = [&](int n) {
+    return std::make_unique<ChildProcess>(
+        cmd({"fusion", "--id", "fusion-" + std::to_string(n), "--strength",
+             std::to_string(100 + 10 * (kills + 1 - n))}),
+        path("fusion" + std::to_string(n) + ".txt"));
+  };
+  auto from = [](int n) {
+    return [id = "fusion-" + std::to_string(n)](const ecompass::test::HeadingRow& r) {
+      return r.producer == id;
+    };
+  };
+  auto owner = fusion(0);
+  auto standby = fusion(1);
+  const auto started = std::chrono::steady_clock::now();
+  ASSERT_TRUE(
+      ecompass::test::eventually([&] { return headings.count(started, from(0)) >= 20; }, 60000ms))
+      << "the strongest fusion never delivered\n"
+      << owner->output();
+  std::vector<double> gaps;
+  for (int round = 1; round <= kills; ++round) {
+    // The standby has its inputs (it would be ready to take over).
+    ASSERT_TRUE(ecompass::test::eventually(
+        [&] { return standby->output().find("first sample") != std::string::npos; }, 60000ms))
+        << standby->output();
+    owner->signal(SIGKILL);
+    const auto killed = std::chrono::steady_clock::now();
+    owner->wait_for(5s);
+    ASSERT_TRUE(ecompass::test::eventually(
+        [&] { return headings.first(killed, from(round)).has_value(); }, 60000ms))
+        << "round " << round << ": the standby's headings never came\n"
+        << standby->output();
+    gaps.push_back(
+        std::chrono::duration<double>(headings.first(killed, from(round))->seen - killed).count());
+    owner = std::move(standby);
+    standby = fusion(round + 1);
+  }
+  std::string each;
+  for (const double g : gaps) each += (each.empty() ? "" : " ") + std::to_string(g).substr(0, 5);
+  std::vector<double> sorted = gaps;
+  std::sort(sorted.begin(), sorted.end());
+  std::printf(
+      "[ figures ] owning fusion killed %zu times: gap until the standby's heading p50 %.2f s, "
+      "max %.2f s (each: %s)\n",
+      sorted.size(), sorted[sorted.size() / 2], sorted.back(), each.c_str());
 }
 
 TEST_F(Pipeline, CycloneDdsSubscribesToHeadingAndFeedsRawSamples) {
