@@ -384,4 +384,30 @@ TEST_F(LinkFaults, HeadingsResumeAfterASixtySecondCut) {
   cut_calibrator_for(60s);
 }
 
+// The client profile is chosen by name through the normal configuration path; a name the
+// profiles do not have is refused before any DDS traffic, naming it (not a silent fallback to
+// multicast discovery on a network without it).
+class ParticipantProfile : public ecompass::test::ProcessTest {};
+
+TEST_F(ParticipantProfile, AProfileTheFileLacksIsRefusedByNameFromFlagAndConfig) {
+  const auto flag = ecompass::test::run_ecompass(
+      {"echo", "heading", "--duration", "1", "--participant-profile", "ecompass.participant.nope"},
+      dir_);
+  EXPECT_EQ(flag.status, 1) << flag.output;
+  EXPECT_TRUE(flag.printed("participant profile 'ecompass.participant.nope' not found"))
+      << flag.output;
+  std::ofstream(path("echo.yaml")) << "participant-profile: ecompass.participant.nope\n";
+  const auto config = ecompass::test::run_ecompass(
+      {"echo", "heading", "--duration", "1", "--config", path("echo.yaml")}, dir_);
+  EXPECT_EQ(config.status, 1) << config.output;
+  EXPECT_TRUE(config.printed("participant profile 'ecompass.participant.nope' not found"))
+      << config.output;
+  // The deploy/ client profile itself is there (with the placeholder address).
+  const auto client =
+      ecompass::test::run_ecompass({"echo", "heading", "--duration", "1", "--participant-profile",
+                                    "ecompass.participant.discovery_client"},
+                                   dir_);
+  EXPECT_EQ(client.status, 0) << client.output;
+}
+
 }  // namespace
