@@ -23,6 +23,11 @@ target_include_directories(ecompass_fusion SYSTEM PRIVATE ${GEOGRAPHICLIB_INCLUD
 target_link_libraries(ecompass_fusion PUBLIC Eigen3::Eigen PRIVATE ${GEOGRAPHICLIB_LIBRARY} ecompass_warnings)
 # Where the World Magnetic Model files are found unless $ECOMPASS_WMM_DIR says otherwise.
 target_compile_definitions(ecompass_fusion PRIVATE ECOMPASS_WMM_DIR="${PROJECT_SOURCE_DIR}/deploy/wmm")
+# The filters run at every sensor sample: -O3 (after the build type's -O2, so it wins) unrolls
+# and inlines the fixed-size 6x6 / 6x3 products. Measured with bench_fusion's EKF step on this
+# machine under load: 0.65 us at -O2, 0.46-0.54 us at -O3. IEEE semantics are kept (no fast-math),
+# so the results are the same.
+target_compile_options(ecompass_fusion PRIVATE $<$<CONFIG:Release,RelWithDebInfo>:-O3>)
 
 # The input check every live component core applies (time rules, finite and plausible values);
 # shared by the fusion core and the calibrator core (calibration/). No DDS.
