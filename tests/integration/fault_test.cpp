@@ -12,7 +12,6 @@
 #include <cstdlib>
 #include <memory>
 #include <random>
-#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -42,20 +41,11 @@ class HeadingFollower {
   explicit HeadingFollower(std::string file) : file_(std::move(file)) {}
   // True once a good heading with stamp > after_s has arrived.
   bool good_heading_after(double after_s) {
-    const std::string text = read_text(file_);
-    const std::size_t end = text.rfind('\n');
-    if (end == std::string::npos || end < offset_) return false;
-    std::istringstream in(text.substr(offset_, end - offset_));
-    offset_ = end + 1;
-    std::string line;
-    while (std::getline(in, line)) {
-      std::vector<std::string> cells;
-      std::stringstream s(line);
-      for (std::string c; std::getline(s, c, ',');) cells.push_back(c);
-      if (cells.size() < 19 || cells[0] == "sensor_id") continue;  // header or a log line
-      const double stamp = std::strtod(cells[1].c_str(), nullptr);
-      const unsigned long flags = std::strtoul(cells[15].c_str(), nullptr, 10);
-      ++headings_;
+    const auto rows = ecompass::test::csv_rows(read_text(file_), "sensor_id");
+    for (; headings_ < rows.size(); ++headings_) {
+      const auto& row = rows[headings_];
+      const double stamp = std::strtod(row.at("stamp_s").c_str(), nullptr);
+      const unsigned long flags = std::strtoul(row.at("status_flags").c_str(), nullptr, 10);
       if (stamp > after_s && (flags & ecompass::HEADING_FLAG_STALE_INPUT) == 0) good_ = true;
     }
     return good_;
@@ -65,7 +55,7 @@ class HeadingFollower {
 
  private:
   std::string file_;
-  std::size_t offset_ = 0, headings_ = 0;
+  std::size_t headings_ = 0;  // rows seen
   bool good_ = false;
 };
 

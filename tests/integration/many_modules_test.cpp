@@ -12,7 +12,6 @@
 #include <limits>
 #include <map>
 #include <set>
-#include <sstream>
 #include <string>
 #include <thread>
 
@@ -28,34 +27,13 @@ using ecompass::test::ChildProcess;
 using ecompass::test::count_occurrences;
 namespace dds = ecompass::dds;
 
-bool eventually(const std::function<bool()>& ok, std::chrono::seconds timeout) {
-  const auto deadline = std::chrono::steady_clock::now() + timeout;
-  while (std::chrono::steady_clock::now() < deadline) {
-    if (ok()) return true;
-    std::this_thread::sleep_for(100ms);
-  }
-  return ok();
-}
+using ecompass::test::eventually;
 
 // sensor_id -> producer of the last heading seen by `ecompass echo heading --csv`.
 std::map<std::string, std::string> last_producers(const std::string& text) {
   std::map<std::string, std::string> out;
-  std::istringstream in(text);
-  std::string line;
-  std::vector<std::string> header;
-  while (std::getline(in, line)) {
-    std::vector<std::string> cells;
-    std::istringstream s(line);
-    for (std::string c; std::getline(s, c, ',');) cells.push_back(c);
-    if (header.empty()) {
-      if (!cells.empty() && cells[0] == "sensor_id") header = cells;
-      continue;
-    }
-    if (cells.size() != header.size()) continue;
-    std::map<std::string, std::string> row;
-    for (std::size_t i = 0; i < cells.size(); ++i) row[header[i]] = cells[i];
-    out[row["sensor_id"]] = row["producer"];
-  }
+  for (const auto& row : ecompass::test::csv_rows(text, "sensor_id"))
+    out[row.at("sensor_id")] = row.at("producer");
   return out;
 }
 

@@ -27,47 +27,12 @@ using ecompass::test::ChildProcess;
 using ecompass::test::read_text;
 using namespace std::chrono_literals;
 
-using Row = std::map<std::string, std::string>;
-
-// CSV rows from a child's output (lines after the header that starts with `first_column`).
-std::vector<Row> csv_rows(const std::string& text, const std::string& first_column) {
-  std::vector<Row> rows;
-  std::istringstream in(text);
-  std::string line;
-  std::vector<std::string> header;
-  auto split = [](const std::string& l) {
-    std::vector<std::string> out;
-    std::string cell;
-    std::istringstream s(l);
-    while (std::getline(s, cell, ',')) out.push_back(cell);
-    return out;
-  };
-  while (std::getline(in, line)) {
-    if (header.empty()) {
-      if (line.rfind(first_column + ",", 0) == 0) header = split(line);
-      continue;
-    }
-    auto cells = split(line);
-    if (cells.size() < header.size()) continue;  // a log line between rows
-    Row r;
-    for (std::size_t i = 0; i < header.size(); ++i) r[header[i]] = cells[i];
-    rows.push_back(std::move(r));
-  }
-  return rows;
-}
+using ecompass::test::csv_rows;
+using ecompass::test::eventually;
 
 int run(const std::vector<std::string>& argv, const std::string& log) {
   ChildProcess p(argv, log);
   return p.wait_for(120s).value_or(-1);
-}
-
-bool eventually(const std::function<bool()>& ok, std::chrono::seconds timeout) {
-  const auto deadline = std::chrono::steady_clock::now() + timeout;
-  while (std::chrono::steady_clock::now() < deadline) {
-    if (ok()) return true;
-    std::this_thread::sleep_for(50ms);
-  }
-  return ok();
 }
 
 double wrap180(double d) {

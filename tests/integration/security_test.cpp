@@ -7,13 +7,13 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <optional>
-#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -31,18 +31,9 @@ using ecompass::test::have_program;
 
 // Data rows of `sensor` that `ecompass echo --csv` printed (after the "sensor_id,..." header).
 std::size_t csv_rows(const std::string& text, const std::string& sensor = "imu0") {
-  std::istringstream in(text);
-  std::string line;
-  bool header = false;
-  std::size_t rows = 0;
-  while (std::getline(in, line)) {
-    if (!header) {
-      header = line.rfind("sensor_id,", 0) == 0;
-      continue;
-    }
-    if (line.rfind(sensor + ",", 0) == 0) ++rows;
-  }
-  return rows;
+  const auto rows = ecompass::test::csv_rows(text, "sensor_id");
+  return static_cast<std::size_t>(std::count_if(
+      rows.begin(), rows.end(), [&](const auto& row) { return row.at("sensor_id") == sensor; }));
 }
 
 // Seconds from `start` until `echo` printed its first row (nullopt if none within `timeout`).

@@ -1,7 +1,6 @@
 #include "heading_log.hpp"
 
 #include <sstream>
-#include <thread>
 
 #include "process.hpp"
 
@@ -63,15 +62,6 @@ std::optional<HeadingRow> HeadingLog::first(Clock::time_point since,
     if (r.seen >= since && keep(r)) return r;
   }
   return std::nullopt;
-}
-
-bool eventually(const std::function<bool()>& ok, std::chrono::milliseconds timeout) {
-  const auto deadline = std::chrono::steady_clock::now() + timeout;
-  while (std::chrono::steady_clock::now() < deadline) {
-    if (ok()) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  return ok();
 }
 
 double wall_clock_s() {

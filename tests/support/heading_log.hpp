@@ -1,7 +1,7 @@
 // Follows what `ecompass echo heading --csv` prints, while it runs: each heading row with the
 // time the test first saw it (its files are polled), so a test can ask when headings of a kind
 // (not stale, calibrated, from one producer) arrived after an event. Arrival times are figures
-// to print; they include the polling period (20 ms in eventually()).
+// to print; they include the polling period (20 ms in eventually(), process.hpp).
 #pragma once
 
 #include <chrono>
@@ -41,9 +41,6 @@ class HeadingLog {
   std::vector<std::string> header_;
   std::vector<HeadingRow> rows_;
 };
-
-// Polls `ok` every 20 ms until it holds or `timeout` passes; returns whether it held.
-bool eventually(const std::function<bool()>& ok, std::chrono::milliseconds timeout);
 
 // The wall clock as seconds since the epoch (the time base of heading stamps).
 double wall_clock_s();

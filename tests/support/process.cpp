@@ -4,7 +4,9 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <sstream>
 #include <stdexcept>
+#include <thread>
 
 #include "atomic_file.hpp"
 
@@ -15,8 +17,7 @@
 namespace ecompass::test {
 
 std::string read_text(const std::string& path) {
-  std::string content, error;
-  return ecompass::cli::read_file(path, content, error) ? content : std::string();
+  return ecompass::cli::read_file(path).value_or(std::string());
 }
 
 std::string bin(const std::string& name) {
@@ -41,6 +42,45 @@ CommandRun run_ecompass(const std::vector<std::string>& args, const std::string&
   if (r.status == -1) child.stop(std::chrono::seconds(1), SIGKILL);
   r.output = child.output();
   return r;
+}
+
+bool eventually(const std::function<bool()>& ok, std::chrono::milliseconds timeout,
+                std::chrono::milliseconds poll) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < deadline) {
+    if (ok()) return true;
+    std::this_thread::sleep_for(poll);
+  }
+  return ok();
+}
+
+namespace {
+std::vector<std::string> split_cells(const std::string& line) {
+  std::vector<std::string> cells;
+  std::istringstream in(line);
+  for (std::string cell; std::getline(in, cell, ',');) cells.push_back(cell);
+  return cells;
+}
+}  // namespace
+
+std::vector<CsvRow> csv_rows(const std::string& text, const std::string& first_column) {
+  std::vector<CsvRow> rows;
+  std::vector<std::string> header;
+  const std::size_t complete = text.rfind('\n');
+  if (complete == std::string::npos) return rows;
+  std::istringstream in(text.substr(0, complete + 1));
+  for (std::string line; std::getline(in, line);) {
+    if (header.empty()) {
+      if (line.rfind(first_column + ",", 0) == 0) header = split_cells(line);
+      continue;
+    }
+    const auto cells = split_cells(line);
+    if (cells.size() < header.size()) continue;  // a log line between rows
+    CsvRow row;
+    for (std::size_t i = 0; i < header.size(); ++i) row[header[i]] = cells[i];
+    rows.push_back(std::move(row));
+  }
+  return rows;
 }
 
 bool have_program(const std::string& name) {

@@ -4,8 +4,11 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cstddef>
+#include <functional>
 #include <initializer_list>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -26,6 +29,17 @@ std::string make_temp_dir(const std::string& prefix);
 bool have_program(const std::string& name);
 // How often `needle` occurs in `text` (overlapping occurrences counted).
 std::size_t count_occurrences(const std::string& text, const std::string& needle);
+
+// Polls `ok` every `poll` until it holds or `timeout` has passed; its last answer.
+bool eventually(const std::function<bool()>& ok, std::chrono::milliseconds timeout,
+                std::chrono::milliseconds poll = std::chrono::milliseconds(20));
+
+// One CSV data row: column name -> cell text.
+using CsvRow = std::map<std::string, std::string>;
+// The data rows of CSV a child printed (`ecompass echo --csv`, a log file): the lines after the
+// first header line that starts with `first_column`. Log lines between rows (fewer cells than
+// the header) and a last line not yet ended by a newline (still being written) are skipped.
+std::vector<CsvRow> csv_rows(const std::string& text, const std::string& first_column);
 
 // What a finished run of a project command left: its exit status (-1: did not end within the
 // timeout, then killed) and everything it printed (stdout and stderr).
