@@ -62,6 +62,7 @@ find_package(spdlog REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
 
+add_subdirectory(common)
 add_subdirectory(idl)
 add_subdirectory(transport)
 add_subdirectory(calibration)

@@ -27,7 +27,7 @@ add_library(ecompass_io STATIC
   io/time_text.cpp
   io/svg_plot.cpp)
 target_include_directories(ecompass_io PUBLIC io ${CMAKE_CURRENT_BINARY_DIR}/include)
-target_link_libraries(ecompass_io PUBLIC CLI11::CLI11 fmt::fmt PRIVATE ecompass_warnings)
+target_link_libraries(ecompass_io PUBLIC ecompass_common CLI11::CLI11 fmt::fmt PRIVATE ecompass_warnings)
 
 # components/ros2: ROS 2 output (--ros2). The conversion core (REP 103/145 frames, units, time,
 # covariances, topic and frame names) is DDS-free and unit tested; the publisher fills the ROS 2

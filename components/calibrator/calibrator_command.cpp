@@ -140,11 +140,11 @@ std::string make_parent_dir(const std::string& path) {
 
 calibration::CalibratorStore file_store(const std::string& path) {
   return {[path](const calibration::OnlineCalibrator::Params& params, std::string& message) {
-            return load_calibrator_state(path, params, message);
+            return calibration::load_calibrator_state(path, params, message);
           },
           [path](const calibration::OnlineCalibrator& c) {
             if (auto err = make_parent_dir(path); !err.empty()) return path + ": " + err;
-            return save_calibrator_state(path, c);
+            return calibration::save_calibrator_state(path, c).error();
           },
           path};
 }
@@ -186,7 +186,7 @@ MagCalibration to_idl(const PublishedCalibration& v, const std::string& sensor) 
 }
 
 // A fixed calibration file is sequence 1, stamped when loaded; it has no condition number.
-PublishedCalibration from_file(const MagCalibrationFile& f) {
+PublishedCalibration from_file(const calibration::MagCalibrationFile& f) {
   PublishedCalibration v;
   v.stamp_ns = dds::wall_clock_ns();
   v.seq = 1;
@@ -388,10 +388,9 @@ std::optional<CoreStart> core_start(const CalibratorConfig& cfg) {
   start.reset = cfg.reset;
   start.state_template = state_template(cfg, cfg.restricted || !cfg.fixed.empty());
   if (cfg.fixed.empty()) return start;
-  std::string error;
-  auto f = load_calibration_json(cfg.fixed, error);
+  const auto f = calibration::load_calibration_json(cfg.fixed);
   if (!f) {
-    spdlog::error("{}", error);
+    spdlog::error("{}", f.error());
     return std::nullopt;
   }
   start.fixed = from_file(*f);

@@ -119,16 +119,16 @@ int run_calibrate(const CalibrateConfig& cfg) {
         fmt::format("--min-field-uT and --max-field-uT must satisfy {:g} <= min < max <= {:g}",
                     limits.min_field_uT, limits.max_field_uT));
   }
-  if (auto e = check_not_same_file(cfg.input, "--input", cfg.output, "--output"); !e.empty())
-    return fail(e);
+  if (auto e = check_not_same_file(cfg.input, "--input", cfg.output, "--output"); !e)
+    return fail(e.error());
   if (!cfg.plot.empty()) {
-    if (auto e = check_not_same_file(cfg.input, "--input", cfg.plot, "--plot"); !e.empty())
-      return fail(e);
+    if (auto e = check_not_same_file(cfg.input, "--input", cfg.plot, "--plot"); !e)
+      return fail(e.error());
     if (cfg.plot == cfg.output) return fail("--plot and --output name the same file");
   }
-  auto read = read_csv(cfg.input);
-  if (!read.table) return fail(read.error);
-  const CsvTable& t = *read.table;
+  const auto read = read_csv(cfg.input);
+  if (!read) return fail(read.error());
+  const CsvTable& t = *read;
   const std::string missing = t.missing({"mag_x", "mag_y", "mag_z"});
   if (!missing.empty()) return fail(cfg.input + ": missing column(s) " + missing);
   const bool with_accel = t.missing({"acc_x", "acc_y", "acc_z"}).empty();
@@ -182,7 +182,7 @@ int run_calibrate(const CalibrateConfig& cfg) {
     return fail("rejected: the fitted calibration is implausible: " + problem);
   }
 
-  MagCalibrationFile out;
+  calibration::MagCalibrationFile out;
   out.hard_iron_uT = fit.calibration.hard_iron_uT;
   out.soft_iron = fit.calibration.soft_iron;
   out.field_uT = fit.calibration.field_uT;
@@ -197,12 +197,12 @@ int run_calibrate(const CalibrateConfig& cfg) {
   out.reason = fit.reason;
   // Both outputs are staged first: a plot that cannot be written leaves the JSON untouched too.
   OutputFiles outputs;
-  if (auto err = outputs.stage(cfg.output, calibration_to_json(out)); !err.empty())
-    return fail(err);
+  if (auto err = outputs.stage(cfg.output, calibration::calibration_to_json(out)); !err)
+    return fail(err.error());
   if (!cfg.plot.empty()) {
-    if (auto err = outputs.stage(cfg.plot, render_plot(mag, fit)); !err.empty()) return fail(err);
+    if (auto err = outputs.stage(cfg.plot, render_plot(mag, fit)); !err) return fail(err.error());
   }
-  if (auto err = outputs.commit(); !err.empty()) return fail(err);
+  if (auto err = outputs.commit(); !err) return fail(err.error());
   std::printf(
       "model %s, field %.2f uT, dip %.2f deg, fit error %.2f %%, coverage %.0f %%, heading "
       "uncertainty %.3f deg, %s\n",

@@ -82,8 +82,8 @@ int run_decode(const DecodeConfig& cfg) {
   if (cfg.window_ms < 0 || !std::isfinite(cfg.window_ms)) return fail("--window-ms must be >= 0");
   for (const auto& [path, option] : {std::pair{cfg.input, "--input"}, std::pair{dbc_path, "--dbc"},
                                      std::pair{map_path, "--mapping"}}) {
-    if (const std::string e = check_not_same_file(path, option, cfg.output, "--output"); !e.empty())
-      return fail(e);
+    if (auto e = check_not_same_file(path, option, cfg.output, "--output"); !e)
+      return fail(e.error());
   }
 
   const auto dbc = tr::load_dbc(dbc_path, tr::DbcParseOptions{cfg.strict_dbc});
@@ -171,8 +171,8 @@ int run_decode(const DecodeConfig& cfg) {
                 (c.samples > 0 ? " for --sensor-id" : "") + "; " + cfg.output + " not written");
   }
   if (auto e = write_file_atomically(cfg.output, format_csv(header, columns, 12, {{0, row_t_ns}}));
-      !e.empty())
-    return fail(e);
+      !e)
+    return fail(e.error());
 
   std::fprintf(
       stderr,

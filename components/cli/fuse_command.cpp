@@ -140,9 +140,9 @@ void set_output_row(std::vector<std::vector<double>>& out, std::size_t i, double
 }
 
 int run_fuse(const FuseConfig& cfg) {
-  CsvReadResult read = read_csv(cfg.input);
-  if (!read.table) return fail(read.error);
-  const CsvTable& t = *read.table;
+  const auto read = read_csv(cfg.input);
+  if (!read) return fail(read.error());
+  const CsvTable& t = *read;
   std::vector<std::string> required = {"t_s"};
   required.insert(required.end(), kAccel.begin(), kAccel.end());
   required.insert(required.end(), kMag.begin(), kMag.end());
@@ -202,8 +202,8 @@ int run_fuse(const FuseConfig& cfg) {
        {std::pair{cfg.output, "--output"}, std::pair{cfg.plot, "--plot"}}) {
     for (const auto& [input, in_option] :
          {std::pair{cfg.input, "--input"}, std::pair{cfg.calibration, "--calibration"}}) {
-      if (const std::string e = check_not_same_file(input, in_option, output, option); !e.empty())
-        return fail(e);
+      if (auto e = check_not_same_file(input, in_option, output, option); !e)
+        return fail(e.error());
     }
   }
   if (!cfg.plot.empty() && cfg.plot == cfg.output)
@@ -233,11 +233,11 @@ int run_fuse(const FuseConfig& cfg) {
     }
   }
 
-  std::optional<MagCalibrationFile> calibration;
+  std::optional<calibration::MagCalibrationFile> mag_calibration;
   if (!cfg.calibration.empty()) {
-    std::string error;
-    calibration = load_calibration_json(cfg.calibration, error);
-    if (!calibration) return fail(error);
+    auto loaded = calibration::load_calibration_json(cfg.calibration);
+    if (!loaded) return fail(loaded.error());
+    mag_calibration = *std::move(loaded);
   }
 
   // Sensors whose every sample is NaN cannot be "skipped": the input is unusable.
@@ -251,7 +251,8 @@ int run_fuse(const FuseConfig& cfg) {
   }
 
   fusion::AttitudeEstimator estimator(params);
-  if (calibration) estimator.set_magnetic_reference(calibration->field_uT, calibration->dip_deg);
+  if (mag_calibration)
+    estimator.set_magnetic_reference(mag_calibration->field_uT, mag_calibration->dip_deg);
   if (cfg.smooth) estimator.record_for_smoothing(true, t.rows());
 
   std::vector<std::vector<double>> out(10, std::vector<double>(t.rows()));
@@ -276,7 +277,7 @@ int run_fuse(const FuseConfig& cfg) {
     estimator.update_accel(t_ns[i], f);
     Eigen::Vector3d m = row_vector(t, kMag, i);
     row_nan |= !m.allFinite();
-    if (calibration && m.allFinite()) m = calibration->apply(m);
+    if (mag_calibration && m.allFinite()) m = mag_calibration->apply(m);
     estimator.update_mag(t_ns[i], m);
     if (row_nan && nan_rows++ == 0) first_nan_row = i;
 
@@ -304,15 +305,13 @@ int run_fuse(const FuseConfig& cfg) {
       "qx",  "qy",          "qz",        "heading_sigma_deg", "flags"};
   // Both outputs are staged first: a plot that cannot be written leaves the CSV untouched too.
   OutputFiles outputs;
-  if (const std::string err = outputs.stage(cfg.output, format_csv(header, out, 10, {{0, t_ns}}));
-      !err.empty())
-    return fail(err);
+  if (auto err = outputs.stage(cfg.output, format_csv(header, out, 10, {{0, t_ns}})); !err)
+    return fail(err.error());
   if (!cfg.plot.empty()) {
-    if (const std::string err = outputs.stage(cfg.plot, render_plot(cfg, t, out, t_ns));
-        !err.empty())
-      return fail(err);
+    if (auto err = outputs.stage(cfg.plot, render_plot(cfg, t, out, t_ns)); !err)
+      return fail(err.error());
   }
-  if (const std::string err = outputs.commit(); !err.empty()) return fail(err);
+  if (auto err = outputs.commit(); !err) return fail(err.error());
   std::fprintf(stderr, "ecompass fuse: %zu rows, filter %s%s%s -> %s\n", t.rows(),
                std::string(fusion::to_string(params.filter)).c_str(),
                params.filter == fusion::FilterKind::kKf ? " (no gyroscope)" : "",

@@ -349,13 +349,13 @@ int run_sim(const SimConfig& cfg) {
   OutputFiles outputs;
   if (!cfg.output.empty()) {
     if (!writer.ok()) return fail("cannot format the log");
-    if (error = outputs.stage(cfg.output, log.str()); !error.empty()) return fail(error);
+    if (auto staged = outputs.stage(cfg.output, log.str()); !staged) return fail(staged.error());
   }
   if (!cfg.truth.empty()) {
-    if (error = outputs.stage(cfg.truth, truth.csv(truth_shift_ns)); !error.empty())
-      return fail(error);
+    if (auto staged = outputs.stage(cfg.truth, truth.csv(truth_shift_ns)); !staged)
+      return fail(staged.error());
   }
-  if (error = outputs.commit(); !error.empty()) return fail(error);
+  if (auto committed = outputs.commit(); !committed) return fail(committed.error());
   if (!cfg.quiet) {
     std::printf("ecompass sim: field %.2f uT, dip %.2f deg, declination %.2f deg\n",
                 params->field.strength_ut, params->field.dip_deg, params->field.declination_deg);

@@ -29,19 +29,20 @@ void sync_folder(const fs::path& dir) {
   }
 }
 
-// Writes `content` to a new temporary file beside `path` and syncs it. Sets `tmp` to its name.
-std::string write_temporary(const std::string& path, std::string_view content, std::string& tmp) {
+// Writes `content` to a new temporary file beside `path` and syncs it; the temporary's name.
+Expected<std::string> write_temporary(const std::string& path, std::string_view content) {
   const fs::path dir = folder_of(path);
   std::error_code ec;
-  if (!fs::is_directory(dir, ec)) return path + ": folder '" + dir.string() + "' does not exist";
-  tmp = (dir / ("." + fs::path(path).filename().string() + ".tmpXXXXXX")).string();
+  if (!fs::is_directory(dir, ec))
+    return Unexpected(path + ": folder '" + dir.string() + "' does not exist");
+  std::string tmp = (dir / ("." + fs::path(path).filename().string() + ".tmpXXXXXX")).string();
   int fd = ::mkstemp(tmp.data());
-  if (fd < 0) return path + ": cannot create temporary file: " + std::strerror(errno);
+  if (fd < 0) return Unexpected(path + ": cannot create temporary file: " + std::strerror(errno));
   auto fail = [&](const char* what) {
-    std::string msg = path + ": " + what + ": " + std::strerror(errno);
+    Unexpected error(path + ": " + what + ": " + std::strerror(errno));
     ::close(fd);
     ::unlink(tmp.c_str());
-    return msg;
+    return error;
   };
   const char* p = content.data();
   std::size_t left = content.size();
@@ -57,17 +58,18 @@ std::string write_temporary(const std::string& path, std::string_view content, s
   if (::fchmod(fd, 0644) != 0) return fail("chmod failed");
   if (::fsync(fd) != 0) return fail("fsync failed");
   if (::close(fd) != 0) {
+    Unexpected error(path + ": close failed: " + std::strerror(errno));
     ::unlink(tmp.c_str());
-    return path + ": close failed: " + std::strerror(errno);
+    return error;
   }
-  return {};
+  return tmp;
 }
 
 }  // namespace
 
-std::string write_file_atomically(const std::string& path, std::string_view content) {
+Expected<void> write_file_atomically(const std::string& path, std::string_view content) {
   OutputFiles out;
-  if (std::string e = out.stage(path, content); !e.empty()) return e;
+  if (auto staged = out.stage(path, content); !staged) return staged;
   return out.commit();
 }
 
@@ -75,17 +77,17 @@ OutputFiles::~OutputFiles() {
   for (const Staged& s : staged_) ::unlink(s.temporary.c_str());
 }
 
-std::string OutputFiles::stage(const std::string& path, std::string_view content) {
+Expected<void> OutputFiles::stage(const std::string& path, std::string_view content) {
   for (const Staged& s : staged_) {
-    if (s.target == path) return path + ": written twice by one command";
+    if (s.target == path) return Unexpected(path + ": written twice by one command");
   }
-  std::string tmp;
-  if (std::string e = write_temporary(path, content, tmp); !e.empty()) return e;
-  staged_.push_back({path, tmp});
+  auto tmp = write_temporary(path, content);
+  if (!tmp) return Unexpected(tmp.error());
+  staged_.push_back({path, *std::move(tmp)});
   return {};
 }
 
-std::string OutputFiles::commit() {
+Expected<void> OutputFiles::commit() {
   std::string error;
   for (Staged& s : staged_) {
     if (!error.empty()) break;
@@ -100,46 +102,32 @@ std::string OutputFiles::commit() {
     if (!s.temporary.empty()) ::unlink(s.temporary.c_str());
   }
   staged_.clear();
-  return error;
+  if (!error.empty()) return Unexpected(error);
+  return {};
 }
 
-bool read_file(const std::string& path, std::string& content, std::string& error,
-               std::size_t max_bytes) {
+Expected<std::string> read_file(const std::string& path, std::size_t max_bytes) {
   struct stat st {};
-  if (::stat(path.c_str(), &st) != 0) {
-    error = path + ": cannot open: " + std::strerror(errno);
-    return false;
-  }
-  if (!S_ISREG(st.st_mode)) {
-    error = path + ": not a regular file";
-    return false;
-  }
-  if (static_cast<std::size_t>(st.st_size) > max_bytes) {
-    error = path + ": larger than " + std::to_string(max_bytes >> 20) + " MiB";
-    return false;
-  }
+  if (::stat(path.c_str(), &st) != 0)
+    return Unexpected(path + ": cannot open: " + std::strerror(errno));
+  if (!S_ISREG(st.st_mode)) return Unexpected(path + ": not a regular file");
+  if (static_cast<std::size_t>(st.st_size) > max_bytes)
+    return Unexpected(path + ": larger than " + std::to_string(max_bytes >> 20) + " MiB");
   std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    error = path + ": cannot open: " + std::strerror(errno);
-    return false;
-  }
+  if (!in) return Unexpected(path + ": cannot open: " + std::strerror(errno));
   std::ostringstream ss;
   ss << in.rdbuf();
-  if (in.bad()) {
-    error = path + ": read failed";
-    return false;
-  }
-  content = ss.str();
-  return true;
+  if (in.bad()) return Unexpected(path + ": read failed");
+  return ss.str();
 }
 
-std::string check_not_same_file(const std::string& input, const std::string& input_option,
-                                const std::string& output, const std::string& output_option) {
+Expected<void> check_not_same_file(const std::string& input, const std::string& input_option,
+                                   const std::string& output, const std::string& output_option) {
   std::error_code ec;
   if (output.empty() || input.empty() || !fs::exists(output, ec)) return {};
   if (fs::equivalent(input, output, ec) && !ec) {
-    return output_option + " '" + output + "' is the same file as " + input_option + " '" + input +
-           "': it would be replaced while being read";
+    return Unexpected(output_option + " '" + output + "' is the same file as " + input_option +
+                      " '" + input + "': it would be replaced while being read");
   }
   return {};
 }

@@ -6,11 +6,13 @@
 #include <string_view>
 #include <vector>
 
+#include "ecompass/expected.hpp"
+
 namespace ecompass::cli {
 
 // Writes `content` to `path` atomically (temporary file in the same directory, write, fsync,
-// rename, fsync of the directory). Returns an error message naming the path, or empty.
-std::string write_file_atomically(const std::string& path, std::string_view content);
+// rename, fsync of the directory). The error names the path.
+Expected<void> write_file_atomically(const std::string& path, std::string_view content);
 
 // A command's outputs, replaced together or not at all: stage() writes each one to a temporary
 // file beside its target (so a missing folder or a full disk is found before anything is
@@ -23,10 +25,10 @@ class OutputFiles {
   OutputFiles(const OutputFiles&) = delete;
   OutputFiles& operator=(const OutputFiles&) = delete;
 
-  // Returns an error message naming the path, or empty.
-  std::string stage(const std::string& path, std::string_view content);
-  // Renames every staged file over its target, then syncs the directories. Error or empty.
-  std::string commit();
+  // The error names the path.
+  Expected<void> stage(const std::string& path, std::string_view content);
+  // Renames every staged file over its target, then syncs the directories.
+  Expected<void> commit();
 
  private:
   struct Staged {
@@ -36,14 +38,14 @@ class OutputFiles {
   std::vector<Staged> staged_;
 };
 
-// Reads a whole regular file of at most `max_bytes`; returns false and sets `error` (naming the
-// path) when it cannot, when it is not a regular file (a folder, /dev/zero) or when it is larger.
-bool read_file(const std::string& path, std::string& content, std::string& error,
-               std::size_t max_bytes = std::size_t{1} << 30);
+// The content of a whole regular file of at most `max_bytes`; an error (naming the path) when it
+// cannot be read, when it is not a regular file (a folder, /dev/zero) or when it is larger.
+Expected<std::string> read_file(const std::string& path,
+                                std::size_t max_bytes = std::size_t{1} << 30);
 
 // Refuses an output that is the same file as an input (it would be replaced while being read):
-// returns an error naming both options, or empty. Paths that do not exist yet never match.
-std::string check_not_same_file(const std::string& input, const std::string& input_option,
-                                const std::string& output, const std::string& output_option);
+// the error names both options. Paths that do not exist yet never match.
+Expected<void> check_not_same_file(const std::string& input, const std::string& input_option,
+                                   const std::string& output, const std::string& output_option);
 
 }  // namespace ecompass::cli

@@ -74,8 +74,7 @@ int ChildProcess::stop(std::chrono::milliseconds grace, int first_signal) {
 }
 
 std::string ChildProcess::output() const {
-  std::string content, error;
-  return read_file(output_file_, content, error) ? content : std::string();  // nothing written yet
+  return read_file(output_file_).value_or(std::string());  // nothing written yet
 }
 
 }  // namespace ecompass::cli

@@ -104,19 +104,20 @@ std::optional<std::size_t> CsvTable::first_nan(std::string_view name) const {
 namespace {
 
 // The header line: names, each once, at most `max_columns`.
-std::string read_header(const std::string& path, std::size_t line_no, std::string_view line,
-                        const CsvReadOptions& options, CsvTable& table) {
+Expected<void> read_header(const std::string& path, std::size_t line_no, std::string_view line,
+                           const CsvReadOptions& options, CsvTable& table) {
   if (line.substr(0, 3) == "\xEF\xBB\xBF") line.remove_prefix(3);  // UTF-8 byte-order mark
   const auto cells = split(line);
   if (cells.size() > options.max_columns) {
-    return at_line(path, line_no) + "header has " + std::to_string(cells.size()) +
-           " columns, more than the " + std::to_string(options.max_columns) + " a table may have";
+    return Unexpected(at_line(path, line_no) + "header has " + std::to_string(cells.size()) +
+                      " columns, more than the " + std::to_string(options.max_columns) +
+                      " a table may have");
   }
   std::unordered_set<std::string_view> seen;
   for (auto cell : cells) {
-    if (cell.empty()) return at_line(path, line_no) + "empty column name in header";
+    if (cell.empty()) return Unexpected(at_line(path, line_no) + "empty column name in header");
     if (!seen.insert(cell).second)
-      return at_line(path, line_no) + "duplicate column '" + std::string(cell) + "'";
+      return Unexpected(at_line(path, line_no) + "duplicate column '" + std::string(cell) + "'");
     table.header.emplace_back(cell);
   }
   table.columns.resize(table.header.size());
@@ -126,27 +127,29 @@ std::string read_header(const std::string& path, std::size_t line_no, std::strin
   return {};
 }
 
-std::string read_row(const std::string& path, std::size_t line_no, std::string_view line,
-                     CsvTable& table) {
+Expected<void> read_row(const std::string& path, std::size_t line_no, std::string_view line,
+                        CsvTable& table) {
   auto cells = split(line);
   if (cells.size() != table.header.size()) {
-    return at_line(path, line_no) + std::to_string(cells.size()) + " cells, header has " +
-           std::to_string(table.header.size());
+    return Unexpected(at_line(path, line_no) + std::to_string(cells.size()) +
+                      " cells, header has " + std::to_string(table.header.size()));
   }
   for (std::size_t c = 0; c < cells.size(); ++c) {
     auto time = table.times_ns.find(table.header[c]);
     if (time != table.times_ns.end()) {
       const auto ns = parse_seconds_ns(cells[c]);
-      if (!ns)
-        return at_line(path, line_no) + time_refusal("column '" + table.header[c] + "'", cells[c]);
+      if (!ns) {
+        return Unexpected(at_line(path, line_no) +
+                          time_refusal("column '" + table.header[c] + "'", cells[c]));
+      }
       time->second.push_back(*ns);
       table.columns[c].push_back(static_cast<double>(*ns) * 1e-9);
       continue;
     }
     double v = 0;
     if (!parse_number(cells[c], v)) {
-      return at_line(path, line_no) + "column '" + table.header[c] + "': not a number: '" +
-             std::string(cells[c]) + "'";
+      return Unexpected(at_line(path, line_no) + "column '" + table.header[c] +
+                        "': not a number: '" + std::string(cells[c]) + "'");
     }
     table.columns[c].push_back(v);
   }
@@ -156,13 +159,9 @@ std::string read_row(const std::string& path, std::size_t line_no, std::string_v
 
 }  // namespace
 
-CsvReadResult read_csv(const std::string& path, const CsvReadOptions& options) {
-  CsvReadResult result;
+Expected<CsvTable> read_csv(const std::string& path, const CsvReadOptions& options) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    result.error = path + ": cannot open: " + std::strerror(errno);
-    return result;
-  }
+  if (!in) return Unexpected(path + ": cannot open: " + std::strerror(errno));
   CsvTable table;
   std::string line;
   std::size_t line_no = 0;
@@ -170,26 +169,19 @@ CsvReadResult read_csv(const std::string& path, const CsvReadOptions& options) {
   while (read_line(in, line, options.max_line_bytes, too_long)) {
     ++line_no;
     if (too_long) {
-      result.error = at_line(path, line_no) + "line longer than " +
-                     std::to_string(options.max_line_bytes) + " bytes (not a CSV of this project)";
-      return result;
+      return Unexpected(at_line(path, line_no) + "line longer than " +
+                        std::to_string(options.max_line_bytes) +
+                        " bytes (not a CSV of this project)");
     }
     if (trim(line).empty() || (!header_done && trim(line) == "\xEF\xBB\xBF")) continue;
-    result.error = header_done ? read_row(path, line_no, line, table)
-                               : read_header(path, line_no, trim(line), options, table);
-    if (!result.error.empty()) return result;
+    const auto read = header_done ? read_row(path, line_no, line, table)
+                                  : read_header(path, line_no, trim(line), options, table);
+    if (!read) return Unexpected(read.error());
     header_done = true;
   }
-  if (in.bad()) {
-    result.error = path + ": read failed";
-    return result;
-  }
-  if (!header_done) {
-    result.error = path + ": empty file (expected a header line)";
-    return result;
-  }
-  result.table = std::move(table);
-  return result;
+  if (in.bad()) return Unexpected(path + ": read failed");
+  if (!header_done) return Unexpected(path + ": empty file (expected a header line)");
+  return table;
 }
 
 std::string format_csv(const std::vector<std::string>& header,
@@ -228,12 +220,13 @@ std::string format_csv(const std::vector<std::string>& header,
   return out;
 }
 
-std::string write_csv_atomically(const std::string& path, const std::vector<std::string>& header,
-                                 const std::vector<std::vector<double>>& columns, int precision) {
+Expected<void> write_csv_atomically(const std::string& path, const std::vector<std::string>& header,
+                                    const std::vector<std::vector<double>>& columns,
+                                    int precision) {
   try {
     return write_file_atomically(path, format_csv(header, columns, precision));
   } catch (const std::invalid_argument& e) {
-    return path + ": internal error: " + e.what();
+    return Unexpected(path + ": internal error: " + e.what());
   }
 }
 

@@ -45,22 +45,17 @@ struct CsvReadOptions {
   std::size_t max_line_bytes = 64 * 1024;
 };
 
-struct CsvReadResult {
-  std::optional<CsvTable> table;
-  std::string error;  // "PATH:LINE: what is wrong" when table is empty
-};
-
-// Reads a comma-separated file with a header line. Errors name the file and line: missing file,
+// Reads a comma-separated file with a header line. Errors ("PATH:LINE: what is wrong") name the
+// file and line: missing file,
 // empty file, duplicate column names, a row with the wrong number of cells, a non-numeric cell,
 // a line or header beyond the bounds in `options`. A UTF-8 byte-order mark is skipped.
-CsvReadResult read_csv(const std::string& path, const CsvReadOptions& options = {});
+Expected<CsvTable> read_csv(const std::string& path, const CsvReadOptions& options = {});
 
 // Writes rows as CSV with `header`, through a temporary file that is fsync'ed and renamed over
-// `path`, so a reader never sees a half-written file. Returns an error message or empty.
-// NaN values are written as empty cells.
-std::string write_csv_atomically(const std::string& path, const std::vector<std::string>& header,
-                                 const std::vector<std::vector<double>>& columns,
-                                 int precision = 9);
+// `path`, so a reader never sees a half-written file. NaN values are written as empty cells.
+Expected<void> write_csv_atomically(const std::string& path, const std::vector<std::string>& header,
+                                    const std::vector<std::vector<double>>& columns,
+                                    int precision = 9);
 
 // The CSV text of `columns` under `header` (`precision` significant digits, NaN as an empty
 // cell). Time columns (`times_ns`, keyed by column index) are written exactly from nanoseconds

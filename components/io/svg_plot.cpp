@@ -184,7 +184,7 @@ std::string SvgPlot::str() const {
   return out;
 }
 
-std::string SvgPlot::save(const std::string& path) const {
+Expected<void> SvgPlot::save(const std::string& path) const {
   return write_file_atomically(path, str());
 }
 

@@ -5,6 +5,8 @@
 #include <string>
 #include <vector>
 
+#include "ecompass/expected.hpp"
+
 namespace ecompass::cli {
 
 class SvgPlot {
@@ -28,8 +30,8 @@ class SvgPlot {
   static void range(const std::vector<double>& values, double& lo, double& hi, double pad = 0.05);
 
   std::string str() const;
-  // Writes the SVG atomically; returns an error message or empty.
-  std::string save(const std::string& path) const;
+  // Writes the SVG atomically.
+  Expected<void> save(const std::string& path) const;
 
  private:
   struct Series {

@@ -25,8 +25,8 @@ const std::vector<Row>& trial() {
   static const std::vector<Row> rows = [] {
     const auto read = ecompass::cli::read_csv(std::string(ECOMPASS_SOURCE_DIR) +
                                               "/tests/data/broad/broad_02_excerpt.csv");
-    if (!read.table) throw std::runtime_error(read.error);
-    const auto& t = *read.table;
+    if (!read) throw std::runtime_error(read.error());
+    const auto& t = *read;
     auto frd = [&](const char* x, const char* y, const char* z, std::size_t i) {
       return Eigen::Vector3d(t.column(x)[i], -t.column(y)[i], -t.column(z)[i]);
     };

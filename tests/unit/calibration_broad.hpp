@@ -21,8 +21,8 @@ inline Recording load_broad(const std::string& trial) {
   r.name = "BROAD " + trial;
   const auto csv = ecompass::cli::read_csv(std::string(ECOMPASS_TEST_DATA) + "/calibration/broad_" +
                                            trial + "_frd_every20.csv");
-  if (!csv.table) return r;
-  const auto& t = *csv.table;
+  if (!csv) return r;
+  const auto& t = *csv;
   for (std::size_t i = 0; i < t.rows(); ++i) {
     r.mag.emplace_back(t.column("mag_x")[i], t.column("mag_y")[i], t.column("mag_z")[i]);
     r.acc.emplace_back(t.column("acc_x")[i], t.column("acc_y")[i], t.column("acc_z")[i]);

@@ -79,9 +79,8 @@ TEST_F(CalibrateCli, GoodFitWritesJsonAndPlot) {
   const RunResult r =
       run_cli("--input " + in + " --output " + path("cal.json") + " --plot " + path("cal.svg"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  std::string error;
-  auto cal = ecompass::cli::load_calibration_json(path("cal.json"), error);
-  ASSERT_TRUE(cal.has_value()) << error;
+  auto cal = ecompass::calibration::load_calibration_json(path("cal.json"));
+  ASSERT_TRUE(cal.has_value()) << cal.error();
   EXPECT_EQ(cal->quality, "good");
   EXPECT_EQ(cal->model, "full");
   EXPECT_EQ(cal->samples, 600u);
@@ -92,10 +91,10 @@ TEST_F(CalibrateCli, GoodFitWritesJsonAndPlot) {
   mc.hard_iron_uT = cal->hard_iron_uT;
   mc.soft_iron = cal->soft_iron;
   EXPECT_LE(heading_rms_error_deg(mc, c), 0.3);
-  std::string text;
-  ASSERT_TRUE(ecompass::cli::read_file(path("cal.svg"), text, error)) << error;
-  EXPECT_NE(text.find("<svg"), std::string::npos);
-  EXPECT_NE(text.find("calibrated"), std::string::npos);
+  const auto text = ecompass::cli::read_file(path("cal.svg"));
+  ASSERT_TRUE(text) << text.error();
+  EXPECT_NE(text->find("<svg"), std::string::npos);
+  EXPECT_NE(text->find("calibrated"), std::string::npos);
 }
 
 TEST_F(CalibrateCli, PoorFitExits3AndStillWritesJson) {
@@ -106,9 +105,8 @@ TEST_F(CalibrateCli, PoorFitExits3AndStillWritesJson) {
   const RunResult r =
       run_cli("--input " + in + " --output " + path("poor.json") + " --uncertainty-limit-deg 0.05");
   ASSERT_EQ(r.exit_code, 3) << r.output;
-  std::string error;
-  auto cal = ecompass::cli::load_calibration_json(path("poor.json"), error);
-  ASSERT_TRUE(cal.has_value()) << error;
+  auto cal = ecompass::calibration::load_calibration_json(path("poor.json"));
+  ASSERT_TRUE(cal.has_value()) << cal.error();
   EXPECT_EQ(cal->quality, "poor");
   EXPECT_FALSE(cal->hint.empty());
 }
@@ -176,17 +174,16 @@ std::string calibration_text(const std::string& soft_iron = "[[1,0,0],[0,1,0],[0
 }
 
 std::string parse_error(const std::string& text) {
-  std::string error;
-  EXPECT_FALSE(ecompass::cli::parse_calibration_json(text, error).has_value()) << text;
-  return error;
+  const auto parsed = ecompass::calibration::parse_calibration_json(text);
+  EXPECT_FALSE(parsed.has_value()) << text;
+  return parsed.error();
 }
 
 }  // namespace
 
 TEST(CalibrationJson, ImplausibleCalibrationsAreRefusedNamingTheKey) {
-  std::string error;
-  ASSERT_TRUE(ecompass::cli::parse_calibration_json(calibration_text(), error).has_value())
-      << error;
+  const auto good = ecompass::calibration::parse_calibration_json(calibration_text());
+  ASSERT_TRUE(good.has_value()) << good.error();
   EXPECT_NE(parse_error(calibration_text("[[-1,0,0],[0,-1,0],[0,0,-1]]")).find("determinant -1"),
             std::string::npos);
   EXPECT_NE(parse_error(calibration_text("[[1,0,0],[0,1,0],[0,0,-1]]")).find("reflection"),
@@ -254,9 +251,8 @@ TEST_F(CalibrateCli, PoorVerdictJsonDescribesTheCalibrationWritten) {
     const std::string in = write_csv(k.name + ".csv", k.c, k.accel);
     const RunResult r = run_cli("--input " + in + " --output " + path(k.name + ".json") + k.args);
     ASSERT_EQ(r.exit_code, 3) << k.name << ": " << r.output;
-    std::string error;
-    const auto cal = ecompass::cli::load_calibration_json(path(k.name + ".json"), error);
-    ASSERT_TRUE(cal.has_value()) << error;
+    const auto cal = ecompass::calibration::load_calibration_json(path(k.name + ".json"));
+    ASSERT_TRUE(cal.has_value()) << cal.error();
     EXPECT_EQ(cal->quality, "poor");
     // |m_cal| of the written calibration over the same readings.
     const SimData d = simulate(k.c);
@@ -299,19 +295,20 @@ TEST_F(CalibrateCli, OutputsAreReplacedTogetherOrNotAtAll) {
   SimCase c = random_case(2, Coverage::kSphere);
   c.samples = 400;
   const std::string in = write_csv("both.csv", c);
-  std::string before, error;
-  ASSERT_TRUE(ecompass::cli::read_file(in, before, error)) << error;
+  const auto before = ecompass::cli::read_file(in);
+  ASSERT_TRUE(before) << before.error();
   RunResult r = run_cli("--input " + in + " --output " + in);
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_NE(r.output.find("same file"), std::string::npos) << r.output;
-  std::string after;
-  ASSERT_TRUE(ecompass::cli::read_file(in, after, error)) << error;
-  EXPECT_EQ(after, before) << "the input was replaced";
+  auto after = ecompass::cli::read_file(in);
+  ASSERT_TRUE(after) << after.error();
+  EXPECT_EQ(*after, *before) << "the input was replaced";
   // A plot that cannot be written leaves the previous calibration in place.
   { std::ofstream(path("keep.json")) << "previous"; }
   r = run_cli("--input " + in + " --output " + path("keep.json") + " --plot " +
               path("no/such/dir/p.svg"));
   EXPECT_EQ(r.exit_code, 1) << r.output;
-  ASSERT_TRUE(ecompass::cli::read_file(path("keep.json"), after, error)) << error;
-  EXPECT_EQ(after, "previous");
+  after = ecompass::cli::read_file(path("keep.json"));
+  ASSERT_TRUE(after) << after.error();
+  EXPECT_EQ(*after, "previous");
 }

@@ -93,33 +93,31 @@ TEST(OnlineCalibrator, KeepsBetterCalibrationUntilItAges) {
 TEST(OnlineCalibrator, JsonRoundTrip) {
   OnlineCalibrator oc = feed(default_case(), OnlineCalibrator());
   ASSERT_TRUE(oc.has_calibration());
-  const std::string text = ecompass::cli::calibrator_state_to_json(oc);
-  std::string error;
-  auto back = ecompass::cli::calibrator_state_from_json(text, oc.params(), error);
-  ASSERT_TRUE(back.has_value()) << error;
+  const std::string text = ecompass::calibration::calibrator_state_to_json(oc);
+  auto back = ecompass::calibration::calibrator_state_from_json(text, oc.params());
+  ASSERT_TRUE(back.has_value()) << back.error();
   EXPECT_EQ(back->buffer().size(), oc.buffer().size());
   EXPECT_EQ(back->progress().refits, oc.progress().refits);
   ASSERT_TRUE(back->has_calibration());
   EXPECT_TRUE(back->current()->fit.calibration.soft_iron.isApprox(
       oc.current()->fit.calibration.soft_iron, 1e-12));
   EXPECT_EQ(back->current()->accepted_ns, oc.current()->accepted_ns);
-  EXPECT_EQ(ecompass::cli::calibrator_state_to_json(*back), text);
+  EXPECT_EQ(ecompass::calibration::calibrator_state_to_json(*back), text);
 }
 
 TEST(OnlineCalibrator, CorruptJsonIsAClearError) {
-  std::string error;
   for (const std::string bad : {"", "{", "[]", "{\"format\":\"x\"}",
                                 "{\"format\":\"ecompass-online-calibrator\",\"version\":1}",
                                 "{\"format\":\"ecompass-online-calibrator\",\"version\":1,"
                                 "\"samples\":[{\"t_ns\":1,\"mag_uT\":[1,2]}]}"}) {
-    error.clear();
-    EXPECT_FALSE(ecompass::cli::calibrator_state_from_json(bad, {}, error).has_value()) << bad;
-    EXPECT_FALSE(error.empty()) << bad;
+    const auto loaded = ecompass::calibration::calibrator_state_from_json(bad, {});
+    EXPECT_FALSE(loaded.has_value()) << bad;
+    EXPECT_FALSE(loaded.error().empty()) << bad;
   }
   OnlineCalibrator oc = feed(default_case(), OnlineCalibrator());
-  std::string text = ecompass::cli::calibrator_state_to_json(oc);
+  std::string text = ecompass::calibration::calibrator_state_to_json(oc);
   text.resize(text.size() / 2);  // truncated file
-  EXPECT_FALSE(ecompass::cli::calibrator_state_from_json(text, {}, error).has_value());
+  EXPECT_FALSE(ecompass::calibration::calibrator_state_from_json(text, {}).has_value());
 }
 
 TEST(CalibrationStateFile, SavesAtomicallyAndLoads) {
@@ -129,32 +127,33 @@ TEST(CalibrationStateFile, SavesAtomicallyAndLoads) {
   const std::string path = (dir / "state.json").string();
   std::string msg;
   // Missing: clean start with a message.
-  OnlineCalibrator clean = ecompass::cli::load_calibrator_state(path, {}, msg);
+  OnlineCalibrator clean = ecompass::calibration::load_calibrator_state(path, {}, msg);
   EXPECT_FALSE(clean.has_calibration());
   EXPECT_NE(msg.find("starting clean"), std::string::npos);
 
   OnlineCalibrator oc = feed(default_case(), OnlineCalibrator());
-  ASSERT_EQ(ecompass::cli::save_calibrator_state(path, oc), "");
+  const auto saved = ecompass::calibration::save_calibrator_state(path, oc);
+  ASSERT_TRUE(saved) << saved.error();
   // No temporary file left behind.
   int files = 0;
   for (const auto& e : fs::directory_iterator(dir)) files += e.is_regular_file();
   EXPECT_EQ(files, 1);
-  OnlineCalibrator back = ecompass::cli::load_calibrator_state(path, {}, msg);
+  OnlineCalibrator back = ecompass::calibration::load_calibrator_state(path, {}, msg);
   EXPECT_EQ(msg, "");
   EXPECT_TRUE(back.has_calibration());
-  EXPECT_EQ(ecompass::cli::calibrator_state_to_json(back),
-            ecompass::cli::calibrator_state_to_json(oc));
+  EXPECT_EQ(ecompass::calibration::calibrator_state_to_json(back),
+            ecompass::calibration::calibrator_state_to_json(oc));
 
   // Corrupt: clean start, message names the path.
   { std::ofstream(path) << "{\"format\": garbage"; }
-  OnlineCalibrator after = ecompass::cli::load_calibrator_state(path, {}, msg);
+  OnlineCalibrator after = ecompass::calibration::load_calibrator_state(path, {}, msg);
   EXPECT_FALSE(after.has_calibration());
   EXPECT_NE(msg.find(path), std::string::npos);
   EXPECT_NE(msg.find("starting clean"), std::string::npos);
 
   // Unwritable location: an error, not a crash.
-  EXPECT_NE(ecompass::cli::save_calibrator_state((dir / "no" / "such" / "dir.json").string(), oc),
-            "");
+  EXPECT_FALSE(ecompass::calibration::save_calibrator_state(
+      (dir / "no" / "such" / "dir.json").string(), oc));
   fs::remove_all(dir);
 }
 
@@ -165,17 +164,16 @@ namespace fs = std::filesystem;
 // A saved state with one key replaced (nlohmann JSON patch by path).
 std::string state_with(const std::string& pointer, const nlohmann::json& value) {
   static const std::string saved =
-      ecompass::cli::calibrator_state_to_json(feed(default_case(), OnlineCalibrator()));
+      ecompass::calibration::calibrator_state_to_json(feed(default_case(), OnlineCalibrator()));
   nlohmann::json j = nlohmann::json::parse(saved);
   j[nlohmann::json::json_pointer(pointer)] = value;
   return j.dump();
 }
 
 std::string load_error(const std::string& text) {
-  std::string error;
-  EXPECT_FALSE(ecompass::cli::calibrator_state_from_json(text, {}, error).has_value())
-      << text.substr(0, 200);
-  return error;
+  const auto loaded = ecompass::calibration::calibrator_state_from_json(text, {});
+  EXPECT_FALSE(loaded.has_value()) << text.substr(0, 200);
+  return loaded.error();
 }
 
 struct TempDir {
@@ -216,11 +214,11 @@ TEST(CalibrationStateFile, CorruptFileIsKeptAsideAndTheCalibratorStartsClean) {
   TempDir t;
   const std::string path = t.path("state.json");
   std::string text =
-      ecompass::cli::calibrator_state_to_json(feed(default_case(), OnlineCalibrator()));
+      ecompass::calibration::calibrator_state_to_json(feed(default_case(), OnlineCalibrator()));
   text.resize(text.size() / 2);  // a save cut short
   { std::ofstream(path) << text; }
   std::string msg;
-  const OnlineCalibrator clean = ecompass::cli::load_calibrator_state(path, {}, msg);
+  const OnlineCalibrator clean = ecompass::calibration::load_calibrator_state(path, {}, msg);
   EXPECT_FALSE(clean.has_calibration());
   EXPECT_EQ(clean.progress().fed, 0u);
   EXPECT_NE(msg.find("corrupt"), std::string::npos) << msg;
@@ -238,17 +236,18 @@ TEST(CalibrationStateFile, CorruptFileIsKeptAsideAndTheCalibratorStartsClean) {
 
 TEST(CalibrationStateFile, DeviceOrPipeIsNeitherReadEndlesslyNorReplaced) {
   std::string msg;
-  const OnlineCalibrator clean = ecompass::cli::load_calibrator_state("/dev/zero", {}, msg);
+  const OnlineCalibrator clean = ecompass::calibration::load_calibrator_state("/dev/zero", {}, msg);
   EXPECT_FALSE(clean.has_calibration());
   EXPECT_NE(msg.find("/dev/zero: not a regular file"), std::string::npos) << msg;
   TempDir t;
   const std::string fifo = t.path("state.fifo");
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
-  EXPECT_FALSE(ecompass::cli::load_calibrator_state(fifo, {}, msg).has_calibration());
+  EXPECT_FALSE(ecompass::calibration::load_calibrator_state(fifo, {}, msg).has_calibration());
   EXPECT_NE(msg.find("not a regular file"), std::string::npos) << msg;
-  EXPECT_NE(
-      ecompass::cli::save_calibrator_state(fifo, OnlineCalibrator()).find("not a regular file"),
-      std::string::npos);
+  EXPECT_NE(ecompass::calibration::save_calibrator_state(fifo, OnlineCalibrator())
+                .error()
+                .find("not a regular file"),
+            std::string::npos);
   struct stat st {};
   ASSERT_EQ(::stat(fifo.c_str(), &st), 0);
   EXPECT_TRUE(S_ISFIFO(st.st_mode)) << "the pipe was replaced by the state file";
@@ -265,9 +264,9 @@ std::string full_disk_keeps_previous_state(const std::string& mount_point) {
     return std::string("SKIP: mounting a tmpfs: ") + std::strerror(errno);
   const std::string path = mount_point + "/state.json";
   const OnlineCalibrator first = feed(default_case(), OnlineCalibrator());
-  if (auto e = ecompass::cli::save_calibrator_state(path, first); !e.empty())
-    return "first save failed: " + e;
-  const std::string saved = ecompass::cli::calibrator_state_to_json(first);
+  if (auto saved = ecompass::calibration::save_calibrator_state(path, first); !saved)
+    return "first save failed: " + saved.error();
+  const std::string saved = ecompass::calibration::calibrator_state_to_json(first);
   {
     std::ofstream fill(mount_point + "/filler", std::ios::binary);
     const std::string block(4096, 'x');
@@ -277,12 +276,12 @@ std::string full_disk_keeps_previous_state(const std::string& mount_point) {
   SimCase more = default_case();
   more.seed = 99;
   const OnlineCalibrator second = feed(more, first, 3600 * kSecond);
-  const std::string error = ecompass::cli::save_calibrator_state(path, second);
+  const std::string error = ecompass::calibration::save_calibrator_state(path, second).error();
   if (error.find(path) == std::string::npos || error.find("No space left") == std::string::npos)
     return "a save on a full disk was not reported as such: '" + error + "'";
   std::string msg;
-  const OnlineCalibrator back = ecompass::cli::load_calibrator_state(path, {}, msg);
-  if (!msg.empty() || ecompass::cli::calibrator_state_to_json(back) != saved)
+  const OnlineCalibrator back = ecompass::calibration::load_calibrator_state(path, {}, msg);
+  if (!msg.empty() || ecompass::calibration::calibrator_state_to_json(back) != saved)
     return "previous state lost: " + msg;
   std::size_t files = 0;
   for (const auto& e : fs::directory_iterator(mount_point)) files += e.is_regular_file();

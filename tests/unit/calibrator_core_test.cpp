@@ -29,17 +29,16 @@ struct MemoryStore {
   CalibratorStore store() {
     return {[this](const OnlineCalibrator::Params& p, std::string& message) {
               ++loads;
-              std::string error;
               if (saved_json) {
-                if (auto c = ecompass::cli::calibrator_state_from_json(*saved_json, p, error))
-                  return *c;
+                if (auto c = ecompass::calibration::calibrator_state_from_json(*saved_json, p))
+                  return *std::move(c);
               }
               message = "memory: no saved state, starting clean";
               return OnlineCalibrator(p);
             },
             [this](const OnlineCalibrator& c) {
               ++saves;
-              saved_json = ecompass::cli::calibrator_state_to_json(c);
+              saved_json = ecompass::calibration::calibrator_state_to_json(c);
               return std::string();
             },
             "memory"};

@@ -72,14 +72,14 @@ TEST_F(CliInput, FuseKeepsEpochStampsExactAndAgreesWithRelativeTime) {
   ASSERT_EQ(r.status, 0) << r.output;
   const auto a = ecompass::cli::read_csv(path("abs_out.csv"));
   const auto b = ecompass::cli::read_csv(path("rel_out.csv"));
-  ASSERT_TRUE(a.table && b.table) << a.error << b.error;
-  const auto& ta = a.table->times_ns.at("t_s");
+  ASSERT_TRUE(a && b) << a.error() << b.error();
+  const auto& ta = a->times_ns.at("t_s");
   ASSERT_EQ(ta.size(), 100u);
   for (std::size_t i = 0; i < ta.size(); ++i) {
     EXPECT_EQ(ta[i], 1'700'000'000'000'000'000LL + static_cast<long long>(i) * 10'000'000LL) << i;
   }
-  const auto& ha = a.table->column("heading_deg");
-  const auto& hb = b.table->column("heading_deg");
+  const auto& ha = a->column("heading_deg");
+  const auto& hb = b->column("heading_deg");
   for (std::size_t i = 0; i < ha.size(); ++i) EXPECT_NEAR(ha[i], hb[i], 1e-6) << "row " << i;
   EXPECT_NEAR(ha.back(), 30.0, 1.0);
 }
@@ -120,8 +120,8 @@ TEST_F(CliInput, SimRefusesAStartTimeBeyondTheRangeAndKeepsNanoseconds) {
                 "--truth", path("truth.csv"), "--start-time", "1700000000.123456789"});
   ASSERT_EQ(ok.status, 0) << ok.output;
   const auto truth = ecompass::cli::read_csv(path("truth.csv"), {{"t_s", "t_epoch_s"}});
-  ASSERT_TRUE(truth.table) << truth.error;
-  EXPECT_EQ(truth.table->times_ns.at("t_epoch_s").front(), 1'700'000'000'123'456'789LL);
+  ASSERT_TRUE(truth) << truth.error();
+  EXPECT_EQ(truth->times_ns.at("t_epoch_s").front(), 1'700'000'000'123'456'789LL);
 }
 
 TEST_F(CliInput, OptionsOutsideTheirRangeAreUsageErrors) {

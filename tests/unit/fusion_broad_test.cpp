@@ -34,8 +34,8 @@ struct Rmse {
 // smooth: the KF's offline RTS smoother over the whole excerpt, as `ecompass fuse --smooth`.
 Rmse score_trial(const std::string& file, FilterKind kind, bool smooth = false) {
   const auto read = ecompass::cli::read_csv(std::string(ECOMPASS_TEST_DATA) + "/broad/" + file);
-  if (!read.table) throw std::runtime_error(read.error);
-  const auto& t = *read.table;
+  if (!read) throw std::runtime_error(read.error());
+  const auto& t = *read;
   AttitudeEstimatorParams params;
   params.filter = kind;
   AttitudeEstimator est(params);

@@ -70,8 +70,8 @@ class FuseCli : public ::testing::Test {
 
   ecompass::cli::CsvTable read_output(const std::string& name) {
     auto read = ecompass::cli::read_csv(path(name));
-    if (!read.table) throw std::runtime_error(read.error);
-    return *read.table;
+    if (!read) throw std::runtime_error(read.error());
+    return *read;
   }
 
   std::string dir_;
@@ -212,10 +212,10 @@ TEST_F(FuseCli, DeclinationCalibrationAndPlot) {
   const auto t = read_output("out.csv");
   EXPECT_NEAR(t.column("heading_deg").back(), 85.0, 0.5);  // true = magnetic 75 + 10
   EXPECT_EQ(static_cast<std::uint32_t>(t.column("flags").back()) & kFlagTrueHeadingInvalid, 0u);
-  std::string text, error;
-  ASSERT_TRUE(ecompass::cli::read_file(path("plot.svg"), text, error)) << error;
-  EXPECT_NE(text.find("<svg"), std::string::npos);
-  EXPECT_NE(text.find("heading"), std::string::npos);
+  const auto text = ecompass::cli::read_file(path("plot.svg"));
+  ASSERT_TRUE(text) << text.error();
+  EXPECT_NE(text->find("<svg"), std::string::npos);
+  EXPECT_NE(text->find("heading"), std::string::npos);
 
   // Without the calibration the hard iron pulls the heading away.
   const Result raw = fuse({"--input", in, "--output", path("raw_out.csv")});

@@ -73,8 +73,8 @@ TEST_F(SimCli, WritesLogAndAlignedTruth) {
   }
 
   const auto truth = ecompass::cli::read_csv(path("a.csv"));
-  ASSERT_TRUE(truth.table) << truth.error;
-  const auto& t = *truth.table;
+  ASSERT_TRUE(truth) << truth.error();
+  const auto& t = *truth;
   EXPECT_EQ(t.missing({"t_s", "qw", "qx", "qy", "qz", "heading_deg", "pitch_deg", "roll_deg",
                        "field_n_ut", "field_e_ut", "field_d_ut", "true_acc_x", "true_gyr_z",
                        "true_mag_y"}),
@@ -127,8 +127,8 @@ TEST_F(SimCli, FdVariantSendsOneFrameWithAllSensors) {
     ASSERT_EQ(rec.frame.len, 64);
   }
   const auto truth = ecompass::cli::read_csv(path("fd.csv"));
-  ASSERT_TRUE(truth.table) << truth.error;
-  EXPECT_NEAR(truth.table->column("field_d_ut")[0], -20.0, 1e-9);  // 40 sin(-30 deg)
+  ASSERT_TRUE(truth) << truth.error();
+  EXPECT_NEAR(truth->column("field_d_ut")[0], -20.0, 1e-9);  // 40 sin(-30 deg)
 }
 
 TEST_F(SimCli, PositionTakesTheFieldFromTheWorldMagneticModel) {
@@ -138,9 +138,9 @@ TEST_F(SimCli, PositionTakesTheFieldFromTheWorldMagneticModel) {
       dir_);
   ASSERT_EQ(r.status, 0) << r.output;
   const auto truth = ecompass::cli::read_csv(path("w.csv"));
-  ASSERT_TRUE(truth.table) << truth.error;
-  const double n = truth.table->column("field_n_ut")[0], e = truth.table->column("field_e_ut")[0],
-               d = truth.table->column("field_d_ut")[0];
+  ASSERT_TRUE(truth) << truth.error();
+  const double n = truth->column("field_n_ut")[0], e = truth->column("field_e_ut")[0],
+               d = truth->column("field_d_ut")[0];
   const double total = std::sqrt(n * n + e * e + d * d);
   // Munich: about 48 uT, dip about 64 deg, declination a few deg east (WMM2025 maps).
   EXPECT_GT(total, 45.0);
@@ -160,8 +160,8 @@ TEST_F(SimCli, DisturbanceShowsInTruthAndMeasurements) {
                    dir_);
   ASSERT_EQ(r.status, 0) << r.output;
   const auto truth = ecompass::cli::read_csv(path("m.csv"));
-  ASSERT_TRUE(truth.table) << truth.error;
-  const auto& t = *truth.table;
+  ASSERT_TRUE(truth) << truth.error();
+  const auto& t = *truth;
   double peak = 0.0;
   for (std::size_t i = 0; i < t.rows(); ++i) {
     const double ts = t.column("t_s")[i], de = t.column("dist_e_ut")[i];
@@ -183,8 +183,8 @@ TEST_F(SimCli, VehicleScenarioBrakesAndPassesATruck) {
                                   dir_);
   ASSERT_EQ(r.status, 0) << r.output;
   const auto truth = ecompass::cli::read_csv(path("v.csv"));
-  ASSERT_TRUE(truth.table) << truth.error;
-  const auto& t = *truth.table;
+  ASSERT_TRUE(truth) << truth.error();
+  const auto& t = *truth;
   double peak_disturbance = 0.0, peak_decel = 0.0;
   for (std::size_t i = 0; i < t.rows(); ++i) {
     const Eigen::Vector3d d(t.column("dist_n_ut")[i], t.column("dist_e_ut")[i],
@@ -227,21 +227,21 @@ TEST_F(SimCli, DecodeOfTheLogGivesOneRowPerInstant) {
   r = run_ecompass({"decode", "--input", path("d.log"), "--output", path("d.csv")}, dir_);
   ASSERT_EQ(r.status, 0) << r.output;
   const auto decoded = ecompass::cli::read_csv(path("d.csv"));
-  ASSERT_TRUE(decoded.table) << decoded.error;
+  ASSERT_TRUE(decoded) << decoded.error();
   const auto truth = ecompass::cli::read_csv(path("d_truth.csv"));
-  ASSERT_TRUE(truth.table) << truth.error;
-  const auto& d = *decoded.table;
+  ASSERT_TRUE(truth) << truth.error();
+  const auto& d = *decoded;
   EXPECT_EQ(d.missing({"t_s", "acc_x", "acc_y", "acc_z", "gyr_x", "gyr_y", "gyr_z", "mag_x",
                        "mag_y", "mag_z"}),
             "");
-  ASSERT_EQ(d.rows(), truth.table->rows());
+  ASSERT_EQ(d.rows(), truth->rows());
   // Rows line up with the truth: both count t_s from the first frame.
   std::size_t mag_rows = 0;
   for (std::size_t i = 0; i < d.rows(); ++i) {
-    EXPECT_NEAR(d.column("t_s")[i], truth.table->column("t_s")[i], 1e-6) << i;
+    EXPECT_NEAR(d.column("t_s")[i], truth->column("t_s")[i], 1e-6) << i;
     if (!std::isnan(d.column("mag_x")[i])) ++mag_rows;
     // Level-ish, slow start: accelerometer close to the true specific force (noise, bias).
-    EXPECT_NEAR(d.column("acc_z")[i], truth.table->column("true_acc_z")[i], 0.5) << i;
+    EXPECT_NEAR(d.column("acc_z")[i], truth->column("true_acc_z")[i], 0.5) << i;
   }
   EXPECT_EQ(mag_rows, d.rows() / 2);  // mag at 100 Hz, accel/gyro at 200 Hz
 }

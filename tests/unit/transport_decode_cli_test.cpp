@@ -68,8 +68,8 @@ TEST(DecodeCli, LogToBodyFrameCsv) {
   EXPECT_NE(out.find("crc_errors 1"), std::string::npos) << out;
 
   auto table = ecompass::cli::read_csv(csv);
-  ASSERT_TRUE(table.table) << table.error;
-  const auto& t = *table.table;
+  ASSERT_TRUE(table) << table.error();
+  const auto& t = *table;
   EXPECT_EQ(t.header, (std::vector<std::string>{"t_s", "acc_x", "acc_y", "acc_z", "gyr_x", "gyr_y",
                                                 "gyr_z", "mag_x", "mag_y", "mag_z"}));
   ASSERT_EQ(t.rows(), 10u);
@@ -153,8 +153,8 @@ TEST(DecodeCli, AReplayedBlockIsDroppedByItsStamps) {
   EXPECT_NE(p.output().find("10 records dropped in all (time_not_increasing)"), std::string::npos)
       << p.output();
   auto table = ecompass::cli::read_csv(dir + "/o.csv");
-  ASSERT_TRUE(table.table) << table.error;
-  EXPECT_EQ(table.table->rows(), 20u);
+  ASSERT_TRUE(table) << table.error();
+  EXPECT_EQ(table->rows(), 20u);
 }
 
 // A real-vehicle-style DBC: the reference module plus one harmless broken line. decode loads it

@@ -8,7 +8,7 @@
 #include "ecompass/calibration/calibration_check.hpp"
 #include "json_text.hpp"
 
-namespace ecompass::cli {
+namespace ecompass::calibration {
 
 namespace {
 
@@ -22,46 +22,39 @@ json number_or_null(double v) {
 }
 
 // Reads an optional number: absent or null gives NaN; anything but a number is an error.
-bool optional_number(const json& j, const char* key, double& out, std::string& error) {
+Expected<void> optional_number(const json& j, const char* key, double& out) {
   auto it = j.find(key);
-  if (it == j.end() || it->is_null()) return true;
-  if (!it->is_number()) {
-    error = std::string("key '") + key + "' is not a number";
-    return false;
-  }
+  if (it == j.end() || it->is_null()) return {};
+  if (!it->is_number()) return Unexpected(std::string("key '") + key + "' is not a number");
   out = it->get<double>();
-  return true;
+  return {};
 }
 
-bool optional_string(const json& j, const char* key, std::string& out, std::string& error) {
+Expected<void> optional_string(const json& j, const char* key, std::string& out) {
   auto it = j.find(key);
-  if (it == j.end() || it->is_null()) return true;
-  if (!it->is_string()) {
-    error = std::string("key '") + key + "' is not a string";
-    return false;
-  }
+  if (it == j.end() || it->is_null()) return {};
+  if (!it->is_string()) return Unexpected(std::string("key '") + key + "' is not a string");
   out = it->get<std::string>();
-  return true;
+  return {};
 }
 
 // The optional figures, when present, must be what they say (NaN: absent).
-std::string metrics_problem(const MagCalibrationFile& cal) {
+Expected<void> check_metrics(const MagCalibrationFile& cal) {
   auto absent = [](double v) { return std::isnan(v); };
   if (!absent(cal.dip_deg) && !(std::abs(cal.dip_deg) <= 90.0))
-    return "key 'dip_deg' is not within -90..90";
+    return Unexpected("key 'dip_deg' is not within -90..90");
   if (!absent(cal.fit_error_pct) && !(cal.fit_error_pct >= 0.0 && cal.fit_error_pct < 1e6))
-    return "key 'fit_error_pct' is not a percentage >= 0";
+    return Unexpected("key 'fit_error_pct' is not a percentage >= 0");
   if (!absent(cal.coverage_pct) && !(cal.coverage_pct >= 0.0 && cal.coverage_pct <= 100.0))
-    return "key 'coverage_pct' is not within 0..100";
+    return Unexpected("key 'coverage_pct' is not within 0..100");
   if (!absent(cal.heading_uncertainty_deg) &&
       !(cal.heading_uncertainty_deg >= 0.0 && cal.heading_uncertainty_deg <= 360.0))
-    return "key 'heading_uncertainty_deg' is not within 0..360";
-  calibration::Model model;
-  if (!cal.model.empty() &&
-      (!calibration::parse_model(cal.model, model) || model == calibration::Model::kAuto))
-    return "key 'model' is not sphere, diag or full";
+    return Unexpected("key 'heading_uncertainty_deg' is not within 0..360");
+  Model model;
+  if (!cal.model.empty() && (!parse_model(cal.model, model) || model == Model::kAuto))
+    return Unexpected("key 'model' is not sphere, diag or full");
   if (!cal.quality.empty() && cal.quality != "good" && cal.quality != "poor")
-    return "key 'quality' is not good or poor";
+    return Unexpected("key 'quality' is not good or poor");
   return {};
 }
 
@@ -93,35 +86,20 @@ std::string calibration_to_json(const MagCalibrationFile& cal) {
   return j.dump(2) + "\n";
 }
 
-std::optional<MagCalibrationFile> parse_calibration_json(const std::string& text,
-                                                         std::string& error) {
-  json j = parse_json_text(text, error);
-  if (j.is_discarded()) return std::nullopt;
-  if (!j.is_object()) {
-    error = "not a JSON object";
-    return std::nullopt;
-  }
-  MagCalibrationFile cal;
+namespace {
+
+// The required keys: hard_iron_uT [3], soft_iron [3][3], field_uT, finite numbers.
+Expected<void> read_required(const json& j, MagCalibrationFile& cal) {
   auto hi = j.find("hard_iron_uT");
-  if (hi == j.end()) {
-    error = "missing key 'hard_iron_uT'";
-    return std::nullopt;
-  }
-  if (!hi->is_array() || hi->size() != 3) {
-    error = "key 'hard_iron_uT' is not an array of 3 numbers";
-    return std::nullopt;
-  }
+  if (hi == j.end()) return Unexpected("missing key 'hard_iron_uT'");
+  if (!hi->is_array() || hi->size() != 3)
+    return Unexpected("key 'hard_iron_uT' is not an array of 3 numbers");
   for (int i = 0; i < 3; ++i) {
-    if (!finite_number((*hi)[static_cast<std::size_t>(i)], cal.hard_iron_uT[i])) {
-      error = "key 'hard_iron_uT' is not an array of 3 finite numbers";
-      return std::nullopt;
-    }
+    if (!finite_number((*hi)[static_cast<std::size_t>(i)], cal.hard_iron_uT[i]))
+      return Unexpected("key 'hard_iron_uT' is not an array of 3 finite numbers");
   }
   auto si = j.find("soft_iron");
-  if (si == j.end()) {
-    error = "missing key 'soft_iron'";
-    return std::nullopt;
-  }
+  if (si == j.end()) return Unexpected("missing key 'soft_iron'");
   bool shape_ok = si->is_array() && si->size() == 3;
   for (std::size_t r = 0; shape_ok && r < 3; ++r) {
     const json& row = (*si)[r];
@@ -130,57 +108,55 @@ std::optional<MagCalibrationFile> parse_calibration_json(const std::string& text
       shape_ok = finite_number(row[c], cal.soft_iron(static_cast<int>(r), static_cast<int>(c)));
     }
   }
-  if (!shape_ok) {
-    error = "key 'soft_iron' is not a 3x3 array of finite numbers";
-    return std::nullopt;
-  }
+  if (!shape_ok) return Unexpected("key 'soft_iron' is not a 3x3 array of finite numbers");
   auto fi = j.find("field_uT");
-  if (fi == j.end()) {
-    error = "missing key 'field_uT'";
-    return std::nullopt;
-  }
-  if (!fi->is_number()) {
-    error = "key 'field_uT' is not a number";
-    return std::nullopt;
-  }
+  if (fi == j.end()) return Unexpected("missing key 'field_uT'");
+  if (!fi->is_number()) return Unexpected("key 'field_uT' is not a number");
   cal.field_uT = fi->get<double>();
-  if (auto problem = calibration::check_calibration(cal.as_calibration()); !problem.empty()) {
-    error = problem;
-    return std::nullopt;
+  return {};
+}
+
+// The optional keys, each checked when present.
+Expected<void> read_optional(const json& j, MagCalibrationFile& cal) {
+  for (auto [key, out] :
+       {std::pair{"dip_deg", &cal.dip_deg}, std::pair{"fit_error_pct", &cal.fit_error_pct},
+        std::pair{"coverage_pct", &cal.coverage_pct},
+        std::pair{"heading_uncertainty_deg", &cal.heading_uncertainty_deg}}) {
+    if (auto read = optional_number(j, key, *out); !read) return read;
   }
-  if (!optional_number(j, "dip_deg", cal.dip_deg, error) ||
-      !optional_number(j, "fit_error_pct", cal.fit_error_pct, error) ||
-      !optional_number(j, "coverage_pct", cal.coverage_pct, error) ||
-      !optional_number(j, "heading_uncertainty_deg", cal.heading_uncertainty_deg, error) ||
-      !optional_string(j, "model", cal.model, error) ||
-      !optional_string(j, "quality", cal.quality, error) ||
-      !optional_string(j, "hint", cal.hint, error) ||
-      !optional_string(j, "reason", cal.reason, error)) {
-    return std::nullopt;
+  for (auto [key, out] : {std::pair{"model", &cal.model}, std::pair{"quality", &cal.quality},
+                          std::pair{"hint", &cal.hint}, std::pair{"reason", &cal.reason}}) {
+    if (auto read = optional_string(j, key, *out); !read) return read;
   }
-  if (auto problem = metrics_problem(cal); !problem.empty()) {
-    error = problem;
-    return std::nullopt;
-  }
+  if (auto checked = check_metrics(cal); !checked) return checked;
   auto sa = j.find("samples");
   if (sa != j.end() && !sa->is_null()) {
-    if (!sa->is_number_unsigned()) {
-      error = "key 'samples' is not a non-negative integer";
-      return std::nullopt;
-    }
+    if (!sa->is_number_unsigned()) return Unexpected("key 'samples' is not a non-negative integer");
     cal.samples = sa->get<std::size_t>();
   }
+  return {};
+}
+
+}  // namespace
+
+Expected<MagCalibrationFile> parse_calibration_json(const std::string& text) {
+  const auto j = parse_json_text(text);
+  if (!j) return Unexpected(j.error());
+  if (!j->is_object()) return Unexpected("not a JSON object");
+  MagCalibrationFile cal;
+  if (auto read = read_required(*j, cal); !read) return Unexpected(read.error());
+  if (auto problem = check_calibration(cal.as_calibration()); !problem.empty())
+    return Unexpected(problem);
+  if (auto read = read_optional(*j, cal); !read) return Unexpected(read.error());
   return cal;
 }
 
-std::optional<MagCalibrationFile> load_calibration_json(const std::string& path,
-                                                        std::string& error) {
-  std::string text;
-  if (!read_file(path, text, error, kMaxCalibrationFileBytes)) return std::nullopt;
-  std::string what;
-  auto cal = parse_calibration_json(text, what);
-  if (!cal) error = path + ": " + what;
+Expected<MagCalibrationFile> load_calibration_json(const std::string& path) {
+  const auto text = cli::read_file(path, kMaxCalibrationFileBytes);
+  if (!text) return Unexpected(text.error());
+  auto cal = parse_calibration_json(*text);
+  if (!cal) return Unexpected(path + ": " + cal.error());
   return cal;
 }
 
-}  // namespace ecompass::cli
+}  // namespace ecompass::calibration

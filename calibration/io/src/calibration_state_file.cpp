@@ -13,11 +13,10 @@
 #include "atomic_file.hpp"
 #include "json_text.hpp"
 
-namespace ecompass::cli {
+namespace ecompass::calibration {
 
 namespace {
 
-using calibration::OnlineCalibrator;
 using nlohmann::json;
 
 // The state holds at most a few thousand readings (~100 bytes each); far below this.
@@ -51,18 +50,16 @@ double read_num(const json& j, const char* key) {
                                             : std::numeric_limits<double>::quiet_NaN();
 }
 // A counter: a non-negative integer (a negative one would wrap to 2^64 - 1).
-bool read_count(const json& j, const char* key, std::size_t& out, std::string& error) {
+Expected<void> read_count(const json& j, const char* key, std::size_t& out) {
   auto it = j.find(key);
-  if (it == j.end() || !it->is_number_unsigned()) {
-    error = std::string("key '") + key + "' is missing or not a non-negative integer";
-    return false;
-  }
+  if (it == j.end() || !it->is_number_unsigned())
+    return Unexpected(std::string("key '") + key + "' is missing or not a non-negative integer");
   out = it->get<std::size_t>();
-  return true;
+  return {};
 }
 
 json current_to_json(const OnlineCalibrator::Current& current) {
-  const calibration::FitResult& f = current.fit;
+  const FitResult& f = current.fit;
   json c;
   c["accepted_ns"] = current.accepted_ns;
   c["hard_iron_uT"] = vec(f.calibration.hard_iron_uT);
@@ -84,8 +81,9 @@ json current_to_json(const OnlineCalibrator::Current& current) {
 }
 
 // The shape of "current"; its plausibility is OnlineCalibrator::setState's to judge.
-bool current_from_json(const json& c, OnlineCalibrator::Current& cur, std::string& error) {
-  calibration::FitResult& f = cur.fit;
+Expected<OnlineCalibrator::Current> current_from_json(const json& c) {
+  OnlineCalibrator::Current cur;
+  FitResult& f = cur.fit;
   bool ok = c.is_object() && read_vec(c.value("hard_iron_uT", json()), f.calibration.hard_iron_uT);
   const json rows = ok ? c.value("soft_iron", json()) : json();
   ok = ok && rows.is_array() && rows.size() == 3;
@@ -94,19 +92,16 @@ bool current_from_json(const json& c, OnlineCalibrator::Current& cur, std::strin
     ok = read_vec(rows[r], row);
     if (ok) f.calibration.soft_iron.row(static_cast<int>(r)) = row.transpose();
   }
-  calibration::Model m = calibration::Model::kAuto;
-  ok = ok && calibration::parse_model(read_str(c, "model"), m);
+  Model m = Model::kAuto;
+  ok = ok && parse_model(read_str(c, "model"), m);
   ok = ok && c.contains("accepted_ns") && c["accepted_ns"].is_number_integer();
   const std::string quality = ok ? read_str(c, "quality") : "";
   ok = ok && (quality == "good" || quality == "poor");
-  if (!ok) {
-    error = "key 'current' is malformed";
-    return false;
-  }
+  if (!ok) return Unexpected("key 'current' is malformed");
   f.calibration.field_uT = read_num(c, "field_uT");
   f.model = m;
-  f.rejection = calibration::Rejection::kNone;
-  f.quality = quality == "good" ? calibration::Quality::kGood : calibration::Quality::kPoor;
+  f.rejection = Rejection::kNone;
+  f.quality = quality == "good" ? Quality::kGood : Quality::kPoor;
   f.reason = read_str(c, "reason");
   f.hint = read_str(c, "hint");
   const json samples = c.value("samples", json(0));
@@ -118,68 +113,54 @@ bool current_from_json(const json& c, OnlineCalibrator::Current& cur, std::strin
   f.metrics.heading_uncertainty_deg = read_num(c, "heading_uncertainty_deg");
   f.metrics.condition_number = read_num(c, "condition_number");
   cur.accepted_ns = c["accepted_ns"].get<std::int64_t>();
-  return true;
+  return cur;
 }
 
-bool samples_from_json(const json& samples, std::vector<OnlineCalibrator::Sample>& out,
-                       std::string& error) {
-  if (!samples.is_array()) {
-    error = "key 'samples' is not an array";
-    return false;
-  }
+Expected<std::vector<OnlineCalibrator::Sample>> samples_from_json(const json& samples) {
+  if (!samples.is_array()) return Unexpected("key 'samples' is not an array");
+  std::vector<OnlineCalibrator::Sample> out;
   for (std::size_t i = 0; i < samples.size(); ++i) {
     const json& s = samples[i];
     OnlineCalibrator::Sample smp;
     if (!s.is_object() || !s.contains("t_ns") || !s["t_ns"].is_number_integer() ||
         !read_vec(s.value("mag_uT", json()), smp.mag_uT)) {
-      error = "sample " + std::to_string(i) + " is malformed";
-      return false;
+      return Unexpected("sample " + std::to_string(i) + " is malformed");
     }
     smp.time_ns = s["t_ns"].get<std::int64_t>();
     const json acc = s.value("accel_mps2", json());
-    if (!acc.is_null() && !read_vec(acc, smp.accel_mps2)) {
-      error = "sample " + std::to_string(i) + " has a malformed accel_mps2";
-      return false;
-    }
+    if (!acc.is_null() && !read_vec(acc, smp.accel_mps2))
+      return Unexpected("sample " + std::to_string(i) + " has a malformed accel_mps2");
     out.push_back(smp);
   }
-  return true;
+  return out;
 }
 
-bool state_from_json(const json& j, OnlineCalibrator::State& state, std::string& error) {
-  if (!j.is_object() || read_str(j, "format") != "ecompass-online-calibrator") {
-    error = "not an ecompass online calibrator state (key 'format')";
-    return false;
-  }
-  if (j.value("version", json()) != json(1)) {
-    error = "unsupported version (key 'version')";
-    return false;
-  }
+Expected<OnlineCalibrator::State> state_from_json(const json& j) {
+  if (!j.is_object() || read_str(j, "format") != "ecompass-online-calibrator")
+    return Unexpected("not an ecompass online calibrator state (key 'format')");
+  if (j.value("version", json()) != json(1))
+    return Unexpected("unsupported version (key 'version')");
   auto samples = j.find("samples");
-  if (samples == j.end()) {
-    error = "missing key 'samples'";
-    return false;
-  }
-  if (!samples_from_json(*samples, state.buffer, error)) return false;
-  if (!read_count(j, "next_slot", state.next_slot, error) ||
-      !read_count(j, "since_refit", state.since_refit, error) ||
-      !read_count(j, "fed", state.fed, error) || !read_count(j, "refits", state.refits, error) ||
-      !read_count(j, "accepted", state.accepted, error) ||
-      !read_count(j, "rejected", state.rejected, error)) {
-    return false;
+  if (samples == j.end()) return Unexpected("missing key 'samples'");
+  OnlineCalibrator::State state;
+  auto buffer = samples_from_json(*samples);
+  if (!buffer) return Unexpected(buffer.error());
+  state.buffer = *std::move(buffer);
+  for (auto [key, out] :
+       {std::pair{"next_slot", &state.next_slot}, std::pair{"since_refit", &state.since_refit},
+        std::pair{"fed", &state.fed}, std::pair{"refits", &state.refits},
+        std::pair{"accepted", &state.accepted}, std::pair{"rejected", &state.rejected}}) {
+    if (auto read = read_count(j, key, *out); !read) return Unexpected(read.error());
   }
   state.last_reason = read_str(j, "last_reason");
   auto c = j.find("current");
-  if (c == j.end()) {
-    error = "missing key 'current'";
-    return false;
-  }
+  if (c == j.end()) return Unexpected("missing key 'current'");
   if (!c->is_null()) {
-    OnlineCalibrator::Current cur;
-    if (!current_from_json(*c, cur, error)) return false;
-    state.current = std::move(cur);
+    auto current = current_from_json(*c);
+    if (!current) return Unexpected(current.error());
+    state.current = *std::move(current);
   }
-  return true;
+  return state;
 }
 
 // "20261217T091800Z": when a corrupt state was kept aside.
@@ -234,25 +215,22 @@ std::string calibrator_state_to_json(const OnlineCalibrator& calibrator) {
   return j.dump();
 }
 
-std::optional<OnlineCalibrator> calibrator_state_from_json(const std::string& text,
-                                                           const OnlineCalibrator::Params& params,
-                                                           std::string& error) {
-  std::string why;
-  const json j = parse_json_text(text, why);
-  OnlineCalibrator::State state;
-  if (!j.is_discarded() && state_from_json(j, state, why)) {
-    OnlineCalibrator calibrator(params);
-    why = calibrator.setState(state);
-    if (why.empty()) return calibrator;
-  }
-  error = "calibrator state: " + why;
-  return std::nullopt;
+Expected<OnlineCalibrator> calibrator_state_from_json(const std::string& text,
+                                                      const OnlineCalibrator::Params& params) {
+  const auto j = parse_json_text(text);
+  if (!j) return Unexpected("calibrator state: " + j.error());
+  const auto state = state_from_json(*j);
+  if (!state) return Unexpected("calibrator state: " + state.error());
+  OnlineCalibrator calibrator(params);
+  if (const std::string why = calibrator.setState(*state); !why.empty())
+    return Unexpected("calibrator state: " + why);
+  return calibrator;
 }
 
-std::string save_calibrator_state(const std::string& path, const OnlineCalibrator& calibrator) {
+Expected<void> save_calibrator_state(const std::string& path, const OnlineCalibrator& calibrator) {
   if (exists_but_not_regular(path))
-    return path + ": not a regular file, not replaced by the calibrator state";
-  return write_file_atomically(path, calibrator_state_to_json(calibrator) + "\n");
+    return Unexpected(path + ": not a regular file, not replaced by the calibrator state");
+  return cli::write_file_atomically(path, calibrator_state_to_json(calibrator) + "\n");
 }
 
 OnlineCalibrator load_calibrator_state(const std::string& path,
@@ -275,17 +253,17 @@ OnlineCalibrator load_calibrator_state(const std::string& path,
               " bytes, larger than any calibrator state; " + keep_aside(path) + "; starting clean";
     return OnlineCalibrator(params);
   }
-  std::string text, error;
-  if (!read_file(path, text, error, kMaxStateFileBytes)) {
-    message = error + "; starting clean";
+  const auto text = cli::read_file(path, kMaxStateFileBytes);
+  if (!text) {
+    message = text.error() + "; starting clean";
     return OnlineCalibrator(params);
   }
-  auto loaded = calibrator_state_from_json(text, params, error);
+  auto loaded = calibrator_state_from_json(*text, params);
   if (!loaded) {
-    message = path + ": corrupt: " + error + "; " + keep_aside(path) + "; starting clean";
+    message = path + ": corrupt: " + loaded.error() + "; " + keep_aside(path) + "; starting clean";
     return OnlineCalibrator(params);
   }
   return std::move(*loaded);
 }
 
-}  // namespace ecompass::cli
+}  // namespace ecompass::calibration

@@ -2,7 +2,7 @@
 
 #include <algorithm>
 
-namespace ecompass::cli {
+namespace ecompass::calibration {
 
 namespace {
 
@@ -32,11 +32,10 @@ int nesting_depth(const std::string& text) {
 
 }  // namespace
 
-nlohmann::json parse_json_text(const std::string& text, std::string& error, int max_depth) {
+Expected<nlohmann::json> parse_json_text(const std::string& text, int max_depth) {
   if (const int depth = nesting_depth(text); depth > max_depth) {
-    error = "not valid here: arrays and objects nested " + std::to_string(depth) +
-            " deep (at most " + std::to_string(max_depth) + ")";
-    return nlohmann::json(nlohmann::json::value_t::discarded);
+    return Unexpected("not valid here: arrays and objects nested " + std::to_string(depth) +
+                      " deep (at most " + std::to_string(max_depth) + ")");
   }
   try {
     return nlohmann::json::parse(text);
@@ -45,9 +44,8 @@ nlohmann::json parse_json_text(const std::string& text, std::string& error, int 
     // "[json.exception.out_of_range.406] number overflow parsing '1e999'").
     const std::string what = e.what();
     const auto at = what.find("] ");
-    error = "not valid JSON: " + (at == std::string::npos ? what : what.substr(at + 2));
-    return nlohmann::json(nlohmann::json::value_t::discarded);
+    return Unexpected("not valid JSON: " + (at == std::string::npos ? what : what.substr(at + 2)));
   }
 }
 
-}  // namespace ecompass::cli
+}  // namespace ecompass::calibration

@@ -5,11 +5,13 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-namespace ecompass::cli {
+#include "ecompass/expected.hpp"
 
-// Parses `text` as JSON. On failure returns a discarded value and sets `error` to
-// "not valid JSON: parse error at line L, column C: ..." (or names the nesting depth, which is
-// limited to `max_depth` so that hostile input cannot exhaust the stack).
-nlohmann::json parse_json_text(const std::string& text, std::string& error, int max_depth = 32);
+namespace ecompass::calibration {
 
-}  // namespace ecompass::cli
+// Parses `text` as JSON. The error is "not valid JSON: parse error at line L, column C: ..." (or
+// names the nesting depth, which is limited to `max_depth` so that hostile input cannot exhaust
+// the stack).
+Expected<nlohmann::json> parse_json_text(const std::string& text, int max_depth = 32);
+
+}  // namespace ecompass::calibration

@@ -11,12 +11,12 @@
 #include <Eigen/Core>
 #include <cstddef>
 #include <limits>
-#include <optional>
 #include <string>
 
 #include "ecompass/calibration/calibration_types.hpp"
+#include "ecompass/expected.hpp"
 
-namespace ecompass::cli {
+namespace ecompass::calibration {
 
 struct MagCalibrationFile {
   Eigen::Vector3d hard_iron_uT = Eigen::Vector3d::Zero();      // subtracted from the raw reading
@@ -32,7 +32,7 @@ struct MagCalibrationFile {
   std::string hint;     // which motion would improve the fit (may be empty)
   std::string reason;   // why this model was chosen
 
-  calibration::MagCalibration as_calibration() const { return {hard_iron_uT, soft_iron, field_uT}; }
+  MagCalibration as_calibration() const { return {hard_iron_uT, soft_iron, field_uT}; }
   // m_cal = soft_iron * (raw - hard_iron_uT).
   Eigen::Vector3d apply(const Eigen::Vector3d& raw_uT) const {
     return soft_iron * (raw_uT - hard_iron_uT);
@@ -44,14 +44,12 @@ std::string calibration_to_json(const MagCalibrationFile& cal);
 
 // Parses JSON text. Requires hard_iron_uT, soft_iron and field_uT, a calibration that
 // check_calibration() accepts (a reflection, det <= 0, an asymmetric soft iron, a field of 0 or
-// 1e200 are refused); the other keys are optional but checked when present. On failure returns
-// nullopt and sets `error` (names the key; a syntax error names line and column).
-std::optional<MagCalibrationFile> parse_calibration_json(const std::string& text,
-                                                         std::string& error);
+// 1e200 are refused); the other keys are optional but checked when present. The error names the
+// key; a syntax error names line and column.
+Expected<MagCalibrationFile> parse_calibration_json(const std::string& text);
 
-// Reads (at most 1 MiB) and parses a calibration file. On failure returns nullopt and sets `error`,
-// which starts with the path ("PATH: missing key 'soft_iron'", "PATH: cannot open: ...").
-std::optional<MagCalibrationFile> load_calibration_json(const std::string& path,
-                                                        std::string& error);
+// Reads (at most 1 MiB) and parses a calibration file. The error starts with the path
+// ("PATH: missing key 'soft_iron'", "PATH: cannot open: ...").
+Expected<MagCalibrationFile> load_calibration_json(const std::string& path);
 
-}  // namespace ecompass::cli
+}  // namespace ecompass::calibration

@@ -3,36 +3,34 @@
 // leaves the old state or the new, never a mix.
 #pragma once
 
-#include <optional>
 #include <string>
 
 #include "ecompass/calibration/online_calibrator.hpp"
+#include "ecompass/expected.hpp"
 
-namespace ecompass::cli {
+namespace ecompass::calibration {
 
 // The state as JSON text: format, version, buffer, counters and the current calibration.
-std::string calibrator_state_to_json(const calibration::OnlineCalibrator& calibrator);
+std::string calibrator_state_to_json(const OnlineCalibrator& calibrator);
 
 // Restores a state written by calibrator_state_to_json(). Corrupt or inconsistent input
-// (negative or contradictory counters, an implausible calibration) gives nullopt and a message
-// naming what was wrong (a syntax error names its line and column); never throws.
-std::optional<calibration::OnlineCalibrator> calibrator_state_from_json(
-    const std::string& text, const calibration::OnlineCalibrator::Params& params,
-    std::string& error);
+// (negative or contradictory counters, an implausible calibration) is an error naming what was
+// wrong (a syntax error names its line and column); never throws.
+Expected<OnlineCalibrator> calibrator_state_from_json(const std::string& text,
+                                                      const OnlineCalibrator::Params& params);
 
-// Writes the state to `path` atomically. Returns an error message naming the path, or empty;
-// on error the previous file is unchanged. A path that exists and is not a regular file (a
-// device such as /dev/zero, a folder) is refused, never replaced.
-std::string save_calibrator_state(const std::string& path,
-                                  const calibration::OnlineCalibrator& calibrator);
+// Writes the state to `path` atomically. The error names the path; on error the previous file
+// is unchanged. A path that exists and is not a regular file (a device such as /dev/zero, a
+// folder) is refused, never replaced.
+Expected<void> save_calibrator_state(const std::string& path, const OnlineCalibrator& calibrator);
 
 // Loads the state at `path`. Never throws and always returns a usable calibrator: when the file
 // is missing, unreadable, too large (at most 64 MiB are read) or corrupt it returns a fresh one
 // (clean start) and sets `message` to a one-line explanation naming the path. A corrupt file is
 // kept aside, renamed to PATH.corrupt-YYYYMMDDTHHMMSSZ beside it (the message names it), so the
 // next save does not destroy the evidence. On success `message` is empty.
-calibration::OnlineCalibrator load_calibrator_state(
-    const std::string& path, const calibration::OnlineCalibrator::Params& params,
-    std::string& message);
+OnlineCalibrator load_calibrator_state(const std::string& path,
+                                       const OnlineCalibrator::Params& params,
+                                       std::string& message);
 
-}  // namespace ecompass::cli
+}  // namespace ecompass::calibration
