@@ -1,6 +1,7 @@
 // bench_pipeline: end-to-end latency of the DDS pipeline beside a bare Fast DDS relay of the same
 // shape, measured in the same run, plus CPU and resident memory per component.
-//   bench_pipeline [SECONDS_PER_RUN=15]      (env BENCH_RATE=100 or 1000: that rate only)
+//   bench_pipeline [SECONDS_PER_RUN=15]      (env BENCH_RATE=100 or 1000: that rate only;
+//                                            BENCH_RUNS=3: runs, the summary takes the median)
 // Pipeline: `ecompass reader --sim static` -> calibrator -> fusion -> this subscriber; latency =
 // arrival of ecompass/heading minus its stamp (the stamp of the newest sample used, which the
 // in-process simulator sets to the frame's due time; on a live bus it is the kernel receive
@@ -18,6 +19,7 @@
 #include <cstdlib>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <fstream>
+#include <map>
 #include <memory>
 #include <sstream>
 #include <string>
@@ -172,6 +174,114 @@ int run_relay(const std::string& in, const std::string& out) {
   return 0;
 }
 
+// One rate's figures from one run: the relay and the pipeline measured back to back.
+struct RateRun {
+  Stats relay, pipe;
+  double cpu_source = NAN, cpu_relay_hop = NAN;
+  double cpu[3] = {NAN, NAN, NAN};  // reader, calibrator, fusion
+  double rss_mb[3] = {NAN, NAN, NAN};
+  double load1 = NAN;  // load average over the last minute, at the end
+};
+const char* const kComponents[3] = {"reader", "calibrator", "fusion"};
+
+RateRun measure_rate(int rate, double seconds, const std::string& self,
+                     const std::string& ecompass_bin) {
+  RateRun run;
+  const std::string r = std::to_string(rate);
+  // Bare relay: source -> relay -> relay -> sink.
+  auto relay2 = spawn({self, "relay", "bench/hop1", "bench/hop2"});
+  auto relay1 = spawn({self, "relay", "bench/source", "bench/hop1"});
+  std::this_thread::sleep_for(std::chrono::seconds(2));
+  auto source = spawn({self, "source", r, std::to_string(seconds + 4)});
+  const ProcSample r0[2] = {proc(source->pid()), proc(relay1->pid())};
+  const auto rt0 = Clock::now();
+  run.relay = stats(collect<MagSample, MagSamplePubSubType>("bench/hop2", "ecompass.sample.reader",
+                                                            seconds + 2, 2));
+  const double rwall = std::chrono::duration<double>(Clock::now() - rt0).count();
+  const ProcSample r1[2] = {proc(source->pid()), proc(relay1->pid())};
+  source->stop(), relay1->stop(), relay2->stop();
+  run.cpu_source = 100.0 * (r1[0].cpu_s - r0[0].cpu_s) / rwall;
+  run.cpu_relay_hop = 100.0 * (r1[1].cpu_s - r0[1].cpu_s) / rwall;
+
+  // Pipeline.
+  const std::string dir = "/tmp/bench_pipeline_" + std::to_string(getpid());
+  auto cal = spawn({ecompass_bin, "calibrator", "--state", dir + "-state.json", "--reset"});
+  auto fus = spawn({ecompass_bin, "fusion"});
+  auto rd =
+      spawn({ecompass_bin, "reader", "--sim", "static", "--sim-duration",
+             std::to_string(seconds + 6), "--mag-rate", r, "--accel-rate", r, "--gyro-rate", r});
+  std::this_thread::sleep_for(std::chrono::seconds(3));
+  const ProcSample c0[3] = {proc(rd->pid()), proc(cal->pid()), proc(fus->pid())};
+  const auto t0 = Clock::now();
+  run.pipe = stats(collect<Heading, HeadingPubSubType>(ecompass::dds::topics::kHeading,
+                                                       "ecompass.heading.reader", seconds, 1));
+  const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
+  const ProcSample c1[3] = {proc(rd->pid()), proc(cal->pid()), proc(fus->pid())};
+  rd->stop(), fus->stop(), cal->stop();
+  std::remove((dir + "-state.json").c_str());
+  for (int i = 0; i < 3; ++i) {
+    run.cpu[i] = 100.0 * (c1[i].cpu_s - c0[i].cpu_s) / wall;
+    run.rss_mb[i] = c1[i].rss_mb;
+  }
+  double load[1] = {NAN};
+  getloadavg(load, 1);
+  run.load1 = load[0];
+  return run;
+}
+
+void print_run(int rate, const RateRun& run) {
+  const std::string hz = std::to_string(rate) + " Hz";
+  std::printf("%-10s %-8s %10.0f %10.0f %8zu   (load average %.1f)\n", "relay", hz.c_str(),
+              run.relay.p50, run.relay.p99, run.relay.n, run.load1);
+  // The middleware's own floor for comparison: one topic at this rate, written / relayed.
+  std::printf("    %-11s CPU %5.2f %% of one core (writes %d samples/s)\n", "source",
+              run.cpu_source, rate);
+  std::printf("    %-11s CPU %5.2f %% of one core (takes and writes %d samples/s)\n", "relay hop",
+              run.cpu_relay_hop, rate);
+  std::printf("%-10s %-8s %10.0f %10.0f %8zu   p50 ratio %.2f x relay\n", "pipeline", hz.c_str(),
+              run.pipe.p50, run.pipe.p99, run.pipe.n, run.pipe.p50 / run.relay.p50);
+  for (int i = 0; i < 3; ++i) {
+    std::printf("    %-11s CPU %5.2f %% of one core (%.2f x relay hop), RSS %6.1f MB\n",
+                kComponents[i], run.cpu[i], run.cpu[i] / run.cpu_relay_hop, run.rss_mb[i]);
+  }
+  std::fflush(stdout);
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+// The criteria per rate, over the runs: median p50 ratio (<= 1.3) and the median CPU
+// of each component over the relay hop of the same run (<= 1.5).
+void print_summary(int rate, const std::vector<RateRun>& runs) {
+  auto med = [&](auto f) {
+    std::vector<double> v;
+    for (const auto& r : runs) v.push_back(f(r));
+    return median(v);
+  };
+  std::printf(
+      "median of %zu runs at %d Hz: p50 %.0f us vs relay %.0f us = %.2f x (target <= 1.3);"
+      " relay hop CPU %.2f %%",
+      runs.size(), rate, med([](const RateRun& r) { return r.pipe.p50; }),
+      med([](const RateRun& r) { return r.relay.p50; }),
+      med([](const RateRun& r) { return r.pipe.p50 / r.relay.p50; }),
+      med([](const RateRun& r) { return r.cpu_relay_hop; }));
+  for (int i = 0; i < 3; ++i) {
+    std::printf("; %s %.2f %% = %.2f x", kComponents[i],
+                med([i](const RateRun& r) { return r.cpu[i]; }),
+                med([i](const RateRun& r) { return r.cpu[i] / r.cpu_relay_hop; }));
+  }
+  std::printf(" (target <= 1.5 x); load average %.1f-%.1f\n",
+              std::min_element(runs.begin(), runs.end(),
+                               [](const RateRun& a, const RateRun& b) { return a.load1 < b.load1; })
+                  ->load1,
+              std::max_element(runs.begin(), runs.end(), [](const RateRun& a, const RateRun& b) {
+                return a.load1 < b.load1;
+              })->load1);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -185,56 +295,21 @@ int main(int argc, char** argv) {
   const double seconds = argc > 1 ? std::atof(argv[1]) : 15.0;
   const std::string ecompass_bin = std::string(ECOMPASS_BIN_DIR) + "/ecompass";
   if (!std::getenv("ECOMPASS_DOMAIN")) setenv("ECOMPASS_DOMAIN", "42", 1);
+  const int runs =
+      std::getenv("BENCH_RUNS") ? std::max(1, std::atoi(std::getenv("BENCH_RUNS"))) : 3;
 
   std::printf("%-10s %-8s %10s %10s %8s\n", "path", "rate", "p50_us", "p99_us", "samples");
   std::vector<int> rates = {100, 1000};
   if (const char* only = std::getenv("BENCH_RATE")) rates = {std::atoi(only)};
-  for (int rate : rates) {
-    const std::string r = std::to_string(rate);
-    // Bare relay: source -> relay -> relay -> sink.
-    auto relay2 = spawn({self, "relay", "bench/hop1", "bench/hop2"});
-    auto relay1 = spawn({self, "relay", "bench/source", "bench/hop1"});
-    std::this_thread::sleep_for(std::chrono::seconds(2));
-    auto source = spawn({self, "source", r, std::to_string(seconds + 4)});
-    const ProcSample r0[2] = {proc(source->pid()), proc(relay1->pid())};
-    const auto rt0 = Clock::now();
-    auto relay = stats(collect<MagSample, MagSamplePubSubType>(
-        "bench/hop2", "ecompass.sample.reader", seconds + 2, 2));
-    const double rwall = std::chrono::duration<double>(Clock::now() - rt0).count();
-    const ProcSample r1[2] = {proc(source->pid()), proc(relay1->pid())};
-    source->stop(), relay1->stop(), relay2->stop();
-    std::printf("%-10s %-8s %10.0f %10.0f %8zu\n", "relay", (r + " Hz").c_str(), relay.p50,
-                relay.p99, relay.n);
-    // The middleware's own floor for comparison: one topic at this rate, written / relayed.
-    std::printf("    %-11s CPU %5.2f %% of one core (writes %s samples/s)\n", "source",
-                100.0 * (r1[0].cpu_s - r0[0].cpu_s) / rwall, r.c_str());
-    std::printf("    %-11s CPU %5.2f %% of one core (takes and writes %s samples/s)\n", "relay hop",
-                100.0 * (r1[1].cpu_s - r0[1].cpu_s) / rwall, r.c_str());
-
-    // Pipeline.
-    const std::string dir = "/tmp/bench_pipeline_" + std::to_string(getpid());
-    auto cal = spawn({ecompass_bin, "calibrator", "--state", dir + "-state.json", "--reset"});
-    auto fus = spawn({ecompass_bin, "fusion"});
-    auto rd =
-        spawn({ecompass_bin, "reader", "--sim", "static", "--sim-duration",
-               std::to_string(seconds + 6), "--mag-rate", r, "--accel-rate", r, "--gyro-rate", r});
-    std::this_thread::sleep_for(std::chrono::seconds(3));
-    const ProcSample c0[3] = {proc(rd->pid()), proc(cal->pid()), proc(fus->pid())};
-    const auto t0 = Clock::now();
-    auto pipe = stats(collect<Heading, HeadingPubSubType>(ecompass::dds::topics::kHeading,
-                                                          "ecompass.heading.reader", seconds, 1));
-    const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
-    const ProcSample c1[3] = {proc(rd->pid()), proc(cal->pid()), proc(fus->pid())};
-    rd->stop(), fus->stop(), cal->stop();
-    std::remove((dir + "-state.json").c_str());
-    std::printf("%-10s %-8s %10.0f %10.0f %8zu   p50 ratio %.2f x relay\n", "pipeline",
-                (r + " Hz").c_str(), pipe.p50, pipe.p99, pipe.n, pipe.p50 / relay.p50);
-    const char* names[3] = {"reader", "calibrator", "fusion"};
-    for (int i = 0; i < 3; ++i) {
-      std::printf("    %-11s CPU %5.2f %% of one core, RSS %6.1f MB\n", names[i],
-                  100.0 * (c1[i].cpu_s - c0[i].cpu_s) / wall, c1[i].rss_mb);
+  std::map<int, std::vector<RateRun>> all;
+  for (int k = 0; k < runs && !g_stop; ++k) {
+    std::printf("run %d of %d\n", k + 1, runs);
+    for (int rate : rates) {
+      if (g_stop) break;
+      all[rate].push_back(measure_rate(rate, seconds, self, ecompass_bin));
+      print_run(rate, all[rate].back());
     }
-    std::fflush(stdout);
   }
+  for (const auto& [rate, rate_runs] : all) print_summary(rate, rate_runs);
   return 0;
 }

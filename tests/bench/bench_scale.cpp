@@ -13,6 +13,11 @@
 // Loss: samples written minus samples the fusion took in (its status counters gyro_in,
 // accel_in, mag_in after the run) and the calibrator's mag_in. Latency: heading arrival at this
 // process minus its stamp (the newest sample's due time), over every module.
+// Where a shortfall comes from: w_failed counts the modules' write() calls Fast DDS refused (a
+// writer's instance or history limit), udp_drop the datagrams the kernel dropped in this network
+// namespace because a socket's receive buffer was full (/proc/net/snmp RcvbufErrors; run it in
+// a namespace of its own, tests/support/in_private_netns.sh, to count only its own traffic).
+// load1: the machine's load average at the end of that N (the machine is shared).
 // DDS stays on 127.0.0.1 (ECOMPASS_LOOPBACK=1 is forced).
 #include <signal.h>
 #include <unistd.h>
@@ -56,6 +61,27 @@ ecompass::dds::ParticipantConfig cfg(const char* name) {
   return ecompass::dds::with_environment(c);
 }
 
+// UDP datagrams this network namespace dropped because a socket's receive buffer was full
+// (/proc/net/snmp Udp RcvbufErrors): a dropped DDS sample is only repaired after the writer's
+// next heartbeat.
+long long udp_receive_buffer_drops() {
+  std::ifstream snmp("/proc/net/snmp");
+  std::vector<std::string> names;
+  for (std::string line; std::getline(snmp, line);) {
+    if (line.rfind("Udp: ", 0) != 0) continue;
+    std::istringstream in(line.substr(5));
+    std::vector<std::string> cells;
+    for (std::string c; in >> c;) cells.push_back(c);
+    if (names.empty()) {
+      names = cells;
+      continue;
+    }
+    for (std::size_t i = 0; i < names.size() && i < cells.size(); ++i)
+      if (names[i] == "RcvbufErrors") return std::stoll(cells[i]);
+  }
+  return -1;
+}
+
 double cpu_seconds(pid_t pid) {
   std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
   std::string line;
@@ -93,6 +119,10 @@ int run_modules(int n, double seconds) {
   const auto start = Clock::now();
   const std::int64_t start_wall = ecompass::dds::wall_clock_ns();
   const auto ticks = static_cast<std::uint64_t>(seconds * kRateHz);
+  std::uint64_t failed = 0;  // write() refused (history or instance limits, blocked too long)
+  auto write = [&failed](auto* w, auto& sample) {
+    if (!w->write(&sample)) ++failed;  // Fast DDS 2.9: write(void*) returns bool
+  };
   for (std::uint64_t tick = 0; tick < ticks && !g_stop; ++tick) {
     const auto due = start + tick * period;
     std::this_thread::sleep_until(due);
@@ -102,26 +132,28 @@ int run_modules(int n, double seconds) {
       const double psi = 2.0 * M_PI * k / std::max(n, 1);
       GyroSample g;
       g.sensor_id(ids[k]), g.stamp(stamp), g.seq(tick);
-      gyro_w->write(&g);
+      write(gyro_w, g);
       AccelSample a;
       a.sensor_id(ids[k]), a.stamp(stamp), a.seq(tick);
       a.specific_force_mps2(ecompass::dds::to_idl(Eigen::Vector3d(0, 0, -9.81)));
-      accel_w->write(&a);
+      write(accel_w, a);
       MagSample m;
       m.sensor_id(ids[k]), m.stamp(stamp), m.seq(tick);
       m.field_uT(
           ecompass::dds::to_idl(Eigen::Vector3d(20 * std::cos(psi), -20 * std::sin(psi), 45)));
-      mag_w->write(&m);
+      write(mag_w, m);
     }
   }
   for (auto* w : {mag_w, accel_w, gyro_w})
     w->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(5, 0));
+  std::printf("write_failed %llu\n", static_cast<unsigned long long>(failed));
   return 0;
 }
 
 struct Result {
   int n = 0;
   std::uint64_t written = 0, lost_fusion = 0, lost_calibrator = 0, headings = 0;
+  long long write_failed = -1, udp_drops = -1;
   double cpu_modules = NAN, cpu_calibrator = NAN, cpu_fusion = NAN, cpu_restricted = NAN;
   double p50_ms = NAN, p99_ms = NAN;
 };
@@ -170,10 +202,11 @@ Result measure(int n, double seconds, const std::string& ecompass_bin, const std
   }
   std::this_thread::sleep_for(std::chrono::seconds(3));
   const double warmup_s = 2.0;
+  const long long drops0 = udp_receive_buffer_drops();
   auto modules =
       std::make_unique<ChildProcess>(std::vector<std::string>{self, "modules", std::to_string(n),
                                                               std::to_string(seconds + warmup_s)},
-                                     "/dev/null");
+                                     dir + "-modules.txt");
   std::this_thread::sleep_for(std::chrono::duration<double>(warmup_s));
   {
     std::lock_guard<std::mutex> lock(subs.mutex());
@@ -191,11 +224,16 @@ Result measure(int n, double seconds, const std::string& ecompass_bin, const std
     measuring = false;
   }
   modules->wait_for(std::chrono::seconds(30));
+  if (const auto at = modules->output().find("write_failed "); at != std::string::npos)
+    r.write_failed = std::atoll(modules->output().c_str() + at + 13);
+  std::remove((dir + "-modules.txt").c_str());
   std::this_thread::sleep_for(std::chrono::milliseconds(2500));  // two more status reports
   binding.unbind();
   fus->stop(), cal->stop();
   if (one) one->stop();
   for (int k = 0; k < n; ++k) std::remove((dir + "-m" + std::to_string(k) + ".json").c_str());
+  const long long drops1 = udp_receive_buffer_drops();
+  r.udp_drops = drops0 < 0 || drops1 < 0 ? -1 : drops1 - drops0;
   r.cpu_modules = 100.0 * (c1[0] - c0[0]) / wall;
   r.cpu_calibrator = 100.0 * (c1[1] - c0[1]) / wall;
   r.cpu_fusion = 100.0 * (c1[2] - c0[2]) / wall;
@@ -233,18 +271,20 @@ int main(int argc, char** argv) {
   if (const char* only = std::getenv("BENCH_N")) ns = {std::atoi(only)};
   std::printf("%d Hz per module, %.0f s per N; CPU in %% of one core\n", static_cast<int>(kRateHz),
               seconds);
-  std::printf("%4s %10s %8s %8s %9s %8s %8s %10s %8s %8s%s\n", "N", "samples", "lost_fus",
-              "lost_cal", "headings", "p50_ms", "p99_ms", "cpu_mods", "cpu_cal", "cpu_fus",
-              restricted ? "  cpu_fus(m0 only)" : "");
+  std::printf("%4s %10s %8s %8s %8s %8s %9s %8s %8s %8s %7s %7s %6s%s\n", "N", "samples",
+              "w_failed", "udp_drop", "lost_fus", "lost_cal", "headings", "p50_ms", "p99_ms",
+              "cpu_mods", "cpu_cal", "cpu_fus", "load1", restricted ? "  cpu_fus(m0 only)" : "");
   for (int n : ns) {
     if (g_stop) break;
     const Result r = measure(n, seconds, ecompass_bin, argv[0], restricted);
-    std::printf("%4d %10llu %8llu %8llu %9llu %8.2f %8.2f %10.1f %8.1f %8.1f", r.n,
-                static_cast<unsigned long long>(r.written * 3),
+    double load[1] = {NAN};
+    getloadavg(load, 1);
+    std::printf("%4d %10llu %8lld %8lld %8llu %8llu %9llu %8.2f %8.2f %8.1f %7.1f %7.1f %6.1f", r.n,
+                static_cast<unsigned long long>(r.written * 3), r.write_failed, r.udp_drops,
                 static_cast<unsigned long long>(r.lost_fusion),
                 static_cast<unsigned long long>(r.lost_calibrator),
                 static_cast<unsigned long long>(r.headings), r.p50_ms, r.p99_ms, r.cpu_modules,
-                r.cpu_calibrator, r.cpu_fusion);
+                r.cpu_calibrator, r.cpu_fusion, load[0]);
     if (restricted) std::printf("  %8.1f", r.cpu_restricted);
     std::printf("\n");
     std::fflush(stdout);
