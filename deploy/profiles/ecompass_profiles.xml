@@ -54,6 +54,16 @@
     </participant>
     <!-- Raw and calibrated samples: no loss at full CAN bus load. KEEP_ALL: PLATFORM.md saw
          KEEP_LAST 100 lose 11 of 10,000 samples under shared memory.
+         Instances: every sensor module is an instance (sensor_id is the key). Fast DDS never
+         frees a writer's or reader's instance slot, and a write or sample beyond max_instances is
+         refused for good (Fast DDS's default is 10; this profile had 4): 4096 matches the
+         components' largest -\-max-sensors. max_samples 0 = no total bound, so that
+         max_samples >= max_instances x max_samples_per_instance holds; the bound is per module
+         (25,000 unacknowledged samples: 25 s at 1 kHz).
+         The heartbeat stays Fast DDS's 3 s: a datagram the kernel drops (a full receive buffer
+         while the process was not scheduled) is repaired only after the next heartbeat, but with
+         20 ms the reader of tests/integration/many_modules_test never finished its exit (3 of 3
+         runs), so it was not changed (tests/bench/bench_scale counts the drops).
          No DDS deadline or liveliness here, on purpose: in Fast DDS 2.9 every sample written or
          received restarts those timers, which wakes the middleware's event thread, and on these
          machines that made each component cost about a third more CPU (tests/bench/
@@ -70,7 +80,7 @@
         <durability><kind>VOLATILE</kind></durability>
       </qos>
       <topic><historyQos><kind>KEEP_ALL</kind></historyQos>
-        <resourceLimitsQos><max_samples>100000</max_samples><max_instances>4</max_instances>
+        <resourceLimitsQos><max_samples>0</max_samples><max_instances>4096</max_instances>
           <max_samples_per_instance>25000</max_samples_per_instance><allocated_samples>1000</allocated_samples></resourceLimitsQos></topic>
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_writer>
@@ -80,25 +90,29 @@
         <durability><kind>VOLATILE</kind></durability>
       </qos>
       <topic><historyQos><kind>KEEP_ALL</kind></historyQos>
-        <resourceLimitsQos><max_samples>100000</max_samples><max_instances>4</max_instances>
+        <resourceLimitsQos><max_samples>0</max_samples><max_instances>4096</max_instances>
           <max_samples_per_instance>25000</max_samples_per_instance><allocated_samples>1000</allocated_samples></resourceLimitsQos></topic>
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_reader>
 
+    <!-- Every keyed topic below holds up to 4096 instances (sensor modules, or components for
+         the status): Fast DDS's default of 10 refused the 11th module's calibration and heading. -->
     <!-- Calibration: a late or restarted subscriber gets the current calibration at once. -->
     <data_writer profile_name="ecompass.calibration.writer">
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
       </qos>
-      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <resourceLimitsQos><max_samples>4096</max_samples><max_instances>4096</max_instances><max_samples_per_instance>1</max_samples_per_instance></resourceLimitsQos></topic>
     </data_writer>
     <data_reader profile_name="ecompass.calibration.reader">
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
       </qos>
-      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <resourceLimitsQos><max_samples>4096</max_samples><max_instances>4096</max_instances><max_samples_per_instance>1</max_samples_per_instance></resourceLimitsQos></topic>
     </data_reader>
 
     <!-- Heading: durable depth 1 for late joiners, deadline and liveliness so subscribers see a
@@ -114,7 +128,8 @@
           <announcement_period><sec>0</sec><nanosec>500000000</nanosec></announcement_period></liveliness>
         <ownership><kind>EXCLUSIVE</kind></ownership>
       </qos>
-      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <resourceLimitsQos><max_samples>4096</max_samples><max_instances>4096</max_instances><max_samples_per_instance>1</max_samples_per_instance></resourceLimitsQos></topic>
     </data_writer>
     <data_reader profile_name="ecompass.heading.reader">
       <qos>
@@ -125,7 +140,8 @@
           <lease_duration><sec>2</sec></lease_duration></liveliness>
         <ownership><kind>EXCLUSIVE</kind></ownership>
       </qos>
-      <topic><historyQos><kind>KEEP_LAST</kind><depth>100</depth></historyQos></topic>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>100</depth></historyQos>
+        <resourceLimitsQos><max_samples>409600</max_samples><max_instances>4096</max_instances><max_samples_per_instance>100</max_samples_per_instance></resourceLimitsQos></topic>
     </data_reader>
 
     <!-- Status: KEEP_LAST 1 per component, durable. Liveliness (a once-a-second topic, so the
@@ -139,7 +155,8 @@
           <lease_duration><sec>2</sec></lease_duration>
           <announcement_period><sec>0</sec><nanosec>500000000</nanosec></announcement_period></liveliness>
       </qos>
-      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <resourceLimitsQos><max_samples>4096</max_samples><max_instances>4096</max_instances><max_samples_per_instance>1</max_samples_per_instance></resourceLimitsQos></topic>
     </data_writer>
     <data_reader profile_name="ecompass.status.reader">
       <qos>
@@ -148,17 +165,20 @@
         <liveliness><kind>AUTOMATIC</kind>
           <lease_duration><sec>2</sec></lease_duration></liveliness>
       </qos>
-      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <resourceLimitsQos><max_samples>4096</max_samples><max_instances>4096</max_instances><max_samples_per_instance>1</max_samples_per_instance></resourceLimitsQos></topic>
     </data_reader>
 
     <!-- Commands: reliable, volatile (a command is not replayed to a restarted calibrator). -->
     <data_writer profile_name="ecompass.command.writer">
       <qos><reliability><kind>RELIABLE</kind></reliability></qos>
-      <topic><historyQos><kind>KEEP_LAST</kind><depth>10</depth></historyQos></topic>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>10</depth></historyQos>
+        <resourceLimitsQos><max_samples>40960</max_samples><max_instances>4096</max_instances><max_samples_per_instance>10</max_samples_per_instance></resourceLimitsQos></topic>
     </data_writer>
     <data_reader profile_name="ecompass.command.reader">
       <qos><reliability><kind>RELIABLE</kind></reliability></qos>
-      <topic><historyQos><kind>KEEP_LAST</kind><depth>10</depth></historyQos></topic>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>10</depth></historyQos>
+        <resourceLimitsQos><max_samples>40960</max_samples><max_instances>4096</max_instances><max_samples_per_instance>10</max_samples_per_instance></resourceLimitsQos></topic>
     </data_reader>
   </profiles>
 </dds>
