@@ -35,6 +35,9 @@ target_link_libraries(ecompass_io PUBLIC ecompass_common CLI11::CLI11 fmt::fmt P
 add_library(ecompass_ros2_core STATIC ros2/ros_frames.cpp ros2/ros_messages.cpp ros2/ros_names.cpp)
 target_include_directories(ecompass_ros2_core PUBLIC ros2)
 target_link_libraries(ecompass_ros2_core PUBLIC Eigen3::Eigen ecompass_fusion PRIVATE ecompass_warnings)
+add_library(ecompass_ros2 STATIC ros2/ros2_publisher.cpp)
+target_link_libraries(ecompass_ros2 PUBLIC ecompass_ros2_core ecompass_ros2_idl ecompass_dds
+  PRIVATE ecompass_warnings)
 
 # One object library per subcommand keeps each area buildable on its own.
 add_executable(ecompass
@@ -42,6 +45,7 @@ add_executable(ecompass
   cli/sim_command.cpp
   cli/sim_field.cpp
   tools/topic_format.cpp
+  tools/ros2_format.cpp
   tools/echo_command.cpp
   tools/status_command.cpp
   reader/frame_source.cpp
@@ -53,7 +57,7 @@ add_executable(ecompass
   cli/fuse_command.cpp
   cli/calibrate_command.cpp)
 target_include_directories(ecompass PRIVATE cli)  # command.hpp, commands.hpp
-target_link_libraries(ecompass PRIVATE ecompass_io ecompass_dds ecompass_warnings)
+target_link_libraries(ecompass PRIVATE ecompass_io ecompass_dds ecompass_ros2 ecompass_warnings)
 target_link_libraries(ecompass PRIVATE ecompass_fusion ecompass_fusion_core ecompass_calibrator_core
   ecompass_calibration_io)
 target_link_libraries(ecompass PRIVATE ecompass_sim ecompass_fusion)  # ecompass sim (WMM field)

@@ -10,6 +10,12 @@
 // without data. With --sensor-id the readers are content-filtered to that sensor, so the
 // writers do not send this process the other modules' samples.
 //
+// --ros2: the same headings also as ROS 2 messages (components/ros2): rt/ecompass/imu
+// (orientation from the estimate, angular velocity and linear acceleration from the newest
+// accepted gyro and accel samples), rt/ecompass/heading, and every accepted calibrated
+// magnetometer sample on rt/ecompass/mag (uncalibrated ones are not: the reader's --ros2 has
+// those on mag_raw).
+//
 // Status counters (summed over the sensors served): mag_in, accel_in, gyro_in, headings_out,
 // late_samples, deadline_missed, liveliness_lost, stale_events, sensors, and refusals:
 // non_finite, value_out_of_range, time_out_of_range, time_not_increasing, time_in_future,
@@ -35,6 +41,7 @@
 #include "ecompass/fusion/fusion_core.hpp"
 #include "ecompass/fusion/world_magnetic_model.hpp"
 #include "ecompassPubSubTypes.h"
+#include "ros2_publisher.hpp"
 
 namespace ecompass::cli {
 
@@ -55,6 +62,7 @@ struct FusionConfig {
   double align_window_s = 0.5;
   double stale_after_s = 0.5;
   std::size_t max_sensors = 64;
+  ros2::Ros2Options ros2;
 };
 
 // How every core is set up: its parameters and, with --position, the field model.
@@ -90,14 +98,18 @@ struct SensorFusion {
   // `written` counts the headings of every sensor (the --samples bound).
   SensorFusion(const std::string& sensor, const CoreSetup& setup,
                eprosima::fastdds::dds::DataWriter& writer, const std::string& producer,
-               std::uint64_t& written)
-      : core(
+               std::uint64_t& written, ros2::Ros2Publisher* ros2_out)
+      : ros(ros2_out),
+        core(
             setup.params,
             [this, sensor, &writer, producer, &written](const fusion::AttitudeEstimate& e,
                                                         std::uint32_t flags) {
               Heading h = to_heading(e, flags, sensor, seq++, producer);
               writer.write(&h);
               ++written;
+              if (ros == nullptr) return;
+              ros->publish(sensor, ros_inputs.imu(e));
+              ros->publish(sensor, ros2::heading_content(e));
             },
             [sensor](bool warning, const std::string& text) {
               if (warning)
@@ -111,6 +123,17 @@ struct SensorFusion {
                                     fusion::decimal_year_from_unix_ns(dds::wall_clock_ns()));
     }
   }
+  // An accepted input sample, for the ROS 2 messages (before release(): the heading it
+  // completes carries it).
+  void to_ros(const std::string& sensor, Input input, std::int64_t stamp_ns,
+              const Eigen::Vector3d& value, bool calibrated) {
+    if (input == Input::kGyro) ros_inputs.set_gyro(stamp_ns, value);
+    if (input == Input::kAccel) ros_inputs.set_accel(stamp_ns, value);
+    if (input == Input::kMag && calibrated)
+      ros->publish(sensor, ros2::mag_content(stamp_ns, value));
+  }
+  ros2::Ros2Publisher* ros;  // null without --ros2
+  ros2::ImuInputs ros_inputs;
   fusion::FusionCore core;
   std::uint64_t seq = 0;
   std::array<InstanceHandle_t, 3> writer_of{};  // the DDS writer of each input's newest sample
@@ -120,6 +143,7 @@ struct SensorFusion {
 struct FusionState {
   dds::SensorTable<SensorFusion> sensors;
   const std::uint64_t* written;  // headings of every sensor
+  const ros2::Ros2Publisher* ros = nullptr;
   std::uint64_t deadline_missed = 0, liveliness_lost = 0, bad_calibration = 0;
 
   std::uint64_t headings() const { return *written; }
@@ -137,6 +161,7 @@ struct FusionState {
                             {"sensors", sensors.size()},
                             {"bad_calibration", bad_calibration}};
     dds::add_refusal_counters(c.rejected, sensors.counters(), out);
+    if (ros != nullptr) ros->add_counters(out);
     return out;
   }
 };
@@ -210,7 +235,10 @@ void route(FusionState& state, const Sample& m, const SampleInfo& info, Input in
   SensorFusion* s = state.sensors.get(m.sensor_id().to_string());
   if (s == nullptr) return;
   s->writer_of[static_cast<std::size_t>(input)] = info.publication_handle;
-  s->core.push({input, dds::to_ns_checked(m.stamp()), value, calibrated}, dds::wall_clock_ns());
+  const std::int64_t stamp_ns = dds::to_ns_checked(m.stamp());
+  const auto verdict = s->core.push({input, stamp_ns, value, calibrated}, dds::wall_clock_ns());
+  if (s->ros != nullptr && verdict == fusion::InputVerdict::kAccepted)
+    s->to_ros(m.sensor_id().to_string(), input, stamp_ns, value, calibrated);
   s->core.release();
 }
 
@@ -312,14 +340,18 @@ int run_fusion(FusionConfig& cfg) {
   component::StatusReporter status(p, cfg.common.component_id, COMPONENT_FUSION, only);
   const std::string producer = cfg.common.component_id;
   std::uint64_t written = 0;
-  FusionState state{
-      dds::SensorTable<SensorFusion>(only, cfg.max_sensors,
-                                     [&](const std::string& id) {
-                                       spdlog::info("sensor '{}': first sample, fusing it", id);
-                                       return std::make_unique<SensorFusion>(
-                                           id, *setup, heading_writer, producer, written);
-                                     }),
-      &written};
+  std::unique_ptr<ros2::Ros2Publisher> ros;
+  if (cfg.ros2.enabled)
+    ros = std::make_unique<ros2::Ros2Publisher>(p, ros2::kFusionTopics, cfg.common.sensor_id,
+                                                cfg.ros2.frame_id);
+  FusionState state{dds::SensorTable<SensorFusion>(
+                        only, cfg.max_sensors,
+                        [&](const std::string& id) {
+                          spdlog::info("sensor '{}': first sample, fusing it", id);
+                          return std::make_unique<SensorFusion>(id, *setup, heading_writer,
+                                                                producer, written, ros.get());
+                        }),
+                    &written, ros.get()};
   spdlog::info("fusing {} with {} (ownership strength {}) on domain {}",
                only.empty() ? "every sensor" : "sensor '" + only + "'", cfg.filter, cfg.strength,
                p.config().domain_id);
@@ -331,6 +363,7 @@ int run_fusion(FusionConfig& cfg) {
   for (;;) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
     const MiddlewareWatch mw = poll_middleware(readers);
+    if (ros) ros->make_pending_writers();  // not in the receive thread, not under its lock
     std::lock_guard<std::mutex> lock(subs.mutex());
     if (bound.done(state.headings())) break;
     check_staleness(state, mw);
@@ -341,6 +374,7 @@ int run_fusion(FusionConfig& cfg) {
   binding.unbind();  // the receive thread must be free while the writer waits for acknowledgments
   state.sensors.for_each([](const std::string&, SensorFusion& s) { s.core.flush(); });
   heading_writer.wait_for_acknowledgments(eprosima::fastrtps::Duration_t(3, 0));
+  if (ros) ros->flush();
   status.report(HEALTH_STOPPED, "stopped", std::numeric_limits<double>::quiet_NaN(),
                 state.counters(), true);
   spdlog::info("stopped: {} headings published", state.headings());
@@ -377,6 +411,7 @@ void add_fusion_command(CLI::App& app, Command& command) {
                   "Serve at most this many sensor modules (others are counted)")
       ->check(component::integer_in(1, 4096))
       ->capture_default_str();
+  ros2::add_ros2_options(*sub, cfg->ros2);
   sub->callback([cfg, sensor, &command] {
     // Whether --sensor-id was given is known once a --config file was applied (after parsing).
     command.run = [cfg, sensor] {

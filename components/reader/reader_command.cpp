@@ -3,10 +3,15 @@
 // sensor_id, with the frame's kernel receive timestamp and a sequence number per topic. A bus
 // with several modules: the mapping's `modules:` name each module's sensor_id (unnamed ones are
 // --sensor-id for the first, "<id>-<n>" for the others).
+// --ros2: also ROS 2 raw messages (components/ros2): rt/ecompass/imu_raw (sensor_msgs/Imu per
+// accelerometer sample, no orientation, the newest gyro sample beside it) and
+// rt/ecompass/mag_raw (sensor_msgs/MagneticField, uncalibrated); samples flagged out of range
+// are not sent to ROS.
 //
 // Status counters (ecompass/status): frames, frames_decoded, samples, unknown_id, dlc_too_short,
 // crc_errors, counter_repeated, counter_stale, frames_lost, out_of_range, published_mag/accel/gyro,
-// write_failures, bus_events, and the source's own (can_*, log_*, sim_frames).
+// write_failures, bus_events, and the source's own (can_*, log_*, sim_frames); with --ros2 the
+// ros2_* counters of components/ros2/ros2_publisher.hpp.
 #include <spdlog/spdlog.h>
 
 #include <array>
@@ -30,6 +35,7 @@
 #include "ecompass/transport/sample_decoder.hpp"
 #include "ecompassPubSubTypes.h"
 #include "frame_source.hpp"
+#include "ros2_publisher.hpp"
 #include "sim_field.hpp"
 
 namespace ecompass::cli {
@@ -52,15 +58,17 @@ struct ReaderConfig {
   std::string dbc, mapping, filter;
   bool strict_dbc = false;         // --strict-dbc
   double wait_subscribers_s = -1;  // <0: 5 s for a log or the simulator, 0 for a live bus
+  ros2::Ros2Options ros2;
 };
 
 // Publishes decoded samples; one writer per sensor kind, one sequence per (kind, sensor).
 class RawPublisher {
  public:
   // `names`: the DDS keys the mapping gives its modules (`modules: [{sensor_id, name}]`).
+  // `ros`: also the ROS 2 raw messages (--ros2), or null.
   RawPublisher(dds::Participant& p, const std::string& sensor_prefix, bool simulated,
-               std::map<std::uint32_t, std::string> names)
-      : sensor_prefix_(sensor_prefix), simulated_(simulated), names_(std::move(names)) {
+               std::map<std::uint32_t, std::string> names, ros2::Ros2Publisher* ros)
+      : sensor_prefix_(sensor_prefix), simulated_(simulated), names_(std::move(names)), ros_(ros) {
     const auto qos = p.writer_qos("ecompass.sample.writer");
     mag_ = &p.create_writer(p.topic<MagSamplePubSubType>(dds::topics::kRawMag), qos);
     accel_ = &p.create_writer(p.topic<AccelSamplePubSubType>(dds::topics::kRawAccel), qos);
@@ -112,6 +120,7 @@ class RawPublisher {
     }
     ++seq;
     if (!ok) ++write_failures_;
+    if (ros_ != nullptr && (flags & SAMPLE_FLAG_OUT_OF_RANGE) == 0) to_ros(id, s);
   }
 
   std::uint64_t total() const { return published_[0] + published_[1] + published_[2]; }
@@ -148,6 +157,24 @@ class RawPublisher {
   }
 
  private:
+  // ROS 2 raw messages: an Imu (no orientation) per accelerometer sample with the newest gyro
+  // sample beside it, a MagneticField per magnetometer sample (uncalibrated).
+  void to_ros(const std::string& id, const transport::SensorSample& s) {
+    auto& inputs = ros_inputs_[id];
+    switch (s.kind) {
+      case transport::SensorKind::kGyro:
+        inputs.set_gyro(s.stamp_ns, s.value);
+        break;
+      case transport::SensorKind::kAccel:
+        inputs.set_accel(s.stamp_ns, s.value);
+        ros_->publish(id, inputs.imu(s.stamp_ns));
+        break;
+      case transport::SensorKind::kMag:
+        ros_->publish(id, ros2::mag_content(s.stamp_ns, s.value));
+        break;
+    }
+  }
+
   template <typename T>
   static void fill(T& out, const std::string& id, const transport::SensorSample& s,
                    std::uint64_t seq, std::uint32_t flags) {
@@ -165,6 +192,8 @@ class RawPublisher {
   std::map<std::pair<int, std::string>, std::uint64_t> seqs_;
   std::array<std::uint64_t, 3> published_{};
   std::uint64_t write_failures_ = 0;
+  ros2::Ros2Publisher* ros_;
+  std::map<std::string, ros2::ImuInputs> ros_inputs_;
 };
 
 void add_decoder_counters(const transport::DecoderCounters& d, component::Counters& c) {
@@ -291,7 +320,11 @@ int run_reader(ReaderConfig& cfg) {
   if (!source) return exit_code;
 
   dds::Participant participant(component::participant_config(cfg.common));
-  RawPublisher publisher(participant, cfg.common.sensor_id, source->simulated(), names);
+  std::unique_ptr<ros2::Ros2Publisher> ros;
+  if (cfg.ros2.enabled)
+    ros = std::make_unique<ros2::Ros2Publisher>(participant, ros2::kReaderTopics,
+                                                cfg.common.sensor_id, cfg.ros2.frame_id);
+  RawPublisher publisher(participant, cfg.common.sensor_id, source->simulated(), names, ros.get());
   component::StatusReporter status(participant, cfg.common.component_id, COMPONENT_READER,
                                    cfg.common.sensor_id);
   spdlog::info("reading {} with {} + {}; publishing sensor '{}' on domain {}", source->describe(),
@@ -311,6 +344,7 @@ int run_reader(ReaderConfig& cfg) {
     publisher.add_counters(c);
     c.emplace_back("bus_events", bus_events);
     source->add_counters(c);
+    if (ros) ros->add_counters(c);
     return c;
   };
 
@@ -335,6 +369,7 @@ int run_reader(ReaderConfig& cfg) {
       decoder->decode(f, samples);
       for (const auto& s : samples) publisher.publish(s);
     }
+    if (ros) ros->make_pending_writers();
     if ((ended = st == reader::SourceStatus::kEnd)) break;
     if (st == reader::SourceStatus::kError) {
       spdlog::warn("source: {}", error);
@@ -345,6 +380,7 @@ int run_reader(ReaderConfig& cfg) {
     status.report(health, detail, std::numeric_limits<double>::quiet_NaN(), counters());
   }
   publisher.flush();
+  if (ros) ros->flush();
   const auto d = decoder->counters();
   spdlog::info("{}: {} frames, {} samples published, {} rejected, {} unknown ids",
                ended ? "end of input" : "stopped", d.frames, publisher.total(), d.rejected(),
@@ -404,6 +440,7 @@ void add_reader_command(CLI::App& app, Command& command) {
   sub->add_flag("--strict-dbc", cfg->strict_dbc,
                 "Refuse a DBC with any malformed statement (default: skip those the mapping does "
                 "not use, with a warning)");
+  ros2::add_ros2_options(*sub, cfg->ros2);
   sub->callback([cfg, &command] { command.run = [cfg] { return run_reader(*cfg); }; });
 }
 

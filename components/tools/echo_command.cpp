@@ -1,16 +1,25 @@
-// `ecompass echo TOPIC`: print any ecompass topic as it arrives, as text or CSV.
+// `ecompass echo TOPIC`: print any ecompass topic as it arrives, as text or CSV. The ROS 2 topics
+// of --ros2 too, by their DDS name (rt/ecompass/imu, rt/ecompass/imu1/mag_raw, ...) or their ROS
+// name (/ecompass/imu).
 #include <spdlog/spdlog.h>
 
 #include <cstdio>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <functional>
 #include <map>
+#include <type_traits>
+#include <utility>
 
 #include "commands.hpp"
 #include "ecompass/component/common_options.hpp"
 #include "ecompass/dds/participant.hpp"
 #include "ecompass/dds/topics.hpp"
 #include "ecompassPubSubTypes.h"
+#include "geometry_msgs/msg/Vector3StampedPubSubTypes.h"
+#include "ros2_format.hpp"
+#include "ros2_publisher.hpp"
+#include "sensor_msgs/msg/ImuPubSubTypes.h"
+#include "sensor_msgs/msg/MagneticFieldPubSubTypes.h"
 #include "topic_format.hpp"
 
 namespace ecompass::cli {
@@ -23,6 +32,12 @@ struct EchoConfig {
   bool csv = false;
   std::string sensor_filter;  // only this sensor_id (empty: all)
 };
+
+// Whether T has a sensor_id (our types do; ROS 2 messages do not: a topic per sensor instead).
+template <typename T, typename = void>
+constexpr bool kKeyed = false;
+template <typename T>
+constexpr bool kKeyed<T, std::void_t<decltype(std::declval<const T&>().sensor_id())>> = true;
 
 template <typename T, typename PubSub>
 int echo(const EchoConfig& cfg, const std::string& reader_profile) {
@@ -39,8 +54,10 @@ int echo(const EchoConfig& cfg, const std::string& reader_profile) {
     eprosima::fastdds::dds::SampleInfo info;
     while (reader.take_next_sample(&sample, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data) continue;
-      if (!cfg.sensor_filter.empty() && sample.sensor_id().to_string() != cfg.sensor_filter)
-        continue;
+      if constexpr (kKeyed<T>) {
+        if (!cfg.sensor_filter.empty() && sample.sensor_id().to_string() != cfg.sensor_filter)
+          continue;
+      }
       const std::string line =
           cfg.csv ? tools::TopicFormat<T>::csv(sample) : tools::TopicFormat<T>::text(sample);
       std::printf("%s\n", line.c_str());
@@ -51,6 +68,36 @@ int echo(const EchoConfig& cfg, const std::string& reader_profile) {
   }
   std::fflush(stdout);
   return kExitOk;
+}
+
+int echo_ros2(EchoConfig& cfg, const std::string& name) {
+  const auto kind = tools::ros2_kind(name);
+  if (!kind) {
+    std::fprintf(stderr,
+                 "ecompass echo: '%s' is no ROS 2 topic of ours (rt/ecompass/[SENSOR/]imu, mag, "
+                 "heading, imu_raw, mag_raw)\n",
+                 cfg.topic.c_str());
+    return kExitUsage;
+  }
+  if (!cfg.sensor_filter.empty()) {
+    std::fprintf(stderr,
+                 "ecompass echo: --sensor-id does not apply to ROS 2 topics (each sensor has its "
+                 "own: rt/ecompass/SENSOR/...)\n");
+    return kExitUsage;
+  }
+  cfg.topic = name;
+  switch (*kind) {
+    case tools::Ros2Kind::kImu:
+      return echo<sensor_msgs::msg::Imu, sensor_msgs::msg::ImuPubSubType>(cfg,
+                                                                          ros2::kRos2ReaderProfile);
+    case tools::Ros2Kind::kMagneticField:
+      return echo<sensor_msgs::msg::MagneticField, sensor_msgs::msg::MagneticFieldPubSubType>(
+          cfg, ros2::kRos2ReaderProfile);
+    case tools::Ros2Kind::kHeading:
+      return echo<geometry_msgs::msg::Vector3Stamped, geometry_msgs::msg::Vector3StampedPubSubType>(
+          cfg, ros2::kRos2ReaderProfile);
+  }
+  return kExitUsage;
 }
 
 int run_echo(EchoConfig& cfg) {
@@ -87,11 +134,14 @@ int run_echo(EchoConfig& cfg) {
        }},
   };
   std::string name = cfg.topic;
+  if (name.rfind("/", 0) == 0) name = "rt" + name;  // a ROS 2 name: /ecompass/imu
+  if (name.rfind("rt/", 0) == 0) return echo_ros2(cfg, name);
   if (name.rfind("ecompass/", 0) != 0) name = "ecompass/" + name;  // `echo heading` works too
   auto it = kTopics.find(name);
   if (it == kTopics.end()) {
     std::string known;
     for (const auto& kv : kTopics) known += " " + kv.first;
+    known += " rt/ecompass/{imu,mag,heading,imu_raw,mag_raw} (ROS 2, --ros2)";
     std::fprintf(stderr, "ecompass echo: unknown topic '%s'; known:%s\n", cfg.topic.c_str(),
                  known.c_str());
     return kExitUsage;
@@ -106,7 +156,9 @@ void add_echo_command(CLI::App& app, Command& command) {
   auto cfg = std::make_shared<EchoConfig>();
   cfg->common.sensor_id = "";
   auto* sub = app.add_subcommand("echo", "Print an ecompass topic as it arrives (text or CSV)");
-  sub->add_option("topic", cfg->topic, "Topic name, e.g. ecompass/heading or heading")->required();
+  sub->add_option("topic", cfg->topic,
+                  "Topic name, e.g. ecompass/heading, heading, or a ROS 2 topic rt/ecompass/imu")
+      ->required();
   sub->add_flag("--csv", cfg->csv, "CSV with a header line instead of text");
   component::add_common_options(*sub, cfg->common, /*with_sensor=*/false);
   sub->add_option("--sensor-id", cfg->sensor_filter, "Only samples of this sensor_id");

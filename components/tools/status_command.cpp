@@ -2,10 +2,13 @@
 // ecompass/status topic (each component's newest status arrives at once), plus liveliness: a
 // component whose status writer loses liveliness while we listen (killed, hung, cut off; lease
 // 2 s in deploy/profiles) is shown as LOST, one whose last status is older than three report
-// periods as SILENT.
+// periods as SILENT. Then the ROS 2 topics of --ros2 (rt/ecompass/{imu,mag,heading,imu_raw,
+// mag_raw}, the primary sensor's) heard while listening: messages, rate, frame_id and the age of
+// the newest header stamp.
 #include <cstdio>
 #include <fastdds/dds/subscriber/DataReaderListener.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <functional>
 #include <map>
 #include <mutex>
 #include <set>
@@ -18,6 +21,11 @@
 #include "ecompass/dds/time.hpp"
 #include "ecompass/dds/topics.hpp"
 #include "ecompassPubSubTypes.h"
+#include "geometry_msgs/msg/Vector3StampedPubSubTypes.h"
+#include "ros2_format.hpp"
+#include "ros2_publisher.hpp"
+#include "sensor_msgs/msg/ImuPubSubTypes.h"
+#include "sensor_msgs/msg/MagneticFieldPubSubTypes.h"
 #include "topic_format.hpp"
 
 namespace ecompass::cli {
@@ -51,6 +59,70 @@ class LivelinessWatch : public eprosima::fastdds::dds::DataReaderListener {
 
 constexpr double kSilentAfterS = 3.0;  // three status periods (StatusReporter: 1 s)
 
+// One ROS 2 topic heard while listening.
+struct Ros2Watch {
+  std::string topic;
+  tools::Ros2Kind kind = tools::Ros2Kind::kImu;
+  std::function<void(Ros2Watch&)> drain;  // takes what arrived, updating the fields below
+  std::uint64_t messages = 0;
+  std::string frame_id;
+  std::int64_t newest_stamp_ns = 0;
+};
+
+template <typename Msg, typename PubSub>
+Ros2Watch ros2_watch(dds::Participant& p, const std::string& topic, tools::Ros2Kind kind) {
+  auto* reader = &p.create_reader(p.topic<PubSub>(topic), p.reader_qos(ros2::kRos2ReaderProfile));
+  Ros2Watch watch;
+  watch.topic = topic;
+  watch.kind = kind;
+  watch.drain = [reader](Ros2Watch& w) {
+    Msg m;
+    eprosima::fastdds::dds::SampleInfo info;
+    while (reader->take_next_sample(&m, &info) == ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data) continue;
+      ++w.messages;
+      w.frame_id = m.header().frame_id();
+      w.newest_stamp_ns = static_cast<std::int64_t>(m.header().stamp().sec()) * 1000000000 +
+                          m.header().stamp().nanosec();
+    }
+  };
+  return watch;
+}
+
+std::vector<Ros2Watch> ros2_watches(dds::Participant& p) {
+  using tools::Ros2Kind;
+  const std::string ns = "rt/ecompass/";
+  std::vector<Ros2Watch> w;
+  for (const char* name : {"imu", "imu_raw"})
+    w.push_back(ros2_watch<sensor_msgs::msg::Imu, sensor_msgs::msg::ImuPubSubType>(p, ns + name,
+                                                                                   Ros2Kind::kImu));
+  for (const char* name : {"mag", "mag_raw"})
+    w.push_back(
+        ros2_watch<sensor_msgs::msg::MagneticField, sensor_msgs::msg::MagneticFieldPubSubType>(
+            p, ns + name, Ros2Kind::kMagneticField));
+  w.push_back(
+      ros2_watch<geometry_msgs::msg::Vector3Stamped, geometry_msgs::msg::Vector3StampedPubSubType>(
+          p, ns + "heading", Ros2Kind::kHeading));
+  return w;
+}
+
+// The ROS 2 block; false when no ROS 2 topic had a message.
+bool print_ros2(const std::vector<Ros2Watch>& watches, double wait_s, double now_s) {
+  bool header = false;
+  for (const auto& w : watches) {
+    if (w.messages == 0) continue;
+    if (!header)
+      std::printf("\n%-28s %-33s %8s %9s %-16s %s\n", "ROS 2 TOPIC", "TYPE", "MESSAGES", "RATE",
+                  "FRAME_ID", "STAMP AGE");
+    header = true;
+    std::printf("%-28s %-33s %8llu %6.1f Hz %-16s %6.1fs\n", w.topic.c_str(),
+                tools::ros2_type_name(w.kind), static_cast<unsigned long long>(w.messages),
+                wait_s > 0 ? static_cast<double>(w.messages) / wait_s : 0.0, w.frame_id.c_str(),
+                now_s - static_cast<double>(w.newest_stamp_ns) * 1e-9);
+  }
+  return header;
+}
+
 struct StatusConfig {
   component::CommonOptions common;
   double wait_s = 3.0;
@@ -69,6 +141,7 @@ int run_status(StatusConfig& cfg) {
     eprosima::fastrtps::rtps::InstanceHandle_t writer;
   };
   std::map<std::string, Entry> components;
+  std::vector<Ros2Watch> ros2 = ros2_watches(participant);
   const auto deadline = std::chrono::steady_clock::now() +
                         std::chrono::milliseconds(static_cast<int>(cfg.wait_s * 1000));
   while (std::chrono::steady_clock::now() < deadline) {
@@ -78,13 +151,14 @@ int run_status(StatusConfig& cfg) {
     while (reader.take_next_sample(&s, &info) == ReturnCode_t::RETCODE_OK) {
       if (info.valid_data) components[s.component_id().to_string()] = {s, info.publication_handle};
     }
+    for (auto& w : ros2) w.drain(w);
   }
+  const double now_s = dds::wall_clock_ns() * 1e-9;
   if (components.empty()) {
     std::printf("no ecompass components found on domain %d within %.1f s\n",
                 participant.config().domain_id, cfg.wait_s);
-    return kExitFailure;
+    return print_ros2(ros2, cfg.wait_s, now_s) ? kExitOk : kExitFailure;
   }
-  const double now_s = dds::wall_clock_ns() * 1e-9;
   std::printf("%-40s %-8s %-6s %-8s %s\n", "COMPONENT", "HEALTH", "LIVE", "AGE",
               "DETAIL / COUNTERS");
   for (const auto& [id, e] : components) {
@@ -101,6 +175,7 @@ int run_status(StatusConfig& cfg) {
     std::printf("%-40s %-8s %-6s %6.1fs  %s%s\n", id.c_str(), tools::health_name(e.status.health()),
                 live, age, e.status.detail().c_str(), counters.c_str());
   }
+  print_ros2(ros2, cfg.wait_s, now_s);
   return kExitOk;
 }
 

@@ -10,7 +10,8 @@ namespace ecompass::tools {
 template <typename T>
 struct TopicFormat;  // header(), csv(const T&), text(const T&)
 
-#define ECOMPASS_DECLARE_FORMAT(T)       \
+// Declares TopicFormat<T> (also for the ROS 2 messages: ros2_format.hpp).
+#define ECOMPASS_DECLARE_TOPIC_FORMAT(T) \
   template <>                            \
   struct TopicFormat<T> {                \
     static std::string header();         \
@@ -18,15 +19,14 @@ struct TopicFormat;  // header(), csv(const T&), text(const T&)
     static std::string text(const T& s); \
   };
 
-ECOMPASS_DECLARE_FORMAT(MagSample)
-ECOMPASS_DECLARE_FORMAT(AccelSample)
-ECOMPASS_DECLARE_FORMAT(GyroSample)
-ECOMPASS_DECLARE_FORMAT(CalibratedMagSample)
-ECOMPASS_DECLARE_FORMAT(MagCalibration)
-ECOMPASS_DECLARE_FORMAT(Heading)
-ECOMPASS_DECLARE_FORMAT(ComponentStatus)
-ECOMPASS_DECLARE_FORMAT(CalibrationCommand)
-#undef ECOMPASS_DECLARE_FORMAT
+ECOMPASS_DECLARE_TOPIC_FORMAT(MagSample)
+ECOMPASS_DECLARE_TOPIC_FORMAT(AccelSample)
+ECOMPASS_DECLARE_TOPIC_FORMAT(GyroSample)
+ECOMPASS_DECLARE_TOPIC_FORMAT(CalibratedMagSample)
+ECOMPASS_DECLARE_TOPIC_FORMAT(MagCalibration)
+ECOMPASS_DECLARE_TOPIC_FORMAT(Heading)
+ECOMPASS_DECLARE_TOPIC_FORMAT(ComponentStatus)
+ECOMPASS_DECLARE_TOPIC_FORMAT(CalibrationCommand)
 
 const char* health_name(Health h);
 const char* filter_name(FilterKind f);

@@ -180,5 +180,24 @@
       <topic><historyQos><kind>KEEP_LAST</kind><depth>10</depth></historyQos>
         <resourceLimitsQos><max_samples>40960</max_samples><max_instances>4096</max_instances><max_samples_per_instance>10</max_samples_per_instance></resourceLimitsQos></topic>
     </data_reader>
+
+    <!-- ROS 2 topics (--ros2: rt/ecompass/imu, mag, heading; reader: imu_raw, mag_raw). RELIABLE
+         VOLATILE KEEP_LAST 10, the QoS of an rclcpp publisher by default: it matches ROS 2's
+         default subscriptions and the sensor-data ones (BEST_EFFORT readers take from a RELIABLE
+         writer), and a slow subscriber never holds the fusion back. -->
+    <data_writer profile_name="ecompass.ros2.writer">
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+      </qos>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>10</depth></historyQos></topic>
+    </data_writer>
+    <data_reader profile_name="ecompass.ros2.reader">
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+      </qos>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>100</depth></historyQos></topic>
+    </data_reader>
   </profiles>
 </dds>

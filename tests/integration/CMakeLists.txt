@@ -40,3 +40,9 @@ add_dependencies(demo_terminal_test ecompass)
 ecompass_add_test(separate_hosts_test DDS SOURCES separate_hosts_test.cpp LIBS ecompass_test_support ecompass_idl
   TIMEOUT 900)
 add_dependencies(separate_hosts_test ecompass)
+
+# --ros2 (issue 13): the pipeline's ROS 2 topics read by a Cyclone DDS subscriber built from the
+# generated ROS 2 IDL, checked against the pipeline's own topics; echo and status on them.
+ecompass_add_test(ros2_topics_test DDS SOURCES ros2_topics_test.cpp
+  LIBS ecompass_test_support ecompass_ros2_core TIMEOUT 400 LABELS ros2)
+add_dependencies(ros2_topics_test ecompass)  # and cyclone_ros2_sub (tests/interop)
