@@ -56,11 +56,32 @@ void load_profiles_once(const std::string& path) {
   loaded.insert(path);
 }
 
+// Receive and send buffer of each UDP socket, bytes (the kernel caps it at net.core.rmem_max /
+// wmem_max). Fast DDS 2.9 leaves the system default (net.core.rmem_default, 208 KiB on Debian
+// 12): a burst of samples arriving while the receiving process is not scheduled overflows it, and
+// a RELIABLE sample dropped there is repaired only after the writer's next heartbeat
+// (tests/bench/bench_scale prints the drops). Env ECOMPASS_UDP_BUFFER_BYTES overrides (0: the
+// system default).
+std::uint32_t udp_buffer_bytes() {
+  constexpr std::uint32_t kDefault = 4u << 20;
+  const char* b = std::getenv("ECOMPASS_UDP_BUFFER_BYTES");
+  if (b == nullptr || *b == '\0') return kDefault;
+  char* end = nullptr;
+  const unsigned long long v = std::strtoull(b, &end, 10);
+  if (*end != '\0' || v > (1ull << 30)) {
+    throw DdsError(std::string("ECOMPASS_UDP_BUFFER_BYTES must be 0..1073741824 bytes, got '") + b +
+                   "'");
+  }
+  return static_cast<std::uint32_t>(v);
+}
+
 // The transports: UDPv4 (only 127.0.0.1 when loopback_only), plus shared memory when asked for
 // (ParticipantConfig::shared_memory says why not by default).
 void choose_transports(DomainParticipantQos& qos, bool loopback_only, bool shared_memory) {
   using namespace eprosima::fastdds::rtps;
   auto udp = std::make_shared<UDPv4TransportDescriptor>();
+  udp->receiveBufferSize = udp_buffer_bytes();
+  udp->sendBufferSize = udp->receiveBufferSize;
   qos.transport().use_builtin_transports = false;
   qos.transport().user_transports.clear();
   if (shared_memory)
@@ -167,9 +188,8 @@ Participant::Participant(ParticipantConfig config) : config_(std::move(config)) 
   const std::string participant_profile = config_.participant_profile.empty()
                                               ? std::string(kDefaultParticipantProfile)
                                               : config_.participant_profile;
-  const bool found =
-      !profiles.empty() && factory->get_participant_qos_from_profile(participant_profile, qos) ==
-                               ReturnCode::RETCODE_OK;
+  const bool found = !profiles.empty() && factory->get_participant_qos_from_profile(
+                                              participant_profile, qos) == ReturnCode::RETCODE_OK;
   if (!found && !config_.participant_profile.empty()) {
     throw DdsError("participant profile '" + participant_profile + "' not found in " +
                    (profiles.empty() ? std::string("(no profiles file)") : profiles));
