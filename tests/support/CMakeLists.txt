@@ -1,6 +1,6 @@
 # Test support shared by every DDS test: the network-namespace wrapper (in_private_netns.sh) and
 # a GoogleTest helper that spawns the project's binaries as child processes.
-add_library(ecompass_test_support STATIC process.cpp host_network.cpp heading_log.cpp csv_rows.cpp)
+add_library(ecompass_test_support STATIC process.cpp host_network.cpp heading_log.cpp)
 target_include_directories(ecompass_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(ecompass_test_support PUBLIC GTest::gtest ecompass_io PRIVATE ecompass_warnings)
 target_compile_definitions(ecompass_test_support PRIVATE ECOMPASS_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")

@@ -1,15 +1,11 @@
-// CSV rows from a child's output (`ecompass echo --csv`, offline commands): the lines after the
-// header line that starts with `first_column`, as column -> cell. Log lines between rows (fewer
-// cells than the header) are skipped.
+// CSV rows from a child's output: csv_rows() lives in process.hpp (one copy for every test);
+// this header keeps the name `Row` the ROS 2 tests use for one row.
 #pragma once
 
-#include <map>
-#include <string>
-#include <vector>
+#include "process.hpp"
 
 namespace ecompass::test {
 
-using Row = std::map<std::string, std::string>;
-std::vector<Row> csv_rows(const std::string& text, const std::string& first_column);
+using Row = CsvRow;
 
 }  // namespace ecompass::test
