@@ -13,11 +13,16 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 
 # ECOMPASS_SANITIZE: OFF, address (AddressSanitizer + UndefinedBehaviorSanitizer; ON means the
-# same) or thread (ThreadSanitizer). Built -O1 -g: fast enough for the recorded-data tests (Eigen
-# at -O0 is tens of times slower), with frames kept for the reports.
+# same) or thread (ThreadSanitizer). Built -O1 -g1: fast enough for the recorded-data tests (Eigen
+# at -O0 is tens of times slower); line tables only (-g1) give the reports file:line for every
+# frame at a fraction of full debug info's compile and link time (CI builds these every run).
 set(ECOMPASS_SANITIZE OFF CACHE STRING "OFF, address (ASan + UBSan) or thread (TSan)")
 option(ECOMPASS_BUILD_TESTS "Build the test suite" ON)
 option(ECOMPASS_BUILD_BENCH "Build the benchmarks under tests/bench" ON)
+# The sanitizer builds of `./run test` leave these out: the VM tests run the normal build's
+# binaries in qemu, and the fuzz targets are built with ASan + UBSan by tests/fuzz/run_fuzz.sh.
+option(ECOMPASS_BUILD_VM_TESTS "Register the real-SocketCAN tests under tests/vm (qemu)" ON)
+option(ECOMPASS_BUILD_FUZZ_REPLAY "Build the fuzz targets' corpus replays (ctest fuzz_corpus_*)" ON)
 option(ECOMPASS_FUZZ "libFuzzer targets under tests/fuzz (clang, own build dir; tests/fuzz/run_fuzz.sh)" OFF)
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
@@ -32,11 +37,11 @@ target_compile_options(ecompass_warnings INTERFACE
   $<$<COMPILE_LANGUAGE:C>:-Wall -Wextra>)
 
 if(ECOMPASS_SANITIZE STREQUAL "ON" OR ECOMPASS_SANITIZE STREQUAL "address")
-  add_compile_options(-O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer
+  add_compile_options(-O1 -g1 -fsanitize=address,undefined -fno-omit-frame-pointer
                       -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 elseif(ECOMPASS_SANITIZE STREQUAL "thread")
-  add_compile_options(-O1 -g -fsanitize=thread -fno-omit-frame-pointer)
+  add_compile_options(-O1 -g1 -fsanitize=thread -fno-omit-frame-pointer)
   add_link_options(-fsanitize=thread)
 elseif(ECOMPASS_SANITIZE AND NOT ECOMPASS_SANITIZE STREQUAL "OFF")
   message(FATAL_ERROR "ECOMPASS_SANITIZE: expected OFF, address or thread, got '${ECOMPASS_SANITIZE}'")

@@ -37,6 +37,10 @@ add_subdirectory(integration)
 if(ECOMPASS_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
-add_subdirectory(vm)
+if(ECOMPASS_BUILD_VM_TESTS)
+  add_subdirectory(vm)
+endif()
 add_subdirectory(interop)
-add_subdirectory(fuzz)  # libFuzzer targets with ECOMPASS_FUZZ, else their corpora replayed by ctest
+if(ECOMPASS_BUILD_FUZZ_REPLAY OR ECOMPASS_FUZZ)
+  add_subdirectory(fuzz)
+endif()  # libFuzzer targets with ECOMPASS_FUZZ, else their corpora replayed by ctest
