@@ -7,6 +7,7 @@ add_library(ecompass_transport STATIC
   src/candump.cpp
   src/dbc.cpp
   src/e2e.cpp
+  src/frame_stamp_check.cpp
   src/mapping.cpp
   src/sample_decoder.cpp
   src/socketcan.cpp)

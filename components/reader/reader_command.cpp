@@ -11,7 +11,8 @@
 // Status counters (ecompass/status): frames, frames_decoded, samples, unknown_id, dlc_too_short,
 // crc_errors, counter_repeated, counter_stale, frames_lost, out_of_range, published_mag/accel/gyro,
 // write_failures, bus_events, and the source's own (can_*, log_*, sim_frames); with --ros2 the
-// ros2_* counters of components/ros2/ros2_publisher.hpp.
+// ros2_* counters of components/ros2/ros2_publisher.hpp; on a live bus also the time rules' drops
+// (time_out_of_range, time_not_increasing, time_in_future, time_streams_refused).
 #include <spdlog/spdlog.h>
 
 #include <array>
@@ -31,6 +32,7 @@
 #include "ecompass/sim/frame_generator.hpp"
 #include "ecompass/sim/trajectory.hpp"
 #include "ecompass/transport/dbc.hpp"
+#include "ecompass/transport/frame_stamp_check.hpp"
 #include "ecompass/transport/mapping.hpp"
 #include "ecompass/transport/sample_decoder.hpp"
 #include "ecompassPubSubTypes.h"
@@ -196,6 +198,40 @@ class RawPublisher {
   std::map<std::string, ros2::ImuInputs> ros_inputs_;
 };
 
+// Time rules 1, 3 and 4 on a live bus (a candump log has rule 3 in its reader and no rule 4; the
+// simulator makes its own stamps). Checked on the frames of ids the mapping decodes: frames of
+// foreign ids are counted unknown_id by the decoder anyway, and cannot grow the check's table.
+class LiveStampGate {
+ public:
+  explicit LiveStampGate(bool live) : live_(live) {}
+  // One wall-clock reading per batch of frames read together.
+  void start_batch() { now_ns_ = live_ ? dds::wall_clock_ns() : 0; }
+  bool pass(const transport::SampleDecoder& decoder, const transport::CanFrame& f) {
+    if (!live_ || !decoder.maps(f)) return true;
+    bool first = false;
+    const auto verdict = check_.check(f, now_ns_, &first);
+    if (verdict == transport::StampVerdict::kAccepted) return true;
+    if (first)
+      spdlog::warn("CAN id 0x{:X} stamped {} ns with the host clock at {} ns: frame dropped ({}; "
+                   "counted, warned once)",
+                   f.id, f.stamp_ns, now_ns_, transport::to_string(verdict));
+    return false;
+  }
+  void add_counters(component::Counters& c) const {
+    if (!live_) return;
+    const auto& r = check_.rejections();
+    c.emplace_back("time_out_of_range", r.time_out_of_range);
+    c.emplace_back("time_not_increasing", r.time_not_increasing);
+    c.emplace_back("time_in_future", r.time_in_future);
+    c.emplace_back("time_streams_refused", r.streams_refused);
+  }
+
+ private:
+  bool live_;
+  std::int64_t now_ns_ = 0;
+  transport::FrameStampCheck check_;
+};
+
 void add_decoder_counters(const transport::DecoderCounters& d, component::Counters& c) {
   c.emplace_back("frames", d.frames);
   c.emplace_back("frames_decoded", d.frames_decoded);
@@ -338,9 +374,11 @@ int run_reader(ReaderConfig& cfg) {
 
   transport::BusStateTracker bus;
   std::uint64_t bus_events = 0;
+  LiveStampGate stamps(!cfg.can.empty());
   auto counters = [&] {
     component::Counters c;
     add_decoder_counters(decoder->counters(), c);
+    stamps.add_counters(c);
     publisher.add_counters(c);
     c.emplace_back("bus_events", bus_events);
     source->add_counters(c);
@@ -364,7 +402,9 @@ int run_reader(ReaderConfig& cfg) {
         spdlog::warn("CAN bus: {} -> {}", transport::to_string(e.kind),
                      transport::to_string(bus.state()));
     }
+    stamps.start_batch();
     for (const auto& f : frames) {
+      if (!stamps.pass(*decoder, f)) continue;
       samples.clear();
       decoder->decode(f, samples);
       for (const auto& s : samples) publisher.publish(s);

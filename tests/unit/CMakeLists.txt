@@ -11,6 +11,7 @@ ecompass_add_test(transport_filter_test SOURCES transport_filter_test.cpp LIBS e
 ecompass_add_test(transport_dbc_test SOURCES transport_dbc_test.cpp LIBS ecompass_transport LABELS transport)
 ecompass_add_test(transport_decoder_test SOURCES transport_decoder_test.cpp LIBS ecompass_transport LABELS transport)
 ecompass_add_test(transport_candump_test SOURCES transport_candump_test.cpp LIBS ecompass_transport LABELS transport)
+ecompass_add_test(transport_stamp_check_test SOURCES transport_stamp_check_test.cpp LIBS ecompass_transport LABELS transport)
 ecompass_add_test(transport_socketcan_host_test SOURCES transport_socketcan_host_test.cpp LIBS ecompass_transport LABELS transport)
 ecompass_add_test(transport_canmatrix_test SOURCES transport_canmatrix_test.cpp
   LIBS ecompass_transport ecompass_test_support nlohmann_json::nlohmann_json LABELS transport)

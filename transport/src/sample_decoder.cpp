@@ -199,19 +199,29 @@ void SampleDecoder::reset() {
   }
 }
 
+std::optional<std::uint32_t> SampleDecoder::message_index(const CanFrame& frame) const {
+  const std::uint32_t key = key_of(frame.id, frame.extended);
+  auto it = std::lower_bound(index_.begin(), index_.end(), std::make_pair(key, std::uint32_t{0}));
+  if (it == index_.end() || it->first != key) return std::nullopt;
+  return it->second;
+}
+
+bool SampleDecoder::maps(const CanFrame& frame) const {
+  return !frame.remote && !frame.error && message_index(frame);
+}
+
 FrameVerdict SampleDecoder::decode(const CanFrame& frame, std::vector<SensorSample>& out) {
   ++counters_.frames;
   if (frame.remote || frame.error) {
     ++counters_.non_data;
     return FrameVerdict::kNonData;
   }
-  const std::uint32_t key = key_of(frame.id, frame.extended);
-  auto it = std::lower_bound(index_.begin(), index_.end(), std::make_pair(key, std::uint32_t{0}));
-  if (it == index_.end() || it->first != key) {
+  const auto index = message_index(frame);
+  if (!index) {
     ++counters_.unknown_id;
     return FrameVerdict::kUnknownId;
   }
-  detail::CompiledMessage& m = messages_[it->second];
+  detail::CompiledMessage& m = messages_[*index];
   if (frame.len < m.size) {
     ++counters_.dlc_too_short;
     return FrameVerdict::kDlcTooShort;

@@ -100,12 +100,16 @@ class SampleDecoder {
 
   // Decodes one frame, appending its samples to `out` (not cleared).
   FrameVerdict decode(const CanFrame& frame, std::vector<SensorSample>& out);
+  // Whether `frame` is a data frame of an id the mapping decodes (decode() would not count it
+  // unknown_id or non_data).
+  bool maps(const CanFrame& frame) const;
   DecoderCounters counters() const { return counters_; }
   // Clears counters and E2E state (e.g. after a reconnection).
   void reset();
 
  private:
   SampleDecoder() = default;
+  std::optional<std::uint32_t> message_index(const CanFrame& frame) const;  // into messages_
   std::vector<detail::CompiledMessage> messages_;
   // Lookup: key = id | (extended << 31) -> index into messages_; sorted for binary search.
   std::vector<std::pair<std::uint32_t, std::uint32_t>> index_;
