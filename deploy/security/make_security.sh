@@ -11,7 +11,7 @@
 #   NAME/permissions.xml, .p7s      the topics NAME may publish and subscribe on the domains:
 #                                   reader, calibrator, fusion and tools only what they use
 #                                   (publish_topics/subscribe_topics below); any other NAME
-#                                   every ecompass/* topic
+#                                   every ecompass/* and rt/ecompass/* (ROS 2) topic
 # Defaults: components reader calibrator fusion tools; domains 0..232 (every DDS domain id);
 # validity now .. now + 3650 days.
 #
@@ -155,6 +155,17 @@ EOF
           <metadata_protection_kind>ENCRYPT</metadata_protection_kind>
           <data_protection_kind>ENCRYPT</data_protection_kind>
         </topic_rule>
+        <topic_rule>
+          <!-- The ROS 2 view (--ros2): rt/ecompass/imu, mag, heading and the reader's raw
+               ones, per sensor rt/ecompass/<sensor>/...; protected like the native topics. -->
+          <topic_expression>rt/ecompass/*</topic_expression>
+          <enable_discovery_protection>true</enable_discovery_protection>
+          <enable_liveliness_protection>true</enable_liveliness_protection>
+          <enable_read_access_control>true</enable_read_access_control>
+          <enable_write_access_control>true</enable_write_access_control>
+          <metadata_protection_kind>ENCRYPT</metadata_protection_kind>
+          <data_protection_kind>ENCRYPT</data_protection_kind>
+        </topic_rule>
       </topic_access_rules>
     </domain_rule>
   </domain_access_rules>
@@ -177,11 +188,12 @@ sign "$work/governance.xml" "$work/governance.p7s"
 # topic, as a starting point to narrow by hand.
 publish_topics() {
   case "$1" in
-    reader) echo "ecompass/raw/mag ecompass/raw/accel ecompass/raw/gyro ecompass/status";;
+    # The ROS 2 topics (--ros2) end in the kind they carry, with or without a sensor level.
+    reader) echo "ecompass/raw/mag ecompass/raw/accel ecompass/raw/gyro ecompass/status rt/ecompass/*imu_raw rt/ecompass/*mag_raw";;
     calibrator) echo "ecompass/calibration/mag ecompass/calibrated/mag ecompass/status";;
-    fusion) echo "ecompass/heading ecompass/status";;
+    fusion) echo "ecompass/heading ecompass/status rt/ecompass/*imu rt/ecompass/*mag rt/ecompass/*heading";;
     tools) echo "ecompass/calibration/command";;
-    *) echo "ecompass/*";;
+    *) echo "ecompass/* rt/ecompass/*";;
   esac
 }
 subscribe_topics() {
@@ -189,7 +201,7 @@ subscribe_topics() {
     reader) echo "";;
     calibrator) echo "ecompass/raw/mag ecompass/raw/accel ecompass/calibration/command";;
     fusion) echo "ecompass/calibrated/mag ecompass/raw/accel ecompass/raw/gyro ecompass/calibration/mag";;
-    *) echo "ecompass/*";;
+    *) echo "ecompass/* rt/ecompass/*";;
   esac
 }
 # A <publish> or <subscribe> element naming the topics; nothing when there are none (DENY).

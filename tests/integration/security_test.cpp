@@ -213,6 +213,27 @@ TEST_F(Security, EachIdentityUsesOnlyItsOwnTopics) {
   }
 }
 
+TEST_F(Security, TheRos2TopicsArePermittedAndProtectedLikeTheNativeOnes) {
+  // --ros2 adds rt/ecompass/* writers: the reader's identity may create them, a tool may read
+  // them, and an unsecured participant sees none of their samples.
+  const std::string sec = path("sec");
+  ASSERT_EQ(make_security(sec), 0) << ecompass::test::read_text(sec + ".log");
+  ChildProcess plain(cmd({"echo", "rt/ecompass/imu_raw", "--duration", "12"}), path("plain.txt"));
+  ChildProcess secured(
+      cmd({"echo", "rt/ecompass/imu_raw", "--samples", "3", "--duration", "30", "--security", sec}),
+      path("secured.txt"));
+  ChildProcess reader(
+      cmd({"reader", "--ros2", "--sim", "static", "--sim-duration", "20", "--security", sec}),
+      path("reader.txt"));
+  ASSERT_EQ(secured.wait_for(60s).value_or(-1), 0) << secured.output() << reader.output();
+  EXPECT_EQ(ecompass::test::count_occurrences(secured.output(), "[imu_link]"), 3u)
+      << secured.output();
+  plain.wait_for(30s);
+  EXPECT_EQ(ecompass::test::count_occurrences(plain.output(), "[imu_link]"), 0u) << plain.output();
+  reader.stop();
+  EXPECT_EQ(reader.output().find("cannot create DataWriter"), std::string::npos) << reader.output();
+}
+
 TEST_F(Security, TheWholePipelineRunsSecuredWithEachComponentsOwnIdentity) {
   // The permissions are enough for real work: demo runs reader, calibrator and fusion, each
   // as its own identity, and reads heading, calibration and status as tools.
