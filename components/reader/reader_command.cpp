@@ -212,9 +212,10 @@ class LiveStampGate {
     const auto verdict = check_.check(f, now_ns_, &first);
     if (verdict == transport::StampVerdict::kAccepted) return true;
     if (first)
-      spdlog::warn("CAN id 0x{:X} stamped {} ns with the host clock at {} ns: frame dropped ({}; "
-                   "counted, warned once)",
-                   f.id, f.stamp_ns, now_ns_, transport::to_string(verdict));
+      spdlog::warn(
+          "CAN id 0x{:X} stamped {} ns with the host clock at {} ns: frame dropped ({}; "
+          "counted, warned once)",
+          f.id, f.stamp_ns, now_ns_, transport::to_string(verdict));
     return false;
   }
   void add_counters(component::Counters& c) const {

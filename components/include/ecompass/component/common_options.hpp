@@ -14,12 +14,12 @@ namespace ecompass::component {
 struct CommonOptions {
   std::string component_id;  // unique per process; default "<kind>-<host>-<pid>"
   std::string sensor_id = "imu0";
-  int domain = 0;                 // DDS domain id
-  bool loopback = false;          // keep DDS traffic on 127.0.0.1 (also env ECOMPASS_LOOPBACK=1)
-  std::string profiles;           // Fast DDS XML profiles file (default deploy/profiles/...)
+  int domain = 0;                   // DDS domain id
+  bool loopback = false;            // keep DDS traffic on 127.0.0.1 (also env ECOMPASS_LOOPBACK=1)
+  std::string profiles;             // Fast DDS XML profiles file (default deploy/profiles/...)
   std::string participant_profile;  // participant profile in it (default ecompass.participant)
-  std::string security;           // DDS Security material dir (also env ECOMPASS_SECURITY)
-  std::string security_identity;  // --security-identity: overrides the identity of the kind
+  std::string security;             // DDS Security material dir (also env ECOMPASS_SECURITY)
+  std::string security_identity;    // --security-identity: overrides the identity of the kind
   // Identity in `security`: set by finalize() from --security-identity, else the kind (reader,
   // calibrator, fusion; every other tool is "tools"). Each identity's permissions name the
   // topics it may publish and subscribe (deploy/security/make_security.sh).
