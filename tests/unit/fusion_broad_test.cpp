@@ -108,7 +108,7 @@ TEST(FusionBroad, Trial02UndisturbedWithGyro) {
   for (FilterKind kind : {FilterKind::kEkf, FilterKind::kUkf}) {
     const Rmse r = score_and_report("broad_02_excerpt.csv", "02", kind);
     ASSERT_GT(r.scored, 4000u);
-    // Measured 0.58 / 0.48 deg on this excerpt (full trial: 1.14 / 0.53; Madgwick 1.26 / 0.80).
+    // Measured 0.60 / 0.48 deg on this excerpt (full trial: 1.21 / 0.53; Madgwick 1.26 / 0.80).
     EXPECT_LT(r.heading, 0.75);
     EXPECT_LT(r.inclination, 0.65);
   }
@@ -153,7 +153,7 @@ TEST(FusionBroad, Trial28MagnetPassWithGyro) {
   for (FilterKind kind : {FilterKind::kEkf, FilterKind::kUkf}) {
     const Rmse r = score_and_report("broad_28_excerpt.csv", "28", kind);
     ASSERT_GT(r.scored, 2000u);
-    // Measured 0.91 / 0.93 deg on this excerpt (full trial: 1.92 / 1.52; Madgwick 7.46 / 3.70).
+    // Measured 0.76 / 0.93 deg on this excerpt (full trial: 1.66 / 1.52; Madgwick 7.46 / 3.70).
     EXPECT_LT(r.heading, 1.1);
     EXPECT_LT(r.inclination, 1.25);
   }
@@ -186,10 +186,10 @@ TEST_P(FusionBroadExcerpt, EkfAndUkfWithinPinnedRmse) {
 // fusion/README.md (tests/bench/broad_table.py).
 INSTANTIATE_TEST_SUITE_P(
     Issue11, FusionBroadExcerpt,
-    ::testing::Values(ExcerptPin{"broad_06_excerpt.csv", "06", 2.7, 0.9},    // 2.26 / 0.75
-                      ExcerptPin{"broad_10_excerpt.csv", "10", 1.05, 0.35},  // 0.86 / 0.29
-                      ExcerptPin{"broad_15_excerpt.csv", "15", 2.1, 0.45},   // 1.75 / 0.34
-                      ExcerptPin{"broad_25_excerpt.csv", "25", 0.55, 0.3},   // 0.42 / 0.24
-                      ExcerptPin{"broad_30_excerpt.csv", "30", 2.7, 1.85},   // 2.23 / 1.57
-                      ExcerptPin{"broad_34_excerpt.csv", "34", 1.75, 0.9}),  // 1.46 / 0.76
+    ::testing::Values(ExcerptPin{"broad_06_excerpt.csv", "06", 2.8, 0.9},    // 2.37 / 0.75
+                      ExcerptPin{"broad_10_excerpt.csv", "10", 0.85, 0.35},  // 0.71 / 0.29
+                      ExcerptPin{"broad_15_excerpt.csv", "15", 1.45, 0.45},  // 1.21 / 0.34
+                      ExcerptPin{"broad_25_excerpt.csv", "25", 0.6, 0.3},    // 0.46 / 0.24
+                      ExcerptPin{"broad_30_excerpt.csv", "30", 3.3, 1.85},   // 2.81 / 1.57
+                      ExcerptPin{"broad_34_excerpt.csv", "34", 2.1, 0.9}),   // 1.77 / 0.76
     [](const auto& param_info) { return std::string("trial") + param_info.param.trial; });

@@ -65,14 +65,11 @@ struct MeasurementNoiseParams {
   // drift of the gyro-carried frame. With the gyro density of 0.005 this gives a tilt time
   // constant of about 0.01 / 0.005 = 2 s on top of the low-pass's 3 s.
   double accel_direction_noise_density = 0.01;
-  // Heading from the magnetometer. rad*sqrt(s). Default 0.3 (17 deg over 1 s, 1.3 deg over
-  // 3 min): residual calibration error and local field distortion give heading errors of a few
-  // degrees that depend on orientation and place and persist for minutes, so the heading leans
-  // on the gyro for about a minute (time constant ~0.3 / 0.005 = 60 s). The figure is that of a
-  // maker-calibrated MEMS magnetometer's slow error: BROAD's, rotated with the true attitude,
-  // keeps a mean heading error of 1.1 deg over trial 02's 3 minutes (0.019 rad x sqrt(180 s) =
-  // 0.26) and its field strength changes by 7 % between orientations (trial 06).
-  double mag_heading_noise_density = 0.3;
+  // Heading from the magnetometer. rad*sqrt(s). Default 0.2 (11 deg over 1 s, 3.6 deg over
+  // 10 s): residual calibration error and local field distortion give heading errors of a few
+  // degrees that depend on orientation and place and persist for seconds, so the heading leans
+  // on the gyro for tens of seconds (time constant ~0.2 / 0.005 = 40 s).
+  double mag_heading_noise_density = 0.2;
   // Gyro bias measured by the low-passed rate at rest. rad/s*sqrt(s). Default 0.001
   // (0.06 deg/s over 1 s of rest).
   double rest_bias_noise_density = 0.001;
