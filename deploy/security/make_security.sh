@@ -125,6 +125,22 @@ domains_xml() {
   fi
 }
 
+# One <topic_rule>: every topic matching $1 needs permission to read and write, and its
+# discovery, liveliness, metadata and data are encrypted.
+topic_rule_xml() {
+  cat <<EOF
+        <topic_rule>
+          <topic_expression>$1</topic_expression>
+          <enable_discovery_protection>true</enable_discovery_protection>
+          <enable_liveliness_protection>true</enable_liveliness_protection>
+          <enable_read_access_control>true</enable_read_access_control>
+          <enable_write_access_control>true</enable_write_access_control>
+          <metadata_protection_kind>ENCRYPT</metadata_protection_kind>
+          <data_protection_kind>ENCRYPT</data_protection_kind>
+        </topic_rule>
+EOF
+}
+
 {
   cat <<EOF
 <?xml version="1.0" encoding="UTF-8"?>
@@ -146,26 +162,12 @@ EOF
       <liveliness_protection_kind>ENCRYPT</liveliness_protection_kind>
       <rtps_protection_kind>NONE</rtps_protection_kind>
       <topic_access_rules>
-        <topic_rule>
-          <topic_expression>ecompass/*</topic_expression>
-          <enable_discovery_protection>true</enable_discovery_protection>
-          <enable_liveliness_protection>true</enable_liveliness_protection>
-          <enable_read_access_control>true</enable_read_access_control>
-          <enable_write_access_control>true</enable_write_access_control>
-          <metadata_protection_kind>ENCRYPT</metadata_protection_kind>
-          <data_protection_kind>ENCRYPT</data_protection_kind>
-        </topic_rule>
-        <topic_rule>
-          <!-- The ROS 2 view (--ros2): rt/ecompass/imu, mag, heading and the reader's raw
-               ones, per sensor rt/ecompass/<sensor>/...; protected like the native topics. -->
-          <topic_expression>rt/ecompass/*</topic_expression>
-          <enable_discovery_protection>true</enable_discovery_protection>
-          <enable_liveliness_protection>true</enable_liveliness_protection>
-          <enable_read_access_control>true</enable_read_access_control>
-          <enable_write_access_control>true</enable_write_access_control>
-          <metadata_protection_kind>ENCRYPT</metadata_protection_kind>
-          <data_protection_kind>ENCRYPT</data_protection_kind>
-        </topic_rule>
+EOF
+  # The native topics, and the ROS 2 view (--ros2: rt/ecompass/imu, mag, heading, the reader's
+  # raw ones, per sensor rt/ecompass/<sensor>/...), protected alike.
+  topic_rule_xml "ecompass/*"
+  topic_rule_xml "rt/ecompass/*"
+  cat <<EOF
       </topic_access_rules>
     </domain_rule>
   </domain_access_rules>
