@@ -60,10 +60,18 @@
          components' largest -\-max-sensors. max_samples 0 = no total bound, so that
          max_samples >= max_instances x max_samples_per_instance holds; the bound is per module
          (25,000 unacknowledged samples: 25 s at 1 kHz).
-         The heartbeat stays Fast DDS's 3 s: a datagram the kernel drops (a full receive buffer
-         while the process was not scheduled) is repaired only after the next heartbeat, but with
-         20 ms the reader of tests/integration/many_modules_test never finished its exit (3 of 3
-         runs), so it was not changed (tests/bench/bench_scale counts the drops).
+         Heartbeat every 100 ms (Fast DDS's default is 3 s), because of how a restarted
+         subscriber catches up: a killed subscriber's reader stays matched until its participant
+         lease runs out (20 s), and its unacknowledged samples stay in this KEEP_ALL history. A
+         new reader (a restarted fusion or calibrator, a standby) is told by each heartbeat that
+         the history starts there, asks for that range, and Fast DDS 2.9 answers 256 sequence
+         numbers per request (a GAP: nothing of it is for a VOLATILE reader), one request per
+         heartbeat. Samples are delivered in order, so the new reader delivered nothing until it
+         had walked the dead reader's backlog: at 100-200 Hz that took 8-60 s with 3 s heartbeats
+         (packet captures; fault_test's restarted fusion and pipeline_test's standby gave no
+         heading for over 60 s), and 0.4-4 s in 60 restarts with 100 ms. A dropped datagram is
+         also repaired within 100 ms. 20 ms made the reader of tests/integration/many_modules_test
+         never finish its exit (3 of 3 runs).
          No DDS deadline or liveliness here, on purpose: in Fast DDS 2.9 every sample written or
          received restarts those timers, which wakes the middleware's event thread, and on these
          machines that made each component cost about a third more CPU (tests/bench/
@@ -83,6 +91,7 @@
         <resourceLimitsQos><max_samples>0</max_samples><max_instances>4096</max_instances>
           <max_samples_per_instance>25000</max_samples_per_instance><allocated_samples>1000</allocated_samples></resourceLimitsQos></topic>
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+      <times><heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod></times>
     </data_writer>
     <data_reader profile_name="ecompass.sample.reader">
       <qos>
@@ -181,7 +190,7 @@
         <resourceLimitsQos><max_samples>40960</max_samples><max_instances>4096</max_instances><max_samples_per_instance>10</max_samples_per_instance></resourceLimitsQos></topic>
     </data_reader>
 
-    <!-- ROS 2 topics (--ros2: rt/ecompass/imu, mag, heading; reader: imu_raw, mag_raw). RELIABLE
+    <!-- ROS 2 topics (-\-ros2: rt/ecompass/imu, mag, heading; reader: imu_raw, mag_raw). RELIABLE
          VOLATILE KEEP_LAST 10, the QoS of an rclcpp publisher by default: it matches ROS 2's
          default subscriptions and the sensor-data ones (BEST_EFFORT readers take from a RELIABLE
          writer), and a slow subscriber never holds the fusion back. -->

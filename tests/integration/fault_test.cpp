@@ -156,14 +156,6 @@ TEST_F(Faults, AKilledCalibratorResumesItsCalibrationEveryTime) {
 }
 
 TEST_F(Faults, HeadingsResumeAfterTheFusionIsKilled) {
-  // A known regression, open in issue 14: since the session-5 landings (between 4693ece, where
-  // this passed, and 0855ef2) a fusion killed and restarted stops delivering good headings after
-  // 4-8 rounds (3 fresh-clone runs of 3; not the UDP buffer size, not the profiles XML, not the
-  // magnetometer density; cause not found). Run it with ECOMPASS_FAULT_FUSION=1.
-  const char* run = std::getenv("ECOMPASS_FAULT_FUSION");
-  if (run == nullptr || std::string(run) != "1")
-    GTEST_SKIP() << "KNOWN REGRESSION: a restarted fusion stops delivering good headings after "
-                    "4-8 kill rounds (issue 14); ECOMPASS_FAULT_FUSION=1 runs this case";
   start_pipeline();
   if (HasFatalFailure()) return;
   const auto gaps = kill_and_restart(fusion_, "fusion", fusion_cmd(), {});
