@@ -458,6 +458,16 @@ double residual_correlation_time(const FitData& d, const GeometricEstimate& e) {
                   correlation_time(vertical, vertical.size() / 4));
 }
 
+// Three standard-normal draws in a fixed order. Inside Vector3d(nd(rng), nd(rng), nd(rng)) the
+// order is the compiler's (gcc draws z, y, x; clang x, y, z), so the seeded bootstrap gave other
+// figures when built with clang. z, y, x keeps the figures of the gcc builds.
+Eigen::Vector3d normal3(std::mt19937& rng, std::normal_distribution<double>& nd) {
+  const double z = nd(rng);
+  const double y = nd(rng);
+  const double x = nd(rng);
+  return {x, y, z};
+}
+
 // Stage 5: parametric bootstrap. The maximum-likelihood fit of a curved model has a bias that
 // grows with noise^2 and is amplified when orientations cover only a band. Refit synthetic data
 // made from the estimate (same orientations, gravity directions and noise), subtract the mean
@@ -494,12 +504,9 @@ void bootstrap_correct(const EllipsoidFit::Params& p, const FitSetup& s,
         if (std::isfinite(d.down[i].x())) {
           const Eigen::Vector3d hz = u - u.dot(d.down[i]) * d.down[i];
           u_true = sd_dip * d.down[i] + cd_dip * hz.normalized();
-          syn_down[i] =
-              (d.down[i] + s.problem.sigma_down_rad * Eigen::Vector3d(nd(rng), nd(rng), nd(rng)))
-                  .normalized();
+          syn_down[i] = (d.down[i] + s.problem.sigma_down_rad * normal3(rng, nd)).normalized();
         }
-        syn_mag[i] = w_inv * u_true + source.ellipsoid.center +
-                     sigma_raw * Eigen::Vector3d(nd(rng), nd(rng), nd(rng));
+        syn_mag[i] = w_inv * u_true + source.ellipsoid.center + sigma_raw * normal3(rng, nd);
       }
       GeometricProblem ps = s.problem;
       ps.points = &syn_mag;

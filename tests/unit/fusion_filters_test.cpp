@@ -140,7 +140,12 @@ TEST_P(FusionFilters, MagnetDisturbanceMovesNeitherTiltNorHeadingForTheBoundedTi
   s.extra_field_body = Eigen::Vector3d(10.0, 30.0, 15.0);
   double max_tilt_change = 0.0, max_heading_error = 0.0;
   int flagged = 0, samples = 0;
-  s.run(20.0, [&](const AttitudeEstimate& e) {
+  // The KF has no gyroscope to tell a magnet riding along from a new field, so it takes a field
+  // that stays self-consistent for new_reference_time_s (20 s) as the new one: its magnet stays
+  // for three quarters of that (a 20 s magnet made the outcome a coin toss on the noise: the
+  // field was accepted on the very sample the magnet went, in 8 of 40 seeds).
+  const double new_field_s = params_for(GetParam()).mag_disturbance.new_reference_time_s;
+  s.run(GetParam() == FilterKind::kKf ? 0.75 * new_field_s : 20.0, [&](const AttitudeEstimate& e) {
     max_tilt_change = std::max({max_tilt_change, std::abs(e.roll_deg - before.roll_deg),
                                 std::abs(e.pitch_deg - before.pitch_deg)});
     max_heading_error =
@@ -235,7 +240,10 @@ TEST_P(FusionFilters, LinearAccelerationIsDeWeightedAndFlagged) {
   Sim s = make();
   s.q = quaternion_from_euler(0, 0, 30 * kDegToRad);
   s.run(10.0);
-  s.linear_accel_ned = Eigen::Vector3d(3.0, 0.0, 0.0);  // 0.3 g forward for 2 s
+  // 0.4 g forward for 2 s. The KF (no gyroscope) sees linear acceleration only in |f|: 0.4 g
+  // forward makes |f| 0.78 m/s^2 above g, past its 0.5 m/s^2 tolerance on every sample (0.3 g
+  // made it 0.45, flagged only by a noise outlier: in 18 of 40 seeds never).
+  s.linear_accel_ned = Eigen::Vector3d(4.0, 0.0, 0.0);
   bool flagged = false;
   double max_pitch = 0.0;
   s.run(2.0, [&](const AttitudeEstimate& e) {
@@ -243,7 +251,7 @@ TEST_P(FusionFilters, LinearAccelerationIsDeWeightedAndFlagged) {
     max_pitch = std::max(max_pitch, std::abs(e.pitch_deg));
   });
   EXPECT_TRUE(flagged);
-  // The raw accelerometer tilt would be atan(3 / 9.8) = 17 deg; with the gyroscope the filter
+  // The raw accelerometer tilt would be atan(4 / 9.8) = 22 deg; with the gyroscope the filter
   // holds the tilt (the KF, without one, can only smooth).
   if (GetParam() != FilterKind::kKf) {
     EXPECT_LT(max_pitch, 6.0);

@@ -31,8 +31,14 @@ inline Eigen::Vector3d mag_at(const Eigen::Quaterniond& q,
 
 struct Noise {
   explicit Noise(unsigned seed = 1) : rng(seed) {}
+  // One draw per axis in a fixed order. (Drawn inside the Vector3d constructor's arguments, the
+  // order was the compiler's: gcc drew z, y, x and clang x, y, z, so a clang build fed the tests
+  // other noise. z, y, x keeps the noise the gcc-built tests were pinned with.)
   Eigen::Vector3d vec(double sigma) {
-    return Eigen::Vector3d(sigma * normal(rng), sigma * normal(rng), sigma * normal(rng));
+    const double z = sigma * normal(rng);
+    const double y = sigma * normal(rng);
+    const double x = sigma * normal(rng);
+    return Eigen::Vector3d(x, y, z);
   }
   std::mt19937 rng;
   std::normal_distribution<double> normal{0.0, 1.0};
