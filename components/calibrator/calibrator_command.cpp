@@ -66,6 +66,7 @@ struct CalibratorConfig {
   std::string fixed;        // --calibration: a fixed calibration JSON, no refits
   bool reset = false;
   std::string send;             // --send: publish a command and exit
+  double send_wait_s = 10.0;    // --send-wait: how long --send waits for a calibrator to match
   double save_period_s = 10.0;  // also save the buffer this often while it changes
   std::size_t max_sensors = 64;
 };
@@ -361,15 +362,21 @@ int send_command(CalibratorConfig& cfg) {
   const auto& spec = dds::specs::kCalibrationCommand;
   auto& w = p.create_writer(p.topic<CalibrationCommandPubSubType>(spec.name),
                             p.writer_qos(spec.writer_profile));
-  // Wait briefly for calibrators to match, so the command is not sent into the void.
+  // Wait for calibrators to match, so the command is not sent into the void. Discovery takes
+  // ~0.2 s with multicast and ~1 s through a Discovery Server, longer on a loaded host (3 s was
+  // too short under the sanitizers): --send-wait bounds it.
   eprosima::fastdds::dds::PublicationMatchedStatus st;
-  for (int i = 0; i < 300 && !component::shutdown_requested(); ++i) {
+  const auto give_up = std::chrono::steady_clock::now() +
+                       std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                           std::chrono::duration<double>(cfg.send_wait_s));
+  while (!component::shutdown_requested()) {
     w.get_publication_matched_status(st);
-    if (st.current_count > 0) break;
+    if (st.current_count > 0 || std::chrono::steady_clock::now() >= give_up) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
   if (st.current_count == 0) {
-    spdlog::error("no calibrator listening on domain {}", p.config().domain_id);
+    spdlog::error("no calibrator listening on domain {} (waited up to {} s, --send-wait)",
+                  p.config().domain_id, cfg.send_wait_s);
     return kExitFailure;
   }
   CalibrationCommand c;
@@ -479,6 +486,10 @@ void add_calibrator_command(CLI::App& app, Command& command) {
   sub->add_option("--send", cfg->send,
                   "Send a command to running calibrators (every sensor, or --sensor-id) and exit: "
                   "start-new|reset|reload");
+  sub->add_option("--send-wait", cfg->send_wait_s,
+                  "How long --send waits for a running calibrator to be discovered, s")
+      ->check(component::finite_in(0.1, 3600, "s"))
+      ->capture_default_str();
   sub->add_option("--save-period", cfg->save_period_s,
                   "Save the state at least this often while it changes, s")
       ->check(component::finite_in(0.01, 86400, "s"))

@@ -182,9 +182,11 @@ TEST_F(Pipeline, LateJoinersGetTheCalibrationAndHeadingAtOnceAndARestartedCalibr
 
 TEST_F(Pipeline, CalibrationCommandsReachTheRunningCalibrator) {
   // Nobody listening: a clear error, not a command sent into the void.
-  ChildProcess lonely(cmd({"calibrator", "--send", "reset"}), path("send0.txt"));
+  ChildProcess lonely(cmd({"calibrator", "--send", "reset", "--send-wait", "2"}),
+                      path("send0.txt"));
   EXPECT_NE(lonely.wait_for(30s).value_or(0), 0);
   EXPECT_NE(lonely.output().find("no calibrator listening"), std::string::npos) << lonely.output();
+  EXPECT_NE(lonely.output().find("waited up to 2 s"), std::string::npos) << lonely.output();
 
   ChildProcess calibrator(cmd({"calibrator", "--state", path("state.json"), "--reset"}),
                           path("cal.txt"));
@@ -398,10 +400,23 @@ TEST_F(Pipeline, AStandbyFusionTakesOverWhenTheOwnerDies) {
     return n;
   };
   ASSERT_TRUE(eventually([&] { return csv_rows(echo.output(), "sensor_id").size() > 300; }, 20s));
-  // EXCLUSIVE ownership: only the strongest writer's samples reach the subscriber.
+  // EXCLUSIVE ownership: the strongest live writer's samples reach the subscriber. Not only its:
+  // the heading's 0.5 s deadline hands the instance to the standby whenever the primary misses
+  // it, which a loaded machine makes happen (a run under ASan beside a compiler: 119 of ~200 rows
+  // from the primary), and the primary takes it back with its next sample. So the primary has
+  // most of the rows, not all, and a heading's stamp reaches the subscriber once, from one of the
+  // two (shared ownership would deliver every stamp twice; a handover can repeat one).
   auto before = producers_since(100);
-  EXPECT_GT(before["fusion-primary"], 150);
-  EXPECT_EQ(before.count("fusion-standby"), 0u);
+  const int rows_before = before["fusion-primary"] + before["fusion-standby"];
+  EXPECT_GT(rows_before, 150);
+  EXPECT_GT(before["fusion-primary"], rows_before / 2)
+      << "standby " << before["fusion-standby"] << " of " << rows_before << " rows";
+  std::map<std::string, int> per_stamp;
+  const auto rows = csv_rows(echo.output(), "sensor_id");
+  for (std::size_t i = 100; i < rows.size(); ++i) ++per_stamp[rows[i].at("stamp_s")];
+  int repeated = 0;
+  for (const auto& [stamp, n] : per_stamp) repeated += n - 1;
+  EXPECT_LT(repeated, rows_before / 10) << "stamps delivered more than once";
   primary.signal(SIGKILL);
   const std::size_t at_kill = csv_rows(echo.output(), "sensor_id").size();
   // Once the owner's liveliness lease (2 s) lapses, the standby owns the instance.
