@@ -386,6 +386,7 @@ int send_command(CalibratorConfig& cfg) {
   w.write(&c);
   w.wait_for_acknowledgments(eprosima::fastrtps::Duration_t(3, 0));
   spdlog::info("sent '{}' to {} calibrator(s)", cfg.send, st.current_count);
+  p.set_exit_status(kExitOk);
   return kExitOk;
 }
 
@@ -464,6 +465,7 @@ int run_calibrator(CalibratorConfig& cfg) {
   cal_writer.wait_for_acknowledgments(eprosima::fastrtps::Duration_t(2, 0));
   state.report(status, true);
   spdlog::info("stopped: {} sensors, {} samples out", state.sensors.size(), state.out());
+  p.set_exit_status(kExitOk);
   return kExitOk;
 }
 

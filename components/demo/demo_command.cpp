@@ -340,7 +340,9 @@ int run_demo(DemoConfig& cfg) {
     std::printf(", heading RMS error against the truth after calibration %.2f deg (%llu samples)",
                 view.rms(), static_cast<unsigned long long>(view.err_n));
   std::printf("\n");
-  return view.headings > 0 ? kExitOk : kExitFailure;
+  const int status = view.headings > 0 ? kExitOk : kExitFailure;
+  p.set_exit_status(status);
+  return status;
 }
 
 }  // namespace

@@ -378,6 +378,7 @@ int run_fusion(FusionConfig& cfg) {
   status.report(HEALTH_STOPPED, "stopped", std::numeric_limits<double>::quiet_NaN(),
                 state.counters(), true);
   spdlog::info("stopped: {} headings published", state.headings());
+  p.set_exit_status(kExitOk);
   return kExitOk;
 }
 

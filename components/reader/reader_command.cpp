@@ -434,6 +434,7 @@ int run_reader(ReaderConfig& cfg) {
     spdlog::error("{}: replay failed: {}", cfg.candump, first_error);
     return kExitFailure;
   }
+  participant.set_exit_status(kExitOk);
   return kExitOk;
 }
 

@@ -67,6 +67,7 @@ int echo(const EchoConfig& cfg, const std::string& reader_profile) {
     std::fflush(stdout);
   }
   std::fflush(stdout);
+  participant.set_exit_status(kExitOk);
   return kExitOk;
 }
 

@@ -176,6 +176,7 @@ int run_status(StatusConfig& cfg) {
                 live, age, e.status.detail().c_str(), counters.c_str());
   }
   print_ros2(ros2, cfg.wait_s, now_s);
+  participant.set_exit_status(kExitOk);
   return kExitOk;
 }
 

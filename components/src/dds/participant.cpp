@@ -12,6 +12,7 @@
 #include <mutex>
 #include <set>
 
+#include "ecompass/dds/exit_watchdog.hpp"
 #include "ecompass/dds/sensor_filter.hpp"
 
 #ifndef ECOMPASS_DEFAULT_PROFILES
@@ -234,6 +235,8 @@ Participant::Participant(ParticipantConfig config) : config_(std::move(config)) 
 
 Participant::~Participant() {
   if (participant_ == nullptr) return;
+  const ExitWatchdog watchdog(kDeletionGrace, exit_status_,
+                              "deleting DDS participant '" + config_.name + "'");
   participant_->delete_contained_entities();
   DomainParticipantFactory::get_instance()->delete_participant(participant_);
 }

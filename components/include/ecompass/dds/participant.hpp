@@ -2,7 +2,7 @@
 // profiles and optional loopback confinement), type registration with the Cyclone interop fix,
 // topics, and RAII cleanup of everything the participant created.
 #pragma once
-
+#include <chrono>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
 #include <fastdds/dds/publisher/Publisher.hpp>
@@ -77,6 +77,12 @@ class Participant {
   Participant& operator=(const Participant&) = delete;
 
   eprosima::fastdds::dds::DomainParticipant& get() { return *participant_; }
+
+  // The process's exit status should deleting this participant not finish within
+  // kDeletionGrace (Fast DDS 2.9 sometimes hangs there: dds/exit_watchdog.hpp). 1 (failure)
+  // unless the component sets its result before the participant goes, e.g. 0 after a clean end.
+  void set_exit_status(int status) { exit_status_ = status; }
+  static constexpr std::chrono::milliseconds kDeletionGrace{10000};
   const ParticipantConfig& config() const { return config_; }
 
   // Registers T (a fastddsgen PubSubType) once, without TypeObject/TypeInformation, and returns
@@ -127,6 +133,7 @@ class Participant {
   eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
   eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
   std::map<std::string, eprosima::fastdds::dds::Topic*> topics_;
+  int exit_status_ = 1;
   std::map<std::string, eprosima::fastdds::dds::ContentFilteredTopic*> sensor_topics_;
 };
 
