@@ -54,3 +54,9 @@ if(Python3_FOUND)
                    "import sys, xml.dom.minidom; [xml.dom.minidom.parse(f) for f in sys.argv[1:]]"
                    ${PROJECT_SOURCE_DIR}/deploy/profiles/ecompass_profiles.xml)
 endif()
+
+# deploy/systemd's units, read by systemd's own parser (tests/support/verify_systemd_units.sh).
+add_test(NAME systemd_units_verify
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/support/verify_systemd_units.sh
+                 ${PROJECT_SOURCE_DIR}/deploy/systemd $<TARGET_FILE:ecompass>)
+set_tests_properties(systemd_units_verify PROPERTIES SKIP_RETURN_CODE 77)
