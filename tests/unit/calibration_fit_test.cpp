@@ -157,9 +157,8 @@ TEST(CalibrationFit, RejectsPoorCoverage) {
   std::mt19937 rng(5);
   std::normal_distribution<double> nd;
   for (int i = 0; i < 300; ++i) {
-    const Eigen::Vector3d dir =
-        (Eigen::Vector3d(1, 0, 0) + 0.12 * Eigen::Vector3d(nd(rng), nd(rng), nd(rng))).normalized();
-    narrow.push_back(45.0 * dir + 0.2 * Eigen::Vector3d(nd(rng), nd(rng), nd(rng)));
+    const Eigen::Vector3d dir = (Eigen::Vector3d(1, 0, 0) + 0.12 * draw3(rng, nd)).normalized();
+    narrow.push_back(45.0 * dir + 0.2 * draw3(rng, nd));
   }
   const FitResult r = EllipsoidFit().fit(narrow);
   EXPECT_FALSE(r.accepted() && r.quality == Quality::kGood) << r.reason;
@@ -249,8 +248,8 @@ TEST(AccelCalibration, RecoversOffsetScaleAndCrossAxis) {
   const Eigen::Vector3d offset(0.25, -0.4, 0.15);
   std::vector<Eigen::Vector3d> samples;
   for (int i = 0; i < 24; ++i) {
-    const Eigen::Vector3d dir = Eigen::Vector3d(nd(rng), nd(rng), nd(rng)).normalized();
-    samples.push_back(m * (kG * dir) + offset + 0.005 * Eigen::Vector3d(nd(rng), nd(rng), nd(rng)));
+    const Eigen::Vector3d dir = draw3(rng, nd).normalized();
+    samples.push_back(m * (kG * dir) + offset + 0.005 * draw3(rng, nd));
   }
   const AccelCalibrationResult r = AccelCalibration().fit(samples);
   ASSERT_TRUE(r.accepted()) << r.reason;
@@ -326,11 +325,12 @@ TEST(CalibrationFit, FlatRecordingIsRejectedForCoverageFirst) {
   const Eigen::Vector3d h = field_ned(48.0, 64.0);
   std::vector<Eigen::Vector3d> mag, acc;
   for (int i = 0; i < 800; ++i) {
-    const Eigen::Matrix3d r =
-        body_to_ned(2.5 * nd(rng) * kDegRad, 2.5 * nd(rng) * kDegRad, uni(rng));
-    mag.push_back(a * (r.transpose() * h) + b + 0.3 * Eigen::Vector3d(nd(rng), nd(rng), nd(rng)));
-    acc.push_back(r.transpose() * Eigen::Vector3d(0, 0, -kG) +
-                  0.02 * Eigen::Vector3d(nd(rng), nd(rng), nd(rng)));
+    const double yaw = uni(rng);  // drawn last to first, as gcc evaluated these arguments
+    const double pitch = 2.5 * nd(rng) * kDegRad;
+    const double roll = 2.5 * nd(rng) * kDegRad;
+    const Eigen::Matrix3d r = body_to_ned(roll, pitch, yaw);
+    mag.push_back(a * (r.transpose() * h) + b + 0.3 * draw3(rng, nd));
+    acc.push_back(r.transpose() * Eigen::Vector3d(0, 0, -kG) + 0.02 * draw3(rng, nd));
   }
   // Without gravity the ellipsoid is unobservable: the fit wanders off (a field of hundreds of
   // uT) and the reason must be the motion, not the field.
