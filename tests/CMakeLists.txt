@@ -47,13 +47,11 @@ endif()  # libFuzzer targets with ECOMPASS_FUZZ, else their corpora replayed by 
 
 # deploy/'s XML is read by tools other than Fast DDS (xmllint, editors, the Discovery Server's
 # own loader): it must be well-formed. Fast DDS's tinyxml2 forgave a "--" inside a comment there.
-find_package(Python3 COMPONENTS Interpreter)
-if(Python3_FOUND)
-  add_test(NAME profiles_xml_well_formed
-           COMMAND ${Python3_EXECUTABLE} -c
-                   "import sys, xml.dom.minidom; [xml.dom.minidom.parse(f) for f in sys.argv[1:]]"
-                   ${PROJECT_SOURCE_DIR}/deploy/profiles/ecompass_profiles.xml)
-endif()
+find_package(Python3 REQUIRED COMPONENTS Interpreter)  # the build needs it anyway (idl/ros2)
+add_test(NAME profiles_xml_well_formed
+         COMMAND ${Python3_EXECUTABLE} -c
+                 "import sys, xml.dom.minidom; [xml.dom.minidom.parse(f) for f in sys.argv[1:]]"
+                 ${PROJECT_SOURCE_DIR}/deploy/profiles/ecompass_profiles.xml)
 
 # deploy/systemd's units, read by systemd's own parser (tests/support/verify_systemd_units.sh).
 add_test(NAME systemd_units_verify

@@ -46,7 +46,6 @@ inline Eigen::Vector3d field_ned(double field_uT, double dip_deg) {
   return field_uT * Eigen::Vector3d(std::cos(dip_deg * kDegRad), 0.0, std::sin(dip_deg * kDegRad));
 }
 
-// Random symmetric soft iron with eigenvalues in [lo, hi] on random axes.
 // Draws in a fixed order. Inside one argument list (Vector3d(nd(rng), nd(rng), nd(rng))) the order
 // is the compiler's: gcc draws the last argument first, clang the first, so a clang build
 // simulated other data (and one case met a soft iron beyond the Li-Griffiths fit's reach). These
@@ -67,6 +66,7 @@ Eigen::Quaterniond draw_quaternion(std::mt19937& rng, Dist& d) {
   return {w, x, y, z};
 }
 
+// Random symmetric soft iron with eigenvalues in [lo, hi] on random axes.
 inline Eigen::Matrix3d random_soft_iron(std::mt19937& rng, double lo = 0.75, double hi = 1.3) {
   std::uniform_real_distribution<double> ev(lo, hi);
   std::normal_distribution<double> nd;

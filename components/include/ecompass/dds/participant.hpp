@@ -133,8 +133,8 @@ class Participant {
   eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
   eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
   std::map<std::string, eprosima::fastdds::dds::Topic*> topics_;
-  int exit_status_ = 1;
   std::map<std::string, eprosima::fastdds::dds::ContentFilteredTopic*> sensor_topics_;
+  int exit_status_ = 1;  // set_exit_status
 };
 
 // The participant profile used when none is named.
