@@ -83,6 +83,15 @@ double AttitudeEstimator::interval(std::int64_t& last_ns, std::int64_t t_ns) con
   return std::clamp(dt, n.min_update_interval_s, n.max_update_interval_s);
 }
 
+double AttitudeEstimator::mag_heading_density(std::int64_t t_ns) const {
+  const MeasurementNoiseParams& n = params_.noise;
+  const double since_init = static_cast<double>(t_ns - init_ns_) * kNsToS;
+  if (!(since_init < n.mag_alignment_time_s)) return n.mag_heading_noise_density;
+  const double ramp = std::max(0.0, since_init) / n.mag_alignment_time_s;
+  return n.mag_alignment_noise_density +
+         (n.mag_heading_noise_density - n.mag_alignment_noise_density) * ramp;
+}
+
 void AttitudeEstimator::propagate(double dt, const Eigen::Vector3d* rate) {
   if (uses_quaternion_filter()) {
     // The low-pass frame follows the bias-corrected gyroscope; without one it cannot, so the
@@ -318,7 +327,7 @@ void AttitudeEstimator::update_mag(std::int64_t t_ns, const Eigen::Vector3d& m_s
     variance_scale = f * f;
   }
   const double dens = params_.filter == FilterKind::kKf ? params_.kf.heading_noise_density
-                                                        : params_.noise.mag_heading_noise_density;
+                                                        : mag_heading_density(t_ns);
   const double variance = dens * dens / interval(mag_update_ns_, t_ns) * variance_scale;
   switch (params_.filter) {
     case FilterKind::kEkf:

@@ -15,12 +15,14 @@ struct NamedParam {
 };
 
 // clang-format off
-const std::array<NamedParam, 23> kParams = {{
+const std::array<NamedParam, 25> kParams = {{
   {"gyro_noise_density", [](AttitudeEstimatorParams& p) { return &p.orientation.gyro_noise_density; }},
   {"gyro_relative_error", [](AttitudeEstimatorParams& p) { return &p.orientation.gyro_relative_error; }},
   {"gyro_bias_random_walk", [](AttitudeEstimatorParams& p) { return &p.orientation.gyro_bias_random_walk; }},
   {"accel_direction_noise_density", [](AttitudeEstimatorParams& p) { return &p.noise.accel_direction_noise_density; }},
   {"mag_heading_noise_density", [](AttitudeEstimatorParams& p) { return &p.noise.mag_heading_noise_density; }},
+  {"mag_alignment_noise_density", [](AttitudeEstimatorParams& p) { return &p.noise.mag_alignment_noise_density; }},
+  {"mag_alignment_time_s", [](AttitudeEstimatorParams& p) { return &p.noise.mag_alignment_time_s; }},
   {"rest_bias_noise_density", [](AttitudeEstimatorParams& p) { return &p.noise.rest_bias_noise_density; }},
   {"heading_sigma_floor_deg", [](AttitudeEstimatorParams& p) { return &p.heading_sigma_floor_deg; }},
   {"accel_lowpass_tau_s", [](AttitudeEstimatorParams& p) { return &p.accel_lowpass.tau_s; }},

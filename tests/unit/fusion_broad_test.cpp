@@ -186,10 +186,10 @@ TEST_P(FusionBroadExcerpt, EkfAndUkfWithinPinnedRmse) {
 // fusion/README.md (tests/bench/broad_table.py).
 INSTANTIATE_TEST_SUITE_P(
     Issue11, FusionBroadExcerpt,
-    ::testing::Values(ExcerptPin{"broad_06_excerpt.csv", "06", 2.8, 0.9},    // 2.37 / 0.75
-                      ExcerptPin{"broad_10_excerpt.csv", "10", 0.85, 0.35},  // 0.71 / 0.29
-                      ExcerptPin{"broad_15_excerpt.csv", "15", 1.45, 0.45},  // 1.21 / 0.34
-                      ExcerptPin{"broad_25_excerpt.csv", "25", 0.6, 0.3},    // 0.46 / 0.24
-                      ExcerptPin{"broad_30_excerpt.csv", "30", 3.3, 1.85},   // 2.81 / 1.57
-                      ExcerptPin{"broad_34_excerpt.csv", "34", 2.1, 0.9}),   // 1.77 / 0.76
+    ::testing::Values(ExcerptPin{"broad_06_excerpt.csv", "06", 2.4, 0.9},    // 1.97 / 0.75
+                      ExcerptPin{"broad_10_excerpt.csv", "10", 1.25, 0.35},  // 1.04 / 0.29
+                      ExcerptPin{"broad_15_excerpt.csv", "15", 1.35, 0.45},  // 1.13 / 0.34
+                      ExcerptPin{"broad_25_excerpt.csv", "25", 0.5, 0.3},    // 0.41 / 0.24
+                      ExcerptPin{"broad_30_excerpt.csv", "30", 1.75, 1.85},  // 1.45 / 1.57
+                      ExcerptPin{"broad_34_excerpt.csv", "34", 1.15, 0.9}),  // 0.93 / 0.76
     [](const auto& param_info) { return std::string("trial") + param_info.param.trial; });

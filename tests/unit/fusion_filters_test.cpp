@@ -4,6 +4,7 @@
 // mounting, interleaving, declination, gimbal, uncertainty.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <fstream>
 #include <functional>
 #include <map>
@@ -357,6 +358,43 @@ TEST_P(FusionGyroFilters, RestDetectionEstimatesTheGyroBias) {
   s.body_rate = Eigen::Vector3d(0.2, 0.0, 0.5);
   s.run(1.0);
   EXPECT_EQ(s.est.estimate().flags & kFlagAtRest, 0u);
+}
+
+// The magnetometer's heading density (0.3 rad*sqrt(s)) models slow errors; without the
+// alignment ramp the heading sigma needs ~10 s of samples to fall below the 5 deg that clears
+// HEADING_FLAG_INITIALIZING. With it, a module switched on while turning converges in a couple
+// of seconds, and the sigma it reports from then on covers the actual error.
+TEST_P(FusionGyroFilters, InitialAlignmentConvergesWithinSecondsWithAnHonestSigma) {
+  const auto first_converged_s = [](AttitudeEstimatorParams p, double& worst_error_sigmas) {
+    Sim s(p, 100.0);
+    s.gyro_noise = 0.002;
+    s.accel_noise = 0.02;
+    s.mag_noise = 0.3;
+    s.q = quaternion_from_euler(5 * kDegToRad, -8 * kDegToRad, 250 * kDegToRad);
+    s.body_rate = Eigen::Vector3d(0.0, 0.0, 0.3);  // turning at 17 deg/s
+    double converged = -1.0;
+    worst_error_sigmas = 0.0;
+    s.run(12.0, [&](const AttitudeEstimate& e) {
+      if (converged < 0.0 && e.valid && !(e.flags & kFlagInitializing)) converged = s.t;
+      if (converged < 0.0) return;
+      const double err =
+          std::abs(heading_diff_deg(e.magnetic_heading_deg, s.truth().heading * kRadToDeg));
+      worst_error_sigmas = std::max(worst_error_sigmas, err / e.heading_sigma_deg);
+    });
+    return converged;
+  };
+  AttitudeEstimatorParams p = params_for(GetParam());
+  double worst = 0.0;
+  const double with_ramp = first_converged_s(p, worst);
+  EXPECT_GT(with_ramp, 0.0);
+  EXPECT_LT(with_ramp, 3.0);
+  EXPECT_LT(worst, 3.0) << "heading error beyond 3 sigma after convergence";
+  p.noise.mag_alignment_noise_density = p.noise.mag_heading_noise_density;  // ramp off
+  double worst_off = 0.0;
+  const double without = first_converged_s(p, worst_off);
+  std::printf("%s: converged after %.2f s (ramp off: %.2f s), worst error %.2f sigma\n",
+              std::string(to_string(GetParam())).c_str(), with_ramp, without, worst);
+  EXPECT_TRUE(without < 0.0 || without > 6.0) << "converged at " << without << " s without ramp";
 }
 
 TEST_P(FusionGyroFilters, TracksRotationWithAnyInterleavingOfSensors) {

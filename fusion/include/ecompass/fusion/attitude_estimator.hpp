@@ -65,11 +65,24 @@ struct MeasurementNoiseParams {
   // drift of the gyro-carried frame. With the gyro density of 0.005 this gives a tilt time
   // constant of about 0.01 / 0.005 = 2 s on top of the low-pass's 3 s.
   double accel_direction_noise_density = 0.01;
-  // Heading from the magnetometer. rad*sqrt(s). Default 0.2 (11 deg over 1 s, 3.6 deg over
+  // Heading from the magnetometer. rad*sqrt(s). Default 0.3 (17 deg over 1 s, 5.4 deg over
   // 10 s): residual calibration error and local field distortion give heading errors of a few
-  // degrees that depend on orientation and place and persist for seconds, so the heading leans
-  // on the gyro for tens of seconds (time constant ~0.2 / 0.005 = 40 s).
-  double mag_heading_noise_density = 0.2;
+  // degrees that depend on orientation and place and persist for tens of seconds (BROAD's
+  // maker-calibrated magnetometer: a mean heading error of 1.1 deg over 3 minutes of rotation),
+  // so the heading leans on the gyro for about a minute (time constant ~0.3 / 0.005 = 60 s).
+  // EKF/UKF; the KF has its own (HeadingKalmanFilterParams).
+  double mag_heading_noise_density = 0.3;
+  // Initial alignment (EKF/UKF). Treating that slow error as white noise of the density above
+  // is right over minutes but far too pessimistic for the first seconds: there the error to
+  // remove is the first sample's (noise, tilt while moving), which a few seconds of magnetometer
+  // samples average out, while the slow error is only the few degrees it is at any time. So the
+  // density used starts at mag_alignment_noise_density and rises linearly to
+  // mag_heading_noise_density over mag_alignment_time_s after initialisation: the heading
+  // converges (sigma below 5 deg) in about a second instead of 10 s, and its sigma then
+  // stays near the 2-3 deg steady value. rad*sqrt(s), s. Defaults 0.1, 5. An alignment density
+  // equal to mag_heading_noise_density (or a time of 0) turns the ramp off.
+  double mag_alignment_noise_density = 0.1;
+  double mag_alignment_time_s = 5.0;
   // Gyro bias measured by the low-passed rate at rest. rad/s*sqrt(s). Default 0.001
   // (0.06 deg/s over 1 s of rest).
   double rest_bias_noise_density = 0.001;
@@ -189,6 +202,8 @@ class AttitudeEstimator {
   void propagate_to(std::int64_t t_ns);
   void propagate(double dt, const Eigen::Vector3d* rate);
   void try_initialize(std::int64_t t_ns);
+  // EKF/UKF magnetometer heading density at t_ns: the alignment ramp, then the steady density.
+  double mag_heading_density(std::int64_t t_ns) const;
   Eigen::Quaterniond magnetic_orientation() const;
   const OrientationFilterState& orientation_state() const;
   // EKF/UKF tilt update from the quasi-inertially low-passed specific force, gated.
