@@ -19,16 +19,17 @@ target_compile_definitions(ecompass_dds PRIVATE
   ECOMPASS_DEFAULT_PROFILES="${PROJECT_SOURCE_DIR}/deploy/profiles/ecompass_profiles.xml")
 
 # components/io: what the processes share that is not DDS: durable file writes, CSV tables,
-# stamps as text, SVG plots, and child processes (the demo, tests and benchmarks start the
-# project's programs through it). No DDS.
+# stamps as text, SVG plots, child processes (the demo, tests and benchmarks start the
+# project's programs through it) and a background worker thread. No DDS.
 add_library(ecompass_io STATIC
   io/atomic_file.cpp
+  io/background_worker.cpp
   io/child_process.cpp
   io/csv_table.cpp
   io/time_text.cpp
   io/svg_plot.cpp)
 target_include_directories(ecompass_io PUBLIC io ${CMAKE_CURRENT_BINARY_DIR}/include)
-target_link_libraries(ecompass_io PUBLIC ecompass_common CLI11::CLI11 fmt::fmt PRIVATE ecompass_warnings)
+target_link_libraries(ecompass_io PUBLIC ecompass_common CLI11::CLI11 fmt::fmt Threads::Threads PRIVATE ecompass_warnings)
 
 # components/ros2: ROS 2 output (--ros2). The conversion core (REP 103/145 frames, units, time,
 # covariances, topic and frame names) is DDS-free and unit tested; the publisher fills the ROS 2

@@ -116,19 +116,71 @@ CalibratorCore::MagOutput CalibratorCore::on_mag(std::int64_t t_ns, const Eigen:
                        t_ns, fusion::to_string(out.verdict)));
   if (out.verdict != fusion::InputVerdict::kAccepted) return out;
   if (!fixed_) {
-    const auto ev = calibrator_.update(t_ns, raw, paired_accel(t_ns));
+    last_mag_ns_ = t_ns;
+    poll();
+    const auto ev = calibrator_.add(t_ns, raw, paired_accel(t_ns));
     if (ev == OnlineCalibrator::Event::kDropped) {
       ++counters_.dropped;
     } else {
       ++counters_.kept;
       dirty_ = true;
     }
-    if (ev == OnlineCalibrator::Event::kAccepted && calibrator_.current()) accept_current();
+    if (ev == OnlineCalibrator::Event::kRefitDue) start_refit();
   }
   out.field_uT = active_ ? active_->apply(raw) : raw;
   out.calibration_seq = active_ ? active_->seq : 0;
   ++counters_.calibrated_out;
   return out;
+}
+
+template <typename R>
+std::future<R> CalibratorCore::run(std::function<R()> task) {
+  auto packaged = std::make_shared<std::packaged_task<R()>>(std::move(task));
+  std::future<R> result = packaged->get_future();
+  if (executor_)
+    executor_([packaged] { (*packaged)(); });
+  else
+    (*packaged)();
+  return result;
+}
+
+namespace {
+template <typename R>
+bool ready(const std::future<R>& f) {
+  return f.valid() && f.wait_for(std::chrono::seconds(0)) == std::future_status::ready;
+}
+}  // namespace
+
+void CalibratorCore::start_refit() {
+  if (refit_.valid()) return;  // one at a time: due again with the next kept sample
+  refit_generation_ = generation_;
+  refit_ = run<FitResult>([job = calibrator_.take_refit_job()] { return job.run(); });
+  if (ready(refit_)) finish_refit();
+}
+
+void CalibratorCore::finish_refit() {
+  FitResult result;
+  try {
+    result = refit_.get();
+  } catch (const std::exception& e) {
+    notice(true, std::string("refit failed: ") + e.what());
+    return;
+  }
+  if (refit_generation_ != generation_) return;  // the calibrator was replaced meanwhile
+  dirty_ = true;
+  if (calibrator_.finish_refit(std::move(result), last_mag_ns_) ==
+      OnlineCalibrator::Event::kAccepted)
+    accept_current();
+}
+
+void CalibratorCore::poll() {
+  if (ready(refit_)) finish_refit();
+  if (ready(save_)) finish_save();
+}
+
+void CalibratorCore::replaced_calibrator() {
+  ++generation_;
+  dirty_ = true;
 }
 
 void CalibratorCore::accept_current() {
@@ -146,18 +198,21 @@ void CalibratorCore::on_command(CalibratorCommand command) {
   switch (command) {
     case CalibratorCommand::kReset:
       calibrator_.reset();
+      replaced_calibrator();
       active_.reset();
       notice(false, "command: reset (no calibration)");
       break;
     case CalibratorCommand::kStartNew:
       // The current calibration stays in force until a new one is accepted.
       calibrator_ = OnlineCalibrator(params_.online);
+      replaced_calibrator();
       notice(false, std::string("command: start a new calibration") +
                         (active_ ? " (current one stays until replaced)" : ""));
       break;
     case CalibratorCommand::kReload: {
       std::string message;
       calibrator_ = store_.load(params_.online, message);
+      replaced_calibrator();
       if (!message.empty()) notice(true, message);
       if (calibrator_.current()) {
         active_ = published_from_fit(*calibrator_.current(), ++seq_);
@@ -173,13 +228,31 @@ void CalibratorCore::on_command(CalibratorCommand command) {
 
 void CalibratorCore::save() {
   if (fixed_) return;
-  if (auto err = store_.save(calibrator_); !err.empty()) {
+  if (save_.valid()) {  // in order: the next save starts when this one has finished
+    save_again_ = true;
+    return;
+  }
+  save_again_ = false;
+  dirty_ = false;
+  save_ = run<std::string>([save = store_.save, snapshot = calibrator_] { return save(snapshot); });
+  if (ready(save_)) finish_save();
+}
+
+void CalibratorCore::finish_save() {
+  std::string err;
+  try {
+    err = save_.get();
+  } catch (const std::exception& e) {
+    err = std::string("state save failed: ") + e.what();
+  }
+  if (!err.empty()) {
     ++counters_.state_save_errors;
+    dirty_ = true;  // kept for the next save
     notice(true, err);
   } else {
     ++counters_.state_saves;
-    dirty_ = false;
   }
+  if (save_again_) save();
 }
 
 void CalibratorCore::save_if_due(Clock::time_point now) {
@@ -188,8 +261,21 @@ void CalibratorCore::save_if_due(Clock::time_point now) {
   last_save_ = now;
 }
 
-void CalibratorCore::flush() {
-  if (dirty_) save();
+void CalibratorCore::flush(std::chrono::milliseconds wait) {
+  const auto until = Clock::now() + wait;
+  if (refit_.valid() && refit_.wait_until(until) == std::future_status::ready) finish_refit();
+  // finish_save() starts the save asked for meanwhile, if any: wait for that one too.
+  while (save_.valid() && save_.wait_until(until) == std::future_status::ready) finish_save();
+  if (save_.valid()) {
+    // Saving here as well could land before the late one and be replaced by the older state.
+    notice(true, "a background state save did not finish at stop; later changes are not saved");
+    return;
+  }
+  if (!dirty_) return;
+  Executor background = std::move(executor_);
+  executor_ = nullptr;  // the last save runs here: on disk before the process ends
+  save();
+  executor_ = std::move(background);
 }
 
 CalibratorCounters CalibratorCore::counters() const {

@@ -32,9 +32,8 @@ bool OnlineCalibrator::near_duplicate(const Eigen::Vector3d& mag) const {
   return false;
 }
 
-OnlineCalibrator::Event OnlineCalibrator::update(std::int64_t time_ns,
-                                                 const Eigen::Vector3d& mag_uT,
-                                                 const Eigen::Vector3d* accel_mps2) {
+OnlineCalibrator::Event OnlineCalibrator::add(std::int64_t time_ns, const Eigen::Vector3d& mag_uT,
+                                              const Eigen::Vector3d* accel_mps2) {
   ++fed_;
   if (!mag_uT.allFinite() || near_duplicate(mag_uT)) return Event::kDropped;
   Sample s;
@@ -53,9 +52,16 @@ OnlineCalibrator::Event OnlineCalibrator::update(std::int64_t time_ns,
   if (buffer_.size() >= params_.min_samples &&
       (first ? since_refit_ >= params_.min_samples || buffer_.size() == params_.min_samples
              : since_refit_ >= params_.refit_interval)) {
-    return refit(time_ns);
+    return Event::kRefitDue;
   }
   return Event::kKept;
+}
+
+OnlineCalibrator::Event OnlineCalibrator::update(std::int64_t time_ns,
+                                                 const Eigen::Vector3d& mag_uT,
+                                                 const Eigen::Vector3d* accel_mps2) {
+  const Event e = add(time_ns, mag_uT, accel_mps2);
+  return e == Event::kRefitDue ? refit(time_ns) : e;
 }
 
 double OnlineCalibrator::aged_score(std::int64_t now_ns) const {
@@ -65,17 +71,29 @@ double OnlineCalibrator::aged_score(std::int64_t now_ns) const {
 }
 
 OnlineCalibrator::Event OnlineCalibrator::refit(std::int64_t now_ns) {
+  return finish_refit(take_refit_job().run(), now_ns);
+}
+
+OnlineCalibrator::RefitJob OnlineCalibrator::take_refit_job() {
   since_refit_ = 0;
   ++refits_;
-  std::vector<Eigen::Vector3d> mag, acc;
+  RefitJob job;
+  job.fit = params_.fit;
   bool any_accel = false;
   for (const auto& s : buffer_) {
-    mag.push_back(s.mag_uT);
-    acc.push_back(s.accel_mps2);
+    job.mag_uT.push_back(s.mag_uT);
+    job.accel_mps2.push_back(s.accel_mps2);
     any_accel = any_accel || s.accel_mps2.allFinite();
   }
-  FitResult r =
-      EllipsoidFit(params_.fit).fit(mag, any_accel ? acc : std::vector<Eigen::Vector3d>{});
+  if (!any_accel) job.accel_mps2.clear();
+  return job;
+}
+
+FitResult OnlineCalibrator::RefitJob::run() const {
+  return EllipsoidFit(fit).fit(mag_uT, accel_mps2);
+}
+
+OnlineCalibrator::Event OnlineCalibrator::finish_refit(FitResult r, std::int64_t now_ns) {
   last_reason_ = r.reason;
   if (!r.accepted()) {
     ++rejected_;

@@ -33,6 +33,7 @@
 #include <filesystem>
 #include <thread>
 
+#include "background_worker.hpp"
 #include "commands.hpp"
 #include "ecompass.h"
 #include "ecompass/calibration/calibration_json.hpp"
@@ -213,11 +214,13 @@ struct CoreStart {
   std::string state_template;
   bool reset = false;
   std::optional<PublishedCalibration> fixed;
+  CalibratorCore::Executor background;  // refits and state saves, off the receive path
 };
 
 struct SensorCalibrator {
   SensorCalibrator(const std::string& sensor, const CoreStart& start, Writers w)
       : core(make_core(sensor, start, w)) {
+    core.run_background_with(start.background);
     core.publish_current();
   }
   static CalibratorCore make_core(const std::string& sensor, const CoreStart& start, Writers w) {
@@ -421,8 +424,13 @@ int run_calibrator(CalibratorConfig& cfg) {
   // permissions allow publishing commands (the calibrator's only allow reading them).
   component::finalize(cfg.common, "calibrator", cfg.send.empty() ? "" : "tools");
   if (!cfg.send.empty()) return send_command(cfg);
-  const auto start = core_start(cfg);
+  auto start = core_start(cfg);
   if (!start) return kExitFailure;
+  // One worker for every sensor's refits and saves: a full-buffer fit takes tens of ms (seconds
+  // under a sanitizer), during which the corrected stream would otherwise stand still. Declared
+  // before the sensor table so that it outlives the cores' flush at stop.
+  cli::BackgroundWorker worker;
+  start->background = [&worker](std::function<void()> task) { worker.submit(std::move(task)); };
   if (auto err = make_parent_dir(start->state_template); !err.empty()) {
     spdlog::error("--state {}: {}", start->state_template, err);
     return kExitFailure;
@@ -455,7 +463,10 @@ int run_calibrator(CalibratorConfig& cfg) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
     std::lock_guard<std::mutex> lock(subs.mutex());  // no reader call under it (data_callback.hpp)
     if (bound.done(state.out())) break;
-    state.sensors.for_each([](const std::string&, SensorCalibrator& s) { s.core.save_if_due(); });
+    state.sensors.for_each([](const std::string&, SensorCalibrator& s) {
+      s.core.poll();  // a refit finished while no sample came
+      s.core.save_if_due();
+    });
     if (status.due()) state.report(status);
   }
   binding.unbind();  // the receive thread must be free while the writers wait for acknowledgments

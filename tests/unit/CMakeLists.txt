@@ -1,6 +1,7 @@
 # Unit tests: no DDS traffic, no CAN hardware. One ecompass_add_test per area file.
 ecompass_add_test(expected_test SOURCES expected_test.cpp LIBS ecompass_common)
 ecompass_add_test(exit_watchdog_test SOURCES exit_watchdog_test.cpp LIBS ecompass_dds)
+ecompass_add_test(background_worker_test SOURCES background_worker_test.cpp LIBS ecompass_io)
 ecompass_add_test(idl_roundtrip_test SOURCES idl_roundtrip_test.cpp LIBS ecompass_idl ecompass_dds)
 ecompass_add_test(sim_model_test SOURCES sim_model_test.cpp LIBS ecompass_sim LABELS sim)
 ecompass_add_test(sim_frames_test SOURCES sim_frames_test.cpp LIBS ecompass_sim ecompass_transport LABELS sim)
@@ -52,7 +53,7 @@ ecompass_add_test(cli_input_test SOURCES cli_input_test.cpp LIBS ecompass_test_s
 add_dependencies(cli_input_test ecompass)  # runs build/bin/ecompass fuse/sim/decode
 # component cores (issue 12): DDS-free, what the live components do per sensor
 ecompass_add_test(fusion_core_test SOURCES fusion_core_test.cpp LIBS ecompass_fusion_core LABELS fusion)
-ecompass_add_test(calibrator_core_test SOURCES calibrator_core_test.cpp LIBS ecompass_calibrator_core
+ecompass_add_test(calibrator_core_test SOURCES calibrator_core_test.cpp LIBS ecompass_calibrator_core ecompass_io
   ecompass_calibration_io
   LABELS calibration)
 ecompass_add_test(sensor_filter_test SOURCES sensor_filter_test.cpp LIBS ecompass_dds)

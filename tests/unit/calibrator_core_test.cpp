@@ -6,10 +6,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <optional>
 #include <vector>
 
+#include "background_worker.hpp"
 #include "calibration_sim.hpp"
 #include "ecompass/calibration/calibration_state_file.hpp"
 
@@ -207,4 +209,95 @@ TEST(CalibratorCore, HostileSamplesAreRefusedCountedAndNeverFitted) {
   // The future stamp did not move the stream: the next honest sample is taken.
   EXPECT_EQ(rig.core.on_mag(t + kSecond, {-30, 20, -10}, t + kSecond).verdict,
             InputVerdict::kAccepted);
+}
+
+namespace {
+// An executor that holds tasks until the test runs them: the worker thread's role, made
+// deterministic.
+struct HeldTasks {
+  std::vector<std::function<void()>> tasks;
+  CalibratorCore::Executor executor() {
+    return [this](std::function<void()> t) { tasks.push_back(std::move(t)); };
+  }
+  std::size_t run_all() {
+    const std::size_t n = tasks.size();
+    auto now = std::move(tasks);
+    tasks.clear();
+    for (auto& t : now) t();
+    return n;
+  }
+};
+}  // namespace
+
+// With an executor the refit and the save leave on_mag at once: the corrected stream goes on
+// with the calibration in force (none here) while the fit runs, and the result is applied by the
+// next on_mag() or poll() after the task has run.
+TEST(CalibratorCore, RefitsAndSavesRunOnTheExecutorAndApplyOnPoll) {
+  Rig rig(CalibratorCore::Start::kReset);
+  HeldTasks held;
+  rig.core.run_background_with(held.executor());
+  const SimData d = simulate(tumble());
+  std::size_t i = 0;
+  for (; i < d.mag.size() && held.tasks.empty(); ++i) {
+    const std::int64_t t = kT0 + static_cast<std::int64_t>(i) * kSecond / 50;
+    rig.core.on_accel(t - kSecond / 100, d.accel[i], t);
+    EXPECT_EQ(rig.core.on_mag(t, d.mag[i], t).calibration_seq, 0u);
+  }
+  ASSERT_EQ(held.tasks.size(), 1u) << "a refit became due and was handed over";
+  // Samples keep flowing, uncalibrated, and no second refit is started while one is pending.
+  for (std::size_t k = 0; k < 200 && i < d.mag.size(); ++k, ++i) {
+    const std::int64_t t = kT0 + static_cast<std::int64_t>(i) * kSecond / 50;
+    rig.core.on_accel(t - kSecond / 100, d.accel[i], t);
+    EXPECT_EQ(rig.core.on_mag(t, d.mag[i], t).calibration_seq, 0u);
+  }
+  EXPECT_EQ(held.tasks.size(), 1u);
+  EXPECT_TRUE(rig.published.empty());
+  EXPECT_EQ(held.run_all(), 1u);
+  EXPECT_TRUE(rig.published.empty()) << "applied by poll, on the caller's thread";
+  rig.core.poll();
+  ASSERT_EQ(rig.published.size(), 1u);
+  EXPECT_EQ(rig.published.front().seq, 1u);
+  EXPECT_EQ(rig.memory.saves, 0) << "the acceptance's save is on the executor too";
+  ASSERT_EQ(held.tasks.size(), 1u);
+  held.run_all();
+  rig.core.poll();
+  EXPECT_EQ(rig.memory.saves, 1);
+  EXPECT_EQ(rig.core.counters().state_saves, 1u);
+  const std::int64_t t = kT0 + 5000 * kSecond;
+  EXPECT_EQ(rig.core.on_mag(t, d.mag[0], t).calibration_seq, 1u);
+}
+
+TEST(CalibratorCore, AResetWhileARefitRunsDiscardsItsResult) {
+  Rig rig(CalibratorCore::Start::kReset);
+  HeldTasks held;
+  rig.core.run_background_with(held.executor());
+  const SimData d = simulate(tumble());
+  for (std::size_t i = 0; i < d.mag.size() && held.tasks.empty(); ++i) {
+    const std::int64_t t = kT0 + static_cast<std::int64_t>(i) * kSecond / 50;
+    rig.core.on_accel(t - kSecond / 100, d.accel[i], t);
+    rig.core.on_mag(t, d.mag[i], t);
+  }
+  ASSERT_EQ(held.tasks.size(), 1u);
+  rig.core.on_command(CalibratorCommand::kReset);  // its save is queued behind the refit
+  held.run_all();
+  rig.core.poll();
+  EXPECT_TRUE(rig.published.empty()) << "a fit of the buffer before the reset is not accepted";
+  EXPECT_FALSE(rig.core.active());
+}
+
+// At stop, flush() waits for the work in flight and writes the last state itself.
+TEST(CalibratorCore, FlushAppliesWorkInFlightAndSavesInline) {
+  Rig rig(CalibratorCore::Start::kReset);
+  ecompass::cli::BackgroundWorker worker;  // a real thread, as the component has
+  rig.core.run_background_with([&worker](std::function<void()> t) { worker.submit(std::move(t)); });
+  feed(rig.core, tumble());
+  rig.core.flush();
+  ASSERT_TRUE(rig.core.active()) << "the refits ran on the worker and were applied";
+  ASSERT_TRUE(rig.memory.saved_json);
+  auto resumed = calibrator_state_from_json(*rig.memory.saved_json, OnlineCalibrator::Params{});
+  ASSERT_TRUE(resumed);
+  EXPECT_EQ(resumed->buffer().size(), rig.core.calibrator().buffer().size())
+      << "the saved state is the final one";
+  ASSERT_TRUE(resumed->current());
+  EXPECT_EQ(resumed->progress().accepted, rig.core.calibrator().progress().accepted);
 }

@@ -8,13 +8,19 @@
 // plausible, the project's time rules); refusals are counted, never fitted or corrected.
 // A fixed calibration (from a file) disables refits and commands.
 //
+// Refits and state saves take tens of ms to seconds (a full-buffer fit; an fsync): with an
+// Executor (run_background_with) they run elsewhere, a worker thread in the component, so the
+// corrected stream never waits for them; their results are applied by the next on_mag() or
+// poll(), under the component's serialisation like every other call. Without one they run
+// inline, in the call that makes them due (offline use, unit tests).
+//
 // Use (one core per sensor_id; not thread-safe: the component serialises calls):
 //   CalibratorCore core(params, store, on_calibration, on_notice, CalibratorCore::Start::kResume);
 //   core.publish_current();                          // the resumed calibration, at once
 //   core.on_accel(t_ns, f, wall_now_ns);
 //   auto out = core.on_mag(t_ns, raw, wall_now_ns);  // out.accepted: publish out.field_uT
 //   core.on_command(CalibratorCommand::kReset);
-//   core.save_if_due(now); ... core.flush();
+//   core.poll(); core.save_if_due(now); ... core.flush();
 #pragma once
 
 #include <Eigen/Core>
@@ -22,6 +28,7 @@
 #include <cstdint>
 #include <deque>
 #include <functional>
+#include <future>
 #include <limits>
 #include <optional>
 #include <string>
@@ -110,6 +117,8 @@ class CalibratorCore {
   using Clock = std::chrono::steady_clock;
   using CalibrationSink = std::function<void(const PublishedCalibration&)>;
   using NoticeSink = std::function<void(bool warning, const std::string& text)>;
+  // Runs a task on another thread, in submission order (one worker serves many cores).
+  using Executor = std::function<void(std::function<void()> task)>;
   enum class Start { kResume, kReset };
 
   // The calibration is the store's saved one (kResume) or none (kReset).
@@ -132,10 +141,16 @@ class CalibratorCore {
   MagOutput on_mag(std::int64_t t_ns, const Eigen::Vector3d& raw_uT, std::int64_t wall_now_ns);
   void on_command(CalibratorCommand command);
 
+  // Refits and saves run on `executor` from now on (unset: inline). The executor must run every
+  // task it is given; the tasks hold copies, never the core.
+  void run_background_with(Executor executor) { executor_ = std::move(executor); }
+  // Applies finished background work: an accepted refit is published and saved.
+  void poll();
   // Saves the state if it changed and save_period_s passed since the last save.
   void save_if_due(Clock::time_point now = Clock::now());
-  // Saves the state if it changed (at stop).
-  void flush();
+  // At stop: waits up to `wait` for background work, applies it, and saves a changed state
+  // here and now.
+  void flush(std::chrono::milliseconds wait = std::chrono::milliseconds(3000));
 
   bool fixed() const { return fixed_; }
   const std::optional<PublishedCalibration>& active() const { return active_; }
@@ -148,9 +163,15 @@ class CalibratorCore {
 
  private:
   const Eigen::Vector3d* paired_accel(std::int64_t t_ns) const;
+  void start_refit();
+  void finish_refit();
   void accept_current();
   void save();
+  void finish_save();
+  void replaced_calibrator();
   void notice(bool warning, const std::string& text) const;
+  template <typename R>
+  std::future<R> run(std::function<R()> task);
 
   CalibratorCoreParams params_;
   CalibratorStore store_;
@@ -165,6 +186,14 @@ class CalibratorCore {
   CalibratorCounters counters_;
   bool dirty_ = false;
   Clock::time_point last_save_ = Clock::now();
+  Executor executor_;
+  std::int64_t last_mag_ns_ = 0;  // the newest accepted sample's time: "now" for aged scores
+  // A refit in flight and the calibrator generation it was taken from (a command that replaces
+  // the calibrator makes its result stale).
+  std::future<FitResult> refit_;
+  std::uint64_t generation_ = 0, refit_generation_ = 0;
+  std::future<std::string> save_;  // a save in flight: its error, empty on success
+  bool save_again_ = false;        // a save was asked for while one was in flight
 };
 
 }  // namespace ecompass::calibration

@@ -46,6 +46,7 @@ class OnlineCalibrator {
     kKept,       // kept in the buffer, no refit yet
     kRefitKept,  // refitted; the current calibration stays (refit rejected or not better)
     kAccepted,   // refitted and the new calibration was accepted
+    kRefitDue,   // add() only: kept, and a refit is due (take_refit_job)
   };
 
   struct Progress {
@@ -70,11 +71,29 @@ class OnlineCalibrator {
   explicit OnlineCalibrator(const Params& params) : params_(params) {}
   const Params& params() const { return params_; }
 
-  // Offers one reading (accelerometer optional: null or NaN for none).
+  // Offers one reading (accelerometer optional: null or NaN for none) and refits when due:
+  // add(), then take_refit_job(), RefitJob::run() and finish_refit() at once.
   Event update(std::int64_t time_ns, const Eigen::Vector3d& mag_uT,
                const Eigen::Vector3d* accel_mps2 = nullptr);
   // Refits the buffer now (as update() does periodically).
   Event refit(std::int64_t now_ns);
+
+  // The same in steps, so that the fit (tens of ms to seconds for a full buffer) can run on
+  // another thread while readings keep coming: add() keeps or drops a reading and says when a
+  // refit is due (kRefitDue, again with every kept reading until a job is taken);
+  // take_refit_job() copies the buffer out and counts the refit; the job's run() is pure;
+  // finish_refit() judges its result against the current calibration (aged to `now_ns`).
+  // Readings added meanwhile count towards the next refit.
+  struct RefitJob {
+    EllipsoidFit::Params fit;
+    std::vector<Eigen::Vector3d> mag_uT;
+    std::vector<Eigen::Vector3d> accel_mps2;  // empty: no reading in the buffer had gravity
+    FitResult run() const;
+  };
+  Event add(std::int64_t time_ns, const Eigen::Vector3d& mag_uT,
+            const Eigen::Vector3d* accel_mps2 = nullptr);
+  RefitJob take_refit_job();
+  Event finish_refit(FitResult result, std::int64_t now_ns);
 
   bool has_calibration() const { return current_.has_value(); }
   const std::optional<Current>& current() const { return current_; }
