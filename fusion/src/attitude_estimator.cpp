@@ -40,7 +40,9 @@ AttitudeEstimator::AttitudeEstimator(AttitudeEstimatorParams params)
       kf_history_(params.kf),
       mag_detector_(params.mag_disturbance),
       accel_lowpass_(params.accel_lowpass),
-      accel_gate_(params.linear_acceleration),
+      accel_gates_{LinearAccelerationGate(params.linear_acceleration),
+                   LinearAccelerationGate(params.linear_acceleration),
+                   LinearAccelerationGate(params.linear_acceleration)},
       rest_(params.rest),
       declination_rad_(params.declination_deg * kDegToRad) {}
 
@@ -268,18 +270,39 @@ void AttitudeEstimator::update_accel(std::int64_t t_ns, const Eigen::Vector3d& f
 void AttitudeEstimator::update_orientation_tilt(std::int64_t t_ns, const Eigen::Vector3d& f,
                                                 double dt_accel) {
   const Eigen::Vector3d f_lowpass = accel_lowpass_.update(f, dt_accel, accel_rejecting_);
-  const LinearAccelerationGateResult gate =
-      accel_gate_.update(accel_lowpass_.lowpass_inertial(), accel_lowpass_.reference_inertial(),
-                         accel_lowpass_.residual_bound(), dt_accel);
-  accel_disturbed_ = gate.disturbed;
-  accel_rejecting_ = gate.reject;
   const double dens = params_.noise.accel_direction_noise_density;
-  const double variance = dens * dens / interval(accel_update_ns_, t_ns);
-  if (gate.reject) return;
+  Eigen::Vector3d variance =
+      Eigen::Vector3d::Constant(dens * dens / interval(accel_update_ns_, t_ns));
+  // The fast average's deviation from the gravity reference, per body axis: braking and
+  // accelerating move the measured direction along the body's forward axis only (spoiling
+  // pitch), cornering along its lateral axis only (roll). Each component has its own gate, so a
+  // manoeuvre rejects just the component it spoils and the filter keeps correcting the other.
+  const Eigen::Vector3d reference =
+      accel_lowpass_.state().body_to_inertial.conjugate() * accel_lowpass_.reference_inertial();
+  const double norms = f_lowpass.norm() * reference.norm();
+  const Eigen::Vector3d deviation =
+      norms > 0.0 && std::isfinite(norms)
+          ? Eigen::Vector3d(f_lowpass.normalized() - reference.normalized())
+          : Eigen::Vector3d::Constant(kPi);
+  const double residual = accel_lowpass_.residual_bound();
+  bool any_reject = false, all_reject = true;
+  accel_disturbed_ = false;
+  for (int axis = 0; axis < 3; ++axis) {
+    const LinearAccelerationGateResult g =
+        accel_gates_[axis].update_angle(std::abs(deviation[axis]), residual, dt_accel);
+    accel_disturbed_ = accel_disturbed_ || g.disturbed;
+    any_reject = any_reject || g.reject;
+    all_reject = all_reject && g.reject;
+    // A rejected component tells the filter nothing (its gain is ~1e-10).
+    if (g.reject) variance[axis] = 1e6;
+  }
+  accel_rejecting_ = any_reject;  // holds the reference
+  if (all_reject) return;
+  const Eigen::Matrix3d covariance = variance.asDiagonal();
   if (params_.filter == FilterKind::kEkf)
-    ekf_.update_accel(f_lowpass, variance);
+    ekf_.update_accel(f_lowpass, covariance);
   else
-    ukf_.update_accel(f_lowpass, variance);
+    ukf_.update_accel(f_lowpass, covariance);
 }
 
 void AttitudeEstimator::update_mag(std::int64_t t_ns, const Eigen::Vector3d& m_sensor) {

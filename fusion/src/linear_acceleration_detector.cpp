@@ -36,7 +36,13 @@ LinearAccelerationGateResult LinearAccelerationGate::update(const Eigen::Vector3
     r.disturbed = r.reject = true;
     return r;
   }
-  r.angle_rad = std::acos(std::clamp(f.dot(up) / norms, -1.0, 1.0));
+  return update_angle(std::acos(std::clamp(f.dot(up) / norms, -1.0, 1.0)), residual, dt);
+}
+
+LinearAccelerationGateResult LinearAccelerationGate::update_angle(double angle_rad, double residual,
+                                                                  double dt) {
+  LinearAccelerationGateResult r;
+  r.angle_rad = angle_rad;
   dt = std::max(0.0, dt);
   const double widening = params_.residual_sigmas * std::max(0.0, residual) / params_.gravity_mps2;
   state_.disturbed =

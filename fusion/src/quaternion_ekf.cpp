@@ -39,9 +39,11 @@ void QuaternionEkf::predict(const Eigen::Vector3d& gyro, double dt) {
   p.bottomRightCorner<3, 3>().diagonal().array() += qb;
 }
 
-void QuaternionEkf::update_accel(const Eigen::Vector3d& f, double variance) {
+void QuaternionEkf::update_accel(const Eigen::Vector3d& f, const Eigen::Matrix3d& covariance) {
   const double norm = f.norm();
-  if (!state_.initialized || !(norm > 0.0) || !(variance > 0.0) || !std::isfinite(norm)) return;
+  if (!state_.initialized || !(norm > 0.0) || !(covariance.diagonal().array() > 0.0).all() ||
+      !std::isfinite(norm))
+    return;
   const Eigen::Vector3d z = f / norm;
   const Eigen::Matrix3d rt = state_.orientation.toRotationMatrix().transpose();
   const Eigen::Vector3d up_world(0.0, 0.0, -1.0);  // direction of specific force at rest
@@ -50,7 +52,7 @@ void QuaternionEkf::update_accel(const Eigen::Vector3d& f, double variance) {
   const Eigen::Matrix3d h_attitude = rt * skew(up_world);
   const Eigen::Matrix<double, 6, 3> pht = state_.covariance.leftCols<3>() * h_attitude.transpose();
   Eigen::Matrix3d s = h_attitude * pht.topRows<3>();
-  s.diagonal().array() += variance;
+  s += covariance;
   apply_update(pht, s, z - h);
 }
 

@@ -70,9 +70,11 @@ void QuaternionUkf::predict(const Eigen::Vector3d& gyro, double dt) {
   state_.covariance = 0.5 * (p + p.transpose());
 }
 
-void QuaternionUkf::update_accel(const Eigen::Vector3d& f, double variance) {
+void QuaternionUkf::update_accel(const Eigen::Vector3d& f, const Eigen::Matrix3d& covariance) {
   const double norm = f.norm();
-  if (!state_.initialized || !(norm > 0.0) || !(variance > 0.0) || !std::isfinite(norm)) return;
+  if (!state_.initialized || !(norm > 0.0) || !(covariance.diagonal().array() > 0.0).all() ||
+      !std::isfinite(norm))
+    return;
   Eigen::Matrix<double, kN, kPoints> x;
   if (!sigma_offsets(x)) return;
   const Eigen::Vector3d z = f / norm;
@@ -95,7 +97,7 @@ void QuaternionUkf::update_accel(const Eigen::Vector3d& f, double variance) {
     s.noalias() += kWeight * dz * dz.transpose();
     pxz.noalias() += kWeight * x.col(i) * dz.transpose();
   }
-  s.diagonal().array() += variance;
+  s += covariance;
   apply_update(pxz, s, z - h_mean);
 }
 

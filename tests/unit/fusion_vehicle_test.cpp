@@ -5,10 +5,10 @@
 // (what an accepted calibration does) and the field strength and dip as reference (calibration
 // and World Magnetic Model). Scored against the truth's magnetic heading at every magnetometer
 // sample after the first 10 s (start-up: initial alignment and the first rest). Fixed seeds.
-// Pinned: what the defaults achieve (measured: heading RMSE 2.4-5.0 deg per seed, mean 3.3; worst
-// |error| 10.4 deg), NOT issue 11's target (RMSE <= 1 deg, worst <= 4 deg), which is not met; see
-// fusion/README.md for why (tilt carried by the gyroscope through minutes of sustained
-// acceleration, iron that passes the norm/dip test).
+// Pinned: what the defaults achieve (measured: heading RMSE 2.1-3.3 deg per seed, mean 2.65;
+// worst |error| 6.7 deg; roll/pitch RMS 1.2-1.7 deg), NOT issue 11's target (RMSE <= 1 deg,
+// worst <= 4 deg), which is not met; see fusion/README.md for why (iron that passes the norm/dip
+// test; with the iron taken out of the magnetometer the same drive gives 0.78 / 2.5 deg).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -32,6 +32,7 @@ struct DriveScore {
   double accel_flagged = 0.0;   // fraction with HEADING_FLAG_ACCEL_DISTURBED
   double accel_flagged_in_brake = 0.0;      // the same during the 0.6 g braking of the first cycle
   double mag_flagged_in_disturbance = 0.0;  // MAG_DISTURBED while a disturbance is > 3 uT
+  double tilt_rmse_deg = 0.0;               // of the roll and pitch errors together
   std::size_t scored = 0;
 };
 
@@ -50,7 +51,7 @@ DriveScore drive(FilterKind kind, std::uint64_t seed, double duration_s = 190.0)
   est.set_magnetic_reference(p.field.strength_ut, p.field.dip_deg);
   const Eigen::Matrix3d unsoft = p.soft_iron.inverse();
   DriveScore s;
-  double se = 0.0;
+  double se = 0.0, tilt_se = 0.0;
   std::size_t within = 0, accel = 0, brake = 0, brake_flagged = 0, disturbed = 0,
               disturbed_flagged = 0;
   while (auto sample = gen.next_sample()) {
@@ -72,6 +73,8 @@ DriveScore drive(FilterKind kind, std::uint64_t seed, double duration_s = 190.0)
         fusion::wrap_pi((e.magnetic_heading_deg - truth.magnetic_heading_deg) * fusion::kDegToRad) *
         fusion::kRadToDeg);
     se += err * err;
+    tilt_se +=
+        std::pow(e.roll_deg - truth.roll_deg, 2) + std::pow(e.pitch_deg - truth.pitch_deg, 2);
     s.worst_abs_deg = std::max(s.worst_abs_deg, err);
     within += err <= e.heading_sigma_deg;
     accel += (e.flags & fusion::kFlagAccelDisturbed) != 0;
@@ -89,6 +92,7 @@ DriveScore drive(FilterKind kind, std::uint64_t seed, double duration_s = 190.0)
   }
   const double n = static_cast<double>(s.scored);
   s.heading_rmse_deg = std::sqrt(se / n);
+  s.tilt_rmse_deg = std::sqrt(tilt_se / n);
   s.within_1_sigma = static_cast<double>(within) / n;
   s.accel_flagged = static_cast<double>(accel) / n;
   s.accel_flagged_in_brake =
@@ -106,14 +110,20 @@ TEST(FusionVehicle, HeadingOverTenSeedsWithinPinnedFigures) {
     for (std::uint64_t seed = 1; seed <= 10; ++seed) {
       const DriveScore s = drive(kind, seed);
       std::printf(
-          "vehicle %s seed %2llu: heading RMSE %.2f deg, worst %.2f deg, within 1 sigma %.0f %%, "
-          "ACCEL_DISTURBED %.0f %% (braking %.0f %%), MAG_DISTURBED in disturbances %.0f %%\n",
+          "vehicle %s seed %2llu: heading RMSE %.2f deg, worst %.2f deg, tilt RMSE %.2f deg, "
+          "within "
+          "1 sigma %.0f %%, ACCEL_DISTURBED %.0f %% (braking %.0f %%), MAG_DISTURBED in "
+          "disturbances %.0f %%\n",
           std::string(fusion::to_string(kind)).c_str(), static_cast<unsigned long long>(seed),
-          s.heading_rmse_deg, s.worst_abs_deg, 100 * s.within_1_sigma, 100 * s.accel_flagged,
-          100 * s.accel_flagged_in_brake, 100 * s.mag_flagged_in_disturbance);
+          s.heading_rmse_deg, s.worst_abs_deg, s.tilt_rmse_deg, 100 * s.within_1_sigma,
+          100 * s.accel_flagged, 100 * s.accel_flagged_in_brake,
+          100 * s.mag_flagged_in_disturbance);
       ASSERT_GT(s.scored, 10000u);
-      EXPECT_LE(s.heading_rmse_deg, 5.5) << "seed " << seed;
-      EXPECT_LE(s.worst_abs_deg, 11.5) << "seed " << seed;
+      EXPECT_LE(s.heading_rmse_deg, 4.0) << "seed " << seed;
+      EXPECT_LE(s.worst_abs_deg, 8.0) << "seed " << seed;
+      // Braking spoils pitch, cornering roll: gated per axis, the other keeps being corrected
+      // (one gate for both: 2.3-4 deg).
+      EXPECT_LE(s.tilt_rmse_deg, 2.0) << "seed " << seed;
       // The flag says what happened: braking at 0.6 g is a sustained linear acceleration
       // (measured 91-93 % of the braking samples flagged; the rest is the gate's onset).
       EXPECT_GT(s.accel_flagged_in_brake, 0.85) << "seed " << seed;

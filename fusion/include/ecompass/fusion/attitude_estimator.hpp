@@ -29,6 +29,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <array>
 #include <cstdint>
 #include <limits>
 #include <optional>
@@ -225,7 +226,8 @@ class AttitudeEstimator {
   HeadingRtsSmoother kf_history_;
   MagneticDisturbanceDetector mag_detector_;
   InertialAccelLowpass accel_lowpass_;
-  LinearAccelerationGate accel_gate_;
+  // One gate per body axis, on that component of the tilt measurement's deviation.
+  std::array<LinearAccelerationGate, 3> accel_gates_;
   RestDetector rest_;
   double declination_rad_ = std::numeric_limits<double>::quiet_NaN();
   bool mag_calibrated_ = true;

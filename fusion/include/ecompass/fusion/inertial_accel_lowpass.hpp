@@ -33,11 +33,13 @@ struct InertialAccelLowpassParams {
   // tauAcc): long against shaking, steps and vehicle vibration (periods below 1 s), short
   // against the drift of the gyro-carried frame. 0 passes the raw specific force through.
   double tau_s = 3.0;
-  // Time constant of the gravity reference. s. Default 10: a few times tau_s, so that the fast
-  // average leaves it by the size of a sustained acceleration within a fraction of a second,
-  // while the gyro-carried frame's drift (bias error x 10 s: < 0.5 deg with a bias known to
-  // 0.05 deg/s) stays below the gate.
-  double reference_tau_s = 10.0;
+  // Time constant of the gravity reference. s. Default 30: ten times tau_s, so that the fast
+  // average leaves it by the size of a sustained acceleration within a fraction of a second, and
+  // longer than a road vehicle's manoeuvres (a 10 s corner, 10 s of accelerating), which a
+  // reference of 10 s partly absorbed, releasing the gate on their tail (vehicle scenario: tilt
+  // RMS 2.3 -> 1.4 deg). The gyro-carried frame's drift stays below the gate (bias error x 30 s:
+  // 0.3 deg with a bias known to 0.01 deg/s, as the rest detector estimates it).
+  double reference_tau_s = 30.0;
   // Split between motion the fast average removes only in part and motion it removes well: the
   // specific force minus its own low-pass with this time constant is the motion's
   // high-frequency part (above 1 / (2 pi 0.2 s) = 0.8 Hz: shaking, steps, vibration), whose

@@ -24,7 +24,12 @@ class QuaternionEkf : public OrientationFilter {
   // Integrates the measured rate `gyro` (rad/s, body) over dt seconds.
   void predict(const Eigen::Vector3d& gyro, double dt);
   // Specific force (m/s^2, body); `variance` of the unit gravity direction per axis (rad^2).
-  void update_accel(const Eigen::Vector3d& specific_force, double variance);
+  void update_accel(const Eigen::Vector3d& specific_force, double variance) {
+    update_accel(specific_force, Eigen::Matrix3d(variance * Eigen::Matrix3d::Identity()));
+  }
+  // The same with the measured direction's covariance (body frame, symmetric positive definite):
+  // a huge variance along a direction means the measurement tells nothing along it.
+  void update_accel(const Eigen::Vector3d& specific_force, const Eigen::Matrix3d& covariance);
   // Magnetic field (any unit, body); `variance` of the heading measurement (rad^2). Corrects
   // heading (and the vertical gyro bias) only. Returns the innovation (rad).
   double update_mag_heading(const Eigen::Vector3d& mag, double variance);

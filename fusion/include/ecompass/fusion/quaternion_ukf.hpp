@@ -23,7 +23,12 @@ class QuaternionUkf : public OrientationFilter {
   explicit QuaternionUkf(Params params = {}) : OrientationFilter(params) {}
 
   void predict(const Eigen::Vector3d& gyro, double dt);
-  void update_accel(const Eigen::Vector3d& specific_force, double variance);
+  void update_accel(const Eigen::Vector3d& specific_force, double variance) {
+    update_accel(specific_force, Eigen::Matrix3d(variance * Eigen::Matrix3d::Identity()));
+  }
+  // The same with the measured direction's covariance (body frame, symmetric positive definite):
+  // a huge variance along a direction means the measurement tells nothing along it.
+  void update_accel(const Eigen::Vector3d& specific_force, const Eigen::Matrix3d& covariance);
   double update_mag_heading(const Eigen::Vector3d& mag, double variance);
   // initialize, predict_without_gyro, update_rest, state access: OrientationFilter.
 
