@@ -178,11 +178,6 @@ void CalibratorCore::poll() {
   if (ready(save_)) finish_save();
 }
 
-void CalibratorCore::replaced_calibrator() {
-  ++generation_;
-  dirty_ = true;
-}
-
 void CalibratorCore::accept_current() {
   active_ = published_from_fit(*calibrator_.current(), ++seq_);
   publish_current();
@@ -198,21 +193,18 @@ void CalibratorCore::on_command(CalibratorCommand command) {
   switch (command) {
     case CalibratorCommand::kReset:
       calibrator_.reset();
-      replaced_calibrator();
       active_.reset();
       notice(false, "command: reset (no calibration)");
       break;
     case CalibratorCommand::kStartNew:
       // The current calibration stays in force until a new one is accepted.
       calibrator_ = OnlineCalibrator(params_.online);
-      replaced_calibrator();
       notice(false, std::string("command: start a new calibration") +
                         (active_ ? " (current one stays until replaced)" : ""));
       break;
     case CalibratorCommand::kReload: {
       std::string message;
       calibrator_ = store_.load(params_.online, message);
-      replaced_calibrator();
       if (!message.empty()) notice(true, message);
       if (calibrator_.current()) {
         active_ = published_from_fit(*calibrator_.current(), ++seq_);
@@ -222,6 +214,7 @@ void CalibratorCore::on_command(CalibratorCommand command) {
       break;
     }
   }
+  ++generation_;  // every command replaced the calibrator: a refit in flight is of the old one
   dirty_ = true;
   save();
 }

@@ -289,7 +289,7 @@ void AttitudeEstimator::update_orientation_tilt(std::int64_t t_ns, const Eigen::
   accel_disturbed_ = false;
   for (int axis = 0; axis < 3; ++axis) {
     const LinearAccelerationGateResult g =
-        accel_gates_[axis].update_angle(std::abs(deviation[axis]), residual, dt_accel);
+        accel_gates_[axis].update(std::abs(deviation[axis]), residual, dt_accel);
     accel_disturbed_ = accel_disturbed_ || g.disturbed;
     any_reject = any_reject || g.reject;
     all_reject = all_reject && g.reject;

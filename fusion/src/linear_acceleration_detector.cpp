@@ -27,20 +27,8 @@ LinearAccelerationGate::LinearAccelerationGate(Params params)
       min_angle_rad_(params.rejection_angle_deg * kDegToRad),
       release_angle_rad_(params.release_angle_deg * kDegToRad) {}
 
-LinearAccelerationGateResult LinearAccelerationGate::update(const Eigen::Vector3d& f,
-                                                            const Eigen::Vector3d& up,
-                                                            double residual, double dt) {
-  LinearAccelerationGateResult r;
-  const double norms = f.norm() * up.norm();
-  if (!(norms > 0.0) || !std::isfinite(norms)) {
-    r.disturbed = r.reject = true;
-    return r;
-  }
-  return update_angle(std::acos(std::clamp(f.dot(up) / norms, -1.0, 1.0)), residual, dt);
-}
-
-LinearAccelerationGateResult LinearAccelerationGate::update_angle(double angle_rad, double residual,
-                                                                  double dt) {
+LinearAccelerationGateResult LinearAccelerationGate::update(double angle_rad, double residual,
+                                                            double dt) {
   LinearAccelerationGateResult r;
   r.angle_rad = angle_rad;
   dt = std::max(0.0, dt);

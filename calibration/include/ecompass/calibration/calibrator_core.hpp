@@ -168,7 +168,6 @@ class CalibratorCore {
   void accept_current();
   void save();
   void finish_save();
-  void replaced_calibrator();
   void notice(bool warning, const std::string& text) const;
   template <typename R>
   std::future<R> run(std::function<R()> task);

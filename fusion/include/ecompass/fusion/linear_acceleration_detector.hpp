@@ -19,11 +19,12 @@
 // that the filter, following it, never sees a large innovation. So the gate compares the fast
 // average with a slower gravity reference in the same frame (held while rejecting) and rejects
 // the tilt update while they differ by more than rejection_angle_deg; the gyroscope carries the
-// tilt meanwhile (0.3 deg/s/sqrt(Hz): 1 deg in 10 s). The EKF/UKF run two gates, one per
-// horizontal body axis (AttitudeEstimator): braking and accelerating tilt the measured
-// direction about the lateral axis only (its body-x component, which carries pitch), cornering
-// about the forward axis only (body y, roll), so each manoeuvre rejects just the information it
-// spoils and the filter keeps correcting the other angle, each with its own budget. Rejection is
+// tilt meanwhile (0.3 deg/s/sqrt(Hz): 1 deg in 10 s). The EKF/UKF run three gates, one per
+// body axis, each on that component of the deviation (AttitudeEstimator): braking and
+// accelerating move the measured direction along the forward axis only (its body-x component,
+// which carries pitch), cornering along the lateral axis only (body y, roll), so each manoeuvre
+// rejects just the information it spoils and the filter keeps correcting the other angle, each
+// gate with its own budget. Rejection is
 // bounded in time (max_rejection_time_s in total, recovered rejection_factor times faster while
 // within the gate): a tilt that stays different for longer is the truth the gyroscope missed, and
 // is then accepted, as VQF does with a disturbed magnetic field.
@@ -88,13 +89,10 @@ class LinearAccelerationGate {
 
   explicit LinearAccelerationGate(Params params = {});
 
-  // `lowpass_force` the fast average and `reference` the gravity reference (any common frame),
-  // `residual` what the average leaves of high-frequency motion (m/s^2), dt (s) since the
-  // previous accelerometer sample.
-  LinearAccelerationGateResult update(const Eigen::Vector3d& lowpass_force,
-                                      const Eigen::Vector3d& reference, double residual, double dt);
-  // The same for a deviation already expressed as an angle (rad, >= 0).
-  LinearAccelerationGateResult update_angle(double angle_rad, double residual, double dt);
+  // `angle_rad` the fast average's deviation from the gravity reference (>= 0; the estimator
+  // passes one body-axis component of it per gate), `residual` what the average leaves of
+  // high-frequency motion (m/s^2), dt (s) since the previous accelerometer sample.
+  LinearAccelerationGateResult update(double angle_rad, double residual, double dt);
 
   const State& state() const { return state_; }
   void set_state(const State& state) { state_ = state; }
