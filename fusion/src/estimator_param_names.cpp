@@ -1,6 +1,7 @@
 #include "ecompass/fusion/estimator_param_names.hpp"
 
 #include <array>
+#include <sstream>
 #include <utility>
 
 namespace ecompass::fusion {
@@ -56,6 +57,13 @@ std::string set_estimator_param(AttitudeEstimatorParams& params, std::string_vie
                                 double value) {
   for (const NamedParam& p : kParams) {
     if (p.name == name) {
+      // Every one is a density, time, angle, threshold or factor: a negative value has no
+      // meaning (a negative density would act as its magnitude, squared into a variance).
+      if (!(value >= 0.0)) {
+        std::ostringstream err;
+        err << "fusion parameter '" << name << "' must be >= 0, not " << value;
+        return err.str();
+      }
       *p.member(params) = value;
       return {};
     }

@@ -250,6 +250,8 @@ TEST_F(FuseCli, BadInputIsAClearError) {
   expect_error(header + "0" + row + "0.01" + row, "accel_lowpass_tau_s", {"--param", "no_such=1"});
   expect_error(header + "0" + row + "0.01" + row, "NAME=NUMBER",
                {"--param", "accel_lowpass_tau_s=fast"});
+  expect_error(header + "0" + row + "0.01" + row, "'mag_alignment_noise_density' must be >= 0",
+               {"--param", "mag_alignment_noise_density=-0.1"});
   std::ofstream(path("ok.csv")) << header << "0" << row << "0.01" << row;
   const Result r = fuse({"--input", path("ok.csv"), "--output", path("o.csv"), "--calibration",
                          path("missing.json")});

@@ -14,7 +14,8 @@ namespace ecompass::fusion {
 
 // Every settable name, in a fixed order.
 std::vector<std::string_view> estimator_param_names();
-// Sets `name` to `value`. Returns an empty string, or the error (unknown name, with the list).
+// Sets `name` to `value`. Returns an empty string, or the error (unknown name, with the list;
+// a negative value: none of them has a meaning below 0).
 std::string set_estimator_param(AttitudeEstimatorParams& params, std::string_view name,
                                 double value);
 
