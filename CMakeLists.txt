@@ -43,6 +43,10 @@ if(ECOMPASS_SANITIZE STREQUAL "ON" OR ECOMPASS_SANITIZE STREQUAL "address")
 elseif(ECOMPASS_SANITIZE STREQUAL "thread")
   add_compile_options(-O1 -g1 -fsanitize=thread -fno-omit-frame-pointer)
   add_link_options(-fsanitize=thread)
+  # pthread_mutex_clocklock through pthread_mutex_timedlock, which TSan sees (why: the file's
+  # comment); in every executable, so that the libraries they load use it too.
+  add_library(ecompass_tsan_clocklock OBJECT tests/support/tsan_clocklock.c)
+  link_libraries(ecompass_tsan_clocklock)
 elseif(ECOMPASS_SANITIZE AND NOT ECOMPASS_SANITIZE STREQUAL "OFF")
   message(FATAL_ERROR "ECOMPASS_SANITIZE: expected OFF, address or thread, got '${ECOMPASS_SANITIZE}'")
 endif()
