@@ -7,12 +7,13 @@
 // The modules: one `modules` child process of this program writes, every 5 ms, each module's
 // magnetometer, accelerometer and gyroscope sample (a still, level module, heading different per
 // module) on the raw topics with the reader's QoS, stamped with the due time as the reader's
-// simulator stamps a frame: what one reader serving N modules on a bus publishes. (The reader
-// itself serves one module per process until the multi-module mapping lands in transport/; N
-// reader processes would measure N participants, not the components.)
-// Loss: samples written minus samples the fusion took in (its status counters gyro_in,
-// accel_in, mag_in after the run) and the calibrator's mag_in. Latency: heading arrival at this
-// process minus its stamp (the newest sample's due time), over every module.
+// simulator stamps a frame: what one reader serving N modules on a bus (a `modules:` mapping)
+// publishes. The bench writes them itself so that the figures are the calibrator's and the
+// fusion's, not a simulated bus's.
+// Loss: samples the modules wrote (counted after every reader of the raw topics matched, so that
+// discovery is not counted as loss) minus samples the fusion took in (its status counters
+// gyro_in, accel_in, mag_in after the run) and the calibrator's mag_in and accel_in. Latency:
+// heading arrival at this process minus its stamp (the newest sample's due time), every module.
 // Where a shortfall comes from: w_failed counts the modules' write() calls Fast DDS refused (a
 // writer's instance or history limit), udp_drop the datagrams the kernel dropped in this network
 // namespace because a socket's receive buffer was full (/proc/net/snmp RcvbufErrors; run it in
@@ -96,7 +97,7 @@ double cpu_seconds(pid_t pid) {
 }
 
 // --- the modules process ---
-int run_modules(int n, double seconds) {
+int run_modules(int n, double seconds, bool restricted) {
   ecompass::dds::Participant p(cfg("bench_modules"));
   auto writer = [&](auto spec) {
     return &p.create_writer(p.topic<typename decltype(spec)::PubSub>(spec.name),
@@ -105,12 +106,22 @@ int run_modules(int n, double seconds) {
   auto* mag_w = writer(ecompass::dds::specs::kRawMag);
   auto* accel_w = writer(ecompass::dds::specs::kRawAccel);
   auto* gyro_w = writer(ecompass::dds::specs::kRawGyro);
-  // Wait for the calibrator and the fusion (VOLATILE readers miss what was written before).
-  eprosima::fastdds::dds::PublicationMatchedStatus st;
-  for (int i = 0; i < 500 && !g_stop; ++i) {
-    mag_w->get_publication_matched_status(st);
-    if (st.current_count >= 1) break;
+  // Wait for every reader of each raw topic (VOLATILE readers miss what was written before, and
+  // a sample written before its reader matched is not a loss): raw mag has the calibrator, raw
+  // accel the calibrator and each fusion, raw gyro each fusion.
+  const int fusions = restricted ? 2 : 1;
+  const auto matched = [](eprosima::fastdds::dds::DataWriter* w) {
+    eprosima::fastdds::dds::PublicationMatchedStatus st;
+    w->get_publication_matched_status(st);
+    return st.current_count;
+  };
+  for (int i = 0; i < 3000 && !g_stop; ++i) {
+    if (matched(mag_w) >= 1 && matched(accel_w) >= 1 + fusions && matched(gyro_w) >= fusions) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  if (matched(mag_w) < 1 || matched(accel_w) < 1 + fusions || matched(gyro_w) < fusions) {
+    std::fprintf(stderr, "modules: the components' readers did not all match within 30 s\n");
+    return 1;
   }
   std::vector<std::string> ids;
   for (int k = 0; k < n; ++k) ids.push_back("m" + std::to_string(k));
@@ -119,7 +130,8 @@ int run_modules(int n, double seconds) {
   const auto start = Clock::now();
   const std::int64_t start_wall = ecompass::dds::wall_clock_ns();
   const auto ticks = static_cast<std::uint64_t>(seconds * kRateHz);
-  std::uint64_t failed = 0;  // write() refused (history or instance limits, blocked too long)
+  std::uint64_t failed = 0;   // write() refused (history or instance limits, blocked too long)
+  std::uint64_t written = 0;  // instants written, per module (each: gyro, accel, mag)
   auto write = [&failed](auto* w, auto& sample) {
     if (!w->write(&sample)) ++failed;  // Fast DDS 2.9: write(void*) returns bool
   };
@@ -143,16 +155,19 @@ int run_modules(int n, double seconds) {
           ecompass::dds::to_idl(Eigen::Vector3d(20 * std::cos(psi), -20 * std::sin(psi), 45)));
       write(mag_w, m);
     }
+    ++written;
   }
   for (auto* w : {mag_w, accel_w, gyro_w})
     w->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(5, 0));
-  std::printf("write_failed %llu\n", static_cast<unsigned long long>(failed));
+  std::printf("write_failed %llu\nwritten %llu\n", static_cast<unsigned long long>(failed),
+              static_cast<unsigned long long>(written));
   return 0;
 }
 
 struct Result {
   int n = 0;
   std::uint64_t written = 0, lost_fusion = 0, lost_calibrator = 0, headings = 0;
+  bool writer_finished = false;  // the modules printed what they wrote (else: nominal count)
   long long write_failed = -1, udp_drops = -1;
   double cpu_modules = NAN, cpu_calibrator = NAN, cpu_fusion = NAN, cpu_restricted = NAN;
   double p50_ms = NAN, p99_ms = NAN;
@@ -203,10 +218,10 @@ Result measure(int n, double seconds, const std::string& ecompass_bin, const std
   std::this_thread::sleep_for(std::chrono::seconds(3));
   const double warmup_s = 2.0;
   const long long drops0 = udp_receive_buffer_drops();
-  auto modules =
-      std::make_unique<ChildProcess>(std::vector<std::string>{self, "modules", std::to_string(n),
-                                                              std::to_string(seconds + warmup_s)},
-                                     dir + "-modules.txt");
+  auto modules = std::make_unique<ChildProcess>(
+      std::vector<std::string>{self, "modules", std::to_string(n),
+                               std::to_string(seconds + warmup_s), restricted ? "restricted" : ""},
+      dir + "-modules.txt");
   std::this_thread::sleep_for(std::chrono::duration<double>(warmup_s));
   {
     std::lock_guard<std::mutex> lock(subs.mutex());
@@ -224,8 +239,18 @@ Result measure(int n, double seconds, const std::string& ecompass_bin, const std
     measuring = false;
   }
   modules->wait_for(std::chrono::seconds(30));
-  if (const auto at = modules->output().find("write_failed "); at != std::string::npos)
-    r.write_failed = std::atoll(modules->output().c_str() + at + 13);
+  const std::string& out = modules->output();
+  if (const auto at = out.find("write_failed "); at != std::string::npos)
+    r.write_failed = std::atoll(out.c_str() + at + 13);
+  // What the modules wrote, per module and topic (0 if they failed: then every sample is lost).
+  if (const auto at = out.find("\nwritten "); at != std::string::npos) {
+    r.written = std::strtoull(out.c_str() + at + 9, nullptr, 10);
+    r.writer_finished = true;
+  } else {
+    // Still writing 30 s after its due end (it fell behind) or failed: count loss against what
+    // it should have written.
+    r.written = static_cast<std::uint64_t>((seconds + warmup_s) * kRateHz);
+  }
   std::remove((dir + "-modules.txt").c_str());
   std::this_thread::sleep_for(std::chrono::milliseconds(2500));  // two more status reports
   binding.unbind();
@@ -238,8 +263,7 @@ Result measure(int n, double seconds, const std::string& ecompass_bin, const std
   r.cpu_calibrator = 100.0 * (c1[1] - c0[1]) / wall;
   r.cpu_fusion = 100.0 * (c1[2] - c0[2]) / wall;
   r.cpu_restricted = 100.0 * (c1[3] - c0[3]) / wall;
-  r.written =
-      static_cast<std::uint64_t>((seconds + warmup_s) * kRateHz) * static_cast<std::uint64_t>(n);
+  r.written *= static_cast<std::uint64_t>(n);
   auto& f = l.counters[COMPONENT_FUSION];
   auto& c = l.counters[COMPONENT_CALIBRATOR];
   const auto lost = [&](std::uint64_t in) { return in >= r.written ? 0 : r.written - in; };
@@ -262,7 +286,8 @@ int main(int argc, char** argv) {
   signal(SIGTERM, on_signal);
   setenv("ECOMPASS_LOOPBACK", "1", 1);
   if (argc >= 4 && std::string(argv[1]) == "modules")
-    return run_modules(std::atoi(argv[2]), std::atof(argv[3]));
+    return run_modules(std::atoi(argv[2]), std::atof(argv[3]),
+                       argc >= 5 && std::string(argv[4]) == "restricted");
   const double seconds = argc > 1 ? std::atof(argv[1]) : 20.0;
   const std::string ecompass_bin = std::string(ECOMPASS_BIN_DIR) + "/ecompass";
   if (!std::getenv("ECOMPASS_DOMAIN")) setenv("ECOMPASS_DOMAIN", "43", 1);
@@ -287,6 +312,11 @@ int main(int argc, char** argv) {
                 r.cpu_calibrator, r.cpu_fusion, load[0]);
     if (restricted) std::printf("  %8.1f", r.cpu_restricted);
     std::printf("\n");
+    if (!r.writer_finished)
+      std::printf(
+          "     N=%d: the modules' writer had not finished 30 s after its due end (it fell "
+          "behind): samples and loss are against the nominal count\n",
+          r.n);
     std::fflush(stdout);
   }
   return 0;
