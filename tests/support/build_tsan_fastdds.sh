@@ -21,7 +21,7 @@ prefix=${1:?usage: build_tsan_fastdds.sh PREFIX}
 rm -rf "$prefix"
 
 archive=http://deb.debian.org/debian/pool/main/f
-# name, version, file, sha256 (Checksums-Sha256 of fastdds_2.9.1+ds-1+deb12u2.dsc, fastcdr_1.0.26-1.dsc)
+# package, file, SHA-256 (Checksums-Sha256 of fastdds_2.9.1+ds-1+deb12u2.dsc, fastcdr_1.0.26-1.dsc)
 sources=(
   "fastcdr fastcdr_1.0.26.orig.tar.gz f1131d5a153f93d58b2e8eb77d86cfb99a544b65df3b961f41055aa7f61ed1ed"
   "fastcdr fastcdr_1.0.26-1.debian.tar.xz 972131203b74233073efa7901ec66807b7c37173d71d31fd235dab6acbd9e2d6"
@@ -39,21 +39,27 @@ for entry in "${sources[@]}"; do
   }
 done
 
-# Unpack a package and apply Debian's patch series, as dpkg-source would.
+# Unpacks a package and applies Debian's patch series, as dpkg-source would; sets unpacked_dir.
+# (Not run in $(...): errexit does not hold there, and a patch that fails must stop the build.)
 unpack() {
-  local pkg=$1 orig=$2 debian=$3 dir
+  local pkg=$1 orig=$2 debian=$3 dir p series=()
   mkdir -p "$work/$pkg" && tar xf "$work/dl/$orig" -C "$work/$pkg"
   dir=$(find "$work/$pkg" -mindepth 1 -maxdepth 1 -type d | head -1)
   tar xf "$work/dl/$debian" -C "$dir"
-  if [ -f "$dir/debian/patches/series" ]; then
-    grep -v '^\s*#' "$dir/debian/patches/series" | while read -r p; do
-      [ -n "$p" ] && patch -d "$dir" -p1 -s <"$dir/debian/patches/$p"
-    done
-  fi
-  echo "$dir"
+  [ -f "$dir/debian/patches/series" ] && mapfile -t series < <(grep -v '^\s*#' "$dir/debian/patches/series")
+  for p in "${series[@]}"; do
+    [ -n "$p" ] || continue
+    patch -d "$dir" -p1 -s <"$dir/debian/patches/$p" || {
+      echo "build_tsan_fastdds: Debian's patch $p does not apply to $pkg" >&2
+      exit 1
+    }
+  done
+  unpacked_dir=$dir
 }
-cdr_dir=$(unpack fastcdr fastcdr_1.0.26.orig.tar.gz fastcdr_1.0.26-1.debian.tar.xz)
-dds_dir=$(unpack fastdds fastdds_2.9.1+ds.orig.tar.xz fastdds_2.9.1+ds-1+deb12u2.debian.tar.xz)
+unpack fastcdr fastcdr_1.0.26.orig.tar.gz fastcdr_1.0.26-1.debian.tar.xz
+cdr_dir=$unpacked_dir
+unpack fastdds fastdds_2.9.1+ds.orig.tar.xz fastdds_2.9.1+ds-1+deb12u2.debian.tar.xz
+dds_dir=$unpacked_dir
 
 launcher=()
 command -v ccache >/dev/null && launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache -DCMAKE_C_COMPILER_LAUNCHER=ccache)
