@@ -115,11 +115,12 @@ int run_modules(int n, double seconds, bool restricted) {
     w->get_publication_matched_status(st);
     return st.current_count;
   };
-  for (int i = 0; i < 3000 && !g_stop; ++i) {
-    if (matched(mag_w) >= 1 && matched(accel_w) >= 1 + fusions && matched(gyro_w) >= fusions) break;
+  const auto all_matched = [&] {
+    return matched(mag_w) >= 1 && matched(accel_w) >= 1 + fusions && matched(gyro_w) >= fusions;
+  };
+  for (int i = 0; i < 3000 && !g_stop && !all_matched(); ++i)
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  if (matched(mag_w) < 1 || matched(accel_w) < 1 + fusions || matched(gyro_w) < fusions) {
+  if (!all_matched()) {
     std::fprintf(stderr, "modules: the components' readers did not all match within 30 s\n");
     return 1;
   }
@@ -242,13 +243,13 @@ Result measure(int n, double seconds, const std::string& ecompass_bin, const std
   const std::string& out = modules->output();
   if (const auto at = out.find("write_failed "); at != std::string::npos)
     r.write_failed = std::atoll(out.c_str() + at + 13);
-  // What the modules wrote, per module and topic (0 if they failed: then every sample is lost).
+  // What the modules wrote, per module and topic.
   if (const auto at = out.find("\nwritten "); at != std::string::npos) {
     r.written = std::strtoull(out.c_str() + at + 9, nullptr, 10);
     r.writer_finished = true;
   } else {
-    // Still writing 30 s after its due end (it fell behind) or failed: count loss against what
-    // it should have written.
+    // Still writing 30 s after its due end (it fell behind), or it failed (its readers did not
+    // match): count loss against what it should have written.
     r.written = static_cast<std::uint64_t>((seconds + warmup_s) * kRateHz);
   }
   std::remove((dir + "-modules.txt").c_str());
@@ -314,8 +315,8 @@ int main(int argc, char** argv) {
     std::printf("\n");
     if (!r.writer_finished)
       std::printf(
-          "     N=%d: the modules' writer had not finished 30 s after its due end (it fell "
-          "behind): samples and loss are against the nominal count\n",
+          "     N=%d: the modules' writer did not report what it wrote (still writing 30 s "
+          "after its due end, or it failed): samples and loss are against the nominal count\n",
           r.n);
     std::fflush(stdout);
   }
