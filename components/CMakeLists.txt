@@ -4,6 +4,7 @@ configure_file(version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/include/ecompass/versi
 # Shared DDS set-up: participant, profiles, topic names, type registration.
 add_library(ecompass_dds STATIC
   src/dds/exit_watchdog.cpp
+  src/dds/fastdds_log.cpp
   src/dds/participant.cpp
   src/dds/sensor_filter.cpp
   src/component/common_options.cpp

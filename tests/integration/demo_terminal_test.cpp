@@ -47,9 +47,14 @@ std::string on_path(const std::string& name) {
 class DemoTerminal : public ecompass::test::ProcessTest {
  protected:
   const std::string tmux_ = on_path("tmux");
-  // tmux on its own socket in the work dir, so the test neither sees nor disturbs a user's.
+  // tmux on a socket of its own in the work dir, so the test neither sees nor disturbs a user's;
+  // a new one for each terminal size. Killing a server's last session makes it exit, and on a
+  // loaded machine the next new-session on the same socket could reach the exiting server and
+  // fail (seen once in five suite runs beside two CPU burners: exit 1, then "no server
+  // running").
+  std::vector<std::string> sockets_{path("tmux.sock")};
   std::vector<std::string> tmux(std::initializer_list<std::string> args) const {
-    std::vector<std::string> v{tmux_, "-S", path("tmux.sock")};
+    std::vector<std::string> v{tmux_, "-S", sockets_.back()};
     v.insert(v.end(), args);
     return v;
   }
@@ -63,13 +68,15 @@ class DemoTerminal : public ecompass::test::ProcessTest {
     return ecompass::test::read_text(path("capture.txt"));
   }
   void TearDown() override {
-    if (!tmux_.empty()) run(tmux({"kill-server"}));
+    if (tmux_.empty()) return;
+    for (const auto& socket : sockets_) run({tmux_, "-S", socket, "kill-server"});
   }
 
   // Runs the demo in a detached tmux window of `columns` x 40. `live` is the first screen that
   // shows a calibrated, true heading with the fusion healthy; the result is the pane's whole
   // history a few redraws later.
   std::string demo_in_terminal(int columns, std::string& live) {
+    sockets_.push_back(path("tmux-" + std::to_string(columns) + ".sock"));
     const std::string demo =
         ecompass::test::bin("ecompass") + " demo --duration 40 --log-level warn";
     EXPECT_EQ(run(tmux({"new-session", "-d", "-s", "demo", "-x", std::to_string(columns), "-y",

@@ -217,14 +217,27 @@ TEST_F(Pipeline, CalibrationCommandsReachTheRunningCalibrator) {
       << calibrator.output();
   EXPECT_TRUE(eventually([&] { return count("calibration #") > before; }, 40s))
       << calibrator.output();
-  std::this_thread::sleep_for(1s);
+  // The calibration_seq column, run-length compressed: nonzero, then 0 after the reset, then
+  // the new fit's (higher).
+  auto seq_runs = [&] {
+    std::vector<unsigned long> seqs;
+    for (const auto& r : csv_rows(calibrated.output(), "sensor_id")) {
+      const unsigned long v = std::stoul(r.at("calibration_seq"));
+      if (seqs.empty() || seqs.back() != v) seqs.push_back(v);
+    }
+    return seqs;
+  };
+  // The echo prints what reached it, later than the calibrator logs the fit by however slow the
+  // hop is (seconds under a sanitizer): wait for the new fit's samples rather than a fixed time.
+  eventually(
+      [&] {
+        const auto seqs = seq_runs();
+        const auto zero = std::find(seqs.begin(), seqs.end(), 0ul);
+        return zero != seqs.end() && zero + 1 != seqs.end();
+      },
+      20s);
   calibrated.stop();
-  // The calibration_seq column: nonzero, then 0 after the reset, then the new fit's (higher).
-  std::vector<unsigned long> seqs;
-  for (const auto& r : csv_rows(calibrated.output(), "sensor_id")) {
-    const unsigned long v = std::stoul(r.at("calibration_seq"));
-    if (seqs.empty() || seqs.back() != v) seqs.push_back(v);
-  }
+  const std::vector<unsigned long> seqs = seq_runs();
   // (The calibrator may accept further fits before the reset: 1, 2, ..., 0, 3.)
   ASSERT_FALSE(seqs.empty()) << calibrated.output();
   EXPECT_GT(seqs.front(), 0u) << "the echo started after the first calibration";
@@ -389,9 +402,10 @@ TEST_F(Pipeline, AStandbyFusionTakesOverWhenTheOwnerDies) {
                        path("primary.txt"));
   ChildProcess standby(cmd({"fusion", "--id", "fusion-standby", "--strength", "100"}),
                        path("standby.txt"));
-  ChildProcess echo(cmd({"echo", "heading", "--csv", "--duration", "40"}), path("echo.txt"));
+  // Durations far past what the test needs: it ends them itself.
+  ChildProcess echo(cmd({"echo", "heading", "--csv", "--duration", "120"}), path("echo.txt"));
   std::this_thread::sleep_for(2s);
-  ChildProcess reader(cmd({"reader", "--sim", "static", "--sim-duration", "30"}),
+  ChildProcess reader(cmd({"reader", "--sim", "static", "--sim-duration", "100"}),
                       path("reader.txt"));
   auto producers_since = [&](std::size_t from) {
     std::map<std::string, int> n;
@@ -399,21 +413,36 @@ TEST_F(Pipeline, AStandbyFusionTakesOverWhenTheOwnerDies) {
     for (std::size_t i = from; i < rows.size(); ++i) ++n[rows[i].at("producer")];
     return n;
   };
-  ASSERT_TRUE(eventually([&] { return csv_rows(echo.output(), "sensor_id").size() > 300; }, 20s));
+  // The two fusions start together, but either may publish its first heading seconds after the
+  // other (a cold, instrumented process under a sanitizer: in one TSan run the primary had none
+  // of the subscriber's rows 100-305): ownership is judged from the subscriber's first row of the
+  // primary on, over the next 200 rows.
+  std::size_t from = 0;
+  ASSERT_TRUE(eventually(
+      [&] {
+        const auto rows = csv_rows(echo.output(), "sensor_id");
+        const auto first = std::find_if(rows.begin(), rows.end(), [](const auto& r) {
+          return r.at("producer") == "fusion-primary";
+        });
+        from = static_cast<std::size_t>(first - rows.begin());
+        return first != rows.end() && rows.size() >= from + 200;
+      },
+      30s))
+      << echo.output().substr(0, 500) << primary.output();
   // EXCLUSIVE ownership: the strongest live writer's samples reach the subscriber. Not only its:
   // the heading's 0.5 s deadline hands the instance to the standby whenever the primary misses
   // it, which a loaded machine makes happen (a run under ASan beside a compiler: 119 of ~200 rows
   // from the primary), and the primary takes it back with its next sample. So the primary has
   // most of the rows, not all, and a heading's stamp reaches the subscriber once, from one of the
   // two (shared ownership would deliver every stamp twice; a handover can repeat one).
-  auto before = producers_since(100);
+  auto before = producers_since(from);
   const int rows_before = before["fusion-primary"] + before["fusion-standby"];
   EXPECT_GT(rows_before, 150);
   EXPECT_GT(before["fusion-primary"], rows_before / 2)
       << "standby " << before["fusion-standby"] << " of " << rows_before << " rows";
   std::map<std::string, int> per_stamp;
   const auto rows = csv_rows(echo.output(), "sensor_id");
-  for (std::size_t i = 100; i < rows.size(); ++i) ++per_stamp[rows[i].at("stamp_s")];
+  for (std::size_t i = from; i < rows.size(); ++i) ++per_stamp[rows[i].at("stamp_s")];
   int repeated = 0;
   for (const auto& [stamp, n] : per_stamp) repeated += n - 1;
   EXPECT_LT(repeated, rows_before / 10) << "stamps delivered more than once";

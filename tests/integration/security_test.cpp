@@ -239,8 +239,11 @@ TEST_F(Security, TheWholePipelineRunsSecuredWithEachComponentsOwnIdentity) {
   // as its own identity, and reads heading, calibration and status as tools.
   const std::string sec = path("sec");
   ASSERT_EQ(make_security(sec), 0) << ecompass::test::read_text(sec + ".log");
-  ChildProcess demo(cmd({"demo", "--duration", "20", "--security", sec}), path("demo.txt"));
-  ASSERT_EQ(demo.wait_for(60s).value_or(-1), 0) << demo.output();
+  // Longer under a sanitizer, where every identity's handshakes take several times longer.
+  const int scale = ecompass::test::time_scale();
+  ChildProcess demo(cmd({"demo", "--duration", std::to_string(20 * scale), "--security", sec}),
+                    path("demo.txt"));
+  ASSERT_EQ(demo.wait_for(60s * scale).value_or(-1), 0) << demo.output();
   const std::string out = demo.output();
   const auto at = out.find("heading RMS error against the truth after calibration");
   ASSERT_NE(at, std::string::npos) << "no calibrated heading reached the demo:\n" << out;

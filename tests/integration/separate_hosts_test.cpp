@@ -116,6 +116,7 @@ class SeparateHosts : public ecompass::test::ProcessTest {
   // here: a component restarted on the same host while it was down was never matched after it
   // came back.)
   void start_server(int generation) {
+    end_server();
     server_ = std::make_unique<ChildProcess>(
         lan_->on(kServerHost,
                  {"/bin/sh", "-c",
@@ -123,6 +124,17 @@ class SeparateHosts : public ecompass::test::ProcessTest {
                       lan_->address(kServerHost) + " -p " + std::to_string(kServerPort) + " -b"}),
         path("server" + std::to_string(generation) + ".txt"));
   }
+
+  // Ends the server's processes. ChildProcess's destructor kills only the wrapper, and its
+  // fast-discovery-server child then ran on (15 left behind by five suite runs here): the server
+  // first.
+  void end_server() {
+    if (!server_) return;
+    const pid_t server = first_child(server_->pid());
+    if (server > 0) ::kill(server, SIGKILL);
+    server_.reset();
+  }
+  void TearDown() override { end_server(); }
 
   // Kills the Discovery Server as a crash would (SIGKILL to fast-discovery-server itself).
   void kill_server() {

@@ -44,9 +44,13 @@ CommandRun run_ecompass(const std::vector<std::string>& args, const std::string&
   return r;
 }
 
+int time_scale() {
+  return ECOMPASS_TEST_TIME_SCALE;
+}
+
 bool eventually(const std::function<bool()>& ok, std::chrono::milliseconds timeout,
                 std::chrono::milliseconds poll) {
-  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  const auto deadline = std::chrono::steady_clock::now() + timeout * time_scale();
   while (std::chrono::steady_clock::now() < deadline) {
     if (ok()) return true;
     std::this_thread::sleep_for(poll);

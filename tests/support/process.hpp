@@ -30,7 +30,13 @@ bool have_program(const std::string& name);
 // How often `needle` occurs in `text` (overlapping occurrences counted).
 std::size_t count_occurrences(const std::string& text, const std::string& needle);
 
-// Polls `ok` every `poll` until it holds or `timeout` has passed; its last answer.
+// How many times longer than a plain build's the waits of the multi-process tests are. A wait is
+// a bound on how long a healthy run takes, and a sanitizer build runs every process several times
+// slower: 1, 3 under ASan + UBSan, 5 under TSan (ECOMPASS_TEST_TIME_SCALE, set by CMake from
+// ECOMPASS_SANITIZE). eventually() applies it; a test applies it to a run length it gives a child.
+int time_scale();
+
+// Polls `ok` every `poll` until it holds or `timeout` x time_scale() has passed; its last answer.
 bool eventually(const std::function<bool()>& ok, std::chrono::milliseconds timeout,
                 std::chrono::milliseconds poll = std::chrono::milliseconds(20));
 

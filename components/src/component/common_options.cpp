@@ -12,6 +12,7 @@
 #include "ecompass/component/option_checks.hpp"
 #include "ecompass/component/shutdown.hpp"
 #include "ecompass/component/yaml_config.hpp"
+#include "ecompass/dds/fastdds_log.hpp"
 
 namespace ecompass::component {
 
@@ -51,6 +52,7 @@ void add_common_options(CLI::App& app, CommonOptions& o, bool with_sensor) {
 void finalize(CommonOptions& o, const std::string& kind, const std::string& identity) {
   spdlog::set_level(spdlog::level::from_str(o.log_level));
   spdlog::set_pattern("[%H:%M:%S.%e] [" + kind + "] [%^%l%$] %v");
+  dds::route_fastdds_log_to_spdlog(spdlog::get_level());
   if (!o.security_identity.empty()) {
     // A directory name inside --security, as make_security.sh makes them.
     const bool plain = std::all_of(
