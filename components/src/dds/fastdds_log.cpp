@@ -12,13 +12,17 @@ using eprosima::fastdds::dds::Log;
 
 class SpdlogConsumer : public eprosima::fastdds::dds::LogConsumer {
  public:
-  // Runs in Fast DDS's logging thread; spdlog's default logger is thread-safe.
+  // Runs in Fast DDS's logging thread (the logger is thread-safe). The logger is held, not looked
+  // up: Fast DDS's thread can consume a last entry during static destruction at exit, after
+  // spdlog's registry is gone.
   void Consume(const Log::Entry& entry) override {
     const char* category = entry.context.category != nullptr ? entry.context.category : "?";
-    spdlog::log(level_of(entry.kind), "Fast DDS {}: {}", category, entry.message);
+    logger_->log(level_of(entry.kind), "Fast DDS {}: {}", category, entry.message);
   }
 
  private:
+  std::shared_ptr<spdlog::logger> logger_ = spdlog::default_logger();
+
   static spdlog::level::level_enum level_of(Log::Kind kind) {
     switch (kind) {
       case Log::Kind::Error:

@@ -12,10 +12,11 @@
 
 namespace ecompass::dds {
 
-// Replaces Fast DDS's log consumers by one that writes each entry to spdlog's default logger
-// (Fast DDS Error -> error, Warning -> warn, Info -> info, "Fast DDS CATEGORY: message"). Fast
-// DDS's verbosity: everything it logs at debug or trace, otherwise its default, errors only (its
-// warnings are mostly about defaults taken). Call after the spdlog logger is configured.
+// Replaces Fast DDS's log consumers by one that writes each entry to the spdlog default logger
+// of the time of the call (Fast DDS Error -> error, Warning -> warn, Info -> info, "Fast DDS
+// CATEGORY: message"). Fast DDS's verbosity: everything it logs at debug or trace, otherwise its
+// default, errors only (its warnings are mostly about defaults taken). Call after the spdlog
+// logger is configured.
 void route_fastdds_log_to_spdlog(spdlog::level::level_enum level);
 
 }  // namespace ecompass::dds
