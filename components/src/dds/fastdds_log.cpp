@@ -13,8 +13,8 @@ using eprosima::fastdds::dds::Log;
 class SpdlogConsumer : public eprosima::fastdds::dds::LogConsumer {
  public:
   // Runs in Fast DDS's logging thread (the logger is thread-safe). The logger is held, not looked
-  // up: Fast DDS's thread can consume a last entry during static destruction at exit, after
-  // spdlog's registry is gone.
+  // up: that thread is joined only when Fast DDS's log resources (a function-local static) are
+  // destroyed at exit, so it can still be consuming an entry after spdlog's registry is gone.
   void Consume(const Log::Entry& entry) override {
     const char* category = entry.context.category != nullptr ? entry.context.category : "?";
     logger_->log(level_of(entry.kind), "Fast DDS {}: {}", category, entry.message);
