@@ -51,8 +51,8 @@ class DemoTerminal : public ecompass::test::ProcessTest {
   // a new one for each terminal size. Killing a server's last session makes it exit, and on a
   // loaded machine the next new-session on the same socket could reach the exiting server and
   // fail (seen once in five suite runs beside two CPU burners: exit 1, then "no server
-  // running").
-  std::vector<std::string> sockets_{path("tmux.sock")};
+  // running"). demo_in_terminal() adds the socket of its size; tmux() talks to the newest.
+  std::vector<std::string> sockets_;
   std::vector<std::string> tmux(std::initializer_list<std::string> args) const {
     std::vector<std::string> v{tmux_, "-S", sockets_.back()};
     v.insert(v.end(), args);
