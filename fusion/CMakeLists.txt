@@ -10,6 +10,7 @@ add_library(ecompass_fusion STATIC
   src/inertial_accel_lowpass.cpp
   src/linear_acceleration_detector.cpp
   src/magnetic_disturbance_detector.cpp
+  src/magnetic_heading_gate.cpp
   src/orientation_filter.cpp
   src/quaternion_ekf.cpp
   src/quaternion_ukf.cpp

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "ecompass/fusion/lowpass.hpp"
 #include "ecompass/fusion/rotation.hpp"
 #include "ecompass/fusion/world_magnetic_model.hpp"
 
@@ -39,6 +40,7 @@ AttitudeEstimator::AttitudeEstimator(AttitudeEstimatorParams params)
       kf_(params.kf),
       kf_history_(params.kf),
       mag_detector_(params.mag_disturbance),
+      mag_heading_gate_(params.mag_heading_gate),
       accel_lowpass_(params.accel_lowpass),
       accel_gates_{LinearAccelerationGate(params.linear_acceleration),
                    LinearAccelerationGate(params.linear_acceleration),
@@ -323,14 +325,15 @@ void AttitudeEstimator::update_mag(std::int64_t t_ns, const Eigen::Vector3d& m_s
     mag_update_ns_ = t_ns;
     if (!initialized_) return;
   }
-  double gyro_norm = std::numeric_limits<double>::quiet_NaN();
-  if (uses_quaternion_filter() && gyro_fresh(t_ns)) {
-    const Eigen::Vector3d& b =
-        params_.filter == FilterKind::kEkf ? ekf_.state().gyro_bias : ukf_.state().gyro_bias;
-    gyro_norm = (gyro_ - b).norm();
-  }
-  const MagneticDisturbanceResult md = mag_detector_.update(m, down_in_body(), dt_mag, gyro_norm);
+  Eigen::Vector3d rate = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  if (uses_quaternion_filter() && gyro_fresh(t_ns)) rate = gyro_ - orientation_state().gyro_bias;
+  const MagneticDisturbanceResult md = mag_detector_.update(m, down_in_body(), dt_mag, rate.norm());
   mag_disturbed_ = md.disturbed;
+  if (uses_quaternion_filter() && md.reject) mag_heading_gate_.hold(rate, dt_mag);
+  if (uses_quaternion_filter() && !md.reject && mag_heading_rejected(m, dt_mag, rate)) {
+    mag_disturbed_ = true;
+    return;
+  }
   // Without a gyroscope the magnetometer is the only heading source: a rejected update leaves the
   // KF's heading at its constant-rate extrapolation, right at rest but wrong within a fraction of a
   // second while the sensor turns. So the KF rejects a disturbed field only while it is not
@@ -369,6 +372,28 @@ void AttitudeEstimator::update_mag(std::int64_t t_ns, const Eigen::Vector3d& m_s
       break;
     }
   }
+}
+
+bool AttitudeEstimator::mag_heading_rejected(const Eigen::Vector3d& m, double dt_mag,
+                                             const Eigen::Vector3d& rate) {
+  const Eigen::Vector3d m_world = magnetic_orientation() * m;
+  const double horizontal = std::hypot(m_world.x(), m_world.y());
+  // Near a magnetic pole (or with a field pointing down the body's vertical) there is no heading
+  // to compare.
+  const double innovation = horizontal > 0.05 * m.norm() ? -std::atan2(m_world.y(), m_world.x())
+                                                         : std::numeric_limits<double>::quiet_NaN();
+  // What the heading's uncertainty grew by above its settled value (the gyro's drift over a
+  // rejection, which the field that comes back may rightly correct): the settled value follows
+  // the variance down at once and up only slowly.
+  const double var = std::pow(attitude_sigma(orientation_state()).heading, 2);
+  if (!(var >= heading_var_floor_)) {
+    heading_var_floor_ = var;
+  } else {
+    heading_var_floor_ += lowpass_gain(dt_mag, params_.mag_heading_gate.settled_variance_tau_s) *
+                          (var - heading_var_floor_);
+  }
+  const double sigma = std::sqrt(std::max(0.0, var - heading_var_floor_));
+  return mag_heading_gate_.update(innovation, sigma, rate, dt_mag).reject;
 }
 
 AttitudeEstimate AttitudeEstimator::estimate() const {

@@ -16,7 +16,7 @@ struct NamedParam {
 };
 
 // clang-format off
-const std::array<NamedParam, 25> kParams = {{
+const std::array<NamedParam, 33> kParams = {{
   {"gyro_noise_density", [](AttitudeEstimatorParams& p) { return &p.orientation.gyro_noise_density; }},
   {"gyro_relative_error", [](AttitudeEstimatorParams& p) { return &p.orientation.gyro_relative_error; }},
   {"gyro_bias_random_walk", [](AttitudeEstimatorParams& p) { return &p.orientation.gyro_bias_random_walk; }},
@@ -39,6 +39,14 @@ const std::array<NamedParam, 25> kParams = {{
   {"mag_new_reference_time_s", [](AttitudeEstimatorParams& p) { return &p.mag_disturbance.new_reference_time_s; }},
   {"mag_new_reference_min_gyro_dps", [](AttitudeEstimatorParams& p) { return &p.mag_disturbance.new_reference_min_gyro_dps; }},
   {"mag_reference_tau_s", [](AttitudeEstimatorParams& p) { return &p.mag_disturbance.reference_tau_s; }},
+  {"mag_gate_innovation_tau_s", [](AttitudeEstimatorParams& p) { return &p.mag_heading_gate.innovation_tau_s; }},
+  {"mag_gate_base_deg", [](AttitudeEstimatorParams& p) { return &p.mag_heading_gate.base_deg; }},
+  {"mag_gate_rotation_memory_s", [](AttitudeEstimatorParams& p) { return &p.mag_heading_gate.rotation_memory_s; }},
+  {"mag_gate_rate_tau_s", [](AttitudeEstimatorParams& p) { return &p.mag_heading_gate.rate_tau_s; }},
+  {"mag_gate_settled_variance_tau_s", [](AttitudeEstimatorParams& p) { return &p.mag_heading_gate.settled_variance_tau_s; }},
+  {"mag_gate_drift_per_rad", [](AttitudeEstimatorParams& p) { return &p.mag_heading_gate.drift_per_rad; }},
+  {"mag_gate_sigmas", [](AttitudeEstimatorParams& p) { return &p.mag_heading_gate.sigmas; }},
+  {"mag_gate_max_rejection_time_s", [](AttitudeEstimatorParams& p) { return &p.mag_heading_gate.max_rejection_time_s; }},
   {"kf_tilt_noise_density", [](AttitudeEstimatorParams& p) { return &p.kf.tilt_noise_density; }},
   {"kf_heading_noise_density", [](AttitudeEstimatorParams& p) { return &p.kf.heading_noise_density; }},
   {"kf_angular_acceleration_noise_density", [](AttitudeEstimatorParams& p) { return &p.kf.angular_acceleration_noise_density; }},

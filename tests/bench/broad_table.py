@@ -44,6 +44,7 @@ LOO_GRID = {
     'accel_direction_noise_density': [0.005, 0.01, 0.02],
     'mag_heading_noise_density': [0.15, 0.3, 0.6],
     'accel_lowpass_tau_s': [1.5, 3.0, 6.0],
+    'mag_gate_base_deg': [1.25, 2.5, 5.0],
 }
 
 

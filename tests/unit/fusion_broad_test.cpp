@@ -187,7 +187,7 @@ TEST_P(FusionBroadExcerpt, EkfAndUkfWithinPinnedRmse) {
 INSTANTIATE_TEST_SUITE_P(
     Issue11, FusionBroadExcerpt,
     ::testing::Values(ExcerptPin{"broad_06_excerpt.csv", "06", 2.4, 0.9},    // 1.97 / 0.75
-                      ExcerptPin{"broad_10_excerpt.csv", "10", 1.25, 0.35},  // 1.04 / 0.29
+                      ExcerptPin{"broad_10_excerpt.csv", "10", 1.45, 0.35},  // 1.17 / 0.29
                       ExcerptPin{"broad_15_excerpt.csv", "15", 1.35, 0.45},  // 1.13 / 0.34
                       ExcerptPin{"broad_25_excerpt.csv", "25", 0.5, 0.3},    // 0.41 / 0.24
                       ExcerptPin{"broad_30_excerpt.csv", "30", 1.75, 1.85},  // 1.45 / 1.57

@@ -172,9 +172,11 @@ TEST_P(FusionFilters, MagnetDisturbanceMovesNeitherTiltNorHeadingForTheBoundedTi
 }
 
 TEST_P(FusionFilters, AMisleadingFieldNeverTiltsRollOrPitch) {
-  // Detection off: the magnetometer is used although its field is wrong in direction and dip.
+  // Detection off (norm/dip detector and heading gate): the magnetometer is used although its
+  // field is wrong in direction and dip.
   AttitudeEstimatorParams p = params_for(GetParam());
   p.mag_disturbance.enabled = false;
+  p.mag_heading_gate.enabled = false;
   Sim s(p);
   s.gyro = GetParam() != FilterKind::kKf;
   s.q = quaternion_from_euler(-12 * kDegToRad, 25 * kDegToRad, 40 * kDegToRad);
@@ -194,6 +196,8 @@ TEST_P(FusionFilters, AMisleadingFieldNeverTiltsRollOrPitch) {
 TEST_P(FusionFilters, RejectionIsBoundedInTime) {
   AttitudeEstimatorParams p = params_for(GetParam());
   p.mag_disturbance.max_rejection_time_s = 5.0;
+  // The field also turns in heading, which the heading gate rejects: bounded the same.
+  p.mag_heading_gate.max_rejection_time_s = 5.0;
   p.mag_disturbance.new_reference_time_s = 1000.0;  // isolate the time bound
   p.mag_disturbance.new_reference_first_time_s = 1000.0;
   Sim s(p);
@@ -210,6 +214,38 @@ TEST_P(FusionFilters, RejectionIsBoundedInTime) {
   // so the magnetic heading moves toward 175 deg.
   EXPECT_LT(heading_diff_deg(e.magnetic_heading_deg, 200.0), -8.0);
   EXPECT_GT(heading_diff_deg(e.magnetic_heading_deg, 175.0), -1.0);
+}
+
+TEST_P(FusionFilters, IronThatTurnsTheFieldButKeepsItsStrengthAndDipIsRejected) {
+  // Iron alongside: the field turns 12 deg about the vertical, |B| and dip unchanged, so the
+  // norm/dip detector passes it. EKF/UKF: the heading gate rejects it (the gyro says the sensor
+  // did not turn), flags it, and uses the field again once it is back. The KF has no gyroscope
+  // to tell the two apart: it follows the field.
+  Sim s = make();
+  s.q = quaternion_from_euler(3 * kDegToRad, -4 * kDegToRad, 60 * kDegToRad);
+  s.run(30.0);
+  ASSERT_EQ(s.est.estimate().flags & kFlagMagDisturbed, 0u);
+  s.field_ned = Eigen::AngleAxisd(12 * kDegToRad, Eigen::Vector3d::UnitZ()) * earth_field();
+  double max_error = 0.0;
+  int flagged = 0, samples = 0;
+  s.run(20.0, [&](const AttitudeEstimate& e) {
+    max_error = std::max(max_error, std::abs(heading_diff_deg(e.magnetic_heading_deg, 60.0)));
+    flagged += (e.flags & kFlagMagDisturbed) != 0;
+    ++samples;
+  });
+  if (GetParam() == FilterKind::kKf) {
+    EXPECT_GT(max_error, 6.0);  // followed toward 48 deg
+    return;
+  }
+  // Without the gate the EKF moves ~1.5 deg in 20 s toward the iron's heading; with it, the
+  // low-passed innovation passes the 2.5 deg allowance within ~0.4 s.
+  EXPECT_LT(max_error, 0.5);
+  EXPECT_GT(flagged, samples * 9 / 10);
+  s.field_ned = earth_field();
+  s.run(5.0);
+  const AttitudeEstimate back = s.est.estimate();
+  EXPECT_EQ(back.flags & kFlagMagDisturbed, 0u);
+  EXPECT_NEAR(heading_diff_deg(back.magnetic_heading_deg, 60.0), 0.0, 0.5);
 }
 
 TEST_P(FusionFilters, ATurnThroughAStrongerFieldIsFollowed) {

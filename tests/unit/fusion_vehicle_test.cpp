@@ -5,9 +5,10 @@
 // (what an accepted calibration does) and the field strength and dip as reference (calibration
 // and World Magnetic Model). Scored against the truth's magnetic heading at every magnetometer
 // sample after the first 10 s (start-up: initial alignment and the first rest). Fixed seeds.
-// Pinned: what the defaults achieve (measured: heading RMSE 2.1-3.3 deg per seed, mean 2.65;
-// worst |error| 6.7 deg; roll/pitch RMS 1.2-1.7 deg), NOT issue 11's target (RMSE <= 1 deg,
-// worst <= 4 deg), which is not met; see fusion/README.md for why (iron that passes the norm/dip
+// Pinned: issue 11's target, met since the heading gate (magnetic_heading_gate.hpp) rejects iron
+// that turns the field without changing its strength or dip: heading RMSE mean over the ten seeds
+// <= 1 deg (measured 0.97), worst |error| <= 4 deg (measured 2.8); per seed RMSE 0.4-1.4 deg;
+// roll/pitch RMS 1.1-1.7 deg. Before the gate: mean 2.65, worst 6.7 (iron passed the norm/dip
 // test; with the iron taken out of the magnetometer the same drive gives 0.78 / 2.5 deg).
 #include <gtest/gtest.h>
 
@@ -119,8 +120,12 @@ TEST(FusionVehicle, HeadingOverTenSeedsWithinPinnedFigures) {
           100 * s.accel_flagged, 100 * s.accel_flagged_in_brake,
           100 * s.mag_flagged_in_disturbance);
       ASSERT_GT(s.scored, 10000u);
-      EXPECT_LE(s.heading_rmse_deg, 4.0) << "seed " << seed;
-      EXPECT_LE(s.worst_abs_deg, 8.0) << "seed " << seed;
+      EXPECT_LE(s.heading_rmse_deg, 2.0) << "seed " << seed;
+      EXPECT_LE(s.worst_abs_deg, 4.0) << "seed " << seed;
+      // The flag says what happened: iron passing (disturbance > 3 uT) is flagged MAG_DISTURBED
+      // (measured 76-84 % of those samples; 18 % before the heading gate; the rest is the
+      // onsets below the allowance).
+      EXPECT_GT(s.mag_flagged_in_disturbance, 0.65) << "seed " << seed;
       // Braking spoils pitch, cornering roll: gated per axis, the other keeps being corrected
       // (one gate for both: 2.3-4 deg).
       EXPECT_LE(s.tilt_rmse_deg, 2.0) << "seed " << seed;
@@ -134,5 +139,6 @@ TEST(FusionVehicle, HeadingOverTenSeedsWithinPinnedFigures) {
     std::printf(
         "vehicle %s, 10 seeds: heading RMSE mean %.2f, worst %.2f deg; worst |error| %.2f deg\n",
         std::string(fusion::to_string(kind)).c_str(), mean_rmse, worst_rmse, worst_abs);
+    EXPECT_LE(mean_rmse, 1.0) << fusion::to_string(kind);
   }
 }

@@ -41,6 +41,7 @@
 #include "ecompass/fusion/inertial_accel_lowpass.hpp"
 #include "ecompass/fusion/linear_acceleration_detector.hpp"
 #include "ecompass/fusion/magnetic_disturbance_detector.hpp"
+#include "ecompass/fusion/magnetic_heading_gate.hpp"
 #include "ecompass/fusion/orientation_filter.hpp"
 #include "ecompass/fusion/quaternion_ekf.hpp"
 #include "ecompass/fusion/quaternion_ukf.hpp"
@@ -103,6 +104,7 @@ struct AttitudeEstimatorParams {
   HeadingKalmanFilterParams kf;         // KF
   TiltCompensatorParams tilt;           // gimbal threshold
   MagneticDisturbanceParams mag_disturbance;
+  MagneticHeadingGateParams mag_heading_gate;  // EKF and UKF
   LinearAccelerationParams linear_acceleration;
   InertialAccelLowpassParams accel_lowpass;  // EKF and UKF: tilt measurement
   RestDetectorParams rest;
@@ -210,6 +212,8 @@ class AttitudeEstimator {
   // EKF/UKF tilt update from the quasi-inertially low-passed specific force, gated.
   void update_orientation_tilt(std::int64_t t_ns, const Eigen::Vector3d& f, double dt_accel);
   Eigen::Vector3d down_in_body() const;
+  // EKF/UKF: whether MagneticHeadingGate rejects the field `m` (body) as changed direction.
+  bool mag_heading_rejected(const Eigen::Vector3d& m, double dt_mag, const Eigen::Vector3d& rate);
   double interval(std::int64_t& last_ns, std::int64_t t_ns) const;
   // Fills the attitude of `e` (magnetic angles in rad, their 1-sigma), the true-north fields when
   // the declination is known, and HEADING_FLAG_GIMBAL.
@@ -225,6 +229,7 @@ class AttitudeEstimator {
   HeadingKalmanFilter kf_;
   HeadingRtsSmoother kf_history_;
   MagneticDisturbanceDetector mag_detector_;
+  MagneticHeadingGate mag_heading_gate_;
   InertialAccelLowpass accel_lowpass_;
   // One gate per body axis, on that component of the tilt measurement's deviation.
   std::array<LinearAccelerationGate, 3> accel_gates_;
@@ -246,6 +251,8 @@ class AttitudeEstimator {
   // Time of the previous update of each kind (0: none yet), for variance = density^2 / interval.
   std::int64_t accel_update_ns_ = 0, mag_update_ns_ = 0, rest_update_ns_ = 0;
   bool accel_disturbed_ = false, mag_disturbed_ = false;
+  // EKF/UKF heading variance when settled (MagneticHeadingGate's allowance). rad^2
+  double heading_var_floor_ = std::numeric_limits<double>::infinity();
   bool accel_rejecting_ = false;  // the gate rejected the previous tilt update: hold its reference
   std::uint32_t skipped_mask_ = 0;
   std::uint64_t out_of_order_ = 0, skipped_ = 0;

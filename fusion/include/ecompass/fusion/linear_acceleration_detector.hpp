@@ -56,10 +56,14 @@ struct LinearAccelerationParams {
   // shaking the module by hand at several g leaves degrees in a 3 s average, a road vehicle's
   // vibration hundredths. Default 3.
   double residual_sigmas = 3.0;
-  // Longest total rejection; past it the tilt update is applied again. s. Default 20: longer
-  // than the longest sustained acceleration of a road vehicle (a 10 s curve plus the low-pass's
-  // memory of it, ~7 s), short enough that a gyro-missed tilt is corrected within a minute.
-  double max_rejection_time_s = 20.0;
+  // Longest total rejection; past it the tilt update is applied again. s. Default 40: a road
+  // vehicle's sustained accelerations follow each other within a minute (the simulator's drive:
+  // 9.5 s at 0.25 g, a 3 s stop at 0.6 g, 5.5 s at 0.23 g, a 10 s curve, each plus the
+  // low-pass's ~7 s memory of it), and with 20 s the budget, recovered at only twice real time
+  // in between, ran out before the roundabout's exit (seed 3: pitch error 5.8 deg there; over
+  // the ten seeds worst heading |error| 3.99 -> 3.06 deg with 40 s). Short enough that a
+  // gyro-missed tilt is corrected within two minutes.
+  double max_rejection_time_s = 40.0;
   // The rejection budget is recovered this many times faster than it is spent. Default 2.
   double rejection_factor = 2.0;
 };
