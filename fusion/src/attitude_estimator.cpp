@@ -329,10 +329,13 @@ void AttitudeEstimator::update_mag(std::int64_t t_ns, const Eigen::Vector3d& m_s
   if (uses_quaternion_filter() && gyro_fresh(t_ns)) rate = gyro_ - orientation_state().gyro_bias;
   const MagneticDisturbanceResult md = mag_detector_.update(m, down_in_body(), dt_mag, rate.norm());
   mag_disturbed_ = md.disturbed;
-  if (uses_quaternion_filter() && md.reject) mag_heading_gate_.hold(rate, dt_mag);
-  if (uses_quaternion_filter() && !md.reject && mag_heading_rejected(m, dt_mag, rate)) {
-    mag_disturbed_ = true;
-    return;
+  if (uses_quaternion_filter()) {
+    if (md.reject) {
+      mag_heading_gate_.hold(rate, dt_mag);
+    } else if (mag_heading_rejected(m, dt_mag, rate)) {
+      mag_disturbed_ = true;
+      return;
+    }
   }
   // Without a gyroscope the magnetometer is the only heading source: a rejected update leaves the
   // KF's heading at its constant-rate extrapolation, right at rest but wrong within a fraction of a
@@ -385,7 +388,7 @@ bool AttitudeEstimator::mag_heading_rejected(const Eigen::Vector3d& m, double dt
   // What the heading's uncertainty grew by above its settled value (the gyro's drift over a
   // rejection, which the field that comes back may rightly correct): the settled value follows
   // the variance down at once and up only slowly.
-  const double var = std::pow(attitude_sigma(orientation_state()).heading, 2);
+  const double var = std::max(0.0, orientation_state().covariance(2, 2));
   if (!(var >= heading_var_floor_)) {
     heading_var_floor_ = var;
   } else {
