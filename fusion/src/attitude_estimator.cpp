@@ -385,18 +385,8 @@ bool AttitudeEstimator::mag_heading_rejected(const Eigen::Vector3d& m, double dt
   // to compare.
   const double innovation = horizontal > 0.05 * m.norm() ? -std::atan2(m_world.y(), m_world.x())
                                                          : std::numeric_limits<double>::quiet_NaN();
-  // What the heading's uncertainty grew by above its settled value (the gyro's drift over a
-  // rejection, which the field that comes back may rightly correct): the settled value follows
-  // the variance down at once and up only slowly.
-  const double var = std::max(0.0, orientation_state().covariance(2, 2));
-  if (!(var >= heading_var_floor_)) {
-    heading_var_floor_ = var;
-  } else {
-    heading_var_floor_ += lowpass_gain(dt_mag, params_.mag_heading_gate.settled_variance_tau_s) *
-                          (var - heading_var_floor_);
-  }
-  const double sigma = std::sqrt(std::max(0.0, var - heading_var_floor_));
-  return mag_heading_gate_.update(innovation, sigma, rate, dt_mag).reject;
+  return mag_heading_gate_.update(innovation, orientation_state().covariance(2, 2), rate, dt_mag)
+      .reject;
 }
 
 AttitudeEstimate AttitudeEstimator::estimate() const {

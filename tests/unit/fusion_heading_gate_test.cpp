@@ -16,14 +16,15 @@ namespace {
 constexpr double kDt = 0.01;  // 100 Hz magnetometer
 const Eigen::Vector3d kStill = Eigen::Vector3d::Zero();
 
-// Feeds a constant innovation for `seconds`; returns the last result and counts rejections.
+// Feeds a constant innovation (and the filter's heading variance, rad^2) for `seconds`; returns
+// the last result and counts rejections.
 MagneticHeadingGateResult feed(MagneticHeadingGate& g, double innovation, double seconds,
-                               int* rejected = nullptr, double sigma = 0.0,
+                               int* rejected = nullptr, double variance = 0.0,
                                const Eigen::Vector3d& rate = kStill) {
   MagneticHeadingGateResult r;
   const int n = static_cast<int>(std::lround(seconds / kDt));
   for (int i = 0; i < n; ++i) {
-    r = g.update(innovation, sigma, rate, kDt);
+    r = g.update(innovation, variance, rate, kDt);
     if (rejected && r.reject) ++*rejected;
   }
   return r;
@@ -58,10 +59,42 @@ TEST(MagneticHeadingGate, TheSignOfTheInnovationDoesNotMatterAndItWrapsAcrossPi)
 
 TEST(MagneticHeadingGate, TheFiltersGrownUncertaintyWidensTheAllowance) {
   MagneticHeadingGate g;
-  // 3 sigma of 2 deg grown: 8.5 deg in all; a 6 deg innovation passes.
-  const MagneticHeadingGateResult r = feed(g, 6.0 * kDegToRad, 10.0, nullptr, 2.0 * kDegToRad);
+  const double settled = std::pow(1.0 * kDegToRad, 2);
+  feed(g, 0.0, 1.0, nullptr, settled);
+  // The variance grows by (2 deg)^2 above its settled (1 deg)^2 in one step: 3 x 2 deg more,
+  // 8.5 deg in all; a 6 deg innovation passes.
+  const double grown = settled + std::pow(2.0 * kDegToRad, 2);
+  MagneticHeadingGateResult r = g.update(6.0 * kDegToRad, grown, kStill, kDt);
   EXPECT_FALSE(r.reject);
-  EXPECT_NEAR(r.allowance_rad, 8.5 * kDegToRad, 1e-9);
+  const double tau = MagneticHeadingGate::Params{}.settled_variance_tau_s;
+  const double creep = (1.0 - std::exp(-kDt / tau)) * (grown - settled);
+  EXPECT_NEAR(r.allowance_rad, 2.5 * kDegToRad + 3.0 * std::sqrt(grown - settled - creep), 1e-12);
+  // A variance that stays up becomes the settled value, slowly (120 s): after 10 s the allowance
+  // has narrowed a little; after 10 min it is back near the base.
+  r = feed(g, 0.0, 10.0, nullptr, grown);
+  EXPECT_LT(r.allowance_rad, 8.4 * kDegToRad);
+  EXPECT_GT(r.allowance_rad, 8.0 * kDegToRad);
+  r = feed(g, 0.0, 600.0, nullptr, grown);
+  EXPECT_LT(r.allowance_rad, 3.0 * kDegToRad);
+  // It follows a smaller variance at once: the allowance is the base, and growing from there
+  // counts from there.
+  r = g.update(0.0, 0.5 * settled, kStill, kDt);
+  EXPECT_NEAR(r.allowance_rad, 2.5 * kDegToRad, 1e-12);
+  r = g.update(0.0, settled, kStill, kDt);
+  EXPECT_NEAR(r.allowance_rad, (2.5 + 3.0 * std::sqrt(0.5)) * kDegToRad, 1e-4 * kDegToRad);
+}
+
+TEST(MagneticHeadingGate, AVarianceSettledFromTheStartAddsNothing) {
+  // A filter that starts uncertain is not a grown uncertainty: the first variance is the settled
+  // one, so the allowance is the base and a 6 deg innovation is rejected.
+  MagneticHeadingGate g;
+  const MagneticHeadingGateResult r =
+      feed(g, 6.0 * kDegToRad, 5.0, nullptr, std::pow(2.0 * kDegToRad, 2));
+  EXPECT_TRUE(r.reject);
+  EXPECT_LT(r.allowance_rad, 2.8 * kDegToRad);
+  // reset() forgets the settled value.
+  g.reset();
+  EXPECT_FALSE(g.state().have_settled);
 }
 
 TEST(MagneticHeadingGate, TurningWhileRejectingReopensTheGate) {

@@ -251,8 +251,6 @@ class AttitudeEstimator {
   // Time of the previous update of each kind (0: none yet), for variance = density^2 / interval.
   std::int64_t accel_update_ns_ = 0, mag_update_ns_ = 0, rest_update_ns_ = 0;
   bool accel_disturbed_ = false, mag_disturbed_ = false;
-  // EKF/UKF heading variance when settled (MagneticHeadingGate's allowance). rad^2
-  double heading_var_floor_ = std::numeric_limits<double>::infinity();
   bool accel_rejecting_ = false;  // the gate rejected the previous tilt update: hold its reference
   std::uint32_t skipped_mask_ = 0;
   std::uint64_t out_of_order_ = 0, skipped_ = 0;

@@ -75,14 +75,17 @@ class MagneticHeadingGate {
     Eigen::Vector3d rate = Eigen::Vector3d::Zero();  // low-passed turn rate, rad/s
     double rotation_rejected = 0.0;                  // turned while rejecting (forgetting), rad
     double rejection_time = 0.0;                     // budget spent, s
+    bool have_settled = false;
+    double settled_variance = 0.0;  // the filter's heading variance when settled, rad^2
   };
 
   explicit MagneticHeadingGate(Params params = {});
 
-  // `innovation_rad` the magnetometer's heading minus the filter's (wrapped), `heading_sigma_rad`
-  // the filter's, `rate` the bias-corrected turn rate (rad/s; NaN without a gyroscope: then the
-  // gate does nothing), dt since the previous magnetometer sample.
-  MagneticHeadingGateResult update(double innovation_rad, double heading_sigma_rad,
+  // `innovation_rad` the magnetometer's heading minus the filter's (wrapped; NaN: no heading to
+  // compare), `heading_variance` the filter's (rad^2; what it has grown by above its settled
+  // value widens the allowance), `rate` the bias-corrected turn rate (rad/s; NaN without a
+  // gyroscope: then the gate does nothing), dt since the previous magnetometer sample.
+  MagneticHeadingGateResult update(double innovation_rad, double heading_variance,
                                    const Eigen::Vector3d& rate, double dt);
 
   // The field is rejected by another test (MagneticDisturbanceDetector): the gyro alone carries
@@ -99,6 +102,9 @@ class MagneticHeadingGate {
   Params params_;
   State state_;
   double follow_rate(const Eigen::Vector3d& rate, double dt);  // angle turned over dt
+  // The heading 1-sigma grown above the settled variance, which follows the filter's variance
+  // down at once and up only slowly (settled_variance_tau_s).
+  double grown_sigma(double heading_variance, double dt);
 
   double base_rad_ = 0.0;
 };
