@@ -5,9 +5,12 @@
 // Pipeline: `ecompass reader --sim static` -> calibrator -> fusion -> this subscriber; latency =
 // arrival of ecompass/heading minus its stamp (the stamp of the newest sample used, which the
 // in-process simulator sets to the frame's due time; on a live bus it is the kernel receive
-// timestamp). Relay: a source writes MagSample stamped at write time -> relay -> relay -> this
-// subscriber, same QoS profiles, no computation, source stamps = due times as the simulator's.
-// Both at 100 Hz and 1 kHz per sensor.
+// timestamp). Relay, of the same shape: a source writes MagSample stamped with its due time ->
+// hop (the sample topics' QoS, as the calibrator writes) -> hop (the heading's QoS: deadline,
+// liveliness, durable, exclusive; Fast DDS 2.9 restarts the deadline timer on every write) ->
+// this subscriber (the heading reader's QoS); no computation. "relay hop" is the first hop's
+// CPU, the floor for a component; "heading hop" the second's, the floor for the fusion.
+// The relay alone, then the pipeline alone. Both at 100 Hz and 1 kHz per sensor.
 // DDS stays on 127.0.0.1 (ECOMPASS_LOOPBACK=1 is forced).
 #include <signal.h>
 #include <unistd.h>
@@ -163,10 +166,11 @@ class ForwardListener : public eprosima::fastdds::dds::DataReaderListener {
   eprosima::fastdds::dds::DataWriter& w_;
 };
 
-int run_relay(const std::string& in, const std::string& out) {
+// `writer_profile`: the sample topics' by default; the heading's (deadline, liveliness, durable,
+// exclusive) for the floor of a hop that must offer what ecompass/heading offers.
+int run_relay(const std::string& in, const std::string& out, const std::string& writer_profile) {
   ecompass::dds::Participant p(cfg("bench_relay"));
-  auto& w =
-      p.create_writer(p.topic<MagSamplePubSubType>(out), p.writer_qos("ecompass.sample.writer"));
+  auto& w = p.create_writer(p.topic<MagSamplePubSubType>(out), p.writer_qos(writer_profile));
   ForwardListener listener(w);
   p.create_reader(p.topic<MagSamplePubSubType>(in), p.reader_qos("ecompass.sample.reader"),
                   &listener, eprosima::fastdds::dds::StatusMask::data_available());
@@ -178,51 +182,107 @@ int run_relay(const std::string& in, const std::string& out) {
 struct RateRun {
   Stats relay, pipe;
   double cpu_source = NAN, cpu_relay_hop = NAN;
+  // A hop that writes with the heading's QoS (Fast DDS 2.9 restarts the deadline timer on every
+  // write, waking its event thread): the floor for the fusion, whose output is the heading.
+  double cpu_heading_hop = NAN;
   double cpu[3] = {NAN, NAN, NAN};  // reader, calibrator, fusion
   double rss_mb[3] = {NAN, NAN, NAN};
   double load1 = NAN;  // load average over the last minute, at the end
 };
 const char* const kComponents[3] = {"reader", "calibrator", "fusion"};
 
+// The bare relay, of the pipeline's shape: source -> hop (sample QoS, as the calibrator writes)
+// -> hop (the heading's QoS, as the fusion writes) -> sink (the heading reader's QoS).
+struct RelayChain {
+  std::unique_ptr<ChildProcess> sample_hop, heading_hop, source;
+  RelayChain(const std::string& self, const std::string& rate, double seconds) {
+    heading_hop = spawn({self, "relay", "bench/hop1", "bench/hop2", "ecompass.heading.writer"});
+    sample_hop = spawn({self, "relay", "bench/source", "bench/hop1", "ecompass.sample.writer"});
+    std::this_thread::sleep_for(std::chrono::seconds(2));
+    source = spawn({self, "source", rate, std::to_string(seconds + 4)});
+  }
+  std::vector<pid_t> pids() const { return {source->pid(), sample_hop->pid(), heading_hop->pid()}; }
+  void stop() { source->stop(), sample_hop->stop(), heading_hop->stop(); }
+};
+
+struct Pipeline {
+  std::string state;
+  std::unique_ptr<ChildProcess> reader, calibrator, fusion;
+  Pipeline(const std::string& ecompass_bin, const std::string& rate, double seconds)
+      : state("/tmp/bench_pipeline_" + std::to_string(getpid()) + "-state.json") {
+    calibrator = spawn({ecompass_bin, "calibrator", "--state", state, "--reset"});
+    fusion = spawn({ecompass_bin, "fusion"});
+    reader = spawn({ecompass_bin, "reader", "--sim", "static", "--sim-duration",
+                    std::to_string(seconds + 6), "--mag-rate", rate, "--accel-rate", rate,
+                    "--gyro-rate", rate});
+    std::this_thread::sleep_for(std::chrono::seconds(3));
+  }
+  std::vector<pid_t> pids() const { return {reader->pid(), calibrator->pid(), fusion->pid()}; }
+  void stop() {
+    reader->stop(), fusion->stop(), calibrator->stop();
+    std::remove(state.c_str());
+  }
+};
+
+// % of one core each process used between two snapshots `wall` seconds apart.
+std::vector<double> cpu_percent(const std::vector<pid_t>& pids, const std::vector<ProcSample>& a,
+                                double wall) {
+  std::vector<double> out;
+  for (std::size_t i = 0; i < pids.size(); ++i) {
+    out.push_back(100.0 * (proc(pids[i]).cpu_s - a[i].cpu_s) / wall);
+  }
+  return out;
+}
+std::vector<ProcSample> snapshot(const std::vector<pid_t>& pids) {
+  std::vector<ProcSample> out;
+  for (pid_t p : pids) out.push_back(proc(p));
+  return out;
+}
+
+std::vector<double> collect_relay(double seconds) {
+  return collect<MagSample, MagSamplePubSubType>("bench/hop2", "ecompass.heading.reader", seconds,
+                                                 2);
+}
+std::vector<double> collect_headings(double seconds) {
+  return collect<Heading, HeadingPubSubType>(ecompass::dds::topics::kHeading,
+                                             "ecompass.heading.reader", seconds, 1);
+}
+
+void store(RateRun& run, const std::vector<double>& relay_cpu, const std::vector<double>& pipe_cpu,
+           const Pipeline& pipe) {
+  run.cpu_source = relay_cpu[0], run.cpu_relay_hop = relay_cpu[1];
+  run.cpu_heading_hop = relay_cpu[2];
+  for (int i = 0; i < 3; ++i) run.cpu[i] = pipe_cpu[i];
+  run.rss_mb[0] = proc(pipe.reader->pid()).rss_mb;
+  run.rss_mb[1] = proc(pipe.calibrator->pid()).rss_mb;
+  run.rss_mb[2] = proc(pipe.fusion->pid()).rss_mb;
+}
+
+// Back to back: the relay chain alone, then the pipeline alone.
+void measure(RateRun& run, const std::string& r, double seconds, const std::string& self,
+             const std::string& ecompass_bin) {
+  RelayChain relay(self, r, seconds);
+  auto r0 = snapshot(relay.pids());
+  auto t0 = Clock::now();
+  run.relay = stats(collect_relay(seconds + 2));
+  const auto relay_cpu =
+      cpu_percent(relay.pids(), r0, std::chrono::duration<double>(Clock::now() - t0).count());
+  relay.stop();
+  Pipeline pipe(ecompass_bin, r, seconds);
+  auto c0 = snapshot(pipe.pids());
+  t0 = Clock::now();
+  run.pipe = stats(collect_headings(seconds));
+  store(run, relay_cpu,
+        cpu_percent(pipe.pids(), c0, std::chrono::duration<double>(Clock::now() - t0).count()),
+        pipe);
+  pipe.stop();
+}
+
 RateRun measure_rate(int rate, double seconds, const std::string& self,
                      const std::string& ecompass_bin) {
   RateRun run;
   const std::string r = std::to_string(rate);
-  // Bare relay: source -> relay -> relay -> sink.
-  auto relay2 = spawn({self, "relay", "bench/hop1", "bench/hop2"});
-  auto relay1 = spawn({self, "relay", "bench/source", "bench/hop1"});
-  std::this_thread::sleep_for(std::chrono::seconds(2));
-  auto source = spawn({self, "source", r, std::to_string(seconds + 4)});
-  const ProcSample r0[2] = {proc(source->pid()), proc(relay1->pid())};
-  const auto rt0 = Clock::now();
-  run.relay = stats(collect<MagSample, MagSamplePubSubType>("bench/hop2", "ecompass.sample.reader",
-                                                            seconds + 2, 2));
-  const double rwall = std::chrono::duration<double>(Clock::now() - rt0).count();
-  const ProcSample r1[2] = {proc(source->pid()), proc(relay1->pid())};
-  source->stop(), relay1->stop(), relay2->stop();
-  run.cpu_source = 100.0 * (r1[0].cpu_s - r0[0].cpu_s) / rwall;
-  run.cpu_relay_hop = 100.0 * (r1[1].cpu_s - r0[1].cpu_s) / rwall;
-
-  // Pipeline.
-  const std::string dir = "/tmp/bench_pipeline_" + std::to_string(getpid());
-  auto cal = spawn({ecompass_bin, "calibrator", "--state", dir + "-state.json", "--reset"});
-  auto fus = spawn({ecompass_bin, "fusion"});
-  auto rd =
-      spawn({ecompass_bin, "reader", "--sim", "static", "--sim-duration",
-             std::to_string(seconds + 6), "--mag-rate", r, "--accel-rate", r, "--gyro-rate", r});
-  std::this_thread::sleep_for(std::chrono::seconds(3));
-  const ProcSample c0[3] = {proc(rd->pid()), proc(cal->pid()), proc(fus->pid())};
-  const auto t0 = Clock::now();
-  run.pipe = stats(collect<Heading, HeadingPubSubType>(ecompass::dds::topics::kHeading,
-                                                       "ecompass.heading.reader", seconds, 1));
-  const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
-  const ProcSample c1[3] = {proc(rd->pid()), proc(cal->pid()), proc(fus->pid())};
-  rd->stop(), fus->stop(), cal->stop();
-  std::remove((dir + "-state.json").c_str());
-  for (int i = 0; i < 3; ++i) {
-    run.cpu[i] = 100.0 * (c1[i].cpu_s - c0[i].cpu_s) / wall;
-    run.rss_mb[i] = c1[i].rss_mb;
-  }
+  measure(run, r, seconds, self, ecompass_bin);
   double load[1] = {NAN};
   getloadavg(load, 1);
   run.load1 = load[0];
@@ -238,11 +298,15 @@ void print_run(int rate, const RateRun& run) {
               run.cpu_source, rate);
   std::printf("    %-11s CPU %5.2f %% of one core (takes and writes %d samples/s)\n", "relay hop",
               run.cpu_relay_hop, rate);
+  std::printf("    %-11s CPU %5.2f %% of one core (the second, writing with the heading's QoS)\n",
+              "heading hop", run.cpu_heading_hop);
   std::printf("%-10s %-8s %10.0f %10.0f %8zu   p50 ratio %.2f x relay\n", "pipeline", hz.c_str(),
               run.pipe.p50, run.pipe.p99, run.pipe.n, run.pipe.p50 / run.relay.p50);
   for (int i = 0; i < 3; ++i) {
-    std::printf("    %-11s CPU %5.2f %% of one core (%.2f x relay hop), RSS %6.1f MB\n",
+    std::printf("    %-11s CPU %5.2f %% of one core (%.2f x relay hop), RSS %6.1f MB",
                 kComponents[i], run.cpu[i], run.cpu[i] / run.cpu_relay_hop, run.rss_mb[i]);
+    if (i == 2) std::printf(" (%.2f x heading hop)", run.cpu[i] / run.cpu_heading_hop);
+    std::printf("\n");
   }
   std::fflush(stdout);
 }
@@ -273,7 +337,10 @@ void print_summary(int rate, const std::vector<RateRun>& runs) {
                 med([i](const RateRun& r) { return r.cpu[i]; }),
                 med([i](const RateRun& r) { return r.cpu[i] / r.cpu_relay_hop; }));
   }
-  std::printf(" (target <= 1.5 x); load average %.1f-%.1f\n",
+  std::printf(" (target <= 1.5 x); fusion over the heading-QoS hop (CPU %.2f %%) %.2f x",
+              med([](const RateRun& r) { return r.cpu_heading_hop; }),
+              med([](const RateRun& r) { return r.cpu[2] / r.cpu_heading_hop; }));
+  std::printf("; load average %.1f-%.1f\n",
               std::min_element(runs.begin(), runs.end(),
                                [](const RateRun& a, const RateRun& b) { return a.load1 < b.load1; })
                   ->load1,
@@ -291,7 +358,8 @@ int main(int argc, char** argv) {
   const std::string self = argv[0];
   if (argc >= 4 && std::string(argv[1]) == "source")
     return run_source(std::atof(argv[2]), std::atof(argv[3]));
-  if (argc >= 4 && std::string(argv[1]) == "relay") return run_relay(argv[2], argv[3]);
+  if (argc >= 4 && std::string(argv[1]) == "relay")
+    return run_relay(argv[2], argv[3], argc >= 5 ? argv[4] : "ecompass.sample.writer");
   const double seconds = argc > 1 ? std::atof(argv[1]) : 15.0;
   const std::string ecompass_bin = std::string(ECOMPASS_BIN_DIR) + "/ecompass";
   if (!std::getenv("ECOMPASS_DOMAIN")) setenv("ECOMPASS_DOMAIN", "42", 1);

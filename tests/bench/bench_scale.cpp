@@ -1,6 +1,6 @@
-// bench_scale: N sensor modules at 200 Hz on one domain through one `ecompass calibrator` and
-// one `ecompass fusion` (every module), for N = 1, 4, 16, 64: samples lost, CPU per process,
-// heading latency p50/p99, printed as a table. Not a CI test (./run bench).
+// bench_scale: N sensor modules at 200 Hz (env BENCH_RATE_HZ) on one domain through one `ecompass
+// calibrator` and one `ecompass fusion` (every module), for N = 1, 4, 16, 64: samples lost, CPU per
+// process, heading latency p50/p99, printed as a table. Not a CI test (./run bench).
 //   bench_scale [SECONDS_PER_N=20]     env BENCH_N=16: that N only
 //                                      env BENCH_RESTRICTED=1: also a fusion --sensor-id m0
 //                                      beside the others (what a restricted process pays)
@@ -53,7 +53,13 @@ void on_signal(int) {
   g_stop = 1;
 }
 
-constexpr double kRateHz = 200.0;
+// Per module: 200 Hz (the figure); env BENCH_RATE_HZ another (e.g. 50: 64 modules then
+// carry the samples 16 carry at 200 Hz, so the cost per module up to 64 fits on 2 cores).
+double rate_hz() {
+  const char* env = std::getenv("BENCH_RATE_HZ");
+  return env != nullptr ? std::atof(env) : 200.0;
+}
+const double kRateHz = rate_hz();
 
 ecompass::dds::ParticipantConfig cfg(const char* name) {
   ecompass::dds::ParticipantConfig c;
@@ -229,12 +235,12 @@ Result measure(int n, double seconds, const std::string& ecompass_bin, const std
     measuring = true;
   }
   const double c0[4] = {cpu_seconds(modules->pid()), cpu_seconds(cal->pid()),
-                        cpu_seconds(fus->pid()), one ? cpu_seconds(one->pid()) : NAN};
+                        cpu_seconds(fus->pid()), one ? cpu_seconds(one->pid()) : std::nan("")};
   const auto t0 = Clock::now();
   std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
   const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
   const double c1[4] = {cpu_seconds(modules->pid()), cpu_seconds(cal->pid()),
-                        cpu_seconds(fus->pid()), one ? cpu_seconds(one->pid()) : NAN};
+                        cpu_seconds(fus->pid()), one ? cpu_seconds(one->pid()) : std::nan("")};
   {
     std::lock_guard<std::mutex> lock(subs.mutex());
     measuring = false;
@@ -290,6 +296,10 @@ int main(int argc, char** argv) {
     return run_modules(std::atoi(argv[2]), std::atof(argv[3]),
                        argc >= 5 && std::string(argv[4]) == "restricted");
   const double seconds = argc > 1 ? std::atof(argv[1]) : 20.0;
+  if (!(kRateHz > 0.0 && kRateHz <= 1000.0) || !(seconds > 0.0)) {
+    std::fprintf(stderr, "bench_scale: BENCH_RATE_HZ must be in (0, 1000] and SECONDS > 0\n");
+    return 2;
+  }
   const std::string ecompass_bin = std::string(ECOMPASS_BIN_DIR) + "/ecompass";
   if (!std::getenv("ECOMPASS_DOMAIN")) setenv("ECOMPASS_DOMAIN", "43", 1);
   const bool restricted = std::getenv("BENCH_RESTRICTED") != nullptr;
