@@ -139,132 +139,156 @@ void set_output_row(std::vector<std::vector<double>>& out, std::size_t i, double
   out[9][i] = static_cast<double>(e.flags);
 }
 
-int run_fuse(const FuseConfig& cfg) {
-  const auto read = read_csv(cfg.input);
-  if (!read) return fail(read.error());
-  const CsvTable& t = *read;
+// The columns fuse needs (the gyroscope's all or none) and at least one row; the value is
+// whether the gyroscope's are there.
+Expected<bool> check_columns(const FuseConfig& cfg, const CsvTable& t) {
   std::vector<std::string> required = {"t_s"};
   required.insert(required.end(), kAccel.begin(), kAccel.end());
   required.insert(required.end(), kMag.begin(), kMag.end());
   if (const std::string missing = t.missing(required); !missing.empty())
-    return fail(cfg.input + ": missing column(s): " + missing);
+    return Unexpected(cfg.input + ": missing column(s): " + missing);
   const std::string gyro_missing = t.missing(kGyro);
   const bool have_gyro = gyro_missing.empty();
   const auto gyro_present = std::count_if(
       kGyro.begin(), kGyro.end(), [&](const std::string& n) { return t.find(n).has_value(); });
   if (gyro_present > 0 && !have_gyro)
-    return fail(cfg.input + ": incomplete gyroscope columns, missing: " + gyro_missing);
-  if (t.rows() == 0) return fail(cfg.input + ": no data rows");
+    return Unexpected(cfg.input + ": incomplete gyroscope columns, missing: " + gyro_missing);
+  if (t.rows() == 0) return Unexpected(cfg.input + ": no data rows");
+  return have_gyro;
+}
 
+// One --param NAME=NUMBER into params.
+Expected<void> apply_param(fusion::AttitudeEstimatorParams& params, const std::string& assignment) {
+  const std::size_t eq = assignment.find('=');
+  double value = NAN;
+  std::size_t used = 0;
+  try {
+    if (eq != std::string::npos) value = std::stod(assignment.substr(eq + 1), &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (eq == std::string::npos || used == 0 || used != assignment.size() - eq - 1 ||
+      !std::isfinite(value))
+    return Unexpected("--param must be NAME=NUMBER, not '" + assignment + "'");
+  if (const std::string err = fusion::set_estimator_param(params, assignment.substr(0, eq), value);
+      !err.empty())
+    return Unexpected("--param: " + err);
+  return {};
+}
+
+// The estimator's parameters from --filter (default: EKF with a gyroscope, KF without), --param
+// and --declination-deg.
+Expected<fusion::AttitudeEstimatorParams> make_params(const FuseConfig& cfg, bool have_gyro) {
   fusion::AttitudeEstimatorParams params;
   params.filter = have_gyro ? fusion::FilterKind::kEkf : fusion::FilterKind::kKf;
   if (!cfg.filter.empty()) {
     const auto kind = fusion::parse_filter_kind(cfg.filter);
-    if (!kind) return fail("--filter must be kf, ekf or ukf, not '" + cfg.filter + "'");
+    if (!kind) return Unexpected("--filter must be kf, ekf or ukf, not '" + cfg.filter + "'");
     if (*kind != fusion::FilterKind::kKf && !have_gyro)
-      return fail("--filter " + cfg.filter + " needs gyroscope columns gyr_x,gyr_y,gyr_z, which " +
-                  cfg.input + " does not have (use --filter kf)");
+      return Unexpected("--filter " + cfg.filter +
+                        " needs gyroscope columns gyr_x,gyr_y,gyr_z, which " + cfg.input +
+                        " does not have (use --filter kf)");
     params.filter = *kind;
   }
-  if (cfg.smooth && params.filter != fusion::FilterKind::kKf) {
-    std::fprintf(
-        stderr,
-        "ecompass fuse: --smooth works with --filter kf only, not %s: the smoother is the RTS "
-        "backward pass of the linear KF (no error-state smoother for the quaternion EKF/UKF)%s\n",
-        std::string(fusion::to_string(params.filter)).c_str(),
-        cfg.filter.empty() ? " (ekf is the default with gyroscope columns; add --filter kf)" : "");
-    return kExitUsage;
-  }
   for (const std::string& assignment : cfg.params) {
-    const std::size_t eq = assignment.find('=');
-    double value = NAN;
-    std::size_t used = 0;
-    try {
-      if (eq != std::string::npos) value = std::stod(assignment.substr(eq + 1), &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    if (eq == std::string::npos || used == 0 || used != assignment.size() - eq - 1 ||
-        !std::isfinite(value))
-      return fail("--param must be NAME=NUMBER, not '" + assignment + "'");
-    if (const std::string err =
-            fusion::set_estimator_param(params, assignment.substr(0, eq), value);
-        !err.empty())
-      return fail("--param: " + err);
+    if (auto applied = apply_param(params, assignment); !applied)
+      return Unexpected(applied.error());
   }
   if (cfg.declination_deg) {
     if (!std::isfinite(*cfg.declination_deg) || std::abs(*cfg.declination_deg) > 180.0)
-      return fail("--declination-deg must be within [-180, 180]");
+      return Unexpected("--declination-deg must be within [-180, 180]");
     params.declination_deg = *cfg.declination_deg;
   }
+  return params;
+}
 
+// --smooth is the linear KF's RTS pass: a usage error with another filter.
+int refuse_smooth(const FuseConfig& cfg, fusion::FilterKind filter) {
+  std::fprintf(
+      stderr,
+      "ecompass fuse: --smooth works with --filter kf only, not %s: the smoother is the RTS "
+      "backward pass of the linear KF (no error-state smoother for the quaternion EKF/UKF)%s\n",
+      std::string(fusion::to_string(filter)).c_str(),
+      cfg.filter.empty() ? " (ekf is the default with gyroscope columns; add --filter kf)" : "");
+  return kExitUsage;
+}
+
+// No output may overwrite an input, nor the plot the CSV.
+Expected<void> check_output_paths(const FuseConfig& cfg) {
   for (const auto& [output, option] :
        {std::pair{cfg.output, "--output"}, std::pair{cfg.plot, "--plot"}}) {
     for (const auto& [input, in_option] :
          {std::pair{cfg.input, "--input"}, std::pair{cfg.calibration, "--calibration"}}) {
       if (auto e = check_not_same_file(input, in_option, output, option); !e)
-        return fail(e.error());
+        return Unexpected(e.error());
     }
   }
   if (!cfg.plot.empty() && cfg.plot == cfg.output)
-    return fail("--plot and --output name the same file");
+    return Unexpected("--plot and --output name the same file");
+  return {};
+}
 
-  // Time (README, "Time rules"): exact ns from the text, in range (read_csv), strictly
-  // increasing, no gaps.
+// Time (README, "Time rules"): exact ns from the text, in range (read_csv), strictly
+// increasing, no gaps (an interval over kGapFactor x the median).
+Expected<void> check_times(const FuseConfig& cfg, const CsvTable& t) {
   const std::vector<std::int64_t>& t_ns = t.times_ns.at("t_s");
-  const std::vector<double>& ts = t.column("t_s");
   for (std::size_t i = 1; i < t.rows(); ++i) {
     if (t_ns[i] <= t_ns[i - 1])
-      return fail(cfg.input + ":" + line_of(t, i) + ": time is not increasing (t_s " +
-                  format_seconds_ns(t_ns[i]) + " after " + format_seconds_ns(t_ns[i - 1]) + ")");
+      return Unexpected(cfg.input + ":" + line_of(t, i) + ": time is not increasing (t_s " +
+                        format_seconds_ns(t_ns[i]) + " after " + format_seconds_ns(t_ns[i - 1]) +
+                        ")");
   }
-  if (t.rows() > 2) {
-    std::vector<double> dts(t.rows() - 1);
-    for (std::size_t i = 1; i < t.rows(); ++i)
-      dts[i - 1] = static_cast<double>(t_ns[i] - t_ns[i - 1]) * 1e-9;
-    std::vector<double> sorted = dts;
-    std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(sorted.size() / 2),
-                     sorted.end());
-    const double median = sorted[sorted.size() / 2];
-    for (std::size_t i = 0; i < dts.size(); ++i) {
-      if (dts[i] > kGapFactor * median)
-        return fail(cfg.input + ":" + line_of(t, i + 1) + ": gap of " + std::to_string(dts[i]) +
-                    " s in t_s (median sample interval " + std::to_string(median) + " s)");
-    }
+  if (t.rows() <= 2) return {};
+  std::vector<double> dts(t.rows() - 1);
+  for (std::size_t i = 1; i < t.rows(); ++i)
+    dts[i - 1] = static_cast<double>(t_ns[i] - t_ns[i - 1]) * 1e-9;
+  std::vector<double> sorted = dts;
+  std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(sorted.size() / 2),
+                   sorted.end());
+  const double median = sorted[sorted.size() / 2];
+  for (std::size_t i = 0; i < dts.size(); ++i) {
+    if (dts[i] > kGapFactor * median)
+      return Unexpected(cfg.input + ":" + line_of(t, i + 1) + ": gap of " + std::to_string(dts[i]) +
+                        " s in t_s (median sample interval " + std::to_string(median) + " s)");
   }
+  return {};
+}
 
-  std::optional<calibration::MagCalibrationFile> mag_calibration;
-  if (!cfg.calibration.empty()) {
-    auto loaded = calibration::load_calibration_json(cfg.calibration);
-    if (!loaded) return fail(loaded.error());
-    mag_calibration = *std::move(loaded);
-  }
-
-  // Sensors whose every sample is NaN cannot be "skipped": the input is unusable.
+// Sensors whose every sample is NaN cannot be "skipped": the input is unusable.
+Expected<void> check_sensors_have_values(const FuseConfig& cfg, const CsvTable& t, bool have_gyro) {
   std::vector<std::string> used = kAccel;
   used.insert(used.end(), kMag.begin(), kMag.end());
   if (have_gyro) used.insert(used.end(), kGyro.begin(), kGyro.end());
   for (const std::string& name : used) {
     const std::vector<double>& c = t.column(name);
     if (std::none_of(c.begin(), c.end(), [](double v) { return std::isfinite(v); }))
-      return fail(cfg.input + ": column " + name + " has no numeric value");
+      return Unexpected(cfg.input + ": column " + name + " has no numeric value");
   }
+  return {};
+}
 
+// The output columns (header in write_outputs) and the rows with a NaN sensor value.
+struct FusedRows {
+  std::vector<std::vector<double>> out;
+  std::size_t nan_rows = 0, first_nan_row = 0;
+};
+
+// Every row through the estimator (gyro, accel, then the calibrated mag, as the live component
+// feeds one instant); with --smooth the forward estimates are smoothed in place afterwards.
+FusedRows fuse_rows(const FuseConfig& cfg, const CsvTable& t, bool have_gyro,
+                    const fusion::AttitudeEstimatorParams& params,
+                    const std::optional<calibration::MagCalibrationFile>& mag_calibration) {
   fusion::AttitudeEstimator estimator(params);
   if (mag_calibration)
     estimator.set_magnetic_reference(mag_calibration->field_uT, mag_calibration->dip_deg);
   if (cfg.smooth) estimator.record_for_smoothing(true, t.rows());
-
-  std::vector<std::vector<double>> out(10, std::vector<double>(t.rows()));
-  // With --smooth: each row's forward estimate (smoothed in place later) and its epoch in the KF
-  // history.
+  const std::vector<std::int64_t>& t_ns = t.times_ns.at("t_s");
+  const std::vector<double>& ts = t.column("t_s");
+  FusedRows r;
+  r.out.assign(10, std::vector<double>(t.rows()));
+  // With --smooth: each row's forward estimate and its epoch in the KF history.
   std::vector<fusion::AttitudeEstimate> estimates;
   std::vector<std::size_t> epochs;
-  if (cfg.smooth) {
-    estimates.reserve(t.rows());
-    epochs.reserve(t.rows());
-  }
-  std::size_t nan_rows = 0, first_nan_row = 0;
   for (std::size_t i = 0; i < t.rows(); ++i) {
     bool row_nan = false;
     if (have_gyro) {
@@ -279,42 +303,71 @@ int run_fuse(const FuseConfig& cfg) {
     row_nan |= !m.allFinite();
     if (mag_calibration && m.allFinite()) m = mag_calibration->apply(m);
     estimator.update_mag(t_ns[i], m);
-    if (row_nan && nan_rows++ == 0) first_nan_row = i;
-
-    const fusion::AttitudeEstimate e = estimator.estimate();
+    if (row_nan && r.nan_rows++ == 0) r.first_nan_row = i;
     if (cfg.smooth) {
-      estimates.push_back(e);
+      estimates.push_back(estimator.estimate());
       epochs.push_back(estimator.smoothing_epoch());
     } else {
-      set_output_row(out, i, ts[i], e);
+      set_output_row(r.out, i, ts[i], estimator.estimate());
     }
   }
   if (cfg.smooth) {
     estimator.smooth_estimates(estimates, epochs);
-    for (std::size_t i = 0; i < t.rows(); ++i) set_output_row(out, i, ts[i], estimates[i]);
+    for (std::size_t i = 0; i < t.rows(); ++i) set_output_row(r.out, i, ts[i], estimates[i]);
   }
-  if (nan_rows > 0)
+  return r;
+}
+
+// The CSV and the plot, both staged first: a plot that cannot be written leaves the CSV
+// untouched too.
+Expected<void> write_outputs(const FuseConfig& cfg, const CsvTable& t, const FusedRows& rows) {
+  const std::vector<std::string> header = {
+      "t_s", "heading_deg", "pitch_deg", "roll_deg",          "qw",
+      "qx",  "qy",          "qz",        "heading_sigma_deg", "flags"};
+  const std::vector<std::int64_t>& t_ns = t.times_ns.at("t_s");
+  OutputFiles outputs;
+  if (auto err = outputs.stage(cfg.output, format_csv(header, rows.out, 10, {{0, t_ns}})); !err)
+    return err;
+  if (!cfg.plot.empty()) {
+    if (auto err = outputs.stage(cfg.plot, render_plot(cfg, t, rows.out, t_ns)); !err) return err;
+  }
+  return outputs.commit();
+}
+
+int run_fuse(const FuseConfig& cfg) {
+  const auto read = read_csv(cfg.input);
+  if (!read) return fail(read.error());
+  const CsvTable& t = *read;
+  const auto have_gyro = check_columns(cfg, t);
+  if (!have_gyro) return fail(have_gyro.error());
+  const auto params = make_params(cfg, *have_gyro);
+  if (!params) return fail(params.error());
+  if (cfg.smooth && params->filter != fusion::FilterKind::kKf)
+    return refuse_smooth(cfg, params->filter);
+  if (auto paths = check_output_paths(cfg); !paths) return fail(paths.error());
+  if (auto times = check_times(cfg, t); !times) return fail(times.error());
+  std::optional<calibration::MagCalibrationFile> mag_calibration;
+  if (!cfg.calibration.empty()) {
+    auto loaded = calibration::load_calibration_json(cfg.calibration);
+    if (!loaded) return fail(loaded.error());
+    mag_calibration = *std::move(loaded);
+  }
+  if (auto valued = check_sensors_have_values(cfg, t, *have_gyro); !valued)
+    return fail(valued.error());
+
+  const FusedRows rows = fuse_rows(cfg, t, *have_gyro, *params, mag_calibration);
+  if (rows.nan_rows > 0)
     std::fprintf(
         stderr,
         "ecompass fuse: %zu row(s) with NaN sensor values (first at %s:%s): skipped by the "
         "filter (predict only) and flagged\n",
-        nan_rows, cfg.input.c_str(), line_of(t, first_nan_row).c_str());
-
-  const std::vector<std::string> header = {
-      "t_s", "heading_deg", "pitch_deg", "roll_deg",          "qw",
-      "qx",  "qy",          "qz",        "heading_sigma_deg", "flags"};
-  // Both outputs are staged first: a plot that cannot be written leaves the CSV untouched too.
-  OutputFiles outputs;
-  if (auto err = outputs.stage(cfg.output, format_csv(header, out, 10, {{0, t_ns}})); !err)
-    return fail(err.error());
-  if (!cfg.plot.empty()) {
-    if (auto err = outputs.stage(cfg.plot, render_plot(cfg, t, out, t_ns)); !err)
-      return fail(err.error());
-  }
-  if (auto err = outputs.commit(); !err) return fail(err.error());
+        rows.nan_rows, cfg.input.c_str(), line_of(t, rows.first_nan_row).c_str());
+  if (auto written = write_outputs(cfg, t, rows); !written) return fail(written.error());
   std::fprintf(stderr, "ecompass fuse: %zu rows, filter %s%s%s -> %s\n", t.rows(),
-               std::string(fusion::to_string(params.filter)).c_str(),
-               params.filter == fusion::FilterKind::kKf ? " (no gyroscope)" : "",
+               std::string(fusion::to_string(params->filter)).c_str(),
+               params->filter != fusion::FilterKind::kKf ? ""
+               : *have_gyro                              ? " (gyroscope columns not used)"
+                                                         : " (no gyroscope)",
                cfg.smooth ? ", RTS-smoothed (offline)" : "", cfg.output.c_str());
   return kExitOk;
 }
