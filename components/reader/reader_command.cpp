@@ -342,6 +342,64 @@ std::pair<Health, std::string> reader_health(reader::SourceStatus st, transport:
   return {HEALTH_OK, std::string("reading ") + source.describe()};
 }
 
+// One batch at a time from the source to the raw topics: bus events tracked and logged, frames
+// past the live stamp rules decoded, their samples published; and the counters of all of it.
+class FramePump {
+ public:
+  FramePump(transport::SampleDecoder& decoder, reader::FrameSource& source, RawPublisher& publisher,
+            ros2::Ros2Publisher* ros, bool live)
+      : decoder_(decoder), source_(source), publisher_(publisher), ros_(ros), stamps_(live) {}
+
+  // Waits up to 100 ms for the next batch; `error` is set with kError.
+  reader::SourceStatus pump(std::string& error) {
+    frames_.clear();
+    events_.clear();
+    const auto st = source_.next(frames_, events_, std::chrono::milliseconds(100), error);
+    for (const auto& e : events_) {
+      ++bus_events_;
+      if (bus_.apply(e))
+        spdlog::warn("CAN bus: {} -> {}", transport::to_string(e.kind),
+                     transport::to_string(bus_.state()));
+    }
+    stamps_.start_batch();
+    for (const auto& f : frames_) {
+      if (!stamps_.pass(decoder_, f)) continue;
+      samples_.clear();
+      decoder_.decode(f, samples_);
+      for (const auto& s : samples_) publisher_.publish(s);
+    }
+    if (ros_) ros_->make_pending_writers();
+    return st;
+  }
+
+  std::pair<Health, std::string> health(reader::SourceStatus st) const {
+    return reader_health(st, bus_.state(), decoder_, source_);
+  }
+
+  component::Counters counters() const {
+    component::Counters c;
+    add_decoder_counters(decoder_.counters(), c);
+    stamps_.add_counters(c);
+    publisher_.add_counters(c);
+    c.emplace_back("bus_events", bus_events_);
+    source_.add_counters(c);
+    if (ros_) ros_->add_counters(c);
+    return c;
+  }
+
+ private:
+  transport::SampleDecoder& decoder_;
+  reader::FrameSource& source_;
+  RawPublisher& publisher_;
+  ros2::Ros2Publisher* ros_;
+  transport::BusStateTracker bus_;
+  std::uint64_t bus_events_ = 0;
+  LiveStampGate stamps_;
+  std::vector<transport::CanFrame> frames_;
+  std::vector<transport::BusEvent> events_;
+  std::vector<transport::SensorSample> samples_;
+};
+
 int run_reader(ReaderConfig& cfg) {
   component::finalize(cfg.common, "reader");
   const int sources = !cfg.can.empty() + !cfg.candump.empty() + !cfg.sim.empty();
@@ -373,52 +431,20 @@ int run_reader(ReaderConfig& cfg) {
     spdlog::warn("not every raw topic has a subscriber after {:.1f} s; starting anyway", wait_s);
   }
 
-  transport::BusStateTracker bus;
-  std::uint64_t bus_events = 0;
-  LiveStampGate stamps(!cfg.can.empty());
-  auto counters = [&] {
-    component::Counters c;
-    add_decoder_counters(decoder->counters(), c);
-    stamps.add_counters(c);
-    publisher.add_counters(c);
-    c.emplace_back("bus_events", bus_events);
-    source->add_counters(c);
-    if (ros) ros->add_counters(c);
-    return c;
-  };
-
+  FramePump frames(*decoder, *source, publisher, ros.get(), !cfg.can.empty());
   component::RunBound bound(cfg.common);
-  std::vector<transport::CanFrame> frames;
-  std::vector<transport::BusEvent> events;
-  std::vector<transport::SensorSample> samples;
   std::string error, first_error;
   bool ended = false;
   while (!bound.done(publisher.total())) {
-    frames.clear();
-    events.clear();
-    const auto st = source->next(frames, events, std::chrono::milliseconds(100), error);
-    for (const auto& e : events) {
-      ++bus_events;
-      if (bus.apply(e))
-        spdlog::warn("CAN bus: {} -> {}", transport::to_string(e.kind),
-                     transport::to_string(bus.state()));
-    }
-    stamps.start_batch();
-    for (const auto& f : frames) {
-      if (!stamps.pass(*decoder, f)) continue;
-      samples.clear();
-      decoder->decode(f, samples);
-      for (const auto& s : samples) publisher.publish(s);
-    }
-    if (ros) ros->make_pending_writers();
+    const auto st = frames.pump(error);
     if ((ended = st == reader::SourceStatus::kEnd)) break;
     if (st == reader::SourceStatus::kError) {
       spdlog::warn("source: {}", error);
       if (first_error.empty()) first_error = error;
     }
     if (!status.due()) continue;
-    const auto [health, detail] = reader_health(st, bus.state(), *decoder, *source);
-    status.report(health, detail, std::numeric_limits<double>::quiet_NaN(), counters());
+    const auto [health, detail] = frames.health(st);
+    status.report(health, detail, std::numeric_limits<double>::quiet_NaN(), frames.counters());
   }
   publisher.flush();
   if (ros) ros->flush();
@@ -427,7 +453,7 @@ int run_reader(ReaderConfig& cfg) {
                ended ? "end of input" : "stopped", d.frames, publisher.total(), d.rejected(),
                d.unknown_id);
   status.report(HEALTH_STOPPED, ended ? "end of input" : "stopped",
-                std::numeric_limits<double>::quiet_NaN(), counters(), true);
+                std::numeric_limits<double>::quiet_NaN(), frames.counters(), true);
   // A log that could not be read to its end (e.g. a line beyond the bound) is a failed replay,
   // not a finished one; a live bus's transient errors are counted and reported instead.
   if (!cfg.candump.empty() && !first_error.empty()) {
