@@ -70,119 +70,133 @@ std::string reference_can_dir() {
   return "deploy/can";
 }
 
-int run_decode(const DecodeConfig& cfg) {
-  auto fail = [](const std::string& msg) {
-    std::fprintf(stderr, "ecompass decode: %s\n", msg.c_str());
-    return static_cast<int>(kExitFailure);
-  };
+int fail(const std::string& msg) {
+  std::fprintf(stderr, "ecompass decode: %s\n", msg.c_str());
+  return kExitFailure;
+}
+
+// The decoder of --dbc and --mapping (the reference module's by default), once the options are
+// sane and no output would overwrite an input.
+Expected<tr::SampleDecoder> make_decoder(const DecodeConfig& cfg) {
   const std::string can_dir = reference_can_dir();
   const std::string dbc_path = cfg.dbc.empty() ? can_dir + "/ecompass_module_classic.dbc" : cfg.dbc;
   const std::string map_path =
       cfg.mapping.empty() ? can_dir + "/ecompass_module_classic.yaml" : cfg.mapping;
-  if (cfg.window_ms < 0 || !std::isfinite(cfg.window_ms)) return fail("--window-ms must be >= 0");
+  if (cfg.window_ms < 0 || !std::isfinite(cfg.window_ms))
+    return Unexpected("--window-ms must be >= 0");
   for (const auto& [path, option] : {std::pair{cfg.input, "--input"}, std::pair{dbc_path, "--dbc"},
                                      std::pair{map_path, "--mapping"}}) {
     if (auto e = check_not_same_file(path, option, cfg.output, "--output"); !e)
-      return fail(e.error());
+      return Unexpected(e.error());
   }
-
   const auto dbc = tr::load_dbc(dbc_path, tr::DbcParseOptions{cfg.strict_dbc});
-  if (!dbc.database) return fail(dbc.error);
+  if (!dbc.database) return Unexpected(dbc.error);
   for (const auto& w : dbc.database->skipped_warnings())
     std::fprintf(stderr, "ecompass decode: warning: %s\n", w.c_str());
   const auto mapping = tr::load_mapping(map_path);
-  if (!mapping.mapping) return fail(mapping.error);
+  if (!mapping.mapping) return Unexpected(mapping.error);
   auto created = tr::SampleDecoder::create(*dbc.database, *mapping.mapping);
-  if (!created.decoder) return fail(map_path + ": " + created.error);
-  tr::SampleDecoder& decoder = *created.decoder;
+  if (!created.decoder) return Unexpected(map_path + ": " + created.error);
+  return *std::move(created.decoder);
+}
 
-  tr::CandumpReader reader(cfg.input);
-  if (!reader.ok()) return fail(reader.open_error());
-
+// What the log gave: its samples in time order (of --sensor-id only, when given) and what the
+// summary reports.
+struct DecodedLog {
   std::vector<tr::SensorSample> samples;
-  tr::CandumpRecord rec;
   std::optional<std::int64_t> first_stamp;
-  std::size_t other_interface = 0;
+  std::size_t records = 0, malformed = 0, other_interface = 0;
+};
+
+// Every record of --input (of --interface, when given) through the decoder; malformed lines are
+// reported and skipped, an unreadable log is an error.
+Expected<DecodedLog> decode_log(const DecodeConfig& cfg, tr::SampleDecoder& decoder) {
+  tr::CandumpReader reader(cfg.input);
+  if (!reader.ok()) return Unexpected(reader.open_error());
+  DecodedLog log;
+  tr::CandumpRecord rec;
   while (reader.next(rec)) {
-    if (!first_stamp) first_stamp = rec.frame.stamp_ns;
+    if (!log.first_stamp) log.first_stamp = rec.frame.stamp_ns;
     if (!cfg.interface.empty() && rec.interface != cfg.interface) {
-      ++other_interface;
+      ++log.other_interface;
       continue;
     }
-    decoder.decode(rec.frame, samples);
+    decoder.decode(rec.frame, log.samples);
   }
   for (const auto& e : reader.errors())
     std::fprintf(stderr, "ecompass decode: skipped malformed line %s\n",
                  reader.format_error(e).c_str());
   if (reader.malformed() > reader.errors().size())
     std::fprintf(stderr, "ecompass decode: ... %zu malformed lines in all\n", reader.malformed());
-  if (!reader.fatal_error().empty()) return fail(reader.fatal_error());
+  if (!reader.fatal_error().empty()) return Unexpected(reader.fatal_error());
   if (const auto& first = reader.first_time_not_increasing())
     std::fprintf(stderr,
                  "ecompass decode: warning: %s; %zu records dropped in all (time_not_increasing)\n",
                  reader.format_error(*first).c_str(), reader.time_not_increasing());
-
+  log.records = reader.records();
+  log.malformed = reader.malformed();
   if (cfg.sensor_id >= 0) {
-    samples.erase(std::remove_if(samples.begin(), samples.end(),
-                                 [&](const tr::SensorSample& s) {
-                                   return s.sensor_id != static_cast<std::uint32_t>(cfg.sensor_id);
-                                 }),
-                  samples.end());
+    auto& v = log.samples;
+    v.erase(std::remove_if(v.begin(), v.end(),
+                           [&](const tr::SensorSample& s) {
+                             return s.sensor_id != static_cast<std::uint32_t>(cfg.sensor_id);
+                           }),
+            v.end());
   }
   std::stable_sort(
-      samples.begin(), samples.end(),
+      log.samples.begin(), log.samples.end(),
       [](const tr::SensorSample& a, const tr::SensorSample& b) { return a.stamp_ns < b.stamp_ns; });
+  return log;
+}
 
-  // Group into rows: a row starts at its first sample; later samples within the window join it
-  // if their kind's slot is still empty.
+// The output's rows: columns t_s, acc 1-3, gyr 4-6, mag 7-9, and t_s exactly in ns (README
+// "Time rules").
+struct Rows {
+  std::vector<std::vector<double>> columns = std::vector<std::vector<double>>(10);
+  std::vector<std::int64_t> t_ns;
+};
+
+// A row starts at its first sample; later samples within `window_ns` join it if their kind's
+// slot is still empty. Times relative to t0.
+Rows group_rows(const std::vector<tr::SensorSample>& samples, std::int64_t window_ns,
+                std::int64_t t0) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
-  const auto window_ns = static_cast<std::int64_t>(cfg.window_ms * 1e6);
-  std::vector<std::vector<double>> columns(10);
-  std::vector<std::int64_t> row_t_ns;  // t_s exactly (written from ns, README "Time rules")
+  Rows rows;
   std::int64_t row_start = 0;
   std::array<bool, tr::kSensorKindCount> filled{};
   bool open = false;
-  const std::int64_t t0 = cfg.absolute_time ? 0 : (first_stamp ? *first_stamp : 0);
-  auto start_row = [&](std::int64_t stamp) {
-    row_start = stamp;
-    filled = {};
-    open = true;
-    row_t_ns.push_back(stamp - t0);
-    columns[0].push_back(static_cast<double>(stamp - t0) * 1e-9);
-    for (std::size_t c = 1; c < 10; ++c) columns[c].push_back(nan);
-  };
   for (const auto& s : samples) {
     const auto k = static_cast<std::size_t>(s.kind);
-    if (!open || s.stamp_ns - row_start > window_ns || filled[k]) start_row(s.stamp_ns);
+    if (!open || s.stamp_ns - row_start > window_ns || filled[k]) {
+      row_start = s.stamp_ns;
+      filled = {};
+      open = true;
+      rows.t_ns.push_back(s.stamp_ns - t0);
+      rows.columns[0].push_back(static_cast<double>(s.stamp_ns - t0) * 1e-9);
+      for (std::size_t c = 1; c < 10; ++c) rows.columns[c].push_back(nan);
+    }
     filled[k] = true;
-    // Column blocks: acc 1-3, gyr 4-6, mag 7-9.
     const std::size_t base = s.kind == tr::SensorKind::kAccel  ? 1
                              : s.kind == tr::SensorKind::kGyro ? 4
                                                                : 7;
     for (std::size_t a = 0; a < 3; ++a)
-      columns[base + a].back() = s.value[static_cast<Eigen::Index>(a)];
+      rows.columns[base + a].back() = s.value[static_cast<Eigen::Index>(a)];
   }
-  const std::vector<std::string> header = {"t_s",   "acc_x", "acc_y", "acc_z", "gyr_x",
-                                           "gyr_y", "gyr_z", "mag_x", "mag_y", "mag_z"};
-  const tr::DecoderCounters c = decoder.counters();
-  // Nothing decoded: an error, and an existing output stays as it was (no header-only file).
-  if (c.samples == 0 || columns[0].empty()) {
-    return fail("no sensor sample decoded from " + cfg.input +
-                (c.samples > 0 ? " for --sensor-id" : "") + "; " + cfg.output + " not written");
-  }
-  if (auto e = write_file_atomically(cfg.output, format_csv(header, columns, 12, {{0, row_t_ns}}));
-      !e)
-    return fail(e.error());
+  return rows;
+}
 
+void print_summary(const DecodeConfig& cfg, const DecodedLog& log, const tr::DecoderCounters& c,
+                   std::size_t rows) {
   std::fprintf(
       stderr,
       "ecompass decode: %zu log records (%zu malformed lines skipped%s), %llu frames decoded, "
       "%llu samples, %zu rows -> %s\n",
-      reader.records(), reader.malformed(),
-      other_interface ? (", " + std::to_string(other_interface) + " on other interfaces").c_str()
-                      : "",
+      log.records, log.malformed,
+      log.other_interface
+          ? (", " + std::to_string(log.other_interface) + " on other interfaces").c_str()
+          : "",
       static_cast<unsigned long long>(c.frames_decoded), static_cast<unsigned long long>(c.samples),
-      columns[0].size(), cfg.output.c_str());
+      rows, cfg.output.c_str());
   std::fprintf(stderr,
                "ecompass decode: counters: unknown_id %llu, non_data %llu, dlc_too_short %llu, "
                "crc_errors %llu, "
@@ -197,10 +211,32 @@ int run_decode(const DecodeConfig& cfg) {
                static_cast<unsigned long long>(c.frames_lost),
                static_cast<unsigned long long>(c.out_of_range),
                static_cast<unsigned long long>(c.non_finite));
-  if (!cfg.absolute_time && first_stamp)
+  if (!cfg.absolute_time && log.first_stamp)
     std::fprintf(stderr, "ecompass decode: t_s = seconds since %lld.%09lld (the first frame)\n",
-                 static_cast<long long>(*first_stamp / 1'000'000'000),
-                 static_cast<long long>(*first_stamp % 1'000'000'000));
+                 static_cast<long long>(*log.first_stamp / 1'000'000'000),
+                 static_cast<long long>(*log.first_stamp % 1'000'000'000));
+}
+
+int run_decode(const DecodeConfig& cfg) {
+  auto decoder = make_decoder(cfg);
+  if (!decoder) return fail(decoder.error());
+  const auto log = decode_log(cfg, *decoder);
+  if (!log) return fail(log.error());
+  const std::int64_t t0 = cfg.absolute_time ? 0 : log->first_stamp.value_or(0);
+  const Rows rows = group_rows(log->samples, static_cast<std::int64_t>(cfg.window_ms * 1e6), t0);
+  const tr::DecoderCounters c = decoder->counters();
+  // Nothing decoded: an error, and an existing output stays as it was (no header-only file).
+  if (c.samples == 0 || rows.columns[0].empty()) {
+    return fail("no sensor sample decoded from " + cfg.input +
+                (c.samples > 0 ? " for --sensor-id" : "") + "; " + cfg.output + " not written");
+  }
+  const std::vector<std::string> header = {"t_s",   "acc_x", "acc_y", "acc_z", "gyr_x",
+                                           "gyr_y", "gyr_z", "mag_x", "mag_y", "mag_z"};
+  if (auto e =
+          write_file_atomically(cfg.output, format_csv(header, rows.columns, 12, {{0, rows.t_ns}}));
+      !e)
+    return fail(e.error());
+  print_summary(cfg, *log, c, rows.columns[0].size());
   return kExitOk;
 }
 
