@@ -105,83 +105,80 @@ std::string render_plot(const std::vector<Eigen::Vector3d>& raw,
   return plot.str();
 }
 
-int run_calibrate(const CalibrateConfig& cfg) {
-  calibration::Model model = calibration::Model::kAuto;
-  if (!calibration::parse_model(cfg.model, model))
-    return fail("--model must be auto, sphere, diag or full");
-  if (!(cfg.uncertainty_limit_deg > 0.0 && cfg.uncertainty_limit_deg <= 180.0)) {
-    return fail("--uncertainty-limit-deg must be in (0, 180]");
-  }
+// The fit's parameters from --model, --uncertainty-limit-deg and the field bounds.
+Expected<calibration::EllipsoidFit::Params> make_fit_params(const CalibrateConfig& cfg) {
+  calibration::EllipsoidFit::Params params;
+  if (!calibration::parse_model(cfg.model, params.model))
+    return Unexpected("--model must be auto, sphere, diag or full");
+  if (!(cfg.uncertainty_limit_deg > 0.0 && cfg.uncertainty_limit_deg <= 180.0))
+    return Unexpected("--uncertainty-limit-deg must be in (0, 180]");
   const calibration::CalibrationLimits limits;  // what every loader of the result accepts
   if (!(cfg.min_field_uT >= limits.min_field_uT && cfg.min_field_uT < cfg.max_field_uT &&
         cfg.max_field_uT <= limits.max_field_uT)) {
-    return fail(
+    return Unexpected(
         fmt::format("--min-field-uT and --max-field-uT must satisfy {:g} <= min < max <= {:g}",
                     limits.min_field_uT, limits.max_field_uT));
   }
-  if (auto e = check_not_same_file(cfg.input, "--input", cfg.output, "--output"); !e)
-    return fail(e.error());
-  if (!cfg.plot.empty()) {
-    if (auto e = check_not_same_file(cfg.input, "--input", cfg.plot, "--plot"); !e)
-      return fail(e.error());
-    if (cfg.plot == cfg.output) return fail("--plot and --output name the same file");
-  }
-  const auto read = read_csv(cfg.input);
-  if (!read) return fail(read.error());
-  const CsvTable& t = *read;
-  const std::string missing = t.missing({"mag_x", "mag_y", "mag_z"});
-  if (!missing.empty()) return fail(cfg.input + ": missing column(s) " + missing);
-  const bool with_accel = t.missing({"acc_x", "acc_y", "acc_z"}).empty();
-  std::vector<std::string> used = {"mag_x", "mag_y", "mag_z"};
-  if (with_accel) used.insert(used.end(), {"acc_x", "acc_y", "acc_z"});
-  // A row whose three magnetometer cells are all empty is a time step without a magnetometer
-  // sample (as `ecompass decode` writes them) and is skipped; a partly empty or NaN vector is an
-  // error naming its line. The same for the accelerometer, whose absence on a row only means
-  // that row carries no gravity reference.
-  std::vector<Eigen::Vector3d> mag, acc;
-  const double nan = std::numeric_limits<double>::quiet_NaN();
-  auto vec = [&](const char* x, const char* y, const char* z, std::size_t r, Eigen::Vector3d& v) {
-    v = {t.column(x)[r], t.column(y)[r], t.column(z)[r]};
-    const int n = std::isnan(v.x()) + std::isnan(v.y()) + std::isnan(v.z());
-    return n == 0 ? 1 : (n == 3 ? 0 : -1);  // 1 present, 0 absent, -1 malformed
-  };
-  std::size_t skipped = 0;
-  for (std::size_t r = 0; r < t.rows(); ++r) {
-    Eigen::Vector3d m, a(nan, nan, nan);
-    const int has_mag = vec("mag_x", "mag_y", "mag_z", r, m);
-    if (has_mag < 0) {
-      return fail(cfg.input + ":" + std::to_string(t.lines[r]) +
-                  ": mag_x,mag_y,mag_z partly empty or NaN");
-    }
-    if (has_mag == 0) {
-      ++skipped;
-      continue;
-    }
-    if (with_accel && vec("acc_x", "acc_y", "acc_z", r, a) < 0) {
-      return fail(cfg.input + ":" + std::to_string(t.lines[r]) +
-                  ": acc_x,acc_y,acc_z partly empty or NaN");
-    }
-    mag.push_back(m);
-    if (with_accel) acc.push_back(a);
-  }
-  (void)used;
-  if (skipped > 0) {
-    std::fprintf(stderr, "ecompass calibrate: %zu rows without a magnetometer sample skipped\n",
-                 skipped);
-  }
-
-  calibration::EllipsoidFit::Params params;
-  params.model = model;
   params.heading_uncertainty_limit_deg = cfg.uncertainty_limit_deg;
   params.min_field_uT = cfg.min_field_uT;
   params.max_field_uT = cfg.max_field_uT;
-  const calibration::FitResult fit = calibration::EllipsoidFit(params).fit(mag, acc);
-  if (!fit.accepted()) return fail("rejected: " + fit.reason);
-  // What every loader would refuse is not written (--min/--max-field-uT beyond the loaders' range).
-  if (auto problem = calibration::check_calibration(fit.calibration); !problem.empty()) {
-    return fail("rejected: the fitted calibration is implausible: " + problem);
-  }
+  return params;
+}
 
+// No output may overwrite the input, nor the plot the JSON.
+Expected<void> check_output_paths(const CalibrateConfig& cfg) {
+  if (auto e = check_not_same_file(cfg.input, "--input", cfg.output, "--output"); !e) return e;
+  if (cfg.plot.empty()) return {};
+  if (auto e = check_not_same_file(cfg.input, "--input", cfg.plot, "--plot"); !e) return e;
+  if (cfg.plot == cfg.output) return Unexpected("--plot and --output name the same file");
+  return {};
+}
+
+struct Readings {
+  std::vector<Eigen::Vector3d> mag, acc;  // acc empty without accelerometer columns
+  std::size_t skipped = 0;                // rows without a magnetometer sample
+};
+
+// 1 present, 0 absent (all three cells empty), -1 malformed (partly empty or NaN).
+int read_vector(const CsvTable& t, const char* x, const char* y, const char* z, std::size_t r,
+                Eigen::Vector3d& v) {
+  v = {t.column(x)[r], t.column(y)[r], t.column(z)[r]};
+  const int n = std::isnan(v.x()) + std::isnan(v.y()) + std::isnan(v.z());
+  return n == 0 ? 1 : (n == 3 ? 0 : -1);
+}
+
+// A row whose three magnetometer cells are all empty is a time step without a magnetometer
+// sample (as `ecompass decode` writes them) and is skipped; a partly empty or NaN vector is an
+// error naming its line. The same for the accelerometer, whose absence on a row only means that
+// row carries no gravity reference.
+Expected<Readings> read_readings(const CalibrateConfig& cfg) {
+  const auto read = read_csv(cfg.input);
+  if (!read) return Unexpected(read.error());
+  const CsvTable& t = *read;
+  const std::string missing = t.missing({"mag_x", "mag_y", "mag_z"});
+  if (!missing.empty()) return Unexpected(cfg.input + ": missing column(s) " + missing);
+  const bool with_accel = t.missing({"acc_x", "acc_y", "acc_z"}).empty();
+  Readings out;
+  for (std::size_t r = 0; r < t.rows(); ++r) {
+    Eigen::Vector3d m, a;
+    const int has_mag = read_vector(t, "mag_x", "mag_y", "mag_z", r, m);
+    if (has_mag < 0)
+      return Unexpected(cfg.input + ":" + std::to_string(t.lines[r]) +
+                        ": mag_x,mag_y,mag_z partly empty or NaN");
+    if (has_mag == 0) {
+      ++out.skipped;
+      continue;
+    }
+    if (with_accel && read_vector(t, "acc_x", "acc_y", "acc_z", r, a) < 0)
+      return Unexpected(cfg.input + ":" + std::to_string(t.lines[r]) +
+                        ": acc_x,acc_y,acc_z partly empty or NaN");
+    out.mag.push_back(m);
+    if (with_accel) out.acc.push_back(a);
+  }
+  return out;
+}
+
+calibration::MagCalibrationFile to_file(const calibration::FitResult& fit) {
   calibration::MagCalibrationFile out;
   out.hard_iron_uT = fit.calibration.hard_iron_uT;
   out.soft_iron = fit.calibration.soft_iron;
@@ -195,14 +192,41 @@ int run_calibrate(const CalibrateConfig& cfg) {
   out.quality = calibration::to_string(fit.quality);
   out.hint = fit.hint;
   out.reason = fit.reason;
-  // Both outputs are staged first: a plot that cannot be written leaves the JSON untouched too.
+  return out;
+}
+
+// Both outputs are staged first: a plot that cannot be written leaves the JSON untouched too.
+Expected<void> write_outputs(const CalibrateConfig& cfg, const calibration::MagCalibrationFile& out,
+                             const std::vector<Eigen::Vector3d>& mag,
+                             const calibration::FitResult& fit) {
   OutputFiles outputs;
-  if (auto err = outputs.stage(cfg.output, calibration::calibration_to_json(out)); !err)
-    return fail(err.error());
+  if (auto err = outputs.stage(cfg.output, calibration::calibration_to_json(out)); !err) return err;
   if (!cfg.plot.empty()) {
-    if (auto err = outputs.stage(cfg.plot, render_plot(mag, fit)); !err) return fail(err.error());
+    if (auto err = outputs.stage(cfg.plot, render_plot(mag, fit)); !err) return err;
   }
-  if (auto err = outputs.commit(); !err) return fail(err.error());
+  return outputs.commit();
+}
+
+int run_calibrate(const CalibrateConfig& cfg) {
+  const auto params = make_fit_params(cfg);
+  if (!params) return fail(params.error());
+  if (auto paths = check_output_paths(cfg); !paths) return fail(paths.error());
+  const auto readings = read_readings(cfg);
+  if (!readings) return fail(readings.error());
+  if (readings->skipped > 0) {
+    std::fprintf(stderr, "ecompass calibrate: %zu rows without a magnetometer sample skipped\n",
+                 readings->skipped);
+  }
+  const calibration::FitResult fit =
+      calibration::EllipsoidFit(*params).fit(readings->mag, readings->acc);
+  if (!fit.accepted()) return fail("rejected: " + fit.reason);
+  // What every loader would refuse is not written (--min/--max-field-uT beyond the loaders' range).
+  if (auto problem = calibration::check_calibration(fit.calibration); !problem.empty()) {
+    return fail("rejected: the fitted calibration is implausible: " + problem);
+  }
+  const calibration::MagCalibrationFile out = to_file(fit);
+  if (auto written = write_outputs(cfg, out, readings->mag, fit); !written)
+    return fail(written.error());
   std::printf(
       "model %s, field %.2f uT, dip %.2f deg, fit error %.2f %%, coverage %.0f %%, heading "
       "uncertainty %.3f deg, %s\n",
