@@ -78,8 +78,8 @@ int fail(const std::string& message) {
 }
 
 // "a,b,c" -> exactly `n` finite numbers, or an error naming the option.
-std::optional<std::vector<double>> parse_numbers(const std::string& text, std::size_t n,
-                                                 const char* option, std::string& error) {
+Expected<std::vector<double>> parse_numbers(const std::string& text, std::size_t n,
+                                            const char* option) {
   std::vector<double> out;
   std::stringstream ss(text);
   std::string item;
@@ -90,26 +90,23 @@ std::optional<std::vector<double>> parse_numbers(const std::string& text, std::s
       if (used != item.size() || !std::isfinite(v)) throw std::invalid_argument(item);
       out.push_back(v);
     } catch (const std::exception&) {
-      error = std::string(option) + ": '" + item + "' is not a number";
-      return std::nullopt;
+      return Unexpected(std::string(option) + ": '" + item + "' is not a number");
     }
   }
-  if (out.size() != n) {
-    error = std::string(option) + ": expected " + std::to_string(n) +
-            " comma-separated numbers, got " + std::to_string(out.size());
-    return std::nullopt;
-  }
+  if (out.size() != n)
+    return Unexpected(std::string(option) + ": expected " + std::to_string(n) +
+                      " comma-separated numbers, got " + std::to_string(out.size()));
   return out;
 }
 
-std::optional<sim::SimParams> make_params(const SimConfig& cfg, std::string& error) {
+// The trajectory, the field by numbers and the sensors' rates: what needs no parsing.
+Expected<sim::SimParams> base_params(const SimConfig& cfg) {
   sim::SimParams p;
   const auto scenario = sim::parse_scenario(cfg.scenario);
   if (!scenario) {
     std::string names;
     for (const auto& n : sim::scenario_names()) names += (names.empty() ? "" : ", ") + n;
-    error = "--scenario: unknown scenario '" + cfg.scenario + "' (one of " + names + ")";
-    return std::nullopt;
+    return Unexpected("--scenario: unknown scenario '" + cfg.scenario + "' (one of " + names + ")");
   }
   p.trajectory.scenario = *scenario;
   p.trajectory.duration_s = cfg.duration_s;
@@ -126,85 +123,92 @@ std::optional<sim::SimParams> make_params(const SimConfig& cfg, std::string& err
   p.gyro_rate_hz = cfg.gyro_rate.value_or(p.accel_rate_hz);
   // The FD frame carries all three sensors sampled together: one rate unless told otherwise.
   p.mag_rate_hz = cfg.mag_rate.value_or(cfg.fd ? p.accel_rate_hz : 100.0);
+  p.sensor_errors = !cfg.ideal;
+  p.seed = cfg.seed;
+  return p;
+}
+
+// --hard-iron and --soft-iron.
+Expected<void> apply_iron(const SimConfig& cfg, sim::SimParams& p) {
   if (!cfg.hard_iron.empty()) {
-    const auto v = parse_numbers(cfg.hard_iron, 3, "--hard-iron", error);
-    if (!v) return std::nullopt;
+    const auto v = parse_numbers(cfg.hard_iron, 3, "--hard-iron");
+    if (!v) return Unexpected(v.error());
     p.hard_iron_ut = Eigen::Vector3d((*v)[0], (*v)[1], (*v)[2]);
-    if (p.hard_iron_ut.cwiseAbs().maxCoeff() > 10000.0) {
-      error = "--hard-iron: each component within +-10000 uT";
-      return std::nullopt;
-    }
+    if (p.hard_iron_ut.cwiseAbs().maxCoeff() > 10000.0)
+      return Unexpected("--hard-iron: each component within +-10000 uT");
   }
   if (!cfg.soft_iron.empty()) {
-    const auto v = parse_numbers(cfg.soft_iron, 9, "--soft-iron", error);
-    if (!v) return std::nullopt;
+    const auto v = parse_numbers(cfg.soft_iron, 9, "--soft-iron");
+    if (!v) return Unexpected(v.error());
     for (int i = 0; i < 9; ++i) p.soft_iron(i / 3, i % 3) = (*v)[static_cast<std::size_t>(i)];
     // A sensor's soft iron scales and shears; it does not mirror the field (det <= 0) or blow it
     // up.
-    if (!(p.soft_iron.determinant() > 1e-3) || p.soft_iron.cwiseAbs().maxCoeff() > 100.0) {
-      error =
-          "--soft-iron: entries within +-100 and a positive determinant (no reflection), got det " +
-          std::to_string(p.soft_iron.determinant());
-      return std::nullopt;
-    }
+    if (!(p.soft_iron.determinant() > 1e-3) || p.soft_iron.cwiseAbs().maxCoeff() > 100.0)
+      return Unexpected(
+          "--soft-iron: entries within +-100 and a positive determinant (no reflection), got "
+          "det " +
+          std::to_string(p.soft_iron.determinant()));
   }
+  return {};
+}
+
+// Each --disturbance START,DURATION,BX,BY,BZ.
+Expected<void> apply_disturbances(const SimConfig& cfg, sim::SimParams& p) {
   for (const auto& text : cfg.disturbances) {
-    const auto v = parse_numbers(text, 5, "--disturbance", error);
-    if (!v) return std::nullopt;
+    const auto v = parse_numbers(text, 5, "--disturbance");
+    if (!v) return Unexpected(v.error());
     if (!((*v)[1] > 0.0) || (*v)[0] < 0.0 || (*v)[1] > 1e6 ||
-        Eigen::Vector3d((*v)[2], (*v)[3], (*v)[4]).cwiseAbs().maxCoeff() > 10000.0) {
-      error = "--disturbance " + text +
-              ": start >= 0 s, duration in (0, 1e6] s, field within +-10000 uT";
-      return std::nullopt;
-    }
+        Eigen::Vector3d((*v)[2], (*v)[3], (*v)[4]).cwiseAbs().maxCoeff() > 10000.0)
+      return Unexpected("--disturbance " + text +
+                        ": start >= 0 s, duration in (0, 1e6] s, field within +-10000 uT");
     p.disturbances.push_back({(*v)[0], (*v)[1], Eigen::Vector3d((*v)[2], (*v)[3], (*v)[4])});
   }
-  p.sensor_errors = !cfg.ideal;
-  p.seed = cfg.seed;
+  return {};
+}
+
+std::int64_t now_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+// --start-time (a live bus without it: now), then --position's field at that time (or now).
+Expected<void> apply_time_and_position(const SimConfig& cfg, sim::SimParams& p) {
   if (!cfg.start_time.empty()) {
     const auto start = parse_seconds_ns(cfg.start_time);
-    if (!start) {
-      error = time_refusal("--start-time", cfg.start_time);
-      return std::nullopt;
-    }
+    if (!start) return Unexpected(time_refusal("--start-time", cfg.start_time));
     p.start_ns = *start;
   } else if (!cfg.can.empty()) {
-    p.start_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
-                     std::chrono::system_clock::now().time_since_epoch())
-                     .count();
+    p.start_ns = now_ns();
   }
   if (!cfg.position.empty()) {
-    if (cfg.field_ut || cfg.dip_deg || cfg.declination_deg) {
-      error =
+    if (cfg.field_ut || cfg.dip_deg || cfg.declination_deg)
+      return Unexpected(
           "--position gives the field: do not combine it with --field-ut/--dip-deg/"
-          "--declination-deg";
-      return std::nullopt;
-    }
-    std::string parse_error;
-    auto v = parse_numbers(cfg.position, 3, "--position", parse_error);
-    if (!v) v = parse_numbers(cfg.position, 2, "--position", error);
-    const auto where = v ? position_from(*v, "--position", error) : std::nullopt;
-    if (!where) {
-      if (!v) error = "--position: expected LAT,LON or LAT,LON,HEIGHT_M (deg, deg, m)";
-      return std::nullopt;
-    }
-    const std::int64_t when_ns = (!cfg.start_time.empty() || !cfg.can.empty())
-                                     ? p.start_ns
-                                     : std::chrono::duration_cast<std::chrono::nanoseconds>(
-                                           std::chrono::system_clock::now().time_since_epoch())
-                                           .count();
-    auto field = field_at(*where, when_ns, cfg.year, error);
-    if (!field) {
-      if (cfg.year) error = "--" + error;
-      return std::nullopt;
-    }
+          "--declination-deg");
+    auto v = parse_numbers(cfg.position, 3, "--position");
+    if (!v) v = parse_numbers(cfg.position, 2, "--position");
+    if (!v) return Unexpected("--position: expected LAT,LON or LAT,LON,HEIGHT_M (deg, deg, m)");
+    const auto where = position_from(*v, "--position");
+    if (!where) return Unexpected(where.error());
+    const std::int64_t when_ns =
+        (!cfg.start_time.empty() || !cfg.can.empty()) ? p.start_ns : now_ns();
+    const auto field = field_at(*where, when_ns, cfg.year);
+    if (!field) return Unexpected((cfg.year ? "--" : "") + field.error());
     p.field = *field;
   }
   // The last frame's stamp must still be a valid time (README, "Time rules").
-  if (p.start_ns > kLatestStampNs - static_cast<std::int64_t>(cfg.duration_s * 1e9)) {
-    error =
-        "--start-time + --duration: the run would end after 2100-01-01 (the latest valid stamp)";
-    return std::nullopt;
+  if (p.start_ns > kLatestStampNs - static_cast<std::int64_t>(cfg.duration_s * 1e9))
+    return Unexpected(
+        "--start-time + --duration: the run would end after 2100-01-01 (the latest valid stamp)");
+  return {};
+}
+
+Expected<sim::SimParams> make_params(const SimConfig& cfg) {
+  auto p = base_params(cfg);
+  if (!p) return p;
+  for (auto apply : {apply_iron, apply_disturbances, apply_time_and_position}) {
+    if (auto applied = apply(cfg, *p); !applied) return Unexpected(applied.error());
   }
   return p;
 }
@@ -273,9 +277,8 @@ int run_sim(const SimConfig& cfg) {
     return fail("give exactly one of --output FILE.log or --can IFACE");
   }
   if (!(cfg.speed > 0.0)) return fail("--speed must be > 0");
-  std::string error;
-  const auto params = make_params(cfg, error);
-  if (!params) return fail(error);
+  const auto params = make_params(cfg);
+  if (!params) return fail(params.error());
   const std::string dbc = cfg.dbc.empty() ? sim::reference_dbc_path(cfg.fd) : cfg.dbc;
   const std::string mapping =
       cfg.mapping.empty() ? sim::reference_mapping_path(cfg.fd) : cfg.mapping;

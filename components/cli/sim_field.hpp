@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "ecompass/expected.hpp"
 #include "ecompass/sim/earth_field.hpp"
 
 namespace ecompass::cli {
@@ -18,15 +19,17 @@ struct Position {
   double height_m = 0;       // above the WGS84 ellipsoid, -11000..100000
 };
 
-// A position from LAT LON [HEIGHT_M]; nullopt with `error` naming `option` when the count or a
-// range is wrong (the fusion's --position takes the same ranges).
-std::optional<Position> position_from(const std::vector<double>& values, const char* option,
-                                      std::string& error);
+// A position from LAT LON [HEIGHT_M]; an error naming `option` when the count or a range is
+// wrong (the fusion's --position takes the same ranges, with the height required).
+Expected<Position> position_from(const std::vector<double>& values, const char* option);
 
-// The WMM field at `where` at `when_ns` (or at `decimal_year` when given); nullopt with `error`
-// when the model cannot be loaded or the time is outside its validity.
-std::optional<sim::EarthFieldParams> field_at(const Position& where, std::int64_t when_ns,
-                                              std::optional<double> decimal_year,
-                                              std::string& error);
+// The WMM field at `where` at `when_ns` (or at `decimal_year` when given); an error when the
+// model cannot be loaded or the time is outside its validity.
+Expected<sim::EarthFieldParams> field_at(const Position& where, std::int64_t when_ns,
+                                         std::optional<double> decimal_year);
+
+// Both: the field at the position LAT LON [HEIGHT_M] given to `option`.
+Expected<sim::EarthFieldParams> field_at(const std::vector<double>& values, const char* option,
+                                         std::int64_t when_ns);
 
 }  // namespace ecompass::cli

@@ -277,11 +277,9 @@ int run_demo(DemoConfig& cfg) {
   std::filesystem::create_directories(dir);
   const std::int64_t t0 = dds::wall_clock_ns() + 3'000'000'000LL;  // give discovery 3 s
 
-  std::string error;
-  const auto where = position_from(cfg.position, "--position", error);
-  const auto field = where ? field_at(*where, t0, std::nullopt, error) : std::nullopt;
+  const auto field = field_at(cfg.position, "--position", t0);
   if (!field) {
-    spdlog::error("{}", error);
+    spdlog::error("{}", field.error());
     return kExitUsage;
   }
   // The simulator's truth, evaluated here from the same parameters as the reader's.

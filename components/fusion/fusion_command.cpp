@@ -42,6 +42,7 @@
 #include "ecompass/fusion/world_magnetic_model.hpp"
 #include "ecompassPubSubTypes.h"
 #include "ros2_publisher.hpp"
+#include "sim_field.hpp"
 
 namespace ecompass::cli {
 
@@ -203,17 +204,19 @@ std::optional<CoreSetup> core_setup(const FusionConfig& cfg, int& exit_code) {
   setup.params.align_window_s = cfg.align_window_s;
   setup.params.stale_after_s = cfg.stale_after_s;
   if (cfg.position.empty()) return setup;
-  if (cfg.position.size() != 3 || std::abs(cfg.position[0]) > 90.0 ||
-      std::abs(cfg.position[1]) > 360.0 || cfg.position[2] < -11000.0 || cfg.position[2] > 1e5) {
-    spdlog::error(
-        "--position: expected LAT LON HEIGHT_M with latitude in [-90, 90] deg, longitude in "
-        "[-360, 360] deg, height in [-11000, 100000] m");
+  // The height matters to the declination less than the model's own error, but a fusion on a
+  // vehicle is told all three (a LAT LON alone is refused rather than put at sea level).
+  if (cfg.position.size() != 3) {
+    spdlog::error("--position: expected LAT LON HEIGHT_M (deg, deg, m)");
     return std::nullopt;
   }
-  std::string error;
-  auto wmm = fusion::WorldMagneticModel::load(error);
+  if (const auto where = cli::position_from(cfg.position, "--position"); !where) {
+    spdlog::error("{}", where.error());
+    return std::nullopt;
+  }
+  auto wmm = fusion::WorldMagneticModel::load();
   if (!wmm) {
-    spdlog::error("{}", error);
+    spdlog::error("{}", wmm.error());
     exit_code = kExitFailure;
     return std::nullopt;
   }

@@ -305,11 +305,9 @@ std::unique_ptr<reader::FrameSource> open_source(const ReaderConfig& cfg, int& e
     so.params.start_ns = cfg.sim_start_s > 0 ? static_cast<std::int64_t>(cfg.sim_start_s * 1e9)
                                              : dds::wall_clock_ns();
     if (!cfg.sim_position.empty()) {
-      const auto where = cli::position_from(cfg.sim_position, "--sim-position", error);
-      const auto field =
-          where ? cli::field_at(*where, so.params.start_ns, std::nullopt, error) : std::nullopt;
+      const auto field = cli::field_at(cfg.sim_position, "--sim-position", so.params.start_ns);
       if (!field) {
-        spdlog::error("{}", error);
+        spdlog::error("{}", field.error());
         exit_code = kExitUsage;
         return nullptr;
       }

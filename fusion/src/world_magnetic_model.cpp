@@ -18,17 +18,15 @@ std::string WorldMagneticModel::default_directory() {
   return ECOMPASS_WMM_DIR;
 }
 
-std::optional<WorldMagneticModel> WorldMagneticModel::load(std::string& error,
-                                                           const std::string& directory,
-                                                           const std::string& name) {
+Expected<WorldMagneticModel> WorldMagneticModel::load(const std::string& directory,
+                                                      const std::string& name) {
   const std::string dir = directory.empty() ? default_directory() : directory;
   try {
     WorldMagneticModel m;
     m.model_ = std::make_shared<const GeographicLib::MagneticModel>(name, dir);
     return m;
   } catch (const std::exception& e) {
-    error = "cannot load magnetic model " + dir + "/" + name + ".wmm: " + e.what();
-    return std::nullopt;
+    return Unexpected("cannot load magnetic model " + dir + "/" + name + ".wmm: " + e.what());
   }
 }
 

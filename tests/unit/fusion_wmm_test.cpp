@@ -9,9 +9,8 @@ using namespace ecompass::fusion;
 
 namespace {
 WorldMagneticModel load() {
-  std::string error;
-  auto m = WorldMagneticModel::load(error, std::string(ECOMPASS_SOURCE_DIR) + "/deploy/wmm");
-  if (!m) throw std::runtime_error(error);
+  auto m = WorldMagneticModel::load(std::string(ECOMPASS_SOURCE_DIR) + "/deploy/wmm");
+  if (!m) throw std::runtime_error(m.error());
   return *m;
 }
 }  // namespace
@@ -36,9 +35,9 @@ TEST(FusionWmm, MatchesPublishedCheckValues) {
 }
 
 TEST(FusionWmm, MissingModelIsAClearError) {
-  std::string error;
-  EXPECT_FALSE(WorldMagneticModel::load(error, "/nonexistent").has_value());
-  EXPECT_NE(error.find("/nonexistent"), std::string::npos);
+  const auto m = WorldMagneticModel::load("/nonexistent");
+  EXPECT_FALSE(m.has_value());
+  EXPECT_NE(m.error().find("/nonexistent"), std::string::npos);
 }
 
 TEST(FusionWmm, DecimalYear) {

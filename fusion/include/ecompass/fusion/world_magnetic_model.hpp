@@ -9,6 +9,8 @@
 #include <optional>
 #include <string>
 
+#include "ecompass/expected.hpp"
+
 namespace GeographicLib {
 class MagneticModel;
 }
@@ -26,10 +28,9 @@ struct GeomagneticField {
 class WorldMagneticModel {
  public:
   // Loads model `name` (file NAME.wmm and NAME.wmm.cof) from `directory`; an empty directory
-  // means default_directory(). Returns nullopt and sets `error` (naming the file) on failure.
-  static std::optional<WorldMagneticModel> load(std::string& error,
-                                                const std::string& directory = {},
-                                                const std::string& name = "wmm2025");
+  // means default_directory(). The error names the file.
+  static Expected<WorldMagneticModel> load(const std::string& directory = {},
+                                           const std::string& name = "wmm2025");
   // $ECOMPASS_WMM_DIR if set, else the deploy/wmm directory of this source tree.
   static std::string default_directory();
 
