@@ -29,6 +29,29 @@ void sync_folder(const fs::path& dir) {
   }
 }
 
+// Where an output named `path` is written: through symbolic links (the file a link names is
+// replaced, not the link), and refused when it exists but is not a regular file. The rename
+// that makes a write atomic would otherwise replace a device (/dev/null, /dev/full), a FIFO or
+// a link with a regular file.
+Expected<std::string> output_target(const std::string& path) {
+  std::error_code ec;
+  const fs::file_status link = fs::symlink_status(path, ec);
+  if (!fs::exists(link)) return path;  // a new file
+  std::string target = path;
+  if (fs::is_symlink(link)) {
+    const fs::path resolved = fs::canonical(path, ec);
+    if (ec)
+      return Unexpected(path + ": a symbolic link to a file that does not exist or cannot be " +
+                        "resolved (" + ec.message() + "); name the file itself");
+    target = resolved.string();
+  }
+  const fs::file_status st = fs::status(target, ec);
+  if (fs::exists(st) && !fs::is_regular_file(st))
+    return Unexpected(path + ": exists and is not a regular file (a device, FIFO, socket or " +
+                      "folder); an output is written as a new file and would replace it");
+  return target;
+}
+
 // Writes `content` to a new temporary file beside `path` and syncs it; the temporary's name.
 Expected<std::string> write_temporary(const std::string& path, std::string_view content) {
   const fs::path dir = folder_of(path);
@@ -78,12 +101,14 @@ OutputFiles::~OutputFiles() {
 }
 
 Expected<void> OutputFiles::stage(const std::string& path, std::string_view content) {
+  const auto target = output_target(path);
+  if (!target) return Unexpected(target.error());
   for (const Staged& s : staged_) {
-    if (s.target == path) return Unexpected(path + ": written twice by one command");
+    if (s.target == *target) return Unexpected(path + ": written twice by one command");
   }
-  auto tmp = write_temporary(path, content);
+  auto tmp = write_temporary(*target, content);
   if (!tmp) return Unexpected(tmp.error());
-  staged_.push_back({path, *std::move(tmp)});
+  staged_.push_back({*target, *std::move(tmp)});
   return {};
 }
 

@@ -11,7 +11,9 @@
 namespace ecompass::cli {
 
 // Writes `content` to `path` atomically (temporary file in the same directory, write, fsync,
-// rename, fsync of the directory). The error names the path.
+// rename, fsync of the directory). A symbolic link is followed (its target is replaced); a path
+// that exists but is not a regular file (a device, FIFO, folder) is refused. The error names the
+// path.
 Expected<void> write_file_atomically(const std::string& path, std::string_view content);
 
 // A command's outputs, replaced together or not at all: stage() writes each one to a temporary

@@ -160,6 +160,10 @@ Expected<void> read_row(const std::string& path, std::size_t line_no, std::strin
 }  // namespace
 
 Expected<CsvTable> read_csv(const std::string& path, const CsvReadOptions& options) {
+  // A folder opens as a stream on Linux, and its first read throws from the stream buffer.
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    return Unexpected(path + ": is a folder, not a CSV file");
   std::ifstream in(path, std::ios::binary);
   if (!in) return Unexpected(path + ": cannot open: " + std::strerror(errno));
   CsvTable table;

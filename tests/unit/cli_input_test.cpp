@@ -3,6 +3,8 @@
 // input and output, and files built to hang or exhaust the reader. Each case is refused with a
 // message naming what was wrong, and no previous output is replaced.
 #include <gtest/gtest.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <fstream>
@@ -184,6 +186,40 @@ TEST_F(CliInput, TheSameFileAsInputAndOutputIsRefused) {
   const CommandRun d = ecompass({"decode", "--input", path("d.log"), "--output", path("d.log")});
   EXPECT_EQ(d.status, 1) << d.output;
   EXPECT_EQ(read(path("d.log")), log);
+}
+
+TEST_F(CliInput, AnOutputThatIsADeviceOrFifoIsRefusedAndALinkIsWrittenThrough) {
+  const auto in = still_csv("in.csv", 0, 50);
+  // A FIFO stands in for a device node (/dev/null, /dev/full): the atomic write's rename would
+  // replace it with a regular file.
+  ASSERT_EQ(::mkfifo(path("fifo").c_str(), 0644), 0);
+  const CommandRun f = ecompass({"fuse", "--input", in, "--output", path("fifo")});
+  EXPECT_EQ(f.status, 1) << f.output;
+  EXPECT_TRUE(f.printed("is not a regular file")) << f.output;
+  struct stat st {};
+  ASSERT_EQ(::lstat(path("fifo").c_str(), &st), 0);
+  EXPECT_TRUE(S_ISFIFO(st.st_mode)) << "the FIFO was replaced";
+  // Through a link: the file it names gets the output, the link stays a link.
+  write("target.csv", "old\n");
+  ASSERT_EQ(::symlink(path("target.csv").c_str(), path("link.csv").c_str()), 0);
+  const CommandRun l = ecompass({"fuse", "--input", in, "--output", path("link.csv")});
+  EXPECT_EQ(l.status, 0) << l.output;
+  ASSERT_EQ(::lstat(path("link.csv").c_str(), &st), 0);
+  EXPECT_TRUE(S_ISLNK(st.st_mode)) << "the link was replaced by a file";
+  EXPECT_EQ(read(path("target.csv")).rfind("t_s,heading_deg", 0), 0u);
+  // A link to nothing is refused rather than replaced.
+  ASSERT_EQ(::symlink(path("nowhere/x.csv").c_str(), path("dangling.csv").c_str()), 0);
+  const CommandRun g = ecompass({"fuse", "--input", in, "--output", path("dangling.csv")});
+  EXPECT_EQ(g.status, 1) << g.output;
+  EXPECT_TRUE(g.printed("symbolic link")) << g.output;
+}
+
+TEST_F(CliInput, AFolderAsInputIsNamed) {
+  for (const char* cmd : {"fuse", "calibrate"}) {
+    const CommandRun r = ecompass({cmd, "--input", dir_, "--output", path("o.out")});
+    EXPECT_EQ(r.status, 1) << r.output;
+    EXPECT_TRUE(r.printed(dir_ + ": is a folder")) << cmd << ": " << r.output;
+  }
 }
 
 TEST_F(CliInput, HostileCsvFilesAreRefusedQuickly) {
