@@ -275,9 +275,12 @@ struct FusedRows {
 
 // Every row through the estimator (gyro, accel, then the calibrated mag, as the live component
 // feeds one instant); with --smooth the forward estimates are smoothed in place afterwards.
-FusedRows fuse_rows(const FuseConfig& cfg, const CsvTable& t, bool have_gyro,
-                    const fusion::AttitudeEstimatorParams& params,
-                    const std::optional<calibration::MagCalibrationFile>& mag_calibration) {
+// A filter whose state stops being finite (a --param outside its working range) is an error
+// naming the row, never a file of empty rows.
+Expected<FusedRows> fuse_rows(
+    const FuseConfig& cfg, const CsvTable& t, bool have_gyro,
+    const fusion::AttitudeEstimatorParams& params,
+    const std::optional<calibration::MagCalibrationFile>& mag_calibration) {
   fusion::AttitudeEstimator estimator(params);
   if (mag_calibration)
     estimator.set_magnetic_reference(mag_calibration->field_uT, mag_calibration->dip_deg);
@@ -304,11 +307,16 @@ FusedRows fuse_rows(const FuseConfig& cfg, const CsvTable& t, bool have_gyro,
     if (mag_calibration && m.allFinite()) m = mag_calibration->apply(m);
     estimator.update_mag(t_ns[i], m);
     if (row_nan && r.nan_rows++ == 0) r.first_nan_row = i;
+    const fusion::AttitudeEstimate e = estimator.estimate();
+    if (e.diverged)
+      return Unexpected(cfg.input + ":" + line_of(t, i) +
+                        ": the filter's state became non-finite here, or its variances did (its "
+                        "parameters are outside the range it works in; check the --param values)");
     if (cfg.smooth) {
-      estimates.push_back(estimator.estimate());
+      estimates.push_back(e);
       epochs.push_back(estimator.smoothing_epoch());
     } else {
-      set_output_row(r.out, i, ts[i], estimator.estimate());
+      set_output_row(r.out, i, ts[i], e);
     }
   }
   if (cfg.smooth) {
@@ -355,7 +363,9 @@ int run_fuse(const FuseConfig& cfg) {
   if (auto valued = check_sensors_have_values(cfg, t, *have_gyro); !valued)
     return fail(valued.error());
 
-  const FusedRows rows = fuse_rows(cfg, t, *have_gyro, *params, mag_calibration);
+  const auto fused = fuse_rows(cfg, t, *have_gyro, *params, mag_calibration);
+  if (!fused) return fail(fused.error());
+  const FusedRows& rows = *fused;
   if (rows.nan_rows > 0)
     std::fprintf(
         stderr,

@@ -159,6 +159,7 @@ struct FusionState {
                             {"deadline_missed", deadline_missed},
                             {"liveliness_lost", liveliness_lost},
                             {"stale_events", c.stale_events},
+                            {"filter_resets", c.filter_resets},
                             {"sensors", sensors.size()},
                             {"bad_calibration", bad_calibration}};
     dds::add_refusal_counters(c.rejected, sensors.counters(), out);

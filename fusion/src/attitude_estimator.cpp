@@ -422,7 +422,27 @@ AttitudeEstimate AttitudeEstimator::estimate() const {
   if (since_init < params_.initialization_time_s ||
       e.heading_sigma_deg > params_.converged_heading_sigma_deg)
     e.flags |= kFlagInitializing;
+  if (!state_is_sound() || !e.orientation.coeffs().allFinite()) {
+    e.valid = false;
+    e.diverged = true;
+  }
   return e;
+}
+
+bool AttitudeEstimator::state_is_sound() const {
+  // A covariance whose variances are not all positive and finite has lost the arithmetic (an
+  // overflow, or cancellation once they exceed ~1e16 of the measurement's): its sigma would read
+  // 0, full certainty.
+  if (uses_quaternion_filter()) {
+    const OrientationFilterState& st = orientation_state();
+    const auto d = st.covariance.diagonal();
+    return st.orientation.coeffs().allFinite() && d.allFinite() && (d.array() > 0.0).all();
+  }
+  const HeadingKalmanFilter::State& st = kf_.state();
+  for (const Eigen::Matrix2d& p : st.covariance) {
+    if (!p.allFinite() || !(p(0, 0) > 0.0) || !(p(1, 1) > 0.0)) return false;
+  }
+  return st.angle.allFinite() && st.rate.allFinite();
 }
 
 AttitudeEstimate AttitudeEstimator::smoothed_estimate(

@@ -22,6 +22,7 @@ FusionCounters& FusionCounters::operator+=(const FusionCounters& o) {
   headings_out += o.headings_out;
   late_samples += o.late_samples;
   stale_events += o.stale_events;
+  filter_resets += o.filter_resets;
   rejected += o.rejected;
   return *this;
 }
@@ -109,6 +110,16 @@ std::uint32_t FusionCore::extra_flags() const {
 void FusionCore::write_heading() {
   current_written_ = true;
   const AttitudeEstimate e = estimator_.estimate();
+  if (e.diverged) {
+    // Never published: a restarted filter initialises again from the next samples (flagged
+    // INITIALIZING), where a non-finite one would never recover.
+    ++counters_.filter_resets;
+    notice(true,
+           "the filter's state became non-finite (its parameters are outside the range "
+           "it works in); restarted it");
+    estimator_.reset();
+    return;
+  }
   if (!e.valid) return;
   last_ = e;
   last_flags_ = e.flags | extra_flags();

@@ -122,7 +122,9 @@ TEST(CalibrationUncertainty, PredictionCoversTheBlockBootstrapSpreadOnRealNoise)
   // magnets: their rejections are right. The rotating undisturbed ones must be evaluated.
   EXPECT_GE(broad_evaluated, 3u);
   for (const Figures& f : rows) {
-    if (f.name == "BROAD 02" || f.name == "BROAD 06") EXPECT_EQ(f.rejected, "") << f.name;
+    if (f.name == "BROAD 02" || f.name == "BROAD 06") {
+      EXPECT_EQ(f.rejected, "") << f.name;
+    }
   }
   const double p95 = percentile(ratios, 0.95);
   std::printf("block bootstrap / predicted: median %.2f, 95th percentile %.2f, max %.2f\n",

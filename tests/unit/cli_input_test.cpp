@@ -214,6 +214,17 @@ TEST_F(CliInput, AnOutputThatIsADeviceOrFifoIsRefusedAndALinkIsWrittenThrough) {
   EXPECT_TRUE(g.printed("symbolic link")) << g.output;
 }
 
+TEST_F(CliInput, AFilterDrivenOutOfItsRangeFailsInsteadOfWritingEmptyRows) {
+  const auto in = still_csv("in.csv", 0, 100);
+  write("out.csv", "precious\n");
+  const CommandRun r = ecompass(
+      {"fuse", "--input", in, "--output", path("out.csv"), "--param", "gyro_noise_density=1e10"});
+  EXPECT_EQ(r.status, 1) << r.output;
+  EXPECT_TRUE(r.printed("in.csv:")) << r.output;
+  EXPECT_TRUE(r.printed("became non-finite")) << r.output;
+  EXPECT_EQ(read(path("out.csv")), "precious\n");
+}
+
 TEST_F(CliInput, AFolderAsInputIsNamed) {
   for (const char* cmd : {"fuse", "calibrate"}) {
     const CommandRun r = ecompass({cmd, "--input", dir_, "--output", path("o.out")});

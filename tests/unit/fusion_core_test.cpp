@@ -206,3 +206,26 @@ TEST(FusionCore, AnUncalibratedMagnetometerFlagsTheHeading) {
   for (int i = 100; i < 110; ++i) rig.step(i);
   EXPECT_EQ(rig.headings.back().flags & kFlagUncalibrated, 0u);
 }
+
+TEST(FusionCore, AFilterWhoseStateStopsBeingFiniteIsRestartedNeverPublished) {
+  // A gyro noise density of 1e10 rad/sqrt(s) (a user's typo for 1e-10?) makes the EKF's
+  // covariance overflow within a few steps.
+  FusionCoreParams params;
+  params.estimator.filter = FilterKind::kEkf;
+  params.estimator.orientation.gyro_noise_density = 1e10;
+  Rig rig(params);
+  for (int i = 0; i < 300; ++i) rig.step(i);
+  EXPECT_GT(rig.core.counters().filter_resets, 0u);
+  for (const Emitted& h : rig.headings) {
+    EXPECT_TRUE(h.estimate.orientation.coeffs().allFinite());
+    EXPECT_TRUE(std::isfinite(h.estimate.heading_sigma_deg));
+  }
+  bool told = false;
+  for (const std::string& n : rig.notices) told |= n.find("non-finite") != std::string::npos;
+  EXPECT_TRUE(told);
+  // With the default density the same steps never restart it.
+  Rig sane;
+  for (int i = 0; i < 300; ++i) sane.step(i);
+  EXPECT_EQ(sane.core.counters().filter_resets, 0u);
+  EXPECT_FALSE(sane.headings.empty());
+}

@@ -123,7 +123,12 @@ struct AttitudeEstimatorParams {
 };
 
 struct AttitudeEstimate {
-  bool valid = false;         // false until accelerometer and magnetometer were seen
+  bool valid = false;  // false until accelerometer and magnetometer were seen
+  // The filter's state is no longer finite, or its variances are not all positive (a parameter
+  // outside the range it can work in, e.g. a gyro noise density of 1e10: the covariance's
+  // arithmetic breaks down and the heading sigma would read 0): nothing of this estimate means
+  // anything and `valid` is false. A caller fails (offline) or resets the estimator (live).
+  bool diverged = false;
   std::int64_t stamp_ns = 0;  // time of the newest sample used
   double magnetic_heading_deg = std::numeric_limits<double>::quiet_NaN();  // [0, 360)
   double true_heading_deg = std::numeric_limits<double>::quiet_NaN();  // NaN without declination
@@ -208,6 +213,8 @@ class AttitudeEstimator {
   // EKF/UKF magnetometer heading density at t_ns: the alignment ramp, then the steady density.
   double mag_heading_density(std::int64_t t_ns) const;
   Eigen::Quaterniond magnetic_orientation() const;
+  // The filter's state is finite and its variances positive (see AttitudeEstimate::diverged).
+  bool state_is_sound() const;
   const OrientationFilterState& orientation_state() const;
   // EKF/UKF tilt update from the quasi-inertially low-passed specific force, gated.
   void update_orientation_tilt(std::int64_t t_ns, const Eigen::Vector3d& f, double dt_accel);

@@ -54,7 +54,8 @@ struct FusionCounters {
   std::uint64_t headings_out = 0;
   std::uint64_t late_samples = 0;  // older than what the aligner already released
   std::uint64_t stale_events = 0;
-  InputRejections rejected;  // refused by the input check
+  std::uint64_t filter_resets = 0;  // the filter's state became non-finite and was restarted
+  InputRejections rejected;         // refused by the input check
   FusionCounters& operator+=(const FusionCounters& o);
 };
 
