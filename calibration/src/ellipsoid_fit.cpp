@@ -18,6 +18,13 @@ namespace ecompass::calibration {
 
 namespace {
 
+// The fit constrains the dip only through sin(dip) (the unit field's component along gravity),
+// so the solver may leave it beyond +-90 deg; dip and 180 deg - dip are the same fit, and only
+// the one within [-90, 90] is a dip (what every loader of the result accepts).
+double physical_dip(double dip_rad) {
+  return std::asin(std::clamp(std::sin(dip_rad), -1.0, 1.0));
+}
+
 constexpr double kDeg = M_PI / 180.0;
 constexpr std::size_t kMinSamplesFloor =
     10;  // below this no model has enough rows, whatever Params say
@@ -410,7 +417,7 @@ ModelCheck check_model(const EllipsoidFit::Params& p, const FitData& d,
   HeadingPrediction truth = hp;
   truth.model = needed.model;
   truth.estimate = needed.fit.estimate;
-  if (d.with_dip) truth.eval_dip_rad = needed.fit.estimate.dip_rad;
+  if (d.with_dip) truth.eval_dip_rad = physical_dip(needed.fit.estimate.dip_rad);
   mc.error_deg = heading_rms_difference_deg(truth, chosen.fit.estimate);
   return mc;
 }
@@ -560,7 +567,8 @@ void fill_calibration(const FitData& d, const Candidate& best, const GeometricEs
   for (const auto& m : d.mag)
     magnitude_ss += std::pow((est.ellipsoid.w_unit * (m - est.ellipsoid.center)).norm() - 1.0, 2);
   mt.fit_error_pct = 100.0 * std::sqrt(magnitude_ss / static_cast<double>(d.n));
-  mt.dip_deg = d.with_dip ? est.dip_rad / kDeg : std::numeric_limits<double>::quiet_NaN();
+  mt.dip_deg =
+      d.with_dip ? physical_dip(est.dip_rad) / kDeg : std::numeric_limits<double>::quiet_NaN();
   mt.condition_number = best.condition;
   mt.noise_uT = sigma_unit * field;
   mt.iterations = best.fit.iterations;
@@ -690,7 +698,7 @@ FitResult EllipsoidFit::fit(const std::vector<Eigen::Vector3d>& mag_in,
   hp.model = best.model;
   hp.with_dip = d.with_dip;
   hp.estimate = est;
-  hp.eval_dip_rad = d.with_dip ? est.dip_rad : p.assumed_dip_deg * kDeg;
+  hp.eval_dip_rad = d.with_dip ? physical_dip(est.dip_rad) : p.assumed_dip_deg * kDeg;
   const ModelCheck mc = check_model(p, d, candidates, best, hp);
   const double tau = residual_correlation_time(d, est);
   hp.covariance_scale = mc.birge * tau;

@@ -395,6 +395,7 @@ void add_sim_command(CLI::App& app, Command& command) {
       ->check(component::finite_in(0.001, 604800, "s"))
       ->capture_default_str();
   sub->add_option("--seed", cfg->seed, "Noise seed (same seed, same output)")
+      ->check(component::unsigned_64())
       ->capture_default_str();
   auto* out = sub->add_option("--output", cfg->output, "candump log to write (-l format)");
   auto* can = sub->add_option("--can", cfg->can, "SocketCAN interface to send onto, paced live");

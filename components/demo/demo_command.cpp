@@ -354,7 +354,9 @@ void add_demo_command(CLI::App& app, Command& command) {
   sub->add_option("--sim-duration", cfg->sim_duration, "Length of the simulated motion, s")
       ->check(component::finite_in(1, 604800, "s"))
       ->capture_default_str();
-  sub->add_option("--seed", cfg->seed, "Simulator seed")->capture_default_str();
+  sub->add_option("--seed", cfg->seed, "Simulator seed")
+      ->capture_default_str()
+      ->check(component::unsigned_64());
   sub->add_option("--filter", cfg->filter, "kf | ekf | ukf")->capture_default_str();
   sub->add_flag("--plain", cfg->plain,
                 "No in-place redraw: a block of lines per second (the default when stdout is "

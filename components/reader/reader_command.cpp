@@ -480,7 +480,9 @@ void add_reader_command(CLI::App& app, Command& command) {
   sub->add_option("--sim-duration", cfg->sim_duration, "Simulated motion length, s")
       ->check(component::finite_in(0.001, 604800, "s"))
       ->capture_default_str();
-  sub->add_option("--seed", cfg->seed, "Simulator seed")->capture_default_str();
+  sub->add_option("--seed", cfg->seed, "Simulator seed")
+      ->capture_default_str()
+      ->check(component::unsigned_64());
   sub->add_option("--sim-start", cfg->sim_start_s, "Simulator t=0 as epoch seconds (default: now)")
       ->check(component::finite_in(0, 4102444800.0 - 604800.0, "s since the epoch"));
   sub->add_option("--sim-position", cfg->sim_position,

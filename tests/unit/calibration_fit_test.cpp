@@ -136,6 +136,26 @@ TEST(CalibrationFit, RejectsConstantAndCoplanarReadings) {
   EXPECT_NE(r.reason.find("coplanar"), std::string::npos);
 }
 
+TEST(CalibrationFit, TheFittedDipIsAlwaysWithinNinetyDegrees) {
+  // The accelerometer says the sensor never tilted while the field turned all around (its
+  // readings replaced by a constant, as a hostile user did to a recording): inconsistent.
+  // Whatever the fit makes of it, the dip it reports is a dip (the solver, which constrains it
+  // through sin(dip) only, had left one such case at 113 deg, which every loader refuses).
+  int finite = 0;
+  for (unsigned seed = 1; seed <= 12; ++seed) {
+    SimCase c;
+    c.seed = seed;
+    c.hard_iron_uT = Eigen::Vector3d(5.0 * seed, -3.0, 2.0);
+    SimData d = simulate(c);
+    for (auto& a : d.accel) a = Eigen::Vector3d(0.3, -0.2, -9.8);
+    const FitResult f = EllipsoidFit().fit(d.mag, d.accel);
+    if (!std::isfinite(f.metrics.dip_deg)) continue;
+    ++finite;
+    EXPECT_LE(std::abs(f.metrics.dip_deg), 90.0) << "seed " << seed << ": " << f.reason;
+  }
+  EXPECT_GT(finite, 0);
+}
+
 TEST(CalibrationFit, RejectsFieldOutOfRange) {
   SimCase c;
   c.field_uT = 150.0;

@@ -225,6 +225,19 @@ TEST_F(CliInput, AFilterDrivenOutOfItsRangeFailsInsteadOfWritingEmptyRows) {
   EXPECT_EQ(read(path("out.csv")), "precious\n");
 }
 
+TEST_F(CliInput, ASeedOutsideSixtyFourBitsIsRefusedNotWrapped) {
+  for (const char* seed : {"-1", "18446744073709551616", "1e3", "0x10"}) {
+    const CommandRun r = ecompass({"sim", "--scenario", "static", "--duration", "1", "--output",
+                                   path("s.log"), "--seed", seed});
+    EXPECT_EQ(r.status, 2) << seed << ": " << r.output;
+    EXPECT_TRUE(r.printed("--seed")) << r.output;
+  }
+  const CommandRun ok = ecompass({"sim", "--scenario", "static", "--duration", "1", "--output",
+                                  path("s.log"), "--seed", "18446744073709551615"});
+  EXPECT_EQ(ok.status, 0) << ok.output;
+  EXPECT_TRUE(ok.printed("seed 18446744073709551615")) << ok.output;
+}
+
 TEST_F(CliInput, AFolderAsInputIsNamed) {
   for (const char* cmd : {"fuse", "calibrate"}) {
     const CommandRun r = ecompass({cmd, "--input", dir_, "--output", path("o.out")});

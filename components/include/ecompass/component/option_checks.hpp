@@ -4,7 +4,9 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <cerrno>
 #include <cmath>
+#include <cstdlib>
 #include <sstream>
 #include <string>
 
@@ -44,6 +46,23 @@ inline CLI::Validator integer_in(long long lo, long long hi) {
         }
         if (used != text.size()) return "'" + text + "' is not a whole number in " + range;
         if (v < lo || v > hi) return "'" + text + "' is outside " + range;
+        return {};
+      },
+      range);
+}
+
+// A whole number in [0, 2^64 - 1], digits only: CLI11 reads an unsigned option with strtoull,
+// which turns "-1" into 18446744073709551615 and clamps "18446744073709551616" to it.
+inline CLI::Validator unsigned_64() {
+  const std::string range = "[0, 18446744073709551615]";
+  return CLI::Validator(
+      [range](std::string& text) -> std::string {
+        const bool digits =
+            !text.empty() && text.find_first_not_of("0123456789") == std::string::npos;
+        if (!digits) return "'" + text + "' is not a whole number in " + range;
+        errno = 0;
+        (void)std::strtoull(text.c_str(), nullptr, 10);
+        if (errno == ERANGE) return "'" + text + "' is outside " + range;
         return {};
       },
       range);
