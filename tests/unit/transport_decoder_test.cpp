@@ -155,6 +155,27 @@ TEST(Mapping, ErrorsNameThePlace) {
             std::string::npos);
 }
 
+TEST(SampleDecoder, AMappingUnitThatContradictsTheDbcIsRefused) {
+  // The reference DBC gives MAG_X..Z in "uT": a mapping saying gauss would decode every field
+  // 100 times too strong, with nothing else to show it.
+  Module mod = load_module("classic");
+  auto gauss = parse_mapping(
+      "messages:\n  - message: ECOMPASS_MAG\n    sensors:\n      - {kind: mag, unit: gauss, axes: "
+      "[MAG_X, MAG_Y, MAG_Z]}\n");
+  ASSERT_TRUE(gauss.mapping) << gauss.error;
+  const auto d = SampleDecoder::create(mod.dbc, *gauss.mapping);
+  ASSERT_FALSE(d.decoder);
+  EXPECT_NE(d.error.find("'MAG_X' is in 'uT' in the DBC but the mapping says unit 'gauss'"),
+            std::string::npos)
+      << d.error;
+  // The same unit spelled as the DBC spells it is fine.
+  auto ut = parse_mapping(
+      "messages:\n  - message: ECOMPASS_MAG\n    sensors:\n      - {kind: mag, unit: uT, axes: "
+      "[MAG_X, MAG_Y, MAG_Z]}\n");
+  ASSERT_TRUE(ut.mapping) << ut.error;
+  EXPECT_TRUE(SampleDecoder::create(mod.dbc, *ut.mapping).decoder);
+}
+
 TEST(SampleDecoder, EncodeDecodeRoundTripBothVariants) {
   for (const char* variant : {"classic", "fd"}) {
     Module mod = load_module(variant);

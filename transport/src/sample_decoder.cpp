@@ -131,6 +131,15 @@ std::string compile(const DbcDatabase& dbc, const Mapping& mapping,
       for (std::size_t k = 0; k < 3; ++k) {
         const DbcSignal* s = signal(sm.axes[k], std::string(to_string(sm.kind)) + " axis", error);
         if (!s) return error;
+        // The DBC names its signal's unit too: one the mapping's kind knows but that scales
+        // differently from the mapping's is a contradiction (a mapping saying gauss for a DBC
+        // in uT decodes every field 100 times too strong), never a guess at which one is right.
+        // A unit the kind does not know ("LSB", "", "counts") says nothing and is not compared.
+        if (const auto dbc_scale = unit_scale_to_si(sm.kind, s->unit);
+            dbc_scale && std::abs(*dbc_scale - sm.scale_to_si) > 1e-12 * std::abs(*dbc_scale))
+          return w + ": " + std::string(to_string(sm.kind)) + " axis signal '" + s->name +
+                 "' is in '" + s->unit + "' in the DBC but the mapping says unit '" + sm.unit +
+                 "'; make them agree";
         cs.axes[k] = *s;
         used.push_back(s->name);
       }
