@@ -359,6 +359,15 @@ int run_sim(const SimConfig& cfg) {
       return fail(staged.error());
   }
   if (auto committed = outputs.commit(); !committed) return fail(committed.error());
+  if (const std::uint64_t clipped = gen.values_out_of_range(); clipped > 0) {
+    // A saturating sensor is a fair simulation, but not one to run unawares: the decoder counts
+    // these out_of_range and drops them, and --truth keeps the unsaturated values.
+    std::fprintf(stderr,
+                 "ecompass sim: warning: %llu sensor values lay beyond their DBC signal's range "
+                 "and were sent saturated at its limit (decoded as out_of_range; --truth has the "
+                 "unsaturated values): lower --hard-iron/--soft-iron/--field-ut or widen the DBC\n",
+                 static_cast<unsigned long long>(clipped));
+  }
   if (!cfg.quiet) {
     std::printf("ecompass sim: field %.2f uT, dip %.2f deg, declination %.2f deg\n",
                 params->field.strength_ut, params->field.dip_deg, params->field.declination_deg);

@@ -247,3 +247,19 @@ TEST_F(SimCli, DecodeOfTheLogGivesOneRowPerInstant) {
 }
 
 }  // namespace
+
+TEST_F(SimCli, ValuesBeyondTheDbcRangeAreSentSaturatedAndSaid) {
+  // The reference DBC's magnetometer spans +-1638.35 uT: a 5000 uT hard iron saturates every
+  // x reading. The run still writes the log (a saturating sensor), and says so.
+  ChildRun r = run_ecompass({"sim", "--scenario", "static", "--duration", "1", "--hard-iron",
+                             "5000,0,0", "--output", path("hi.log")},
+                            dir_);
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("100 sensor values lay beyond their DBC signal's range"),
+            std::string::npos)
+      << r.output;
+  r = run_ecompass({"sim", "--scenario", "tumble", "--duration", "1", "--output", path("ok.log")},
+                   dir_);
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_EQ(r.output.find("beyond their DBC signal's range"), std::string::npos) << r.output;
+}

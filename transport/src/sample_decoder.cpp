@@ -307,6 +307,7 @@ FrameVerdict SampleDecoder::decode(const CanFrame& frame, std::vector<SensorSamp
 // ---- encoder ------------------------------------------------------------------------------------
 struct SampleEncoder::State {
   std::vector<detail::CompiledMessage> messages;
+  std::uint64_t out_of_range = 0;
   detail::CompiledMessage& find(std::string_view name) {
     for (auto& m : messages)
       if (m.name == name) return m;
@@ -339,6 +340,10 @@ std::vector<SensorKind> SampleEncoder::sensors_of(std::string_view message) cons
   return kinds;
 }
 
+std::uint64_t SampleEncoder::values_out_of_range() const {
+  return state_->out_of_range;
+}
+
 void SampleEncoder::set_next_counter(std::string_view message, std::uint64_t counter) {
   state_->find(message).next_counter = counter;
 }
@@ -363,7 +368,11 @@ CanFrame SampleEncoder::encode(std::string_view message, const BodyValues& value
         continue;
       }
       const Eigen::Vector3d sensor = s.mounting.transpose() * (**body) / s.scale_to_si;
-      encode_signal(s.axes[k], sensor[static_cast<Eigen::Index>(k)], data);
+      const double v = sensor[static_cast<Eigen::Index>(k)];
+      const DbcSignal& sig = s.axes[k];
+      if (!std::isfinite(v) || (sig.has_range() && (v < sig.minimum || v > sig.maximum)))
+        ++state_->out_of_range;
+      encode_signal(sig, v, data);
     }
   }
   if (m.counter) {

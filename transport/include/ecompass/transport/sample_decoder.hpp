@@ -147,6 +147,9 @@ class SampleEncoder {
   CanFrame encode(std::string_view message, const BodyValues& values, std::int64_t stamp_ns);
   // Sets the next counter value of `message` (tests of repeats and jumps).
   void set_next_counter(std::string_view message, std::uint64_t counter);
+  // Axis values encoded so far that lay outside their DBC signal's physical range (or were not
+  // finite): sent saturated at the limit, as a sensor at the end of its range reads.
+  std::uint64_t values_out_of_range() const;
 
  private:
   SampleEncoder() = default;

@@ -60,6 +60,8 @@ class FrameGenerator {
   // Messages sent, in mapping order.
   const std::vector<std::string>& messages() const { return message_names_; }
   std::uint64_t frames_generated() const { return frames_generated_; }
+  // Sensor values beyond the DBC's signal ranges, sent saturated (SampleEncoder).
+  std::uint64_t values_out_of_range() const { return encoder_.values_out_of_range(); }
 
  private:
   struct Route {
