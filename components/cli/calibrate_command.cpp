@@ -12,6 +12,7 @@
 
 #include <CLI/CLI.hpp>
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -136,8 +137,32 @@ Expected<void> check_output_paths(const CalibrateConfig& cfg) {
 
 struct Readings {
   std::vector<Eigen::Vector3d> mag, acc;  // acc empty without accelerometer columns
+  std::vector<std::size_t> lines;         // of each mag reading in the input
   std::size_t skipped = 0;                // rows without a magnetometer sample
 };
+
+// A reading whose strength is over kSpikeFactor times the recording's median, or under its
+// 1/kSpikeFactor, is a spike (a bus glitch, a unit error on one row), not a field any
+// calibration could explain: one such row pulls a least-squares ellipsoid far enough to make
+// the fit fail or come out poor without saying why. Refused, naming the row.
+constexpr double kSpikeFactor = 10.0;
+Expected<void> check_spikes(const CalibrateConfig& cfg, const Readings& r) {
+  if (r.mag.empty()) return {};
+  std::vector<double> norms;
+  for (const auto& m : r.mag) norms.push_back(m.norm());
+  std::vector<double> sorted = norms;
+  std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(sorted.size() / 2),
+                   sorted.end());
+  const double median = sorted[sorted.size() / 2];
+  for (std::size_t i = 0; i < norms.size(); ++i) {
+    if (!(norms[i] <= kSpikeFactor * median && norms[i] * kSpikeFactor >= median))
+      return Unexpected(fmt::format(
+          "{}:{}: |B| {:.4g} uT against the recording's median {:.4g} uT (more than {:g} times "
+          "apart): a spike or a unit error on this row; remove it",
+          cfg.input, r.lines[i], norms[i], median, kSpikeFactor));
+  }
+  return {};
+}
 
 // 1 present, 0 absent (all three cells empty), -1 malformed (partly empty or NaN).
 int read_vector(const CsvTable& t, const char* x, const char* y, const char* z, std::size_t r,
@@ -173,8 +198,10 @@ Expected<Readings> read_readings(const CalibrateConfig& cfg) {
       return Unexpected(cfg.input + ":" + std::to_string(t.lines[r]) +
                         ": acc_x,acc_y,acc_z partly empty or NaN");
     out.mag.push_back(m);
+    out.lines.push_back(t.lines[r]);
     if (with_accel) out.acc.push_back(a);
   }
+  if (auto spikes = check_spikes(cfg, out); !spikes) return Unexpected(spikes.error());
   return out;
 }
 

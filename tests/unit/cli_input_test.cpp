@@ -238,6 +238,23 @@ TEST_F(CliInput, ASeedOutsideSixtyFourBitsIsRefusedNotWrapped) {
   EXPECT_TRUE(ok.printed("seed 18446744073709551615")) << ok.output;
 }
 
+TEST_F(CliInput, ASpikeRowInACalibrationRecordingIsNamed) {
+  // Readings all around a 45 uT sphere, one row 1000 uT: the fit used to come out "poor" (or
+  // "nearly coplanar", or "field out of range", by the spike's size) without naming it.
+  std::ostringstream out;
+  out << "t_s,mag_x,mag_y,mag_z\n";
+  for (int i = 0; i < 400; ++i) {
+    const double z = -1.0 + 2.0 * (i + 0.5) / 400.0, a = i * 2.399963, r = std::sqrt(1 - z * z);
+    const double x = i == 200 ? 1000.0 : 45.0 * r * std::cos(a) + 3.0;
+    out << i * 0.01 << "," << x << "," << 45.0 * r * std::sin(a) << "," << 45.0 * z << "\n";
+  }
+  const auto in = write("spike.csv", out.str());
+  const CommandRun c = ecompass({"calibrate", "--input", in, "--output", path("c.json")});
+  EXPECT_EQ(c.status, 1) << c.output;
+  EXPECT_TRUE(c.printed("spike.csv:202: |B| 1000 uT")) << c.output;
+  EXPECT_FALSE(std::ifstream(path("c.json")).good());
+}
+
 TEST_F(CliInput, AFolderAsInputIsNamed) {
   for (const char* cmd : {"fuse", "calibrate"}) {
     const CommandRun r = ecompass({cmd, "--input", dir_, "--output", path("o.out")});
