@@ -227,8 +227,14 @@ int run_decode(const DecodeConfig& cfg) {
   const tr::DecoderCounters c = decoder->counters();
   // Nothing decoded: an error, and an existing output stays as it was (no header-only file).
   if (c.samples == 0 || rows.columns[0].empty()) {
-    return fail("no sensor sample decoded from " + cfg.input +
-                (c.samples > 0 ? " for --sensor-id" : "") + "; " + cfg.output + " not written");
+    const std::string filter = c.samples > 0 ? " for --sensor-id"
+                               : log->other_interface > 0
+                                   ? " on --interface " + cfg.interface + " (" +
+                                         std::to_string(log->other_interface) +
+                                         " records on other interfaces)"
+                                   : "";
+    return fail("no sensor sample decoded from " + cfg.input + filter + "; " + cfg.output +
+                " not written");
   }
   const std::vector<std::string> header = {"t_s",   "acc_x", "acc_y", "acc_z", "gyr_x",
                                            "gyr_y", "gyr_z", "mag_x", "mag_y", "mag_z"};

@@ -236,7 +236,7 @@ Expected<void> check_times(const FuseConfig& cfg, const CsvTable& t) {
     if (t_ns[i] <= t_ns[i - 1])
       return Unexpected(cfg.input + ":" + line_of(t, i) + ": time is not increasing (t_s " +
                         format_seconds_ns(t_ns[i]) + " after " + format_seconds_ns(t_ns[i - 1]) +
-                        ")");
+                        "; t_s is read to the nanosecond)");
   }
   if (t.rows() <= 2) return {};
   std::vector<double> dts(t.rows() - 1);
