@@ -17,9 +17,9 @@
 // those on mag_raw).
 //
 // Status counters (summed over the sensors served): mag_in, accel_in, gyro_in, headings_out,
-// late_samples, deadline_missed, liveliness_lost, stale_events, sensors, and refusals:
-// non_finite, value_out_of_range, time_out_of_range, time_not_increasing, time_in_future,
-// other_sensor, bad_sensor_id, sensors_refused, bad_calibration.
+// late_samples, deadline_missed, liveliness_lost, stale_events, filter_resets, sensors, and
+// refusals: non_finite, value_out_of_range, time_out_of_range, time_not_increasing,
+// time_in_future, other_sensor, bad_sensor_id, sensors_refused, bad_calibration.
 #include <spdlog/spdlog.h>
 
 #include <cmath>
