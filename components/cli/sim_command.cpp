@@ -37,6 +37,7 @@
 #include "csv_table.hpp"
 #include "ecompass/component/option_checks.hpp"
 #include "ecompass/component/shutdown.hpp"
+#include "ecompass/dds/time.hpp"
 #include "ecompass/sim/frame_generator.hpp"
 #include "ecompass/sim/pacer.hpp"
 #include "ecompass/transport/candump.hpp"
@@ -166,12 +167,6 @@ Expected<void> apply_disturbances(const SimConfig& cfg, sim::SimParams& p) {
   return {};
 }
 
-std::int64_t now_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
-
 // --start-time (a live bus without it: now), then --position's field at that time (or now).
 Expected<void> apply_time_and_position(const SimConfig& cfg, sim::SimParams& p) {
   if (!cfg.start_time.empty()) {
@@ -179,7 +174,7 @@ Expected<void> apply_time_and_position(const SimConfig& cfg, sim::SimParams& p) 
     if (!start) return Unexpected(time_refusal("--start-time", cfg.start_time));
     p.start_ns = *start;
   } else if (!cfg.can.empty()) {
-    p.start_ns = now_ns();
+    p.start_ns = dds::wall_clock_ns();
   }
   if (!cfg.position.empty()) {
     if (cfg.field_ut || cfg.dip_deg || cfg.declination_deg)
@@ -192,7 +187,7 @@ Expected<void> apply_time_and_position(const SimConfig& cfg, sim::SimParams& p) 
     const auto where = position_from(*v, "--position");
     if (!where) return Unexpected(where.error());
     const std::int64_t when_ns =
-        (!cfg.start_time.empty() || !cfg.can.empty()) ? p.start_ns : now_ns();
+        (!cfg.start_time.empty() || !cfg.can.empty()) ? p.start_ns : dds::wall_clock_ns();
     const auto field = field_at(*where, when_ns, cfg.year);
     if (!field) return Unexpected((cfg.year ? "--" : "") + field.error());
     p.field = *field;
@@ -330,10 +325,7 @@ int run_sim(const SimConfig& cfg) {
       worst_late_ns =
           std::max<std::int64_t>(worst_late_ns, pacer.wait_until_due(f->frame.stamp_ns).count());
       if (frames == 0 && cfg.start_time.empty()) {
-        truth_shift_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
-                             std::chrono::system_clock::now().time_since_epoch())
-                             .count() -
-                         f->frame.stamp_ns;
+        truth_shift_ns = dds::wall_clock_ns() - f->frame.stamp_ns;
       }
       const auto sent = sender->send(f->frame);
       if (sent.status != transport::SendStatus::kOk) {

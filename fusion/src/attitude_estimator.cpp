@@ -422,7 +422,7 @@ AttitudeEstimate AttitudeEstimator::estimate() const {
   if (since_init < params_.initialization_time_s ||
       e.heading_sigma_deg > params_.converged_heading_sigma_deg)
     e.flags |= kFlagInitializing;
-  if (!state_is_sound() || !e.orientation.coeffs().allFinite()) {
+  if (!state_is_sound()) {
     e.valid = false;
     e.diverged = true;
   }
