@@ -34,6 +34,7 @@ void sync_folder(const fs::path& dir) {
 // that makes a write atomic would otherwise replace a device (/dev/null, /dev/full), a FIFO or
 // a link with a regular file.
 Expected<std::string> output_target(const std::string& path) {
+  if (path.empty()) return Unexpected("an output path is empty");
   std::error_code ec;
   const fs::file_status link = fs::symlink_status(path, ec);
   if (!fs::exists(link)) return path;  // a new file

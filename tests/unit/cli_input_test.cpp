@@ -207,6 +207,10 @@ TEST_F(CliInput, AnOutputThatIsADeviceOrFifoIsRefusedAndALinkIsWrittenThrough) {
   ASSERT_EQ(::lstat(path("link.csv").c_str(), &st), 0);
   EXPECT_TRUE(S_ISLNK(st.st_mode)) << "the link was replaced by a file";
   EXPECT_EQ(read(path("target.csv")).rfind("t_s,heading_deg", 0), 0u);
+  // An empty path is named as such (it was "rename failed").
+  const CommandRun e = ecompass({"fuse", "--input", in, "--output", ""});
+  EXPECT_EQ(e.status, 1) << e.output;
+  EXPECT_TRUE(e.printed("an output path is empty")) << e.output;
   // A link to nothing is refused rather than replaced.
   ASSERT_EQ(::symlink(path("nowhere/x.csv").c_str(), path("dangling.csv").c_str()), 0);
   const CommandRun g = ecompass({"fuse", "--input", in, "--output", path("dangling.csv")});
