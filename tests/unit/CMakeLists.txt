@@ -38,7 +38,10 @@ ecompass_add_test(fusion_vehicle_test SOURCES fusion_vehicle_test.cpp LIBS ecomp
 ecompass_add_test(fusion_broad_test SOURCES fusion_broad_test.cpp LIBS ecompass_fusion ecompass_io LABELS fusion)
 # calibration (issue 3)
 ecompass_add_test(calibration_fit_test SOURCES calibration_fit_test.cpp LIBS ecompass_calibration LABELS calibration)
-ecompass_add_test(calibration_online_test SOURCES calibration_online_test.cpp LIBS ecompass_calibration_io ecompass_io nlohmann_json::nlohmann_json LABELS calibration)
+# 10 s in the plain build, but 270 s (passing CI, session 11) to over 300 s (a timeout on the next
+# fresh clone) under ASan beside calibration_uncertainty_test: the default 300 s was no margin.
+ecompass_add_test(calibration_online_test SOURCES calibration_online_test.cpp LIBS ecompass_calibration_io ecompass_io nlohmann_json::nlohmann_json LABELS calibration
+  TIMEOUT 900)
 ecompass_add_test(calibration_broad_test SOURCES calibration_broad_test.cpp LIBS ecompass_calibration ecompass_io LABELS calibration)
 ecompass_add_test(calibration_cli_test SOURCES calibration_cli_test.cpp LIBS ecompass_calibration_io ecompass_io LABELS calibration)
 add_dependencies(calibration_cli_test ecompass)  # runs build/bin/ecompass calibrate
