@@ -10,7 +10,7 @@ add_library(ecompass_calibration STATIC
   src/online_calibrator.cpp
   src/accel_calibration.cpp)
 target_include_directories(ecompass_calibration PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(ecompass_calibration PUBLIC Eigen3::Eigen PRIVATE fmt::fmt ecompass_warnings)
+target_link_libraries(ecompass_calibration PUBLIC Eigen3::Eigen PRIVATE ecompass_common fmt::fmt ecompass_warnings)
 
 # ecompass_calibration_io: the calibration files, kept out of the algorithms: the calibration
 # JSON (written by `ecompass calibrate`, read by `fuse --calibration`, `calibrator --calibration`)

@@ -12,7 +12,7 @@ add_library(ecompass_transport STATIC
   src/sample_decoder.cpp
   src/socketcan.cpp)
 target_include_directories(ecompass_transport PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(ecompass_transport PUBLIC Eigen3::Eigen PRIVATE yaml-cpp ecompass_warnings)
+target_link_libraries(ecompass_transport PUBLIC Eigen3::Eigen ecompass_common PRIVATE yaml-cpp ecompass_warnings)
 
 # The simulator of the reference module (issue 5), its own library: ecompass_sim.
 add_subdirectory(sim)

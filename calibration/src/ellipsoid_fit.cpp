@@ -12,6 +12,7 @@
 #include "ecompass/calibration/algebraic_fit.hpp"
 #include "ecompass/calibration/coverage.hpp"
 #include "ecompass/calibration/geometric_refinement.hpp"
+#include "ecompass/median.hpp"
 #include "heading_prediction.hpp"
 
 namespace ecompass::calibration {
@@ -182,9 +183,7 @@ FitData select_samples(const EllipsoidFit::Params& p, const std::vector<Eigen::V
     if (a.allFinite() && a.norm() > 0.0) norms.push_back(a.norm());
   }
   if (norms.size() >= p.min_accel_samples) {
-    std::nth_element(norms.begin(), norms.begin() + static_cast<long>(norms.size() / 2),
-                     norms.end());
-    const double median = norms[norms.size() / 2];
+    const double median = median_of(norms);
     for (std::size_t i = 0; i < d.n; ++i) {
       if (!acc[i].allFinite()) continue;
       const double an = acc[i].norm();

@@ -26,6 +26,7 @@
 #include "ecompass/calibration/calibration_check.hpp"
 #include "ecompass/calibration/calibration_json.hpp"
 #include "ecompass/calibration/ellipsoid_fit.hpp"
+#include "ecompass/median.hpp"
 #include "svg_plot.hpp"
 
 namespace ecompass::cli {
@@ -150,10 +151,7 @@ Expected<void> check_spikes(const CalibrateConfig& cfg, const Readings& r) {
   if (r.mag.empty()) return {};
   std::vector<double> norms;
   for (const auto& m : r.mag) norms.push_back(m.norm());
-  std::vector<double> sorted = norms;
-  std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(sorted.size() / 2),
-                   sorted.end());
-  const double median = sorted[sorted.size() / 2];
+  const double median = median_of(norms);
   for (std::size_t i = 0; i < norms.size(); ++i) {
     if (!(norms[i] <= kSpikeFactor * median && norms[i] * kSpikeFactor >= median))
       return Unexpected(fmt::format(

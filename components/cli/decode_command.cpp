@@ -90,14 +90,14 @@ Expected<tr::SampleDecoder> make_decoder(const DecodeConfig& cfg) {
       return Unexpected(e.error());
   }
   const auto dbc = tr::load_dbc(dbc_path, tr::DbcParseOptions{cfg.strict_dbc});
-  if (!dbc.database) return Unexpected(dbc.error);
-  for (const auto& w : dbc.database->skipped_warnings())
+  if (!dbc) return Unexpected(dbc.error());
+  for (const auto& w : dbc->skipped_warnings())
     std::fprintf(stderr, "ecompass decode: warning: %s\n", w.c_str());
   const auto mapping = tr::load_mapping(map_path);
-  if (!mapping.mapping) return Unexpected(mapping.error);
-  auto created = tr::SampleDecoder::create(*dbc.database, *mapping.mapping);
-  if (!created.decoder) return Unexpected(map_path + ": " + created.error);
-  return *std::move(created.decoder);
+  if (!mapping) return Unexpected(mapping.error());
+  auto created = tr::SampleDecoder::create(*dbc, *mapping);
+  if (!created) return Unexpected(map_path + ": " + created.error());
+  return *std::move(created);
 }
 
 // What the log gave: its samples in time order (of --sensor-id only, when given) and what the

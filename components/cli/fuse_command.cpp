@@ -31,6 +31,7 @@
 #include "ecompass/fusion/attitude_estimator.hpp"
 #include "ecompass/fusion/estimator_param_names.hpp"
 #include "ecompass/fusion/rotation.hpp"
+#include "ecompass/median.hpp"
 #include "svg_plot.hpp"
 #include "time_text.hpp"
 
@@ -242,10 +243,7 @@ Expected<void> check_times(const FuseConfig& cfg, const CsvTable& t) {
   std::vector<double> dts(t.rows() - 1);
   for (std::size_t i = 1; i < t.rows(); ++i)
     dts[i - 1] = static_cast<double>(t_ns[i] - t_ns[i - 1]) * 1e-9;
-  std::vector<double> sorted = dts;
-  std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(sorted.size() / 2),
-                   sorted.end());
-  const double median = sorted[sorted.size() / 2];
+  const double median = median_of(dts);
   for (std::size_t i = 0; i < dts.size(); ++i) {
     if (dts[i] > kGapFactor * median)
       return Unexpected(cfg.input + ":" + line_of(t, i + 1) + ": gap of " + std::to_string(dts[i]) +

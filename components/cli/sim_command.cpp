@@ -267,6 +267,116 @@ class TruthTable {
   std::vector<std::int64_t> t_ns_, epoch_ns_;
 };
 
+// The frame generator of the run's DBC and mapping (the reference module's by default).
+Expected<sim::FrameGenerator> make_generator(const SimConfig& cfg, const sim::SimParams& params) {
+  const std::string dbc = cfg.dbc.empty() ? sim::reference_dbc_path(cfg.fd) : cfg.dbc;
+  const std::string mapping =
+      cfg.mapping.empty() ? sim::reference_mapping_path(cfg.fd) : cfg.mapping;
+  try {
+    return sim::FrameGenerator::create_from_files(params, dbc, mapping);
+  } catch (const std::exception& e) {
+    return Unexpected(e.what());
+  }
+}
+
+// The live interface's sender with --can; none for a log.
+Expected<std::optional<transport::SocketCanSender>> open_sender(const SimConfig& cfg) {
+  if (cfg.can.empty()) return std::optional<transport::SocketCanSender>();
+  transport::SenderOptions options;
+  options.interface = cfg.can;
+  options.fd_frames = cfg.fd;
+  auto sender = transport::SocketCanSender::open(options);
+  if (!sender) return Unexpected("--can " + cfg.can + ": " + sender.error());
+  return std::optional<transport::SocketCanSender>(std::move(*sender));
+}
+
+// What a run emitted: frames to the log or the bus, and the truth of each instant.
+struct SimRun {
+  TruthTable truth;
+  std::ostringstream log;
+  bool log_ok = true;
+  std::uint64_t frames = 0, send_failures = 0;
+  std::int64_t worst_late_ns = 0;
+  // Live (--can) without --start-time: the stamps were planned from the wall clock before the
+  // DBC, mapping and socket were ready, and the pacer sends the first frame only then (0.5 s later
+  // in a TCG-emulated VM, measured). The truth's t_epoch_s is moved to when the first frame
+  // actually went onto the bus, so it lines up with receivers' kernel timestamps instead of
+  // leading them.
+  std::int64_t truth_shift_ns = 0;
+  bool interrupted = false;
+};
+
+// One frame onto the bus at its due time; the first failure is reported, all are counted.
+void send_paced(const SimConfig& cfg, const sim::SimFrame& f, transport::SocketCanSender& sender,
+                sim::Pacer& pacer, SimRun& run) {
+  run.worst_late_ns =
+      std::max<std::int64_t>(run.worst_late_ns, pacer.wait_until_due(f.frame.stamp_ns).count());
+  if (run.frames == 0 && cfg.start_time.empty())
+    run.truth_shift_ns = dds::wall_clock_ns() - f.frame.stamp_ns;
+  const auto sent = sender.send(f.frame);
+  if (sent.status != transport::SendStatus::kOk && ++run.send_failures == 1) {
+    std::fprintf(stderr, "ecompass sim: send on %s failed: %s (%s)\n", cfg.can.c_str(),
+                 transport::to_string(sent.status), sent.error.c_str());
+  }
+}
+
+// Every frame of the scenario, to the bus (paced) or the log; the truth at each new instant.
+void emit_frames(const SimConfig& cfg, sim::FrameGenerator& gen,
+                 std::optional<transport::SocketCanSender>& sender, SimRun& run) {
+  transport::CandumpWriter writer(run.log);
+  sim::Pacer pacer(cfg.speed);
+  std::optional<std::int64_t> last_stamp;
+  while (auto f = gen.next_frame()) {
+    if (sender && component::shutdown_requested()) {
+      run.interrupted = true;
+      break;
+    }
+    if (!last_stamp || f->frame.stamp_ns != *last_stamp) {
+      last_stamp = f->frame.stamp_ns;
+      if (!cfg.truth.empty()) run.truth.add(gen.truth(f->samples.front().t_s));
+    }
+    if (sender)
+      send_paced(cfg, *f, *sender, pacer, run);
+    else
+      writer.write(f->frame, cfg.interface_name);
+    ++run.frames;
+  }
+  run.log_ok = writer.ok();
+}
+
+// The log and the truth are staged together: one that cannot be written leaves both untouched.
+Expected<void> write_outputs(const SimConfig& cfg, const SimRun& run) {
+  OutputFiles outputs;
+  if (!cfg.output.empty()) {
+    if (!run.log_ok) return Unexpected("cannot format the log");
+    if (auto staged = outputs.stage(cfg.output, run.log.str()); !staged) return staged;
+  }
+  if (!cfg.truth.empty()) {
+    if (auto staged = outputs.stage(cfg.truth, run.truth.csv(run.truth_shift_ns)); !staged)
+      return staged;
+  }
+  return outputs.commit();
+}
+
+void print_summary(const SimConfig& cfg, const sim::SimParams& params, const SimRun& run,
+                   bool live) {
+  std::printf("ecompass sim: field %.2f uT, dip %.2f deg, declination %.2f deg\n",
+              params.field.strength_ut, params.field.dip_deg, params.field.declination_deg);
+  std::printf("ecompass sim: %s, %.3f s, seed %llu: %llu frames (%s) to %s", cfg.scenario.c_str(),
+              cfg.duration_s, static_cast<unsigned long long>(cfg.seed),
+              static_cast<unsigned long long>(run.frames), cfg.fd ? "CAN FD" : "classic CAN",
+              cfg.output.empty() ? cfg.can.c_str() : cfg.output.c_str());
+  if (!cfg.truth.empty())
+    std::printf(", %zu truth rows to %s", run.truth.rows(), cfg.truth.c_str());
+  if (live) {
+    std::printf(", %llu send failures, worst lateness %.3f ms",
+                static_cast<unsigned long long>(run.send_failures),
+                static_cast<double>(run.worst_late_ns) * 1e-6);
+  }
+  if (run.interrupted) std::printf(" (interrupted)");
+  std::printf("\n");
+}
+
 int run_sim(const SimConfig& cfg) {
   if (cfg.output.empty() == cfg.can.empty()) {
     return fail("give exactly one of --output FILE.log or --can IFACE");
@@ -274,84 +384,17 @@ int run_sim(const SimConfig& cfg) {
   if (!(cfg.speed > 0.0)) return fail("--speed must be > 0");
   const auto params = make_params(cfg);
   if (!params) return fail(params.error());
-  const std::string dbc = cfg.dbc.empty() ? sim::reference_dbc_path(cfg.fd) : cfg.dbc;
-  const std::string mapping =
-      cfg.mapping.empty() ? sim::reference_mapping_path(cfg.fd) : cfg.mapping;
+  auto gen = make_generator(cfg, *params);
+  if (!gen) return fail(gen.error());
+  auto sender = open_sender(cfg);
+  if (!sender) return fail(sender.error());
+  // Ctrl-C / SIGTERM end a live run early; the truth up to then is still written.
+  if (*sender) component::install_shutdown_handlers();
 
-  sim::FrameGenerator::CreateResult created;
-  try {
-    created = sim::FrameGenerator::create_from_files(*params, dbc, mapping);
-  } catch (const std::exception& e) {
-    return fail(e.what());
-  }
-  if (!created.generator) return fail(created.error);
-  sim::FrameGenerator& gen = *created.generator;
-
-  std::optional<transport::SocketCanSender> sender;
-  if (!cfg.can.empty()) {
-    transport::SenderOptions options;
-    options.interface = cfg.can;
-    options.fd_frames = cfg.fd;
-    std::string open_error;
-    sender = transport::SocketCanSender::open(options, &open_error);
-    if (!sender) return fail("--can " + cfg.can + ": " + open_error);
-    // Ctrl-C / SIGTERM end a live run early; the truth up to then is still written.
-    component::install_shutdown_handlers();
-  }
-
-  TruthTable truth;
-  std::ostringstream log;
-  transport::CandumpWriter writer(log);
-  sim::Pacer pacer(cfg.speed);
-  std::optional<std::int64_t> last_stamp;
-  std::uint64_t frames = 0, send_failures = 0;
-  std::int64_t worst_late_ns = 0;
-  // Live (--can) without --start-time: the stamps were planned from the wall clock before the DBC,
-  // mapping and socket were ready, and the pacer sends the first frame only then (0.5 s later in a
-  // TCG-emulated VM, measured). The truth's t_epoch_s is moved to when the first frame actually
-  // went onto the bus, so it lines up with receivers' kernel timestamps instead of leading them.
-  std::int64_t truth_shift_ns = 0;
-  bool interrupted = false;
-  while (auto f = gen.next_frame()) {
-    if (sender && component::shutdown_requested()) {
-      interrupted = true;
-      break;
-    }
-    if (!last_stamp || f->frame.stamp_ns != *last_stamp) {
-      last_stamp = f->frame.stamp_ns;
-      if (!cfg.truth.empty()) truth.add(gen.truth(f->samples.front().t_s));
-    }
-    if (sender) {
-      worst_late_ns =
-          std::max<std::int64_t>(worst_late_ns, pacer.wait_until_due(f->frame.stamp_ns).count());
-      if (frames == 0 && cfg.start_time.empty()) {
-        truth_shift_ns = dds::wall_clock_ns() - f->frame.stamp_ns;
-      }
-      const auto sent = sender->send(f->frame);
-      if (sent.status != transport::SendStatus::kOk) {
-        if (++send_failures == 1) {
-          std::fprintf(stderr, "ecompass sim: send on %s failed: %s (%s)\n", cfg.can.c_str(),
-                       transport::to_string(sent.status), sent.error.c_str());
-        }
-      }
-    } else {
-      writer.write(f->frame, cfg.interface_name);
-    }
-    ++frames;
-  }
-
-  // The log and the truth are staged together: one that cannot be written leaves both untouched.
-  OutputFiles outputs;
-  if (!cfg.output.empty()) {
-    if (!writer.ok()) return fail("cannot format the log");
-    if (auto staged = outputs.stage(cfg.output, log.str()); !staged) return fail(staged.error());
-  }
-  if (!cfg.truth.empty()) {
-    if (auto staged = outputs.stage(cfg.truth, truth.csv(truth_shift_ns)); !staged)
-      return fail(staged.error());
-  }
-  if (auto committed = outputs.commit(); !committed) return fail(committed.error());
-  if (const std::uint64_t clipped = gen.values_out_of_range(); clipped > 0) {
+  SimRun run;
+  emit_frames(cfg, *gen, *sender, run);
+  if (auto written = write_outputs(cfg, run); !written) return fail(written.error());
+  if (const std::uint64_t clipped = gen->values_out_of_range(); clipped > 0) {
     // A saturating sensor is a fair simulation, but not one to run unawares: the decoder counts
     // these out_of_range and drops them, and --truth keeps the unsaturated values.
     std::fprintf(stderr,
@@ -360,23 +403,8 @@ int run_sim(const SimConfig& cfg) {
                  "unsaturated values): lower --hard-iron/--soft-iron/--field-ut or widen the DBC\n",
                  static_cast<unsigned long long>(clipped));
   }
-  if (!cfg.quiet) {
-    std::printf("ecompass sim: field %.2f uT, dip %.2f deg, declination %.2f deg\n",
-                params->field.strength_ut, params->field.dip_deg, params->field.declination_deg);
-    std::printf("ecompass sim: %s, %.3f s, seed %llu: %llu frames (%s) to %s", cfg.scenario.c_str(),
-                cfg.duration_s, static_cast<unsigned long long>(cfg.seed),
-                static_cast<unsigned long long>(frames), cfg.fd ? "CAN FD" : "classic CAN",
-                cfg.output.empty() ? cfg.can.c_str() : cfg.output.c_str());
-    if (!cfg.truth.empty()) std::printf(", %zu truth rows to %s", truth.rows(), cfg.truth.c_str());
-    if (sender) {
-      std::printf(", %llu send failures, worst lateness %.3f ms",
-                  static_cast<unsigned long long>(send_failures),
-                  static_cast<double>(worst_late_ns) * 1e-6);
-    }
-    if (interrupted) std::printf(" (interrupted)");
-    std::printf("\n");
-  }
-  return send_failures == 0 ? kExitOk : kExitFailure;
+  if (!cfg.quiet) print_summary(cfg, *params, run, sender->has_value());
+  return run.send_failures == 0 ? kExitOk : kExitFailure;
 }
 
 }  // namespace

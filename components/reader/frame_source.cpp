@@ -20,22 +20,21 @@ class CanSource : public FrameSource {
   CanSource(transport::SocketCanReceiver receiver, std::string iface)
       : receiver_(std::move(receiver)), iface_(std::move(iface)) {}
 
-  SourceStatus next(std::vector<transport::CanFrame>& frames,
-                    std::vector<transport::BusEvent>& events, std::chrono::nanoseconds timeout,
-                    std::string& error) override {
+  SourceResult next(std::vector<transport::CanFrame>& frames,
+                    std::vector<transport::BusEvent>& events,
+                    std::chrono::nanoseconds timeout) override {
     auto r = receiver_.receive(frames, events, timeout);
     switch (r.status) {
       case transport::ReceiveStatus::kOk:
-        return SourceStatus::kFrames;
+        return {SourceStatus::kFrames, {}};
       case transport::ReceiveStatus::kTimeout:
-        return SourceStatus::kIdle;
+        return {SourceStatus::kIdle, {}};
       case transport::ReceiveStatus::kInterfaceDown:
-        return SourceStatus::kInterfaceDown;
+        return {SourceStatus::kInterfaceDown, {}};
       case transport::ReceiveStatus::kError:
-        error = r.error;
-        return SourceStatus::kError;
+        return {SourceStatus::kError, r.error};
     }
-    return SourceStatus::kError;
+    return {SourceStatus::kError, "unknown receive status"};
   }
   std::string describe() const override { return "SocketCAN " + iface_; }
   void add_counters(component::Counters& c) const override {
@@ -56,14 +55,14 @@ class CandumpSource : public FrameSource {
  public:
   explicit CandumpSource(const CandumpSourceOptions& o)
       : options_(o), reader_(o.path), pacer_(o.speed) {}
-  bool ok(std::string& error) const {
-    if (!reader_.ok()) error = reader_.open_error();
-    return reader_.ok();
+  Expected<void> opened() const {
+    if (!reader_.ok()) return Unexpected(reader_.open_error());
+    return {};
   }
   // Returns within about `timeout` whatever the log holds (a long gap when paced, a run of
   // malformed lines), so the reader's loop sees a stop request within a second.
-  SourceStatus next(std::vector<transport::CanFrame>& frames, std::vector<transport::BusEvent>&,
-                    std::chrono::nanoseconds timeout, std::string& error) override {
+  SourceResult next(std::vector<transport::CanFrame>& frames, std::vector<transport::BusEvent>&,
+                    std::chrono::nanoseconds timeout) override {
     const auto give_up = std::chrono::steady_clock::now() + timeout;
     // Batches of up to 64 frames keep the publishing loop cheap when not paced.
     for (int i = 0; i < 64; ++i) {
@@ -73,13 +72,12 @@ class CandumpSource : public FrameSource {
         report_new_diagnostics();
         if (st == transport::CandumpReadStatus::kBudget) break;
         if (st == transport::CandumpReadStatus::kEnd) {
-          if (!frames.empty()) return SourceStatus::kFrames;
+          if (!frames.empty()) return {SourceStatus::kFrames, {}};
           if (!reader_.fatal_error().empty() && !fatal_reported_) {
             fatal_reported_ = true;
-            error = reader_.fatal_error();
-            return SourceStatus::kError;
+            return {SourceStatus::kError, reader_.fatal_error()};
           }
-          return SourceStatus::kEnd;
+          return {SourceStatus::kEnd, {}};
         }
         pending_ = rec.frame;
       }
@@ -95,7 +93,7 @@ class CandumpSource : public FrameSource {
       pending_.reset();
       if (options_.paced) break;
     }
-    return frames.empty() ? SourceStatus::kIdle : SourceStatus::kFrames;
+    return {frames.empty() ? SourceStatus::kIdle : SourceStatus::kFrames, {}};
   }
   std::string describe() const override {
     return "candump " + options_.path + (options_.paced ? " (paced)" : "");
@@ -135,10 +133,10 @@ class SimSource : public FrameSource {
  public:
   SimSource(sim::FrameGenerator gen, double speed)
       : gen_(std::move(gen)), speed_(speed), pacer_(speed) {}
-  SourceStatus next(std::vector<transport::CanFrame>& frames, std::vector<transport::BusEvent>&,
-                    std::chrono::nanoseconds, std::string&) override {
+  SourceResult next(std::vector<transport::CanFrame>& frames, std::vector<transport::BusEvent>&,
+                    std::chrono::nanoseconds) override {
     auto f = gen_.next_frame();
-    if (!f) return SourceStatus::kEnd;
+    if (!f) return {SourceStatus::kEnd, {}};
     if (speed_ == 1.0) {
       // Real time: the frame is due at its stamp on the wall clock, so the stamp is the time it
       // goes out, as a kernel receive timestamp would be (and latency figures mean something).
@@ -149,7 +147,7 @@ class SimSource : public FrameSource {
       pacer_.wait_until_due(f->frame.stamp_ns);
     }
     frames.push_back(f->frame);
-    return SourceStatus::kFrames;
+    return {SourceStatus::kFrames, {}};
   }
   std::string describe() const override { return "simulator"; }
   void add_counters(component::Counters& c) const override {
@@ -165,40 +163,33 @@ class SimSource : public FrameSource {
 
 }  // namespace
 
-std::unique_ptr<FrameSource> open_can_source(const CanSourceOptions& o, std::string& error) {
+OpenedSource open_can_source(const CanSourceOptions& o) {
   transport::ReceiverOptions ro;
   ro.interface = o.interface;
   ro.fd_frames = o.fd;
   ro.receive_buffer_bytes = 8 << 20;  // zero loss at full bus load (tests/vm figure)
   auto parsed = transport::parse_can_filters(o.filters);
-  if (!parsed.filters) {
-    error = "--filter: " + parsed.error;
-    return nullptr;
-  }
-  ro.filters = *parsed.filters;
-  auto receiver = transport::SocketCanReceiver::open(ro, &error);
-  if (!receiver) return nullptr;
-  return std::make_unique<CanSource>(std::move(*receiver), o.interface);
+  if (!parsed) return Unexpected("--filter: " + parsed.error());
+  ro.filters = *parsed;
+  auto receiver = transport::SocketCanReceiver::open(ro);
+  if (!receiver) return Unexpected(receiver.error());
+  return std::unique_ptr<FrameSource>(
+      std::make_unique<CanSource>(std::move(*receiver), o.interface));
 }
 
-std::unique_ptr<FrameSource> open_candump_source(const CandumpSourceOptions& o,
-                                                 std::string& error) {
+OpenedSource open_candump_source(const CandumpSourceOptions& o) {
   auto src = std::make_unique<CandumpSource>(o);
-  if (!src->ok(error)) return nullptr;
-  return src;
+  if (auto opened = src->opened(); !opened) return Unexpected(opened.error());
+  return std::unique_ptr<FrameSource>(std::move(src));
 }
 
-std::unique_ptr<FrameSource> open_sim_source(const SimSourceOptions& o, std::string& error) {
+OpenedSource open_sim_source(const SimSourceOptions& o) {
   try {
     auto created = sim::FrameGenerator::create_reference(o.params, o.fd);
-    if (!created.generator) {
-      error = created.error;
-      return nullptr;
-    }
-    return std::make_unique<SimSource>(std::move(*created.generator), o.speed);
+    if (!created) return Unexpected(created.error());
+    return std::unique_ptr<FrameSource>(std::make_unique<SimSource>(std::move(*created), o.speed));
   } catch (const std::exception& e) {
-    error = e.what();
-    return nullptr;
+    return Unexpected(e.what());
   }
 }
 

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "ecompass/component/status_reporter.hpp"
+#include "ecompass/expected.hpp"
 #include "ecompass/sim/sample_generator.hpp"
 #include "ecompass/transport/bus_state.hpp"
 #include "ecompass/transport/can_frame.hpp"
@@ -17,13 +18,20 @@ namespace ecompass::reader {
 
 enum class SourceStatus { kFrames, kIdle, kInterfaceDown, kEnd, kError };
 
+// What one next() call gave: a status, distinct for an idle bus (timeout), and the error's
+// message with kError (the source stays usable).
+struct SourceResult {
+  SourceStatus status = SourceStatus::kIdle;
+  std::string error;
+};
+
 class FrameSource {
  public:
   virtual ~FrameSource() = default;
   // Appends frames and bus events; waits up to `timeout` when nothing is ready.
-  virtual SourceStatus next(std::vector<transport::CanFrame>& frames,
+  virtual SourceResult next(std::vector<transport::CanFrame>& frames,
                             std::vector<transport::BusEvent>& events,
-                            std::chrono::nanoseconds timeout, std::string& error) = 0;
+                            std::chrono::nanoseconds timeout) = 0;
   virtual std::string describe() const = 0;
   virtual void add_counters(component::Counters& counters) const = 0;
   virtual bool simulated() const { return false; }
@@ -34,21 +42,23 @@ struct CanSourceOptions {
   std::string filters;  // candump filter syntax, empty: all frames
   bool fd = true;
 };
-std::unique_ptr<FrameSource> open_can_source(const CanSourceOptions& options, std::string& error);
+// A source, or the message saying why it cannot be opened.
+using OpenedSource = Expected<std::unique_ptr<FrameSource>>;
+
+OpenedSource open_can_source(const CanSourceOptions& options);
 
 struct CandumpSourceOptions {
   std::string path;
   bool paced = false;
   double speed = 1.0;
 };
-std::unique_ptr<FrameSource> open_candump_source(const CandumpSourceOptions& options,
-                                                 std::string& error);
+OpenedSource open_candump_source(const CandumpSourceOptions& options);
 
 struct SimSourceOptions {
   sim::SimParams params;
   bool fd = false;
   double speed = 1.0;  // pacing relative to real time; 0: as fast as possible
 };
-std::unique_ptr<FrameSource> open_sim_source(const SimSourceOptions& options, std::string& error);
+OpenedSource open_sim_source(const SimSourceOptions& options);
 
 }  // namespace ecompass::reader

@@ -249,79 +249,62 @@ void add_decoder_counters(const transport::DecoderCounters& d, component::Counte
   c.emplace_back("frames_non_finite", d.frames_non_finite);
 }
 
-// The DBC, the mapping and the decoder made of them; null (logged) when one is unusable.
+// The DBC, the mapping and the decoder made of them, or what makes one unusable.
 // `names`: the DDS key of each module the mapping names.
-std::optional<transport::SampleDecoder> load_decoder(ReaderConfig& cfg,
-                                                     std::map<std::uint32_t, std::string>& names) {
+transport::SampleDecoderCreateResult load_decoder(ReaderConfig& cfg,
+                                                  std::map<std::uint32_t, std::string>& names) {
   if (cfg.dbc.empty()) cfg.dbc = sim::reference_dbc_path(cfg.fd);
   if (cfg.mapping.empty()) cfg.mapping = sim::reference_mapping_path(cfg.fd);
   auto dbc = transport::load_dbc(cfg.dbc, transport::DbcParseOptions{cfg.strict_dbc});
-  if (!dbc.database) {
-    spdlog::error("{}", dbc.error);
-    return std::nullopt;
-  }
-  for (const auto& w : dbc.database->skipped_warnings()) spdlog::warn("{}", w);
+  if (!dbc) return Unexpected(dbc.error());
+  for (const auto& w : dbc->skipped_warnings()) spdlog::warn("{}", w);
   auto mapping = transport::load_mapping(cfg.mapping);
-  if (!mapping.mapping) {
-    spdlog::error("{}", mapping.error);
-    return std::nullopt;
-  }
-  for (const auto& m : mapping.mapping->modules) {
+  if (!mapping) return Unexpected(mapping.error());
+  for (const auto& m : mapping->modules) {
     if (m.name.empty()) continue;
-    if (m.name.size() > SENSOR_ID_MAX_LENGTH) {
-      spdlog::error("{}: module name '{}' is {} bytes; a sensor_id has at most {}", cfg.mapping,
-                    m.name, m.name.size(), SENSOR_ID_MAX_LENGTH);
-      return std::nullopt;
-    }
+    if (m.name.size() > SENSOR_ID_MAX_LENGTH)
+      return Unexpected(cfg.mapping + ": module name '" + m.name + "' is " +
+                        std::to_string(m.name.size()) + " bytes; a sensor_id has at most " +
+                        std::to_string(SENSOR_ID_MAX_LENGTH));
     names[m.sensor_id] = m.name;
   }
-  auto created = transport::SampleDecoder::create(*dbc.database, *mapping.mapping);
-  if (!created.decoder) spdlog::error("{} with {}: {}", cfg.mapping, cfg.dbc, created.error);
-  return std::move(created.decoder);
+  auto created = transport::SampleDecoder::create(*dbc, *mapping);
+  if (!created) return Unexpected(cfg.mapping + " with " + cfg.dbc + ": " + created.error());
+  return created;
 }
 
-// The one frame source the options name; null with `exit_code` set when unusable.
-std::unique_ptr<reader::FrameSource> open_source(const ReaderConfig& cfg, int& exit_code) {
-  std::string error;
-  std::unique_ptr<reader::FrameSource> source;
-  exit_code = kExitFailure;
-  if (!cfg.can.empty()) {
-    source = reader::open_can_source({cfg.can, cfg.filter, true}, error);
-  } else if (!cfg.candump.empty()) {
-    source = reader::open_candump_source({cfg.candump, cfg.pace, cfg.speed}, error);
-  } else {
-    reader::SimSourceOptions so;
-    auto scenario = sim::parse_scenario(cfg.sim);
-    if (!scenario) {
-      std::string names;
-      for (const auto& n : sim::scenario_names()) names += " " + n;
-      spdlog::error("--sim: unknown scenario '{}'; known:{}", cfg.sim, names);
-      exit_code = kExitUsage;
-      return nullptr;
-    }
-    so.params.trajectory.scenario = *scenario;
-    so.params.trajectory.duration_s = cfg.sim_duration;
-    so.params.seed = cfg.seed;
-    so.params.start_ns = cfg.sim_start_s > 0 ? static_cast<std::int64_t>(cfg.sim_start_s * 1e9)
-                                             : dds::wall_clock_ns();
-    if (!cfg.sim_position.empty()) {
-      const auto field = cli::field_at(cfg.sim_position, "--sim-position", so.params.start_ns);
-      if (!field) {
-        spdlog::error("{}", field.error());
-        exit_code = kExitUsage;
-        return nullptr;
-      }
-      so.params.field = *field;
-    }
-    so.params.mag_rate_hz = cfg.mag_rate;
-    so.params.accel_rate_hz = cfg.accel_rate;
-    so.params.gyro_rate_hz = cfg.gyro_rate;
-    so.fd = cfg.fd;
-    so.speed = cfg.speed;
-    source = reader::open_sim_source(so, error);
+// The simulator's options from the reader's --sim* options, or the usage error in them.
+Expected<reader::SimSourceOptions> sim_source_options(const ReaderConfig& cfg) {
+  reader::SimSourceOptions so;
+  auto scenario = sim::parse_scenario(cfg.sim);
+  if (!scenario) {
+    std::string names;
+    for (const auto& n : sim::scenario_names()) names += " " + n;
+    return Unexpected("--sim: unknown scenario '" + cfg.sim + "'; known:" + names);
   }
-  if (!source) spdlog::error("cannot open the frame source: {}", error);
-  return source;
+  so.params.trajectory.scenario = *scenario;
+  so.params.trajectory.duration_s = cfg.sim_duration;
+  so.params.seed = cfg.seed;
+  so.params.start_ns =
+      cfg.sim_start_s > 0 ? static_cast<std::int64_t>(cfg.sim_start_s * 1e9) : dds::wall_clock_ns();
+  if (!cfg.sim_position.empty()) {
+    const auto field = cli::field_at(cfg.sim_position, "--sim-position", so.params.start_ns);
+    if (!field) return Unexpected(field.error());
+    so.params.field = *field;
+  }
+  so.params.mag_rate_hz = cfg.mag_rate;
+  so.params.accel_rate_hz = cfg.accel_rate;
+  so.params.gyro_rate_hz = cfg.gyro_rate;
+  so.fd = cfg.fd;
+  so.speed = cfg.speed;
+  return so;
+}
+
+// The one frame source the options name (the simulator's options checked beforehand).
+reader::OpenedSource open_source(const ReaderConfig& cfg, const reader::SimSourceOptions& sim) {
+  if (!cfg.can.empty()) return reader::open_can_source({cfg.can, cfg.filter, true});
+  if (!cfg.candump.empty()) return reader::open_candump_source({cfg.candump, cfg.pace, cfg.speed});
+  return reader::open_sim_source(sim);
 }
 
 // Health and detail from the source's last status, the bus state and the decoder's rejections.
@@ -348,11 +331,11 @@ class FramePump {
             ros2::Ros2Publisher* ros, bool live)
       : decoder_(decoder), source_(source), publisher_(publisher), ros_(ros), stamps_(live) {}
 
-  // Waits up to 100 ms for the next batch; `error` is set with kError.
-  reader::SourceStatus pump(std::string& error) {
+  // Waits up to 100 ms for the next batch.
+  reader::SourceResult pump() {
     frames_.clear();
     events_.clear();
-    const auto st = source_.next(frames_, events_, std::chrono::milliseconds(100), error);
+    auto st = source_.next(frames_, events_, std::chrono::milliseconds(100));
     for (const auto& e : events_) {
       ++bus_events_;
       if (bus_.apply(e))
@@ -407,10 +390,25 @@ int run_reader(ReaderConfig& cfg) {
   }
   std::map<std::uint32_t, std::string> names;
   auto decoder = load_decoder(cfg, names);
-  if (!decoder) return kExitFailure;
-  int exit_code = kExitOk;
-  auto source = open_source(cfg, exit_code);
-  if (!source) return exit_code;
+  if (!decoder) {
+    spdlog::error("{}", decoder.error());
+    return kExitFailure;
+  }
+  reader::SimSourceOptions sim;
+  if (!cfg.sim.empty()) {
+    auto options = sim_source_options(cfg);
+    if (!options) {
+      spdlog::error("{}", options.error());
+      return kExitUsage;
+    }
+    sim = std::move(*options);
+  }
+  auto opened = open_source(cfg, sim);
+  if (!opened) {
+    spdlog::error("cannot open the frame source: {}", opened.error());
+    return kExitFailure;
+  }
+  auto source = std::move(*opened);
 
   dds::Participant participant(component::participant_config(cfg.common));
   std::unique_ptr<ros2::Ros2Publisher> ros;
@@ -431,17 +429,17 @@ int run_reader(ReaderConfig& cfg) {
 
   FramePump frames(*decoder, *source, publisher, ros.get(), !cfg.can.empty());
   component::RunBound bound(cfg.common);
-  std::string error, first_error;
+  std::string first_error;
   bool ended = false;
   while (!bound.done(publisher.total())) {
-    const auto st = frames.pump(error);
-    if ((ended = st == reader::SourceStatus::kEnd)) break;
-    if (st == reader::SourceStatus::kError) {
-      spdlog::warn("source: {}", error);
-      if (first_error.empty()) first_error = error;
+    const auto st = frames.pump();
+    if ((ended = st.status == reader::SourceStatus::kEnd)) break;
+    if (st.status == reader::SourceStatus::kError) {
+      spdlog::warn("source: {}", st.error);
+      if (first_error.empty()) first_error = st.error;
     }
     if (!status.due()) continue;
-    const auto [health, detail] = frames.health(st);
+    const auto [health, detail] = frames.health(st.status);
     status.report(health, detail, std::numeric_limits<double>::quiet_NaN(), frames.counters());
   }
   publisher.flush();

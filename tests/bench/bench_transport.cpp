@@ -32,9 +32,9 @@ Setup make(const std::string& variant) {
   Setup s;
   auto d = load_dbc(kCanDir + "ecompass_module_" + variant + ".dbc");
   auto m = load_mapping(kCanDir + "ecompass_module_" + variant + ".yaml");
-  if (!d.database || !m.mapping) throw std::runtime_error(d.error + m.error);
-  s.dbc = *d.database;
-  s.mapping = *m.mapping;
+  if (!d || !m) throw std::runtime_error(d.error() + m.error());
+  s.dbc = *d;
+  s.mapping = *m;
   auto enc = SampleEncoder::create(s.dbc, s.mapping);
   BodyValues v;
   v.mag = Eigen::Vector3d(20, -3, 40);
@@ -42,8 +42,8 @@ Setup make(const std::string& variant) {
   v.gyro = Eigen::Vector3d(0.01, 0.02, 0.03);
   std::int64_t t = 1'700'000'000'000'000'000;
   while (s.frames.size() < 4096) {
-    for (const auto& name : enc.encoder->message_names()) {
-      s.frames.push_back(enc.encoder->encode(name, v, t));
+    for (const auto& name : enc->message_names()) {
+      s.frames.push_back(enc->encode(name, v, t));
       t += 1'000'000;
     }
   }
@@ -60,15 +60,15 @@ void decode_loop(benchmark::State& state, const std::string& variant) {
   // is reset at each wrap (once per 4096 frames, negligible).
   for (auto _ : state) {
     out.clear();
-    benchmark::DoNotOptimize(dec.decoder->decode(s.frames[i], out));
+    benchmark::DoNotOptimize(dec->decode(s.frames[i], out));
     benchmark::DoNotOptimize(out.data());
     if (++i == s.frames.size()) {
       i = 0;
-      dec.decoder->reset();
+      dec->reset();
     }
   }
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()));
-  const DecoderCounters c = dec.decoder->counters();
+  const DecoderCounters c = dec->counters();
   state.counters["rejected"] = static_cast<double>(c.rejected());
 }
 

@@ -15,18 +15,17 @@ using ecompass::fuzz::require;
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string_view text(reinterpret_cast<const char*>(data), size);
   const DbcParseResult strict = parse_dbc(text, "f.dbc", DbcParseOptions{true});
-  require(strict.database || strict.error.rfind("f.dbc:", 0) == 0,
-          "strict error names source:line");
+  require(strict || strict.error().rfind("f.dbc:", 0) == 0, "strict error names source:line");
   const DbcParseResult tolerant = parse_dbc(text, "f.dbc");
-  require(tolerant.database.has_value(), "tolerant loading always yields a database");
-  for (const auto& sk : tolerant.database->skipped)
+  require(tolerant.has_value(), "tolerant loading always yields a database");
+  for (const auto& sk : tolerant->skipped)
     require(sk.line >= 1 && !sk.reason.empty(), "a skipped statement has a line and a reason");
   CanFrame frame;
   frame.len = 64;
   for (std::size_t i = 0; i < 64; ++i)
     frame.data[i] = static_cast<std::uint8_t>(size > 0 ? data[i % size] : 0);
   std::size_t messages = 0;
-  for (const auto& m : tolerant.database->messages) {
+  for (const auto& m : tolerant->messages) {
     if (++messages > 64) break;
     const auto values = decode_message(m, frame);
     const CanFrame again = encode_message(m, values);

@@ -29,8 +29,8 @@ struct Variant {
 
 Variant load(const char* name) {
   const std::string base = std::string("deploy/can/ecompass_module_") + name;
-  return {*load_dbc(source_path((base + ".dbc").c_str())).database,
-          *load_mapping(source_path((base + ".yaml").c_str())).mapping};
+  return {*load_dbc(source_path((base + ".dbc").c_str())),
+          *load_mapping(source_path((base + ".yaml").c_str()))};
 }
 
 // Writes the mapped counter and a correct CRC into `f` for message `mm` of `v`.
@@ -49,9 +49,8 @@ void make_e2e_valid(const Variant& v, const MessageMapping& mm, std::uint8_t cou
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   static const Variant variants[2] = {load("classic"), load("fd")};
-  SampleDecoder decoders[2] = {
-      *SampleDecoder::create(variants[0].dbc, variants[0].mapping).decoder,
-      *SampleDecoder::create(variants[1].dbc, variants[1].mapping).decoder};
+  SampleDecoder decoders[2] = {*SampleDecoder::create(variants[0].dbc, variants[0].mapping),
+                               *SampleDecoder::create(variants[1].dbc, variants[1].mapping)};
   std::uint64_t given[2] = {0, 0};
   std::int64_t stamp = 1'700'000'000'000'000'000;
   std::vector<SensorSample> out;

@@ -16,16 +16,15 @@ using ecompass::fuzz::source_path;
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   static const DbcDatabase classic =
-      *load_dbc(source_path("deploy/can/ecompass_module_classic.dbc")).database;
-  static const DbcDatabase fd =
-      *load_dbc(source_path("deploy/can/ecompass_module_fd.dbc")).database;
+      *load_dbc(source_path("deploy/can/ecompass_module_classic.dbc"));
+  static const DbcDatabase fd = *load_dbc(source_path("deploy/can/ecompass_module_fd.dbc"));
   const MappingLoadResult r =
       parse_mapping(std::string_view(reinterpret_cast<const char*>(data), size), "f.yaml");
-  if (!r.mapping) {
-    require(r.error.rfind("f.yaml: ", 0) == 0, "an error names the source");
+  if (!r) {
+    require(r.error().rfind("f.yaml: ", 0) == 0, "an error names the source");
     return 0;
   }
-  const Mapping& m = *r.mapping;
+  const Mapping& m = *r;
   require(!m.modules.empty() && !m.messages.empty(), "a mapping has modules and messages");
   for (const auto& mm : m.messages)
     for (const auto& sm : mm.sensors) {
@@ -35,7 +34,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     }
   for (const DbcDatabase* db : {&classic, &fd}) {
     auto d = SampleDecoder::create(*db, m);
-    require(d.decoder.has_value() != !d.error.empty(), "a decoder or an error");
+    require(d.has_value() != !d.error().empty(), "a decoder or an error");
   }
   return 0;
 }

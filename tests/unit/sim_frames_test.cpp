@@ -24,9 +24,9 @@ struct Layout {
 Layout load_reference(bool fd) {
   auto dbc = tp::load_dbc(reference_dbc_path(fd));
   auto mapping = tp::load_mapping(reference_mapping_path(fd));
-  EXPECT_TRUE(dbc.database) << dbc.error;
-  EXPECT_TRUE(mapping.mapping) << mapping.error;
-  return {*dbc.database, *mapping.mapping};
+  EXPECT_TRUE(dbc) << dbc.error();
+  EXPECT_TRUE(mapping) << mapping.error();
+  return {*dbc, *mapping};
 }
 
 SensorKind sim_kind(tp::SensorKind k) {
@@ -63,21 +63,21 @@ void check_round_trip(bool fd) {
   const auto lsb = half_lsb(layout);
   const SimParams params = tumble(3.0, fd);
   auto created = FrameGenerator::create(params, layout.dbc, layout.mapping);
-  ASSERT_TRUE(created.generator) << created.error;
+  ASSERT_TRUE(created) << created.error();
   auto decoder = tp::SampleDecoder::create(layout.dbc, layout.mapping);
-  ASSERT_TRUE(decoder.decoder) << decoder.error;
+  ASSERT_TRUE(decoder) << decoder.error();
 
   std::map<SensorKind, int> samples_seen;
   std::int64_t last_stamp = params.start_ns;
   std::size_t frames = 0;
   std::vector<tp::SensorSample> decoded;
-  while (auto f = created.generator->next_frame()) {
+  while (auto f = created->next_frame()) {
     ++frames;
     ASSERT_EQ(f->frame.fd, fd);
     ASSERT_GE(f->frame.stamp_ns, last_stamp);
     last_stamp = f->frame.stamp_ns;
     decoded.clear();
-    ASSERT_EQ(decoder.decoder->decode(f->frame, decoded), tp::FrameVerdict::kDecoded)
+    ASSERT_EQ(decoder->decode(f->frame, decoded), tp::FrameVerdict::kDecoded)
         << "frame " << frames << " of " << f->message;
     ASSERT_EQ(decoded.size(), f->samples.size());
     for (const auto& d : decoded) {
@@ -95,11 +95,11 @@ void check_round_trip(bool fd) {
       ++samples_seen[kind];
     }
   }
-  const tp::DecoderCounters c = decoder.decoder->counters();
+  const tp::DecoderCounters c = decoder->counters();
   EXPECT_EQ(c.rejected(), 0u);
   EXPECT_EQ(c.frames_lost, 0u);
   EXPECT_EQ(c.out_of_range, 0u);
-  EXPECT_EQ(created.generator->frames_generated(), frames);
+  EXPECT_EQ(created->frames_generated(), frames);
   EXPECT_EQ(samples_seen[SensorKind::kAccel], 600);
   EXPECT_EQ(samples_seen[SensorKind::kGyro], 600);
   EXPECT_EQ(samples_seen[SensorKind::kMag], fd ? 600 : 300);
@@ -118,14 +118,14 @@ TEST(SimFrames, QuantisationIsVisibleInDecodedValues) {
   // The decoder does not just echo the simulated value: it differs by up to half an LSB.
   const Layout layout = load_reference(false);
   auto created = FrameGenerator::create(tumble(1.0, false), layout.dbc, layout.mapping);
-  ASSERT_TRUE(created.generator) << created.error;
+  ASSERT_TRUE(created) << created.error();
   auto decoder = tp::SampleDecoder::create(layout.dbc, layout.mapping);
-  ASSERT_TRUE(decoder.decoder);
+  ASSERT_TRUE(decoder);
   double largest = 0.0;
   std::vector<tp::SensorSample> decoded;
-  while (auto f = created.generator->next_frame()) {
+  while (auto f = created->next_frame()) {
     decoded.clear();
-    decoder.decoder->decode(f->frame, decoded);
+    decoder->decode(f->frame, decoded);
     for (int i = 0; i < 3; ++i) {
       largest = std::max(largest, std::abs(decoded.at(0).value[i] - f->samples.at(0).value[i]));
     }
@@ -143,19 +143,19 @@ TEST(SimFrames, MountingRotationIsUndoneByTheDecoder) {
   }
   const auto lsb = half_lsb(layout);
   auto created = FrameGenerator::create(tumble(0.5, false), layout.dbc, layout.mapping);
-  ASSERT_TRUE(created.generator) << created.error;
+  ASSERT_TRUE(created) << created.error();
   auto decoder = tp::SampleDecoder::create(layout.dbc, layout.mapping);
-  ASSERT_TRUE(decoder.decoder) << decoder.error;
+  ASSERT_TRUE(decoder) << decoder.error();
   auto identity =
       tp::SampleDecoder::create(load_reference(false).dbc, load_reference(false).mapping);
-  ASSERT_TRUE(identity.decoder);
+  ASSERT_TRUE(identity);
   std::vector<tp::SensorSample> decoded, raw;
   double largest_axis_change = 0.0;
-  while (auto f = created.generator->next_frame()) {
+  while (auto f = created->next_frame()) {
     decoded.clear();
     raw.clear();
-    ASSERT_EQ(decoder.decoder->decode(f->frame, decoded), tp::FrameVerdict::kDecoded);
-    ASSERT_EQ(identity.decoder->decode(f->frame, raw), tp::FrameVerdict::kDecoded);
+    ASSERT_EQ(decoder->decode(f->frame, decoded), tp::FrameVerdict::kDecoded);
+    ASSERT_EQ(identity->decode(f->frame, raw), tp::FrameVerdict::kDecoded);
     const SensorSample& sent = f->samples.at(0);
     for (int i = 0; i < 3; ++i) {
       ASSERT_NEAR(decoded.at(0).value[i], sent.value[i], 2.0 * lsb.at(sent.kind))
@@ -173,15 +173,15 @@ TEST(SimFrames, SameSeedSameFramesAndCountersWrap) {
   const Layout layout = load_reference(false);
   auto a = FrameGenerator::create(tumble(1.0, false), layout.dbc, layout.mapping);
   auto b = FrameGenerator::create(tumble(1.0, false), layout.dbc, layout.mapping);
-  ASSERT_TRUE(a.generator && b.generator);
+  ASSERT_TRUE(a && b);
   std::size_t n = 0;
-  while (auto fa = a.generator->next_frame()) {
-    auto fb = b.generator->next_frame();
+  while (auto fa = a->next_frame()) {
+    auto fb = b->next_frame();
     ASSERT_TRUE(fb);
     ASSERT_EQ(fa->frame, fb->frame) << n;
     ++n;
   }
-  EXPECT_FALSE(b.generator->next_frame());
+  EXPECT_FALSE(b->next_frame());
   EXPECT_EQ(n, 500u);  // 1 s: 100 mag + 200 accel + 200 gyro
 }
 
@@ -189,14 +189,14 @@ TEST(SimFrames, FdNeedsEqualRatesAndReferenceFilesLoad) {
   SimParams p = tumble(1.0, true);
   p.mag_rate_hz = 100.0;  // FD frame carries mag with accel and gyro: must share the rate
   auto created = FrameGenerator::create_reference(p, true);
-  EXPECT_FALSE(created.generator);
-  EXPECT_NE(created.error.find("rates must be equal"), std::string::npos) << created.error;
+  EXPECT_FALSE(created);
+  EXPECT_NE(created.error().find("rates must be equal"), std::string::npos) << created.error();
   auto classic = FrameGenerator::create_reference(tumble(0.5, false), false);
-  ASSERT_TRUE(classic.generator) << classic.error;
-  EXPECT_EQ(classic.generator->messages().size(), 3u);
+  ASSERT_TRUE(classic) << classic.error();
+  EXPECT_EQ(classic->messages().size(), 3u);
   auto missing = FrameGenerator::create_from_files(p, "/nonexistent.dbc", "/nonexistent.yaml");
-  EXPECT_FALSE(missing.generator);
-  EXPECT_NE(missing.error.find("nonexistent.dbc"), std::string::npos) << missing.error;
+  EXPECT_FALSE(missing);
+  EXPECT_NE(missing.error().find("nonexistent.dbc"), std::string::npos) << missing.error();
 }
 
 }  // namespace

@@ -54,7 +54,7 @@ TEST(CanmatrixCrossCheck, FramesEncodedByCanmatrixDecodeToTheSameValues) {
         0)
         << kDbcs[k];
     auto db = load_dbc(kDbcs[k]);
-    ASSERT_TRUE(db.database) << db.error;
+    ASSERT_TRUE(db) << db.error();
     const auto expected = nlohmann::json::parse(std::ifstream(json));
     CandumpReader reader(log);
     CandumpRecord rec;
@@ -62,7 +62,7 @@ TEST(CanmatrixCrossCheck, FramesEncodedByCanmatrixDecodeToTheSameValues) {
     while (reader.next(rec)) {
       ASSERT_LT(i, expected.size());
       const auto& e = expected[i++];
-      const DbcMessage* m = db.database->find_message(rec.frame.id, rec.frame.extended);
+      const DbcMessage* m = db->find_message(rec.frame.id, rec.frame.extended);
       ASSERT_NE(m, nullptr) << format_candump_frame(rec.frame);
       EXPECT_EQ(m->name, e["message"].get<std::string>());
       const auto ours = decode_message(*m, rec.frame);
@@ -86,7 +86,7 @@ TEST(CanmatrixCrossCheck, FramesWeEncodeDecodeTheSameInCanmatrix) {
   std::mt19937_64 rng(99);
   for (std::size_t k = 0; k < kDbcs.size(); ++k) {
     auto db = load_dbc(kDbcs[k]);
-    ASSERT_TRUE(db.database) << db.error;
+    ASSERT_TRUE(db) << db.error();
     const std::string log = dir + "/g" + std::to_string(k) + ".log";
     const std::string json = dir + "/g" + std::to_string(k) + ".json";
     std::vector<std::map<std::string, double>> sent;
@@ -94,7 +94,7 @@ TEST(CanmatrixCrossCheck, FramesWeEncodeDecodeTheSameInCanmatrix) {
       std::ofstream out(log);
       CandumpWriter w(out);
       for (int rep = 0; rep < 20; ++rep) {
-        for (const auto& m : db.database->messages) {
+        for (const auto& m : db->messages) {
           std::map<std::string, double> values;
           std::optional<std::uint64_t> mux;
           if (const DbcSignal* ms = m.multiplexor()) {

@@ -16,8 +16,8 @@ const std::string kTestDbc = std::string(ECOMPASS_TEST_DATA) + "/transport/codec
 
 DbcDatabase load_test_db() {
   auto r = load_dbc(kTestDbc);
-  if (!r.database) throw std::runtime_error(r.error);
-  return *r.database;
+  if (!r) throw std::runtime_error(r.error());
+  return *r;
 }
 
 DbcSignal sig(unsigned start, unsigned len, ByteOrder order, bool is_signed) {
@@ -223,24 +223,24 @@ TEST(Dbc, MalformedFilesNameTheLine) {
   };
   for (const auto& c : cases) {
     auto r = parse_dbc(c.text, "t.dbc", kStrict);
-    ASSERT_FALSE(r.database) << c.text;
-    EXPECT_NE(r.error.find("t.dbc:" + std::to_string(c.line) + ":"), std::string::npos)
-        << "want line " << c.line << ", got: " << r.error;
-    EXPECT_NE(r.error.find(c.words), std::string::npos)
-        << "want '" << c.words << "', got: " << r.error;
+    ASSERT_FALSE(r) << c.text;
+    EXPECT_NE(r.error().find("t.dbc:" + std::to_string(c.line) + ":"), std::string::npos)
+        << "want line " << c.line << ", got: " << r.error();
+    EXPECT_NE(r.error().find(c.words), std::string::npos)
+        << "want '" << c.words << "', got: " << r.error();
   }
-  EXPECT_NE(load_dbc("/nonexistent/x.dbc").error.find("cannot open"), std::string::npos);
-  EXPECT_NE(load_dbc(::testing::TempDir()).error.find("is a folder, not a DBC file"),
+  EXPECT_NE(load_dbc("/nonexistent/x.dbc").error().find("cannot open"), std::string::npos);
+  EXPECT_NE(load_dbc(::testing::TempDir()).error().find("is a folder, not a DBC file"),
             std::string::npos);
 }
 
 TEST(Dbc, ReferenceModuleDbcsParse) {
   for (const char* f : {"ecompass_module_classic.dbc", "ecompass_module_fd.dbc"}) {
     auto r = load_dbc(std::string(ECOMPASS_SOURCE_DIR) + "/deploy/can/" + f);
-    ASSERT_TRUE(r.database) << r.error;
+    ASSERT_TRUE(r) << r.error();
   }
   auto fd = load_dbc(std::string(ECOMPASS_SOURCE_DIR) + "/deploy/can/ecompass_module_fd.dbc");
-  const DbcMessage& m = fd.database->messages.at(0);
+  const DbcMessage& m = fd->messages.at(0);
   EXPECT_EQ(m.size, 64u);
   EXPECT_TRUE(m.extended);
   EXPECT_EQ(m.id, 0x18FEC110u);
@@ -282,9 +282,9 @@ TEST(Dbc, MutatedFilesGiveAResultOrALineNeverACrash) {
   for (int i = 0; i < 2000; ++i) {
     const std::string text = mutate(base, rng);
     const auto r = parse_dbc(text, "m.dbc", kStrict);
-    if (!r.database) {
+    if (!r) {
       ++errors;
-      EXPECT_EQ(r.error.rfind("m.dbc:", 0), 0u) << r.error;
+      EXPECT_EQ(r.error().rfind("m.dbc:", 0), 0u) << r.error();
     }
   }
   EXPECT_GT(errors, 100);  // the mutations do break files, and each break is reported
@@ -310,12 +310,12 @@ TEST(DbcTolerant, AMalformedStatementIsSkippedNamedAndCounted) {
                                 "VAL_ 100 X 0 \"zero\" ;\n"          // line 13: still read
                                 "CM_ BO_ 100 \"kept\";\n");
   auto strict = parse_dbc(text, "car.dbc", kStrict);
-  ASSERT_FALSE(strict.database);
-  EXPECT_NE(strict.error.find("car.dbc:11:"), std::string::npos) << strict.error;
+  ASSERT_FALSE(strict);
+  EXPECT_NE(strict.error().find("car.dbc:11:"), std::string::npos) << strict.error();
 
   auto r = parse_dbc(text, "car.dbc");
-  ASSERT_TRUE(r.database) << r.error;
-  const DbcDatabase& db = *r.database;
+  ASSERT_TRUE(r) << r.error();
+  const DbcDatabase& db = *r;
   ASSERT_EQ(db.skipped.size(), 2u);
   EXPECT_EQ(db.describe(db.skipped[0]).rfind("car.dbc:11: skipped CM_: expected signal name", 0),
             0u)
@@ -337,8 +337,8 @@ TEST(DbcTolerant, ABrokenMessageOrSignalIsSkippedWithItsLine) {
                                 " SG_ GOOD : 0|8@1+ (1,0) [0|255] \"\" A\n"
                                 " SG_ BAD : 8|8@7+ (1,0) [0|255] \"\" A\n");  // line 15
   auto r = parse_dbc(text, "car.dbc");
-  ASSERT_TRUE(r.database) << r.error;
-  const DbcDatabase& db = *r.database;
+  ASSERT_TRUE(r) << r.error();
+  const DbcDatabase& db = *r;
   EXPECT_EQ(db.find_message("BROKEN"), nullptr);
   ASSERT_NE(db.find_message("HALF"), nullptr);
   EXPECT_NE(db.find_message("HALF")->find_signal("GOOD"), nullptr);
@@ -358,32 +358,32 @@ TEST(DbcTolerant, AByteOrderMarkAndCrOnlyLineEndsAreRead) {
   for (char& c : text)
     if (c == '\n') c = '\r';
   auto r = parse_dbc(text, "mac.dbc", kStrict);
-  ASSERT_TRUE(r.database) << r.error;
-  EXPECT_EQ(r.database->messages.size(), 2u);
-  ASSERT_NE(r.database->find_message("OTHER"), nullptr);
-  EXPECT_EQ(r.database->find_message("OTHER")->line, 9);
+  ASSERT_TRUE(r) << r.error();
+  EXPECT_EQ(r->messages.size(), 2u);
+  ASSERT_NE(r->find_message("OTHER"), nullptr);
+  EXPECT_EQ(r->find_message("OTHER")->line, 9);
   // CR LF too.
   std::string crlf;
   for (char c : wrap(kTwoMessages)) crlf += c == '\n' ? std::string("\r\n") : std::string(1, c);
   auto w = parse_dbc(crlf, "win.dbc", kStrict);
-  ASSERT_TRUE(w.database) << w.error;
-  EXPECT_EQ(w.database->find_message("OTHER")->line, 9);
+  ASSERT_TRUE(w) << w.error();
+  EXPECT_EQ(w->find_message("OTHER")->line, 9);
 }
 
 TEST(DbcIds, Bits29And30WithoutBit31AreRefusedNotReadAsAStandardId) {
   // 1073742337 = 0x40000201: it used to load silently as standard id 0x201.
   auto r = parse_dbc(wrap("BO_ 1073742337 ODD: 8 A\n"), "ids.dbc", kStrict);
-  ASSERT_FALSE(r.database);
-  EXPECT_NE(r.error.find("ids.dbc:6: message id 1073742337 (0x40000201) has bit 29 or 30 set"),
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().find("ids.dbc:6: message id 1073742337 (0x40000201) has bit 29 or 30 set"),
             std::string::npos)
-      << r.error;
+      << r.error();
   auto e = parse_dbc(wrap("BO_ 3758096897 ODD: 8 A\n"), "ids.dbc", kStrict);  // 0xE0000201
-  EXPECT_FALSE(e.database);
+  EXPECT_FALSE(e);
   auto t = parse_dbc(wrap("BO_ 1073742337 ODD: 8 A\n"), "ids.dbc");
-  ASSERT_TRUE(t.database);
-  EXPECT_EQ(t.database->find_message(0x201, false), nullptr);
-  ASSERT_EQ(t.database->skipped.size(), 1u);
-  EXPECT_EQ(t.database->skipped[0].message, "ODD");
+  ASSERT_TRUE(t);
+  EXPECT_EQ(t->find_message(0x201, false), nullptr);
+  ASSERT_EQ(t->skipped.size(), 1u);
+  EXPECT_EQ(t->skipped[0].message, "ODD");
 }
 
 TEST(DbcIds, IndependentSignalsMessageWithoutBit31IsAccepted) {
@@ -393,9 +393,9 @@ TEST(DbcIds, IndependentSignalsMessageWithoutBit31IsAccepted) {
                             " SG_ FREE : 0|16@1+ (1,0) [0|0] \"\" Vector__XXX\n" +
                             kTwoMessages),
                        "i.dbc", kStrict);
-    ASSERT_TRUE(r.database) << id << ": " << r.error;
-    EXPECT_EQ(r.database->messages.size(), 2u);
-    EXPECT_EQ(r.database->find_message("VECTOR__INDEPENDENT_SIG_MSG"), nullptr);
+    ASSERT_TRUE(r) << id << ": " << r.error();
+    EXPECT_EQ(r->messages.size(), 2u);
+    EXPECT_EQ(r->find_message("VECTOR__INDEPENDENT_SIG_MSG"), nullptr);
   }
 }
 
@@ -409,23 +409,23 @@ TEST(DbcFrameFormat, VFrameFormatDeclaresCanFdMessagesOfEightBytesOrLess) {
            "BA_DEF_DEF_ \"VFrameFormat\" \"StandardCAN\";\n"
            "BA_ \"VFrameFormat\" BO_ 100 14;\n");
   auto r = parse_dbc(text, "fd.dbc", kStrict);
-  ASSERT_TRUE(r.database) << r.error;
-  EXPECT_TRUE(r.database->find_message("USED")->fd);
-  EXPECT_FALSE(r.database->find_message("OTHER")->fd);
-  const CanFrame f = encode_message(*r.database->find_message("USED"), {{"X", 1.0}});
+  ASSERT_TRUE(r) << r.error();
+  EXPECT_TRUE(r->find_message("USED")->fd);
+  EXPECT_FALSE(r->find_message("OTHER")->fd);
+  const CanFrame f = encode_message(*r->find_message("USED"), {{"X", 1.0}});
   EXPECT_TRUE(f.fd);
   EXPECT_EQ(f.len, 8);
-  EXPECT_FALSE(encode_message(*r.database->find_message("OTHER"), {}).fd);
+  EXPECT_FALSE(encode_message(*r->find_message("OTHER"), {}).fd);
   // Without a BA_DEF_, Vector's enum: 15 = ExtendedCAN_FD. An index outside the enum is an error.
   auto v = parse_dbc(wrap(std::string(kTwoMessages) + "BA_ \"VFrameFormat\" BO_ 200 15;\n"),
                      "v.dbc", kStrict);
-  ASSERT_TRUE(v.database) << v.error;
-  EXPECT_TRUE(v.database->find_message("OTHER")->fd);
+  ASSERT_TRUE(v) << v.error();
+  EXPECT_TRUE(v->find_message("OTHER")->fd);
   auto bad = parse_dbc(wrap(std::string(kTwoMessages) + "BA_ \"VFrameFormat\" BO_ 200 42;\n"),
                        "v.dbc", kStrict);
-  ASSERT_FALSE(bad.database);
-  EXPECT_NE(bad.error.find("v.dbc:11: VFrameFormat 42 of message OTHER"), std::string::npos)
-      << bad.error;
+  ASSERT_FALSE(bad);
+  EXPECT_NE(bad.error().find("v.dbc:11: VFrameFormat 42 of message OTHER"), std::string::npos)
+      << bad.error();
 }
 
 TEST(DbcValidation, SignalsThatCannotDecodeCorrectlyAreRefused) {
@@ -446,20 +446,20 @@ TEST(DbcValidation, SignalsThatCannotDecodeCorrectlyAreRefused) {
   for (const auto& c : cases) {
     const std::string text = wrap("BO_ 100 M: 8 A\n" + c.signals);
     auto strict = parse_dbc(text, "v.dbc", kStrict);
-    ASSERT_FALSE(strict.database) << c.signals;
-    EXPECT_NE(strict.error.find(c.words), std::string::npos) << strict.error;
+    ASSERT_FALSE(strict) << c.signals;
+    EXPECT_NE(strict.error().find(c.words), std::string::npos) << strict.error();
     auto tolerant = parse_dbc(text, "v.dbc");
-    ASSERT_TRUE(tolerant.database) << tolerant.error;
-    ASSERT_FALSE(tolerant.database->skipped.empty());
-    EXPECT_NE(tolerant.database->skipped[0].reason.find(c.words), std::string::npos);
+    ASSERT_TRUE(tolerant) << tolerant.error();
+    ASSERT_FALSE(tolerant->skipped.empty());
+    EXPECT_NE(tolerant->skipped[0].reason.find(c.words), std::string::npos);
   }
   // Multiplexed signals of different groups may share bits; a signal outside the groups may not.
   const std::string mux = wrap(
       "BO_ 100 M: 8 A\n SG_ SEL M : 0|8@1+ (1,0) [0|0] \"\" X\n"
       " SG_ P m0 : 8|16@1+ (1,0) [0|0] \"\" X\n SG_ Q m1 : 8|16@1+ (1,0) [0|0] \"\" X\n");
-  EXPECT_TRUE(parse_dbc(mux, "m.dbc", kStrict).database);
+  EXPECT_TRUE(parse_dbc(mux, "m.dbc", kStrict));
   auto clash = parse_dbc(mux + " SG_ R : 16|8@1+ (1,0) [0|0] \"\" X\n", "m.dbc", kStrict);
-  EXPECT_FALSE(clash.database);
+  EXPECT_FALSE(clash);
 }
 
 TEST(DbcTolerant, MutatedFilesLoadWithEverySkipNamingALine) {
@@ -469,12 +469,12 @@ TEST(DbcTolerant, MutatedFilesLoadWithEverySkipNamingALine) {
   for (int i = 0; i < 2000; ++i) {
     const std::string text = mutate(base, rng);
     const auto r = parse_dbc(text, "m.dbc");
-    ASSERT_TRUE(r.database) << r.error;  // tolerant loading always yields a database
-    for (const auto& sk : r.database->skipped) {
+    ASSERT_TRUE(r) << r.error();  // tolerant loading always yields a database
+    for (const auto& sk : r->skipped) {
       EXPECT_GE(sk.line, 1);
       EXPECT_FALSE(sk.reason.empty());
     }
-    with_skips += r.database->skipped.empty() ? 0 : 1;
+    with_skips += r->skipped.empty() ? 0 : 1;
   }
   EXPECT_GT(with_skips, 100);
 }
@@ -485,7 +485,7 @@ TEST(DbcFuzzFindings, ANulByteInAReceiverListEndsTheStatement) {
   std::string text = wrap("BO_ 100 M: 8 A\n SG_ S : 0|8@1+ (1,0) [0|0] \"\" RECEIVER");
   text += std::string(3, '\0') + " OTHER\n";
   const auto r = parse_dbc(text, "nul.dbc", kStrict);  // returns (it used to hang)
-  ASSERT_TRUE(r.database) << r.error;
-  ASSERT_NE(r.database->find_message("M"), nullptr);
-  EXPECT_EQ(r.database->find_message("M")->find_signal("S")->receivers.size(), 2u);
+  ASSERT_TRUE(r) << r.error();
+  ASSERT_NE(r->find_message("M"), nullptr);
+  EXPECT_EQ(r->find_message("M")->find_signal("S")->receivers.size(), 2u);
 }

@@ -21,10 +21,10 @@ const std::string kCanDir = std::string(ECOMPASS_SOURCE_DIR) + "/deploy/can/";
 SampleEncoder classic_encoder() {
   auto dbc = load_dbc(kCanDir + "ecompass_module_classic.dbc");
   auto map = load_mapping(kCanDir + "ecompass_module_classic.yaml");
-  if (!dbc.database || !map.mapping) throw std::runtime_error(dbc.error + map.error);
-  auto enc = SampleEncoder::create(*dbc.database, *map.mapping);
-  if (!enc.encoder) throw std::runtime_error(enc.error);
-  return std::move(*enc.encoder);
+  if (!dbc || !map) throw std::runtime_error(dbc.error() + map.error());
+  auto enc = SampleEncoder::create(*dbc, *map);
+  if (!enc) throw std::runtime_error(enc.error());
+  return std::move(*enc);
 }
 }  // namespace
 

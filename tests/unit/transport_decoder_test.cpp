@@ -28,11 +28,11 @@ struct Module {
 
 Module load_module(const std::string& variant, const std::string& mapping_override = {}) {
   auto d = load_dbc(kCanDir + "ecompass_module_" + variant + ".dbc");
-  if (!d.database) throw std::runtime_error(d.error);
+  if (!d) throw std::runtime_error(d.error());
   auto m = mapping_override.empty() ? load_mapping(kCanDir + "ecompass_module_" + variant + ".yaml")
                                     : parse_mapping(mapping_override);
-  if (!m.mapping) throw std::runtime_error(m.error);
-  return {*d.database, *m.mapping};
+  if (!m) throw std::runtime_error(m.error());
+  return {*d, *m};
 }
 
 BodyValues typical() {
@@ -91,12 +91,12 @@ TEST(E2e, AliveCounterResyncsAfterAGap) {
 TEST(Mapping, ReferenceMappingsLoad) {
   for (const char* v : {"classic", "fd"}) {
     auto m = load_mapping(kCanDir + "ecompass_module_" + std::string(v) + ".yaml");
-    ASSERT_TRUE(m.mapping) << m.error;
-    EXPECT_EQ(m.mapping->sensor_id, 1u);
+    ASSERT_TRUE(m) << m.error();
+    EXPECT_EQ(m->sensor_id, 1u);
   }
   auto m = load_mapping(kCanDir + "ecompass_module_classic.yaml");
-  ASSERT_EQ(m.mapping->messages.size(), 3u);
-  const auto& acc = m.mapping->messages[1];
+  ASSERT_EQ(m->messages.size(), 3u);
+  const auto& acc = m->messages[1];
   EXPECT_EQ(acc.message, "ECOMPASS_ACCEL");
   EXPECT_EQ(acc.counter->signal, "ACC_COUNTER");
   EXPECT_EQ(*acc.crc->data_id, 0x0111);
@@ -121,37 +121,38 @@ TEST(Mapping, ErrorsNameThePlace) {
       "messages:\n  - message: M\n    sensors:\n      - {kind: accel, unit: furlong, axes: [A, B, "
       "C]}\n",
       "m.yaml");
-  ASSERT_FALSE(r.mapping);
-  EXPECT_NE(r.error.find("m.yaml: messages[0].sensors[0].unit: unknown unit 'furlong'"),
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().find("m.yaml: messages[0].sensors[0].unit: unknown unit 'furlong'"),
             std::string::npos)
-      << r.error;
+      << r.error();
   r = parse_mapping(
       "messages:\n  - message: M\n    sensors:\n      - {kind: compass, unit: uT, axes: [A, B, "
       "C]}\n");
-  EXPECT_NE(r.error.find("unknown kind 'compass'"), std::string::npos) << r.error;
+  EXPECT_NE(r.error().find("unknown kind 'compass'"), std::string::npos) << r.error();
   r = parse_mapping(
       "mounting: {matrix: [[1,0,0],[0,1,0],[0,0,2]]}\nmessages:\n  - message: M\n    sensors:\n    "
       "  - {kind: mag, unit: uT, axes: [A, B, C]}\n");
-  EXPECT_NE(r.error.find("not a rotation"), std::string::npos) << r.error;
+  EXPECT_NE(r.error().find("not a rotation"), std::string::npos) << r.error();
   r = parse_mapping(
       "messages:\n  - message: M\n    sensors:\n      - {kind: mag, unit: uT, axes: [A, B]}\n");
-  EXPECT_NE(r.error.find("axes"), std::string::npos) << r.error;
+  EXPECT_NE(r.error().find("axes"), std::string::npos) << r.error();
   r = parse_mapping("messages: [\n");
-  EXPECT_NE(r.error.find("YAML"), std::string::npos) << r.error;
+  EXPECT_NE(r.error().find("YAML"), std::string::npos) << r.error();
   // Against a DBC: unknown signal or message.
   Module mod = load_module("classic");
   auto bad = parse_mapping(
       "messages:\n  - message: ECOMPASS_MAG\n    sensors:\n      - {kind: mag, unit: uT, axes: "
       "[MAG_X, MAG_Y, MAG_W]}\n");
-  ASSERT_TRUE(bad.mapping) << bad.error;
-  auto d = SampleDecoder::create(mod.dbc, *bad.mapping);
-  ASSERT_FALSE(d.decoder);
-  EXPECT_NE(d.error.find("'MAG_W' not in DBC message ECOMPASS_MAG"), std::string::npos) << d.error;
+  ASSERT_TRUE(bad) << bad.error();
+  auto d = SampleDecoder::create(mod.dbc, *bad);
+  ASSERT_FALSE(d);
+  EXPECT_NE(d.error().find("'MAG_W' not in DBC message ECOMPASS_MAG"), std::string::npos)
+      << d.error();
   auto bad_crc = parse_mapping(
       "messages:\n  - message: ECOMPASS_MAG\n    crc: {signal: MAG_X}\n    sensors:\n      - "
       "{kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_Z]}\n");
-  ASSERT_TRUE(bad_crc.mapping);
-  EXPECT_NE(SampleDecoder::create(mod.dbc, *bad_crc.mapping).error.find("must be 8 bits"),
+  ASSERT_TRUE(bad_crc);
+  EXPECT_NE(SampleDecoder::create(mod.dbc, *bad_crc).error().find("must be 8 bits"),
             std::string::npos);
 }
 
@@ -162,18 +163,18 @@ TEST(SampleDecoder, AMappingUnitThatContradictsTheDbcIsRefused) {
   auto gauss = parse_mapping(
       "messages:\n  - message: ECOMPASS_MAG\n    sensors:\n      - {kind: mag, unit: gauss, axes: "
       "[MAG_X, MAG_Y, MAG_Z]}\n");
-  ASSERT_TRUE(gauss.mapping) << gauss.error;
-  const auto d = SampleDecoder::create(mod.dbc, *gauss.mapping);
-  ASSERT_FALSE(d.decoder);
-  EXPECT_NE(d.error.find("'MAG_X' is in 'uT' in the DBC but the mapping says unit 'gauss'"),
+  ASSERT_TRUE(gauss) << gauss.error();
+  const auto d = SampleDecoder::create(mod.dbc, *gauss);
+  ASSERT_FALSE(d);
+  EXPECT_NE(d.error().find("'MAG_X' is in 'uT' in the DBC but the mapping says unit 'gauss'"),
             std::string::npos)
-      << d.error;
+      << d.error();
   // The same unit spelled as the DBC spells it is fine.
   auto ut = parse_mapping(
       "messages:\n  - message: ECOMPASS_MAG\n    sensors:\n      - {kind: mag, unit: uT, axes: "
       "[MAG_X, MAG_Y, MAG_Z]}\n");
-  ASSERT_TRUE(ut.mapping) << ut.error;
-  EXPECT_TRUE(SampleDecoder::create(mod.dbc, *ut.mapping).decoder);
+  ASSERT_TRUE(ut) << ut.error();
+  EXPECT_TRUE(SampleDecoder::create(mod.dbc, *ut));
 }
 
 TEST(SampleDecoder, EncodeDecodeRoundTripBothVariants) {
@@ -181,15 +182,15 @@ TEST(SampleDecoder, EncodeDecodeRoundTripBothVariants) {
     Module mod = load_module(variant);
     auto enc = SampleEncoder::create(mod.dbc, mod.mapping);
     auto dec = SampleDecoder::create(mod.dbc, mod.mapping);
-    ASSERT_TRUE(enc.encoder) << enc.error;
-    ASSERT_TRUE(dec.decoder) << dec.error;
+    ASSERT_TRUE(enc) << enc.error();
+    ASSERT_TRUE(dec) << dec.error();
     const BodyValues v = typical();
     std::vector<SensorSample> out;
     std::int64_t t = 1'700'000'000'000'000'000;
     for (int i = 0; i < 40; ++i) {
-      for (const auto& name : enc.encoder->message_names()) {
-        const CanFrame f = enc.encoder->encode(name, v, t);
-        EXPECT_EQ(dec.decoder->decode(f, out), FrameVerdict::kDecoded)
+      for (const auto& name : enc->message_names()) {
+        const CanFrame f = enc->encode(name, v, t);
+        EXPECT_EQ(dec->decode(f, out), FrameVerdict::kDecoded)
             << variant << " " << name << " " << i;
       }
       t += 5'000'000;
@@ -208,7 +209,7 @@ TEST(SampleDecoder, EncodeDecodeRoundTripBothVariants) {
       EXPECT_EQ(s.sensor_id, 1u);
       EXPECT_EQ(s.flags & ~static_cast<std::uint32_t>(kSampleResynced), 0u);
     }
-    const auto c = dec.decoder->counters();
+    const auto c = dec->counters();
     EXPECT_EQ(c.rejected(), 0u);
     EXPECT_EQ(c.samples, 120u);
     EXPECT_EQ(c.counter_resyncs, 0u);  // the first frame of each message is not a resync
@@ -227,12 +228,11 @@ TEST(SampleDecoder, MountingRotationAppliesSensorToBody) {
   Module plain = load_module("classic");
   auto plain_enc = SampleEncoder::create(plain.dbc, plain.mapping);
   auto dec = SampleDecoder::create(rotated.dbc, rotated.mapping);
-  ASSERT_TRUE(dec.decoder) << dec.error;
+  ASSERT_TRUE(dec) << dec.error();
   BodyValues v;
   v.mag = Eigen::Vector3d(10, 20, 30);  // what the sensor measures on its own axes
   std::vector<SensorSample> out;
-  ASSERT_EQ(dec.decoder->decode(plain_enc.encoder->encode("ECOMPASS_MAG", v, 1), out),
-            FrameVerdict::kDecoded);
+  ASSERT_EQ(dec->decode(plain_enc->encode("ECOMPASS_MAG", v, 1), out), FrameVerdict::kDecoded);
   ASSERT_EQ(out.size(), 1u);
   EXPECT_NEAR(out[0].value.x(), 10, 1e-9);
   EXPECT_NEAR(out[0].value.y(), -20, 1e-9);
@@ -244,14 +244,14 @@ TEST(SampleDecoder, BadInputIsCountedNeverFatal) {
   Module mod = load_module("classic");
   auto enc = SampleEncoder::create(mod.dbc, mod.mapping);
   auto dec = SampleDecoder::create(mod.dbc, mod.mapping);
-  ASSERT_TRUE(enc.encoder && dec.decoder);
-  SampleDecoder& d = *dec.decoder;
+  ASSERT_TRUE(enc && dec);
+  SampleDecoder& d = *dec;
   std::vector<SensorSample> out;
   const BodyValues v = typical();
   std::int64_t t = 1'000'000'000;
   auto next = [&](const char* msg) {
     t += 10'000'000;
-    return enc.encoder->encode(msg, v, t);
+    return enc->encode(msg, v, t);
   };
   EXPECT_EQ(d.decode(next("ECOMPASS_MAG"), out), FrameVerdict::kDecoded);
 
@@ -272,7 +272,7 @@ TEST(SampleDecoder, BadInputIsCountedNeverFatal) {
 
   // The rejected and foreign frames above consumed counter values 1..4 of the encoder; restart
   // at 1 so that the next frame follows the last accepted one (counter 0) directly.
-  enc.encoder->set_next_counter("ECOMPASS_MAG", 1);
+  enc->set_next_counter("ECOMPASS_MAG", 1);
   const CanFrame good = next("ECOMPASS_MAG");
   EXPECT_EQ(d.decode(good, out), FrameVerdict::kDecoded);
   EXPECT_EQ(d.decode(good, out), FrameVerdict::kCounterRepeated);  // replayed frame
@@ -294,7 +294,7 @@ TEST(SampleDecoder, BadInputIsCountedNeverFatal) {
   big.mag = Eigen::Vector3d(1500, 0, 0);
   t += 10'000'000;
   const std::size_t at = out.size();
-  EXPECT_EQ(d.decode(enc.encoder->encode("ECOMPASS_MAG", big, t), out), FrameVerdict::kDecoded);
+  EXPECT_EQ(d.decode(enc->encode("ECOMPASS_MAG", big, t), out), FrameVerdict::kDecoded);
   EXPECT_TRUE(out[at].flags & kSampleOutOfRange);
   EXPECT_NEAR(out[at].value.x(), 1500, 0.05);
 
@@ -322,13 +322,12 @@ TEST(SampleDecoder, StaleCounterRejected) {
   auto dec = SampleDecoder::create(mod.dbc, mod.mapping);
   std::vector<SensorSample> out;
   const BodyValues v = typical();
-  enc.encoder->set_next_counter("ECOMPASS_GYRO", 10);
-  EXPECT_EQ(dec.decoder->decode(enc.encoder->encode("ECOMPASS_GYRO", v, 1'000'000), out),
-            FrameVerdict::kDecoded);
-  enc.encoder->set_next_counter("ECOMPASS_GYRO", 8);
-  EXPECT_EQ(dec.decoder->decode(enc.encoder->encode("ECOMPASS_GYRO", v, 2'000'000), out),
+  enc->set_next_counter("ECOMPASS_GYRO", 10);
+  EXPECT_EQ(dec->decode(enc->encode("ECOMPASS_GYRO", v, 1'000'000), out), FrameVerdict::kDecoded);
+  enc->set_next_counter("ECOMPASS_GYRO", 8);
+  EXPECT_EQ(dec->decode(enc->encode("ECOMPASS_GYRO", v, 2'000'000), out),
             FrameVerdict::kCounterStale);
-  EXPECT_EQ(dec.decoder->counters().counter_stale, 1u);
+  EXPECT_EQ(dec->counters().counter_stale, 1u);
 }
 
 TEST(BusState, ErrorFramesToEvents) {
@@ -373,7 +372,7 @@ TEST(SampleDecoder, RandomFramesNeverCrashAndCountersAddUp) {
   // remote and error frames): every frame gets exactly one verdict and the counters add up.
   Module mod = load_module("classic");
   auto dec = SampleDecoder::create(mod.dbc, mod.mapping);
-  ASSERT_TRUE(dec.decoder);
+  ASSERT_TRUE(dec);
   std::mt19937_64 rng(2024);
   std::vector<SensorSample> out;
   std::map<FrameVerdict, std::uint64_t> verdicts;
@@ -389,12 +388,12 @@ TEST(SampleDecoder, RandomFramesNeverCrashAndCountersAddUp) {
     for (auto& b : f.data) b = static_cast<std::uint8_t>(rng());
     f.stamp_ns = static_cast<std::int64_t>(i) * 1'000'000;
     out.clear();
-    const FrameVerdict v = dec.decoder->decode(f, out);
+    const FrameVerdict v = dec->decode(f, out);
     ++verdicts[v];
     EXPECT_EQ(out.empty(), v != FrameVerdict::kDecoded);
     for (const auto& s : out) EXPECT_TRUE(s.value.allFinite());
   }
-  const DecoderCounters c = dec.decoder->counters();
+  const DecoderCounters c = dec->counters();
   EXPECT_EQ(c.frames, static_cast<std::uint64_t>(kFrames));
   EXPECT_EQ(c.frames_decoded + c.unknown_id + c.non_data + c.rejected(), c.frames);
   EXPECT_EQ(c.frames_decoded, verdicts[FrameVerdict::kDecoded]);
@@ -418,16 +417,16 @@ std::string one_sensor(const std::string& sensor_line, const std::string& messag
 TEST(MappingValidation, DuplicateAxesAreRefused) {
   auto r =
       parse_mapping(one_sensor("{kind: mag, unit: uT, axes: [MAG_X, MAG_X, MAG_X]}"), "m.yaml");
-  ASSERT_FALSE(r.mapping);
-  EXPECT_NE(r.error.find("m.yaml: messages[0].sensors[0].axes: signal MAG_X is used twice"),
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().find("m.yaml: messages[0].sensors[0].axes: signal MAG_X is used twice"),
             std::string::npos)
-      << r.error;
+      << r.error();
   // A counter that is also an axis: refused against the DBC.
   auto c = parse_mapping(one_sensor("{kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_COUNTER]}",
                                     "    counter: MAG_COUNTER\n"));
-  ASSERT_TRUE(c.mapping) << c.error;
+  ASSERT_TRUE(c) << c.error();
   Module mod = load_module("classic");
-  EXPECT_NE(SampleDecoder::create(mod.dbc, *c.mapping).error.find("'MAG_COUNTER' has two roles"),
+  EXPECT_NE(SampleDecoder::create(mod.dbc, *c).error().find("'MAG_COUNTER' has two roles"),
             std::string::npos);
 }
 
@@ -455,8 +454,8 @@ TEST(MappingValidation, UnknownKeysAreErrorsNamingTheKey) {
   };
   for (const auto& c : cases) {
     auto r = parse_mapping(c.yaml, "m.yaml");
-    ASSERT_FALSE(r.mapping) << c.yaml;
-    EXPECT_NE(r.error.find(c.words), std::string::npos) << r.error;
+    ASSERT_FALSE(r) << c.yaml;
+    EXPECT_NE(r.error().find(c.words), std::string::npos) << r.error();
   }
 }
 
@@ -465,32 +464,33 @@ TEST(MappingValidation, NumbersMustBeFiniteAndInRange) {
   for (const char* gap : {".nan", ".inf", "-1", "1e300"}) {
     auto r = parse_mapping(one_sensor(
         s, std::string("    counter: {signal: MAG_COUNTER, resync_gap_s: ") + gap + "}\n"));
-    ASSERT_FALSE(r.mapping) << gap;
-    EXPECT_NE(r.error.find("resync_gap_s"), std::string::npos) << r.error;
+    ASSERT_FALSE(r) << gap;
+    EXPECT_NE(r.error().find("resync_gap_s"), std::string::npos) << r.error();
   }
   auto neg = parse_mapping("sensor_id: -1\n" + one_sensor(s));
-  ASSERT_FALSE(neg.mapping);
-  EXPECT_NE(neg.error.find("sensor_id: must not be negative"), std::string::npos) << neg.error;
+  ASSERT_FALSE(neg);
+  EXPECT_NE(neg.error().find("sensor_id: must not be negative"), std::string::npos) << neg.error();
   auto big = parse_mapping("sensor_id: 4294967297\n" + one_sensor(s));
-  EXPECT_FALSE(big.mapping);
+  EXPECT_FALSE(big);
   auto rpy = parse_mapping("mounting: {rpy_deg: [.nan, 0, 0]}\n" + one_sensor(s));
-  ASSERT_FALSE(rpy.mapping);
-  EXPECT_NE(rpy.error.find("finite"), std::string::npos) << rpy.error;
+  ASSERT_FALSE(rpy);
+  EXPECT_NE(rpy.error().find("finite"), std::string::npos) << rpy.error();
 }
 
 TEST(MappingValidation, ADeeplyNestedDocumentGetsAClearMessage) {
   std::string deep = "messages: ";
   for (int i = 0; i < 10000; ++i) deep += "[";
   auto r = parse_mapping(deep, "deep.yaml");
-  ASSERT_FALSE(r.mapping);
-  EXPECT_NE(r.error.find("deep.yaml: (document): nested deeper than 32 levels at line 1"),
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().find("deep.yaml: (document): nested deeper than 32 levels at line 1"),
             std::string::npos)
-      << r.error;
+      << r.error();
   std::string block = "a:\n";
   for (int i = 1; i < 40; ++i) block += std::string(static_cast<std::size_t>(2 * i), ' ') + "a:\n";
   r = parse_mapping(block, "block.yaml");
-  ASSERT_FALSE(r.mapping);
-  EXPECT_NE(r.error.find("nested deeper than 32 levels at line 33"), std::string::npos) << r.error;
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().find("nested deeper than 32 levels at line 33"), std::string::npos)
+      << r.error();
 }
 
 // ---- non-finite values -------------------------------------------------------------------------
@@ -511,28 +511,28 @@ const char* kFloatMapping =
 
 TEST(SampleDecoder, ANonFiniteAxisRefusesTheWholeSampleAndIsCounted) {
   auto dbc = parse_dbc(kFloatDbc, "f.dbc", DbcParseOptions{true});
-  ASSERT_TRUE(dbc.database) << dbc.error;
+  ASSERT_TRUE(dbc) << dbc.error();
   auto map = parse_mapping(kFloatMapping);
-  ASSERT_TRUE(map.mapping) << map.error;
-  auto dec = SampleDecoder::create(*dbc.database, *map.mapping);
-  ASSERT_TRUE(dec.decoder) << dec.error;
-  const DbcMessage& m = *dbc.database->find_message("FMAG");
+  ASSERT_TRUE(map) << map.error();
+  auto dec = SampleDecoder::create(*dbc, *map);
+  ASSERT_TRUE(dec) << dec.error();
+  const DbcMessage& m = *dbc->find_message("FMAG");
   std::vector<SensorSample> out;
   const double inf = std::numeric_limits<double>::infinity();
   std::int64_t t = 1'000;
   for (const double bad : {std::numeric_limits<double>::quiet_NaN(), inf, -inf}) {
     CanFrame f = encode_message(m, {{"FX", 1.0}, {"FY", bad}, {"FZ", 3.0}});
     f.stamp_ns = ++t;
-    EXPECT_EQ(dec.decoder->decode(f, out), FrameVerdict::kNonFinite);
+    EXPECT_EQ(dec->decode(f, out), FrameVerdict::kNonFinite);
   }
   EXPECT_TRUE(out.empty());  // not a sample with blanks or NaN in the other axes
   CanFrame ok = encode_message(m, {{"FX", 1.0}, {"FY", 2.0}, {"FZ", 3.0}});
   ok.stamp_ns = ++t;
-  ASSERT_EQ(dec.decoder->decode(ok, out), FrameVerdict::kDecoded);
+  ASSERT_EQ(dec->decode(ok, out), FrameVerdict::kDecoded);
   ASSERT_EQ(out.size(), 1u);
   EXPECT_TRUE(out[0].value.allFinite());
   EXPECT_EQ(out[0].sequence, 3u);  // the refused samples leave a gap in the sequence
-  const DecoderCounters c = dec.decoder->counters();
+  const DecoderCounters c = dec->counters();
   EXPECT_EQ(c.non_finite, 3u);
   EXPECT_EQ(c.frames_non_finite, 3u);
   EXPECT_EQ(c.samples, 1u);
@@ -552,25 +552,26 @@ TEST(SampleDecoder, AMappingThatUsesASkippedDbcStatementIsRefusedWithItsLine) {
       " SG_ O : 0|8@1+ (1,0) [0|0] \"\" A\n"
       "CM_ SG_ 273 \"broken comment\";\n";  // line 8: harmless
   auto dbc = parse_dbc(text, "car.dbc");
-  ASSERT_TRUE(dbc.database) << dbc.error;
-  ASSERT_EQ(dbc.database->skipped.size(), 2u);
+  ASSERT_TRUE(dbc) << dbc.error();
+  ASSERT_EQ(dbc->skipped.size(), 2u);
   auto uses_z = parse_mapping(one_sensor("{kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_Z]}"));
-  auto d = SampleDecoder::create(*dbc.database, *uses_z.mapping);
-  ASSERT_FALSE(d.decoder);
-  EXPECT_NE(d.error.find("car.dbc:4: skipped SG_ MAG_Z of message ECOMPASS_MAG"), std::string::npos)
-      << d.error;
+  auto d = SampleDecoder::create(*dbc, *uses_z);
+  ASSERT_FALSE(d);
+  EXPECT_NE(d.error().find("car.dbc:4: skipped SG_ MAG_Z of message ECOMPASS_MAG"),
+            std::string::npos)
+      << d.error();
   // The same database serves a mapping that does not touch the broken signal.
   auto other = parse_mapping(one_sensor("{kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_T]}"));
-  EXPECT_TRUE(SampleDecoder::create(*dbc.database, *other.mapping).decoder);
+  EXPECT_TRUE(SampleDecoder::create(*dbc, *other));
   // A skipped BO_ the mapping names: its line, not "no message of that name".
   auto bad_bo = parse_dbc(
       "BO_ 1073742096 ECOMPASS_MAG: 8 A\n SG_ MAG_X : 0|16@1- (1,0) [0|0] \"\" A\n", "car.dbc");
-  ASSERT_TRUE(bad_bo.database);
-  auto e = SampleDecoder::create(*bad_bo.database, *uses_z.mapping);
-  EXPECT_NE(e.error.find(
+  ASSERT_TRUE(bad_bo);
+  auto e = SampleDecoder::create(*bad_bo, *uses_z);
+  EXPECT_NE(e.error().find(
                 "car.dbc:1: skipped BO_ ECOMPASS_MAG with its 1 signal(s): message id 1073742096"),
             std::string::npos)
-      << e.error;
+      << e.error();
 }
 
 // ---- several modules on one bus (issue 12)
@@ -630,10 +631,10 @@ const char* kTwoModules = R"(modules:
 
 TEST(MappingModules, OneMappingServesSeveralModulesOnOneBus) {
   auto dbc = parse_dbc(two_module_dbc(), "two.dbc", DbcParseOptions{true});
-  ASSERT_TRUE(dbc.database) << dbc.error;
+  ASSERT_TRUE(dbc) << dbc.error();
   auto map = parse_mapping(kTwoModules, "two.yaml");
-  ASSERT_TRUE(map.mapping) << map.error;
-  const Mapping& m = *map.mapping;
+  ASSERT_TRUE(map) << map.error();
+  const Mapping& m = *map;
   ASSERT_EQ(m.modules.size(), 2u);
   EXPECT_EQ(m.modules[0].sensor_id, 1u);
   EXPECT_EQ(m.modules[0].name, "front");
@@ -641,19 +642,16 @@ TEST(MappingModules, OneMappingServesSeveralModulesOnOneBus) {
   EXPECT_EQ(m.find_module(3), nullptr);
   ASSERT_EQ(m.messages.size(), 3u);
 
-  auto enc = SampleEncoder::create(*dbc.database, m);
-  auto dec = SampleDecoder::create(*dbc.database, m);
-  ASSERT_TRUE(enc.encoder && dec.decoder) << enc.error << dec.error;
+  auto enc = SampleEncoder::create(*dbc, m);
+  auto dec = SampleDecoder::create(*dbc, m);
+  ASSERT_TRUE(enc && dec) << enc.error() << dec.error();
   BodyValues v;
   v.mag = Eigen::Vector3d(20, -3, 40);
   v.accel = Eigen::Vector3d(0, 0, -9.80665);
   std::vector<SensorSample> out;
-  EXPECT_EQ(dec.decoder->decode(enc.encoder->encode("ECOMPASS_MAG", v, 10), out),
-            FrameVerdict::kDecoded);
-  EXPECT_EQ(dec.decoder->decode(enc.encoder->encode("ECOMPASS2_MAG", v, 11), out),
-            FrameVerdict::kDecoded);
-  EXPECT_EQ(dec.decoder->decode(enc.encoder->encode("ECOMPASS2_ACCEL", v, 12), out),
-            FrameVerdict::kDecoded);
+  EXPECT_EQ(dec->decode(enc->encode("ECOMPASS_MAG", v, 10), out), FrameVerdict::kDecoded);
+  EXPECT_EQ(dec->decode(enc->encode("ECOMPASS2_MAG", v, 11), out), FrameVerdict::kDecoded);
+  EXPECT_EQ(dec->decode(enc->encode("ECOMPASS2_ACCEL", v, 12), out), FrameVerdict::kDecoded);
   ASSERT_EQ(out.size(), 3u);
   EXPECT_EQ(out[0].sensor_id, 1u);
   EXPECT_EQ(out[1].sensor_id, 2u);
@@ -662,17 +660,17 @@ TEST(MappingModules, OneMappingServesSeveralModulesOnOneBus) {
   for (const auto& s : {out[0], out[1]})
     EXPECT_NEAR((s.value - *v.mag).norm(), 0, 0.05);  // body frame each
   // The second module's data id differs: its frame copied onto the first module's id fails.
-  CanFrame copied = enc.encoder->encode("ECOMPASS2_MAG", v, 13);
+  CanFrame copied = enc->encode("ECOMPASS2_MAG", v, 13);
   copied.id = 0x110;
-  EXPECT_EQ(dec.decoder->decode(copied, out), FrameVerdict::kCrcError);
+  EXPECT_EQ(dec->decode(copied, out), FrameVerdict::kCrcError);
 }
 
 TEST(MappingModules, OneModuleFilesKeepWorkingAndModulesAreChecked) {
   auto classic = load_mapping(kCanDir + "ecompass_module_classic.yaml");
-  ASSERT_TRUE(classic.mapping) << classic.error;
-  ASSERT_EQ(classic.mapping->modules.size(), 1u);
-  EXPECT_EQ(classic.mapping->modules[0].sensor_id, 1u);
-  EXPECT_EQ(classic.mapping->modules[0].name, "");
+  ASSERT_TRUE(classic) << classic.error();
+  ASSERT_EQ(classic->modules.size(), 1u);
+  EXPECT_EQ(classic->modules[0].sensor_id, 1u);
+  EXPECT_EQ(classic->modules[0].name, "");
   const std::string mag = "{kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_Z]}";
   struct Case {
     std::string yaml;
@@ -695,7 +693,7 @@ TEST(MappingModules, OneModuleFilesKeepWorkingAndModulesAreChecked) {
   };
   for (const auto& c : cases) {
     auto r = parse_mapping(c.yaml, "m.yaml");
-    ASSERT_FALSE(r.mapping) << c.yaml;
-    EXPECT_NE(r.error.find(c.words), std::string::npos) << r.error;
+    ASSERT_FALSE(r) << c.yaml;
+    EXPECT_NE(r.error().find(c.words), std::string::npos) << r.error();
   }
 }

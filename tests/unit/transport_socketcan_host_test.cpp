@@ -43,17 +43,18 @@ TEST(SocketCanHost, OpenFailsCleanlyAndLeaksNoDescriptor) {
   ReceiverOptions o;
   o.interface = "vcan_does_not_exist";
   std::string err;
-  EXPECT_FALSE(SocketCanReceiver::open(o, &err));
-  EXPECT_FALSE(err.empty());
+  err = SocketCanReceiver::open(o).error();
+  EXPECT_FALSE(err.empty()) << "opened where it should fail";
   SenderOptions so;
   so.interface = "vcan_does_not_exist";
   so.fd_frames = true;
   std::string err2;
-  EXPECT_FALSE(SocketCanSender::open(so, &err2));
-  EXPECT_FALSE(err2.empty());
+  err2 = SocketCanSender::open(so).error();
+  EXPECT_FALSE(err2.empty()) << "opened where it should fail";
   o.interface = "a_name_much_too_long_for_ifnamsiz";
   std::string err3;
-  EXPECT_FALSE(SocketCanReceiver::open(o, &err3));
+  err3 = SocketCanReceiver::open(o).error();
+  EXPECT_FALSE(err3.empty()) << "opened where it should fail";
   EXPECT_EQ(open_fds(), before) << "a descriptor leaked on an error path";
   // Without AF_CAN the message says so; with it, the interface is named.
   EXPECT_TRUE(err.find("Address family not supported") != std::string::npos ||

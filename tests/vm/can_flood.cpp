@@ -86,7 +86,8 @@ int main(int argc, char** argv) {
   SenderOptions o;
   o.interface = a.interface;
   std::string err;
-  auto tx = SocketCanSender::open(o, &err);
+  auto tx = SocketCanSender::open(o);
+  err = tx.error();
   if (!tx) {
     std::printf("can_flood: %s\n", err.c_str());
     return err.find("not supported") != std::string::npos ? 77 : 1;

@@ -96,14 +96,16 @@ int main(int argc, char** argv) {
   ro.receive_buffer_bytes = a.rcvbuf;
   ro.fd_frames = false;
   ro.filters.filters.push_back(CanFilter{0x7A5, 0x7FF | 0x80000000u | 0x40000000u});
-  auto rx = SocketCanReceiver::open(ro, &err);
+  auto rx = SocketCanReceiver::open(ro);
+  err = rx.error();
   if (!rx) {
     std::printf("FAIL: receiver: %s\n", err.c_str());
     return 1;
   }
   SenderOptions so;
   so.interface = a.interface;
-  auto tx = SocketCanSender::open(so, &err);
+  auto tx = SocketCanSender::open(so);
+  err = tx.error();
   if (!tx) {
     std::printf("FAIL: sender: %s\n", err.c_str());
     return 1;

@@ -97,14 +97,16 @@ std::string set_interface_up(const std::string& name, bool up) {
 
 SocketCanReceiver open_receiver(ReceiverOptions o) {
   std::string err;
-  auto rx = SocketCanReceiver::open(o, &err);
+  auto rx = SocketCanReceiver::open(o);
+  err = rx.error();
   if (!rx) throw std::runtime_error("cannot open receiver on " + o.interface + ": " + err);
   return std::move(*rx);
 }
 
 SocketCanSender open_sender(SenderOptions o) {
   std::string err;
-  auto tx = SocketCanSender::open(o, &err);
+  auto tx = SocketCanSender::open(o);
+  err = tx.error();
   if (!tx) throw std::runtime_error("cannot open sender on " + o.interface + ": " + err);
   return std::move(*tx);
 }
@@ -220,15 +222,15 @@ TEST(SocketCanVm, KernelFiltersMatchTheParsedCandumpSyntax) {
   auto tx = open_sender(SenderOptions{kFdIf});
   for (const auto& text : filter_texts) {
     auto parsed = parse_can_filters(text);
-    ASSERT_TRUE(parsed.filters) << parsed.error;
+    ASSERT_TRUE(parsed) << parsed.error();
     ReceiverOptions o;
     o.interface = kFdIf;
-    o.filters = *parsed.filters;
+    o.filters = *parsed;
     auto rx = open_receiver(o);
     std::multiset<int> expected;
     for (const auto& p : probes) {
       const std::uint32_t raw = p.id | (p.extended ? CAN_EFF_FLAG : 0u);
-      if (parsed.filters->accepts(raw)) expected.insert(p.data[0]);
+      if (parsed->accepts(raw)) expected.insert(p.data[0]);
       ASSERT_EQ(tx.send(p).status, SendStatus::kOk);
     }
     // A final marker frame every filter set lets through would be circular; instead wait for the
@@ -283,7 +285,8 @@ TEST(SocketCanVm, FdFramesTravelAndAClassicInterfaceRefusesThem) {
 
   so.interface = kClassicIf;
   std::string err;
-  EXPECT_FALSE(SocketCanSender::open(so, &err));
+  err = SocketCanSender::open(so).error();
+  EXPECT_FALSE(err.empty()) << "opened where it should fail";
   EXPECT_NE(err.find("not CAN FD capable"), std::string::npos) << err;
   ReceiverOptions oc;
   oc.interface = kClassicIf;
@@ -430,7 +433,8 @@ TEST(SocketCanVm, TimeoutOnAnIdleBusIsNotAFailure) {
   // An interface that does not exist is a failure at open, naming it.
   o.interface = "vcan_nope";
   std::string err;
-  EXPECT_FALSE(SocketCanReceiver::open(o, &err));
+  err = SocketCanReceiver::open(o).error();
+  EXPECT_FALSE(err.empty()) << "opened where it should fail";
   EXPECT_NE(err.find("vcan_nope"), std::string::npos) << err;
 }
 
@@ -463,12 +467,12 @@ TEST(SocketCanVm, ReferenceModuleFramesDecodeAfterTheRealSocket) {
   REQUIRE_SOCKETCAN();
   const std::string dir = std::string(ECOMPASS_SOURCE_DIR) + "/deploy/can/";
   auto dbc = load_dbc(dir + "ecompass_module_fd.dbc");
-  ASSERT_TRUE(dbc.database) << dbc.error;
+  ASSERT_TRUE(dbc) << dbc.error();
   auto map = load_mapping(dir + "ecompass_module_fd.yaml");
-  ASSERT_TRUE(map.mapping) << map.error;
-  auto enc = SampleEncoder::create(*dbc.database, *map.mapping);
-  auto dec = SampleDecoder::create(*dbc.database, *map.mapping);
-  ASSERT_TRUE(enc.encoder && dec.decoder) << enc.error << dec.error;
+  ASSERT_TRUE(map) << map.error();
+  auto enc = SampleEncoder::create(*dbc, *map);
+  auto dec = SampleDecoder::create(*dbc, *map);
+  ASSERT_TRUE(enc && dec) << enc.error() << dec.error();
   ReceiverOptions o;
   o.interface = kFdIf;
   auto rx = open_receiver(o);
@@ -481,11 +485,11 @@ TEST(SocketCanVm, ReferenceModuleFramesDecodeAfterTheRealSocket) {
   v.accel = Eigen::Vector3d(0.1, -0.2, -9.81);
   v.gyro = Eigen::Vector3d(0.01, 0.02, -0.03);
   for (int i = 0; i < 10; ++i)
-    ASSERT_EQ(tx.send(enc.encoder->encode("ECOMPASS_IMU_FD", v, 0)).status, SendStatus::kOk);
+    ASSERT_EQ(tx.send(enc->encode("ECOMPASS_IMU_FD", v, 0)).status, SendStatus::kOk);
   auto frames = receive_frames(rx, 10);
   ASSERT_EQ(frames.size(), 10u);
   std::vector<SensorSample> samples;
-  for (const auto& f : frames) EXPECT_EQ(dec.decoder->decode(f, samples), FrameVerdict::kDecoded);
+  for (const auto& f : frames) EXPECT_EQ(dec->decode(f, samples), FrameVerdict::kDecoded);
   ASSERT_EQ(samples.size(), 30u);
   for (const auto& s : samples) {
     const Eigen::Vector3d& want = s.kind == SensorKind::kMag     ? *v.mag
@@ -494,7 +498,7 @@ TEST(SocketCanVm, ReferenceModuleFramesDecodeAfterTheRealSocket) {
     EXPECT_LT((s.value - want).norm(), 0.05) << to_string(s.kind);
     EXPECT_GT(s.stamp_ns, 0);
   }
-  EXPECT_EQ(dec.decoder->counters().rejected(), 0u);
+  EXPECT_EQ(dec->counters().rejected(), 0u);
 }
 
 TEST(SocketCanVm, ReconnectsWhenTheInterfaceIsDeletedAndCreatedAgain) {

@@ -49,22 +49,18 @@ bool CanFilterSet::accepts(std::uint32_t raw_id) const {
 }
 
 CanFilterParseResult parse_can_filters(std::string_view text) {
-  CanFilterParseResult result;
   CanFilterSet set;
   std::size_t index = 0;
   std::size_t pos = 0;
-  if (text.empty()) {
-    result.filters = set;
-    return result;
-  }
+  if (text.empty()) return set;
   while (pos <= text.size()) {
     std::size_t comma = text.find(',', pos);
     if (comma == std::string_view::npos) comma = text.size();
     std::string_view item = text.substr(pos, comma - pos);
     ++index;
     auto fail = [&](const std::string& why) {
-      result.error = "filter " + std::to_string(index) + " ('" + std::string(item) + "'): " + why;
-      return result;
+      return CanFilterParseResult(
+          Unexpected("filter " + std::to_string(index) + " ('" + std::string(item) + "'): " + why));
     };
     if (item.empty()) return fail("empty filter (two commas or a trailing comma)");
     if (item == "j" || item == "J") {
@@ -92,8 +88,7 @@ CanFilterParseResult parse_can_filters(std::string_view text) {
     pos = comma + 1;
     if (comma == text.size()) break;
   }
-  result.filters = set;
-  return result;
+  return set;
 }
 
 std::string format_can_filters(const CanFilterSet& set) {

@@ -1001,29 +1001,22 @@ std::vector<std::string> DbcDatabase::skipped_warnings(std::size_t max_listed) c
 
 DbcParseResult parse_dbc(std::string_view text, const std::string& source,
                          const DbcParseOptions& options) {
-  DbcParseResult result;
   try {
     DbcParser parser(text, options.strict);
-    result.database = parser.run();
-    result.database->source = source;
+    DbcDatabase database = parser.run();
+    database.source = source;
+    return database;
   } catch (const ParseError& e) {
-    result.error = source + ":" + std::to_string(e.line) + ": " + e.message;
+    return Unexpected(source + ":" + std::to_string(e.line) + ": " + e.message);
   }
-  return result;
 }
 
 DbcParseResult load_dbc(const std::string& path, const DbcParseOptions& options) {
-  DbcParseResult r;
   struct stat st {};
-  if (::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode)) {
-    r.error = path + ": is a folder, not a DBC file";
-    return r;
-  }
+  if (::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode))
+    return Unexpected(path + ": is a folder, not a DBC file");
   std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    r.error = path + ": cannot open DBC file";
-    return r;
-  }
+  if (!in) return Unexpected(path + ": cannot open DBC file");
   std::ostringstream ss;
   ss << in.rdbuf();
   return parse_dbc(ss.str(), path, options);

@@ -383,29 +383,23 @@ int line_exceeding_depth(std::string_view text, int limit) {
 }  // namespace
 
 MappingLoadResult parse_mapping(std::string_view yaml, const std::string& source) {
-  MappingLoadResult result;
   try {
     if (const int line = line_exceeding_depth(yaml, kMaxMappingDepth))
       fail("(document)", "nested deeper than " + std::to_string(kMaxMappingDepth) +
                              " levels at line " + std::to_string(line) +
                              " (a mapping needs about 8)");
     const YAML::Node root = YAML::Load(std::string(yaml));
-    result.mapping = parse_root(root);
+    return parse_root(root);
   } catch (const MappingError& e) {
-    result.error = source + ": " + e.where + ": " + e.what;
+    return Unexpected(source + ": " + e.where + ": " + e.what);
   } catch (const YAML::Exception& e) {
-    result.error = source + ": YAML error: " + e.what();
+    return Unexpected(source + ": YAML error: " + e.what());
   }
-  return result;
 }
 
 MappingLoadResult load_mapping(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    MappingLoadResult r;
-    r.error = path + ": cannot open mapping file";
-    return r;
-  }
+  if (!in) return Unexpected(path + ": cannot open mapping file");
   std::ostringstream ss;
   ss << in.rdbuf();
   return parse_mapping(ss.str(), path);

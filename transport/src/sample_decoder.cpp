@@ -89,94 +89,124 @@ std::string skipped_dependency(const DbcDatabase& dbc, const MessageMapping& mm,
   return {};
 }
 
-// Compiles the mapping against the DBC; returns an error message or empty.
-std::string compile(const DbcDatabase& dbc, const Mapping& mapping,
-                    std::vector<detail::CompiledMessage>& out) {
+// A signal of message `m` by name, usable as a plain (not multiplexed) value.
+Expected<const DbcSignal*> plain_signal(const DbcMessage& m, const std::string& name,
+                                        const std::string& role, const std::string& where) {
+  const DbcSignal* s = m.find_signal(name);
+  if (!s)
+    return Unexpected(where + ": " + role + " signal '" + name + "' not in DBC message " + m.name);
+  if (s->multiplex_value || s->is_multiplexor)
+    return Unexpected(where + ": " + role + " signal '" + name +
+                      "' is multiplexed (not supported here)");
+  return s;
+}
+
+// One sensor of a message mapping: its three axis signals, checked against the DBC's units.
+Expected<detail::CompiledSensor> compile_sensor(const DbcMessage& m, const SensorMapping& sm,
+                                                const std::string& w,
+                                                std::vector<std::string>& used) {
+  detail::CompiledSensor cs;
+  cs.kind = sm.kind;
+  cs.sensor_id = sm.sensor_id;
+  cs.scale_to_si = sm.scale_to_si;
+  cs.mounting = sm.mounting;
+  cs.to_body_si = sm.mounting * sm.scale_to_si;
+  for (std::size_t k = 0; k < 3; ++k) {
+    auto s = plain_signal(m, sm.axes[k], std::string(to_string(sm.kind)) + " axis", w);
+    if (!s) return Unexpected(s.error());
+    // The DBC names its signal's unit too: one the mapping's kind knows but that scales
+    // differently from the mapping's is a contradiction (a mapping saying gauss for a DBC
+    // in uT decodes every field 100 times too strong), never a guess at which one is right.
+    // A unit the kind does not know ("LSB", "", "counts") says nothing and is not compared.
+    const DbcSignal& axis = **s;
+    if (const auto dbc_scale = unit_scale_to_si(sm.kind, axis.unit);
+        dbc_scale && std::abs(*dbc_scale - sm.scale_to_si) > 1e-12 * std::abs(*dbc_scale))
+      return Unexpected(w + ": " + std::string(to_string(sm.kind)) + " axis signal '" + axis.name +
+                        "' is in '" + axis.unit + "' in the DBC but the mapping says unit '" +
+                        sm.unit + "'; make them agree");
+    cs.axes[k] = axis;
+    used.push_back(axis.name);
+  }
+  return cs;
+}
+
+// The alive counter and CRC of a message mapping, when it names them.
+Expected<void> compile_protection(const DbcMessage& m, const MessageMapping& mm,
+                                  const std::string& w, detail::CompiledMessage& cm,
+                                  std::vector<std::string>& used) {
+  if (mm.counter) {
+    auto found = plain_signal(m, mm.counter->signal, "counter", w);
+    if (!found) return Unexpected(found.error());
+    const DbcSignal& s = **found;
+    if (s.is_signed || s.value_type != SignalValueType::kInteger || s.length > 31)
+      return Unexpected(w + ": counter signal '" + s.name +
+                        "' must be an unsigned integer of <= 31 bits");
+    cm.counter = s;
+    AliveCounterParams p;
+    p.modulus = 1u << s.length;
+    p.resync_after_rejects = mm.counter->resync_after_rejects;
+    p.resync_gap_ns = static_cast<std::int64_t>(mm.counter->resync_gap_s * 1e9);
+    cm.checker = AliveCounterChecker(p);
+    used.push_back(s.name);
+  }
+  if (mm.crc) {
+    auto found = plain_signal(m, mm.crc->signal, "CRC", w);
+    if (!found) return Unexpected(found.error());
+    const DbcSignal& s = **found;
+    if (s.length != 8 || s.start_bit % 8 != (s.byte_order == ByteOrder::kIntel ? 0u : 7u))
+      return Unexpected(w + ": CRC signal '" + s.name + "' must be 8 bits, byte aligned");
+    cm.crc = s;
+    cm.crc_byte = s.first_byte();
+    cm.data_id = mm.crc->data_id ? *mm.crc->data_id : static_cast<std::uint16_t>(m.id & 0xFFFFu);
+    used.push_back(s.name);
+  }
+  return {};
+}
+
+// One message mapping compiled against its DBC message.
+Expected<detail::CompiledMessage> compile_message(const DbcMessage& m, const MessageMapping& mm,
+                                                  const std::string& w) {
+  detail::CompiledMessage cm;
+  cm.name = m.name;
+  cm.id = m.id;
+  cm.extended = m.extended;
+  cm.fd = m.fd;
+  cm.size = m.size;
+  std::vector<std::string> used;
+  for (const auto& sm : mm.sensors) {
+    auto cs = compile_sensor(m, sm, w, used);
+    if (!cs) return Unexpected(cs.error());
+    cm.sensors.push_back(std::move(*cs));
+  }
+  if (auto protection = compile_protection(m, mm, w, cm, used); !protection)
+    return Unexpected(protection.error());
+  for (std::size_t k = 0; k < used.size(); ++k)
+    if (std::find(used.begin() + static_cast<std::ptrdiff_t>(k) + 1, used.end(), used[k]) !=
+        used.end())
+      return Unexpected(w + ": signal '" + used[k] + "' has two roles (axis, counter, CRC)");
+  for (const auto& s : m.signals)
+    if (std::find(used.begin(), used.end(), s.name) == used.end()) cm.other_signals.push_back(s);
+  return cm;
+}
+
+// Compiles the mapping against the DBC.
+Expected<std::vector<detail::CompiledMessage>> compile(const DbcDatabase& dbc,
+                                                       const Mapping& mapping) {
+  std::vector<detail::CompiledMessage> out;
   for (std::size_t i = 0; i < mapping.messages.size(); ++i) {
     const MessageMapping& mm = mapping.messages[i];
     const std::string w = "mapping messages[" + std::to_string(i) + "] (" + mm.message + ")";
-    if (auto e = skipped_dependency(dbc, mm, w); !e.empty()) return e;
+    if (auto e = skipped_dependency(dbc, mm, w); !e.empty()) return Unexpected(e);
     const DbcMessage* m = dbc.find_message(mm.message);
-    if (!m) return w + ": no message of that name in the DBC";
+    if (!m) return Unexpected(w + ": no message of that name in the DBC");
     for (const auto& other : out)
-      if (other.id == m->id && other.extended == m->extended) return w + ": message mapped twice";
-    detail::CompiledMessage cm;
-    cm.name = m->name;
-    cm.id = m->id;
-    cm.extended = m->extended;
-    cm.fd = m->fd;
-    cm.size = m->size;
-    auto signal = [&](const std::string& name, const std::string& role,
-                      std::string& error) -> const DbcSignal* {
-      const DbcSignal* s = m->find_signal(name);
-      if (!s) {
-        error = w + ": " + role + " signal '" + name + "' not in DBC message " + m->name;
-        return nullptr;
-      }
-      if (s->multiplex_value || s->is_multiplexor) {
-        error = w + ": " + role + " signal '" + name + "' is multiplexed (not supported here)";
-        return nullptr;
-      }
-      return s;
-    };
-    std::string error;
-    std::vector<std::string> used;
-    for (const auto& sm : mm.sensors) {
-      detail::CompiledSensor cs;
-      cs.kind = sm.kind;
-      cs.sensor_id = sm.sensor_id;
-      cs.scale_to_si = sm.scale_to_si;
-      cs.mounting = sm.mounting;
-      cs.to_body_si = sm.mounting * sm.scale_to_si;
-      for (std::size_t k = 0; k < 3; ++k) {
-        const DbcSignal* s = signal(sm.axes[k], std::string(to_string(sm.kind)) + " axis", error);
-        if (!s) return error;
-        // The DBC names its signal's unit too: one the mapping's kind knows but that scales
-        // differently from the mapping's is a contradiction (a mapping saying gauss for a DBC
-        // in uT decodes every field 100 times too strong), never a guess at which one is right.
-        // A unit the kind does not know ("LSB", "", "counts") says nothing and is not compared.
-        if (const auto dbc_scale = unit_scale_to_si(sm.kind, s->unit);
-            dbc_scale && std::abs(*dbc_scale - sm.scale_to_si) > 1e-12 * std::abs(*dbc_scale))
-          return w + ": " + std::string(to_string(sm.kind)) + " axis signal '" + s->name +
-                 "' is in '" + s->unit + "' in the DBC but the mapping says unit '" + sm.unit +
-                 "'; make them agree";
-        cs.axes[k] = *s;
-        used.push_back(s->name);
-      }
-      cm.sensors.push_back(cs);
-    }
-    if (mm.counter) {
-      const DbcSignal* s = signal(mm.counter->signal, "counter", error);
-      if (!s) return error;
-      if (s->is_signed || s->value_type != SignalValueType::kInteger || s->length > 31)
-        return w + ": counter signal '" + s->name + "' must be an unsigned integer of <= 31 bits";
-      cm.counter = *s;
-      AliveCounterParams p;
-      p.modulus = 1u << s->length;
-      p.resync_after_rejects = mm.counter->resync_after_rejects;
-      p.resync_gap_ns = static_cast<std::int64_t>(mm.counter->resync_gap_s * 1e9);
-      cm.checker = AliveCounterChecker(p);
-      used.push_back(s->name);
-    }
-    if (mm.crc) {
-      const DbcSignal* s = signal(mm.crc->signal, "CRC", error);
-      if (!s) return error;
-      if (s->length != 8 || s->start_bit % 8 != (s->byte_order == ByteOrder::kIntel ? 0u : 7u))
-        return w + ": CRC signal '" + s->name + "' must be 8 bits, byte aligned";
-      cm.crc = *s;
-      cm.crc_byte = s->first_byte();
-      cm.data_id = mm.crc->data_id ? *mm.crc->data_id : static_cast<std::uint16_t>(m->id & 0xFFFFu);
-      used.push_back(s->name);
-    }
-    for (std::size_t k = 0; k < used.size(); ++k)
-      if (std::find(used.begin() + static_cast<std::ptrdiff_t>(k) + 1, used.end(), used[k]) !=
-          used.end())
-        return w + ": signal '" + used[k] + "' has two roles (axis, counter, CRC)";
-    for (const auto& s : m->signals)
-      if (std::find(used.begin(), used.end(), s.name) == used.end()) cm.other_signals.push_back(s);
-    out.push_back(std::move(cm));
+      if (other.id == m->id && other.extended == m->extended)
+        return Unexpected(w + ": message mapped twice");
+    auto cm = compile_message(*m, mm, w);
+    if (!cm) return Unexpected(cm.error());
+    out.push_back(std::move(*cm));
   }
-  return {};
+  return out;
 }
 
 }  // namespace
@@ -188,15 +218,14 @@ SampleDecoder& SampleDecoder::operator=(SampleDecoder&&) noexcept = default;
 SampleDecoder::~SampleDecoder() = default;
 
 SampleDecoder::CreateResult SampleDecoder::create(const DbcDatabase& dbc, const Mapping& mapping) {
-  CreateResult r;
+  auto messages = compile(dbc, mapping);
+  if (!messages) return Unexpected(messages.error());
   SampleDecoder d;
-  r.error = compile(dbc, mapping, d.messages_);
-  if (!r.error.empty()) return r;
+  d.messages_ = std::move(*messages);
   for (std::uint32_t i = 0; i < d.messages_.size(); ++i)
     d.index_.emplace_back(key_of(d.messages_[i].id, d.messages_[i].extended), i);
   std::sort(d.index_.begin(), d.index_.end());
-  r.decoder = std::move(d);
-  return r;
+  return d;
 }
 
 void SampleDecoder::reset() {
@@ -320,12 +349,12 @@ SampleEncoder& SampleEncoder::operator=(SampleEncoder&&) noexcept = default;
 SampleEncoder::~SampleEncoder() = default;
 
 SampleEncoder::CreateResult SampleEncoder::create(const DbcDatabase& dbc, const Mapping& mapping) {
-  CreateResult r;
+  auto messages = compile(dbc, mapping);
+  if (!messages) return Unexpected(messages.error());
   SampleEncoder e;
   e.state_ = std::make_unique<State>();
-  r.error = compile(dbc, mapping, e.state_->messages);
-  if (r.error.empty()) r.encoder = std::move(e);
-  return r;
+  e.state_->messages = std::move(*messages);
+  return e;
 }
 
 std::vector<std::string> SampleEncoder::message_names() const {

@@ -358,14 +358,11 @@ SocketCanReceiver::SocketCanReceiver(SocketCanReceiver&&) noexcept = default;
 SocketCanReceiver& SocketCanReceiver::operator=(SocketCanReceiver&&) noexcept = default;
 SocketCanReceiver::~SocketCanReceiver() = default;
 
-std::optional<SocketCanReceiver> SocketCanReceiver::open(const ReceiverOptions& options,
-                                                         std::string* error) {
+Expected<SocketCanReceiver> SocketCanReceiver::open(const ReceiverOptions& options) {
   auto impl = std::make_unique<Impl>();
   impl->options = options;
-  if (auto e = open_receive_socket(options, impl->fd, impl->fd_capable, nullptr); !e.empty()) {
-    if (error) *error = e;
-    return std::nullopt;
-  }
+  if (auto e = open_receive_socket(options, impl->fd, impl->fd_capable, nullptr); !e.empty())
+    return Unexpected(e);
   impl->setup_buffers();
   return SocketCanReceiver(std::move(impl));
 }
@@ -521,14 +518,10 @@ SocketCanSender::SocketCanSender(SocketCanSender&&) noexcept = default;
 SocketCanSender& SocketCanSender::operator=(SocketCanSender&&) noexcept = default;
 SocketCanSender::~SocketCanSender() = default;
 
-std::optional<SocketCanSender> SocketCanSender::open(const SenderOptions& options,
-                                                     std::string* error) {
+Expected<SocketCanSender> SocketCanSender::open(const SenderOptions& options) {
   auto impl = std::make_unique<Impl>();
   impl->options = options;
-  if (auto e = open_send_socket(options, impl->fd, nullptr); !e.empty()) {
-    if (error) *error = e;
-    return std::nullopt;
-  }
+  if (auto e = open_send_socket(options, impl->fd, nullptr); !e.empty()) return Unexpected(e);
   return SocketCanSender(std::move(impl));
 }
 

@@ -62,60 +62,43 @@ FrameGenerator::FrameGenerator(const SimParams& params, transport::SampleEncoder
 FrameGenerator::CreateResult FrameGenerator::create(const SimParams& params,
                                                     const transport::DbcDatabase& dbc,
                                                     const transport::Mapping& mapping) {
-  CreateResult result;
-  auto created = transport::SampleEncoder::create(dbc, mapping);
-  if (!created.encoder) {
-    result.error = created.error;
-    return result;
-  }
+  auto encoder = transport::SampleEncoder::create(dbc, mapping);
+  if (!encoder) return Unexpected(encoder.error());
   std::vector<Route> routes;
-  for (const auto& name : created.encoder->message_names()) {
+  for (const auto& name : encoder->message_names()) {
     Route route{name, {}};
-    for (auto kind : created.encoder->sensors_of(name)) {
+    for (auto kind : encoder->sensors_of(name)) {
       route.sensors.push_back(from_transport(kind));
     }
     if (route.sensors.empty()) continue;
     // Sensors sharing a frame are sampled together: they need one rate.
     for (auto kind : route.sensors) {
       if (rate_of(params, kind) != rate_of(params, route.sensors.front())) {
-        result.error = "message " + name + " carries " + sensor_name(route.sensors.front()) +
-                       " and " + sensor_name(kind) +
-                       " sampled together: their rates must be equal (" +
-                       std::to_string(rate_of(params, route.sensors.front())) + " Hz vs " +
-                       std::to_string(rate_of(params, kind)) + " Hz)";
-        return result;
+        return Unexpected("message " + name + " carries " + sensor_name(route.sensors.front()) +
+                          " and " + sensor_name(kind) +
+                          " sampled together: their rates must be equal (" +
+                          std::to_string(rate_of(params, route.sensors.front())) + " Hz vs " +
+                          std::to_string(rate_of(params, kind)) + " Hz)");
       }
     }
     routes.push_back(std::move(route));
   }
-  if (routes.empty()) {
-    result.error = "the mapping carries no sensor the simulator produces";
-    return result;
-  }
+  if (routes.empty()) return Unexpected("the mapping carries no sensor the simulator produces");
   try {
-    result.generator.emplace(
-        FrameGenerator(params, std::move(*created.encoder), std::move(routes)));
+    return FrameGenerator(params, std::move(*encoder), std::move(routes));
   } catch (const std::exception& e) {
-    result.error = e.what();
+    return Unexpected(e.what());
   }
-  return result;
 }
 
 FrameGenerator::CreateResult FrameGenerator::create_from_files(const SimParams& params,
                                                                const std::string& dbc_path,
                                                                const std::string& mapping_path) {
-  CreateResult result;
   auto dbc = transport::load_dbc(dbc_path);
-  if (!dbc.database) {
-    result.error = dbc.error;
-    return result;
-  }
+  if (!dbc) return Unexpected(dbc.error());
   auto mapping = transport::load_mapping(mapping_path);
-  if (!mapping.mapping) {
-    result.error = mapping.error;
-    return result;
-  }
-  return create(params, *dbc.database, *mapping.mapping);
+  if (!mapping) return Unexpected(mapping.error());
+  return create(params, *dbc, *mapping);
 }
 
 FrameGenerator::CreateResult FrameGenerator::create_reference(const SimParams& params, bool fd) {

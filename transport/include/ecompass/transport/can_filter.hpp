@@ -16,6 +16,8 @@
 #include <string_view>
 #include <vector>
 
+#include "ecompass/expected.hpp"
+
 namespace ecompass::transport {
 
 struct CanFilter {
@@ -43,10 +45,8 @@ struct CanFilterSet {
   bool accepts(std::uint32_t raw_id) const;
 };
 
-struct CanFilterParseResult {
-  std::optional<CanFilterSet> filters;
-  std::string error;  // "filter 2 ('12x:7FF'): ..." when filters is empty
-};
+// The filter set, or "filter 2 ('12x:7FF'): ...".
+using CanFilterParseResult = Expected<CanFilterSet>;
 
 // Parses a comma-separated candump filter list. An empty string gives an empty set (accept all
 // data frames, no error frames).

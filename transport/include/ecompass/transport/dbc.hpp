@@ -28,6 +28,7 @@
 #include <unordered_map>
 #include <vector>
 
+#include "ecompass/expected.hpp"
 #include "ecompass/transport/can_frame.hpp"
 
 namespace ecompass::transport {
@@ -107,10 +108,8 @@ struct DbcParseOptions {
   bool strict = false;
 };
 
-struct DbcParseResult {
-  std::optional<DbcDatabase> database;
-  std::string error;  // "<source>:<line>: what is wrong" when database is empty
-};
+// The database, or "<source>:<line>: what is wrong".
+using DbcParseResult = Expected<DbcDatabase>;
 
 // Parses DBC text; `source` names it in error messages (a path or "<string>").
 DbcParseResult parse_dbc(std::string_view text, const std::string& source = "<string>",

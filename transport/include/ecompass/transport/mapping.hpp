@@ -17,6 +17,8 @@
 #include <string_view>
 #include <vector>
 
+#include "ecompass/expected.hpp"
+
 namespace ecompass::transport {
 
 enum class SensorKind : std::uint8_t { kMag = 0, kAccel = 1, kGyro = 2 };
@@ -77,10 +79,8 @@ struct Mapping {
   const MappingModule* find_module(std::uint32_t sensor_id) const;
 };
 
-struct MappingLoadResult {
-  std::optional<Mapping> mapping;
-  std::string error;  // "<source>: messages[1].sensors[0].unit: unknown unit 'furlong' for accel"
-};
+// The mapping, or "<source>: messages[1].sensors[0].unit: unknown unit 'furlong' for accel".
+using MappingLoadResult = Expected<Mapping>;
 
 // Parses mapping YAML. Checks the structure (an unknown key is an error naming it), units, that
 // mountings are rotations (orthonormal, det +1, to 1e-6), that no signal is used twice in a

@@ -5,10 +5,10 @@
 //
 //   auto dbc = load_dbc("deploy/can/ecompass_module_classic.dbc");
 //   auto map = load_mapping("deploy/can/ecompass_module_classic.yaml");
-//   auto created = SampleDecoder::create(*dbc.database, *map.mapping);   // error in .error
+//   auto created = SampleDecoder::create(*dbc, *map);   // error in .error
 //   std::vector<SensorSample> samples;
-//   created.decoder->decode(frame, samples);   // appends 0..n samples
-//   DecoderCounters c = created.decoder->counters();
+//   created->decode(frame, samples);   // appends 0..n samples
+//   DecoderCounters c = created->counters();
 #pragma once
 
 #include <Eigen/Core>
@@ -82,8 +82,11 @@ const char* to_string(FrameVerdict verdict);
 namespace detail {
 struct CompiledMessage;
 }
-struct SampleDecoderCreateResult;
-struct SampleEncoderCreateResult;
+class SampleDecoder;
+class SampleEncoder;
+// The decoder, or the error naming the message/signal of the mapping that does not fit the DBC.
+using SampleDecoderCreateResult = Expected<SampleDecoder>;
+using SampleEncoderCreateResult = Expected<SampleEncoder>;
 
 class SampleDecoder {
  public:
@@ -114,11 +117,6 @@ class SampleDecoder {
   // Lookup: key = id | (extended << 31) -> index into messages_; sorted for binary search.
   std::vector<std::pair<std::uint32_t, std::uint32_t>> index_;
   DecoderCounters counters_;
-};
-
-struct SampleDecoderCreateResult {
-  std::optional<SampleDecoder> decoder;
-  std::string error;  // names the message/signal of the mapping that does not fit the DBC
 };
 
 // The inverse, for the simulator and the tests: body-frame SI values -> complete frames of a
@@ -155,11 +153,6 @@ class SampleEncoder {
   SampleEncoder() = default;
   struct State;
   std::unique_ptr<State> state_;
-};
-
-struct SampleEncoderCreateResult {
-  std::optional<SampleEncoder> encoder;
-  std::string error;
 };
 
 }  // namespace ecompass::transport

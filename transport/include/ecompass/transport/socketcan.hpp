@@ -25,6 +25,7 @@
 #include <string_view>
 #include <vector>
 
+#include "ecompass/expected.hpp"
 #include "ecompass/transport/bus_state.hpp"
 #include "ecompass/transport/can_filter.hpp"
 #include "ecompass/transport/can_frame.hpp"
@@ -125,10 +126,9 @@ struct ReceiverStats {
 
 class SocketCanReceiver {
  public:
-  // Opens, configures and binds the socket. On failure returns nullopt and sets *error (e.g.
+  // Opens, configures and binds the socket, or says why not (e.g.
   // "can0: SIOCGIFINDEX: No such device").
-  static std::optional<SocketCanReceiver> open(const ReceiverOptions& options,
-                                               std::string* error = nullptr);
+  static Expected<SocketCanReceiver> open(const ReceiverOptions& options);
 
   SocketCanReceiver(SocketCanReceiver&&) noexcept;
   SocketCanReceiver& operator=(SocketCanReceiver&&) noexcept;
@@ -173,8 +173,8 @@ struct SendResult {
 
 class SocketCanSender {
  public:
-  static std::optional<SocketCanSender> open(const SenderOptions& options,
-                                             std::string* error = nullptr);
+  // Opens and binds the socket, or says why not.
+  static Expected<SocketCanSender> open(const SenderOptions& options);
   SocketCanSender(SocketCanSender&&) noexcept;
   SocketCanSender& operator=(SocketCanSender&&) noexcept;
   ~SocketCanSender();

@@ -3,8 +3,8 @@
 // counter and CRC the mapping defines, one frame at a time in time order.
 //
 //   auto created = FrameGenerator::create_reference(params, /*fd=*/false);
-//   if (!created.generator) fail(created.error);
-//   while (auto f = created.generator->next_frame()) send(f->frame);   // f->samples: what it holds
+//   if (!created) fail(created.error());
+//   while (auto f = created->next_frame()) send(f->frame);   // f->samples: what it holds
 //
 // For the CAN FD variant (one frame carries mag, accel and gyro sampled together) every sensor
 // of a message must have the same rate; create() says so otherwise. Frames of one instant share
@@ -36,7 +36,9 @@ struct SimFrame {
   std::vector<SensorSample> samples;  // the samples encoded in it (body frame, before quantisation)
 };
 
-struct FrameGeneratorCreateResult;
+class FrameGenerator;
+// The generator, or the error naming the file, message or parameter at fault.
+using FrameGeneratorCreateResult = Expected<FrameGenerator>;
 
 class FrameGenerator {
  public:
@@ -78,11 +80,6 @@ class FrameGenerator {
   std::vector<std::string> message_names_;
   std::deque<SimFrame> pending_;
   std::uint64_t frames_generated_ = 0;
-};
-
-struct FrameGeneratorCreateResult {
-  std::optional<FrameGenerator> generator;
-  std::string error;  // names the file, message or parameter at fault
 };
 
 }  // namespace ecompass::sim
