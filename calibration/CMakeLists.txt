@@ -26,5 +26,5 @@ target_link_libraries(ecompass_calibration_io PUBLIC ecompass_common ecompass_ca
 # The calibrator component's core: one sensor module's pairing, commands, acceptance and state,
 # without DDS (components/calibrator/ wires it to topics and state files).
 add_library(ecompass_calibrator_core STATIC src/calibrator_core.cpp)
-target_link_libraries(ecompass_calibrator_core PUBLIC ecompass_calibration ecompass_input_check
+target_link_libraries(ecompass_calibrator_core PUBLIC ecompass_common ecompass_calibration ecompass_input_check
   PRIVATE fmt::fmt ecompass_warnings)

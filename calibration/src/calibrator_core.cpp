@@ -227,14 +227,15 @@ void CalibratorCore::save() {
   }
   save_again_ = false;
   dirty_ = false;
-  save_ = run<std::string>([save = store_.save, snapshot = calibrator_] { return save(snapshot); });
+  save_ =
+      run<Expected<void>>([save = store_.save, snapshot = calibrator_] { return save(snapshot); });
   if (ready(save_)) finish_save();
 }
 
 void CalibratorCore::finish_save() {
   std::string err;
   try {
-    err = save_.get();
+    err = save_.get().error();
   } catch (const std::exception& e) {
     err = std::string("state save failed: ") + e.what();
   }

@@ -12,6 +12,7 @@
 #include "ecompass/calibration/algebraic_fit.hpp"
 #include "ecompass/calibration/coverage.hpp"
 #include "ecompass/calibration/geometric_refinement.hpp"
+#include "ecompass/expected.hpp"
 #include "ecompass/median.hpp"
 #include "heading_prediction.hpp"
 
@@ -197,8 +198,8 @@ FitData select_samples(const EllipsoidFit::Params& p, const std::vector<Eigen::V
   return d;
 }
 
-// Stage 2: constant or coplanar readings have no 3-D shape to fit. Empty when fine.
-std::string degenerate_reason(const EllipsoidFit::Params& p, const FitData& d) {
+// Stage 2: constant or coplanar readings have no 3-D shape to fit.
+Expected<void> check_not_degenerate(const EllipsoidFit::Params& p, const FitData& d) {
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
   for (const auto& m : d.mag) mean += m;
   mean /= static_cast<double>(d.n);
@@ -208,13 +209,14 @@ std::string degenerate_reason(const EllipsoidFit::Params& p, const FitData& d) {
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> pca(scatter);
   const Eigen::Vector3d sd = pca.eigenvalues().cwiseMax(0.0).cwiseSqrt();
   if (sd[2] < p.min_spread_uT) {
-    return fmt::format("degenerate: readings are constant (spread {} uT)", fmt_num(sd[2]));
+    return Unexpected(
+        fmt::format("degenerate: readings are constant (spread {} uT)", fmt_num(sd[2])));
   }
   if (sd[0] < p.min_planarity * sd[2]) {
-    return fmt::format(
+    return Unexpected(fmt::format(
         "degenerate: readings are nearly coplanar (spread {} uT across the plane, {} uT in it); "
         "tilt the sensor as well as turning it",
-        fmt_num(sd[0]), fmt_num(sd[2]));
+        fmt_num(sd[0]), fmt_num(sd[2])));
   }
   return {};
 }
@@ -668,8 +670,8 @@ FitResult EllipsoidFit::fit(const std::vector<Eigen::Vector3d>& mag_in,
         Rejection::kTooFewSamples,
         fmt::format("too few samples: {} finite readings, at least {} needed", d.n, min_needed), d);
   }
-  if (auto why = degenerate_reason(p, d); !why.empty())
-    return rejected(Rejection::kDegenerate, why, d);
+  if (auto shaped = check_not_degenerate(p, d); !shaped)
+    return rejected(Rejection::kDegenerate, shaped.error(), d);
   FitSetup s;
   if (!make_first_guesses(p, d, s)) {
     return rejected(Rejection::kDegenerate, "degenerate: no sphere fits the readings", d);

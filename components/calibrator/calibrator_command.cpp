@@ -133,20 +133,22 @@ std::vector<std::string> saved_sensors(const std::string& tmpl) {
   return ids;
 }
 
-std::string make_parent_dir(const std::string& path) {
+Expected<void> make_parent_dir(const std::string& path) {
   const auto dir = std::filesystem::path(path).parent_path();
   std::error_code ec;
   if (!dir.empty()) std::filesystem::create_directories(dir, ec);
-  return ec ? "cannot create directory " + dir.string() + ": " + ec.message() : "";
+  if (ec) return Unexpected("cannot create directory " + dir.string() + ": " + ec.message());
+  return {};
 }
 
 calibration::CalibratorStore file_store(const std::string& path) {
   return {[path](const calibration::OnlineCalibrator::Params& params, std::string& message) {
             return calibration::load_calibrator_state(path, params, message);
           },
-          [path](const calibration::OnlineCalibrator& c) {
-            if (auto err = make_parent_dir(path); !err.empty()) return path + ": " + err;
-            return calibration::save_calibrator_state(path, c).error();
+          [path](const calibration::OnlineCalibrator& c) -> Expected<void> {
+            if (auto made = make_parent_dir(path); !made)
+              return Unexpected(path + ": " + made.error());
+            return calibration::save_calibrator_state(path, c);
           },
           path};
 }
@@ -431,8 +433,8 @@ int run_calibrator(CalibratorConfig& cfg) {
   // before the sensor table so that it outlives the cores' flush at stop.
   cli::BackgroundWorker worker;
   start->background = [&worker](std::function<void()> task) { worker.submit(std::move(task)); };
-  if (auto err = make_parent_dir(start->state_template); !err.empty()) {
-    spdlog::error("--state {}: {}", start->state_template, err);
+  if (auto made = make_parent_dir(start->state_template); !made) {
+    spdlog::error("--state {}: {}", start->state_template, made.error());
     return kExitFailure;
   }
   const std::string only = cfg.restricted || start->fixed ? cfg.common.sensor_id : "";

@@ -83,10 +83,9 @@ void BM_CandumpParseLine(benchmark::State& state) {
   Setup s = make("classic");
   std::vector<std::string> lines;
   for (std::size_t i = 0; i < 1024; ++i) lines.push_back(format_candump_line(s.frames[i], "can0"));
-  CandumpRecord rec;
   std::size_t i = 0;
   for (auto _ : state) {
-    benchmark::DoNotOptimize(parse_candump_line(lines[i], rec));
+    benchmark::DoNotOptimize(parse_candump_line(lines[i]));
     i = (i + 1) & 1023;
   }
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()));

@@ -35,9 +35,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     require(it == last.end() || f.stamp_ns > it->second, "stamps strictly increase per stream");
     last[key] = f.stamp_ns;
     if (candump_interface_error(rec.interface).empty()) {
-      CandumpRecord back;
-      require(parse_candump_line(format_candump_line(f, rec.interface), back).empty(),
-              "written line parses");
+      const auto parsed = parse_candump_line(format_candump_line(f, rec.interface));
+      require(parsed.has_value(), "written line parses");
+      const CandumpRecord& back = *parsed;
       CanFrame expect = f;
       expect.stamp_ns = f.stamp_ns / 1000 * 1000;
       require(back.frame == expect, "written line reads back the same frame");

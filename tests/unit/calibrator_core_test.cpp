@@ -41,7 +41,7 @@ struct MemoryStore {
             [this](const OnlineCalibrator& c) {
               ++saves;
               saved_json = ecompass::calibration::calibrator_state_to_json(c);
-              return std::string();
+              return ecompass::Expected<void>();
             },
             "memory"};
   }

@@ -8,9 +8,19 @@
 
 using namespace ecompass::transport;
 
+namespace {
+// parse_candump_line into `r`: its error, empty when the line parsed (`r` then holds the record).
+std::string parse_into(std::string_view line, CandumpRecord& r) {
+  auto parsed = parse_candump_line(line);
+  if (!parsed) return parsed.error();
+  r = std::move(*parsed);
+  return {};
+}
+}  // namespace
+
 TEST(Candump, ParsesEveryFrameKind) {
   CandumpRecord r;
-  ASSERT_EQ(parse_candump_line("(1436509052.249713) can0 123#DEADBEEF", r), "");
+  ASSERT_EQ(parse_into("(1436509052.249713) can0 123#DEADBEEF", r), "");
   EXPECT_EQ(r.interface, "can0");
   EXPECT_EQ(r.frame.stamp_ns, 1436509052249713000LL);
   EXPECT_EQ(r.frame.id, 0x123u);
@@ -19,33 +29,33 @@ TEST(Candump, ParsesEveryFrameKind) {
   EXPECT_EQ(r.frame.data[0], 0xDE);
   EXPECT_EQ(r.frame.data[3], 0xEF);
 
-  ASSERT_EQ(parse_candump_line("(1.000000001) vcan1 12345678#00.11.22", r), "");
+  ASSERT_EQ(parse_into("(1.000000001) vcan1 12345678#00.11.22", r), "");
   EXPECT_TRUE(r.frame.extended);
   EXPECT_EQ(r.frame.id, 0x12345678u);
   EXPECT_EQ(r.frame.len, 3);
   EXPECT_EQ(r.frame.stamp_ns, 1'000'000'001);
 
-  ASSERT_EQ(parse_candump_line("(0.5) can0 456#R", r), "");
+  ASSERT_EQ(parse_into("(0.5) can0 456#R", r), "");
   EXPECT_TRUE(r.frame.remote);
   EXPECT_EQ(r.frame.len, 0);
-  ASSERT_EQ(parse_candump_line("(0.5) can0 456#R3", r), "");
+  ASSERT_EQ(parse_into("(0.5) can0 456#R3", r), "");
   EXPECT_EQ(r.frame.len, 3);
 
-  ASSERT_EQ(parse_candump_line("(0.5) can0 1A0##3000102030405060708090A0B", r), "");
+  ASSERT_EQ(parse_into("(0.5) can0 1A0##3000102030405060708090A0B", r), "");
   EXPECT_TRUE(r.frame.fd);
   EXPECT_TRUE(r.frame.brs);
   EXPECT_TRUE(r.frame.esi);
   EXPECT_EQ(r.frame.len, 12);
 
-  ASSERT_EQ(parse_candump_line("(0.5) can0 20000080#0000000000000000", r), "");
+  ASSERT_EQ(parse_into("(0.5) can0 20000080#0000000000000000", r), "");
   EXPECT_TRUE(r.frame.error);
   EXPECT_EQ(r.frame.id, 0x80u);
 
-  ASSERT_EQ(parse_candump_line("(0.5) can0 123#1122334455667788_F", r), "");
+  ASSERT_EQ(parse_into("(0.5) can0 123#1122334455667788_F", r), "");
   EXPECT_EQ(r.frame.len, 8);
   // A trailing direction field (candump -x) is ignored.
-  ASSERT_EQ(parse_candump_line("(0.5) can0 123#11 R", r), "");
-  ASSERT_EQ(parse_candump_line("(0.5) can0 123#", r), "");
+  ASSERT_EQ(parse_into("(0.5) can0 123#11 R", r), "");
+  ASSERT_EQ(parse_into("(0.5) can0 123#", r), "");
   EXPECT_EQ(r.frame.len, 0);
 }
 
@@ -57,7 +67,7 @@ TEST(Candump, MalformedLinesHaveReasons) {
         "(1.5) can0 123#001122334455667788", "(1.5) can0 123##1001122334455667788",
         "(1.5) can0 123#R9", "(1.5) can0 123DEAD", "(1.5) can0 12G#00", "(1.5) can0 C0000000#00",
         "(1.5) can0 123#00_F", "(1.1234567890) can0 123#00"}) {
-    EXPECT_NE(parse_candump_line(bad, r), "") << bad;
+    EXPECT_NE(parse_into(bad, r), "") << bad;
   }
 }
 
@@ -194,11 +204,11 @@ TEST(Candump, ReplayFastAndPaced) {
 TEST(CandumpTime, StampsParseExactlyToIntegerNanoseconds) {
   CandumpRecord r;
   // 1.7e9 s with 9 decimals: a double keeps only ~16 significant digits of the 19.
-  ASSERT_EQ(parse_candump_line("(1700000000.123456789) can0 123#00", r), "");
+  ASSERT_EQ(parse_into("(1700000000.123456789) can0 123#00", r), "");
   EXPECT_EQ(r.frame.stamp_ns, 1'700'000'000'123'456'789LL);
-  ASSERT_EQ(parse_candump_line("(4102444800.000000) can0 123#00", r), "");  // 2100-01-01, inclusive
+  ASSERT_EQ(parse_into("(4102444800.000000) can0 123#00", r), "");  // 2100-01-01, inclusive
   EXPECT_EQ(r.frame.stamp_ns, 4'102'444'800'000'000'000LL);
-  ASSERT_EQ(parse_candump_line("(0.000000) can0 123#00", r), "");
+  ASSERT_EQ(parse_into("(0.000000) can0 123#00", r), "");
   EXPECT_EQ(r.frame.stamp_ns, 0);
 }
 
@@ -206,7 +216,7 @@ TEST(CandumpTime, StampsOutsideTheValidRangeAreRefusedNamingTheValue) {
   CandumpRecord r;
   for (const char* stamp : {"4102444800.000001", "5000000000.000000", "-1.000000", "-0.500000",
                             "99999999999999999999999.0"}) {
-    const std::string err = parse_candump_line("(" + std::string(stamp) + ") can0 123#00", r);
+    const std::string err = parse_into("(" + std::string(stamp) + ") can0 123#00", r);
     EXPECT_NE(err.find("out of range"), std::string::npos) << stamp << ": " << err;
     EXPECT_NE(err.find(stamp), std::string::npos) << stamp << ": " << err;
   }

@@ -28,8 +28,8 @@ int hex_value(char c) {
   return -1;
 }
 
-// Reads hex byte pairs (optionally '.'-separated) into data; returns the count or -1.
-int parse_data(std::string_view s, std::uint8_t* data, std::size_t max, std::string& error) {
+// Reads hex byte pairs (optionally '.'-separated) into data; returns the count.
+Expected<std::size_t> parse_data(std::string_view s, std::uint8_t* data, std::size_t max) {
   std::size_t n = 0;
   std::size_t i = 0;
   while (i < s.size()) {
@@ -39,25 +39,24 @@ int parse_data(std::string_view s, std::uint8_t* data, std::size_t max, std::str
     }
     if (s[i] == '_') break;  // len8_dlc suffix, handled by the caller
     if (i + 1 >= s.size() || hex_value(s[i]) < 0 || hex_value(s[i + 1]) < 0) {
-      error = "data must be pairs of hex digits";
-      return -1;
+      return Unexpected("data must be pairs of hex digits");
     }
     if (n >= max) {
-      error = "more than " + std::to_string(max) + " data bytes";
-      return -1;
+      return Unexpected("more than " + std::to_string(max) + " data bytes");
     }
     data[n++] = static_cast<std::uint8_t>(hex_value(s[i]) * 16 + hex_value(s[i + 1]));
     i += 2;
   }
-  return static_cast<int>(n);
+  return n;
 }
 
 // "<seconds>.<fraction>" -> ns, exactly (integer arithmetic only; the range check comes before
 // the multiplication, so nothing can overflow).
-std::string parse_stamp(std::string_view stamp, std::int64_t& stamp_ns) {
+Expected<std::int64_t> parse_stamp(std::string_view stamp) {
   const std::size_t dot = stamp.find('.');
   if (dot == std::string_view::npos || dot == 0 || dot + 1 >= stamp.size())
-    return "timestamp '" + std::string(stamp.substr(0, 40)) + "' must be <seconds>.<fraction>";
+    return Unexpected("timestamp '" + std::string(stamp.substr(0, 40)) +
+                      "' must be <seconds>.<fraction>");
   const std::string_view sec_text = stamp.substr(0, dot);
   const std::string_view frac = stamp.substr(dot + 1);
   auto digits_only = [](std::string_view t) {
@@ -66,25 +65,26 @@ std::string parse_stamp(std::string_view stamp, std::int64_t& stamp_ns) {
     return true;
   };
   if (!digits_only(frac))
-    return "timestamp fraction '" + std::string(frac.substr(0, 40)) + "' is not a number";
-  if (frac.size() > 9) return "timestamp fraction has more than 9 digits";
+    return Unexpected("timestamp fraction '" + std::string(frac.substr(0, 40)) +
+                      "' is not a number");
+  if (frac.size() > 9) return Unexpected("timestamp fraction has more than 9 digits");
   const std::string out_of_range = "timestamp " + std::string(stamp.substr(0, 40)) +
                                    " out of range (0 to " + std::to_string(kLatestStampSeconds) +
                                    " s, 1970-01-01 to 2100-01-01)";
-  if (sec_text[0] == '-') return out_of_range;
+  if (sec_text[0] == '-') return Unexpected(out_of_range);
   if (!digits_only(sec_text))
-    return "timestamp seconds '" + std::string(sec_text.substr(0, 40)) + "' are not a number";
+    return Unexpected("timestamp seconds '" + std::string(sec_text.substr(0, 40)) +
+                      "' are not a number");
   std::uint64_t sec = 0;
   const auto r = std::from_chars(sec_text.data(), sec_text.data() + sec_text.size(), sec);
-  if (r.ec == std::errc::result_out_of_range) return out_of_range;
+  if (r.ec == std::errc::result_out_of_range) return Unexpected(out_of_range);
   std::int64_t frac_ns = 0;
   for (std::size_t i = 0; i < 9; ++i)
     frac_ns = frac_ns * 10 + (i < frac.size() ? frac[i] - '0' : 0);
   if (sec > static_cast<std::uint64_t>(kLatestStampSeconds) ||
       (sec == static_cast<std::uint64_t>(kLatestStampSeconds) && frac_ns > 0))
-    return out_of_range;
-  stamp_ns = static_cast<std::int64_t>(sec) * 1'000'000'000 + frac_ns;
-  return {};
+    return Unexpected(out_of_range);
+  return static_cast<std::int64_t>(sec) * 1'000'000'000 + frac_ns;
 }
 
 }  // namespace
@@ -103,17 +103,17 @@ std::string candump_interface_error(std::string_view name) {
   return {};
 }
 
-std::string parse_candump_frame(std::string_view text, CanFrame& frame) {
-  frame = CanFrame{};
+Expected<CanFrame> parse_candump_frame(std::string_view text) {
+  CanFrame frame;
   const std::size_t hash = text.find('#');
-  if (hash == std::string_view::npos) return "no '#' between id and data";
+  if (hash == std::string_view::npos) return Unexpected("no '#' between id and data");
   const std::string_view id_text = text.substr(0, hash);
   std::uint32_t id = 0;
   for (char c : id_text)
-    if (hex_value(c) < 0) return "id '" + std::string(id_text) + "' is not hexadecimal";
+    if (hex_value(c) < 0) return Unexpected("id '" + std::string(id_text) + "' is not hexadecimal");
   if (id_text.size() == 3) {
     std::from_chars(id_text.data(), id_text.data() + 3, id, 16);
-    if (id > 0x7FFu) return "11-bit id " + std::string(id_text) + " exceeds 7FF";
+    if (id > 0x7FFu) return Unexpected("11-bit id " + std::string(id_text) + " exceeds 7FF");
     frame.id = id;
   } else if (id_text.size() == 8) {
     std::from_chars(id_text.data(), id_text.data() + 8, id, 16);
@@ -121,80 +121,88 @@ std::string parse_candump_frame(std::string_view text, CanFrame& frame) {
       frame.error = true;
       frame.id = id & kErrMask;
     } else if (id > 0x1FFFFFFFu) {
-      return "29-bit id " + std::string(id_text) + " exceeds 1FFFFFFF";
+      return Unexpected("29-bit id " + std::string(id_text) + " exceeds 1FFFFFFF");
     } else {
       frame.extended = true;
       frame.id = id;
     }
   } else {
-    return "id must have 3 (11-bit) or 8 (29-bit) hex digits, got '" + std::string(id_text) + "'";
+    return Unexpected("id must have 3 (11-bit) or 8 (29-bit) hex digits, got '" +
+                      std::string(id_text) + "'");
   }
   std::string_view rest = text.substr(hash + 1);
-  std::string error;
   if (!rest.empty() && rest[0] == '#') {  // CAN FD
-    if (frame.error) return "an error frame cannot be CAN FD";
+    if (frame.error) return Unexpected("an error frame cannot be CAN FD");
     if (rest.size() < 2 || hex_value(rest[1]) < 0)
-      return "CAN FD frame needs a flags digit after ##";
+      return Unexpected("CAN FD frame needs a flags digit after ##");
     const int flags = hex_value(rest[1]);
     frame.fd = true;
     frame.brs = (flags & 1) != 0;
     frame.esi = (flags & 2) != 0;
-    const int n = parse_data(rest.substr(2), frame.data.data(), kMaxFdData, error);
-    if (n < 0) return error;
+    const auto data = parse_data(rest.substr(2), frame.data.data(), kMaxFdData);
+    if (!data) return Unexpected(data.error());
+    const std::size_t n = *data;
     if (!is_valid_fd_length(static_cast<unsigned>(n)))
-      return "CAN FD length " + std::to_string(n) + " is not 0-8, 12, 16, 20, 24, 32, 48 or 64";
-    if (rest.find('_') != std::string_view::npos) return "a CAN FD frame has no DLC suffix";
+      return Unexpected("CAN FD length " + std::to_string(n) +
+                        " is not 0-8, 12, 16, 20, 24, 32, 48 or 64");
+    if (rest.find('_') != std::string_view::npos)
+      return Unexpected("a CAN FD frame has no DLC suffix");
     frame.len = static_cast<std::uint8_t>(n);
-    return {};
+    return frame;
   }
   if (!rest.empty() && (rest[0] == 'R' || rest[0] == 'r')) {
-    if (frame.error) return "an error frame cannot be a remote frame";
+    if (frame.error) return Unexpected("an error frame cannot be a remote frame");
     frame.remote = true;
     std::string_view len = rest.substr(1);
     if (!len.empty() && len[0] != '_') {
-      if (len.size() > 1 && len[1] != '_') return "remote frame length must be one digit 0-8";
-      if (len[0] < '0' || len[0] > '8') return "remote frame length must be 0-8";
+      if (len.size() > 1 && len[1] != '_')
+        return Unexpected("remote frame length must be one digit 0-8");
+      if (len[0] < '0' || len[0] > '8') return Unexpected("remote frame length must be 0-8");
       frame.len = static_cast<std::uint8_t>(len[0] - '0');
     }
-    return {};
+    return frame;
   }
-  const int n = parse_data(rest, frame.data.data(), kMaxClassicData, error);
-  if (n < 0) return error;
+  const auto data = parse_data(rest, frame.data.data(), kMaxClassicData);
+  if (!data) return Unexpected(data.error());
+  const std::size_t n = *data;
   frame.len = static_cast<std::uint8_t>(n);
   const std::size_t us = rest.find('_');
   if (us != std::string_view::npos) {
     const std::string_view dlc = rest.substr(us + 1);
     if (n != 8 || dlc.size() != 1 || hex_value(dlc[0]) < 9)
-      return "DLC suffix _9.._F is only valid after 8 data bytes";
+      return Unexpected("DLC suffix _9.._F is only valid after 8 data bytes");
   }
-  return {};
+  return frame;
 }
 
-std::string parse_candump_line(std::string_view line, CandumpRecord& record) {
+Expected<CandumpRecord> parse_candump_line(std::string_view line) {
+  CandumpRecord record;
   auto skip_ws = [&](std::size_t p) {
     while (p < line.size() && (line[p] == ' ' || line[p] == '\t')) ++p;
     return p;
   };
   std::size_t p = skip_ws(0);
-  if (p >= line.size()) return "empty line";
-  if (line[p] != '(') return "expected '(' and a timestamp at the start";
+  if (p >= line.size()) return Unexpected("empty line");
+  if (line[p] != '(') return Unexpected("expected '(' and a timestamp at the start");
   const std::size_t close = line.find(')', p);
-  if (close == std::string_view::npos) return "timestamp not closed by ')'";
+  if (close == std::string_view::npos) return Unexpected("timestamp not closed by ')'");
   const std::string_view stamp = line.substr(p + 1, close - p - 1);
-  std::int64_t stamp_ns = 0;
-  if (std::string err = parse_stamp(stamp, stamp_ns); !err.empty()) return err;
+  const auto stamp_ns = parse_stamp(stamp);
+  if (!stamp_ns) return Unexpected(stamp_ns.error());
   p = skip_ws(close + 1);
   std::size_t e = line.find_first_of(" \t", p);
-  if (e == std::string_view::npos || e == p) return "expected an interface name and a frame";
+  if (e == std::string_view::npos || e == p)
+    return Unexpected("expected an interface name and a frame");
   record.interface = std::string(line.substr(p, e - p));
   p = skip_ws(e);
   e = line.find_first_of(" \t\r", p);
   if (e == std::string_view::npos) e = line.size();
-  if (p >= line.size()) return "missing frame after interface";
-  std::string err = parse_candump_frame(line.substr(p, e - p), record.frame);
-  if (!err.empty()) return err;
-  record.frame.stamp_ns = stamp_ns;
-  return {};
+  if (p >= line.size()) return Unexpected("missing frame after interface");
+  auto frame = parse_candump_frame(line.substr(p, e - p));
+  if (!frame) return Unexpected(frame.error());
+  record.frame = *frame;
+  record.frame.stamp_ns = *stamp_ns;
+  return record;
 }
 
 std::string format_candump_frame(const CanFrame& f) {
@@ -321,14 +329,15 @@ CandumpReadStatus CandumpReader::read(CandumpRecord& record, std::size_t max_lin
     if (!l.empty() && l.back() == '\r') l.remove_suffix(1);
     const std::size_t b = l.find_first_not_of(" \t");
     if (b == std::string_view::npos || l[b] == '#' || l.substr(b, 2) == "//") continue;
-    std::string err = parse_candump_line(l, record);
-    if (err.empty()) {
+    auto parsed = parse_candump_line(l);
+    if (parsed) {
+      record = std::move(*parsed);
       if (!stamp_increases(record)) continue;
       ++records_;
       return CandumpReadStatus::kRecord;
     }
     ++malformed_;
-    if (errors_.size() < kMaxKeptErrors) errors_.push_back({line_, err});
+    if (errors_.size() < kMaxKeptErrors) errors_.push_back({line_, parsed.error()});
   }
   return CandumpReadStatus::kBudget;
 }

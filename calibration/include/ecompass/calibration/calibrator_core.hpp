@@ -34,6 +34,7 @@
 #include <string>
 
 #include "ecompass/calibration/online_calibrator.hpp"
+#include "ecompass/expected.hpp"
 #include "ecompass/fusion/input_check.hpp"
 
 namespace ecompass::calibration {
@@ -81,8 +82,8 @@ struct CalibratorStore {
   // The saved state; a fresh calibrator when there is none or it is unusable, with `message`
   // saying why (empty when loaded).
   std::function<OnlineCalibrator(const OnlineCalibrator::Params&, std::string& message)> load;
-  // Saves; returns an error message, empty on success.
-  std::function<std::string(const OnlineCalibrator&)> save;
+  // Saves, or says why it could not.
+  std::function<Expected<void>(const OnlineCalibrator&)> save;
   std::string where;  // for messages, e.g. the file's path
 };
 
@@ -191,8 +192,8 @@ class CalibratorCore {
   // the calibrator makes its result stale).
   std::future<FitResult> refit_;
   std::uint64_t generation_ = 0, refit_generation_ = 0;
-  std::future<std::string> save_;  // a save in flight: its error, empty on success
-  bool save_again_ = false;        // a save was asked for while one was in flight
+  std::future<Expected<void>> save_;  // a save in flight
+  bool save_again_ = false;           // a save was asked for while one was in flight
 };
 
 }  // namespace ecompass::calibration

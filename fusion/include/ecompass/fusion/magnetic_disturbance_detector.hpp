@@ -82,6 +82,12 @@ class MagneticDisturbanceDetector {
 
  private:
   bool deviates(double norm, double dip, double ref_norm, double ref_dip) const;
+  // The stages of update(): the low-passed current field; the reference following it while it
+  // agrees; a candidate for a new reference while it does not; the verdict on this sample.
+  void track_current(double norm, double dip, double dt);
+  void follow_reference(double dt);
+  void track_candidate(double dt, double gyro_norm);
+  MagneticDisturbanceResult verdict(double norm, double dip, double dt) const;
 
   Params params_;
   State state_;

@@ -31,6 +31,7 @@
 #include <unordered_map>
 #include <vector>
 
+#include "ecompass/expected.hpp"
 #include "ecompass/transport/can_frame.hpp"
 
 namespace ecompass::transport {
@@ -40,11 +41,11 @@ struct CandumpRecord {
   std::string interface;  // e.g. "can0"
 };
 
-// Parses the frame part ("123#DEADBEEF", cansend syntax). Returns an error message or empty.
-std::string parse_candump_frame(std::string_view text, CanFrame& frame);
-// Parses a whole log line. Returns an error message or empty (an empty or comment line is an
-// error "empty line" here; CandumpReader skips those silently).
-std::string parse_candump_line(std::string_view line, CandumpRecord& record);
+// Parses the frame part ("123#DEADBEEF", cansend syntax), or says what is wrong with it.
+Expected<CanFrame> parse_candump_frame(std::string_view text);
+// Parses a whole log line, or says what is wrong with it (an empty or comment line is an error
+// "empty line" here; CandumpReader skips those silently).
+Expected<CandumpRecord> parse_candump_line(std::string_view line);
 // Formats a frame as candump does ("123#DEADBEEF", "12345678##1...", "123#R", error frames with
 // the CAN_ERR_FLAG id).
 std::string format_candump_frame(const CanFrame& frame);
