@@ -13,7 +13,7 @@ add_library(ecompass_dds STATIC
   src/component/yaml_config.cpp)
 target_include_directories(ecompass_dds PUBLIC include ${CMAKE_CURRENT_BINARY_DIR}/include)
 find_package(tinyxml2 CONFIG REQUIRED)  # Fast DDS's XML parser: named errors in a profiles file
-target_link_libraries(ecompass_dds PUBLIC ecompass_idl fastrtps fastcdr spdlog::spdlog CLI11::CLI11
+target_link_libraries(ecompass_dds PUBLIC ecompass_common ecompass_idl fastrtps fastcdr spdlog::spdlog CLI11::CLI11
   Eigen3::Eigen yaml-cpp
   PRIVATE ecompass_warnings tinyxml2::tinyxml2)
 target_compile_definitions(ecompass_dds PRIVATE

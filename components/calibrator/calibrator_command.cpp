@@ -170,7 +170,7 @@ CalibrationModel to_idl_model(calibration::Model m) {
 
 MagCalibration to_idl(const PublishedCalibration& v, const std::string& sensor) {
   MagCalibration c;
-  dds::assign_bounded(c.sensor_id(), sensor, "sensor_id");
+  dds::assign_prechecked(c.sensor_id(), sensor, "sensor_id");
   c.stamp(dds::to_stamp(v.stamp_ns));
   c.seq(v.seq);
   c.model(to_idl_model(v.model));
@@ -385,7 +385,7 @@ int send_command(CalibratorConfig& cfg) {
     return kExitFailure;
   }
   CalibrationCommand c;
-  dds::assign_bounded(c.sensor_id(), cfg.restricted ? cfg.common.sensor_id : "", "sensor_id");
+  dds::assign_prechecked(c.sensor_id(), cfg.restricted ? cfg.common.sensor_id : "", "sensor_id");
   c.stamp(dds::to_stamp(dds::wall_clock_ns()));
   c.command(kind);
   w.write(&c);

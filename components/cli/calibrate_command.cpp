@@ -39,9 +39,8 @@ struct CalibrateConfig {
   double min_field_uT = 10.0, max_field_uT = 100.0;
 };
 
-int fail(const std::string& message) {
-  std::fprintf(stderr, "ecompass calibrate: %s\n", message.c_str());
-  return kExitFailure;
+int fail(const std::string& message, int code = kExitFailure) {
+  return report_failure("calibrate", message, code);
 }
 
 // Outline of the projection of the ellipsoid {x : |W (x - c)| = 1} onto axes (i, j).
@@ -234,7 +233,7 @@ Expected<void> write_outputs(const CalibrateConfig& cfg, const calibration::MagC
 
 int run_calibrate(const CalibrateConfig& cfg) {
   const auto params = make_fit_params(cfg);
-  if (!params) return fail(params.error());
+  if (!params) return fail(params.error(), kExitUsage);  // an option's value
   if (auto paths = check_output_paths(cfg); !paths) return fail(paths.error());
   const auto readings = read_readings(cfg);
   if (!readings) return fail(readings.error());

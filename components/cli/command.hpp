@@ -7,7 +7,9 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <cstdio>
 #include <functional>
+#include <string>
 
 namespace ecompass::cli {
 
@@ -15,9 +17,17 @@ namespace ecompass::cli {
 enum ExitCode : int {
   kExitOk = 0,
   kExitFailure = 1,      // fatal error: bad input, I/O error, rejected result
-  kExitUsage = 2,        // command line could not be parsed
+  kExitUsage = 2,        // command line could not be parsed, or an option's value is refused
   kExitPoorQuality = 3,  // result written, but flagged poor (see the command's help)
 };
+
+// Prints "ecompass COMMAND: MESSAGE" on stderr and returns `code`: how a command ends with an
+// error.
+inline int report_failure(const char* command, const std::string& message,
+                          int code = kExitFailure) {
+  std::fprintf(stderr, "ecompass %s: %s\n", command, message.c_str());
+  return code;
+}
 
 struct Command {
   // Set by the selected subcommand's callback; returns the process exit code.

@@ -70,9 +70,8 @@ std::string reference_can_dir() {
   return "deploy/can";
 }
 
-int fail(const std::string& msg) {
-  std::fprintf(stderr, "ecompass decode: %s\n", msg.c_str());
-  return kExitFailure;
+int fail(const std::string& message, int code = kExitFailure) {
+  return report_failure("decode", message, code);
 }
 
 // The decoder of --dbc and --mapping (the reference module's by default), once the options are

@@ -27,6 +27,7 @@
 
 #include "commands.hpp"
 #include "csv_table.hpp"
+#include "decimal_number.hpp"
 #include "ecompass/calibration/calibration_json.hpp"
 #include "ecompass/fusion/attitude_estimator.hpp"
 #include "ecompass/fusion/estimator_param_names.hpp"
@@ -54,9 +55,8 @@ const std::vector<std::string> kMag = {"mag_x", "mag_y", "mag_z"};
 const std::vector<std::string> kGyro = {"gyr_x", "gyr_y", "gyr_z"};
 const std::vector<std::string> kTruth = {"qw", "qx", "qy", "qz"};
 
-int fail(const std::string& message) {
-  std::fprintf(stderr, "ecompass fuse: %s\n", message.c_str());
-  return kExitFailure;
+int fail(const std::string& message, int code = kExitFailure) {
+  return report_failure("fuse", message, code);
 }
 
 Eigen::Vector3d row_vector(const CsvTable& t, const std::vector<std::string>& names,
@@ -161,17 +161,13 @@ Expected<bool> check_columns(const FuseConfig& cfg, const CsvTable& t) {
 // One --param NAME=NUMBER into params.
 Expected<void> apply_param(fusion::AttitudeEstimatorParams& params, const std::string& assignment) {
   const std::size_t eq = assignment.find('=');
-  double value = NAN;
-  std::size_t used = 0;
-  try {
-    if (eq != std::string::npos) value = std::stod(assignment.substr(eq + 1), &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (eq == std::string::npos || used == 0 || used != assignment.size() - eq - 1 ||
-      !std::isfinite(value))
-    return Unexpected("--param must be NAME=NUMBER, not '" + assignment + "'");
-  if (const std::string err = fusion::set_estimator_param(params, assignment.substr(0, eq), value);
+  const auto value = eq == std::string::npos
+                         ? Expected<double>(Unexpected("no '='"))
+                         : parse_decimal(std::string_view(assignment).substr(eq + 1));
+  if (!value)
+    return Unexpected("--param must be NAME=NUMBER (a decimal number), not '" +
+                      excerpt(assignment) + "'");
+  if (const std::string err = fusion::set_estimator_param(params, assignment.substr(0, eq), *value);
       !err.empty())
     return Unexpected("--param: " + err);
   return {};
@@ -347,7 +343,7 @@ int run_fuse(const FuseConfig& cfg) {
   const auto have_gyro = check_columns(cfg, t);
   if (!have_gyro) return fail(have_gyro.error());
   const auto params = make_params(cfg, *have_gyro);
-  if (!params) return fail(params.error());
+  if (!params) return fail(params.error(), kExitUsage);  // an option's value
   if (cfg.smooth && params->filter != fusion::FilterKind::kKf)
     return refuse_smooth(cfg, params->filter);
   if (auto paths = check_output_paths(cfg); !paths) return fail(paths.error());

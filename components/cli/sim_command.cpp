@@ -35,6 +35,7 @@
 #include "atomic_file.hpp"
 #include "commands.hpp"
 #include "csv_table.hpp"
+#include "decimal_number.hpp"
 #include "ecompass/component/option_checks.hpp"
 #include "ecompass/component/shutdown.hpp"
 #include "ecompass/dds/time.hpp"
@@ -73,9 +74,8 @@ struct SimConfig {
   bool quiet = false;
 };
 
-int fail(const std::string& message) {
-  std::fprintf(stderr, "ecompass sim: %s\n", message.c_str());
-  return kExitFailure;
+int fail(const std::string& message, int code = kExitFailure) {
+  return report_failure("sim", message, code);
 }
 
 // "a,b,c" -> exactly `n` finite numbers, or an error naming the option.
@@ -85,14 +85,9 @@ Expected<std::vector<double>> parse_numbers(const std::string& text, std::size_t
   std::stringstream ss(text);
   std::string item;
   while (std::getline(ss, item, ',')) {
-    try {
-      std::size_t used = 0;
-      const double v = std::stod(item, &used);
-      if (used != item.size() || !std::isfinite(v)) throw std::invalid_argument(item);
-      out.push_back(v);
-    } catch (const std::exception&) {
-      return Unexpected(std::string(option) + ": '" + item + "' is not a number");
-    }
+    const auto v = parse_decimal(item);
+    if (!v) return Unexpected(std::string(option) + ": " + v.error());
+    out.push_back(*v);
   }
   if (out.size() != n)
     return Unexpected(std::string(option) + ": expected " + std::to_string(n) +
@@ -160,8 +155,13 @@ Expected<void> apply_disturbances(const SimConfig& cfg, sim::SimParams& p) {
     if (!v) return Unexpected(v.error());
     if (!((*v)[1] > 0.0) || (*v)[0] < 0.0 || (*v)[1] > 1e6 ||
         Eigen::Vector3d((*v)[2], (*v)[3], (*v)[4]).cwiseAbs().maxCoeff() > 10000.0)
-      return Unexpected("--disturbance " + text +
+      return Unexpected("--disturbance " + excerpt(text) +
                         ": start >= 0 s, duration in (0, 1e6] s, field within +-10000 uT");
+    // One that starts after the last sample would change nothing: a mistyped start, not a wish.
+    if ((*v)[0] >= cfg.duration_s)
+      return Unexpected("--disturbance " + excerpt(text) +
+                        ": starts at or after the end of the run (--duration " +
+                        excerpt(std::to_string(cfg.duration_s)) + " s)");
     p.disturbances.push_back({(*v)[0], (*v)[1], Eigen::Vector3d((*v)[2], (*v)[3], (*v)[4])});
   }
   return {};
@@ -176,6 +176,10 @@ Expected<void> apply_time_and_position(const SimConfig& cfg, sim::SimParams& p) 
   } else if (!cfg.can.empty()) {
     p.start_ns = dds::wall_clock_ns();
   }
+  if (cfg.year && cfg.position.empty())
+    return Unexpected(
+        "--year dates the field model at --position: give --position too (--field-ut, --dip-deg "
+        "and --declination-deg do not depend on the date)");
   if (!cfg.position.empty()) {
     if (cfg.field_ut || cfg.dip_deg || cfg.declination_deg)
       return Unexpected(
@@ -383,7 +387,7 @@ int run_sim(const SimConfig& cfg) {
   }
   if (!(cfg.speed > 0.0)) return fail("--speed must be > 0");
   const auto params = make_params(cfg);
-  if (!params) return fail(params.error());
+  if (!params) return fail(params.error(), kExitUsage);  // an option's value
   auto gen = make_generator(cfg, *params);
   if (!gen) return fail(gen.error());
   auto sender = open_sender(cfg);

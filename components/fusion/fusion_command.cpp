@@ -76,7 +76,7 @@ struct CoreSetup {
 Heading to_heading(const fusion::AttitudeEstimate& e, std::uint32_t flags,
                    const std::string& sensor, std::uint64_t seq, const std::string& producer) {
   Heading h;
-  dds::assign_bounded(h.sensor_id(), sensor, "sensor_id");
+  dds::assign_prechecked(h.sensor_id(), sensor, "sensor_id");
   h.stamp(dds::to_stamp(e.stamp_ns));
   h.seq(seq);
   h.magnetic_heading_deg(e.magnetic_heading_deg);
@@ -90,7 +90,7 @@ Heading to_heading(const fusion::AttitudeEstimate& e, std::uint32_t flags,
   h.pitch_sigma_deg(e.pitch_sigma_deg);
   h.status_flags(flags);
   h.filter(static_cast<FilterKind>(static_cast<int>(e.filter)));
-  dds::assign_bounded(h.producer(), producer, "producer");
+  dds::assign_prechecked(h.producer(), producer, "producer");
   return h;
 }
 

@@ -180,7 +180,7 @@ class RawPublisher {
   template <typename T>
   static void fill(T& out, const std::string& id, const transport::SensorSample& s,
                    std::uint64_t seq, std::uint32_t flags) {
-    dds::assign_bounded(out.sensor_id(), id, "sensor_id");
+    dds::assign_prechecked(out.sensor_id(), id, "sensor_id");
     out.stamp(dds::to_stamp(s.stamp_ns));
     out.seq(seq);
     out.flags(flags);

@@ -210,6 +210,20 @@ TEST(CalibrationJson, SyntaxErrorNamesLineAndColumn) {
   EXPECT_NE(parse_error(std::string(100000, '[')).find("nested"), std::string::npos);
 }
 
+TEST(CalibrationJson, AKeyGivenTwiceIsRefusedNamingIt) {
+  // nlohmann::json keeps the last of two equal keys: the first value would be ignored unseen.
+  const std::string error = parse_error(
+      "{\"hard_iron_uT\": [1, 2, 3], \"soft_iron\": [[1,0,0],[0,1,0],[0,0,1]], "
+      "\"field_uT\": 50, \"field_uT\": 45}");
+  EXPECT_NE(error.find("key \"field_uT\" given twice"), std::string::npos) << error;
+  // The same name in two different objects is not a duplicate.
+  const auto nested = ecompass::calibration::parse_calibration_json(
+      "{\"hard_iron_uT\": [1, 2, 3], \"soft_iron\": [[1,0,0],[0,1,0],[0,0,1]], \"field_uT\": 50, "
+      "\"quality\": {\"field_uT\": 1}}");
+  EXPECT_TRUE(nested.has_value() || nested.error().find("given twice") == std::string::npos)
+      << nested.error();
+}
+
 TEST_F(CalibrateCli, FuseRefusesAReflectedSoftIron) {
   SimCase c;
   c.samples = 200;

@@ -111,11 +111,11 @@ TEST_F(CliInput, FuseRefusesTimeStandingStill) {
 TEST_F(CliInput, SimRefusesAStartTimeBeyondTheRangeAndKeepsNanoseconds) {
   const CommandRun far = ecompass({"sim", "--scenario", "static", "--duration", "1", "--output",
                                    path("f.log"), "--start-time", "1e10"});
-  EXPECT_EQ(far.status, 1) << far.output;
+  EXPECT_EQ(far.status, 2) << far.output;  // an option's value: a usage error (README)
   EXPECT_TRUE(far.printed("--start-time")) << far.output;
   const CommandRun end = ecompass({"sim", "--scenario", "static", "--duration", "10", "--output",
                                    path("e.log"), "--start-time", "4102444795"});
-  EXPECT_EQ(end.status, 1) << end.output;
+  EXPECT_EQ(end.status, 2) << end.output;
   EXPECT_TRUE(end.printed("after 2100-01-01")) << end.output;
   const CommandRun ok =
       ecompass({"sim", "--scenario", "static", "--duration", "1", "--output", path("ok.log"),

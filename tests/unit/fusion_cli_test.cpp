@@ -226,13 +226,14 @@ TEST_F(FuseCli, DeclinationCalibrationAndPlot) {
 }
 
 TEST_F(FuseCli, BadInputIsAClearError) {
+  // status 1: the input is at fault; 2: an option's value (README: a usage error).
   auto expect_error = [&](const std::string& csv, const std::string& needle,
-                          std::vector<std::string> extra = {}) {
+                          std::vector<std::string> extra = {}, int status = 1) {
     std::ofstream(path("bad.csv")) << csv;
     std::vector<std::string> args = {"--input", path("bad.csv"), "--output", path("bad_out.csv")};
     args.insert(args.end(), extra.begin(), extra.end());
     const Result r = fuse(args);
-    EXPECT_EQ(r.status, 1) << csv;
+    EXPECT_EQ(r.status, status) << csv;
     EXPECT_NE(r.output.find(needle), std::string::npos)
         << "wanted '" << needle << "' in: " << r.output;
   };
@@ -242,16 +243,20 @@ TEST_F(FuseCli, BadInputIsAClearError) {
   expect_error(header + "0" + row + "0.02" + row + "0.01" + row, "not increasing");
   expect_error(header + "0" + row + "0.01" + row + "0.02" + row + "0.03" + row + "5" + row, "gap");
   expect_error(header + "0" + row + "nan" + row, "t_s");
-  expect_error(header + "0" + row + "0.01" + row, "gyr", {"--filter", "ekf"});
-  expect_error(header + "0" + row + "0.01" + row, "kf, ekf or ukf", {"--filter", "madgwick"});
+  expect_error(header + "0" + row + "0.01" + row, "gyr", {"--filter", "ekf"}, 2);
+  expect_error(header + "0" + row + "0.01" + row, "kf, ekf or ukf", {"--filter", "madgwick"}, 2);
   expect_error(header + "0,nan,nan,nan,20,0,40\n0.01,nan,nan,nan,20,0,40\n", "acc_x");
   expect_error("t_s,acc_x,acc_y,acc_z,mag_x,mag_y,mag_z,gyr_x\n0,0,0,-9.8,20,0,40,0\n", "gyr_y");
   // --param: an unknown name is refused naming the known ones; a value must be a number.
-  expect_error(header + "0" + row + "0.01" + row, "accel_lowpass_tau_s", {"--param", "no_such=1"});
+  expect_error(header + "0" + row + "0.01" + row, "accel_lowpass_tau_s", {"--param", "no_such=1"},
+               2);
   expect_error(header + "0" + row + "0.01" + row, "NAME=NUMBER",
-               {"--param", "accel_lowpass_tau_s=fast"});
+               {"--param", "accel_lowpass_tau_s=fast"}, 2);
   expect_error(header + "0" + row + "0.01" + row, "'mag_alignment_noise_density' must be >= 0",
-               {"--param", "mag_alignment_noise_density=-0.1"});
+               {"--param", "mag_alignment_noise_density=-0.1"}, 2);
+  // Decimal only: std::stod would read 0x10 as 16.
+  expect_error(header + "0" + row + "0.01" + row, "NAME=NUMBER",
+               {"--param", "accel_lowpass_tau_s=0x10"}, 2);
   std::ofstream(path("ok.csv")) << header << "0" << row << "0.01" << row;
   const Result r = fuse({"--input", path("ok.csv"), "--output", path("o.csv"), "--calibration",
                          path("missing.json")});

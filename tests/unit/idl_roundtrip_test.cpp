@@ -213,16 +213,20 @@ TEST(IdlKeys, SensorIdIsTheInstanceKey) {
 
 TEST(BoundedFields, OverLongValuesAreRefusedWithTheFieldNamed) {
   ecompass::MagSample s;
-  std::string error;
-  EXPECT_TRUE(ecompass::dds::assign_bounded(s.sensor_id(), max_sensor_id(), "sensor_id", &error));
-  EXPECT_FALSE(
-      ecompass::dds::assign_bounded(s.sensor_id(), max_sensor_id() + "X", "sensor_id", &error));
-  EXPECT_EQ(error, "sensor_id: 33 bytes, at most 32");
+  EXPECT_TRUE(ecompass::dds::assign_bounded(s.sensor_id(), max_sensor_id(), "sensor_id"));
+  const auto too_long =
+      ecompass::dds::assign_bounded(s.sensor_id(), max_sensor_id() + "X", "sensor_id");
+  EXPECT_FALSE(too_long);
+  EXPECT_EQ(too_long.error(), "sensor_id: 33 bytes, at most 32");
+  EXPECT_EQ(s.sensor_id().to_string(), max_sensor_id());  // unchanged
+  EXPECT_THROW(ecompass::dds::assign_prechecked(s.sensor_id(), max_sensor_id() + "X", "sensor_id"),
+               std::logic_error);
   EXPECT_EQ(s.sensor_id().to_string(), max_sensor_id());  // unchanged
 
   std::vector<ecompass::Counter> counters(ecompass::MAX_COUNTERS + 1);
-  EXPECT_FALSE(ecompass::dds::check_bounded(counters, ecompass::MAX_COUNTERS, "counters", &error));
-  EXPECT_EQ(error, "counters: 33 elements, at most 32");
+  const auto too_many = ecompass::dds::check_bounded(counters, ecompass::MAX_COUNTERS, "counters");
+  EXPECT_FALSE(too_many);
+  EXPECT_EQ(too_many.error(), "counters: 33 elements, at most 32");
 }
 
 }  // namespace

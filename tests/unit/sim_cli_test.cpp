@@ -216,6 +216,33 @@ TEST_F(SimCli, BadArgumentsFailWithAMessage) {
   EXPECT_FALSE(std::filesystem::exists(path("x.log")));
 }
 
+// Options that would change nothing, numbers written in another base, and arguments too long to
+// echo are usage errors naming the option (exit 2), not runs that quietly differ from the request.
+TEST_F(SimCli, OptionsThatWouldBeIgnoredOrMisreadAreRefused) {
+  const std::string out = path("y.log");
+  ChildRun r = run_ecompass({"sim", "--year", "2030", "--output", out}, dir_);
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_NE(r.output.find("--year"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("--position"), std::string::npos) << r.output;
+  r = run_ecompass({"sim", "--duration", "10", "--disturbance", "10,1,0,0,20", "--output", out},
+                   dir_);
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_NE(r.output.find("end of the run"), std::string::npos) << r.output;
+  r = run_ecompass({"sim", "--hard-iron", "0x10,0,0", "--output", out}, dir_);
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_NE(r.output.find("'0x10' is not a decimal number"), std::string::npos) << r.output;
+  const std::string huge(300, '9');
+  r = run_ecompass({"sim", "--hard-iron", huge + ",0,0", "--output", out}, dir_);
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_NE(r.output.find("--hard-iron"), std::string::npos) << r.output;
+  EXPECT_LT(r.output.size(), 200u) << "the 300-digit argument is echoed whole: " << r.output;
+  EXPECT_FALSE(std::filesystem::exists(out));
+  // A disturbance inside the run is still taken.
+  r = run_ecompass({"sim", "--duration", "10", "--disturbance", "9,1,0,0,20", "--output", out},
+                   dir_);
+  EXPECT_EQ(r.status, 0) << r.output;
+}
+
 TEST_F(SimCli, DecodeOfTheLogGivesOneRowPerInstant) {
   if (run_ecompass({"decode", "--help"}, dir_).status != 0) {
     GTEST_SKIP() << "`ecompass decode` is not built into this binary yet";

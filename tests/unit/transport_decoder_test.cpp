@@ -475,6 +475,28 @@ TEST(MappingValidation, NumbersMustBeFiniteAndInRange) {
   auto rpy = parse_mapping("mounting: {rpy_deg: [.nan, 0, 0]}\n" + one_sensor(s));
   ASSERT_FALSE(rpy);
   EXPECT_NE(rpy.error().find("finite"), std::string::npos) << rpy.error();
+  // An angle beyond a turn is refused (1e300 deg would give an arbitrary rotation); 360 is not.
+  auto huge = parse_mapping("mounting: {rpy_deg: [0, 0, 1e300]}\n" + one_sensor(s));
+  ASSERT_FALSE(huge);
+  EXPECT_NE(huge.error().find("mounting.rpy_deg: angles must be within +-360 deg"),
+            std::string::npos)
+      << huge.error();
+  auto turn = parse_mapping("mounting: {rpy_deg: [-360, 180, 360]}\n" + one_sensor(s));
+  EXPECT_TRUE(turn) << turn.error();
+}
+
+TEST(MappingValidation, AKeyGivenTwiceIsRefusedNamingIt) {
+  // yaml-cpp keeps both and reads the first: the second would be ignored without a word.
+  auto twice = parse_mapping("sensor_id: 1\nsensor_id: 2\n" +
+                             one_sensor("{kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_Z]}"));
+  ASSERT_FALSE(twice);
+  EXPECT_NE(twice.error().find("sensor_id: given twice (line 2)"), std::string::npos)
+      << twice.error();
+  auto inner =
+      parse_mapping(one_sensor("{kind: mag, unit: uT, unit: gauss, axes: [MAG_X, MAG_Y, MAG_Z]}"));
+  ASSERT_FALSE(inner);
+  EXPECT_NE(inner.error().find("messages[0].sensors[0].unit: given twice"), std::string::npos)
+      << inner.error();
 }
 
 TEST(MappingValidation, ADeeplyNestedDocumentGetsAClearMessage) {

@@ -101,11 +101,16 @@ T as(const YAML::Node& n, const std::string& where) {
   }
 }
 
-// An unknown key is an error naming it: a typo such as `scale:` must not be ignored.
+// An unknown key is an error naming it: a typo such as `scale:` must not be ignored. So is a key
+// given twice: yaml-cpp keeps both and reads the first, so the second would be ignored unseen.
 void check_keys(const YAML::Node& n, std::initializer_list<const char*> known,
                 const std::string& where) {
+  std::vector<std::string> seen;
   for (auto it = n.begin(); it != n.end(); ++it) {
     const std::string key = it->first.IsScalar() ? it->first.Scalar() : std::string("(not a name)");
+    if (std::find(seen.begin(), seen.end(), key) != seen.end())
+      fail(where.empty() ? key : where + "." + key, "given twice" + mark(it->first));
+    seen.push_back(key);
     bool ok = false;
     std::string list;
     for (const char* k : known) {
@@ -151,9 +156,15 @@ Eigen::Matrix3d parse_mounting(const YAML::Node& n, const std::string& where) {
     const auto& v = n["rpy_deg"];
     if (!v.IsSequence() || v.size() != 3)
       fail(where + ".rpy_deg", "must be [roll, pitch, yaw]" + mark(v));
-    m = rotation_from_rpy_deg(finite_number(v[0], where + ".rpy_deg"),
-                              finite_number(v[1], where + ".rpy_deg"),
-                              finite_number(v[2], where + ".rpy_deg"));
+    // Within a turn either way: a larger angle is a typo, and at 1e300 deg the rotation's
+    // arithmetic has no digits left (it would come out as some arbitrary rotation).
+    auto angle = [&](std::size_t k) {
+      const double a = finite_number(v[k], where + ".rpy_deg");
+      if (std::abs(a) > 360.0)
+        fail(where + ".rpy_deg", "angles must be within +-360 deg" + mark(v[k]));
+      return a;
+    };
+    m = rotation_from_rpy_deg(angle(0), angle(1), angle(2));
   } else {
     fail(where, "needs `matrix` or `rpy_deg`" + mark(n));
   }

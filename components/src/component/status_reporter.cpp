@@ -25,9 +25,8 @@ bool StatusReporter::report(Health health, const std::string& detail, double pro
   const auto now = std::chrono::steady_clock::now();
   if (!force && written_ && now - last_ < period_) return false;
   ComponentStatus s;
-  std::string error;
-  dds::assign_bounded(s.component_id(), component_id_, "component_id", &error);
-  dds::assign_bounded(s.sensor_id(), sensor_id_, "sensor_id", &error);
+  dds::assign_prechecked(s.component_id(), component_id_, "component_id");
+  dds::assign_prechecked(s.sensor_id(), sensor_id_, "sensor_id");
   // Details are for people: truncate rather than refuse.
   s.detail(detail.substr(0, TEXT_MAX_LENGTH));
   s.kind(kind_);
