@@ -77,6 +77,109 @@ GeometricEstimate unpack_parameters(const Eigen::VectorXd& t, Model model, bool 
   return e;
 }
 
+namespace {
+
+using Info = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxParams, kMaxParams>;
+using Grad = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxParams, 1>;
+
+// What every reading adds to: the whitened cost, its Gauss-Newton information and gradient.
+struct Accumulator {
+  Info h;
+  Grad g;
+  double cost = 0.0;
+  bool want_j = false;
+  void add(const Row& j, double z) {
+    h.noalias() += j.transpose() * j;
+    g.noalias() += j.transpose() * z;
+  }
+};
+
+// The noise model shared by the readings: unit-space covariance and the gravity direction's.
+struct NoiseModel {
+  Eigen::Matrix3d sigma;
+  double sigma_trace = 0.0;
+  double sa2 = 0.0;           // tilt variance of the gravity direction, rad^2
+  double sd = 0.0, cd = 0.0;  // sin and cos of the dip
+};
+
+// A reading with a gravity direction d: its vertical and horizontal parts against the dip.
+void add_dip_residuals(const Eigen::Vector3d& u, const Eigen::Vector3d& d, const Jac3& gu,
+                       const NoiseModel& n, int np, Accumulator& acc) {
+  const double s = u.dot(d);
+  const Eigen::Vector3d pv = u - s * d;
+  const double pn = std::max(pv.norm(), 1e-12);
+  const Eigen::Vector3d ph = pv / pn;
+  // Second-order bias of a norm under noise: E|p + n| = |p| + n_perp^T Sigma n_perp / (2|p|)
+  // for the in-plane direction n_perp normal to p. Left uncorrected it distorts band-limited
+  // fits by an error that grows with noise^2 (not averaged away by more samples).
+  const Eigen::Vector3d nh = d.cross(ph);
+  const double bias_h = nh.dot(n.sigma * nh) / (2.0 * pn);
+  const double rv = s - n.sd, rh = pn - n.cd - bias_h;
+  // Covariance of (r_v, r_h): reading noise plus the tilt noise of the gravity direction,
+  // which moves them along v = (cos dip, -sin dip). Whitened: z = L^-1 r.
+  const Eigen::Vector3d sig_d = n.sigma * d;
+  const double c11 = d.dot(sig_d) + n.sa2 * n.cd * n.cd;
+  const double c12 = ph.dot(sig_d) - n.sa2 * n.cd * n.sd;
+  const double c22 = ph.dot(n.sigma * ph) + n.sa2 * n.sd * n.sd;
+  const double l11 = std::sqrt(c11), l21 = c12 / l11;
+  const double l22 = std::sqrt(std::max(c22 - l21 * l21, 1e-6 * c22));
+  const double zv = rv / l11;
+  const double zh = (rh - l21 * zv) / l22;
+  acc.cost += zv * zv + zh * zh;
+  if (!acc.want_j) return;
+  Row jv = d.transpose() * gu;
+  Row jh = ph.transpose() * gu;
+  jv[np - 1] = -n.cd;
+  jh[np - 1] = n.sd;
+  jv /= l11;
+  jh = (jh - l21 * jv) / l22;
+  acc.h.noalias() += jv.transpose() * jv;
+  acc.h.noalias() += jh.transpose() * jh;
+  acc.g.noalias() += jv.transpose() * zv;
+  acc.g.noalias() += jh.transpose() * zh;
+}
+
+// A reading without a gravity direction: its norm against the unit sphere.
+void add_norm_residual(const Eigen::Vector3d& u, double un, const Jac3& gu, const NoiseModel& n,
+                       Accumulator& acc) {
+  const Eigen::Vector3d uh = u / std::max(un, 1e-12);
+  const double var = uh.dot(n.sigma * uh);
+  const double inv_s = 1.0 / std::sqrt(var);
+  const double bias = (n.sigma_trace - var) / (2.0 * std::max(un, 1e-12));  // as above, in 3-D
+  const double z = (un - 1.0 - bias) * inv_s;
+  acc.cost += z * z;
+  if (acc.want_j) acc.add(uh.transpose() * gu * inv_s, z);
+}
+
+}  // namespace
+
+void unit_space_jacobian(Model model, const Eigen::Matrix3d& w, const Eigen::Vector3d& ev,
+                         Eigen::Ref<Eigen::MatrixXd> gu) {
+  gu.setZero();
+  gu.leftCols<3>() = -w;
+  switch (model) {
+    case Model::kSphere:
+      gu.col(3) = ev;
+      break;
+    case Model::kDiag:
+      gu(0, 3) = ev.x();
+      gu(1, 4) = ev.y();
+      gu(2, 5) = ev.z();
+      break;
+    default:
+      gu(0, 3) = ev.x();
+      gu(1, 4) = ev.y();
+      gu(2, 5) = ev.z();
+      gu(1, 6) = ev.z();
+      gu(2, 6) = ev.y();  // yz
+      gu(0, 7) = ev.z();
+      gu(2, 7) = ev.x();  // xz
+      gu(0, 8) = ev.y();
+      gu(1, 8) = ev.x();  // xy
+      break;
+  }
+}
+
 double evaluate_problem(const GeometricProblem& problem, const GeometricEstimate& e,
                         Eigen::MatrixXd* information, Eigen::VectorXd* gradient,
                         double* magnitude_ss) {
@@ -84,109 +187,39 @@ double evaluate_problem(const GeometricProblem& problem, const GeometricEstimate
   const int np = parameter_count(problem.model, problem.with_dip);
   const Eigen::Matrix3d& w = e.ellipsoid.w_unit;
   const Eigen::Vector3d& b = e.ellipsoid.center;
-  const double sd = std::sin(e.dip_rad), cd = std::cos(e.dip_rad);
-
-  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxParams, kMaxParams> h =
-      Eigen::MatrixXd::Zero(np, np);
-  Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxParams, 1> g = Eigen::VectorXd::Zero(np);
-  const bool want_j = information || gradient;
+  Accumulator acc{Info::Zero(np, np), Grad::Zero(np), 0.0, information || gradient};
 
   // Reading noise in unit space: u = W (m - b) with iid noise of sigma_unit * B per raw axis
   // (B = det(W)^-1/3) has covariance sigma_unit^2 (B W)(B W)^T, anisotropic under soft iron.
+  NoiseModel noise;
   const double su2 = problem.sigma_unit * problem.sigma_unit;
-  const double sa2 = problem.sigma_down_rad * problem.sigma_down_rad;
+  noise.sa2 = problem.sigma_down_rad * problem.sigma_down_rad;
   const double field = 1.0 / std::cbrt(std::max(std::abs(w.determinant()), 1e-300));
   const Eigen::Matrix3d sw = field * w;
-  const Eigen::Matrix3d sigma = su2 * sw * sw.transpose();
-  const double sigma_trace = sigma.trace();
+  noise.sigma = su2 * sw * sw.transpose();
+  noise.sigma_trace = noise.sigma.trace();
+  noise.sd = std::sin(e.dip_rad);
+  noise.cd = std::cos(e.dip_rad);
 
   Jac3 gu(3, np);  // du/dtheta
-  Row jr(1, np), jv(1, np), jh(1, np);
-  double cost = 0.0, mag_ss = 0.0;
+  double mag_ss = 0.0;
   const auto& pts = *problem.points;
   for (std::size_t i = 0; i < pts.size(); ++i) {
     const Eigen::Vector3d ev = pts[i] - b;
     const Eigen::Vector3d u = w * ev;
     const double un = u.norm();
     mag_ss += (un - 1.0) * (un - 1.0);
-    if (want_j) {
-      gu.setZero();
-      gu.leftCols<3>() = -w;
-      switch (problem.model) {
-        case Model::kSphere:
-          gu.col(3) = ev;
-          break;
-        case Model::kDiag:
-          gu(0, 3) = ev.x();
-          gu(1, 4) = ev.y();
-          gu(2, 5) = ev.z();
-          break;
-        default:
-          gu(0, 3) = ev.x();
-          gu(1, 4) = ev.y();
-          gu(2, 5) = ev.z();
-          gu(1, 6) = ev.z();
-          gu(2, 6) = ev.y();  // yz
-          gu(0, 7) = ev.z();
-          gu(2, 7) = ev.x();  // xz
-          gu(0, 8) = ev.y();
-          gu(1, 8) = ev.x();  // xy
-          break;
-      }
-    }
+    if (acc.want_j) unit_space_jacobian(problem.model, w, ev, gu);
     const Eigen::Vector3d* d = dip ? &(*problem.down)[i] : nullptr;
-    if (d && std::isfinite(d->x())) {
-      const double s = u.dot(*d);
-      const Eigen::Vector3d pv = u - s * (*d);
-      const double pn = std::max(pv.norm(), 1e-12);
-      const Eigen::Vector3d ph = pv / pn;
-      // Second-order bias of a norm under noise: E|p + n| = |p| + n_perp^T Sigma n_perp / (2|p|)
-      // for the in-plane direction n_perp normal to p. Left uncorrected it distorts band-limited
-      // fits by an error that grows with noise^2 (not averaged away by more samples).
-      const Eigen::Vector3d nh = d->cross(ph);
-      const double bias_h = nh.dot(sigma * nh) / (2.0 * pn);
-      const double rv = s - sd, rh = pn - cd - bias_h;
-      // Covariance of (r_v, r_h): reading noise plus the tilt noise of the gravity direction,
-      // which moves them along v = (cos dip, -sin dip). Whitened: z = L^-1 r.
-      const Eigen::Vector3d sig_d = sigma * (*d);
-      const double c11 = d->dot(sig_d) + sa2 * cd * cd;
-      const double c12 = ph.dot(sig_d) - sa2 * cd * sd;
-      const double c22 = ph.dot(sigma * ph) + sa2 * sd * sd;
-      const double l11 = std::sqrt(c11), l21 = c12 / l11;
-      const double l22 = std::sqrt(std::max(c22 - l21 * l21, 1e-6 * c22));
-      const double zv = rv / l11;
-      const double zh = (rh - l21 * zv) / l22;
-      cost += zv * zv + zh * zh;
-      if (want_j) {
-        jv = d->transpose() * gu;
-        jh = ph.transpose() * gu;
-        jv[np - 1] = -cd;
-        jh[np - 1] = sd;
-        jv /= l11;
-        jh = (jh - l21 * jv) / l22;
-        h.noalias() += jv.transpose() * jv;
-        h.noalias() += jh.transpose() * jh;
-        g.noalias() += jv.transpose() * zv;
-        g.noalias() += jh.transpose() * zh;
-      }
-    } else {
-      const Eigen::Vector3d uh = u / std::max(un, 1e-12);
-      const double var = uh.dot(sigma * uh);
-      const double inv_s = 1.0 / std::sqrt(var);
-      const double bias = (sigma_trace - var) / (2.0 * std::max(un, 1e-12));  // as above, in 3-D
-      const double z = (un - 1.0 - bias) * inv_s;
-      cost += z * z;
-      if (want_j) {
-        jr = uh.transpose() * gu * inv_s;
-        h.noalias() += jr.transpose() * jr;
-        g.noalias() += jr.transpose() * z;
-      }
-    }
+    if (d && std::isfinite(d->x()))
+      add_dip_residuals(u, *d, gu, noise, np, acc);
+    else
+      add_norm_residual(u, un, gu, noise, acc);
   }
-  if (information) *information = h;
-  if (gradient) *gradient = g;
+  if (information) *information = acc.h;
+  if (gradient) *gradient = acc.g;
   if (magnitude_ss) *magnitude_ss = mag_ss;
-  return cost;
+  return acc.cost;
 }
 
 RefinementResult refine_geometric(const GeometricProblem& problem, const GeometricEstimate& start,

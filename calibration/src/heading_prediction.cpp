@@ -79,28 +79,7 @@ double predicted_heading_sigma_deg(const HeadingPrediction& hp,
     const Eigen::RowVector3d dpsi_du = (-xh * lvl.row(1) + yh * lvl.row(0)) / r2;
     // du/dtheta, as in the refinement.
     Eigen::MatrixXd gu = Eigen::MatrixXd::Zero(3, np);
-    gu.leftCols<3>() = -w;
-    switch (hp.model) {
-      case Model::kSphere:
-        gu.col(3) = ev;
-        break;
-      case Model::kDiag:
-        gu(0, 3) = ev.x();
-        gu(1, 4) = ev.y();
-        gu(2, 5) = ev.z();
-        break;
-      default:
-        gu(0, 3) = ev.x();
-        gu(1, 4) = ev.y();
-        gu(2, 5) = ev.z();
-        gu(1, 6) = ev.z();
-        gu(2, 6) = ev.y();
-        gu(0, 7) = ev.z();
-        gu(2, 7) = ev.x();
-        gu(0, 8) = ev.y();
-        gu(1, 8) = ev.x();
-        break;
-    }
+    unit_space_jacobian(hp.model, w, ev, gu);
     jh = dpsi_du * gu;
     sum += jh * cov * jh.transpose();
   }

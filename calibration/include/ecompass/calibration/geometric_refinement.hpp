@@ -58,6 +58,10 @@ int parameter_count(Model model, bool with_dip);
 
 // Packs an estimate into the parameter vector of `model` and back.
 Eigen::VectorXd pack_parameters(const GeometricEstimate& e, Model model, bool with_dip);
+// du/dtheta of a reading in unit space, u = W (m - b) with ev = m - b, into the first
+// parameter_count(model, false) columns of the 3-row `gu` (zeroed first; a dip column stays 0).
+void unit_space_jacobian(Model model, const Eigen::Matrix3d& w, const Eigen::Vector3d& ev,
+                         Eigen::Ref<Eigen::MatrixXd> gu);
 GeometricEstimate unpack_parameters(const Eigen::VectorXd& theta, Model model, bool with_dip);
 
 // Whitened residual vector and information matrix at `e` (no iteration); `gradient` is J^T r.
