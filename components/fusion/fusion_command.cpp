@@ -192,14 +192,11 @@ std::pair<Health, std::string> describe(FusionState& state) {
                               stale.empty() ? "" : "; stale: " + stale)};
 }
 
-std::optional<CoreSetup> core_setup(const FusionConfig& cfg, int& exit_code) {
+// The cores' parameters from the options, or the usage error in them.
+Expected<CoreSetup> core_setup(const FusionConfig& cfg) {
   CoreSetup setup;
   auto kind = fusion::parse_filter_kind(cfg.filter);
-  exit_code = kExitUsage;
-  if (!kind) {
-    spdlog::error("--filter: expected kf, ekf or ukf, got '{}'", cfg.filter);
-    return std::nullopt;
-  }
+  if (!kind) return Unexpected("--filter: expected kf, ekf or ukf, got '" + cfg.filter + "'");
   setup.params.estimator.filter = *kind;
   setup.params.estimator.declination_deg = cfg.declination_deg;
   setup.params.align_window_s = cfg.align_window_s;
@@ -207,29 +204,27 @@ std::optional<CoreSetup> core_setup(const FusionConfig& cfg, int& exit_code) {
   if (cfg.position.empty()) return setup;
   // The height matters to the declination less than the model's own error, but a fusion on a
   // vehicle is told all three (a LAT LON alone is refused rather than put at sea level).
-  if (cfg.position.size() != 3) {
-    spdlog::error("--position: expected LAT LON HEIGHT_M (deg, deg, m)");
-    return std::nullopt;
-  }
-  if (const auto where = cli::position_from(cfg.position, "--position"); !where) {
-    spdlog::error("{}", where.error());
-    return std::nullopt;
-  }
-  auto wmm = fusion::WorldMagneticModel::load();
-  if (!wmm) {
-    spdlog::error("{}", wmm.error());
-    exit_code = kExitFailure;
-    return std::nullopt;
-  }
-  setup.wmm = std::make_shared<fusion::WorldMagneticModel>(std::move(*wmm));
+  if (cfg.position.size() != 3)
+    return Unexpected("--position: expected LAT LON HEIGHT_M (deg, deg, m)");
+  if (const auto where = cli::position_from(cfg.position, "--position"); !where)
+    return Unexpected(where.error());
   setup.position = cfg.position;
+  return setup;
+}
+
+// With --position: the field model, and the declination it gives there now (logged).
+Expected<void> load_field_model(CoreSetup& setup) {
+  if (setup.position.empty()) return {};
+  auto wmm = fusion::WorldMagneticModel::load();
+  if (!wmm) return Unexpected(wmm.error());
+  setup.wmm = std::make_shared<fusion::WorldMagneticModel>(std::move(*wmm));
+  const auto& p = setup.position;
   const double year = fusion::decimal_year_from_unix_ns(dds::wall_clock_ns());
   fusion::AttitudeEstimator probe(setup.params.estimator);
-  const double d =
-      probe.set_position(*setup.wmm, cfg.position[0], cfg.position[1], cfg.position[2], year);
+  const double d = probe.set_position(*setup.wmm, p[0], p[1], p[2], year);
   spdlog::info("declination {:.2f} deg from {} at ({}, {}, {} m), {:.2f}", d,
-               setup.wmm->description(), cfg.position[0], cfg.position[1], cfg.position[2], year);
-  return setup;
+               setup.wmm->description(), p[0], p[1], p[2], year);
+  return {};
 }
 
 // A sample of one input for its sensor's core; the batch is released at once (one hop).
@@ -330,9 +325,15 @@ void check_staleness(FusionState& state, const MiddlewareWatch& mw) {
 
 int run_fusion(FusionConfig& cfg) {
   component::finalize(cfg.common, "fusion");
-  int exit_code = kExitOk;
-  const auto setup = core_setup(cfg, exit_code);
-  if (!setup) return exit_code;
+  auto setup = core_setup(cfg);
+  if (!setup) {
+    spdlog::error("{}", setup.error());
+    return kExitUsage;
+  }
+  if (auto loaded = load_field_model(*setup); !loaded) {
+    spdlog::error("{}", loaded.error());
+    return kExitFailure;
+  }
   const std::string only = cfg.restricted ? cfg.common.sensor_id : "";
 
   dds::Subscriptions subs;  // outlives the readers (declared before the participant)
