@@ -8,9 +8,8 @@
 // moment it exists, so every error path closes it. Linux only (needs AF_CAN in the kernel; on a
 // kernel without CAN, open() fails with "Address family not supported").
 //
-//   ReceiverOptions o;  o.interface = "can0";  o.filters = *parse_can_filters("110:7F0").filters;
-//   std::string err;
-//   auto rx = SocketCanReceiver::open(o, &err);          // nullopt + err on failure
+//   ReceiverOptions o;  o.interface = "can0";  o.filters = *parse_can_filters("110:7F0");
+//   auto rx = SocketCanReceiver::open(o);          // or rx.error() on failure
 //   std::vector<CanFrame> frames;  std::vector<BusEvent> events;
 //   ReceiveResult r = rx->receive(frames, events, std::chrono::milliseconds(100));
 //   // r.status: kOk (frames and/or events appended), kTimeout (idle bus),
