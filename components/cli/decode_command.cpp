@@ -19,12 +19,16 @@
 #include <cstdio>
 #include <limits>
 #include <memory>
+#include <set>
 #include <string>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "commands.hpp"
 #include "csv_table.hpp"
 #include "ecompass/component/option_checks.hpp"
+#include "ecompass/decimal_number.hpp"
 #include "ecompass/transport/candump.hpp"
 #include "ecompass/transport/dbc.hpp"
 #include "ecompass/transport/mapping.hpp"
@@ -105,7 +109,35 @@ struct DecodedLog {
   std::vector<tr::SensorSample> samples;
   std::optional<std::int64_t> first_stamp;
   std::size_t records = 0, malformed = 0, other_interface = 0;
+  std::set<std::string> interfaces;  // of the records that gave samples
 };
+
+// One CSV holds one sensor module seen on one bus: rows of two modules (or of one module logged
+// on two interfaces) would interleave as if they were one sensor, which `fuse` cannot tell.
+Expected<void> check_one_source(const DecodeConfig& cfg, const DecodedLog& log) {
+  std::set<std::uint32_t> ids;
+  for (const auto& s : log.samples) ids.insert(s.sensor_id);
+  auto listed = [](const auto& set) {
+    std::string out;
+    for (const auto& v : set) {
+      if (!out.empty()) out += ", ";
+      if constexpr (std::is_same_v<std::decay_t<decltype(v)>, std::string>)
+        out += excerpt(v, 16);
+      else
+        out += std::to_string(v);
+    }
+    return out;
+  };
+  if (ids.size() > 1)
+    return Unexpected(cfg.input + ": samples of " + std::to_string(ids.size()) +
+                      " sensor modules (sensor_id " + listed(ids) +
+                      "); one CSV holds one module: choose it with --sensor-id");
+  if (log.interfaces.size() > 1)
+    return Unexpected(cfg.input + ": the mapped frames were logged on " +
+                      std::to_string(log.interfaces.size()) + " interfaces (" +
+                      listed(log.interfaces) + "); choose one with --interface");
+  return {};
+}
 
 // Every record of --input (of --interface, when given) through the decoder; malformed lines are
 // reported and skipped, an unreadable log is an error.
@@ -120,7 +152,10 @@ Expected<DecodedLog> decode_log(const DecodeConfig& cfg, tr::SampleDecoder& deco
       ++log.other_interface;
       continue;
     }
+    const std::size_t before = log.samples.size();
     decoder.decode(rec.frame, log.samples);
+    if (log.samples.size() > before && log.interfaces.size() < 8)
+      log.interfaces.insert(rec.interface);
   }
   for (const auto& e : reader.errors())
     std::fprintf(stderr, "ecompass decode: skipped malformed line %s\n",
@@ -184,6 +219,24 @@ Rows group_rows(const std::vector<tr::SensorSample>& samples, std::int64_t windo
   return rows;
 }
 
+// The header and columns of the sensors the log holds: a module without a gyroscope gives no
+// gyr_* columns (`fuse` then runs the gyro-free KF), not three columns without a value.
+std::pair<std::vector<std::string>, std::vector<std::vector<double>>> present_columns(
+    const std::vector<tr::SensorSample>& samples, const Rows& rows) {
+  static const std::vector<std::string> kNames = {"t_s",   "acc_x", "acc_y", "acc_z", "gyr_x",
+                                                  "gyr_y", "gyr_z", "mag_x", "mag_y", "mag_z"};
+  std::array<bool, 3> present{};  // accel, gyro, mag: as the column groups 1-3, 4-6, 7-9
+  for (const auto& s : samples)
+    present[s.kind == tr::SensorKind::kAccel ? 0 : s.kind == tr::SensorKind::kGyro ? 1 : 2] = true;
+  std::pair<std::vector<std::string>, std::vector<std::vector<double>>> out;
+  for (std::size_t c = 0; c < kNames.size(); ++c) {
+    if (c > 0 && !present[(c - 1) / 3]) continue;
+    out.first.push_back(kNames[c]);
+    out.second.push_back(rows.columns[c]);
+  }
+  return out;
+}
+
 void print_summary(const DecodeConfig& cfg, const DecodedLog& log, const tr::DecoderCounters& c,
                    std::size_t rows) {
   std::fprintf(
@@ -221,6 +274,7 @@ int run_decode(const DecodeConfig& cfg) {
   if (!decoder) return fail(decoder.error());
   const auto log = decode_log(cfg, *decoder);
   if (!log) return fail(log.error());
+  if (auto one = check_one_source(cfg, *log); !one) return fail(one.error());
   const std::int64_t t0 = cfg.absolute_time ? 0 : log->first_stamp.value_or(0);
   const Rows rows = group_rows(log->samples, static_cast<std::int64_t>(cfg.window_ms * 1e6), t0);
   const tr::DecoderCounters c = decoder->counters();
@@ -235,10 +289,8 @@ int run_decode(const DecodeConfig& cfg) {
     return fail("no sensor sample decoded from " + cfg.input + filter + "; " + cfg.output +
                 " not written");
   }
-  const std::vector<std::string> header = {"t_s",   "acc_x", "acc_y", "acc_z", "gyr_x",
-                                           "gyr_y", "gyr_z", "mag_x", "mag_y", "mag_z"};
-  if (auto e =
-          write_file_atomically(cfg.output, format_csv(header, rows.columns, 12, {{0, rows.t_ns}}));
+  const auto [header, columns] = present_columns(log->samples, rows);
+  if (auto e = write_file_atomically(cfg.output, format_csv(header, columns, 12, {{0, rows.t_ns}}));
       !e)
     return fail(e.error());
   print_summary(cfg, *log, c, rows.columns[0].size());

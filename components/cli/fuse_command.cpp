@@ -27,8 +27,8 @@
 
 #include "commands.hpp"
 #include "csv_table.hpp"
-#include "decimal_number.hpp"
 #include "ecompass/calibration/calibration_json.hpp"
+#include "ecompass/decimal_number.hpp"
 #include "ecompass/fusion/attitude_estimator.hpp"
 #include "ecompass/fusion/estimator_param_names.hpp"
 #include "ecompass/fusion/rotation.hpp"

@@ -5,7 +5,9 @@
 #include <string>
 
 #include "commands.hpp"
+#include "ecompass/component/option_checks.hpp"
 #include "ecompass/component/yaml_config.hpp"
+#include "ecompass/decimal_number.hpp"
 #include "ecompass/version.hpp"
 
 int main(int argc, char** argv) {
@@ -26,6 +28,7 @@ int main(int argc, char** argv) {
   add_fuse_command(app, command);
   add_decode_command(app, command);
   add_calibrate_command(app, command);
+  ecompass::component::check_every_option(app);
 
   try {
     app.parse(argc, argv);
@@ -39,7 +42,11 @@ int main(int argc, char** argv) {
       }
     }
   } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? kExitOk : kExitUsage;
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help, --version
+    // CLI11 quotes what it did not expect whole: a message cut to a readable length instead.
+    std::fprintf(stderr, "ecompass: %s\nRun with --help for more information.\n",
+                 ecompass::excerpt(e.what(), 400).c_str());
+    return kExitUsage;
   }
   if (!command.run) {
     std::fputs(app.help().c_str(), stdout);

@@ -35,10 +35,10 @@
 #include "atomic_file.hpp"
 #include "commands.hpp"
 #include "csv_table.hpp"
-#include "decimal_number.hpp"
 #include "ecompass/component/option_checks.hpp"
 #include "ecompass/component/shutdown.hpp"
 #include "ecompass/dds/time.hpp"
+#include "ecompass/decimal_number.hpp"
 #include "ecompass/sim/frame_generator.hpp"
 #include "ecompass/sim/pacer.hpp"
 #include "ecompass/transport/candump.hpp"
@@ -126,6 +126,11 @@ Expected<sim::SimParams> base_params(const SimConfig& cfg) {
 
 // --hard-iron and --soft-iron.
 Expected<void> apply_iron(const SimConfig& cfg, sim::SimParams& p) {
+  // --ideal takes every sensor error away, iron included: asking for both is asking for iron
+  // that would not be there.
+  if (cfg.ideal && (!cfg.hard_iron.empty() || !cfg.soft_iron.empty()))
+    return Unexpected(
+        "--ideal simulates no hard or soft iron: drop --ideal or --hard-iron/--soft-iron");
   if (!cfg.hard_iron.empty()) {
     const auto v = parse_numbers(cfg.hard_iron, 3, "--hard-iron");
     if (!v) return Unexpected(v.error());
@@ -383,9 +388,12 @@ void print_summary(const SimConfig& cfg, const sim::SimParams& params, const Sim
 
 int run_sim(const SimConfig& cfg) {
   if (cfg.output.empty() == cfg.can.empty()) {
-    return fail("give exactly one of --output FILE.log or --can IFACE");
+    return fail("give exactly one of --output FILE.log or --can IFACE", kExitUsage);
   }
-  if (!(cfg.speed > 0.0)) return fail("--speed must be > 0");
+  if (!(cfg.speed > 0.0)) return fail("--speed must be > 0", kExitUsage);
+  if (cfg.speed != 1.0 && cfg.can.empty())
+    return fail("--speed paces a live bus (--can); a log (--output) is written at once",
+                kExitUsage);
   const auto params = make_params(cfg);
   if (!params) return fail(params.error(), kExitUsage);  // an option's value
   auto gen = make_generator(cfg, *params);

@@ -188,6 +188,40 @@ TEST_F(CliInput, TheSameFileAsInputAndOutputIsRefused) {
   EXPECT_EQ(read(path("d.log")), log);
 }
 
+// Every command's options: an empty value, a value of more than 4096 bytes and a FLOAT written in
+// another base are usage errors naming the option, and CLI11's own messages are cut short.
+TEST_F(CliInput, EveryOptionRefusesEmptyHugeAndNonDecimalValues) {
+  const auto in = still_csv("opts.csv", 0, 50);
+  const std::string huge(5000, '7');
+  struct Case {
+    std::vector<std::string> args;
+    std::string printed;
+  };
+  const std::vector<Case> cases = {
+      {{"sim", "--start-time", "", "--output", path("a.log")}, "--start-time: an empty value"},
+      {{"sim", "--hard-iron", "", "--output", path("a.log")}, "--hard-iron: an empty value"},
+      {{"decode", "--input", in, "--output", path("d.csv"), "--interface", ""},
+       "--interface: an empty value"},
+      {{"fuse", "--input", in, "--output", path("o.csv"), "--declination-deg", "0x10"},
+       "--declination-deg: '0x10' is not a decimal number"},
+      {{"calibrate", "--input", in, "--output", path("c.json"), "--min-field-uT", "0x40"},
+       "--min-field-uT: '0x40' is not a decimal number"},
+      {{"sim", "--scenario", huge, "--output", path("a.log")}, "--scenario: a value of 5000 bytes"},
+      {{"decode", "--input", in, "--output", path("d.csv"), huge}, "ecompass: "},
+  };
+  for (const auto& c : cases) {
+    const CommandRun r = ecompass(c.args);
+    EXPECT_EQ(r.status, 2) << c.args[0] << " " << c.args[1] << ": " << r.output.substr(0, 300);
+    EXPECT_TRUE(r.printed(c.printed)) << r.output.substr(0, 300);
+    EXPECT_LT(r.output.size(), 600u) << "a huge argument echoed: " << r.output.substr(0, 300);
+  }
+  EXPECT_FALSE(std::ifstream(path("o.csv")).good());
+  // The same options with ordinary values still work.
+  EXPECT_EQ(ecompass({"fuse", "--input", in, "--output", path("o.csv"), "--declination-deg", "16"})
+                .status,
+            0);
+}
+
 TEST_F(CliInput, AnOutputThatIsADeviceOrFifoIsRefusedAndALinkIsWrittenThrough) {
   const auto in = still_csv("in.csv", 0, 50);
   // A FIFO stands in for a device node (/dev/null, /dev/full): the atomic write's rename would
@@ -207,10 +241,10 @@ TEST_F(CliInput, AnOutputThatIsADeviceOrFifoIsRefusedAndALinkIsWrittenThrough) {
   ASSERT_EQ(::lstat(path("link.csv").c_str(), &st), 0);
   EXPECT_TRUE(S_ISLNK(st.st_mode)) << "the link was replaced by a file";
   EXPECT_EQ(read(path("target.csv")).rfind("t_s,heading_deg", 0), 0u);
-  // An empty path is named as such (it was "rename failed").
+  // An empty path is named as such (it was "rename failed"): a usage error, as every empty value.
   const CommandRun e = ecompass({"fuse", "--input", in, "--output", ""});
-  EXPECT_EQ(e.status, 1) << e.output;
-  EXPECT_TRUE(e.printed("an output path is empty")) << e.output;
+  EXPECT_EQ(e.status, 2) << e.output;
+  EXPECT_TRUE(e.printed("--output: an empty value")) << e.output;
   // A link to nothing is refused rather than replaced.
   ASSERT_EQ(::symlink(path("nowhere/x.csv").c_str(), path("dangling.csv").c_str()), 0);
   const CommandRun g = ecompass({"fuse", "--input", in, "--output", path("dangling.csv")});

@@ -4,6 +4,8 @@
 
 #include <cmath>
 #include <fstream>
+#include <sstream>
+#include <tuple>
 
 #include "csv_table.hpp"
 #include "ecompass/transport/candump.hpp"
@@ -210,5 +212,121 @@ TEST(DecodeCli, SimRefusesAnInterfaceNameThatWouldNotReadBack) {
     EXPECT_NE(*rc, 0) << name << ": " << p.output();
     EXPECT_NE(p.output().find("interface name '" + name + "'"), std::string::npos) << p.output();
     EXPECT_FALSE(std::ifstream(dir + "/s.log").good()) << name;
+  }
+}
+
+// One CSV is one sensor module on one bus: samples of two modules, or of one module logged on two
+// interfaces, used to interleave as one sensor without a word. And a module without a gyroscope
+// gives no gyr_* columns, so that `fuse` runs its gyro-free KF on the output.
+TEST(DecodeCli, OneCsvHoldsOneModuleOfOneInterfaceAndOnlyItsSensorsColumns) {
+  const std::string dir = ecompass::test::make_temp_dir("decode_cli_one");
+  const std::string e = ecompass::test::bin("ecompass");
+  auto run = [&](std::vector<std::string> args, const std::string& name) {
+    args.insert(args.begin(), e);
+    ecompass::test::ChildProcess p(args, dir + "/" + name);
+    auto rc = p.wait_for(std::chrono::seconds(60));
+    return std::make_pair(rc.value_or(-1), p.output());
+  };
+  ASSERT_EQ(run({"sim", "--duration", "2", "--output", dir + "/a.log"}, "sim.txt").first, 0);
+  // The same log on two interfaces.
+  {
+    const std::string text = ecompass::test::read_text(dir + "/a.log");
+    std::ofstream out(dir + "/two_if.log");
+    std::istringstream in(text);
+    std::string line;
+    for (int i = 0; std::getline(in, line); ++i) {
+      const auto at = line.find(" can0 ");
+      out << (i % 2 == 1 && at != std::string::npos ? line.replace(at, 6, " can1 ") : line) << '\n';
+    }
+  }
+  auto [rc, out] =
+      run({"decode", "--input", dir + "/two_if.log", "--output", dir + "/o.csv"}, "two_if.txt");
+  EXPECT_EQ(rc, 1) << out;
+  EXPECT_NE(out.find("2 interfaces (can0, can1); choose one with --interface"), std::string::npos)
+      << out;
+  EXPECT_FALSE(std::ifstream(dir + "/o.csv").good());
+  std::tie(rc, out) = run(
+      {"decode", "--input", dir + "/two_if.log", "--output", dir + "/o.csv", "--interface", "can1"},
+      "can1.txt");
+  EXPECT_EQ(rc, 0) << out;
+
+  // Two modules in one mapping: the magnetometer is module 1, accel + gyro module 2.
+  {
+    std::ofstream(dir + "/two.yaml")
+        << "modules:\n"
+           "  - sensor_id: 1\n"
+           "    messages:\n"
+           "      - message: ECOMPASS_MAG\n"
+           "        sensors: [{kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_Z]}]\n"
+           "  - sensor_id: 2\n"
+           "    messages:\n"
+           "      - message: ECOMPASS_ACCEL\n"
+           "        sensors: [{kind: accel, unit: g, axes: [ACC_X, ACC_Y, ACC_Z]}]\n";
+  }
+  std::tie(rc, out) = run({"decode", "--input", dir + "/a.log", "--output", dir + "/o.csv",
+                           "--mapping", dir + "/two.yaml"},
+                          "two.txt");
+  EXPECT_EQ(rc, 1) << out;
+  EXPECT_NE(out.find("samples of 2 sensor modules (sensor_id 1, 2)"), std::string::npos) << out;
+  EXPECT_NE(out.find("--sensor-id"), std::string::npos) << out;
+  std::tie(rc, out) = run({"decode", "--input", dir + "/a.log", "--output", dir + "/o.csv",
+                           "--mapping", dir + "/two.yaml", "--sensor-id", "1"},
+                          "one.txt");
+  ASSERT_EQ(rc, 0) << out;
+  auto table = ecompass::cli::read_csv(dir + "/o.csv");
+  ASSERT_TRUE(table) << table.error();
+  EXPECT_EQ(table->header, (std::vector<std::string>{"t_s", "mag_x", "mag_y", "mag_z"}));
+
+  // A module without a gyroscope: no gyr_* columns, and fuse takes the CSV (KF).
+  {
+    std::ofstream(dir + "/nogyro.yaml")
+        << "messages:\n"
+           "  - message: ECOMPASS_MAG\n"
+           "    sensors: [{kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_Z]}]\n"
+           "  - message: ECOMPASS_ACCEL\n"
+           "    sensors: [{kind: accel, unit: g, axes: [ACC_X, ACC_Y, ACC_Z]}]\n";
+  }
+  std::tie(rc, out) = run({"decode", "--input", dir + "/a.log", "--output", dir + "/ng.csv",
+                           "--mapping", dir + "/nogyro.yaml"},
+                          "nogyro.txt");
+  ASSERT_EQ(rc, 0) << out;
+  table = ecompass::cli::read_csv(dir + "/ng.csv");
+  ASSERT_TRUE(table) << table.error();
+  EXPECT_EQ(table->header, (std::vector<std::string>{"t_s", "acc_x", "acc_y", "acc_z", "mag_x",
+                                                     "mag_y", "mag_z"}));
+  std::tie(rc, out) =
+      run({"fuse", "--input", dir + "/ng.csv", "--output", dir + "/h.csv"}, "fuse.txt");
+  EXPECT_EQ(rc, 0) << out;
+}
+
+// Messages are found by name: a second message of one name (here before the real one) is skipped
+// naming its line, so the mapping that names it is refused rather than decoding the wrong id.
+TEST(DecodeCli, TwoMessagesOfOneNameAreNotDecodedByTheOrderOfTheFile) {
+  const std::string dir = ecompass::test::make_temp_dir("decode_cli_dupname");
+  const std::string e = ecompass::test::bin("ecompass");
+  {
+    const std::string dbc = ecompass::test::read_text(kCanDir + "ecompass_module_classic.dbc");
+    const auto at = dbc.find("BO_ 272 ECOMPASS_MAG");
+    ASSERT_NE(at, std::string::npos);
+    std::ofstream(dir + "/dup.dbc") << dbc.substr(0, at)
+                                    << "BO_ 400 ECOMPASS_MAG: 8 X\n SG_ MAG_X : 0|16@1- (0.05,0) "
+                                       "[-1300|1300] \"uT\" X\n\n"
+                                    << dbc.substr(at);
+  }
+  auto run = [&](std::vector<std::string> args, const std::string& name) {
+    args.insert(args.begin(), e);
+    ecompass::test::ChildProcess p(args, dir + "/" + name);
+    auto rc = p.wait_for(std::chrono::seconds(60));
+    return std::make_pair(rc.value_or(-1), p.output());
+  };
+  ASSERT_EQ(run({"sim", "--duration", "1", "--output", dir + "/a.log"}, "sim.txt").first, 0);
+  for (const bool strict : {false, true}) {
+    std::vector<std::string> args = {"decode",       "--input", dir + "/a.log",  "--output",
+                                     dir + "/o.csv", "--dbc",   dir + "/dup.dbc"};
+    if (strict) args.push_back("--strict-dbc");
+    const auto [rc, out] = run(args, strict ? "strict.txt" : "tolerant.txt");
+    EXPECT_EQ(rc, 1) << out;
+    EXPECT_NE(out.find("duplicate message name ECOMPASS_MAG"), std::string::npos) << out;
+    EXPECT_FALSE(std::ifstream(dir + "/o.csv").good());
   }
 }

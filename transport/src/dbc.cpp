@@ -869,12 +869,21 @@ class DbcParser {
   // Checks what the statements together must satisfy; tolerant: drops what fails, recording it.
   void validate() {
     std::set<std::pair<std::uint32_t, bool>> ids;
+    std::map<std::string, int> lines;  // of each message name
     std::vector<DbcMessage> kept;
     kept.reserve(db_.messages.size());
     for (auto& m : db_.messages) {
       if (!ids.insert({m.id, m.extended}).second) {
         problem(m.line, "BO_", m.name, {},
                 "duplicate message id " + std::to_string(m.id) + " (" + m.name + ")");
+        continue;
+      }
+      // Messages are found by name (the mapping names them): two of one name would leave which
+      // one decodes to the order of the file. Tolerant: skipped, and a mapping naming it refused.
+      if (const auto [at, fresh] = lines.emplace(m.name, m.line); !fresh) {
+        problem(m.line, "BO_", m.name, {},
+                "duplicate message name " + m.name + " (first at line " +
+                    std::to_string(at->second) + ")");
         continue;
       }
       validate_signals(m);

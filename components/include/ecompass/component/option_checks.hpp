@@ -10,6 +10,8 @@
 #include <sstream>
 #include <string>
 
+#include "ecompass/decimal_number.hpp"
+
 namespace ecompass::component {
 
 // A finite number within [lo, hi]; the error names the range (CLI11 prefixes the option).
@@ -24,9 +26,10 @@ inline CLI::Validator finite_in(double lo, double hi, const std::string& unit = 
         in >> v;
         if (in.fail() || !in.eof()) {
           // istringstream refuses "nan"/"inf" text; say so plainly either way.
-          return "'" + text + "' is not a finite number in " + range;
+          return "'" + excerpt(text) + "' is not a finite number in " + range;
         }
-        if (!std::isfinite(v) || v < lo || v > hi) return "'" + text + "' is outside " + range;
+        if (!std::isfinite(v) || v < lo || v > hi)
+          return "'" + excerpt(text) + "' is outside " + range;
         return {};
       },
       range);
@@ -42,10 +45,10 @@ inline CLI::Validator integer_in(long long lo, long long hi) {
         try {
           v = std::stoll(text, &used, 10);
         } catch (const std::exception&) {
-          return "'" + text + "' is not a whole number in " + range;
+          return "'" + excerpt(text) + "' is not a whole number in " + range;
         }
-        if (used != text.size()) return "'" + text + "' is not a whole number in " + range;
-        if (v < lo || v > hi) return "'" + text + "' is outside " + range;
+        if (used != text.size()) return "'" + excerpt(text) + "' is not a whole number in " + range;
+        if (v < lo || v > hi) return "'" + excerpt(text) + "' is outside " + range;
         return {};
       },
       range);
@@ -59,13 +62,42 @@ inline CLI::Validator unsigned_64() {
       [range](std::string& text) -> std::string {
         const bool digits =
             !text.empty() && text.find_first_not_of("0123456789") == std::string::npos;
-        if (!digits) return "'" + text + "' is not a whole number in " + range;
+        if (!digits) return "'" + excerpt(text) + "' is not a whole number in " + range;
         errno = 0;
         (void)std::strtoull(text.c_str(), nullptr, 10);
-        if (errno == ERANGE) return "'" + text + "' is outside " + range;
+        if (errno == ERANGE) return "'" + excerpt(text) + "' is outside " + range;
         return {};
       },
       range);
+}
+
+// The longest option value taken (PATH_MAX): anything longer is a mistake, and refusing it keeps
+// every message that quotes an option readable.
+inline constexpr std::size_t kMaxOptionValueBytes = 4096;
+
+// What every option value of every command must be: not empty (an empty value used to mean "not
+// given", so `sim --start-time ''` ran at 1970), at most kMaxOptionValueBytes, and for a FLOAT
+// option a decimal number (CLI11 reads "0x10" as 16 and "" as 0).
+inline void check_every_option(CLI::App& app) {
+  for (CLI::Option* opt : app.get_options()) {
+    if (opt->get_type_size() == 0) continue;  // a flag
+    const bool decimal = opt->get_type_name().find("FLOAT") != std::string::npos;
+    opt->check(CLI::Validator(
+        [decimal](std::string& text) -> std::string {
+          if (text.empty()) return "an empty value";
+          if (text.size() > kMaxOptionValueBytes)
+            return "a value of " + std::to_string(text.size()) + " bytes (at most " +
+                   std::to_string(kMaxOptionValueBytes) + ")";
+          if (decimal) {
+            const auto v = parse_decimal(text);
+            if (!v) return v.error();
+          }
+          return {};
+        },
+        "", "value check"));
+  }
+  for (CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; }))
+    check_every_option(*sub);
 }
 
 }  // namespace ecompass::component

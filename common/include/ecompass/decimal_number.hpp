@@ -11,7 +11,7 @@
 
 #include "ecompass/expected.hpp"
 
-namespace ecompass::cli {
+namespace ecompass {
 
 // `text` for a message: at most `max_chars` of it, "..." marking a cut.
 inline std::string excerpt(std::string_view text, std::size_t max_chars = 40) {
@@ -33,4 +33,4 @@ inline Expected<double> parse_decimal(std::string_view text) {
   return value;
 }
 
-}  // namespace ecompass::cli
+}  // namespace ecompass
