@@ -73,6 +73,19 @@ TEST_F(ComponentConfig, WithoutAFileTheDefaultsApply) {
   EXPECT_TRUE(has(r, "domain: 0")) << r.output;
 }
 
+// What --print-config prints is a config file each component takes back unchanged (the demo's
+// default --position used to print as one string "[52.5163,13.3777,35]", which it then refused).
+TEST_F(ComponentConfig, PrintedConfigReadsBackUnchanged) {
+  for (const char* component : {"reader", "calibrator", "fusion", "demo"}) {
+    const CommandRun printed = ecompass({component, "--print-config"});
+    ASSERT_EQ(printed.status, 0) << component << ": " << printed.output;
+    const std::string cfg = write(std::string(component) + "_printed.yaml", printed.output);
+    const CommandRun again = ecompass({component, "--config", cfg, "--print-config"});
+    ASSERT_EQ(again.status, 0) << component << ": " << again.output;
+    EXPECT_EQ(again.output, printed.output) << component;
+  }
+}
+
 TEST_F(ComponentConfig, AMissingFileIsAUsageError) {
   const CommandRun r = ecompass({"fusion", "--config", dir_ + "/nope.yaml", "--print-config"});
   EXPECT_EQ(r.status, 2) << r.output;

@@ -159,6 +159,15 @@ std::string effective_config_yaml(const CLI::App& app) {
       values = {opt->count() > 0 && opt->as<bool>() ? "true" : "false"};
     } else if (values.empty() && !opt->get_default_str().empty()) {
       values = {opt->get_default_str()};
+      // CLI11 writes a vector's default as "[a,b,c]": one value per item, as a user writes them.
+      const std::string& d = values.front();
+      if (opt->get_items_expected_max() > 1 && d.size() >= 2 && d.front() == '[' &&
+          d.back() == ']') {
+        std::vector<std::string> items;
+        std::stringstream in(d.substr(1, d.size() - 2));
+        for (std::string item; std::getline(in, item, ',');) items.push_back(item);
+        values = items;
+      }
     }
     if (values.empty()) continue;
     out << YAML::Key << name << YAML::Value;
