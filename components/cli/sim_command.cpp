@@ -391,6 +391,8 @@ int run_sim(const SimConfig& cfg) {
     return fail("give exactly one of --output FILE.log or --can IFACE", kExitUsage);
   }
   if (!(cfg.speed > 0.0)) return fail("--speed must be > 0", kExitUsage);
+  if (const std::string bad = transport::candump_interface_error(cfg.interface_name); !bad.empty())
+    return fail("--interface-name: " + bad, kExitUsage);
   if (cfg.speed != 1.0 && cfg.can.empty())
     return fail("--speed paces a live bus (--can); a log (--output) is written at once",
                 kExitUsage);

@@ -98,7 +98,9 @@ FrameGenerator::CreateResult FrameGenerator::create_from_files(const SimParams& 
   if (!dbc) return Unexpected(dbc.error());
   auto mapping = transport::load_mapping(mapping_path);
   if (!mapping) return Unexpected(mapping.error());
-  return create(params, *dbc, *mapping);
+  auto created = create(params, *dbc, *mapping);
+  if (!created) return Unexpected(mapping_path + " with " + dbc_path + ": " + created.error());
+  return created;
 }
 
 FrameGenerator::CreateResult FrameGenerator::create_reference(const SimParams& params, bool fd) {
