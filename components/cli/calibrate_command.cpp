@@ -251,10 +251,13 @@ int run_calibrate(const CalibrateConfig& cfg) {
   const calibration::MagCalibrationFile out = to_file(fit);
   if (auto written = write_outputs(cfg, out, readings->mag, fit); !written)
     return fail(written.error());
+  // Without accelerometer columns there is no gravity to measure the dip against.
+  const std::string dip =
+      std::isfinite(out.dip_deg) ? fmt::format("dip {:.2f} deg", out.dip_deg) : "dip not measured";
   std::printf(
-      "model %s, field %.2f uT, dip %.2f deg, fit error %.2f %%, coverage %.0f %%, heading "
+      "model %s, field %.2f uT, %s, fit error %.2f %%, coverage %.0f %%, heading "
       "uncertainty %.3f deg, %s\n",
-      out.model.c_str(), out.field_uT, out.dip_deg, out.fit_error_pct, out.coverage_pct,
+      out.model.c_str(), out.field_uT, dip.c_str(), out.fit_error_pct, out.coverage_pct,
       out.heading_uncertainty_deg, out.quality.c_str());
   if (fit.quality == calibration::Quality::kPoor) {
     std::fprintf(stderr,

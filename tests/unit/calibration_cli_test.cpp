@@ -216,12 +216,20 @@ TEST(CalibrationJson, AKeyGivenTwiceIsRefusedNamingIt) {
       "{\"hard_iron_uT\": [1, 2, 3], \"soft_iron\": [[1,0,0],[0,1,0],[0,0,1]], "
       "\"field_uT\": 50, \"field_uT\": 45}");
   EXPECT_NE(error.find("key \"field_uT\" given twice"), std::string::npos) << error;
-  // The same name in two different objects is not a duplicate.
-  const auto nested = ecompass::calibration::parse_calibration_json(
+  // The same name in two different objects is not a duplicate (here refused for its type).
+  const std::string nested = parse_error(
       "{\"hard_iron_uT\": [1, 2, 3], \"soft_iron\": [[1,0,0],[0,1,0],[0,0,1]], \"field_uT\": 50, "
       "\"quality\": {\"field_uT\": 1}}");
-  EXPECT_TRUE(nested.has_value() || nested.error().find("given twice") == std::string::npos)
-      << nested.error();
+  EXPECT_EQ(nested.find("given twice"), std::string::npos) << nested;
+  EXPECT_NE(nested.find("quality"), std::string::npos) << nested;
+}
+
+TEST(CalibrationJson, AnUnknownKeyIsRefusedNamingIt) {
+  const std::string error = parse_error(
+      "{\"hard_iron_uT\": [1, 2, 3], \"soft_iron\": [[1,0,0],[0,1,0],[0,0,1]], \"field_uT\": 50, "
+      "\"dip\": 60}");
+  EXPECT_NE(error.find("unknown key 'dip'"), std::string::npos) << error;
+  EXPECT_NE(error.find("dip_deg"), std::string::npos) << error;
 }
 
 TEST_F(CalibrateCli, FuseRefusesAReflectedSoftIron) {

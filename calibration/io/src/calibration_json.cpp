@@ -3,6 +3,8 @@
 #include <Eigen/Dense>
 #include <cmath>
 #include <nlohmann/json.hpp>
+#include <set>
+#include <string>
 
 #include "atomic_file.hpp"
 #include "ecompass/calibration/calibration_check.hpp"
@@ -137,12 +139,38 @@ Expected<void> read_optional(const json& j, MagCalibrationFile& cal) {
   return {};
 }
 
+// An unknown key is refused naming it, as in the mapping YAML: a typo ("dip" for "dip_deg") must
+// not be dropped without a word.
+Expected<void> check_known_keys(const json& j) {
+  static const std::set<std::string> kKnown = {"hard_iron_uT",
+                                               "soft_iron",
+                                               "field_uT",
+                                               "dip_deg",
+                                               "fit_error_pct",
+                                               "coverage_pct",
+                                               "heading_uncertainty_deg",
+                                               "model",
+                                               "samples",
+                                               "quality",
+                                               "hint",
+                                               "reason"};
+  for (const auto& item : j.items()) {
+    if (kKnown.count(item.key()) == 0) {
+      std::string known;
+      for (const auto& k : kKnown) known += (known.empty() ? "" : ", ") + k;
+      return Unexpected("unknown key '" + item.key().substr(0, 40) + "' (known: " + known + ")");
+    }
+  }
+  return {};
+}
+
 }  // namespace
 
 Expected<MagCalibrationFile> parse_calibration_json(const std::string& text) {
   const auto j = parse_json_text(text);
   if (!j) return Unexpected(j.error());
   if (!j->is_object()) return Unexpected("not a JSON object");
+  if (auto known = check_known_keys(*j); !known) return Unexpected(known.error());
   MagCalibrationFile cal;
   if (auto read = read_required(*j, cal); !read) return Unexpected(read.error());
   if (auto problem = check_calibration(cal.as_calibration()); !problem.empty())
