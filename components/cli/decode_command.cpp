@@ -21,7 +21,6 @@
 #include <memory>
 #include <set>
 #include <string>
-#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -112,30 +111,32 @@ struct DecodedLog {
   std::set<std::string> interfaces;  // of the records that gave samples
 };
 
+// The first few of `items` for a message, comma-separated.
+std::string listed(const std::vector<std::string>& items) {
+  constexpr std::size_t kShown = 4;
+  std::string out;
+  for (std::size_t i = 0; i < items.size() && i < kShown; ++i)
+    out += (i > 0 ? ", " : "") + excerpt(items[i], 16);
+  return items.size() > kShown ? out + ", ..." : out;
+}
+
 // One CSV holds one sensor module seen on one bus: rows of two modules (or of one module logged
 // on two interfaces) would interleave as if they were one sensor, which `fuse` cannot tell.
 Expected<void> check_one_source(const DecodeConfig& cfg, const DecodedLog& log) {
   std::set<std::uint32_t> ids;
   for (const auto& s : log.samples) ids.insert(s.sensor_id);
-  auto listed = [](const auto& set) {
-    std::string out;
-    for (const auto& v : set) {
-      if (!out.empty()) out += ", ";
-      if constexpr (std::is_same_v<std::decay_t<decltype(v)>, std::string>)
-        out += excerpt(v, 16);
-      else
-        out += std::to_string(v);
-    }
-    return out;
-  };
-  if (ids.size() > 1)
+  if (ids.size() > 1) {
+    std::vector<std::string> names;
+    for (const auto id : ids) names.push_back(std::to_string(id));
     return Unexpected(cfg.input + ": samples of " + std::to_string(ids.size()) +
-                      " sensor modules (sensor_id " + listed(ids) +
+                      " sensor modules (sensor_id " + listed(names) +
                       "); one CSV holds one module: choose it with --sensor-id");
+  }
   if (log.interfaces.size() > 1)
     return Unexpected(cfg.input + ": the mapped frames were logged on " +
                       std::to_string(log.interfaces.size()) + " interfaces (" +
-                      listed(log.interfaces) + "); choose one with --interface");
+                      listed({log.interfaces.begin(), log.interfaces.end()}) +
+                      "); choose one with --interface");
   return {};
 }
 
@@ -154,8 +155,7 @@ Expected<DecodedLog> decode_log(const DecodeConfig& cfg, tr::SampleDecoder& deco
     }
     const std::size_t before = log.samples.size();
     decoder.decode(rec.frame, log.samples);
-    if (log.samples.size() > before && log.interfaces.size() < 8)
-      log.interfaces.insert(rec.interface);
+    if (log.samples.size() > before) log.interfaces.insert(rec.interface);
   }
   for (const auto& e : reader.errors())
     std::fprintf(stderr, "ecompass decode: skipped malformed line %s\n",

@@ -212,22 +212,19 @@ TEST(CalibrationJson, SyntaxErrorNamesLineAndColumn) {
 
 TEST(CalibrationJson, AKeyGivenTwiceIsRefusedNamingIt) {
   // nlohmann::json keeps the last of two equal keys: the first value would be ignored unseen.
-  const std::string error = parse_error(
-      "{\"hard_iron_uT\": [1, 2, 3], \"soft_iron\": [[1,0,0],[0,1,0],[0,0,1]], "
-      "\"field_uT\": 50, \"field_uT\": 45}");
+  const std::string identity = "[[1,0,0],[0,1,0],[0,0,1]]";
+  const std::string error = parse_error(calibration_text(identity, "50, \"field_uT\": 45"));
   EXPECT_NE(error.find("key \"field_uT\" given twice"), std::string::npos) << error;
   // The same name in two different objects is not a duplicate (here refused for its type).
-  const std::string nested = parse_error(
-      "{\"hard_iron_uT\": [1, 2, 3], \"soft_iron\": [[1,0,0],[0,1,0],[0,0,1]], \"field_uT\": 50, "
-      "\"quality\": {\"field_uT\": 1}}");
+  const std::string nested =
+      parse_error(calibration_text(identity, "50, \"quality\": {\"field_uT\": 1}"));
   EXPECT_EQ(nested.find("given twice"), std::string::npos) << nested;
   EXPECT_NE(nested.find("quality"), std::string::npos) << nested;
 }
 
 TEST(CalibrationJson, AnUnknownKeyIsRefusedNamingIt) {
-  const std::string error = parse_error(
-      "{\"hard_iron_uT\": [1, 2, 3], \"soft_iron\": [[1,0,0],[0,1,0],[0,0,1]], \"field_uT\": 50, "
-      "\"dip\": 60}");
+  const std::string error =
+      parse_error(calibration_text("[[1,0,0],[0,1,0],[0,0,1]]", "50, \"dip\": 60"));
   EXPECT_NE(error.find("unknown key 'dip'"), std::string::npos) << error;
   EXPECT_NE(error.find("dip_deg"), std::string::npos) << error;
 }

@@ -28,6 +28,16 @@ SampleEncoder classic_encoder() {
   if (!enc) throw std::runtime_error(enc.error());
   return std::move(*enc);
 }
+
+// `ecompass ARGS...` run to its end (at most 60 s), its output kept in `output_path`: the exit
+// code (-1: did not end) and what it printed.
+std::pair<int, std::string> run_ecompass(std::vector<std::string> args,
+                                         const std::string& output_path) {
+  args.insert(args.begin(), ecompass::test::bin("ecompass"));
+  ecompass::test::ChildProcess p(args, output_path);
+  const auto rc = p.wait_for(std::chrono::seconds(60));
+  return {rc.value_or(-1), p.output()};
+}
 }  // namespace
 
 TEST(DecodeCli, LogToBodyFrameCsv) {
@@ -220,12 +230,8 @@ TEST(DecodeCli, SimRefusesAnInterfaceNameThatWouldNotReadBack) {
 // gives no gyr_* columns, so that `fuse` runs its gyro-free KF on the output.
 TEST(DecodeCli, OneCsvHoldsOneModuleOfOneInterfaceAndOnlyItsSensorsColumns) {
   const std::string dir = ecompass::test::make_temp_dir("decode_cli_one");
-  const std::string e = ecompass::test::bin("ecompass");
-  auto run = [&](std::vector<std::string> args, const std::string& name) {
-    args.insert(args.begin(), e);
-    ecompass::test::ChildProcess p(args, dir + "/" + name);
-    auto rc = p.wait_for(std::chrono::seconds(60));
-    return std::make_pair(rc.value_or(-1), p.output());
+  auto run = [&](const std::vector<std::string>& args, const std::string& name) {
+    return run_ecompass(args, dir + "/" + name);
   };
   ASSERT_EQ(run({"sim", "--duration", "2", "--output", dir + "/a.log"}, "sim.txt").first, 0);
   // The same log on two interfaces.
@@ -303,7 +309,6 @@ TEST(DecodeCli, OneCsvHoldsOneModuleOfOneInterfaceAndOnlyItsSensorsColumns) {
 // naming its line, so the mapping that names it is refused rather than decoding the wrong id.
 TEST(DecodeCli, TwoMessagesOfOneNameAreNotDecodedByTheOrderOfTheFile) {
   const std::string dir = ecompass::test::make_temp_dir("decode_cli_dupname");
-  const std::string e = ecompass::test::bin("ecompass");
   {
     const std::string dbc = ecompass::test::read_text(kCanDir + "ecompass_module_classic.dbc");
     const auto at = dbc.find("BO_ 272 ECOMPASS_MAG");
@@ -313,11 +318,8 @@ TEST(DecodeCli, TwoMessagesOfOneNameAreNotDecodedByTheOrderOfTheFile) {
                                        "[-1300|1300] \"uT\" X\n\n"
                                     << dbc.substr(at);
   }
-  auto run = [&](std::vector<std::string> args, const std::string& name) {
-    args.insert(args.begin(), e);
-    ecompass::test::ChildProcess p(args, dir + "/" + name);
-    auto rc = p.wait_for(std::chrono::seconds(60));
-    return std::make_pair(rc.value_or(-1), p.output());
+  auto run = [&](const std::vector<std::string>& args, const std::string& name) {
+    return run_ecompass(args, dir + "/" + name);
   };
   ASSERT_EQ(run({"sim", "--duration", "1", "--output", dir + "/a.log"}, "sim.txt").first, 0);
   for (const bool strict : {false, true}) {

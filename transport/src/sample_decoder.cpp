@@ -75,16 +75,17 @@ std::vector<std::string> used_signals(const MessageMapping& mm) {
 }
 
 // A statement a tolerant DBC load skipped that the mapped message depends on: the message itself
-// (or its whole definition in doubt) or a signal it uses. Returns the error or empty.
-std::string skipped_dependency(const DbcDatabase& dbc, const MessageMapping& mm,
-                               const std::string& where) {
+// (or its whole definition in doubt) or a signal it uses: refused, naming the statement.
+Expected<void> check_no_skipped_dependency(const DbcDatabase& dbc, const MessageMapping& mm,
+                                           const std::string& where) {
   const auto used = used_signals(mm);
   for (const auto& sk : dbc.skipped) {
     if (sk.message != mm.message) continue;
     bool hit = sk.keyword == "BO_" || sk.signals.empty();
     for (const auto& name : sk.signals)
       hit = hit || std::find(used.begin(), used.end(), name) != used.end();
-    if (hit) return where + ": uses what the DBC loader had to skip: " + dbc.describe(sk);
+    if (hit)
+      return Unexpected(where + ": uses what the DBC loader had to skip: " + dbc.describe(sk));
   }
   return {};
 }
@@ -196,7 +197,7 @@ Expected<std::vector<detail::CompiledMessage>> compile(const DbcDatabase& dbc,
   for (std::size_t i = 0; i < mapping.messages.size(); ++i) {
     const MessageMapping& mm = mapping.messages[i];
     const std::string w = "mapping messages[" + std::to_string(i) + "] (" + mm.message + ")";
-    if (auto e = skipped_dependency(dbc, mm, w); !e.empty()) return Unexpected(e);
+    if (auto kept = check_no_skipped_dependency(dbc, mm, w); !kept) return Unexpected(kept.error());
     const DbcMessage* m = dbc.find_message(mm.message);
     if (!m) return Unexpected(w + ": no message of that name in the DBC");
     for (const auto& other : out)

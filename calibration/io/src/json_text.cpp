@@ -32,44 +32,6 @@ int nesting_depth(const std::string& text) {
   return deepest;
 }
 
-// A SAX pass that finds the first key given twice in one object: nlohmann::json keeps the last
-// one, so the first would be ignored without a word (a hand-edited file with "field_uT" twice).
-class DuplicateKeyFinder : public nlohmann::json_sax<nlohmann::json> {
- public:
-  std::string duplicate;  // the first key given twice, empty when none
-
-  bool null() override { return true; }
-  bool boolean(bool) override { return true; }
-  bool number_integer(number_integer_t) override { return true; }
-  bool number_unsigned(number_unsigned_t) override { return true; }
-  bool number_float(number_float_t, const string_t&) override { return true; }
-  bool string(string_t&) override { return true; }
-  bool binary(binary_t&) override { return true; }
-  bool start_object(std::size_t) override {
-    keys_.emplace_back();
-    return true;
-  }
-  bool key(string_t& k) override {
-    if (!keys_.back().insert(k).second) {
-      duplicate = k;
-      return false;  // stop: one is enough to refuse the file
-    }
-    return true;
-  }
-  bool end_object() override {
-    keys_.pop_back();
-    return true;
-  }
-  bool start_array(std::size_t) override { return true; }
-  bool end_array() override { return true; }
-  bool parse_error(std::size_t, const std::string&, const nlohmann::detail::exception&) override {
-    return false;  // the DOM parse reports it, with its position
-  }
-
- private:
-  std::vector<std::set<std::string>> keys_;
-};
-
 }  // namespace
 
 Expected<nlohmann::json> parse_json_text(const std::string& text, int max_depth) {
@@ -77,13 +39,26 @@ Expected<nlohmann::json> parse_json_text(const std::string& text, int max_depth)
     return Unexpected("not valid here: arrays and objects nested " + std::to_string(depth) +
                       " deep (at most " + std::to_string(max_depth) + ")");
   }
-  DuplicateKeyFinder finder;
-  nlohmann::json::sax_parse(text, &finder);
-  if (!finder.duplicate.empty())
-    return Unexpected("not valid here: key \"" + finder.duplicate.substr(0, 40) +
-                      "\" given twice in one object");
+  // nlohmann::json keeps the last of two equal keys in an object, so the first would be ignored
+  // without a word (a hand-edited file with "field_uT" twice): the parse watches the keys of each
+  // open object and the first key given twice refuses the file.
+  std::vector<std::set<std::string>> open_objects;
+  std::string duplicate;
+  const auto watch_keys = [&](int, nlohmann::json::parse_event_t event, nlohmann::json& parsed) {
+    using Event = nlohmann::json::parse_event_t;
+    if (event == Event::object_start) open_objects.emplace_back();
+    if (event == Event::object_end) open_objects.pop_back();
+    if (event == Event::key && duplicate.empty() &&
+        !open_objects.back().insert(parsed.get<std::string>()).second)
+      duplicate = parsed.get<std::string>();
+    return true;
+  };
   try {
-    return nlohmann::json::parse(text);
+    auto parsed = nlohmann::json::parse(text, watch_keys);
+    if (!duplicate.empty())
+      return Unexpected("not valid here: key \"" + duplicate.substr(0, 40) +
+                        "\" given twice in one object");
+    return parsed;
   } catch (const nlohmann::json::exception& e) {
     // what() is "[json.exception.parse_error.101] parse error at line L, column C: ..." (or
     // "[json.exception.out_of_range.406] number overflow parsing '1e999'").

@@ -21,15 +21,10 @@ inline CLI::Validator finite_in(double lo, double hi, const std::string& unit = 
   const std::string range = desc.str();
   return CLI::Validator(
       [lo, hi, range](std::string& text) -> std::string {
-        double v = 0;
-        std::istringstream in(text);
-        in >> v;
-        if (in.fail() || !in.eof()) {
-          // istringstream refuses "nan"/"inf" text; say so plainly either way.
-          return "'" + excerpt(text) + "' is not a finite number in " + range;
-        }
-        if (!std::isfinite(v) || v < lo || v > hi)
-          return "'" + excerpt(text) + "' is outside " + range;
+        // parse_decimal refuses "nan", "inf" and hexadecimal: say so plainly either way.
+        const auto v = parse_decimal(text);
+        if (!v) return "'" + excerpt(text) + "' is not a finite number in " + range;
+        if (*v < lo || *v > hi) return "'" + excerpt(text) + "' is outside " + range;
         return {};
       },
       range);
