@@ -8,6 +8,7 @@ add_library(ecompass_transport STATIC
   src/dbc.cpp
   src/e2e.cpp
   src/frame_stamp_check.cpp
+  src/imu_grouping.cpp
   src/mapping.cpp
   src/sample_decoder.cpp
   src/socketcan.cpp)

@@ -1,10 +1,11 @@
 // `ecompass calibrator`: one process calibrates every sensor module on the domain (or only
-// --sensor-id): raw magnetometer and accelerometer samples go to a CalibratorCore per sensor_id
-// (calibration/calibrator_core.hpp: pairing, input checks, online fit, acceptance, commands,
-// state), made on the sensor's first sample; the accepted calibration is published durable
-// (late joiners get it at once), the corrected samples as they come, and each sensor's state is
-// persisted so a restart resumes. This file is wiring: options -> participant -> typed readers
-// and writers -> cores, and the state files.
+// --sensor-id): raw magnetometer and accelerometer samples (ecompass/raw/accel, or the
+// accelerometer part of ecompass/raw/imu: `reader --imu-topic`) go to a CalibratorCore per
+// sensor_id (calibration/calibrator_core.hpp: pairing, input checks, online fit, acceptance,
+// commands, state), made on the sensor's first sample; the accepted calibration is published
+// durable (late joiners get it at once), the corrected samples as they come, and each sensor's
+// state is persisted so a restart resumes. This file is wiring: options -> participant -> typed
+// readers and writers -> cores, and the state files.
 //
 // State files (--state PATH): the file of sensor S is PATH with "{sensor}" replaced by S. A PATH
 // without "{sensor}" names the file itself when the process serves one sensor (--sensor-id or
@@ -25,7 +26,8 @@
 // Status counters (summed over the sensors served): mag_in, accel_in, calibrated_out, kept,
 // dropped, refits, accepted, rejected, commands, state_saves, state_save_errors, sensors, and
 // refusals: non_finite, value_out_of_range, time_out_of_range, time_not_increasing,
-// time_in_future, other_sensor, bad_sensor_id, sensors_refused, bad_command.
+// time_in_future, other_sensor, bad_sensor_id, sensors_refused, bad_command, imu_duplicates
+// (accelerometer instants that came on both raw/accel and raw/imu, taken once).
 #include <spdlog/spdlog.h>
 
 #include <cctype>
@@ -40,6 +42,7 @@
 #include "ecompass/calibration/calibration_state_file.hpp"
 #include "ecompass/calibration/calibrator_core.hpp"
 #include "ecompass/component/common_options.hpp"
+#include "ecompass/component/imu_source.hpp"
 #include "ecompass/component/option_checks.hpp"
 #include "ecompass/component/shutdown.hpp"
 #include "ecompass/component/status_reporter.hpp"
@@ -58,6 +61,7 @@ namespace {
 using calibration::CalibratorCommand;
 using calibration::CalibratorCore;
 using calibration::PublishedCalibration;
+using ImuVia = component::ImuSourceSelector::Via;
 using eprosima::fastdds::dds::DataWriter;
 
 struct CalibratorConfig {
@@ -247,6 +251,7 @@ struct SensorCalibrator {
         start.reset ? CalibratorCore::Start::kReset : CalibratorCore::Start::kResume);
   }
   CalibratorCore core;
+  component::ImuSourceSelector imu_source;  // accel from raw/accel or raw/imu (reader --imu-topic)
 };
 
 struct CalibratorState {
@@ -257,7 +262,11 @@ struct CalibratorState {
   std::uint64_t out() const { return written; }
   component::Counters counters() {
     calibration::CalibratorCounters c;
-    sensors.for_each([&](const std::string&, SensorCalibrator& s) { c += s.core.counters(); });
+    std::uint64_t imu_duplicates = 0;
+    sensors.for_each([&](const std::string&, SensorCalibrator& s) {
+      c += s.core.counters();
+      imu_duplicates += s.imu_source.duplicates();
+    });
     component::Counters out{{"mag_in", c.mag_in},
                             {"accel_in", c.accel_in},
                             {"calibrated_out", c.calibrated_out},
@@ -270,7 +279,8 @@ struct CalibratorState {
                             {"state_saves", c.state_saves},
                             {"state_save_errors", c.state_save_errors},
                             {"sensors", sensors.size()},
-                            {"bad_command", bad_command}};
+                            {"bad_command", bad_command},
+                            {"imu_duplicates", imu_duplicates}};
     dds::add_refusal_counters(c.refused, sensors.counters(), out);
     return out;
   }
@@ -308,15 +318,28 @@ std::optional<CalibratorCommand> from_idl(CalibrationCommandKind k) {
 
 void subscribe(dds::Subscriptions& subs, dds::Participant& p, CalibratorState& state,
                DataWriter& out, const component::RunBound& bound, const std::string& only) {
+  // The accelerometer, from ecompass/raw/accel or the accelerometer part of ecompass/raw/imu.
+  const auto accel = [&state](const auto& sample, ImuVia via, const Vector3& value) {
+    auto* s = state.sensors.get(sample.sensor_id().to_string());
+    if (s == nullptr) return;
+    const std::int64_t stamp_ns = dds::to_ns_checked(sample.stamp());
+    if (!s->imu_source.take(via, component::ImuSourceSelector::Part::kAccel, stamp_ns)) return;
+    s->core.on_accel(stamp_ns, dds::to_eigen(value), dds::wall_clock_ns());
+  };
   subs.add(
       p, dds::specs::kRawAccel,
-      [&](const AccelSample& a) {
-        if (auto* s = state.sensors.get(a.sensor_id().to_string())) {
-          s->core.on_accel(dds::to_ns_checked(a.stamp()), dds::to_eigen(a.specific_force_mps2()),
-                           dds::wall_clock_ns());
-        }
+      [accel](const AccelSample& a) { accel(a, ImuVia::kSeparate, a.specific_force_mps2()); },
+      only);
+  auto imu = subs.add_optional(
+      p, dds::specs::kRawImu,
+      [accel](const ImuSample& m) {
+        if ((m.accel_flags() & SAMPLE_FLAG_ABSENT) == 0)
+          accel(m, ImuVia::kCombined, m.specific_force_mps2());
       },
       only);
+  if (!imu)
+    spdlog::warn("{}: not read, the accelerometer only from {} ({})", dds::topics::kRawImu,
+                 dds::topics::kRawAccel, imu.error());
   subs.add(p, dds::specs::kCalibrationCommand, [&](const CalibrationCommand& cmd) {
     const auto command = from_idl(cmd.command());
     if (!command) return void(++state.bad_command);

@@ -1,5 +1,6 @@
 // `ecompass fusion`: one process fuses every sensor module on the domain (or only --sensor-id):
-// calibrated magnetometer, raw accelerometer and gyroscope samples go to a FusionCore per
+// calibrated magnetometer, raw accelerometer and gyroscope samples (from ecompass/raw/accel and
+// raw/gyro, or one ecompass/raw/imu sample for both: `reader --imu-topic`) go to a FusionCore per
 // sensor_id (fusion/fusion_core.hpp: alignment, input checks, staleness, estimator, flags),
 // made on the sensor's first sample; its headings are published on ecompass/heading with
 // EXCLUSIVE ownership (--strength; ownership is per sensor_id, so a standby on another machine
@@ -17,7 +18,8 @@
 // those on mag_raw).
 //
 // Status counters (summed over the sensors served): mag_in, accel_in, gyro_in, headings_out,
-// late_samples, deadline_missed, liveliness_lost, stale_events, filter_resets, sensors, and
+// late_samples, deadline_missed, liveliness_lost, stale_events, filter_resets, sensors,
+// imu_duplicates (instants that came on both raw/accel+gyro and raw/imu, taken once), and
 // refusals: non_finite, value_out_of_range, time_out_of_range, time_not_increasing,
 // time_in_future, other_sensor, bad_sensor_id, sensors_refused, bad_calibration.
 #include <spdlog/spdlog.h>
@@ -30,6 +32,7 @@
 #include "commands.hpp"
 #include "ecompass.h"
 #include "ecompass/component/common_options.hpp"
+#include "ecompass/component/imu_source.hpp"
 #include "ecompass/component/option_checks.hpp"
 #include "ecompass/component/status_reporter.hpp"
 #include "ecompass/dds/bounded.hpp"
@@ -38,6 +41,7 @@
 #include "ecompass/dds/sensor_table.hpp"
 #include "ecompass/dds/subscription.hpp"
 #include "ecompass/dds/time.hpp"
+#include "ecompass/dds/topic_spec.hpp"
 #include "ecompass/fusion/fusion_core.hpp"
 #include "ecompass/fusion/world_magnetic_model.hpp"
 #include "ecompassPubSubTypes.h"
@@ -52,6 +56,18 @@ using eprosima::fastdds::dds::DataReader;
 using eprosima::fastdds::dds::InstanceHandle_t;
 using eprosima::fastdds::dds::SampleInfo;
 using fusion::Input;
+using ImuVia = component::ImuSourceSelector::Via;
+
+// The input readers: one per Input (indexed by it), and ecompass/raw/imu's (null if it could not
+// be made).
+inline constexpr std::size_t kInputReaders = 4;
+inline constexpr std::size_t kImuReader = 3;
+using InputReaders = std::array<DataReader*, kInputReaders>;
+
+component::ImuSourceSelector::Part part_of(Input input) {
+  return input == Input::kGyro ? component::ImuSourceSelector::Part::kGyro
+                               : component::ImuSourceSelector::Part::kAccel;
+}
 
 struct FusionConfig {
   component::CommonOptions common;
@@ -138,6 +154,7 @@ struct SensorFusion {
   fusion::FusionCore core;
   std::uint64_t seq = 0;
   std::array<InstanceHandle_t, 3> writer_of{};  // the DDS writer of each input's newest sample
+  component::ImuSourceSelector imu_source;      // accel + gyro from raw/accel+gyro or raw/imu
 };
 
 // The process's sensors and the counters that belong to none of them.
@@ -150,7 +167,11 @@ struct FusionState {
   std::uint64_t headings() const { return *written; }
   component::Counters counters() {
     fusion::FusionCounters c;
-    sensors.for_each([&](const std::string&, SensorFusion& s) { c += s.core.counters(); });
+    std::uint64_t imu_duplicates = 0;
+    sensors.for_each([&](const std::string&, SensorFusion& s) {
+      c += s.core.counters();
+      imu_duplicates += s.imu_source.duplicates();
+    });
     component::Counters out{{"mag_in", c.in[2]},
                             {"accel_in", c.in[1]},
                             {"gyro_in", c.in[0]},
@@ -161,7 +182,8 @@ struct FusionState {
                             {"stale_events", c.stale_events},
                             {"filter_resets", c.filter_resets},
                             {"sensors", sensors.size()},
-                            {"bad_calibration", bad_calibration}};
+                            {"bad_calibration", bad_calibration},
+                            {"imu_duplicates", imu_duplicates}};
     dds::add_refusal_counters(c.rejected, sensors.counters(), out);
     if (ros != nullptr) ros->add_counters(out);
     return out;
@@ -227,23 +249,47 @@ Expected<void> load_field_model(CoreSetup& setup) {
   return {};
 }
 
+// One input sample into its sensor's core (released by the caller).
+void push(SensorFusion& s, const std::string& sensor, Input input, std::int64_t stamp_ns,
+          const Eigen::Vector3d& value, bool calibrated, const InstanceHandle_t& writer) {
+  s.writer_of[static_cast<std::size_t>(input)] = writer;
+  const auto verdict = s.core.push({input, stamp_ns, value, calibrated}, dds::wall_clock_ns());
+  if (s.ros != nullptr && verdict == fusion::InputVerdict::kAccepted)
+    s.to_ros(sensor, input, stamp_ns, value, calibrated);
+}
+
 // A sample of one input for its sensor's core; the batch is released at once (one hop).
 template <typename Sample>
 void route(FusionState& state, const Sample& m, const SampleInfo& info, Input input,
            const Eigen::Vector3d& value, bool calibrated = true) {
-  SensorFusion* s = state.sensors.get(m.sensor_id().to_string());
+  const std::string sensor = m.sensor_id().to_string();
+  SensorFusion* s = state.sensors.get(sensor);
   if (s == nullptr) return;
-  s->writer_of[static_cast<std::size_t>(input)] = info.publication_handle;
   const std::int64_t stamp_ns = dds::to_ns_checked(m.stamp());
-  const auto verdict = s->core.push({input, stamp_ns, value, calibrated}, dds::wall_clock_ns());
-  if (s->ros != nullptr && verdict == fusion::InputVerdict::kAccepted)
-    s->to_ros(m.sensor_id().to_string(), input, stamp_ns, value, calibrated);
+  if (input != Input::kMag && !s->imu_source.take(ImuVia::kSeparate, part_of(input), stamp_ns))
+    return;  // the same instant comes (came) on ecompass/raw/imu
+  push(*s, sensor, input, stamp_ns, value, calibrated, info.publication_handle);
+  s->core.release();
+}
+
+// An ecompass/raw/imu sample: its accelerometer and gyroscope parts, then one release.
+void route_imu(FusionState& state, const ImuSample& m, const SampleInfo& info) {
+  const std::string sensor = m.sensor_id().to_string();
+  SensorFusion* s = state.sensors.get(sensor);
+  if (s == nullptr) return;
+  const std::int64_t stamp_ns = dds::to_ns_checked(m.stamp());
+  const auto part = [&](Input input, std::uint32_t flags, const Vector3& value) {
+    if ((flags & SAMPLE_FLAG_ABSENT) != 0) return;
+    if (!s->imu_source.take(ImuVia::kCombined, part_of(input), stamp_ns)) return;
+    push(*s, sensor, input, stamp_ns, dds::to_eigen(value), true, info.publication_handle);
+  };
+  part(Input::kAccel, m.accel_flags(), m.specific_force_mps2());
+  part(Input::kGyro, m.gyro_flags(), m.angular_rate_radps());
   s->core.release();
 }
 
 void subscribe(dds::Subscriptions& subs, dds::Participant& p, FusionState& state,
-               const component::RunBound& bound, const std::string& only,
-               std::array<DataReader*, 3>& readers) {
+               const component::RunBound& bound, const std::string& only, InputReaders& readers) {
   // Once --samples / --duration is reached, leave the rest unread. (A copy in each handler: they
   // outlive this function.)
   auto open = [&state, &bound] { return !bound.done(state.headings()); };
@@ -269,6 +315,18 @@ void subscribe(dds::Subscriptions& subs, dds::Participant& p, FusionState& state
         return open();
       },
       only);
+  auto imu = subs.add_optional(
+      p, dds::specs::kRawImu,
+      [&, open](const ImuSample& m, const SampleInfo& i) {
+        route_imu(state, m, i);
+        return open();
+      },
+      only);
+  if (imu)
+    readers[kImuReader] = *imu;
+  else
+    spdlog::warn("{}: not read, accelerometer and gyroscope only from their own topics ({})",
+                 dds::topics::kRawImu, imu.error());
   subs.add(
       p, dds::specs::kCalibrationMag,
       [&](const MagCalibration& cal) {
@@ -294,12 +352,13 @@ void subscribe(dds::Subscriptions& subs, dds::Participant& p, FusionState& state
 // before taking the handlers' lock (no reader call under it: data_callback.hpp).
 struct MiddlewareWatch {
   std::uint64_t deadline_missed = 0;
-  std::array<bool, 3> lost{};
-  std::array<InstanceHandle_t, 3> lost_writer{};
+  std::array<bool, kInputReaders> lost{};
+  std::array<InstanceHandle_t, kInputReaders> lost_writer{};
 };
-MiddlewareWatch poll_middleware(const std::array<DataReader*, 3>& readers) {
+MiddlewareWatch poll_middleware(const InputReaders& readers) {
   MiddlewareWatch w;
   for (std::size_t i = 0; i < readers.size(); ++i) {
+    if (readers[i] == nullptr) continue;  // raw/imu when it could not be read
     eprosima::fastdds::dds::RequestedDeadlineMissedStatus dm;
     eprosima::fastdds::dds::LivelinessChangedStatus lc;
     readers[i]->get_requested_deadline_missed_status(dm);
@@ -316,9 +375,15 @@ void check_staleness(FusionState& state, const MiddlewareWatch& mw) {
   for (std::size_t i = 0; i < mw.lost.size(); ++i) state.liveliness_lost += mw.lost[i] ? 1 : 0;
   state.deadline_missed += mw.deadline_missed;
   state.sensors.for_each([&](const std::string&, SensorFusion& s) {
+    // An input is lost when the writer of its newest sample is: on its own topic, or for the
+    // accelerometer and gyroscope on ecompass/raw/imu.
+    const auto lost_on = [&](std::size_t reader, std::size_t input) {
+      return mw.lost[reader] && s.writer_of[input] == mw.lost_writer[reader];
+    };
     std::array<bool, 3> lost{};
     for (std::size_t i = 0; i < lost.size(); ++i)
-      lost[i] = mw.lost[i] && s.writer_of[i] == mw.lost_writer[i];
+      lost[i] =
+          lost_on(i, i) || (i != static_cast<std::size_t>(Input::kMag) && lost_on(kImuReader, i));
     s.core.check_stale(now, lost);
   });
 }
@@ -362,7 +427,7 @@ int run_fusion(FusionConfig& cfg) {
                p.config().domain_id);
 
   component::RunBound bound(cfg.common);
-  std::array<DataReader*, 3> readers{};
+  InputReaders readers{};
   auto binding = subs.bind();
   subscribe(subs, p, state, bound, only, readers);
   for (;;) {

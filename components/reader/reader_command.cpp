@@ -1,6 +1,7 @@
 // `ecompass reader`: CAN frames (SocketCAN, a candump log, or the simulator) decoded by a DBC and
 // a mapping, published as raw magnetometer, accelerometer and gyroscope samples keyed by
-// sensor_id, with the frame's kernel receive timestamp and a sequence number per topic. A bus
+// sensor_id, with the frame's kernel receive timestamp and a sequence number per topic
+// (--imu-topic combined: accelerometer and gyroscope of one frame as one ecompass/raw/imu). A bus
 // with several modules: the mapping's `modules:` name each module's sensor_id (unnamed ones are
 // --sensor-id for the first, "<id>-<n>" for the others).
 // --ros2: also ROS 2 raw messages (components/ros2): rt/ecompass/imu_raw (sensor_msgs/Imu per
@@ -9,10 +10,11 @@
 // are not sent to ROS.
 //
 // Status counters (ecompass/status): frames, frames_decoded, samples, unknown_id, dlc_too_short,
-// crc_errors, counter_repeated, counter_stale, frames_lost, out_of_range, published_mag/accel/gyro,
-// write_failures, bus_events, and the source's own (can_*, log_*, sim_frames); with --ros2 the
-// ros2_* counters of components/ros2/ros2_publisher.hpp; on a live bus also the time rules' drops
-// (time_out_of_range, time_not_increasing, time_in_future, time_streams_refused).
+// crc_errors, counter_repeated, counter_stale, frames_lost, out_of_range, published_mag/accel/gyro
+// (and published_imu with --imu-topic combined or both), write_failures, bus_events, and the
+// source's own (can_*, log_*, sim_frames); with --ros2 the ros2_* counters of
+// components/ros2/ros2_publisher.hpp; on a live bus also the time rules' drops (time_out_of_range,
+// time_not_increasing, time_in_future, time_streams_refused).
 #include <spdlog/spdlog.h>
 
 #include <array>
@@ -28,11 +30,12 @@
 #include "ecompass/dds/bounded.hpp"
 #include "ecompass/dds/participant.hpp"
 #include "ecompass/dds/time.hpp"
-#include "ecompass/dds/topics.hpp"
+#include "ecompass/dds/topic_spec.hpp"
 #include "ecompass/sim/frame_generator.hpp"
 #include "ecompass/sim/trajectory.hpp"
 #include "ecompass/transport/dbc.hpp"
 #include "ecompass/transport/frame_stamp_check.hpp"
+#include "ecompass/transport/imu_grouping.hpp"
 #include "ecompass/transport/mapping.hpp"
 #include "ecompass/transport/sample_decoder.hpp"
 #include "ecompassPubSubTypes.h"
@@ -58,23 +61,39 @@ struct ReaderConfig {
   double mag_rate = 100, accel_rate = 200, gyro_rate = 200;
   bool fd = false;
   std::string dbc, mapping, filter;
-  bool strict_dbc = false;         // --strict-dbc
-  double wait_subscribers_s = -1;  // <0: 5 s for a log or the simulator, 0 for a live bus
+  bool strict_dbc = false;             // --strict-dbc
+  std::string imu_topic = "separate";  // --imu-topic: a name of kImuTopicNames
+  double wait_subscribers_s = -1;      // <0: 5 s for a log or the simulator, 0 for a live bus
   ros2::Ros2Options ros2;
 };
 
-// Publishes decoded samples; one writer per sensor kind, one sequence per (kind, sensor).
+// Which topics carry the accelerometer and gyroscope (--imu-topic, checked to be a name below).
+enum class ImuTopics {
+  kSeparate,  // ecompass/raw/accel and ecompass/raw/gyro (the default, as always)
+  kCombined,  // ecompass/raw/imu only: one sample per frame's pair (half the samples at 1 kHz)
+  kBoth,      // all three, for subscribers of either
+};
+const std::map<std::string, ImuTopics> kImuTopicNames{{"separate", ImuTopics::kSeparate},
+                                                      {"combined", ImuTopics::kCombined},
+                                                      {"both", ImuTopics::kBoth}};
+
+// Publishes decoded samples; one writer per topic, one sequence per (topic, sensor).
 class RawPublisher {
  public:
   // `names`: the DDS keys the mapping gives its modules (`modules: [{sensor_id, name}]`).
   // `ros`: also the ROS 2 raw messages (--ros2), or null.
   RawPublisher(dds::Participant& p, const std::string& sensor_prefix, bool simulated,
-               std::map<std::uint32_t, std::string> names, ros2::Ros2Publisher* ros)
+               std::map<std::uint32_t, std::string> names, ImuTopics imu_topics,
+               ros2::Ros2Publisher* ros)
       : sensor_prefix_(sensor_prefix), simulated_(simulated), names_(std::move(names)), ros_(ros) {
-    const auto qos = p.writer_qos("ecompass.sample.writer");
+    const auto qos = p.writer_qos(dds::specs::kRawMag.writer_profile);
     mag_ = &p.create_writer(p.topic<MagSamplePubSubType>(dds::topics::kRawMag), qos);
-    accel_ = &p.create_writer(p.topic<AccelSamplePubSubType>(dds::topics::kRawAccel), qos);
-    gyro_ = &p.create_writer(p.topic<GyroSamplePubSubType>(dds::topics::kRawGyro), qos);
+    if (imu_topics != ImuTopics::kCombined) {
+      accel_ = &p.create_writer(p.topic<AccelSamplePubSubType>(dds::topics::kRawAccel), qos);
+      gyro_ = &p.create_writer(p.topic<GyroSamplePubSubType>(dds::topics::kRawGyro), qos);
+    }
+    if (imu_topics != ImuTopics::kSeparate)
+      imu_ = &p.create_writer(p.topic<ImuSamplePubSubType>(dds::topics::kRawImu), qos);
   }
 
   // The DDS key of a transport sensor number: the mapping's name for its module; else the
@@ -87,49 +106,27 @@ class RawPublisher {
                                            : sensor_prefix_ + "-" + std::to_string(sensor_number);
   }
 
-  void publish(const transport::SensorSample& s) {
-    std::uint32_t flags = simulated_ ? SAMPLE_FLAG_SIMULATED : 0u;
-    if (s.flags & transport::kSampleOutOfRange) flags |= SAMPLE_FLAG_OUT_OF_RANGE;
-    if (s.flags & transport::kSampleFramesLost) flags |= SAMPLE_FLAG_COUNTER_GAP;
-    const std::string id = key(s.sensor_id);
-    auto& seq = seqs_[{static_cast<int>(s.kind), id}];
-    bool ok = false;
-    switch (s.kind) {
-      case transport::SensorKind::kMag: {
-        MagSample m;
-        fill(m, id, s, seq, flags);
-        m.field_uT(dds::to_idl(s.value));
-        ok = mag_->write(&m);
-        ++published_[0];
-        break;
-      }
-      case transport::SensorKind::kAccel: {
-        AccelSample a;
-        fill(a, id, s, seq, flags);
-        a.specific_force_mps2(dds::to_idl(s.value));
-        ok = accel_->write(&a);
-        ++published_[1];
-        break;
-      }
-      case transport::SensorKind::kGyro: {
-        GyroSample g;
-        fill(g, id, s, seq, flags);
-        g.angular_rate_radps(dds::to_idl(s.value));
-        ok = gyro_->write(&g);
-        ++published_[2];
-        break;
-      }
+  // The samples of one decoded frame.
+  void publish_frame(const std::vector<transport::SensorSample>& samples) {
+    for (const auto& s : samples) {
+      const std::string id = key(s.sensor_id);
+      const std::uint32_t flags = flags_of(s);
+      if (s.kind == transport::SensorKind::kMag || accel_ != nullptr) write_separate(s, id, flags);
+      if (ros_ != nullptr && (flags & SAMPLE_FLAG_OUT_OF_RANGE) == 0) to_ros(id, s);
     }
-    ++seq;
-    if (!ok) ++write_failures_;
-    if (ros_ != nullptr && (flags & SAMPLE_FLAG_OUT_OF_RANGE) == 0) to_ros(id, s);
+    if (imu_ == nullptr) return;
+    transport::group_imu_samples(samples, groups_);
+    for (const auto& g : groups_) write_imu(g);
   }
 
-  std::uint64_t total() const { return published_[0] + published_[1] + published_[2]; }
+  std::uint64_t total() const {
+    return published_[0] + published_[1] + published_[2] + published_[3];
+  }
   void add_counters(component::Counters& c) const {
     c.emplace_back("published_mag", published_[0]);
     c.emplace_back("published_accel", published_[1]);
     c.emplace_back("published_gyro", published_[2]);
+    if (imu_ != nullptr) c.emplace_back("published_imu", published_[3]);
     c.emplace_back("write_failures", write_failures_);
   }
   // Waits until every writer has a matched subscriber (or the timeout): samples written before
@@ -138,7 +135,7 @@ class RawPublisher {
   bool wait_for_subscribers(std::chrono::duration<double> timeout) {
     const auto deadline = std::chrono::steady_clock::now() + timeout;
     eprosima::fastdds::dds::PublicationMatchedStatus st;
-    for (auto* w : {mag_, accel_, gyro_}) {
+    for (auto* w : writers()) {
       while (true) {
         w->get_publication_matched_status(st);
         if (st.current_count > 0) break;
@@ -153,12 +150,75 @@ class RawPublisher {
   // Reliable delivery of what was written before the process exits.
   void flush() {
     const eprosima::fastrtps::Duration_t wait(5, 0);
-    mag_->wait_for_acknowledgments(wait);
-    accel_->wait_for_acknowledgments(wait);
-    gyro_->wait_for_acknowledgments(wait);
+    for (auto* w : writers()) w->wait_for_acknowledgments(wait);
   }
 
  private:
+  enum Topic { kMagTopic, kAccelTopic, kGyroTopic, kImuTopic };
+
+  std::vector<eprosima::fastdds::dds::DataWriter*> writers() const {
+    std::vector<eprosima::fastdds::dds::DataWriter*> all;
+    for (auto* w : {mag_, accel_, gyro_, imu_})
+      if (w != nullptr) all.push_back(w);
+    return all;
+  }
+
+  std::uint32_t flags_of(const transport::SensorSample& s) const {
+    std::uint32_t flags = simulated_ ? SAMPLE_FLAG_SIMULATED : 0u;
+    if (s.flags & transport::kSampleOutOfRange) flags |= SAMPLE_FLAG_OUT_OF_RANGE;
+    if (s.flags & transport::kSampleFramesLost) flags |= SAMPLE_FLAG_COUNTER_GAP;
+    return flags;
+  }
+
+  void write_separate(const transport::SensorSample& s, const std::string& id,
+                      std::uint32_t flags) {
+    switch (s.kind) {
+      case transport::SensorKind::kMag: {
+        MagSample m;
+        fill(m, id, s.stamp_ns, next_seq(kMagTopic, id), flags);
+        m.field_uT(dds::to_idl(s.value));
+        count(kMagTopic, mag_->write(&m));
+        break;
+      }
+      case transport::SensorKind::kAccel: {
+        AccelSample a;
+        fill(a, id, s.stamp_ns, next_seq(kAccelTopic, id), flags);
+        a.specific_force_mps2(dds::to_idl(s.value));
+        count(kAccelTopic, accel_->write(&a));
+        break;
+      }
+      case transport::SensorKind::kGyro: {
+        GyroSample g;
+        fill(g, id, s.stamp_ns, next_seq(kGyroTopic, id), flags);
+        g.angular_rate_radps(dds::to_idl(s.value));
+        count(kGyroTopic, gyro_->write(&g));
+        break;
+      }
+    }
+  }
+
+  // An absent part is NaN with SAMPLE_FLAG_ABSENT (the IDL's rule for a value not known).
+  void write_imu(const transport::ImuGroup& g) {
+    const std::string id = key(g.sensor_id);
+    const std::uint32_t absent = SAMPLE_FLAG_ABSENT | (simulated_ ? SAMPLE_FLAG_SIMULATED : 0u);
+    const Eigen::Vector3d nan = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+    ImuSample m;
+    dds::assign_prechecked(m.sensor_id(), id, "sensor_id");
+    m.stamp(dds::to_stamp(g.stamp_ns));
+    m.seq(next_seq(kImuTopic, id));
+    m.specific_force_mps2(dds::to_idl(g.accel != nullptr ? g.accel->value : nan));
+    m.accel_flags(g.accel != nullptr ? flags_of(*g.accel) : absent);
+    m.angular_rate_radps(dds::to_idl(g.gyro != nullptr ? g.gyro->value : nan));
+    m.gyro_flags(g.gyro != nullptr ? flags_of(*g.gyro) : absent);
+    count(kImuTopic, imu_->write(&m));
+  }
+
+  std::uint64_t next_seq(Topic topic, const std::string& id) { return seqs_[{topic, id}]++; }
+  void count(Topic topic, bool written) {
+    ++published_[topic];
+    if (!written) ++write_failures_;
+  }
+
   // ROS 2 raw messages: an Imu (no orientation) per accelerometer sample with the newest gyro
   // sample beside it, a MagneticField per magnetometer sample (uncalibrated).
   void to_ros(const std::string& id, const transport::SensorSample& s) {
@@ -178,10 +238,10 @@ class RawPublisher {
   }
 
   template <typename T>
-  static void fill(T& out, const std::string& id, const transport::SensorSample& s,
-                   std::uint64_t seq, std::uint32_t flags) {
+  static void fill(T& out, const std::string& id, std::int64_t stamp_ns, std::uint64_t seq,
+                   std::uint32_t flags) {
     dds::assign_prechecked(out.sensor_id(), id, "sensor_id");
-    out.stamp(dds::to_stamp(s.stamp_ns));
+    out.stamp(dds::to_stamp(stamp_ns));
     out.seq(seq);
     out.flags(flags);
   }
@@ -190,10 +250,14 @@ class RawPublisher {
   bool simulated_;
   std::map<std::uint32_t, std::string> names_;
   std::optional<std::uint32_t> first_number_;
-  eprosima::fastdds::dds::DataWriter *mag_, *accel_, *gyro_;
+  eprosima::fastdds::dds::DataWriter* mag_ = nullptr;
+  eprosima::fastdds::dds::DataWriter* accel_ = nullptr;  // null with --imu-topic combined
+  eprosima::fastdds::dds::DataWriter* gyro_ = nullptr;   // likewise
+  eprosima::fastdds::dds::DataWriter* imu_ = nullptr;    // null with --imu-topic separate
   std::map<std::pair<int, std::string>, std::uint64_t> seqs_;
-  std::array<std::uint64_t, 3> published_{};
+  std::array<std::uint64_t, 4> published_{};
   std::uint64_t write_failures_ = 0;
+  std::vector<transport::ImuGroup> groups_;
   ros2::Ros2Publisher* ros_;
   std::map<std::string, ros2::ImuInputs> ros_inputs_;
 };
@@ -347,7 +411,7 @@ class FramePump {
       if (!stamps_.pass(decoder_, f)) continue;
       samples_.clear();
       decoder_.decode(f, samples_);
-      for (const auto& s : samples_) publisher_.publish(s);
+      publisher_.publish_frame(samples_);
     }
     if (ros_) ros_->make_pending_writers();
     return st;
@@ -415,7 +479,8 @@ int run_reader(ReaderConfig& cfg) {
   if (cfg.ros2.enabled)
     ros = std::make_unique<ros2::Ros2Publisher>(participant, ros2::kReaderTopics,
                                                 cfg.common.sensor_id, cfg.ros2.frame_id);
-  RawPublisher publisher(participant, cfg.common.sensor_id, source->simulated(), names, ros.get());
+  RawPublisher publisher(participant, cfg.common.sensor_id, source->simulated(), names,
+                         kImuTopicNames.at(cfg.imu_topic), ros.get());
   component::StatusReporter status(participant, cfg.common.component_id, COMPONENT_READER,
                                    cfg.common.sensor_id);
   spdlog::info("reading {} with {} + {}; publishing sensor '{}' on domain {}", source->describe(),
@@ -506,6 +571,12 @@ void add_reader_command(CLI::App& app, Command& command) {
   sub->add_flag("--strict-dbc", cfg->strict_dbc,
                 "Refuse a DBC with any malformed statement (default: skip those the mapping does "
                 "not use, with a warning)");
+  sub->add_option("--imu-topic", cfg->imu_topic,
+                  "Where accelerometer and gyroscope samples go: separate (ecompass/raw/accel and "
+                  "raw/gyro), combined (ecompass/raw/imu: one sample per frame's pair, half the "
+                  "samples with CAN FD frames) or both")
+      ->check(CLI::IsMember({"separate", "combined", "both"}))
+      ->capture_default_str();
   ros2::add_ros2_options(*sub, cfg->ros2);
   sub->callback([cfg, &command] { command.run = [cfg] { return run_reader(*cfg); }; });
 }

@@ -113,6 +113,8 @@ int run_echo(EchoConfig& cfg) {
        }},
       {dds::topics::kRawGyro,
        [](auto& c) { return echo<GyroSample, GyroSamplePubSubType>(c, "ecompass.sample.reader"); }},
+      {dds::topics::kRawImu,
+       [](auto& c) { return echo<ImuSample, ImuSamplePubSubType>(c, "ecompass.sample.reader"); }},
       {dds::topics::kCalibratedMag,
        [](auto& c) {
          return echo<CalibratedMagSample, CalibratedMagSamplePubSubType>(c,

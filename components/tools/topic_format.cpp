@@ -121,6 +121,22 @@ std::string TopicFormat<GyroSample>::text(const GyroSample& s) {
   return sample_text(s, s.angular_rate_radps(), "rad/s");
 }
 
+std::string TopicFormat<ImuSample>::header() {
+  return "sensor_id,stamp_s,seq,accel_mps2_x,accel_mps2_y,accel_mps2_z,accel_flags,rate_radps_x,"
+         "rate_radps_y,rate_radps_z,gyro_flags";
+}
+std::string TopicFormat<ImuSample>::csv(const ImuSample& s) {
+  return fmt::format("{},{},{},{},{},{},{}", s.sensor_id().to_string(), stamp(s.stamp()), s.seq(),
+                     vec_csv(s.specific_force_mps2()), s.accel_flags(),
+                     vec_csv(s.angular_rate_radps()), s.gyro_flags());
+}
+std::string TopicFormat<ImuSample>::text(const ImuSample& s) {
+  return fmt::format("[{}] {} seq={} {} m/s^2 flags=0x{:x} {} rad/s flags=0x{:x}",
+                     s.sensor_id().to_string(), stamp(s.stamp()), s.seq(),
+                     vec_text(s.specific_force_mps2()), s.accel_flags(),
+                     vec_text(s.angular_rate_radps()), s.gyro_flags());
+}
+
 std::string TopicFormat<CalibratedMagSample>::header() {
   return "sensor_id,stamp_s,seq,field_uT_x,field_uT_y,field_uT_z,flags,calibration_seq";
 }

@@ -191,7 +191,7 @@ sign "$work/governance.xml" "$work/governance.p7s"
 publish_topics() {
   case "$1" in
     # The ROS 2 topics (--ros2) end in the kind they carry, with or without a sensor level.
-    reader) echo "ecompass/raw/mag ecompass/raw/accel ecompass/raw/gyro ecompass/status rt/ecompass/*imu_raw rt/ecompass/*mag_raw";;
+    reader) echo "ecompass/raw/mag ecompass/raw/accel ecompass/raw/gyro ecompass/raw/imu ecompass/status rt/ecompass/*imu_raw rt/ecompass/*mag_raw";;
     calibrator) echo "ecompass/calibration/mag ecompass/calibrated/mag ecompass/status";;
     fusion) echo "ecompass/heading ecompass/status rt/ecompass/*imu rt/ecompass/*mag rt/ecompass/*heading";;
     tools) echo "ecompass/calibration/command";;
@@ -201,8 +201,8 @@ publish_topics() {
 subscribe_topics() {
   case "$1" in
     reader) echo "";;
-    calibrator) echo "ecompass/raw/mag ecompass/raw/accel ecompass/calibration/command";;
-    fusion) echo "ecompass/calibrated/mag ecompass/raw/accel ecompass/raw/gyro ecompass/calibration/mag";;
+    calibrator) echo "ecompass/raw/mag ecompass/raw/accel ecompass/raw/imu ecompass/calibration/command";;
+    fusion) echo "ecompass/calibrated/mag ecompass/raw/accel ecompass/raw/gyro ecompass/raw/imu ecompass/calibration/mag";;
     *) echo "ecompass/* rt/ecompass/*";;
   esac
 }

@@ -1,7 +1,8 @@
 // bench_pipeline: end-to-end latency of the DDS pipeline beside a bare Fast DDS relay of the same
 // shape, measured in the same run, plus CPU and resident memory per component.
 //   bench_pipeline [SECONDS_PER_RUN=15]      (env BENCH_RATE=100 or 1000: that rate only;
-//                                            BENCH_RUNS=3: runs, the summary takes the median)
+//                                            BENCH_RUNS=3: runs, the summary takes the median;
+//                                            BENCH_SHAPE=classic|fd|combined: see reader_shape)
 // Pipeline: `ecompass reader --sim static` -> calibrator -> fusion -> this subscriber; latency =
 // arrival of ecompass/heading minus its stamp (the stamp of the newest sample used, which the
 // in-process simulator sets to the frame's due time; on a live bus it is the kernel receive
@@ -205,6 +206,20 @@ struct RelayChain {
   void stop() { source->stop(), sample_hop->stop(), heading_hop->stop(); }
 };
 
+// How the samples travel (env BENCH_SHAPE): "classic" (default: one classic CAN frame per
+// sensor, ecompass/raw/accel + raw/gyro), "fd" (one CAN FD frame per instant, the same topics),
+// "combined" (FD frames, accelerometer and gyroscope as one ecompass/raw/imu sample).
+std::string shape_name() {
+  const char* s = std::getenv("BENCH_SHAPE");
+  return s != nullptr ? s : "classic";
+}
+std::vector<std::string> reader_shape() {
+  const std::string s = shape_name();
+  if (s == "fd") return {"--fd"};
+  if (s == "combined") return {"--fd", "--imu-topic", "combined"};
+  return {};
+}
+
 struct Pipeline {
   std::string state;
   std::unique_ptr<ChildProcess> reader, calibrator, fusion;
@@ -212,9 +227,15 @@ struct Pipeline {
       : state("/tmp/bench_pipeline_" + std::to_string(getpid()) + "-state.json") {
     calibrator = spawn({ecompass_bin, "calibrator", "--state", state, "--reset"});
     fusion = spawn({ecompass_bin, "fusion"});
-    reader = spawn({ecompass_bin, "reader", "--sim", "static", "--sim-duration",
-                    std::to_string(seconds + 6), "--mag-rate", rate, "--accel-rate", rate,
-                    "--gyro-rate", rate});
+    std::vector<std::string> args = {ecompass_bin,     "reader",
+                                     "--sim",          "static",
+                                     "--sim-duration", std::to_string(seconds + 6),
+                                     "--mag-rate",     rate,
+                                     "--accel-rate",   rate,
+                                     "--gyro-rate",    rate};
+    const auto shape = reader_shape();
+    args.insert(args.end(), shape.begin(), shape.end());
+    reader = spawn(args);
     std::this_thread::sleep_for(std::chrono::seconds(3));
   }
   std::vector<pid_t> pids() const { return {reader->pid(), calibrator->pid(), fusion->pid()}; }
@@ -366,6 +387,12 @@ int main(int argc, char** argv) {
   const int runs =
       std::getenv("BENCH_RUNS") ? std::max(1, std::atoi(std::getenv("BENCH_RUNS"))) : 3;
 
+  const std::string shape = shape_name();
+  if (shape != "classic" && shape != "fd" && shape != "combined") {
+    std::fprintf(stderr, "BENCH_SHAPE: '%s' is none of classic, fd, combined\n", shape.c_str());
+    return 2;
+  }
+  std::printf("samples travel as: %s\n", shape.c_str());
   std::printf("%-10s %-8s %10s %10s %8s\n", "path", "rate", "p50_us", "p99_us", "samples");
   std::vector<int> rates = {100, 1000};
   if (const char* only = std::getenv("BENCH_RATE")) rates = {std::atoi(only)};

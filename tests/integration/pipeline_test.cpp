@@ -1,7 +1,7 @@
 // The DDS pipeline, each component its own process (confined to a private network namespace
 // by ctest): the full chain from a candump log matches the offline tools, zero loss at 1 kHz,
 // late joiners, a restarted calibrator, stale input after the reader dies, two sensors kept
-// apart, and Cyclone DDS on both ends of the contract.
+// apart, the combined IMU topic, and Cyclone DDS on both ends of the contract.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -41,7 +41,78 @@ double wrap180(double d) {
   return d - 180.0;
 }
 
-class Pipeline : public ecompass::test::ProcessTest {};
+// Live headings (`echo --csv` output) against offline `fuse` rows of the same log, matched by
+// time (the log's stamps start at 0, so a heading's stamp is the offline t_s), after 2 s.
+struct HeadingDifference {
+  double rms = NAN, worst = 0;
+  int compared = 0;
+};
+HeadingDifference live_vs_offline(const std::string& echo_csv,
+                                  const std::vector<ecompass::test::CsvRow>& offline) {
+  std::map<long long, double> live;
+  for (const auto& r : csv_rows(echo_csv, "sensor_id"))
+    live[std::llround(std::stod(r.at("stamp_s")) * 1e3)] = std::stod(r.at("magnetic_heading_deg"));
+  HeadingDifference out;
+  double sum_sq = 0;
+  for (const auto& r : offline) {
+    const long long ms = std::llround(std::stod(r.at("t_s")) * 1e3);
+    if (ms < 2000) continue;  // start-up
+    auto it = live.find(ms);
+    if (it == live.end()) continue;
+    const double d = wrap180(it->second - std::stod(r.at("heading_deg")));
+    out.worst = std::max(out.worst, std::abs(d));
+    sum_sq += d * d;
+    ++out.compared;
+  }
+  if (out.compared > 0) out.rms = std::sqrt(sum_sq / out.compared);
+  return out;
+}
+
+class Pipeline : public ecompass::test::ProcessTest {
+ protected:
+  // The offline tools on a log: `decode` (its command line without --output) -> in.csv,
+  // calibrate -> cal.json, fuse -> off.csv: what the live chain must reproduce.
+  void offline_chain(std::vector<std::string> decode) {
+    decode.insert(decode.end(), {"--output", path("in.csv")});
+    ASSERT_EQ(run(decode, path("dec.txt")), 0) << read_text(path("dec.txt"));
+    ASSERT_EQ(run(cmd({"calibrate", "--input", path("in.csv"), "--output", path("cal.json")}),
+                  path("cal.txt")),
+              0)
+        << read_text(path("cal.txt"));
+    ASSERT_EQ(run(cmd({"fuse", "--input", path("in.csv"), "--calibration", path("cal.json"),
+                       "--output", path("off.csv")}),
+                  path("fuse.txt")),
+              0)
+        << read_text(path("fuse.txt"));
+  }
+
+  // The live chain of offline_chain's calibration, ready for a log: an echo of the headings, a
+  // calibrator with cal.json and a fusion that has received it.
+  struct LiveChain {
+    std::unique_ptr<ChildProcess> echo, calibrator, fusion;
+  };
+  void start_live_chain(LiveChain& c) {
+    c.echo = std::make_unique<ChildProcess>(
+        cmd({"echo", "ecompass/heading", "--csv", "--duration", "60", "--sensor-id", "imu0"}),
+        path("echo.txt"));
+    c.calibrator = std::make_unique<ChildProcess>(
+        cmd({"calibrator", "--calibration", path("cal.json"), "--state", path("st.json")}),
+        path("calibrator.txt"));
+    // A long alignment hold: on a loaded CI host the calibrator's hop can stall for more than
+    // the default 0.5 s, and then fusion would (rightly, live) stop waiting for the
+    // magnetometer; these tests are about equal numbers for equal input, so it waits.
+    c.fusion = std::make_unique<ChildProcess>(
+        cmd({"fusion", "--filter", "ekf", "--align-window", "10", "--stale-after", "10"}),
+        path("fusion.txt"));
+    // The calibration is input too (its field and dip are the disturbance detector's
+    // reference, which offline `fuse --calibration` has from the first row): start the log
+    // once fusion has it.
+    ChildProcess& fusion = *c.fusion;
+    ASSERT_TRUE(
+        eventually([&] { return fusion.output().find("calibration #") != std::string::npos; }, 30s))
+        << fusion.output();
+  }
+};
 
 TEST_F(Pipeline, CandumpLogThroughTheChainMatchesOfflineFuse) {
   ASSERT_EQ(run(cmd({"sim", "--scenario", "tumble", "--duration", "20", "--seed", "3", "--output",
@@ -49,36 +120,12 @@ TEST_F(Pipeline, CandumpLogThroughTheChainMatchesOfflineFuse) {
                 path("sim.txt")),
             0)
       << read_text(path("sim.txt"));
-  ASSERT_EQ(
-      run(cmd({"decode", "--input", path("a.log"), "--output", path("in.csv")}), path("dec.txt")),
-      0);
-  ASSERT_EQ(run(cmd({"calibrate", "--input", path("in.csv"), "--output", path("cal.json")}),
-                path("cal.txt")),
-            0)
-      << read_text(path("cal.txt"));
-  ASSERT_EQ(run(cmd({"fuse", "--input", path("in.csv"), "--calibration", path("cal.json"),
-                     "--output", path("off.csv")}),
-                path("fuse.txt")),
-            0)
-      << read_text(path("fuse.txt"));
+  ASSERT_NO_FATAL_FAILURE(offline_chain(cmd({"decode", "--input", path("a.log")})));
 
-  ChildProcess echo(
-      cmd({"echo", "ecompass/heading", "--csv", "--duration", "60", "--sensor-id", "imu0"}),
-      path("echo.txt"));
-  ChildProcess calibrator(
-      cmd({"calibrator", "--calibration", path("cal.json"), "--state", path("st.json")}),
-      path("calibrator.txt"));
-  // A long alignment hold: on a loaded CI host the calibrator's hop can stall for more than the
-  // default 0.5 s, and then fusion would (rightly, live) stop waiting for the magnetometer; this
-  // test is about equal numbers for equal input, so it waits.
-  ChildProcess fusion(
-      cmd({"fusion", "--filter", "ekf", "--align-window", "10", "--stale-after", "10"}),
-      path("fusion.txt"));
-  // The calibration is input too (its field and dip are the disturbance detector's reference,
-  // which offline `fuse --calibration` has from the first row): start the log once fusion has it.
-  ASSERT_TRUE(
-      eventually([&] { return fusion.output().find("calibration #") != std::string::npos; }, 30s))
-      << fusion.output();
+  LiveChain live;
+  ASSERT_NO_FATAL_FAILURE(start_live_chain(live));
+  ChildProcess& echo = *live.echo;
+  ChildProcess& fusion = *live.fusion;
   // Paced at twice real time: ecompass/heading is KEEP_LAST 1 (a current value, not a log), so
   // a subscriber sees every heading only when they are not written in one burst.
   ChildProcess reader(cmd({"reader", "--candump", path("a.log"), "--pace", "--speed", "2"}),
@@ -91,27 +138,98 @@ TEST_F(Pipeline, CandumpLogThroughTheChainMatchesOfflineFuse) {
       << fusion.output();
   fusion.stop();
   echo.stop();
-  // The log's stamps start at 0, so the heading's stamp is the offline t_s.
-  std::map<long long, double> live;
-  for (const auto& r : csv_rows(echo.output(), "sensor_id")) {
-    live[std::llround(std::stod(r.at("stamp_s")) * 1e3)] = std::stod(r.at("magnetic_heading_deg"));
-  }
-  double worst = 0, sum_sq = 0;
-  int compared = 0;
-  for (const auto& r : offline) {
-    const long long ms = std::llround(std::stod(r.at("t_s")) * 1e3);
-    if (ms < 2000) continue;  // start-up
-    auto it = live.find(ms);
-    if (it == live.end()) continue;
-    const double d = wrap180(it->second - std::stod(r.at("heading_deg")));
-    worst = std::max(worst, std::abs(d));
-    sum_sq += d * d;
-    ++compared;
-  }
-  ASSERT_GT(compared, 2500) << "live and offline time steps do not line up";
+  const auto diff = live_vs_offline(echo.output(), offline);
+  ASSERT_GT(diff.compared, 2500) << "live and offline time steps do not line up";
   // Same filter, same samples in the same order: the same numbers up to CSV rounding.
-  EXPECT_LT(std::sqrt(sum_sq / compared), 0.05) << "RMS live-offline difference";
-  EXPECT_LT(worst, 0.5);
+  EXPECT_LT(diff.rms, 0.05) << "RMS live-offline difference";
+  EXPECT_LT(diff.worst, 0.5);
+}
+
+// The counter `name=` of the newest status line of `component` (e.g. "fusion-") in `ecompass
+// status` output, or -1.
+long long status_counter(const std::string& status, const std::string& component,
+                         const std::string& name) {
+  long long value = -1;
+  std::istringstream lines(status);
+  for (std::string line; std::getline(lines, line);) {
+    if (line.find(component) == std::string::npos) continue;
+    const auto at = line.find(" " + name + "=");
+    if (at != std::string::npos) value = std::stoll(line.substr(at + name.size() + 2));
+  }
+  return value;
+}
+
+// `reader --imu-topic both` on CAN FD frames: every instant's accelerometer and gyroscope travel
+// as one ecompass/raw/imu sample and on the separate topics; the calibrator and the fusion take
+// each instant once (none refused as a repeat), and the live headings are the offline ones.
+TEST_F(Pipeline, CombinedImuTopicCarriesEachInstantOnceWithTheOfflineHeadings) {
+  ASSERT_EQ(run(cmd({"sim", "--scenario", "tumble", "--fd", "--duration", "15", "--seed", "4",
+                     "--output", path("fd.log")}),
+                path("sim.txt")),
+            0)
+      << read_text(path("sim.txt"));
+  const std::string can = std::string(ECOMPASS_SOURCE_DIR) + "/deploy/can/ecompass_module_fd";
+  ASSERT_NO_FATAL_FAILURE(offline_chain(cmd(
+      {"decode", "--input", path("fd.log"), "--dbc", can + ".dbc", "--mapping", can + ".yaml"})));
+
+  ChildProcess imu(cmd({"echo", "ecompass/raw/imu", "--csv", "--duration", "60"}), path("imu.txt"));
+  LiveChain live;
+  ASSERT_NO_FATAL_FAILURE(start_live_chain(live));
+  ChildProcess& echo = *live.echo;
+  ChildProcess& fusion = *live.fusion;
+  ChildProcess& calibrator = *live.calibrator;
+  ChildProcess reader(cmd({"reader", "--candump", path("fd.log"), "--fd", "--imu-topic", "both",
+                           "--pace", "--speed", "2"}),
+                      path("reader.txt"));
+  ASSERT_EQ(reader.wait_for(120s).value_or(-1), 0) << reader.output();
+  const auto offline = csv_rows(read_text(path("off.csv")), "t_s");
+  ASSERT_GT(offline.size(), 1400u);
+  ASSERT_TRUE(eventually(
+      [&] { return csv_rows(echo.output(), "sensor_id").size() >= offline.size() - 50; }, 30s))
+      << csv_rows(echo.output(), "sensor_id").size() << " headings\n"
+      << fusion.output();
+  // A status report from each after the last sample (they report every second; ecompass status
+  // prints the newest, durable, after listening).
+  std::string st;
+  ASSERT_TRUE(eventually(
+      [&] {
+        run(cmd({"status", "--wait", "3"}), path("status.txt"));
+        st = read_text(path("status.txt"));
+        const auto n = static_cast<long long>(offline.size());
+        return status_counter(st, "fusion", "accel_in") >= n &&
+               status_counter(st, "calibrator", "accel_in") >= n;
+      },
+      40s))
+      << st;
+  fusion.stop();
+  calibrator.stop();
+  echo.stop();
+  imu.stop();
+
+  // One ImuSample per FD frame (the last seq is the frames' count - 1), both parts present (no
+  // SAMPLE_FLAG_ABSENT), seq without a gap. (The echo may have matched the reader's writer a few
+  // samples after the calibrator and the fusion did, which is all the reader waits for.)
+  const auto imu_rows = csv_rows(imu.output(), "sensor_id");
+  ASSERT_GT(imu_rows.size(), offline.size() - 200);
+  const auto first_seq = std::stoull(imu_rows.front().at("seq"));
+  ASSERT_EQ(std::stoull(imu_rows.back().at("seq")), offline.size() - 1);
+  for (std::size_t i = 0; i < imu_rows.size(); ++i) {
+    ASSERT_EQ(std::stoull(imu_rows[i].at("seq")), first_seq + i);
+    ASSERT_EQ(std::stoul(imu_rows[i].at("accel_flags")) & ecompass::SAMPLE_FLAG_ABSENT, 0u);
+    ASSERT_EQ(std::stoul(imu_rows[i].at("gyro_flags")) & ecompass::SAMPLE_FLAG_ABSENT, 0u);
+  }
+  // Each instant taken once: the copies counted, none refused as not increasing in time.
+  for (const char* component : {"fusion", "calibrator"}) {
+    EXPECT_GT(status_counter(st, component, "imu_duplicates"), 0) << component << "\n" << st;
+    EXPECT_EQ(status_counter(st, component, "time_not_increasing"), 0) << component << "\n" << st;
+  }
+  EXPECT_EQ(status_counter(st, "fusion", "accel_in"), static_cast<long long>(offline.size()));
+  EXPECT_EQ(status_counter(st, "fusion", "gyro_in"), static_cast<long long>(offline.size()));
+
+  const auto diff = live_vs_offline(echo.output(), offline);
+  ASSERT_GT(diff.compared, 1000) << "live and offline time steps do not line up";
+  EXPECT_LT(diff.rms, 0.05) << "RMS live-offline difference";
+  EXPECT_LT(diff.worst, 0.5);
 }
 
 TEST_F(Pipeline, ZeroSampleLossAt1kHzPerSensor) {

@@ -12,9 +12,9 @@ using ReturnCode = eprosima::fastrtps::types::ReturnCode_t;
 // The types whose first member is `@key string<32> sensor_id` (idl/ecompass.idl).
 bool keyed_by_sensor(const std::string& type_name) {
   static const std::set<std::string> types = {
-      "ecompass::MagSample",         "ecompass::AccelSample",         "ecompass::GyroSample",
-      "ecompass::MagCalibration",    "ecompass::CalibratedMagSample", "ecompass::Heading",
-      "ecompass::CalibrationCommand"};
+      "ecompass::MagSample", "ecompass::AccelSample",       "ecompass::GyroSample",
+      "ecompass::ImuSample", "ecompass::MagCalibration",    "ecompass::CalibratedMagSample",
+      "ecompass::Heading",   "ecompass::CalibrationCommand"};
   return types.count(type_name) != 0;
 }
 

@@ -16,7 +16,7 @@ namespace ecompass::dds {
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wnon-virtual-dtor"
 
-class SensorIdFilter : public eprosima::fastdds::dds::IContentFilter {
+class SensorIdFilter final : public eprosima::fastdds::dds::IContentFilter {
  public:
   explicit SensorIdFilter(std::string sensor_id) : sensor_id_(std::move(sensor_id)) {}
   bool evaluate(const SerializedPayload& payload, const FilterSampleInfo& info,

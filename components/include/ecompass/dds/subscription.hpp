@@ -23,8 +23,10 @@
 #include <vector>
 
 #include "ecompass/dds/data_callback.hpp"
+#include "ecompass/dds/dds_error.hpp"
 #include "ecompass/dds/participant.hpp"
 #include "ecompass/dds/topic_spec.hpp"
+#include "ecompass/expected.hpp"
 
 namespace ecompass::dds {
 
@@ -54,6 +56,28 @@ class Subscriptions {
       routes_.push_back({&described, take_loop<typename PubSub::type>(std::move(handler))});
     }
     return p.create_reader(described, qos, on_data_);
+  }
+
+  // As add(), for an input the component can do without: a reader that cannot be made (e.g.
+  // DDS Security permissions written before its topic existed) is the error instead of a throw.
+  template <typename PubSub, typename Handler>
+  Expected<eprosima::fastdds::dds::DataReader*> add_optional(Participant& p,
+                                                             const TopicSpec<PubSub>& spec,
+                                                             Handler handler,
+                                                             const std::string& sensor_id = "") {
+    std::size_t routes = 0;
+    {
+      std::lock_guard<std::mutex> lock(on_data_.mutex());
+      routes = routes_.size();
+    }
+    try {
+      return &add(p, spec, std::move(handler), sensor_id);
+    } catch (const DdsError& e) {
+      // Its route, if add() got as far as adding one (set-up runs on one thread).
+      std::lock_guard<std::mutex> lock(on_data_.mutex());
+      routes_.erase(routes_.begin() + static_cast<std::ptrdiff_t>(routes), routes_.end());
+      return Unexpected(e.what());
+    }
   }
 
   // Held while a handler runs; lock it to touch the handlers' state from another thread (and

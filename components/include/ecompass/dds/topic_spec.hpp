@@ -23,6 +23,8 @@ inline constexpr TopicSpec<AccelSamplePubSubType> kRawAccel{
     topics::kRawAccel, "ecompass.sample.reader", "ecompass.sample.writer"};
 inline constexpr TopicSpec<GyroSamplePubSubType> kRawGyro{
     topics::kRawGyro, "ecompass.sample.reader", "ecompass.sample.writer"};
+inline constexpr TopicSpec<ImuSamplePubSubType> kRawImu{topics::kRawImu, "ecompass.sample.reader",
+                                                        "ecompass.sample.writer"};
 inline constexpr TopicSpec<CalibratedMagSamplePubSubType> kCalibratedMag{
     topics::kCalibratedMag, "ecompass.sample.reader", "ecompass.sample.writer"};
 inline constexpr TopicSpec<MagCalibrationPubSubType> kCalibrationMag{

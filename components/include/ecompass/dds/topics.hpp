@@ -7,6 +7,7 @@ namespace ecompass::dds::topics {
 inline constexpr const char* kRawMag = "ecompass/raw/mag";      // ecompass::MagSample
 inline constexpr const char* kRawAccel = "ecompass/raw/accel";  // ecompass::AccelSample
 inline constexpr const char* kRawGyro = "ecompass/raw/gyro";    // ecompass::GyroSample
+inline constexpr const char* kRawImu = "ecompass/raw/imu";      // ecompass::ImuSample
 inline constexpr const char* kCalibrationMag =
     "ecompass/calibration/mag";  // ecompass::MagCalibration
 inline constexpr const char* kCalibrationCommand =
