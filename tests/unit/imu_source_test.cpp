@@ -1,10 +1,10 @@
 // ImuSourceSelector: each instant taken once from a reader that writes both the separate and the
 // combined IMU topics, and the separate ones taken again when the combined one falls silent.
+#include "ecompass/component/imu_source.hpp"
+
 #include <gtest/gtest.h>
 
 #include <limits>
-
-#include "ecompass/component/imu_source.hpp"
 
 using ecompass::component::ImuSourceSelector;
 using Via = ImuSourceSelector::Via;

@@ -11,6 +11,7 @@
 #include "ecompass/transport/bus_state.hpp"
 #include "ecompass/transport/dbc.hpp"
 #include "ecompass/transport/e2e.hpp"
+#include "ecompass/transport/imu_grouping.hpp"
 #include "ecompass/transport/mapping.hpp"
 #include "ecompass/transport/sample_decoder.hpp"
 
@@ -175,6 +176,71 @@ TEST(SampleDecoder, AMappingUnitThatContradictsTheDbcIsRefused) {
       "[MAG_X, MAG_Y, MAG_Z]}\n");
   ASSERT_TRUE(ut) << ut.error();
   EXPECT_TRUE(SampleDecoder::create(mod.dbc, *ut));
+}
+
+// What `reader --imu-topic combined` publishes per frame: the FD frame's accelerometer and
+// gyroscope as one group, a classic frame's one sensor alone, magnetometers never.
+TEST(ImuGrouping, AnFdFramesPairIsOneGroupAndAClassicFrameGivesOnePart) {
+  for (const char* variant : {"classic", "fd"}) {
+    Module mod = load_module(variant);
+    auto enc = SampleEncoder::create(mod.dbc, mod.mapping);
+    auto dec = SampleDecoder::create(mod.dbc, mod.mapping);
+    ASSERT_TRUE(enc && dec) << variant;
+    std::size_t groups_seen = 0, pairs = 0;
+    for (const auto& name : enc->message_names()) {
+      std::vector<SensorSample> samples;
+      ASSERT_EQ(dec->decode(enc->encode(name, typical(), 1'000'000'000), samples),
+                FrameVerdict::kDecoded);
+      std::vector<ImuGroup> groups;
+      group_imu_samples(samples, groups);
+      for (const auto& g : groups) {
+        ++groups_seen;
+        pairs += g.accel != nullptr && g.gyro != nullptr;
+        EXPECT_EQ(g.stamp_ns, 1'000'000'000);
+        if (g.accel != nullptr) {
+          EXPECT_EQ(g.accel->kind, SensorKind::kAccel);
+        }
+        if (g.gyro != nullptr) {
+          EXPECT_EQ(g.gyro->kind, SensorKind::kGyro);
+        }
+      }
+    }
+    if (std::string(variant) == "fd") {
+      EXPECT_EQ(groups_seen, 1u);  // one frame: mag (not grouped) + the pair
+      EXPECT_EQ(pairs, 1u);
+    } else {
+      EXPECT_EQ(groups_seen, 2u);  // the accel frame and the gyro frame, one part each
+      EXPECT_EQ(pairs, 0u);
+    }
+  }
+}
+
+TEST(ImuGrouping, PartsPairOnlyWithinOneModuleAndStampAndNoneIsLostOrMergedTwice) {
+  auto sample = [](SensorKind kind, std::uint32_t sensor, std::int64_t t) {
+    SensorSample s;
+    s.kind = kind;
+    s.sensor_id = sensor;
+    s.stamp_ns = t;
+    return s;
+  };
+  const std::vector<SensorSample> samples = {
+      sample(SensorKind::kAccel, 1, 10), sample(SensorKind::kGyro, 2, 10),   // two modules
+      sample(SensorKind::kGyro, 1, 10),  sample(SensorKind::kAccel, 1, 10),  // a second accel
+      sample(SensorKind::kGyro, 1, 20),  sample(SensorKind::kMag, 1, 10)};
+  std::vector<ImuGroup> groups = {ImuGroup{}};  // replaced, not appended to
+  group_imu_samples(samples, groups);
+  ASSERT_EQ(groups.size(), 4u);
+  EXPECT_EQ(groups[0].accel, &samples[0]);  // module 1 at 10: its accel and gyro
+  EXPECT_EQ(groups[0].gyro, &samples[2]);
+  EXPECT_EQ(groups[1].sensor_id, 2u);  // module 2's gyro alone
+  EXPECT_EQ(groups[1].accel, nullptr);
+  EXPECT_EQ(groups[1].gyro, &samples[1]);
+  EXPECT_EQ(groups[2].accel, &samples[3]);  // the second accel of module 1 at 10: its own group
+  EXPECT_EQ(groups[2].gyro, nullptr);
+  EXPECT_EQ(groups[3].stamp_ns, 20);  // another stamp, another group
+  EXPECT_EQ(groups[3].gyro, &samples[4]);
+  group_imu_samples({}, groups);
+  EXPECT_TRUE(groups.empty());
 }
 
 TEST(SampleDecoder, EncodeDecodeRoundTripBothVariants) {
