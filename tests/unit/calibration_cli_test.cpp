@@ -198,6 +198,11 @@ TEST(CalibrationJson, ImplausibleCalibrationsAreRefusedNamingTheKey) {
             std::string::npos);
   EXPECT_NE(parse_error(calibration_text("[[1,0,0],[0,1,0],[0,0,1]]", "1e999")).find("overflow"),
             std::string::npos);
+  // A number of 3000 digits: named, not quoted whole.
+  const std::string huge =
+      parse_error(calibration_text("[[1,0,0],[0,1,0],[0,0,1]]", "1e" + std::string(3000, '9')));
+  EXPECT_NE(huge.find("overflow"), std::string::npos) << huge;
+  EXPECT_LT(huge.size(), 400u) << huge;
   EXPECT_NE(parse_error(calibration_text("[[1,0,0],[0,1,0],[0,0,1]]", "-50")).find("field_uT"),
             std::string::npos);
 }

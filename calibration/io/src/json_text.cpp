@@ -4,6 +4,8 @@
 #include <set>
 #include <vector>
 
+#include "ecompass/decimal_number.hpp"
+
 namespace ecompass::calibration {
 
 namespace {
@@ -61,10 +63,12 @@ Expected<nlohmann::json> parse_json_text(const std::string& text, int max_depth)
     return parsed;
   } catch (const nlohmann::json::exception& e) {
     // what() is "[json.exception.parse_error.101] parse error at line L, column C: ..." (or
-    // "[json.exception.out_of_range.406] number overflow parsing '1e999'").
+    // "[json.exception.out_of_range.406] number overflow parsing '1e999'"), which quotes the
+    // offending text whole: cut, so that a 3000-digit number does not become the message.
     const std::string what = e.what();
     const auto at = what.find("] ");
-    return Unexpected("not valid JSON: " + (at == std::string::npos ? what : what.substr(at + 2)));
+    return Unexpected("not valid JSON: " +
+                      excerpt(at == std::string::npos ? what : what.substr(at + 2), 160));
   }
 }
 
