@@ -27,7 +27,7 @@
 // dropped, refits, accepted, rejected, commands, state_saves, state_save_errors, sensors, and
 // refusals: non_finite, value_out_of_range, time_out_of_range, time_not_increasing,
 // time_in_future, other_sensor, bad_sensor_id, sensors_refused, bad_command, imu_duplicates
-// (accelerometer instants that came on both raw/accel and raw/imu, taken once).
+// (accelerometer samples that came on both raw/accel and raw/imu and were taken once).
 #include <spdlog/spdlog.h>
 
 #include <cctype>
@@ -323,8 +323,11 @@ void subscribe(dds::Subscriptions& subs, dds::Participant& p, CalibratorState& s
     auto* s = state.sensors.get(sample.sensor_id().to_string());
     if (s == nullptr) return;
     const std::int64_t stamp_ns = dds::to_ns_checked(sample.stamp());
-    if (!s->imu_source.take(via, component::ImuSourceSelector::Part::kAccel, stamp_ns)) return;
-    s->core.on_accel(stamp_ns, dds::to_eigen(value), dds::wall_clock_ns());
+    constexpr auto kPart = component::ImuSourceSelector::Part::kAccel;
+    if (!s->imu_source.wanted(via, kPart, stamp_ns)) return;  // a copy of one taken
+    if (s->core.on_accel(stamp_ns, dds::to_eigen(value), dds::wall_clock_ns()) ==
+        fusion::InputVerdict::kAccepted)
+      s->imu_source.accepted(via, kPart, stamp_ns);
   };
   subs.add(
       p, dds::specs::kRawAccel,

@@ -19,7 +19,8 @@
 //
 // Status counters (summed over the sensors served): mag_in, accel_in, gyro_in, headings_out,
 // late_samples, deadline_missed, liveliness_lost, stale_events, filter_resets, sensors,
-// imu_duplicates (instants that came on both raw/accel+gyro and raw/imu, taken once), and
+// imu_duplicates (accelerometer and gyroscope samples, each counted, that came on both
+// raw/accel+gyro and raw/imu and were taken once), and
 // refusals: non_finite, value_out_of_range, time_out_of_range, time_not_increasing,
 // time_in_future, other_sensor, bad_sensor_id, sensors_refused, bad_calibration.
 #include <spdlog/spdlog.h>
@@ -27,6 +28,7 @@
 #include <cmath>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <memory>
+#include <optional>
 #include <thread>
 
 #include "commands.hpp"
@@ -249,13 +251,18 @@ Expected<void> load_field_model(CoreSetup& setup) {
   return {};
 }
 
-// One input sample into its sensor's core (released by the caller).
+// One input sample into its sensor's core (released by the caller). An accelerometer or
+// gyroscope sample goes through the sensor's ImuSourceSelector (`via` its topic): each instant
+// once, and only an accepted one moves the choice.
 void push(SensorFusion& s, const std::string& sensor, Input input, std::int64_t stamp_ns,
-          const Eigen::Vector3d& value, bool calibrated, const InstanceHandle_t& writer) {
+          const Eigen::Vector3d& value, bool calibrated, const InstanceHandle_t& writer,
+          std::optional<ImuVia> via = std::nullopt) {
+  if (via && !s.imu_source.wanted(*via, part_of(input), stamp_ns)) return;
   s.writer_of[static_cast<std::size_t>(input)] = writer;
   const auto verdict = s.core.push({input, stamp_ns, value, calibrated}, dds::wall_clock_ns());
-  if (s.ros != nullptr && verdict == fusion::InputVerdict::kAccepted)
-    s.to_ros(sensor, input, stamp_ns, value, calibrated);
+  if (verdict != fusion::InputVerdict::kAccepted) return;
+  if (via) s.imu_source.accepted(*via, part_of(input), stamp_ns);
+  if (s.ros != nullptr) s.to_ros(sensor, input, stamp_ns, value, calibrated);
 }
 
 // A sample of one input for its sensor's core; the batch is released at once (one hop).
@@ -266,9 +273,8 @@ void route(FusionState& state, const Sample& m, const SampleInfo& info, Input in
   SensorFusion* s = state.sensors.get(sensor);
   if (s == nullptr) return;
   const std::int64_t stamp_ns = dds::to_ns_checked(m.stamp());
-  if (input != Input::kMag && !s->imu_source.take(ImuVia::kSeparate, part_of(input), stamp_ns))
-    return;  // the same instant comes (came) on ecompass/raw/imu
-  push(*s, sensor, input, stamp_ns, value, calibrated, info.publication_handle);
+  const auto via = input == Input::kMag ? std::nullopt : std::optional(ImuVia::kSeparate);
+  push(*s, sensor, input, stamp_ns, value, calibrated, info.publication_handle, via);
   s->core.release();
 }
 
@@ -280,8 +286,8 @@ void route_imu(FusionState& state, const ImuSample& m, const SampleInfo& info) {
   const std::int64_t stamp_ns = dds::to_ns_checked(m.stamp());
   const auto part = [&](Input input, std::uint32_t flags, const Vector3& value) {
     if ((flags & SAMPLE_FLAG_ABSENT) != 0) return;
-    if (!s->imu_source.take(ImuVia::kCombined, part_of(input), stamp_ns)) return;
-    push(*s, sensor, input, stamp_ns, dds::to_eigen(value), true, info.publication_handle);
+    push(*s, sensor, input, stamp_ns, dds::to_eigen(value), true, info.publication_handle,
+         ImuVia::kCombined);
   };
   part(Input::kAccel, m.accel_flags(), m.specific_force_mps2());
   part(Input::kGyro, m.gyro_flags(), m.angular_rate_radps());

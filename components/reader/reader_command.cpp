@@ -109,14 +109,14 @@ class RawPublisher {
   // The samples of one decoded frame.
   void publish_frame(const std::vector<transport::SensorSample>& samples) {
     for (const auto& s : samples) {
-      const std::string id = key(s.sensor_id);
-      const std::uint32_t flags = flags_of(s);
-      if (s.kind == transport::SensorKind::kMag || accel_ != nullptr) write_separate(s, id, flags);
-      if (ros_ != nullptr && (flags & SAMPLE_FLAG_OUT_OF_RANGE) == 0) to_ros(id, s);
+      if (s.kind == transport::SensorKind::kMag || accel_ != nullptr)
+        write_separate(s, key(s.sensor_id), flags_of(s));
     }
-    if (imu_ == nullptr) return;
-    transport::group_imu_samples(samples, groups_);
-    for (const auto& g : groups_) write_imu(g);
+    if (imu_ != nullptr) {
+      transport::group_imu_samples(samples, groups_);
+      for (const auto& g : groups_) write_imu(g);
+    }
+    if (ros_ != nullptr) to_ros(samples);
   }
 
   std::uint64_t total() const {
@@ -220,7 +220,18 @@ class RawPublisher {
   }
 
   // ROS 2 raw messages: an Imu (no orientation) per accelerometer sample with the newest gyro
-  // sample beside it, a MagneticField per magnetometer sample (uncalibrated).
+  // sample beside it, a MagneticField per magnetometer sample (uncalibrated); none of a sample
+  // flagged out of range. A frame's own gyroscope sample (the FD frame carries one) goes first,
+  // so its accelerometer's Imu carries the gyroscope of the same instant, not the frame before's.
+  void to_ros(const std::vector<transport::SensorSample>& samples) {
+    for (const bool gyro : {true, false}) {
+      for (const auto& s : samples) {
+        if ((s.kind == transport::SensorKind::kGyro) == gyro &&
+            (flags_of(s) & SAMPLE_FLAG_OUT_OF_RANGE) == 0)
+          to_ros(key(s.sensor_id), s);
+      }
+    }
+  }
   void to_ros(const std::string& id, const transport::SensorSample& s) {
     auto& inputs = ros_inputs_[id];
     switch (s.kind) {
