@@ -67,7 +67,8 @@ struct ReaderConfig {
   ros2::Ros2Options ros2;
 };
 
-// Which topics carry the accelerometer and gyroscope (--imu-topic, checked to be a name below).
+// Which topics carry the accelerometer and gyroscope (--imu-topic, checked to be one of these
+// names).
 enum class ImuTopics {
   kSeparate,  // ecompass/raw/accel and ecompass/raw/gyro (the default, as always)
   kCombined,  // ecompass/raw/imu only: one sample per frame's pair (half the samples at 1 kHz)
@@ -586,7 +587,7 @@ void add_reader_command(CLI::App& app, Command& command) {
                   "Where accelerometer and gyroscope samples go: separate (ecompass/raw/accel and "
                   "raw/gyro), combined (ecompass/raw/imu: one sample per frame's pair, half the "
                   "samples with CAN FD frames) or both")
-      ->check(CLI::IsMember({"separate", "combined", "both"}))
+      ->check(CLI::IsMember(kImuTopicNames))
       ->capture_default_str();
   ros2::add_ros2_options(*sub, cfg->ros2);
   sub->callback([cfg, &command] { command.run = [cfg] { return run_reader(*cfg); }; });
