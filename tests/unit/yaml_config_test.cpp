@@ -115,6 +115,18 @@ TEST_F(ComponentConfig, ValuesAreCheckedLikeFlags) {
   EXPECT_TRUE(has(n, "position")) << n.output;
 }
 
+// `domain:` with nothing after it used to leave the default in place without a word.
+TEST_F(ComponentConfig, AKeyWithoutAValueIsRefusedWithItsLine) {
+  for (const char* text : {"sensor-id: front\ndomain:\n", "sensor-id: front\ndomain: []\n",
+                           "sensor-id: front\ndomain: ~\n"}) {
+    const CommandRun r =
+        ecompass({"fusion", "--config", write("c10.yaml", text), "--print-config"});
+    EXPECT_EQ(r.status, 2) << text << r.output;
+    EXPECT_TRUE(has(r, "c10.yaml:2")) << text << r.output;
+    EXPECT_TRUE(has(r, "'domain' has no value")) << text << r.output;
+  }
+}
+
 TEST_F(ComponentConfig, MalformedYamlNamesTheLine) {
   const CommandRun r = ecompass(
       {"fusion", "--config", write("c7.yaml", "sensor-id: front\ndomain: [7\n"), "--print-config"});

@@ -39,7 +39,13 @@ ConfigEntry entry_of(const std::string& source, const YAML::Node& key, const YAM
   } else if (value.IsScalar()) {
     e.values.push_back(value.as<std::string>());
   }
-  return e;  // null: no values, leaves the option at its default
+  // `key:` with nothing after it (or `key: []`) is a value left out, not a request for the
+  // default: taking the default there would run with a setting the file seems to change.
+  if (e.values.empty()) {
+    throw CLI::FileError(where(source, e.line) + ": '" + e.key +
+                         "' has no value; write one, or delete the line to keep the default");
+  }
+  return e;
 }
 
 std::string read_config_file(const std::string& path) {
@@ -81,7 +87,7 @@ void apply_entry(CLI::App& app, const std::string& source, const ConfigEntry& e)
     throw CLI::ValidationError(at + ": '" + e.key + "' is not an option of `ecompass " +
                                app.get_name() + "` (see `ecompass " + app.get_name() + " --help`)");
   }
-  if (opt->count() > 0 || e.values.empty()) return;  // the command line wins
+  if (opt->count() > 0) return;  // the command line wins
   const int n = static_cast<int>(e.values.size());
   if (opt->get_expected_max() > 0 &&
       (n < opt->get_items_expected_min() || n > opt->get_items_expected_max())) {
