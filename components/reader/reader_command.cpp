@@ -11,7 +11,8 @@
 //
 // Status counters (ecompass/status): frames, frames_decoded, samples, unknown_id, dlc_too_short,
 // crc_errors, counter_repeated, counter_stale, frames_lost, out_of_range, published_mag/accel/gyro
-// (and published_imu with --imu-topic combined or both), write_failures, bus_events, and the
+// (and published_imu with --imu-topic combined or both), write_failures, time_beyond_stamp
+// (samples of frames stamped past what a DDS Stamp holds, 2038-01-19), bus_events, and the
 // source's own (can_*, log_*, sim_frames); with --ros2 the ros2_* counters of
 // components/ros2/ros2_publisher.hpp; on a live bus also the time rules' drops (time_out_of_range,
 // time_not_increasing, time_in_future, time_streams_refused).
@@ -109,6 +110,7 @@ class RawPublisher {
 
   // The samples of one decoded frame.
   void publish_frame(const std::vector<transport::SensorSample>& samples) {
+    if (!stamps_fit(samples)) return;
     for (const auto& s : samples) {
       if (s.kind == transport::SensorKind::kMag || accel_ != nullptr)
         write_separate(s, key(s.sensor_id), flags_of(s));
@@ -120,6 +122,7 @@ class RawPublisher {
     if (ros_ != nullptr) to_ros(samples);
   }
 
+  std::uint64_t beyond_stamp() const { return beyond_stamp_; }
   std::uint64_t total() const {
     return published_[0] + published_[1] + published_[2] + published_[3];
   }
@@ -129,6 +132,7 @@ class RawPublisher {
     c.emplace_back("published_gyro", published_[2]);
     if (imu_ != nullptr) c.emplace_back("published_imu", published_[3]);
     c.emplace_back("write_failures", write_failures_);
+    c.emplace_back("time_beyond_stamp", beyond_stamp_);
   }
   // Waits until every writer has a matched subscriber (or the timeout): samples written before
   // a VOLATILE reader matched are never delivered to it, which matters for a log replayed as
@@ -162,6 +166,24 @@ class RawPublisher {
     for (auto* w : {mag_, accel_, gyro_, imu_})
       if (w != nullptr) all.push_back(w);
     return all;
+  }
+
+  // A frame stamped past what the IDL's Stamp holds (dds::kMaxStampNs, 2038-01-19) is dropped
+  // whole and counted, not written with a wrapped time: the time rules allow files to 2100, and a
+  // candump log or a host clock can carry such a stamp.
+  bool stamps_fit(const std::vector<transport::SensorSample>& samples) {
+    for (const auto& s : samples) {
+      if (dds::fits_stamp(s.stamp_ns)) continue;
+      if (beyond_stamp_ == 0)
+        spdlog::warn(
+            "a frame stamped {} ns is past 2038-01-19T03:14:07Z, the last time a DDS Stamp "
+            "(int32 sec, as builtin_interfaces/Time) holds: its samples are dropped (counted "
+            "time_beyond_stamp, warned once)",
+            s.stamp_ns);
+      beyond_stamp_ += samples.size();
+      return false;
+    }
+    return true;
   }
 
   std::uint32_t flags_of(const transport::SensorSample& s) const {
@@ -269,6 +291,7 @@ class RawPublisher {
   std::map<std::pair<int, std::string>, std::uint64_t> seqs_;
   std::array<std::uint64_t, 4> published_{};
   std::uint64_t write_failures_ = 0;
+  std::uint64_t beyond_stamp_ = 0;  // samples of frames dropped by stamps_fit
   std::vector<transport::ImuGroup> groups_;
   ros2::Ros2Publisher* ros_;
   std::map<std::string, ros2::ImuInputs> ros_inputs_;
@@ -363,6 +386,11 @@ Expected<reader::SimSourceOptions> sim_source_options(const ReaderConfig& cfg) {
   so.params.seed = cfg.seed;
   so.params.start_ns =
       cfg.sim_start_s > 0 ? static_cast<std::int64_t>(cfg.sim_start_s * 1e9) : dds::wall_clock_ns();
+  // --sim-duration is at most a week, so the sum cannot overflow.
+  if (!dds::fits_stamp(so.params.start_ns + static_cast<std::int64_t>(cfg.sim_duration * 1e9)))
+    return Unexpected(
+        "--sim-start + --sim-duration: the run would end past 2038-01-19T03:14:07Z, the last "
+        "time a DDS Stamp (int32 sec) holds");
   if (!cfg.sim_position.empty()) {
     const auto field = cli::field_at(cfg.sim_position, "--sim-position", so.params.start_ns);
     if (!field) return Unexpected(field.error());
@@ -457,6 +485,24 @@ class FramePump {
   std::vector<transport::SensorSample> samples_;
 };
 
+// A log that could not be read to its end (e.g. a line beyond the bound) is a failed replay, not
+// a finished one, and so is a log whose frames the topics cannot carry (stamped past 2038); a
+// live bus's transient errors and stamps are counted and reported instead.
+int replay_status(const ReaderConfig& cfg, const std::string& first_error,
+                  std::uint64_t beyond_stamp) {
+  if (cfg.candump.empty()) return kExitOk;
+  if (!first_error.empty()) {
+    spdlog::error("{}: replay failed: {}", cfg.candump, first_error);
+    return kExitFailure;
+  }
+  if (beyond_stamp > 0) {
+    spdlog::error("{}: replay failed: {} samples stamped past 2038-01-19T03:14:07Z were dropped",
+                  cfg.candump, beyond_stamp);
+    return kExitFailure;
+  }
+  return kExitOk;
+}
+
 int run_reader(ReaderConfig& cfg) {
   component::finalize(cfg.common, "reader");
   const int sources = !cfg.can.empty() + !cfg.candump.empty() + !cfg.sim.empty();
@@ -527,14 +573,9 @@ int run_reader(ReaderConfig& cfg) {
                d.unknown_id);
   status.report(HEALTH_STOPPED, ended ? "end of input" : "stopped",
                 std::numeric_limits<double>::quiet_NaN(), frames.counters(), true);
-  // A log that could not be read to its end (e.g. a line beyond the bound) is a failed replay,
-  // not a finished one; a live bus's transient errors are counted and reported instead.
-  if (!cfg.candump.empty() && !first_error.empty()) {
-    spdlog::error("{}: replay failed: {}", cfg.candump, first_error);
-    return kExitFailure;
-  }
-  participant.set_exit_status(kExitOk);
-  return kExitOk;
+  const int exit_status = replay_status(cfg, first_error, publisher.beyond_stamp());
+  participant.set_exit_status(exit_status);
+  return exit_status;
 }
 
 }  // namespace

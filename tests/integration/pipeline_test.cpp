@@ -114,6 +114,25 @@ class Pipeline : public ecompass::test::ProcessTest {
   }
 };
 
+// A log stamped in 2039 is within the time rules' range (files go to 2100) but past what a DDS
+// Stamp holds: the replay fails naming it, and writes no sample with a wrapped (1902) time.
+TEST_F(Pipeline, ACandumpLogPast2038IsRefusedNotWrapped) {
+  ASSERT_EQ(run(cmd({"sim", "--scenario", "static", "--duration", "1", "--start-time", "2200000000",
+                     "--output", path("late.log")}),
+                path("sim.txt")),
+            0)
+      << read_text(path("sim.txt"));
+  ChildProcess echo(cmd({"echo", "raw/mag", "--csv", "--duration", "8"}), path("echo.txt"));
+  ChildProcess reader(cmd({"reader", "--candump", path("late.log"), "--wait-subscribers", "3"}),
+                      path("reader.txt"));
+  EXPECT_EQ(reader.wait_for(60s).value_or(-1), 1) << reader.output();
+  EXPECT_NE(reader.output().find("past 2038-01-19T03:14:07Z"), std::string::npos)
+      << reader.output();
+  EXPECT_NE(reader.output().find("replay failed"), std::string::npos) << reader.output();
+  echo.wait_for(30s);
+  EXPECT_EQ(echo.output().find("\nimu0,"), std::string::npos) << echo.output();
+}
+
 TEST_F(Pipeline, CandumpLogThroughTheChainMatchesOfflineFuse) {
   ASSERT_EQ(run(cmd({"sim", "--scenario", "tumble", "--duration", "20", "--seed", "3", "--output",
                      path("a.log"), "--truth", path("truth.csv")}),

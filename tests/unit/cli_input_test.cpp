@@ -126,6 +126,16 @@ TEST_F(CliInput, SimRefusesAStartTimeBeyondTheRangeAndKeepsNanoseconds) {
   EXPECT_EQ(truth->times_ns.at("t_epoch_s").front(), 1'700'000'000'123'456'789LL);
 }
 
+// The topics' Stamp holds int32 seconds (as builtin_interfaces/Time): a simulated run past
+// 2038-01-19T03:14:07Z used to be written with wrapped stamps that every subscriber refused.
+TEST_F(CliInput, AReaderSimulationPast2038IsAUsageError) {
+  const CommandRun r = ecompass({"reader", "--sim", "static", "--sim-start", "2147483000",
+                                 "--sim-duration", "1000", "--loopback"});
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_TRUE(r.printed("--sim-start + --sim-duration")) << r.output;
+  EXPECT_TRUE(r.printed("2038-01-19T03:14:07Z")) << r.output;
+}
+
 TEST_F(CliInput, OptionsOutsideTheirRangeAreUsageErrors) {
   const std::vector<std::vector<std::string>> cases = {
       {"sim", "--output", path("a.log"), "--pitch-deg", "nan"},

@@ -10,6 +10,14 @@
 
 namespace ecompass::dds {
 
+// The last instant a Stamp can hold: its sec is an int32, as in builtin_interfaces/Time, so the
+// topics end at 2038-01-19T03:14:07.999999999Z although files and the cores' rules go to 2100.
+inline constexpr std::int64_t kMaxStampNs = 2147483647LL * 1000000000LL + 999999999LL;
+inline constexpr bool fits_stamp(std::int64_t ns) {
+  return ns >= 0 && ns <= kMaxStampNs;
+}
+
+// `ns` must fit (fits_stamp): a later time would wrap to 1901. The writers of samples check first.
 inline Stamp to_stamp(std::int64_t ns) {
   Stamp s;
   std::int64_t sec = ns / 1000000000;
