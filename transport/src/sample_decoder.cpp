@@ -265,36 +265,53 @@ FrameVerdict SampleDecoder::decode(const CanFrame& frame, std::vector<SensorSamp
     ++counters_.dlc_too_short;
     return FrameVerdict::kDlcTooShort;
   }
+  std::uint32_t common_flags = 0;
+  if (const auto refused = check_integrity(m, frame, common_flags)) return *refused;
+  const bool any_sample = decode_sensors(m, frame, common_flags, out);
+  m.seen = true;
+  if (!any_sample) {
+    ++counters_.frames_non_finite;
+    return FrameVerdict::kNonFinite;
+  }
+  ++counters_.frames_decoded;
+  return FrameVerdict::kDecoded;
+}
+
+std::optional<FrameVerdict> SampleDecoder::check_integrity(detail::CompiledMessage& m,
+                                                           const CanFrame& frame,
+                                                           std::uint32_t& common_flags) {
   const std::uint8_t* data = frame.data.data();
-  if (m.crc) {
-    const auto expected = compute_e2e_crc(m.data_id, data, m.size, m.crc_byte);
-    if (data[m.crc_byte] != expected) {
-      ++counters_.crc_errors;
-      return FrameVerdict::kCrcError;
-    }
+  if (m.crc && data[m.crc_byte] != compute_e2e_crc(m.data_id, data, m.size, m.crc_byte)) {
+    ++counters_.crc_errors;
+    return FrameVerdict::kCrcError;
   }
-  std::uint32_t common_flags = (m.crc || m.counter) ? 0u : kSampleUnchecked;
-  if (m.counter) {
-    const CounterCheck c = m.checker.check(extract_raw(*m.counter, data), frame.stamp_ns);
-    switch (c.verdict) {
-      case CounterVerdict::kRepeated:
-        ++counters_.counter_repeated;
-        return FrameVerdict::kCounterRepeated;
-      case CounterVerdict::kStale:
-        ++counters_.counter_stale;
-        return FrameVerdict::kCounterStale;
-      case CounterVerdict::kFramesLost:
-        counters_.frames_lost += c.lost;
-        common_flags |= kSampleFramesLost;
-        break;
-      case CounterVerdict::kInitial:
-        if (m.seen) ++counters_.counter_resyncs;
-        common_flags |= kSampleResynced;
-        break;
-      case CounterVerdict::kOk:
-        break;
-    }
+  common_flags = (m.crc || m.counter) ? 0u : kSampleUnchecked;
+  if (!m.counter) return std::nullopt;
+  const CounterCheck c = m.checker.check(extract_raw(*m.counter, data), frame.stamp_ns);
+  switch (c.verdict) {
+    case CounterVerdict::kRepeated:
+      ++counters_.counter_repeated;
+      return FrameVerdict::kCounterRepeated;
+    case CounterVerdict::kStale:
+      ++counters_.counter_stale;
+      return FrameVerdict::kCounterStale;
+    case CounterVerdict::kFramesLost:
+      counters_.frames_lost += c.lost;
+      common_flags |= kSampleFramesLost;
+      break;
+    case CounterVerdict::kInitial:
+      if (m.seen) ++counters_.counter_resyncs;
+      common_flags |= kSampleResynced;
+      break;
+    case CounterVerdict::kOk:
+      break;
   }
+  return std::nullopt;
+}
+
+bool SampleDecoder::decode_sensors(detail::CompiledMessage& m, const CanFrame& frame,
+                                   std::uint32_t common_flags, std::vector<SensorSample>& out) {
+  const std::uint8_t* data = frame.data.data();
   bool any_sample = false;
   for (auto& s : m.sensors) {
     Eigen::Vector3d v;
@@ -325,13 +342,7 @@ FrameVerdict SampleDecoder::decode(const CanFrame& frame, std::vector<SensorSamp
     ++counters_.samples;
     any_sample = true;
   }
-  m.seen = true;
-  if (!any_sample) {
-    ++counters_.frames_non_finite;
-    return FrameVerdict::kNonFinite;
-  }
-  ++counters_.frames_decoded;
-  return FrameVerdict::kDecoded;
+  return any_sample;
 }
 
 // ---- encoder ------------------------------------------------------------------------------------

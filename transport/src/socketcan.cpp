@@ -525,26 +525,10 @@ Expected<SocketCanSender> SocketCanSender::open(const SenderOptions& options) {
   return SocketCanSender(std::move(impl));
 }
 
-SendResult SocketCanSender::send(const CanFrame& f, std::chrono::nanoseconds timeout) {
-  Impl& d = *impl_;
-  SendResult r;
-  if (!d.fd.valid()) {
-    if (!d.options.reconnect) {
-      r.status = SendStatus::kInterfaceDown;
-      r.error = d.options.interface + ": interface down";
-      return r;
-    }
-    FileDescriptor fresh;
-    if (auto e = open_send_socket(d.options, fresh, &r.error_code); !e.empty()) {
-      r.status = socketcan::is_interface_gone(r.error_code) || r.error_code == ENODEV
-                     ? SendStatus::kInterfaceDown
-                     : SendStatus::kError;
-      r.error = e;
-      return r;
-    }
-    d.fd = std::move(fresh);
-  }
-  canfd_frame k;
+namespace {
+
+// The kernel's frame for `f` and its write size, or the reason `f` cannot be sent (EINVAL).
+std::string to_kernel_frame(const CanFrame& f, canfd_frame& k, std::size_t& size) {
   std::memset(&k, 0, sizeof k);
   if (f.error) {
     k.can_id = (f.id & CAN_ERR_MASK) | CAN_ERR_FLAG;
@@ -554,59 +538,75 @@ SendResult SocketCanSender::send(const CanFrame& f, std::chrono::nanoseconds tim
     k.can_id = f.id & CAN_SFF_MASK;
   }
   if (f.remote && !f.fd) k.can_id |= CAN_RTR_FLAG;
-  std::size_t size;
   if (f.fd) {
-    if (!is_valid_fd_length(f.len)) {
-      r.status = SendStatus::kError;
-      r.error = "invalid CAN FD length " + std::to_string(f.len);
-      r.error_code = EINVAL;
-      return r;
-    }
-    k.len = f.len;
+    if (!is_valid_fd_length(f.len)) return "invalid CAN FD length " + std::to_string(f.len);
     k.flags = static_cast<std::uint8_t>((f.brs ? CANFD_BRS : 0) | (f.esi ? CANFD_ESI : 0));
     size = CANFD_MTU;
   } else {
-    if (f.len > CAN_MAX_DLEN) {
-      r.status = SendStatus::kError;
-      r.error = "classic CAN frame longer than 8 bytes";
-      r.error_code = EINVAL;
-      return r;
-    }
-    k.len = f.len;
+    if (f.len > CAN_MAX_DLEN) return "classic CAN frame longer than 8 bytes";
     size = CAN_MTU;
   }
+  k.len = f.len;
   if (!f.remote) std::memcpy(k.data, f.data.data(), f.len);
+  return {};
+}
+
+SendResult send_failure(SendStatus status, std::string error, int error_code) {
+  SendResult r;
+  r.status = status;
+  r.error = std::move(error);
+  r.error_code = error_code;
+  return r;
+}
+
+}  // namespace
+
+// A socket to write to: the open one, else (with reconnect) a fresh one; else why not.
+std::optional<SendResult> SocketCanSender::ensure_open() {
+  Impl& d = *impl_;
+  if (d.fd.valid()) return std::nullopt;
+  if (!d.options.reconnect)
+    return send_failure(SendStatus::kInterfaceDown, d.options.interface + ": interface down", 0);
+  FileDescriptor fresh;
+  int code = 0;
+  if (auto e = open_send_socket(d.options, fresh, &code); !e.empty()) {
+    const bool gone = socketcan::is_interface_gone(code) || code == ENODEV;
+    return send_failure(gone ? SendStatus::kInterfaceDown : SendStatus::kError, e, code);
+  }
+  d.fd = std::move(fresh);
+  return std::nullopt;
+}
+
+SendResult SocketCanSender::send(const CanFrame& f, std::chrono::nanoseconds timeout) {
+  if (auto failed = ensure_open()) return *failed;
+  Impl& d = *impl_;
+  canfd_frame k;
+  std::size_t size = 0;
+  if (auto e = to_kernel_frame(f, k, size); !e.empty())
+    return send_failure(SendStatus::kError, e, EINVAL);
   const auto deadline = std::chrono::steady_clock::now() + timeout;
   while (true) {
     const ssize_t n = ::write(d.fd.get(), &k, size);
     if (n == static_cast<ssize_t>(size)) {
       ++d.sent;
-      return r;
+      return {};
     }
     const int err = n < 0 ? errno : EIO;
     if (err == EINTR) continue;
     if (err == ENOBUFS || err == EAGAIN) {
       // Queue full: ENOBUFS does not wake poll(), so back off briefly and retry.
-      if (std::chrono::steady_clock::now() >= deadline) {
-        r.status = SendStatus::kTimeout;
-        r.error = d.options.interface + ": transmit queue full";
-        r.error_code = err;
-        return r;
-      }
+      if (std::chrono::steady_clock::now() >= deadline)
+        return send_failure(SendStatus::kTimeout, d.options.interface + ": transmit queue full",
+                            err);
       pollfd p{d.fd.get(), POLLOUT, 0};
       ::poll(&p, 1, 0);
       std::this_thread::sleep_for(std::chrono::microseconds(50));
       continue;
     }
-    r.error_code = err;
-    r.error = d.options.interface + ": write: " + std::strerror(err);
-    if (socketcan::is_interface_gone(err)) {
-      d.fd.reset();
-      r.status = SendStatus::kInterfaceDown;
-    } else {
-      r.status = SendStatus::kError;
-    }
-    return r;
+    const bool gone = socketcan::is_interface_gone(err);
+    if (gone) d.fd.reset();
+    return send_failure(gone ? SendStatus::kInterfaceDown : SendStatus::kError,
+                        d.options.interface + ": write: " + std::strerror(err), err);
   }
 }
 

@@ -113,6 +113,12 @@ class SampleDecoder {
  private:
   SampleDecoder() = default;
   std::optional<std::uint32_t> message_index(const CanFrame& frame) const;  // into messages_
+  // decode()'s stages: the E2E checks (a verdict if they refuse the frame, else the flags every
+  // sample of it carries), then the sensors' samples (false if every one was non-finite).
+  std::optional<FrameVerdict> check_integrity(detail::CompiledMessage& m, const CanFrame& frame,
+                                              std::uint32_t& common_flags);
+  bool decode_sensors(detail::CompiledMessage& m, const CanFrame& frame, std::uint32_t common_flags,
+                      std::vector<SensorSample>& out);
   std::vector<detail::CompiledMessage> messages_;
   // Lookup: key = id | (extended << 31) -> index into messages_; sorted for binary search.
   std::vector<std::pair<std::uint32_t, std::uint32_t>> index_;

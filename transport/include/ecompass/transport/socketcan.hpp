@@ -188,6 +188,7 @@ class SocketCanSender {
  private:
   struct Impl;
   explicit SocketCanSender(std::unique_ptr<Impl> impl);
+  std::optional<SendResult> ensure_open();  // nullopt: a socket is open to write to
   std::unique_ptr<Impl> impl_;
 };
 
