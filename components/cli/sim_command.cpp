@@ -42,6 +42,8 @@
 #include "ecompass/sim/frame_generator.hpp"
 #include "ecompass/sim/pacer.hpp"
 #include "ecompass/transport/candump.hpp"
+#include "ecompass/transport/dbc.hpp"
+#include "ecompass/transport/mapping.hpp"
 #include "ecompass/transport/socketcan.hpp"
 #include "sim_field.hpp"
 #include "time_text.hpp"
@@ -282,7 +284,17 @@ Expected<sim::FrameGenerator> make_generator(const SimConfig& cfg, const sim::Si
   const std::string mapping =
       cfg.mapping.empty() ? sim::reference_mapping_path(cfg.fd) : cfg.mapping;
   try {
-    return sim::FrameGenerator::create_from_files(params, dbc, mapping);
+    // Loaded here rather than by create_from_files so that what the DBC parser skipped is said,
+    // as `decode` and `reader` say it: a message it skipped is one the run will not send.
+    const auto db = transport::load_dbc(dbc);
+    if (!db) return Unexpected(db.error());
+    for (const auto& w : db->skipped_warnings())
+      std::fprintf(stderr, "ecompass sim: warning: %s\n", w.c_str());
+    const auto map = transport::load_mapping(mapping);
+    if (!map) return Unexpected(map.error());
+    auto created = sim::FrameGenerator::create(params, *db, *map);
+    if (!created) return Unexpected(mapping + " with " + dbc + ": " + created.error());
+    return created;
   } catch (const std::exception& e) {
     return Unexpected(e.what());
   }

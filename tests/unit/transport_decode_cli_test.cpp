@@ -169,6 +169,26 @@ TEST(DecodeCli, AReplayedBlockIsDroppedByItsStamps) {
   EXPECT_EQ(table->rows(), 20u);
 }
 
+// The same DBC given to `sim`: it used to be loaded without a word about what was skipped.
+TEST(DecodeCli, SimSaysWhatItsDbcSkipped) {
+  const std::string dir = ecompass::test::make_temp_dir("sim_cli_dbc");
+  {
+    std::ifstream in(kCanDir + "ecompass_module_classic.dbc");
+    std::ofstream out(dir + "/car.dbc");
+    out << in.rdbuf() << "\nCM_ SG_ 273 \"a comment without its signal name\";\n";
+  }
+  const std::string lines = std::to_string(
+      ecompass::test::count_occurrences(ecompass::test::read_text(dir + "/car.dbc"), "\n"));
+  ecompass::test::ChildProcess p(
+      {ecompass::test::bin("ecompass"), "sim", "--scenario", "static", "--duration", "1",
+       "--output", dir + "/o.log", "--dbc", dir + "/car.dbc", "--mapping",
+       kCanDir + "ecompass_module_classic.yaml"},
+      dir + "/sim.txt");
+  EXPECT_EQ(p.wait_for(std::chrono::seconds(30)).value_or(-1), 0) << p.output();
+  EXPECT_NE(p.output().find("ecompass sim: warning: "), std::string::npos) << p.output();
+  EXPECT_NE(p.output().find("car.dbc:" + lines + ": skipped CM_"), std::string::npos) << p.output();
+}
+
 // A real-vehicle-style DBC: the reference module plus one harmless broken line. decode loads it
 // with a warning naming file:line and the count; --strict-dbc refuses it as before.
 TEST(DecodeCli, AHarmlessBrokenDbcLineIsSkippedUnlessStrict) {
