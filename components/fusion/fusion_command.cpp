@@ -475,6 +475,7 @@ void add_fusion_command(CLI::App& app, Command& command) {
       ->expected(3);
   sub->add_option("--strength", cfg->strength,
                   "Ownership strength of ecompass/heading (highest live wins)")
+      ->check(component::integer_in(0, 2147483647))
       ->capture_default_str();
   sub->add_option(
          "--align-window", cfg->align_window_s,

@@ -56,6 +56,24 @@ TEST_F(ConfigFile, ComponentsRunOnTheDomainSensorAndIdOfTheirFile) {
 
 namespace {
 
+// ECOMPASS_DOMAIN replaces the default domain, not one the user chose: it used to override an
+// explicit --domain (and a config file's) without a word, while --print-config showed the option.
+TEST_F(ConfigFile, AGivenDomainWinsOverTheEnvironmentsWithAWarning) {
+  ::setenv("ECOMPASS_DOMAIN", "9", 1);
+  ChildProcess given(cmd({"fusion", "--domain", "7", "--duration", "1"}), path("given.txt"));
+  ASSERT_EQ(given.wait_for(60s).value_or(-1), 0) << given.output();
+  EXPECT_NE(given.output().find("on domain 7"), std::string::npos) << given.output();
+  EXPECT_NE(given.output().find("ECOMPASS_DOMAIN=9 not used"), std::string::npos) << given.output();
+  const auto cfg = write("d.yaml", "domain: 6\n");
+  ChildProcess filed(cmd({"fusion", "--config", cfg, "--duration", "1"}), path("filed.txt"));
+  ASSERT_EQ(filed.wait_for(60s).value_or(-1), 0) << filed.output();
+  EXPECT_NE(filed.output().find("on domain 6"), std::string::npos) << filed.output();
+  ChildProcess unset(cmd({"fusion", "--duration", "1"}), path("unset.txt"));
+  ASSERT_EQ(unset.wait_for(60s).value_or(-1), 0) << unset.output();
+  EXPECT_NE(unset.output().find("on domain 9"), std::string::npos) << unset.output();
+  EXPECT_EQ(unset.output().find("not used"), std::string::npos) << unset.output();
+}
+
 TEST_F(ConfigFile, AMalformedProfilesFileIsNamedWithItsLine) {
   const auto xml =
       write("bad.xml",

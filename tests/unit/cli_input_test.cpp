@@ -136,6 +136,29 @@ TEST_F(CliInput, AReaderSimulationPast2038IsAUsageError) {
   EXPECT_TRUE(r.printed("2038-01-19T03:14:07Z")) << r.output;
 }
 
+// Whole numbers: CLI11 reads "010" as octal and an unsigned "-1" as 2^64 - 1, so `--samples -1`
+// ran unbounded, `--seed 010` was seed 8 and `--strength -5` the highest strength there is.
+TEST_F(CliInput, WholeNumberOptionsAreDecimalAndInTheirRange) {
+  const std::vector<std::pair<std::vector<std::string>, std::string>> cases = {
+      {{"reader", "--samples", "-1", "--print-config"}, "--samples: '-1' is negative"},
+      {{"reader", "--samples", "010", "--print-config"}, "--samples: '010' has a leading zero"},
+      {{"reader", "--samples", "18446744073709551616", "--print-config"},
+       "--samples: '18446744073709551616' does not fit in 64 bits"},
+      {{"fusion", "--domain", "0x10", "--print-config"},
+       "--domain: '0x10' is not a whole decimal number"},
+      {{"fusion", "--strength", "-5", "--print-config"}, "--strength: '-5' is outside"},
+      {{"sim", "--seed", "010", "--output", path("s.log")}, "--seed: '010' has a leading zero"},
+  };
+  for (const auto& [args, message] : cases) {
+    const CommandRun r = ecompass(args);
+    EXPECT_EQ(r.status, 2) << args[1] << " " << args[2] << "\n" << r.output;
+    EXPECT_TRUE(r.printed(message)) << r.output;
+  }
+  const CommandRun zero = ecompass({"reader", "--samples", "0", "--print-config"});
+  ASSERT_EQ(zero.status, 0) << zero.output;
+  EXPECT_TRUE(zero.printed("samples: 0")) << zero.output;
+}
+
 TEST_F(CliInput, OptionsOutsideTheirRangeAreUsageErrors) {
   const std::vector<std::vector<std::string>> cases = {
       {"sim", "--output", path("a.log"), "--pitch-deg", "nan"},

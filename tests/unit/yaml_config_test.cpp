@@ -127,6 +127,28 @@ TEST_F(ComponentConfig, AKeyWithoutAValueIsRefusedWithItsLine) {
   }
 }
 
+// `loopback: 2` was read as true, `domain: 0x10` as 16 and `domain: 010` as 8, and a second
+// YAML document after `---` was ignored.
+TEST_F(ComponentConfig, FlagsNumbersAndDocumentsAreCheckedAsOnTheCommandLine) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"loopback: 2\n", "'loopback' is a flag: true or false, got '2'"},
+      {"domain: 0x10\n", "'0x10' is not a whole decimal number"},
+      {"domain: 010\n", "'010' has a leading zero"},
+      {"samples: -1\n", "'-1' is negative"},
+      {"domain: 7\n---\ndomain: 8\n", "c11.yaml:3: a second YAML document"},
+  };
+  for (const auto& [text, message] : cases) {
+    const CommandRun r =
+        ecompass({"fusion", "--config", write("c11.yaml", text), "--print-config"});
+    EXPECT_EQ(r.status, 2) << text << r.output;
+    EXPECT_TRUE(has(r, message)) << text << r.output;
+  }
+  const CommandRun yes =
+      ecompass({"fusion", "--config", write("c12.yaml", "loopback: True\n"), "--print-config"});
+  ASSERT_EQ(yes.status, 0) << yes.output;
+  EXPECT_TRUE(has(yes, "loopback: true")) << yes.output;
+}
+
 TEST_F(ComponentConfig, MalformedYamlNamesTheLine) {
   const CommandRun r = ecompass(
       {"fusion", "--config", write("c7.yaml", "sensor-id: front\ndomain: [7\n"), "--print-config"});

@@ -23,8 +23,10 @@ void add_common_options(CLI::App& app, CommonOptions& o, bool with_sensor) {
     app.add_option("--sensor-id", o.sensor_id, "Sensor module id (the DDS key)")
         ->capture_default_str();
   }
-  app.add_option("--domain", o.domain, "DDS domain id")
+  app.add_option("--domain", o.domain,
+                 "DDS domain id (env ECOMPASS_DOMAIN replaces the default, never this option)")
       ->check(CLI::Range(0, 232))
+      ->each([&o](const std::string&) { o.domain_given = true; })
       ->capture_default_str();
   app.add_flag("--loopback", o.loopback,
                "Keep all DDS traffic on 127.0.0.1 (shared memory + loopback UDP)");
@@ -93,6 +95,7 @@ void finalize(CommonOptions& o, const std::string& kind, const std::string& iden
 dds::ParticipantConfig participant_config(const CommonOptions& o) {
   dds::ParticipantConfig c;
   c.domain_id = o.domain;
+  c.domain_given = o.domain_given;
   c.loopback_only = o.loopback;
   c.profiles_file = o.profiles;
   c.participant_profile = o.participant_profile;

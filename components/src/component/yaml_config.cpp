@@ -3,6 +3,7 @@
 #include <sys/stat.h>
 #include <yaml-cpp/yaml.h>
 
+#include <cctype>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -88,6 +89,13 @@ void apply_entry(CLI::App& app, const std::string& source, const ConfigEntry& e)
                                app.get_name() + "` (see `ecompass " + app.get_name() + " --help`)");
   }
   if (opt->count() > 0) return;  // the command line wins
+  // A flag takes a boolean: CLI11 would read `loopback: 2` (or `loopback: fast`) as true.
+  static const std::set<std::string> kBooleans = {"true", "false", "yes", "no", "on", "off"};
+  std::string lower = e.values.front();
+  for (char& ch : lower) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+  if (opt->get_expected_max() == 0 && (e.values.size() != 1 || kBooleans.count(lower) == 0))
+    throw CLI::ValidationError(at + ": '" + e.key + "' is a flag: true or false, got '" +
+                               e.values.front() + "'");
   const int n = static_cast<int>(e.values.size());
   if (opt->get_expected_max() > 0 &&
       (n < opt->get_items_expected_min() || n > opt->get_items_expected_max())) {
@@ -109,7 +117,12 @@ void apply_entry(CLI::App& app, const std::string& source, const ConfigEntry& e)
 std::vector<ConfigEntry> parse_yaml_config(std::istream& input, const std::string& source) {
   YAML::Node root;
   try {
-    root = YAML::Load(input);
+    // Every document, so that a second one (after `---`) is refused rather than ignored.
+    const std::vector<YAML::Node> documents = YAML::LoadAll(input);
+    if (documents.size() > 1)
+      throw CLI::FileError(where(source, documents[1].Mark().line + 1) +
+                           ": a second YAML document (after ---); a config file holds one");
+    if (!documents.empty()) root = documents.front();
   } catch (const YAML::Exception& e) {
     throw CLI::FileError(where(source, e.mark.line + 1) + ": " + e.msg);
   }

@@ -116,7 +116,12 @@ ParticipantConfig with_environment(ParticipantConfig config) {
       throw DdsError(std::string("ECOMPASS_DOMAIN must be a domain id 0..232, got '") + domain +
                      "'");
     }
-    config.domain_id = static_cast<int>(v);
+    if (!config.domain_given) {
+      config.domain_id = static_cast<int>(v);
+    } else if (v != config.domain_id) {
+      spdlog::warn("domain {} as given (--domain or --config); ECOMPASS_DOMAIN={} not used",
+                   config.domain_id, v);
+    }
   }
   if (env_flag("ECOMPASS_LOOPBACK")) config.loopback_only = true;
   if (env_flag("ECOMPASS_SHM")) config.shared_memory = true;

@@ -15,6 +15,7 @@ struct CommonOptions {
   std::string component_id;  // unique per process; default "<kind>-<host>-<pid>"
   std::string sensor_id = "imu0";
   int domain = 0;                   // DDS domain id
+  bool domain_given = false;        // --domain on the command line or in --config
   bool loopback = false;            // keep DDS traffic on 127.0.0.1 (also env ECOMPASS_LOOPBACK=1)
   std::string profiles;             // Fast DDS XML profiles file (default deploy/profiles/...)
   std::string participant_profile;  // participant profile in it (default ecompass.participant)

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -73,12 +74,36 @@ inline constexpr std::size_t kMaxOptionValueBytes = 4096;
 // What every option value of every command must be: not empty (an empty value used to mean "not
 // given", so `sim --start-time ''` ran at 1970), at most kMaxOptionValueBytes, and for a FLOAT
 // option a decimal number (CLI11 reads "0x10" as 16 and "" as 0).
+// A whole-number option's text: CLI11 reads "010" as octal 8, "0x10" as 16, and an unsigned
+// option's "-1" as 2^64 - 1 (so `--samples -1` meant no bound). Digits only, with a '-' only
+// where the type is signed, no leading zero (ambiguous: octal to CLI11), within 64 bits (CLI11
+// refuses what overflows a narrower type).
+inline std::string check_whole_number(const std::string& text, bool is_signed) {
+  const bool negative = !text.empty() && text.front() == '-';
+  const std::string digits = text.substr(negative ? 1 : 0);
+  if (digits.empty() || digits.find_first_not_of("0123456789") != std::string::npos)
+    return "'" + excerpt(text) + "' is not a whole decimal number";
+  if (negative && !is_signed) return "'" + excerpt(text) + "' is negative; this is a count or id";
+  if (digits.size() > 1 && digits.front() == '0')
+    return "'" + excerpt(text) + "' has a leading zero (read as octal); write it without";
+  errno = 0;
+  const unsigned long long magnitude = std::strtoull(digits.c_str(), nullptr, 10);
+  const unsigned long long limit =
+      is_signed ? 9223372036854775807ULL + (negative ? 1 : 0) : 18446744073709551615ULL;
+  if (errno == ERANGE || magnitude > limit)
+    return "'" + excerpt(text) + "' does not fit in 64 bits";
+  return {};
+}
+
 inline void check_every_option(CLI::App& app) {
   for (CLI::Option* opt : app.get_options()) {
     if (opt->get_type_size() == 0) continue;  // a flag
-    const bool decimal = opt->get_type_name().find("FLOAT") != std::string::npos;
+    const std::string type = opt->get_type_name();
+    const bool decimal = type.find("FLOAT") != std::string::npos;
+    const bool whole = type.rfind("INT", 0) == 0 || type.rfind("UINT", 0) == 0;
+    const bool is_signed = type.rfind("INT", 0) == 0;
     opt->check(CLI::Validator(
-        [decimal](std::string& text) -> std::string {
+        [decimal, whole, is_signed](std::string& text) -> std::string {
           if (text.empty()) return "an empty value";
           if (text.size() > kMaxOptionValueBytes)
             return "a value of " + std::to_string(text.size()) + " bytes (at most " +
@@ -87,6 +112,7 @@ inline void check_every_option(CLI::App& app) {
             const auto v = parse_decimal(text);
             if (!v) return v.error();
           }
+          if (whole) return check_whole_number(text, is_signed);
           return {};
         },
         "", "value check"));

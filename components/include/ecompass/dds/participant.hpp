@@ -23,7 +23,10 @@
 namespace ecompass::dds {
 
 struct ParticipantConfig {
-  int domain_id = 0;              // DDS domain; env ECOMPASS_DOMAIN overrides the default
+  int domain_id = 0;  // DDS domain; env ECOMPASS_DOMAIN overrides the default (not domain_given)
+  // The domain was chosen explicitly (--domain, a config file): the environment's does not
+  // replace it. Otherwise `ECOMPASS_DOMAIN=9 ecompass fusion --domain 7` ran on 9 without a word.
+  bool domain_given = false;
   std::string name = "ecompass";  // participant name shown by discovery tools
   // Keep all traffic on this host: UDP on 127.0.0.1 only (plus shared memory if asked), discovery
   // by unicast to 127.0.0.1 (and multicast where loopback allows it). Env ECOMPASS_LOOPBACK=1
