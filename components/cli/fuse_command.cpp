@@ -14,6 +14,8 @@
 // KF runs over the whole file recording its predictions, then a backward pass gives every row the
 // estimate conditioned on all samples (no lag; not causal, so not what the live component
 // outputs). Same output format; sigma and the INITIALIZING/GIMBAL flags from the smoothed state.
+#include <fmt/format.h>
+
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cmath>
@@ -23,6 +25,7 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "commands.hpp"
@@ -31,6 +34,7 @@
 #include "ecompass/decimal_number.hpp"
 #include "ecompass/fusion/attitude_estimator.hpp"
 #include "ecompass/fusion/estimator_param_names.hpp"
+#include "ecompass/fusion/fusion_core.hpp"
 #include "ecompass/fusion/rotation.hpp"
 #include "ecompass/median.hpp"
 #include "svg_plot.hpp"
@@ -261,6 +265,28 @@ Expected<void> check_sensors_have_values(const FuseConfig& cfg, const CsvTable& 
   return {};
 }
 
+// Values beyond what any sensor reads are refused naming the row, with the bounds the live fusion
+// refuses a sample by (FusionCoreParams): a unit mixed up (mag in nT or T, gyro in deg/s beyond
+// 100 rad/s) or a broken row used to give a plausible heading, exit 0.
+Expected<void> check_value_bounds(const FuseConfig& cfg, const CsvTable& t, bool have_gyro) {
+  const fusion::FusionCoreParams live;
+  std::vector<std::tuple<const std::vector<std::string>*, double, const char*>> sensors = {
+      {&kAccel, live.max_abs_specific_force_mps2, "m/s^2"}, {&kMag, live.max_abs_field_uT, "uT"}};
+  if (have_gyro) sensors.emplace_back(&kGyro, live.max_abs_rate_radps, "rad/s");
+  for (const auto& [names, bound, unit] : sensors) {
+    for (const std::string& name : *names) {
+      const std::vector<double>& c = t.column(name);
+      for (std::size_t i = 0; i < c.size(); ++i) {
+        if (!(std::abs(c[i]) > bound)) continue;  // within, or NaN (a skipped sample)
+        return Unexpected(cfg.input + ":" + line_of(t, i) + ": " + name + " = " +
+                          fmt::format("{:g}", c[i]) + " is beyond +-" + fmt::format("{:g}", bound) +
+                          " " + unit + ", what no sensor reads (a unit mixed up?)");
+      }
+    }
+  }
+  return {};
+}
+
 // The output columns (header in write_outputs) and the rows with a NaN sensor value.
 struct FusedRows {
   std::vector<std::vector<double>> out;
@@ -356,6 +382,7 @@ int run_fuse(const FuseConfig& cfg) {
   }
   if (auto valued = check_sensors_have_values(cfg, t, *have_gyro); !valued)
     return fail(valued.error());
+  if (auto bounded = check_value_bounds(cfg, t, *have_gyro); !bounded) return fail(bounded.error());
 
   const auto fused = fuse_rows(cfg, t, *have_gyro, *params, mag_calibration);
   if (!fused) return fail(fused.error());

@@ -10,6 +10,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "csv_table.hpp"
@@ -97,6 +98,29 @@ TEST_F(CliInput, FuseRefusesTimeOutOfRange) {
   const auto neg =
       write("neg.csv", "t_s,acc_x,acc_y,acc_z,mag_x,mag_y,mag_z\n-1,0,0,-9.8,20,0,40\n");
   EXPECT_EQ(ecompass({"fuse", "--input", neg, "--output", path("o.csv")}).status, 1);
+}
+
+// The live fusion's bounds hold offline too: an accelerometer of 1e5 m/s^2 or a field in nT
+// used to be fused into a plausible heading, exit 0.
+TEST_F(CliInput, FuseRefusesValuesNoSensorReads) {
+  const std::string text = read(still_csv("bounded.csv", 0, 50));
+  const std::vector<std::tuple<std::string, std::string, std::string>> cases = {
+      {",0,0,-9.81,", ",100000,0,-9.81,", "acc_x = 100000 is beyond +-2000 m/s^2"},
+      {",0,0,0,", ",0,0,1000,", "gyr_z = 1000 is beyond +-100 rad/s"},
+  };
+  for (const auto& [from, to, message] : cases) {
+    std::string bad = text;
+    const std::size_t row5 = [&] {
+      std::size_t at = 0;
+      for (int line = 1; line < 6; ++line) at = bad.find('\n', at) + 1;
+      return at;
+    }();
+    bad.replace(bad.find(from, row5), from.size(), to);
+    const CommandRun r =
+        ecompass({"fuse", "--input", write("bad.csv", bad), "--output", path("bad_out.csv")});
+    EXPECT_EQ(r.status, 1) << r.output;
+    EXPECT_TRUE(r.printed("bad.csv:6: " + message)) << r.output;
+  }
 }
 
 TEST_F(CliInput, FuseRefusesTimeStandingStill) {
