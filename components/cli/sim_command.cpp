@@ -421,12 +421,14 @@ int run_sim(const SimConfig& cfg) {
   emit_frames(cfg, *gen, *sender, run);
   if (auto written = write_outputs(cfg, run); !written) return fail(written.error());
   if (const std::uint64_t clipped = gen->values_out_of_range(); clipped > 0) {
-    // A saturating sensor is a fair simulation, but not one to run unawares: the decoder counts
-    // these out_of_range and drops them, and --truth keeps the unsaturated values.
+    // A sensor past its range is a fair simulation, but not one to run unawares: the decoder
+    // flags those out_of_range, a raw field that cannot hold a value gets its limit, and --truth
+    // keeps the values as simulated.
     std::fprintf(stderr,
                  "ecompass sim: warning: %llu sensor values lay beyond their DBC signal's range "
-                 "and were sent saturated at its limit (decoded as out_of_range; --truth has the "
-                 "unsaturated values): lower --hard-iron/--soft-iron/--field-ut or widen the DBC\n",
+                 "(sent as they are, decoded as out_of_range) or beyond what its raw field holds "
+                 "(sent at the field's limit); --truth has the simulated values: lower "
+                 "--hard-iron/--soft-iron/--field-ut or widen the DBC\n",
                  static_cast<unsigned long long>(clipped));
   }
   if (!cfg.quiet) print_summary(cfg, *params, run, sender->has_value());

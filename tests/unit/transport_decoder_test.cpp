@@ -283,6 +283,39 @@ TEST(SampleDecoder, EncodeDecodeRoundTripBothVariants) {
   }
 }
 
+// The encoder (the simulator's) counts every value it cannot send as it is: past the DBC range
+// (sent as it is, for the decoder to flag out_of_range) or past what the raw field holds (sent
+// at the field's limit). An unsigned field with a range of [-1300|1300] sent -25 uT as 0
+// uncounted.
+TEST(SampleEncoder, AValuePastTheRangeOrTheFieldIsCounted) {
+  Module mod = load_module("classic");
+  DbcSignal* x = nullptr;
+  DbcSignal* y = nullptr;
+  for (auto& m : mod.dbc.messages)
+    for (auto& sig : m.signals) {
+      if (sig.name == "MAG_X") x = &sig;
+      if (sig.name == "MAG_Y") y = &sig;
+    }
+  ASSERT_TRUE(x && y);
+  x->minimum = -1.0;  // a range narrower than the field
+  x->maximum = 1.0;
+  y->is_signed = false;  // a field that cannot hold the range's negative half
+  auto enc = SampleEncoder::create(mod.dbc, mod.mapping);
+  auto dec = SampleDecoder::create(mod.dbc, mod.mapping);
+  ASSERT_TRUE(enc && dec);
+  BodyValues v;
+  v.mag = Eigen::Vector3d(18.25, -25.0, 44.1);
+  std::vector<SensorSample> out;
+  ASSERT_EQ(dec->decode(enc->encode("ECOMPASS_MAG", v, 1'700'000'000'000'000'000), out),
+            FrameVerdict::kDecoded);
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_NEAR(out[0].value.x(), 18.25, 0.03);  // past the range, flagged by the decoder
+  EXPECT_TRUE(out[0].flags & kSampleOutOfRange);
+  EXPECT_NEAR(out[0].value.y(), 0.0, 1e-9);   // at the field's limit
+  EXPECT_NEAR(out[0].value.z(), 44.1, 0.03);  // unchanged
+  EXPECT_EQ(enc->values_out_of_range(), 2u);
+}
+
 TEST(SampleDecoder, MountingRotationAppliesSensorToBody) {
   // Sensor mounted upside down about x (roll 180 deg): sensor y = -body y, sensor z = -body z.
   const std::string yaml =

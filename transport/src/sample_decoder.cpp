@@ -346,6 +346,23 @@ bool SampleDecoder::decode_sensors(detail::CompiledMessage& m, const CanFrame& f
 }
 
 // ---- encoder ------------------------------------------------------------------------------------
+namespace {
+
+// `v` held within what the signal's raw field can carry. An unsigned 16-bit field with a range
+// of [-1300|1300] cannot carry -25: it went out as 0 and was not counted, being within the
+// range. (A value past the range that the field holds goes out as it is, for the decoder to
+// flag out_of_range, as a sensor sending past its declared range would.)
+double within_field(const DbcSignal& sig, double v) {
+  if (sig.value_type != SignalValueType::kInteger || sig.length >= 64) return v;
+  const double raw_lo = sig.is_signed ? -std::ldexp(1.0, static_cast<int>(sig.length) - 1) : 0.0;
+  const double raw_hi = sig.is_signed ? std::ldexp(1.0, static_cast<int>(sig.length) - 1) - 1.0
+                                      : std::ldexp(1.0, static_cast<int>(sig.length)) - 1.0;
+  const double a = raw_lo * sig.factor + sig.offset, b = raw_hi * sig.factor + sig.offset;
+  return std::clamp(v, std::min(a, b), std::max(a, b));
+}
+
+}  // namespace
+
 struct SampleEncoder::State {
   std::vector<detail::CompiledMessage> messages;
   std::uint64_t out_of_range = 0;
@@ -411,9 +428,15 @@ CanFrame SampleEncoder::encode(std::string_view message, const BodyValues& value
       const Eigen::Vector3d sensor = s.mounting.transpose() * (**body) / s.scale_to_si;
       const double v = sensor[static_cast<Eigen::Index>(k)];
       const DbcSignal& sig = s.axes[k];
-      if (!std::isfinite(v) || (sig.has_range() && (v < sig.minimum || v > sig.maximum)))
+      if (!std::isfinite(v)) {
         ++state_->out_of_range;
-      encode_signal(sig, v, data);
+        encode_signal(sig, v, data);
+        continue;
+      }
+      const double sent = within_field(sig, v);
+      if (sent != v || (sig.has_range() && (v < sig.minimum || v > sig.maximum)))
+        ++state_->out_of_range;
+      encode_signal(sig, sent, data);
     }
   }
   if (m.counter) {
