@@ -20,6 +20,8 @@
 // true_acc_* (m/s^2), true_gyr_* (rad/s), true_mag_* (uT): error-free body-frame values
 // (true_mag includes any --disturbance), dist_n_ut,dist_e_ut,dist_d_ut (the disturbance, NED).
 // With --can, SIGINT/SIGTERM end the run early; the truth up to then is still written.
+#include <fmt/format.h>
+
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
@@ -56,6 +58,7 @@ struct SimConfig {
   double duration_s = 60.0;
   std::uint64_t seed = 1;
   std::string output, can, truth;
+  int max_held_mib = 1024;  // --max-held-mib: kMaxHeldBytes's default
   bool fd = false;
   std::string dbc, mapping;
   std::string interface_name = "can0";
@@ -265,6 +268,7 @@ class TruthTable {
     epoch_ns_.push_back(t.stamp_ns);
   }
   std::size_t rows() const { return columns_[0].size(); }
+  std::size_t bytes_held() const { return rows() * (columns_.size() + 2) * sizeof(double); }
   // `epoch_shift_ns` is added to t_epoch_s (see run_sim: the live bus time of the frames).
   // The CSV text; t_s and t_epoch_s are written exactly from nanoseconds.
   std::string csv(std::int64_t epoch_shift_ns = 0) const {
@@ -325,7 +329,13 @@ struct SimRun {
   // leading them.
   std::int64_t truth_shift_ns = 0;
   bool interrupted = false;
+  std::string too_large;  // the run was stopped: what it held passed --max-held-mib
 };
+
+// The log and the truth are held in memory until the run ends, then written atomically (a failed
+// run replaces nothing). Past --max-held-mib the run stops with an error, rather than grow until
+// the kernel kills it (a week at the default rates with --truth is about 50 GB): the default
+// 1 GiB is ~4 h of truth or ~15 h of log at the default rates.
 
 // One frame onto the bus at its due time; the first failure is reported, all are counted.
 void send_paced(const SimConfig& cfg, const sim::SimFrame& f, transport::SocketCanSender& sender,
@@ -360,7 +370,16 @@ void emit_frames(const SimConfig& cfg, sim::FrameGenerator& gen,
       send_paced(cfg, *f, *sender, pacer, run);
     else
       writer.write(f->frame, cfg.interface_name);
-    ++run.frames;
+    const std::size_t max_held = static_cast<std::size_t>(cfg.max_held_mib) << 20;
+    if (++run.frames % 1024 == 0 &&
+        static_cast<std::size_t>(run.log.tellp()) + run.truth.bytes_held() > max_held) {
+      run.too_large = fmt::format(
+          "stopped at t = {:.0f} s of {:.0f} s: the log and truth held for writing passed "
+          "--max-held-mib {} (sim writes them whole, atomically, at the end); make shorter runs, "
+          "leave out --truth or raise --max-held-mib",
+          f->samples.front().t_s, cfg.duration_s, cfg.max_held_mib);
+      break;
+    }
   }
   run.log_ok = writer.ok();
 }
@@ -419,6 +438,7 @@ int run_sim(const SimConfig& cfg) {
 
   SimRun run;
   emit_frames(cfg, *gen, *sender, run);
+  if (!run.too_large.empty()) return fail(run.too_large);
   if (auto written = write_outputs(cfg, run); !written) return fail(written.error());
   if (const std::uint64_t clipped = gen->values_out_of_range(); clipped > 0) {
     // A sensor past its range is a fair simulation, but not one to run unawares: the decoder
@@ -458,6 +478,11 @@ void add_sim_command(CLI::App& app, Command& command) {
   auto* can = sub->add_option("--can", cfg->can, "SocketCAN interface to send onto, paced live");
   out->excludes(can);
   sub->add_option("--truth", cfg->truth, "Ground-truth CSV to write");
+  sub->add_option("--max-held-mib", cfg->max_held_mib,
+                  "Most MiB of log and truth held in memory before they are written (the run "
+                  "stops with an error past it)")
+      ->check(component::integer_in(1, 1048576))
+      ->capture_default_str();
   sub->add_flag("--fd", cfg->fd, "CAN FD variant (one 64-byte frame with all three sensors)");
   sub->add_option("--dbc", cfg->dbc, "DBC file (default: deploy/can reference module)");
   sub->add_option("--mapping", cfg->mapping, "Mapping YAML (default: deploy/can reference module)");

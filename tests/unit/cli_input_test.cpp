@@ -183,6 +183,18 @@ TEST_F(CliInput, WholeNumberOptionsAreDecimalAndInTheirRange) {
   EXPECT_TRUE(zero.printed("samples: 0")) << zero.output;
 }
 
+// sim holds its log and truth until the end (they are written atomically): a run of a week grew
+// until the kernel killed it. Past --max-held-mib it stops with an error and writes nothing.
+TEST_F(CliInput, ASimRunTooLargeToHoldStopsWithAnErrorAndWritesNothing) {
+  const CommandRun r =
+      ecompass({"sim", "--scenario", "static", "--duration", "600", "--output", path("big.log"),
+                "--truth", path("big.csv"), "--max-held-mib", "1"});
+  EXPECT_EQ(r.status, 1) << r.output;
+  EXPECT_TRUE(r.printed("passed --max-held-mib 1")) << r.output;
+  EXPECT_FALSE(std::ifstream(path("big.log")).good());
+  EXPECT_FALSE(std::ifstream(path("big.csv")).good());
+}
+
 TEST_F(CliInput, OptionsOutsideTheirRangeAreUsageErrors) {
   const std::vector<std::vector<std::string>> cases = {
       {"sim", "--output", path("a.log"), "--pitch-deg", "nan"},
