@@ -11,6 +11,7 @@
 // Malformed log lines are reported with their line number and skipped; decoder counters (unknown
 // ids, short DLC, CRC/counter rejects, out-of-range) are printed. Exit 0 when rows were written,
 // 1 on a fatal error or when no sample could be decoded.
+#include <fmt/format.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -18,6 +19,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <map>
 #include <memory>
 #include <set>
 #include <string>
@@ -109,7 +111,34 @@ struct DecodedLog {
   std::optional<std::int64_t> first_stamp;
   std::size_t records = 0, malformed = 0, other_interface = 0;
   std::set<std::string> interfaces;  // of the records that gave samples
+  // Per mapped CAN id (id | extended << 31): frames seen, frames decoded, the first refusal.
+  struct IdTally {
+    std::uint64_t frames = 0, decoded = 0;
+    tr::FrameVerdict first_refusal = tr::FrameVerdict::kDecoded;
+  };
+  std::map<std::uint32_t, IdTally> mapped_ids;
 };
+
+// A mapped message none of whose frames decoded (a wrong data_id fails every CRC, a counter
+// mapped to a constant signal repeats) is an error: the CSV would lack that sensor's columns with
+// exit 0. One that lost more than a tenth of its frames is warned about.
+Expected<void> check_mapped_ids(const DecodedLog& log) {
+  for (const auto& [key, t] : log.mapped_ids) {
+    const std::string id = fmt::format("CAN id 0x{:X}{}", key & 0x7FFFFFFFu,
+                                       (key & 0x80000000u) != 0 ? " (29-bit)" : "");
+    if (t.decoded == 0)
+      return Unexpected(fmt::format(
+          "{}: none of its {} frames decoded (the first refused: {}); check the mapping's "
+          "data_id, counter and signals against the DBC",
+          id, t.frames, tr::to_string(t.first_refusal)));
+    if (t.frames - t.decoded > t.frames / 10)
+      std::fprintf(stderr,
+                   "ecompass decode: warning: %s: %llu of %llu frames refused (first: %s)\n",
+                   id.c_str(), static_cast<unsigned long long>(t.frames - t.decoded),
+                   static_cast<unsigned long long>(t.frames), tr::to_string(t.first_refusal));
+  }
+  return {};
+}
 
 // The first few of `items` for a message, comma-separated.
 std::string listed(const std::vector<std::string>& items) {
@@ -154,8 +183,16 @@ Expected<DecodedLog> decode_log(const DecodeConfig& cfg, tr::SampleDecoder& deco
       continue;
     }
     const std::size_t before = log.samples.size();
-    decoder.decode(rec.frame, log.samples);
+    const tr::FrameVerdict verdict = decoder.decode(rec.frame, log.samples);
     if (log.samples.size() > before) log.interfaces.insert(rec.interface);
+    if (decoder.maps(rec.frame)) {
+      auto& t = log.mapped_ids[rec.frame.id | (rec.frame.extended ? 0x80000000u : 0u)];
+      ++t.frames;
+      if (verdict == tr::FrameVerdict::kDecoded)
+        ++t.decoded;
+      else if (t.first_refusal == tr::FrameVerdict::kDecoded)
+        t.first_refusal = verdict;
+    }
   }
   for (const auto& e : reader.errors())
     std::fprintf(stderr, "ecompass decode: skipped malformed line %s\n",
@@ -275,6 +312,7 @@ int run_decode(const DecodeConfig& cfg) {
   const auto log = decode_log(cfg, *decoder);
   if (!log) return fail(log.error());
   if (auto one = check_one_source(cfg, *log); !one) return fail(one.error());
+  if (auto mapped = check_mapped_ids(*log); !mapped) return fail(mapped.error());
   const std::int64_t t0 = cfg.absolute_time ? 0 : log->first_stamp.value_or(0);
   const Rows rows = group_rows(log->samples, static_cast<std::int64_t>(cfg.window_ms * 1e6), t0);
   const tr::DecoderCounters c = decoder->counters();

@@ -123,6 +123,33 @@ TEST(DecodeCli, BadArgumentsFail) {
   }
 }
 
+// A mapping whose data_id does not match the module's fails every CRC of that message: decode
+// used to write a CSV without the magnetometer's columns, exit 0.
+TEST(DecodeCli, AMappedMessageNoneOfWhoseFramesDecodeIsAnError) {
+  const std::string dir = ecompass::test::make_temp_dir("decode_cli_none");
+  auto run = [&](const std::vector<std::string>& args, const std::string& name) {
+    ecompass::test::ChildProcess p(args, dir + "/" + name);
+    const auto rc = p.wait_for(std::chrono::seconds(30));
+    return std::make_pair(rc.value_or(-1), p.output());
+  };
+  const auto [src, sout] = run({ecompass::test::bin("ecompass"), "sim", "--scenario", "static",
+                                "--duration", "2", "--output", dir + "/in.log"},
+                               "sim.txt");
+  ASSERT_EQ(src, 0) << sout;
+  std::string mapping = ecompass::test::read_text(kCanDir + "ecompass_module_classic.yaml");
+  const std::string right = "data_id: 0x0110";
+  ASSERT_NE(mapping.find(right), std::string::npos);
+  mapping.replace(mapping.find(right), right.size(), "data_id: 0x0111");
+  std::ofstream(dir + "/wrong.yaml") << mapping;
+  const auto [rc, out] = run({ecompass::test::bin("ecompass"), "decode", "--input", dir + "/in.log",
+                              "--output", dir + "/o.csv", "--mapping", dir + "/wrong.yaml"},
+                             "decode.txt");
+  EXPECT_EQ(rc, 1) << out;
+  EXPECT_NE(out.find("CAN id 0x110: none of its"), std::string::npos) << out;
+  EXPECT_NE(out.find("CRC error"), std::string::npos) << out;
+  EXPECT_FALSE(std::ifstream(dir + "/o.csv").good()) << "a failed decode wrote its CSV";
+}
+
 // The time rules at decode's input: /dev/zero is refused at the line bound (it used to grow
 // memory until bad_alloc), and a block replayed into the log after the counter resynchronised is
 // dropped by its stamps, with one warning naming the first such line.
