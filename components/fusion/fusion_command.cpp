@@ -226,6 +226,11 @@ Expected<CoreSetup> core_setup(const FusionConfig& cfg) {
   setup.params.align_window_s = cfg.align_window_s;
   setup.params.stale_after_s = cfg.stale_after_s;
   if (cfg.position.empty()) return setup;
+  // Both would mean two declinations; the model's replaced the option's without a word.
+  if (std::isfinite(cfg.declination_deg))
+    return Unexpected(
+        "--declination-deg and --position: give one (the World Magnetic Model "
+        "gives the declination at the position)");
   // The height matters to the declination less than the model's own error, but a fusion on a
   // vehicle is told all three (a LAT LON alone is refused rather than put at sea level).
   if (cfg.position.size() != 3)
@@ -248,6 +253,15 @@ Expected<void> load_field_model(CoreSetup& setup) {
   const double d = probe.set_position(*setup.wmm, p[0], p[1], p[2], year);
   spdlog::info("declination {:.2f} deg from {} at ({}, {}, {} m), {:.2f}", d,
                setup.wmm->description(), p[0], p[1], p[2], year);
+  // The model's own zones (WMM2025 report): below 2000 nT of horizontal field a compass is
+  // unreliable and the declination with it ("blackout zone"), below 6000 nT degraded.
+  const double h = setup.wmm->field(year, p[0], p[1], p[2]).horizontal_nT;
+  if (h < 6000.0)
+    spdlog::warn(
+        "the horizontal field there is {:.0f} nT, in the model's {} zone (below {} nT): "
+        "magnetic heading and declination are {} there",
+        h, h < 2000.0 ? "blackout" : "caution", h < 2000.0 ? 2000 : 6000,
+        h < 2000.0 ? "unreliable" : "degraded");
   return {};
 }
 

@@ -74,6 +74,19 @@ TEST_F(ConfigFile, AGivenDomainWinsOverTheEnvironmentsWithAWarning) {
   EXPECT_EQ(unset.output().find("not used"), std::string::npos) << unset.output();
 }
 
+// Near the magnetic pole the model's declination means little (WMM's blackout zone, horizontal
+// field below 2000 nT): said at start, where it used to be reported as any other.
+TEST_F(ConfigFile, APositionInTheModelsBlackoutZoneIsWarnedAbout) {
+  ChildProcess pole(cmd({"fusion", "--position", "86", "140", "0", "--duration", "0.5"}),
+                    path("pole.txt"));
+  ASSERT_EQ(pole.wait_for(60s).value_or(-1), 0) << pole.output();
+  EXPECT_NE(pole.output().find("in the model's blackout zone"), std::string::npos) << pole.output();
+  ChildProcess berlin(cmd({"fusion", "--position", "52.5", "13.4", "34", "--duration", "0.5"}),
+                      path("berlin.txt"));
+  ASSERT_EQ(berlin.wait_for(60s).value_or(-1), 0) << berlin.output();
+  EXPECT_EQ(berlin.output().find("zone"), std::string::npos) << berlin.output();
+}
+
 TEST_F(ConfigFile, AMalformedProfilesFileIsNamedWithItsLine) {
   const auto xml =
       write("bad.xml",

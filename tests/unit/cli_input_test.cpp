@@ -195,6 +195,14 @@ TEST_F(CliInput, ASimRunTooLargeToHoldStopsWithAnErrorAndWritesNothing) {
   EXPECT_FALSE(std::ifstream(path("big.csv")).good());
 }
 
+// Two declinations: the model's at --position used to replace --declination-deg without a word.
+TEST_F(CliInput, FusionRefusesADeclinationBesideAPosition) {
+  const CommandRun r = ecompass({"fusion", "--position", "52", "13", "0", "--declination-deg", "3",
+                                 "--loopback", "--duration", "0.1"});
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_TRUE(r.printed("--declination-deg and --position: give one")) << r.output;
+}
+
 TEST_F(CliInput, OptionsOutsideTheirRangeAreUsageErrors) {
   const std::vector<std::vector<std::string>> cases = {
       {"sim", "--output", path("a.log"), "--pitch-deg", "nan"},
