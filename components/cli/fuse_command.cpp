@@ -346,6 +346,27 @@ Expected<FusedRows> fuse_rows(
   return r;
 }
 
+// How many rows were flagged disturbed, said once (a calibration that does not fit the recording,
+// or iron beside it, shows here first; the per-row flags alone went unnoticed).
+void print_disturbances(const std::vector<double>& flags) {
+  std::size_t mag = 0, accel = 0;
+  for (double f : flags) {
+    const auto bits = static_cast<std::uint32_t>(f);
+    mag += (bits & fusion::kFlagMagDisturbed) != 0;
+    accel += (bits & fusion::kFlagAccelDisturbed) != 0;
+  }
+  if (mag == 0 && accel == 0) return;
+  const double n = static_cast<double>(std::max<std::size_t>(flags.size(), 1));
+  std::fprintf(stderr,
+               "ecompass fuse: MAG_DISTURBED on %zu rows (%.0f %%), ACCEL_DISTURBED on %zu (%.0f "
+               "%%)%s\n",
+               mag, 100.0 * static_cast<double>(mag) / n, accel,
+               100.0 * static_cast<double>(accel) / n,
+               2 * mag > flags.size()
+                   ? ": the field is mostly not the expected one (check --calibration, or iron)"
+                   : "");
+}
+
 // The CSV and the plot, both staged first: a plot that cannot be written leaves the CSV
 // untouched too.
 Expected<void> write_outputs(const FuseConfig& cfg, const CsvTable& t, const FusedRows& rows) {
@@ -379,6 +400,13 @@ int run_fuse(const FuseConfig& cfg) {
     auto loaded = calibration::load_calibration_json(cfg.calibration);
     if (!loaded) return fail(loaded.error());
     mag_calibration = *std::move(loaded);
+    if (mag_calibration->quality == "poor")
+      std::fprintf(stderr,
+                   "ecompass fuse: warning: %s is rated poor (fit error %.1f %%, coverage %.0f "
+                   "%%%s%s): headings may be off by more than heading_sigma_deg says\n",
+                   cfg.calibration.c_str(), mag_calibration->fit_error_pct,
+                   mag_calibration->coverage_pct, mag_calibration->hint.empty() ? "" : "; ",
+                   mag_calibration->hint.c_str());
   }
   if (auto valued = check_sensors_have_values(cfg, t, *have_gyro); !valued)
     return fail(valued.error());
@@ -394,6 +422,7 @@ int run_fuse(const FuseConfig& cfg) {
         "filter (predict only) and flagged\n",
         rows.nan_rows, cfg.input.c_str(), line_of(t, rows.first_nan_row).c_str());
   if (auto written = write_outputs(cfg, t, rows); !written) return fail(written.error());
+  print_disturbances(rows.out[9]);
   std::fprintf(stderr, "ecompass fuse: %zu rows, filter %s%s%s -> %s\n", t.rows(),
                std::string(fusion::to_string(params->filter)).c_str(),
                params->filter != fusion::FilterKind::kKf ? ""

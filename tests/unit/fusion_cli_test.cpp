@@ -225,6 +225,29 @@ TEST_F(FuseCli, DeclinationCalibrationAndPlot) {
       3.0);
 }
 
+// A calibration rated poor, or one that does not fit the recording (a hard iron 300 uT off), was
+// used without a word: only the per-row flags showed it.
+TEST_F(FuseCli, APoorOrMisfittingCalibrationIsSaid) {
+  const std::string in = write_input("raw.csv", 300, true, Eigen::Vector3d(12.0, -7.0, 4.0));
+  std::ofstream(path("poor.json")) << R"({"hard_iron_uT": [12.0, -7.0, 4.0],
+    "soft_iron": [[1,0,0],[0,1,0],[0,0,1]], "field_uT": 50.0, "dip_deg": 60.0,
+    "quality": "poor", "fit_error_pct": 6.5, "coverage_pct": 20, "hint": "turn it upside down"})";
+  const Result poor =
+      fuse({"--input", in, "--output", path("p.csv"), "--calibration", path("poor.json")});
+  ASSERT_EQ(poor.status, 0) << poor.output;
+  EXPECT_NE(poor.output.find("is rated poor (fit error 6.5 %"), std::string::npos) << poor.output;
+  EXPECT_NE(poor.output.find("turn it upside down"), std::string::npos) << poor.output;
+  EXPECT_EQ(poor.output.find("MAG_DISTURBED"), std::string::npos) << poor.output;
+  std::ofstream(path("off.json")) << R"({"hard_iron_uT": [312.0, -7.0, 4.0],
+    "soft_iron": [[1,0,0],[0,1,0],[0,0,1]], "field_uT": 50.0, "dip_deg": 60.0})";
+  const Result off =
+      fuse({"--input", in, "--output", path("o.csv"), "--calibration", path("off.json")});
+  ASSERT_EQ(off.status, 0) << off.output;
+  EXPECT_NE(off.output.find("MAG_DISTURBED on "), std::string::npos) << off.output;
+  EXPECT_NE(off.output.find("the field is mostly not the expected one"), std::string::npos)
+      << off.output;
+}
+
 TEST_F(FuseCli, BadInputIsAClearError) {
   // status 1: the input is at fault; 2: an option's value (README: a usage error).
   auto expect_error = [&](const std::string& csv, const std::string& needle,
