@@ -23,6 +23,7 @@
 #include <cstdio>
 #include <memory>
 #include <optional>
+#include <set>
 #include <stdexcept>
 #include <string>
 #include <tuple>
@@ -191,7 +192,11 @@ Expected<fusion::AttitudeEstimatorParams> make_params(const FuseConfig& cfg, boo
                         " does not have (use --filter kf)");
     params.filter = *kind;
   }
+  std::set<std::string> named;  // a name given twice: which was meant is not known
   for (const std::string& assignment : cfg.params) {
+    if (!named.insert(assignment.substr(0, assignment.find('='))).second)
+      return Unexpected("--param: " + excerpt(assignment.substr(0, assignment.find('='))) +
+                        " is given twice");
     if (auto applied = apply_param(params, assignment); !applied)
       return Unexpected(applied.error());
   }

@@ -277,6 +277,9 @@ TEST_F(FuseCli, BadInputIsAClearError) {
                {"--param", "accel_lowpass_tau_s=fast"}, 2);
   expect_error(header + "0" + row + "0.01" + row, "'mag_alignment_noise_density' must be >= 0",
                {"--param", "mag_alignment_noise_density=-0.1"}, 2);
+  // A name given twice was the last one's, without a word.
+  expect_error(header + "0" + row + "0.01" + row, "--param: accel_lowpass_tau_s is given twice",
+               {"--param", "accel_lowpass_tau_s=1", "--param", "accel_lowpass_tau_s=2"}, 2);
   // Decimal only: std::stod would read 0x10 as 16.
   expect_error(header + "0" + row + "0.01" + row, "NAME=NUMBER",
                {"--param", "accel_lowpass_tau_s=0x10"}, 2);
