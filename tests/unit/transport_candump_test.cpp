@@ -212,6 +212,30 @@ TEST(CandumpTime, StampsParseExactlyToIntegerNanoseconds) {
   EXPECT_EQ(r.frame.stamp_ns, 0);
 }
 
+// A log's stamp outside the range stops the reading (README "Time rules": fatal for a file); it
+// used to be one malformed line skipped, and `decode` exited 0.
+TEST(CandumpTime, AStampOutsideTheRangeEndsTheReadingAsTheFilesError) {
+  std::istringstream in(
+      "(1.000000) can0 110#0102\n"
+      "(5000000000.000000) can0 110#0102\n"
+      "(1.002000) can0 111#0304\n");
+  CandumpReader reader(in, "late.log");
+  CandumpRecord r;
+  EXPECT_TRUE(reader.next(r));
+  EXPECT_FALSE(reader.next(r));
+  EXPECT_EQ(reader.fatal_error().rfind("late.log:2: timestamp 5000000000.000000 out of range", 0),
+            0u)
+      << reader.fatal_error();
+  EXPECT_EQ(reader.malformed(), 0u);
+  std::istringstream bad("(1.000000) can0 110#0102\n(12x.0) can0 110#01\n(2.0) can0 110#01\n");
+  CandumpReader garbled(bad, "bad.log");
+  int n = 0;
+  while (garbled.next(r)) ++n;
+  EXPECT_EQ(n, 2);  // a stamp that is not a number stays a malformed line
+  EXPECT_TRUE(garbled.fatal_error().empty());
+  EXPECT_EQ(garbled.malformed(), 1u);
+}
+
 TEST(CandumpTime, StampsOutsideTheValidRangeAreRefusedNamingTheValue) {
   CandumpRecord r;
   for (const char* stamp : {"4102444800.000001", "5000000000.000000", "-1.000000", "-0.500000",

@@ -52,6 +52,8 @@ Expected<std::size_t> parse_data(std::string_view s, std::uint8_t* data, std::si
 
 // "<seconds>.<fraction>" -> ns, exactly (integer arithmetic only; the range check comes before
 // the multiplication, so nothing can overflow).
+constexpr std::string_view kOutOfRange = " out of range (0 to ";
+
 Expected<std::int64_t> parse_stamp(std::string_view stamp) {
   const std::size_t dot = stamp.find('.');
   if (dot == std::string_view::npos || dot == 0 || dot + 1 >= stamp.size())
@@ -69,7 +71,7 @@ Expected<std::int64_t> parse_stamp(std::string_view stamp) {
                       "' is not a number");
   if (frac.size() > 9) return Unexpected("timestamp fraction has more than 9 digits");
   const std::string out_of_range = "timestamp " + std::string(stamp.substr(0, 40)) +
-                                   " out of range (0 to " + std::to_string(kLatestStampSeconds) +
+                                   std::string(kOutOfRange) + std::to_string(kLatestStampSeconds) +
                                    " s, 1970-01-01 to 2100-01-01)";
   if (sec_text[0] == '-') return Unexpected(out_of_range);
   if (!digits_only(sec_text))
@@ -85,6 +87,15 @@ Expected<std::int64_t> parse_stamp(std::string_view stamp) {
       (sec == static_cast<std::uint64_t>(kLatestStampSeconds) && frac_ns > 0))
     return Unexpected(out_of_range);
   return static_cast<std::int64_t>(sec) * 1'000'000'000 + frac_ns;
+}
+
+// Whether `line` is a record whose "(stamp)" is a number outside the range (not a malformed one).
+bool stamp_out_of_range(std::string_view line) {
+  const std::size_t open = line.find('(');
+  const std::size_t close = line.find(')', open == std::string_view::npos ? 0 : open);
+  if (open == std::string_view::npos || close == std::string_view::npos) return false;
+  const auto stamp = parse_stamp(line.substr(open + 1, close - open - 1));
+  return !stamp && stamp.error().find(kOutOfRange) != std::string::npos;
 }
 
 }  // namespace
@@ -335,6 +346,13 @@ CandumpReadStatus CandumpReader::read(CandumpRecord& record, std::size_t max_lin
       if (!stamp_increases(record)) continue;
       ++records_;
       return CandumpReadStatus::kRecord;
+    }
+    // A well-formed stamp outside the time rules' range is the file's error, not one malformed
+    // line to skip (README "Time rules": fatal for a file).
+    if (stamp_out_of_range(l)) {
+      fatal_error_ =
+          source_ + ":" + std::to_string(line_) + ": " + parsed.error() + ": reading stopped";
+      return CandumpReadStatus::kEnd;
     }
     ++malformed_;
     if (errors_.size() < kMaxKeptErrors) errors_.push_back({line_, parsed.error()});
