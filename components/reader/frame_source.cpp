@@ -80,6 +80,7 @@ class CandumpSource : public FrameSource {
           return {SourceStatus::kEnd, {}};
         }
         pending_ = rec.frame;
+        if (options_.paced) warn_of_a_long_wait();
       }
       if (options_.paced) {
         const auto due = pacer_.due(pending_->stamp_ns);
@@ -106,6 +107,15 @@ class CandumpSource : public FrameSource {
 
  private:
   static constexpr std::size_t kLinesPerCall = 4096;
+  // A paced replay waits out the log's own gaps: one of hours looked like a hang. Said when the
+  // next frame is due more than 10 s from now.
+  void warn_of_a_long_wait() {
+    const auto wait = pacer_.due(pending_->stamp_ns) - std::chrono::steady_clock::now();
+    if (wait > std::chrono::seconds(10))
+      spdlog::warn("candump log: paced, line {}'s frame is due in {:.0f} s (a gap in the log); "
+                   "waiting (without --pace the log is replayed without its gaps)",
+                   reader_.lines_read(), std::chrono::duration<double>(wait).count());
+  }
   // One warning for the first malformed line and one for the first dropped stamp (the counters
   // carry the totals).
   void report_new_diagnostics() {

@@ -51,6 +51,9 @@ TEST_F(ReaderCandump, APacedLogWithAnHourLongGapStillStopsOnSigterm) {
       path("reader.txt"));
   ASSERT_TRUE(wait_for_output(reader, "reading candump", std::chrono::seconds(60)))
       << reader.output();
+  // The wait is said (it looked like a hang): line 2's frame is due in an hour.
+  EXPECT_TRUE(wait_for_output(reader, "line 2's frame is due in 3600 s", std::chrono::seconds(30)))
+      << reader.output();
   std::this_thread::sleep_for(std::chrono::milliseconds(300));  // into the wait for the 2nd frame
   ASSERT_TRUE(reader.running()) << reader.output();
   const auto t0 = Clock::now();
