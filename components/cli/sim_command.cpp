@@ -320,7 +320,7 @@ struct SimRun {
   TruthTable truth;
   std::ostringstream log;
   bool log_ok = true;
-  std::uint64_t frames = 0, send_failures = 0;
+  std::uint64_t frames = 0, fd_frames = 0, send_failures = 0;
   std::int64_t worst_late_ns = 0;
   // Live (--can) without --start-time: the stamps were planned from the wall clock before the
   // DBC, mapping and socket were ready, and the pacer sends the first frame only then (0.5 s later
@@ -371,6 +371,7 @@ void emit_frames(const SimConfig& cfg, sim::FrameGenerator& gen,
     else
       writer.write(f->frame, cfg.interface_name);
     const std::size_t max_held = static_cast<std::size_t>(cfg.max_held_mib) << 20;
+    run.fd_frames += f->frame.fd ? 1 : 0;
     if (++run.frames % 1024 == 0 &&
         static_cast<std::size_t>(run.log.tellp()) + run.truth.bytes_held() > max_held) {
       run.too_large = fmt::format(
@@ -404,7 +405,11 @@ void print_summary(const SimConfig& cfg, const sim::SimParams& params, const Sim
               params.field.strength_ut, params.field.dip_deg, params.field.declination_deg);
   std::printf("ecompass sim: %s, %.3f s, seed %llu: %llu frames (%s) to %s", cfg.scenario.c_str(),
               cfg.duration_s, static_cast<unsigned long long>(cfg.seed),
-              static_cast<unsigned long long>(run.frames), cfg.fd ? "CAN FD" : "classic CAN",
+              static_cast<unsigned long long>(run.frames),
+              // From the frames: a --dbc of FD messages makes FD frames without --fd.
+              run.fd_frames == 0            ? "classic CAN"
+              : run.fd_frames == run.frames ? "CAN FD"
+                                            : "classic CAN and CAN FD",
               cfg.output.empty() ? cfg.can.c_str() : cfg.output.c_str());
   if (!cfg.truth.empty())
     std::printf(", %zu truth rows to %s", run.truth.rows(), cfg.truth.c_str());

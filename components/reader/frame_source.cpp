@@ -112,9 +112,10 @@ class CandumpSource : public FrameSource {
   void warn_of_a_long_wait() {
     const auto wait = pacer_.due(pending_->stamp_ns) - std::chrono::steady_clock::now();
     if (wait > std::chrono::seconds(10))
-      spdlog::warn("candump log: paced, line {}'s frame is due in {:.0f} s (a gap in the log); "
-                   "waiting (without --pace the log is replayed without its gaps)",
-                   reader_.lines_read(), std::chrono::duration<double>(wait).count());
+      spdlog::warn(
+          "candump log: paced, line {}'s frame is due in {:.0f} s (a gap in the log); "
+          "waiting (without --pace the log is replayed without its gaps)",
+          reader_.lines_read(), std::chrono::duration<double>(wait).count());
   }
   // One warning for the first malformed line and one for the first dropped stamp (the counters
   // carry the totals).

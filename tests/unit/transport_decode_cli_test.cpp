@@ -216,6 +216,19 @@ TEST(DecodeCli, SimSaysWhatItsDbcSkipped) {
   EXPECT_NE(p.output().find("car.dbc:" + lines + ": skipped CM_"), std::string::npos) << p.output();
 }
 
+// The summary names the frames it wrote: an FD DBC given without --fd was called "classic CAN".
+TEST(DecodeCli, SimNamesTheKindOfFramesItWrote) {
+  const std::string dir = ecompass::test::make_temp_dir("sim_cli_fd");
+  ecompass::test::ChildProcess p(
+      {ecompass::test::bin("ecompass"), "sim", "--scenario", "static", "--duration", "1",
+       "--output", dir + "/o.log", "--dbc", kCanDir + "ecompass_module_fd.dbc", "--mapping",
+       kCanDir + "ecompass_module_fd.yaml", "--mag-rate", "200", "--accel-rate", "200",
+       "--gyro-rate", "200"},
+      dir + "/sim.txt");
+  EXPECT_EQ(p.wait_for(std::chrono::seconds(30)).value_or(-1), 0) << p.output();
+  EXPECT_NE(p.output().find("frames (CAN FD)"), std::string::npos) << p.output();
+}
+
 // A real-vehicle-style DBC: the reference module plus one harmless broken line. decode loads it
 // with a warning naming file:line and the count; --strict-dbc refuses it as before.
 TEST(DecodeCli, AHarmlessBrokenDbcLineIsSkippedUnlessStrict) {
