@@ -116,6 +116,17 @@ TEST(OnlineCalibrator, CorruptJsonIsAClearError) {
   }
   OnlineCalibrator oc = feed(default_case(), OnlineCalibrator());
   std::string text = ecompass::calibration::calibrator_state_to_json(oc);
+  // A broken key of "current" is named (the message was "key 'current' is malformed").
+  const std::string key = "\"accepted_ns\":";
+  std::string exponent = text;
+  const std::size_t at = exponent.find(key);
+  ASSERT_NE(at, std::string::npos) << text.substr(0, 200);
+  exponent.replace(at + key.size(),
+                   exponent.find_first_of(",\n}", at + key.size()) - at - key.size(), "9e18");
+  const auto refused = ecompass::calibration::calibrator_state_from_json(exponent, {});
+  ASSERT_FALSE(refused.has_value());
+  EXPECT_NE(refused.error().find("current.accepted_ns: expected a whole number"), std::string::npos)
+      << refused.error();
   text.resize(text.size() / 2);  // truncated file
   EXPECT_FALSE(ecompass::calibration::calibrator_state_from_json(text, {}).has_value());
 }

@@ -84,20 +84,33 @@ json current_to_json(const OnlineCalibrator::Current& current) {
 Expected<OnlineCalibrator::Current> current_from_json(const json& c) {
   OnlineCalibrator::Current cur;
   FitResult& f = cur.fit;
-  bool ok = c.is_object() && read_vec(c.value("hard_iron_uT", json()), f.calibration.hard_iron_uT);
-  const json rows = ok ? c.value("soft_iron", json()) : json();
-  ok = ok && rows.is_array() && rows.size() == 3;
-  for (std::size_t r = 0; ok && r < 3; ++r) {
+  // Each key checked on its own, so that the message names what is wrong ("key 'current' is
+  // malformed" left a user to guess which of nine).
+  if (!c.is_object()) return Unexpected("key 'current' is not an object");
+  if (!read_vec(c.value("hard_iron_uT", json()), f.calibration.hard_iron_uT))
+    return Unexpected("current.hard_iron_uT: expected 3 finite numbers");
+  const json rows = c.value("soft_iron", json());
+  if (!rows.is_array() || rows.size() != 3)
+    return Unexpected("current.soft_iron: expected 3 rows of 3 numbers");
+  for (std::size_t r = 0; r < 3; ++r) {
     Eigen::Vector3d row;
-    ok = read_vec(rows[r], row);
-    if (ok) f.calibration.soft_iron.row(static_cast<int>(r)) = row.transpose();
+    if (!read_vec(rows[r], row))
+      return Unexpected("current.soft_iron row " + std::to_string(r) +
+                        ": expected 3 finite numbers");
+    f.calibration.soft_iron.row(static_cast<int>(r)) = row.transpose();
   }
   Model m = Model::kAuto;
-  ok = ok && parse_model(read_str(c, "model"), m);
-  ok = ok && c.contains("accepted_ns") && c["accepted_ns"].is_number_integer();
-  const std::string quality = ok ? read_str(c, "quality") : "";
-  ok = ok && (quality == "good" || quality == "poor");
-  if (!ok) return Unexpected("key 'current' is malformed");
+  if (!parse_model(read_str(c, "model"), m))
+    return Unexpected("current.model: expected sphere, diag or full, got '" +
+                      read_str(c, "model").substr(0, 40) + "'");
+  if (!c.contains("accepted_ns") || !c["accepted_ns"].is_number_integer())
+    return Unexpected(
+        "current.accepted_ns: expected a whole number of ns since the epoch (an exponent such "
+        "as 9e18 is a floating-point number)");
+  const std::string quality = read_str(c, "quality");
+  if (quality != "good" && quality != "poor")
+    return Unexpected("current.quality: expected good or poor, got '" + quality.substr(0, 40) +
+                      "'");
   f.calibration.field_uT = read_num(c, "field_uT");
   f.model = m;
   f.rejection = Rejection::kNone;
