@@ -6,6 +6,7 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <optional>
 #include <random>
 
@@ -175,10 +176,12 @@ FitData select_samples(const EllipsoidFit::Params& p, const std::vector<Eigen::V
   for (std::size_t i = 0; i < mag_in.size(); ++i) {
     if (!mag_in[i].allFinite()) continue;
     d.mag.push_back(mag_in[i]);
-    acc.push_back(have_accel_column ? accel_in[i] : Eigen::Vector3d::Constant(NAN));
+    acc.push_back(have_accel_column
+                      ? accel_in[i]
+                      : Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN()));
   }
   d.n = d.mag.size();
-  d.down.assign(d.n, Eigen::Vector3d::Constant(NAN));
+  d.down.assign(d.n, Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN()));
   std::vector<double> norms;
   for (const auto& a : acc) {
     if (a.allFinite() && a.norm() > 0.0) norms.push_back(a.norm());

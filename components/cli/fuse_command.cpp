@@ -21,6 +21,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <set>
@@ -89,7 +90,9 @@ std::string render_plot(const FuseConfig& cfg, const CsvTable& t,
       const Eigen::Quaterniond q(t.column("qw")[i], t.column("qx")[i], t.column("qy")[i],
                                  t.column("qz")[i]);
       if (!q.coeffs().allFinite() || q.norm() == 0.0) {
-        th.push_back(NAN), tp.push_back(NAN), tr.push_back(NAN);
+        th.push_back(std::numeric_limits<double>::quiet_NaN()),
+            tp.push_back(std::numeric_limits<double>::quiet_NaN()),
+            tr.push_back(std::numeric_limits<double>::quiet_NaN());
         continue;
       }
       const fusion::EulerAngles e = fusion::euler_from_quaternion(q.normalized());

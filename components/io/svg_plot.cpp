@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "atomic_file.hpp"
 
@@ -105,8 +106,8 @@ void SvgPlot::points(int panel, const std::vector<double>& xs, const std::vector
 }
 
 void SvgPlot::range(const std::vector<double>& values, double& lo, double& hi, double pad) {
-  lo = INFINITY;
-  hi = -INFINITY;
+  lo = std::numeric_limits<double>::infinity();
+  hi = -std::numeric_limits<double>::infinity();
   for (double v : values) {
     if (!std::isfinite(v)) continue;
     lo = std::min(lo, v);

@@ -23,6 +23,7 @@
 #include <cstdlib>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <memory>
 #include <sstream>
@@ -86,7 +87,8 @@ ProcSample proc(pid_t pid) {
 }
 
 struct Stats {
-  double p50 = NAN, p99 = NAN;
+  double p50 = std::numeric_limits<double>::quiet_NaN(),
+         p99 = std::numeric_limits<double>::quiet_NaN();
   std::size_t n = 0;
 };
 Stats stats(std::vector<double> v) {
@@ -182,13 +184,19 @@ int run_relay(const std::string& in, const std::string& out, const std::string& 
 // One rate's figures from one run: the relay and the pipeline measured back to back.
 struct RateRun {
   Stats relay, pipe;
-  double cpu_source = NAN, cpu_relay_hop = NAN;
+  double cpu_source = std::numeric_limits<double>::quiet_NaN(),
+         cpu_relay_hop = std::numeric_limits<double>::quiet_NaN();
   // A hop that writes with the heading's QoS (Fast DDS 2.9 restarts the deadline timer on every
   // write, waking its event thread): the floor for the fusion, whose output is the heading.
-  double cpu_heading_hop = NAN;
-  double cpu[3] = {NAN, NAN, NAN};  // reader, calibrator, fusion
-  double rss_mb[3] = {NAN, NAN, NAN};
-  double load1 = NAN;  // load average over the last minute, at the end
+  double cpu_heading_hop = std::numeric_limits<double>::quiet_NaN();
+  double cpu[3] = {std::numeric_limits<double>::quiet_NaN(),
+                   std::numeric_limits<double>::quiet_NaN(),
+                   std::numeric_limits<double>::quiet_NaN()};  // reader, calibrator, fusion
+  double rss_mb[3] = {std::numeric_limits<double>::quiet_NaN(),
+                      std::numeric_limits<double>::quiet_NaN(),
+                      std::numeric_limits<double>::quiet_NaN()};
+  double load1 =
+      std::numeric_limits<double>::quiet_NaN();  // load average over the last minute, at the end
 };
 const char* const kComponents[3] = {"reader", "calibrator", "fusion"};
 
@@ -304,7 +312,7 @@ RateRun measure_rate(int rate, double seconds, const std::string& self,
   RateRun run;
   const std::string r = std::to_string(rate);
   measure(run, r, seconds, self, ecompass_bin);
-  double load[1] = {NAN};
+  double load[1] = {std::numeric_limits<double>::quiet_NaN()};
   getloadavg(load, 1);
   run.load1 = load[0];
   return run;
@@ -333,7 +341,7 @@ void print_run(int rate, const RateRun& run) {
 }
 
 double median(std::vector<double> v) {
-  if (v.empty()) return NAN;
+  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
   std::sort(v.begin(), v.end());
   return v[v.size() / 2];
 }

@@ -29,6 +29,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -94,11 +95,11 @@ double cpu_seconds(pid_t pid) {
   std::string line;
   std::getline(stat, line);
   const auto rp = line.rfind(')');
-  if (rp == std::string::npos) return NAN;
+  if (rp == std::string::npos) return std::numeric_limits<double>::quiet_NaN();
   std::istringstream in(line.substr(rp + 2));
   std::vector<std::string> f;
   for (std::string x; in >> x;) f.push_back(x);
-  if (f.size() <= 13) return NAN;
+  if (f.size() <= 13) return std::numeric_limits<double>::quiet_NaN();
   return (std::stod(f[11]) + std::stod(f[12])) / static_cast<double>(sysconf(_SC_CLK_TCK));
 }
 
@@ -176,8 +177,12 @@ struct Result {
   std::uint64_t written = 0, lost_fusion = 0, lost_calibrator = 0, headings = 0;
   bool writer_finished = false;  // the modules printed what they wrote (else: nominal count)
   long long write_failed = -1, udp_drops = -1;
-  double cpu_modules = NAN, cpu_calibrator = NAN, cpu_fusion = NAN, cpu_restricted = NAN;
-  double p50_ms = NAN, p99_ms = NAN;
+  double cpu_modules = std::numeric_limits<double>::quiet_NaN(),
+         cpu_calibrator = std::numeric_limits<double>::quiet_NaN(),
+         cpu_fusion = std::numeric_limits<double>::quiet_NaN(),
+         cpu_restricted = std::numeric_limits<double>::quiet_NaN();
+  double p50_ms = std::numeric_limits<double>::quiet_NaN(),
+         p99_ms = std::numeric_limits<double>::quiet_NaN();
 };
 
 // What the bench listens to: every heading's latency, the newest status of each component kind.
@@ -313,7 +318,7 @@ int main(int argc, char** argv) {
   for (int n : ns) {
     if (g_stop) break;
     const Result r = measure(n, seconds, ecompass_bin, argv[0], restricted);
-    double load[1] = {NAN};
+    double load[1] = {std::numeric_limits<double>::quiet_NaN()};
     getloadavg(load, 1);
     std::printf("%4d %10llu %8lld %8lld %8llu %8llu %9llu %8.2f %8.2f %8.1f %7.1f %7.1f %6.1f", r.n,
                 static_cast<unsigned long long>(r.written * 3), r.write_failed, r.udp_drops,

@@ -26,6 +26,7 @@
 #include <cstdlib>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -86,7 +87,9 @@ struct SeqTrack {
 };
 
 struct Percentiles {
-  double p50 = NAN, p99 = NAN, max = NAN;
+  double p50 = std::numeric_limits<double>::quiet_NaN(),
+         p99 = std::numeric_limits<double>::quiet_NaN(),
+         max = std::numeric_limits<double>::quiet_NaN();
 };
 Percentiles percentiles(std::vector<double> v) {
   Percentiles p;

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <csignal>
 #include <cstdlib>
+#include <limits>
 #include <map>
 #include <memory>
 #include <set>
@@ -44,7 +45,7 @@ double wrap180(double d) {
 // Live headings (`echo --csv` output) against offline `fuse` rows of the same log, matched by
 // time (the log's stamps start at 0, so a heading's stamp is the offline t_s), after 2 s.
 struct HeadingDifference {
-  double rms = NAN, worst = 0;
+  double rms = std::numeric_limits<double>::quiet_NaN(), worst = 0;
   int compared = 0;
 };
 HeadingDifference live_vs_offline(const std::string& echo_csv,
@@ -672,7 +673,7 @@ TEST_F(Pipeline, CycloneDdsSubscribesToHeadingAndFeedsRawSamples) {
   std::istringstream in(cyclone_reader.output());
   std::string line;
   int n = 0;
-  double last = NAN;
+  double last = std::numeric_limits<double>::quiet_NaN();
   while (std::getline(in, line)) {
     if (line.rfind("heading ", 0) != 0) continue;
     ++n;

@@ -10,6 +10,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <nlohmann/json.hpp>
 
 #include "calibration_sim.hpp"
@@ -47,7 +48,7 @@ TEST(OnlineCalibrator, ThinsNearDuplicates) {
     EXPECT_EQ(oc.update(i, m + Eigen::Vector3d(0.01 * i, 0, 0)), OnlineCalibrator::Event::kDropped);
   EXPECT_EQ(oc.progress().samples, 1u);
   EXPECT_EQ(oc.progress().fed, 100u);
-  Eigen::Vector3d nan = Eigen::Vector3d::Constant(NAN);
+  Eigen::Vector3d nan = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
   EXPECT_EQ(oc.update(200, nan), OnlineCalibrator::Event::kDropped);
 }
 

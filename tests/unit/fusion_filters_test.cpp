@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <fstream>
 #include <functional>
+#include <limits>
 #include <map>
 #include <regex>
 #include <string>
@@ -304,9 +305,11 @@ TEST_P(FusionFilters, NanSamplesArePredictedOverAndFlagged) {
   s.q = quaternion_from_euler(0, 0, 60 * kDegToRad);
   s.run(5.0);
   const std::int64_t t = s.t_ns() + 10000000;
-  if (s.gyro) s.est.update_gyro(t, Eigen::Vector3d(NAN, 0, 0));
-  s.est.update_accel(t, Eigen::Vector3d(NAN, NAN, NAN));
-  s.est.update_mag(t, Eigen::Vector3d(1.0, NAN, 0.0));
+  if (s.gyro) s.est.update_gyro(t, Eigen::Vector3d(std::numeric_limits<double>::quiet_NaN(), 0, 0));
+  s.est.update_accel(t, Eigen::Vector3d(std::numeric_limits<double>::quiet_NaN(),
+                                        std::numeric_limits<double>::quiet_NaN(),
+                                        std::numeric_limits<double>::quiet_NaN()));
+  s.est.update_mag(t, Eigen::Vector3d(1.0, std::numeric_limits<double>::quiet_NaN(), 0.0));
   AttitudeEstimate e = s.est.estimate();
   EXPECT_NE(e.flags & kFlagSampleSkipped, 0u);
   EXPECT_TRUE(e.valid);

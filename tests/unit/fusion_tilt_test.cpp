@@ -2,6 +2,8 @@
 // rotation helpers.
 #include <gtest/gtest.h>
 
+#include <limits>
+
 #include "ecompass/fusion/rotation.hpp"
 #include "ecompass/fusion/tilt_compensator.hpp"
 #include "fusion_synthetic.hpp"
@@ -73,7 +75,9 @@ TEST(FusionTilt, InvalidInputIsReportedNotComputed) {
   const TiltCompensator tilt;
   EXPECT_FALSE(tilt.solve(Eigen::Vector3d::Zero(), Eigen::Vector3d(1, 0, 0)).valid);
   EXPECT_FALSE(tilt.solve(Eigen::Vector3d(0, 0, -9.8), Eigen::Vector3d::Zero()).valid);
-  EXPECT_FALSE(tilt.solve(Eigen::Vector3d(NAN, 0, -9.8), Eigen::Vector3d(1, 0, 0)).valid);
+  EXPECT_FALSE(tilt.solve(Eigen::Vector3d(std::numeric_limits<double>::quiet_NaN(), 0, -9.8),
+                          Eigen::Vector3d(1, 0, 0))
+                   .valid);
 }
 
 TEST(FusionRotation, EulerRoundTripAndWrap) {

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 
 #include "ros_frames.hpp"
 #include "ros_messages.hpp"
@@ -105,7 +106,8 @@ TEST(RosFrames, Covariances) {
   const Covariance3 c = diagonal_covariance({0.1, 0.2, 0.3});
   const Covariance3 want{0.01, 0, 0, 0, 0.04, 0, 0, 0, 0.09};
   for (std::size_t i = 0; i < 9; ++i) EXPECT_NEAR(c[i], want[i], 1e-15) << i;
-  EXPECT_EQ(diagonal_covariance({0.1, NAN, 0.3}), Covariance3{});  // unknown: all zeros
+  EXPECT_EQ(diagonal_covariance({0.1, std::numeric_limits<double>::quiet_NaN(), 0.3}),
+            Covariance3{});  // unknown: all zeros
   EXPECT_EQ(no_estimate_covariance()[0], -1.0);
 }
 
