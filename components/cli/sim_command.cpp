@@ -462,6 +462,43 @@ int run_sim(const SimConfig& cfg) {
 
 }  // namespace
 
+// The simulated world: the earth's field, the motion's scenario options and the sensor's iron.
+void add_sim_world_options(CLI::App* sub, SimConfig* cfg) {
+  sub->add_option("--field-ut", cfg->field_ut, "Earth field strength, uT (default 50)")
+      ->check(component::finite_in(1, 1000, "uT"));
+  sub->add_option("--dip-deg", cfg->dip_deg, "Inclination, deg, positive down (default 60)")
+      ->check(component::finite_in(-90, 90, "deg"));
+  sub->add_option("--declination-deg", cfg->declination_deg,
+                  "Declination, deg, positive east (default 0)")
+      ->check(component::finite_in(-180, 180, "deg"));
+  sub->add_option("--position", cfg->position,
+                  "LAT,LON[,HEIGHT_M]: field from the World Magnetic Model instead");
+  sub->add_option("--year", cfg->year, "Decimal year for --position (default: start time or now)")
+      ->check(component::finite_in(1900, 2100));
+  sub->add_option("--heading-deg", cfg->heading_deg, "True heading at the start, deg")
+      ->check(component::finite_in(-360, 360, "deg"))
+      ->capture_default_str();
+  sub->add_option("--pitch-deg", cfg->pitch_deg, "Tilt of static/turntable: pitch, deg")
+      ->check(component::finite_in(-90, 90, "deg"));
+  sub->add_option("--roll-deg", cfg->roll_deg, "Tilt of static/turntable: roll, deg")
+      ->check(component::finite_in(-180, 180, "deg"));
+  sub->add_option("--rate-deg-s", cfg->rate_deg_s, "Turntable rate, deg/s (default 20)")
+      ->check(component::finite_in(-3600, 3600, "deg/s"));
+  sub->add_option("--vibration", cfg->vibration, "Drive vibration scale (0: none)")
+      ->check(component::finite_in(0, 100))
+      ->capture_default_str();
+  sub->add_option("--demo-tumble", cfg->demo_tumble_s, "Demo: tumble length before the drive, s")
+      ->check(component::finite_in(0, 3600, "s"))
+      ->capture_default_str();
+  sub->add_option("--hard-iron", cfg->hard_iron, "Hard iron X,Y,Z, uT (default 18,-9.5,31)");
+  sub->add_option("--soft-iron", cfg->soft_iron,
+                  "Soft-iron matrix, 9 values row-major (measured = S * field + hard iron)");
+  sub->add_option("--disturbance", cfg->disturbances,
+                  "START_S,DURATION_S,N,E,D: transient field (uT, NED) added with a raised-cosine "
+                  "envelope; repeatable")
+      ->take_all();
+}
+
 void add_sim_command(CLI::App& app, Command& command) {
   auto cfg = std::make_shared<SimConfig>();
   CLI::App* sub = app.add_subcommand(
@@ -500,39 +537,7 @@ void add_sim_command(CLI::App& app, Command& command) {
   sub->add_option("--mag-rate", cfg->mag_rate,
                   "Magnetometer rate, Hz (default 100; FD: accel rate)")
       ->check(component::finite_in(1, 10000, "Hz"));
-  sub->add_option("--field-ut", cfg->field_ut, "Earth field strength, uT (default 50)")
-      ->check(component::finite_in(1, 1000, "uT"));
-  sub->add_option("--dip-deg", cfg->dip_deg, "Inclination, deg, positive down (default 60)")
-      ->check(component::finite_in(-90, 90, "deg"));
-  sub->add_option("--declination-deg", cfg->declination_deg,
-                  "Declination, deg, positive east (default 0)")
-      ->check(component::finite_in(-180, 180, "deg"));
-  sub->add_option("--position", cfg->position,
-                  "LAT,LON[,HEIGHT_M]: field from the World Magnetic Model instead");
-  sub->add_option("--year", cfg->year, "Decimal year for --position (default: start time or now)")
-      ->check(component::finite_in(1900, 2100));
-  sub->add_option("--heading-deg", cfg->heading_deg, "True heading at the start, deg")
-      ->check(component::finite_in(-360, 360, "deg"))
-      ->capture_default_str();
-  sub->add_option("--pitch-deg", cfg->pitch_deg, "Tilt of static/turntable: pitch, deg")
-      ->check(component::finite_in(-90, 90, "deg"));
-  sub->add_option("--roll-deg", cfg->roll_deg, "Tilt of static/turntable: roll, deg")
-      ->check(component::finite_in(-180, 180, "deg"));
-  sub->add_option("--rate-deg-s", cfg->rate_deg_s, "Turntable rate, deg/s (default 20)")
-      ->check(component::finite_in(-3600, 3600, "deg/s"));
-  sub->add_option("--vibration", cfg->vibration, "Drive vibration scale (0: none)")
-      ->check(component::finite_in(0, 100))
-      ->capture_default_str();
-  sub->add_option("--demo-tumble", cfg->demo_tumble_s, "Demo: tumble length before the drive, s")
-      ->check(component::finite_in(0, 3600, "s"))
-      ->capture_default_str();
-  sub->add_option("--hard-iron", cfg->hard_iron, "Hard iron X,Y,Z, uT (default 18,-9.5,31)");
-  sub->add_option("--soft-iron", cfg->soft_iron,
-                  "Soft-iron matrix, 9 values row-major (measured = S * field + hard iron)");
-  sub->add_option("--disturbance", cfg->disturbances,
-                  "START_S,DURATION_S,N,E,D: transient field (uT, NED) added with a raised-cosine "
-                  "envelope; repeatable")
-      ->take_all();
+  add_sim_world_options(sub, cfg.get());
   sub->add_flag("--ideal", cfg->ideal, "No sensor errors: no noise, bias, hard or soft iron");
   sub->add_option(
       "--start-time", cfg->start_time,
