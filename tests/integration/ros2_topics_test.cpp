@@ -10,6 +10,7 @@
 #include <cmath>
 #include <fstream>
 #include <functional>
+#include <limits>
 #include <map>
 #include <memory>
 #include <sstream>
@@ -149,7 +150,9 @@ TEST_F(Ros2Topics, CycloneReadsImuMagAndHeadingOfThePipeline) {
   // rates and specific force of our samples in FLU, stamped like the heading it came with.
   const auto imus = lines_of(cyclone.output(), "imu");
   ASSERT_EQ(imus.size(), 50u);
-  int compared = 0;
+  double first_gyro_s = std::numeric_limits<double>::infinity();
+  for (const auto& g : native_gyro) first_gyro_s = std::min(first_gyro_s, num(g, "stamp_s"));
+  int compared = 0, gyro_checked = 0;
   for (const auto& w : imus) {
     ASSERT_EQ(w.size(), 19u);
     EXPECT_EQ(w[3], "test_imu");
@@ -167,20 +170,27 @@ TEST_F(Ros2Topics, CycloneReadsImuMagAndHeadingOfThePipeline) {
     EXPECT_TRUE(near_variance(num(w[8]), num(h, "roll_sigma_deg")));
     EXPECT_TRUE(near_variance(num(w[9]), num(h, "pitch_sigma_deg")));
     EXPECT_TRUE(near_variance(num(w[10]), num(h, "heading_sigma_deg")));
-    // The gyro (FLU) is one of our gyro samples (FRD): x kept, y and z negated.
+    // The gyro (FLU) is one of our gyro samples (FRD): x kept, y and z negated. Checked where
+    // the echo has the samples: the reader starts once any raw/gyro reader matched (the
+    // fusion's), so on a loaded host the echo can miss the first (a CI run: seq 0..21).
     EXPECT_EQ(num(w[14]), 0.0);  // value known, variance not: all zeros
-    bool gyro_found = false;
-    for (const auto& g : native_gyro) {
-      if (near6(num(w[11]), num(g, "rate_radps_x")) && near6(num(w[12]), -num(g, "rate_radps_y")) &&
-          near6(num(w[13]), -num(g, "rate_radps_z")))
-        gyro_found = true;
+    if (num(w[1]) + num(w[2]) * 1e-9 >= first_gyro_s + 0.05) {
+      ++gyro_checked;
+      bool gyro_found = false;
+      for (const auto& g : native_gyro) {
+        if (near6(num(w[11]), num(g, "rate_radps_x")) &&
+            near6(num(w[12]), -num(g, "rate_radps_y")) &&
+            near6(num(w[13]), -num(g, "rate_radps_z")))
+          gyro_found = true;
+      }
+      EXPECT_TRUE(gyro_found) << "angular velocity " << w[11] << " " << w[12] << " " << w[13];
     }
-    EXPECT_TRUE(gyro_found) << "angular velocity " << w[11] << " " << w[12] << " " << w[13];
     const double a = std::hypot(num(w[15]), num(w[16]), num(w[17]));
     EXPECT_GT(a, 5.0);  // m/s^2 of specific force, not g
     EXPECT_LT(a, 20.0);
   }
   EXPECT_GE(compared, 40) << "Imu stamps not found among the headings'";
+  EXPECT_GE(gyro_checked, 10) << "Imu stamps not after the echo's first gyro sample";
 
   // MagneticField: tesla, FLU, our calibrated samples at their CAN stamps.
   const auto mags = lines_of(cyclone.output(), "mag");
