@@ -185,7 +185,9 @@ Expected<DecodedLog> decode_log(const DecodeConfig& cfg, tr::SampleDecoder& deco
     const std::size_t before = log.samples.size();
     const tr::FrameVerdict verdict = decoder.decode(rec.frame, log.samples);
     if (log.samples.size() > before) log.interfaces.insert(rec.interface);
-    if (decoder.maps(rec.frame)) {
+    // A frame the mapping decodes is one refused for neither of these (decoder.maps() again
+    // would be a second lookup of every frame).
+    if (verdict != tr::FrameVerdict::kUnknownId && verdict != tr::FrameVerdict::kNonData) {
       auto& t = log.mapped_ids[rec.frame.id | (rec.frame.extended ? 0x80000000u : 0u)];
       ++t.frames;
       if (verdict == tr::FrameVerdict::kDecoded)
