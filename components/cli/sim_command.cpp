@@ -58,7 +58,7 @@ struct SimConfig {
   double duration_s = 60.0;
   std::uint64_t seed = 1;
   std::string output, can, truth;
-  int max_held_mib = 1024;  // --max-held-mib: kMaxHeldBytes's default
+  int max_held_mib = 1024;  // --max-held-mib (see emit_frames)
   bool fd = false;
   std::string dbc, mapping;
   std::string interface_name = "can0";
@@ -357,6 +357,7 @@ void emit_frames(const SimConfig& cfg, sim::FrameGenerator& gen,
   transport::CandumpWriter writer(run.log);
   sim::Pacer pacer(cfg.speed);
   std::optional<std::int64_t> last_stamp;
+  const std::size_t max_held = static_cast<std::size_t>(cfg.max_held_mib) << 20;
   while (auto f = gen.next_frame()) {
     if (sender && component::shutdown_requested()) {
       run.interrupted = true;
@@ -370,7 +371,6 @@ void emit_frames(const SimConfig& cfg, sim::FrameGenerator& gen,
       send_paced(cfg, *f, *sender, pacer, run);
     else
       writer.write(f->frame, cfg.interface_name);
-    const std::size_t max_held = static_cast<std::size_t>(cfg.max_held_mib) << 20;
     run.fd_frames += f->frame.fd ? 1 : 0;
     if (++run.frames % 1024 == 0 &&
         static_cast<std::size_t>(run.log.tellp()) + run.truth.bytes_held() > max_held) {
