@@ -50,30 +50,10 @@ inline CLI::Validator integer_in(long long lo, long long hi) {
       range);
 }
 
-// A whole number in [0, 2^64 - 1], digits only: CLI11 reads an unsigned option with strtoull,
-// which turns "-1" into 18446744073709551615 and clamps "18446744073709551616" to it.
-inline CLI::Validator unsigned_64() {
-  const std::string range = "[0, 18446744073709551615]";
-  return CLI::Validator(
-      [range](std::string& text) -> std::string {
-        const bool digits =
-            !text.empty() && text.find_first_not_of("0123456789") == std::string::npos;
-        if (!digits) return "'" + excerpt(text) + "' is not a whole number in " + range;
-        errno = 0;
-        (void)std::strtoull(text.c_str(), nullptr, 10);
-        if (errno == ERANGE) return "'" + excerpt(text) + "' is outside " + range;
-        return {};
-      },
-      range);
-}
-
 // The longest option value taken (PATH_MAX): anything longer is a mistake, and refusing it keeps
 // every message that quotes an option readable.
 inline constexpr std::size_t kMaxOptionValueBytes = 4096;
 
-// What every option value of every command must be: not empty (an empty value used to mean "not
-// given", so `sim --start-time ''` ran at 1970), at most kMaxOptionValueBytes, and for a FLOAT
-// option a decimal number (CLI11 reads "0x10" as 16 and "" as 0).
 // A whole-number option's text: CLI11 reads "010" as octal 8, "0x10" as 16, and an unsigned
 // option's "-1" as 2^64 - 1 (so `--samples -1` meant no bound). Digits only, with a '-' only
 // where the type is signed, no leading zero (ambiguous: octal to CLI11), within 64 bits (CLI11
@@ -95,6 +75,19 @@ inline std::string check_whole_number(const std::string& text, bool is_signed) {
   return {};
 }
 
+// A whole number in [0, 2^64 - 1], decimal digits only: CLI11 reads an unsigned option with
+// strtoull, which turns "-1" into 18446744073709551615 and clamps "18446744073709551616" to it.
+// (check_every_option checks every unsigned option so too; this one names the range in --help.)
+inline CLI::Validator unsigned_64() {
+  return CLI::Validator(
+      [](std::string& text) -> std::string { return check_whole_number(text, false); },
+      "[0, 18446744073709551615]");
+}
+
+// What every option value of every command must be: not empty (an empty value used to mean "not
+// given", so `sim --start-time ''` ran at 1970), at most kMaxOptionValueBytes, and for a FLOAT
+// option a decimal number (CLI11 reads "0x10" as 16 and "" as 0), for a whole-number one what
+// check_whole_number accepts.
 inline void check_every_option(CLI::App& app) {
   for (CLI::Option* opt : app.get_options()) {
     if (opt->get_type_size() == 0) continue;  // a flag
