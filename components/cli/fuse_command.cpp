@@ -197,9 +197,9 @@ Expected<fusion::AttitudeEstimatorParams> make_params(const FuseConfig& cfg, boo
   }
   std::set<std::string> named;  // a name given twice: which was meant is not known
   for (const std::string& assignment : cfg.params) {
-    if (!named.insert(assignment.substr(0, assignment.find('='))).second)
-      return Unexpected("--param: " + excerpt(assignment.substr(0, assignment.find('='))) +
-                        " is given twice");
+    const std::string name = assignment.substr(0, assignment.find('='));
+    if (!named.insert(name).second)
+      return Unexpected("--param: " + excerpt(name) + " is given twice");
     if (auto applied = apply_param(params, assignment); !applied)
       return Unexpected(applied.error());
   }
