@@ -58,7 +58,6 @@ struct SimConfig {
   double duration_s = 60.0;
   std::uint64_t seed = 1;
   std::string output, can, truth;
-  int max_held_mib = 1024;  // --max-held-mib (see emit_frames)
   bool fd = false;
   std::string dbc, mapping;
   std::string interface_name = "can0";
@@ -222,65 +221,57 @@ Expected<sim::SimParams> make_params(const SimConfig& cfg) {
   return p;
 }
 
-// Truth table, one row per sample instant.
-class TruthTable {
- public:
-  static const std::vector<std::string>& header() {
-    static const std::vector<std::string> h = {
-        "t_s",         "t_epoch_s",       "qw",         "qx",         "qy",         "qz",
-        "heading_deg", "mag_heading_deg", "pitch_deg",  "roll_deg",   "field_n_ut", "field_e_ut",
-        "field_d_ut",  "true_acc_x",      "true_acc_y", "true_acc_z", "true_gyr_x", "true_gyr_y",
-        "true_gyr_z",  "true_mag_x",      "true_mag_y", "true_mag_z", "dist_n_ut",  "dist_e_ut",
-        "dist_d_ut"};
-    return h;
-  }
-  TruthTable() : columns_(header().size()) {}
+// Truth CSV, one row per sample instant, formatted as the run goes.
+namespace truth_csv {
 
-  void add(const sim::TruthSample& t) {
-    const auto& q = t.motion.q_nb;
-    const double row[] = {t.t_s,
-                          static_cast<double>(t.stamp_ns) * 1e-9,
-                          q.w(),
-                          q.x(),
-                          q.y(),
-                          q.z(),
-                          t.heading_deg,
-                          t.magnetic_heading_deg,
-                          t.pitch_deg,
-                          t.roll_deg,
-                          t.field_ned.x(),
-                          t.field_ned.y(),
-                          t.field_ned.z(),
-                          t.specific_force_body.x(),
-                          t.specific_force_body.y(),
-                          t.specific_force_body.z(),
-                          t.motion.omega_b.x(),
-                          t.motion.omega_b.y(),
-                          t.motion.omega_b.z(),
-                          t.field_body.x(),
-                          t.field_body.y(),
-                          t.field_body.z(),
-                          t.disturbance_ned.x(),
-                          t.disturbance_ned.y(),
-                          t.disturbance_ned.z()};
-    for (std::size_t i = 0; i < columns_.size(); ++i) columns_[i].push_back(row[i]);
-    t_ns_.push_back(std::llround(t.t_s * 1e9));
-    epoch_ns_.push_back(t.stamp_ns);
-  }
-  std::size_t rows() const { return columns_[0].size(); }
-  std::size_t bytes_held() const { return rows() * (columns_.size() + 2) * sizeof(double); }
-  // `epoch_shift_ns` is added to t_epoch_s (see run_sim: the live bus time of the frames).
-  // The CSV text; t_s and t_epoch_s are written exactly from nanoseconds.
-  std::string csv(std::int64_t epoch_shift_ns = 0) const {
-    auto epoch = epoch_ns_;
-    for (auto& t : epoch) t += epoch_shift_ns;
-    return format_csv(header(), columns_, 16, {{0, t_ns_}, {1, epoch}});
-  }
+const std::vector<std::string>& header() {
+  static const std::vector<std::string> h = {
+      "t_s",         "t_epoch_s",       "qw",         "qx",         "qy",         "qz",
+      "heading_deg", "mag_heading_deg", "pitch_deg",  "roll_deg",   "field_n_ut", "field_e_ut",
+      "field_d_ut",  "true_acc_x",      "true_acc_y", "true_acc_z", "true_gyr_x", "true_gyr_y",
+      "true_gyr_z",  "true_mag_x",      "true_mag_y", "true_mag_z", "dist_n_ut",  "dist_e_ut",
+      "dist_d_ut"};
+  return h;
+}
 
- private:
-  std::vector<std::vector<double>> columns_;
-  std::vector<std::int64_t> t_ns_, epoch_ns_;
-};
+// Appends the row of `t` to `out`. t_s and t_epoch_s are written exactly from nanoseconds;
+// `epoch_shift_ns` is added to t_epoch_s (see SimRun::truth_shift_ns).
+void append_row(std::string& out, const sim::TruthSample& t, std::int64_t epoch_shift_ns) {
+  const auto& q = t.motion.q_nb;
+  const double values[] = {q.w(),
+                           q.x(),
+                           q.y(),
+                           q.z(),
+                           t.heading_deg,
+                           t.magnetic_heading_deg,
+                           t.pitch_deg,
+                           t.roll_deg,
+                           t.field_ned.x(),
+                           t.field_ned.y(),
+                           t.field_ned.z(),
+                           t.specific_force_body.x(),
+                           t.specific_force_body.y(),
+                           t.specific_force_body.z(),
+                           t.motion.omega_b.x(),
+                           t.motion.omega_b.y(),
+                           t.motion.omega_b.z(),
+                           t.field_body.x(),
+                           t.field_body.y(),
+                           t.field_body.z(),
+                           t.disturbance_ned.x(),
+                           t.disturbance_ned.y(),
+                           t.disturbance_ned.z()};
+  out += format_seconds_ns(std::llround(t.t_s * 1e9));
+  out += ',';
+  out += format_seconds_ns(t.stamp_ns + epoch_shift_ns);
+  for (const double v : values) {
+    out += ',';
+    append_csv_cell(out, v, 16);
+  }
+  out += '\n';
+}
+
+}  // namespace truth_csv
 
 // The frame generator of the run's DBC and mapping (the reference module's by default).
 Expected<sim::FrameGenerator> make_generator(const SimConfig& cfg, const sim::SimParams& params) {
@@ -315,11 +306,16 @@ Expected<std::optional<transport::SocketCanSender>> open_sender(const SimConfig&
   return std::optional<transport::SocketCanSender>(std::move(*sender));
 }
 
-// What a run emitted: frames to the log or the bus, and the truth of each instant.
+// What a run emitted: frames to the log or the bus, and the truth of each instant. The log and
+// the truth are streamed into temporary files beside their targets (OutputFiles) and renamed
+// over them when the run ends, so a failed run replaces nothing and a run of any length holds
+// at most a few MiB (a week at the default rates with --truth is about 50 GB on disk).
 struct SimRun {
-  TruthTable truth;
-  std::ostringstream log;
-  bool log_ok = true;
+  OutputFiles files;
+  std::optional<std::size_t> log_file, truth_file;
+  std::ostringstream log;  // candump text not yet written to log_file
+  std::string truth;       // truth rows not yet written to truth_file
+  std::size_t truth_rows = 0;
   std::uint64_t frames = 0, fd_frames = 0, send_failures = 0;
   std::int64_t worst_late_ns = 0;
   // Live (--can) without --start-time: the stamps were planned from the wall clock before the
@@ -329,13 +325,43 @@ struct SimRun {
   // leading them.
   std::int64_t truth_shift_ns = 0;
   bool interrupted = false;
-  std::string too_large;  // the run was stopped: what it held passed --max-held-mib
+  std::string write_error;  // the run was stopped: an output could not be written
 };
 
-// The log and the truth are held in memory until the run ends, then written atomically (a failed
-// run replaces nothing). Past --max-held-mib the run stops with an error, rather than grow until
-// the kernel kills it (a week at the default rates with --truth is about 50 GB): the default
-// 1 GiB is ~4 h of truth or ~15 h of log at the default rates.
+// Opens the outputs before the run, so a missing folder is found before a live run, not after.
+Expected<void> open_outputs(const SimConfig& cfg, SimRun& run) {
+  if (!cfg.output.empty()) {
+    auto opened = run.files.stream(cfg.output);
+    if (!opened) return Unexpected(opened.error());
+    run.log_file = *opened;
+  }
+  if (!cfg.truth.empty()) {
+    auto opened = run.files.stream(cfg.truth);
+    if (!opened) return Unexpected(opened.error());
+    run.truth_file = *opened;
+    append_csv_header(run.truth, truth_csv::header());
+  }
+  return {};
+}
+
+// Writes what is held once it passes `at_least` bytes; false (run.write_error set) on failure.
+bool write_held(SimRun& run, std::size_t at_least) {
+  Expected<void> written;
+  if (run.log_file && static_cast<std::size_t>(run.log.tellp()) >= at_least) {
+    if (!run.log) {
+      run.write_error = "cannot format the log";
+      return false;
+    }
+    written = run.files.append(*run.log_file, run.log.str());
+    run.log.str("");
+  }
+  if (written && run.truth_file && run.truth.size() >= at_least) {
+    written = run.files.append(*run.truth_file, run.truth);
+    run.truth.clear();
+  }
+  if (!written) run.write_error = written.error();
+  return static_cast<bool>(written);
+}
 
 // One frame onto the bus at its due time; the first failure is reported, all are counted.
 void send_paced(const SimConfig& cfg, const sim::SimFrame& f, transport::SocketCanSender& sender,
@@ -351,52 +377,33 @@ void send_paced(const SimConfig& cfg, const sim::SimFrame& f, transport::SocketC
   }
 }
 
-// Every frame of the scenario, to the bus (paced) or the log; the truth at each new instant.
+// Every frame of the scenario, to the bus (paced) or the log; the truth at each new instant
+// (after its first frame went out: the live shift of t_epoch_s is known from then on).
 void emit_frames(const SimConfig& cfg, sim::FrameGenerator& gen,
                  std::optional<transport::SocketCanSender>& sender, SimRun& run) {
+  constexpr std::size_t kWriteBytes = std::size_t{1} << 20;
   transport::CandumpWriter writer(run.log);
   sim::Pacer pacer(cfg.speed);
   std::optional<std::int64_t> last_stamp;
-  const std::size_t max_held = static_cast<std::size_t>(cfg.max_held_mib) << 20;
   while (auto f = gen.next_frame()) {
     if (sender && component::shutdown_requested()) {
       run.interrupted = true;
       break;
     }
-    if (!last_stamp || f->frame.stamp_ns != *last_stamp) {
-      last_stamp = f->frame.stamp_ns;
-      if (!cfg.truth.empty()) run.truth.add(gen.truth(f->samples.front().t_s));
-    }
+    const bool new_instant = !last_stamp || f->frame.stamp_ns != *last_stamp;
+    last_stamp = f->frame.stamp_ns;
     if (sender)
       send_paced(cfg, *f, *sender, pacer, run);
     else
       writer.write(f->frame, cfg.interface_name);
-    run.fd_frames += f->frame.fd ? 1 : 0;
-    if (++run.frames % 1024 == 0 &&
-        static_cast<std::size_t>(run.log.tellp()) + run.truth.bytes_held() > max_held) {
-      run.too_large = fmt::format(
-          "stopped at t = {:.0f} s of {:.0f} s: the log and truth held for writing passed "
-          "--max-held-mib {} (sim writes them whole, atomically, at the end); make shorter runs, "
-          "leave out --truth or raise --max-held-mib",
-          f->samples.front().t_s, cfg.duration_s, cfg.max_held_mib);
-      break;
+    if (new_instant && run.truth_file) {
+      truth_csv::append_row(run.truth, gen.truth(f->samples.front().t_s), run.truth_shift_ns);
+      ++run.truth_rows;
     }
+    run.fd_frames += f->frame.fd ? 1 : 0;
+    if (++run.frames % 1024 == 0 && !write_held(run, kWriteBytes)) return;
   }
-  run.log_ok = writer.ok();
-}
-
-// The log and the truth are staged together: one that cannot be written leaves both untouched.
-Expected<void> write_outputs(const SimConfig& cfg, const SimRun& run) {
-  OutputFiles outputs;
-  if (!cfg.output.empty()) {
-    if (!run.log_ok) return Unexpected("cannot format the log");
-    if (auto staged = outputs.stage(cfg.output, run.log.str()); !staged) return staged;
-  }
-  if (!cfg.truth.empty()) {
-    if (auto staged = outputs.stage(cfg.truth, run.truth.csv(run.truth_shift_ns)); !staged)
-      return staged;
-  }
-  return outputs.commit();
+  write_held(run, 0);
 }
 
 void print_summary(const SimConfig& cfg, const sim::SimParams& params, const SimRun& run,
@@ -411,8 +418,7 @@ void print_summary(const SimConfig& cfg, const sim::SimParams& params, const Sim
               : run.fd_frames == run.frames ? "CAN FD"
                                             : "classic CAN and CAN FD",
               cfg.output.empty() ? cfg.can.c_str() : cfg.output.c_str());
-  if (!cfg.truth.empty())
-    std::printf(", %zu truth rows to %s", run.truth.rows(), cfg.truth.c_str());
+  if (!cfg.truth.empty()) std::printf(", %zu truth rows to %s", run.truth_rows, cfg.truth.c_str());
   if (live) {
     std::printf(", %llu send failures, worst lateness %.3f ms",
                 static_cast<unsigned long long>(run.send_failures),
@@ -442,9 +448,10 @@ int run_sim(const SimConfig& cfg) {
   if (*sender) component::install_shutdown_handlers();
 
   SimRun run;
+  if (auto opened = open_outputs(cfg, run); !opened) return fail(opened.error());
   emit_frames(cfg, *gen, *sender, run);
-  if (!run.too_large.empty()) return fail(run.too_large);
-  if (auto written = write_outputs(cfg, run); !written) return fail(written.error());
+  if (!run.write_error.empty()) return fail(run.write_error);
+  if (auto written = run.files.commit(); !written) return fail(written.error());
   if (const std::uint64_t clipped = gen->values_out_of_range(); clipped > 0) {
     // A sensor past its range is a fair simulation, but not one to run unawares: the decoder
     // flags those out_of_range, a raw field that cannot hold a value gets its limit, and --truth
@@ -520,11 +527,6 @@ void add_sim_command(CLI::App& app, Command& command) {
   auto* can = sub->add_option("--can", cfg->can, "SocketCAN interface to send onto, paced live");
   out->excludes(can);
   sub->add_option("--truth", cfg->truth, "Ground-truth CSV to write");
-  sub->add_option("--max-held-mib", cfg->max_held_mib,
-                  "Most MiB of log and truth held in memory before they are written (the run "
-                  "stops with an error past it)")
-      ->check(component::integer_in(1, 1048576))
-      ->capture_default_str();
   sub->add_flag("--fd", cfg->fd, "CAN FD variant (one 64-byte frame with all three sensors)");
   sub->add_option("--dbc", cfg->dbc, "DBC file (default: deploy/can reference module)");
   sub->add_option("--mapping", cfg->mapping, "Mapping YAML (default: deploy/can reference module)");

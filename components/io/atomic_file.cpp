@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <utility>
 
 namespace ecompass::cli {
 
@@ -53,8 +54,33 @@ Expected<std::string> output_target(const std::string& path) {
   return target;
 }
 
-// Writes `content` to a new temporary file beside `path` and syncs it; the temporary's name.
-Expected<std::string> write_temporary(const std::string& path, std::string_view content) {
+// Writes all of `content` to `fd`; false with errno set on failure.
+bool write_all(int fd, std::string_view content) {
+  const char* p = content.data();
+  std::size_t left = content.size();
+  while (left > 0) {
+    ssize_t n = ::write(fd, p, left);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      return false;
+    }
+    p += n;
+    left -= static_cast<std::size_t>(n);
+  }
+  return true;
+}
+
+// An error naming `path` and what failed, after closing `fd` and removing the temporary.
+Unexpected abandon_temporary(const std::string& path, const char* what, int fd,
+                             const std::string& tmp) {
+  Unexpected error(path + ": " + what + ": " + std::strerror(errno));
+  if (fd >= 0) ::close(fd);
+  ::unlink(tmp.c_str());
+  return error;
+}
+
+// A new, empty temporary file beside `path`: its descriptor and name.
+Expected<std::pair<int, std::string>> create_temporary(const std::string& path) {
   const fs::path dir = folder_of(path);
   std::error_code ec;
   if (!fs::is_directory(dir, ec))
@@ -62,31 +88,15 @@ Expected<std::string> write_temporary(const std::string& path, std::string_view 
   std::string tmp = (dir / ("." + fs::path(path).filename().string() + ".tmpXXXXXX")).string();
   int fd = ::mkstemp(tmp.data());
   if (fd < 0) return Unexpected(path + ": cannot create temporary file: " + std::strerror(errno));
-  auto fail = [&](const char* what) {
-    Unexpected error(path + ": " + what + ": " + std::strerror(errno));
-    ::close(fd);
-    ::unlink(tmp.c_str());
-    return error;
-  };
-  const char* p = content.data();
-  std::size_t left = content.size();
-  while (left > 0) {
-    ssize_t n = ::write(fd, p, left);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      return fail("write failed");
-    }
-    p += n;
-    left -= static_cast<std::size_t>(n);
-  }
-  if (::fchmod(fd, 0644) != 0) return fail("chmod failed");
-  if (::fsync(fd) != 0) return fail("fsync failed");
-  if (::close(fd) != 0) {
-    Unexpected error(path + ": close failed: " + std::strerror(errno));
-    ::unlink(tmp.c_str());
-    return error;
-  }
-  return tmp;
+  return std::make_pair(fd, std::move(tmp));
+}
+
+// Makes a written temporary readable, durable and closed; on failure it is removed.
+Expected<void> finish_temporary(const std::string& path, int fd, const std::string& tmp) {
+  if (::fchmod(fd, 0644) != 0) return abandon_temporary(path, "chmod failed", fd, tmp);
+  if (::fsync(fd) != 0) return abandon_temporary(path, "fsync failed", fd, tmp);
+  if (::close(fd) != 0) return abandon_temporary(path, "close failed", -1, tmp);
+  return {};
 }
 
 }  // namespace
@@ -98,23 +108,60 @@ Expected<void> write_file_atomically(const std::string& path, std::string_view c
 }
 
 OutputFiles::~OutputFiles() {
-  for (const Staged& s : staged_) ::unlink(s.temporary.c_str());
+  for (const Staged& s : staged_) {
+    if (s.fd >= 0) ::close(s.fd);
+    ::unlink(s.temporary.c_str());
+  }
 }
 
-Expected<void> OutputFiles::stage(const std::string& path, std::string_view content) {
+Expected<std::size_t> OutputFiles::open_staged(const std::string& path) {
   const auto target = output_target(path);
   if (!target) return Unexpected(target.error());
   for (const Staged& s : staged_) {
     if (s.target == *target) return Unexpected(path + ": written twice by one command");
   }
-  auto tmp = write_temporary(*target, content);
+  auto tmp = create_temporary(*target);
   if (!tmp) return Unexpected(tmp.error());
-  staged_.push_back({*target, *std::move(tmp)});
+  staged_.push_back({*target, std::move(tmp->second), tmp->first});
+  return staged_.size() - 1;
+}
+
+Expected<void> OutputFiles::stage(const std::string& path, std::string_view content) {
+  const auto opened = open_staged(path);
+  if (!opened) return Unexpected(opened.error());
+  if (auto written = append(*opened, content); !written) return written;
+  return close_staged(staged_[*opened]);
+}
+
+Expected<std::size_t> OutputFiles::stream(const std::string& path) {
+  return open_staged(path);
+}
+
+Expected<void> OutputFiles::append(std::size_t stream, std::string_view text) {
+  if (stream >= staged_.size() || staged_[stream].fd < 0)
+    return Unexpected("internal error: append to an output that is not open");
+  Staged& s = staged_[stream];
+  if (write_all(s.fd, text)) return {};
+  broken_ = s.target + ": write failed: " + std::strerror(errno);
+  return Unexpected(broken_);
+}
+
+Expected<void> OutputFiles::close_staged(Staged& s) {
+  const int fd = s.fd;
+  s.fd = -1;
+  if (auto finished = finish_temporary(s.target, fd, s.temporary); !finished) {
+    s.temporary.clear();  // finish_temporary removed it
+    return finished;
+  }
   return {};
 }
 
 Expected<void> OutputFiles::commit() {
-  std::string error;
+  std::string error = broken_;  // a failed append: nothing is replaced
+  for (Staged& s : staged_) {
+    if (s.fd < 0 || !error.empty()) continue;
+    if (auto closed = close_staged(s); !closed) error = closed.error();
+  }
   for (Staged& s : staged_) {
     if (!error.empty()) break;
     if (::rename(s.temporary.c_str(), s.target.c_str()) != 0) {
@@ -125,6 +172,7 @@ Expected<void> OutputFiles::commit() {
     }
   }
   for (const Staged& s : staged_) {
+    if (s.fd >= 0) ::close(s.fd);
     if (!s.temporary.empty()) ::unlink(s.temporary.c_str());
   }
   staged_.clear();

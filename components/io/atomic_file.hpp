@@ -29,15 +29,24 @@ class OutputFiles {
 
   // The error names the path.
   Expected<void> stage(const std::string& path, std::string_view content);
-  // Renames every staged file over its target, then syncs the directories.
+  // An output too large to hold in memory: opens its temporary file and returns a handle for
+  // append(), which writes through. A failed append() makes commit() replace nothing.
+  Expected<std::size_t> stream(const std::string& path);
+  Expected<void> append(std::size_t stream, std::string_view text);
+  // Syncs and closes the streamed files, then renames every staged file over its target and
+  // syncs the directories.
   Expected<void> commit();
 
  private:
   struct Staged {
     std::string target;
     std::string temporary;
+    int fd = -1;  // open while streamed
   };
+  Expected<std::size_t> open_staged(const std::string& path);
+  Expected<void> close_staged(Staged& s);
   std::vector<Staged> staged_;
+  std::string broken_;  // the first failed append's error
 };
 
 // The content of a whole regular file of at most `max_bytes`; an error (naming the path) when it

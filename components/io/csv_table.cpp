@@ -188,6 +188,20 @@ Expected<CsvTable> read_csv(const std::string& path, const CsvReadOptions& optio
   return table;
 }
 
+void append_csv_header(std::string& out, const std::vector<std::string>& header) {
+  for (std::size_t c = 0; c < header.size(); ++c) {
+    out += header[c];
+    out += c + 1 < header.size() ? ',' : '\n';
+  }
+}
+
+void append_csv_cell(std::string& out, double value, int precision) {
+  if (std::isnan(value)) return;
+  char buf[64];
+  auto res = std::to_chars(buf, buf + sizeof buf, value, std::chars_format::general, precision);
+  out.append(buf, res.ptr);
+}
+
 std::string format_csv(const std::vector<std::string>& header,
                        const std::vector<std::vector<double>>& columns, int precision,
                        const std::map<std::size_t, std::vector<std::int64_t>>& times_ns) {
@@ -203,21 +217,15 @@ std::string format_csv(const std::vector<std::string>& header,
   }
   std::string out;
   out.reserve(rows * columns.size() * 12 + 64);
-  for (std::size_t c = 0; c < header.size(); ++c) {
-    out += header[c];
-    out += c + 1 < header.size() ? ',' : '\n';
-  }
-  char buf[64];
+  append_csv_header(out, header);
   std::vector<const std::vector<std::int64_t>*> time_of(columns.size(), nullptr);
   for (const auto& [index, t] : times_ns) time_of[index] = &t;
   for (std::size_t r = 0; r < rows; ++r) {
     for (std::size_t c = 0; c < columns.size(); ++c) {
-      if (time_of[c] != nullptr) {
+      if (time_of[c] != nullptr)
         out += format_seconds_ns((*time_of[c])[r]);
-      } else if (const double v = columns[c][r]; !std::isnan(v)) {
-        auto res = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::general, precision);
-        out.append(buf, res.ptr);
-      }
+      else
+        append_csv_cell(out, columns[c][r], precision);
       out += c + 1 < columns.size() ? ',' : '\n';
     }
   }

@@ -65,4 +65,9 @@ std::string format_csv(const std::vector<std::string>& header,
                        const std::vector<std::vector<double>>& columns, int precision,
                        const std::map<std::size_t, std::vector<std::int64_t>>& times_ns = {});
 
+// The pieces of format_csv, for a table written row by row: the header line, and one value
+// (`precision` significant digits, nothing for NaN) without its separator.
+void append_csv_header(std::string& out, const std::vector<std::string>& header);
+void append_csv_cell(std::string& out, double value, int precision);
+
 }  // namespace ecompass::cli

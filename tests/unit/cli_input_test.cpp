@@ -3,16 +3,21 @@
 // input and output, and files built to hang or exhaust the reader. Each case is refused with a
 // message naming what was wrong, and no previous output is replaced.
 #include <gtest/gtest.h>
+#include <sys/resource.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
+#include <csignal>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
 #include <tuple>
 #include <vector>
 
+#include "atomic_file.hpp"
 #include "csv_table.hpp"
 #include "process.hpp"
 #include "time_text.hpp"
@@ -183,16 +188,69 @@ TEST_F(CliInput, WholeNumberOptionsAreDecimalAndInTheirRange) {
   EXPECT_TRUE(zero.printed("samples: 0")) << zero.output;
 }
 
-// sim holds its log and truth until the end (they are written atomically): a run of a week grew
-// until the kernel killed it. Past --max-held-mib it stops with an error and writes nothing.
-TEST_F(CliInput, ASimRunTooLargeToHoldStopsWithAnErrorAndWritesNothing) {
-  const CommandRun r =
-      ecompass({"sim", "--scenario", "static", "--duration", "600", "--output", path("big.log"),
-                "--truth", path("big.csv"), "--max-held-mib", "1"});
+// sim streams its log and truth into temporary files and renames them at the end: a run of a
+// week used to be held in memory until the kernel killed it. A write that fails half-way (here:
+// the file-size limit, with SIGXFSZ ignored so write() returns EFBIG) stops the run with an
+// error naming the file, and leaves the previous outputs and no temporary files behind.
+TEST_F(CliInput, ASimRunWhoseOutputCannotBeWrittenReplacesNothing) {
+  write("run.log", "previous log\n");
+  write("run.csv", "previous truth\n");
+  struct rlimit old_limit {};
+  ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &old_limit), 0);
+  struct rlimit limit = old_limit;
+  limit.rlim_cur = 1 << 20;  // the 60 s truth is about 5 MiB
+  auto* old_handler = std::signal(SIGXFSZ, SIG_IGN);
+  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &limit), 0);
+  const CommandRun r = ecompass({"sim", "--scenario", "tumble", "--duration", "60", "--output",
+                                 path("run.log"), "--truth", path("run.csv")});
+  setrlimit(RLIMIT_FSIZE, &old_limit);
+  std::signal(SIGXFSZ, old_handler);
   EXPECT_EQ(r.status, 1) << r.output;
-  EXPECT_TRUE(r.printed("passed --max-held-mib 1")) << r.output;
-  EXPECT_FALSE(std::ifstream(path("big.log")).good());
-  EXPECT_FALSE(std::ifstream(path("big.csv")).good());
+  EXPECT_TRUE(r.printed("run.csv: write failed: File too large")) << r.output;
+  EXPECT_EQ(read(path("run.log")), "previous log\n");
+  EXPECT_EQ(read(path("run.csv")), "previous truth\n");
+  for (const auto& entry : std::filesystem::directory_iterator(dir_))
+    EXPECT_EQ(entry.path().filename().string().find(".tmp"), std::string::npos) << entry.path();
+
+  const CommandRun ok = ecompass({"sim", "--scenario", "tumble", "--duration", "60", "--output",
+                                  path("run.log"), "--truth", path("run.csv")});
+  ASSERT_EQ(ok.status, 0) << ok.output;
+  EXPECT_TRUE(ok.printed("12000 truth rows")) << ok.output;
+  const std::string truth = read(path("run.csv"));
+  EXPECT_GT(truth.size(), std::size_t{4} << 20);
+  EXPECT_EQ(std::count(truth.begin(), truth.end(), '\n'), 12001);
+}
+
+// OutputFiles' streamed outputs: written piece by piece, in place only after commit(); dropped
+// without commit() they leave neither the target nor a temporary file.
+TEST_F(CliInput, StreamedOutputsAppearOnlyWhenCommitted) {
+  {
+    ecompass::cli::OutputFiles files;
+    const auto a = files.stream(path("a.txt"));
+    const auto b = files.stream(path("b.txt"));
+    ASSERT_TRUE(a && b);
+    ASSERT_TRUE(files.append(*a, "one,"));
+    ASSERT_TRUE(files.append(*b, "two"));
+    ASSERT_TRUE(files.append(*a, "three"));
+    EXPECT_FALSE(std::ifstream(path("a.txt")).good());
+    ASSERT_TRUE(files.commit());
+  }
+  EXPECT_EQ(read(path("a.txt")), "one,three");
+  EXPECT_EQ(read(path("b.txt")), "two");
+  {
+    ecompass::cli::OutputFiles files;
+    const auto a = files.stream(path("a.txt"));
+    ASSERT_TRUE(a);
+    ASSERT_TRUE(files.append(*a, "never committed"));
+  }
+  EXPECT_EQ(read(path("a.txt")), "one,three");
+  for (const auto& entry : std::filesystem::directory_iterator(dir_))
+    EXPECT_EQ(entry.path().filename().string().find(".tmp"), std::string::npos) << entry.path();
+  ecompass::cli::OutputFiles files;
+  const auto missing = files.stream(path("no/such/folder.txt"));
+  ASSERT_FALSE(missing);
+  EXPECT_NE(missing.error().find("does not exist"), std::string::npos) << missing.error();
+  EXPECT_FALSE(files.append(7, "x"));
 }
 
 // Two declinations: the model's at --position used to replace --declination-deg without a word.
