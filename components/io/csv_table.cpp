@@ -37,14 +37,20 @@ std::vector<std::string_view> split(std::string_view line) {
   return cells;
 }
 
-bool parse_number(std::string_view cell, double& out) {
+// The cell's value; an empty string when it is one, else why not.
+std::string parse_number(std::string_view cell, double& out) {
   if (cell.empty() || cell == "nan" || cell == "NaN" || cell == "NAN") {
     out = std::numeric_limits<double>::quiet_NaN();
-    return true;
+    return {};
   }
   if (cell.front() == '+') cell.remove_prefix(1);
   auto [ptr, ec] = std::from_chars(cell.data(), cell.data() + cell.size(), out);
-  return ec == std::errc() && ptr == cell.data() + cell.size();
+  if (ptr != cell.data() + cell.size() ||
+      (ec != std::errc() && ec != std::errc::result_out_of_range))
+    return "not a number";
+  // 1e400 or 1e-400: a number, but not one a double holds (neither infinity nor 0 is meant).
+  if (ec == std::errc::result_out_of_range) return "beyond the range of a double";
+  return {};
 }
 
 // std::getline with a bound: false at the end of input; `too_long` set (and the rest of the
@@ -147,9 +153,9 @@ Expected<void> read_row(const std::string& path, std::size_t line_no, std::strin
       continue;
     }
     double v = 0;
-    if (!parse_number(cells[c], v)) {
-      return Unexpected(at_line(path, line_no) + "column '" + table.header[c] +
-                        "': not a number: '" + std::string(cells[c]) + "'");
+    if (const std::string bad = parse_number(cells[c], v); !bad.empty()) {
+      return Unexpected(at_line(path, line_no) + "column '" + table.header[c] + "': " + bad +
+                        ": '" + std::string(cells[c]) + "'");
     }
     table.columns[c].push_back(v);
   }

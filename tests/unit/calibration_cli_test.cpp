@@ -122,6 +122,20 @@ TEST_F(CalibrateCli, BadCellReportsItsLine) {
   EXPECT_FALSE(fs::exists(path("x.json")));
 }
 
+// 1e400 and 1e-400 are numbers no double holds: said so, not called "not a number".
+TEST_F(CalibrateCli, ACellBeyondADoublesRangeIsNamedSo) {
+  for (const char* cell : {"1e400", "-1e400", "1e-400"}) {
+    {
+      std::ofstream out(path("big.csv"));
+      out << "mag_x,mag_y,mag_z\n1,2,3\n4," << cell << ",6\n";
+    }
+    const RunResult r = run_cli("--input " + path("big.csv") + " --output " + path("x.json"));
+    EXPECT_EQ(r.exit_code, 1) << cell;
+    EXPECT_NE(r.output.find(":3: column 'mag_y': beyond the range of a double"), std::string::npos)
+        << r.output;
+  }
+}
+
 TEST_F(CalibrateCli, NanCellReportsItsLine) {
   {
     std::ofstream out(path("nan.csv"));
