@@ -19,7 +19,8 @@
 // field_n_ut,field_e_ut,field_d_ut (Earth field, NED),
 // true_acc_* (m/s^2), true_gyr_* (rad/s), true_mag_* (uT): error-free body-frame values
 // (true_mag includes any --disturbance), dist_n_ut,dist_e_ut,dist_d_ut (the disturbance, NED).
-// With --can, SIGINT/SIGTERM end the run early; the truth up to then is still written.
+// With --can, SIGINT/SIGTERM end the run early; the truth up to then is still written. Writing
+// a log, they end it without replacing either output (the temporary files are removed).
 #include <fmt/format.h>
 
 #include <CLI/CLI.hpp>
@@ -386,7 +387,7 @@ void emit_frames(const SimConfig& cfg, sim::FrameGenerator& gen,
   sim::Pacer pacer(cfg.speed);
   std::optional<std::int64_t> last_stamp;
   while (auto f = gen.next_frame()) {
-    if (sender && component::shutdown_requested()) {
+    if (component::shutdown_requested()) {
       run.interrupted = true;
       break;
     }
@@ -444,13 +445,15 @@ int run_sim(const SimConfig& cfg) {
   if (!gen) return fail(gen.error());
   auto sender = open_sender(cfg);
   if (!sender) return fail(sender.error());
-  // Ctrl-C / SIGTERM end a live run early; the truth up to then is still written.
-  if (*sender) component::install_shutdown_handlers();
+  // Ctrl-C / SIGTERM end a live run early, and the truth up to then is still written; they end
+  // a log's run without replacing anything (the temporary files are removed).
+  component::install_shutdown_handlers();
 
   SimRun run;
   if (auto opened = open_outputs(cfg, run); !opened) return fail(opened.error());
   emit_frames(cfg, *gen, *sender, run);
   if (!run.write_error.empty()) return fail(run.write_error);
+  if (run.interrupted && !*sender) return fail("interrupted: " + cfg.output + " not written");
   if (auto written = run.files.commit(); !written) return fail(written.error());
   if (const std::uint64_t clipped = gen->values_out_of_range(); clipped > 0) {
     // A sensor past its range is a fair simulation, but not one to run unawares: the decoder

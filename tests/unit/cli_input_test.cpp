@@ -8,16 +8,19 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <csignal>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <tuple>
 #include <vector>
 
 #include "atomic_file.hpp"
+#include "child_process.hpp"
 #include "csv_table.hpp"
 #include "process.hpp"
 #include "time_text.hpp"
@@ -219,6 +222,31 @@ TEST_F(CliInput, ASimRunWhoseOutputCannotBeWrittenReplacesNothing) {
   const std::string truth = read(path("run.csv"));
   EXPECT_GT(truth.size(), std::size_t{4} << 20);
   EXPECT_EQ(std::count(truth.begin(), truth.end(), '\n'), 12001);
+}
+
+// SIGTERM (or Ctrl-C) during a log's run: the run ends with an error, the previous outputs stay
+// and the temporary files the run was streaming into are removed (they used to stay, hidden,
+// at tens of MB each).
+TEST_F(CliInput, AnInterruptedSimRunLeavesNoTemporaryFiles) {
+  write("long.log", "previous log\n");
+  ecompass::cli::ChildProcess sim({ecompass::test::bin("ecompass"), "sim", "--duration", "3600",
+                                   "--output", path("long.log"), "--truth", path("long.csv")},
+                                  path("sim.out"));
+  const auto temporaries = [&] {
+    int n = 0;
+    for (const auto& entry : std::filesystem::directory_iterator(dir_))
+      n += entry.path().filename().string().find(".tmp") != std::string::npos ? 1 : 0;
+    return n;
+  };
+  for (int i = 0; i < 100 && temporaries() < 2; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  ASSERT_EQ(temporaries(), 2) << "the run did not start streaming";
+  const int status = sim.stop(std::chrono::seconds(10));
+  EXPECT_EQ(status, 1) << sim.output();
+  EXPECT_NE(sim.output().find("interrupted"), std::string::npos) << sim.output();
+  EXPECT_EQ(temporaries(), 0);
+  EXPECT_EQ(read(path("long.log")), "previous log\n");
+  EXPECT_FALSE(std::filesystem::exists(path("long.csv")));
 }
 
 // OutputFiles' streamed outputs: written piece by piece, in place only after commit(); dropped
