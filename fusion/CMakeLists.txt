@@ -11,6 +11,7 @@ add_library(ecompass_fusion STATIC
   src/linear_acceleration_detector.cpp
   src/magnetic_disturbance_detector.cpp
   src/magnetic_heading_gate.cpp
+  src/gyro_scale_estimator.cpp
   src/orientation_filter.cpp
   src/quaternion_ekf.cpp
   src/quaternion_ukf.cpp

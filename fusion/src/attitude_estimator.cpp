@@ -46,6 +46,7 @@ AttitudeEstimator::AttitudeEstimator(AttitudeEstimatorParams params)
                    LinearAccelerationGate(params.linear_acceleration),
                    LinearAccelerationGate(params.linear_acceleration)},
       rest_(params.rest),
+      gyro_scale_(params.gyro_scale),
       declination_rad_(params.declination_deg * kDegToRad) {}
 
 void AttitudeEstimator::reset() {
@@ -96,14 +97,24 @@ double AttitudeEstimator::mag_heading_density(std::int64_t t_ns) const {
          (n.mag_heading_noise_density - n.mag_alignment_noise_density) * ramp;
 }
 
-void AttitudeEstimator::propagate(double dt, const Eigen::Vector3d* rate) {
+void AttitudeEstimator::propagate(double dt, const Eigen::Vector3d* measured_rate) {
+  Eigen::Vector3d scaled;
+  const Eigen::Vector3d* rate = measured_rate;
   if (uses_quaternion_filter()) {
     // The low-pass frame follows the bias-corrected gyroscope; without one it cannot, so the
     // average restarts once the gyroscope is back.
-    if (rate != nullptr)
-      accel_lowpass_.rotate(*rate - orientation_state().gyro_bias, dt);
-    else
+    if (rate != nullptr) {
+      const Eigen::Vector3d bias = orientation_state().gyro_bias;
+      const Eigen::Vector3d corrected = gyro_scale_.correct(*rate - bias);
+      if (gyro_scale_.enabled()) {
+        gyro_scale_.propagate(corrected, down_in_body(), dt);
+        scaled = corrected + bias;  // the filters subtract their bias themselves
+        rate = &scaled;
+      }
+      accel_lowpass_.rotate(corrected, dt);
+    } else {
       accel_lowpass_.reset();
+    }
   }
   switch (params_.filter) {
     case FilterKind::kEkf:
@@ -357,13 +368,21 @@ void AttitudeEstimator::update_mag(std::int64_t t_ns, const Eigen::Vector3d& m_s
   }
   const double dens = params_.filter == FilterKind::kKf ? params_.kf.heading_noise_density
                                                         : mag_heading_density(t_ns);
+  if (uses_quaternion_filter() && params_.noise.mag_motion_rate_radps > 0.0 && rate.allFinite()) {
+    const Eigen::Vector3d up = -down_in_body();
+    const double d = (accel_.normalized() - up).norm();
+    const double x = d * rate.norm() / params_.noise.mag_motion_rate_radps;
+    variance_scale *= 1.0 + x * x;
+  }
   const double variance = dens * dens / interval(mag_update_ns_, t_ns) * variance_scale;
   switch (params_.filter) {
     case FilterKind::kEkf:
       ekf_.update_mag_heading(m, variance);
+      ekf_.rotate_heading(gyro_scale_.update(ekf_.last_heading_update(), rate.norm()));
       break;
     case FilterKind::kUkf:
       ukf_.update_mag_heading(m, variance);
+      ukf_.rotate_heading(gyro_scale_.update(ukf_.last_heading_update(), rate.norm()));
       break;
     case FilterKind::kKf: {
       // The method: heading from the magnetometer rotated into the horizontal plane with the
@@ -415,6 +434,7 @@ AttitudeEstimate AttitudeEstimator::estimate() const {
     sigma.heading = std::sqrt(sigma.heading * sigma.heading + floor * floor);
     set_attitude(e, st.orientation, euler_from_quaternion(st.orientation), sigma);
     e.gyro_bias_radps = st.gyro_bias;
+    e.gyro_scale = gyro_scale_.state().scale;
   } else {
     set_kf_attitude(e, kf_.state());
   }

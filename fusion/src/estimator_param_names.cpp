@@ -16,7 +16,7 @@ struct NamedParam {
 };
 
 // clang-format off
-const std::array<NamedParam, 33> kParams = {{
+const std::array<NamedParam, 37> kParams = {{
   {"gyro_noise_density", [](AttitudeEstimatorParams& p) { return &p.orientation.gyro_noise_density; }},
   {"gyro_relative_error", [](AttitudeEstimatorParams& p) { return &p.orientation.gyro_relative_error; }},
   {"gyro_bias_random_walk", [](AttitudeEstimatorParams& p) { return &p.orientation.gyro_bias_random_walk; }},
@@ -24,6 +24,10 @@ const std::array<NamedParam, 33> kParams = {{
   {"mag_heading_noise_density", [](AttitudeEstimatorParams& p) { return &p.noise.mag_heading_noise_density; }},
   {"mag_alignment_noise_density", [](AttitudeEstimatorParams& p) { return &p.noise.mag_alignment_noise_density; }},
   {"mag_alignment_time_s", [](AttitudeEstimatorParams& p) { return &p.noise.mag_alignment_time_s; }},
+  {"mag_motion_rate_radps", [](AttitudeEstimatorParams& p) { return &p.noise.mag_motion_rate_radps; }},
+  {"gyro_scale_initial_sigma", [](AttitudeEstimatorParams& p) { return &p.gyro_scale.initial_sigma; }},
+  {"gyro_scale_update_max_rate_radps", [](AttitudeEstimatorParams& p) { return &p.gyro_scale.update_max_rate_radps; }},
+  {"gyro_scale_random_walk", [](AttitudeEstimatorParams& p) { return &p.gyro_scale.random_walk; }},
   {"rest_bias_noise_density", [](AttitudeEstimatorParams& p) { return &p.noise.rest_bias_noise_density; }},
   {"heading_sigma_floor_deg", [](AttitudeEstimatorParams& p) { return &p.heading_sigma_floor_deg; }},
   {"accel_lowpass_tau_s", [](AttitudeEstimatorParams& p) { return &p.accel_lowpass.tau_s; }},

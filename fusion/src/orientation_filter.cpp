@@ -61,8 +61,15 @@ void OrientationFilter::apply_update(const Eigen::Matrix<double, 6, 3>& pxz,
 void OrientationFilter::apply_heading_update(const Vector6d& pxz, double s, double innovation) {
   Vector6d k = pxz / s;
   project_gain_to_heading(k, state_.orientation.conjugate() * Eigen::Vector3d::UnitZ());
+  last_heading_update_ = {innovation, s, k(2)};
   state_.covariance = covariance_after_gain(state_.covariance, k, pxz, s);
   inject(k * innovation);
+}
+
+void OrientationFilter::rotate_heading(double angle) {
+  if (!state_.initialized || angle == 0.0 || !std::isfinite(angle)) return;
+  state_.orientation =
+      (quaternion_exp(Eigen::Vector3d(0.0, 0.0, angle)) * state_.orientation).normalized();
 }
 
 void OrientationFilter::inject(const Vector6d& dx) {

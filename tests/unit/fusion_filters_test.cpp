@@ -23,6 +23,12 @@ namespace {
 
 constexpr std::int64_t kSecond = 1000000000;
 
+std::string fmt_vec(const Eigen::Vector3d& v) {
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "%.3f %.3f %.3f", v.x(), v.y(), v.z());
+  return buf;
+}
+
 struct Sim {
   explicit Sim(AttitudeEstimatorParams p, double rate_hz = 100.0) : est(p), dt(1.0 / rate_hz) {}
   AttitudeEstimator est;
@@ -31,6 +37,7 @@ struct Sim {
   Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
   Eigen::Vector3d body_rate = Eigen::Vector3d::Zero();  // rad/s
   Eigen::Vector3d gyro_bias = Eigen::Vector3d::Zero();
+  Eigen::Vector3d gyro_scale = Eigen::Vector3d::Zero();  // the gyro reads (1 + s) x the rate
   Eigen::Vector3d linear_accel_ned = Eigen::Vector3d::Zero();
   Eigen::Vector3d field_ned = earth_field();
   Eigen::Vector3d extra_field_body = Eigen::Vector3d::Zero();  // a magnet riding with the body
@@ -47,7 +54,10 @@ struct Sim {
     for (int i = 0; i < n; ++i) {
       q = (q * quaternion_exp(body_rate * dt)).normalized();
       t += dt;
-      if (gyro) est.update_gyro(t_ns(), body_rate + gyro_bias + noise.vec(gyro_noise));
+      if (gyro) {
+        const Eigen::Vector3d read = body_rate.cwiseProduct(Eigen::Vector3d::Ones() + gyro_scale);
+        est.update_gyro(t_ns(), read + gyro_bias + noise.vec(gyro_noise));
+      }
       const Eigen::Vector3d f = q.conjugate() * (linear_accel_ned + Eigen::Vector3d(0, 0, -kG));
       est.update_accel(t_ns(), f + noise.vec(accel_noise));
       est.update_mag(t_ns(), q.conjugate() * field_ned + extra_field_body + noise.vec(mag_noise));
@@ -466,6 +476,48 @@ TEST_P(FusionGyroFilters, TracksRotationWithAnyInterleavingOfSensors) {
   }
   EXPECT_LT(max_error, 1.0);
   EXPECT_EQ(est.out_of_order_samples(), 0u);
+}
+
+// A gyro reading 1 % high about the axis it turns about drifts the heading by 3.6 deg a turn.
+// Turns of one way at 3 rad/s, each followed by rest (as BROAD trial 28's 23 turns): the scale
+// is learned from the heading the field gives at rest, and the heading error at the end of the
+// last turns is a fraction of what it is with the estimator off.
+TEST_P(FusionGyroFilters, AGyroScaleErrorIsLearnedFromTheFieldBetweenTurns) {
+  const auto run = [](AttitudeEstimatorParams p, AttitudeEstimate& last) {
+    Sim s(p, 200.0);
+    s.gyro_noise = 0.002;
+    s.accel_noise = 0.02;
+    s.mag_noise = 0.3;
+    s.gyro_scale = Eigen::Vector3d(0.0, 0.0, 0.01);
+    s.q = quaternion_from_euler(2 * kDegToRad, -3 * kDegToRad, 30 * kDegToRad);
+    s.run(5.0);
+    double worst_late = 0.0;
+    for (int turn = 0; turn < 12; ++turn) {
+      s.body_rate = Eigen::Vector3d(0.0, 0.0, 3.0);
+      s.run(2.0 * kPi / 3.0);  // one turn
+      s.body_rate.setZero();
+      const double err = std::abs(
+          heading_diff_deg(s.est.estimate().magnetic_heading_deg, s.truth().heading * kRadToDeg));
+      if (turn >= 9) worst_late = std::max(worst_late, err);
+      s.run(4.0);
+    }
+    last = s.est.estimate();
+    return worst_late;
+  };
+  AttitudeEstimatorParams p = params_for(GetParam());
+  AttitudeEstimate with, without;
+  const double err_with = run(p, with);
+  p.gyro_scale.initial_sigma = 0.0;
+  const double err_without = run(p, without);
+  std::printf(
+      "%s: heading error after the last turns %.2f deg (estimator off: %.2f), scale %s %%\n",
+      std::string(to_string(GetParam())).c_str(), err_with, err_without,
+      fmt_vec(100.0 * with.gyro_scale).c_str());
+  EXPECT_GT(err_without, 2.0);
+  EXPECT_LT(err_with, 0.4 * err_without);
+  EXPECT_NEAR(with.gyro_scale.z(), 0.01, 0.003);
+  EXPECT_LT(std::abs(with.gyro_scale.x()) + std::abs(with.gyro_scale.y()), 0.003);
+  EXPECT_EQ(without.gyro_scale, Eigen::Vector3d::Zero());
 }
 
 TEST_P(FusionGyroFilters, WithoutGyroSamplesItIsFlagged) {

@@ -36,6 +36,7 @@
 #include <string_view>
 #include <vector>
 
+#include "ecompass/fusion/gyro_scale_estimator.hpp"
 #include "ecompass/fusion/heading_flags.hpp"
 #include "ecompass/fusion/heading_kalman_filter.hpp"
 #include "ecompass/fusion/inertial_accel_lowpass.hpp"
@@ -85,6 +86,10 @@ struct MeasurementNoiseParams {
   // equal to mag_heading_noise_density (or a time of 0) turns the ramp off.
   double mag_alignment_noise_density = 0.1;
   double mag_alignment_time_s = 5.0;
+  // Field weight in fast motion (EKF/UKF): the heading variance is multiplied by
+  // 1 + (d |w| / mag_motion_rate_radps)^2, d the distance between the newest accelerometer
+  // direction and the filter's gravity (unit vectors), |w| the turn rate. rad/s. Default 0: off.
+  double mag_motion_rate_radps = 0.0;
   // Gyro bias measured by the low-passed rate at rest. rad/s*sqrt(s). Default 0.001
   // (0.06 deg/s over 1 s of rest).
   double rest_bias_noise_density = 0.001;
@@ -108,6 +113,7 @@ struct AttitudeEstimatorParams {
   LinearAccelerationParams linear_acceleration;
   InertialAccelLowpassParams accel_lowpass;  // EKF and UKF: tilt measurement
   RestDetectorParams rest;
+  GyroScaleEstimatorParams gyro_scale;  // EKF and UKF
   // No gyro sample within this time: HEADING_FLAG_NO_GYRO and propagation without rate. s. 0.5
   double gyro_timeout_s = 0.5;
   // HEADING_FLAG_INITIALIZING until this long after the first solution and heading sigma below
@@ -143,7 +149,10 @@ struct AttitudeEstimate {
   double pitch_sigma_deg = std::numeric_limits<double>::quiet_NaN();
   double roll_sigma_deg = std::numeric_limits<double>::quiet_NaN();
   Eigen::Vector3d gyro_bias_radps = Eigen::Vector3d::Zero();  // body; zero for the KF
-  std::uint32_t flags = kFlagInitializing;                    // kFlag* (= HEADING_FLAG_*)
+  // The gyroscope's estimated scale error per body axis (GyroScaleEstimator; 0.01 = it reads
+  // 1 % high). Zero for the KF or with the estimator off.
+  Eigen::Vector3d gyro_scale = Eigen::Vector3d::Zero();
+  std::uint32_t flags = kFlagInitializing;  // kFlag* (= HEADING_FLAG_*)
   FilterKind filter = FilterKind::kEkf;
 };
 
@@ -241,6 +250,7 @@ class AttitudeEstimator {
   // One gate per body axis, on that component of the tilt measurement's deviation.
   std::array<LinearAccelerationGate, 3> accel_gates_;
   RestDetector rest_;
+  GyroScaleEstimator gyro_scale_;
   double declination_rad_ = std::numeric_limits<double>::quiet_NaN();
   bool mag_calibrated_ = true;
   double reference_field_ = std::numeric_limits<double>::quiet_NaN();

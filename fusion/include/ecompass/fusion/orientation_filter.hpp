@@ -59,6 +59,14 @@ struct OrientationFilterState {
   bool initialized = false;
 };
 
+// What the newest heading update did: its innovation (rad), innovation variance (rad^2) and the
+// gain it applied to the heading (0..1; 0 when no update was made).
+struct HeadingUpdateResult {
+  double innovation = 0.0;
+  double innovation_variance = 0.0;
+  double heading_gain = 0.0;
+};
+
 // 1-sigma (rad) of heading, pitch and roll from the error covariance. Heading is the world-down
 // component; pitch and roll are the components about the horizontal right axis and the body
 // forward axis.
@@ -88,6 +96,11 @@ class OrientationFilter {
   const State& state() const { return state_; }
   void set_state(const State& state) { state_ = state; }
   const Params& params() const { return params_; }
+  // Turns the estimate by `angle` (rad) about the world's down axis (a heading correction made
+  // beside the filter, e.g. GyroScaleEstimator's); the covariance is kept.
+  void rotate_heading(double angle);
+  // The newest update_mag_heading's result (for estimators beside the filter).
+  const HeadingUpdateResult& last_heading_update() const { return last_heading_update_; }
   void reset() { state_ = State{}; }
 
  protected:
@@ -106,6 +119,7 @@ class OrientationFilter {
 
   Params params_;
   State state_;
+  HeadingUpdateResult last_heading_update_;
 };
 
 // Covariance after an update with an arbitrary (here: projected) gain K for a scalar measurement
