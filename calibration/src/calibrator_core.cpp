@@ -240,11 +240,19 @@ void CalibratorCore::finish_save() {
     err = std::string("state save failed: ") + e.what();
   }
   if (!err.empty()) {
-    ++counters_.state_save_errors;
+    // Said once, then every tenth time: a state path that cannot be written fails at every
+    // save period, and the health (state_save_errors, save_error()) keeps saying it meanwhile.
+    const std::uint64_t n = ++counters_.state_save_errors;
     dirty_ = true;  // kept for the next save
-    notice(true, err);
+    if (n == 1 || err != save_error_)
+      notice(true, err);
+    else if (n % 10 == 0)
+      notice(true, err + " (" + std::to_string(n) + " failed saves)");
+    save_error_ = err;
   } else {
     ++counters_.state_saves;
+    if (!save_error_.empty()) notice(false, "state saved again after a failed save");
+    save_error_.clear();
   }
   if (save_again_) save();
 }
@@ -255,7 +263,7 @@ void CalibratorCore::save_if_due(Clock::time_point now) {
   last_save_ = now;
 }
 
-void CalibratorCore::flush(std::chrono::milliseconds wait) {
+bool CalibratorCore::flush(std::chrono::milliseconds wait) {
   const auto until = Clock::now() + wait;
   if (refit_.valid() && refit_.wait_until(until) == std::future_status::ready) finish_refit();
   // finish_save() starts the save asked for meanwhile, if any: wait for that one too.
@@ -263,13 +271,16 @@ void CalibratorCore::flush(std::chrono::milliseconds wait) {
   if (save_.valid()) {
     // Saving here as well could land before the late one and be replaced by the older state.
     notice(true, "a background state save did not finish at stop; later changes are not saved");
-    return;
+    return false;
   }
-  if (!dirty_) return;
-  Executor background = std::move(executor_);
-  executor_ = nullptr;  // the last save runs here: on disk before the process ends
-  save();
-  executor_ = std::move(background);
+  if (fixed_) return true;
+  if (dirty_) {
+    Executor background = std::move(executor_);
+    executor_ = nullptr;  // the last save runs here: on disk before the process ends
+    save();
+    executor_ = std::move(background);
+  }
+  return save_error_.empty();
 }
 
 CalibratorCounters CalibratorCore::counters() const {

@@ -289,16 +289,21 @@ struct CalibratorState {
     Health health = sensors.size() == 0 ? HEALTH_WARNING : HEALTH_OK;
     double progress = sensors.size() == 0 ? 0.0 : 100.0;
     std::size_t calibrated = 0;
-    std::string detail = "waiting for samples";
-    sensors.for_each([&](const std::string&, SensorCalibrator& s) {
+    std::string detail = "waiting for samples", unsaved;
+    sensors.for_each([&](const std::string& id, SensorCalibrator& s) {
       const auto& a = s.core.active();
       if (!a || a->poor) health = HEALTH_WARNING;
       calibrated += a ? 1 : 0;
       if (!s.core.fixed()) progress = std::min(progress, s.core.progress().coverage_pct);
       detail = s.core.detail();
+      if (unsaved.empty() && !s.core.save_error().empty())
+        unsaved = "; state of '" + id + "' not saved: " + s.core.save_error();
     });
     if (sensors.size() > 1)
       detail = fmt::format("{} sensors, {} calibrated", sensors.size(), calibrated);
+    // A calibration that cannot be saved is lost at the next restart: not a healthy state.
+    if (!unsaved.empty()) health = HEALTH_WARNING;
+    detail += unsaved;
     status.report(final ? HEALTH_STOPPED : health, final ? "stopped; " + detail : detail, progress,
                   counters(), final);
   }
@@ -498,14 +503,23 @@ int run_calibrator(CalibratorConfig& cfg) {
     if (status.due()) state.report(status);
   }
   binding.unbind();  // the receive thread must be free while the writers wait for acknowledgments
-  state.sensors.for_each(
-      [](const std::string&, SensorCalibrator& s) { s.core.flush(); });  // SIGINT/SIGTERM
+  std::vector<std::string> unsaved;  // SIGINT/SIGTERM: the last state of each sensor to disk
+  state.sensors.for_each([&](const std::string& id, SensorCalibrator& s) {
+    if (!s.core.flush()) unsaved.push_back(id);
+  });
   out_writer.wait_for_acknowledgments(eprosima::fastrtps::Duration_t(5, 0));
   cal_writer.wait_for_acknowledgments(eprosima::fastrtps::Duration_t(2, 0));
   state.report(status, true);
   spdlog::info("stopped: {} sensors, {} samples out", state.sensors.size(), state.out());
-  p.set_exit_status(kExitOk);
-  return kExitOk;
+  // A stop that loses what was learned is not a clean one (systemd restarts on failure).
+  const int code = unsaved.empty() ? kExitOk : kExitFailure;
+  if (!unsaved.empty())
+    spdlog::error(
+        "the state of {} sensor(s) was not saved at stop (first: '{}'); what was "
+        "learned since its last good save is lost",
+        unsaved.size(), unsaved.front());
+  p.set_exit_status(code);
+  return code;
 }
 
 }  // namespace

@@ -5,7 +5,9 @@
 
 namespace ecompass::fusion {
 
-GyroScaleEstimator::GyroScaleEstimator(Params params) : params_(params) { reset(); }
+GyroScaleEstimator::GyroScaleEstimator(Params params) : params_(params) {
+  reset();
+}
 
 void GyroScaleEstimator::reset() {
   state_ = State{};
@@ -30,7 +32,8 @@ double GyroScaleEstimator::update(const HeadingUpdateResult& u, double turn_rate
   const double s = j.dot(pjt) + u.innovation_variance;
   const Eigen::Vector3d delta_wanted = pjt * (u.innovation / s);
   const Eigen::Vector3d before = state_.scale;
-  state_.scale = (state_.scale + delta_wanted).cwiseMax(-params_.max_scale).cwiseMin(params_.max_scale);
+  state_.scale =
+      (state_.scale + delta_wanted).cwiseMax(-params_.max_scale).cwiseMin(params_.max_scale);
   const Eigen::Matrix3d p = state_.covariance - pjt * pjt.transpose() / s;
   state_.covariance = 0.5 * (p + p.transpose());
   state_.sensitivity = (1.0 - u.heading_gain) * j;

@@ -28,6 +28,7 @@ constexpr std::int64_t kT0 = 1'765'000'000 * kSecond;
 struct MemoryStore {
   std::optional<std::string> saved_json;
   int saves = 0, loads = 0;
+  bool failing = false;  // every save fails (a state path that cannot be written)
   CalibratorStore store() {
     return {[this](const OnlineCalibrator::Params& p, std::string& message) {
               ++loads;
@@ -38,7 +39,8 @@ struct MemoryStore {
               message = "memory: no saved state, starting clean";
               return OnlineCalibrator(p);
             },
-            [this](const OnlineCalibrator& c) {
+            [this](const OnlineCalibrator& c) -> ecompass::Expected<void> {
+              if (failing) return ecompass::Unexpected("memory: cannot create temporary file");
               ++saves;
               saved_json = ecompass::calibration::calibrator_state_to_json(c);
               return ecompass::Expected<void>();
@@ -300,4 +302,35 @@ TEST(CalibratorCore, FlushAppliesWorkInFlightAndSavesInline) {
       << "the saved state is the final one";
   ASSERT_TRUE(resumed->current());
   EXPECT_EQ(resumed->progress().accepted, rig.core.calibrator().progress().accepted);
+}
+
+// A state that cannot be saved: flush() says so (the component exits 1 on it and reports the
+// health as a warning), the error is kept until a save succeeds, and the warning is not
+// repeated at every save period (once, then every tenth failure).
+TEST(CalibratorCore, AStateThatCannotBeSavedIsReportedNotLost) {
+  MemoryStore failing;
+  failing.failing = true;
+  Rig rig(CalibratorCore::Start::kReset, failing);
+  const auto warnings = [&] {
+    int n = 0;
+    for (const auto& t : rig.notices)
+      n += t.find("cannot create temporary file") != std::string::npos;
+    return n;
+  };
+  auto now = std::chrono::steady_clock::now();
+  for (int i = 0; i < 25; ++i) {
+    rig.core.on_command(CalibratorCommand::kReset);  // a change, saved at once
+    now += std::chrono::seconds(11);
+    rig.core.save_if_due(now);
+  }
+  EXPECT_GE(rig.core.counters().state_save_errors, 25u);
+  EXPECT_LE(warnings(), 1 + static_cast<int>(rig.core.counters().state_save_errors / 10));
+  EXPECT_GE(warnings(), 2);
+  EXPECT_NE(rig.core.save_error().find("cannot create temporary file"), std::string::npos);
+  EXPECT_FALSE(rig.core.flush());
+  rig.memory.failing = false;
+  rig.core.on_command(CalibratorCommand::kReset);
+  EXPECT_TRUE(rig.core.save_error().empty());
+  EXPECT_TRUE(rig.core.flush());
+  EXPECT_TRUE(rig.memory.saved_json);
 }

@@ -150,8 +150,11 @@ class CalibratorCore {
   // Saves the state if it changed and save_period_s passed since the last save.
   void save_if_due(Clock::time_point now = Clock::now());
   // At stop: waits up to `wait` for background work, applies it, and saves a changed state
-  // here and now.
-  void flush(std::chrono::milliseconds wait = std::chrono::milliseconds(3000));
+  // here and now. False when the state is not on disk (its last save failed or did not finish):
+  // what was learned since the last good save is lost, and the caller must say so.
+  bool flush(std::chrono::milliseconds wait = std::chrono::milliseconds(3000));
+  // The newest state save failed (and none succeeded since); its error.
+  const std::string& save_error() const { return save_error_; }
 
   bool fixed() const { return fixed_; }
   const std::optional<PublishedCalibration>& active() const { return active_; }
@@ -170,6 +173,7 @@ class CalibratorCore {
   void save();
   void finish_save();
   void notice(bool warning, const std::string& text) const;
+  std::string save_error_;
   template <typename R>
   std::future<R> run(std::function<R()> task);
 

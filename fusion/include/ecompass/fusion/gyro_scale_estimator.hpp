@@ -36,8 +36,8 @@ struct GyroScaleEstimatorParams {
 };
 
 struct GyroScaleEstimatorState {
-  Eigen::Vector3d scale = Eigen::Vector3d::Zero();      // s per body axis
-  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();  // of s
+  Eigen::Vector3d scale = Eigen::Vector3d::Zero();              // s per body axis
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();         // of s
   Eigen::RowVector3d sensitivity = Eigen::RowVector3d::Zero();  // J, rad per unit s
 };
 
