@@ -530,6 +530,7 @@ void add_calibrator_command(CLI::App& app, Command& command) {
   component::add_common_options(*sub, cfg->common);
   auto* sensor = sub->get_option("--sensor-id");
   sensor->description("Calibrate only this sensor module (default: every module on the domain)");
+  sensor->default_str("");  // not given means every module: --print-config shows none
   sub->add_option("--state", cfg->state,
                   "State file; {sensor} is replaced by the sensor id (default "
                   "$XDG_STATE_HOME/ecompass/calibrator-{sensor}.json)");

@@ -480,6 +480,7 @@ void add_fusion_command(CLI::App& app, Command& command) {
   component::add_common_options(*sub, cfg->common);
   auto* sensor = sub->get_option("--sensor-id");
   sensor->description("Fuse only this sensor module (default: every module on the domain)");
+  sensor->default_str("");  // not given means every module: --print-config shows none
   sub->add_option("--filter", cfg->filter, "kf | ekf | ukf")->capture_default_str();
   sub->add_option("--declination-deg", cfg->declination_deg, "Magnetic declination, east positive")
       ->check(component::finite_in(-180, 180, "deg"));

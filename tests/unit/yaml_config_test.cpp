@@ -5,6 +5,7 @@
 // (a component really on the file's domain and sensor) is checked in tests/integration/config_test.
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <fstream>
 #include <string>
 #include <vector>
@@ -66,11 +67,35 @@ TEST_F(ComponentConfig, TheCommandLineOverridesTheFile) {
   EXPECT_TRUE(has(r, "sensor-id: front")) << r.output;
 }
 
-TEST_F(ComponentConfig, WithoutAFileTheDefaultsApply) {
-  const CommandRun r = ecompass({"fusion", "--print-config"});
-  ASSERT_EQ(r.status, 0) << r.output;
-  EXPECT_TRUE(has(r, "sensor-id: imu0")) << r.output;
-  EXPECT_TRUE(has(r, "domain: 0")) << r.output;
+// --print-config shows what is in effect: the reader's default sensor id, but none for the
+// calibrator and the fusion, which serve every module when not given one (they printed
+// "sensor-id: imu0", which read back as a config pinned them to that module); the default
+// domain, or the one ECOMPASS_DOMAIN chose, as a comment (a value would pin it when read back).
+TEST_F(ComponentConfig, WithoutAFileTheDefaultsInEffectArePrinted) {
+  const char* saved = std::getenv("ECOMPASS_DOMAIN");
+  const std::string saved_value = saved != nullptr ? saved : "";
+  unsetenv("ECOMPASS_DOMAIN");
+  const CommandRun reader = ecompass({"reader", "--print-config"});
+  ASSERT_EQ(reader.status, 0) << reader.output;
+  EXPECT_TRUE(has(reader, "sensor-id: imu0")) << reader.output;
+  EXPECT_TRUE(has(reader, "domain: 0")) << reader.output;
+  for (const char* component : {"calibrator", "fusion"}) {
+    const CommandRun r = ecompass({component, "--print-config"});
+    ASSERT_EQ(r.status, 0) << r.output;
+    EXPECT_FALSE(has(r, "sensor-id")) << component << ": " << r.output;
+  }
+  setenv("ECOMPASS_DOMAIN", "69", 1);
+  const CommandRun env = ecompass({"fusion", "--print-config"});
+  const CommandRun given = ecompass({"fusion", "--print-config", "--domain", "3"});
+  if (saved != nullptr)
+    setenv("ECOMPASS_DOMAIN", saved_value.c_str(), 1);
+  else
+    unsetenv("ECOMPASS_DOMAIN");
+  ASSERT_EQ(env.status, 0) << env.output;
+  EXPECT_TRUE(has(env, "# domain: 69   (from ECOMPASS_DOMAIN)")) << env.output;
+  EXPECT_FALSE(has(env, "\ndomain:") || env.output.rfind("domain:", 0) == 0) << env.output;
+  EXPECT_TRUE(has(given, "domain: 3")) << given.output;
+  EXPECT_FALSE(has(given, "ECOMPASS_DOMAIN")) << given.output;
 }
 
 // What --print-config prints is a config file each component takes back unchanged (the demo's

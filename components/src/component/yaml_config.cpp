@@ -4,7 +4,9 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cctype>
+#include <cstdlib>
 #include <fstream>
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -166,13 +168,38 @@ bool print_config_requested(const CLI::App& app) {
   return opt != nullptr && opt->count() > 0;
 }
 
+namespace {
+
+// Options whose default an environment variable replaces (dds::with_environment): not given,
+// their value is the variable's, which --print-config must show, but as a comment, since
+// feeding the printout back as a --config would pin what the environment chose.
+const char* replacing_environment(const std::string& name) {
+  static const std::map<std::string, const char*> vars = {
+      {"domain", "ECOMPASS_DOMAIN"},
+      {"loopback", "ECOMPASS_LOOPBACK"},
+      {"profiles", "ECOMPASS_PROFILES"},
+      {"participant-profile", "ECOMPASS_PARTICIPANT_PROFILE"},
+      {"security", "ECOMPASS_SECURITY"}};
+  const auto it = vars.find(name);
+  if (it == vars.end()) return nullptr;
+  const char* value = std::getenv(it->second);
+  return value != nullptr && *value != '\0' ? it->second : nullptr;
+}
+
+}  // namespace
+
 std::string effective_config_yaml(const CLI::App& app) {
   YAML::Emitter out;
+  std::string from_environment;
   out << YAML::BeginMap;
   for (const CLI::Option* opt : app.get_options()) {
     if (opt->get_lnames().empty()) continue;
     const std::string& name = opt->get_lnames().front();
     if (kNotConfigurable.count(name) != 0) continue;
+    if (const char* var = opt->count() == 0 ? replacing_environment(name) : nullptr) {
+      from_environment += "# " + name + ": " + std::getenv(var) + "   (from " + var + ")\n";
+      continue;
+    }
     std::vector<std::string> values = opt->results();
     if (opt->get_expected_max() == 0) {  // a flag
       values = {opt->count() > 0 && opt->as<bool>() ? "true" : "false"};
@@ -197,7 +224,7 @@ std::string effective_config_yaml(const CLI::App& app) {
     }
   }
   out << YAML::EndMap;
-  return std::string(out.c_str()) + "\n";
+  return std::string(out.c_str()) + "\n" + from_environment;
 }
 
 }  // namespace ecompass::component
