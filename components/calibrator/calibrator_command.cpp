@@ -534,14 +534,19 @@ void add_calibrator_command(CLI::App& app, Command& command) {
   sub->add_option("--state", cfg->state,
                   "State file; {sensor} is replaced by the sensor id (default "
                   "$XDG_STATE_HOME/ecompass/calibrator-{sensor}.json)");
-  sub->add_option(
+  // A fixed calibration is one module's: without --sensor-id it went to imu0 without a word.
+  auto* fixed = sub->add_option(
       "--calibration", cfg->fixed,
       "Use this fixed calibration JSON (from `ecompass calibrate`) for --sensor-id; no refits");
-  sub->add_flag("--reset", cfg->reset,
-                "Start with no calibration (ignore and replace the saved state)");
+  fixed->needs(sensor);
+  auto* reset = sub->add_flag("--reset", cfg->reset,
+                              "Start with no calibration (ignore and replace the saved state)");
+  reset->excludes(fixed);
   sub->add_option("--send", cfg->send,
                   "Send a command to running calibrators (every sensor, or --sensor-id) and exit: "
-                  "start-new|reset|reload");
+                  "start-new|reset|reload")
+      ->excludes(reset)
+      ->excludes(fixed);
   sub->add_option("--send-wait", cfg->send_wait_s,
                   "How long --send waits for a running calibrator to be discovered, s")
       ->check(component::finite_in(0.1, 3600, "s"))

@@ -510,6 +510,12 @@ int run_reader(ReaderConfig& cfg) {
     spdlog::error("give exactly one source: --can IFACE, --candump FILE or --sim SCENARIO");
     return kExitUsage;
   }
+  if (cfg.speed != 1.0 && (!cfg.can.empty() || (!cfg.candump.empty() && !cfg.pace))) {
+    // It would be accepted and do nothing: a live bus comes at its own pace, an unpaced log as
+    // fast as it can be published.
+    spdlog::error("--speed paces --sim or --candump with --pace");
+    return kExitUsage;
+  }
   std::map<std::uint32_t, std::string> names;
   auto decoder = load_decoder(cfg, names);
   if (!decoder) {
@@ -584,10 +590,16 @@ void add_reader_command(CLI::App& app, Command& command) {
   auto cfg = std::make_shared<ReaderConfig>();
   auto* sub = app.add_subcommand("reader", "Publish CAN sensor frames as DDS raw samples");
   component::add_common_options(*sub, cfg->common);
-  sub->add_option("--can", cfg->can, "SocketCAN interface to read (e.g. can0)");
-  sub->add_option("--filter", cfg->filter, "Kernel CAN filters, candump syntax (id:mask,id~mask)");
-  sub->add_option("--candump", cfg->candump, "Replay a candump log instead of a live bus");
-  sub->add_flag("--pace", cfg->pace, "Replay the log paced by its timestamps");
+  auto* can = sub->add_option("--can", cfg->can, "SocketCAN interface to read (e.g. can0)");
+  // Kernel filters exist on a live socket only: with a log or the simulator they would be
+  // accepted and do nothing.
+  sub->add_option("--filter", cfg->filter,
+                  "Kernel CAN filters on the --can socket, candump syntax (id:mask,id~mask)")
+      ->needs(can);
+  auto* candump =
+      sub->add_option("--candump", cfg->candump, "Replay a candump log instead of a live bus");
+  sub->add_flag("--pace", cfg->pace, "Replay the --candump log paced by its timestamps")
+      ->needs(candump);
   sub->add_option("--speed", cfg->speed,
                   "Pace factor for --pace and --sim (0 with --sim: as fast as possible)")
       ->check(component::finite_in(0, 1000))

@@ -249,6 +249,23 @@ TEST_F(CliInput, AnInterruptedSimRunLeavesNoTemporaryFiles) {
   EXPECT_FALSE(std::filesystem::exists(path("long.csv")));
 }
 
+// Options that used to be accepted and do nothing are usage errors naming what they need.
+TEST_F(CliInput, OptionsThatWouldDoNothingAreRefused) {
+  const std::vector<std::pair<std::vector<std::string>, std::string>> cases = {
+      {{"reader", "--sim", "static", "--filter", "123:7FF"}, "--filter requires --can"},
+      {{"reader", "--sim", "static", "--pace"}, "--pace requires --candump"},
+      {{"reader", "--candump", "x.log", "--speed", "5"}, "--speed paces --sim or --candump"},
+      {{"calibrator", "--calibration", "c.json"}, "--calibration requires --sensor-id"},
+      {{"calibrator", "--calibration", "c.json", "--sensor-id", "a", "--reset"}, "excludes"},
+      {{"calibrator", "--send", "reload", "--reset"}, "--reset excludes --send"},
+  };
+  for (const auto& [args, message] : cases) {
+    const CommandRun r = ecompass(args);
+    EXPECT_EQ(r.status, 2) << args[1] << " " << args[2] << "\n" << r.output;
+    EXPECT_TRUE(r.printed(message)) << message << ": " << r.output;
+  }
+}
+
 // OutputFiles' streamed outputs: written piece by piece, in place only after commit(); dropped
 // without commit() they leave neither the target nor a temporary file.
 TEST_F(CliInput, StreamedOutputsAppearOnlyWhenCommitted) {
