@@ -67,6 +67,15 @@ struct Sim {
   EulerAngles truth() const { return euler_from_quaternion(q); }
 };
 
+// A Sim with the sensor noise used throughout (gyro 0.002 rad/s, accel 0.02 m/s^2, mag 0.3 uT).
+Sim noisy_sim(const AttitudeEstimatorParams& p, double rate_hz) {
+  Sim s(p, rate_hz);
+  s.gyro_noise = 0.002;
+  s.accel_noise = 0.02;
+  s.mag_noise = 0.3;
+  return s;
+}
+
 AttitudeEstimatorParams params_for(FilterKind kind) {
   AttitudeEstimatorParams p;
   p.filter = kind;
@@ -76,11 +85,8 @@ AttitudeEstimatorParams params_for(FilterKind kind) {
 class FusionFilters : public ::testing::TestWithParam<FilterKind> {
  protected:
   Sim make(double rate_hz = 100.0) {
-    Sim s(params_for(GetParam()), rate_hz);
+    Sim s = noisy_sim(params_for(GetParam()), rate_hz);
     s.gyro = GetParam() != FilterKind::kKf;
-    s.gyro_noise = 0.002;
-    s.accel_noise = 0.02;
-    s.mag_noise = 0.3;
     return s;
   }
 };
@@ -415,10 +421,7 @@ TEST_P(FusionGyroFilters, RestDetectionEstimatesTheGyroBias) {
 // of seconds, and the sigma it reports from then on covers the actual error.
 TEST_P(FusionGyroFilters, InitialAlignmentConvergesWithinSecondsWithAnHonestSigma) {
   const auto first_converged_s = [](AttitudeEstimatorParams p, double& worst_error_sigmas) {
-    Sim s(p, 100.0);
-    s.gyro_noise = 0.002;
-    s.accel_noise = 0.02;
-    s.mag_noise = 0.3;
+    Sim s = noisy_sim(p, 100.0);
     s.q = quaternion_from_euler(5 * kDegToRad, -8 * kDegToRad, 250 * kDegToRad);
     s.body_rate = Eigen::Vector3d(0.0, 0.0, 0.3);  // turning at 17 deg/s
     double converged = -1.0;
@@ -484,10 +487,7 @@ TEST_P(FusionGyroFilters, TracksRotationWithAnyInterleavingOfSensors) {
 // last turns is a fraction of what it is with the estimator off.
 TEST_P(FusionGyroFilters, AGyroScaleErrorIsLearnedFromTheFieldBetweenTurns) {
   const auto run = [](AttitudeEstimatorParams p, AttitudeEstimate& last) {
-    Sim s(p, 200.0);
-    s.gyro_noise = 0.002;
-    s.accel_noise = 0.02;
-    s.mag_noise = 0.3;
+    Sim s = noisy_sim(p, 200.0);
     s.gyro_scale = Eigen::Vector3d(0.0, 0.0, 0.01);
     s.q = quaternion_from_euler(2 * kDegToRad, -3 * kDegToRad, 30 * kDegToRad);
     s.run(5.0);
