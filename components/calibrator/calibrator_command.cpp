@@ -534,11 +534,10 @@ void add_calibrator_command(CLI::App& app, Command& command) {
   sub->add_option("--state", cfg->state,
                   "State file; {sensor} is replaced by the sensor id (default "
                   "$XDG_STATE_HOME/ecompass/calibrator-{sensor}.json)");
-  // A fixed calibration is one module's: without --sensor-id it went to imu0 without a word.
-  auto* fixed = sub->add_option(
-      "--calibration", cfg->fixed,
-      "Use this fixed calibration JSON (from `ecompass calibrate`) for --sensor-id; no refits");
-  fixed->needs(sensor);
+  // A fixed calibration is one module's: --sensor-id's, imu0 when not given (said at start).
+  auto* fixed = sub->add_option("--calibration", cfg->fixed,
+                                "Use this fixed calibration JSON (from `ecompass calibrate`) for "
+                                "--sensor-id (imu0 when not given); no refits");
   auto* reset = sub->add_flag("--reset", cfg->reset,
                               "Start with no calibration (ignore and replace the saved state)");
   reset->excludes(fixed);

@@ -255,7 +255,6 @@ TEST_F(CliInput, OptionsThatWouldDoNothingAreRefused) {
       {{"reader", "--sim", "static", "--filter", "123:7FF"}, "--filter requires --can"},
       {{"reader", "--sim", "static", "--pace"}, "--pace requires --candump"},
       {{"reader", "--candump", "x.log", "--speed", "5"}, "--speed paces --sim or --candump"},
-      {{"calibrator", "--calibration", "c.json"}, "--calibration requires --sensor-id"},
       {{"calibrator", "--calibration", "c.json", "--sensor-id", "a", "--reset"}, "excludes"},
       {{"calibrator", "--send", "reload", "--reset"}, "--reset excludes --send"},
   };

@@ -65,16 +65,24 @@ std::string read_config_file(const std::string& path) {
   return text.str();
 }
 
+// Given, and for a flag also true: a config file's `pace: false` (as --print-config writes every
+// flag) is the default, and needs or excludes nothing.
+bool is_set(const CLI::Option& opt) {
+  if (opt.count() == 0) return false;
+  return opt.get_expected_max() != 0 || opt.as<bool>();
+}
+
 void check_relations(const CLI::App& app, const CLI::Option& opt) {
+  if (!is_set(opt)) return;
   for (const CLI::Option* other : opt.get_excludes()) {
-    if (other->count() > 0) {
+    if (is_set(*other)) {
       throw CLI::ExcludesError(
           opt.get_name() + " excludes " + other->get_name() + " (one of them set by --config)",
           CLI::ExitCodes::ExcludesError);
     }
   }
   for (const CLI::Option* other : opt.get_needs()) {
-    if (other->count() == 0) {
+    if (!is_set(*other)) {
       throw CLI::RequiresError(opt.get_name() + " requires " + other->get_name() +
                                    " (in `ecompass " + app.get_name() + "`)",
                                CLI::ExitCodes::RequiresError);
