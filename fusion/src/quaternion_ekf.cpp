@@ -57,6 +57,7 @@ void QuaternionEkf::update_accel(const Eigen::Vector3d& f, const Eigen::Matrix3d
 }
 
 double QuaternionEkf::update_mag_heading(const Eigen::Vector3d& mag, double variance) {
+  last_heading_update_ = {};  // no update made unless apply_heading_update runs
   if (!state_.initialized || !(variance > 0.0) || !mag.allFinite()) return 0.0;
   const Eigen::Vector3d m = state_.orientation * mag;
   const double h2 = m.x() * m.x() + m.y() * m.y();

@@ -102,6 +102,7 @@ void QuaternionUkf::update_accel(const Eigen::Vector3d& f, const Eigen::Matrix3d
 }
 
 double QuaternionUkf::update_mag_heading(const Eigen::Vector3d& mag, double variance) {
+  last_heading_update_ = {};  // no update made unless apply_heading_update runs
   if (!state_.initialized || !(variance > 0.0) || !mag.allFinite()) return 0.0;
   const Eigen::Vector3d m0 = state_.orientation * mag;
   if (!(m0.x() * m0.x() + m0.y() * m0.y() > 1e-12 * m0.squaredNorm())) return 0.0;
