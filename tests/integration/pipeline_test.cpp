@@ -227,10 +227,11 @@ TEST_F(Pipeline, CombinedImuTopicCarriesEachInstantOnceWithTheOfflineHeadings) {
   imu.stop();
 
   // One ImuSample per FD frame (the last seq is the frames' count - 1), both parts present (no
-  // SAMPLE_FLAG_ABSENT), seq without a gap. (The echo may have matched the reader's writer a few
-  // samples after the calibrator and the fusion did, which is all the reader waits for.)
+  // SAMPLE_FLAG_ABSENT), seq without a gap from the first it received. (The echo may match the
+  // reader's writer after the calibrator and the fusion did, which is all the reader waits for:
+  // under ThreadSanitizer it missed the first 570 of 2800 samples.)
   const auto imu_rows = csv_rows(imu.output(), "sensor_id");
-  ASSERT_GT(imu_rows.size(), offline.size() - 200);
+  ASSERT_GT(imu_rows.size(), offline.size() / 2);
   const auto first_seq = std::stoull(imu_rows.front().at("seq"));
   ASSERT_EQ(std::stoull(imu_rows.back().at("seq")), offline.size() - 1);
   for (std::size_t i = 0; i < imu_rows.size(); ++i) {
