@@ -114,7 +114,7 @@ OutputFiles::~OutputFiles() {
   }
 }
 
-Expected<std::size_t> OutputFiles::open_staged(const std::string& path) {
+Expected<std::size_t> OutputFiles::stream(const std::string& path) {
   const auto target = output_target(path);
   if (!target) return Unexpected(target.error());
   for (const Staged& s : staged_) {
@@ -127,14 +127,10 @@ Expected<std::size_t> OutputFiles::open_staged(const std::string& path) {
 }
 
 Expected<void> OutputFiles::stage(const std::string& path, std::string_view content) {
-  const auto opened = open_staged(path);
+  const auto opened = stream(path);
   if (!opened) return Unexpected(opened.error());
   if (auto written = append(*opened, content); !written) return written;
   return close_staged(staged_[*opened]);
-}
-
-Expected<std::size_t> OutputFiles::stream(const std::string& path) {
-  return open_staged(path);
 }
 
 Expected<void> OutputFiles::append(std::size_t stream, std::string_view text) {

@@ -43,7 +43,6 @@ class OutputFiles {
     std::string temporary;
     int fd = -1;  // open while streamed
   };
-  Expected<std::size_t> open_staged(const std::string& path);
   Expected<void> close_staged(Staged& s);
   std::vector<Staged> staged_;
   std::string broken_;  // the first failed append's error
