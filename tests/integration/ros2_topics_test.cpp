@@ -117,7 +117,11 @@ TEST_F(Ros2Topics, CycloneReadsImuMagAndHeadingOfThePipeline) {
   auto raw_mag = echo("ecompass/raw/mag", "raw_mag.txt");
   auto imu_raw = echo("rt/ecompass/imu_raw", "imu_raw.txt");
   auto mag_raw = echo("/ecompass/mag_raw", "mag_raw.txt");  // the ROS 2 spelling of the name
-  ChildProcess cyclone({bin("cyclone_ros2_sub"), "rt/ecompass", "50", "150"}, path("cyc.txt"));
+  // Cyclone prints 50 of each ROS 2 topic after its first 1000 (5 s of the 30 s replay): the
+  // reader starts once any subscriber matched (the fusion's), so on a loaded host the echoes
+  // compared against can miss the first samples (CI runs: 22, and more than 50).
+  ChildProcess cyclone({bin("cyclone_ros2_sub"), "rt/ecompass", "50", "150", "1000"},
+                       path("cyc.txt"));
   ChildProcess calibrator(
       cmd({"calibrator", "--calibration", path("cal.json"), "--state", path("st.json")}),
       path("calibrator.txt"));
@@ -171,8 +175,7 @@ TEST_F(Ros2Topics, CycloneReadsImuMagAndHeadingOfThePipeline) {
     EXPECT_TRUE(near_variance(num(w[9]), num(h, "pitch_sigma_deg")));
     EXPECT_TRUE(near_variance(num(w[10]), num(h, "heading_sigma_deg")));
     // The gyro (FLU) is one of our gyro samples (FRD): x kept, y and z negated. Checked where
-    // the echo has the samples: the reader starts once any raw/gyro reader matched (the
-    // fusion's), so on a loaded host the echo can miss the first (a CI run: seq 0..21).
+    // the echo has the samples (see the skip above).
     EXPECT_EQ(num(w[14]), 0.0);  // value known, variance not: all zeros
     if (num(w[1]) + num(w[2]) * 1e-9 >= first_gyro_s + 0.05) {
       ++gyro_checked;

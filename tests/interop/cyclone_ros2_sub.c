@@ -77,12 +77,15 @@ static void print_sample(int topic, const void* s) {
 }
 
 int main(int argc, char** argv) {
-  if (argc < 4) {
-    fprintf(stderr, "usage: %s PREFIX COUNT TIMEOUT_S\n", argv[0]);
+  if (argc < 4 || argc > 5) {
+    fprintf(stderr, "usage: %s PREFIX COUNT TIMEOUT_S [SKIP]\n", argv[0]);
     return 2;
   }
   const char* prefix = argv[1];
   const int count = atoi(argv[2]);
+  // The first SKIP samples of each topic are taken unprinted: a test comparing against another
+  // subscriber that may have joined later asks for samples that one surely has.
+  const int skip = argc == 5 ? atoi(argv[4]) : 0;
   const dds_time_t deadline = dds_time() + DDS_SECS(atoi(argv[3]));
   const char* dom = getenv("ECOMPASS_DOMAIN");
   dds_entity_t pp = dds_create_participant(dom ? (dds_domainid_t)atoi(dom) : 0, NULL, NULL);
@@ -102,6 +105,7 @@ int main(int argc, char** argv) {
   printf("cyclone subscribed\n");
   fflush(stdout);
   int got[kTopics] = {0, 0, 0};
+  int skipped[kTopics] = {0, 0, 0};
   while (dds_time() < deadline &&
          (got[kImu] < count || got[kMag] < count || got[kHeading] < count)) {
     int any = 0;
@@ -111,7 +115,9 @@ int main(int argc, char** argv) {
       dds_return_t n = dds_take(rd[t], samples, infos, 1, 1);
       if (n <= 0) continue;
       any = 1;
-      if (infos[0].valid_data && got[t] < count) {
+      if (infos[0].valid_data && skipped[t] < skip) {
+        ++skipped[t];
+      } else if (infos[0].valid_data && got[t] < count) {
         print_sample(t, samples[0]);
         ++got[t];
       }
