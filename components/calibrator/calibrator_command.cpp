@@ -11,7 +11,8 @@
 // without "{sensor}" names the file itself when the process serves one sensor (--sensor-id or
 // --calibration), and otherwise gets "-S" before its extension (state.json -> state-imu0.json).
 // Default: $XDG_STATE_HOME/ecompass/calibrator-{sensor}.json (else ~/.local/state/..., else
-// /var/lib/...). At start every sensor with a saved state is resumed and its calibration
+// /var/lib/...). "{sensor}" in a folder, an existing device or a folder is refused as PATH. At
+// start every sensor with a saved state is resumed and its calibration
 // published at once. A sensor_id that cannot name a file (other than letters, digits, '.', '_',
 // '-', or starting with '.') is refused and counted (bad_sensor_id).
 //
@@ -135,6 +136,23 @@ std::vector<std::string> saved_sensors(const std::string& tmpl) {
     if (file_safe_id(id)) ids.push_back(id);
   }
   return ids;
+}
+
+// A --state that cannot work as a file per sensor, refused before anything is made: "{sensor}"
+// in a folder (the folder would be made per sensor, but a restart finds saved states by listing
+// one folder, so it would resume nothing), or an existing device or folder (/dev/null would
+// give /dev/null-imu0: a stray file in /dev, not "no state").
+std::string state_option_error(const std::string& state) {
+  const std::filesystem::path p(state);
+  if (p.parent_path().string().find(kSensorField) != std::string::npos)
+    return "{sensor} may appear only in the file name, not in a folder: " + state;
+  if (p.filename().empty()) return "names a folder, not a file: " + state;
+  std::error_code ec;
+  const auto st = std::filesystem::status(p, ec);
+  if (std::filesystem::exists(st) && !std::filesystem::is_regular_file(st))
+    return "exists and is not a regular file (a device or folder): " + state +
+           "; a state file per sensor is written there";
+  return "";
 }
 
 Expected<void> make_parent_dir(const std::string& path) {
@@ -464,7 +482,7 @@ int run_calibrator(CalibratorConfig& cfg) {
   // before the sensor table so that it outlives the cores' flush at stop.
   cli::BackgroundWorker worker;
   start->background = [&worker](std::function<void()> task) { worker.submit(std::move(task)); };
-  if (auto made = make_parent_dir(start->state_template); !made) {
+  if (auto made = start->fixed ? Expected<void>{} : make_parent_dir(start->state_template); !made) {
     spdlog::error("--state {}: {}", start->state_template, made.error());
     return kExitFailure;
   }
@@ -533,7 +551,8 @@ void add_calibrator_command(CLI::App& app, Command& command) {
   sensor->default_str("");  // not given means every module: --print-config shows none
   sub->add_option("--state", cfg->state,
                   "State file; {sensor} is replaced by the sensor id (default "
-                  "$XDG_STATE_HOME/ecompass/calibrator-{sensor}.json)");
+                  "$XDG_STATE_HOME/ecompass/calibrator-{sensor}.json)")
+      ->check(state_option_error, "a state file path");
   // A fixed calibration is one module's: --sensor-id's, imu0 when not given (said at start).
   auto* fixed = sub->add_option("--calibration", cfg->fixed,
                                 "Use this fixed calibration JSON (from `ecompass calibrate`) for "

@@ -265,6 +265,30 @@ TEST_F(CliInput, OptionsThatWouldDoNothingAreRefused) {
   }
 }
 
+// A calibrator --state that cannot hold a file per sensor is refused before anything is made,
+// from the command line and from a config file alike: {sensor} in a folder (a restart would
+// resume nothing, as saved states are found by listing one folder; the literal "{sensor}"
+// folder used to be made), a device (/dev/null gave /dev/null-imu0) or a folder.
+TEST_F(CliInput, AStatePathThatCannotHoldAFilePerSensorIsRefused) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {path("{sensor}/state.json"), "only in the file name"},
+      {"/dev/null", "not a regular file"},
+      {dir_, "not a regular file"},
+      {dir_ + "/", "names a folder"},
+  };
+  for (const auto& [state, message] : cases) {
+    const CommandRun flag = ecompass({"calibrator", "--state", state, "--duration", "1"});
+    EXPECT_EQ(flag.status, 2) << state << "\n" << flag.output;
+    EXPECT_TRUE(flag.printed("--state")) << flag.output;
+    EXPECT_TRUE(flag.printed(message)) << message << ": " << flag.output;
+    const auto config = write("calibrator.yaml", "state: \"" + state + "\"\n");
+    const CommandRun file = ecompass({"calibrator", "--config", config, "--duration", "1"});
+    EXPECT_EQ(file.status, 2) << state << "\n" << file.output;
+    EXPECT_TRUE(file.printed(message)) << message << ": " << file.output;
+  }
+  EXPECT_FALSE(std::filesystem::exists(path("{sensor}")));
+}
+
 // OutputFiles' streamed outputs: written piece by piece, in place only after commit(); dropped
 // without commit() they leave neither the target nor a temporary file.
 TEST_F(CliInput, StreamedOutputsAppearOnlyWhenCommitted) {
