@@ -563,6 +563,7 @@ void add_calibrator_command(CLI::App& app, Command& command) {
   sub->add_option("--send", cfg->send,
                   "Send a command to running calibrators (every sensor, or --sensor-id) and exit: "
                   "start-new|reset|reload")
+      ->check(CLI::IsMember({"start-new", "reset", "reload"}))
       ->excludes(reset)
       ->excludes(fixed);
   sub->add_option("--send-wait", cfg->send_wait_s,

@@ -11,6 +11,8 @@
 #include <functional>
 #include <string>
 
+#include "ecompass/expected.hpp"
+
 namespace ecompass::cli {
 
 // Exit codes shared by every subcommand.
@@ -32,6 +34,11 @@ inline int report_failure(const char* command, const std::string& message,
 struct Command {
   // Set by the selected subcommand's callback; returns the process exit code.
   std::function<int()> run;
+  // Optional, set beside `run`: the refusals of option combinations that no single option's
+  // check can see (two sources, two declinations, a filter name). main() calls it once a
+  // --config file is applied and before --print-config, so a printout never shows a config the
+  // run would refuse; an error is a usage error (exit 2).
+  std::function<Expected<void>()> check;
 };
 
 }  // namespace ecompass::cli

@@ -36,6 +36,10 @@ int main(int argc, char** argv) {
     // not by CLI11 itself); flags given on the command line keep precedence.
     for (CLI::App* sub : app.get_subcommands()) {
       ecompass::component::apply_yaml_config(*sub);
+      if (command.check) {
+        if (const auto checked = command.check(); !checked)
+          return report_failure(sub->get_name().c_str(), checked.error(), kExitUsage);
+      }
       if (ecompass::component::print_config_requested(*sub)) {
         std::fputs(ecompass::component::effective_config_yaml(*sub).c_str(), stdout);
         return kExitOk;

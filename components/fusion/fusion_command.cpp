@@ -511,6 +511,10 @@ void add_fusion_command(CLI::App& app, Command& command) {
       cfg->restricted = sensor->count() > 0;
       return run_fusion(*cfg);
     };
+    command.check = [cfg]() -> Expected<void> {
+      if (auto setup = core_setup(*cfg); !setup) return Unexpected(setup.error());
+      return {};
+    };
   });
 }
 

@@ -503,17 +503,27 @@ int replay_status(const ReaderConfig& cfg, const std::string& first_error,
   return kExitOk;
 }
 
+// The option combinations the reader refuses (usage errors), before anything is opened. No
+// source at all is refused by the run only: --print-config of it is a template to complete.
+Expected<void> reader_usage(const ReaderConfig& cfg) {
+  const int sources = !cfg.can.empty() + !cfg.candump.empty() + !cfg.sim.empty();
+  if (sources > 1)
+    return Unexpected("give one source: --can IFACE, --candump FILE or --sim SCENARIO");
+  // --speed would be accepted and do nothing: a live bus comes at its own pace, an unpaced log
+  // as fast as it can be published.
+  if (cfg.speed != 1.0 && (!cfg.can.empty() || (!cfg.candump.empty() && !cfg.pace)))
+    return Unexpected("--speed paces --sim or --candump with --pace");
+  return {};
+}
+
 int run_reader(ReaderConfig& cfg) {
   component::finalize(cfg.common, "reader");
-  const int sources = !cfg.can.empty() + !cfg.candump.empty() + !cfg.sim.empty();
-  if (sources != 1) {
-    spdlog::error("give exactly one source: --can IFACE, --candump FILE or --sim SCENARIO");
+  if (cfg.can.empty() && cfg.candump.empty() && cfg.sim.empty()) {
+    spdlog::error("give a source: --can IFACE, --candump FILE or --sim SCENARIO");
     return kExitUsage;
   }
-  if (cfg.speed != 1.0 && (!cfg.can.empty() || (!cfg.candump.empty() && !cfg.pace))) {
-    // It would be accepted and do nothing: a live bus comes at its own pace, an unpaced log as
-    // fast as it can be published.
-    spdlog::error("--speed paces --sim or --candump with --pace");
+  if (const auto usage = reader_usage(cfg); !usage) {
+    spdlog::error("{}", usage.error());
     return kExitUsage;
   }
   std::map<std::uint32_t, std::string> names;
@@ -643,7 +653,10 @@ void add_reader_command(CLI::App& app, Command& command) {
       ->check(CLI::IsMember(kImuTopicNames))
       ->capture_default_str();
   ros2::add_ros2_options(*sub, cfg->ros2);
-  sub->callback([cfg, &command] { command.run = [cfg] { return run_reader(*cfg); }; });
+  sub->callback([cfg, &command] {
+    command.run = [cfg] { return run_reader(*cfg); };
+    command.check = [cfg] { return reader_usage(*cfg); };
+  });
 }
 
 }  // namespace ecompass::cli

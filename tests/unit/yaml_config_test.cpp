@@ -199,3 +199,35 @@ TEST_F(ComponentConfig, TheShippedConfigFilesLoad) {
 }
 
 }  // namespace
+
+// --print-config refuses, as the run would, what no single option's check sees: a filter name,
+// two declinations, two sources, --speed on an unpaced log (they used to be printed as a config
+// that the run then refused). A reader with no source still prints: a template to complete.
+TEST_F(ComponentConfig, APrintoutNeverShowsAConfigTheRunRefuses) {
+  const std::vector<std::pair<std::vector<std::string>, std::string>> cases = {
+      {{"fusion", "--config", write("f1.yaml", "filter: bogus\n")},
+       "--filter: expected kf, ekf or ukf, got 'bogus'"},
+      {{"fusion", "--config", write("f2.yaml", "declination-deg: 3\nposition: [52, 13, 0]\n")},
+       "--declination-deg and --position: give one"},
+      {{"reader", "--config", write("r1.yaml", "sim: static\ncandump: x.log\n")},
+       "give one source"},
+      {{"reader", "--config", write("r2.yaml", "candump: x.log\nspeed: 5\n")},
+       "--speed paces --sim or --candump with --pace"},
+  };
+  for (const auto& [args, message] : cases) {
+    for (const bool print : {true, false}) {
+      auto argv = args;
+      argv.push_back(print ? "--print-config" : "--duration");
+      if (!print) argv.push_back("1");
+      const CommandRun r = ecompass(argv);
+      EXPECT_EQ(r.status, 2) << args[2] << (print ? " printed" : " run") << "\n" << r.output;
+      EXPECT_TRUE(has(r, message)) << message << ": " << r.output;
+      EXPECT_FALSE(has(r, "domain:")) << r.output;
+    }
+  }
+  const CommandRun reader = ecompass({"reader", "--print-config"});
+  EXPECT_EQ(reader.status, 0) << reader.output;
+  const CommandRun run = ecompass({"reader", "--duration", "1"});
+  EXPECT_EQ(run.status, 2) << run.output;
+  EXPECT_TRUE(has(run, "give a source")) << run.output;
+}
