@@ -5,6 +5,7 @@
 // periods as SILENT. Then the ROS 2 topics of --ros2 (rt/ecompass/{imu,mag,heading,imu_raw,
 // mag_raw}, the primary sensor's) heard while listening: messages, rate, frame_id and the age of
 // the newest header stamp.
+#include <algorithm>
 #include <cstdio>
 #include <fastdds/dds/subscriber/DataReaderListener.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
@@ -139,6 +140,9 @@ int run_status(StatusConfig& cfg) {
   struct Entry {
     ComponentStatus status;
     eprosima::fastrtps::rtps::InstanceHandle_t writer;
+    // Every writer heard for this id, with its newest status stamp: two live ones are two
+    // processes given one --id, which would otherwise show as one row flapping between them.
+    std::map<eprosima::fastrtps::rtps::InstanceHandle_t, std::int64_t> writers;
   };
   std::map<std::string, Entry> components;
   std::vector<Ros2Watch> ros2 = ros2_watches(participant);
@@ -149,7 +153,11 @@ int run_status(StatusConfig& cfg) {
     ComponentStatus s;
     eprosima::fastdds::dds::SampleInfo info;
     while (reader.take_next_sample(&s, &info) == ReturnCode_t::RETCODE_OK) {
-      if (info.valid_data) components[s.component_id().to_string()] = {s, info.publication_handle};
+      if (!info.valid_data) continue;
+      Entry& e = components[s.component_id().to_string()];
+      e.status = s;
+      e.writer = info.publication_handle;
+      e.writers[info.publication_handle] = dds::to_ns(s.stamp());
     }
     for (auto& w : ros2) w.drain(w);
   }
@@ -174,6 +182,15 @@ int run_status(StatusConfig& cfg) {
     const char* live = liveliness.lost(e.writer) ? "LOST" : age > kSilentAfterS ? "SILENT" : "yes";
     std::printf("%-40s %-8s %-6s %6.1fs  %s%s\n", id.c_str(), tools::health_name(e.status.health()),
                 live, age, e.status.detail().c_str(), counters.c_str());
+    const int live_writers =
+        static_cast<int>(std::count_if(e.writers.begin(), e.writers.end(), [&](const auto& w) {
+          return !liveliness.lost(w.first) && now_s - w.second * 1e-9 <= kSilentAfterS;
+        }));
+    if (live_writers > 1)
+      std::printf(
+          "  ^ DUPLICATE: %d live processes report as '%s'; the row shows whichever "
+          "wrote last (give each process its own --id)\n",
+          live_writers, id.c_str());
   }
   print_ros2(ros2, cfg.wait_s, now_s);
   participant.set_exit_status(kExitOk);
@@ -187,6 +204,9 @@ void add_status_command(CLI::App& app, Command& command) {
   auto* sub =
       app.add_subcommand("status", "List the ecompass components on the domain with their health");
   component::add_common_options(*sub, cfg->common, /*with_sensor=*/false);
+  // status listens for --wait and publishes no status of its own: these would do nothing.
+  for (const char* unused : {"--samples", "--duration", "--id"})
+    sub->remove_option(sub->get_option(unused));
   sub->add_option("--wait", cfg->wait_s, "Seconds to listen for status samples")
       ->check(component::finite_in(0, 3600, "s"))
       ->capture_default_str();

@@ -485,6 +485,30 @@ TEST_F(Pipeline, KillingTheReaderMakesFusionReportStaleInputWithinTheDeadline) {
   EXPECT_EQ(live["fusion"], "yes") << status.output();
 }
 
+// Two live processes given one --id used to show as one row, flapping between them: status
+// marks the id DUPLICATE (each writer it heard from within the last three report periods).
+TEST_F(Pipeline, StatusMarksAnIdThatTwoLiveProcessesShare) {
+  ChildProcess first(cmd({"fusion", "--id", "fusion-twice"}), path("f1.txt"));
+  ChildProcess second(cmd({"fusion", "--id", "fusion-twice"}), path("f2.txt"));
+  ChildProcess other(cmd({"fusion", "--id", "fusion-once"}), path("f3.txt"));
+  std::string st;
+  ASSERT_TRUE(eventually(
+      [&] {
+        run(cmd({"status", "--wait", "4"}), path("status.txt"));
+        st = read_text(path("status.txt"));
+        return st.find("fusion-once") != std::string::npos &&
+               st.find("DUPLICATE") != std::string::npos;
+      },
+      40s))
+      << st;
+  EXPECT_NE(st.find("DUPLICATE: 2 live processes report as 'fusion-twice'"), std::string::npos)
+      << st;
+  EXPECT_EQ(st.find("report as 'fusion-once'"), std::string::npos) << st;
+  first.stop();
+  second.stop();
+  other.stop();
+}
+
 TEST_F(Pipeline, TwoReadersWithDifferentSensorIdsStaySeparateEndToEnd) {
   std::vector<std::unique_ptr<ChildProcess>> procs;
   for (const char* id : {"front", "rear"}) {

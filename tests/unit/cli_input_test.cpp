@@ -257,6 +257,8 @@ TEST_F(CliInput, OptionsThatWouldDoNothingAreRefused) {
       {{"reader", "--candump", "x.log", "--speed", "5"}, "--speed paces --sim or --candump"},
       {{"calibrator", "--calibration", "c.json", "--sensor-id", "a", "--reset"}, "excludes"},
       {{"calibrator", "--send", "reload", "--reset"}, "--reset excludes --send"},
+      {{"status", "--duration", "3"}, "not expected"},  // status listens for --wait
+      {{"status", "--samples", "3"}, "not expected"},
   };
   for (const auto& [args, message] : cases) {
     const CommandRun r = ecompass(args);
