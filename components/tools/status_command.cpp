@@ -68,6 +68,13 @@ struct Ros2Watch {
   std::uint64_t messages = 0;
   std::string frame_id;
   std::int64_t newest_stamp_ns = 0;
+  // When the first and the newest message were taken: the rate is measured between them, not
+  // over the whole --wait (which includes discovery, and a topic that started late).
+  std::chrono::steady_clock::time_point first_taken{}, last_taken{};
+  double rate_hz() const {
+    const double span = std::chrono::duration<double>(last_taken - first_taken).count();
+    return messages > 1 && span > 0 ? static_cast<double>(messages - 1) / span : 0.0;
+  }
 };
 
 template <typename Msg, typename PubSub>
@@ -81,7 +88,8 @@ Ros2Watch ros2_watch(dds::Participant& p, const std::string& topic, tools::Ros2K
     eprosima::fastdds::dds::SampleInfo info;
     while (reader->take_next_sample(&m, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data) continue;
-      ++w.messages;
+      w.last_taken = std::chrono::steady_clock::now();
+      if (w.messages++ == 0) w.first_taken = w.last_taken;
       w.frame_id = m.header().frame_id();
       w.newest_stamp_ns = static_cast<std::int64_t>(m.header().stamp().sec()) * 1000000000 +
                           m.header().stamp().nanosec();
@@ -108,7 +116,7 @@ std::vector<Ros2Watch> ros2_watches(dds::Participant& p) {
 }
 
 // The ROS 2 block; false when no ROS 2 topic had a message.
-bool print_ros2(const std::vector<Ros2Watch>& watches, double wait_s, double now_s) {
+bool print_ros2(const std::vector<Ros2Watch>& watches, double now_s) {
   bool header = false;
   for (const auto& w : watches) {
     if (w.messages == 0) continue;
@@ -118,7 +126,7 @@ bool print_ros2(const std::vector<Ros2Watch>& watches, double wait_s, double now
     header = true;
     std::printf("%-28s %-33s %8llu %6.1f Hz %-16s %6.1fs\n", w.topic.c_str(),
                 tools::ros2_type_name(w.kind), static_cast<unsigned long long>(w.messages),
-                wait_s > 0 ? static_cast<double>(w.messages) / wait_s : 0.0, w.frame_id.c_str(),
+                w.rate_hz(), w.frame_id.c_str(),
                 now_s - static_cast<double>(w.newest_stamp_ns) * 1e-9);
   }
   return header;
@@ -165,7 +173,7 @@ int run_status(StatusConfig& cfg) {
   if (components.empty()) {
     std::printf("no ecompass components found on domain %d within %.1f s\n",
                 participant.config().domain_id, cfg.wait_s);
-    return print_ros2(ros2, cfg.wait_s, now_s) ? kExitOk : kExitFailure;
+    return print_ros2(ros2, now_s) ? kExitOk : kExitFailure;
   }
   std::printf("%-40s %-8s %-6s %-8s %s\n", "COMPONENT", "HEALTH", "LIVE", "AGE",
               "DETAIL / COUNTERS");
@@ -192,7 +200,7 @@ int run_status(StatusConfig& cfg) {
           "wrote last (give each process its own --id)\n",
           live_writers, id.c_str());
   }
-  print_ros2(ros2, cfg.wait_s, now_s);
+  print_ros2(ros2, now_s);
   participant.set_exit_status(kExitOk);
   return kExitOk;
 }

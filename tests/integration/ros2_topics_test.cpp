@@ -267,6 +267,16 @@ TEST_F(Ros2Topics, CycloneReadsImuMagAndHeadingOfThePipeline) {
        {"rt/ecompass/imu ", "rt/ecompass/mag ", "rt/ecompass/heading ", "rt/ecompass/imu_raw",
         "sensor_msgs/msg/Imu", "geometry_msgs/msg/Vector3Stamped", "test_imu", "ros2_imu="})
     EXPECT_NE(s.find(want), std::string::npos) << want << " not in:\n" << s;
+  // The rate is measured between the first and the newest message heard, not over the whole
+  // --wait with discovery in it: the calibrated field comes at 100 Hz x speed 2.
+  const auto at = s.find("\nrt/ecompass/mag ");
+  ASSERT_NE(at, std::string::npos) << s;
+  std::istringstream row(s.substr(at + 1));
+  std::string topic, type;
+  double messages = 0, rate = 0;
+  row >> topic >> type >> messages >> rate;
+  EXPECT_GT(rate, 150.0) << s;
+  EXPECT_LT(rate, 250.0) << s;
 }
 
 TEST_F(Ros2Topics, AnUnusableFrameIdIsRefusedNamingTheOption) {
