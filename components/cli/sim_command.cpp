@@ -4,7 +4,7 @@
 //   ecompass sim --scenario tumble|turntable|drive|demo|static|vehicle --duration S --seed N
 //                (--output FILE.log | --can IFACE) [--truth FILE.csv] [--fd]
 //                [--accel-rate HZ --gyro-rate HZ --mag-rate HZ] [--field-ut F --dip-deg I
-//                --declination-deg D | --position LAT,LON[,H] [--year Y]] [--hard-iron X,Y,Z]
+//                --declination-deg D | --position LAT LON [H] [--year Y]] [--hard-iron X,Y,Z]
 //                [--soft-iron A,B,...,I] [--ideal] ...
 //
 // --position takes strength, dip and declination from the World Magnetic Model (fusion's
@@ -64,7 +64,7 @@ struct SimConfig {
   std::string interface_name = "can0";
   std::optional<double> accel_rate, gyro_rate, mag_rate;
   std::optional<double> field_ut, dip_deg, declination_deg;
-  std::string position;
+  std::vector<double> position;  // LAT LON [HEIGHT_M]
   std::optional<double> year;
   double heading_deg = 0.0;
   std::optional<double> pitch_deg, roll_deg;
@@ -195,10 +195,7 @@ Expected<void> apply_time_and_position(const SimConfig& cfg, sim::SimParams& p) 
       return Unexpected(
           "--position gives the field: do not combine it with --field-ut/--dip-deg/"
           "--declination-deg");
-    auto v = parse_numbers(cfg.position, 3, "--position");
-    if (!v) v = parse_numbers(cfg.position, 2, "--position");
-    if (!v) return Unexpected("--position: expected LAT,LON or LAT,LON,HEIGHT_M (deg, deg, m)");
-    const auto where = position_from(*v, "--position");
+    const auto where = position_from(cfg.position, "--position");
     if (!where) return Unexpected(where.error());
     const std::int64_t when_ns =
         (!cfg.start_time.empty() || !cfg.can.empty()) ? p.start_ns : dds::wall_clock_ns();
@@ -482,7 +479,11 @@ void add_sim_world_options(CLI::App* sub, SimConfig* cfg) {
                   "Declination, deg, positive east (default 0)")
       ->check(component::finite_in(-180, 180, "deg"));
   sub->add_option("--position", cfg->position,
-                  "LAT,LON[,HEIGHT_M]: field from the World Magnetic Model instead");
+                  "LAT LON [HEIGHT_M] (spaces or commas): field from the World Magnetic "
+                  "Model instead")
+      ->check(component::finite_in(-1e6, 1e6))
+      ->expected(2, 3)
+      ->delimiter(',');
   sub->add_option("--year", cfg->year, "Decimal year for --position (default: start time or now)")
       ->check(component::finite_in(1900, 2100));
   sub->add_option("--heading-deg", cfg->heading_deg, "True heading at the start, deg")

@@ -623,10 +623,12 @@ void add_reader_command(CLI::App& app, Command& command) {
       ->check(component::unsigned_64());
   sub->add_option("--sim-start", cfg->sim_start_s, "Simulator t=0 as epoch seconds (default: now)")
       ->check(component::finite_in(0, 4102444800.0 - 604800.0, "s since the epoch"));
-  sub->add_option("--sim-position", cfg->sim_position,
-                  "LAT LON [HEIGHT_M]: simulate the World Magnetic Model's field there "
-                  "(default: 50 uT, dip 60 deg, declination 0)")
-      ->expected(2, 3);
+  sub->add_option(
+         "--sim-position", cfg->sim_position,
+         "LAT LON [HEIGHT_M] (spaces or commas): simulate the World Magnetic Model's field there "
+         "(default: 50 uT, dip 60 deg, declination 0)")
+      ->expected(2, 3)
+      ->delimiter(',');
   sub->add_option("--mag-rate", cfg->mag_rate, "Simulated magnetometer rate, Hz")
       ->check(component::finite_in(1, 10000, "Hz"))
       ->capture_default_str();

@@ -153,6 +153,44 @@ TEST_F(SimCli, PositionTakesTheFieldFromTheWorldMagneticModel) {
   EXPECT_NE(r.output.find("--position"), std::string::npos) << r.output;
 }
 
+// One syntax for a position everywhere: LAT LON [HEIGHT_M] as separate words or joined by
+// commas (sim took only the comma form, the others only words).
+TEST_F(SimCli, EveryCommandTakesAPositionWithSpacesOrCommas) {
+  const auto field_of = [&](std::vector<std::string> position, const std::string& name) {
+    std::vector<std::string> args = {"sim",
+                                     "--scenario",
+                                     "static",
+                                     "--duration",
+                                     "0.2",
+                                     "--year",
+                                     "2026.5",
+                                     "--output",
+                                     path(name + ".log"),
+                                     "--truth",
+                                     path(name + ".csv"),
+                                     "--position"};
+    args.insert(args.end(), position.begin(), position.end());
+    const ChildRun r = run_ecompass(args, dir_);
+    EXPECT_EQ(r.status, 0) << r.output;
+    const auto truth = ecompass::cli::read_csv(path(name + ".csv"));
+    return truth ? truth->column("field_e_ut")[0] : 0.0;
+  };
+  const double words = field_of({"48.14", "11.58", "520"}, "words");
+  EXPECT_NE(words, 0.0);
+  EXPECT_EQ(field_of({"48.14,11.58,520"}, "commas"), words);
+  for (const std::vector<std::string>& args :
+       {std::vector<std::string>{"fusion", "--position", "52.5,13.4,34"},
+        {"fusion", "--position", "52.5", "13.4", "34"},
+        {"reader", "--sim", "static", "--sim-position", "52.5,13.4,34"},
+        {"demo", "--position", "52.5,13.4,34"}}) {
+    auto argv = args;
+    argv.push_back("--print-config");
+    const ChildRun r = run_ecompass(argv, dir_);
+    EXPECT_EQ(r.status, 0) << args[0] << ": " << r.output;
+    EXPECT_NE(r.output.find("position: [52.5, 13.4, 34]"), std::string::npos) << r.output;
+  }
+}
+
 TEST_F(SimCli, DisturbanceShowsInTruthAndMeasurements) {
   const ChildRun r =
       run_ecompass({"sim", "--scenario", "static", "--duration", "3", "--output", path("m.log"),
