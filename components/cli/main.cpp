@@ -5,6 +5,7 @@
 #include <string>
 
 #include "commands.hpp"
+#include "ecompass/component/common_options.hpp"
 #include "ecompass/component/option_checks.hpp"
 #include "ecompass/component/yaml_config.hpp"
 #include "ecompass/decimal_number.hpp"
@@ -58,6 +59,9 @@ int main(int argc, char** argv) {
   }
   try {
     return command.run();
+  } catch (const ecompass::component::UsageError& e) {
+    std::fprintf(stderr, "ecompass: %s\n", e.what());
+    return kExitUsage;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "ecompass: %s\n", e.what());
     return kExitFailure;

@@ -2,6 +2,7 @@
 // config file really run on the file's domain, sensor and id (it used to be parsed and ignored),
 // and a subscriber on that domain sees them. Runs confined (private namespace, loopback).
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cstdlib>
 #include <fstream>
@@ -85,6 +86,23 @@ TEST_F(ConfigFile, APositionInTheModelsBlackoutZoneIsWarnedAbout) {
                       path("berlin.txt"));
   ASSERT_EQ(berlin.wait_for(60s).value_or(-1), 0) << berlin.output();
   EXPECT_EQ(berlin.output().find("zone"), std::string::npos) << berlin.output();
+}
+
+// The default --id is "<kind>-<host>-<pid>": with a host name of 63 characters (Linux allows 64)
+// it exceeded the IDL's 64 and every component refused to start, naming an --id never given.
+TEST_F(ConfigFile, TheDefaultIdFitsWhateverTheHostName) {
+  if (geteuid() != 0 || std::system("/usr/bin/unshare --uts true 2>/dev/null") != 0)
+    GTEST_SKIP() << "needs root and unshare --uts to give a process its own host name";
+  const std::string host(63, 'h');
+  const auto argv = cmd({"fusion", "--duration", "0.5"});
+  std::string line;
+  for (const auto& a : argv) line += " '" + a + "'";
+  ChildProcess fusion(
+      {"/usr/bin/unshare", "--uts", "sh", "-c", "hostname " + host + " && exec" + line},
+      path("fusion.txt"));
+  ASSERT_EQ(fusion.wait_for(60s).value_or(-1), 0) << fusion.output();
+  EXPECT_EQ(fusion.output().find("--id"), std::string::npos) << fusion.output();
+  EXPECT_NE(fusion.output().find("stopped"), std::string::npos) << fusion.output();
 }
 
 TEST_F(ConfigFile, AMalformedProfilesFileIsNamedWithItsLine) {

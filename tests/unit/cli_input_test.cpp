@@ -257,6 +257,12 @@ TEST_F(CliInput, OptionsThatWouldDoNothingAreRefused) {
       {{"reader", "--candump", "x.log", "--speed", "5"}, "--speed paces --sim or --candump"},
       {{"calibrator", "--calibration", "c.json", "--sensor-id", "a", "--reset"}, "excludes"},
       {{"calibrator", "--send", "reload", "--reset"}, "--reset excludes --send"},
+      {{"fusion", "--id", std::string(65, 'x'), "--print-config"}, "--id: expected 1 to 64"},
+      {{"fusion", "--sensor-id", std::string(33, 'x'), "--print-config"},
+       "--sensor-id: expected 1 to 32"},
+      {{"fusion", "--security-identity", "../x", "--print-config"}, "letters, digits or '_-'"},
+      {{"fusion", "--security-identity", "x", "--duration", "1"},
+       "no effect without --security"},                 // checked by the run: exit 2 too (it was 1)
       {{"status", "--duration", "3"}, "not expected"},  // status listens for --wait
       {{"status", "--samples", "3"}, "not expected"},
   };

@@ -18,9 +18,11 @@ namespace ecompass::component {
 
 void add_common_options(CLI::App& app, CommonOptions& o, bool with_sensor) {
   add_yaml_config_option(app);
-  app.add_option("--id", o.component_id, "Component id on the status topic (unique per process)");
+  app.add_option("--id", o.component_id, "Component id on the status topic (unique per process)")
+      ->check(text_of(1, COMPONENT_ID_MAX_LENGTH));
   if (with_sensor) {
     app.add_option("--sensor-id", o.sensor_id, "Sensor module id (the DDS key)")
+        ->check(text_of(1, SENSOR_ID_MAX_LENGTH))
         ->capture_default_str();
   }
   app.add_option("--domain", o.domain,
@@ -39,9 +41,10 @@ void add_common_options(CLI::App& app, CommonOptions& o, bool with_sensor) {
                  "DDS Security material dir from deploy/security/make_security.sh "
                  "(also env ECOMPASS_SECURITY)");
   app.add_option(
-      "--security-identity", o.security_identity,
-      "Identity inside the --security dir (default: reader, calibrator or fusion for those "
-      "components, tools for the other commands)");
+         "--security-identity", o.security_identity,
+         "Identity inside the --security dir (default: reader, calibrator or fusion for those "
+         "components, tools for the other commands)")
+      ->check(text_of(1, 64, "_-"));  // a folder name, as make_security.sh makes them
   app.add_option("--log-level", o.log_level, "trace|debug|info|warn|error|off")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}))
       ->capture_default_str();
@@ -61,12 +64,12 @@ void finalize(CommonOptions& o, const std::string& kind, const std::string& iden
         o.security_identity.begin(), o.security_identity.end(),
         [](unsigned char ch) { return std::isalnum(ch) != 0 || ch == '_' || ch == '-'; });
     if (!plain) {
-      throw std::invalid_argument("--security-identity: letters, digits, '_' or '-' only, got '" +
-                                  o.security_identity + "'");
+      throw UsageError("--security-identity: letters, digits, '_' or '-' only, got '" +
+                       o.security_identity + "'");
     }
     const char* env = std::getenv("ECOMPASS_SECURITY");
     if (o.security.empty() && (env == nullptr || *env == '\0')) {
-      throw std::invalid_argument(
+      throw UsageError(
           "--security-identity: has no effect without --security DIR (or ECOMPASS_SECURITY)");
     }
     o.security_name = o.security_identity;
@@ -77,17 +80,22 @@ void finalize(CommonOptions& o, const std::string& kind, const std::string& iden
         (kind == "reader" || kind == "calibrator" || kind == "fusion") ? kind : "tools";
   }
   if (o.component_id.empty()) {
-    char host[64] = {};
+    char host[256] = {};
     gethostname(host, sizeof host - 1);
-    o.component_id = kind + "-" + host + "-" + std::to_string(getpid());
+    // A long host name is cut so that the default id fits the IDL's bound (it used to make the
+    // default exceed it, and every component refuse to start with an --id error never given).
+    const std::string pid = "-" + std::to_string(getpid());
+    const std::size_t room =
+        COMPONENT_ID_MAX_LENGTH -
+        std::min<std::size_t>(COMPONENT_ID_MAX_LENGTH, kind.size() + 1 + pid.size());
+    o.component_id = kind + "-" + std::string(host).substr(0, room) + pid;
   }
   if (o.component_id.size() > COMPONENT_ID_MAX_LENGTH) {
-    throw std::invalid_argument("--id: at most " + std::to_string(COMPONENT_ID_MAX_LENGTH) +
-                                " characters");
+    throw UsageError("--id: at most " + std::to_string(COMPONENT_ID_MAX_LENGTH) + " characters");
   }
   if (o.sensor_id.empty() || o.sensor_id.size() > SENSOR_ID_MAX_LENGTH) {
-    throw std::invalid_argument("--sensor-id: 1 to " + std::to_string(SENSOR_ID_MAX_LENGTH) +
-                                " characters, got '" + o.sensor_id + "'");
+    throw UsageError("--sensor-id: 1 to " + std::to_string(SENSOR_ID_MAX_LENGTH) +
+                     " characters, got '" + o.sensor_id + "'");
   }
   install_shutdown_handlers();
 }

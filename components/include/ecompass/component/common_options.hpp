@@ -5,6 +5,7 @@
 #include <CLI/CLI.hpp>
 #include <chrono>
 #include <cstdint>
+#include <stdexcept>
 #include <string>
 
 #include "ecompass/dds/participant.hpp"
@@ -36,10 +37,15 @@ struct CommonOptions {
 // --samples, --duration and --config (YAML) to `app`.
 void add_common_options(CLI::App& app, CommonOptions& options, bool with_sensor = true);
 
+// An option's value or combination refused after parsing: main() ends with the usage exit code.
+struct UsageError : std::invalid_argument {
+  using std::invalid_argument::invalid_argument;
+};
+
 // Fills defaults that depend on the environment (component id, security identity), applies the log
-// level, and validates (sensor id length). Throws std::invalid_argument with a message naming the
-// option. `identity`: the security identity of this kind when --security-identity is not given
-// (default: the kind itself for reader, calibrator and fusion, "tools" for every other kind).
+// level, and validates (sensor id length). Throws UsageError with a message naming the option.
+// `identity`: the security identity of this kind when --security-identity is not given (default:
+// the kind itself for reader, calibrator and fusion, "tools" for every other kind).
 void finalize(CommonOptions& options, const std::string& kind, const std::string& identity = "");
 
 dds::ParticipantConfig participant_config(const CommonOptions& options);

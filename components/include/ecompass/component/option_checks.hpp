@@ -5,6 +5,7 @@
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -48,6 +49,24 @@ inline CLI::Validator integer_in(long long lo, long long hi) {
         return {};
       },
       range);
+}
+
+// A text of lo..hi characters, all of them letters, digits or one of `extra` when `extra` is
+// given (an id that names a folder or fits a bounded IDL string).
+inline CLI::Validator text_of(std::size_t lo, std::size_t hi, const std::string& extra = "") {
+  const std::string what = std::to_string(lo) + " to " + std::to_string(hi) + " characters" +
+                           (extra.empty() ? "" : ", letters, digits or '" + extra + "'");
+  return CLI::Validator(
+      [lo, hi, extra, what](std::string& text) -> std::string {
+        const bool plain =
+            extra.empty() || std::all_of(text.begin(), text.end(), [&](unsigned char c) {
+              return std::isalnum(c) != 0 || extra.find(static_cast<char>(c)) != std::string::npos;
+            });
+        if (text.size() < lo || text.size() > hi || !plain)
+          return "expected " + what + ", got '" + excerpt(text) + "'";
+        return {};
+      },
+      what);
 }
 
 // The longest option value taken (PATH_MAX): anything longer is a mistake, and refusing it keeps
