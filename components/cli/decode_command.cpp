@@ -1,6 +1,6 @@
 // `ecompass decode`: a candump log -> the CSV that `ecompass calibrate` and `ecompass fuse` read.
 //
-//   ecompass decode --input FILE.log --output FILE.csv [--dbc F --mapping F] [--window-ms W]
+//   ecompass decode --input FILE.log --output FILE.csv [--fd | --dbc F --mapping F] [--window-ms W]
 //                   [--interface can0] [--sensor-id N] [--absolute-time]
 //
 // Output columns: t_s,acc_x,acc_y,acc_z,gyr_x,gyr_y,gyr_z,mag_x,mag_y,mag_z in the body frame
@@ -30,6 +30,7 @@
 #include "csv_table.hpp"
 #include "ecompass/component/option_checks.hpp"
 #include "ecompass/decimal_number.hpp"
+#include "ecompass/sim/frame_generator.hpp"
 #include "ecompass/transport/candump.hpp"
 #include "ecompass/transport/dbc.hpp"
 #include "ecompass/transport/mapping.hpp"
@@ -50,30 +51,8 @@ struct DecodeConfig {
   long long sensor_id = -1;
   bool absolute_time = false;
   bool strict_dbc = false;
+  bool fd = false;  // the reference module's CAN FD variant
 };
-
-bool file_exists(const std::string& p) {
-  return ::access(p.c_str(), R_OK) == 0;
-}
-
-// deploy/can of the source tree: compile-time path first, then relative to the binary
-// (build/bin/ecompass -> ../../deploy/can).
-std::string reference_can_dir() {
-#ifdef ECOMPASS_SOURCE_DIR
-  const std::string compiled = std::string(ECOMPASS_SOURCE_DIR) + "/deploy/can";
-  if (file_exists(compiled + "/ecompass_module_classic.dbc")) return compiled;
-#endif
-  char buf[4096];
-  const ssize_t n = ::readlink("/proc/self/exe", buf, sizeof buf - 1);
-  if (n > 0) {
-    std::string exe(buf, static_cast<std::size_t>(n));
-    std::string dir = exe.substr(0, exe.find_last_of('/'));
-    for (const char* rel : {"/../../deploy/can", "/../deploy/can", "/../share/ecompass/can"}) {
-      if (file_exists(dir + rel + "/ecompass_module_classic.dbc")) return dir + rel;
-    }
-  }
-  return "deploy/can";
-}
 
 int fail(const std::string& message, int code = kExitFailure) {
   return report_failure("decode", message, code);
@@ -82,10 +61,9 @@ int fail(const std::string& message, int code = kExitFailure) {
 // The decoder of --dbc and --mapping (the reference module's by default), once the options are
 // sane and no output would overwrite an input.
 Expected<tr::SampleDecoder> make_decoder(const DecodeConfig& cfg) {
-  const std::string can_dir = reference_can_dir();
-  const std::string dbc_path = cfg.dbc.empty() ? can_dir + "/ecompass_module_classic.dbc" : cfg.dbc;
+  const std::string dbc_path = cfg.dbc.empty() ? sim::reference_dbc_path(cfg.fd) : cfg.dbc;
   const std::string map_path =
-      cfg.mapping.empty() ? can_dir + "/ecompass_module_classic.yaml" : cfg.mapping;
+      cfg.mapping.empty() ? sim::reference_mapping_path(cfg.fd) : cfg.mapping;
   if (cfg.window_ms < 0 || !std::isfinite(cfg.window_ms))
     return Unexpected("--window-ms must be >= 0");
   for (const auto& [path, option] : {std::pair{cfg.input, "--input"}, std::pair{dbc_path, "--dbc"},
@@ -110,6 +88,7 @@ struct DecodedLog {
   std::vector<tr::SensorSample> samples;
   std::optional<std::int64_t> first_stamp;
   std::size_t records = 0, malformed = 0, other_interface = 0;
+  std::size_t fd_records = 0;  // CAN FD frames among the records (for the hint when none decoded)
   std::set<std::string> interfaces;  // of the records that gave samples
   // Per mapped CAN id (id | extended << 31): frames seen, frames decoded, the first refusal.
   struct IdTally {
@@ -182,6 +161,7 @@ Expected<DecodedLog> decode_log(const DecodeConfig& cfg, tr::SampleDecoder& deco
       ++log.other_interface;
       continue;
     }
+    if (rec.frame.fd) ++log.fd_records;
     const std::size_t before = log.samples.size();
     const tr::FrameVerdict verdict = decoder.decode(rec.frame, log.samples);
     if (log.samples.size() > before) log.interfaces.insert(rec.interface);
@@ -308,6 +288,18 @@ void print_summary(const DecodeConfig& cfg, const DecodedLog& log, const tr::Dec
                  static_cast<long long>(*log.first_stamp % 1'000'000'000));
 }
 
+// When nothing decoded: a log of one frame kind read with the reference module of the other
+// (its CAN FD frame carries every sensor under other ids), said with the option that fixes it.
+std::string frame_kind_hint(const DecodeConfig& cfg, const DecodedLog& log) {
+  if (!cfg.dbc.empty() || !cfg.mapping.empty() || log.records == 0) return "";
+  if (!cfg.fd && log.fd_records > 0)
+    return "; the log holds CAN FD frames (" + std::to_string(log.fd_records) + " of " +
+           std::to_string(log.records) + "): the reference module's FD variant is --fd";
+  if (cfg.fd && log.fd_records == 0)
+    return "; the log holds classic CAN frames only, and --fd reads the FD variant: drop --fd";
+  return "";
+}
+
 int run_decode(const DecodeConfig& cfg) {
   auto decoder = make_decoder(cfg);
   if (!decoder) return fail(decoder.error());
@@ -327,7 +319,7 @@ int run_decode(const DecodeConfig& cfg) {
                                          " records on other interfaces)"
                                    : "";
     return fail("no sensor sample decoded from " + cfg.input + filter + "; " + cfg.output +
-                " not written");
+                " not written" + frame_kind_hint(cfg, *log));
   }
   const auto [header, columns] = present_columns(log->samples, rows);
   if (auto e = write_file_atomically(cfg.output, format_csv(header, columns, 12, {{0, rows.t_ns}}));
@@ -345,9 +337,15 @@ void add_decode_command(CLI::App& app, Command& command) {
   sub->add_option("--input", cfg->input, "candump log (candump -l format)")->required();
   sub->add_option("--output", cfg->output, "CSV: t_s,acc_*,gyr_*,mag_* (m/s^2, rad/s, uT)")
       ->required();
-  sub->add_option("--dbc", cfg->dbc, "DBC file (default: deploy/can/ecompass_module_classic.dbc)");
-  sub->add_option("--mapping", cfg->mapping,
-                  "Mapping YAML (default: deploy/can/ecompass_module_classic.yaml)");
+  auto* dbc = sub->add_option("--dbc", cfg->dbc,
+                              "DBC file (default: deploy/can/ecompass_module_classic.dbc, or "
+                              "_fd.dbc with --fd)");
+  auto* mapping = sub->add_option("--mapping", cfg->mapping,
+                                  "Mapping YAML (default: deploy/can/ecompass_module_classic.yaml, "
+                                  "or _fd.yaml with --fd)");
+  sub->add_flag("--fd", cfg->fd, "Use the CAN FD variant of the reference module (as reader --fd)")
+      ->excludes(dbc)
+      ->excludes(mapping);
   sub->add_option("--window-ms", cfg->window_ms, "Samples this close (ms) share a row (default 1)")
       ->check(component::finite_in(0, 1000, "ms"));
   sub->add_option("--interface", cfg->interface, "Only frames logged on this interface");

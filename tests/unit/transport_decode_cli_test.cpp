@@ -229,6 +229,45 @@ TEST(DecodeCli, SimNamesTheKindOfFramesItWrote) {
   EXPECT_NE(p.output().find("frames (CAN FD)"), std::string::npos) << p.output();
 }
 
+// decode --fd reads the reference module's CAN FD variant (as reader --fd); a log of one frame
+// kind read with the other's description names the option that fixes it (it only said that
+// nothing decoded).
+TEST(DecodeCli, TheFdVariantIsAnOptionAndAWrongVariantIsNamed) {
+  const std::string dir = ecompass::test::make_temp_dir("decode_fd");
+  for (const bool fd : {true, false}) {
+    std::vector<std::string> sim = {"sim",
+                                    "--scenario",
+                                    "static",
+                                    "--duration",
+                                    "1",
+                                    "--output",
+                                    dir + (fd ? "/fd.log" : "/classic.log")};
+    if (fd) sim.push_back("--fd");
+    ASSERT_EQ(run_ecompass(sim, dir + "/sim.txt").first, 0);
+  }
+  auto [ok, ok_out] = run_ecompass(
+      {"decode", "--fd", "--input", dir + "/fd.log", "--output", dir + "/fd.csv"}, dir + "/d.txt");
+  EXPECT_EQ(ok, 0) << ok_out;
+  const auto rows = ecompass::cli::read_csv(dir + "/fd.csv");
+  ASSERT_TRUE(rows) << rows.error();
+  EXPECT_GT(rows->column("mag_x").size(), 90u);
+  EXPECT_EQ(rows->column("gyr_x").size(), rows->column("mag_x").size());
+  auto [classic, classic_out] = run_ecompass(
+      {"decode", "--input", dir + "/fd.log", "--output", dir + "/x.csv"}, dir + "/d.txt");
+  EXPECT_EQ(classic, 1);
+  EXPECT_NE(classic_out.find("holds CAN FD frames"), std::string::npos) << classic_out;
+  EXPECT_NE(classic_out.find("is --fd"), std::string::npos) << classic_out;
+  auto [wrong_fd, wrong_out] =
+      run_ecompass({"decode", "--fd", "--input", dir + "/classic.log", "--output", dir + "/x.csv"},
+                   dir + "/d.txt");
+  EXPECT_EQ(wrong_fd, 1);
+  EXPECT_NE(wrong_out.find("drop --fd"), std::string::npos) << wrong_out;
+  auto [both, both_out] = run_ecompass(
+      {"decode", "--fd", "--dbc", "x.dbc", "--input", dir + "/fd.log", "--output", dir + "/x.csv"},
+      dir + "/d.txt");
+  EXPECT_EQ(both, 2) << both_out;
+}
+
 // A real-vehicle-style DBC: the reference module plus one harmless broken line. decode loads it
 // with a warning naming file:line and the count; --strict-dbc refuses it as before.
 TEST(DecodeCli, AHarmlessBrokenDbcLineIsSkippedUnlessStrict) {

@@ -1,5 +1,7 @@
 #include "ecompass/sim/frame_generator.hpp"
 
+#include <unistd.h>
+
 #include <utility>
 
 namespace ecompass::sim {
@@ -43,14 +45,38 @@ double rate_of(const SimParams& p, SensorKind kind) {
 
 }  // namespace
 
+namespace {
+
+bool readable(const std::string& path) {
+  return ::access(path.c_str(), R_OK) == 0;
+}
+
+// deploy/can of the source tree the binary was built from; else beside the binary (a tree
+// copied elsewhere: bin/../deploy/can, or an installed share/ecompass/can); else the source
+// tree's path, which the caller's error then names.
+std::string reference_can_dir() {
+  const std::string compiled = ECOMPASS_CAN_DIR;
+  if (readable(compiled + "/ecompass_module_classic.dbc")) return compiled;
+  char buf[4096];
+  const ssize_t n = ::readlink("/proc/self/exe", buf, sizeof buf - 1);
+  if (n > 0) {
+    const std::string exe(buf, static_cast<std::size_t>(n));
+    const std::string dir = exe.substr(0, exe.find_last_of('/'));
+    for (const char* rel : {"/../../deploy/can", "/../deploy/can", "/../share/ecompass/can"}) {
+      if (readable(dir + rel + "/ecompass_module_classic.dbc")) return dir + rel;
+    }
+  }
+  return compiled;
+}
+
+}  // namespace
+
 std::string reference_dbc_path(bool fd) {
-  return std::string(ECOMPASS_CAN_DIR) +
-         (fd ? "/ecompass_module_fd.dbc" : "/ecompass_module_classic.dbc");
+  return reference_can_dir() + (fd ? "/ecompass_module_fd.dbc" : "/ecompass_module_classic.dbc");
 }
 
 std::string reference_mapping_path(bool fd) {
-  return std::string(ECOMPASS_CAN_DIR) +
-         (fd ? "/ecompass_module_fd.yaml" : "/ecompass_module_classic.yaml");
+  return reference_can_dir() + (fd ? "/ecompass_module_fd.yaml" : "/ecompass_module_classic.yaml");
 }
 
 FrameGenerator::FrameGenerator(const SimParams& params, transport::SampleEncoder encoder,
