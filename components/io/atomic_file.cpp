@@ -41,11 +41,20 @@ Expected<std::string> output_target(const std::string& path) {
   if (!fs::exists(link)) return path;  // a new file
   std::string target = path;
   if (fs::is_symlink(link)) {
-    const fs::path resolved = fs::canonical(path, ec);
-    if (ec)
-      return Unexpected(path + ": a symbolic link to a file that does not exist or cannot be " +
-                        "resolved (" + ec.message() + "); name the file itself");
-    target = resolved.string();
+    // Followed link by link, as a shell's `>` does: a link to a file not yet made (in a folder
+    // that exists) gets the new file.
+    fs::path at(path);
+    for (int hops = 0; fs::is_symlink(fs::symlink_status(at, ec)); ++hops) {
+      const fs::path next = fs::read_symlink(at, ec);
+      if (ec || hops == 40)
+        return Unexpected(path + ": a symbolic link that cannot be followed (" +
+                          (ec ? ec.message() : std::string("a loop of links")) + ")");
+      at = next.is_absolute() ? next : at.parent_path() / next;
+    }
+    if (!fs::is_directory(folder_of(at.string()), ec))
+      return Unexpected(path + ": a symbolic link to " + at.string() + ", whose folder " +
+                        folder_of(at.string()).string() + " does not exist");
+    target = at.lexically_normal().string();
   }
   const fs::file_status st = fs::status(target, ec);
   if (fs::exists(st) && !fs::is_regular_file(st))

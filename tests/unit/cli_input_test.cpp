@@ -456,11 +456,27 @@ TEST_F(CliInput, AnOutputThatIsADeviceOrFifoIsRefusedAndALinkIsWrittenThrough) {
   const CommandRun e = ecompass({"fuse", "--input", in, "--output", ""});
   EXPECT_EQ(e.status, 2) << e.output;
   EXPECT_TRUE(e.printed("--output: an empty value")) << e.output;
-  // A link to nothing is refused rather than replaced.
+  // A link to a file not yet made is written through, as a shell's `>` does (it was refused);
+  // one into a folder that does not exist is refused naming it, and the link stays.
+  ASSERT_EQ(::symlink("new.csv", path("ahead.csv").c_str()), 0);
+  const CommandRun a = ecompass({"fuse", "--input", in, "--output", path("ahead.csv")});
+  EXPECT_EQ(a.status, 0) << a.output;
+  EXPECT_EQ(read(path("new.csv")).rfind("t_s,heading_deg", 0), 0u);
+  ASSERT_EQ(::lstat(path("ahead.csv").c_str(), &st), 0);
+  EXPECT_TRUE(S_ISLNK(st.st_mode)) << "the link was replaced by a file";
   ASSERT_EQ(::symlink(path("nowhere/x.csv").c_str(), path("dangling.csv").c_str()), 0);
   const CommandRun g = ecompass({"fuse", "--input", in, "--output", path("dangling.csv")});
   EXPECT_EQ(g.status, 1) << g.output;
-  EXPECT_TRUE(g.printed("symbolic link")) << g.output;
+  EXPECT_TRUE(g.printed("a symbolic link to " + path("nowhere/x.csv") + ", whose folder " +
+                        path("nowhere") + " does not exist"))
+      << g.output;
+  ASSERT_EQ(::lstat(path("dangling.csv").c_str(), &st), 0);
+  EXPECT_TRUE(S_ISLNK(st.st_mode));
+  ASSERT_EQ(::symlink("loop2.csv", path("loop1.csv").c_str()), 0);
+  ASSERT_EQ(::symlink("loop1.csv", path("loop2.csv").c_str()), 0);
+  const CommandRun loop = ecompass({"fuse", "--input", in, "--output", path("loop1.csv")});
+  EXPECT_EQ(loop.status, 1) << loop.output;
+  EXPECT_TRUE(loop.printed("a loop of links")) << loop.output;
 }
 
 TEST_F(CliInput, AFilterDrivenOutOfItsRangeFailsInsteadOfWritingEmptyRows) {
