@@ -78,6 +78,19 @@ add_subdirectory(calibration)
 add_subdirectory(fusion)
 add_subdirectory(components)
 
+# `cmake --install build [--prefix /usr/local]`: the binary and the data it reads at run time,
+# found beside it in PREFIX/share/ecompass (common/include/ecompass/data_dir.hpp), with the
+# profiles, example configs, systemd units and security script to copy from there into /etc.
+install(TARGETS ecompass RUNTIME DESTINATION bin)
+install(DIRECTORY deploy/can/ DESTINATION share/ecompass/can
+        FILES_MATCHING PATTERN "*.dbc" PATTERN "*.yaml" PATTERN "*.md")
+install(FILES deploy/wmm/wmm2025.wmm deploy/wmm/wmm2025.wmm.cof deploy/wmm/README.md
+        DESTINATION share/ecompass/wmm)
+install(FILES deploy/profiles/ecompass_profiles.xml DESTINATION share/ecompass/profiles)
+install(DIRECTORY deploy/config/ DESTINATION share/ecompass/config)
+install(DIRECTORY deploy/systemd/ DESTINATION share/ecompass/systemd)
+install(PROGRAMS deploy/security/make_security.sh DESTINATION share/ecompass/security)
+
 if(ECOMPASS_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

@@ -47,6 +47,7 @@
 #include "ecompass/component/option_checks.hpp"
 #include "ecompass/component/shutdown.hpp"
 #include "ecompass/component/status_reporter.hpp"
+#include "ecompass/component/yaml_config.hpp"
 #include "ecompass/dds/bounded.hpp"
 #include "ecompass/dds/participant.hpp"
 #include "ecompass/dds/refusal_counters.hpp"
@@ -549,14 +550,16 @@ void add_calibrator_command(CLI::App& app, Command& command) {
   auto* sensor = sub->get_option("--sensor-id");
   sensor->description("Calibrate only this sensor module (default: every module on the domain)");
   sensor->default_str("");  // not given means every module: --print-config shows none
-  sub->add_option("--state", cfg->state,
-                  "State file; {sensor} is replaced by the sensor id (default "
-                  "$XDG_STATE_HOME/ecompass/calibrator-{sensor}.json)")
-      ->check(state_option_error, "a state file path");
+  component::path_option(
+      sub->add_option("--state", cfg->state,
+                      "State file; {sensor} is replaced by the sensor id "
+                      "(default $XDG_STATE_HOME/ecompass/calibrator-{sensor}.json)"))
+      ->check(state_option_error);
   // A fixed calibration is one module's: --sensor-id's, imu0 when not given (said at start).
-  auto* fixed = sub->add_option("--calibration", cfg->fixed,
-                                "Use this fixed calibration JSON (from `ecompass calibrate`) for "
-                                "--sensor-id (imu0 when not given); no refits");
+  auto* fixed = component::path_option(
+      sub->add_option("--calibration", cfg->fixed,
+                      "Use this fixed calibration JSON (from `ecompass calibrate`) for "
+                      "--sensor-id (imu0 when not given); no refits"));
   auto* reset = sub->add_flag("--reset", cfg->reset,
                               "Start with no calibration (ignore and replace the saved state)");
   reset->excludes(fixed);

@@ -28,6 +28,7 @@
 #include "ecompass/component/option_checks.hpp"
 #include "ecompass/component/shutdown.hpp"
 #include "ecompass/component/status_reporter.hpp"
+#include "ecompass/component/yaml_config.hpp"
 #include "ecompass/dds/bounded.hpp"
 #include "ecompass/dds/participant.hpp"
 #include "ecompass/dds/time.hpp"
@@ -606,8 +607,8 @@ void add_reader_command(CLI::App& app, Command& command) {
   sub->add_option("--filter", cfg->filter,
                   "Kernel CAN filters on the --can socket, candump syntax (id:mask,id~mask)")
       ->needs(can);
-  auto* candump =
-      sub->add_option("--candump", cfg->candump, "Replay a candump log instead of a live bus");
+  auto* candump = component::path_option(
+      sub->add_option("--candump", cfg->candump, "Replay a candump log instead of a live bus"));
   sub->add_flag("--pace", cfg->pace, "Replay the --candump log paced by its timestamps")
       ->needs(candump);
   sub->add_option("--speed", cfg->speed,
@@ -643,8 +644,10 @@ void add_reader_command(CLI::App& app, Command& command) {
                   "--candump/--sim, 0 for --can)")
       ->check(component::finite_in(0, 3600, "s"));
   sub->add_flag("--fd", cfg->fd, "Use the CAN FD variant of the reference module");
-  sub->add_option("--dbc", cfg->dbc, "DBC file (default: the reference module in deploy/can/)");
-  sub->add_option("--mapping", cfg->mapping, "Signal mapping YAML (default: the reference module)");
+  component::path_option(sub->add_option(
+      "--dbc", cfg->dbc, "DBC file (default: the reference module in deploy/can/)"));
+  component::path_option(sub->add_option("--mapping", cfg->mapping,
+                                         "Signal mapping YAML (default: the reference module)"));
   sub->add_flag("--strict-dbc", cfg->strict_dbc,
                 "Refuse a DBC with any malformed statement (default: skip those the mapping does "
                 "not use, with a warning)");

@@ -2,8 +2,11 @@
 # The sensor_id (DDS key) the module's samples are published under.
 sensor-id: imu0
 can: can0
-dbc: /usr/share/ecompass/can/ecompass_module_classic.dbc
-mapping: /usr/share/ecompass/can/ecompass_module_classic.yaml
+# The module's CAN description: without these keys, the reference module's (its classic
+# variant; `fd: true` for CAN FD), installed beside the binary. A relative path here is relative
+# to this file's folder.
+# dbc: my_vehicle.dbc
+# mapping: my_vehicle.yaml
 # The DDS domain: without this key, ECOMPASS_DOMAIN, else 0. A value here wins over
 # ECOMPASS_DOMAIN (with a warning), so leave it out where the environment chooses.
 # domain: 0

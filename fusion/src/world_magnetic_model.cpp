@@ -6,6 +6,8 @@
 #include <ctime>
 #include <exception>
 
+#include "ecompass/data_dir.hpp"
+
 #ifndef ECOMPASS_WMM_DIR
 #define ECOMPASS_WMM_DIR "deploy/wmm"
 #endif
@@ -15,7 +17,7 @@ namespace ecompass::fusion {
 std::string WorldMagneticModel::default_directory() {
   const char* env = std::getenv("ECOMPASS_WMM_DIR");
   if (env != nullptr && *env != '\0') return env;
-  return ECOMPASS_WMM_DIR;
+  return data_dir("wmm", ECOMPASS_WMM_DIR, "wmm2025.wmm");
 }
 
 Expected<WorldMagneticModel> WorldMagneticModel::load(const std::string& directory,

@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <string>
 
@@ -12,6 +13,7 @@
 
 namespace {
 using ecompass::test::ChildProcess;
+using ecompass::test::read_text;
 using namespace std::chrono_literals;
 
 class ConfigFile : public ecompass::test::ProcessTest {
@@ -103,6 +105,45 @@ TEST_F(ConfigFile, TheDefaultIdFitsWhateverTheHostName) {
   ASSERT_EQ(fusion.wait_for(60s).value_or(-1), 0) << fusion.output();
   EXPECT_EQ(fusion.output().find("--id"), std::string::npos) << fusion.output();
   EXPECT_NE(fusion.output().find("stopped"), std::string::npos) << fusion.output();
+}
+
+// `cmake --install` puts the binary and its data under one prefix, and the installed binary reads
+// the installed data (the World Magnetic Model, the reference module's CAN description, the
+// QoS profiles), not the source tree it was built from: here a marked copy of the model, and the
+// installed example config run as shipped but for the sources.
+TEST_F(ConfigFile, AnInstalledBinaryReadsTheDataInstalledBesideIt) {
+  const std::string build = std::filesystem::path(ECOMPASS_BIN_DIR).parent_path().string();
+  const std::string prefix = path("prefix");
+  ChildProcess install({"/usr/bin/cmake", "--install", build, "--prefix", prefix},
+                       path("install.txt"));
+  ASSERT_EQ(install.wait_for(120s).value_or(-1), 0) << install.output();
+  const std::string share = prefix + "/share/ecompass";
+  for (const char* f :
+       {"/can/ecompass_module_classic.dbc", "/can/ecompass_module_fd.yaml", "/wmm/wmm2025.wmm",
+        "/wmm/wmm2025.wmm.cof", "/profiles/ecompass_profiles.xml", "/config/reader.yaml",
+        "/systemd/ecompass-fusion.service"})
+    EXPECT_TRUE(std::filesystem::exists(share + f)) << f;
+  std::string model = read_text(share + "/wmm/wmm2025.wmm");
+  const std::string from = "World Magnetic Model 2025, NOAA NCEI / BGS\n";
+  ASSERT_NE(model.find(from), std::string::npos);
+  model.replace(model.find(from), from.size(), "the installed copy\n");
+  std::ofstream(share + "/wmm/wmm2025.wmm") << model;
+  const std::string ecompass = prefix + "/bin/ecompass";
+  ChildProcess fusion({ecompass, "fusion", "--position", "52.5,13.4,34", "--duration", "0.5"},
+                      path("fusion.txt"));
+  ASSERT_EQ(fusion.wait_for(60s).value_or(-1), 0) << fusion.output();
+  EXPECT_NE(fusion.output().find("from the installed copy"), std::string::npos) << fusion.output();
+  // The shipped reader config names no CAN description: the installed reference module's.
+  std::string shipped = read_text(share + "/config/reader.yaml");
+  ASSERT_NE(shipped.find("\ncan: can0\n"), std::string::npos) << shipped;
+  shipped.replace(shipped.find("\ncan: can0\n"), 11, "\n");  // the simulator instead of a bus
+  std::ofstream(path("reader.yaml")) << shipped << "sim: static\nsim-duration: 1\nspeed: 0\n";
+  ChildProcess reader(
+      {ecompass, "reader", "--config", path("reader.yaml"), "--wait-subscribers", "0"},
+      path("reader.txt"));
+  ASSERT_EQ(reader.wait_for(60s).value_or(-1), 0) << reader.output();
+  EXPECT_NE(reader.output().find(share + "/can/ecompass_module_classic.dbc"), std::string::npos)
+      << reader.output();
 }
 
 TEST_F(ConfigFile, AMalformedProfilesFileIsNamedWithItsLine) {

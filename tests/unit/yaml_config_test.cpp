@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <string>
 #include <vector>
@@ -230,4 +231,28 @@ TEST_F(ComponentConfig, APrintoutNeverShowsAConfigTheRunRefuses) {
   const CommandRun run = ecompass({"reader", "--duration", "1"});
   EXPECT_EQ(run.status, 2) << run.output;
   EXPECT_TRUE(has(run, "give a source")) << run.output;
+}
+
+// A relative path in a config file is relative to the file's folder (it was relative to wherever
+// the component was started: systemd starts it in /), and the printout shows where it points;
+// on the command line a relative path stays relative to the working folder, and values that are
+// not paths are kept as written.
+TEST_F(ComponentConfig, ARelativePathInAFileIsRelativeToItsFolder) {
+  std::filesystem::create_directories(dir_ + "/etc");
+  const auto cfg = write("etc/reader.yaml",
+                         "dbc: car.dbc\nmapping: ../can/car.yaml\nprofiles: /opt/p.xml\n"
+                         "candump: logs/a.log\nsensor-id: front/left\n");
+  const CommandRun r = ecompass({"reader", "--config", cfg, "--print-config"});
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_TRUE(has(r, "dbc: " + dir_ + "/etc/car.dbc")) << r.output;
+  EXPECT_TRUE(has(r, "mapping: " + dir_ + "/can/car.yaml")) << r.output;
+  EXPECT_TRUE(has(r, "profiles: /opt/p.xml")) << r.output;
+  EXPECT_TRUE(has(r, "candump: " + dir_ + "/etc/logs/a.log")) << r.output;
+  EXPECT_TRUE(has(r, "sensor-id: front/left")) << r.output;
+  const auto cal = write("etc/calibrator.yaml", "state: st/{sensor}.json\n");
+  const CommandRun c = ecompass({"calibrator", "--config", cal, "--print-config"});
+  EXPECT_TRUE(has(c, "state: " + dir_ + "/etc/st/{sensor}.json")) << c.output;
+  const CommandRun given =
+      ecompass({"reader", "--config", cfg, "--dbc", "mine.dbc", "--print-config"});
+  EXPECT_TRUE(has(given, "dbc: mine.dbc")) << given.output;
 }

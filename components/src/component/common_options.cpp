@@ -32,14 +32,14 @@ void add_common_options(CLI::App& app, CommonOptions& o, bool with_sensor) {
       ->capture_default_str();
   app.add_flag("--loopback", o.loopback,
                "Keep all DDS traffic on 127.0.0.1 (shared memory + loopback UDP)");
-  app.add_option("--profiles", o.profiles, "Fast DDS XML QoS profiles file");
+  path_option(app.add_option("--profiles", o.profiles, "Fast DDS XML QoS profiles file"));
   app.add_option("--participant-profile", o.participant_profile,
                  "Participant profile in the profiles file (default ecompass.participant; "
                  "ecompass.participant.discovery_client: a Discovery Server client; also env "
                  "ECOMPASS_PARTICIPANT_PROFILE)");
-  app.add_option("--security", o.security,
-                 "DDS Security material dir from deploy/security/make_security.sh "
-                 "(also env ECOMPASS_SECURITY)");
+  path_option(app.add_option("--security", o.security,
+                             "DDS Security material dir from deploy/security/make_security.sh "
+                             "(also env ECOMPASS_SECURITY)"));
   app.add_option(
          "--security-identity", o.security_identity,
          "Identity inside the --security dir (default: reader, calibrator or fusion for those "

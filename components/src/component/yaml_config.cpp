@@ -5,6 +5,7 @@
 
 #include <cctype>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <map>
 #include <set>
@@ -90,6 +91,19 @@ void check_relations(const CLI::App& app, const CLI::Option& opt) {
   }
 }
 
+constexpr const char* kPathType = "PATH";
+
+// A path-valued entry's relative values, made relative to the config file's folder.
+std::vector<std::string> resolved_values(const CLI::Option& opt, const std::string& source,
+                                         const ConfigEntry& e) {
+  if (opt.get_type_name() != kPathType) return e.values;
+  const std::filesystem::path folder = std::filesystem::path(source).parent_path();
+  std::vector<std::string> out;
+  for (const auto& v : e.values)
+    out.push_back(v.empty() || v.front() == '/' ? v : (folder / v).lexically_normal().string());
+  return out;
+}
+
 void apply_entry(CLI::App& app, const std::string& source, const ConfigEntry& e) {
   const std::string at = where(source, e.line);
   CLI::Option* opt =
@@ -115,7 +129,7 @@ void apply_entry(CLI::App& app, const std::string& source, const ConfigEntry& e)
         " value(s), got " + std::to_string(n));
   }
   try {
-    for (const auto& v : e.values) opt->add_result(v);
+    for (const auto& v : resolved_values(*opt, source, e)) opt->add_result(v);
     opt->run_callback();
   } catch (const CLI::ParseError& err) {
     throw CLI::ValidationError(at + ": '" + e.key + "': " + err.what());
@@ -153,10 +167,14 @@ std::vector<ConfigEntry> parse_yaml_config(std::istream& input, const std::strin
   return entries;
 }
 
+CLI::Option* path_option(CLI::Option* option) {
+  return option->type_name(kPathType);
+}
+
 void add_yaml_config_option(CLI::App& app) {
   app.add_option("--config",
-                 "YAML file of options (keys are the long option names); "
-                 "command-line flags override it");
+                 "YAML file of options (keys are the long option names; a relative path in it is "
+                 "relative to its folder); command-line flags override it");
   app.add_flag("--print-config", "Print the effective options (file + flags) as YAML and exit");
 }
 

@@ -12,6 +12,7 @@
 #include <mutex>
 #include <set>
 
+#include "ecompass/data_dir.hpp"
 #include "ecompass/dds/exit_watchdog.hpp"
 #include "ecompass/dds/sensor_filter.hpp"
 
@@ -174,8 +175,13 @@ std::map<std::string, std::string> security_properties(const std::string& securi
 
 std::string resolve_profiles_file(const ParticipantConfig& config) {
   if (!config.profiles_file.empty()) return config.profiles_file;
+  // Beside the binary (an installed tree's share/ecompass/profiles), else the source tree's.
+  const std::filesystem::path compiled(ECOMPASS_DEFAULT_PROFILES);
+  const std::string file = compiled.filename().string();
+  const std::string found =
+      data_dir("profiles", compiled.parent_path().string(), file) + "/" + file;
   std::error_code ec;
-  if (std::filesystem::exists(ECOMPASS_DEFAULT_PROFILES, ec)) return ECOMPASS_DEFAULT_PROFILES;
+  if (!file.empty() && std::filesystem::exists(found, ec)) return found;
   return {};
 }
 

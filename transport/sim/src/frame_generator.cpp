@@ -1,8 +1,8 @@
 #include "ecompass/sim/frame_generator.hpp"
 
-#include <unistd.h>
-
 #include <utility>
+
+#include "ecompass/data_dir.hpp"
 
 namespace ecompass::sim {
 namespace {
@@ -43,30 +43,8 @@ double rate_of(const SimParams& p, SensorKind kind) {
   return p.mag_rate_hz;
 }
 
-}  // namespace
-
-namespace {
-
-bool readable(const std::string& path) {
-  return ::access(path.c_str(), R_OK) == 0;
-}
-
-// deploy/can of the source tree the binary was built from; else beside the binary (a tree
-// copied elsewhere: bin/../deploy/can, or an installed share/ecompass/can); else the source
-// tree's path, which the caller's error then names.
 std::string reference_can_dir() {
-  const std::string compiled = ECOMPASS_CAN_DIR;
-  if (readable(compiled + "/ecompass_module_classic.dbc")) return compiled;
-  char buf[4096];
-  const ssize_t n = ::readlink("/proc/self/exe", buf, sizeof buf - 1);
-  if (n > 0) {
-    const std::string exe(buf, static_cast<std::size_t>(n));
-    const std::string dir = exe.substr(0, exe.find_last_of('/'));
-    for (const char* rel : {"/../../deploy/can", "/../deploy/can", "/../share/ecompass/can"}) {
-      if (readable(dir + rel + "/ecompass_module_classic.dbc")) return dir + rel;
-    }
-  }
-  return compiled;
+  return data_dir("can", ECOMPASS_CAN_DIR, "ecompass_module_classic.dbc");
 }
 
 }  // namespace

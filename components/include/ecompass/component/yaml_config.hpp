@@ -28,6 +28,12 @@ struct ConfigEntry {
 // or a repeated key.
 std::vector<ConfigEntry> parse_yaml_config(std::istream& input, const std::string& source);
 
+// Marks an option whose value is a file or folder: in a config file, a relative one is taken
+// relative to the file's folder (/etc/ecompass/reader.yaml's `dbc: car.dbc` is
+// /etc/ecompass/car.dbc, whatever the folder the component was started in); on the command line,
+// relative to the working folder as usual.
+CLI::Option* path_option(CLI::Option* option);
+
 // Adds `--config FILE` (YAML) and `--print-config` to `app`.
 void add_yaml_config_option(CLI::App& app);
 
