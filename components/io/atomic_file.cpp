@@ -37,25 +37,28 @@ void sync_folder(const fs::path& dir) {
 Expected<std::string> output_target(const std::string& path) {
   if (path.empty()) return Unexpected("an output path is empty");
   std::error_code ec;
-  const fs::file_status link = fs::symlink_status(path, ec);
-  if (!fs::exists(link)) return path;  // a new file
-  std::string target = path;
-  if (fs::is_symlink(link)) {
-    // Followed link by link, as a shell's `>` does: a link to a file not yet made (in a folder
-    // that exists) gets the new file.
-    fs::path at(path);
-    for (int hops = 0; fs::is_symlink(fs::symlink_status(at, ec)); ++hops) {
-      const fs::path next = fs::read_symlink(at, ec);
-      if (ec || hops == 40)
-        return Unexpected(path + ": a symbolic link that cannot be followed (" +
-                          (ec ? ec.message() : std::string("a loop of links")) + ")");
-      at = next.is_absolute() ? next : at.parent_path() / next;
-    }
-    if (!fs::is_directory(folder_of(at.string()), ec))
+  // The file itself, named as the kernel would find it: each link followed from the real folder
+  // that holds it (a textual `dir/..` would be wrong where dir is a link), as a shell's `>` does
+  // (a link to a file not yet made gets the new file), and the folder made canonical, so that
+  // two spellings of one file (b.log, ./b.log, /abs/b.log) are seen as one output.
+  fs::path at(path);
+  for (int hops = 0; fs::is_symlink(fs::symlink_status(at, ec)); ++hops) {
+    const fs::path next = fs::read_symlink(at, ec);
+    if (ec || hops == 40)
+      return Unexpected(path + ": a symbolic link that cannot be followed (" +
+                        (ec ? ec.message() : std::string("a loop of links")) + ")");
+    at = next.is_absolute() ? next : fs::canonical(folder_of(at.string()), ec) / next;
+    if (ec)
+      return Unexpected(path + ": a symbolic link that cannot be followed (" + ec.message() + ")");
+  }
+  const fs::path folder = fs::canonical(folder_of(at.string()), ec);
+  if (ec) {
+    if (at.string() != path)
       return Unexpected(path + ": a symbolic link to " + at.string() + ", whose folder " +
                         folder_of(at.string()).string() + " does not exist");
-    target = at.lexically_normal().string();
+    return path;  // creating the temporary names the missing folder
   }
+  const std::string target = (folder / at.filename()).string();
   const fs::file_status st = fs::status(target, ec);
   if (fs::exists(st) && !fs::is_regular_file(st))
     return Unexpected(path + ": exists and is not a regular file (a device, FIFO, socket or " +

@@ -479,6 +479,32 @@ TEST_F(CliInput, AnOutputThatIsADeviceOrFifoIsRefusedAndALinkIsWrittenThrough) {
   EXPECT_TRUE(loop.printed("a loop of links")) << loop.output;
 }
 
+// One file under two spellings is one output: `--output b.log --truth ./b.log` used to write
+// both, the second replacing the first, with exit 0. And a relative link reached through a
+// linked folder points where the kernel says (from the real folder), not where `dlink/..`
+// reads as text.
+TEST_F(CliInput, TwoSpellingsOfOneFileAreOneOutputAndLinksResolveAsTheKernelDoes) {
+  const auto in = still_csv("in.csv", 0, 50);
+  for (const auto& [output, second] : std::vector<std::pair<std::string, std::string>>{
+           {path("b.log"), dir_ + "/./b.log"}, {path("c.log"), dir_ + "//c.log"}}) {
+    const CommandRun sim = ecompass({"sim", "--scenario", "static", "--duration", "0.2", "--output",
+                                     output, "--truth", second});
+    EXPECT_EQ(sim.status, 1) << sim.output;
+    EXPECT_TRUE(sim.printed("written twice by one command")) << sim.output;
+    EXPECT_FALSE(std::filesystem::exists(output));
+  }
+  const CommandRun fuse =
+      ecompass({"fuse", "--input", in, "--output", path("f.csv"), "--plot", dir_ + "/x/../f.csv"});
+  EXPECT_NE(fuse.status, 0) << fuse.output;
+  std::filesystem::create_directories(path("real/sub"));
+  ASSERT_EQ(::symlink("real/sub", path("dlink").c_str()), 0);
+  ASSERT_EQ(::symlink("../target.csv", path("real/sub/out.csv").c_str()), 0);
+  const CommandRun linked = ecompass({"fuse", "--input", in, "--output", path("dlink/out.csv")});
+  EXPECT_EQ(linked.status, 0) << linked.output;
+  EXPECT_TRUE(std::filesystem::exists(path("real/target.csv")));
+  EXPECT_FALSE(std::filesystem::exists(path("target.csv")));
+}
+
 TEST_F(CliInput, AFilterDrivenOutOfItsRangeFailsInsteadOfWritingEmptyRows) {
   const auto in = still_csv("in.csv", 0, 100);
   write("out.csv", "precious\n");
