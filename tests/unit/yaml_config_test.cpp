@@ -252,7 +252,15 @@ TEST_F(ComponentConfig, ARelativePathInAFileIsRelativeToItsFolder) {
   const auto cal = write("etc/calibrator.yaml", "state: st/{sensor}.json\n");
   const CommandRun c = ecompass({"calibrator", "--config", cal, "--print-config"});
   EXPECT_TRUE(has(c, "state: " + dir_ + "/etc/st/{sensor}.json")) << c.output;
+  // On the command line relative to the working folder (the test's), and printed absolute, so
+  // that the printout means the same saved anywhere.
   const CommandRun given =
       ecompass({"reader", "--config", cfg, "--dbc", "mine.dbc", "--print-config"});
-  EXPECT_TRUE(has(given, "dbc: mine.dbc")) << given.output;
+  EXPECT_TRUE(has(given, "dbc: " + (std::filesystem::current_path() / "mine.dbc").string()))
+      << given.output;
+  const std::string relative_cfg = std::filesystem::relative(cfg).string();
+  ASSERT_NE(relative_cfg.front(), '/');
+  const CommandRun relative = ecompass({"reader", "--config", relative_cfg, "--print-config"});
+  EXPECT_TRUE(has(relative, "dbc: " + std::filesystem::canonical(dir_).string() + "/etc/car.dbc"))
+      << relative.output;
 }

@@ -242,6 +242,11 @@ std::string effective_config_yaml(const CLI::App& app) {
       }
     }
     if (values.empty()) continue;
+    // A relative path is printed absolute: in a file it would be read relative to wherever the
+    // printout is saved (resolved_values), not the folder it was given in.
+    if (opt->get_type_name() == kPathType)
+      for (auto& v : values)
+        if (!v.empty() && v.front() != '/') v = std::filesystem::absolute(v).lexically_normal();
     out << YAML::Key << name << YAML::Value;
     if (values.size() == 1 && opt->get_items_expected_max() <= 1) {
       out << values.front();
