@@ -196,7 +196,9 @@ OpenedSource open_candump_source(const CandumpSourceOptions& o) {
 
 OpenedSource open_sim_source(const SimSourceOptions& o) {
   try {
-    auto created = sim::FrameGenerator::create_reference(o.params, o.fd);
+    auto created = o.dbc.empty()
+                       ? sim::FrameGenerator::create_reference(o.params, o.fd)
+                       : sim::FrameGenerator::create_from_files(o.params, o.dbc, o.mapping);
     if (!created) return Unexpected(created.error());
     return std::unique_ptr<FrameSource>(std::make_unique<SimSource>(std::move(*created), o.speed));
   } catch (const std::exception& e) {

@@ -58,6 +58,9 @@ struct SimSourceOptions {
   sim::SimParams params;
   bool fd = false;
   double speed = 1.0;  // pacing relative to real time; 0: as fast as possible
+  // The module's description the frames are encoded with (the reader decodes by the same);
+  // empty: the reference module's, classic or `fd`.
+  std::string dbc, mapping;
 };
 OpenedSource open_sim_source(const SimSourceOptions& options);
 

@@ -61,6 +61,7 @@ struct ReaderConfig {
   double sim_start_s = 0.0;          // epoch seconds of t=0 (0: now)
   std::vector<double> sim_position;  // LAT LON [HEIGHT_M]: the simulated field from the WMM there
   double mag_rate = 100, accel_rate = 200, gyro_rate = 200;
+  bool mag_rate_given = false;  // else with --fd the accelerometer's (one frame carries both)
   bool fd = false;
   std::string dbc, mapping, filter;
   bool strict_dbc = false;             // --strict-dbc
@@ -397,11 +398,14 @@ Expected<reader::SimSourceOptions> sim_source_options(const ReaderConfig& cfg) {
     if (!field) return Unexpected(field.error());
     so.params.field = *field;
   }
-  so.params.mag_rate_hz = cfg.mag_rate;
+  // As `ecompass sim`: the FD frame carries the magnetometer with the accelerometer.
+  so.params.mag_rate_hz = cfg.fd && !cfg.mag_rate_given ? cfg.accel_rate : cfg.mag_rate;
   so.params.accel_rate_hz = cfg.accel_rate;
   so.params.gyro_rate_hz = cfg.gyro_rate;
   so.fd = cfg.fd;
   so.speed = cfg.speed;
+  so.dbc = cfg.dbc;  // the frames are encoded by the description the reader decodes them with
+  so.mapping = cfg.mapping;
   return so;
 }
 
@@ -630,8 +634,10 @@ void add_reader_command(CLI::App& app, Command& command) {
          "(default: 50 uT, dip 60 deg, declination 0)")
       ->expected(2, 3)
       ->delimiter(',');
-  sub->add_option("--mag-rate", cfg->mag_rate, "Simulated magnetometer rate, Hz")
+  sub->add_option("--mag-rate", cfg->mag_rate,
+                  "Simulated magnetometer rate, Hz (with --fd: the accelerometer's)")
       ->check(component::finite_in(1, 10000, "Hz"))
+      ->each([cfg](const std::string&) { cfg->mag_rate_given = true; })
       ->capture_default_str();
   sub->add_option("--accel-rate", cfg->accel_rate, "Simulated accelerometer rate, Hz")
       ->check(component::finite_in(1, 10000, "Hz"))

@@ -146,6 +146,27 @@ TEST_F(ConfigFile, AnInstalledBinaryReadsTheDataInstalledBesideIt) {
       << reader.output();
 }
 
+// reader --sim encodes its frames by the description it decodes them with: --dbc/--mapping of
+// an FD module (the simulator used to send the reference classic frames, all unknown ids, exit
+// 0), and --fd alone with the rates `sim --fd` takes (the magnetometer at the accelerometer's;
+// it failed on 100 vs 200 Hz without naming an option).
+TEST_F(ConfigFile, TheReaderSimulatesTheModuleItDecodes) {
+  const std::string can = std::string(ECOMPASS_SOURCE_DIR) + "/deploy/can/";
+  for (const std::vector<std::string>& module :
+       {std::vector<std::string>{"--fd"},
+        {"--dbc", can + "ecompass_module_fd.dbc", "--mapping", can + "ecompass_module_fd.yaml",
+         "--mag-rate", "200"}}) {
+    auto args = cmd({"reader", "--sim", "static", "--sim-duration", "2", "--speed", "0",
+                     "--wait-subscribers", "0"});
+    args.insert(args.end(), module.begin(), module.end());
+    ChildProcess reader(args, path("reader.txt"));
+    ASSERT_EQ(reader.wait_for(60s).value_or(-1), 0) << reader.output();
+    EXPECT_NE(reader.output().find("400 frames, 1200 samples published, 0 rejected, 0 unknown ids"),
+              std::string::npos)
+        << reader.output();
+  }
+}
+
 TEST_F(ConfigFile, AMalformedProfilesFileIsNamedWithItsLine) {
   const auto xml =
       write("bad.xml",
