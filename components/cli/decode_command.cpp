@@ -337,12 +337,14 @@ void add_decode_command(CLI::App& app, Command& command) {
   sub->add_option("--input", cfg->input, "candump log (candump -l format)")->required();
   sub->add_option("--output", cfg->output, "CSV: t_s,acc_*,gyr_*,mag_* (m/s^2, rad/s, uT)")
       ->required();
-  auto* dbc = sub->add_option("--dbc", cfg->dbc,
-                              "DBC file (default: deploy/can/ecompass_module_classic.dbc, or "
-                              "_fd.dbc with --fd)");
-  auto* mapping = sub->add_option("--mapping", cfg->mapping,
-                                  "Mapping YAML (default: deploy/can/ecompass_module_classic.yaml, "
-                                  "or _fd.yaml with --fd)");
+  auto* dbc =
+      sub->add_option("--dbc", cfg->dbc,
+                      "DBC file (default: the reference module's ecompass_module_classic.dbc, or "
+                      "_fd.dbc with --fd)");
+  auto* mapping =
+      sub->add_option("--mapping", cfg->mapping,
+                      "Mapping YAML (default: the reference module's ecompass_module_classic.yaml, "
+                      "or _fd.yaml with --fd)");
   sub->add_flag("--fd", cfg->fd, "Use the CAN FD variant of the reference module (as reader --fd)")
       ->excludes(dbc)
       ->excludes(mapping);

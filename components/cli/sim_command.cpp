@@ -532,8 +532,10 @@ void add_sim_command(CLI::App& app, Command& command) {
   out->excludes(can);
   sub->add_option("--truth", cfg->truth, "Ground-truth CSV to write");
   sub->add_flag("--fd", cfg->fd, "CAN FD variant (one 64-byte frame with all three sensors)");
-  sub->add_option("--dbc", cfg->dbc, "DBC file (default: deploy/can reference module)");
-  sub->add_option("--mapping", cfg->mapping, "Mapping YAML (default: deploy/can reference module)");
+  sub->add_option("--dbc", cfg->dbc,
+                  "DBC file (default: the reference module's, in share/ecompass/can beside the "
+                  "binary or deploy/can)");
+  sub->add_option("--mapping", cfg->mapping, "Mapping YAML (default: the reference module's)");
   sub->add_option("--interface-name", cfg->interface_name, "Interface name written in the log")
       ->capture_default_str();
   sub->add_option("--accel-rate", cfg->accel_rate, "Accelerometer rate, Hz (default 200)")

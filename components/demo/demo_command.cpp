@@ -274,7 +274,6 @@ int run_demo(DemoConfig& cfg) {
   const std::string dir =
       (std::filesystem::temp_directory_path() / ("ecompass-demo-" + std::to_string(getpid())))
           .string();
-  std::filesystem::create_directories(dir);
   const std::int64_t t0 = dds::wall_clock_ns() + 3'000'000'000LL;  // give discovery 3 s
 
   const auto field = field_at(cfg.position, "--position", t0);
@@ -282,6 +281,7 @@ int run_demo(DemoConfig& cfg) {
     spdlog::error("{}", field.error());
     return kExitUsage;
   }
+  std::filesystem::create_directories(dir);  // after the refusals: none leaves an empty folder
   // The simulator's truth, evaluated here from the same parameters as the reader's.
   std::optional<sim::SampleGenerator> truth;
   if (cfg.can.empty()) {

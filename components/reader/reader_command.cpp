@@ -518,6 +518,9 @@ Expected<void> reader_usage(const ReaderConfig& cfg) {
   // as fast as it can be published.
   if (cfg.speed != 1.0 && (!cfg.can.empty() || (!cfg.candump.empty() && !cfg.pace)))
     return Unexpected("--speed paces --sim or --candump with --pace");
+  if (!cfg.sim.empty()) {  // the scenario, its time span and position
+    if (const auto sim = sim_source_options(cfg); !sim) return Unexpected(sim.error());
+  }
   return {};
 }
 
@@ -650,8 +653,9 @@ void add_reader_command(CLI::App& app, Command& command) {
                   "--candump/--sim, 0 for --can)")
       ->check(component::finite_in(0, 3600, "s"));
   sub->add_flag("--fd", cfg->fd, "Use the CAN FD variant of the reference module");
-  component::path_option(sub->add_option(
-      "--dbc", cfg->dbc, "DBC file (default: the reference module in deploy/can/)"));
+  component::path_option(sub->add_option("--dbc", cfg->dbc,
+                                         "DBC file (default: the reference module's, in "
+                                         "share/ecompass/can beside the binary or deploy/can)"));
   component::path_option(sub->add_option("--mapping", cfg->mapping,
                                          "Signal mapping YAML (default: the reference module)"));
   sub->add_flag("--strict-dbc", cfg->strict_dbc,

@@ -68,11 +68,12 @@ struct Ros2Watch {
   std::uint64_t messages = 0;
   std::string frame_id;
   std::int64_t newest_stamp_ns = 0;
-  // When the first and the newest message were taken: the rate is measured between them, not
-  // over the whole --wait (which includes discovery, and a topic that started late).
-  std::chrono::steady_clock::time_point first_taken{}, last_taken{};
+  // When the first and the newest message were received (their reception timestamps, not when
+  // a batch was taken): the rate is measured between them, not over the whole --wait (which
+  // includes discovery, and a topic that started late).
+  double first_received_s = 0, last_received_s = 0;
   double rate_hz() const {
-    const double span = std::chrono::duration<double>(last_taken - first_taken).count();
+    const double span = last_received_s - first_received_s;
     return messages > 1 && span > 0 ? static_cast<double>(messages - 1) / span : 0.0;
   }
 };
@@ -88,8 +89,8 @@ Ros2Watch ros2_watch(dds::Participant& p, const std::string& topic, tools::Ros2K
     eprosima::fastdds::dds::SampleInfo info;
     while (reader->take_next_sample(&m, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data) continue;
-      w.last_taken = std::chrono::steady_clock::now();
-      if (w.messages++ == 0) w.first_taken = w.last_taken;
+      w.last_received_s = info.reception_timestamp.to_ns() * 1e-9;
+      if (w.messages++ == 0) w.first_received_s = w.last_received_s;
       w.frame_id = m.header().frame_id();
       w.newest_stamp_ns = static_cast<std::int64_t>(m.header().stamp().sec()) * 1000000000 +
                           m.header().stamp().nanosec();

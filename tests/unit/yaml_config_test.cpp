@@ -214,6 +214,9 @@ TEST_F(ComponentConfig, APrintoutNeverShowsAConfigTheRunRefuses) {
        "give one source"},
       {{"reader", "--config", write("r2.yaml", "candump: x.log\nspeed: 5\n")},
        "--speed paces --sim or --candump with --pace"},
+      {{"reader", "--config", write("r3.yaml", "sim: bogus\n")}, "--sim: unknown scenario"},
+      {{"reader", "--config", write("r4.yaml", "sim: static\nsim-position: [95, 13]\n")},
+       "--sim-position: latitude must be within -90..90"},
   };
   for (const auto& [args, message] : cases) {
     for (const bool print : {true, false}) {
