@@ -518,9 +518,15 @@ Expected<void> reader_usage(const ReaderConfig& cfg) {
   // as fast as it can be published.
   if (cfg.speed != 1.0 && (!cfg.can.empty() || (!cfg.candump.empty() && !cfg.pace)))
     return Unexpected("--speed paces --sim or --candump with --pace");
-  if (!cfg.sim.empty()) {  // the scenario, its time span and position
-    if (const auto sim = sim_source_options(cfg); !sim) return Unexpected(sim.error());
-  }
+  return {};
+}
+
+// reader_usage, and the simulator's scenario, time span and position (which the run computes
+// once, as it opens the simulator): what --print-config refuses as the run would.
+Expected<void> reader_check(const ReaderConfig& cfg) {
+  if (auto usage = reader_usage(cfg); !usage) return usage;
+  if (cfg.sim.empty()) return {};
+  if (const auto sim = sim_source_options(cfg); !sim) return Unexpected(sim.error());
   return {};
 }
 
@@ -670,7 +676,7 @@ void add_reader_command(CLI::App& app, Command& command) {
   ros2::add_ros2_options(*sub, cfg->ros2);
   sub->callback([cfg, &command] {
     command.run = [cfg] { return run_reader(*cfg); };
-    command.check = [cfg] { return reader_usage(*cfg); };
+    command.check = [cfg] { return reader_check(*cfg); };
   });
 }
 

@@ -4,7 +4,6 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <cctype>
 #include <cstdlib>
 #include <stdexcept>
 
@@ -58,15 +57,7 @@ void finalize(CommonOptions& o, const std::string& kind, const std::string& iden
   spdlog::set_level(spdlog::level::from_str(o.log_level));
   spdlog::set_pattern("[%H:%M:%S.%e] [" + kind + "] [%^%l%$] %v");
   dds::route_fastdds_log_to_spdlog(spdlog::get_level());
-  if (!o.security_identity.empty()) {
-    // A directory name inside --security, as make_security.sh makes them.
-    const bool plain = std::all_of(
-        o.security_identity.begin(), o.security_identity.end(),
-        [](unsigned char ch) { return std::isalnum(ch) != 0 || ch == '_' || ch == '-'; });
-    if (!plain) {
-      throw UsageError("--security-identity: letters, digits, '_' or '-' only, got '" +
-                       o.security_identity + "'");
-    }
+  if (!o.security_identity.empty()) {  // its characters are checked by the option (text_of)
     const char* env = std::getenv("ECOMPASS_SECURITY");
     if (o.security.empty() && (env == nullptr || *env == '\0')) {
       throw UsageError(
@@ -89,9 +80,6 @@ void finalize(CommonOptions& o, const std::string& kind, const std::string& iden
         COMPONENT_ID_MAX_LENGTH -
         std::min<std::size_t>(COMPONENT_ID_MAX_LENGTH, kind.size() + 1 + pid.size());
     o.component_id = kind + "-" + std::string(host).substr(0, room) + pid;
-  }
-  if (o.component_id.size() > COMPONENT_ID_MAX_LENGTH) {
-    throw UsageError("--id: at most " + std::to_string(COMPONENT_ID_MAX_LENGTH) + " characters");
   }
   if (o.sensor_id.empty() || o.sensor_id.size() > SENSOR_ID_MAX_LENGTH) {
     throw UsageError("--sensor-id: 1 to " + std::to_string(SENSOR_ID_MAX_LENGTH) +
