@@ -144,6 +144,7 @@ std::vector<std::string> saved_sensors(const std::string& tmpl) {
 // one folder, so it would resume nothing), or an existing device or folder (/dev/null would
 // give /dev/null-imu0: a stray file in /dev, not "no state").
 std::string state_option_error(const std::string& state) {
+  if (state.empty()) return "is empty: give a file (for example state/{sensor}.json)";
   const std::filesystem::path p(state);
   if (p.parent_path().string().find(kSensorField) != std::string::npos)
     return "{sensor} may appear only in the file name, not in a folder: " + state;

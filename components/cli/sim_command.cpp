@@ -478,12 +478,9 @@ void add_sim_world_options(CLI::App* sub, SimConfig* cfg) {
   sub->add_option("--declination-deg", cfg->declination_deg,
                   "Declination, deg, positive east (default 0)")
       ->check(component::finite_in(-180, 180, "deg"));
-  sub->add_option("--position", cfg->position,
-                  "LAT LON [HEIGHT_M] (spaces or commas): field from the World Magnetic "
-                  "Model instead")
-      ->check(component::finite_in(-1e6, 1e6))
-      ->expected(2, 3)
-      ->delimiter(',');
+  component::add_position_option(
+      *sub, "--position", cfg->position,
+      "LAT LON [HEIGHT_M] (spaces or commas): field from the World Magnetic Model instead", 2);
   sub->add_option("--year", cfg->year, "Decimal year for --position (default: start time or now)")
       ->check(component::finite_in(1900, 2100));
   sub->add_option("--heading-deg", cfg->heading_deg, "True heading at the start, deg")

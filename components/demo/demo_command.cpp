@@ -361,13 +361,11 @@ void add_demo_command(CLI::App& app, Command& command) {
   sub->add_flag("--plain", cfg->plain,
                 "No in-place redraw: a block of lines per second (the default when stdout is "
                 "not a terminal)");
-  sub->add_option(
-         "--position", cfg->position,
-         "LAT LON [HEIGHT_M] of the drive (spaces or commas): the simulated field and the fusion's "
-         "declination (World Magnetic Model)")
-      ->expected(2, 3)
-      ->delimiter(',')
-      ->capture_default_str();
+  component::add_position_option(
+      *sub, "--position", cfg->position,
+      "LAT LON [HEIGHT_M] of the drive (spaces or commas): the simulated field and the fusion's "
+      "declination (World Magnetic Model)",
+      2);
   sub->callback([cfg, &command] { command.run = [cfg] { return run_demo(*cfg); }; });
 }
 

@@ -484,11 +484,9 @@ void add_fusion_command(CLI::App& app, Command& command) {
   sub->add_option("--filter", cfg->filter, "kf | ekf | ukf")->capture_default_str();
   sub->add_option("--declination-deg", cfg->declination_deg, "Magnetic declination, east positive")
       ->check(component::finite_in(-180, 180, "deg"));
-  sub->add_option("--position", cfg->position,
-                  "LAT LON HEIGHT_M (spaces or commas): declination from the World Magnetic Model")
-      ->check(component::finite_in(-1e6, 1e6))
-      ->expected(3)
-      ->delimiter(',');
+  component::add_position_option(
+      *sub, "--position", cfg->position,
+      "LAT LON HEIGHT_M (spaces or commas): declination from the World Magnetic Model", 3);
   sub->add_option("--strength", cfg->strength,
                   "Ownership strength of ecompass/heading (highest live wins)")
       ->check(component::integer_in(0, 2147483647))

@@ -637,12 +637,11 @@ void add_reader_command(CLI::App& app, Command& command) {
       ->check(component::unsigned_64());
   sub->add_option("--sim-start", cfg->sim_start_s, "Simulator t=0 as epoch seconds (default: now)")
       ->check(component::finite_in(0, 4102444800.0 - 604800.0, "s since the epoch"));
-  sub->add_option(
-         "--sim-position", cfg->sim_position,
-         "LAT LON [HEIGHT_M] (spaces or commas): simulate the World Magnetic Model's field there "
-         "(default: 50 uT, dip 60 deg, declination 0)")
-      ->expected(2, 3)
-      ->delimiter(',');
+  component::add_position_option(
+      *sub, "--sim-position", cfg->sim_position,
+      "LAT LON [HEIGHT_M] (spaces or commas): simulate the World Magnetic Model's field there "
+      "(default: 50 uT, dip 60 deg, declination 0)",
+      2);
   sub->add_option("--mag-rate", cfg->mag_rate,
                   "Simulated magnetometer rate, Hz (with --fd: the accelerometer's)")
       ->check(component::finite_in(1, 10000, "Hz"))

@@ -283,6 +283,7 @@ TEST_F(CliInput, AStatePathThatCannotHoldAFilePerSensorIsRefused) {
       {"/dev/null", "not a regular file"},
       {dir_, "not a regular file"},
       {dir_ + "/", "names a folder"},
+      {"", "is empty"},
   };
   for (const auto& [state, message] : cases) {
     const CommandRun flag = ecompass({"calibrator", "--state", state, "--duration", "1"});

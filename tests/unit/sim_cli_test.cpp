@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <set>
 #include <string>
 #include <vector>
@@ -189,6 +190,48 @@ TEST_F(SimCli, EveryCommandTakesAPositionWithSpacesOrCommas) {
     EXPECT_EQ(r.status, 0) << args[0] << ": " << r.output;
     EXPECT_NE(r.output.find("position: [52.5, 13.4, 34]"), std::string::npos) << r.output;
   }
+}
+
+// CLI11's own comma splitting drops an empty item: "52.5,,13.4" (a longitude left out) was read
+// as latitude 52.5, longitude 13.4, exit 0.
+TEST_F(SimCli, APositionWithAnItemLeftOutIsRefused) {
+  const std::vector<std::pair<std::vector<std::string>, std::string>> cases = {
+      {{"sim", "--scenario", "static", "--duration", "0.2", "--output", path("a.log"), "--position",
+        "52.5,,13.4"},
+       "an empty item in '52.5,,13.4'"},
+      {{"sim", "--scenario", "static", "--duration", "0.2", "--output", path("a.log"), "--position",
+        "52.5,13.4,"},
+       "an empty item"},
+      {{"sim", "--scenario", "static", "--duration", "0.2", "--output", path("a.log"), "--position",
+        "52.5"},
+       "2 or 3 values, got 1"},
+      {{"sim", "--scenario", "static", "--duration", "0.2", "--output", path("a.log"), "--position",
+        "52.5,13.4", "34", "7"},
+       "2 or 3 values, got 4"},
+      {{"sim", "--scenario", "static", "--duration", "0.2", "--output", path("a.log"), "--position",
+        "52.5,nan"},
+       "'nan' is not a finite number"},
+      {{"fusion", "--position", "52.5,13.4", "--print-config"}, "3 values, got 2"},
+      {{"reader", "--sim", "static", "--sim-position", ",52.5,13.4", "--print-config"},
+       "an empty item"},
+      {{"demo", "--position", "52.5,,13.4", "--print-config"}, "an empty item"},
+  };
+  for (const auto& [args, message] : cases) {
+    const ChildRun r = run_ecompass(args, dir_);
+    EXPECT_EQ(r.status, 2) << args.back() << ": " << r.output;
+    EXPECT_NE(r.output.find(message), std::string::npos) << message << ": " << r.output;
+  }
+  EXPECT_FALSE(std::filesystem::exists(path("a.log")));
+  // In a config file, as a list or as one text.
+  std::ofstream(path("fusion.yaml")) << "position: \"52.5,,13.4,34\"\n";
+  const ChildRun file =
+      run_ecompass({"fusion", "--config", path("fusion.yaml"), "--print-config"}, dir_);
+  EXPECT_EQ(file.status, 2) << file.output;
+  EXPECT_NE(file.output.find("an empty item"), std::string::npos) << file.output;
+  std::ofstream(path("ok.yaml")) << "position: \"52.5,13.4,34\"\n";
+  const ChildRun ok = run_ecompass({"fusion", "--config", path("ok.yaml"), "--print-config"}, dir_);
+  EXPECT_EQ(ok.status, 0) << ok.output;
+  EXPECT_NE(ok.output.find("position: [52.5, 13.4, 34]"), std::string::npos) << ok.output;
 }
 
 TEST_F(SimCli, DisturbanceShowsInTruthAndMeasurements) {

@@ -267,3 +267,24 @@ TEST_F(ComponentConfig, ARelativePathInAFileIsRelativeToItsFolder) {
   EXPECT_TRUE(has(relative, "dbc: " + std::filesystem::canonical(dir_).string() + "/etc/car.dbc"))
       << relative.output;
 }
+
+TEST_F(ComponentConfig, AHomeFolderInAFileIsTheHomeFolder) {
+  const char* home = std::getenv("HOME");
+  const bool had_home = home != nullptr;
+  const std::string saved = had_home ? home : "";
+  setenv("HOME", (dir_ + "/home").c_str(), 1);
+  const auto cfg = write("calibrator.yaml", "state: ~/cal/{sensor}.json\n");
+  const CommandRun r = ecompass({"calibrator", "--config", cfg, "--print-config"});
+  EXPECT_EQ(r.status, 0) << r.output;
+  EXPECT_TRUE(has(r, "state: " + dir_ + "/home/cal/{sensor}.json")) << r.output;
+  const auto other = write("other.yaml", "state: ~bob/cal.json\n");
+  const CommandRun user = ecompass({"calibrator", "--config", other, "--print-config"});
+  EXPECT_EQ(user.status, 2) << user.output;
+  EXPECT_TRUE(user.printed("only ~ and ~/ (the home folder) are expanded")) << user.output;
+  unsetenv("HOME");
+  const auto tilde = write("tilde.yaml", "state: ~/cal.json\n");
+  const CommandRun no_home = ecompass({"calibrator", "--config", tilde, "--print-config"});
+  EXPECT_EQ(no_home.status, 2) << no_home.output;
+  EXPECT_TRUE(no_home.printed("HOME is not set")) << no_home.output;
+  if (had_home) setenv("HOME", saved.c_str(), 1);
+}

@@ -11,6 +11,8 @@
 #include <set>
 #include <sstream>
 
+#include "ecompass/component/option_checks.hpp"
+
 namespace ecompass::component {
 
 namespace {
@@ -93,14 +95,32 @@ void check_relations(const CLI::App& app, const CLI::Option& opt) {
 
 constexpr const char* kPathType = "PATH";
 
-// A path-valued entry's relative values, made relative to the config file's folder.
+// `~` and `~/...` in a file mean the home folder, as a shell would read them on the command line
+// (left as they are, they named a folder called `~` beside the file). `~user` is refused: no
+// shell reads the file to expand it, and guessing the user's home is not this tool's job.
+std::string home_expanded(const std::string& at, const std::string& key, const std::string& v) {
+  if (v.empty() || v.front() != '~') return v;
+  if (v.size() > 1 && v[1] != '/')
+    throw CLI::ValidationError(at + ": '" + key + "': '" + v +
+                               "': only ~ and ~/ (the home folder) are expanded; write the path");
+  const char* home = std::getenv("HOME");
+  if (home == nullptr || *home != '/')
+    throw CLI::ValidationError(at + ": '" + key + "': '" + v +
+                               "' needs the home folder, but HOME is not set to an absolute path");
+  return std::string(home) + v.substr(1);
+}
+
+// A path-valued entry's values: `~` expanded, relative ones made relative to the config file's
+// folder.
 std::vector<std::string> resolved_values(const CLI::Option& opt, const std::string& source,
                                          const ConfigEntry& e) {
   if (opt.get_type_name() != kPathType) return e.values;
   const std::filesystem::path folder = std::filesystem::path(source).parent_path();
   std::vector<std::string> out;
-  for (const auto& v : e.values)
+  for (const auto& given : e.values) {
+    const std::string v = home_expanded(where(source, e.line), e.key, given);
     out.push_back(v.empty() || v.front() == '/' ? v : (folder / v).lexically_normal().string());
+  }
   return out;
 }
 
@@ -242,6 +262,7 @@ std::string effective_config_yaml(const CLI::App& app) {
       }
     }
     if (values.empty()) continue;
+    if (is_position_option(*opt)) values = position_items(values);
     // A relative path is printed absolute: in a file it would be read relative to wherever the
     // printout is saved (resolved_values), not the folder it was given in.
     if (opt->get_type_name() == kPathType)

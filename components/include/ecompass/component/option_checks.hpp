@@ -11,6 +11,7 @@
 #include <cstdlib>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "ecompass/decimal_number.hpp"
 
@@ -67,6 +68,65 @@ inline CLI::Validator text_of(std::size_t lo, std::size_t hi, const std::string&
         return {};
       },
       what);
+}
+
+// A position option: LAT LON [HEIGHT_M] as separate words or joined by commas ("52.5,13.4,34"),
+// min_values to 3 finite numbers within +-1e6 (the command checks the ranges of latitude and
+// longitude). CLI11's own ->delimiter(',') drops an empty item, so "52.5,,13.4" (a longitude
+// left out) became latitude 52.5, longitude 13.4; here it is refused.
+inline CLI::Option* add_position_option(CLI::App& app, const std::string& name,
+                                        std::vector<double>& out, const std::string& help,
+                                        std::size_t min_values) {
+  std::ostringstream shown;  // the default as --print-config shows a list: "[a,b,c]"
+  for (std::size_t i = 0; i < out.size(); ++i) shown << (i == 0 ? "[" : ",") << out[i];
+  if (!out.empty()) shown << "]";
+  const std::string form = min_values == 3 ? "LAT LON HEIGHT_M" : "LAT LON [HEIGHT_M]";
+  const std::string counted = min_values == 3 ? "3 values" : "2 or 3 values";
+  auto* opt = app.add_option(
+      name,
+      [&out, name, min_values, form, counted](const CLI::results_t& words) {
+        std::vector<double> values;
+        for (const std::string& word : words) {
+          for (std::size_t start = 0;;) {
+            const std::size_t comma = word.find(',', start);
+            const std::string item =
+                word.substr(start, comma == std::string::npos ? comma : comma - start);
+            if (item.empty())
+              throw CLI::ValidationError(
+                  name, "an empty item in '" + excerpt(word) + "': " + form + ", each a number");
+            const auto v = parse_decimal(item);
+            if (!v || std::abs(*v) > 1e6)
+              throw CLI::ValidationError(
+                  name, "'" + excerpt(item) + "' is not a finite number in [-1e+06, 1e+06]");
+            values.push_back(*v);
+            if (comma == std::string::npos) break;
+            start = comma + 1;
+          }
+        }
+        if (values.size() < min_values || values.size() > 3)
+          throw CLI::ValidationError(
+              name, form + " is " + counted + ", got " + std::to_string(values.size()));
+        out = values;
+        return true;
+      },
+      help);
+  opt->expected(1, 3)->type_name(form);
+  if (!out.empty()) opt->default_str(shown.str());
+  return opt;
+}
+
+// A position option's values one number per item, as --print-config writes them: the words
+// given ("52.5,13.4" "34") split at their commas.
+inline bool is_position_option(const CLI::Option& opt) {
+  return opt.get_type_name().rfind("LAT LON", 0) == 0;
+}
+inline std::vector<std::string> position_items(const std::vector<std::string>& words) {
+  std::vector<std::string> items;
+  for (const std::string& word : words) {
+    std::stringstream in(word);
+    for (std::string item; std::getline(in, item, ',');) items.push_back(item);
+  }
+  return items;
 }
 
 // The longest option value taken (PATH_MAX): anything longer is a mistake, and refusing it keeps
