@@ -357,7 +357,9 @@ void add_demo_command(CLI::App& app, Command& command) {
   sub->add_option("--seed", cfg->seed, "Simulator seed")
       ->capture_default_str()
       ->check(component::unsigned_64());
-  sub->add_option("--filter", cfg->filter, "kf | ekf | ukf")->capture_default_str();
+  sub->add_option("--filter", cfg->filter, "kf | ekf | ukf")
+      ->check(CLI::IsMember({"kf", "ekf", "ukf"}))
+      ->capture_default_str();
   sub->add_flag("--plain", cfg->plain,
                 "No in-place redraw: a block of lines per second (the default when stdout is "
                 "not a terminal)");
@@ -366,7 +368,15 @@ void add_demo_command(CLI::App& app, Command& command) {
       "LAT LON [HEIGHT_M] of the drive (spaces or commas): the simulated field and the fusion's "
       "declination (World Magnetic Model)",
       2);
-  sub->callback([cfg, &command] { command.run = [cfg] { return run_demo(*cfg); }; });
+  sub->callback([cfg, &command] {
+    command.run = [cfg] { return run_demo(*cfg); };
+    // --print-config refuses the position the run would (its range; the field needs the model).
+    command.check = [cfg]() -> Expected<void> {
+      if (auto where = position_from(cfg->position, "--position"); !where)
+        return Unexpected(where.error());
+      return {};
+    };
+  });
 }
 
 }  // namespace ecompass::cli

@@ -215,6 +215,9 @@ TEST_F(SimCli, APositionWithAnItemLeftOutIsRefused) {
       {{"reader", "--sim", "static", "--sim-position", ",52.5,13.4", "--print-config"},
        "an empty item"},
       {{"demo", "--position", "52.5,,13.4", "--print-config"}, "an empty item"},
+      // --print-config refuses what the run would.
+      {{"demo", "--position", "95,0", "--print-config"}, "latitude must be within"},
+      {{"demo", "--filter", "bogus", "--print-config"}, "bogus not in {kf,ekf,ukf}"},
   };
   for (const auto& [args, message] : cases) {
     const ChildRun r = run_ecompass(args, dir_);
