@@ -71,22 +71,10 @@ int echo(const EchoConfig& cfg, const std::string& reader_profile) {
   return kExitOk;
 }
 
-int echo_ros2(EchoConfig& cfg, const std::string& name) {
-  const auto kind = tools::ros2_kind(name);
-  if (!kind) {
-    std::fprintf(stderr,
-                 "ecompass echo: '%s' is no ROS 2 topic of ours (rt/ecompass/[SENSOR/]imu, mag, "
-                 "heading, imu_raw, mag_raw)\n",
-                 cfg.topic.c_str());
-    return kExitUsage;
-  }
-  if (!cfg.sensor_filter.empty()) {
-    std::fprintf(stderr,
-                 "ecompass echo: --sensor-id does not apply to ROS 2 topics (each sensor has its "
-                 "own: rt/ecompass/SENSOR/...)\n");
-    return kExitUsage;
-  }
-  cfg.topic = name;
+// `cfg.topic` is one of ours (echo_topic).
+int echo_ros2(EchoConfig& cfg) {
+  const auto kind = tools::ros2_kind(cfg.topic);
+  if (!kind) return kExitUsage;
   switch (*kind) {
     case tools::Ros2Kind::kImu:
       return echo<sensor_msgs::msg::Imu, sensor_msgs::msg::ImuPubSubType>(cfg,
@@ -101,10 +89,9 @@ int echo_ros2(EchoConfig& cfg, const std::string& name) {
   return kExitUsage;
 }
 
-int run_echo(EchoConfig& cfg) {
-  component::finalize(cfg.common, "echo");
-  using Fn = std::function<int(const EchoConfig&)>;
-  const std::map<std::string, Fn> kTopics = {
+using EchoFn = std::function<int(const EchoConfig&)>;
+const std::map<std::string, EchoFn>& echo_topics() {
+  static const std::map<std::string, EchoFn> kTopics = {
       {dds::topics::kRawMag,
        [](auto& c) { return echo<MagSample, MagSamplePubSubType>(c, "ecompass.sample.reader"); }},
       {dds::topics::kRawAccel,
@@ -136,21 +123,45 @@ int run_echo(EchoConfig& cfg) {
          return echo<ComponentStatus, ComponentStatusPubSubType>(c, "ecompass.status.reader");
        }},
   };
+  return kTopics;
+}
+
+// The topic as the run reads it ("heading" is ecompass/heading, "/ecompass/imu" the ROS 2 topic
+// rt/ecompass/imu), or why it is none of ours: checked by --print-config as by the run.
+Expected<std::string> echo_topic(const EchoConfig& cfg) {
   std::string name = cfg.topic;
-  if (name.rfind("/", 0) == 0) name = "rt" + name;  // a ROS 2 name: /ecompass/imu
-  if (name.rfind("rt/", 0) == 0) return echo_ros2(cfg, name);
+  if (name.rfind("/", 0) == 0) name = "rt" + name;
+  if (name.rfind("rt/", 0) == 0) {
+    if (!tools::ros2_kind(name))
+      return Unexpected("'" + cfg.topic +
+                        "' is no ROS 2 topic of ours (rt/ecompass/[SENSOR/]imu, mag, heading, "
+                        "imu_raw, mag_raw)");
+    if (!cfg.sensor_filter.empty())
+      return Unexpected(
+          "--sensor-id does not apply to ROS 2 topics (each sensor has its own: "
+          "rt/ecompass/SENSOR/...)");
+    return name;
+  }
   if (name.rfind("ecompass/", 0) != 0) name = "ecompass/" + name;  // `echo heading` works too
-  auto it = kTopics.find(name);
-  if (it == kTopics.end()) {
+  if (echo_topics().count(name) == 0) {
     std::string known;
-    for (const auto& kv : kTopics) known += " " + kv.first;
-    known += " rt/ecompass/{imu,mag,heading,imu_raw,mag_raw} (ROS 2, --ros2)";
-    std::fprintf(stderr, "ecompass echo: unknown topic '%s'; known:%s\n", cfg.topic.c_str(),
-                 known.c_str());
+    for (const auto& kv : echo_topics()) known += " " + kv.first;
+    return Unexpected("unknown topic '" + cfg.topic + "'; known:" + known +
+                      " rt/ecompass/{imu,mag,heading,imu_raw,mag_raw} (ROS 2, --ros2)");
+  }
+  return name;
+}
+
+int run_echo(EchoConfig& cfg) {
+  component::finalize(cfg.common, "echo");
+  const auto name = echo_topic(cfg);
+  if (!name) {
+    std::fprintf(stderr, "ecompass echo: %s\n", name.error().c_str());
     return kExitUsage;
   }
-  cfg.topic = name;
-  return it->second(cfg);
+  cfg.topic = *name;
+  if (name->rfind("rt/", 0) == 0) return echo_ros2(cfg);
+  return echo_topics().at(*name)(cfg);
 }
 
 }  // namespace
@@ -169,6 +180,10 @@ void add_echo_command(CLI::App& app, Command& command) {
     command.run = [cfg] {
       cfg->common.sensor_id = cfg->sensor_filter.empty() ? "any" : cfg->sensor_filter;
       return run_echo(*cfg);
+    };
+    command.check = [cfg]() -> Expected<void> {
+      if (auto name = echo_topic(*cfg); !name) return Unexpected(name.error());
+      return {};
     };
   });
 }

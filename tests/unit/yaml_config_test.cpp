@@ -217,6 +217,12 @@ TEST_F(ComponentConfig, APrintoutNeverShowsAConfigTheRunRefuses) {
       {{"reader", "--config", write("r3.yaml", "sim: bogus\n")}, "--sim: unknown scenario"},
       {{"reader", "--config", write("r4.yaml", "sim: static\nsim-position: [95, 13]\n")},
        "--sim-position: latitude must be within -90..90"},
+      {{"demo", "--config", write("d1.yaml", "position: [95, 13]\n")},
+       "--position: latitude must be within -90..90"},
+      {{"echo", "bogus", "--csv"}, "unknown topic 'bogus'; known: ecompass/calibrated/mag"},
+      {{"echo", "rt/ecompass/gps", "--csv"}, "'rt/ecompass/gps' is no ROS 2 topic of ours"},
+      {{"echo", "/ecompass/imu", "--sensor-id", "imu0"},
+       "--sensor-id does not apply to ROS 2 topics"},
   };
   for (const auto& [args, message] : cases) {
     for (const bool print : {true, false}) {
