@@ -37,6 +37,8 @@ int main(int argc, char** argv) {
     // not by CLI11 itself); flags given on the command line keep precedence.
     for (CLI::App* sub : app.get_subcommands()) {
       ecompass::component::apply_yaml_config(*sub);
+      if (const auto error = ecompass::component::common_options_error(*sub); !error.empty())
+        return report_failure(sub->get_name().c_str(), error, kExitUsage);
       if (command.check) {
         if (const auto checked = command.check(); !checked)
           return report_failure(sub->get_name().c_str(), checked.error(), kExitUsage);

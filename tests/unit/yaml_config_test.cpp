@@ -219,6 +219,8 @@ TEST_F(ComponentConfig, APrintoutNeverShowsAConfigTheRunRefuses) {
        "--sim-position: latitude must be within -90..90"},
       {{"demo", "--config", write("d1.yaml", "position: [95, 13]\n")},
        "--position: latitude must be within -90..90"},
+      {{"calibrator", "--config", write("c3.yaml", "security-identity: calibrator\n")},
+       "--security-identity: has no effect without --security DIR"},
       {{"echo", "bogus", "--csv"}, "unknown topic 'bogus'; known: ecompass/calibrated/mag"},
       {{"echo", "rt/ecompass/gps", "--csv"}, "'rt/ecompass/gps' is no ROS 2 topic of ours"},
       {{"echo", "/ecompass/imu", "--sensor-id", "imu0"},

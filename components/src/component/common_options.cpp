@@ -53,16 +53,33 @@ void add_common_options(CLI::App& app, CommonOptions& o, bool with_sensor) {
       ->check(finite_in(0, 1e9, "s"));
 }
 
+namespace {
+
+std::string security_identity_error(const std::string& identity, const std::string& security) {
+  const char* env = std::getenv("ECOMPASS_SECURITY");
+  if (identity.empty() || !security.empty() || (env != nullptr && *env != '\0')) return "";
+  return "--security-identity: has no effect without --security DIR (or ECOMPASS_SECURITY)";
+}
+
+std::string given_value(const CLI::App& command, const std::string& name) {
+  const CLI::Option* opt = command.get_option_no_throw(name);
+  return opt != nullptr && opt->count() > 0 ? opt->as<std::string>() : "";
+}
+
+}  // namespace
+
+std::string common_options_error(const CLI::App& command) {
+  return security_identity_error(given_value(command, "--security-identity"),
+                                 given_value(command, "--security"));
+}
+
 void finalize(CommonOptions& o, const std::string& kind, const std::string& identity) {
   spdlog::set_level(spdlog::level::from_str(o.log_level));
   spdlog::set_pattern("[%H:%M:%S.%e] [" + kind + "] [%^%l%$] %v");
   dds::route_fastdds_log_to_spdlog(spdlog::get_level());
   if (!o.security_identity.empty()) {  // its characters are checked by the option (text_of)
-    const char* env = std::getenv("ECOMPASS_SECURITY");
-    if (o.security.empty() && (env == nullptr || *env == '\0')) {
-      throw UsageError(
-          "--security-identity: has no effect without --security DIR (or ECOMPASS_SECURITY)");
-    }
+    if (const auto error = security_identity_error(o.security_identity, o.security); !error.empty())
+      throw UsageError(error);
     o.security_name = o.security_identity;
   } else if (!identity.empty()) {
     o.security_name = identity;

@@ -48,6 +48,12 @@ struct UsageError : std::invalid_argument {
 // the kind itself for reader, calibrator and fusion, "tools" for every other kind).
 void finalize(CommonOptions& options, const std::string& kind, const std::string& identity = "");
 
+// What finalize() refuses of a command's common options that its options alone cannot see
+// (--security-identity without --security or ECOMPASS_SECURITY), checked by main() once a
+// --config file was applied, so that --print-config refuses it as the run does. The message, or
+// empty.
+std::string common_options_error(const CLI::App& command);
+
 dds::ParticipantConfig participant_config(const CommonOptions& options);
 
 // The --samples / --duration bound and the shutdown request, checked by run loops.
