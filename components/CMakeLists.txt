@@ -57,6 +57,7 @@ add_executable(ecompass
   fusion/fusion_command.cpp
   demo/demo_command.cpp
   cli/decode_command.cpp
+  cli/csv_checks.cpp
   cli/fuse_command.cpp
   cli/calibrate_command.cpp)
 target_include_directories(ecompass PRIVATE cli)  # command.hpp, commands.hpp

@@ -22,6 +22,7 @@
 
 #include "atomic_file.hpp"
 #include "commands.hpp"
+#include "csv_checks.hpp"
 #include "csv_table.hpp"
 #include "ecompass/calibration/calibration_check.hpp"
 #include "ecompass/calibration/calibration_json.hpp"
@@ -180,6 +181,14 @@ Expected<Readings> read_readings(const CalibrateConfig& cfg) {
   const std::string missing = t.missing({"mag_x", "mag_y", "mag_z"});
   if (!missing.empty()) return Unexpected(cfg.input + ": missing column(s) " + missing);
   const bool with_accel = t.missing({"acc_x", "acc_y", "acc_z"}).empty();
+  // Rows out of time order fitted as well, but the heading uncertainty, which follows the
+  // readings in order, came out 9 times too small (shuffled rows: 0.095 deg "good" for 0.8).
+  if (auto increasing = check_time_increases(cfg.input, t); !increasing)
+    return Unexpected(increasing.error());
+  std::vector<SensorColumns> sensors = {magnetometer_columns()};
+  if (with_accel) sensors.push_back(accelerometer_columns());
+  if (auto bounded = check_value_bounds(cfg.input, t, sensors); !bounded)
+    return Unexpected(bounded.error());
   Readings out;
   for (std::size_t r = 0; r < t.rows(); ++r) {
     Eigen::Vector3d m, a;

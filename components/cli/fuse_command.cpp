@@ -31,6 +31,7 @@
 #include <vector>
 
 #include "commands.hpp"
+#include "csv_checks.hpp"
 #include "csv_table.hpp"
 #include "ecompass/calibration/calibration_json.hpp"
 #include "ecompass/decimal_number.hpp"
@@ -166,6 +167,18 @@ Expected<bool> check_columns(const FuseConfig& cfg, const CsvTable& t) {
   return have_gyro;
 }
 
+// `fuse --list-params`: a line per parameter. Meanings and units are documented at the members
+// (fusion/include/ecompass/fusion/*.hpp, the Params structs).
+std::string param_table_text() {
+  std::string out = fmt::format("{:<40} {:>12}  {}\n", "NAME", "DEFAULT", "RANGE");
+  for (const auto& p : fusion::estimator_param_table()) {
+    const std::string hi = std::isinf(p.hi) ? "inf)" : fmt::format("{:g}]", p.hi);
+    out += fmt::format("{:<40} {:>12g}  {}{:g}, {}\n", p.name, p.default_value,
+                       p.lo_exclusive ? "(" : "[", p.lo, hi);
+  }
+  return out;
+}
+
 // One --param NAME=NUMBER into params.
 Expected<void> apply_param(fusion::AttitudeEstimatorParams& params, const std::string& assignment) {
   const std::size_t eq = assignment.find('=');
@@ -238,20 +251,23 @@ Expected<void> check_output_paths(const FuseConfig& cfg) {
 }
 
 // Time (README, "Time rules"): exact ns from the text, in range (read_csv), strictly
-// increasing, no gaps (an interval over kGapFactor x the median).
+// increasing (check_time_increases), no gaps (an interval over kGapFactor x the median), and a
+// median interval the live fusion would not call stale: t_s in milliseconds (x 1000) used to
+// give headings 100 deg off, exit 0.
 Expected<void> check_times(const FuseConfig& cfg, const CsvTable& t) {
+  if (auto increasing = check_time_increases(cfg.input, t); !increasing) return increasing;
   const std::vector<std::int64_t>& t_ns = t.times_ns.at("t_s");
-  for (std::size_t i = 1; i < t.rows(); ++i) {
-    if (t_ns[i] <= t_ns[i - 1])
-      return Unexpected(cfg.input + ":" + line_of(t, i) + ": time is not increasing (t_s " +
-                        format_seconds_ns(t_ns[i]) + " after " + format_seconds_ns(t_ns[i - 1]) +
-                        "; t_s is read to the nanosecond)");
-  }
   if (t.rows() <= 2) return {};
   std::vector<double> dts(t.rows() - 1);
   for (std::size_t i = 1; i < t.rows(); ++i)
     dts[i - 1] = static_cast<double>(t_ns[i] - t_ns[i - 1]) * 1e-9;
   const double median = median_of(dts);
+  const double stale_after = fusion::FusionCoreParams{}.stale_after_s;
+  if (median > stale_after)
+    return Unexpected(fmt::format(
+        "{}: the median interval between rows is {:g} s, longer than the {:g} s after which the "
+        "live fusion calls an input stale; t_s is in seconds (is it in milliseconds?)",
+        cfg.input, median, stale_after));
   for (std::size_t i = 0; i < dts.size(); ++i) {
     if (dts[i] > kGapFactor * median)
       return Unexpected(cfg.input + ":" + line_of(t, i + 1) + ": gap of " + std::to_string(dts[i]) +
@@ -269,28 +285,6 @@ Expected<void> check_sensors_have_values(const FuseConfig& cfg, const CsvTable& 
     const std::vector<double>& c = t.column(name);
     if (std::none_of(c.begin(), c.end(), [](double v) { return std::isfinite(v); }))
       return Unexpected(cfg.input + ": column " + name + " has no numeric value");
-  }
-  return {};
-}
-
-// Values beyond what any sensor reads are refused naming the row, with the bounds the live fusion
-// refuses a sample by (FusionCoreParams): a unit mixed up (mag in nT or T, gyro in deg/s beyond
-// 100 rad/s) or a broken row used to give a plausible heading, exit 0.
-Expected<void> check_value_bounds(const FuseConfig& cfg, const CsvTable& t, bool have_gyro) {
-  const fusion::FusionCoreParams live;
-  std::vector<std::tuple<const std::vector<std::string>*, double, const char*>> sensors = {
-      {&kAccel, live.max_abs_specific_force_mps2, "m/s^2"}, {&kMag, live.max_abs_field_uT, "uT"}};
-  if (have_gyro) sensors.emplace_back(&kGyro, live.max_abs_rate_radps, "rad/s");
-  for (const auto& [names, bound, unit] : sensors) {
-    for (const std::string& name : *names) {
-      const std::vector<double>& c = t.column(name);
-      for (std::size_t i = 0; i < c.size(); ++i) {
-        if (!(std::abs(c[i]) > bound)) continue;  // within, or NaN (a skipped sample)
-        return Unexpected(cfg.input + ":" + line_of(t, i) + ": " + name + " = " +
-                          fmt::format("{:g}", c[i]) + " is beyond +-" + fmt::format("{:g}", bound) +
-                          " " + unit + ", what no sensor reads (a unit mixed up?)");
-      }
-    }
   }
   return {};
 }
@@ -418,7 +412,10 @@ int run_fuse(const FuseConfig& cfg) {
   }
   if (auto valued = check_sensors_have_values(cfg, t, *have_gyro); !valued)
     return fail(valued.error());
-  if (auto bounded = check_value_bounds(cfg, t, *have_gyro); !bounded) return fail(bounded.error());
+  std::vector<SensorColumns> sensors = {accelerometer_columns(), magnetometer_columns()};
+  if (*have_gyro) sensors.push_back(gyroscope_columns());
+  if (auto bounded = check_value_bounds(cfg.input, t, sensors); !bounded)
+    return fail(bounded.error());
 
   const auto fused = fuse_rows(cfg, t, *have_gyro, *params, mag_calibration);
   if (!fused) return fail(fused.error());
@@ -466,9 +463,16 @@ void add_fuse_command(CLI::App& app, Command& command) {
   sub->add_option("--declination-deg", cfg->declination_deg,
                   "Magnetic declination, east positive: output true heading (default: magnetic)");
   sub->add_option("--plot", cfg->plot, "Write an SVG of heading, pitch and roll over time");
-  sub->add_option(
-      "--param", cfg->params,
-      "NAME=VALUE: set a fusion parameter (repeatable; names and defaults in fusion/README.md)");
+  sub->add_option("--param", cfg->params,
+                  "NAME=VALUE: set a fusion parameter (repeatable; --list-params lists them)");
+  // Before --input and --output are required (CLI11 runs option callbacks first), as --help.
+  sub->add_flag_callback(
+      "--list-params",
+      [] {
+        std::fputs(param_table_text().c_str(), stdout);
+        throw CLI::Success();
+      },
+      "List every --param NAME with its default and range, and exit");
   sub->callback([cfg, &command] { command.run = [cfg] { return run_fuse(*cfg); }; });
 }
 

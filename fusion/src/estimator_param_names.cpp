@@ -1,6 +1,7 @@
 #include "ecompass/fusion/estimator_param_names.hpp"
 
 #include <array>
+#include <limits>
 #include <sstream>
 #include <utility>
 
@@ -10,50 +11,62 @@ namespace {
 
 using Member = double* (*)(AttitudeEstimatorParams&);
 
+// The smallest value of a parameter that must be above 0 (a noise density squared into a
+// variance, a time constant divided by): 0 itself is refused.
+constexpr double kPositive = std::numeric_limits<double>::denorm_min();
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kLongTime = 1e6;  // s: 11 days, beyond any time constant or budget
+constexpr double kHighRate = 1e3;  // rad/s: ten times what the live fusion accepts
+constexpr double kManySigmas = 1e3;
+
+// A parameter, its member and the values it has a meaning for. A density has no upper bound:
+// a filter driven out of its working range is caught by its divergence check, naming the row.
 struct NamedParam {
   std::string_view name;
   Member member;
+  double lo;  // inclusive; kPositive: above 0
+  double hi;  // inclusive
 };
 
 // clang-format off
 const std::array<NamedParam, 37> kParams = {{
-  {"gyro_noise_density", [](AttitudeEstimatorParams& p) { return &p.orientation.gyro_noise_density; }},
-  {"gyro_relative_error", [](AttitudeEstimatorParams& p) { return &p.orientation.gyro_relative_error; }},
-  {"gyro_bias_random_walk", [](AttitudeEstimatorParams& p) { return &p.orientation.gyro_bias_random_walk; }},
-  {"accel_direction_noise_density", [](AttitudeEstimatorParams& p) { return &p.noise.accel_direction_noise_density; }},
-  {"mag_heading_noise_density", [](AttitudeEstimatorParams& p) { return &p.noise.mag_heading_noise_density; }},
-  {"mag_alignment_noise_density", [](AttitudeEstimatorParams& p) { return &p.noise.mag_alignment_noise_density; }},
-  {"mag_alignment_time_s", [](AttitudeEstimatorParams& p) { return &p.noise.mag_alignment_time_s; }},
-  {"mag_motion_rate_radps", [](AttitudeEstimatorParams& p) { return &p.noise.mag_motion_rate_radps; }},
-  {"gyro_scale_initial_sigma", [](AttitudeEstimatorParams& p) { return &p.gyro_scale.initial_sigma; }},
-  {"gyro_scale_update_max_rate_radps", [](AttitudeEstimatorParams& p) { return &p.gyro_scale.update_max_rate_radps; }},
-  {"gyro_scale_random_walk", [](AttitudeEstimatorParams& p) { return &p.gyro_scale.random_walk; }},
-  {"rest_bias_noise_density", [](AttitudeEstimatorParams& p) { return &p.noise.rest_bias_noise_density; }},
-  {"heading_sigma_floor_deg", [](AttitudeEstimatorParams& p) { return &p.heading_sigma_floor_deg; }},
-  {"accel_lowpass_tau_s", [](AttitudeEstimatorParams& p) { return &p.accel_lowpass.tau_s; }},
-  {"accel_rejection_angle_deg", [](AttitudeEstimatorParams& p) { return &p.linear_acceleration.rejection_angle_deg; }},
-  {"accel_reference_tau_s", [](AttitudeEstimatorParams& p) { return &p.accel_lowpass.reference_tau_s; }},
-  {"accel_release_angle_deg", [](AttitudeEstimatorParams& p) { return &p.linear_acceleration.release_angle_deg; }},
-  {"accel_residual_sigmas", [](AttitudeEstimatorParams& p) { return &p.linear_acceleration.residual_sigmas; }},
-  {"accel_max_rejection_time_s", [](AttitudeEstimatorParams& p) { return &p.linear_acceleration.max_rejection_time_s; }},
-  {"accel_tolerance_mps2", [](AttitudeEstimatorParams& p) { return &p.linear_acceleration.tolerance_mps2; }},
-  {"mag_norm_threshold", [](AttitudeEstimatorParams& p) { return &p.mag_disturbance.norm_threshold; }},
-  {"mag_dip_threshold_deg", [](AttitudeEstimatorParams& p) { return &p.mag_disturbance.dip_threshold_deg; }},
-  {"mag_max_rejection_time_s", [](AttitudeEstimatorParams& p) { return &p.mag_disturbance.max_rejection_time_s; }},
-  {"mag_new_reference_time_s", [](AttitudeEstimatorParams& p) { return &p.mag_disturbance.new_reference_time_s; }},
-  {"mag_new_reference_min_gyro_dps", [](AttitudeEstimatorParams& p) { return &p.mag_disturbance.new_reference_min_gyro_dps; }},
-  {"mag_reference_tau_s", [](AttitudeEstimatorParams& p) { return &p.mag_disturbance.reference_tau_s; }},
-  {"mag_gate_innovation_tau_s", [](AttitudeEstimatorParams& p) { return &p.mag_heading_gate.innovation_tau_s; }},
-  {"mag_gate_base_deg", [](AttitudeEstimatorParams& p) { return &p.mag_heading_gate.base_deg; }},
-  {"mag_gate_rotation_memory_s", [](AttitudeEstimatorParams& p) { return &p.mag_heading_gate.rotation_memory_s; }},
-  {"mag_gate_rate_tau_s", [](AttitudeEstimatorParams& p) { return &p.mag_heading_gate.rate_tau_s; }},
-  {"mag_gate_settled_variance_tau_s", [](AttitudeEstimatorParams& p) { return &p.mag_heading_gate.settled_variance_tau_s; }},
-  {"mag_gate_drift_per_rad", [](AttitudeEstimatorParams& p) { return &p.mag_heading_gate.drift_per_rad; }},
-  {"mag_gate_sigmas", [](AttitudeEstimatorParams& p) { return &p.mag_heading_gate.sigmas; }},
-  {"mag_gate_max_rejection_time_s", [](AttitudeEstimatorParams& p) { return &p.mag_heading_gate.max_rejection_time_s; }},
-  {"kf_tilt_noise_density", [](AttitudeEstimatorParams& p) { return &p.kf.tilt_noise_density; }},
-  {"kf_heading_noise_density", [](AttitudeEstimatorParams& p) { return &p.kf.heading_noise_density; }},
-  {"kf_angular_acceleration_noise_density", [](AttitudeEstimatorParams& p) { return &p.kf.angular_acceleration_noise_density; }},
+  {"gyro_noise_density", [](AttitudeEstimatorParams& p) { return &p.orientation.gyro_noise_density; }, kPositive, kInf},
+  {"gyro_relative_error", [](AttitudeEstimatorParams& p) { return &p.orientation.gyro_relative_error; }, 0, 1},
+  {"gyro_bias_random_walk", [](AttitudeEstimatorParams& p) { return &p.orientation.gyro_bias_random_walk; }, 0, kInf},
+  {"accel_direction_noise_density", [](AttitudeEstimatorParams& p) { return &p.noise.accel_direction_noise_density; }, kPositive, kInf},
+  {"mag_heading_noise_density", [](AttitudeEstimatorParams& p) { return &p.noise.mag_heading_noise_density; }, kPositive, kInf},
+  {"mag_alignment_noise_density", [](AttitudeEstimatorParams& p) { return &p.noise.mag_alignment_noise_density; }, kPositive, kInf},
+  {"mag_alignment_time_s", [](AttitudeEstimatorParams& p) { return &p.noise.mag_alignment_time_s; }, 0, kLongTime},
+  {"mag_motion_rate_radps", [](AttitudeEstimatorParams& p) { return &p.noise.mag_motion_rate_radps; }, 0, kHighRate},
+  {"gyro_scale_initial_sigma", [](AttitudeEstimatorParams& p) { return &p.gyro_scale.initial_sigma; }, 0, 1},
+  {"gyro_scale_update_max_rate_radps", [](AttitudeEstimatorParams& p) { return &p.gyro_scale.update_max_rate_radps; }, 0, kHighRate},
+  {"gyro_scale_random_walk", [](AttitudeEstimatorParams& p) { return &p.gyro_scale.random_walk; }, 0, 1},
+  {"rest_bias_noise_density", [](AttitudeEstimatorParams& p) { return &p.noise.rest_bias_noise_density; }, kPositive, kInf},
+  {"heading_sigma_floor_deg", [](AttitudeEstimatorParams& p) { return &p.heading_sigma_floor_deg; }, 0, 180},
+  {"accel_lowpass_tau_s", [](AttitudeEstimatorParams& p) { return &p.accel_lowpass.tau_s; }, kPositive, kLongTime},
+  {"accel_rejection_angle_deg", [](AttitudeEstimatorParams& p) { return &p.linear_acceleration.rejection_angle_deg; }, kPositive, 180},
+  {"accel_reference_tau_s", [](AttitudeEstimatorParams& p) { return &p.accel_lowpass.reference_tau_s; }, kPositive, kLongTime},
+  {"accel_release_angle_deg", [](AttitudeEstimatorParams& p) { return &p.linear_acceleration.release_angle_deg; }, 0, 180},
+  {"accel_residual_sigmas", [](AttitudeEstimatorParams& p) { return &p.linear_acceleration.residual_sigmas; }, 0, kManySigmas},
+  {"accel_max_rejection_time_s", [](AttitudeEstimatorParams& p) { return &p.linear_acceleration.max_rejection_time_s; }, 0, kLongTime},
+  {"accel_tolerance_mps2", [](AttitudeEstimatorParams& p) { return &p.linear_acceleration.tolerance_mps2; }, 0, 2000},
+  {"mag_norm_threshold", [](AttitudeEstimatorParams& p) { return &p.mag_disturbance.norm_threshold; }, 0, 10},
+  {"mag_dip_threshold_deg", [](AttitudeEstimatorParams& p) { return &p.mag_disturbance.dip_threshold_deg; }, 0, 180},
+  {"mag_max_rejection_time_s", [](AttitudeEstimatorParams& p) { return &p.mag_disturbance.max_rejection_time_s; }, 0, kLongTime},
+  {"mag_new_reference_time_s", [](AttitudeEstimatorParams& p) { return &p.mag_disturbance.new_reference_time_s; }, 0, kLongTime},
+  {"mag_new_reference_min_gyro_dps", [](AttitudeEstimatorParams& p) { return &p.mag_disturbance.new_reference_min_gyro_dps; }, 0, 1e5},
+  {"mag_reference_tau_s", [](AttitudeEstimatorParams& p) { return &p.mag_disturbance.reference_tau_s; }, kPositive, kLongTime},
+  {"mag_gate_innovation_tau_s", [](AttitudeEstimatorParams& p) { return &p.mag_heading_gate.innovation_tau_s; }, kPositive, kLongTime},
+  {"mag_gate_base_deg", [](AttitudeEstimatorParams& p) { return &p.mag_heading_gate.base_deg; }, 0, 180},
+  {"mag_gate_rotation_memory_s", [](AttitudeEstimatorParams& p) { return &p.mag_heading_gate.rotation_memory_s; }, 0, kLongTime},
+  {"mag_gate_rate_tau_s", [](AttitudeEstimatorParams& p) { return &p.mag_heading_gate.rate_tau_s; }, kPositive, kLongTime},
+  {"mag_gate_settled_variance_tau_s", [](AttitudeEstimatorParams& p) { return &p.mag_heading_gate.settled_variance_tau_s; }, kPositive, kLongTime},
+  {"mag_gate_drift_per_rad", [](AttitudeEstimatorParams& p) { return &p.mag_heading_gate.drift_per_rad; }, 0, 10},
+  {"mag_gate_sigmas", [](AttitudeEstimatorParams& p) { return &p.mag_heading_gate.sigmas; }, 0, kManySigmas},
+  {"mag_gate_max_rejection_time_s", [](AttitudeEstimatorParams& p) { return &p.mag_heading_gate.max_rejection_time_s; }, 0, kLongTime},
+  {"kf_tilt_noise_density", [](AttitudeEstimatorParams& p) { return &p.kf.tilt_noise_density; }, kPositive, kInf},
+  {"kf_heading_noise_density", [](AttitudeEstimatorParams& p) { return &p.kf.heading_noise_density; }, kPositive, kInf},
+  {"kf_angular_acceleration_noise_density", [](AttitudeEstimatorParams& p) { return &p.kf.angular_acceleration_noise_density; }, kPositive, kInf},
 }};
 // clang-format on
 
@@ -65,15 +78,31 @@ std::vector<std::string_view> estimator_param_names() {
   return names;
 }
 
+std::vector<EstimatorParamInfo> estimator_param_table() {
+  AttitudeEstimatorParams defaults;
+  std::vector<EstimatorParamInfo> table;
+  for (const NamedParam& p : kParams) {
+    const bool above_zero = p.lo == kPositive;
+    table.push_back({p.name, *p.member(defaults), above_zero ? 0.0 : p.lo, above_zero, p.hi});
+  }
+  return table;
+}
+
 std::string set_estimator_param(AttitudeEstimatorParams& params, std::string_view name,
                                 double value) {
   for (const NamedParam& p : kParams) {
     if (p.name == name) {
-      // Every one is a density, time, angle, threshold or factor: a negative value has no
-      // meaning (a negative density would act as its magnitude, squared into a variance).
-      if (!(value >= 0.0)) {
+      // Zero process or measurement noise made the KF confident and wrong (heading 109 deg off
+      // with a 0.6 deg sigma); a sigma floor of 1e300 deg wrote inf as the sigma.
+      if (!(value >= p.lo && value <= p.hi)) {
         std::ostringstream err;
-        err << "fusion parameter '" << name << "' must be >= 0, not " << value;
+        err << "fusion parameter '" << name << "' must be ";
+        if (p.lo == kPositive)
+          err << "> 0";
+        else
+          err << ">= " << p.lo;
+        if (p.hi != kInf) err << " and <= " << p.hi;
+        err << ", not " << value;
         return err.str();
       }
       *p.member(params) = value;

@@ -131,6 +131,32 @@ TEST_F(CliInput, FuseRefusesValuesNoSensorReads) {
   }
 }
 
+// calibrate holds the same rules as fuse: rows out of time order (the heading uncertainty follows
+// the readings in order: shuffled rows were rated 0.095 deg "good" for 0.8), and readings no
+// sensor gives (an accelerometer cell of inf or 1e300 was taken, exit 0).
+TEST_F(CliInput, CalibrateRefusesRowsOutOfOrderAndValuesNoSensorReads) {
+  const std::string header = "t_s,acc_x,acc_y,acc_z,mag_x,mag_y,mag_z\n";
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {header + "1.00,0,0,-9.8,20,0,40\n1.02,0,0,-9.8,21,0,40\n1.01,0,0,-9.8,22,0,40\n",
+       "c.csv:4: time is not increasing (t_s 1.010000000 after 1.020000000"},
+      {header + "1.00,0,0,-9.8,20,0,40\n1.00,0,0,-9.8,21,0,40\n",
+       "c.csv:3: time is not increasing"},
+      {header + "1.00,0,0,-9.8,20,0,40\n1.01,inf,0,-9.8,21,0,40\n",
+       "c.csv:3: acc_x = inf is beyond +-2000 m/s^2"},
+      {header + "1.00,0,0,-9.8,20,0,40\n1.01,0,1e300,-9.8,21,0,40\n",
+       "c.csv:3: acc_y = 1e+300 is beyond +-2000 m/s^2"},
+      {header + "1.00,0,0,-9.8,20,0,40\n1.01,0,0,-9.8,21,0,40000\n",
+       "c.csv:3: mag_z = 40000 is beyond +-10000 uT"},
+  };
+  for (const auto& [csv, message] : cases) {
+    const CommandRun r =
+        ecompass({"calibrate", "--input", write("c.csv", csv), "--output", path("c.json")});
+    EXPECT_EQ(r.status, 1) << csv << r.output;
+    EXPECT_TRUE(r.printed(message)) << message << ": " << r.output;
+    EXPECT_FALSE(std::filesystem::exists(path("c.json")));
+  }
+}
+
 TEST_F(CliInput, FuseRefusesTimeStandingStill) {
   const auto csv = write("still.csv",
                          "t_s,acc_x,acc_y,acc_z,mag_x,mag_y,mag_z\n"

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <iomanip>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -114,6 +115,47 @@ TEST_F(FuseCli, ParamChangesTheFilter) {
   const auto a = read_output("a.csv"), b = read_output("b.csv");
   ASSERT_EQ(a.rows(), b.rows());
   EXPECT_LT(b.column("heading_sigma_deg").back(), 0.8 * a.column("heading_sigma_deg").back());
+}
+
+// `fuse --list-params` (needs no --input) lists every parameter; each default lies in its
+// range, so that all of them given at their defaults are accepted and change nothing.
+TEST_F(FuseCli, EveryParamIsListedWithADefaultInsideItsRange) {
+  const Result list = fuse({"--list-params"});
+  ASSERT_EQ(list.status, 0) << list.output;
+  std::istringstream lines(list.output);
+  std::string line;
+  std::getline(lines, line);
+  EXPECT_EQ(line.rfind("NAME", 0), 0u) << line;
+  const std::string in = write_input("gyro.csv", 200, true);
+  std::vector<std::string> args = {"--input", in, "--output", path("all.csv")};
+  int n = 0;
+  while (std::getline(lines, line)) {
+    std::istringstream row(line);
+    std::string name, range;
+    double value = NAN;
+    row >> name >> value >> std::ws;
+    std::getline(row, range);
+    ASSERT_TRUE(std::isfinite(value)) << line;
+    ASSERT_GE(range.size(), 5u) << line;
+    const double lo = std::stod(range.substr(1));
+    const std::string hi_text = range.substr(range.find(", ") + 2);
+    const double hi = hi_text.rfind("inf", 0) == 0 ? INFINITY : std::stod(hi_text);
+    EXPECT_TRUE(range.front() == '(' ? value > lo : value >= lo) << line;
+    EXPECT_LE(value, hi) << line;
+    std::ostringstream assignment;
+    assignment << name << "=" << std::setprecision(17) << value;
+    args.insert(args.end(), {"--param", assignment.str()});
+    ++n;
+  }
+  EXPECT_EQ(n, 37);
+  ASSERT_EQ(fuse({"--input", in, "--output", path("defaults.csv")}).status, 0);
+  const Result all = fuse(args);
+  ASSERT_EQ(all.status, 0) << all.output;
+  std::ifstream a(path("all.csv")), d(path("defaults.csv"));
+  std::stringstream at, dt;
+  at << a.rdbuf();
+  dt << d.rdbuf();
+  EXPECT_EQ(at.str(), dt.str());
 }
 
 TEST_F(FuseCli, KfWithoutGyroColumnsAndUkfOnRequest) {
@@ -265,6 +307,9 @@ TEST_F(FuseCli, BadInputIsAClearError) {
   expect_error("t_s,acc_x,acc_y,acc_z,mag_x,mag_y\n0,0,0,-9.8,20,0\n", "mag_z");
   expect_error(header + "0" + row + "0.02" + row + "0.01" + row, "not increasing");
   expect_error(header + "0" + row + "0.01" + row + "0.02" + row + "0.03" + row + "5" + row, "gap");
+  // t_s in milliseconds: rows 10 "s" apart, which no filter can bridge (headings 100 deg off).
+  expect_error(header + "0" + row + "10" + row + "20" + row + "30" + row,
+               "the median interval between rows is 10 s, longer than the 0.5 s");
   expect_error(header + "0" + row + "nan" + row, "t_s");
   expect_error(header + "0" + row + "0.01" + row, "gyr", {"--filter", "ekf"}, 2);
   expect_error(header + "0" + row + "0.01" + row, "kf, ekf or ukf", {"--filter", "madgwick"}, 2);
@@ -275,8 +320,18 @@ TEST_F(FuseCli, BadInputIsAClearError) {
                2);
   expect_error(header + "0" + row + "0.01" + row, "NAME=NUMBER",
                {"--param", "accel_lowpass_tau_s=fast"}, 2);
-  expect_error(header + "0" + row + "0.01" + row, "'mag_alignment_noise_density' must be >= 0",
+  expect_error(header + "0" + row + "0.01" + row, "'mag_alignment_noise_density' must be > 0",
                {"--param", "mag_alignment_noise_density=-0.1"}, 2);
+  // Zero noise made the KF confident and wrong (109 deg off, sigma 0.6 deg); a sigma floor of
+  // 1e300 deg wrote inf as the sigma. 0 stays allowed where it means off.
+  expect_error(header + "0" + row + "0.01" + row,
+               "'kf_angular_acceleration_noise_density' must be > 0, not 0",
+               {"--filter", "kf", "--param", "kf_angular_acceleration_noise_density=0"}, 2);
+  expect_error(header + "0" + row + "0.01" + row,
+               "'heading_sigma_floor_deg' must be >= 0 and <= 180, not 1e+300",
+               {"--param", "heading_sigma_floor_deg=1e300"}, 2);
+  expect_error(header + "0" + row + "0.01" + row, "'accel_lowpass_tau_s' must be > 0",
+               {"--param", "accel_lowpass_tau_s=0"}, 2);
   // A name given twice was the last one's, without a word.
   expect_error(header + "0" + row + "0.01" + row, "--param: accel_lowpass_tau_s is given twice",
                {"--param", "accel_lowpass_tau_s=1", "--param", "accel_lowpass_tau_s=2"}, 2);

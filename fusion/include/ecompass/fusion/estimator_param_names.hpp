@@ -14,8 +14,19 @@ namespace ecompass::fusion {
 
 // Every settable name, in a fixed order.
 std::vector<std::string_view> estimator_param_names();
-// Sets `name` to `value`. Returns an empty string, or the error (unknown name, with the list;
-// a negative value: none of them has a meaning below 0).
+
+// A settable parameter: its default (AttitudeEstimatorParams{}) and the values it takes.
+struct EstimatorParamInfo {
+  std::string_view name;
+  double default_value = 0.0;
+  double lo = 0.0;  // inclusive, unless lo_exclusive (then lo is 0)
+  bool lo_exclusive = false;
+  double hi = 0.0;  // inclusive; infinity: no upper bound
+};
+std::vector<EstimatorParamInfo> estimator_param_table();
+// Sets `name` to `value`. Returns an empty string, or the error: an unknown name (with the
+// list), or a value outside the parameter's range (none has a meaning below 0; noise densities
+// and time constants must be above 0; angles are at most 180 deg, times 1e6 s).
 std::string set_estimator_param(AttitudeEstimatorParams& params, std::string_view name,
                                 double value);
 
