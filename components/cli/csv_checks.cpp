@@ -25,8 +25,8 @@ Expected<void> check_time_increases(const std::string& path, const CsvTable& t,
 }
 
 SensorColumns accelerometer_columns() {
-  return {{"acc_x", "acc_y", "acc_z"}, fusion::FusionCoreParams{}.max_abs_specific_force_mps2,
-          "m/s^2"};
+  return {
+      {"acc_x", "acc_y", "acc_z"}, fusion::FusionCoreParams{}.max_abs_specific_force_mps2, "m/s^2"};
 }
 SensorColumns magnetometer_columns() {
   return {{"mag_x", "mag_y", "mag_z"}, fusion::FusionCoreParams{}.max_abs_field_uT, "uT"};

@@ -40,6 +40,7 @@
 #include "ecompass/fusion/fusion_core.hpp"
 #include "ecompass/fusion/rotation.hpp"
 #include "ecompass/median.hpp"
+#include "param_options.hpp"
 #include "svg_plot.hpp"
 #include "time_text.hpp"
 
@@ -167,33 +168,6 @@ Expected<bool> check_columns(const FuseConfig& cfg, const CsvTable& t) {
   return have_gyro;
 }
 
-// `fuse --list-params`: a line per parameter. Meanings and units are documented at the members
-// (fusion/include/ecompass/fusion/*.hpp, the Params structs).
-std::string param_table_text() {
-  std::string out = fmt::format("{:<40} {:>12}  {}\n", "NAME", "DEFAULT", "RANGE");
-  for (const auto& p : fusion::estimator_param_table()) {
-    const std::string hi = std::isinf(p.hi) ? "inf)" : fmt::format("{:g}]", p.hi);
-    out += fmt::format("{:<40} {:>12g}  {}{:g}, {}\n", p.name, p.default_value,
-                       p.lo_exclusive ? "(" : "[", p.lo, hi);
-  }
-  return out;
-}
-
-// One --param NAME=NUMBER into params.
-Expected<void> apply_param(fusion::AttitudeEstimatorParams& params, const std::string& assignment) {
-  const std::size_t eq = assignment.find('=');
-  const auto value = eq == std::string::npos
-                         ? Expected<double>(Unexpected("no '='"))
-                         : parse_decimal(std::string_view(assignment).substr(eq + 1));
-  if (!value)
-    return Unexpected("--param must be NAME=NUMBER (a decimal number), not '" +
-                      excerpt(assignment) + "'");
-  if (const std::string err = fusion::set_estimator_param(params, assignment.substr(0, eq), *value);
-      !err.empty())
-    return Unexpected("--param: " + err);
-  return {};
-}
-
 // The estimator's parameters from --filter (default: EKF with a gyroscope, KF without), --param
 // and --declination-deg.
 Expected<fusion::AttitudeEstimatorParams> make_params(const FuseConfig& cfg, bool have_gyro) {
@@ -208,14 +182,8 @@ Expected<fusion::AttitudeEstimatorParams> make_params(const FuseConfig& cfg, boo
                         " does not have (use --filter kf)");
     params.filter = *kind;
   }
-  std::set<std::string> named;  // a name given twice: which was meant is not known
-  for (const std::string& assignment : cfg.params) {
-    const std::string name = assignment.substr(0, assignment.find('='));
-    if (!named.insert(name).second)
-      return Unexpected("--param: " + excerpt(name) + " is given twice");
-    if (auto applied = apply_param(params, assignment); !applied)
-      return Unexpected(applied.error());
-  }
+  if (const std::string err = fusion::apply_estimator_params(params, cfg.params); !err.empty())
+    return Unexpected(err);
   if (cfg.declination_deg) {
     if (!std::isfinite(*cfg.declination_deg) || std::abs(*cfg.declination_deg) > 180.0)
       return Unexpected("--declination-deg must be within [-180, 180]");
@@ -463,16 +431,7 @@ void add_fuse_command(CLI::App& app, Command& command) {
   sub->add_option("--declination-deg", cfg->declination_deg,
                   "Magnetic declination, east positive: output true heading (default: magnetic)");
   sub->add_option("--plot", cfg->plot, "Write an SVG of heading, pitch and roll over time");
-  sub->add_option("--param", cfg->params,
-                  "NAME=VALUE: set a fusion parameter (repeatable; --list-params lists them)");
-  // Before --input and --output are required (CLI11 runs option callbacks first), as --help.
-  sub->add_flag_callback(
-      "--list-params",
-      [] {
-        std::fputs(param_table_text().c_str(), stdout);
-        throw CLI::Success();
-      },
-      "List every --param NAME with its default and range, and exit");
+  add_param_options(*sub, cfg->params);
   sub->callback([cfg, &command] { command.run = [cfg] { return run_fuse(*cfg); }; });
 }
 

@@ -47,6 +47,7 @@
 #include "ecompass/fusion/fusion_core.hpp"
 #include "ecompass/fusion/world_magnetic_model.hpp"
 #include "ecompassPubSubTypes.h"
+#include "param_options.hpp"
 #include "ros2_publisher.hpp"
 #include "sim_field.hpp"
 
@@ -81,6 +82,7 @@ struct FusionConfig {
   double align_window_s = 0.5;
   double stale_after_s = 0.5;
   std::size_t max_sensors = 64;
+  std::vector<std::string> params;  // --param NAME=VALUE
   ros2::Ros2Options ros2;
 };
 
@@ -222,6 +224,9 @@ Expected<CoreSetup> core_setup(const FusionConfig& cfg) {
   auto kind = fusion::parse_filter_kind(cfg.filter);
   if (!kind) return Unexpected("--filter: expected kf, ekf or ukf, got '" + cfg.filter + "'");
   setup.params.estimator.filter = *kind;
+  if (const std::string err = fusion::apply_estimator_params(setup.params.estimator, cfg.params);
+      !err.empty())
+    return Unexpected(err);
   setup.params.estimator.declination_deg = cfg.declination_deg;
   setup.params.align_window_s = cfg.align_window_s;
   setup.params.stale_after_s = cfg.stale_after_s;
@@ -503,6 +508,7 @@ void add_fusion_command(CLI::App& app, Command& command) {
                   "Serve at most this many sensor modules (others are counted)")
       ->check(component::integer_in(1, 4096))
       ->capture_default_str();
+  add_param_options(*sub, cfg->params);
   ros2::add_ros2_options(*sub, cfg->ros2);
   sub->callback([cfg, sensor, &command] {
     // Whether --sensor-id was given is known once a --config file was applied (after parsing).

@@ -1,9 +1,15 @@
 #include "ecompass/fusion/estimator_param_names.hpp"
 
+#include <fmt/format.h>
+
 #include <array>
+#include <cmath>
 #include <limits>
+#include <set>
 #include <sstream>
 #include <utility>
+
+#include "ecompass/decimal_number.hpp"
 
 namespace ecompass::fusion {
 
@@ -112,6 +118,34 @@ std::string set_estimator_param(AttitudeEstimatorParams& params, std::string_vie
   std::string known;
   for (const NamedParam& p : kParams) known += (known.empty() ? "" : ", ") + std::string(p.name);
   return "unknown fusion parameter '" + std::string(name) + "' (known: " + known + ")";
+}
+
+std::string estimator_param_table_text() {
+  std::string out = fmt::format("{:<40} {:>12}  {}\n", "NAME", "DEFAULT", "RANGE");
+  for (const auto& p : estimator_param_table()) {
+    const std::string hi = std::isinf(p.hi) ? "inf)" : fmt::format("{:g}]", p.hi);
+    out += fmt::format("{:<40} {:>12g}  {}{:g}, {}\n", p.name, p.default_value,
+                       p.lo_exclusive ? "(" : "[", p.lo, hi);
+  }
+  return out;
+}
+
+std::string apply_estimator_params(AttitudeEstimatorParams& params,
+                                   const std::vector<std::string>& assignments) {
+  std::set<std::string> named;
+  for (const std::string& assignment : assignments) {
+    const std::size_t eq = assignment.find('=');
+    const auto value = eq == std::string::npos
+                           ? Expected<double>(Unexpected("no '='"))
+                           : parse_decimal(std::string_view(assignment).substr(eq + 1));
+    if (!value)
+      return "--param must be NAME=NUMBER (a decimal number), not '" + excerpt(assignment) + "'";
+    const std::string name = assignment.substr(0, eq);
+    if (!named.insert(name).second) return "--param: " + excerpt(name) + " is given twice";
+    if (const std::string err = set_estimator_param(params, name, *value); !err.empty())
+      return "--param: " + err;
+  }
+  return {};
 }
 
 }  // namespace ecompass::fusion

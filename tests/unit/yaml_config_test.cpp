@@ -221,6 +221,9 @@ TEST_F(ComponentConfig, APrintoutNeverShowsAConfigTheRunRefuses) {
        "--position: latitude must be within -90..90"},
       {{"calibrator", "--config", write("c3.yaml", "security-identity: calibrator\n")},
        "--security-identity: has no effect without --security DIR"},
+      {{"fusion", "--config", write("f4.yaml", "param: [mag_heading_noise_density=0]\n")},
+       "--param: fusion parameter 'mag_heading_noise_density' must be > 0, not 0"},
+      {{"fusion", "--param", "no_such=1"}, "--param: unknown fusion parameter 'no_such'"},
       {{"echo", "bogus", "--csv"}, "unknown topic 'bogus'; known: ecompass/calibrated/mag"},
       {{"echo", "rt/ecompass/gps", "--csv"}, "'rt/ecompass/gps' is no ROS 2 topic of ours"},
       {{"echo", "/ecompass/imu", "--sensor-id", "imu0"},
@@ -274,6 +277,20 @@ TEST_F(ComponentConfig, ARelativePathInAFileIsRelativeToItsFolder) {
   const CommandRun relative = ecompass({"reader", "--config", relative_cfg, "--print-config"});
   EXPECT_TRUE(has(relative, "dbc: " + std::filesystem::canonical(dir_).string() + "/etc/car.dbc"))
       << relative.output;
+}
+
+// The live fusion takes the estimator's parameters as `fuse` does, from a file too.
+TEST_F(ComponentConfig, TheFusionTakesEstimatorParameters) {
+  const auto cfg =
+      write("fusion.yaml", "param: [mag_heading_noise_density=0.2, gyro_noise_density=0.01]\n");
+  const CommandRun r = ecompass({"fusion", "--config", cfg, "--print-config"});
+  EXPECT_EQ(r.status, 0) << r.output;
+  EXPECT_TRUE(has(r, "param: [mag_heading_noise_density=0.2, gyro_noise_density=0.01]"))
+      << r.output;
+  EXPECT_FALSE(has(r, "list-params")) << r.output;
+  const CommandRun list = ecompass({"fusion", "--list-params"});
+  EXPECT_EQ(list.status, 0) << list.output;
+  EXPECT_TRUE(has(list, "mag_heading_noise_density")) << list.output;
 }
 
 TEST_F(ComponentConfig, AHomeFolderInAFileIsTheHomeFolder) {

@@ -20,7 +20,8 @@ namespace {
 // A config file is a few dozen lines; anything larger is not one (e.g. --config /dev/zero).
 constexpr off_t kMaxConfigBytes = 1 << 20;
 // Options that steer the config mechanism itself and may not appear inside a file.
-const std::set<std::string> kNotConfigurable = {"help", "config", "print-config", "version"};
+const std::set<std::string> kNotConfigurable = {"help", "config", "print-config", "version",
+                                                "list-params"};
 
 std::string where(const std::string& source, int line) {
   return "config " + source + (line > 0 ? ":" + std::to_string(line) : "");

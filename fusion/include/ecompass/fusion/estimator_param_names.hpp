@@ -24,6 +24,14 @@ struct EstimatorParamInfo {
   double hi = 0.0;  // inclusive; infinity: no upper bound
 };
 std::vector<EstimatorParamInfo> estimator_param_table();
+// The table as text, a line per parameter (`--list-params` of `ecompass fuse` and `fusion`).
+std::string estimator_param_table_text();
+
+// Applies `--param` assignments "NAME=NUMBER" in order. Returns an empty string, or the error
+// (prefixed "--param: "): not NAME=NUMBER, an unknown name, a value out of range, a name given
+// twice (which was meant is not known).
+std::string apply_estimator_params(AttitudeEstimatorParams& params,
+                                   const std::vector<std::string>& assignments);
 // Sets `name` to `value`. Returns an empty string, or the error: an unknown name (with the
 // list), or a value outside the parameter's range (none has a meaning below 0; noise densities
 // and time constants must be above 0; angles are at most 180 deg, times 1e6 s).
