@@ -99,6 +99,16 @@ OnlineCalibrator::Event OnlineCalibrator::finish_refit(FitResult r, std::int64_t
     ++rejected_;
     return Event::kRefitKept;
   }
+  // A fit graded poor may have an unbounded predicted error (infinite when the prediction is
+  // degenerate): no heading it gives means anything, and a state holding it would be refused.
+  const double u = r.metrics.heading_uncertainty_deg;
+  if (!(u >= 0.0 && u <= kMaxHeadingUncertaintyDeg)) {
+    ++rejected_;
+    last_reason_ =
+        fmt::format("predicted heading uncertainty {} deg is not within 0-{} deg: not used", u,
+                    kMaxHeadingUncertaintyDeg);
+    return Event::kRefitKept;
+  }
   if (!current_ || r.metrics.heading_uncertainty_deg < aged_score(now_ns)) {
     current_ = Current{std::move(r), now_ns};
     ++accepted_;
@@ -142,6 +152,10 @@ OnlineCalibrator::State OnlineCalibrator::getState() const {
 
 namespace {
 
+// How far a sphere's soft iron may be from the identity: the fit makes it w / cbrt(det w) with
+// w a multiple of the identity, exact to rounding (1e-15).
+constexpr double kSphereSoftIronTolerance = 1e-6;
+
 // Why `state` cannot be the state of a calibrator, or empty.
 std::string state_problem(const OnlineCalibrator::State& state) {
   const CalibrationLimits limits;
@@ -172,8 +186,22 @@ std::string state_problem(const OnlineCalibrator::State& state) {
     if (f.model == Model::kAuto) return "current calibration: model is not sphere, diag or full";
     if (auto e = check_calibration(f.calibration, limits); !e.empty())
       return "current calibration: " + e;
-    if (!(f.metrics.heading_uncertainty_deg >= 0.0))
-      return "current calibration: heading_uncertainty_deg is not >= 0";
+    const double u = f.metrics.heading_uncertainty_deg;
+    if (!(u >= 0.0 && u <= OnlineCalibrator::kMaxHeadingUncertaintyDeg))
+      return fmt::format(
+          "current calibration: heading_uncertainty_deg {} is not a number within 0-{} deg", u,
+          OnlineCalibrator::kMaxHeadingUncertaintyDeg);
+    // A sphere is hard iron and field strength only: its soft iron is the identity (det 1).
+    const Eigen::Matrix3d& w = f.calibration.soft_iron;
+    if (f.model == Model::kSphere &&
+        !((w - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() <= kSphereSoftIronTolerance))
+      return "current calibration: model sphere with a soft_iron that is not the identity (a "
+             "sphere fit has none; the matrix is a diag or full model's)";
+  }
+  if (state.next_slot != 0 && state.next_slot >= state.buffer.size()) {
+    return fmt::format(
+        "next_slot {} is beyond the {} samples kept (the ring's next position is within them)",
+        state.next_slot, state.buffer.size());
   }
   return {};
 }

@@ -215,6 +215,117 @@ TEST(CalibrationStateFile, ImplausibleCurrentCalibrationIsRefused) {
   EXPECT_NE(load_error(state_with("/current/field_uT", 1e200)).find("field_uT"), std::string::npos);
 }
 
+// Stamps: a state holds only what came through the live checks and a DDS Stamp (int32 seconds),
+// so a stamp before 1970, after 2038-01-19T03:14:07Z (published as a wrapped 1901 time) or more
+// than the live input check's 60 s ahead of the host clock cannot be the calibrator's. Named.
+TEST(CalibrationStateFile, StampsOutsideTheTimeRulesAreRefusedAndNamed) {
+  const std::int64_t last_stamp = 2147483647LL * kSecond + 999999999LL;
+  auto error_with = [](const std::string& pointer, const nlohmann::json& value,
+                       std::int64_t now_ns) {
+    const auto loaded = calibrator_state_from_json(state_with(pointer, value), {}, now_ns);
+    EXPECT_FALSE(loaded.has_value()) << pointer << " = " << value;
+    return loaded ? std::string() : loaded.error();
+  };
+  const std::int64_t now = 1'765'000'000 * kSecond;
+  std::string e = error_with("/current/accepted_ns", -1, now);
+  EXPECT_NE(e.find("current.accepted_ns: -1 ns is before 1970"), std::string::npos) << e;
+  e = error_with("/current/accepted_ns", last_stamp + 1, last_stamp + 10 * kSecond);
+  EXPECT_NE(e.find("current.accepted_ns"), std::string::npos) << e;
+  EXPECT_NE(e.find("after 2038-01-19T03:14:07Z"), std::string::npos) << e;
+  e = error_with("/current/accepted_ns", now + 3600 * kSecond, now);
+  EXPECT_NE(e.find("current.accepted_ns"), std::string::npos) << e;
+  EXPECT_NE(e.find("3600 s after the host clock"), std::string::npos) << e;
+  e = error_with("/samples/3/t_ns", -20, now);
+  EXPECT_NE(e.find("sample 3 t_ns: -20 ns is before 1970"), std::string::npos) << e;
+  e = error_with("/samples/0/t_ns", last_stamp + 1, last_stamp + 10 * kSecond);
+  EXPECT_NE(e.find("sample 0 t_ns"), std::string::npos) << e;
+  e = error_with("/samples/0/t_ns", now + 61 * kSecond, now);
+  EXPECT_NE(e.find("sample 0 t_ns"), std::string::npos) << e;
+  // Within the tolerance (a host clock a little behind the stamping one), and the last stamp a
+  // DDS Stamp holds: accepted.
+  EXPECT_TRUE(
+      calibrator_state_from_json(state_with("/current/accepted_ns", now + 59 * kSecond), {}, now)
+          .has_value());
+  EXPECT_TRUE(
+      calibrator_state_from_json(state_with("/current/accepted_ns", last_stamp), {}, last_stamp)
+          .has_value());
+}
+
+TEST(CalibrationStateFile, AHeadingUncertaintyThatIsNoNumberOfDegreesIsRefused) {
+  for (const nlohmann::json& bad : {nlohmann::json(nullptr), nlohmann::json(-0.5),
+                                    nlohmann::json(180.5), nlohmann::json(1e300)}) {
+    const std::string e = load_error(state_with("/current/heading_uncertainty_deg", bad));
+    EXPECT_NE(e.find("heading_uncertainty_deg"), std::string::npos) << bad << ": " << e;
+  }
+  EXPECT_TRUE(calibrator_state_from_json(state_with("/current/heading_uncertainty_deg", 180.0), {})
+                  .has_value());
+}
+
+// The live calibrator makes a poor fit current (accepted, graded poor: README's verdict table),
+// so a state holding one is legitimate and loads.
+TEST(CalibrationStateFile, APoorCurrentCalibrationIsLegitimate) {
+  const auto loaded = calibrator_state_from_json(state_with("/current/quality", "poor"), {});
+  ASSERT_TRUE(loaded.has_value()) << loaded.error();
+  EXPECT_EQ(loaded->current()->fit.quality, Quality::kPoor);
+}
+
+// A sphere is hard iron and field strength only: the fit's soft iron is the identity. A sphere
+// with any other matrix is not one the calibrator wrote.
+TEST(CalibrationStateFile, ASphereWithASoftIronMatrixIsRefused) {
+  OnlineCalibrator::Params p;
+  p.fit.model = Model::kSphere;
+  const OnlineCalibrator sphere = feed(default_case(), OnlineCalibrator(p));
+  ASSERT_TRUE(sphere.has_calibration());
+  ASSERT_EQ(sphere.current()->fit.model, Model::kSphere);
+  EXPECT_LE((sphere.current()->fit.calibration.soft_iron - Eigen::Matrix3d::Identity())
+                .cwiseAbs()
+                .maxCoeff(),
+            1e-12);
+  nlohmann::json j = nlohmann::json::parse(calibrator_state_to_json(sphere));
+  ASSERT_TRUE(calibrator_state_from_json(j.dump(), p).has_value()) << "a real sphere loads";
+  const double a = 1.1;
+  for (const nlohmann::json& w :
+       {nlohmann::json{{a, 0, 0}, {0, 1 / a, 0}, {0, 0, 1}},    // diagonal, not isotropic
+        nlohmann::json{{1, 0.05, 0}, {0.05, 1, 0}, {0, 0, 1}},  // symmetric, not diagonal
+        nlohmann::json{{2, 0, 0}, {0, 2, 0}, {0, 0, 2}}}) {     // isotropic but det 8, not 1
+    j["current"]["soft_iron"] = w;
+    const auto loaded = calibrator_state_from_json(j.dump(), p);
+    ASSERT_FALSE(loaded.has_value()) << w;
+    EXPECT_NE(loaded.error().find("model sphere with a soft_iron that is not the identity"),
+              std::string::npos)
+        << loaded.error();
+  }
+}
+
+TEST(CalibrationStateFile, ANextSlotBeyondTheBufferIsRefused) {
+  nlohmann::json j = nlohmann::json::parse(state_with("/next_slot", 0));
+  const std::size_t kept = j["samples"].size();
+  j["next_slot"] = kept;
+  const std::string e = load_error(j.dump());
+  EXPECT_NE(e.find("next_slot " + std::to_string(kept)), std::string::npos) << e;
+  // "fed" beyond the buffer is no inconsistency: it counts every reading offered, thinned ones
+  // too; fewer fed than kept is (already refused).
+  EXPECT_TRUE(calibrator_state_from_json(state_with("/fed", 1000000000), {}).has_value());
+}
+
+// A fit the calibrator would have to refuse at the next load is not made current live either.
+TEST(OnlineCalibrator, AFitWithAnUnboundedHeadingUncertaintyIsNotMadeCurrent) {
+  for (const double u :
+       {std::numeric_limits<double>::infinity(), std::numeric_limits<double>::quiet_NaN(), 250.0}) {
+    OnlineCalibrator oc;
+    FitResult r;
+    r.rejection = Rejection::kNone;
+    r.quality = Quality::kPoor;
+    r.model = Model::kSphere;
+    r.calibration.field_uT = 50.0;
+    r.metrics.heading_uncertainty_deg = u;
+    EXPECT_EQ(oc.finish_refit(r, 0), OnlineCalibrator::Event::kRefitKept) << u;
+    EXPECT_FALSE(oc.has_calibration()) << u;
+    EXPECT_EQ(oc.progress().rejected, 1u);
+    EXPECT_NE(oc.progress().last_reason.find("heading uncertainty"), std::string::npos);
+  }
+}
+
 TEST(CalibrationStateFile, SyntaxErrorNamesLineAndColumn) {
   const std::string error = load_error("{\n  \"format\": garbage\n}");
   EXPECT_NE(error.find("not valid JSON"), std::string::npos) << error;

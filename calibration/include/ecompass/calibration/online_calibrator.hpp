@@ -67,6 +67,11 @@ class OnlineCalibrator {
     std::int64_t accepted_ns = 0;
   };
 
+  // A fit whose predicted heading uncertainty is not within 0 to this (deg; infinite or NaN
+  // when the prediction is degenerate) is counted rejected, never made current: such a heading
+  // means nothing. A saved state holding one is refused.
+  static constexpr double kMaxHeadingUncertaintyDeg = 180.0;
+
   OnlineCalibrator() = default;
   explicit OnlineCalibrator(const Params& params) : params_(params) {}
   const Params& params() const { return params_; }
@@ -115,8 +120,11 @@ class OnlineCalibrator {
   };
   State getState() const;
   // Restores `state` (a smaller capacity keeps the newest readings). An inconsistent state
-  // (counters that contradict each other, non-finite readings, an implausible calibration, see
-  // calibration_check.hpp) is refused: returns why and leaves the calibrator as it was.
+  // (counters that contradict each other, a next_slot beyond the buffer, non-finite readings,
+  // an implausible calibration (calibration_check.hpp), a heading uncertainty not within
+  // 0-kMaxHeadingUncertaintyDeg, a sphere whose soft iron is not the identity) is refused:
+  // returns why and leaves the calibrator as it was. Stamps are the loader's to check (it knows
+  // the clock: calibration_state_file.hpp).
   std::string setState(const State& state);
 
  private:
