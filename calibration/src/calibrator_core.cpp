@@ -33,6 +33,7 @@ CalibratorCounters& CalibratorCounters::operator+=(const CalibratorCounters& o) 
   kept += o.kept, dropped += o.dropped;
   refits += o.refits, accepted += o.accepted, rejected += o.rejected;
   commands += o.commands, state_saves += o.state_saves, state_save_errors += o.state_save_errors;
+  command_errors += o.command_errors;
   refused += o.refused;
   return *this;
 }
@@ -50,9 +51,13 @@ CalibratorCore::CalibratorCore(const CalibratorCoreParams& params, CalibratorSto
                  "--reset: starting with no calibration; " + store_.where + " will be replaced");
     return;
   }
-  std::string message;
-  calibrator_ = store_.load(params_.online, message);
-  if (!message.empty()) this->notice(true, message);
+  // At start an unusable state is no reason not to run: a clean start, said (a corrupt file was
+  // kept aside by the store).
+  if (auto loaded = store_.load(params_.online)) {
+    calibrator_ = *std::move(loaded);
+  } else {
+    this->notice(true, loaded.error() + "; starting clean");
+  }
   if (!calibrator_.current()) return;
   // The accepted count in the saved state is the calibration's sequence: it continues.
   seq_ = std::max<std::uint64_t>(1, calibrator_.progress().accepted);
@@ -73,7 +78,11 @@ CalibratorCore::CalibratorCore(const CalibratorCoreParams& params,
       check_(params.input, {params.max_abs_field_uT, params.max_abs_specific_force_mps2}) {}
 
 void CalibratorCore::notice(bool warning, const std::string& text) const {
-  if (notice_) notice_(warning, text);
+  if (notice_) notice_(warning ? Level::kWarning : Level::kInfo, text);
+}
+
+void CalibratorCore::error(const std::string& text) const {
+  if (notice_) notice_(Level::kError, text);
 }
 
 void CalibratorCore::publish_current() {
@@ -192,29 +201,73 @@ void CalibratorCore::on_command(CalibratorCommand command) {
   }
   switch (command) {
     case CalibratorCommand::kReset:
-      calibrator_.reset();
-      active_.reset();
-      notice(false, "command: reset (no calibration)");
-      break;
+      return reset_command();
     case CalibratorCommand::kStartNew:
       // The current calibration stays in force until a new one is accepted.
       calibrator_ = OnlineCalibrator(params_.online);
       notice(false, std::string("command: start a new calibration") +
                         (active_ ? " (current one stays until replaced)" : ""));
       break;
-    case CalibratorCommand::kReload: {
-      std::string message;
-      calibrator_ = store_.load(params_.online, message);
-      if (!message.empty()) notice(true, message);
-      if (calibrator_.current()) {
-        active_ = published_from_fit(*calibrator_.current(), ++seq_);
-        publish_current();
-      }
-      notice(false, "command: reloaded " + store_.where);
-      break;
-    }
+    case CalibratorCommand::kReload:
+      return reload_command();
   }
   ++generation_;  // every command replaced the calibrator: a refit in flight is of the old one
+  dirty_ = true;
+  save();
+}
+
+void CalibratorCore::reset_command() {
+  std::string kept;
+  if (store_.keep_before_reset) {
+    // The copy must hold what is on disk now: a save in flight lands first.
+    if (save_.valid()) {
+      save_.wait();
+      finish_save();
+    }
+    auto copy = store_.keep_before_reset();
+    if (!copy) {
+      ++counters_.command_errors;
+      error("command: reset refused: " + copy.error() +
+            "; the calibration in force, the buffer and " + store_.where + " are kept");
+      return;
+    }
+    kept = *copy;
+  }
+  calibrator_.reset();
+  const bool published = active_.has_value();
+  active_.reset();
+  // Late joiners are no longer offered the dropped calibration.
+  if (published && withdraw_) withdraw_();
+  notice(false, "command: reset (no calibration)" +
+                    (kept.empty() ? std::string()
+                                  : "; the previous state is kept as " + kept +
+                                        " (to restore it: stop the calibrator, rename it to " +
+                                        store_.where + ")"));
+  ++generation_;
+  dirty_ = true;
+  save();
+}
+
+void CalibratorCore::reload_command() {
+  // A RELOAD replaces what runs with what is saved only when the saved state is usable; else
+  // the calibration in force stays (an unusable file at start is a clean start: not here).
+  auto loaded = store_.load(params_.online);
+  if (!loaded) {
+    ++counters_.command_errors;
+    error("command: reload refused: " + loaded.error() + "; the calibration in force" +
+          (active_ ? fmt::format(" (#{})", active_->seq) : std::string(" (none)")) +
+          " and the buffer are kept, and saved to " + store_.where + " again");
+    dirty_ = true;  // the file (kept aside if corrupt) holds the state in force again
+    save();
+    return;
+  }
+  calibrator_ = *std::move(loaded);
+  if (calibrator_.current()) {
+    active_ = published_from_fit(*calibrator_.current(), ++seq_);
+    publish_current();
+  }
+  notice(false, "command: reloaded " + store_.where);
+  ++generation_;
   dirty_ = true;
   save();
 }

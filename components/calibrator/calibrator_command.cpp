@@ -25,7 +25,9 @@
 // it serves only --sensor-id (default imu0) and disables refits.
 //
 // Status counters (summed over the sensors served): mag_in, accel_in, calibrated_out, kept,
-// dropped, refits, accepted, rejected, commands, state_saves, state_save_errors, sensors, and
+// dropped, refits, accepted, rejected, commands, state_saves, state_save_errors, command_errors
+// (a RELOAD of an unusable state file, or a RESET whose file could not be kept aside as
+// FILE.before-reset, refused: nothing changed, logged as an error), sensors, and
 // refusals: non_finite, value_out_of_range, time_out_of_range, time_not_increasing,
 // time_in_future, other_sensor, bad_sensor_id, sensors_refused, bad_command, imu_duplicates
 // (accelerometer samples that came on both raw/accel and raw/imu and were taken once).
@@ -166,15 +168,15 @@ Expected<void> make_parent_dir(const std::string& path) {
 }
 
 calibration::CalibratorStore file_store(const std::string& path) {
-  return {[path](const calibration::OnlineCalibrator::Params& params, std::string& message) {
-            return calibration::load_calibrator_state(path, params, message);
+  return {[path](const calibration::OnlineCalibrator::Params& params) {
+            return calibration::read_calibrator_state(path, params);
           },
           [path](const calibration::OnlineCalibrator& c) -> Expected<void> {
             if (auto made = make_parent_dir(path); !made)
               return Unexpected(path + ": " + made.error());
             return calibration::save_calibrator_state(path, c);
           },
-          path};
+          path, [path] { return calibration::keep_state_before_reset(path); }};
 }
 
 // ---- the wire ----
@@ -247,6 +249,20 @@ struct SensorCalibrator {
   SensorCalibrator(const std::string& sensor, const CoreStart& start, Writers w)
       : core(make_core(sensor, start, w)) {
     core.run_background_with(start.background);
+    // RESET drops the calibration: the sensor's instance is unregistered (and, by the writer's
+    // default autodispose, disposed), so the durable topic no longer offers it to late joiners;
+    // subscribers see a sample without valid data, which they skip. The next accepted fit
+    // registers it again.
+    core.withdraw_with([sensor, w] {
+      MagCalibration key;
+      dds::assign_prechecked(key.sensor_id(), sensor, "sensor_id");
+      const auto rc = w.calibration->unregister_instance(&key, eprosima::fastdds::dds::HANDLE_NIL);
+      if (rc != eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK)
+        spdlog::error(
+            "{}: the dropped calibration could not be withdrawn from {} (return code {}); "
+            "late joiners may still get it",
+            sensor, dds::topics::kCalibrationMag, rc());
+    });
     core.publish_current();
   }
   static CalibratorCore make_core(const std::string& sensor, const CoreStart& start, Writers w) {
@@ -259,8 +275,10 @@ struct SensorCalibrator {
           sensor, v.seq, v.hard_iron_uT.x(), v.hard_iron_uT.y(), v.hard_iron_uT.z(), v.field_uT,
           v.fit_error_pct, v.coverage_pct, v.heading_uncertainty_deg);
     };
-    auto notice = [sensor](bool warning, const std::string& text) {
-      if (warning)
+    auto notice = [sensor](CalibratorCore::Level level, const std::string& text) {
+      if (level == CalibratorCore::Level::kError)
+        spdlog::error("{}: {}", sensor, text);
+      else if (level == CalibratorCore::Level::kWarning)
         spdlog::warn("{}: {}", sensor, text);
       else
         spdlog::info("{}: {}", sensor, text);
@@ -298,6 +316,7 @@ struct CalibratorState {
                             {"commands", c.commands},
                             {"state_saves", c.state_saves},
                             {"state_save_errors", c.state_save_errors},
+                            {"command_errors", c.command_errors},
                             {"sensors", sensors.size()},
                             {"bad_command", bad_command},
                             {"imu_duplicates", imu_duplicates}};

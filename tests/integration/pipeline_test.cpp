@@ -8,6 +8,8 @@
 #include <cmath>
 #include <csignal>
 #include <cstdlib>
+#include <filesystem>
+#include <fstream>
 #include <limits>
 #include <map>
 #include <memory>
@@ -393,6 +395,76 @@ TEST_F(Pipeline, CalibrationCommandsReachTheRunningCalibrator) {
   EXPECT_TRUE(eventually([&] { return count("command: reloaded") == 1; }, 10s))
       << calibrator.output();
   reader.stop();
+  EXPECT_EQ(calibrator.stop(), 0) << calibrator.output();
+}
+
+// A RELOAD of a corrupt state file is refused: the running calibration stays in force and on
+// the durable topic, the error names the file, "reloaded" is not claimed, the corrupt file is
+// kept aside and the state in force saved again (it used to start clean and rewrite the file
+// empty). RESET withdraws the calibration from the durable topic (a late joiner got the dropped
+// one) and keeps the previous file as FILE.before-reset.
+TEST_F(Pipeline, AReloadOfACorruptStateIsRefusedAndAResetWithdrawsTheCalibration) {
+  namespace fs = std::filesystem;
+  const std::string state = path("s3.json");
+  // Saved on acceptance and on commands only (no periodic save over the truncated file).
+  ChildProcess calibrator(cmd({"calibrator", "--state", state, "--sensor-id", "imu0", "--reset",
+                               "--save-period", "3600"}),
+                          path("cal.txt"));
+  ChildProcess reader(cmd({"reader", "--sim", "tumble", "--sim-duration", "900", "--speed", "4"}),
+                      path("reader.txt"));
+  auto count = [&](const std::string& text) {
+    return ecompass::test::count_occurrences(calibrator.output(), text);
+  };
+  ASSERT_TRUE(eventually([&] { return count("calibration #") >= 1; }, 60s)) << calibrator.output();
+  reader.stop();
+  std::this_thread::sleep_for(3s);  // a refit in flight lands and is saved
+  const std::string good = read_text(state);
+  ASSERT_NE(good.find("\"current\":{"), std::string::npos) << good.substr(0, 300);
+  auto send = [&](const std::string& what) {
+    ChildProcess p(cmd({"calibrator", "--send", what}), path("send_" + what + ".txt"));
+    EXPECT_EQ(p.wait_for(30s).value_or(-1), 0) << p.output();
+  };
+  auto late_calibrations = [&](const std::string& name) {
+    ChildProcess late(
+        cmd({"echo", "calibration/mag", "--csv", "--samples", "1", "--duration", "5"}), path(name));
+    EXPECT_TRUE(late.wait_for(30s).has_value());
+    return csv_rows(late.output(), "sensor_id");
+  };
+  const auto published = late_calibrations("late0.txt");
+  ASSERT_EQ(published.size(), 1u);
+
+  { std::ofstream(state, std::ios::trunc) << good.substr(0, good.size() / 2); }
+  send("reload");
+  ASSERT_TRUE(eventually([&] { return count("command: reload refused") == 1; }, 15s))
+      << calibrator.output();
+  EXPECT_NE(calibrator.output().find("reload refused: " + state + ": corrupt"), std::string::npos)
+      << calibrator.output();
+  EXPECT_EQ(count("command: reloaded"), 0u) << calibrator.output();
+  EXPECT_EQ(count("starting clean"), 0u) << calibrator.output();
+  const auto after_reload = late_calibrations("late1.txt");
+  ASSERT_EQ(after_reload.size(), 1u) << "the calibration in force is still offered";
+  EXPECT_EQ(after_reload[0].at("seq"), published[0].at("seq"));
+  EXPECT_EQ(after_reload[0].at("hard_x"), published[0].at("hard_x"));
+  EXPECT_TRUE(
+      eventually([&] { return read_text(state).find("\"current\":{") != std::string::npos; }, 10s))
+      << "the state in force is saved again, not an empty one";
+  std::size_t aside = 0;
+  for (const auto& e : fs::directory_iterator(fs::path(state).parent_path()))
+    aside += e.path().filename().string().rfind("s3.json.corrupt-", 0) == 0 ? 1 : 0;
+  EXPECT_EQ(aside, 1u) << "the corrupt file is kept aside";
+
+  const std::string before_reset = read_text(state);
+  send("reset");
+  ASSERT_TRUE(eventually([&] { return count("command: reset (no calibration)") == 1; }, 15s))
+      << calibrator.output();
+  EXPECT_NE(calibrator.output().find("the previous state is kept as " + state + ".before-reset"),
+            std::string::npos)
+      << calibrator.output();
+  EXPECT_EQ(read_text(state + ".before-reset"), before_reset);
+  EXPECT_TRUE(eventually(
+      [&] { return read_text(state).find("\"current\":null") != std::string::npos; }, 10s));
+  EXPECT_TRUE(late_calibrations("late2.txt").empty())
+      << "a late joiner still gets the calibration RESET dropped";
   EXPECT_EQ(calibrator.stop(), 0) << calibrator.output();
 }
 

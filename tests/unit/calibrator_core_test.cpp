@@ -29,15 +29,15 @@ struct MemoryStore {
   std::optional<std::string> saved_json;
   int saves = 0, loads = 0;
   bool failing = false;  // every save fails (a state path that cannot be written)
+  std::optional<std::string> before_reset;  // the copy RESET keeps
+  bool copy_fails = false;                  // keeping that copy fails
   CalibratorStore store() {
-    return {[this](const OnlineCalibrator::Params& p, std::string& message) {
+    return {[this](const OnlineCalibrator::Params& p) -> ecompass::Expected<OnlineCalibrator> {
               ++loads;
-              if (saved_json) {
-                if (auto c = ecompass::calibration::calibrator_state_from_json(*saved_json, p))
-                  return *std::move(c);
-              }
-              message = "memory: no saved state, starting clean";
-              return OnlineCalibrator(p);
+              if (!saved_json) return ecompass::Unexpected("memory: no saved state");
+              auto c = ecompass::calibration::calibrator_state_from_json(*saved_json, p);
+              if (!c) return ecompass::Unexpected("memory: corrupt: " + c.error());
+              return *std::move(c);
             },
             [this](const OnlineCalibrator& c) -> ecompass::Expected<void> {
               if (failing) return ecompass::Unexpected("memory: cannot create temporary file");
@@ -45,20 +45,33 @@ struct MemoryStore {
               saved_json = ecompass::calibration::calibrator_state_to_json(c);
               return ecompass::Expected<void>();
             },
-            "memory"};
+            "memory",
+            [this]() -> ecompass::Expected<std::string> {
+              if (copy_fails) return ecompass::Unexpected("memory: disk full");
+              if (!saved_json) return std::string();
+              before_reset = saved_json;
+              return std::string("memory.before-reset");
+            }};
   }
 };
 
 struct Rig {
   MemoryStore memory;
   std::vector<PublishedCalibration> published;
-  std::vector<std::string> notices;
+  std::vector<std::string> notices, errors;
+  int withdrawn = 0;
   CalibratorCore core;
   explicit Rig(CalibratorCore::Start start = CalibratorCore::Start::kResume, MemoryStore m = {})
       : memory(std::move(m)),
         core(
             {}, memory.store(), [this](const PublishedCalibration& c) { published.push_back(c); },
-            [this](bool, const std::string& t) { notices.push_back(t); }, start) {}
+            [this](CalibratorCore::Level level, const std::string& t) {
+              notices.push_back(t);
+              if (level == CalibratorCore::Level::kError) errors.push_back(t);
+            },
+            start) {
+    core.withdraw_with([this] { ++withdrawn; });
+  }
 };
 
 SimCase tumble() {
@@ -131,8 +144,91 @@ TEST(CalibratorCore, CommandsResetStartNewAndReload) {
   EXPECT_EQ(rig.core.active()->seq, seq + 1) << "a reloaded calibration is a new one on the wire";
   EXPECT_EQ(rig.published.size(), before + 1);
   EXPECT_EQ(rig.core.counters().commands, 3u);
-  EXPECT_NE(std::find(rig.notices.begin(), rig.notices.end(), "command: reset (no calibration)"),
+  EXPECT_NE(std::find_if(rig.notices.begin(), rig.notices.end(),
+                         [](const std::string& n) {
+                           return n.rfind("command: reset (no calibration)", 0) == 0;
+                         }),
             rig.notices.end());
+}
+
+// A RELOAD of an unusable saved state (truncated, corrupt, missing) is refused: the calibration
+// in force, its sequence and the buffer stay, the error names the state and why, it is counted,
+// and "reloaded" is not claimed. (It used to start clean: the running calibration was lost and
+// the file rewritten empty.) The state in force is saved again.
+TEST(CalibratorCore, AReloadOfAnUnusableStateIsRefusedAndKeepsTheCalibration) {
+  Rig rig(CalibratorCore::Start::kReset);
+  feed(rig.core, tumble());
+  ASSERT_TRUE(rig.core.active());
+  const auto before = *rig.core.active();
+  const std::size_t kept = rig.core.calibrator().buffer().size();
+  for (const std::optional<std::string>& bad :
+       {std::optional<std::string>(rig.memory.saved_json->substr(0, 100)),
+        std::optional<std::string>("{\"format\":\"ecompass-online-calibrator\"}"),
+        std::optional<std::string>()}) {
+    rig.memory.saved_json = bad;
+    const std::size_t published = rig.published.size(), errors = rig.errors.size();
+    const auto counted = rig.core.counters().command_errors;
+    rig.core.on_command(CalibratorCommand::kReload);
+    ASSERT_TRUE(rig.core.active()) << "the calibration in force was dropped";
+    EXPECT_EQ(rig.core.active()->seq, before.seq);
+    EXPECT_EQ(rig.core.active()->hard_iron_uT, before.hard_iron_uT);
+    EXPECT_EQ(rig.core.calibrator().buffer().size(), kept);
+    EXPECT_EQ(rig.published.size(), published) << "nothing new to publish";
+    EXPECT_EQ(rig.core.counters().command_errors, counted + 1);
+    ASSERT_EQ(rig.errors.size(), errors + 1);
+    EXPECT_NE(rig.errors.back().find("command: reload refused: memory: "), std::string::npos)
+        << rig.errors.back();
+    EXPECT_EQ(
+        std::count_if(rig.notices.begin(), rig.notices.end(),
+                      [](const std::string& n) { return n.find("reloaded") != std::string::npos; }),
+        0);
+    // The store holds the state in force again, not an empty one.
+    ASSERT_TRUE(rig.memory.saved_json);
+    auto saved = calibrator_state_from_json(*rig.memory.saved_json, {});
+    ASSERT_TRUE(saved.has_value()) << saved.error();
+    EXPECT_TRUE(saved->has_calibration());
+  }
+  // A usable state still reloads.
+  rig.core.on_command(CalibratorCommand::kReload);
+  EXPECT_EQ(rig.core.active()->seq, before.seq + 1);
+  EXPECT_EQ(rig.errors.size(), 3u);
+}
+
+// RESET keeps the saved state aside first (restorable by hand, the notice says where) and
+// withdraws the published calibration; a reset whose copy cannot be made is refused.
+TEST(CalibratorCore, AResetKeepsThePreviousStateAsideAndWithdrawsTheCalibration) {
+  Rig rig(CalibratorCore::Start::kReset);
+  feed(rig.core, tumble());
+  ASSERT_TRUE(rig.core.active());
+  rig.core.flush();
+  const std::string saved = *rig.memory.saved_json;
+
+  rig.memory.copy_fails = true;
+  rig.core.on_command(CalibratorCommand::kReset);
+  EXPECT_TRUE(rig.core.active()) << "a reset that cannot keep the previous state changes nothing";
+  EXPECT_EQ(rig.withdrawn, 0);
+  EXPECT_EQ(*rig.memory.saved_json, saved);
+  ASSERT_EQ(rig.errors.size(), 1u);
+  EXPECT_NE(rig.errors[0].find("reset refused: memory: disk full"), std::string::npos)
+      << rig.errors[0];
+  EXPECT_EQ(rig.core.counters().command_errors, 1u);
+
+  rig.memory.copy_fails = false;
+  rig.core.on_command(CalibratorCommand::kReset);
+  EXPECT_FALSE(rig.core.active());
+  EXPECT_EQ(rig.withdrawn, 1) << "the published calibration is withdrawn";
+  ASSERT_TRUE(rig.memory.before_reset);
+  EXPECT_EQ(*rig.memory.before_reset, saved) << "the copy holds the state before the reset";
+  EXPECT_NE(std::find(rig.notices.begin(), rig.notices.end(),
+                      "command: reset (no calibration); the previous state is kept as "
+                      "memory.before-reset (to restore it: stop the calibrator, rename it to "
+                      "memory)"),
+            rig.notices.end());
+  auto now = calibrator_state_from_json(*rig.memory.saved_json, {});
+  ASSERT_TRUE(now.has_value());
+  EXPECT_FALSE(now->has_calibration()) << "the state saved after the reset is empty";
+  rig.core.on_command(CalibratorCommand::kReset);
+  EXPECT_EQ(rig.withdrawn, 1) << "nothing published: nothing to withdraw";
 }
 
 TEST(CalibratorCore, ResumesTheSavedCalibrationWithItsSequence) {

@@ -284,37 +284,51 @@ Expected<void> save_calibrator_state(const std::string& path, const OnlineCalibr
   return cli::write_file_atomically(path, calibrator_state_to_json(calibrator) + "\n");
 }
 
+Expected<OnlineCalibrator> read_calibrator_state(const std::string& path,
+                                                 const OnlineCalibrator::Params& params) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) {
+    return Unexpected(errno == ENOENT ? path + ": no saved calibrator state"
+                                      : path + ": cannot read the calibrator state (" +
+                                            std::strerror(errno) + ")");
+  }
+  if (!S_ISREG(st.st_mode))
+    return Unexpected(path + ": not a regular file; the state will not be saved there");
+  if (static_cast<std::uintmax_t>(st.st_size) > kMaxStateFileBytes) {
+    return Unexpected(path + ": corrupt: " + std::to_string(st.st_size) +
+                      " bytes, larger than any calibrator state; " + keep_aside(path));
+  }
+  const auto text = cli::read_file(path, kMaxStateFileBytes);
+  if (!text) return Unexpected(text.error());
+  auto loaded = calibrator_state_from_json(*text, params);
+  if (!loaded) return Unexpected(path + ": corrupt: " + loaded.error() + "; " + keep_aside(path));
+  return std::move(*loaded);
+}
+
 OnlineCalibrator load_calibrator_state(const std::string& path,
                                        const OnlineCalibrator::Params& params,
                                        std::string& message) {
   message.clear();
+  auto loaded = read_calibrator_state(path, params);
+  if (loaded) return *std::move(loaded);
+  message = loaded.error() + "; starting clean";
+  return OnlineCalibrator(params);
+}
+
+Expected<std::string> keep_state_before_reset(const std::string& path) {
   struct stat st {};
   if (::stat(path.c_str(), &st) != 0) {
-    message = errno == ENOENT ? path + ": no saved calibrator state, starting clean"
-                              : path + ": cannot read the calibrator state (" +
-                                    std::strerror(errno) + "), starting clean";
-    return OnlineCalibrator(params);
+    if (errno == ENOENT) return std::string();
+    return Unexpected(path + ": cannot keep the previous state aside (" + std::strerror(errno) +
+                      ")");
   }
-  if (!S_ISREG(st.st_mode)) {
-    message = path + ": not a regular file, starting clean; the state will not be saved there";
-    return OnlineCalibrator(params);
-  }
-  if (static_cast<std::uintmax_t>(st.st_size) > kMaxStateFileBytes) {
-    message = path + ": corrupt: " + std::to_string(st.st_size) +
-              " bytes, larger than any calibrator state; " + keep_aside(path) + "; starting clean";
-    return OnlineCalibrator(params);
-  }
+  if (!S_ISREG(st.st_mode)) return std::string();  // never ours: the reset does not replace it
   const auto text = cli::read_file(path, kMaxStateFileBytes);
-  if (!text) {
-    message = text.error() + "; starting clean";
-    return OnlineCalibrator(params);
-  }
-  auto loaded = calibrator_state_from_json(*text, params);
-  if (!loaded) {
-    message = path + ": corrupt: " + loaded.error() + "; " + keep_aside(path) + "; starting clean";
-    return OnlineCalibrator(params);
-  }
-  return std::move(*loaded);
+  if (!text) return Unexpected("cannot keep the previous state aside: " + text.error());
+  const std::string copy = path + ".before-reset";
+  if (auto written = cli::write_file_atomically(copy, *text); !written)
+    return Unexpected("cannot keep the previous state aside: " + written.error());
+  return copy;
 }
 
 }  // namespace ecompass::calibration

@@ -19,7 +19,7 @@
 //   core.publish_current();                          // the resumed calibration, at once
 //   core.on_accel(t_ns, f, wall_now_ns);
 //   auto out = core.on_mag(t_ns, raw, wall_now_ns);  // out.accepted: publish out.field_uT
-//   core.on_command(CalibratorCommand::kReset);
+//   core.on_command(CalibratorCommand::kReset);      // the store keeps the previous state aside
 //   core.poll(); core.save_if_due(now); ... core.flush();
 #pragma once
 
@@ -79,12 +79,16 @@ PublishedCalibration published_from_fit(const OnlineCalibrator::Current& current
 
 // Where a core's state lives.
 struct CalibratorStore {
-  // The saved state; a fresh calibrator when there is none or it is unusable, with `message`
-  // saying why (empty when loaded).
-  std::function<OnlineCalibrator(const OnlineCalibrator::Params&, std::string& message)> load;
+  // The saved state, or why there is none usable (missing, unreadable, corrupt: naming where and
+  // what). At start the core then starts clean; a RELOAD command is refused and changes nothing.
+  std::function<Expected<OnlineCalibrator>(const OnlineCalibrator::Params&)> load;
   // Saves, or says why it could not.
   std::function<Expected<void>(const OnlineCalibrator&)> save;
   std::string where;  // for messages, e.g. the file's path
+  // Before RESET replaces the saved state: keeps a copy of it, to be restored by hand. Returns
+  // where (empty: there was nothing saved), or why it could not (the reset is then refused).
+  // Unset: no copy is kept.
+  std::function<Expected<std::string>()> keep_before_reset;
 };
 
 struct CalibratorCoreParams {
@@ -109,6 +113,9 @@ struct CalibratorCounters {
   std::uint64_t kept = 0, dropped = 0;  // offered to the fit: kept in its buffer / thinned out
   std::uint64_t refits = 0, accepted = 0, rejected = 0;
   std::uint64_t commands = 0, state_saves = 0, state_save_errors = 0;
+  // Commands refused: a RELOAD whose saved state is unusable, a RESET whose saved state could
+  // not be kept aside first. Nothing changed.
+  std::uint64_t command_errors = 0;
   fusion::InputRejections refused;  // by the input check
   CalibratorCounters& operator+=(const CalibratorCounters& o);
 };
@@ -117,7 +124,11 @@ class CalibratorCore {
  public:
   using Clock = std::chrono::steady_clock;
   using CalibrationSink = std::function<void(const PublishedCalibration&)>;
-  using NoticeSink = std::function<void(bool warning, const std::string& text)>;
+  enum class Level { kInfo, kWarning, kError };
+  using NoticeSink = std::function<void(Level level, const std::string& text)>;
+  // Called when the calibration in force is dropped (RESET): the component withdraws the
+  // published one, so that late joiners of the durable topic are no longer offered it.
+  using WithdrawSink = std::function<void()>;
   // Runs a task on another thread, in submission order (one worker serves many cores).
   using Executor = std::function<void(std::function<void()> task)>;
   enum class Start { kResume, kReset };
@@ -145,6 +156,8 @@ class CalibratorCore {
   // Refits and saves run on `executor` from now on (unset: inline). The executor must run every
   // task it is given; the tasks hold copies, never the core.
   void run_background_with(Executor executor) { executor_ = std::move(executor); }
+  // What RESET calls after dropping the calibration (unset: nothing).
+  void withdraw_with(WithdrawSink withdraw) { withdraw_ = std::move(withdraw); }
   // Applies finished background work: an accepted refit is published and saved.
   void poll();
   // Saves the state if it changed and save_period_s passed since the last save.
@@ -173,6 +186,9 @@ class CalibratorCore {
   void save();
   void finish_save();
   void notice(bool warning, const std::string& text) const;
+  void error(const std::string& text) const;
+  void reset_command();
+  void reload_command();
   std::string save_error_;
   template <typename R>
   std::future<R> run(std::function<R()> task);
@@ -181,6 +197,7 @@ class CalibratorCore {
   CalibratorStore store_;
   CalibrationSink publish_;
   NoticeSink notice_;
+  WithdrawSink withdraw_;
   bool fixed_ = false;
   OnlineCalibrator calibrator_;
   std::optional<PublishedCalibration> active_;

@@ -40,4 +40,17 @@ OnlineCalibrator load_calibrator_state(const std::string& path,
                                        const OnlineCalibrator::Params& params,
                                        std::string& message);
 
+// The same read as load_calibrator_state without the clean start, for a RELOAD of a running
+// calibrator, which must not replace what runs by nothing: the error names the path and why
+// (missing, unreadable, not a regular file, too large, corrupt: then kept aside as above, the
+// message says where). Never throws.
+Expected<OnlineCalibrator> read_calibrator_state(const std::string& path,
+                                                 const OnlineCalibrator::Params& params);
+
+// Before a RESET replaces the state at `path`: copies it to PATH.before-reset (written
+// atomically; an older copy there is replaced), so that it can be restored by hand. Returns the
+// copy's path, empty when there is no state file (or it is not a regular file, which a save
+// never replaces), or why the copy could not be made.
+Expected<std::string> keep_state_before_reset(const std::string& path);
+
 }  // namespace ecompass::calibration
