@@ -18,7 +18,9 @@
 // those on mag_raw).
 //
 // Status counters (summed over the sensors served): mag_in, accel_in, gyro_in, headings_out,
-// late_samples, deadline_missed, liveliness_lost, stale_events, filter_resets, sensors,
+// headings_withheld (computed from a sample that came seconds late, component/late_delivery.hpp:
+// not written, so that a fusion resumed after a stall does not retake the heading with its
+// backlog), late_samples, deadline_missed, liveliness_lost, stale_events, filter_resets, sensors,
 // imu_duplicates (accelerometer and gyroscope samples, each counted, that came on both
 // raw/accel+gyro and raw/imu and were taken once), and
 // refusals: non_finite, value_out_of_range, time_out_of_range, time_not_increasing,
@@ -35,6 +37,7 @@
 #include "ecompass.h"
 #include "ecompass/component/common_options.hpp"
 #include "ecompass/component/imu_source.hpp"
+#include "ecompass/component/late_delivery.hpp"
 #include "ecompass/component/option_checks.hpp"
 #include "ecompass/component/status_reporter.hpp"
 #include "ecompass/dds/bounded.hpp"
@@ -125,6 +128,16 @@ struct SensorFusion {
             setup.params,
             [this, sensor, &writer, producer, &written](const fusion::AttitudeEstimate& e,
                                                         std::uint32_t flags) {
+              if (withhold) {  // of an instant long past: it would take the ownership back
+                if (withheld_in_a_row++ == 0)
+                  spdlog::warn(
+                      "{}: inputs arrive late (was this process stopped?): their headings are "
+                      "withheld until the inputs are fresh again",
+                      sensor);
+                ++withheld;
+                return;
+              }
+              withheld_in_a_row = 0;
               Heading h = to_heading(e, flags, sensor, seq++, producer);
               writer.write(&h);
               ++written;
@@ -159,6 +172,11 @@ struct SensorFusion {
   std::uint64_t seq = 0;
   std::array<InstanceHandle_t, 3> writer_of{};  // the DDS writer of each input's newest sample
   component::ImuSourceSelector imu_source;      // accel + gyro from raw/accel+gyro or raw/imu
+  // Whether each input's samples come late (component/late_delivery.hpp): the batch being
+  // released holds one (`withhold`), and the headings not written for that.
+  std::array<component::LateDelivery, 3> delivery{};
+  bool withhold = false;
+  std::uint64_t withheld = 0, withheld_in_a_row = 0;
 };
 
 // The process's sensors and the counters that belong to none of them.
@@ -171,15 +189,17 @@ struct FusionState {
   std::uint64_t headings() const { return *written; }
   component::Counters counters() {
     fusion::FusionCounters c;
-    std::uint64_t imu_duplicates = 0;
+    std::uint64_t imu_duplicates = 0, withheld = 0;
     sensors.for_each([&](const std::string&, SensorFusion& s) {
       c += s.core.counters();
       imu_duplicates += s.imu_source.duplicates();
+      withheld += s.withheld;
     });
     component::Counters out{{"mag_in", c.in[2]},
                             {"accel_in", c.in[1]},
                             {"gyro_in", c.in[0]},
                             {"headings_out", c.headings_out},
+                            {"headings_withheld", withheld},
                             {"late_samples", c.late_samples},
                             {"deadline_missed", deadline_missed},
                             {"liveliness_lost", liveliness_lost},
@@ -274,10 +294,14 @@ Expected<void> load_field_model(CoreSetup& setup) {
 // gyroscope sample goes through the sensor's ImuSourceSelector (`via` its topic): each instant
 // once, and only an accepted one moves the choice.
 void push(SensorFusion& s, const std::string& sensor, Input input, std::int64_t stamp_ns,
-          const Eigen::Vector3d& value, bool calibrated, const InstanceHandle_t& writer,
+          const Eigen::Vector3d& value, bool calibrated, const SampleInfo& info,
           std::optional<ImuVia> via = std::nullopt) {
   if (via && !s.imu_source.wanted(*via, part_of(input), stamp_ns)) return;
-  s.writer_of[static_cast<std::size_t>(input)] = writer;
+  const auto i = static_cast<std::size_t>(input);
+  if (s.writer_of[i] != info.publication_handle) s.delivery[i].reset();
+  s.writer_of[i] = info.publication_handle;
+  if (s.delivery[i].late(info.source_timestamp.to_ns(), info.reception_timestamp.to_ns()))
+    s.withhold = true;
   const auto verdict = s.core.push({input, stamp_ns, value, calibrated}, dds::wall_clock_ns());
   if (verdict != fusion::InputVerdict::kAccepted) return;
   if (via) s.imu_source.accepted(*via, part_of(input), stamp_ns);
@@ -293,8 +317,9 @@ void route(FusionState& state, const Sample& m, const SampleInfo& info, Input in
   if (s == nullptr) return;
   const std::int64_t stamp_ns = dds::to_ns_checked(m.stamp());
   const auto via = input == Input::kMag ? std::nullopt : std::optional(ImuVia::kSeparate);
-  push(*s, sensor, input, stamp_ns, value, calibrated, info.publication_handle, via);
+  push(*s, sensor, input, stamp_ns, value, calibrated, info, via);
   s->core.release();
+  s->withhold = false;
 }
 
 // An ecompass/raw/imu sample: its accelerometer and gyroscope parts, then one release.
@@ -305,12 +330,12 @@ void route_imu(FusionState& state, const ImuSample& m, const SampleInfo& info) {
   const std::int64_t stamp_ns = dds::to_ns_checked(m.stamp());
   const auto part = [&](Input input, std::uint32_t flags, const Vector3& value) {
     if ((flags & SAMPLE_FLAG_ABSENT) != 0) return;
-    push(*s, sensor, input, stamp_ns, dds::to_eigen(value), true, info.publication_handle,
-         ImuVia::kCombined);
+    push(*s, sensor, input, stamp_ns, dds::to_eigen(value), true, info, ImuVia::kCombined);
   };
   part(Input::kAccel, m.accel_flags(), m.specific_force_mps2());
   part(Input::kGyro, m.gyro_flags(), m.angular_rate_radps());
   s->core.release();
+  s->withhold = false;
 }
 
 void subscribe(dds::Subscriptions& subs, dds::Participant& p, FusionState& state,

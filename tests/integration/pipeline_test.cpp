@@ -688,6 +688,51 @@ TEST_F(Pipeline, AStandbyFusionTakesOverWhenTheOwnerDies) {
       << echo.output().substr(0, 500) << standby.output();
 }
 
+// A fusion stopped for seconds (SIGSTOP, a paused VM) finds its inputs queued when it runs
+// again. Its headings of those instants used to retake the heading from the standby that served
+// meanwhile, with stamps 6 s old (a 64 deg jump into the past, flagged as fresh). They are
+// withheld now (component/late_delivery.hpp), so a subscriber's stamps go back by at most the
+// 1 s that LateDelivery allows.
+TEST_F(Pipeline, AFusionResumedAfterAStallDoesNotRepublishItsBacklog) {
+  ChildProcess calibrator(cmd({"calibrator", "--state", path("s.json"), "--reset"}),
+                          path("cal.txt"));
+  ChildProcess owner(cmd({"fusion", "--id", "fusion-owner", "--strength", "200"}),
+                     path("owner.txt"));
+  ChildProcess standby(cmd({"fusion", "--id", "fusion-standby", "--strength", "100"}),
+                       path("standby.txt"));
+  ChildProcess echo(cmd({"echo", "heading", "--csv"}), path("echo.txt"));
+  ChildProcess reader(cmd({"reader", "--sim", "turntable", "--sim-duration", "3600"}),
+                      path("reader.txt"));
+  ecompass::test::HeadingLog headings(path("echo.txt"));
+  const auto from = [](const std::string& id) {
+    return [id](const ecompass::test::HeadingRow& r) { return r.producer == id; };
+  };
+  const auto started = std::chrono::steady_clock::now();
+  ASSERT_TRUE(ecompass::test::eventually(
+      [&] {
+        return headings.count(started, from("fusion-owner")) >= 20 &&
+               standby.output().find("first sample") != std::string::npos;
+      },
+      60000ms))
+      << owner.output() << standby.output();
+  owner.signal(SIGSTOP);
+  std::this_thread::sleep_for(6s);
+  owner.signal(SIGCONT);
+  const auto resumed = std::chrono::steady_clock::now();
+  ASSERT_TRUE(ecompass::test::eventually(
+      [&] { return headings.count(resumed, from("fusion-owner")) >= 50; }, 60000ms))
+      << owner.output();
+  echo.stop();
+  double previous = 0.0, worst_back = 0.0;
+  for (const auto& r : csv_rows(echo.output(), "sensor_id")) {
+    const double stamp = std::stod(r.at("stamp_s"));
+    worst_back = std::max(worst_back, previous - stamp);
+    previous = std::max(previous, stamp);
+  }
+  EXPECT_LT(worst_back, 1.5) << "the resumed fusion's backlog reached the subscriber";
+  EXPECT_NE(owner.output().find("inputs arrive late"), std::string::npos) << owner.output();
+}
+
 TEST_F(Pipeline, TheStandbyFusionTakesOverEveryTimeTheOwnerIsKilled) {
   // Kill the owning fusion (SIGKILL) ECOMPASS_FAILOVER_KILLS times (default 10), each time
   // measuring the gap until the standby's heading reaches a subscriber. The standby then owns the

@@ -4,6 +4,7 @@ ecompass_add_test(exit_watchdog_test SOURCES exit_watchdog_test.cpp LIBS ecompas
 ecompass_add_test(fastdds_log_test SOURCES fastdds_log_test.cpp LIBS ecompass_dds)
 ecompass_add_test(background_worker_test SOURCES background_worker_test.cpp LIBS ecompass_io)
 ecompass_add_test(imu_source_test SOURCES imu_source_test.cpp LIBS ecompass_dds)
+ecompass_add_test(late_delivery_test SOURCES late_delivery_test.cpp LIBS ecompass_dds)
 ecompass_add_test(idl_roundtrip_test SOURCES idl_roundtrip_test.cpp LIBS ecompass_idl ecompass_dds)
 ecompass_add_test(sim_model_test SOURCES sim_model_test.cpp LIBS ecompass_sim LABELS sim)
 ecompass_add_test(sim_frames_test SOURCES sim_frames_test.cpp LIBS ecompass_sim ecompass_transport LABELS sim)
