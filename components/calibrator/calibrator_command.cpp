@@ -460,7 +460,11 @@ int send_command(CalibratorConfig& cfg) {
   c.command(kind);
   w.write(&c);
   w.wait_for_acknowledgments(eprosima::fastrtps::Duration_t(3, 0));
-  spdlog::info("sent '{}' to {} calibrator(s)", cfg.send, st.current_count);
+  // What was matched is every calibrator on the domain, not those serving the sensor named.
+  spdlog::info("sent '{}' to {} calibrator(s){}", cfg.send, st.current_count,
+               cfg.restricted ? " for sensor '" + cfg.common.sensor_id +
+                                    "' (a calibrator that does not serve it ignores it)"
+                              : " for every sensor each serves");
   p.set_exit_status(kExitOk);
   return kExitOk;
 }

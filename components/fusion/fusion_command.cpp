@@ -27,8 +27,10 @@
 // time_in_future, other_sensor, bad_sensor_id, sensors_refused, bad_calibration.
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <thread>
@@ -128,7 +130,9 @@ struct SensorFusion {
             setup.params,
             [this, sensor, &writer, producer, &written](const fusion::AttitudeEstimate& e,
                                                         std::uint32_t flags) {
-              if (withhold) {  // of an instant long past: it would take the ownership back
+              // An instant a late sample belongs to: long past, it would take the ownership back
+              // (the aligner may release it with a later, fresh sample: hence by stamp).
+              if (e.stamp_ns <= late_up_to_ns) {
                 if (withheld_in_a_row++ == 0)
                   spdlog::warn(
                       "{}: inputs arrive late (was this process stopped?): their headings are "
@@ -172,10 +176,10 @@ struct SensorFusion {
   std::uint64_t seq = 0;
   std::array<InstanceHandle_t, 3> writer_of{};  // the DDS writer of each input's newest sample
   component::ImuSourceSelector imu_source;      // accel + gyro from raw/accel+gyro or raw/imu
-  // Whether each input's samples come late (component/late_delivery.hpp): the batch being
-  // released holds one (`withhold`), and the headings not written for that.
+  // Whether each input's samples come late (component/late_delivery.hpp), the stamp of the
+  // newest that did (no heading of an instant up to it is written), and the headings withheld.
   std::array<component::LateDelivery, 3> delivery{};
-  bool withhold = false;
+  std::int64_t late_up_to_ns = std::numeric_limits<std::int64_t>::min();
   std::uint64_t withheld = 0, withheld_in_a_row = 0;
 };
 
@@ -301,7 +305,7 @@ void push(SensorFusion& s, const std::string& sensor, Input input, std::int64_t 
   if (s.writer_of[i] != info.publication_handle) s.delivery[i].reset();
   s.writer_of[i] = info.publication_handle;
   if (s.delivery[i].late(info.source_timestamp.to_ns(), info.reception_timestamp.to_ns()))
-    s.withhold = true;
+    s.late_up_to_ns = std::max(s.late_up_to_ns, stamp_ns);
   const auto verdict = s.core.push({input, stamp_ns, value, calibrated}, dds::wall_clock_ns());
   if (verdict != fusion::InputVerdict::kAccepted) return;
   if (via) s.imu_source.accepted(*via, part_of(input), stamp_ns);
@@ -319,7 +323,6 @@ void route(FusionState& state, const Sample& m, const SampleInfo& info, Input in
   const auto via = input == Input::kMag ? std::nullopt : std::optional(ImuVia::kSeparate);
   push(*s, sensor, input, stamp_ns, value, calibrated, info, via);
   s->core.release();
-  s->withhold = false;
 }
 
 // An ecompass/raw/imu sample: its accelerometer and gyroscope parts, then one release.
@@ -335,7 +338,6 @@ void route_imu(FusionState& state, const ImuSample& m, const SampleInfo& info) {
   part(Input::kAccel, m.accel_flags(), m.specific_force_mps2());
   part(Input::kGyro, m.gyro_flags(), m.angular_rate_radps());
   s->core.release();
-  s->withhold = false;
 }
 
 void subscribe(dds::Subscriptions& subs, dds::Participant& p, FusionState& state,
@@ -438,6 +440,28 @@ void check_staleness(FusionState& state, const MiddlewareWatch& mw) {
   });
 }
 
+// A loop that did not run for longer than stale_after means this process was stopped (SIGSTOP,
+// a paused VM), not its inputs: their samples are queued and on their way. Judged stale then,
+// the last estimate, from before the stop, was republished and took the heading back from the
+// standby with a stamp seconds old; staleness is judged again once stale_after has passed.
+class StallGuard {
+ public:
+  explicit StallGuard(double stale_after_s)
+      : stale_after_(std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+            std::chrono::duration<double>(stale_after_s))) {}
+  bool may_judge_staleness() {
+    const auto now = std::chrono::steady_clock::now();
+    if (now - last_ > stale_after_) hold_until_ = now + stale_after_;
+    last_ = now;
+    return now >= hold_until_;
+  }
+
+ private:
+  std::chrono::steady_clock::duration stale_after_;
+  std::chrono::steady_clock::time_point last_ = std::chrono::steady_clock::now();
+  std::chrono::steady_clock::time_point hold_until_{};
+};
+
 int run_fusion(FusionConfig& cfg) {
   component::finalize(cfg.common, "fusion");
   auto setup = core_setup(cfg);
@@ -480,13 +504,15 @@ int run_fusion(FusionConfig& cfg) {
   InputReaders readers{};
   auto binding = subs.bind();
   subscribe(subs, p, state, bound, only, readers);
+  StallGuard stall(cfg.stale_after_s);
   for (;;) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
     const MiddlewareWatch mw = poll_middleware(readers);
     if (ros) ros->make_pending_writers();  // not in the receive thread, not under its lock
+    const bool judge = stall.may_judge_staleness();
     std::lock_guard<std::mutex> lock(subs.mutex());
     if (bound.done(state.headings())) break;
-    check_staleness(state, mw);
+    if (judge) check_staleness(state, mw);
     if (!status.due()) continue;
     const auto [health, detail] = describe(state);
     status.report(health, detail, std::numeric_limits<double>::quiet_NaN(), state.counters());

@@ -37,6 +37,14 @@ void sync_folder(const fs::path& dir) {
 Expected<std::string> output_target(const std::string& path) {
   if (path.empty()) return Unexpected("an output path is empty");
   std::error_code ec;
+  // A link the kernel resolves by itself (/dev/stdout -> /proc/self/fd/1 -> "pipe:[N]") names no
+  // path that could be followed: what it reaches decides (a pipe: "cannot create temporary file
+  // /proc/PID/fd/pipe:[N]" before).
+  if (const fs::file_status reached = fs::status(path, ec);
+      fs::exists(reached) && !fs::is_regular_file(reached))
+    return Unexpected(path +
+                      ": exists and is not a regular file (a device, pipe, FIFO, socket or " +
+                      "folder); an output is written as a new file and would replace it");
   // The file itself, named as the kernel would find it: each link followed from the real folder
   // that holds it (a textual `dir/..` would be wrong where dir is a link), as a shell's `>` does
   // (a link to a file not yet made gets the new file), and the folder made canonical, so that

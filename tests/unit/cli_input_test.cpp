@@ -471,6 +471,17 @@ TEST_F(CliInput, AnOutputThatIsADeviceOrFifoIsRefusedAndALinkIsWrittenThrough) {
   struct stat st {};
   ASSERT_EQ(::lstat(path("fifo").c_str(), &st), 0);
   EXPECT_TRUE(S_ISFIFO(st.st_mode)) << "the FIFO was replaced";
+  // A pipe, as /dev/stdout is when piped (the link /proc/PID/fd/N reads "pipe:[...]"): refused
+  // by what it is, not as a file that could not be created.
+  int fds[2] = {-1, -1};
+  ASSERT_EQ(::pipe(fds), 0);
+  const std::string pipe_path =
+      "/proc/" + std::to_string(::getpid()) + "/fd/" + std::to_string(fds[1]);
+  const CommandRun p = ecompass({"fuse", "--input", in, "--output", pipe_path});
+  ::close(fds[0]);
+  ::close(fds[1]);
+  EXPECT_EQ(p.status, 1) << p.output;
+  EXPECT_TRUE(p.printed(pipe_path + ": exists and is not a regular file")) << p.output;
   // Through a link: the file it names gets the output, the link stays a link.
   write("target.csv", "old\n");
   ASSERT_EQ(::symlink(path("target.csv").c_str(), path("link.csv").c_str()), 0);
