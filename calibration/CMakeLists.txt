@@ -21,7 +21,7 @@ add_library(ecompass_calibration_io STATIC
   io/src/json_text.cpp)
 target_include_directories(ecompass_calibration_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/io/include)
 target_link_libraries(ecompass_calibration_io PUBLIC ecompass_common ecompass_calibration Eigen3::Eigen
-  PRIVATE ecompass_io ecompass_input_check nlohmann_json::nlohmann_json fmt::fmt ecompass_warnings)
+  PRIVATE ecompass_io nlohmann_json::nlohmann_json fmt::fmt ecompass_warnings)
 
 # The calibrator component's core: one sensor module's pairing, commands, acceptance and state,
 # without DDS (components/calibrator/ wires it to topics and state files).

@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <chrono>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -220,35 +221,31 @@ TEST(CalibrationStateFile, ImplausibleCurrentCalibrationIsRefused) {
 // than the live input check's 60 s ahead of the host clock cannot be the calibrator's. Named.
 TEST(CalibrationStateFile, StampsOutsideTheTimeRulesAreRefusedAndNamed) {
   const std::int64_t last_stamp = 2147483647LL * kSecond + 999999999LL;
-  auto error_with = [](const std::string& pointer, const nlohmann::json& value,
-                       std::int64_t now_ns) {
-    const auto loaded = calibrator_state_from_json(state_with(pointer, value), {}, now_ns);
+  auto error_with = [](const std::string& pointer, const nlohmann::json& value) {
+    const auto loaded = calibrator_state_from_json(state_with(pointer, value), {});
     EXPECT_FALSE(loaded.has_value()) << pointer << " = " << value;
     return loaded ? std::string() : loaded.error();
   };
-  const std::int64_t now = 1'765'000'000 * kSecond;
-  std::string e = error_with("/current/accepted_ns", -1, now);
+  std::string e = error_with("/current/accepted_ns", -1);
   EXPECT_NE(e.find("current.accepted_ns: -1 ns is before 1970"), std::string::npos) << e;
-  e = error_with("/current/accepted_ns", last_stamp + 1, last_stamp + 10 * kSecond);
+  e = error_with("/current/accepted_ns", last_stamp + 1);
   EXPECT_NE(e.find("current.accepted_ns"), std::string::npos) << e;
   EXPECT_NE(e.find("after 2038-01-19T03:14:07Z"), std::string::npos) << e;
-  e = error_with("/current/accepted_ns", now + 3600 * kSecond, now);
-  EXPECT_NE(e.find("current.accepted_ns"), std::string::npos) << e;
-  EXPECT_NE(e.find("3600 s after the host clock"), std::string::npos) << e;
-  e = error_with("/samples/3/t_ns", -20, now);
+  e = error_with("/samples/3/t_ns", -20);
   EXPECT_NE(e.find("sample 3 t_ns: -20 ns is before 1970"), std::string::npos) << e;
-  e = error_with("/samples/0/t_ns", last_stamp + 1, last_stamp + 10 * kSecond);
+  e = error_with("/samples/0/t_ns", last_stamp + 1);
   EXPECT_NE(e.find("sample 0 t_ns"), std::string::npos) << e;
-  e = error_with("/samples/0/t_ns", now + 61 * kSecond, now);
-  EXPECT_NE(e.find("sample 0 t_ns"), std::string::npos) << e;
-  // Within the tolerance (a host clock a little behind the stamping one), and the last stamp a
-  // DDS Stamp holds: accepted.
+  // The last stamp a DDS Stamp holds is taken, and so is a stamp ahead of this host's clock (a
+  // computer booted with its clock behind would otherwise lose its calibration at each start).
   EXPECT_TRUE(
-      calibrator_state_from_json(state_with("/current/accepted_ns", now + 59 * kSecond), {}, now)
-          .has_value());
+      calibrator_state_from_json(state_with("/current/accepted_ns", last_stamp), {}).has_value());
+  const std::int64_t ahead = (std::chrono::duration_cast<std::chrono::seconds>(
+                                  std::chrono::system_clock::now().time_since_epoch())
+                                  .count() +
+                              86400) *
+                             kSecond;
   EXPECT_TRUE(
-      calibrator_state_from_json(state_with("/current/accepted_ns", last_stamp), {}, last_stamp)
-          .has_value());
+      calibrator_state_from_json(state_with("/current/accepted_ns", ahead), {}).has_value());
 }
 
 TEST(CalibrationStateFile, AHeadingUncertaintyThatIsNoNumberOfDegreesIsRefused) {

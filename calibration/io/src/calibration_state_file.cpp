@@ -3,7 +3,6 @@
 #include <sys/stat.h>
 
 #include <cerrno>
-#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <ctime>
@@ -12,7 +11,6 @@
 #include <system_error>
 
 #include "atomic_file.hpp"
-#include "ecompass/fusion/input_check.hpp"
 #include "json_text.hpp"
 
 namespace ecompass::calibration {
@@ -30,19 +28,14 @@ constexpr std::size_t kMaxStateFileBytes = std::size_t{64} << 20;
 constexpr std::int64_t kMaxTopicStampNs = 2147483647LL * 1000000000LL + 999999999LL;
 
 // Why `ns`, a stamp of the state named `what`, cannot be one the calibrator stored, or empty:
-// before 1970, after what a topic's Stamp holds, or later than the host clock `now_ns` by more
-// than the live input check allows a sample (rule 4, fusion::LiveInputCheckParams::max_future_ns).
-std::string stamp_problem(const std::string& what, std::int64_t ns, std::int64_t now_ns) {
+// before 1970, or after what a topic's Stamp holds. A stamp ahead of the host clock is not
+// refused: a vehicle's computer often boots with its clock behind (no RTC, before NTP), and its
+// saved calibration would be thrown away at every such start.
+std::string stamp_problem(const std::string& what, std::int64_t ns) {
   if (ns < 0) return what + ": " + std::to_string(ns) + " ns is before 1970 (negative)";
   if (ns > kMaxTopicStampNs)
     return what + ": " + std::to_string(ns) +
            " ns is after 2038-01-19T03:14:07Z, the last time a DDS Stamp holds";
-  const std::int64_t tolerance_ns = fusion::LiveInputCheckParams{}.max_future_ns;
-  if (now_ns >= 0 && ns - tolerance_ns > now_ns)  // both within int64 by the checks above
-    return what + ": " + std::to_string(ns) + " ns is " +
-           std::to_string((ns - now_ns) / 1000000000) + " s after the host clock (" +
-           std::to_string(now_ns) + " ns; at most " + std::to_string(tolerance_ns / 1000000000) +
-           " s allowed)";
   return {};
 }
 
@@ -153,8 +146,7 @@ Expected<OnlineCalibrator::Current> current_from_json(const json& c) {
   return cur;
 }
 
-Expected<std::vector<OnlineCalibrator::Sample>> samples_from_json(const json& samples,
-                                                                  std::int64_t now_ns) {
+Expected<std::vector<OnlineCalibrator::Sample>> samples_from_json(const json& samples) {
   if (!samples.is_array()) return Unexpected("key 'samples' is not an array");
   std::vector<OnlineCalibrator::Sample> out;
   for (std::size_t i = 0; i < samples.size(); ++i) {
@@ -165,7 +157,7 @@ Expected<std::vector<OnlineCalibrator::Sample>> samples_from_json(const json& sa
       return Unexpected("sample " + std::to_string(i) + " is malformed");
     }
     smp.time_ns = s["t_ns"].get<std::int64_t>();
-    if (auto why = stamp_problem("sample " + std::to_string(i) + " t_ns", smp.time_ns, now_ns);
+    if (auto why = stamp_problem("sample " + std::to_string(i) + " t_ns", smp.time_ns);
         !why.empty())
       return Unexpected(why);
     const json acc = s.value("accel_mps2", json());
@@ -176,7 +168,7 @@ Expected<std::vector<OnlineCalibrator::Sample>> samples_from_json(const json& sa
   return out;
 }
 
-Expected<OnlineCalibrator::State> state_from_json(const json& j, std::int64_t now_ns) {
+Expected<OnlineCalibrator::State> state_from_json(const json& j) {
   if (!j.is_object() || read_str(j, "format") != "ecompass-online-calibrator")
     return Unexpected("not an ecompass online calibrator state (key 'format')");
   if (j.value("version", json()) != json(1))
@@ -184,7 +176,7 @@ Expected<OnlineCalibrator::State> state_from_json(const json& j, std::int64_t no
   auto samples = j.find("samples");
   if (samples == j.end()) return Unexpected("missing key 'samples'");
   OnlineCalibrator::State state;
-  auto buffer = samples_from_json(*samples, now_ns);
+  auto buffer = samples_from_json(*samples);
   if (!buffer) return Unexpected(buffer.error());
   state.buffer = *std::move(buffer);
   for (auto [key, out] :
@@ -199,7 +191,7 @@ Expected<OnlineCalibrator::State> state_from_json(const json& j, std::int64_t no
   if (!c->is_null()) {
     auto current = current_from_json(*c);
     if (!current) return Unexpected(current.error());
-    if (auto why = stamp_problem("current.accepted_ns", current->accepted_ns, now_ns); !why.empty())
+    if (auto why = stamp_problem("current.accepted_ns", current->accepted_ns); !why.empty())
       return Unexpected(why);
     state.current = *std::move(current);
   }
@@ -260,17 +252,9 @@ std::string calibrator_state_to_json(const OnlineCalibrator& calibrator) {
 
 Expected<OnlineCalibrator> calibrator_state_from_json(const std::string& text,
                                                       const OnlineCalibrator::Params& params) {
-  const auto now = std::chrono::system_clock::now().time_since_epoch();
-  return calibrator_state_from_json(
-      text, params, std::chrono::duration_cast<std::chrono::nanoseconds>(now).count());
-}
-
-Expected<OnlineCalibrator> calibrator_state_from_json(const std::string& text,
-                                                      const OnlineCalibrator::Params& params,
-                                                      std::int64_t now_ns) {
   const auto j = parse_json_text(text);
   if (!j) return Unexpected("calibrator state: " + j.error());
-  const auto state = state_from_json(*j, now_ns);
+  const auto state = state_from_json(*j);
   if (!state) return Unexpected("calibrator state: " + state.error());
   OnlineCalibrator calibrator(params);
   if (const std::string why = calibrator.setState(*state); !why.empty())

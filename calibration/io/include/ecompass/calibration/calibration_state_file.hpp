@@ -16,15 +16,12 @@ std::string calibrator_state_to_json(const OnlineCalibrator& calibrator);
 
 // Restores a state written by calibrator_state_to_json(). Corrupt or inconsistent input
 // (negative or contradictory counters, an implausible calibration, a stamp (a sample's t_ns,
-// current.accepted_ns) before 1970, after 2038-01-19T03:14:07Z (a DDS Stamp's int32 seconds) or
-// more than the live input check's 60 s after the host clock `now_ns`) is an error naming what
-// was wrong (a syntax error names its line and column); never throws. Without `now_ns`: the
-// host's wall clock.
+// current.accepted_ns) before 1970 or after 2038-01-19T03:14:07Z (a DDS Stamp's int32 seconds))
+// is an error naming what was wrong (a syntax error names its line and column); never throws.
+// A stamp ahead of the host clock is taken (a computer that boots with its clock behind would
+// otherwise lose its calibration at every start).
 Expected<OnlineCalibrator> calibrator_state_from_json(const std::string& text,
                                                       const OnlineCalibrator::Params& params);
-Expected<OnlineCalibrator> calibrator_state_from_json(const std::string& text,
-                                                      const OnlineCalibrator::Params& params,
-                                                      std::int64_t now_ns);
 
 // Writes the state to `path` atomically. The error names the path; on error the previous file
 // is unchanged. A path that exists and is not a regular file (a device such as /dev/zero, a
