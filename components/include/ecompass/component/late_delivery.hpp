@@ -28,7 +28,8 @@ struct LateDeliveryParams {
 
 class LateDelivery {
  public:
-  explicit LateDelivery(LateDeliveryParams params = {}) : params_(params) {}
+  LateDelivery() = default;  // not explicit: an array of them is value-initialised (clang)
+  explicit LateDelivery(LateDeliveryParams params) : params_(params) {}
 
   // A sample written at `source_ns` (the writer's clock) and received at `reception_ns` (this
   // host's): true when it came late.
@@ -58,7 +59,7 @@ class LateDelivery {
     return false;
   }
 
-  LateDeliveryParams params_;
+  LateDeliveryParams params_{};
   std::optional<std::int64_t> baseline_;
   std::int64_t last_reception_ns_ = 0;
   std::optional<std::int64_t> late_since_ns_;
