@@ -24,10 +24,8 @@
 #include <limits>
 #include <memory>
 #include <optional>
-#include <set>
 #include <stdexcept>
 #include <string>
-#include <tuple>
 #include <vector>
 
 #include "commands.hpp"
@@ -58,9 +56,9 @@ struct FuseConfig {
 // A gap is an interval this many times the median sample interval.
 constexpr double kGapFactor = 10.0;
 
-const std::vector<std::string> kAccel = {"acc_x", "acc_y", "acc_z"};
-const std::vector<std::string> kMag = {"mag_x", "mag_y", "mag_z"};
-const std::vector<std::string> kGyro = {"gyr_x", "gyr_y", "gyr_z"};
+const std::vector<std::string> kAccel = accelerometer_columns().names;
+const std::vector<std::string> kMag = magnetometer_columns().names;
+const std::vector<std::string> kGyro = gyroscope_columns().names;
 const std::vector<std::string> kTruth = {"qw", "qx", "qy", "qz"};
 
 int fail(const std::string& message, int code = kExitFailure) {

@@ -260,10 +260,6 @@ Expected<CoreSetup> core_setup(const FusionConfig& cfg) {
     return Unexpected(
         "--declination-deg and --position: give one (the World Magnetic Model "
         "gives the declination at the position)");
-  // The height matters to the declination less than the model's own error, but a fusion on a
-  // vehicle is told all three (a LAT LON alone is refused rather than put at sea level).
-  if (cfg.position.size() != 3)
-    return Unexpected("--position: expected LAT LON HEIGHT_M (deg, deg, m)");
   if (const auto where = cli::position_from(cfg.position, "--position"); !where)
     return Unexpected(where.error());
   setup.position = cfg.position;
@@ -543,6 +539,8 @@ void add_fusion_command(CLI::App& app, Command& command) {
   component::add_position_option(
       *sub, "--position", cfg->position,
       "LAT LON HEIGHT_M (spaces or commas): declination from the World Magnetic Model", 3);
+  // 3 values: the height matters to the declination less than the model's own error, but a
+  // fusion on a vehicle is told all three (LAT LON alone is refused, not put at sea level).
   sub->add_option("--strength", cfg->strength,
                   "Ownership strength of ecompass/heading (highest live wins)")
       ->check(component::integer_in(0, 2147483647))
