@@ -22,7 +22,7 @@ add_library(ecompass_fusion STATIC
   src/world_magnetic_model.cpp)
 target_include_directories(ecompass_fusion PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_include_directories(ecompass_fusion SYSTEM PRIVATE ${GEOGRAPHICLIB_INCLUDE_DIR})
-target_link_libraries(ecompass_fusion PUBLIC Eigen3::Eigen ecompass_common PRIVATE ${GEOGRAPHICLIB_LIBRARY} ecompass_warnings)
+target_link_libraries(ecompass_fusion PUBLIC Eigen3::Eigen ecompass_common PRIVATE ${GEOGRAPHICLIB_LIBRARY} fmt::fmt ecompass_warnings)
 # Where the World Magnetic Model files are found unless $ECOMPASS_WMM_DIR says otherwise.
 target_compile_definitions(ecompass_fusion PRIVATE ECOMPASS_WMM_DIR="${PROJECT_SOURCE_DIR}/deploy/wmm")
 # The filters run at every sensor sample: -O3 (after the build type's -O2, so it wins) unrolls

@@ -118,7 +118,8 @@ TEST_F(FuseCli, ParamChangesTheFilter) {
 }
 
 // `fuse --list-params` (needs no --input) lists every parameter; each default lies in its
-// range, so that all of them given at their defaults are accepted and change nothing.
+// range, so that all of them the EKF reads, given at their defaults, are accepted and change
+// nothing.
 TEST_F(FuseCli, EveryParamIsListedWithADefaultInsideItsRange) {
   const Result list = fuse({"--list-params"});
   ASSERT_EQ(list.status, 0) << list.output;
@@ -131,9 +132,9 @@ TEST_F(FuseCli, EveryParamIsListedWithADefaultInsideItsRange) {
   int n = 0;
   while (std::getline(lines, line)) {
     std::istringstream row(line);
-    std::string name, range;
+    std::string name, filters, range;
     double value = NAN;
-    row >> name >> value >> std::ws;
+    row >> name >> value >> filters >> std::ws;
     std::getline(row, range);
     ASSERT_TRUE(std::isfinite(value)) << line;
     ASSERT_GE(range.size(), 5u) << line;
@@ -142,12 +143,14 @@ TEST_F(FuseCli, EveryParamIsListedWithADefaultInsideItsRange) {
     const double hi = hi_text.rfind("inf", 0) == 0 ? INFINITY : std::stod(hi_text);
     EXPECT_TRUE(range.front() == '(' ? value > lo : value >= lo) << line;
     EXPECT_LE(value, hi) << line;
+    ++n;
+    if (("," + filters + ",").find(",ekf,") == std::string::npos) continue;
     std::ostringstream assignment;
     assignment << name << "=" << std::setprecision(17) << value;
     args.insert(args.end(), {"--param", assignment.str()});
-    ++n;
   }
   EXPECT_EQ(n, 37);
+  EXPECT_EQ(args.size(), 4u + 2u * 34u);  // the KF's own 3 are not the EKF's
   ASSERT_EQ(fuse({"--input", in, "--output", path("defaults.csv")}).status, 0);
   const Result all = fuse(args);
   ASSERT_EQ(all.status, 0) << all.output;
@@ -156,6 +159,25 @@ TEST_F(FuseCli, EveryParamIsListedWithADefaultInsideItsRange) {
   at << a.rdbuf();
   dt << d.rdbuf();
   EXPECT_EQ(at.str(), dt.str());
+}
+
+// A parameter of another filter would change nothing: refused, naming the filter that reads it.
+TEST_F(FuseCli, AParamTheFilterDoesNotReadIsRefused) {
+  const std::string in = write_input("gyro.csv", 100, true);
+  Result r =
+      fuse({"--input", in, "--output", path("a.csv"), "--param", "kf_heading_noise_density=1"});
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_NE(r.output.find("'kf_heading_noise_density' is read by the kf filter only, not by ekf"),
+            std::string::npos)
+      << r.output;
+  r = fuse({"--input", in, "--output", path("b.csv"), "--filter", "kf", "--param",
+            "mag_gate_base_deg=3"});
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_NE(r.output.find("read by the ekf,ukf filter only, not by kf"), std::string::npos)
+      << r.output;
+  r = fuse({"--input", in, "--output", path("c.csv"), "--filter", "kf", "--param",
+            "kf_heading_noise_density=1"});
+  EXPECT_EQ(r.status, 0) << r.output;
 }
 
 TEST_F(FuseCli, KfWithoutGyroColumnsAndUkfOnRequest) {

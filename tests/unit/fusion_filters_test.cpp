@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "ecompass/fusion/attitude_estimator.hpp"
+#include "ecompass/fusion/estimator_param_names.hpp"
 #include "fusion_synthetic.hpp"
 
 using namespace ecompass::fusion;
@@ -528,6 +529,77 @@ TEST_P(FusionGyroFilters, WithoutGyroSamplesItIsFlagged) {
   const AttitudeEstimate e = s.est.estimate();
   EXPECT_NE(e.flags & kFlagNoGyro, 0u);
   EXPECT_NEAR(heading_diff_deg(e.magnetic_heading_deg, 45.0), 0.0, 1.0);
+}
+
+// A run through every branch a parameter can act in: rest (bias), turning while accelerating
+// (the accelerometer gates), a magnet riding along (the disturbance detector and heading gate)
+// and rest again. Returns every estimate's angles and sigmas, to compare runs exactly.
+std::vector<double> exercise(const AttitudeEstimatorParams& p) {
+  Sim s = noisy_sim(p, 100.0);
+  s.gyro = p.filter != FilterKind::kKf;
+  s.q = quaternion_from_euler(3 * kDegToRad, -4 * kDegToRad, 20 * kDegToRad);
+  std::vector<double> out;
+  const auto keep = [&](const AttitudeEstimate& e) {
+    out.insert(out.end(), {e.magnetic_heading_deg, e.roll_deg, e.pitch_deg, e.heading_sigma_deg,
+                           static_cast<double>(e.flags)});
+  };
+  s.run(4.0, keep);
+  s.body_rate = Eigen::Vector3d(0.2, -0.1, 1.5);
+  s.linear_accel_ned = Eigen::Vector3d(3.0, 1.0, 0.0);
+  s.run(4.0, keep);
+  s.body_rate.setZero();
+  s.linear_accel_ned.setZero();
+  s.extra_field_body = Eigen::Vector3d(5.0, 20.0, 10.0);
+  s.run(6.0, keep);
+  s.extra_field_body.setZero();
+  s.run(3.0, keep);
+  return out;
+}
+
+// A value of the parameter other than its default, inside its range.
+double other_value(const EstimatorParamInfo& info) {
+  const double v = info.default_value > 0.0 ? 2.0 * info.default_value : 1.0;
+  return v <= info.hi ? v : 0.5 * info.default_value;
+}
+
+// `--param` refuses a parameter the chosen filter does not read (it would change nothing), so
+// the table's FILTERS column must be right: a parameter listed as not read by a filter changes
+// nothing in that filter's output, bit for bit, whatever its value; one it reads is accepted.
+TEST(FusionEstimator, AParameterIsRefusedExactlyWhereTheFilterDoesNotReadIt) {
+  for (FilterKind kind : {FilterKind::kKf, FilterKind::kEkf, FilterKind::kUkf}) {
+    const std::string name(to_string(kind));
+    const std::vector<double> baseline = exercise(params_for(kind));
+    int unread = 0;
+    for (const EstimatorParamInfo& info : estimator_param_table()) {
+      const double value = other_value(info);
+      AttitudeEstimatorParams p = params_for(kind);
+      const std::string err = set_estimator_param(p, info.name, value);
+      const bool reads = ("," + info.filters + ",").find("," + name + ",") != std::string::npos;
+      if (reads) {
+        EXPECT_EQ(err, "") << info.name << " for " << name;
+        continue;
+      }
+      ++unread;
+      EXPECT_NE(err.find("not by " + name), std::string::npos) << info.name << ": " << err;
+      // Set it through a filter that reads it, then run the one that does not.
+      AttitudeEstimatorParams q =
+          params_for(kind == FilterKind::kKf ? FilterKind::kEkf : FilterKind::kKf);
+      ASSERT_EQ(set_estimator_param(q, info.name, value), "") << info.name;
+      q.filter = kind;
+      EXPECT_EQ(exercise(q), baseline) << info.name << " = " << value << " changed " << name;
+    }
+    // The KF reads 10 of the 37, the EKF and UKF all but the KF's 3.
+    EXPECT_EQ(unread, kind == FilterKind::kKf ? 27 : 3) << name;
+  }
+  // And the filters read what they are said to: each one's own noise term moves its output.
+  for (const auto& [kind, param] : {std::pair{FilterKind::kKf, "kf_heading_noise_density"},
+                                    std::pair{FilterKind::kEkf, "mag_heading_noise_density"},
+                                    std::pair{FilterKind::kUkf, "accel_direction_noise_density"}}) {
+    AttitudeEstimatorParams p = params_for(kind);
+    for (const EstimatorParamInfo& info : estimator_param_table())
+      if (info.name == param) ASSERT_EQ(set_estimator_param(p, param, other_value(info)), "");
+    EXPECT_NE(exercise(p), exercise(params_for(kind))) << param;
+  }
 }
 
 TEST(FusionEstimator, FilterNamesRoundTrip) {

@@ -224,6 +224,8 @@ TEST_F(ComponentConfig, APrintoutNeverShowsAConfigTheRunRefuses) {
       {{"fusion", "--config", write("f4.yaml", "param: [mag_heading_noise_density=0]\n")},
        "--param: fusion parameter 'mag_heading_noise_density' must be > 0, not 0"},
       {{"fusion", "--param", "no_such=1"}, "--param: unknown fusion parameter 'no_such'"},
+      {{"fusion", "--config", write("f5.yaml", "filter: ukf\nparam: [kf_tilt_noise_density=1]\n")},
+       "'kf_tilt_noise_density' is read by the kf filter only, not by ukf"},
       {{"echo", "bogus", "--csv"}, "unknown topic 'bogus'; known: ecompass/calibrated/mag"},
       {{"echo", "rt/ecompass/gps", "--csv"}, "'rt/ecompass/gps' is no ROS 2 topic of ours"},
       {{"echo", "/ecompass/imu", "--sensor-id", "imu0"},
