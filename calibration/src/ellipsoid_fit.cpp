@@ -146,7 +146,22 @@ struct FitData {
   // RMS angle of the gravity directions from their mean, deg: how far the sensor tilted (NaN
   // without gravity directions).
   double tilt_spread_deg = std::numeric_limits<double>::quiet_NaN();
+  // Principal standard deviations of the readings, ascending, uT: their shape before any fit.
+  Eigen::Vector3d spread = Eigen::Vector3d::Zero();
 };
+
+// The principal standard deviations (ascending) of the readings about their mean.
+Eigen::Vector3d principal_spread(const std::vector<Eigen::Vector3d>& mag) {
+  if (mag.empty()) return Eigen::Vector3d::Zero();
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& m : mag) mean += m;
+  mean /= static_cast<double>(mag.size());
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+  for (const auto& m : mag) scatter.noalias() += (m - mean) * (m - mean).transpose();
+  scatter /= static_cast<double>(mag.size());
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> pca(scatter);
+  return pca.eigenvalues().cwiseMax(0.0).cwiseSqrt();
+}
 
 // RMS angle (deg) of the finite unit vectors in `down` from their mean direction.
 double tilt_spread_deg(const std::vector<Eigen::Vector3d>& down) {
@@ -198,19 +213,13 @@ FitData select_samples(const EllipsoidFit::Params& p, const std::vector<Eigen::V
   }
   d.with_dip = d.n_down >= p.min_accel_samples;
   if (d.with_dip) d.tilt_spread_deg = tilt_spread_deg(d.down);
+  d.spread = principal_spread(d.mag);
   return d;
 }
 
 // Stage 2: constant or coplanar readings have no 3-D shape to fit.
 Expected<void> check_not_degenerate(const EllipsoidFit::Params& p, const FitData& d) {
-  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  for (const auto& m : d.mag) mean += m;
-  mean /= static_cast<double>(d.n);
-  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
-  for (const auto& m : d.mag) scatter.noalias() += (m - mean) * (m - mean).transpose();
-  scatter /= static_cast<double>(d.n);
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> pca(scatter);
-  const Eigen::Vector3d sd = pca.eigenvalues().cwiseMax(0.0).cwiseSqrt();
+  const Eigen::Vector3d& sd = d.spread;
   if (sd[2] < p.min_spread_uT) {
     return Unexpected(
         fmt::format("degenerate: readings are constant (spread {} uT)", fmt_num(sd[2])));
@@ -594,15 +603,23 @@ void judge(const EllipsoidFit::Params& p, const FitSetup& s, const HeadingPredic
   const bool field_ok = field >= p.min_field_uT && field <= p.max_field_uT;
   const std::string field_text = fmt::format("{} uT fitted, allowed {}-{} uT", fmt_num(field),
                                              fmt_num(p.min_field_uT), fmt_num(p.max_field_uT));
+  // Readings close to one plane: the sensor turned about one axis. The accelerometer can miss
+  // that on a vehicle, whose braking and cornering tilt the specific force as a tilt would.
+  const Eigen::Vector3d& sd = s.data->spread;
+  const bool thin = sd[0] < p.flat_planarity * sd[2];
   const bool flat_motion =
-      !(s.data->tilt_spread_deg >= p.min_tilt_spread_deg);  // NaN: unknown, assume so
+      !(s.data->tilt_spread_deg >= p.min_tilt_spread_deg) || thin;  // NaN: unknown, assume so
   if (mt.coverage_pct < p.min_coverage_pct && (field_ok || flat_motion)) {
     result.rejection = Rejection::kPoorCoverage;
-    result.reason =
-        fmt::format("poor coverage: {}% of the sphere seen, at least {}% needed{}; {}",
-                    fmt_num(mt.coverage_pct), fmt_num(p.min_coverage_pct),
-                    field_ok ? "" : " (so the field strength, " + field_text + ", means nothing)",
-                    "turn the sensor through all headings while tilting it");
+    result.reason = fmt::format(
+        "poor coverage: {}% of the sphere seen, at least {}% needed{}{}; {}",
+        fmt_num(mt.coverage_pct), fmt_num(p.min_coverage_pct),
+        field_ok ? "" : " (so the field strength, " + field_text + ", means nothing)",
+        thin ? fmt::format("; the readings lie close to one plane ({} uT across it, {} uT in it): "
+                           "the sensor turned about one axis",
+                           fmt_num(sd[0]), fmt_num(sd[2]))
+             : "",
+        "turn the sensor through all headings while tilting it");
     return;
   }
   if (!field_ok) {

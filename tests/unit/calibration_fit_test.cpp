@@ -361,4 +361,18 @@ TEST(CalibrationFit, FlatRecordingIsRejectedForCoverageFirst) {
   const FitResult g = EllipsoidFit().fit(mag, acc);
   EXPECT_NE(g.quality, Quality::kGood)
       << g.reason << " sigma " << g.metrics.heading_uncertainty_deg;
+
+  // A vehicle brakes and corners: 0.25 g across the body in any direction tilts the specific
+  // force by 14 deg while |f| stays within the static tolerance, so the accelerometer alone
+  // says "tilted widely". The readings' own shape (close to one plane) says the motion was
+  // flat: rejected for coverage, not for a field of hundreds of uT blamed on disturbances.
+  std::vector<Eigen::Vector3d> driving;
+  for (std::size_t i = 0; i < mag.size(); ++i) {
+    const double dir = uni(rng);
+    driving.push_back(acc[i] + 0.25 * kG * Eigen::Vector3d(std::cos(dir), std::sin(dir), 0.0));
+  }
+  const FitResult v = EllipsoidFit().fit(mag, driving);
+  EXPECT_EQ(v.rejection, Rejection::kPoorCoverage) << v.reason;
+  EXPECT_NE(v.reason.find("close to one plane"), std::string::npos) << v.reason;
+  EXPECT_EQ(v.reason.find("tilted widely"), std::string::npos) << v.reason;
 }

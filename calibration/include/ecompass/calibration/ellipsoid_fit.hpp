@@ -71,6 +71,12 @@ class EllipsoidFit {
     // Smallest / largest principal standard deviation below which the readings count as
     // coplanar (kDegenerate), ratio. Default 0.05.
     double min_planarity = 0.05;
+    // The same ratio below which the motion counts as flat whatever the accelerometer says (a
+    // vehicle's braking and cornering tilt the specific force by up to 30 deg while the sensor
+    // only turns about one axis): a fit whose coverage is poor is then rejected for coverage,
+    // not for its field, ratio. Default 0.15 (a yaw-only drive with a ramp: 0.02-0.07; BROAD's
+    // hand-held recordings, tilting: 0.22-0.73).
+    double flat_planarity = 0.15;
     // Predicted 1-sigma heading error above which the fit is poor, deg. Default 1.
     double heading_uncertainty_limit_deg = 1.0;
     // RMS(|m_cal| - B) / B above which the fit is poor (disturbed or wrong model), percent.
