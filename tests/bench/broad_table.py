@@ -183,6 +183,8 @@ def main():
     ap.add_argument('--jobs', type=int, default=2)
     ap.add_argument('--work', default=os.path.join(tempfile.gettempdir(), 'ecompass_broad_table'))
     args = ap.parse_args()
+    if args.loo and args.filter == 'kf':
+        ap.error('--loo tunes parameters of the EKF/UKF (LOO_GRID), which the KF does not read')
     os.makedirs(args.work, exist_ok=True)
     wanted = set(args.trials.split(',')) if args.trials else None
     inputs = {t: prepare(args.data, args.work, n) for t, n in TRIALS if wanted is None or t in wanted}
