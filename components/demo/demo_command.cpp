@@ -350,6 +350,11 @@ void add_demo_command(CLI::App& app, Command& command) {
   auto* sub = app.add_subcommand(
       "demo", "Run simulator, reader, calibrator and fusion on loopback and show the heading live");
   component::add_common_options(*sub, cfg->common);
+  // The demo always keeps its traffic on this host (run_demo): --print-config shows so, and a
+  // `loopback: false` (a config file shared with the components) is refused, not ignored.
+  sub->get_option("--loopback")
+      ->default_str("true")
+      ->description("Always on for the demo: all DDS traffic stays on this host");
   sub->add_option("--can", cfg->can, "Read this SocketCAN interface instead of the simulator");
   sub->add_option("--sim-duration", cfg->sim_duration, "Length of the simulated motion, s")
       ->check(component::finite_in(1, 604800, "s"))
@@ -368,10 +373,12 @@ void add_demo_command(CLI::App& app, Command& command) {
       "LAT LON [HEIGHT_M] of the drive (spaces or commas): the simulated field and the fusion's "
       "declination (World Magnetic Model)",
       2);
-  sub->callback([cfg, &command] {
+  sub->callback([cfg, sub, &command] {
     command.run = [cfg] { return run_demo(*cfg); };
     // --print-config refuses the position the run would (its range; the field needs the model).
-    command.check = [cfg]() -> Expected<void> {
+    command.check = [cfg, sub]() -> Expected<void> {
+      if (sub->get_option("--loopback")->count() > 0 && !cfg->common.loopback)
+        return Unexpected("--loopback: the demo always runs on loopback; false is not an option");
       if (auto where = position_from(cfg->position, "--position"); !where)
         return Unexpected(where.error());
       return {};

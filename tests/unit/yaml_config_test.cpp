@@ -49,6 +49,19 @@ TEST_F(ComponentConfig, EveryComponentTakesItsOptionsFromTheFile) {
   EXPECT_TRUE(has(echo, "domain: 9")) << echo.output;
 }
 
+// The demo always runs on loopback: its printout says so, and a false (a file shared with the
+// components) is refused rather than ignored.
+TEST_F(ComponentConfig, TheDemoIsAlwaysOnLoopbackAndSaysSo) {
+  const CommandRun printed = ecompass({"demo", "--print-config"});
+  ASSERT_EQ(printed.status, 0) << printed.output;
+  EXPECT_TRUE(has(printed, "loopback: true")) << printed.output;
+  const CommandRun off =
+      ecompass({"demo", "--config", write("d_off.yaml", "loopback: false\n"), "--print-config"});
+  EXPECT_EQ(off.status, 2) << off.output;
+  EXPECT_TRUE(has(off, "the demo always runs on loopback")) << off.output;
+  EXPECT_EQ(ecompass({"demo", "--loopback=false", "--duration", "1"}).status, 2);
+}
+
 TEST_F(ComponentConfig, ComponentOptionsAndListsComeFromTheFile) {
   const auto cfg =
       write("c2.yaml", "filter: ukf\nstrength: 40\nposition: [52.5, 13.4, 34]\nstale-after: 0.8\n");

@@ -248,8 +248,9 @@ std::string effective_config_yaml(const CLI::App& app) {
       continue;
     }
     std::vector<std::string> values = opt->results();
-    if (opt->get_expected_max() == 0) {  // a flag
-      values = {opt->count() > 0 && opt->as<bool>() ? "true" : "false"};
+    if (opt->get_expected_max() == 0) {  // a flag; not given, its default (false unless set)
+      const bool on = opt->count() > 0 ? opt->as<bool>() : opt->get_default_str() == "true";
+      values = {on ? "true" : "false"};
     } else if (values.empty() && !opt->get_default_str().empty()) {
       values = {opt->get_default_str()};
       // CLI11 writes a vector's default as "[a,b,c]": one value per item, as a user writes them.
