@@ -62,7 +62,7 @@ struct SimConfig {
   bool fd = false;
   std::string dbc, mapping;
   std::string interface_name = "can0";
-  std::optional<double> accel_rate, gyro_rate, mag_rate;
+  sim::SampleRateOptions rates;
   std::optional<double> field_ut, dip_deg, declination_deg;
   std::vector<double> position;  // LAT LON [HEIGHT_M]
   std::optional<double> year;
@@ -120,10 +120,7 @@ Expected<sim::SimParams> base_params(const SimConfig& cfg) {
   p.trajectory.demo_tumble_s = cfg.demo_tumble_s;
   p.field = {cfg.field_ut.value_or(50.0), cfg.dip_deg.value_or(60.0),
              cfg.declination_deg.value_or(0.0)};
-  p.accel_rate_hz = cfg.accel_rate.value_or(200.0);
-  p.gyro_rate_hz = cfg.gyro_rate.value_or(p.accel_rate_hz);
-  // The FD frame carries all three sensors sampled together: one rate unless told otherwise.
-  p.mag_rate_hz = cfg.mag_rate.value_or(cfg.fd ? p.accel_rate_hz : 100.0);
+  sim::set_sample_rates(p, cfg.rates, cfg.fd);
   p.sensor_errors = !cfg.ideal;
   p.seed = cfg.seed;
   return p;
@@ -535,11 +532,11 @@ void add_sim_command(CLI::App& app, Command& command) {
   sub->add_option("--mapping", cfg->mapping, "Mapping YAML (default: the reference module's)");
   sub->add_option("--interface-name", cfg->interface_name, "Interface name written in the log")
       ->capture_default_str();
-  sub->add_option("--accel-rate", cfg->accel_rate, "Accelerometer rate, Hz (default 200)")
+  sub->add_option("--accel-rate", cfg->rates.accel_hz, "Accelerometer rate, Hz (default 200)")
       ->check(component::finite_in(1, 10000, "Hz"));
-  sub->add_option("--gyro-rate", cfg->gyro_rate, "Gyroscope rate, Hz (default: accel rate)")
+  sub->add_option("--gyro-rate", cfg->rates.gyro_hz, "Gyroscope rate, Hz (default: accel rate)")
       ->check(component::finite_in(1, 10000, "Hz"));
-  sub->add_option("--mag-rate", cfg->mag_rate,
+  sub->add_option("--mag-rate", cfg->rates.mag_hz,
                   "Magnetometer rate, Hz (default 100; FD: accel rate)")
       ->check(component::finite_in(1, 10000, "Hz"));
   add_sim_world_options(sub, cfg.get());

@@ -60,8 +60,7 @@ struct ReaderConfig {
   std::uint64_t seed = 1;
   double sim_start_s = 0.0;          // epoch seconds of t=0 (0: now)
   std::vector<double> sim_position;  // LAT LON [HEIGHT_M]: the simulated field from the WMM there
-  double mag_rate = 100, accel_rate = 200, gyro_rate = 200;
-  bool mag_rate_given = false;  // else with --fd the accelerometer's (one frame carries both)
+  sim::SampleRateOptions sim_rates;  // as `ecompass sim`'s
   bool fd = false;
   std::string dbc, mapping, filter;
   bool strict_dbc = false;             // --strict-dbc
@@ -398,10 +397,7 @@ Expected<reader::SimSourceOptions> sim_source_options(const ReaderConfig& cfg) {
     if (!field) return Unexpected(field.error());
     so.params.field = *field;
   }
-  // As `ecompass sim`: the FD frame carries the magnetometer with the accelerometer.
-  so.params.mag_rate_hz = cfg.fd && !cfg.mag_rate_given ? cfg.accel_rate : cfg.mag_rate;
-  so.params.accel_rate_hz = cfg.accel_rate;
-  so.params.gyro_rate_hz = cfg.gyro_rate;
+  sim::set_sample_rates(so.params, cfg.sim_rates, cfg.fd);
   so.fd = cfg.fd;
   so.speed = cfg.speed;
   so.dbc = cfg.dbc;  // the frames are encoded by the description the reader decodes them with
@@ -642,17 +638,15 @@ void add_reader_command(CLI::App& app, Command& command) {
       "LAT LON [HEIGHT_M] (spaces or commas): simulate the World Magnetic Model's field there "
       "(default: 50 uT, dip 60 deg, declination 0)",
       2);
-  sub->add_option("--mag-rate", cfg->mag_rate,
-                  "Simulated magnetometer rate, Hz (with --fd: the accelerometer's)")
-      ->check(component::finite_in(1, 10000, "Hz"))
-      ->each([cfg](const std::string&) { cfg->mag_rate_given = true; })
-      ->capture_default_str();
-  sub->add_option("--accel-rate", cfg->accel_rate, "Simulated accelerometer rate, Hz")
-      ->check(component::finite_in(1, 10000, "Hz"))
-      ->capture_default_str();
-  sub->add_option("--gyro-rate", cfg->gyro_rate, "Simulated gyroscope rate, Hz")
-      ->check(component::finite_in(1, 10000, "Hz"))
-      ->capture_default_str();
+  sub->add_option("--mag-rate", cfg->sim_rates.mag_hz,
+                  "Simulated magnetometer rate, Hz (default 100; with --fd: the accelerometer's)")
+      ->check(component::finite_in(1, 10000, "Hz"));
+  sub->add_option("--accel-rate", cfg->sim_rates.accel_hz,
+                  "Simulated accelerometer rate, Hz (default 200)")
+      ->check(component::finite_in(1, 10000, "Hz"));
+  sub->add_option("--gyro-rate", cfg->sim_rates.gyro_hz,
+                  "Simulated gyroscope rate, Hz (default: the accelerometer's)")
+      ->check(component::finite_in(1, 10000, "Hz"));
   sub->add_option("--wait-subscribers", cfg->wait_subscribers_s,
                   "Seconds to wait for subscribers before replaying (default 5 for "
                   "--candump/--sim, 0 for --can)")

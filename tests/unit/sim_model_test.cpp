@@ -218,6 +218,25 @@ TEST(SimSamples, RatesTimeOrderAndStamps) {
   EXPECT_EQ(samples.front().kind, SensorKind::kAccel);  // ties: accel, gyro, mag
 }
 
+// `ecompass sim` and `reader --sim` take their rates from one rule (the reader's gyroscope
+// stayed at 200 Hz when only --accel-rate was given, where `sim` followed the accelerometer).
+TEST(SimSamples, UnsetRatesAreTheReferenceModules) {
+  SimParams p;
+  set_sample_rates(p, {}, false);
+  EXPECT_EQ(p.accel_rate_hz, 200.0);
+  EXPECT_EQ(p.gyro_rate_hz, 200.0);
+  EXPECT_EQ(p.mag_rate_hz, 100.0);
+  set_sample_rates(p, {500.0, std::nullopt, std::nullopt}, false);
+  EXPECT_EQ(p.gyro_rate_hz, 500.0);
+  EXPECT_EQ(p.mag_rate_hz, 100.0);
+  set_sample_rates(p, {500.0, std::nullopt, std::nullopt}, true);  // FD: one frame, one rate
+  EXPECT_EQ(p.mag_rate_hz, 500.0);
+  set_sample_rates(p, {500.0, 250.0, 50.0}, true);
+  EXPECT_EQ(p.accel_rate_hz, 500.0);
+  EXPECT_EQ(p.gyro_rate_hz, 250.0);
+  EXPECT_EQ(p.mag_rate_hz, 50.0);
+}
+
 TEST(SimSamples, SameSeedSameSamplesOtherSeedOtherNoise) {
   SimParams p = params_for(Scenario::kDrive, 3.0);
   p.seed = 42;

@@ -63,6 +63,12 @@ SimParams with_scenario_disturbances(const SimParams& params) {
 
 }  // namespace
 
+void set_sample_rates(SimParams& p, const SampleRateOptions& rates, bool fd) {
+  p.accel_rate_hz = rates.accel_hz.value_or(200.0);
+  p.gyro_rate_hz = rates.gyro_hz.value_or(p.accel_rate_hz);
+  p.mag_rate_hz = rates.mag_hz.value_or(fd ? p.accel_rate_hz : 100.0);
+}
+
 const char* sensor_name(SensorKind kind) {
   switch (kind) {
     case SensorKind::kAccel:

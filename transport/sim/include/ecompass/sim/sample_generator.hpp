@@ -64,6 +64,16 @@ struct SimParams {
   std::int64_t start_ns = 0;
 };
 
+// Sample rates as a user gives them, Hz; unset: the reference module's. Shared by `ecompass
+// sim` and `ecompass reader --sim`, which must simulate the same module.
+struct SampleRateOptions {
+  std::optional<double> accel_hz;  // unset: 200
+  std::optional<double> gyro_hz;   // unset: the accelerometer's
+  std::optional<double> mag_hz;    // unset: 100, or with CAN FD frames the accelerometer's (one
+                                   // frame carries all three sensors sampled together)
+};
+void set_sample_rates(SimParams& p, const SampleRateOptions& rates, bool fd);
+
 struct SensorSample {
   SensorKind kind = SensorKind::kAccel;
   std::uint64_t index = 0;    // sample number of this sensor, from 0
