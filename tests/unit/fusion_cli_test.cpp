@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iomanip>
+#include <limits>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -140,7 +141,8 @@ TEST_F(FuseCli, EveryParamIsListedWithADefaultInsideItsRange) {
     ASSERT_GE(range.size(), 5u) << line;
     const double lo = std::stod(range.substr(1));
     const std::string hi_text = range.substr(range.find(", ") + 2);
-    const double hi = hi_text.rfind("inf", 0) == 0 ? INFINITY : std::stod(hi_text);
+    const double hi =
+        hi_text.rfind("inf", 0) == 0 ? std::numeric_limits<double>::infinity() : std::stod(hi_text);
     EXPECT_TRUE(range.front() == '(' ? value > lo : value >= lo) << line;
     EXPECT_LE(value, hi) << line;
     ++n;

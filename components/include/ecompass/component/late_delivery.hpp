@@ -16,7 +16,6 @@
 #pragma once
 
 #include <cstdint>
-#include <optional>
 
 namespace ecompass::component {
 
@@ -35,34 +34,45 @@ class LateDelivery {
   // host's): true when it came late.
   bool late(std::int64_t source_ns, std::int64_t reception_ns) {
     const std::int64_t delay = reception_ns - source_ns;
-    if (!baseline_) return start(delay, reception_ns);
+    if (!have_baseline_) return start(delay, reception_ns);
     const double since = static_cast<double>(reception_ns - last_reception_ns_);
     last_reception_ns_ = reception_ns;
-    if (since > 0.0) *baseline_ += static_cast<std::int64_t>(since * params_.rise_per_s);
-    if (delay <= *baseline_ + params_.max_excess_ns) {
-      late_since_ns_.reset();
-      if (delay < *baseline_) *baseline_ = delay;
+    if (since > 0.0) baseline_ += static_cast<std::int64_t>(since * params_.rise_per_s);
+    if (delay <= baseline_ + params_.max_excess_ns) {
+      late_ = false;
+      if (delay < baseline_) baseline_ = delay;
       return false;
     }
-    if (!late_since_ns_) late_since_ns_ = reception_ns;
-    if (reception_ns - *late_since_ns_ < params_.step_after_ns) return true;
+    if (!late_) {
+      late_ = true;
+      late_since_ns_ = reception_ns;
+    }
+    if (reception_ns - late_since_ns_ < params_.step_after_ns) return true;
     return start(delay, reception_ns);  // a step of the writer's clock
   }
 
-  void reset() { baseline_.reset(), late_since_ns_.reset(); }
+  void reset() {
+    have_baseline_ = false;
+    late_ = false;
+  }
 
  private:
   bool start(std::int64_t delay, std::int64_t reception_ns) {
+    have_baseline_ = true;
     baseline_ = delay;
     last_reception_ns_ = reception_ns;
-    late_since_ns_.reset();
+    late_ = false;
     return false;
   }
 
+  // Plain members with flags, not std::optional: GCC 12 warned that a copied optional "may be
+  // used uninitialized" (a false positive) in every file that includes this one.
   LateDeliveryParams params_{};
-  std::optional<std::int64_t> baseline_;
+  bool have_baseline_ = false;
+  std::int64_t baseline_ = 0;  // ns, while have_baseline_
   std::int64_t last_reception_ns_ = 0;
-  std::optional<std::int64_t> late_since_ns_;
+  bool late_ = false;
+  std::int64_t late_since_ns_ = 0;  // ns, while late_
 };
 
 }  // namespace ecompass::component
