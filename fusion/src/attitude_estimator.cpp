@@ -234,10 +234,16 @@ void AttitudeEstimator::update_gyro(std::int64_t t_ns, const Eigen::Vector3d& ra
   if (initialized_ && uses_quaternion_filter() && rest_.at_rest()) {
     const double dens = params_.noise.rest_bias_noise_density;
     const double variance = dens * dens / interval(rest_update_ns_, t_ns);
+    // While aligning, the field and gravity have held the attitude: the bias alone is corrected
+    // (OrientationFilter::update_rest). BROAD excerpts with 0.5 deg/s more or less gyro bias per
+    // axis (their first rest is 5-13 s long), 24 runs: heading RMSE at most 2.67 -> 2.08 deg,
+    // mean 1.11 -> 1.05; the full trials as before (06 3.52 -> 3.50); vehicle 0.98 -> 0.96.
+    const double since_init = static_cast<double>(t_ns - init_ns_) * kNsToS;
+    const bool aligning = since_init < params_.noise.mag_alignment_time_s;
     if (params_.filter == FilterKind::kEkf)
-      ekf_.update_rest(rest_.gyro_lowpass(), variance);
+      ekf_.update_rest(rest_.gyro_lowpass(), variance, aligning);
     else
-      ukf_.update_rest(rest_.gyro_lowpass(), variance);
+      ukf_.update_rest(rest_.gyro_lowpass(), variance, aligning);
   }
 }
 

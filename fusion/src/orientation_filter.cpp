@@ -42,12 +42,19 @@ void OrientationFilter::predict_without_gyro(double dt) {
   state_.covariance.topLeftCorner<3, 3>().diagonal().array() += q;
 }
 
-void OrientationFilter::update_rest(const Eigen::Vector3d& gyro_lowpass, double variance) {
+void OrientationFilter::update_rest(const Eigen::Vector3d& gyro_lowpass, double variance,
+                                    bool bias_only) {
   if (!state_.initialized || !(variance > 0.0) || !gyro_lowpass.allFinite()) return;
   const Eigen::Matrix<double, 6, 3> pht = state_.covariance.rightCols<3>();
   Eigen::Matrix3d s = state_.covariance.bottomRightCorner<3, 3>();
   s.diagonal().array() += variance;
-  apply_update(pht, s, gyro_lowpass - state_.gyro_bias);
+  Eigen::Matrix<double, 6, 3> k = pht * s.inverse();
+  if (bias_only) k.topRows<3>().setZero();
+  // Joseph form, which holds for a gain that is not the optimal one.
+  const Matrix6d p =
+      state_.covariance - k * pht.transpose() - pht * k.transpose() + k * s * k.transpose();
+  state_.covariance = 0.5 * (p + p.transpose());
+  inject(k * (gyro_lowpass - state_.gyro_bias));
 }
 
 void OrientationFilter::apply_update(const Eigen::Matrix<double, 6, 3>& pxz,

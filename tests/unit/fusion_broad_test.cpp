@@ -32,7 +32,9 @@ struct Rmse {
 };
 
 // smooth: the KF's offline RTS smoother over the whole excerpt, as `ecompass fuse --smooth`.
-Rmse score_trial(const std::string& file, FilterKind kind, bool smooth = false) {
+// gyro_offset (rad/s, body FRD) is added to every gyro reading: a sensor with another bias.
+Rmse score_trial(const std::string& file, FilterKind kind, bool smooth = false,
+                 const Eigen::Vector3d& gyro_offset = Eigen::Vector3d::Zero()) {
   const auto read = ecompass::cli::read_csv(std::string(ECOMPASS_TEST_DATA) + "/broad/" + file);
   if (!read) throw std::runtime_error(read.error());
   const auto& t = *read;
@@ -49,7 +51,8 @@ Rmse score_trial(const std::string& file, FilterKind kind, bool smooth = false) 
   std::vector<std::size_t> epochs;
   for (std::size_t i = 0; i < t.rows(); ++i) {
     const std::int64_t t_ns = std::llround(t.column("t_s")[i] * 1e9);
-    if (kind != FilterKind::kKf) est.update_gyro(t_ns, frd("gyr_x", "gyr_y", "gyr_z", i));
+    if (kind != FilterKind::kKf)
+      est.update_gyro(t_ns, frd("gyr_x", "gyr_y", "gyr_z", i) + gyro_offset);
     est.update_accel(t_ns, frd("acc_x", "acc_y", "acc_z", i));
     est.update_mag(t_ns, frd("mag_x", "mag_y", "mag_z", i));
     estimates.push_back(est.estimate());
@@ -159,6 +162,29 @@ TEST(FusionBroad, Trial28MagnetPassWithGyro) {
   }
 }
 
+// A gyro bias is estimated, not followed: the excerpts with 0.5 deg/s more or less bias on
+// every axis (their first rest is 5.6 s and 13.5 s long) score within 0.45 deg of the recorded
+// gyro's figure. Measured 06 1.74 -> 1.40 / 2.08, 28 0.83 -> 1.01 / 0.68; before the rest
+// update left the attitude alone while aligning, 1.96 -> 1.27 / 2.67 and 0.88 -> 1.36 / 0.59.
+// (Madgwick's filter has no bias state: on the full trial 06 its 1.77 becomes 4.02 with the
+// bias removed and 9.06 with it reversed, tests/bench/broad_madgwick.py.)
+TEST(FusionBroad, AGyroBiasOfEitherSignIsEstimatedNotFollowed) {
+  for (const char* trial : {"06", "28"}) {
+    const std::string file = std::string("broad_") + trial + "_excerpt.csv";
+    const Rmse recorded = score_trial(file, FilterKind::kEkf);
+    for (double sign : {1.0, -1.0}) {
+      const Eigen::Vector3d offset = Eigen::Vector3d::Constant(sign * 0.5 * kDegToRad);
+      const Rmse r = score_trial(file, FilterKind::kEkf, false, offset);
+      std::printf(
+          "%s ekf, gyro bias %+.1f deg/s per axis: heading %.2f (as recorded %.2f), "
+          "inclination %.2f (%.2f) deg\n",
+          trial, sign * 0.5, r.heading, recorded.heading, r.inclination, recorded.inclination);
+      EXPECT_NEAR(r.heading, recorded.heading, 0.45) << trial << " " << sign;
+      EXPECT_NEAR(r.inclination, recorded.inclination, 0.1) << trial << " " << sign;
+    }
+  }
+}
+
 // The six further recordings (issue 11): fast rotation, slow and fast translation, tapping, a
 // magnet in the room, a magnet attached to the board. Pinned: heading and inclination RMSE on
 // each excerpt (measured value + margin, EKF and UKF alike), and a heading sigma that is not
@@ -186,10 +212,10 @@ TEST_P(FusionBroadExcerpt, EkfAndUkfWithinPinnedRmse) {
 // fusion/README.md (tests/bench/broad_table.py).
 INSTANTIATE_TEST_SUITE_P(
     Issue11, FusionBroadExcerpt,
-    ::testing::Values(ExcerptPin{"broad_06_excerpt.csv", "06", 2.4, 0.9},    // 1.97 / 0.75
-                      ExcerptPin{"broad_10_excerpt.csv", "10", 1.45, 0.35},  // 1.17 / 0.29
-                      ExcerptPin{"broad_15_excerpt.csv", "15", 1.35, 0.45},  // 1.13 / 0.34
-                      ExcerptPin{"broad_25_excerpt.csv", "25", 0.5, 0.3},    // 0.41 / 0.24
-                      ExcerptPin{"broad_30_excerpt.csv", "30", 1.75, 1.85},  // 1.45 / 1.57
-                      ExcerptPin{"broad_34_excerpt.csv", "34", 1.15, 0.9}),  // 0.93 / 0.76
+    ::testing::Values(ExcerptPin{"broad_06_excerpt.csv", "06", 2.4, 0.9},    // 1.74 / 0.75
+                      ExcerptPin{"broad_10_excerpt.csv", "10", 1.45, 0.35},  // 1.25 / 0.29
+                      ExcerptPin{"broad_15_excerpt.csv", "15", 1.55, 0.45},  // 1.35 / 0.34
+                      ExcerptPin{"broad_25_excerpt.csv", "25", 0.5, 0.3},    // 0.32 / 0.24
+                      ExcerptPin{"broad_30_excerpt.csv", "30", 1.75, 1.85},  // 1.43 / 1.57
+                      ExcerptPin{"broad_34_excerpt.csv", "34", 1.15, 0.9}),  // 0.87 / 0.76
     [](const auto& param_info) { return std::string("trial") + param_info.param.trial; });

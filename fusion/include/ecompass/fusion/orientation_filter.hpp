@@ -90,8 +90,12 @@ class OrientationFilter {
   // Grows the attitude uncertainty over dt without a rate measurement (orientation held).
   void predict_without_gyro(double dt);
   // Rest: the low-passed gyro reading measures the bias; `variance` per axis ((rad/s)^2).
-  // The measurement is linear (h = b, H = [0, I]), so this is the plain KF update for both.
-  void update_rest(const Eigen::Vector3d& gyro_lowpass, double variance);
+  // The measurement is linear (h = b, H = [0, I]), the same update for both filters.
+  // bias_only: the gain's attitude part is dropped. The plain KF gain also turns the attitude
+  // back by the drift its covariance says the old bias caused; while the filter aligns, the
+  // magnetometer and accelerometer have held the attitude (their gains are high then), so that
+  // correction counts the drift twice.
+  void update_rest(const Eigen::Vector3d& gyro_lowpass, double variance, bool bias_only = false);
 
   const State& state() const { return state_; }
   void set_state(const State& state) { state_ = state; }
