@@ -11,6 +11,8 @@
 #include <sstream>
 #include <utility>
 
+#include "ecompass/regular_file.hpp"
+
 namespace ecompass::cli {
 
 namespace {
@@ -197,18 +199,7 @@ Expected<void> OutputFiles::commit() {
 }
 
 Expected<std::string> read_file(const std::string& path, std::size_t max_bytes) {
-  struct stat st {};
-  if (::stat(path.c_str(), &st) != 0)
-    return Unexpected(path + ": cannot open: " + std::strerror(errno));
-  if (!S_ISREG(st.st_mode)) return Unexpected(path + ": not a regular file");
-  if (static_cast<std::size_t>(st.st_size) > max_bytes)
-    return Unexpected(path + ": larger than " + std::to_string(max_bytes >> 20) + " MiB");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Unexpected(path + ": cannot open: " + std::strerror(errno));
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) return Unexpected(path + ": read failed");
-  return ss.str();
+  return read_regular_file(path, max_bytes);
 }
 
 Expected<void> check_not_same_file(const std::string& input, const std::string& input_option,

@@ -48,8 +48,9 @@ class OutputFiles {
   std::string broken_;  // the first failed append's error
 };
 
-// The content of a whole regular file of at most `max_bytes`; an error (naming the path) when it
-// cannot be read, when it is not a regular file (a folder, /dev/zero) or when it is larger.
+// The content of a whole regular file of at most `max_bytes` (ecompass::read_regular_file); an
+// error (naming the path) when it cannot be read, when it is not a regular file (a folder,
+// /dev/zero) or when it is larger.
 Expected<std::string> read_file(const std::string& path,
                                 std::size_t max_bytes = std::size_t{1} << 30);
 

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "ecompass/transport/dbc.hpp"
+#include "ecompass/transport/mapping.hpp"
 
 using namespace ecompass::transport;
 
@@ -231,6 +232,11 @@ TEST(Dbc, MalformedFilesNameTheLine) {
   }
   EXPECT_NE(load_dbc("/nonexistent/x.dbc").error().find("cannot open"), std::string::npos);
   EXPECT_NE(load_dbc(::testing::TempDir()).error().find("is a folder, not a DBC file"),
+            std::string::npos);
+  // A device is refused before it is read: /dev/zero grew the process by 250 MB/s until the
+  // kernel killed it. The mapping's loader is bounded the same way.
+  EXPECT_NE(load_dbc("/dev/zero").error().find("/dev/zero: not a regular file"), std::string::npos);
+  EXPECT_NE(load_mapping("/dev/zero").error().find("mapping file /dev/zero: not a regular file"),
             std::string::npos);
 }
 

@@ -13,6 +13,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "ecompass/regular_file.hpp"
+
 namespace ecompass::transport {
 
 // ---- bit layout ---------------------------------------------------------------------------------
@@ -1024,11 +1026,10 @@ DbcParseResult load_dbc(const std::string& path, const DbcParseOptions& options)
   struct stat st {};
   if (::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode))
     return Unexpected(path + ": is a folder, not a DBC file");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Unexpected(path + ": cannot open DBC file");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return parse_dbc(ss.str(), path, options);
+  // Bounded: `--dbc /dev/zero` grew by 250 MB/s until the kernel killed the process.
+  const auto text = read_regular_file(path, kMaxDescriptionFileBytes);
+  if (!text) return Unexpected("DBC file " + text.error());
+  return parse_dbc(*text, path, options);
 }
 
 }  // namespace ecompass::transport

@@ -10,6 +10,9 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "ecompass/regular_file.hpp"
+#include "ecompass/transport/dbc.hpp"
+
 namespace ecompass::transport {
 
 const char* to_string(SensorKind kind) {
@@ -409,11 +412,10 @@ MappingLoadResult parse_mapping(std::string_view yaml, const std::string& source
 }
 
 MappingLoadResult load_mapping(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Unexpected(path + ": cannot open mapping file");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return parse_mapping(ss.str(), path);
+  // Bounded, as the DBC (load_dbc).
+  const auto text = read_regular_file(path, kMaxDescriptionFileBytes);
+  if (!text) return Unexpected("mapping file " + text.error());
+  return parse_mapping(*text, path);
 }
 
 }  // namespace ecompass::transport

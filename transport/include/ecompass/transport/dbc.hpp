@@ -20,6 +20,7 @@
 // (7,6,...,0,15,14,...). SIG_VALTYPE_ float signals (IEEE 32/64) are supported.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <map>
 #include <optional>
@@ -114,7 +115,9 @@ using DbcParseResult = Expected<DbcDatabase>;
 // Parses DBC text; `source` names it in error messages (a path or "<string>").
 DbcParseResult parse_dbc(std::string_view text, const std::string& source = "<string>",
                          const DbcParseOptions& options = {});
-// Reads and parses a DBC file (a folder or an unreadable path is an error saying so).
+// Reads and parses a DBC file (a folder, a device, a FIFO, a file over
+// kMaxDescriptionFileBytes or an unreadable path is an error saying so).
+inline constexpr std::size_t kMaxDescriptionFileBytes = std::size_t{64} << 20;  // DBC, mapping
 DbcParseResult load_dbc(const std::string& path, const DbcParseOptions& options = {});
 
 // ---- codec -------------------------------------------------------------------------------------

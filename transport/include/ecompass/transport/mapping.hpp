@@ -89,6 +89,7 @@ using MappingLoadResult = Expected<Mapping>;
 // the signals exist is checked by SampleDecoder::create against a DBC.
 inline constexpr int kMaxMappingDepth = 32;
 MappingLoadResult parse_mapping(std::string_view yaml, const std::string& source = "<string>");
+// Reads and parses a mapping file, bounded as load_dbc (kMaxDescriptionFileBytes).
 MappingLoadResult load_mapping(const std::string& path);
 
 // Rotation from roll, pitch, yaw in degrees: Rz(yaw) * Ry(pitch) * Rx(roll).
