@@ -109,12 +109,7 @@ std::string state_path(std::string path, const std::string& sensor) {
 
 // Ids that are safe inside a file name: no separator, no hidden or relative names.
 bool file_safe_id(std::string_view id) {
-  if (id.empty() || id.size() > SENSOR_ID_MAX_LENGTH || id.front() == '.') return false;
-  for (const char c : id) {
-    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '.' && c != '_' && c != '-')
-      return false;
-  }
-  return true;
+  return dds::file_safe_sensor_id(id);
 }
 
 // The sensors with a saved state under `tmpl` (one "{sensor}" in the file name).

@@ -22,6 +22,7 @@
 #include "ecompass/component/option_checks.hpp"
 #include "ecompass/component/shutdown.hpp"
 #include "ecompass/dds/participant.hpp"
+#include "ecompass/dds/sensor_table.hpp"
 #include "ecompass/dds/subscription.hpp"
 #include "ecompass/dds/time.hpp"
 #include "ecompass/dds/topics.hpp"
@@ -377,6 +378,11 @@ void add_demo_command(CLI::App& app, Command& command) {
     command.run = [cfg] { return run_demo(*cfg); };
     // --print-config refuses the position the run would (its range; the field needs the model).
     command.check = [cfg, sub]() -> Expected<void> {
+      // Its calibrator names a state file after the id, and refuses one that cannot name a
+      // file: the demo then showed "0 headings" with no reason.
+      if (!dds::file_safe_sensor_id(cfg->common.sensor_id))
+        return Unexpected("--sensor-id '" + cfg->common.sensor_id +
+                          "': 1-32 letters, digits, '.', '_' or '-', not starting with '.'");
       if (sub->get_option("--loopback")->count() > 0 && !cfg->common.loopback)
         return Unexpected("--loopback: the demo always runs on loopback; false is not an option");
       if (auto where = position_from(cfg->position, "--position"); !where)

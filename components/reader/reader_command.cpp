@@ -16,6 +16,7 @@
 // source's own (can_*, log_*, sim_frames); with --ros2 the ros2_* counters of
 // components/ros2/ros2_publisher.hpp; on a live bus also the time rules' drops (time_out_of_range,
 // time_not_increasing, time_in_future, time_streams_refused).
+#include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
 #include <array>
@@ -31,6 +32,7 @@
 #include "ecompass/component/yaml_config.hpp"
 #include "ecompass/dds/bounded.hpp"
 #include "ecompass/dds/participant.hpp"
+#include "ecompass/dds/sensor_table.hpp"
 #include "ecompass/dds/time.hpp"
 #include "ecompass/dds/topic_spec.hpp"
 #include "ecompass/sim/frame_generator.hpp"
@@ -83,7 +85,7 @@ const std::map<std::string, ImuTopics> kImuTopicNames{{"separate", ImuTopics::kS
 // Publishes decoded samples; one writer per topic, one sequence per (topic, sensor).
 class RawPublisher {
  public:
-  // `names`: the DDS keys the mapping gives its modules (`modules: [{sensor_id, name}]`).
+  // `names`: the DDS key of every module of the mapping (module_keys).
   // `ros`: also the ROS 2 raw messages (--ros2), or null.
   RawPublisher(dds::Participant& p, const std::string& sensor_prefix, bool simulated,
                std::map<std::uint32_t, std::string> names, ImuTopics imu_topics,
@@ -99,14 +101,10 @@ class RawPublisher {
       imu_ = &p.create_writer(p.topic<ImuSamplePubSubType>(dds::topics::kRawImu), qos);
   }
 
-  // The DDS key of a transport sensor number: the mapping's name for its module; else the
-  // configured id for the first sensor number, "<id>-<n>" for any other, so several modules on
-  // one bus stay apart.
+  // The DDS key of a transport sensor number (module_keys: every module the mapping has).
   std::string key(std::uint32_t sensor_number) {
     if (auto it = names_.find(sensor_number); it != names_.end()) return it->second;
-    if (!first_number_) first_number_ = sensor_number;
-    return sensor_number == *first_number_ ? sensor_prefix_
-                                           : sensor_prefix_ + "-" + std::to_string(sensor_number);
+    return sensor_prefix_ + "-" + std::to_string(sensor_number);  // not in the mapping: none
   }
 
   // The samples of one decoded frame.
@@ -284,7 +282,6 @@ class RawPublisher {
   std::string sensor_prefix_;
   bool simulated_;
   std::map<std::uint32_t, std::string> names_;
-  std::optional<std::uint32_t> first_number_;
   eprosima::fastdds::dds::DataWriter* mag_ = nullptr;
   eprosima::fastdds::dds::DataWriter* accel_ = nullptr;  // null with --imu-topic combined
   eprosima::fastdds::dds::DataWriter* gyro_ = nullptr;   // likewise
@@ -349,6 +346,41 @@ void add_decoder_counters(const transport::DecoderCounters& d, component::Counte
   c.emplace_back("frames_non_finite", d.frames_non_finite);
 }
 
+// The DDS key of each module of the mapping: its `name:`; else --sensor-id for the first
+// unnamed module and "<id>-<n>" (n its sensor number) for the others. Refused: a key the
+// calibrator would refuse (it names the module's state file), and two modules under one key
+// (an unnamed module's --sensor-id equal to another's name merged two sensors into one stream).
+Expected<std::map<std::uint32_t, std::string>> module_keys(const transport::Mapping& mapping,
+                                                           const std::string& sensor_id,
+                                                           const std::string& source) {
+  std::map<std::uint32_t, std::string> keys;
+  std::map<std::string, std::size_t> owner;  // key -> index in mapping.modules
+  bool first_unnamed = true;
+  for (std::size_t i = 0; i < mapping.modules.size(); ++i) {
+    const auto& m = mapping.modules[i];
+    std::string key = m.name;
+    const char* from = "its name";
+    if (key.empty()) {
+      key = first_unnamed ? sensor_id : sensor_id + "-" + std::to_string(m.sensor_id);
+      from = first_unnamed ? "--sensor-id, as the first unnamed module" : "--sensor-id-<n>";
+      first_unnamed = false;
+    }
+    const std::string which = fmt::format("{}: modules[{}] (sensor_id {})", source, i, m.sensor_id);
+    if (!dds::file_safe_sensor_id(key))
+      return Unexpected(fmt::format(
+          "{} would publish as '{}' ({}): a sensor_id must be 1-32 letters, digits, '.', '_' or "
+          "'-', not starting with '.' (the calibrator names a file after it)",
+          which, key, from));
+    if (const auto [it, fresh] = owner.emplace(key, i); !fresh)
+      return Unexpected(fmt::format(
+          "{} would publish as '{}' ({}), as modules[{}] does: two sensors in one stream; name "
+          "the modules apart",
+          which, key, from, it->second));
+    keys[m.sensor_id] = key;
+  }
+  return keys;
+}
+
 // The DBC, the mapping and the decoder made of them, or what makes one unusable.
 // `names`: the DDS key of each module the mapping names.
 transport::SampleDecoderCreateResult load_decoder(ReaderConfig& cfg,
@@ -360,14 +392,9 @@ transport::SampleDecoderCreateResult load_decoder(ReaderConfig& cfg,
   for (const auto& w : dbc->skipped_warnings()) spdlog::warn("{}", w);
   auto mapping = transport::load_mapping(cfg.mapping);
   if (!mapping) return Unexpected(mapping.error());
-  for (const auto& m : mapping->modules) {
-    if (m.name.empty()) continue;
-    if (m.name.size() > SENSOR_ID_MAX_LENGTH)
-      return Unexpected(cfg.mapping + ": module name '" + m.name + "' is " +
-                        std::to_string(m.name.size()) + " bytes; a sensor_id has at most " +
-                        std::to_string(SENSOR_ID_MAX_LENGTH));
-    names[m.sensor_id] = m.name;
-  }
+  auto keys = module_keys(*mapping, cfg.common.sensor_id, cfg.mapping);
+  if (!keys) return Unexpected(keys.error());
+  names = std::move(*keys);
   auto created = transport::SampleDecoder::create(*dbc, *mapping);
   if (!created) return Unexpected(cfg.mapping + " with " + cfg.dbc + ": " + created.error());
   return created;

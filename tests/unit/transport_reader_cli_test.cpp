@@ -5,7 +5,10 @@
 
 #include <chrono>
 #include <fstream>
+#include <string>
 #include <thread>
+#include <utility>
+#include <vector>
 
 #include "process.hpp"
 
@@ -97,4 +100,45 @@ TEST_F(ReaderCandump, StrictDbcRefusesAHarmlessBrokenLineTheDefaultSkips) {
       << tolerant.output();
   EXPECT_NE(tolerant.output().find("1 malformed statement(s) skipped in all"), std::string::npos)
       << tolerant.output();
+}
+
+// The key each module is published under is settled at start: two modules under one key (an
+// unnamed module takes --sensor-id, and another was named the same) merged two sensors into one
+// stream without a word; a key the calibrator cannot name a state file after was published and
+// then dropped there, every sample, also without a word.
+TEST_F(ReaderCandump, AModuleKeyThatMergesSensorsOrThatTheCalibratorRefusesIsRefused) {
+  std::ofstream(path("empty.log")) << "";
+  std::ofstream(path("clash.yaml"))
+      << "modules:\n"
+         "  - sensor_id: 1\n"
+         "    messages:\n"
+         "      - message: ECOMPASS_MAG\n"
+         "        sensors: [{kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_Z]}]\n"
+         "  - sensor_id: 2\n"
+         "    name: front\n"
+         "    messages:\n"
+         "      - message: ECOMPASS_ACCEL\n"
+         "        sensors: [{kind: accel, unit: g, axes: [ACC_X, ACC_Y, ACC_Z]}]\n";
+  const auto run = [&](std::vector<std::string> args, const std::string& log) {
+    std::vector<std::string> all =
+        cmd({"reader", "--candump", path("empty.log"), "--wait-subscribers", "0"});
+    all.insert(all.end(), args.begin(), args.end());
+    ChildProcess p(all, path(log));
+    const auto rc = p.wait_for(std::chrono::seconds(60));
+    return std::make_pair(rc.value_or(-1), p.output());
+  };
+  auto [rc, out] = run({"--mapping", path("clash.yaml"), "--sensor-id", "front"}, "clash.txt");
+  EXPECT_EQ(rc, 1) << out;
+  EXPECT_NE(out.find("modules[1] (sensor_id 2) would publish as 'front' (its name), as "
+                     "modules[0] does: two sensors in one stream"),
+            std::string::npos)
+      << out;
+  std::tie(rc, out) = run({"--mapping", path("clash.yaml")}, "apart.txt");  // imu0 and front
+  EXPECT_EQ(rc, 0) << out;
+  std::tie(rc, out) = run({"--sensor-id", "../x"}, "unsafe.txt");
+  EXPECT_EQ(rc, 1) << out;
+  EXPECT_NE(out.find("would publish as '../x' (--sensor-id, as the first unnamed module): a "
+                     "sensor_id must be 1-32 letters, digits"),
+            std::string::npos)
+      << out;
 }

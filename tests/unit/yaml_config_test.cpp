@@ -60,6 +60,10 @@ TEST_F(ComponentConfig, TheDemoIsAlwaysOnLoopbackAndSaysSo) {
   EXPECT_EQ(off.status, 2) << off.output;
   EXPECT_TRUE(has(off, "the demo always runs on loopback")) << off.output;
   EXPECT_EQ(ecompass({"demo", "--loopback=false", "--duration", "1"}).status, 2);
+  // An id its calibrator would refuse ends in "0 headings" with no reason: refused up front.
+  const CommandRun id = ecompass({"demo", "--sensor-id", "a b", "--print-config"});
+  EXPECT_EQ(id.status, 2) << id.output;
+  EXPECT_TRUE(has(id, "--sensor-id 'a b': 1-32 letters, digits")) << id.output;
 }
 
 TEST_F(ComponentConfig, ComponentOptionsAndListsComeFromTheFile) {

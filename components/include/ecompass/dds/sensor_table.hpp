@@ -22,6 +22,18 @@ struct SensorTableCounters {
   std::uint64_t sensors_refused = 0;  // samples of a new sensor beyond max_sensors
 };
 
+// An id that can also name a file (the calibrator keeps a state file per sensor): letters,
+// digits, '.', '_' and '-', not starting with '.', 1 to 32 bytes. The calibrator refuses other
+// ids, so the reader refuses to publish under one.
+inline bool file_safe_sensor_id(std::string_view id) {
+  if (id.empty() || id.size() > 32 || id.front() == '.') return false;
+  for (const char c : id) {
+    const bool alnum = (c >= '0' && c <= '9') || (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z');
+    if (!alnum && c != '.' && c != '_' && c != '-') return false;
+  }
+  return true;
+}
+
 template <typename Slot>
 class SensorTable {
  public:
