@@ -517,8 +517,19 @@ class FramePump {
 // a finished one, and so is a log whose frames the topics cannot carry (stamped past 2038); a
 // live bus's transient errors and stamps are counted and reported instead.
 int replay_status(const ReaderConfig& cfg, const std::string& first_error,
-                  std::uint64_t beyond_stamp) {
+                  std::uint64_t beyond_stamp, const transport::DecoderCounters& d,
+                  std::uint64_t published, bool ended) {
   if (cfg.candump.empty()) return kExitOk;
+  // A whole log read without one sample published is a wrong log or description, not a replay
+  // (it ended with exit 0 and "0 samples published"; `decode` refuses the same log).
+  if (ended && d.frames > 0 && published == 0) {
+    spdlog::error(
+        "{}: replay failed: no sensor sample decoded from {} frames ({} of unknown id, {} "
+        "refused: {} CRC errors, {} too short, {} counter errors); check --dbc and --mapping{}",
+        cfg.candump, d.frames, d.unknown_id, d.rejected(), d.crc_errors, d.dlc_too_short,
+        d.counter_repeated + d.counter_stale, cfg.fd ? "" : " (a log of CAN FD frames needs --fd)");
+    return kExitFailure;
+  }
   if (!first_error.empty()) {
     spdlog::error("{}: replay failed: {}", cfg.candump, first_error);
     return kExitFailure;
@@ -626,7 +637,8 @@ int run_reader(ReaderConfig& cfg) {
                d.unknown_id);
   status.report(HEALTH_STOPPED, ended ? "end of input" : "stopped",
                 std::numeric_limits<double>::quiet_NaN(), frames.counters(), true);
-  const int exit_status = replay_status(cfg, first_error, publisher.beyond_stamp());
+  const int exit_status =
+      replay_status(cfg, first_error, publisher.beyond_stamp(), d, publisher.total(), ended);
   participant.set_exit_status(exit_status);
   return exit_status;
 }

@@ -10,6 +10,16 @@ namespace {
 std::string stamp(const Stamp& s) {
   return fmt::format("{}.{:09d}", s.sec(), s.nanosec());
 }
+// A text field of a CSV row (RFC 4180): quoted, with its quotes doubled; csv_field only when it
+// holds a comma, a quote or a line break (an id like "a,b" shifted every later column).
+std::string csv_quoted(const std::string& text) {
+  std::string out = "\"";
+  for (const char c : text) out += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return out + "\"";
+}
+std::string csv_field(const std::string& text) {
+  return text.find_first_of(",\"\r\n") == std::string::npos ? text : csv_quoted(text);
+}
 std::string vec_csv(const Vector3& v) {
   return fmt::format("{:.6g},{:.6g},{:.6g}", v.x(), v.y(), v.z());
 }
@@ -22,8 +32,8 @@ std::string sample_header(const char* what) {
 }
 template <typename S>
 std::string sample_csv(const S& s, const Vector3& v) {
-  return fmt::format("{},{},{},{},{}", s.sensor_id().to_string(), stamp(s.stamp()), s.seq(),
-                     vec_csv(v), s.flags());
+  return fmt::format("{},{},{},{},{}", csv_field(s.sensor_id().to_string()), stamp(s.stamp()),
+                     s.seq(), vec_csv(v), s.flags());
 }
 template <typename S>
 std::string sample_text(const S& s, const Vector3& v, const char* unit) {
@@ -126,8 +136,8 @@ std::string TopicFormat<ImuSample>::header() {
          "rate_radps_y,rate_radps_z,gyro_flags";
 }
 std::string TopicFormat<ImuSample>::csv(const ImuSample& s) {
-  return fmt::format("{},{},{},{},{},{},{}", s.sensor_id().to_string(), stamp(s.stamp()), s.seq(),
-                     vec_csv(s.specific_force_mps2()), s.accel_flags(),
+  return fmt::format("{},{},{},{},{},{},{}", csv_field(s.sensor_id().to_string()), stamp(s.stamp()),
+                     s.seq(), vec_csv(s.specific_force_mps2()), s.accel_flags(),
                      vec_csv(s.angular_rate_radps()), s.gyro_flags());
 }
 std::string TopicFormat<ImuSample>::text(const ImuSample& s) {
@@ -155,11 +165,11 @@ std::string TopicFormat<MagCalibration>::header() {
 std::string TopicFormat<MagCalibration>::csv(const MagCalibration& c) {
   const auto& m = c.soft_iron().m();
   return fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-                     c.sensor_id().to_string(), stamp(c.stamp()), c.seq(), model_name(c.model()),
-                     static_cast<int>(c.quality()), vec_csv(c.hard_iron_uT()), m[0][0], m[0][1],
-                     m[0][2], m[1][0], m[1][1], m[1][2], m[2][0], m[2][1], m[2][2], c.field_uT(),
-                     c.dip_deg(), c.fit_error_pct(), c.coverage_pct(), c.heading_uncertainty_deg(),
-                     c.samples());
+                     csv_field(c.sensor_id().to_string()), stamp(c.stamp()), c.seq(),
+                     model_name(c.model()), static_cast<int>(c.quality()),
+                     vec_csv(c.hard_iron_uT()), m[0][0], m[0][1], m[0][2], m[1][0], m[1][1],
+                     m[1][2], m[2][0], m[2][1], m[2][2], c.field_uT(), c.dip_deg(),
+                     c.fit_error_pct(), c.coverage_pct(), c.heading_uncertainty_deg(), c.samples());
 }
 std::string TopicFormat<MagCalibration>::text(const MagCalibration& c) {
   return fmt::format(
@@ -182,10 +192,10 @@ std::string TopicFormat<Heading>::csv(const Heading& h) {
   return fmt::format(
       "{},{},{},{:.6f},{:.6f},{:.6f},{:.6f},{:.6f},{:.9f},{:.9f},{:.9f},{:.9f},{:.6f},"
       "{:.6f},{:.6f},{},{},{},{:.9f}",
-      h.sensor_id().to_string(), stamp(h.stamp()), h.seq(), h.magnetic_heading_deg(),
+      csv_field(h.sensor_id().to_string()), stamp(h.stamp()), h.seq(), h.magnetic_heading_deg(),
       h.true_heading_deg(), h.declination_deg(), h.roll_deg(), h.pitch_deg(), q.w(), q.x(), q.y(),
       q.z(), h.heading_sigma_deg(), h.roll_sigma_deg(), h.pitch_sigma_deg(), h.status_flags(),
-      filter_name(h.filter()), h.producer().to_string(), dds::wall_clock_ns() * 1e-9);
+      filter_name(h.filter()), csv_field(h.producer().to_string()), dds::wall_clock_ns() * 1e-9);
 }
 std::string TopicFormat<Heading>::text(const Heading& h) {
   return fmt::format(
@@ -205,9 +215,10 @@ std::string TopicFormat<ComponentStatus>::csv(const ComponentStatus& s) {
     counters +=
         (counters.empty() ? "" : ";") + c.name().to_string() + "=" + std::to_string(c.value());
   }
-  return fmt::format("{},{},{},{},{},{:.1f},\"{}\",\"{}\"", s.component_id().to_string(),
-                     static_cast<int>(s.kind()), s.sensor_id().to_string(), stamp(s.stamp()),
-                     health_name(s.health()), s.progress_pct(), s.detail().to_string(), counters);
+  return fmt::format("{},{},{},{},{},{:.1f},{},{}", csv_field(s.component_id().to_string()),
+                     static_cast<int>(s.kind()), csv_field(s.sensor_id().to_string()),
+                     stamp(s.stamp()), health_name(s.health()), s.progress_pct(),
+                     csv_quoted(s.detail().to_string()), csv_quoted(counters));
 }
 std::string TopicFormat<ComponentStatus>::text(const ComponentStatus& s) {
   std::string counters;
@@ -222,7 +233,7 @@ std::string TopicFormat<CalibrationCommand>::header() {
   return "sensor_id,stamp_s,seq,command";
 }
 std::string TopicFormat<CalibrationCommand>::csv(const CalibrationCommand& c) {
-  return fmt::format("{},{},{},{}", c.sensor_id().to_string(), stamp(c.stamp()), c.seq(),
+  return fmt::format("{},{},{},{}", csv_field(c.sensor_id().to_string()), stamp(c.stamp()), c.seq(),
                      static_cast<int>(c.command()));
 }
 std::string TopicFormat<CalibrationCommand>::text(const CalibrationCommand& c) {

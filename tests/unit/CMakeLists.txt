@@ -72,3 +72,8 @@ find_package(Python3 REQUIRED COMPONENTS Interpreter)
 add_test(NAME ros2_idl_check COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/ros2_idl_check.py
   ${ECOMPASS_ROS2_IDL_DIR} ${ECOMPASS_ROS2_CPP_DIR})
 set_tests_properties(ros2_idl_check PROPERTIES LABELS ros2 TIMEOUT 60)
+
+# echo --csv rows (components/tools/topic_format.cpp, compiled here as it is into the command).
+ecompass_add_test(topic_format_test SOURCES topic_format_test.cpp
+  ${PROJECT_SOURCE_DIR}/components/tools/topic_format.cpp LIBS ecompass_dds fmt::fmt LABELS cli)
+target_include_directories(topic_format_test PRIVATE ${PROJECT_SOURCE_DIR}/components/tools)

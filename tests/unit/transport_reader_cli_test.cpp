@@ -142,3 +142,24 @@ TEST_F(ReaderCandump, AModuleKeyThatMergesSensorsOrThatTheCalibratorRefusesIsRef
             std::string::npos)
       << out;
 }
+
+// A whole log read without one sample published (here CAN FD frames read as classic ones) is a
+// failed replay, as `decode` says of it: it ended "0 samples published" with exit 0.
+TEST_F(ReaderCandump, ALogOfWhichNothingDecodesIsAFailedReplay) {
+  ChildProcess sim(cmd({"sim", "--fd", "--duration", "1", "--output", path("fd.log")}),
+                   path("sim.txt"));
+  ASSERT_EQ(sim.wait_for(std::chrono::seconds(60)).value_or(-1), 0) << sim.output();
+  ChildProcess reader(cmd({"reader", "--candump", path("fd.log"), "--wait-subscribers", "0"}),
+                      path("reader.txt"));
+  const auto rc = reader.wait_for(std::chrono::seconds(60));
+  ASSERT_TRUE(rc) << reader.output();
+  EXPECT_EQ(*rc, 1) << reader.output();
+  EXPECT_NE(reader.output().find("replay failed: no sensor sample decoded from 200 frames (200 of "
+                                 "unknown id"),
+            std::string::npos)
+      << reader.output();
+  EXPECT_NE(reader.output().find("needs --fd"), std::string::npos) << reader.output();
+  ChildProcess fd(cmd({"reader", "--candump", path("fd.log"), "--fd", "--wait-subscribers", "0"}),
+                  path("fd.txt"));
+  EXPECT_EQ(fd.wait_for(std::chrono::seconds(60)).value_or(-1), 0) << fd.output();
+}
