@@ -19,6 +19,7 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <array>
 #include <map>
 #include <thread>
@@ -400,6 +401,31 @@ transport::SampleDecoderCreateResult load_decoder(ReaderConfig& cfg,
   return created;
 }
 
+// Sped up (--speed above 1, or 0: as fast as it can), the simulator's stamps run ahead of this
+// host's clock, and the calibrator and fusion refuse a sample stamped more than 60 s ahead
+// (FrameStampCheckParams::max_future_ns, time rule 4): the pipeline stopped after a minute with
+// no word from the reader. A warning at start says when that will happen (a bounded test run
+// may well stop before).
+void warn_if_sim_runs_ahead(const ReaderConfig& cfg, std::int64_t start_ns) {
+  const double speed = cfg.speed;
+  double wall_s = speed > 0.0 ? cfg.sim_duration / speed : 0.0;  // as fast as it can: none
+  if (cfg.common.duration_s > 0.0) wall_s = std::min(wall_s, cfg.common.duration_s);
+  const double sim_s = speed > 0.0 ? std::min(cfg.sim_duration, wall_s * speed) : cfg.sim_duration;
+  const double offset_s = static_cast<double>(start_ns - dds::wall_clock_ns()) * 1e-9;
+  const double limit_s =
+      static_cast<double>(transport::FrameStampCheckParams{}.max_future_ns) * 1e-9;
+  if (offset_s + sim_s - wall_s <= limit_s) return;
+  const std::string when =
+      speed > 1.0
+          ? fmt::format("after {:.0f} s", std::max(0.0, (limit_s - offset_s) / (speed - 1.0)))
+          : "within seconds";
+  spdlog::warn(
+      "--speed {} with --sim-duration {} s stamps samples ahead of this host's clock: {} they are "
+      "more than {:.0f} s ahead, and the calibrator and fusion refuse them (time_in_future); "
+      "shorten --sim-duration or --duration, or lower --speed",
+      speed, cfg.sim_duration, when, limit_s);
+}
+
 // The simulator's options from the reader's --sim* options, or the usage error in them.
 Expected<reader::SimSourceOptions> sim_source_options(const ReaderConfig& cfg) {
   reader::SimSourceOptions so;
@@ -588,6 +614,7 @@ int run_reader(ReaderConfig& cfg) {
       return kExitUsage;
     }
     sim = std::move(*options);
+    warn_if_sim_runs_ahead(cfg, sim.params.start_ns);
   }
   auto opened = open_source(cfg, sim);
   if (!opened) {
@@ -610,12 +637,22 @@ int run_reader(ReaderConfig& cfg) {
 
   const double wait_s =
       cfg.wait_subscribers_s >= 0 ? cfg.wait_subscribers_s : (cfg.can.empty() ? 5.0 : 0.0);
-  if (wait_s > 0 && !publisher.wait_for_subscribers(std::chrono::duration<double>(wait_s))) {
-    spdlog::warn("not every raw topic has a subscriber after {:.1f} s; starting anyway", wait_s);
+  // --duration counts from here and bounds the wait too (a wait of an hour ran past it).
+  component::RunBound bound(cfg.common);
+  const double bounded_wait_s =
+      cfg.common.duration_s > 0.0 ? std::min(wait_s, cfg.common.duration_s) : wait_s;
+  const auto wait_start = std::chrono::steady_clock::now();
+  if (bounded_wait_s > 0 &&
+      !publisher.wait_for_subscribers(std::chrono::duration<double>(bounded_wait_s))) {
+    const double waited =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - wait_start).count();
+    if (component::shutdown_requested())
+      spdlog::info("stopped while waiting for subscribers ({:.1f} s)", waited);
+    else
+      spdlog::warn("not every raw topic has a subscriber after {:.1f} s; starting anyway", waited);
   }
 
   FramePump frames(*decoder, *source, publisher, ros.get(), !cfg.can.empty());
-  component::RunBound bound(cfg.common);
   std::string first_error;
   bool ended = false;
   while (!bound.done(publisher.total())) {

@@ -1,12 +1,12 @@
 // `ecompass echo --csv` rows: a text field holding a comma, a quote or a line break is quoted
 // (RFC 4180), so that any DDS writer's sensor_id (the ids are input: another application may
 // write "a,b") cannot shift the later columns.
+#include "topic_format.hpp"
+
 #include <gtest/gtest.h>
 
 #include <string>
 #include <vector>
-
-#include "topic_format.hpp"
 
 using ecompass::ComponentStatus;
 using ecompass::MagSample;

@@ -163,3 +163,30 @@ TEST_F(ReaderCandump, ALogOfWhichNothingDecodesIsAFailedReplay) {
                   path("fd.txt"));
   EXPECT_EQ(fd.wait_for(std::chrono::seconds(60)).value_or(-1), 0) << fd.output();
 }
+
+// --duration counts from the start and bounds the wait for subscribers too (an hour's wait ran
+// past it, then said "after 3600.0 s"); a sped-up simulator that will stamp samples more than
+// 60 s ahead of the clock (the calibrator and fusion refuse them then) says so at start.
+TEST_F(ReaderCandump, DurationBoundsTheWaitAndASimRunningAheadIsNamed) {
+  std::ofstream(path("empty.log")) << "";
+  const auto start = Clock::now();
+  ChildProcess wait(cmd({"reader", "--candump", path("empty.log"), "--wait-subscribers", "3600",
+                         "--duration", "2"}),
+                    path("wait.txt"));
+  ASSERT_TRUE(wait.wait_for(std::chrono::seconds(60))) << wait.output();
+  EXPECT_LT(std::chrono::duration<double>(Clock::now() - start).count(), 30.0);
+  EXPECT_NE(wait.output().find("not every raw topic has a subscriber after 2."), std::string::npos)
+      << wait.output();
+  ChildProcess ahead(cmd({"reader", "--sim", "static", "--sim-duration", "200", "--speed", "10",
+                          "--duration", "8", "--wait-subscribers", "0"}),
+                     path("ahead.txt"));
+  ASSERT_TRUE(ahead.wait_for(std::chrono::seconds(60))) << ahead.output();
+  EXPECT_NE(ahead.output().find("after 7 s they are more than 60 s ahead"), std::string::npos)
+      << ahead.output();
+  ChildProcess in_time(cmd({"reader", "--sim", "static", "--sim-duration", "200", "--speed", "10",
+                            "--duration", "2", "--wait-subscribers", "0"}),
+                       path("in_time.txt"));
+  ASSERT_TRUE(in_time.wait_for(std::chrono::seconds(60))) << in_time.output();
+  EXPECT_EQ(in_time.output().find("ahead of this host's clock"), std::string::npos)
+      << in_time.output();
+}
