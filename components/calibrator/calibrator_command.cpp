@@ -33,7 +33,6 @@
 // (accelerometer samples that came on both raw/accel and raw/imu and were taken once).
 #include <spdlog/spdlog.h>
 
-#include <cctype>
 #include <cstdlib>
 #include <filesystem>
 #include <thread>
@@ -107,11 +106,6 @@ std::string state_path(std::string path, const std::string& sensor) {
   return path;
 }
 
-// Ids that are safe inside a file name: no separator, no hidden or relative names.
-bool file_safe_id(std::string_view id) {
-  return dds::file_safe_sensor_id(id);
-}
-
 // The sensors with a saved state under `tmpl` (one "{sensor}" in the file name).
 std::vector<std::string> saved_sensors(const std::string& tmpl) {
   const std::filesystem::path p(tmpl);
@@ -131,7 +125,7 @@ std::vector<std::string> saved_sensors(const std::string& tmpl) {
       continue;
     }
     const std::string id = f.substr(prefix.size(), f.size() - prefix.size() - suffix.size());
-    if (file_safe_id(id)) ids.push_back(id);
+    if (dds::file_safe_sensor_id(id)) ids.push_back(id);
   }
   return ids;
 }
@@ -524,7 +518,7 @@ int run_calibrator(CalibratorConfig& cfg) {
                      start->fixed ? "not saved" : state_path(start->state_template, id));
         return std::make_unique<SensorCalibrator>(id, *start, Writers{&cal_writer, &out_writer});
       },
-      file_safe_id)};
+      dds::file_safe_sensor_id)};
   make_known_sensors(state, *start, only);
 
   component::RunBound bound(cfg.common);

@@ -382,7 +382,7 @@ void add_demo_command(CLI::App& app, Command& command) {
       // file: the demo then showed "0 headings" with no reason.
       if (!dds::file_safe_sensor_id(cfg->common.sensor_id))
         return Unexpected("--sensor-id '" + cfg->common.sensor_id +
-                          "': 1-32 letters, digits, '.', '_' or '-', not starting with '.'");
+                          "': " + dds::kFileSafeSensorIdRule);
       if (sub->get_option("--loopback")->count() > 0 && !cfg->common.loopback)
         return Unexpected("--loopback: the demo always runs on loopback; false is not an option");
       if (auto where = position_from(cfg->position, "--position"); !where)

@@ -369,9 +369,9 @@ Expected<std::map<std::uint32_t, std::string>> module_keys(const transport::Mapp
     const std::string which = fmt::format("{}: modules[{}] (sensor_id {})", source, i, m.sensor_id);
     if (!dds::file_safe_sensor_id(key))
       return Unexpected(fmt::format(
-          "{} would publish as '{}' ({}): a sensor_id must be 1-32 letters, digits, '.', '_' or "
-          "'-', not starting with '.' (the calibrator names a file after it)",
-          which, key, from));
+          "{} would publish as '{}' ({}): a sensor_id must be {} (the calibrator names a file "
+          "after it)",
+          which, key, from, dds::kFileSafeSensorIdRule));
     if (const auto [it, fresh] = owner.emplace(key, i); !fresh)
       return Unexpected(fmt::format(
           "{} would publish as '{}' ({}), as modules[{}] does: two sensors in one stream; name "

@@ -24,7 +24,9 @@ struct SensorTableCounters {
 
 // An id that can also name a file (the calibrator keeps a state file per sensor): letters,
 // digits, '.', '_' and '-', not starting with '.', 1 to 32 bytes. The calibrator refuses other
-// ids, so the reader refuses to publish under one.
+// ids, so the reader and the demo refuse to publish under one (saying kFileSafeSensorIdRule).
+inline constexpr const char* kFileSafeSensorIdRule =
+    "1-32 letters, digits, '.', '_' or '-', not starting with '.'";
 inline bool file_safe_sensor_id(std::string_view id) {
   if (id.empty() || id.size() > 32 || id.front() == '.') return false;
   for (const char c : id) {
