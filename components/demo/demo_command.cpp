@@ -11,6 +11,7 @@
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <thread>
 
@@ -53,6 +54,7 @@ struct DemoChild {
       : name(std::move(n)), log(std::move(log_file)), process(std::move(args), log) {}
   std::string name, log;
   ChildProcess process;
+  bool reported = false;  // its end has been said
 };
 
 double wrap180(double d) {
@@ -195,17 +197,32 @@ std::vector<std::unique_ptr<DemoChild>> start_children(const DemoConfig& cfg,
   return children;
 }
 
-// True once the reader has ended; a calibrator or fusion that ended stops the demo.
+// Why a child stopped, from its log: its last error line, else its last line.
+std::string last_words(const std::string& log) {
+  std::ifstream in(log);
+  std::string line, last, error;
+  while (std::getline(in, line)) {
+    if (line.empty()) continue;
+    last = line;
+    if (line.find("] [error] ") != std::string::npos) error = line;
+  }
+  return error.empty() ? last : error;
+}
+
+// True once the reader has ended; a calibrator or fusion that ended stops the demo. A child that
+// failed is named with its reason (a reader that could not open its bus used to end the demo as
+// "0 headings received", the cause only in its log).
 bool check_children(std::vector<std::unique_ptr<DemoChild>>& children) {
   bool reader_done = false;
   for (auto& ch : children) {
-    if (ch->process.running()) continue;
-    if (ch->name == "reader") {
-      reader_done = true;
-      continue;
-    }
-    std::fprintf(stderr, "\n%s exited with status %d; see %s\n", ch->name.c_str(),
-                 ch->process.status().value_or(-1), ch->log.c_str());
+    if (ch->process.running() || ch->reported) continue;
+    ch->reported = true;
+    const int status = ch->process.status().value_or(-1);
+    if (ch->name == "reader") reader_done = true;
+    if (ch->name == "reader" && status == 0) continue;  // the simulated drive or the log ended
+    const std::string why = last_words(ch->log);
+    std::fprintf(stderr, "\n%s exited with status %d%s%s; see %s\n", ch->name.c_str(), status,
+                 why.empty() ? "" : ": ", why.c_str(), ch->log.c_str());
     component::request_shutdown();
   }
   return reader_done;

@@ -133,4 +133,16 @@ TEST_F(DemoTerminal, APipeGetsPlainLinesWithoutEscapeCodes) {
   EXPECT_NE(out.find("demo finished"), std::string::npos) << out;
 }
 
+// A reader that cannot open its bus ends the demo saying so, with the reason from its log (it
+// used to end as "demo finished: 0 headings received", the cause in the reader's log only).
+TEST_F(DemoTerminal, AReaderThatFailsIsNamedWithItsReason) {
+  ChildProcess demo(cmd({"demo", "--can", "nosuchcan0", "--duration", "20", "--log-level", "warn"}),
+                    path("demo.txt"));
+  ASSERT_EQ(demo.wait_for(60s).value_or(-1), 1) << demo.output();
+  const std::string out = demo.output();
+  EXPECT_NE(out.find("reader exited with status 1: "), std::string::npos) << out;
+  EXPECT_NE(out.find("cannot open the frame source"), std::string::npos) << out;
+  EXPECT_NE(out.find("demo finished: 0 headings received"), std::string::npos) << out;
+}
+
 }  // namespace
