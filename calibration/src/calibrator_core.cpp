@@ -30,7 +30,7 @@ PublishedCalibration published_from_fit(const OnlineCalibrator::Current& current
 
 CalibratorCounters& CalibratorCounters::operator+=(const CalibratorCounters& o) {
   mag_in += o.mag_in, accel_in += o.accel_in, calibrated_out += o.calibrated_out;
-  kept += o.kept, dropped += o.dropped;
+  kept += o.kept, dropped += o.dropped, saturated += o.saturated;
   refits += o.refits, accepted += o.accepted, rejected += o.rejected;
   commands += o.commands, state_saves += o.state_saves, state_save_errors += o.state_save_errors;
   command_errors += o.command_errors;
@@ -114,7 +114,7 @@ const Eigen::Vector3d* CalibratorCore::paired_accel(std::int64_t t_ns) const {
 }
 
 CalibratorCore::MagOutput CalibratorCore::on_mag(std::int64_t t_ns, const Eigen::Vector3d& raw,
-                                                 std::int64_t wall_now_ns) {
+                                                 std::int64_t wall_now_ns, bool saturated) {
   ++counters_.mag_in;
   MagOutput out;
   bool first = false;
@@ -124,9 +124,12 @@ CalibratorCore::MagOutput CalibratorCore::on_mag(std::int64_t t_ns, const Eigen:
            fmt::format("mag sample stamped {} ns refused ({}); further refusals are only counted",
                        t_ns, fusion::to_string(out.verdict)));
   if (out.verdict != fusion::InputVerdict::kAccepted) return out;
+  if (saturated) ++counters_.saturated;
   if (!fixed_) {
     last_mag_ns_ = t_ns;
     poll();
+  }
+  if (!fixed_ && !saturated) {
     const auto ev = calibrator_.add(t_ns, raw, paired_accel(t_ns));
     if (ev == OnlineCalibrator::Event::kDropped) {
       ++counters_.dropped;

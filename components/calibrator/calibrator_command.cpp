@@ -299,6 +299,7 @@ struct CalibratorState {
                             {"calibrated_out", c.calibrated_out},
                             {"kept", c.kept},
                             {"dropped", c.dropped},
+                            {"saturated", c.saturated},
                             {"refits", c.refits},
                             {"accepted", c.accepted},
                             {"rejected", c.rejected},
@@ -393,8 +394,9 @@ void subscribe(dds::Subscriptions& subs, dds::Participant& p, CalibratorState& s
           return false;  // --samples / --duration reached: leave the rest unread
         auto* s = state.sensors.get(m.sensor_id().to_string());
         if (s == nullptr) return true;
-        const auto r = s->core.on_mag(dds::to_ns_checked(m.stamp()), dds::to_eigen(m.field_uT()),
-                                      dds::wall_clock_ns());
+        const auto r =
+            s->core.on_mag(dds::to_ns_checked(m.stamp()), dds::to_eigen(m.field_uT()),
+                           dds::wall_clock_ns(), (m.flags() & SAMPLE_FLAG_SATURATED) != 0);
         if (r.verdict != fusion::InputVerdict::kAccepted) return true;
         CalibratedMagSample c;
         c.sensor_id(m.sensor_id());

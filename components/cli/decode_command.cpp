@@ -165,15 +165,16 @@ Expected<DecodedLog> decode_log(const DecodeConfig& cfg, tr::SampleDecoder& deco
     const std::size_t before = log.samples.size();
     const tr::FrameVerdict verdict = decoder.decode(rec.frame, log.samples);
     if (log.samples.size() > before) log.interfaces.insert(rec.interface);
-    // A frame the mapping decodes is one refused for neither of these (decoder.maps() again
-    // would be a second lookup of every frame).
-    if (verdict != tr::FrameVerdict::kUnknownId && verdict != tr::FrameVerdict::kNonData) {
+    // A frame the mapping decodes is one decoded or refused, never of unknown id or non-data
+    // (decoder.maps() again would be a second lookup of every frame).
+    if (verdict == tr::FrameVerdict::kDecoded || tr::refused(verdict)) {
       auto& t = log.mapped_ids[rec.frame.id | (rec.frame.extended ? 0x80000000u : 0u)];
       ++t.frames;
       if (verdict == tr::FrameVerdict::kDecoded)
         ++t.decoded;
       else if (t.first_refusal == tr::FrameVerdict::kDecoded)
         t.first_refusal = verdict;
+      if (tr::refused(verdict)) reader.take_back(rec);  // its stamp is untrusted
     }
   }
   for (const auto& e : reader.errors())
@@ -186,6 +187,12 @@ Expected<DecodedLog> decode_log(const DecodeConfig& cfg, tr::SampleDecoder& deco
     std::fprintf(stderr,
                  "ecompass decode: warning: %s; %zu records dropped in all (time_not_increasing)\n",
                  reader.format_error(*first).c_str(), reader.time_not_increasing());
+  // A mapped stream of the chosen interface whose time is broken: what is left is not its
+  // recording (other ECUs' frames do not matter here).
+  const auto broken = reader.time_order_error([&](const std::string& iface, const tr::CanFrame& f) {
+    return (cfg.interface.empty() || iface == cfg.interface) && decoder.maps(f);
+  });
+  if (!broken.empty()) return Unexpected(broken);
   log.records = reader.records();
   log.malformed = reader.malformed();
   if (cfg.sensor_id >= 0) {
@@ -268,20 +275,20 @@ void print_summary(const DecodeConfig& cfg, const DecodedLog& log, const tr::Dec
           : "",
       static_cast<unsigned long long>(c.frames_decoded), static_cast<unsigned long long>(c.samples),
       rows, cfg.output.c_str());
-  std::fprintf(stderr,
-               "ecompass decode: counters: unknown_id %llu, non_data %llu, dlc_too_short %llu, "
-               "crc_errors %llu, "
-               "counter_repeated %llu, counter_stale %llu, frames_lost %llu, out_of_range %llu, "
-               "non_finite %llu\n",
-               static_cast<unsigned long long>(c.unknown_id),
-               static_cast<unsigned long long>(c.non_data),
-               static_cast<unsigned long long>(c.dlc_too_short),
-               static_cast<unsigned long long>(c.crc_errors),
-               static_cast<unsigned long long>(c.counter_repeated),
-               static_cast<unsigned long long>(c.counter_stale),
-               static_cast<unsigned long long>(c.frames_lost),
-               static_cast<unsigned long long>(c.out_of_range),
-               static_cast<unsigned long long>(c.non_finite));
+  std::fprintf(
+      stderr,
+      "ecompass decode: counters: unknown_id %llu, non_data %llu, dlc_too_short %llu, "
+      "crc_errors %llu, "
+      "counter_repeated %llu, counter_stale %llu, frames_lost %llu, out_of_range %llu, "
+      "saturated %llu, non_finite %llu\n",
+      static_cast<unsigned long long>(c.unknown_id), static_cast<unsigned long long>(c.non_data),
+      static_cast<unsigned long long>(c.dlc_too_short),
+      static_cast<unsigned long long>(c.crc_errors),
+      static_cast<unsigned long long>(c.counter_repeated),
+      static_cast<unsigned long long>(c.counter_stale),
+      static_cast<unsigned long long>(c.frames_lost),
+      static_cast<unsigned long long>(c.out_of_range), static_cast<unsigned long long>(c.saturated),
+      static_cast<unsigned long long>(c.non_finite));
   if (!cfg.absolute_time && log.first_stamp)
     std::fprintf(stderr, "ecompass decode: t_s = seconds since %lld.%09lld (the first frame)\n",
                  static_cast<long long>(*log.first_stamp / 1'000'000'000),

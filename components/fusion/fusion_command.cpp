@@ -20,8 +20,8 @@
 // Status counters (summed over the sensors served): mag_in, accel_in, gyro_in, headings_out,
 // headings_withheld (computed from a sample that came seconds late, component/late_delivery.hpp:
 // not written, so that a fusion resumed after a stall does not retake the heading with its
-// backlog), late_samples, deadline_missed, liveliness_lost, stale_events, filter_resets, sensors,
-// imu_duplicates (accelerometer and gyroscope samples, each counted, that came on both
+// backlog), late_samples, deadline_missed, liveliness_lost, stale_events, filter_resets, saturated,
+// sensors, imu_duplicates (accelerometer and gyroscope samples, each counted, that came on both
 // raw/accel+gyro and raw/imu and were taken once), and
 // refusals: non_finite, value_out_of_range, time_out_of_range, time_not_increasing,
 // time_in_future, other_sensor, bad_sensor_id, sensors_refused, bad_calibration.
@@ -209,6 +209,7 @@ struct FusionState {
                             {"liveliness_lost", liveliness_lost},
                             {"stale_events", c.stale_events},
                             {"filter_resets", c.filter_resets},
+                            {"saturated", c.saturated},
                             {"sensors", sensors.size()},
                             {"bad_calibration", bad_calibration},
                             {"imu_duplicates", imu_duplicates}};
@@ -295,14 +296,16 @@ Expected<void> load_field_model(CoreSetup& setup) {
 // once, and only an accepted one moves the choice.
 void push(SensorFusion& s, const std::string& sensor, Input input, std::int64_t stamp_ns,
           const Eigen::Vector3d& value, bool calibrated, const SampleInfo& info,
-          std::optional<ImuVia> via = std::nullopt) {
+          std::uint32_t flags, std::optional<ImuVia> via = std::nullopt) {
   if (via && !s.imu_source.wanted(*via, part_of(input), stamp_ns)) return;
   const auto i = static_cast<std::size_t>(input);
   if (s.writer_of[i] != info.publication_handle) s.delivery[i].reset();
   s.writer_of[i] = info.publication_handle;
   if (s.delivery[i].late(info.source_timestamp.to_ns(), info.reception_timestamp.to_ns()))
     s.late_up_to_ns = std::max(s.late_up_to_ns, stamp_ns);
-  const auto verdict = s.core.push({input, stamp_ns, value, calibrated}, dds::wall_clock_ns());
+  const auto verdict =
+      s.core.push({input, stamp_ns, value, calibrated, (flags & SAMPLE_FLAG_SATURATED) != 0},
+                  dds::wall_clock_ns());
   if (verdict != fusion::InputVerdict::kAccepted) return;
   if (via) s.imu_source.accepted(*via, part_of(input), stamp_ns);
   if (s.ros != nullptr) s.to_ros(sensor, input, stamp_ns, value, calibrated);
@@ -317,7 +320,7 @@ void route(FusionState& state, const Sample& m, const SampleInfo& info, Input in
   if (s == nullptr) return;
   const std::int64_t stamp_ns = dds::to_ns_checked(m.stamp());
   const auto via = input == Input::kMag ? std::nullopt : std::optional(ImuVia::kSeparate);
-  push(*s, sensor, input, stamp_ns, value, calibrated, info, via);
+  push(*s, sensor, input, stamp_ns, value, calibrated, info, m.flags(), via);
   s->core.release();
 }
 
@@ -329,7 +332,7 @@ void route_imu(FusionState& state, const ImuSample& m, const SampleInfo& info) {
   const std::int64_t stamp_ns = dds::to_ns_checked(m.stamp());
   const auto part = [&](Input input, std::uint32_t flags, const Vector3& value) {
     if ((flags & SAMPLE_FLAG_ABSENT) != 0) return;
-    push(*s, sensor, input, stamp_ns, dds::to_eigen(value), true, info, ImuVia::kCombined);
+    push(*s, sensor, input, stamp_ns, dds::to_eigen(value), true, info, flags, ImuVia::kCombined);
   };
   part(Input::kAccel, m.accel_flags(), m.specific_force_mps2());
   part(Input::kGyro, m.gyro_flags(), m.angular_rate_radps());

@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <optional>
 #include <thread>
 
@@ -64,37 +65,51 @@ class CandumpSource : public FrameSource {
   SourceResult next(std::vector<transport::CanFrame>& frames, std::vector<transport::BusEvent>&,
                     std::chrono::nanoseconds timeout) override {
     const auto give_up = std::chrono::steady_clock::now() + timeout;
-    // Batches of up to 64 frames keep the publishing loop cheap when not paced.
+    batch_first_ = frames.size();
+    batch_.clear();
+    // Batches of up to 64 frames keep the publishing loop cheap when not paced. A batch holds
+    // one record per stream: the decoder's verdict on it (refused(): take it back) must come
+    // before the time rule meets the stream's next record.
     for (int i = 0; i < 64; ++i) {
       if (!pending_) {
         transport::CandumpRecord rec;
-        const auto st = reader_.read(rec, kLinesPerCall);
+        const auto st = reader_.read_unchecked(rec, kLinesPerCall);
         report_new_diagnostics();
         if (st == transport::CandumpReadStatus::kBudget) break;
-        if (st == transport::CandumpReadStatus::kEnd) {
-          if (!frames.empty()) return {SourceStatus::kFrames, {}};
-          if (!reader_.fatal_error().empty() && !fatal_reported_) {
-            fatal_reported_ = true;
-            return {SourceStatus::kError, reader_.fatal_error()};
-          }
-          return {SourceStatus::kEnd, {}};
+        if (st == transport::CandumpReadStatus::kEnd) return at_end(frames);
+        pending_ = std::move(rec);
+        admitted_ = false;
+      }
+      if (!admitted_) {
+        if (stream_in_batch(*pending_)) break;
+        admitted_ = reader_.admit(*pending_);
+        report_new_diagnostics();
+        if (!admitted_) {
+          pending_.reset();
+          continue;
         }
-        pending_ = rec.frame;
         if (options_.paced) warn_of_a_long_wait();
       }
       if (options_.paced) {
-        const auto due = pacer_.due(pending_->stamp_ns);
+        const auto due = pacer_.due(pending_->frame.stamp_ns);
         if (due > give_up) {
           std::this_thread::sleep_until(give_up);
           break;
         }
         std::this_thread::sleep_until(due);
       }
-      frames.push_back(*pending_);
+      frames.push_back(pending_->frame);
+      batch_.push_back(std::move(*pending_));
       pending_.reset();
       if (options_.paced) break;
     }
     return {frames.empty() ? SourceStatus::kIdle : SourceStatus::kFrames, {}};
+  }
+  void refused(std::size_t index) override {
+    // The decoder refused it, so its stamp is untrusted: it must not set its stream's clock
+    // (none of the stream's later records has met the rule yet: one per stream per batch).
+    if (index >= batch_first_ && index - batch_first_ < batch_.size())
+      reader_.take_back(batch_[index - batch_first_]);
   }
   std::string describe() const override {
     return "candump " + options_.path + (options_.paced ? " (paced)" : "");
@@ -107,10 +122,29 @@ class CandumpSource : public FrameSource {
 
  private:
   static constexpr std::size_t kLinesPerCall = 4096;
+  bool stream_in_batch(const transport::CandumpRecord& r) const {
+    return std::any_of(batch_.begin(), batch_.end(), [&](const transport::CandumpRecord& b) {
+      return b.frame.id == r.frame.id && b.frame.extended == r.frame.extended &&
+             b.frame.error == r.frame.error && b.interface == r.interface;
+    });
+  }
+  // The end of the log: the last frames, then the reading's fatal error or a mapped stream whose
+  // time is broken (each said once, as an error the replay fails with), then the end.
+  SourceResult at_end(const std::vector<transport::CanFrame>& frames) {
+    if (!frames.empty()) return {SourceStatus::kFrames, {}};
+    if (!end_checked_) {
+      end_checked_ = true;
+      if (!reader_.fatal_error().empty()) return {SourceStatus::kError, reader_.fatal_error()};
+      const auto all = [](const std::string&, const transport::CanFrame&) { return true; };
+      auto broken = reader_.time_order_error(options_.counts ? options_.counts : all);
+      if (!broken.empty()) return {SourceStatus::kError, std::move(broken)};
+    }
+    return {SourceStatus::kEnd, {}};
+  }
   // A paced replay waits out the log's own gaps: one of hours looked like a hang. Said when the
   // next frame is due more than 10 s from now.
   void warn_of_a_long_wait() {
-    const auto wait = pacer_.due(pending_->stamp_ns) - std::chrono::steady_clock::now();
+    const auto wait = pacer_.due(pending_->frame.stamp_ns) - std::chrono::steady_clock::now();
     if (wait > std::chrono::seconds(10))
       spdlog::warn(
           "candump log: paced, line {}'s frame is due in {:.0f} s (a gap in the log); "
@@ -134,10 +168,13 @@ class CandumpSource : public FrameSource {
   CandumpSourceOptions options_;
   transport::CandumpReader reader_;
   sim::Pacer pacer_;
-  std::optional<transport::CanFrame> pending_;  // read, not yet due (paced)
+  std::optional<transport::CandumpRecord> pending_;  // read, not yet due (paced)
+  std::vector<transport::CandumpRecord> batch_;      // the records of the last next()'s frames
+  std::size_t batch_first_ = 0;                      // where they start in its `frames`
   bool malformed_reported_ = false;
   bool time_reported_ = false;
-  bool fatal_reported_ = false;
+  bool end_checked_ = false;
+  bool admitted_ = false;  // pending_ has met the time rule
 };
 
 class SimSource : public FrameSource {

@@ -13,6 +13,7 @@
 #include "ecompass/sim/sample_generator.hpp"
 #include "ecompass/transport/bus_state.hpp"
 #include "ecompass/transport/can_frame.hpp"
+#include "ecompass/transport/candump.hpp"
 
 namespace ecompass::reader {
 
@@ -32,6 +33,9 @@ class FrameSource {
   virtual SourceResult next(std::vector<transport::CanFrame>& frames,
                             std::vector<transport::BusEvent>& events,
                             std::chrono::nanoseconds timeout) = 0;
+  // Frame `index` of those the last next() appended was refused by the decoder (CRC, counter,
+  // length): a source whose time rule it entered takes it back (a log's per-stream clock).
+  virtual void refused(std::size_t /*index*/) {}
   virtual std::string describe() const = 0;
   virtual void add_counters(component::Counters& counters) const = 0;
   virtual bool simulated() const { return false; }
@@ -51,6 +55,9 @@ struct CandumpSourceOptions {
   std::string path;
   bool paced = false;
   double speed = 1.0;
+  // The streams whose broken time fails the replay at its end (CandumpReader::time_order_error):
+  // the mapped ones. Empty: every stream.
+  transport::CandumpReader::StreamFilter counts;
 };
 OpenedSource open_candump_source(const CandumpSourceOptions& options);
 

@@ -10,10 +10,10 @@
 // are not sent to ROS.
 //
 // Status counters (ecompass/status): frames, frames_decoded, samples, unknown_id, dlc_too_short,
-// crc_errors, counter_repeated, counter_stale, frames_lost, out_of_range, published_mag/accel/gyro
-// (and published_imu with --imu-topic combined or both), write_failures, time_beyond_stamp
-// (samples of frames stamped past what a DDS Stamp holds, 2038-01-19), bus_events, and the
-// source's own (can_*, log_*, sim_frames); with --ros2 the ros2_* counters of
+// crc_errors, counter_repeated, counter_stale, frames_lost, out_of_range, saturated,
+// published_mag/accel/gyro (and published_imu with --imu-topic combined or both), write_failures,
+// time_beyond_stamp (samples of frames stamped past what a DDS Stamp holds, 2038-01-19),
+// bus_events, and the source's own (can_*, log_*, sim_frames); with --ros2 the ros2_* counters of
 // components/ros2/ros2_publisher.hpp; on a live bus also the time rules' drops (time_out_of_range,
 // time_not_increasing, time_in_future, time_streams_refused).
 #include <fmt/format.h>
@@ -190,6 +190,7 @@ class RawPublisher {
     std::uint32_t flags = simulated_ ? SAMPLE_FLAG_SIMULATED : 0u;
     if (s.flags & transport::kSampleOutOfRange) flags |= SAMPLE_FLAG_OUT_OF_RANGE;
     if (s.flags & transport::kSampleFramesLost) flags |= SAMPLE_FLAG_COUNTER_GAP;
+    if (s.flags & transport::kSampleSaturated) flags |= SAMPLE_FLAG_SATURATED;
     return flags;
   }
 
@@ -244,13 +245,14 @@ class RawPublisher {
 
   // ROS 2 raw messages: an Imu (no orientation) per accelerometer sample with the newest gyro
   // sample beside it, a MagneticField per magnetometer sample (uncalibrated); none of a sample
-  // flagged out of range. A frame's own gyroscope sample (the FD frame carries one) goes first,
-  // so its accelerometer's Imu carries the gyroscope of the same instant, not the frame before's.
+  // flagged out of range or saturated (ROS 2's messages have no flags to say so). A frame's own
+  // gyroscope sample (the FD frame carries one) goes first, so its accelerometer's Imu carries the
+  // gyroscope of the same instant, not the frame before's.
   void to_ros(const std::vector<transport::SensorSample>& samples) {
     for (const bool gyro : {true, false}) {
       for (const auto& s : samples) {
         if ((s.kind == transport::SensorKind::kGyro) == gyro &&
-            (flags_of(s) & SAMPLE_FLAG_OUT_OF_RANGE) == 0)
+            (flags_of(s) & (SAMPLE_FLAG_OUT_OF_RANGE | SAMPLE_FLAG_SATURATED)) == 0)
           to_ros(key(s.sensor_id), s);
       }
     }
@@ -343,6 +345,7 @@ void add_decoder_counters(const transport::DecoderCounters& d, component::Counte
   c.emplace_back("counter_stale", d.counter_stale);
   c.emplace_back("frames_lost", d.frames_lost);
   c.emplace_back("out_of_range", d.out_of_range);
+  c.emplace_back("saturated", d.saturated);
   c.emplace_back("non_finite", d.non_finite);
   c.emplace_back("frames_non_finite", d.frames_non_finite);
 }
@@ -459,9 +462,14 @@ Expected<reader::SimSourceOptions> sim_source_options(const ReaderConfig& cfg) {
 }
 
 // The one frame source the options name (the simulator's options checked beforehand).
-reader::OpenedSource open_source(const ReaderConfig& cfg, const reader::SimSourceOptions& sim) {
+// A log's broken time fails the replay for the streams the decoder maps only.
+reader::OpenedSource open_source(const ReaderConfig& cfg, const reader::SimSourceOptions& sim,
+                                 const transport::SampleDecoder& decoder) {
   if (!cfg.can.empty()) return reader::open_can_source({cfg.can, cfg.filter, true});
-  if (!cfg.candump.empty()) return reader::open_candump_source({cfg.candump, cfg.pace, cfg.speed});
+  if (!cfg.candump.empty())
+    return reader::open_candump_source(
+        {cfg.candump, cfg.pace, cfg.speed,
+         [&decoder](const std::string&, const transport::CanFrame& f) { return decoder.maps(f); }});
   return reader::open_sim_source(sim);
 }
 
@@ -501,10 +509,12 @@ class FramePump {
                      transport::to_string(bus_.state()));
     }
     stamps_.start_batch();
-    for (const auto& f : frames_) {
+    for (std::size_t i = 0; i < frames_.size(); ++i) {
+      const auto& f = frames_[i];
       if (!stamps_.pass(decoder_, f)) continue;
       samples_.clear();
-      decoder_.decode(f, samples_);
+      if (const auto verdict = decoder_.decode(f, samples_); transport::refused(verdict))
+        source_.refused(i);
       publisher_.publish_frame(samples_);
     }
     if (ros_) ros_->make_pending_writers();
@@ -578,6 +588,12 @@ Expected<void> reader_usage(const ReaderConfig& cfg) {
   // as fast as it can be published.
   if (cfg.speed != 1.0 && (!cfg.can.empty() || (!cfg.candump.empty() && !cfg.pace)))
     return Unexpected("--speed paces --sim or --candump with --pace");
+  // 0 is the simulator's "as fast as it can"; a paced log at that speed is an unpaced one, which
+  // the user should ask for as such (it used to replay at 1x without a word).
+  if (!cfg.candump.empty() && cfg.pace && !(cfg.speed > 0.0))
+    return Unexpected(
+        "--pace needs --speed > 0; to replay the log as fast as it can, leave out "
+        "--pace");
   return {};
 }
 
@@ -616,7 +632,7 @@ int run_reader(ReaderConfig& cfg) {
     sim = std::move(*options);
     warn_if_sim_runs_ahead(cfg, sim.params.start_ns);
   }
-  auto opened = open_source(cfg, sim);
+  auto opened = open_source(cfg, sim, *decoder);
   if (!opened) {
     spdlog::error("cannot open the frame source: {}", opened.error());
     return kExitFailure;

@@ -17,6 +17,7 @@ messages:
       - kind: mag
         unit: uT
         axes: [MAG_X, MAG_Y, MAG_Z]
+        saturated: {signal: MAG_STATUS, equals: 1}  # 1 "Saturated" (VAL_ table)
 
   - message: ECOMPASS_ACCEL
     counter: {signal: ACC_COUNTER}
@@ -25,6 +26,7 @@ messages:
       - kind: accel
         unit: g
         axes: [ACC_X, ACC_Y, ACC_Z]
+        saturated: {signal: ACC_STATUS, equals: 1}  # 1 "Saturated" (VAL_ table)
 
   - message: ECOMPASS_GYRO
     counter: {signal: GYR_COUNTER}
@@ -33,3 +35,4 @@ messages:
       - kind: gyro
         unit: deg/s
         axes: [GYR_X, GYR_Y, GYR_Z]
+        saturated: {signal: GYR_STATUS, equals: 1}  # 1 "Saturated" (VAL_ table)

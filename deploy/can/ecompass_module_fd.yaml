@@ -13,9 +13,12 @@ messages:
       - kind: mag
         unit: uT
         axes: [MAG_X, MAG_Y, MAG_Z]
+        saturated: {signal: IMU_STATUS, mask: 0x1}
       - kind: accel
         unit: g
         axes: [ACC_X, ACC_Y, ACC_Z]
+        saturated: {signal: IMU_STATUS, mask: 0x2}
       - kind: gyro
         unit: deg/s
         axes: [GYR_X, GYR_Y, GYR_Z]
+        saturated: {signal: IMU_STATUS, mask: 0x4}

@@ -23,6 +23,7 @@ FusionCounters& FusionCounters::operator+=(const FusionCounters& o) {
   late_samples += o.late_samples;
   stale_events += o.stale_events;
   filter_resets += o.filter_resets;
+  saturated += o.saturated;
   rejected += o.rejected;
   return *this;
 }
@@ -68,6 +69,10 @@ InputVerdict FusionCore::push(const FusionSample& s, std::int64_t wall_now_ns,
   if (s.input == Input::kMag && s.mag_calibrated == uncalibrated_) {
     uncalibrated_ = !s.mag_calibrated;
     estimator_.set_mag_calibrated(s.mag_calibrated);
+  }
+  if (s.saturated && s.input != Input::kGyro) {
+    ++counters_.saturated;
+    return v;
   }
   aligner_.push(s.stamp_ns, s.input, s.value, now);
   return v;

@@ -7,6 +7,7 @@ ecompass_add_test(imu_source_test SOURCES imu_source_test.cpp LIBS ecompass_dds)
 ecompass_add_test(late_delivery_test SOURCES late_delivery_test.cpp LIBS ecompass_dds)
 ecompass_add_test(idl_roundtrip_test SOURCES idl_roundtrip_test.cpp LIBS ecompass_idl ecompass_dds)
 ecompass_add_test(sim_model_test SOURCES sim_model_test.cpp LIBS ecompass_sim LABELS sim)
+ecompass_add_test(sim_pacer_test SOURCES sim_pacer_test.cpp LIBS ecompass_sim LABELS sim)
 ecompass_add_test(sim_frames_test SOURCES sim_frames_test.cpp LIBS ecompass_sim ecompass_transport LABELS sim)
 ecompass_add_test(sim_cli_test SOURCES sim_cli_test.cpp
   LIBS ecompass_transport ecompass_test_support ecompass_io LABELS sim)

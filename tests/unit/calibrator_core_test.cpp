@@ -309,6 +309,21 @@ TEST(CalibratorCore, HostileSamplesAreRefusedCountedAndNeverFitted) {
             InputVerdict::kAccepted);
 }
 
+// A sample its sensor flagged saturated is corrected and passed on, never fitted: its clipped
+// field lies inside the true ellipsoid and would pull the fit.
+TEST(CalibratorCore, ASaturatedSampleIsPassedOnButNeverFitted) {
+  Rig rig(CalibratorCore::Start::kReset);
+  const std::int64_t t = kT0;
+  EXPECT_EQ(rig.core.on_mag(t, {10, 20, 30}, t).verdict, InputVerdict::kAccepted);
+  const auto out = rig.core.on_mag(t + kSecond, {40, 20, 30}, t, true);
+  EXPECT_EQ(out.verdict, InputVerdict::kAccepted);
+  EXPECT_EQ(out.field_uT, Eigen::Vector3d(40, 20, 30));  // uncalibrated: passed on as it is
+  EXPECT_EQ(rig.core.calibrator().buffer().size(), 1u);
+  const auto c = rig.core.counters();
+  EXPECT_EQ(c.saturated, 1u);
+  EXPECT_EQ(c.calibrated_out, 2u);
+}
+
 namespace {
 // An executor that holds tasks until the test runs them: the worker thread's role, made
 // deterministic.

@@ -156,6 +156,28 @@ TEST(FusionCore, HostileSamplesAreRefusedCountedAndNeverReachTheFilter) {
       << "NaN never reached the estimator";
 }
 
+// Samples the sensor flagged saturated (SAMPLE_FLAG_SATURATED): a clipped field or specific
+// force pointing elsewhere is counted and never reaches the filter, so the heading holds; the
+// gyroscope's are used (a clipped rate still turns the right way).
+TEST(FusionCore, SaturatedMagnetometerAndAccelerometerSamplesAreNotUsed) {
+  Rig rig;
+  for (int i = 0; i < 300; ++i) rig.step(i);
+  ASSERT_NEAR(rig.headings.back().estimate.magnetic_heading_deg, 120.0, 1.0);
+  const std::size_t headings = rig.headings.size();
+  for (int i = 300; i < 600; ++i) {
+    const std::int64_t t = kT0 + i * kSecond / 100;
+    rig.now += std::chrono::milliseconds(10);
+    rig.core.push({Input::kGyro, t, Eigen::Vector3d::Zero(), true, true}, t, rig.now);
+    rig.core.push({Input::kAccel, t, Eigen::Vector3d(9.81, 0, 0), true, true}, t, rig.now);
+    rig.core.push({Input::kMag, t, mag_at(0.0), true, true}, t, rig.now);
+    rig.core.release(rig.now);
+  }
+  EXPECT_EQ(rig.core.counters().saturated, 600u);
+  EXPECT_GT(rig.headings.size(), headings) << "the gyroscope still steps the filter";
+  EXPECT_NEAR(rig.headings.back().estimate.magnetic_heading_deg, 120.0, 1.0);
+  EXPECT_NEAR(rig.headings.back().estimate.pitch_deg, 0.0, 1.0);
+}
+
 TEST(FusionCore, ASilentInputIsStaleAndTheLastHeadingIsRepublishedFlagged) {
   FusionCoreParams params;
   params.stale_after_s = 0.5;

@@ -161,44 +161,6 @@ TEST(Candump, ReaderSkipsAndReportsMalformedLinesByNumber) {
   EXPECT_FALSE(missing.next(r));
 }
 
-TEST(Candump, ReplayFastAndPaced) {
-  std::string log;
-  for (int i = 0; i < 5; ++i)
-    log += "(100." + std::to_string(100000 + i * 20000) + ") can0 123#0" + std::to_string(i) + "\n";
-  log += "broken\n";
-  {
-    std::istringstream in(log);
-    CandumpReader reader(in);
-    std::vector<int> seen;
-    const ReplayStats st = replay(reader, [&](const CandumpRecord& r) {
-      seen.push_back(r.frame.data[0]);
-      return true;
-    });
-    EXPECT_EQ(st.records, 5u);
-    EXPECT_EQ(st.malformed, 1u);
-    EXPECT_EQ(seen, (std::vector<int>{0, 1, 2, 3, 4}));
-  }
-  {
-    // Paced: the 80 ms of recorded time take at least 80 ms (only a lower bound is asserted).
-    std::istringstream in(log);
-    CandumpReader reader(in);
-    ReplayOptions o;
-    o.paced = true;
-    const ReplayStats st = replay(
-        reader, [](const CandumpRecord&) { return true; }, o);
-    EXPECT_EQ(st.records, 5u);
-    EXPECT_GE(st.elapsed, std::chrono::milliseconds(80));
-  }
-  {
-    std::istringstream in(log);
-    CandumpReader reader(in);
-    int n = 0;
-    const ReplayStats st = replay(reader, [&](const CandumpRecord&) { return ++n < 2; });
-    EXPECT_TRUE(st.stopped);
-    EXPECT_EQ(st.records, 2u);
-  }
-}
-
 // ---- the project's time rules at the candump input ----------------------------------------------
 
 TEST(CandumpTime, StampsParseExactlyToIntegerNanoseconds) {
@@ -268,6 +230,44 @@ TEST(CandumpTime, NonIncreasingStampsPerStreamAreDroppedAndCountedWithTheFirstLi
   const std::string msg = reader.format_error(*reader.first_time_not_increasing());
   EXPECT_EQ(msg.substr(0, 8), "t.log:3:") << msg;
   EXPECT_NE(msg.find("line 1"), std::string::npos) << msg;  // the stamp it is not after
+}
+
+// A record its consumer refused (CRC, counter) is taken back: its stamp no longer sets its
+// stream's clock, so the records after it that are later than the record before it are kept. A
+// stream that keeps fewer records than it drops has broken time, said for the streams asked.
+TEST(CandumpTime, ARefusedRecordIsTakenBackAndAMostlyDroppedStreamIsBroken) {
+  std::istringstream in(
+      "(1.000000) can0 110#01\n"
+      "(9.000000) can0 110#02\n"  // far ahead, refused below
+      "(1.010000) can0 110#03\n"
+      "(1.020000) can0 110#04\n"
+      "(5.000000) can0 111#05\n"  // far ahead, not refused: the rest of 111 is dropped
+      "(1.010000) can0 111#06\n"
+      "(1.020000) can0 111#07\n");
+  CandumpReader reader(in, "t.log");
+  std::vector<int> kept;
+  CandumpRecord r;
+  while (reader.next(r)) {
+    kept.push_back(r.frame.data[0]);
+    if (r.frame.data[0] == 2) reader.take_back(r);
+  }
+  EXPECT_EQ(kept, (std::vector<int>{1, 2, 3, 4, 5}));
+  EXPECT_EQ(reader.time_not_increasing(), 2u);
+  const auto all = [](const std::string&, const CanFrame&) { return true; };
+  const std::string broken = reader.time_order_error(all);
+  EXPECT_NE(broken.find("t.log: can0 111: 2 of 3 records dropped"), std::string::npos) << broken;
+  // Asked only about 110, whose time is fine.
+  EXPECT_EQ(
+      reader.time_order_error([](const std::string&, const CanFrame& f) { return f.id == 0x110; }),
+      "");
+  // A stream's first record taken back: the next one starts it afresh.
+  std::istringstream first("(9.000000) can0 110#01\n(1.000000) can0 110#02\n");
+  CandumpReader again(first, "f.log");
+  ASSERT_TRUE(again.next(r));
+  again.take_back(r);
+  ASSERT_TRUE(again.next(r));
+  EXPECT_EQ(r.frame.data[0], 2);
+  EXPECT_EQ(again.time_not_increasing(), 0u);
 }
 
 TEST(CandumpTime, AnOverlongLineEndsTheReadingWithBoundedMemory) {

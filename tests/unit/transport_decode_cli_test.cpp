@@ -196,6 +196,75 @@ TEST(DecodeCli, AReplayedBlockIsDroppedByItsStamps) {
   EXPECT_EQ(table->rows(), 20u);
 }
 
+// One frame stamped far ahead (year 2096) among a stream's records. Refused by its CRC, it is
+// untrusted and no longer sets the stream's clock: it used to, and the 19 records after it were
+// dropped as "not after" it, exit 0 with 1 of 20 magnetometer rows. Valid (here the log's first
+// record, so its counter starts the sequence), it does set the clock; then the stream keeps 1 of
+// 21 records, and decode fails saying the stream's time is broken.
+TEST(DecodeCli, OneFrameStampedFarAheadDoesNotTakeItsStreamWithIt) {
+  const std::string dir = ecompass::test::make_temp_dir("decode_cli_ahead");
+  SampleEncoder encoder = classic_encoder();
+  SampleEncoder other = classic_encoder();  // its own counter, so the stream's stays in sequence
+  BodyValues v;
+  v.mag = Eigen::Vector3d(20.0, -3.0, 40.0);
+  const std::int64_t t0 = 1'700'000'000'000'000'000;
+  CanFrame ahead = other.encode("ECOMPASS_MAG", v, 4'000'000'000'000'000'000);
+  std::vector<std::string> lines;
+  for (int i = 0; i < 20; ++i)
+    lines.push_back(
+        format_candump_line(encoder.encode("ECOMPASS_MAG", v, t0 + i * 10'000'000LL), "can0"));
+  auto decode = [&](const std::string& name) {
+    return run_ecompass(
+        {"decode", "--input", dir + "/" + name + ".log", "--output", dir + "/" + name + ".csv"},
+        dir + "/" + name + ".txt");
+  };
+  {
+    CanFrame corrupt = ahead;
+    corrupt.data[0] ^= 0x5A;  // its CRC fails
+    std::ofstream log(dir + "/corrupt.log");
+    for (std::size_t i = 0; i < lines.size(); ++i)
+      log << lines[i] << '\n' << (i == 0 ? format_candump_line(corrupt, "can0") + "\n" : "");
+  }
+  const auto [rc, out] = decode("corrupt");
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("crc_errors 1,"), std::string::npos) << out;
+  EXPECT_EQ(out.find("time_not_increasing"), std::string::npos) << out;
+  auto table = ecompass::cli::read_csv(dir + "/corrupt.csv");
+  ASSERT_TRUE(table) << table.error();
+  EXPECT_EQ(table->rows(), 20u);
+  {
+    std::ofstream log(dir + "/valid.log");
+    log << format_candump_line(ahead, "can0") << '\n';
+    for (const auto& l : lines) log << l << '\n';
+  }
+  const auto [vrc, vout] = decode("valid");
+  EXPECT_EQ(vrc, 1) << vout;
+  EXPECT_NE(vout.find("valid.log: can0 110: 20 of 21 records dropped"), std::string::npos) << vout;
+  EXPECT_NE(vout.find("its time is broken"), std::string::npos) << vout;
+}
+
+// The sensor's saturation report reaches the user: decode counts the samples it flags.
+TEST(DecodeCli, SaturationReportedByTheSensorIsCounted) {
+  SampleEncoder encoder = classic_encoder();
+  const std::string dir = ecompass::test::make_temp_dir("decode_cli_saturated");
+  {
+    std::ofstream log(dir + "/in.log");
+    BodyValues v;
+    v.mag = Eigen::Vector3d(20.0, -3.0, 40.0);
+    for (int i = 0; i < 10; ++i) {
+      v.saturated[static_cast<std::size_t>(SensorKind::kMag)] = i >= 6;
+      log << format_candump_line(
+                 encoder.encode("ECOMPASS_MAG", v, 1'700'000'000'000'000'000 + i * 10'000'000LL),
+                 "can0")
+          << '\n';
+    }
+  }
+  const auto [rc, out] = run_ecompass(
+      {"decode", "--input", dir + "/in.log", "--output", dir + "/o.csv"}, dir + "/e.txt");
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("saturated 4,"), std::string::npos) << out;
+}
+
 // The same DBC given to `sim`: it used to be loaded without a word about what was skipped.
 TEST(DecodeCli, SimSaysWhatItsDbcSkipped) {
   const std::string dir = ecompass::test::make_temp_dir("sim_cli_dbc");
@@ -306,6 +375,45 @@ TEST(DecodeCli, AHarmlessBrokenDbcLineIsSkippedUnlessStrict) {
   const auto [src, sout] = run(true, "strict.txt");
   EXPECT_EQ(src, 1) << sout;
   EXPECT_NE(sout.find("car.dbc:" + lines + ":"), std::string::npos) << sout;
+}
+
+// The DBC's unit is compared with the mapping's whichever way the DBC spells micro: the
+// Windows-1252 byte CANdb++ writes (0xB5), the Greek mu, or with a blank after it. Each used to be
+// an unknown unit, not compared, and a mapping saying nT decoded every field 1000 times too weak,
+// exit 0.
+TEST(DecodeCli, TheDbcsUnitIsComparedInEverySpellingOfMicro) {
+  SampleEncoder encoder = classic_encoder();
+  const std::string dir = ecompass::test::make_temp_dir("decode_cli_units");
+  const std::string dbc = ecompass::test::read_text(kCanDir + "ecompass_module_classic.dbc");
+  std::string mapping = ecompass::test::read_text(kCanDir + "ecompass_module_classic.yaml");
+  const auto at = mapping.find("unit: uT");
+  ASSERT_NE(at, std::string::npos);
+  std::ofstream(dir + "/nT.yaml") << mapping.replace(at, 8, "unit: nT");
+  {
+    std::ofstream log(dir + "/in.log");
+    BodyValues v;
+    v.mag = Eigen::Vector3d(20.0, -3.0, 40.0);
+    log << format_candump_line(encoder.encode("ECOMPASS_MAG", v, 1'700'000'000'000'000'000), "can0")
+        << '\n';
+  }
+  for (const std::string unit : {"\xB5T", "\xCE\xBCT", "uT "}) {
+    std::string spelled = dbc;
+    for (auto p = spelled.find("\"uT\""); p != std::string::npos; p = spelled.find("\"uT\"", p))
+      spelled.replace(p, 4, "\"" + unit + "\"");
+    std::ofstream(dir + "/car.dbc") << spelled;
+    const auto [rc, out] =
+        run_ecompass({"decode", "--input", dir + "/in.log", "--output", dir + "/o.csv", "--dbc",
+                      dir + "/car.dbc", "--mapping", dir + "/nT.yaml"},
+                     dir + "/nT.txt");
+    EXPECT_EQ(rc, 1) << unit << ": " << out;
+    EXPECT_NE(out.find("in the DBC but the mapping says unit 'nT'"), std::string::npos)
+        << unit << ": " << out;
+    // And the mapping's own unit agrees with it.
+    const auto [ok, okout] = run_ecompass({"decode", "--input", dir + "/in.log", "--output",
+                                           dir + "/o.csv", "--dbc", dir + "/car.dbc"},
+                                          dir + "/uT.txt");
+    EXPECT_EQ(ok, 0) << unit << ": " << okout;
+  }
 }
 
 // An interface name with a space or '#' used to be written into the log, which decode then could

@@ -115,6 +115,14 @@ TEST(Mapping, UnitConversions) {
   EXPECT_DOUBLE_EQ(*unit_scale_to_si(SensorKind::kGyro, "mdps"), kPi / 180 * 1e-3);
   EXPECT_FALSE(unit_scale_to_si(SensorKind::kGyro, "uT"));
   EXPECT_FALSE(unit_scale_to_si(SensorKind::kMag, "furlong"));
+  // Micro, squared and degree as Windows-1252 bytes (CANdb++), micro as the Greek mu, blanks.
+  EXPECT_DOUBLE_EQ(*unit_scale_to_si(SensorKind::kMag, "\xB5T"), 1.0);
+  EXPECT_DOUBLE_EQ(*unit_scale_to_si(SensorKind::kMag, "\xCE\xBCT"), 1.0);
+  EXPECT_DOUBLE_EQ(*unit_scale_to_si(SensorKind::kMag, " uT\t"), 1.0);
+  EXPECT_DOUBLE_EQ(*unit_scale_to_si(SensorKind::kAccel, "m/s\xB2"), 1.0);
+  EXPECT_DOUBLE_EQ(*unit_scale_to_si(SensorKind::kGyro, "\xB0/s"), kPi / 180);
+  EXPECT_DOUBLE_EQ(*unit_scale_to_si(SensorKind::kGyro, "\xC2\xB0/s"), kPi / 180);
+  EXPECT_FALSE(unit_scale_to_si(SensorKind::kMag, "u T"));
 }
 
 TEST(Mapping, ErrorsNameThePlace) {
@@ -281,6 +289,53 @@ TEST(SampleDecoder, EncodeDecodeRoundTripBothVariants) {
     EXPECT_EQ(c.counter_resyncs, 0u);  // the first frame of each message is not a resync
     EXPECT_EQ(c.frames_lost, 0u);
   }
+}
+
+// A sensor's own saturation report, through the reference mappings' `saturated:`: the classic
+// *_STATUS code 1, a bit of the FD frame's IMU_STATUS (shared by three sensors, so one sensor's
+// bit leaves the others unflagged). It used to be decoded as nothing: SAMPLE_FLAG_SATURATED was
+// never set, and a clipped field was fitted by the calibrator.
+TEST(SampleDecoder, ASensorsSaturationReportFlagsItsSamplesOnly) {
+  for (const char* variant : {"classic", "fd"}) {
+    Module mod = load_module(variant);
+    auto enc = SampleEncoder::create(mod.dbc, mod.mapping);
+    auto dec = SampleDecoder::create(mod.dbc, mod.mapping);
+    ASSERT_TRUE(enc) << enc.error();
+    ASSERT_TRUE(dec) << dec.error();
+    BodyValues v = typical();
+    v.saturated[static_cast<std::size_t>(SensorKind::kAccel)] = true;
+    std::vector<SensorSample> out;
+    for (const auto& name : enc->message_names())
+      EXPECT_EQ(dec->decode(enc->encode(name, v, 1'700'000'000'000'000'000), out),
+                FrameVerdict::kDecoded);
+    ASSERT_EQ(out.size(), 3u) << variant;
+    for (const auto& smp : out)
+      EXPECT_EQ((smp.flags & kSampleSaturated) != 0, smp.kind == SensorKind::kAccel)
+          << variant << " " << to_string(smp.kind);
+    EXPECT_EQ(dec->counters().saturated, 1u) << variant;
+  }
+  // The status signal is checked as the other roles are.
+  Module mod = load_module("classic");
+  const auto refused = [&](const std::string& saturated) {
+    auto m = parse_mapping(
+        "messages:\n  - message: ECOMPASS_MAG\n    counter: {signal: MAG_COUNTER}\n    sensors:\n"
+        "      - {kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_Z], saturated: " +
+        saturated + "}\n");
+    if (!m) return m.error();
+    auto d = SampleDecoder::create(mod.dbc, *m);
+    return d ? std::string() : d.error();
+  };
+  EXPECT_EQ(refused("{signal: MAG_STATUS, equals: 1}"), "");
+  EXPECT_NE(refused("{signal: MAG_COUNTER, equals: 1}").find("'MAG_COUNTER' has two roles"),
+            std::string::npos);
+  EXPECT_NE(refused("{signal: MAG_X, equals: 1}").find("must be an unsigned integer"),
+            std::string::npos);
+  EXPECT_NE(refused("{signal: MAG_NOPE, mask: 1}").find("'MAG_NOPE' not in DBC message"),
+            std::string::npos);
+  EXPECT_NE(refused("{signal: MAG_STATUS, equals: 1, mask: 1}").find("must be {signal: NAME"),
+            std::string::npos);
+  EXPECT_NE(refused("{signal: MAG_STATUS, mask: 0}").find("must have a bit set"),
+            std::string::npos);
 }
 
 // The encoder (the simulator's) counts every value it cannot send as it is: past the DBC range
@@ -537,7 +592,7 @@ TEST(MappingValidation, UnknownKeysAreErrorsNamingTheKey) {
   const std::vector<Case> cases = {
       {one_sensor("{kind: mag, unit: uT, scale: 2, axes: [MAG_X, MAG_Y, MAG_Z]}"),
        "messages[0].sensors[0].scale: unknown key (known here: kind, unit, axes, sensor_id, "
-       "mounting)"},
+       "mounting, saturated)"},
       {"sensorid: 3\n" + one_sensor("{kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_Z]}"),
        "sensorid: unknown key"},
       {one_sensor("{kind: mag, unit: uT, axes: [MAG_X, MAG_Y, MAG_Z]}",

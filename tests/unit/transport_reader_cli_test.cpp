@@ -72,6 +72,74 @@ TEST_F(ReaderCandump, APacedLogWithAnHourLongGapStillStopsOnSigterm) {
   EXPECT_LT(took, 5.0) << reader.output();
 }
 
+// A gap the steady clock cannot count at the chosen speed (1e7 s at 0.001 is 1e10 s, past int64
+// nanoseconds) waits until stopped; the unchecked conversion was undefined behaviour and sent the
+// frame at once while the log said "waiting". And --speed 0 with --pace (it replayed at 1x).
+TEST_F(ReaderCandump, AGapPastTheClocksRangeWaitsAndSpeedZeroIsNotAPace) {
+  {
+    std::ofstream log(path("far.log"));
+    log << "(1700000000.000000) can0 7FF#00\n"
+        << "(1710000000.000000) can0 7FF#01\n";
+  }
+  ChildProcess reader(cmd({"reader", "--candump", path("far.log"), "--pace", "--speed", "0.001",
+                           "--wait-subscribers", "0", "--duration", "3"}),
+                      path("reader.txt"));
+  ASSERT_EQ(reader.wait_for(std::chrono::seconds(60)).value_or(-1), 0) << reader.output();
+  EXPECT_NE(reader.output().find("stopped: 1 frames"), std::string::npos) << reader.output();
+  EXPECT_EQ(reader.output().find("end of input"), std::string::npos) << reader.output();
+  ChildProcess zero(cmd({"reader", "--candump", path("far.log"), "--pace", "--speed", "0",
+                         "--wait-subscribers", "0", "--duration", "3"}),
+                    path("zero.txt"));
+  EXPECT_EQ(zero.wait_for(std::chrono::seconds(60)).value_or(-1), 2) << zero.output();
+  EXPECT_NE(zero.output().find("--pace needs --speed > 0"), std::string::npos) << zero.output();
+}
+
+// A magnetometer frame stamped in 2096 among a simulated log's. Refused by its CRC, it no longer
+// sets its stream's clock (the rest of the magnetometer stream used to be dropped, exit 0). Valid
+// and first, it does, and the replay fails: the stream kept 1 of its records.
+TEST_F(ReaderCandump, OneFrameStampedFarAheadDoesNotTakeItsStreamWithIt) {
+  ChildProcess sim(
+      cmd({"sim", "--scenario", "static", "--duration", "1", "--output", path("base.log")}),
+      path("sim.txt"));
+  ASSERT_EQ(sim.wait_for(std::chrono::seconds(60)).value_or(-1), 0) << sim.output();
+  std::vector<std::string> lines;
+  {
+    std::ifstream in(path("base.log"));
+    for (std::string l; std::getline(in, l);) lines.push_back(l);
+  }
+  std::string first_mag;
+  for (const auto& l : lines)
+    if (first_mag.empty() && l.find(" can0 110#") != std::string::npos) first_mag = l;
+  ASSERT_FALSE(first_mag.empty());
+  const std::string ahead = "(4000000000.000000)" + first_mag.substr(first_mag.find(')') + 1);
+  {
+    std::ofstream corrupt(path("corrupt.log"));
+    std::ofstream valid(path("valid.log"));
+    valid << ahead << '\n';
+    for (std::size_t i = 0; i < lines.size(); ++i) {
+      corrupt << lines[i] << '\n';
+      if (i == 30) corrupt << "(4000000000.000000) can0 110#FFFFFFFFFFFFFFFF\n";
+      valid << lines[i] << '\n';
+    }
+  }
+  auto replay = [&](const std::string& name) {
+    ChildProcess reader(
+        cmd({"reader", "--candump", path(name + ".log"), "--wait-subscribers", "0"}),
+        path(name + ".txt"));
+    const int rc = reader.wait_for(std::chrono::seconds(60)).value_or(-1);
+    return std::make_pair(rc, reader.output());
+  };
+  const auto [rc, out] = replay("corrupt");
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("end of input"), std::string::npos) << out;
+  EXPECT_EQ(out.find("time_not_increasing"), std::string::npos) << out;
+  EXPECT_EQ(out.find("not after"), std::string::npos) << out;
+  const auto [vrc, vout] = replay("valid");
+  EXPECT_EQ(vrc, 1) << vout;
+  EXPECT_NE(vout.find("valid.log: can0 110: "), std::string::npos) << vout;
+  EXPECT_NE(vout.find("its time is broken"), std::string::npos) << vout;
+}
+
 TEST_F(ReaderCandump, StrictDbcRefusesAHarmlessBrokenLineTheDefaultSkips) {
   {
     std::ifstream in(std::string(ECOMPASS_SOURCE_DIR) + "/deploy/can/ecompass_module_classic.dbc");

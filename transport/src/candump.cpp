@@ -4,8 +4,10 @@
 
 #include <charconv>
 #include <cstdio>
+#include <limits>
 #include <stdexcept>
-#include <thread>
+#include <tuple>
+#include <utility>
 
 namespace ecompass::transport {
 namespace {
@@ -291,7 +293,7 @@ CandumpReader::LineStatus CandumpReader::read_line() {
   }
 }
 
-bool CandumpReader::stamp_increases(const CandumpRecord& record) {
+std::uint64_t CandumpReader::stream_key(const CandumpRecord& record) {
   if (record.interface != last_interface_ || interfaces_.empty()) {
     const auto [it, added] =
         interfaces_.emplace(record.interface, static_cast<std::uint32_t>(interfaces_.size()));
@@ -299,22 +301,67 @@ bool CandumpReader::stamp_increases(const CandumpRecord& record) {
     last_interface_index_ = it->second;
   }
   const CanFrame& f = record.frame;
-  const std::uint64_t key = (std::uint64_t{last_interface_index_} << 32) |
-                            (f.extended ? 0x80000000u : 0u) | (f.error ? 0x40000000u : 0u) | f.id;
-  const auto [it, added] = last_of_stream_.try_emplace(key, StreamLast{f.stamp_ns, line_});
-  if (added) return true;
-  if (f.stamp_ns > it->second.stamp_ns) {
-    it->second = {f.stamp_ns, line_};
+  return (std::uint64_t{last_interface_index_} << 32) | (f.extended ? 0x80000000u : 0u) |
+         (f.error ? 0x40000000u : 0u) | f.id;
+}
+
+namespace {
+// "can0 110": a stream as candump writes it.
+std::string stream_name(const std::string& interface, const CanFrame& f) {
+  return interface + " " + format_candump_frame(f).substr(0, f.extended || f.error ? 8 : 3);
+}
+}  // namespace
+
+bool CandumpReader::stamp_increases(const CandumpRecord& record) {
+  const CanFrame& f = record.frame;
+  const auto [it, added] = last_of_stream_.try_emplace(stream_key(record));
+  StreamLast& s = it->second;
+  if (added) {
+    s = StreamLast{f.stamp_ns, line_, {}, 1, 0, record.interface, f};
     return true;
   }
+  if (f.stamp_ns > s.stamp_ns) {
+    s.before = std::make_pair(s.stamp_ns, s.line);
+    s.stamp_ns = f.stamp_ns;
+    s.line = line_;
+    ++s.kept;
+    return true;
+  }
+  ++s.dropped;
   if (time_not_increasing_++ == 0) {
     first_time_not_increasing_ = CandumpLineError{
-        line_, "stamp " + format_stamp(f.stamp_ns) + " of " + record.interface + " " +
-                   format_candump_frame(f).substr(0, f.extended || f.error ? 8 : 3) +
-                   " is not after " + format_stamp(it->second.stamp_ns) + " of line " +
-                   std::to_string(it->second.line) + ": record dropped (time_not_increasing)"};
+        line_, "stamp " + format_stamp(f.stamp_ns) + " of " + stream_name(s.interface, f) +
+                   " is not after " + format_stamp(s.stamp_ns) + " of line " +
+                   std::to_string(s.line) + ": record dropped (time_not_increasing)"};
   }
   return false;
+}
+
+void CandumpReader::take_back(const CandumpRecord& record) {
+  const auto it = last_of_stream_.find(stream_key(record));
+  if (it == last_of_stream_.end() || it->second.stamp_ns != record.frame.stamp_ns) return;
+  StreamLast& s = it->second;
+  --s.kept;
+  if (!s.before) {  // the stream's first record: the next one starts it afresh
+    s.stamp_ns = std::numeric_limits<std::int64_t>::min();
+    return;
+  }
+  std::tie(s.stamp_ns, s.line) = *s.before;
+  s.before.reset();
+}
+
+std::string CandumpReader::time_order_error(const StreamFilter& counts) const {
+  const StreamLast* worst = nullptr;
+  for (const auto& [key, s] : last_of_stream_)
+    if (s.dropped > s.kept && (!worst || s.dropped > worst->dropped) &&
+        counts(s.interface, s.frame))
+      worst = &s;
+  if (!worst) return {};
+  return source_ + ": " + stream_name(worst->interface, worst->frame) + ": " +
+         std::to_string(worst->dropped) + " of " + std::to_string(worst->dropped + worst->kept) +
+         " records dropped as not after the stream's last stamp (time_not_increasing): its "
+         "time is broken (out of order, or a frame stamped far ahead, last kept at line " +
+         std::to_string(worst->line) + "); what is left of it is not the recording";
 }
 
 bool CandumpReader::next(CandumpRecord& record) {
@@ -326,6 +373,22 @@ bool CandumpReader::next(CandumpRecord& record) {
 }
 
 CandumpReadStatus CandumpReader::read(CandumpRecord& record, std::size_t max_lines) {
+  const std::size_t start = line_;
+  for (;;) {
+    const std::size_t used = line_ - start;
+    if (used >= max_lines) return CandumpReadStatus::kBudget;
+    const auto st = read_unchecked(record, max_lines - used);
+    if (st != CandumpReadStatus::kRecord || admit(record)) return st;
+  }
+}
+
+bool CandumpReader::admit(const CandumpRecord& record) {
+  if (!stamp_increases(record)) return false;
+  ++records_;
+  return true;
+}
+
+CandumpReadStatus CandumpReader::read_unchecked(CandumpRecord& record, std::size_t max_lines) {
   if (!in_ || !fatal_error_.empty()) return CandumpReadStatus::kEnd;
   for (std::size_t n = 0; n < max_lines; ++n) {
     const LineStatus ls = read_line();
@@ -343,8 +406,6 @@ CandumpReadStatus CandumpReader::read(CandumpRecord& record, std::size_t max_lin
     auto parsed = parse_candump_line(l);
     if (parsed) {
       record = std::move(*parsed);
-      if (!stamp_increases(record)) continue;
-      ++records_;
       return CandumpReadStatus::kRecord;
     }
     // A well-formed stamp outside the time rules' range is the file's error, not one malformed
@@ -371,32 +432,6 @@ void CandumpWriter::write(const CanFrame& frame, std::string_view interface) {
     throw std::invalid_argument("stamp " + std::to_string(frame.stamp_ns) +
                                 " ns is outside 1970-01-01 .. 2100-01-01: not written to the log");
   *out_ << format_candump_line(frame, interface) << '\n';
-}
-
-ReplayStats replay(CandumpReader& reader, const std::function<bool(const CandumpRecord&)>& sink,
-                   const ReplayOptions& options) {
-  ReplayStats stats;
-  const auto start = std::chrono::steady_clock::now();
-  const double speed = options.speed > 0 ? options.speed : 1.0;
-  std::optional<std::int64_t> first_stamp;
-  CandumpRecord rec;
-  while (reader.next(rec)) {
-    if (options.paced) {
-      if (!first_stamp) first_stamp = rec.frame.stamp_ns;
-      const auto offset = std::chrono::nanoseconds(static_cast<std::int64_t>(
-          static_cast<double>(rec.frame.stamp_ns - *first_stamp) / speed));
-      if (offset.count() > 0) std::this_thread::sleep_until(start + offset);
-    }
-    ++stats.records;
-    if (!sink(rec)) {
-      stats.stopped = true;
-      break;
-    }
-  }
-  stats.malformed = reader.malformed();
-  stats.time_not_increasing = reader.time_not_increasing();
-  stats.elapsed = std::chrono::steady_clock::now() - start;
-  return stats;
 }
 
 }  // namespace ecompass::transport

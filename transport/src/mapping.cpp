@@ -34,7 +34,38 @@ std::optional<SensorKind> parse_sensor_kind(std::string_view t) {
   return std::nullopt;
 }
 
-std::optional<double> unit_scale_to_si(SensorKind kind, std::string_view u) {
+namespace {
+
+// The spelling of a unit compared: blanks around it dropped, and the three signs units use
+// outside ASCII in their UTF-8 form, whichever way the file wrote them. CANdb++ writes DBC files
+// in Windows-1252, where the micro, squared and degree signs are single bytes (0xB5, 0xB2, 0xB0);
+// and micro is also typed as the Greek letter mu (U+03BC). Unnormalised, such a unit was
+// "unknown", not compared, and a mapping 1000 times off passed without a word.
+std::string canonical_unit(std::string_view u) {
+  while (!u.empty() && (u.front() == ' ' || u.front() == '\t')) u.remove_prefix(1);
+  while (!u.empty() && (u.back() == ' ' || u.back() == '\t')) u.remove_suffix(1);
+  std::string out;
+  for (std::size_t i = 0; i < u.size(); ++i) {
+    const auto c = static_cast<unsigned char>(u[i]);
+    const auto next = i + 1 < u.size() ? static_cast<unsigned char>(u[i + 1]) : 0u;
+    if ((c == 0xC2 && (next == 0xB5 || next == 0xB2 || next == 0xB0)) ||
+        (c == 0xCE && next == 0xBC)) {
+      out += c == 0xCE ? "\xC2\xB5" : std::string{u[i], u[i + 1]};  // Greek mu -> micro sign
+      ++i;
+    } else if (c == 0xB5 || c == 0xB2 || c == 0xB0) {
+      out += '\xC2';  // a lone Windows-1252 / Latin-1 byte: the same sign in UTF-8
+      out += static_cast<char>(c);
+    } else {
+      out += u[i];
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+std::optional<double> unit_scale_to_si(SensorKind kind, std::string_view unit) {
+  const std::string u = canonical_unit(unit);
   constexpr double kStandardGravity = 9.80665;  // m/s^2 per g (CGPM 1901)
   constexpr double kPi = 3.14159265358979323846;
   switch (kind) {
@@ -218,10 +249,24 @@ CrcMapping parse_crc(const YAML::Node& c, const std::string& w) {
   return cm;
 }
 
+SaturationMapping parse_saturation(const YAML::Node& n, const std::string& w) {
+  if (!n.IsMap() || !n["signal"] || (!n["equals"] == !n["mask"]))
+    fail(w, "must be {signal: NAME, equals: VALUE} or {signal: NAME, mask: BITS}" + mark(n));
+  check_keys(n, {"signal", "equals", "mask"}, w);
+  SaturationMapping sm;
+  sm.signal = as<std::string>(n["signal"], w + ".signal");
+  if (n["equals"]) sm.equals = unsigned_number(n["equals"], w + ".equals");
+  if (n["mask"]) {
+    sm.mask = unsigned_number(n["mask"], w + ".mask");
+    if (*sm.mask == 0) fail(w + ".mask", "must have a bit set" + mark(n["mask"]));
+  }
+  return sm;
+}
+
 SensorMapping parse_sensor(const YAML::Node& sn, const std::string& ws, std::uint32_t sensor_id,
                            const Eigen::Matrix3d& mounting) {
   if (!sn.IsMap()) fail(ws, "must be a map" + mark(sn));
-  check_keys(sn, {"kind", "unit", "axes", "sensor_id", "mounting"}, ws);
+  check_keys(sn, {"kind", "unit", "axes", "sensor_id", "mounting", "saturated"}, ws);
   SensorMapping sm;
   sm.sensor_id = sensor_id;
   sm.mounting = mounting;
@@ -241,6 +286,7 @@ SensorMapping parse_sensor(const YAML::Node& sn, const std::string& ws, std::uin
   for (std::size_t k = 0; k < 3; ++k) sm.axes[k] = as<std::string>(axes[k], ws + ".axes");
   if (sn["sensor_id"]) sm.sensor_id = unsigned_number(sn["sensor_id"], ws + ".sensor_id");
   if (sn["mounting"]) sm.mounting = parse_mounting(sn["mounting"], ws + ".mounting");
+  if (sn["saturated"]) sm.saturated = parse_saturation(sn["saturated"], ws + ".saturated");
   return sm;
 }
 

@@ -38,6 +38,8 @@ struct CompiledSensor {
   Eigen::Matrix3d mounting;
   double scale_to_si;
   std::uint32_t sequence = 0;
+  std::optional<DbcSignal> saturated;  // the sensor's status signal, when mapped
+  std::optional<std::uint32_t> saturated_equals, saturated_mask;
 };
 
 struct CompiledMessage {
@@ -71,6 +73,8 @@ std::vector<std::string> used_signals(const MessageMapping& mm) {
   for (const auto& sm : mm.sensors) used.insert(used.end(), sm.axes.begin(), sm.axes.end());
   if (mm.counter) used.push_back(mm.counter->signal);
   if (mm.crc) used.push_back(mm.crc->signal);
+  for (const auto& sm : mm.sensors)
+    if (sm.saturated) used.push_back(sm.saturated->signal);
   return used;
 }
 
@@ -128,7 +132,29 @@ Expected<detail::CompiledSensor> compile_sensor(const DbcMessage& m, const Senso
     cs.axes[k] = axis;
     used.push_back(axis.name);
   }
+  if (sm.saturated) {
+    // Several sensors may share one status signal (the FD frame's IMU_STATUS bits), so it is
+    // not among `used`, whose names must have one role each; it may not be an axis, counter or
+    // CRC (checked once the message's roles are known).
+    auto st =
+        plain_signal(m, sm.saturated->signal, std::string(to_string(sm.kind)) + " saturated", w);
+    if (!st) return Unexpected(st.error());
+    const DbcSignal& sig = **st;
+    if (sig.is_signed || sig.value_type != SignalValueType::kInteger || sig.length > 32)
+      return Unexpected(w + ": saturated signal '" + sig.name +
+                        "' must be an unsigned integer of <= 32 bits");
+    cs.saturated = sig;
+    cs.saturated_equals = sm.saturated->equals;
+    cs.saturated_mask = sm.saturated->mask;
+  }
   return cs;
+}
+
+// The sensor's own report that it saturated, from its status signal.
+bool reports_saturation(const detail::CompiledSensor& s, const std::uint8_t* data) {
+  if (!s.saturated) return false;
+  const std::uint64_t raw = extract_raw(*s.saturated, data);
+  return s.saturated_equals ? raw == *s.saturated_equals : (raw & *s.saturated_mask) != 0;
 }
 
 // The alive counter and CRC of a message mapping, when it names them.
@@ -185,6 +211,10 @@ Expected<detail::CompiledMessage> compile_message(const DbcMessage& m, const Mes
     if (std::find(used.begin() + static_cast<std::ptrdiff_t>(k) + 1, used.end(), used[k]) !=
         used.end())
       return Unexpected(w + ": signal '" + used[k] + "' has two roles (axis, counter, CRC)");
+  for (const auto& cs : cm.sensors)
+    if (cs.saturated && std::find(used.begin(), used.end(), cs.saturated->name) != used.end())
+      return Unexpected(w + ": signal '" + cs.saturated->name +
+                        "' has two roles (saturated, and axis, counter or CRC)");
   for (const auto& s : m.signals)
     if (std::find(used.begin(), used.end(), s.name) == used.end()) cm.other_signals.push_back(s);
   return cm;
@@ -330,6 +360,10 @@ bool SampleDecoder::decode_sensors(detail::CompiledMessage& m, const CanFrame& f
       ++s.sequence;
       continue;
     }
+    if (reports_saturation(s, data)) {
+      flags |= kSampleSaturated;
+      ++counters_.saturated;
+    }
     if (flags & kSampleOutOfRange) ++counters_.out_of_range;
     SensorSample& out_sample = out.emplace_back();
     out_sample.kind = s.kind;
@@ -437,6 +471,11 @@ CanFrame SampleEncoder::encode(std::string_view message, const BodyValues& value
       if (sent != v || (sig.has_range() && (v < sig.minimum || v > sig.maximum)))
         ++state_->out_of_range;
       encode_signal(sig, sent, data);
+    }
+    if (s.saturated && values.saturated[static_cast<std::size_t>(s.kind)]) {
+      const std::uint64_t now = extract_raw(*s.saturated, data);  // a shared field's other bits
+      insert_raw(*s.saturated, s.saturated_equals ? *s.saturated_equals : now | *s.saturated_mask,
+                 data);
     }
   }
   if (m.counter) {

@@ -111,6 +111,7 @@ enum class CalibratorCommand { kStartNew, kReset, kReload };
 struct CalibratorCounters {
   std::uint64_t mag_in = 0, accel_in = 0, calibrated_out = 0;
   std::uint64_t kept = 0, dropped = 0;  // offered to the fit: kept in its buffer / thinned out
+  std::uint64_t saturated = 0;          // corrected and passed on, never offered to the fit
   std::uint64_t refits = 0, accepted = 0, rejected = 0;
   std::uint64_t commands = 0, state_saves = 0, state_save_errors = 0;
   // Commands refused: a RELOAD whose saved state is unusable, a RESET whose saved state could
@@ -150,7 +151,11 @@ class CalibratorCore {
     Eigen::Vector3d field_uT = Eigen::Vector3d::Zero();  // corrected (raw while uncalibrated)
     std::uint64_t calibration_seq = 0;                   // 0: uncalibrated
   };
-  MagOutput on_mag(std::int64_t t_ns, const Eigen::Vector3d& raw_uT, std::int64_t wall_now_ns);
+  // `saturated`: the sensor reported saturation (SAMPLE_FLAG_SATURATED). Its clipped field lies
+  // inside the true ellipsoid and would pull the fit, so it is corrected and passed on, never
+  // fitted.
+  MagOutput on_mag(std::int64_t t_ns, const Eigen::Vector3d& raw_uT, std::int64_t wall_now_ns,
+                   bool saturated = false);
   void on_command(CalibratorCommand command);
 
   // Refits and saves run on `executor` from now on (unset: inline). The executor must run every

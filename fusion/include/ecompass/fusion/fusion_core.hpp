@@ -47,6 +47,11 @@ struct FusionSample {
   std::int64_t stamp_ns = 0;
   Eigen::Vector3d value = Eigen::Vector3d::Zero();  // rad/s, m/s^2 or uT (calibrated), sensor frame
   bool mag_calibrated = true;  // magnetometer only: false while the calibrator has no calibration
+  // The sensor reported saturation (SAMPLE_FLAG_SATURATED): a clipped field or specific force
+  // would pull the filter towards a wrong direction, so a magnetometer or accelerometer sample so
+  // flagged is counted and not used, like a lost one. A gyroscope sample is used: a clipped rate
+  // still turns the right way, where a gap would not turn at all.
+  bool saturated = false;
 };
 
 struct FusionCounters {
@@ -55,6 +60,7 @@ struct FusionCounters {
   std::uint64_t late_samples = 0;  // older than what the aligner already released
   std::uint64_t stale_events = 0;
   std::uint64_t filter_resets = 0;  // the filter's state became non-finite and was restarted
+  std::uint64_t saturated = 0;      // magnetometer and accelerometer samples not used: saturated
   InputRejections rejected;         // refused by the input check
   FusionCounters& operator+=(const FusionCounters& o);
 };

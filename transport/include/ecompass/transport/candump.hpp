@@ -18,7 +18,6 @@
 // so memory stays bounded whatever the input.
 #pragma once
 
-#include <chrono>
 #include <cstdint>
 #include <fstream>
 #include <functional>
@@ -29,6 +28,7 @@
 #include <string>
 #include <string_view>
 #include <unordered_map>
+#include <utility>
 #include <vector>
 
 #include "ecompass/expected.hpp"
@@ -88,6 +88,11 @@ class CandumpReader {
   bool next(CandumpRecord& record);
   // The same, reading at most `max_lines` lines before it returns kBudget.
   CandumpReadStatus read(CandumpRecord& record, std::size_t max_lines);
+  // read() in two steps, for a consumer that must decode a stream's record before the time rule
+  // meets the stream's next one (so that take_back() works): the next well-formed record, not yet
+  // checked; then the time rule on it (false: dropped and counted), before any further read.
+  CandumpReadStatus read_unchecked(CandumpRecord& record, std::size_t max_lines);
+  bool admit(const CandumpRecord& record);
   // "source:line: why": the reading stopped before the end (an over-long line). Empty otherwise.
   const std::string& fatal_error() const { return fatal_error_; }
 
@@ -100,6 +105,17 @@ class CandumpReader {
   const std::optional<CandumpLineError>& first_time_not_increasing() const {
     return first_time_not_increasing_;
   }
+  // The record last read for `record`'s stream was refused by what decodes it (its CRC, alive
+  // counter or length failed): untrusted, it must not set its stream's clock, or one corrupt
+  // frame stamped far ahead drops the rest of its stream. The stream's last stamp goes back to
+  // the record before it, unless a later record of the stream has been read since.
+  void take_back(const CandumpRecord& record);
+  // Non-empty ("source: interface id: N of M records dropped ...") when a stream that `counts`
+  // (given its interface and a frame of it) lost more records to time_not_increasing than it
+  // kept: its time is broken (a block pasted out of order, one valid frame stamped far ahead),
+  // and what is left of it is not the recording.
+  using StreamFilter = std::function<bool(const std::string& interface, const CanFrame& frame)>;
+  std::string time_order_error(const StreamFilter& counts) const;
   // The first `kMaxKeptErrors` malformed lines ("source:line: message" via format_error()).
   const std::vector<CandumpLineError>& errors() const { return errors_; }
   std::string format_error(const CandumpLineError& e) const;
@@ -125,9 +141,15 @@ class CandumpReader {
   std::vector<CandumpLineError> errors_;
   // Last stamp and its line per stream; key = interface index << 32 | flags | id.
   struct StreamLast {
-    std::int64_t stamp_ns;
-    std::size_t line;
+    std::int64_t stamp_ns = 0;
+    std::size_t line = 0;
+    std::optional<std::pair<std::int64_t, std::size_t>> before;  // stamp, line; for take_back
+    std::size_t kept = 1;
+    std::size_t dropped = 0;
+    std::string interface;  // and a frame of the stream, for time_order_error()
+    CanFrame frame;
   };
+  std::uint64_t stream_key(const CandumpRecord& record);
   std::unordered_map<std::string, std::uint32_t> interfaces_;
   std::unordered_map<std::uint64_t, StreamLast> last_of_stream_;
   std::string last_interface_;
@@ -146,25 +168,5 @@ class CandumpWriter {
  private:
   std::ostream* out_;
 };
-
-struct ReplayOptions {
-  // false: as fast as possible; true: paced by the recorded timestamps (the first record is sent
-  // at once, each next one when its offset from the first has elapsed, divided by `speed`).
-  bool paced = false;
-  double speed = 1.0;  // > 0; 2.0 replays twice as fast
-};
-
-struct ReplayStats {
-  std::size_t records = 0;              // given to the sink
-  std::size_t malformed = 0;            // skipped lines
-  std::size_t time_not_increasing = 0;  // records dropped: stamp not after their stream's last
-  std::chrono::nanoseconds elapsed{0};
-  bool stopped = false;  // the sink returned false
-};
-
-// Replays every record of `reader` into `sink` (return false to stop). Paced replay sleeps on
-// the steady clock against absolute deadlines, so it does not drift.
-ReplayStats replay(CandumpReader& reader, const std::function<bool(const CandumpRecord&)>& sink,
-                   const ReplayOptions& options = {});
 
 }  // namespace ecompass::transport

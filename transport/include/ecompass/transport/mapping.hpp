@@ -28,7 +28,18 @@ std::optional<SensorKind> parse_sensor_kind(std::string_view text);
 
 // Factor turning a value in `unit` into the SI unit of `kind` (uT for mag, m/s^2 for accel, rad/s
 // for gyro); nullopt for a unit this kind does not know. Units listed in deploy/can/README.md.
+// Blanks around the unit are ignored; the micro, squared and degree signs are read in UTF-8 and
+// as the single Windows-1252 bytes CANdb++ writes, and micro also as the Greek mu.
 std::optional<double> unit_scale_to_si(SensorKind kind, std::string_view unit);
+
+// Where a sensor reports that it saturated (`saturated:` of a sensor): a status signal of the
+// same message, saturated when its raw value equals `equals` (a status code, e.g. 1 of the
+// classic *_STATUS) or has a bit of `mask` set (a bit field, e.g. the FD IMU_STATUS).
+struct SaturationMapping {
+  std::string signal;
+  std::optional<std::uint32_t> equals;
+  std::optional<std::uint32_t> mask;
+};
 
 struct SensorMapping {
   SensorKind kind = SensorKind::kMag;
@@ -37,6 +48,7 @@ struct SensorMapping {
   std::string unit;                 // unit of the DBC physical values
   double scale_to_si = 1.0;         // from unit_scale_to_si(kind, unit)
   Eigen::Matrix3d mounting = Eigen::Matrix3d::Identity();  // body = mounting * sensor
+  std::optional<SaturationMapping> saturated;  // the sensor's own saturation report, if any
 };
 
 enum class CrcAlgorithm { kCrc8SaeJ1850 };

@@ -32,6 +32,7 @@ enum SampleFlags : std::uint32_t {
   kSampleFramesLost = 1u << 1,  // the alive counter jumped: frames were lost before this one
   kSampleResynced = 1u << 2,    // first frame of the message, or the counter resynchronised
   kSampleUnchecked = 1u << 3,   // the message has neither counter nor CRC in the mapping
+  kSampleSaturated = 1u << 4,   // the sensor's status signal says it saturated (`saturated:`)
 };
 
 struct SensorSample {
@@ -57,6 +58,7 @@ struct DecoderCounters {
   std::uint64_t counter_resyncs = 0;   // resynchronisations after the first frame
   std::uint64_t frames_lost = 0;       // frames missing according to counter jumps
   std::uint64_t out_of_range = 0;      // samples flagged kSampleOutOfRange
+  std::uint64_t saturated = 0;         // samples flagged kSampleSaturated
   // Samples refused because an axis was NaN or +-inf (a float signal, or a value overflowing in
   // the unit conversion): the mounting rotation mixes the axes, so the whole sample is refused,
   // never passed on with blanks. Its sequence number is used up, so the gap shows downstream.
@@ -78,6 +80,11 @@ enum class FrameVerdict {
   kNonFinite,  // passed the checks, but every sample of it had a non-finite axis (non_finite)
 };
 const char* to_string(FrameVerdict verdict);
+// A frame of a mapped message that failed its checks: untrusted, its stamp included.
+inline bool refused(FrameVerdict v) {
+  return v != FrameVerdict::kDecoded && v != FrameVerdict::kUnknownId &&
+         v != FrameVerdict::kNonData;
+}
 
 namespace detail {
 struct CompiledMessage;
@@ -132,6 +139,9 @@ struct BodyValues {
   std::optional<Eigen::Vector3d> mag;    // uT
   std::optional<Eigen::Vector3d> accel;  // m/s^2
   std::optional<Eigen::Vector3d> gyro;   // rad/s
+  // Per SensorKind: the sensor reports saturation, in the status signal its mapping names
+  // (`saturated:`; nothing is sent where it names none).
+  std::array<bool, kSensorKindCount> saturated{};
 };
 
 class SampleEncoder {

@@ -11,12 +11,13 @@ namespace ecompass::sim {
 
 class Pacer {
  public:
-  // `speed` > 0: 2.0 runs twice as fast as real time.
+  // `speed` > 0: 2.0 runs twice as fast as real time (callers refuse 0 and below; taken as 1.0).
   explicit Pacer(double speed = 1.0) : speed_(speed > 0.0 ? speed : 1.0) {}
 
   // Sleeps until the frame stamped `stamp_ns` is due. Returns how late it is (>= 0) once due.
   std::chrono::nanoseconds wait_until_due(std::int64_t stamp_ns);
-  // When the frame stamped `stamp_ns` is due on the steady clock.
+  // When the frame stamped `stamp_ns` is due on the steady clock; the clock's time_point::max()
+  // when that is further off than the clock can count (it never comes).
   std::chrono::steady_clock::time_point due(std::int64_t stamp_ns);
 
  private:
