@@ -26,7 +26,7 @@ TEST(Pacer, WaitingTakesTheRecordedTimeAtLeast) {
   Pacer pacer;
   const auto t0 = Clock::now();
   pacer.wait_until_due(0);
-  const auto late = pacer.wait_until_due(80'000'000);  // 80 ms later in the log
+  const auto late = pacer.wait_until_due(80'000'000);           // 80 ms later in the log
   EXPECT_GE(Clock::now() - t0, std::chrono::milliseconds(80));  // only a lower bound
   EXPECT_GE(late.count(), 0);
 }

@@ -7,6 +7,7 @@
 #include <map>
 #include <random>
 #include <sstream>
+#include <stdexcept>
 
 #include "ecompass/transport/bus_state.hpp"
 #include "ecompass/transport/dbc.hpp"
@@ -34,6 +35,18 @@ Module load_module(const std::string& variant, const std::string& mapping_overri
                                     : parse_mapping(mapping_override);
   if (!m) throw std::runtime_error(m.error());
   return {*d, *m};
+}
+
+// The module's encoder and decoder (throws if they cannot be made).
+struct Codec {
+  SampleEncoder enc;
+  SampleDecoder dec;
+};
+Codec codec_of(const Module& mod) {
+  auto enc = SampleEncoder::create(mod.dbc, mod.mapping);
+  auto dec = SampleDecoder::create(mod.dbc, mod.mapping);
+  if (!enc || !dec) throw std::runtime_error(enc ? dec.error() : enc.error());
+  return {std::move(*enc), std::move(*dec)};
 }
 
 BodyValues typical() {
@@ -253,19 +266,14 @@ TEST(ImuGrouping, PartsPairOnlyWithinOneModuleAndStampAndNoneIsLostOrMergedTwice
 
 TEST(SampleDecoder, EncodeDecodeRoundTripBothVariants) {
   for (const char* variant : {"classic", "fd"}) {
-    Module mod = load_module(variant);
-    auto enc = SampleEncoder::create(mod.dbc, mod.mapping);
-    auto dec = SampleDecoder::create(mod.dbc, mod.mapping);
-    ASSERT_TRUE(enc) << enc.error();
-    ASSERT_TRUE(dec) << dec.error();
+    auto [enc, dec] = codec_of(load_module(variant));
     const BodyValues v = typical();
     std::vector<SensorSample> out;
     std::int64_t t = 1'700'000'000'000'000'000;
     for (int i = 0; i < 40; ++i) {
-      for (const auto& name : enc->message_names()) {
-        const CanFrame f = enc->encode(name, v, t);
-        EXPECT_EQ(dec->decode(f, out), FrameVerdict::kDecoded)
-            << variant << " " << name << " " << i;
+      for (const auto& name : enc.message_names()) {
+        const CanFrame f = enc.encode(name, v, t);
+        EXPECT_EQ(dec.decode(f, out), FrameVerdict::kDecoded) << variant << " " << name << " " << i;
       }
       t += 5'000'000;
     }
@@ -283,7 +291,7 @@ TEST(SampleDecoder, EncodeDecodeRoundTripBothVariants) {
       EXPECT_EQ(s.sensor_id, 1u);
       EXPECT_EQ(s.flags & ~static_cast<std::uint32_t>(kSampleResynced), 0u);
     }
-    const auto c = dec->counters();
+    const auto c = dec.counters();
     EXPECT_EQ(c.rejected(), 0u);
     EXPECT_EQ(c.samples, 120u);
     EXPECT_EQ(c.counter_resyncs, 0u);  // the first frame of each message is not a resync
@@ -297,22 +305,18 @@ TEST(SampleDecoder, EncodeDecodeRoundTripBothVariants) {
 // never set, and a clipped field was fitted by the calibrator.
 TEST(SampleDecoder, ASensorsSaturationReportFlagsItsSamplesOnly) {
   for (const char* variant : {"classic", "fd"}) {
-    Module mod = load_module(variant);
-    auto enc = SampleEncoder::create(mod.dbc, mod.mapping);
-    auto dec = SampleDecoder::create(mod.dbc, mod.mapping);
-    ASSERT_TRUE(enc) << enc.error();
-    ASSERT_TRUE(dec) << dec.error();
+    auto [enc, dec] = codec_of(load_module(variant));
     BodyValues v = typical();
     v.saturated[static_cast<std::size_t>(SensorKind::kAccel)] = true;
     std::vector<SensorSample> out;
-    for (const auto& name : enc->message_names())
-      EXPECT_EQ(dec->decode(enc->encode(name, v, 1'700'000'000'000'000'000), out),
+    for (const auto& name : enc.message_names())
+      EXPECT_EQ(dec.decode(enc.encode(name, v, 1'700'000'000'000'000'000), out),
                 FrameVerdict::kDecoded);
     ASSERT_EQ(out.size(), 3u) << variant;
     for (const auto& smp : out)
       EXPECT_EQ((smp.flags & kSampleSaturated) != 0, smp.kind == SensorKind::kAccel)
           << variant << " " << to_string(smp.kind);
-    EXPECT_EQ(dec->counters().saturated, 1u) << variant;
+    EXPECT_EQ(dec.counters().saturated, 1u) << variant;
   }
   // The status signal is checked as the other roles are.
   Module mod = load_module("classic");

@@ -106,6 +106,20 @@ Expected<const DbcSignal*> plain_signal(const DbcMessage& m, const std::string& 
   return s;
 }
 
+// A plain signal of message `m` holding an unsigned integer of at most `max_bits` (a counter, a
+// status), or the error naming its role.
+Expected<const DbcSignal*> unsigned_signal(const DbcMessage& m, const std::string& name,
+                                           const std::string& role, const std::string& where,
+                                           unsigned max_bits) {
+  auto found = plain_signal(m, name, role, where);
+  if (!found) return found;
+  const DbcSignal& s = **found;
+  if (s.is_signed || s.value_type != SignalValueType::kInteger || s.length > max_bits)
+    return Unexpected(where + ": " + role + " signal '" + s.name +
+                      "' must be an unsigned integer of <= " + std::to_string(max_bits) + " bits");
+  return found;
+}
+
 // One sensor of a message mapping: its three axis signals, checked against the DBC's units.
 Expected<detail::CompiledSensor> compile_sensor(const DbcMessage& m, const SensorMapping& sm,
                                                 const std::string& w,
@@ -136,14 +150,10 @@ Expected<detail::CompiledSensor> compile_sensor(const DbcMessage& m, const Senso
     // Several sensors may share one status signal (the FD frame's IMU_STATUS bits), so it is
     // not among `used`, whose names must have one role each; it may not be an axis, counter or
     // CRC (checked once the message's roles are known).
-    auto st =
-        plain_signal(m, sm.saturated->signal, std::string(to_string(sm.kind)) + " saturated", w);
+    auto st = unsigned_signal(m, sm.saturated->signal,
+                              std::string(to_string(sm.kind)) + " saturated", w, 32);
     if (!st) return Unexpected(st.error());
-    const DbcSignal& sig = **st;
-    if (sig.is_signed || sig.value_type != SignalValueType::kInteger || sig.length > 32)
-      return Unexpected(w + ": saturated signal '" + sig.name +
-                        "' must be an unsigned integer of <= 32 bits");
-    cs.saturated = sig;
+    cs.saturated = **st;
     cs.saturated_equals = sm.saturated->equals;
     cs.saturated_mask = sm.saturated->mask;
   }
@@ -162,12 +172,9 @@ Expected<void> compile_protection(const DbcMessage& m, const MessageMapping& mm,
                                   const std::string& w, detail::CompiledMessage& cm,
                                   std::vector<std::string>& used) {
   if (mm.counter) {
-    auto found = plain_signal(m, mm.counter->signal, "counter", w);
+    auto found = unsigned_signal(m, mm.counter->signal, "counter", w, 31);
     if (!found) return Unexpected(found.error());
     const DbcSignal& s = **found;
-    if (s.is_signed || s.value_type != SignalValueType::kInteger || s.length > 31)
-      return Unexpected(w + ": counter signal '" + s.name +
-                        "' must be an unsigned integer of <= 31 bits");
     cm.counter = s;
     AliveCounterParams p;
     p.modulus = 1u << s.length;
