@@ -96,6 +96,9 @@ struct DecodedLog {
     tr::FrameVerdict first_refusal = tr::FrameVerdict::kDecoded;
   };
   std::map<std::uint32_t, IdTally> mapped_ids;
+  // The CSV has no flags column: the first line of a sample flagged out of range (outside its
+  // DBC signal's [min|max]) or saturated (the sensor's own report), for a warning naming it.
+  std::size_t first_out_of_range_line = 0, first_saturated_line = 0;
 };
 
 // A mapped message none of whose frames decoded (a wrong data_id fails every CRC, a counter
@@ -165,6 +168,13 @@ Expected<DecodedLog> decode_log(const DecodeConfig& cfg, tr::SampleDecoder& deco
     const std::size_t before = log.samples.size();
     const tr::FrameVerdict verdict = decoder.decode(rec.frame, log.samples);
     if (log.samples.size() > before) log.interfaces.insert(rec.interface);
+    for (std::size_t k = before; k < log.samples.size(); ++k) {
+      const std::uint32_t flags = log.samples[k].flags;
+      if ((flags & tr::kSampleOutOfRange) && log.first_out_of_range_line == 0)
+        log.first_out_of_range_line = reader.lines_read();
+      if ((flags & tr::kSampleSaturated) && log.first_saturated_line == 0)
+        log.first_saturated_line = reader.lines_read();
+    }
     // A frame the mapping decodes is one decoded or refused, never of unknown id or non-data
     // (decoder.maps() again would be a second lookup of every frame).
     if (verdict == tr::FrameVerdict::kDecoded || tr::refused(verdict)) {
@@ -289,6 +299,18 @@ void print_summary(const DecodeConfig& cfg, const DecodedLog& log, const tr::Dec
       static_cast<unsigned long long>(c.frames_lost),
       static_cast<unsigned long long>(c.out_of_range), static_cast<unsigned long long>(c.saturated),
       static_cast<unsigned long long>(c.non_finite));
+  if (log.first_out_of_range_line > 0)
+    std::fprintf(stderr,
+                 "ecompass decode: warning: %s:%zu: a value outside its DBC signal's range, "
+                 "written to the CSV as read (%llu samples in all, out_of_range)\n",
+                 cfg.input.c_str(), log.first_out_of_range_line,
+                 static_cast<unsigned long long>(c.out_of_range));
+  if (log.first_saturated_line > 0)
+    std::fprintf(stderr,
+                 "ecompass decode: warning: %s:%zu: the sensor reported saturation, written to "
+                 "the CSV as read (%llu samples in all, saturated)\n",
+                 cfg.input.c_str(), log.first_saturated_line,
+                 static_cast<unsigned long long>(c.saturated));
   if (!cfg.absolute_time && log.first_stamp)
     std::fprintf(stderr, "ecompass decode: t_s = seconds since %lld.%09lld (the first frame)\n",
                  static_cast<long long>(*log.first_stamp / 1'000'000'000),

@@ -38,6 +38,7 @@
 #include "ecompass/dds/topic_spec.hpp"
 #include "ecompass/sim/frame_generator.hpp"
 #include "ecompass/sim/trajectory.hpp"
+#include "ecompass/transport/can_filter.hpp"
 #include "ecompass/transport/dbc.hpp"
 #include "ecompass/transport/frame_stamp_check.hpp"
 #include "ecompass/transport/imu_grouping.hpp"
@@ -685,9 +686,18 @@ int run_reader(ReaderConfig& cfg) {
   publisher.flush();
   if (ros) ros->flush();
   const auto d = decoder->counters();
-  spdlog::info("{}: {} frames, {} samples published, {} rejected, {} unknown ids",
+  // A log's records dropped by the time rule never reach the decoder's frame count: said here,
+  // or a log of 2501 lines ended as "2007 frames" with no word of the rest.
+  std::uint64_t out_of_order = 0;
+  for (const auto& [name, value] : frames.counters())
+    if (name == "time_not_increasing") out_of_order += value;
+  spdlog::info("{}: {} frames, {} samples published, {} rejected, {} unknown ids{}",
                ended ? "end of input" : "stopped", d.frames, publisher.total(), d.rejected(),
-               d.unknown_id);
+               d.unknown_id,
+               out_of_order > 0 ? fmt::format(", {} records dropped as not in time order "
+                                              "(time_not_increasing)",
+                                              out_of_order)
+                                : std::string());
   status.report(HEALTH_STOPPED, ended ? "end of input" : "stopped",
                 std::numeric_limits<double>::quiet_NaN(), frames.counters(), true);
   const int exit_status =
@@ -705,9 +715,17 @@ void add_reader_command(CLI::App& app, Command& command) {
   auto* can = sub->add_option("--can", cfg->can, "SocketCAN interface to read (e.g. can0)");
   // Kernel filters exist on a live socket only: with a log or the simulator they would be
   // accepted and do nothing.
+  // Their syntax is checked as the options are read, so a bad one is a usage error (exit 2, and
+  // --print-config refuses it), not found only once the participant is up (exit 1).
   sub->add_option("--filter", cfg->filter,
                   "Kernel CAN filters on the --can socket, candump syntax (id:mask,id~mask)")
-      ->needs(can);
+      ->needs(can)
+      ->check(CLI::Validator(
+          [](const std::string& text) {
+            const auto parsed = transport::parse_can_filters(text);
+            return parsed ? std::string() : parsed.error();
+          },
+          "FILTERS"));
   auto* candump = component::path_option(
       sub->add_option("--candump", cfg->candump, "Replay a candump log instead of a live bus"));
   sub->add_flag("--pace", cfg->pace, "Replay the --candump log paced by its timestamps")

@@ -280,6 +280,12 @@ TEST_F(CliInput, OptionsThatWouldDoNothingAreRefused) {
   const std::vector<std::pair<std::vector<std::string>, std::string>> cases = {
       {{"reader", "--sim", "static", "--filter", "123:7FF"}, "--filter requires --can"},
       {{"reader", "--sim", "static", "--pace"}, "--pace requires --candump"},
+      // A bad filter is a usage error found as the options are read (it was exit 1, after the
+      // participant was up), and --print-config refuses it.
+      {{"reader", "--can", "vcan0", "--filter", "zzz", "--duration", "1"},
+       "filter 1 ('zzz'): expected"},
+      {{"reader", "--can", "vcan0", "--filter", "110:7FF,", "--print-config"}, "--filter"},
+      {{"reader", "--candump", "x.log", "--pace", "--speed", "0"}, "--pace needs --speed > 0"},
       {{"reader", "--candump", "x.log", "--speed", "5"}, "--speed paces --sim or --candump"},
       {{"calibrator", "--calibration", "c.json", "--sensor-id", "a", "--reset"}, "excludes"},
       {{"calibrator", "--send", "reload", "--reset"}, "--reset excludes --send"},

@@ -243,7 +243,8 @@ TEST(DecodeCli, OneFrameStampedFarAheadDoesNotTakeItsStreamWithIt) {
   EXPECT_NE(vout.find("its time is broken"), std::string::npos) << vout;
 }
 
-// The sensor's saturation report reaches the user: decode counts the samples it flags.
+// The sensor's saturation report reaches the user: decode counts the samples it flags, and
+// names the first line of a saturated and of an out-of-range sample.
 TEST(DecodeCli, SaturationReportedByTheSensorIsCounted) {
   SampleEncoder encoder = classic_encoder();
   const std::string dir = ecompass::test::make_temp_dir("decode_cli_saturated");
@@ -253,6 +254,7 @@ TEST(DecodeCli, SaturationReportedByTheSensorIsCounted) {
     v.mag = Eigen::Vector3d(20.0, -3.0, 40.0);
     for (int i = 0; i < 10; ++i) {
       v.saturated[static_cast<std::size_t>(SensorKind::kMag)] = i >= 6;
+      if (i == 9) v.mag = Eigen::Vector3d(1500.0, -3.0, 40.0);  // past the DBC's [-1300|1300]
       log << format_candump_line(
                  encoder.encode("ECOMPASS_MAG", v, 1'700'000'000'000'000'000 + i * 10'000'000LL),
                  "can0")
@@ -263,6 +265,11 @@ TEST(DecodeCli, SaturationReportedByTheSensorIsCounted) {
       {"decode", "--input", dir + "/in.log", "--output", dir + "/o.csv"}, dir + "/e.txt");
   EXPECT_EQ(rc, 0) << out;
   EXPECT_NE(out.find("saturated 4,"), std::string::npos) << out;
+  // The CSV has no flags column, so the first line of each is named (they used to be counted
+  // only).
+  EXPECT_NE(out.find("in.log:7: the sensor reported saturation"), std::string::npos) << out;
+  EXPECT_NE(out.find("in.log:10: a value outside its DBC signal's range"), std::string::npos)
+      << out;
 }
 
 // The same DBC given to `sim`: it used to be loaded without a word about what was skipped.

@@ -138,6 +138,8 @@ TEST_F(ReaderCandump, OneFrameStampedFarAheadDoesNotTakeItsStreamWithIt) {
   EXPECT_EQ(vrc, 1) << vout;
   EXPECT_NE(vout.find("valid.log: can0 110: "), std::string::npos) << vout;
   EXPECT_NE(vout.find("its time is broken"), std::string::npos) << vout;
+  // The end line counts them (it used to give the frames decoded only).
+  EXPECT_NE(vout.find(", 100 records dropped as not in time order"), std::string::npos) << vout;
 }
 
 TEST_F(ReaderCandump, StrictDbcRefusesAHarmlessBrokenLineTheDefaultSkips) {
