@@ -1,5 +1,6 @@
 # Unit tests: no DDS traffic, no CAN hardware. One ecompass_add_test per area file.
 ecompass_add_test(expected_test SOURCES expected_test.cpp LIBS ecompass_common)
+ecompass_add_test(printable_test SOURCES printable_test.cpp LIBS ecompass_common)
 ecompass_add_test(exit_watchdog_test SOURCES exit_watchdog_test.cpp LIBS ecompass_dds)
 ecompass_add_test(fastdds_log_test SOURCES fastdds_log_test.cpp LIBS ecompass_dds)
 ecompass_add_test(background_worker_test SOURCES background_worker_test.cpp LIBS ecompass_io)

@@ -272,6 +272,31 @@ TEST(DecodeCli, SaturationReportedByTheSensorIsCounted) {
       << out;
 }
 
+// A hostile file's escape sequences are quoted, never sent to the terminal: a DBC statement and
+// a candump line holding ESC (colour) and OSC (window title) came out verbatim in the warnings.
+TEST(DecodeCli, EscapeSequencesFromTheFilesAreQuotedNotSent) {
+  SampleEncoder encoder = classic_encoder();
+  const std::string dir = ecompass::test::make_temp_dir("decode_cli_escapes");
+  {
+    std::ifstream in(kCanDir + "ecompass_module_classic.dbc");
+    std::ofstream out(dir + "/car.dbc");
+    out << in.rdbuf() << "\nBO_ 999 \x1b[31mRED\x1b]0;pwned\x07: 8 A\n";
+    std::ofstream log(dir + "/in.log");
+    BodyValues v;
+    v.mag = Eigen::Vector3d(20.0, -3.0, 40.0);
+    log << format_candump_line(encoder.encode("ECOMPASS_MAG", v, 1'700'000'000'000'000'000), "can0")
+        << "\n(1700000001.000000) can0 1\x1b[2J0#00\n";
+  }
+  const auto [rc, out] = run_ecompass(
+      {"decode", "--input", dir + "/in.log", "--output", dir + "/o.csv", "--dbc", dir + "/car.dbc"},
+      dir + "/e.txt");
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_EQ(out.find('\x1b'), std::string::npos) << "a raw ESC reached the terminal";
+  EXPECT_EQ(out.find('\x07'), std::string::npos) << "a raw BEL reached the terminal";
+  EXPECT_NE(out.find("\\x1B[31mRED"), std::string::npos) << out;
+  EXPECT_NE(out.find("1\\x1B[2J0"), std::string::npos) << out;
+}
+
 // The same DBC given to `sim`: it used to be loaded without a word about what was skipped.
 TEST(DecodeCli, SimSaysWhatItsDbcSkipped) {
   const std::string dir = ecompass::test::make_temp_dir("sim_cli_dbc");

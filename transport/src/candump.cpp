@@ -9,6 +9,8 @@
 #include <tuple>
 #include <utility>
 
+#include "ecompass/printable.hpp"
+
 namespace ecompass::transport {
 namespace {
 
@@ -422,7 +424,7 @@ CandumpReadStatus CandumpReader::read_unchecked(CandumpRecord& record, std::size
 }
 
 std::string CandumpReader::format_error(const CandumpLineError& e) const {
-  return source_ + ":" + std::to_string(e.line) + ": " + e.message;
+  return printable(source_ + ":" + std::to_string(e.line) + ": " + e.message);
 }
 
 void CandumpWriter::write(const CanFrame& frame, std::string_view interface) {

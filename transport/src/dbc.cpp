@@ -13,6 +13,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "ecompass/printable.hpp"
 #include "ecompass/regular_file.hpp"
 
 namespace ecompass::transport {
@@ -997,7 +998,7 @@ std::string DbcDatabase::describe(const DbcSkippedStatement& s) const {
   if (!s.message.empty()) what += (s.keyword == "BO_" ? " " : " of message ") + s.message;
   if (s.keyword == "BO_" && !s.signals.empty())
     what += " with its " + std::to_string(s.signals.size()) + " signal(s)";
-  return source + ":" + std::to_string(s.line) + ": skipped " + what + ": " + s.reason;
+  return printable(source + ":" + std::to_string(s.line) + ": skipped " + what + ": " + s.reason);
 }
 
 std::vector<std::string> DbcDatabase::skipped_warnings(std::size_t max_listed) const {
@@ -1018,7 +1019,7 @@ DbcParseResult parse_dbc(std::string_view text, const std::string& source,
     database.source = source;
     return database;
   } catch (const ParseError& e) {
-    return Unexpected(source + ":" + std::to_string(e.line) + ": " + e.message);
+    return Unexpected(printable(source + ":" + std::to_string(e.line) + ": " + e.message));
   }
 }
 

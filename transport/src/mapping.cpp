@@ -10,6 +10,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "ecompass/printable.hpp"
 #include "ecompass/regular_file.hpp"
 #include "ecompass/transport/dbc.hpp"
 
@@ -451,7 +452,7 @@ MappingLoadResult parse_mapping(std::string_view yaml, const std::string& source
     const YAML::Node root = YAML::Load(std::string(yaml));
     return parse_root(root);
   } catch (const MappingError& e) {
-    return Unexpected(source + ": " + e.where + ": " + e.what);
+    return Unexpected(printable(source + ": " + e.where + ": " + e.what));
   } catch (const YAML::Exception& e) {
     return Unexpected(source + ": YAML error: " + e.what());
   }

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "ecompass/printable.hpp"
+
 namespace ecompass::transport {
 
 const char* to_string(FrameVerdict v) {
@@ -257,7 +259,7 @@ SampleDecoder::~SampleDecoder() = default;
 
 SampleDecoder::CreateResult SampleDecoder::create(const DbcDatabase& dbc, const Mapping& mapping) {
   auto messages = compile(dbc, mapping);
-  if (!messages) return Unexpected(messages.error());
+  if (!messages) return Unexpected(printable(messages.error()));  // it quotes the files
   SampleDecoder d;
   d.messages_ = std::move(*messages);
   for (std::uint32_t i = 0; i < d.messages_.size(); ++i)
@@ -420,7 +422,7 @@ SampleEncoder::~SampleEncoder() = default;
 
 SampleEncoder::CreateResult SampleEncoder::create(const DbcDatabase& dbc, const Mapping& mapping) {
   auto messages = compile(dbc, mapping);
-  if (!messages) return Unexpected(messages.error());
+  if (!messages) return Unexpected(printable(messages.error()));  // it quotes the files
   SampleEncoder e;
   e.state_ = std::make_unique<State>();
   e.state_->messages = std::move(*messages);
