@@ -649,8 +649,14 @@ int run_reader(ReaderConfig& cfg) {
                          kImuTopicNames.at(cfg.imu_topic), ros.get());
   component::StatusReporter status(participant, cfg.common.component_id, COMPONENT_READER,
                                    cfg.common.sensor_id);
-  spdlog::info("reading {} with {} + {}; publishing sensor '{}' on domain {}", source->describe(),
-               cfg.dbc, cfg.mapping, cfg.common.sensor_id, participant.config().domain_id);
+  // Every module's key, as published (a two-module mapping used to be announced as the one
+  // --sensor-id, which its named modules do not use).
+  std::string keys;
+  for (const auto& [number, key] : names) keys += (keys.empty() ? "'" : ", '") + key + "'";
+  if (keys.empty()) keys = "'" + cfg.common.sensor_id + "'";
+  spdlog::info("reading {} with {} + {}; publishing sensor{} {} on domain {}", source->describe(),
+               cfg.dbc, cfg.mapping, names.size() > 1 ? "s" : "", keys,
+               participant.config().domain_id);
 
   const double wait_s =
       cfg.wait_subscribers_s >= 0 ? cfg.wait_subscribers_s : (cfg.can.empty() ? 5.0 : 0.0);

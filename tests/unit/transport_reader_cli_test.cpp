@@ -205,6 +205,8 @@ TEST_F(ReaderCandump, AModuleKeyThatMergesSensorsOrThatTheCalibratorRefusesIsRef
       << out;
   std::tie(rc, out) = run({"--mapping", path("clash.yaml")}, "apart.txt");  // imu0 and front
   EXPECT_EQ(rc, 0) << out;
+  // The start line names every key published (it named --sensor-id alone).
+  EXPECT_NE(out.find("publishing sensors 'imu0', 'front' on domain"), std::string::npos) << out;
   std::tie(rc, out) = run({"--sensor-id", "../x"}, "unsafe.txt");
   EXPECT_EQ(rc, 1) << out;
   EXPECT_NE(out.find("would publish as '../x' (--sensor-id, as the first unnamed module): a "
