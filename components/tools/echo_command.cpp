@@ -18,6 +18,7 @@
 #include "geometry_msgs/msg/Vector3StampedPubSubTypes.h"
 #include "ros2_format.hpp"
 #include "ros2_publisher.hpp"
+#include "ros_names.hpp"
 #include "sensor_msgs/msg/ImuPubSubTypes.h"
 #include "sensor_msgs/msg/MagneticFieldPubSubTypes.h"
 #include "topic_format.hpp"
@@ -126,6 +127,25 @@ const std::map<std::string, EchoFn>& echo_topics() {
   return kTopics;
 }
 
+// What is wrong with the SENSOR part of rt/ecompass/[SENSOR/]LAST, empty when nothing: our
+// writers spell a sensor_id as a ROS name token (ros_names.hpp: "a b" is a_b), so a segment that
+// is empty, holds '..' or a blank, or is not a token names no topic we write (echo waited for it
+// silently).
+std::string ros2_sensor_segment_problem(const std::string& dds_topic) {
+  const std::string ns = std::string(ros2::kTopicNamespace) + "/";
+  if (dds_topic.rfind(ns, 0) != 0)
+    return "our ROS 2 topics are under " + ns.substr(2) + " (rt/ecompass/... on DDS)";
+  const std::string rest = dds_topic.substr(ns.size());
+  const std::size_t slash = rest.find('/');
+  if (slash == std::string::npos) return "";  // the primary sensor's topic
+  const std::string sensor = rest.substr(0, slash);
+  if (rest.find('/', slash + 1) != std::string::npos || ros2::ros_name_token(sensor) != sensor)
+    return "'" + sensor +
+           "' is no sensor segment of ours: a sensor_id spelled as a ROS name token (letters, "
+           "digits and single underscores, not starting with a digit; 'a b' is a_b)";
+  return "";
+}
+
 // The topic as the run reads it ("heading" is ecompass/heading, "/ecompass/imu" the ROS 2 topic
 // rt/ecompass/imu), or why it is none of ours: checked by --print-config as by the run.
 Expected<std::string> echo_topic(const EchoConfig& cfg) {
@@ -140,6 +160,8 @@ Expected<std::string> echo_topic(const EchoConfig& cfg) {
       return Unexpected(
           "--sensor-id does not apply to ROS 2 topics (each sensor has its own: "
           "rt/ecompass/SENSOR/...)");
+    if (auto sensor = ros2_sensor_segment_problem(name); !sensor.empty())
+      return Unexpected("'" + cfg.topic + "': " + sensor);
     return name;
   }
   if (name.rfind("ecompass/", 0) != 0) name = "ecompass/" + name;  // `echo heading` works too

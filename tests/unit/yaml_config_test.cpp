@@ -245,6 +245,11 @@ TEST_F(ComponentConfig, APrintoutNeverShowsAConfigTheRunRefuses) {
        "'kf_tilt_noise_density' is read by the kf filter only, not by ukf"},
       {{"echo", "bogus", "--csv"}, "unknown topic 'bogus'; known: ecompass/calibrated/mag"},
       {{"echo", "rt/ecompass/gps", "--csv"}, "'rt/ecompass/gps' is no ROS 2 topic of ours"},
+      // Sensor segments no writer of ours has (echo waited for them silently).
+      {{"echo", "rt/ecompass//imu", "--csv"}, "'' is no sensor segment of ours"},
+      {{"echo", "/ecompass/a b/imu", "--csv"}, "'a b' is no sensor segment of ours"},
+      {{"echo", "rt/ecompass/../imu", "--csv"}, "'..' is no sensor segment of ours"},
+      {{"echo", "rt/other/imu", "--csv"}, "our ROS 2 topics are under /ecompass/"},
       {{"echo", "/ecompass/imu", "--sensor-id", "imu0"},
        "--sensor-id does not apply to ROS 2 topics"},
   };
