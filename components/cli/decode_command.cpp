@@ -299,18 +299,18 @@ void print_summary(const DecodeConfig& cfg, const DecodedLog& log, const tr::Dec
       static_cast<unsigned long long>(c.frames_lost),
       static_cast<unsigned long long>(c.out_of_range), static_cast<unsigned long long>(c.saturated),
       static_cast<unsigned long long>(c.non_finite));
-  if (log.first_out_of_range_line > 0)
-    std::fprintf(stderr,
-                 "ecompass decode: warning: %s:%zu: a value outside its DBC signal's range, "
-                 "written to the CSV as read (%llu samples in all, out_of_range)\n",
-                 cfg.input.c_str(), log.first_out_of_range_line,
-                 static_cast<unsigned long long>(c.out_of_range));
-  if (log.first_saturated_line > 0)
-    std::fprintf(stderr,
-                 "ecompass decode: warning: %s:%zu: the sensor reported saturation, written to "
-                 "the CSV as read (%llu samples in all, saturated)\n",
-                 cfg.input.c_str(), log.first_saturated_line,
-                 static_cast<unsigned long long>(c.saturated));
+  // What the CSV cannot flag, named by its first line (0: none).
+  const auto warn_first = [&](std::size_t line, const char* what, std::uint64_t n,
+                              const char* counter) {
+    if (line > 0)
+      std::fprintf(stderr,
+                   "ecompass decode: warning: %s:%zu: %s, written to the CSV as read (%llu "
+                   "samples in all, %s)\n",
+                   cfg.input.c_str(), line, what, static_cast<unsigned long long>(n), counter);
+  };
+  warn_first(log.first_out_of_range_line, "a value outside its DBC signal's range", c.out_of_range,
+             "out_of_range");
+  warn_first(log.first_saturated_line, "the sensor reported saturation", c.saturated, "saturated");
   if (!cfg.absolute_time && log.first_stamp)
     std::fprintf(stderr, "ecompass decode: t_s = seconds since %lld.%09lld (the first frame)\n",
                  static_cast<long long>(*log.first_stamp / 1'000'000'000),

@@ -44,9 +44,7 @@ inline std::string printable(std::string_view text) {
   for (std::size_t i = 0; i < text.size();) {
     const auto c = static_cast<unsigned char>(text[i]);
     if (c < 0x80) {
-      if (c < 0x20 && c != '\t')
-        escape(c);
-      else if (c == 0x7F)
+      if ((c < 0x20 && c != '\t') || c == 0x7F)
         escape(c);
       else
         out += static_cast<char>(c);
