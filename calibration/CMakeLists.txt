@@ -7,6 +7,7 @@ add_library(ecompass_calibration STATIC
   src/geometric_refinement.cpp
   src/heading_prediction.cpp
   src/ellipsoid_fit.cpp
+  src/reading_noise.cpp
   src/online_calibrator.cpp
   src/accel_calibration.cpp)
 target_include_directories(ecompass_calibration PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -24,7 +24,9 @@ double OnlineCalibrator::separation_scale() const {
 }
 
 bool OnlineCalibrator::near_duplicate(const Eigen::Vector3d& mag) const {
-  const double d = params_.min_separation_pct / 100.0 * separation_scale();
+  double d = params_.min_separation_pct / 100.0 * separation_scale();
+  if (const double s = noise_.sigma_uT(); std::isfinite(s))
+    d = std::max(d, params_.noise_separation * s);
   const double d2 = d * d;
   for (const auto& s : buffer_) {
     if ((s.mag_uT - mag).squaredNorm() < d2) return true;
@@ -35,6 +37,7 @@ bool OnlineCalibrator::near_duplicate(const Eigen::Vector3d& mag) const {
 OnlineCalibrator::Event OnlineCalibrator::add(std::int64_t time_ns, const Eigen::Vector3d& mag_uT,
                                               const Eigen::Vector3d* accel_mps2) {
   ++fed_;
+  noise_.update(time_ns, mag_uT);
   if (!mag_uT.allFinite() || near_duplicate(mag_uT)) return Event::kDropped;
   Sample s;
   s.time_ns = time_ns;
@@ -126,6 +129,7 @@ OnlineCalibrator::Progress OnlineCalibrator::progress() const {
   p.accepted = accepted_;
   p.rejected = rejected_;
   p.last_reason = last_reason_;
+  p.noise_uT = noise_.sigma_uT();
   std::vector<Eigen::Vector3d> dirs;
   if (current_) {
     p.fit_error_pct = current_->fit.metrics.fit_error_pct;

@@ -13,6 +13,7 @@
 #include <fstream>
 #include <limits>
 #include <nlohmann/json.hpp>
+#include <random>
 
 #include "calibration_sim.hpp"
 #include "ecompass/calibration/calibration_state_file.hpp"
@@ -321,6 +322,89 @@ TEST(OnlineCalibrator, AFitWithAnUnboundedHeadingUncertaintyIsNotMadeCurrent) {
     EXPECT_EQ(oc.progress().rejected, 1u);
     EXPECT_NE(oc.progress().last_reason.find("heading uncertainty"), std::string::npos);
   }
+}
+
+// A 1 kHz module: white noise of 0.03 uT/sqrt(Hz), the simulator's magnetometer, is 0.95 uT per
+// axis at that rate, three times a 100 Hz module's. `hard_iron` and the rotation are a module
+// turned through every attitude (yaw 72 deg/s, roll and pitch up to 80 deg) or, with
+// turning = false, at rest.
+std::vector<Eigen::Vector3d> fast_module(double seconds, bool turning, unsigned seed = 3) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> nd;
+  const Eigen::Vector3d h_ned = field_ned(50.0, 60.0);
+  const Eigen::Vector3d hard_iron(12.0, -7.0, 20.0);
+  std::vector<Eigen::Vector3d> out;
+  for (int i = 0; i < static_cast<int>(seconds * 1000); ++i) {
+    const double t = i / 1000.0;
+    const double roll = turning ? 80.0 * kDegRad * std::sin(2 * M_PI * t / 7.0) : 0.1;
+    const double pitch = turning ? 80.0 * kDegRad * std::sin(2 * M_PI * t / 13.0) : -0.2;
+    const double yaw = turning ? 2 * M_PI * t / 5.0 : 1.0;
+    const Eigen::Vector3d h_body = body_to_ned(roll, pitch, yaw).transpose() * h_ned;
+    out.push_back(h_body + hard_iron + 0.95 * draw3(rng, nd));
+  }
+  return out;
+}
+
+TEST(ReadingNoise, EstimatesTheNoiseOfReadingsTakenMillisecondsApart) {
+  ReadingNoise noise;
+  const auto mag = fast_module(5.0, true);
+  for (std::size_t i = 0; i < mag.size(); ++i) {
+    noise.update(static_cast<std::int64_t>(i) * kSecond / 1000, mag[i]);
+    if (i + 1 < 100) {
+      EXPECT_TRUE(std::isnan(noise.sigma_uT())) << "before 100 pairs: " << i;
+    }
+  }
+  // Turning included: at 1 kHz the motion between two readings is 0.1 uT.
+  EXPECT_NEAR(noise.sigma_uT(), 0.95, 0.05);
+  EXPECT_EQ(noise.pairs(), mag.size() - 1);
+}
+
+TEST(ReadingNoise, ReadingsFurtherApartOrNotFiniteAreNotPaired) {
+  ReadingNoise noise;
+  const auto mag = fast_module(5.0, true);
+  // 100 Hz: 10 ms apart, no pair; the estimate would be the motion, not the noise.
+  for (std::size_t i = 0; i < mag.size(); ++i)
+    noise.update(static_cast<std::int64_t>(i) * kSecond / 100, mag[i]);
+  EXPECT_EQ(noise.pairs(), 0u);
+  EXPECT_TRUE(std::isnan(noise.sigma_uT()));
+  // A non-finite reading (or a stamp that does not increase) breaks the pair.
+  const Eigen::Vector3d nan = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  noise.update(0, mag[0]);
+  noise.update(1'000'000, nan);
+  noise.update(2'000'000, mag[1]);
+  noise.update(2'000'000, mag[2]);
+  EXPECT_EQ(noise.pairs(), 0u);
+}
+
+// At rest, a 1 kHz module's readings differ by noise only: they are near-duplicates, the buffer
+// does not fill with noise, nothing is refitted and no calibration is made of it. Before the
+// noise was estimated, every reading was kept, the buffer refitted 20 times a second, and the
+// noise blob's fit was accepted ("field 12 uT, heading sigma 158 deg").
+TEST(OnlineCalibrator, AFastModuleAtRestIsNotRefittedOnItsNoise) {
+  OnlineCalibrator oc;
+  const auto mag = fast_module(20.0, false);
+  for (std::size_t i = 0; i < mag.size(); ++i)
+    oc.update(static_cast<std::int64_t>(i) * kSecond / 1000, mag[i]);
+  const auto pr = oc.progress();
+  EXPECT_NEAR(pr.noise_uT, 0.95, 0.05);
+  EXPECT_LT(pr.samples, oc.params().min_samples) << "kept readings of a module at rest";
+  EXPECT_EQ(pr.refits, 0u);
+  EXPECT_FALSE(oc.has_calibration());
+}
+
+// Turning, the same module is calibrated: the buffer spans the motion. Before the noise was
+// estimated, nearly every reading was kept, the 600-reading buffer held only the last 0.6 s
+// and no fit ever saw more than 1 % of the sphere (poor coverage, no calibration in 60 s).
+TEST(OnlineCalibrator, AFastModuleTurningIsCalibrated) {
+  OnlineCalibrator oc;
+  const auto mag = fast_module(60.0, true);
+  for (std::size_t i = 0; i < mag.size(); ++i)
+    oc.update(static_cast<std::int64_t>(i) * kSecond / 1000, mag[i]);
+  ASSERT_TRUE(oc.has_calibration()) << oc.progress().last_reason;
+  const MagCalibration& cal = oc.current()->fit.calibration;
+  EXPECT_LT((cal.hard_iron_uT - Eigen::Vector3d(12.0, -7.0, 20.0)).norm(), 1.0);
+  EXPECT_NEAR(cal.field_uT, 50.0, 1.0);
+  EXPECT_GT(oc.progress().coverage_pct, 40.0);  // of the sphere: roll and pitch stay within 80 deg
 }
 
 TEST(CalibrationStateFile, SyntaxErrorNamesLineAndColumn) {

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "ecompass/calibration/ellipsoid_fit.hpp"
+#include "ecompass/calibration/reading_noise.hpp"
 
 namespace ecompass::calibration {
 
@@ -28,6 +29,12 @@ class OnlineCalibrator {
     // A new reading closer than this (percent of the field strength, or of the buffer's radius
     // before the first calibration) to a kept one is a near-duplicate and is dropped.
     double min_separation_pct = 4.0;
+    // A new reading closer than this many standard deviations of the sensor's own noise (per
+    // axis, ReadingNoise: estimated from readings taken at 200 Hz or faster) to a kept one is a
+    // near-duplicate too, whatever min_separation_pct says. Default 3: two readings of one
+    // field direction differ by sqrt(6) s in RMS.
+    double noise_separation = 3.0;
+    ReadingNoise::Params noise;       // how that noise is estimated
     std::size_t min_samples = 60;     // first refit once this many samples are kept
     std::size_t refit_interval = 50;  // then refit after every this many newly kept samples
     double aging_time_s = 7200.0;     // the current calibration's score grows by e in this time
@@ -59,6 +66,9 @@ class OnlineCalibrator {
         std::numeric_limits<double>::quiet_NaN();  // current calibration
     std::size_t refits = 0, accepted = 0, rejected = 0;
     std::string last_reason;  // of the last refit (why chosen / why rejected)
+    // The magnetometer's noise per axis (ReadingNoise), uT; NaN until estimated (never for a
+    // module slower than 200 Hz). Not saved: learnt again within a second after a restart.
+    double noise_uT = std::numeric_limits<double>::quiet_NaN();
   };
 
   // The accepted calibration and when it was accepted.
@@ -132,6 +142,7 @@ class OnlineCalibrator {
   bool near_duplicate(const Eigen::Vector3d& mag) const;
 
   Params params_;
+  ReadingNoise noise_{params_.noise};
   std::vector<Sample> buffer_;
   std::size_t next_slot_ = 0;    // ring position to overwrite when full
   std::size_t since_refit_ = 0;  // kept samples since the last refit
