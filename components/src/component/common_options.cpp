@@ -29,8 +29,9 @@ void add_common_options(CLI::App& app, CommonOptions& o, bool with_sensor) {
       ->check(CLI::Range(0, 232))
       ->each([&o](const std::string&) { o.domain_given = true; })
       ->capture_default_str();
-  app.add_flag("--loopback", o.loopback,
-               "Keep all DDS traffic on 127.0.0.1 (loopback UDP; shared memory only with ECOMPASS_SHM=1)");
+  app.add_flag(
+      "--loopback", o.loopback,
+      "Keep all DDS traffic on 127.0.0.1 (loopback UDP; shared memory only with ECOMPASS_SHM=1)");
   path_option(app.add_option("--profiles", o.profiles, "Fast DDS XML QoS profiles file"));
   app.add_option("--participant-profile", o.participant_profile,
                  "Participant profile in the profiles file (default ecompass.participant; "

@@ -9,8 +9,9 @@
 // module's readings scatter by about 1 uT: at rest every reading then looked new, the buffer
 // filled with noise in a fraction of a second and was refitted without end (13 % of a core
 // at 1 kHz, tests/bench/bench_pipeline), and the fit of that noise blob was accepted as a
-// calibration ("field 12 uT, heading sigma 158 deg"). Readings further apart in time than `max_pair_gap_s` are not paired, so a
-// module at 100 Hz or slower gives no estimate and is thinned as before.
+// calibration ("field 12 uT, heading sigma 158 deg"). Readings further apart in time than
+// `max_pair_gap_s` are not paired, so a module at 100 Hz or slower gives no estimate and is thinned
+// as before.
 #pragma once
 
 #include <Eigen/Core>
