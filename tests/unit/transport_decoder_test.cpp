@@ -375,6 +375,30 @@ TEST(SampleEncoder, AValuePastTheRangeOrTheFieldIsCounted) {
   EXPECT_EQ(enc->values_out_of_range(), 2u);
 }
 
+// The simulator's sensor saturates as a real one does: a value beyond its range is sent at the
+// limit with the sensor's saturation status set, so the calibrator and the fusion never take a
+// clipped field or acceleration for a reading (it was sent clipped and unflagged).
+TEST(SampleEncoder, AValueBeyondTheRangeSetsTheSensorsSaturationStatus) {
+  for (const char* variant : {"classic", "fd"}) {
+    auto [enc, dec] = codec_of(load_module(variant));
+    BodyValues v = typical();
+    v.accel = Eigen::Vector3d(0.0, 0.0, -30.0 * 9.80665);  // 30 g: beyond the 16 g range
+    std::vector<SensorSample> out;
+    for (const auto& name : enc.message_names())
+      EXPECT_EQ(dec.decode(enc.encode(name, v, 1'700'000'000'000'000'000), out),
+                FrameVerdict::kDecoded);
+    ASSERT_EQ(out.size(), 3u) << variant;
+    for (const auto& smp : out) {
+      EXPECT_EQ((smp.flags & kSampleSaturated) != 0, smp.kind == SensorKind::kAccel)
+          << variant << " " << to_string(smp.kind);
+      if (smp.kind == SensorKind::kAccel) {
+        EXPECT_LT(smp.value.z(), -15.0 * 9.80665) << variant;  // at the end of the range
+      }
+    }
+    EXPECT_EQ(enc.values_out_of_range(), 1u) << variant;
+  }
+}
+
 TEST(SampleDecoder, MountingRotationAppliesSensorToBody) {
   // Sensor mounted upside down about x (roll 180 deg): sensor y = -body y, sensor z = -body z.
   const std::string yaml =

@@ -463,6 +463,7 @@ CanFrame SampleEncoder::encode(std::string_view message, const BodyValues& value
     const std::optional<Eigen::Vector3d>* body = s.kind == SensorKind::kMag     ? &values.mag
                                                  : s.kind == SensorKind::kAccel ? &values.accel
                                                                                 : &values.gyro;
+    bool beyond_range = false;  // as the sensor at the end of its range, it reports saturation
     for (std::size_t k = 0; k < 3; ++k) {
       if (!body->has_value()) {
         insert_raw(s.axes[k], 0, data);
@@ -473,15 +474,18 @@ CanFrame SampleEncoder::encode(std::string_view message, const BodyValues& value
       const DbcSignal& sig = s.axes[k];
       if (!std::isfinite(v)) {
         ++state_->out_of_range;
+        beyond_range = true;
         encode_signal(sig, v, data);
         continue;
       }
       const double sent = within_field(sig, v);
-      if (sent != v || (sig.has_range() && (v < sig.minimum || v > sig.maximum)))
+      if (sent != v || (sig.has_range() && (v < sig.minimum || v > sig.maximum))) {
         ++state_->out_of_range;
+        beyond_range = true;
+      }
       encode_signal(sig, sent, data);
     }
-    if (s.saturated && values.saturated[static_cast<std::size_t>(s.kind)]) {
+    if (s.saturated && (values.saturated[static_cast<std::size_t>(s.kind)] || beyond_range)) {
       const std::uint64_t now = extract_raw(*s.saturated, data);  // a shared field's other bits
       insert_raw(*s.saturated, s.saturated_equals ? *s.saturated_equals : now | *s.saturated_mask,
                  data);

@@ -140,7 +140,9 @@ struct BodyValues {
   std::optional<Eigen::Vector3d> accel;  // m/s^2
   std::optional<Eigen::Vector3d> gyro;   // rad/s
   // Per SensorKind: the sensor reports saturation, in the status signal its mapping names
-  // (`saturated:`; nothing is sent where it names none).
+  // (`saturated:`; nothing is sent where it names none). A value beyond its signal's DBC range
+  // (sent at the range's end or the field's limit) or not finite sets it too, as a sensor at
+  // the end of its range reports it.
   std::array<bool, kSensorKindCount> saturated{};
 };
 
