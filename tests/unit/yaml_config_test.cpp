@@ -116,6 +116,30 @@ TEST_F(ComponentConfig, WithoutAFileTheDefaultsInEffectArePrinted) {
   EXPECT_FALSE(has(given, "ECOMPASS_DOMAIN")) << given.output;
 }
 
+// The default domain is printed as a comment too: as a value, the printout read back as a
+// config would pin domain 0, and ECOMPASS_DOMAIN set later would be ignored with a warning.
+TEST_F(ComponentConfig, ADefaultTheEnvironmentReplacesIsPrintedAsAComment) {
+  const char* saved = std::getenv("ECOMPASS_DOMAIN");
+  const std::string saved_value = saved != nullptr ? saved : "";
+  unsetenv("ECOMPASS_DOMAIN");
+  const CommandRun printed = ecompass({"fusion", "--print-config"});
+  ASSERT_EQ(printed.status, 0) << printed.output;
+  EXPECT_TRUE(has(printed, "# domain: 0   (the default; ECOMPASS_DOMAIN replaces it)"))
+      << printed.output;
+  EXPECT_FALSE(has(printed, "\ndomain:") || printed.output.rfind("domain:", 0) == 0)
+      << printed.output;
+  const std::string cfg = write("printed.yaml", printed.output);
+  setenv("ECOMPASS_DOMAIN", "11", 1);
+  const CommandRun back = ecompass({"fusion", "--config", cfg, "--print-config"});
+  if (saved != nullptr)
+    setenv("ECOMPASS_DOMAIN", saved_value.c_str(), 1);
+  else
+    unsetenv("ECOMPASS_DOMAIN");
+  ASSERT_EQ(back.status, 0) << back.output;
+  EXPECT_TRUE(has(back, "# domain: 11   (from ECOMPASS_DOMAIN)")) << back.output;
+  EXPECT_FALSE(has(back, "warning")) << back.output;
+}
+
 // What --print-config prints is a config file each component takes back unchanged (the demo's
 // default --position used to print as one string "[52.5163,13.3777,35]", which it then refused).
 TEST_F(ComponentConfig, PrintedConfigReadsBackUnchanged) {

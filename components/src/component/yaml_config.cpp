@@ -217,9 +217,10 @@ bool print_config_requested(const CLI::App& app) {
 
 namespace {
 
-// Options whose default an environment variable replaces (dds::with_environment): not given,
-// their value is the variable's, which --print-config must show, but as a comment, since
-// feeding the printout back as a --config would pin what the environment chose.
+// Options whose default an environment variable replaces (dds::with_environment), or null.
+// Not given, their value is the variable's or the default, which --print-config must show, but
+// as a comment, since feeding the printout back as a --config would pin what the environment
+// chose (or, for the default, keep the variable from ever replacing it).
 const char* replacing_environment(const std::string& name) {
   static const std::map<std::string, const char*> vars = {
       {"domain", "ECOMPASS_DOMAIN"},
@@ -228,9 +229,12 @@ const char* replacing_environment(const std::string& name) {
       {"participant-profile", "ECOMPASS_PARTICIPANT_PROFILE"},
       {"security", "ECOMPASS_SECURITY"}};
   const auto it = vars.find(name);
-  if (it == vars.end()) return nullptr;
-  const char* value = std::getenv(it->second);
-  return value != nullptr && *value != '\0' ? it->second : nullptr;
+  return it == vars.end() ? nullptr : it->second;
+}
+
+const char* set_environment(const char* var) {
+  const char* value = var != nullptr ? std::getenv(var) : nullptr;
+  return value != nullptr && *value != '\0' ? value : nullptr;
 }
 
 }  // namespace
@@ -243,8 +247,16 @@ std::string effective_config_yaml(const CLI::App& app) {
     if (opt->get_lnames().empty()) continue;
     const std::string& name = opt->get_lnames().front();
     if (kNotConfigurable.count(name) != 0) continue;
-    if (const char* var = opt->count() == 0 ? replacing_environment(name) : nullptr) {
-      from_environment += "# " + name + ": " + std::getenv(var) + "   (from " + var + ")\n";
+    const char* var = opt->count() == 0 ? replacing_environment(name) : nullptr;
+    if (const char* value = set_environment(var)) {
+      from_environment += "# " + name + ": " + value + "   (from " + var + ")\n";
+      continue;
+    }
+    // A flag's false is no pin (a file's `false` leaves the variable free); a value would be.
+    if (var != nullptr && opt->get_expected_max() != 0) {
+      if (!opt->get_default_str().empty())
+        from_environment += "# " + name + ": " + opt->get_default_str() + "   (the default; " +
+                            var + " replaces it)\n";
       continue;
     }
     std::vector<std::string> values = opt->results();
