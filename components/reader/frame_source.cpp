@@ -124,8 +124,7 @@ class CandumpSource : public FrameSource {
   static constexpr std::size_t kLinesPerCall = 4096;
   bool stream_in_batch(const transport::CandumpRecord& r) const {
     return std::any_of(batch_.begin(), batch_.end(), [&](const transport::CandumpRecord& b) {
-      return b.frame.id == r.frame.id && b.frame.extended == r.frame.extended &&
-             b.frame.error == r.frame.error && b.interface == r.interface;
+      return transport::same_stream(b, r);
     });
   }
   // The end of the log: the last frames, then the reading's fatal error or a mapped stream whose

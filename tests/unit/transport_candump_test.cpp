@@ -59,6 +59,17 @@ TEST(Candump, ParsesEveryFrameKind) {
   EXPECT_EQ(r.frame.len, 0);
 }
 
+// A stream is what the time rule holds for: interface, id, id format and error flag, not data.
+TEST(Candump, SameStreamComparesInterfaceIdFormatAndErrorFlagOnly) {
+  const auto rec = [](const char* line) { return *parse_candump_line(line); };
+  const CandumpRecord a = rec("(1.000000) can0 123#00");
+  EXPECT_TRUE(same_stream(a, rec("(2.000000) can0 123#FFFF")));
+  EXPECT_FALSE(same_stream(a, rec("(1.000000) can1 123#00")));
+  EXPECT_FALSE(same_stream(a, rec("(1.000000) can0 124#00")));
+  EXPECT_FALSE(same_stream(a, rec("(1.000000) can0 00000123#00")));  // extended id
+  EXPECT_FALSE(same_stream(a, rec("(1.000000) can0 20000123#00")));  // an error frame
+}
+
 TEST(Candump, MalformedLinesHaveReasons) {
   CandumpRecord r;
   for (const char* bad :

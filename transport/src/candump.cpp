@@ -295,6 +295,11 @@ CandumpReader::LineStatus CandumpReader::read_line() {
   }
 }
 
+bool same_stream(const CandumpRecord& a, const CandumpRecord& b) {
+  return a.frame.id == b.frame.id && a.frame.extended == b.frame.extended &&
+         a.frame.error == b.frame.error && a.interface == b.interface;
+}
+
 std::uint64_t CandumpReader::stream_key(const CandumpRecord& record) {
   if (record.interface != last_interface_ || interfaces_.empty()) {
     const auto [it, added] =

@@ -41,6 +41,10 @@ struct CandumpRecord {
   std::string interface;  // e.g. "can0"
 };
 
+// Two records are of one stream, the unit the time rule holds for (each stream's stamps must
+// increase): the same interface, CAN id, id format and error flag.
+bool same_stream(const CandumpRecord& a, const CandumpRecord& b);
+
 // Parses the frame part ("123#DEADBEEF", cansend syntax), or says what is wrong with it.
 Expected<CanFrame> parse_candump_frame(std::string_view text);
 // Parses a whole log line, or says what is wrong with it (an empty or comment line is an error
@@ -139,7 +143,7 @@ class CandumpReader {
   std::size_t time_not_increasing_ = 0;
   std::optional<CandumpLineError> first_time_not_increasing_;
   std::vector<CandumpLineError> errors_;
-  // Last stamp and its line per stream; key = interface index << 32 | flags | id.
+  // Last stamp and its line per stream (same_stream); key = interface index << 32 | flags | id.
   struct StreamLast {
     std::int64_t stamp_ns = 0;
     std::size_t line = 0;
