@@ -25,8 +25,8 @@ double OnlineCalibrator::separation_scale() const {
 
 bool OnlineCalibrator::near_duplicate(const Eigen::Vector3d& mag) const {
   double d = params_.min_separation_pct / 100.0 * separation_scale();
-  if (const double s = noise_.sigma_uT(); std::isfinite(s))
-    d = std::max(d, params_.noise_separation * s);
+  if (const double sigma = noise_.sigma_uT(); std::isfinite(sigma))
+    d = std::max(d, params_.noise_separation * sigma);
   const double d2 = d * d;
   for (const auto& s : buffer_) {
     if ((s.mag_uT - mag).squaredNorm() < d2) return true;

@@ -1,5 +1,6 @@
 #include "ecompass/calibration/reading_noise.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace ecompass::calibration {

@@ -26,8 +26,9 @@ class ReadingNoise {
  public:
   struct Params {
     // Readings at most this far apart in time form a pair, s. Default 0.005 (rates of 200 Hz
-    // and up; at 360 deg/s a 50 uT field turns by 1.6 uT in 5 ms, a 1 kHz module's noise is
-    // about 1 uT).
+    // and up). The motion between the two adds to the estimate: at 1 kHz and 360 deg/s a 50 uT
+    // field turns by 0.3 uT between readings, against about 1 uT of noise; at 200 Hz by 1.6 uT,
+    // which only a sustained fast turn shows in the running mean.
     double max_pair_gap_s = 0.005;
     // Pairs needed before an estimate is given, count. Default 100.
     std::size_t min_pairs = 100;
