@@ -10,6 +10,7 @@
 #include <string>
 
 #include "process.hpp"
+#include "scoped_env.hpp"
 
 namespace {
 using ecompass::test::ChildProcess;
@@ -27,7 +28,8 @@ class ConfigFile : public ecompass::test::ProcessTest {
 TEST_F(ConfigFile, ComponentsRunOnTheDomainSensorAndIdOfTheirFile) {
   // The test wrapper picks a random domain through ECOMPASS_DOMAIN, which overrides every
   // component's domain; this test is about the file's domain, and its namespace is private anyway.
-  ::unsetenv("ECOMPASS_DOMAIN");
+  ecompass::test::ScopedEnv domain("ECOMPASS_DOMAIN");
+  domain.unset();
   const auto reader_cfg = write("reader.yaml",
                                 "sim: static\nsim-duration: 30\nspeed: 1\nwait-subscribers: 0\n"
                                 "domain: 7\nsensor-id: fromfile\nid: reader-from-file\n");
@@ -62,7 +64,8 @@ namespace {
 // ECOMPASS_DOMAIN replaces the default domain, not one the user chose: it used to override an
 // explicit --domain (and a config file's) without a word, while --print-config showed the option.
 TEST_F(ConfigFile, AGivenDomainWinsOverTheEnvironmentsWithAWarning) {
-  ::setenv("ECOMPASS_DOMAIN", "9", 1);
+  ecompass::test::ScopedEnv domain("ECOMPASS_DOMAIN");
+  domain.set("9");
   ChildProcess given(cmd({"fusion", "--domain", "7", "--duration", "1"}), path("given.txt"));
   ASSERT_EQ(given.wait_for(60s).value_or(-1), 0) << given.output();
   EXPECT_NE(given.output().find("on domain 7"), std::string::npos) << given.output();

@@ -20,6 +20,7 @@
 
 #include "host_network.hpp"
 #include "process.hpp"
+#include "scoped_env.hpp"
 
 namespace {
 using ecompass::test::bin;
@@ -157,9 +158,10 @@ TEST_F(Security, MissingMaterialIsAClearErrorWithNonZeroExit) {
   ASSERT_EQ(make_security(sec, {"--component", "tools"}), 0)
       << ecompass::test::read_text(sec + ".log");
   std::filesystem::remove(sec + "/tools/permissions.p7s");
-  ::setenv("ECOMPASS_SECURITY", sec.c_str(), 1);
+  ecompass::test::ScopedEnv security("ECOMPASS_SECURITY");
+  security.set(sec);
   ChildProcess echo(cmd({"echo", "ecompass/raw/mag", "--duration", "2"}), path("echo.txt"));
-  ::unsetenv("ECOMPASS_SECURITY");
+  security.restore();
   const auto echo_rc = echo.wait_for(30s);
   ASSERT_TRUE(echo_rc.has_value());
   EXPECT_NE(*echo_rc, 0);

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "process.hpp"
+#include "scoped_env.hpp"
 
 namespace {
 
@@ -90,9 +91,8 @@ TEST_F(ComponentConfig, TheCommandLineOverridesTheFile) {
 // "sensor-id: imu0", which read back as a config pinned them to that module); the default
 // domain, or the one ECOMPASS_DOMAIN chose, as a comment (a value would pin it when read back).
 TEST_F(ComponentConfig, WithoutAFileTheDefaultsInEffectArePrinted) {
-  const char* saved = std::getenv("ECOMPASS_DOMAIN");
-  const std::string saved_value = saved != nullptr ? saved : "";
-  unsetenv("ECOMPASS_DOMAIN");
+  ecompass::test::ScopedEnv domain("ECOMPASS_DOMAIN");
+  domain.unset();
   const CommandRun reader = ecompass({"reader", "--print-config"});
   ASSERT_EQ(reader.status, 0) << reader.output;
   EXPECT_TRUE(has(reader, "sensor-id: imu0")) << reader.output;
@@ -102,13 +102,9 @@ TEST_F(ComponentConfig, WithoutAFileTheDefaultsInEffectArePrinted) {
     ASSERT_EQ(r.status, 0) << r.output;
     EXPECT_FALSE(has(r, "sensor-id")) << component << ": " << r.output;
   }
-  setenv("ECOMPASS_DOMAIN", "69", 1);
+  domain.set("69");
   const CommandRun env = ecompass({"fusion", "--print-config"});
   const CommandRun given = ecompass({"fusion", "--print-config", "--domain", "3"});
-  if (saved != nullptr)
-    setenv("ECOMPASS_DOMAIN", saved_value.c_str(), 1);
-  else
-    unsetenv("ECOMPASS_DOMAIN");
   ASSERT_EQ(env.status, 0) << env.output;
   EXPECT_TRUE(has(env, "# domain: 69   (from ECOMPASS_DOMAIN)")) << env.output;
   EXPECT_FALSE(has(env, "\ndomain:") || env.output.rfind("domain:", 0) == 0) << env.output;
@@ -119,9 +115,8 @@ TEST_F(ComponentConfig, WithoutAFileTheDefaultsInEffectArePrinted) {
 // The default domain is printed as a comment too: as a value, the printout read back as a
 // config would pin domain 0, and ECOMPASS_DOMAIN set later would be ignored with a warning.
 TEST_F(ComponentConfig, ADefaultTheEnvironmentReplacesIsPrintedAsAComment) {
-  const char* saved = std::getenv("ECOMPASS_DOMAIN");
-  const std::string saved_value = saved != nullptr ? saved : "";
-  unsetenv("ECOMPASS_DOMAIN");
+  ecompass::test::ScopedEnv domain("ECOMPASS_DOMAIN");
+  domain.unset();
   const CommandRun printed = ecompass({"fusion", "--print-config"});
   ASSERT_EQ(printed.status, 0) << printed.output;
   EXPECT_TRUE(has(printed, "# domain: 0   (the default; ECOMPASS_DOMAIN replaces it)"))
@@ -129,12 +124,8 @@ TEST_F(ComponentConfig, ADefaultTheEnvironmentReplacesIsPrintedAsAComment) {
   EXPECT_FALSE(has(printed, "\ndomain:") || printed.output.rfind("domain:", 0) == 0)
       << printed.output;
   const std::string cfg = write("printed.yaml", printed.output);
-  setenv("ECOMPASS_DOMAIN", "11", 1);
+  domain.set("11");
   const CommandRun back = ecompass({"fusion", "--config", cfg, "--print-config"});
-  if (saved != nullptr)
-    setenv("ECOMPASS_DOMAIN", saved_value.c_str(), 1);
-  else
-    unsetenv("ECOMPASS_DOMAIN");
   ASSERT_EQ(back.status, 0) << back.output;
   EXPECT_TRUE(has(back, "# domain: 11   (from ECOMPASS_DOMAIN)")) << back.output;
   EXPECT_FALSE(has(back, "warning")) << back.output;
@@ -342,10 +333,8 @@ TEST_F(ComponentConfig, TheFusionTakesEstimatorParameters) {
 }
 
 TEST_F(ComponentConfig, AHomeFolderInAFileIsTheHomeFolder) {
-  const char* home = std::getenv("HOME");
-  const bool had_home = home != nullptr;
-  const std::string saved = had_home ? home : "";
-  setenv("HOME", (dir_ + "/home").c_str(), 1);
+  ecompass::test::ScopedEnv home("HOME");
+  home.set(dir_ + "/home");
   const auto cfg = write("calibrator.yaml", "state: ~/cal/{sensor}.json\n");
   const CommandRun r = ecompass({"calibrator", "--config", cfg, "--print-config"});
   EXPECT_EQ(r.status, 0) << r.output;
@@ -354,10 +343,9 @@ TEST_F(ComponentConfig, AHomeFolderInAFileIsTheHomeFolder) {
   const CommandRun user = ecompass({"calibrator", "--config", other, "--print-config"});
   EXPECT_EQ(user.status, 2) << user.output;
   EXPECT_TRUE(user.printed("only ~ and ~/ (the home folder) are expanded")) << user.output;
-  unsetenv("HOME");
+  home.unset();
   const auto tilde = write("tilde.yaml", "state: ~/cal.json\n");
   const CommandRun no_home = ecompass({"calibrator", "--config", tilde, "--print-config"});
   EXPECT_EQ(no_home.status, 2) << no_home.output;
   EXPECT_TRUE(no_home.printed("HOME is not set")) << no_home.output;
-  if (had_home) setenv("HOME", saved.c_str(), 1);
 }
