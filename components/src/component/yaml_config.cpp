@@ -232,7 +232,7 @@ const char* replacing_environment(const std::string& name) {
   return it == vars.end() ? nullptr : it->second;
 }
 
-const char* set_environment(const char* var) {
+const char* environment_value(const char* var) {
   const char* value = var != nullptr ? std::getenv(var) : nullptr;
   return value != nullptr && *value != '\0' ? value : nullptr;
 }
@@ -248,7 +248,7 @@ std::string effective_config_yaml(const CLI::App& app) {
     const std::string& name = opt->get_lnames().front();
     if (kNotConfigurable.count(name) != 0) continue;
     const char* var = opt->count() == 0 ? replacing_environment(name) : nullptr;
-    if (const char* value = set_environment(var)) {
+    if (const char* value = environment_value(var)) {
       from_environment += "# " + name + ": " + value + "   (from " + var + ")\n";
       continue;
     }
