@@ -740,7 +740,8 @@ void add_reader_command(CLI::App& app, Command& command) {
                   "Pace factor for --pace and --sim (0 with --sim: as fast as possible)")
       ->check(component::finite_in(0, 1000))
       ->capture_default_str();
-  sub->add_option("--sim", cfg->sim, "Run the simulator in-process with this scenario");
+  auto* sim = sub->add_option("--sim", cfg->sim, "Run the simulator in-process with this scenario");
+  component::alternative_options({can, candump, sim}, "Source");
   sub->add_option("--sim-duration", cfg->sim_duration, "Simulated motion length, s")
       ->check(component::finite_in(0.001, 604800, "s"))
       ->capture_default_str();

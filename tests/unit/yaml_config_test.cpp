@@ -131,6 +131,30 @@ TEST_F(ComponentConfig, ADefaultTheEnvironmentReplacesIsPrintedAsAComment) {
   EXPECT_FALSE(has(back, "warning")) << back.output;
 }
 
+// The reader takes one source. One given on the command line replaces the file's, as any option
+// given there replaces the file's (`can: can0` in reader.yaml, run with --candump, used to be
+// refused as two sources); two in the file stay refused (APrintoutNeverShowsAConfigTheRunRefuses).
+TEST_F(ComponentConfig, ASourceOnTheCommandLineReplacesTheFilesSource) {
+  const auto cfg = write("live.yaml", "can: can0\nsensor-id: front\n");
+  const CommandRun replay =
+      ecompass({"reader", "--config", cfg, "--candump", "/tmp/drive.log", "--print-config"});
+  ASSERT_EQ(replay.status, 0) << replay.output;
+  EXPECT_TRUE(has(replay, "candump: /tmp/drive.log")) << replay.output;
+  EXPECT_FALSE(has(replay, "can: can0")) << replay.output;
+  EXPECT_TRUE(has(replay, "sensor-id: front")) << replay.output;  // the rest of the file holds
+  const CommandRun sim = ecompass({"reader", "--config", cfg, "--sim", "static", "--print-config"});
+  ASSERT_EQ(sim.status, 0) << sim.output;
+  EXPECT_TRUE(has(sim, "sim: static")) << sim.output;
+  EXPECT_FALSE(has(sim, "can: can0")) << sim.output;
+  // Two on the command line are still two.
+  const CommandRun both = ecompass(
+      {"reader", "--config", cfg, "--sim", "static", "--candump", "x.log", "--print-config"});
+  EXPECT_EQ(both.status, 2) << both.output;
+  EXPECT_TRUE(has(both, "give one source")) << both.output;
+  const CommandRun help = ecompass({"reader", "--help"});
+  EXPECT_TRUE(has(help, "Source (give one)")) << help.output;
+}
+
 // What --print-config prints is a config file each component takes back unchanged (the demo's
 // default --position used to print as one string "[52.5163,13.3777,35]", which it then refused).
 TEST_F(ComponentConfig, PrintedConfigReadsBackUnchanged) {

@@ -125,7 +125,25 @@ std::vector<std::string> resolved_values(const CLI::Option& opt, const std::stri
   return out;
 }
 
-void apply_entry(CLI::App& app, const std::string& source, const ConfigEntry& e) {
+constexpr const char* kAlternativesMark = " (give one)";
+
+bool is_alternatives_group(const std::string& group) {
+  const std::string mark = kAlternativesMark;
+  return group.size() > mark.size() &&
+         group.compare(group.size() - mark.size(), mark.size(), mark) == 0;
+}
+
+// The command line gave `opt`, or one of the alternatives it is marked with.
+bool given_on_command_line(const std::set<const CLI::Option*>& given, const CLI::Option& opt) {
+  if (given.count(&opt) != 0) return true;
+  if (!is_alternatives_group(opt.get_group())) return false;
+  for (const CLI::Option* other : given)
+    if (other->get_group() == opt.get_group()) return true;
+  return false;
+}
+
+void apply_entry(CLI::App& app, const std::string& source, const ConfigEntry& e,
+                 const std::set<const CLI::Option*>& given) {
   const std::string at = where(source, e.line);
   CLI::Option* opt =
       kNotConfigurable.count(e.key) != 0 ? nullptr : app.get_option_no_throw("--" + e.key);
@@ -133,7 +151,7 @@ void apply_entry(CLI::App& app, const std::string& source, const ConfigEntry& e)
     throw CLI::ValidationError(at + ": '" + e.key + "' is not an option of `ecompass " +
                                app.get_name() + "` (see `ecompass " + app.get_name() + " --help`)");
   }
-  if (opt->count() > 0) return;  // the command line wins
+  if (given_on_command_line(given, *opt)) return;  // the command line wins
   // A flag takes a boolean: CLI11 would read `loopback: 2` (or `loopback: fast`) as true.
   static const std::set<std::string> kBooleans = {"true", "false", "yes", "no", "on", "off"};
   std::string lower = e.values.front();
@@ -192,6 +210,10 @@ CLI::Option* path_option(CLI::Option* option) {
   return option->type_name(kPathType);
 }
 
+void alternative_options(const std::vector<CLI::Option*>& options, const std::string& what) {
+  for (CLI::Option* opt : options) opt->group(what + kAlternativesMark);
+}
+
 void add_yaml_config_option(CLI::App& app) {
   app.add_option("--config",
                  "YAML file of options (keys are the long option names; a relative path in it is "
@@ -204,7 +226,11 @@ void apply_yaml_config(CLI::App& app) {
   if (config == nullptr || config->count() == 0) return;
   const std::string path = config->as<std::string>();
   std::istringstream text(read_config_file(path));
-  for (const ConfigEntry& e : parse_yaml_config(text, path)) apply_entry(app, path, e);
+  // What the command line gave, before the file adds to it.
+  std::set<const CLI::Option*> given;
+  for (const CLI::Option* opt : app.get_options())
+    if (opt->count() > 0) given.insert(opt);
+  for (const ConfigEntry& e : parse_yaml_config(text, path)) apply_entry(app, path, e, given);
   for (const CLI::Option* opt : app.get_options()) {
     if (opt->count() > 0) check_relations(app, *opt);
   }

@@ -34,6 +34,14 @@ std::vector<ConfigEntry> parse_yaml_config(std::istream& input, const std::strin
 // relative to the working folder as usual.
 CLI::Option* path_option(CLI::Option* option);
 
+// Marks options of which a run takes one (the reader's --can, --candump and --sim): they are
+// listed together in --help under "<what> (give one)", and one of them given on the command line
+// replaces the file's, as any option given there replaces the file's value of that option (a
+// reader.yaml with `can: can0` run with `--candump drive.log` replays the log; it used to be
+// refused as two sources). Two of them in the file, or two on the command line, stay refused by
+// the command's own check.
+void alternative_options(const std::vector<CLI::Option*>& options, const std::string& what);
+
 // Adds `--config FILE` (YAML) and `--print-config` to `app`.
 void add_yaml_config_option(CLI::App& app);
 
