@@ -28,6 +28,7 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <limits>
@@ -461,6 +462,15 @@ class StallGuard {
   std::chrono::steady_clock::time_point hold_until_{};
 };
 
+// How often the loop judges staleness and reports status: a tenth of stale_after, so an input is
+// judged stale at most 10 % late; every 50 ms at the default 0.5 s. (A fixed 20 ms woke the
+// thread 50 times a second: 0.095 % of a core idle, against 0.042 % at 50 ms, from
+// /proc/PID/task/TID/schedstat over 20 s; at 100 Hz the fusion takes about 1.8 %.)
+std::chrono::microseconds judge_period(double stale_after_s) {
+  const double s = std::clamp(stale_after_s / 10.0, 0.001, 0.05);
+  return std::chrono::microseconds(static_cast<std::int64_t>(s * 1e6));
+}
+
 int run_fusion(FusionConfig& cfg) {
   component::finalize(cfg.common, "fusion");
   auto setup = core_setup(cfg);
@@ -504,8 +514,9 @@ int run_fusion(FusionConfig& cfg) {
   auto binding = subs.bind();
   subscribe(subs, p, state, bound, only, readers);
   StallGuard stall(cfg.stale_after_s);
+  const auto period = judge_period(cfg.stale_after_s);
   for (;;) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    std::this_thread::sleep_for(period);
     const MiddlewareWatch mw = poll_middleware(readers);
     if (ros) ros->make_pending_writers();  // not in the receive thread, not under its lock
     const bool judge = stall.may_judge_staleness();

@@ -11,7 +11,7 @@
 //   FusionCore core(params, sink, notices);
 //   core.push({Input::kMag, stamp_ns, field_uT, calibrated}, wall_now_ns);  // per sample
 //   core.release();                               // after each batch of samples
-//   core.check_stale(now);                        // periodically (e.g. every 20 ms)
+//   core.check_stale(now);                        // periodically (e.g. stale_after / 10)
 //   core.flush();                                 // at stop
 #pragma once
 
