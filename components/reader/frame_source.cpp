@@ -119,6 +119,7 @@ class CandumpSource : public FrameSource {
     c.emplace_back("log_malformed", reader_.malformed());
     c.emplace_back("time_not_increasing", reader_.time_not_increasing());
   }
+  std::uint64_t records_out_of_order() const override { return reader_.time_not_increasing(); }
 
  private:
   static constexpr std::size_t kLinesPerCall = 4096;

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <chrono>
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -39,6 +40,9 @@ class FrameSource {
   virtual std::string describe() const = 0;
   virtual void add_counters(component::Counters& counters) const = 0;
   virtual bool simulated() const { return false; }
+  // Records the source itself dropped as not in time order (a log's per-stream clock); they
+  // never reach the decoder's frame count.
+  virtual std::uint64_t records_out_of_order() const { return 0; }
 };
 
 struct CanSourceOptions {

@@ -319,6 +319,7 @@ class LiveStampGate {
           f.id, f.stamp_ns, now_ns_, transport::to_string(verdict));
     return false;
   }
+  std::uint64_t not_increasing() const { return check_.rejections().time_not_increasing; }
   void add_counters(component::Counters& c) const {
     if (!live_) return;
     const auto& r = check_.rejections();
@@ -526,6 +527,11 @@ class FramePump {
     return reader_health(st, bus_.state(), decoder_, source_);
   }
 
+  // Frames dropped as not in time order, by the live stamp rules or by the source's own clock.
+  std::uint64_t out_of_order() const {
+    return stamps_.not_increasing() + source_.records_out_of_order();
+  }
+
   component::Counters counters() const {
     component::Counters c;
     add_decoder_counters(decoder_.counters(), c);
@@ -694,9 +700,7 @@ int run_reader(ReaderConfig& cfg) {
   const auto d = decoder->counters();
   // A log's records dropped by the time rule never reach the decoder's frame count: said here,
   // or a log of 2501 lines ended as "2007 frames" with no word of the rest.
-  std::uint64_t out_of_order = 0;
-  for (const auto& [name, value] : frames.counters())
-    if (name == "time_not_increasing") out_of_order += value;
+  const std::uint64_t out_of_order = frames.out_of_order();
   spdlog::info("{}: {} frames, {} samples published, {} rejected, {} unknown ids{}",
                ended ? "end of input" : "stopped", d.frames, publisher.total(), d.rejected(),
                d.unknown_id,
