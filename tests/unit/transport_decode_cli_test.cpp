@@ -29,6 +29,27 @@ SampleEncoder classic_encoder() {
   return std::move(*enc);
 }
 
+// dir/car.dbc: the reference module's classic DBC with `extra` appended (a broken or hostile
+// line, as a real vehicle's DBC may hold). Returns its path.
+std::string write_reference_dbc_plus(const std::string& dir, const std::string& extra) {
+  std::ofstream(dir + "/car.dbc") << ecompass::test::read_text(kCanDir +
+                                                               "ecompass_module_classic.dbc")
+                                  << extra;
+  return dir + "/car.dbc";
+}
+
+// dir/in.log: one magnetometer frame of the reference module, then `extra` lines.
+void write_one_mag_frame_log(const std::string& dir, SampleEncoder& encoder,
+                             const std::string& extra = "") {
+  BodyValues v;
+  v.mag = Eigen::Vector3d(20.0, -3.0, 40.0);
+  std::ofstream(dir + "/in.log") << format_candump_line(encoder.encode("ECOMPASS_MAG", v,
+                                                                       1'700'000'000'000'000'000),
+                                                        "can0")
+                                 << '\n'
+                                 << extra;
+}
+
 // `ecompass ARGS...` run to its end (at most 60 s), its output kept in `output_path`: the exit
 // code (-1: did not end) and what it printed.
 std::pair<int, std::string> run_ecompass(std::vector<std::string> args,
@@ -277,16 +298,8 @@ TEST(DecodeCli, SaturationReportedByTheSensorIsCounted) {
 TEST(DecodeCli, EscapeSequencesFromTheFilesAreQuotedNotSent) {
   SampleEncoder encoder = classic_encoder();
   const std::string dir = ecompass::test::make_temp_dir("decode_cli_escapes");
-  {
-    std::ifstream in(kCanDir + "ecompass_module_classic.dbc");
-    std::ofstream out(dir + "/car.dbc");
-    out << in.rdbuf() << "\nBO_ 999 \x1b[31mRED\x1b]0;pwned\x07: 8 A\n";
-    std::ofstream log(dir + "/in.log");
-    BodyValues v;
-    v.mag = Eigen::Vector3d(20.0, -3.0, 40.0);
-    log << format_candump_line(encoder.encode("ECOMPASS_MAG", v, 1'700'000'000'000'000'000), "can0")
-        << "\n(1700000001.000000) can0 1\x1b[2J0#00\n";
-  }
+  write_reference_dbc_plus(dir, "\nBO_ 999 \x1b[31mRED\x1b]0;pwned\x07: 8 A\n");
+  write_one_mag_frame_log(dir, encoder, "(1700000001.000000) can0 1\x1b[2J0#00\n");
   const auto [rc, out] = run_ecompass(
       {"decode", "--input", dir + "/in.log", "--output", dir + "/o.csv", "--dbc", dir + "/car.dbc"},
       dir + "/e.txt");
@@ -300,11 +313,7 @@ TEST(DecodeCli, EscapeSequencesFromTheFilesAreQuotedNotSent) {
 // The same DBC given to `sim`: it used to be loaded without a word about what was skipped.
 TEST(DecodeCli, SimSaysWhatItsDbcSkipped) {
   const std::string dir = ecompass::test::make_temp_dir("sim_cli_dbc");
-  {
-    std::ifstream in(kCanDir + "ecompass_module_classic.dbc");
-    std::ofstream out(dir + "/car.dbc");
-    out << in.rdbuf() << "\nCM_ SG_ 273 \"a comment without its signal name\";\n";
-  }
+  write_reference_dbc_plus(dir, "\nCM_ SG_ 273 \"a comment without its signal name\";\n");
   const std::string lines = std::to_string(
       ecompass::test::count_occurrences(ecompass::test::read_text(dir + "/car.dbc"), "\n"));
   ecompass::test::ChildProcess p(
@@ -374,16 +383,8 @@ TEST(DecodeCli, TheFdVariantIsAnOptionAndAWrongVariantIsNamed) {
 TEST(DecodeCli, AHarmlessBrokenDbcLineIsSkippedUnlessStrict) {
   SampleEncoder encoder = classic_encoder();
   const std::string dir = ecompass::test::make_temp_dir("decode_cli_dbc");
-  {
-    std::ifstream in(kCanDir + "ecompass_module_classic.dbc");
-    std::ofstream out(dir + "/car.dbc");
-    out << in.rdbuf() << "\nCM_ SG_ 273 \"a comment without its signal name\";\n";
-    std::ofstream log(dir + "/in.log");
-    BodyValues v;
-    v.mag = Eigen::Vector3d(20.0, -3.0, 40.0);
-    log << format_candump_line(encoder.encode("ECOMPASS_MAG", v, 1'700'000'000'000'000'000), "can0")
-        << '\n';
-  }
+  write_reference_dbc_plus(dir, "\nCM_ SG_ 273 \"a comment without its signal name\";\n");
+  write_one_mag_frame_log(dir, encoder);
   const std::string lines = std::to_string(
       ecompass::test::count_occurrences(ecompass::test::read_text(dir + "/car.dbc"), "\n"));
   auto run = [&](bool strict, const std::string& name) {
@@ -421,13 +422,7 @@ TEST(DecodeCli, TheDbcsUnitIsComparedInEverySpellingOfMicro) {
   const auto at = mapping.find("unit: uT");
   ASSERT_NE(at, std::string::npos);
   std::ofstream(dir + "/nT.yaml") << mapping.replace(at, 8, "unit: nT");
-  {
-    std::ofstream log(dir + "/in.log");
-    BodyValues v;
-    v.mag = Eigen::Vector3d(20.0, -3.0, 40.0);
-    log << format_candump_line(encoder.encode("ECOMPASS_MAG", v, 1'700'000'000'000'000'000), "can0")
-        << '\n';
-  }
+  write_one_mag_frame_log(dir, encoder);
   for (const std::string unit : {"\xB5T", "\xCE\xBCT", "uT "}) {
     std::string spelled = dbc;
     for (auto p = spelled.find("\"uT\""); p != std::string::npos; p = spelled.find("\"uT\"", p))
