@@ -153,6 +153,15 @@ TEST_F(ComponentConfig, ASourceOnTheCommandLineReplacesTheFilesSource) {
   EXPECT_TRUE(has(both, "give one source")) << both.output;
   const CommandRun help = ecompass({"reader", "--help"});
   EXPECT_TRUE(has(help, "Source (give one)")) << help.output;
+  // An option of the file's source that the replacing one lacks is refused, saying why.
+  const auto paced = write("paced.yaml", "candump: drive.log\npace: true\n");
+  const CommandRun sim_paced =
+      ecompass({"reader", "--config", paced, "--sim", "static", "--print-config"});
+  EXPECT_EQ(sim_paced.status, 2) << sim_paced.output;
+  EXPECT_TRUE(has(sim_paced,
+                  "--pace requires --candump (in `ecompass reader`; the file's "
+                  "--candump was replaced by --sim on the command line)"))
+      << sim_paced.output;
 }
 
 // What --print-config prints is a config file each component takes back unchanged (the demo's

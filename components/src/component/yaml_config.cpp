@@ -76,7 +76,11 @@ bool is_set(const CLI::Option& opt) {
   return opt.get_expected_max() != 0 || opt.as<bool>();
 }
 
-void check_relations(const CLI::App& app, const CLI::Option& opt) {
+// A file's option the command line replaced with one of its alternatives (the file's --can by
+// the command line's --candump), and what replaced it.
+using Replaced = std::map<const CLI::Option*, const CLI::Option*>;
+
+void check_relations(const CLI::App& app, const CLI::Option& opt, const Replaced& replaced) {
   if (!is_set(opt)) return;
   for (const CLI::Option* other : opt.get_excludes()) {
     if (is_set(*other)) {
@@ -87,9 +91,15 @@ void check_relations(const CLI::App& app, const CLI::Option& opt) {
   }
   for (const CLI::Option* other : opt.get_needs()) {
     if (!is_set(*other)) {
-      throw CLI::RequiresError(opt.get_name() + " requires " + other->get_name() +
-                                   " (in `ecompass " + app.get_name() + "`)",
-                               CLI::ExitCodes::RequiresError);
+      const auto by = replaced.find(other);
+      throw CLI::RequiresError(
+          opt.get_name() + " requires " + other->get_name() + " (in `ecompass " + app.get_name() +
+              "`" +
+              (by == replaced.end() ? std::string()
+                                    : "; the file's " + other->get_name() + " was replaced by " +
+                                          by->second->get_name() + " on the command line") +
+              ")",
+          CLI::ExitCodes::RequiresError);
     }
   }
 }
@@ -133,17 +143,19 @@ bool is_alternatives_group(const std::string& group) {
          group.compare(group.size() - mark.size(), mark.size(), mark) == 0;
 }
 
-// The command line gave `opt`, or one of the alternatives it is marked with.
-bool given_on_command_line(const std::set<const CLI::Option*>& given, const CLI::Option& opt) {
-  if (given.count(&opt) != 0) return true;
-  if (!is_alternatives_group(opt.get_group())) return false;
+// What the command line gave in place of the file's `opt`: `opt` itself, or one of the
+// alternatives it is marked with; null when it gave neither.
+const CLI::Option* given_instead(const std::set<const CLI::Option*>& given,
+                                 const CLI::Option& opt) {
+  if (given.count(&opt) != 0) return &opt;
+  if (!is_alternatives_group(opt.get_group())) return nullptr;
   for (const CLI::Option* other : given)
-    if (other->get_group() == opt.get_group()) return true;
-  return false;
+    if (other->get_group() == opt.get_group()) return other;
+  return nullptr;
 }
 
 void apply_entry(CLI::App& app, const std::string& source, const ConfigEntry& e,
-                 const std::set<const CLI::Option*>& given) {
+                 const std::set<const CLI::Option*>& given, Replaced& replaced) {
   const std::string at = where(source, e.line);
   CLI::Option* opt =
       kNotConfigurable.count(e.key) != 0 ? nullptr : app.get_option_no_throw("--" + e.key);
@@ -151,7 +163,10 @@ void apply_entry(CLI::App& app, const std::string& source, const ConfigEntry& e,
     throw CLI::ValidationError(at + ": '" + e.key + "' is not an option of `ecompass " +
                                app.get_name() + "` (see `ecompass " + app.get_name() + " --help`)");
   }
-  if (given_on_command_line(given, *opt)) return;  // the command line wins
+  if (const CLI::Option* instead = given_instead(given, *opt)) {  // the command line wins
+    if (instead != opt) replaced[opt] = instead;
+    return;
+  }
   // A flag takes a boolean: CLI11 would read `loopback: 2` (or `loopback: fast`) as true.
   static const std::set<std::string> kBooleans = {"true", "false", "yes", "no", "on", "off"};
   std::string lower = e.values.front();
@@ -230,9 +245,11 @@ void apply_yaml_config(CLI::App& app) {
   std::set<const CLI::Option*> given;
   for (const CLI::Option* opt : app.get_options())
     if (opt->count() > 0) given.insert(opt);
-  for (const ConfigEntry& e : parse_yaml_config(text, path)) apply_entry(app, path, e, given);
+  Replaced replaced;
+  for (const ConfigEntry& e : parse_yaml_config(text, path))
+    apply_entry(app, path, e, given, replaced);
   for (const CLI::Option* opt : app.get_options()) {
-    if (opt->count() > 0) check_relations(app, *opt);
+    if (opt->count() > 0) check_relations(app, *opt, replaced);
   }
 }
 
