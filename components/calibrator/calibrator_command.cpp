@@ -465,6 +465,15 @@ std::optional<CoreStart> core_start(const CalibratorConfig& cfg) {
   start.params.save_period_s = cfg.save_period_s;
   start.reset = cfg.reset;
   start.state_template = state_template(cfg, cfg.restricted || !cfg.fixed.empty());
+  // A state saved by a calibrator of one sensor (--sensor-id) is not what a calibrator of every
+  // sensor reads: it used to start clean beside it without a word.
+  std::error_code ec;
+  if (start.state_template != cfg.state && !cfg.state.empty() &&
+      std::filesystem::is_regular_file(cfg.state, ec))
+    spdlog::warn(
+        "{} is not read: serving every sensor, the state files are {} (give --sensor-id to use "
+        "{} as that sensor's state)",
+        cfg.state, start.state_template, cfg.state);
   if (cfg.fixed.empty()) return start;
   const auto f = calibration::load_calibration_json(cfg.fixed);
   if (!f) {

@@ -182,4 +182,22 @@ TEST_F(ConfigFile, AMalformedProfilesFileIsNamedWithItsLine) {
   EXPECT_NE(echo.output().find("oops"), std::string::npos) << echo.output();
 }
 
+// A calibrator of every sensor keeps a state file per sensor (state.json -> state-imu0.json).
+// A state.json saved by a calibrator of one sensor is then not read: said at start, where the
+// calibrator used to start clean beside it without a word.
+TEST_F(ConfigFile, AStateFileOfOneSensorNotReadByACalibratorOfAllIsWarnedAbout) {
+  const auto state = write("state.json", "{}\n");
+  ChildProcess all(cmd({"calibrator", "--state", state, "--duration", "0.5"}), path("all.txt"));
+  ASSERT_EQ(all.wait_for(60s).value_or(-1), 0) << all.output();
+  EXPECT_NE(all.output().find(state + " is not read: serving every sensor, the state files are " +
+                              path("state-{sensor}.json")),
+            std::string::npos)
+      << all.output();
+  ChildProcess one(
+      cmd({"calibrator", "--state", state, "--sensor-id", "imu0", "--duration", "0.5"}),
+      path("one.txt"));
+  one.wait_for(60s);
+  EXPECT_EQ(one.output().find("is not read"), std::string::npos) << one.output();
+}
+
 }  // namespace
